@@ -1,0 +1,4 @@
+//! glint's edge: scene files in, image files out. The core crate knows nothing of files;
+//! everything that touches the file system lives here.
+
+pub mod image_out;
