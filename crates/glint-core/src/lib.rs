@@ -1,1 +1,23 @@
-pub fn x(){}
+//! glint-core: the heart of the glint ray tracer.
+//!
+//! The layout follows pbrt's separation of concerns, one module per concept:
+//! geometry ([`ray`], [`shape`]), [`camera`], [`sampling`], [`texture`], [`material`],
+//! [`light`], [`sky`], [`scene`], [`integrator`], [`film`] and [`render`].
+//! This crate knows nothing of files or terminals: loaders and front ends sit at the edge
+//! (`glint-io`, `glint-cli`) and talk to it through plain values and callbacks.
+
+pub mod camera;
+pub mod film;
+pub mod integrator;
+pub mod light;
+pub mod material;
+pub mod math;
+pub mod ray;
+pub mod render;
+pub mod sampling;
+pub mod scene;
+pub mod shape;
+pub mod sky;
+pub mod texture;
+
+pub use glam::Vec3;

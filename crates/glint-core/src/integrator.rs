@@ -1,0 +1,599 @@
+//! Integrators: how the colour of a ray is computed.
+//!
+//! [`Integrator::Whitted`] is the classic recursive ray tracer (Whitted 1980): direct light
+//! with shadow rays at diffuse surfaces, recursion for perfect mirrors and for glass
+//! (reflection and refraction weighted by the exact Fresnel term). `Normals` and `Depth` are
+//! debug views.
+//!
+//! Every integrator reports what it does to an [`Observer`]. Rendering uses [`NoObserver`],
+//! whose empty methods compile away, so the hot path pays nothing and allocates nothing;
+//! `glint trace --pixel` uses [`Recorder`] to explain a pixel bounce by bounce.
+
+use crate::light::Light;
+use crate::material::{fresnel_dielectric, refract, Material};
+use crate::math::reflect;
+use crate::ray::{offset_origin, Ray, SECONDARY_T_MIN};
+use crate::sampling::Rng;
+use crate::scene::{Hit, LightId, ObjectId, Scene};
+use glam::Vec3;
+use std::f32::consts::FRAC_1_PI;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Integrator {
+    #[default]
+    Whitted,
+    /// Outward geometric normal mapped to colour: (n + 1) / 2. Black on a miss.
+    Normals,
+    /// Distance from the eye to the first hit, in scene units. Zero on a miss.
+    Depth,
+}
+
+impl Integrator {
+    pub const NAMES: [&'static str; 3] = ["whitted", "normals", "depth"];
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Integrator::Whitted => "whitted",
+            Integrator::Normals => "normals",
+            Integrator::Depth => "depth",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Integrator> {
+        match name.to_ascii_lowercase().as_str() {
+            "whitted" => Some(Integrator::Whitted),
+            "normals" => Some(Integrator::Normals),
+            "depth" => Some(Integrator::Depth),
+            _ => None,
+        }
+    }
+}
+
+/// The settings an integrator needs per ray.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TraceSettings {
+    /// Maximum number of path segments, counting the primary ray (1 = no reflections).
+    pub max_depth: u32,
+    /// Relative offset of secondary ray origins (see [`offset_origin`]); 0 shows acne.
+    pub ray_epsilon: f32,
+    /// Shadow rays per area light at each diffuse hit.
+    pub light_samples: u32,
+}
+
+impl Default for TraceSettings {
+    fn default() -> TraceSettings {
+        TraceSettings {
+            max_depth: 8,
+            ray_epsilon: 1e-4,
+            light_samples: 1,
+        }
+    }
+}
+
+/// Branches whose weight falls below this contribute too little to trace (mainly the
+/// ever-dimmer internal reflections inside glass).
+const MIN_WEIGHT: f32 = 1e-4;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SegmentKind {
+    Primary,
+    Reflection,
+    Refraction,
+}
+
+impl SegmentKind {
+    pub fn name(&self) -> &'static str {
+        match self {
+            SegmentKind::Primary => "primary",
+            SegmentKind::Reflection => "reflection",
+            SegmentKind::Refraction => "refraction",
+        }
+    }
+}
+
+/// One shadow ray towards a light, as the integrator saw it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadowRay {
+    pub light: LightId,
+    pub ray: Ray,
+    pub distance: f32,
+    /// cos(theta) between the surface normal and the direction to the light.
+    pub cos_theta: f32,
+    pub blocked_by: Option<ObjectId>,
+    /// Radiance this shadow ray adds at the surface (before the segment's weight).
+    pub contribution: Vec3,
+}
+
+/// Receives what an integrator does. Segment ids are the order of `begin_segment` calls.
+pub trait Observer {
+    fn begin_segment(
+        &mut self,
+        _parent: Option<u32>,
+        _kind: SegmentKind,
+        _depth: u32,
+        _ray: &Ray,
+        _weight: Vec3,
+    ) -> u32 {
+        0
+    }
+    fn hit(&mut self, _segment: u32, _hit: &Hit) {}
+    fn miss(&mut self, _segment: u32, _sky: Vec3) {}
+    fn shadow(&mut self, _segment: u32, _shadow: &ShadowRay) {}
+    fn emitted(&mut self, _segment: u32, _radiance: Vec3) {}
+    fn fresnel(&mut self, _segment: u32, _reflectance: f32, _total_internal_reflection: bool) {}
+    fn end_segment(&mut self, _segment: u32, _radiance: Vec3) {}
+    /// Counts rays for statistics.
+    fn count_rays(&mut self, _n: u64) {}
+}
+
+/// The observer for rendering: counts rays, records nothing.
+#[derive(Default)]
+pub struct NoObserver {
+    pub rays: u64,
+}
+
+impl Observer for NoObserver {
+    #[inline(always)]
+    fn count_rays(&mut self, n: u64) {
+        self.rays += n;
+    }
+}
+
+/// A traced path segment, for explanation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segment {
+    pub parent: Option<u32>,
+    pub kind: SegmentKind,
+    pub depth: u32,
+    pub ray: Ray,
+    /// How much of this segment's radiance reaches the pixel (product of the tints and
+    /// Fresnel factors on the way).
+    pub weight: Vec3,
+    pub hit: Option<Hit>,
+    pub sky: Option<Vec3>,
+    pub shadows: Vec<ShadowRay>,
+    pub emitted: Vec3,
+    pub fresnel: Option<(f32, bool)>,
+    /// Radiance arriving along this segment (its own light plus everything after it).
+    pub radiance: Vec3,
+}
+
+/// Records every segment and shadow ray (allocates; for `trace --pixel`, not for rendering).
+#[derive(Default, Debug)]
+pub struct Recorder {
+    pub segments: Vec<Segment>,
+    pub rays: u64,
+}
+
+impl Observer for Recorder {
+    fn begin_segment(&mut self, parent: Option<u32>, kind: SegmentKind, depth: u32, ray: &Ray, weight: Vec3) -> u32 {
+        self.segments.push(Segment {
+            parent,
+            kind,
+            depth,
+            ray: *ray,
+            weight,
+            hit: None,
+            sky: None,
+            shadows: Vec::new(),
+            emitted: Vec3::ZERO,
+            fresnel: None,
+            radiance: Vec3::ZERO,
+        });
+        (self.segments.len() - 1) as u32
+    }
+    fn hit(&mut self, s: u32, hit: &Hit) {
+        self.segments[s as usize].hit = Some(*hit);
+    }
+    fn miss(&mut self, s: u32, sky: Vec3) {
+        self.segments[s as usize].sky = Some(sky);
+    }
+    fn shadow(&mut self, s: u32, shadow: &ShadowRay) {
+        self.segments[s as usize].shadows.push(*shadow);
+    }
+    fn emitted(&mut self, s: u32, radiance: Vec3) {
+        self.segments[s as usize].emitted = radiance;
+    }
+    fn fresnel(&mut self, s: u32, reflectance: f32, tir: bool) {
+        self.segments[s as usize].fresnel = Some((reflectance, tir));
+    }
+    fn end_segment(&mut self, s: u32, radiance: Vec3) {
+        self.segments[s as usize].radiance = radiance;
+    }
+    fn count_rays(&mut self, n: u64) {
+        self.rays += n;
+    }
+}
+
+/// The radiance arriving at the camera along a primary ray.
+#[inline]
+pub fn radiance<O: Observer>(
+    integrator: Integrator,
+    scene: &Scene,
+    ray: &Ray,
+    settings: &TraceSettings,
+    rng: &mut Rng,
+    obs: &mut O,
+) -> Vec3 {
+    match integrator {
+        Integrator::Whitted => whitted(scene, ray, None, SegmentKind::Primary, 1, Vec3::ONE, settings, rng, obs),
+        Integrator::Normals | Integrator::Depth => {
+            let seg = obs.begin_segment(None, SegmentKind::Primary, 1, ray, Vec3::ONE);
+            obs.count_rays(1);
+            let value = match scene.intersect(ray, 0.0, f32::INFINITY) {
+                Some(hit) => {
+                    obs.hit(seg, &hit);
+                    if integrator == Integrator::Normals {
+                        (hit.surface.normal + Vec3::ONE) * 0.5
+                    } else {
+                        Vec3::splat(hit.surface.t * ray.dir.length())
+                    }
+                }
+                None => {
+                    obs.miss(seg, Vec3::ZERO);
+                    Vec3::ZERO
+                }
+            };
+            obs.end_segment(seg, value);
+            value
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn whitted<O: Observer>(
+    scene: &Scene,
+    ray: &Ray,
+    parent: Option<u32>,
+    kind: SegmentKind,
+    depth: u32,
+    weight: Vec3,
+    settings: &TraceSettings,
+    rng: &mut Rng,
+    obs: &mut O,
+) -> Vec3 {
+    let seg = obs.begin_segment(parent, kind, depth, ray, weight);
+    obs.count_rays(1);
+    let t_min = if parent.is_some() { SECONDARY_T_MIN } else { 0.0 };
+    let Some(hit) = scene.intersect(ray, t_min, f32::INFINITY) else {
+        let sky = scene.sky.radiance(ray.dir);
+        obs.miss(seg, sky);
+        obs.end_segment(seg, sky);
+        return sky;
+    };
+    obs.hit(seg, &hit);
+    let object = &scene.objects[hit.object as usize];
+    let s = hit.surface;
+    let dir = ray.dir.normalize();
+    let front_face = s.normal.dot(dir) < 0.0;
+    // The normal on the side the ray arrived from.
+    let n = if front_face { s.normal } else { -s.normal };
+    let extent = object.shape.extent();
+    let eps = settings.ray_epsilon;
+    let can_recurse = depth < settings.max_depth;
+
+    let result = match scene.materials[object.material as usize] {
+        Material::Emissive { radiance } => {
+            let e = if front_face { radiance } else { Vec3::ZERO };
+            obs.emitted(seg, e);
+            e
+        }
+        Material::Diffuse { albedo } => {
+            let albedo = albedo.eval(s.uv);
+            let origin = offset_origin(s.point, n, eps, extent);
+            let mut irradiance = Vec3::ZERO;
+            for (li, light) in scene.lights.iter().enumerate() {
+                let samples = if light.light.is_area() {
+                    settings.light_samples.max(1)
+                } else {
+                    1
+                };
+                let mut sum = Vec3::ZERO;
+                for _ in 0..samples {
+                    sum += direct_light(
+                        scene,
+                        li as LightId,
+                        &light.light,
+                        light.object,
+                        origin,
+                        n,
+                        rng,
+                        seg,
+                        obs,
+                    );
+                }
+                irradiance += sum / samples as f32;
+            }
+            albedo * (irradiance * FRAC_1_PI + scene.ambient)
+        }
+        Material::Mirror { tint } => {
+            let w = weight * tint;
+            if can_recurse && w.max_element() > MIN_WEIGHT {
+                let r = Ray::new(offset_origin(s.point, n, eps, extent), reflect(dir, n));
+                tint * whitted(
+                    scene,
+                    &r,
+                    Some(seg),
+                    SegmentKind::Reflection,
+                    depth + 1,
+                    w,
+                    settings,
+                    rng,
+                    obs,
+                )
+            } else {
+                Vec3::ZERO
+            }
+        }
+        Material::Glass { ior, tint } => {
+            let eta = if front_face { ior } else { 1.0 / ior };
+            let (f, cos_t) = fresnel_dielectric(-dir.dot(n), eta);
+            let tir = f >= 1.0;
+            obs.fresnel(seg, f, tir);
+            let mut l = Vec3::ZERO;
+            if can_recurse {
+                let wr = weight * tint * f;
+                if wr.max_element() > MIN_WEIGHT {
+                    let r = Ray::new(offset_origin(s.point, n, eps, extent), reflect(dir, n));
+                    l += f * whitted(
+                        scene,
+                        &r,
+                        Some(seg),
+                        SegmentKind::Reflection,
+                        depth + 1,
+                        wr,
+                        settings,
+                        rng,
+                        obs,
+                    );
+                }
+                let wt = weight * tint * (1.0 - f);
+                if !tir && wt.max_element() > MIN_WEIGHT {
+                    let t = Ray::new(offset_origin(s.point, -n, eps, extent), refract(dir, n, eta, cos_t));
+                    l += (1.0 - f)
+                        * whitted(
+                            scene,
+                            &t,
+                            Some(seg),
+                            SegmentKind::Refraction,
+                            depth + 1,
+                            wt,
+                            settings,
+                            rng,
+                            obs,
+                        );
+                }
+            }
+            tint * l
+        }
+    };
+    obs.end_segment(seg, result);
+    result
+}
+
+/// Irradiance at a diffuse point from one sample of one light, after its shadow ray.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn direct_light<O: Observer>(
+    scene: &Scene,
+    id: LightId,
+    light: &Light,
+    light_object: Option<ObjectId>,
+    origin: Vec3,
+    n: Vec3,
+    rng: &mut Rng,
+    seg: u32,
+    obs: &mut O,
+) -> Vec3 {
+    let u = rng.next_2d();
+    let Some(sample) = light.sample(origin, u) else {
+        return Vec3::ZERO;
+    };
+    let cos_theta = sample.wi.dot(n);
+    if cos_theta <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let shadow_ray = Ray::new(origin, sample.wi);
+    obs.count_rays(1);
+    let blocked_by = scene.occluded(&shadow_ray, SECONDARY_T_MIN, sample.distance, light_object);
+    let contribution = if blocked_by.is_some() {
+        Vec3::ZERO
+    } else {
+        sample.incident * cos_theta
+    };
+    obs.shadow(
+        seg,
+        &ShadowRay {
+            light: id,
+            ray: shadow_ray,
+            distance: sample.distance,
+            cos_theta,
+            blocked_by,
+            contribution: contribution * FRAC_1_PI,
+        },
+    );
+    contribution
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shape::{Plane, Shape, Sphere};
+    use crate::texture::Texture;
+
+    fn lit_floor(ambient: Vec3) -> Scene {
+        let mut s = Scene::new();
+        let white = s.add_material(
+            "white",
+            Material::Diffuse {
+                albedo: Texture::Constant(Vec3::splat(0.5)),
+            },
+        );
+        s.add_object("floor", Shape::Plane(Plane::new(Vec3::ZERO, Vec3::Y).unwrap()), white);
+        s.add_light(
+            "sun",
+            Light::Directional {
+                direction: -Vec3::Y,
+                irradiance: Vec3::splat(std::f32::consts::PI),
+            },
+        );
+        s.ambient = ambient;
+        s
+    }
+
+    #[test]
+    fn diffuse_under_sun_is_albedo_times_irradiance_over_pi() {
+        let s = lit_floor(Vec3::ZERO);
+        let ray = Ray::new(Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.3, -1.0, 0.2));
+        let l = radiance(
+            Integrator::Whitted,
+            &s,
+            &ray,
+            &TraceSettings::default(),
+            &mut Rng::new(0, 0),
+            &mut NoObserver::default(),
+        );
+        assert!((l - Vec3::splat(0.5)).abs().max_element() < 1e-5, "{l}");
+    }
+
+    #[test]
+    fn ambient_adds_albedo_times_ambient() {
+        let s = lit_floor(Vec3::splat(0.2));
+        let ray = Ray::new(Vec3::new(0.0, 1.0, 0.0), -Vec3::Y);
+        let l = radiance(
+            Integrator::Whitted,
+            &s,
+            &ray,
+            &TraceSettings::default(),
+            &mut Rng::new(0, 0),
+            &mut NoObserver::default(),
+        );
+        assert!((l.x - 0.6).abs() < 1e-5, "{l}");
+    }
+
+    #[test]
+    fn mirror_sees_sky_and_respects_depth() {
+        let mut s = Scene::new();
+        s.sky = crate::sky::Sky::Constant(Vec3::new(0.2, 0.4, 0.8));
+        let m = s.add_material("mirror", Material::Mirror { tint: Vec3::splat(0.5) });
+        s.add_object("m", Shape::Plane(Plane::new(Vec3::ZERO, Vec3::Y).unwrap()), m);
+        let ray = Ray::new(Vec3::Y, Vec3::new(1.0, -1.0, 0.0));
+        let mut rec = Recorder::default();
+        let l = radiance(
+            Integrator::Whitted,
+            &s,
+            &ray,
+            &TraceSettings::default(),
+            &mut Rng::new(0, 0),
+            &mut rec,
+        );
+        assert!((l - Vec3::new(0.1, 0.2, 0.4)).abs().max_element() < 1e-6);
+        assert_eq!(rec.segments.len(), 2);
+        assert_eq!(rec.segments[1].kind, SegmentKind::Reflection);
+        assert!(rec.segments[1].ray.dir.y > 0.0);
+        let shallow = TraceSettings {
+            max_depth: 1,
+            ..TraceSettings::default()
+        };
+        let l1 = radiance(
+            Integrator::Whitted,
+            &s,
+            &ray,
+            &shallow,
+            &mut Rng::new(0, 0),
+            &mut NoObserver::default(),
+        );
+        assert_eq!(l1, Vec3::ZERO);
+    }
+
+    #[test]
+    fn glass_sphere_against_uniform_sky_conserves_energy() {
+        // A clear, lossless glass sphere under a uniform sky looks exactly like the sky
+        // (the white-furnace test): everything that enters leaves again.
+        let mut s = Scene::new();
+        s.sky = crate::sky::Sky::Constant(Vec3::ONE);
+        let g = s.add_material(
+            "glass",
+            Material::Glass {
+                ior: 1.5,
+                tint: Vec3::ONE,
+            },
+        );
+        s.add_object("ball", Shape::Sphere(Sphere::new(Vec3::ZERO, 1.0)), g);
+        let settings = TraceSettings {
+            max_depth: 64,
+            ..TraceSettings::default()
+        };
+        for y in [0.0f32, 0.3, 0.7, 0.95] {
+            let ray = Ray::new(Vec3::new(0.0, y, 5.0), -Vec3::Z);
+            let l = radiance(
+                Integrator::Whitted,
+                &s,
+                &ray,
+                &settings,
+                &mut Rng::new(0, 0),
+                &mut NoObserver::default(),
+            );
+            assert!((l.x - 1.0).abs() < 2e-3, "offset {y}: {l}");
+        }
+    }
+
+    #[test]
+    fn shadow_ray_is_blocked_and_recorded() {
+        let mut s = lit_floor(Vec3::ZERO);
+        let m = s.material_id("white").unwrap();
+        s.add_sphere("blocker", Vec3::new(0.0, 2.0, 0.0), 0.5, m);
+        let ray = Ray::new(Vec3::new(0.0, 0.5, 3.0), Vec3::new(0.0, -0.5, -3.0));
+        let mut rec = Recorder::default();
+        let l = radiance(
+            Integrator::Whitted,
+            &s,
+            &ray,
+            &TraceSettings::default(),
+            &mut Rng::new(0, 0),
+            &mut rec,
+        );
+        assert_eq!(l, Vec3::ZERO);
+        let shadow = rec.segments[0].shadows[0];
+        assert_eq!(shadow.blocked_by, Some(1));
+        assert_eq!(shadow.contribution, Vec3::ZERO);
+    }
+
+    #[test]
+    fn debug_integrators() {
+        let s = lit_floor(Vec3::ZERO);
+        let ray = Ray::new(Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.0, -2.0, 0.0));
+        let n = radiance(
+            Integrator::Normals,
+            &s,
+            &ray,
+            &TraceSettings::default(),
+            &mut Rng::new(0, 0),
+            &mut NoObserver::default(),
+        );
+        assert_eq!(n, Vec3::new(0.5, 1.0, 0.5));
+        let d = radiance(
+            Integrator::Depth,
+            &s,
+            &ray,
+            &TraceSettings::default(),
+            &mut Rng::new(0, 0),
+            &mut NoObserver::default(),
+        );
+        assert!((d.x - 2.0).abs() < 1e-6);
+        let up = Ray::new(Vec3::Y, Vec3::Y);
+        assert_eq!(
+            radiance(
+                Integrator::Depth,
+                &s,
+                &up,
+                &TraceSettings::default(),
+                &mut Rng::new(0, 0),
+                &mut NoObserver::default()
+            ),
+            Vec3::ZERO
+        );
+        assert_eq!(Integrator::from_name("NORMALS"), Some(Integrator::Normals));
+        assert_eq!(Integrator::from_name("path"), None);
+    }
+}

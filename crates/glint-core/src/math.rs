@@ -1,0 +1,71 @@
+//! Small vector helpers on top of glam's `Vec3` (f32, `Copy`).
+
+use glam::Vec3;
+
+/// Largest absolute coordinate: the scale that floating-point error of a point grows with.
+#[inline]
+pub fn max_abs(v: Vec3) -> f32 {
+    v.abs().max_element()
+}
+
+/// Mirror reflection of direction `d` about normal `n` (unit): R = D - 2(D.N)N.
+#[inline]
+pub fn reflect(d: Vec3, n: Vec3) -> Vec3 {
+    d - 2.0 * d.dot(n) * n
+}
+
+/// An orthonormal basis (t, b) completing unit `n`, without branches on the hot path
+/// (Duff et al. 2017, "Building an orthonormal basis, revisited").
+#[inline]
+pub fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
+    let sign = 1.0f32.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        Vec3::new(b, sign + n.y * n.y * a, -n.y),
+    )
+}
+
+/// True when every component is finite.
+#[inline]
+pub fn is_finite(v: Vec3) -> bool {
+    v.is_finite()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reflect_worked_example() {
+        // D=(1,0,0) hits a sphere with N=(-1,0,0): R = D - 2(D.N)N = (-1,0,0).
+        let r = reflect(Vec3::X, -Vec3::X);
+        assert_eq!(r, -Vec3::X);
+        // 45 degrees onto a floor.
+        let r = reflect(Vec3::new(1.0, -1.0, 0.0), Vec3::Y);
+        assert_eq!(r, Vec3::new(1.0, 1.0, 0.0));
+    }
+
+    #[test]
+    fn basis_is_orthonormal() {
+        for n in [
+            Vec3::X,
+            Vec3::Y,
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::new(0.3, -0.5, 0.8).normalize(),
+            Vec3::new(0.0, 0.0, -0.999_999).normalize(),
+        ] {
+            let (t, b) = orthonormal_basis(n);
+            assert!((t.length() - 1.0).abs() < 1e-5);
+            assert!((b.length() - 1.0).abs() < 1e-5);
+            assert!(t.dot(b).abs() < 1e-5 && t.dot(n).abs() < 1e-5 && b.dot(n).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn max_abs_picks_largest_magnitude() {
+        assert_eq!(max_abs(Vec3::new(1.0, -7.0, 3.0)), 7.0);
+    }
+}

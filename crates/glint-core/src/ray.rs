@@ -1,0 +1,64 @@
+//! Rays: P(t) = O + tD. The direction need not be unit length; every intersection
+//! routine in glint is written to be correct for any non-zero D.
+
+use glam::Vec3;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    pub origin: Vec3,
+    pub dir: Vec3,
+}
+
+impl Ray {
+    #[inline]
+    pub fn new(origin: Vec3, dir: Vec3) -> Ray {
+        Ray { origin, dir }
+    }
+
+    /// The point at parameter t.
+    #[inline]
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.origin + t * self.dir
+    }
+}
+
+/// Where a secondary ray may start so that it cannot re-hit the surface it leaves
+/// ("shadow acne"). The offset is along the geometric normal `n` (pointing to the side the
+/// ray leaves towards) and scales with the magnitude of the point's coordinates and the size
+/// of the surface, because f32 rounding error grows with both; so it holds at any scene scale.
+/// `epsilon = 0` turns the cure off.
+#[inline]
+pub fn offset_origin(p: Vec3, n: Vec3, epsilon: f32, extent: f32) -> Vec3 {
+    let scale = p.abs().max_element() + extent;
+    p + n * (epsilon * scale)
+}
+
+/// The t_min of secondary rays. Zero would accept a hit at exactly t = 0, which happens
+/// for surface points that are exactly representable (a floor through the origin); the
+/// offset above handles every t > 0 that rounding produces.
+pub const SECONDARY_T_MIN: f32 = f32::MIN_POSITIVE;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn point_at_t() {
+        let r = Ray::new(Vec3::new(1.0, 2.0, 3.0), Vec3::new(0.0, 0.0, 2.0));
+        assert_eq!(r.at(0.0), Vec3::new(1.0, 2.0, 3.0));
+        assert_eq!(r.at(1.5), Vec3::new(1.0, 2.0, 6.0));
+    }
+
+    #[test]
+    fn offset_scales_with_coordinates() {
+        let small = offset_origin(Vec3::splat(1.0), Vec3::Y, 1e-4, 0.0) - Vec3::splat(1.0);
+        let big = offset_origin(Vec3::splat(1e4), Vec3::Y, 1e-4, 0.0) - Vec3::splat(1e4);
+        assert!((small.y - 1e-4).abs() < 1e-6);
+        assert!(
+            big.y > 0.5 && big.y < 1.5,
+            "offset at 1e4 should be about 1, got {}",
+            big.y
+        );
+        assert_eq!(offset_origin(Vec3::ONE, Vec3::Y, 0.0, 1.0), Vec3::ONE);
+    }
+}

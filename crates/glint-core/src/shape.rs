@@ -1,0 +1,443 @@
+//! Shapes and their ray intersection: spheres (exact quadratic), quads (parallelograms)
+//! and infinite planes. Every routine takes a ray with any non-zero direction and accepts
+//! a hit only for t in [t_min, t_max].
+
+use crate::ray::Ray;
+use glam::{Vec2, Vec3};
+
+/// The geometry of a hit, before any material is looked at.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceHit {
+    pub t: f32,
+    /// The hit point, re-projected onto the surface to remove most of the error of O + tD.
+    pub point: Vec3,
+    /// Unit outward (geometric) normal of the surface.
+    pub normal: Vec3,
+    /// Surface coordinates in world units (for textures).
+    pub uv: Vec2,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sphere {
+    pub center: Vec3,
+    pub radius: f32,
+}
+
+/// Everything the sphere quadratic a t^2 + b t + c = 0 says about one ray, for the
+/// explainer (`glint trace`) and for tests. `roots` are sorted, `None` on a miss.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SphereQuadratic {
+    pub a: f32,
+    pub b: f32,
+    pub c: f32,
+    pub discriminant: f32,
+    pub roots: Option<(f32, f32)>,
+}
+
+impl Sphere {
+    pub fn new(center: Vec3, radius: f32) -> Sphere {
+        Sphere { center, radius }
+    }
+
+    /// Solves a t^2 + b t + c = 0 with a = D.D, b = 2 D.m, c = m.m - r^2, m = O - C.
+    ///
+    /// Two classic sources of error are avoided (Haines et al., Ray Tracing Gems ch. 7):
+    /// the discriminant is computed as 4a(r^2 - |l|^2), where l = m - (D.m / a) D is the
+    /// vector from the centre to the closest point on the line, instead of b^2 - 4ac, which
+    /// cancels catastrophically for small or distant spheres; and the roots come from
+    /// q = -(b/2 + sign(b) sqrt(disc)/2) as c/q and q/a, so neither root subtracts
+    /// nearly equal numbers.
+    #[inline]
+    pub fn quadratic(&self, ray: &Ray) -> SphereQuadratic {
+        let m = ray.origin - self.center;
+        let a = ray.dir.dot(ray.dir);
+        let half_b = ray.dir.dot(m);
+        let c = m.dot(m) - self.radius * self.radius;
+        let l = m - (half_b / a) * ray.dir;
+        let quarter_disc = a * (self.radius * self.radius - l.dot(l));
+        let discriminant = 4.0 * quarter_disc;
+        let roots = if quarter_disc >= 0.0 && a > 0.0 {
+            let q = -(half_b + quarter_disc.sqrt().copysign(half_b));
+            if q == 0.0 {
+                Some((0.0, 0.0))
+            } else {
+                let (t0, t1) = (c / q, q / a);
+                Some((t0.min(t1), t0.max(t1)))
+            }
+        } else {
+            None
+        };
+        SphereQuadratic {
+            a,
+            b: 2.0 * half_b,
+            c,
+            discriminant,
+            roots,
+        }
+    }
+
+    /// The nearest root in [t_min, t_max]: the near root from outside, the far root
+    /// from inside.
+    #[inline]
+    pub fn intersect_t(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<f32> {
+        let (t0, t1) = self.quadratic(ray).roots?;
+        if t0 >= t_min && t0 <= t_max {
+            Some(t0)
+        } else if t1 >= t_min && t1 <= t_max {
+            Some(t1)
+        } else {
+            None
+        }
+    }
+
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<SurfaceHit> {
+        let t = self.intersect_t(ray, t_min, t_max)?;
+        Some(self.surface_at(ray.at(t), t))
+    }
+
+    fn surface_at(&self, p: Vec3, t: f32) -> SurfaceHit {
+        let dir = p - self.center;
+        let len = dir.length();
+        let normal = if len > 0.0 { dir / len } else { Vec3::Y };
+        // Re-project onto the sphere: the error is then relative to |C| + r, not to |O| + |tD|.
+        let point = self.center + normal * self.radius;
+        let phi = normal.z.atan2(normal.x) + std::f32::consts::PI;
+        let theta = normal.y.clamp(-1.0, 1.0).acos();
+        SurfaceHit {
+            t,
+            point,
+            normal,
+            uv: Vec2::new(phi * self.radius, theta * self.radius),
+        }
+    }
+}
+
+/// A parallelogram: corner `corner`, edges `u` and `v`. Its normal is u x v, normalised.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quad {
+    pub corner: Vec3,
+    pub u: Vec3,
+    pub v: Vec3,
+    normal: Vec3,
+    /// u x v / |u x v|^2, turns a point in the plane into (alpha, beta) edge coordinates.
+    w: Vec3,
+}
+
+impl Quad {
+    /// `None` when the edges are parallel or zero (a degenerate quad).
+    pub fn new(corner: Vec3, u: Vec3, v: Vec3) -> Option<Quad> {
+        let n = u.cross(v);
+        let nn = n.dot(n);
+        if nn <= 0.0 || !nn.is_finite() || !corner.is_finite() {
+            return None;
+        }
+        Some(Quad {
+            corner,
+            u,
+            v,
+            normal: n / nn.sqrt(),
+            w: n / nn,
+        })
+    }
+
+    pub fn normal(&self) -> Vec3 {
+        self.normal
+    }
+
+    pub fn area(&self) -> f32 {
+        self.u.cross(self.v).length()
+    }
+
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<SurfaceHit> {
+        let denom = self.normal.dot(ray.dir);
+        if denom == 0.0 {
+            return None;
+        }
+        let t = self.normal.dot(self.corner - ray.origin) / denom;
+        if !(t >= t_min && t <= t_max) {
+            return None;
+        }
+        let hp = ray.at(t) - self.corner;
+        let alpha = self.w.dot(hp.cross(self.v));
+        let beta = self.w.dot(self.u.cross(hp));
+        if !(0.0..=1.0).contains(&alpha) || !(0.0..=1.0).contains(&beta) {
+            return None;
+        }
+        // Rebuild the point from its edge coordinates: it then lies in the plane up to
+        // rounding of |corner| + |u| + |v|.
+        let point = self.corner + alpha * self.u + beta * self.v;
+        let uv = Vec2::new(alpha * self.u.length(), beta * self.v.length());
+        Some(SurfaceHit {
+            t,
+            point,
+            normal: self.normal,
+            uv,
+        })
+    }
+}
+
+/// An infinite plane through `point` with unit normal `normal`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plane {
+    pub point: Vec3,
+    pub normal: Vec3,
+    tangent: Vec3,
+    bitangent: Vec3,
+}
+
+impl Plane {
+    /// `None` when the normal is zero or not finite.
+    pub fn new(point: Vec3, normal: Vec3) -> Option<Plane> {
+        let n = normal.try_normalize()?;
+        if !point.is_finite() {
+            return None;
+        }
+        let (tangent, bitangent) = crate::math::orthonormal_basis(n);
+        Some(Plane {
+            point,
+            normal: n,
+            tangent,
+            bitangent,
+        })
+    }
+
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<SurfaceHit> {
+        let denom = self.normal.dot(ray.dir);
+        if denom == 0.0 {
+            return None;
+        }
+        let t = self.normal.dot(self.point - ray.origin) / denom;
+        if !(t >= t_min && t <= t_max) {
+            return None;
+        }
+        let rel = ray.at(t) - self.point;
+        let (s, r) = (rel.dot(self.tangent), rel.dot(self.bitangent));
+        // Re-project into the plane to drop the error along the normal.
+        let point = self.point + s * self.tangent + r * self.bitangent;
+        Some(SurfaceHit {
+            t,
+            point,
+            normal: self.normal,
+            uv: Vec2::new(s, r),
+        })
+    }
+}
+
+/// The closed set of shapes. A `match` here is the whole dispatch: no vtables.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    Sphere(Sphere),
+    Quad(Quad),
+    Plane(Plane),
+}
+
+impl Shape {
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<SurfaceHit> {
+        match self {
+            Shape::Sphere(s) => s.intersect(ray, t_min, t_max),
+            Shape::Quad(q) => q.intersect(ray, t_min, t_max),
+            Shape::Plane(p) => p.intersect(ray, t_min, t_max),
+        }
+    }
+
+    /// A length that bounds the rounding error of points on the shape together with the
+    /// point's own coordinates (see [`crate::ray::offset_origin`]).
+    pub fn extent(&self) -> f32 {
+        match self {
+            Shape::Sphere(s) => s.radius,
+            Shape::Quad(q) => q.u.abs().max_element() + q.v.abs().max_element(),
+            Shape::Plane(_) => 0.0,
+        }
+    }
+
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Shape::Sphere(_) => "sphere",
+            Shape::Quad(_) => "quad",
+            Shape::Plane(_) => "plane",
+        }
+    }
+
+    /// Axis-aligned bounds, `None` for unbounded shapes (planes).
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        match self {
+            Shape::Sphere(s) => Some((s.center - Vec3::splat(s.radius), s.center + Vec3::splat(s.radius))),
+            Shape::Quad(q) => {
+                let pts = [q.corner, q.corner + q.u, q.corner + q.v, q.corner + q.u + q.v];
+                let lo = pts.iter().fold(Vec3::splat(f32::INFINITY), |a, &p| a.min(p));
+                let hi = pts.iter().fold(Vec3::splat(f32::NEG_INFINITY), |a, &p| a.max(p));
+                Some((lo, hi))
+            }
+            Shape::Plane(_) => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn unit_sphere_at_3() -> Sphere {
+        Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0)
+    }
+
+    #[test]
+    fn worked_example_hit() {
+        let ray = Ray::new(Vec3::ZERO, Vec3::X);
+        let q = unit_sphere_at_3().quadratic(&ray);
+        assert_eq!((q.a, q.b, q.c, q.discriminant), (1.0, -6.0, 8.0, 4.0));
+        assert_eq!(q.roots, Some((2.0, 4.0)));
+        let hit = unit_sphere_at_3().intersect(&ray, 0.0, f32::INFINITY).unwrap();
+        assert_eq!(hit.t, 2.0);
+        assert_eq!(hit.point, Vec3::new(2.0, 0.0, 0.0));
+        assert_eq!(hit.normal, Vec3::new(-1.0, 0.0, 0.0));
+        assert_eq!(crate::math::reflect(ray.dir, hit.normal), Vec3::new(-1.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn worked_example_miss() {
+        let ray = Ray::new(Vec3::ZERO, Vec3::new(1.0, 2.0, 0.0));
+        let q = unit_sphere_at_3().quadratic(&ray);
+        assert_eq!((q.a, q.b, q.c), (5.0, -6.0, 8.0));
+        assert!((q.discriminant - -124.0).abs() < 1e-4, "{}", q.discriminant);
+        assert_eq!(q.roots, None);
+        assert!(unit_sphere_at_3().intersect(&ray, 0.0, f32::INFINITY).is_none());
+    }
+
+    #[test]
+    fn non_unit_direction_gives_same_point() {
+        let s = unit_sphere_at_3();
+        let h1 = s.intersect(&Ray::new(Vec3::ZERO, Vec3::X), 0.0, f32::INFINITY).unwrap();
+        let h2 = s
+            .intersect(&Ray::new(Vec3::ZERO, Vec3::X * 10.0), 0.0, f32::INFINITY)
+            .unwrap();
+        assert!((h2.t - 0.2).abs() < 1e-6);
+        assert_eq!(h1.point, h2.point);
+    }
+
+    #[test]
+    fn inside_sphere_takes_far_root() {
+        let s = unit_sphere_at_3();
+        let hit = s
+            .intersect(&Ray::new(Vec3::new(3.0, 0.0, 0.0), Vec3::Y), 0.0, f32::INFINITY)
+            .unwrap();
+        assert_eq!(hit.t, 1.0);
+        assert_eq!(hit.normal, Vec3::Y);
+    }
+
+    #[test]
+    fn t_range_is_respected() {
+        let s = unit_sphere_at_3();
+        let ray = Ray::new(Vec3::ZERO, Vec3::X);
+        assert_eq!(s.intersect_t(&ray, 0.0, 1.9), None);
+        assert_eq!(s.intersect_t(&ray, 2.5, 10.0), Some(4.0));
+        assert_eq!(s.intersect_t(&ray, 4.5, 10.0), None);
+        // Behind the ray.
+        assert_eq!(s.intersect_t(&Ray::new(Vec3::ZERO, -Vec3::X), 0.0, f32::INFINITY), None);
+    }
+
+    #[test]
+    fn tiny_distant_sphere_is_hit_accurately() {
+        // b^2 - 4ac in f32 would be pure cancellation noise here.
+        let s = Sphere::new(Vec3::new(0.0, 0.0, -1.0e4), 1.0e-2);
+        let ray = Ray::new(Vec3::ZERO, Vec3::new(0.0, 0.5e-6, -1.0));
+        let t = s.intersect_t(&ray, 0.0, f32::INFINITY).expect("should hit");
+        assert!((t - (1.0e4 - 1.0e-2)).abs() < 0.05, "t = {t}");
+    }
+
+    #[test]
+    fn quad_hits_inside_only() {
+        let q = Quad::new(
+            Vec3::new(-1.0, 0.0, -1.0),
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 2.0),
+        )
+        .unwrap();
+        let down = Ray::new(Vec3::new(0.5, 2.0, 0.5), -Vec3::Y);
+        let hit = q.intersect(&down, 0.0, f32::INFINITY).unwrap();
+        assert_eq!(hit.t, 2.0);
+        assert_eq!(hit.point, Vec3::new(0.5, 0.0, 0.5));
+        assert!((hit.normal - -Vec3::Y).length() < 1e-6, "u x v = x cross z = -y");
+        let outside = Ray::new(Vec3::new(1.5, 2.0, 0.5), -Vec3::Y);
+        assert!(q.intersect(&outside, 0.0, f32::INFINITY).is_none());
+        let parallel = Ray::new(Vec3::new(0.0, 0.0, 0.0), Vec3::X);
+        assert!(q.intersect(&parallel, 0.0, f32::INFINITY).is_none());
+        assert!(Quad::new(Vec3::ZERO, Vec3::X, Vec3::X * 2.0).is_none());
+        assert!((q.area() - 4.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn plane_hit_and_parallel_miss() {
+        let p = Plane::new(Vec3::ZERO, Vec3::Y * 3.0).unwrap();
+        let hit = p
+            .intersect(
+                &Ray::new(Vec3::new(5.0, 4.0, -2.0), Vec3::new(0.0, -2.0, 0.0)),
+                0.0,
+                f32::INFINITY,
+            )
+            .unwrap();
+        assert_eq!(hit.t, 2.0);
+        assert!((hit.point - Vec3::new(5.0, 0.0, -2.0)).length() < 1e-5);
+        assert_eq!(hit.point.y, 0.0);
+        assert!(p.intersect(&Ray::new(Vec3::Y, Vec3::X), 0.0, f32::INFINITY).is_none());
+        assert!(Plane::new(Vec3::ZERO, Vec3::ZERO).is_none());
+    }
+
+    /// f64 reference for the nearest hit, by the textbook formula.
+    fn reference_t(o: [f64; 3], d: [f64; 3], c: [f64; 3], r: f64) -> Option<f64> {
+        let m = [o[0] - c[0], o[1] - c[1], o[2] - c[2]];
+        let dot = |x: [f64; 3], y: [f64; 3]| x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+        let a = dot(d, d);
+        let b = 2.0 * dot(d, m);
+        let cc = dot(m, m) - r * r;
+        let disc = b * b - 4.0 * a * cc;
+        if disc < 0.0 {
+            return None;
+        }
+        let t0 = (-b - disc.sqrt()) / (2.0 * a);
+        let t1 = (-b + disc.sqrt()) / (2.0 * a);
+        [t0, t1].into_iter().find(|&t| t >= 0.0)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+        /// Random rays against random spheres agree with an f64 reference wherever the
+        /// answer is not a grazing hit (where hit or miss is legitimately ambiguous).
+        #[test]
+        fn sphere_agrees_with_f64(
+            o in prop::array::uniform3(-50.0f32..50.0),
+            d in prop::array::uniform3(-3.0f32..3.0),
+            c in prop::array::uniform3(-50.0f32..50.0),
+            r in 0.01f32..20.0,
+        ) {
+            let dv = Vec3::from(d);
+            prop_assume!(dv.length() > 1e-2);
+            let s = Sphere::new(Vec3::from(c), r);
+            let ray = Ray::new(Vec3::from(o), dv);
+            let to64 = |v: [f32; 3]| [v[0] as f64, v[1] as f64, v[2] as f64];
+            let reference = reference_t(to64(o), to64(d), to64(c), r as f64);
+            // Skip near-tangent rays and rays starting on the surface.
+            let m = Vec3::from(o) - Vec3::from(c);
+            let l = m - (dv.dot(m) / dv.dot(dv)) * dv;
+            prop_assume!((l.length() - r).abs() > 1e-3 * (r + m.length()));
+            prop_assume!((m.length() - r).abs() > 1e-3 * (r + m.length()));
+            let got = s.intersect_t(&ray, 0.0, f32::INFINITY);
+            match (got, reference) {
+                (None, None) => {}
+                (Some(t), Some(tr)) => {
+                    let p = ray.at(t);
+                    let err = ((p - Vec3::from(c)).length() - r).abs();
+                    prop_assert!(err <= 1e-4 * (r + Vec3::from(c).abs().max_element() + Vec3::from(o).abs().max_element()),
+                        "point off the sphere by {err}");
+                    prop_assert!(((t as f64) - tr).abs() <= 1e-4 * tr.abs().max(1.0), "t {t} vs {tr}");
+                }
+                (g, r) => prop_assert!(false, "glint {:?} vs reference {:?}", g, r),
+            }
+        }
+    }
+}
