@@ -12,7 +12,7 @@
 use crate::light::Light;
 use crate::material::{fresnel_dielectric, refract, Material};
 use crate::math::reflect;
-use crate::ray::{offset_origin, Ray, SECONDARY_T_MIN};
+use crate::ray::{secondary_t_min, spawn_origin, Ray};
 use crate::sampling::Rng;
 use crate::scene::{Hit, LightId, ObjectId, Scene};
 use glam::Vec3;
@@ -54,7 +54,7 @@ impl Integrator {
 pub struct TraceSettings {
     /// Maximum number of path segments, counting the primary ray (1 = no reflections).
     pub max_depth: u32,
-    /// Relative offset of secondary ray origins (see [`offset_origin`]); 0 shows acne.
+    /// Relative offset of secondary ray origins (see [`crate::ray::offset_origin`]); 0 shows acne.
     pub ray_epsilon: f32,
     /// Shadow rays per area light at each diffuse hit.
     pub light_samples: u32,
@@ -100,7 +100,8 @@ pub struct ShadowRay {
     /// cos(theta) between the surface normal and the direction to the light.
     pub cos_theta: f32,
     pub blocked_by: Option<ObjectId>,
-    /// Radiance this shadow ray adds at the surface (before the segment's weight).
+    /// Radiance this shadow ray adds to the surface's outgoing radiance (albedo / pi x
+    /// incident x cos, divided by the number of samples), before the segment's weight.
     pub contribution: Vec3,
 }
 
@@ -254,7 +255,11 @@ fn whitted<O: Observer>(
 ) -> Vec3 {
     let seg = obs.begin_segment(parent, kind, depth, ray, weight);
     obs.count_rays(1);
-    let t_min = if parent.is_some() { SECONDARY_T_MIN } else { 0.0 };
+    let t_min = if parent.is_some() {
+        secondary_t_min(settings.ray_epsilon)
+    } else {
+        0.0
+    };
     let Some(hit) = scene.intersect(ray, t_min, f32::INFINITY) else {
         let sky = scene.sky.radiance(ray.dir);
         obs.miss(seg, sky);
@@ -269,6 +274,7 @@ fn whitted<O: Observer>(
     // The normal on the side the ray arrived from.
     let n = if front_face { s.normal } else { -s.normal };
     let extent = object.shape.extent();
+    let raw = ray.at(s.t);
     let eps = settings.ray_epsilon;
     let can_recurse = depth < settings.max_depth;
 
@@ -280,7 +286,7 @@ fn whitted<O: Observer>(
         }
         Material::Diffuse { albedo } => {
             let albedo = albedo.eval(s.uv);
-            let origin = offset_origin(s.point, n, eps, extent);
+            let origin = spawn_origin(raw, s.point, n, eps, extent);
             let mut irradiance = Vec3::ZERO;
             for (li, light) in scene.lights.iter().enumerate() {
                 let samples = if light.light.is_area() {
@@ -289,6 +295,8 @@ fn whitted<O: Observer>(
                     1
                 };
                 let mut sum = Vec3::ZERO;
+                // What one shadow ray adds to this surface's radiance, for the observer.
+                let shade = albedo * (FRAC_1_PI / samples as f32);
                 for _ in 0..samples {
                     sum += direct_light(
                         scene,
@@ -297,6 +305,8 @@ fn whitted<O: Observer>(
                         light.object,
                         origin,
                         n,
+                        secondary_t_min(eps),
+                        shade,
                         rng,
                         seg,
                         obs,
@@ -309,7 +319,7 @@ fn whitted<O: Observer>(
         Material::Mirror { tint } => {
             let w = weight * tint;
             if can_recurse && w.max_element() > MIN_WEIGHT {
-                let r = Ray::new(offset_origin(s.point, n, eps, extent), reflect(dir, n));
+                let r = Ray::new(spawn_origin(raw, s.point, n, eps, extent), reflect(dir, n));
                 tint * whitted(
                     scene,
                     &r,
@@ -334,7 +344,7 @@ fn whitted<O: Observer>(
             if can_recurse {
                 let wr = weight * tint * f;
                 if wr.max_element() > MIN_WEIGHT {
-                    let r = Ray::new(offset_origin(s.point, n, eps, extent), reflect(dir, n));
+                    let r = Ray::new(spawn_origin(raw, s.point, n, eps, extent), reflect(dir, n));
                     l += f * whitted(
                         scene,
                         &r,
@@ -349,7 +359,7 @@ fn whitted<O: Observer>(
                 }
                 let wt = weight * tint * (1.0 - f);
                 if !tir && wt.max_element() > MIN_WEIGHT {
-                    let t = Ray::new(offset_origin(s.point, -n, eps, extent), refract(dir, n, eta, cos_t));
+                    let t = Ray::new(spawn_origin(raw, s.point, -n, eps, extent), refract(dir, n, eta, cos_t));
                     l += (1.0 - f)
                         * whitted(
                             scene,
@@ -381,6 +391,8 @@ fn direct_light<O: Observer>(
     light_object: Option<ObjectId>,
     origin: Vec3,
     n: Vec3,
+    t_min: f32,
+    shade: Vec3,
     rng: &mut Rng,
     seg: u32,
     obs: &mut O,
@@ -395,7 +407,7 @@ fn direct_light<O: Observer>(
     }
     let shadow_ray = Ray::new(origin, sample.wi);
     obs.count_rays(1);
-    let blocked_by = scene.occluded(&shadow_ray, SECONDARY_T_MIN, sample.distance, light_object);
+    let blocked_by = scene.occluded(&shadow_ray, t_min, sample.distance, light_object);
     let contribution = if blocked_by.is_some() {
         Vec3::ZERO
     } else {

@@ -33,10 +33,31 @@ pub fn offset_origin(p: Vec3, n: Vec3, epsilon: f32, extent: f32) -> Vec3 {
     p + n * (epsilon * scale)
 }
 
-/// The t_min of secondary rays. Zero would accept a hit at exactly t = 0, which happens
-/// for surface points that are exactly representable (a floor through the origin); the
-/// offset above handles every t > 0 that rounding produces.
-pub const SECONDARY_T_MIN: f32 = f32::MIN_POSITIVE;
+/// Where a secondary ray starts. With the cure (`epsilon > 0`) that is the re-projected
+/// surface point `surface` pushed off along `n`; without it (`epsilon = 0`) it is the naive
+/// choice, the computed hit point O + tD (`raw`), which lies on either side of the surface
+/// by rounding: that is what makes shadow acne.
+#[inline]
+pub fn spawn_origin(raw: Vec3, surface: Vec3, n: Vec3, epsilon: f32, extent: f32) -> Vec3 {
+    if epsilon == 0.0 {
+        raw
+    } else {
+        offset_origin(surface, n, epsilon, extent)
+    }
+}
+
+/// The t_min of secondary rays. With the cure, zero is excluded: t = 0 exactly happens for
+/// surface points that are exactly representable (a floor through the origin), and the
+/// offset handles every t > 0 that rounding produces. Without it (`epsilon = 0`), the naive
+/// t >= 0.
+#[inline]
+pub fn secondary_t_min(epsilon: f32) -> f32 {
+    if epsilon == 0.0 {
+        0.0
+    } else {
+        f32::MIN_POSITIVE
+    }
+}
 
 #[cfg(test)]
 mod tests {
