@@ -421,7 +421,7 @@ fn direct_light<O: Observer>(
             distance: sample.distance,
             cos_theta,
             blocked_by,
-            contribution: contribution * FRAC_1_PI,
+            contribution: contribution * shade,
         },
     );
     contribution
