@@ -1,1 +1,52 @@
-fn main(){}
+//! `glint`: the command-line front end. Thin: it parses arguments, loads scenes through
+//! glint-io, calls glint-core, shows progress and writes images.
+
+mod bench;
+mod progress;
+mod render_cmd;
+mod trace_cmd;
+mod vec_arg;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "glint",
+    version,
+    about = "glint: a ray tracer you can read, run and question",
+    long_about = "glint renders scenes by simulating light, and explains how each pixel got its colour.\n\n\
+                  Start with `glint render` (renders the built-in showcase to showcase.png), then\n\
+                  `glint trace --origin 0,0,0 --direction 1,0,0 --sphere 3,0,0,1` to see the maths of one ray.\n\
+                  The scene format is documented in docs/scene-format.md."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene file (or the built-in showcase) to an image.
+    Render(render_cmd::RenderArgs),
+    /// Explain one ray: a ray against a sphere, step by step, or one pixel of a scene.
+    Trace(trace_cmd::TraceArgs),
+    /// Measure speed (not a test): rays per second on a scene.
+    Bench(bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(args) => render_cmd::run(args),
+        Command::Trace(args) => trace_cmd::run(args),
+        Command::Bench(args) => bench::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -147,12 +147,7 @@ impl fmt::Display for ImageError {
             Op::Read => "read",
             Op::Write => "write",
         };
-        write!(
-            f,
-            "cannot {verb} '{}': {}",
-            self.path.display(),
-            self.message
-        )
+        write!(f, "cannot {verb} '{}': {}", self.path.display(), self.message)
     }
 }
 
@@ -257,16 +252,8 @@ pub fn srgb_to_linear(x: f32) -> f32 {
 /// Tone-maps and sRGB-encodes a linear framebuffer into RGB8 bytes, row-major,
 /// top row first, rounding to nearest. Encodes at most `width * height` pixels of
 /// `rgb` (3 bytes each); [`write_image`] checks the length strictly.
-pub fn encode_srgb8(
-    width: u32,
-    height: u32,
-    rgb: &[[f32; 3]],
-    tone: ToneMap,
-    exposure_stops: f32,
-) -> Vec<u8> {
-    let pixels = (width as usize)
-        .saturating_mul(height as usize)
-        .min(rgb.len());
+pub fn encode_srgb8(width: u32, height: u32, rgb: &[[f32; 3]], tone: ToneMap, exposure_stops: f32) -> Vec<u8> {
+    let pixels = (width as usize).saturating_mul(height as usize).min(rgb.len());
     let mut out = Vec::with_capacity(pixels.saturating_mul(3));
     for &px in &rgb[..pixels] {
         for c in tonemap(px, tone, exposure_stops) {
@@ -301,9 +288,7 @@ pub fn write_image(
     let format = ImageFormat::from_path(path)?;
     let err = |msg: String| ImageError::new(Op::Write, path, msg);
     if width == 0 || height == 0 {
-        return Err(err(format!(
-            "image dimensions must be non-zero, got {width}x{height}"
-        )));
+        return Err(err(format!("image dimensions must be non-zero, got {width}x{height}")));
     }
     let expected = (width as usize)
         .checked_mul(height as usize)
@@ -338,12 +323,7 @@ fn encode_png(
     Ok(out)
 }
 
-fn encode_exr(
-    width: u32,
-    height: u32,
-    rgb: &[[f32; 3]],
-    exposure_stops: f32,
-) -> Result<Vec<u8>, String> {
+fn encode_exr(width: u32, height: u32, rgb: &[[f32; 3]], exposure_stops: f32) -> Result<Vec<u8>, String> {
     use exr::prelude::{Image, SpecificChannels, Vec2, WritableImage};
     let (w, h) = (width as usize, height as usize);
     let scale = exposure_scale(exposure_stops);
@@ -364,12 +344,7 @@ fn encode_exr(
 }
 
 /// PFM stores rows bottom-to-top; a negative scale marks little-endian samples.
-fn encode_pfm(
-    width: u32,
-    height: u32,
-    rgb: &[[f32; 3]],
-    exposure_stops: f32,
-) -> Result<Vec<u8>, String> {
+fn encode_pfm(width: u32, height: u32, rgb: &[[f32; 3]], exposure_stops: f32) -> Result<Vec<u8>, String> {
     let header = format!("PF\n{width} {height}\n-1.0\n");
     let w = width as usize;
     let data_len = rgb
@@ -406,12 +381,7 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), ImageError> {
         _ => Path::new("."),
     };
     let counter = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp_name = format!(
-        ".{}.tmp-{}-{}",
-        name.to_string_lossy(),
-        std::process::id(),
-        counter
-    );
+    let tmp_name = format!(".{}.tmp-{}-{}", name.to_string_lossy(), std::process::id(), counter);
     let tmp = dir.join(tmp_name);
 
     let mut file = OpenOptions::new()
@@ -426,8 +396,7 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), ImageError> {
         .and_then(|()| file.sync_all())
         .map_err(|e| err(format!("write failed: {e}")));
     drop(file);
-    let result = result
-        .and_then(|()| fs::rename(&tmp, path).map_err(|e| err(format!("rename failed: {e}"))));
+    let result = result.and_then(|()| fs::rename(&tmp, path).map_err(|e| err(format!("rename failed: {e}"))));
     if result.is_err() {
         // Best effort: the original error is what the caller needs to see.
         let _ = fs::remove_file(&tmp);
@@ -469,10 +438,7 @@ fn decode_png(bytes: &[u8]) -> Result<(u32, u32, Vec<[f32; 3]>), String> {
         .map_err(|e| format!("PNG decoding failed: {e}"))?
         .into_rgb32f();
     let (w, h) = img.dimensions();
-    let pixels = img
-        .pixels()
-        .map(|p| p.0.map(srgb_to_linear))
-        .collect::<Vec<_>>();
+    let pixels = img.pixels().map(|p| p.0.map(srgb_to_linear)).collect::<Vec<_>>();
     Ok((w, h, pixels))
 }
 
@@ -537,9 +503,7 @@ fn decode_pfm(bytes: &[u8]) -> Result<(u32, u32, Vec<[f32; 3]>), String> {
             .ok_or_else(|| bad(&format!("missing {what}")))
     };
     let width: u32 = number("width")?.parse().map_err(|_| bad("invalid width"))?;
-    let height: u32 = number("height")?
-        .parse()
-        .map_err(|_| bad("invalid height"))?;
+    let height: u32 = number("height")?.parse().map_err(|_| bad("invalid height"))?;
     let scale: f32 = number("scale")?.parse().map_err(|_| bad("invalid scale"))?;
     if width == 0 || height == 0 {
         return Err(bad(&format!("zero dimension {width}x{height}")));
@@ -626,11 +590,7 @@ mod tests {
     fn srgb_endpoints_and_midpoint() {
         assert_eq!(linear_to_srgb(0.0), 0.0);
         assert_eq!(linear_to_srgb(1.0), 1.0);
-        assert!(
-            approx(linear_to_srgb(0.5), 0.7354, 1e-4),
-            "{}",
-            linear_to_srgb(0.5)
-        );
+        assert!(approx(linear_to_srgb(0.5), 0.7354, 1e-4), "{}", linear_to_srgb(0.5));
         let bytes = encode_srgb8(1, 1, &[[0.5; 3]], ToneMap::Clamp, 0.0);
         assert_eq!(bytes, vec![188, 188, 188]);
         assert_eq!(
@@ -671,14 +631,8 @@ mod tests {
 
     #[test]
     fn clamp_clips_at_one() {
-        assert_eq!(
-            tonemap([0.25, 1.0, 7.0], ToneMap::Clamp, 0.0),
-            [0.25, 1.0, 1.0]
-        );
-        assert_eq!(
-            tonemap([-3.0, 0.0, 0.0], ToneMap::Clamp, 0.0),
-            [0.0, 0.0, 0.0]
-        );
+        assert_eq!(tonemap([0.25, 1.0, 7.0], ToneMap::Clamp, 0.0), [0.25, 1.0, 1.0]);
+        assert_eq!(tonemap([-3.0, 0.0, 0.0], ToneMap::Clamp, 0.0), [0.0, 0.0, 0.0]);
     }
 
     #[test]
@@ -748,18 +702,9 @@ mod tests {
 
     #[test]
     fn format_from_extension() {
-        assert_eq!(
-            ImageFormat::from_path(Path::new("a/b.png")).unwrap(),
-            ImageFormat::Png
-        );
-        assert_eq!(
-            ImageFormat::from_path(Path::new("B.EXR")).unwrap(),
-            ImageFormat::Exr
-        );
-        assert_eq!(
-            ImageFormat::from_path(Path::new("c.Pfm")).unwrap(),
-            ImageFormat::Pfm
-        );
+        assert_eq!(ImageFormat::from_path(Path::new("a/b.png")).unwrap(), ImageFormat::Png);
+        assert_eq!(ImageFormat::from_path(Path::new("B.EXR")).unwrap(), ImageFormat::Exr);
+        assert_eq!(ImageFormat::from_path(Path::new("c.Pfm")).unwrap(), ImageFormat::Pfm);
         let e = ImageFormat::from_path(Path::new("out.jpg")).unwrap_err();
         assert_eq!(
             e.to_string(),
@@ -811,10 +756,7 @@ mod tests {
     #[test]
     fn float_formats_apply_exposure_but_not_tone_and_zero_non_finite() {
         let dir = tempfile::tempdir().unwrap();
-        let px = vec![
-            [1.5, f32::NAN, -2.0],
-            [f32::INFINITY, 0.25, f32::NEG_INFINITY],
-        ];
+        let px = vec![[1.5, f32::NAN, -2.0], [f32::INFINITY, 0.25, f32::NEG_INFINITY]];
         let want = vec![[3.0, 0.0, -4.0], [0.0, 0.5, 0.0]];
         for name in ["e.exr", "p.pfm"] {
             let path = dir.path().join(name);
@@ -901,9 +843,7 @@ mod tests {
 
             assert_eq!(fs::read(&path).unwrap(), before, "{name}");
         }
-        let mut want: Vec<String> = ["good.exr", "good.pfm", "good.png"]
-            .map(String::from)
-            .to_vec();
+        let mut want: Vec<String> = ["good.exr", "good.pfm", "good.png"].map(String::from).to_vec();
         want.sort();
         assert_eq!(dir_entries(dir.path()), want);
     }
@@ -945,14 +885,8 @@ mod tests {
 
     #[test]
     fn encode_srgb8_never_panics_on_short_buffers() {
-        assert_eq!(
-            encode_srgb8(2, 2, &[[1.0; 3]], ToneMap::Clamp, 0.0).len(),
-            3
-        );
-        assert_eq!(
-            encode_srgb8(1, 1, &[[1.0; 3]; 4], ToneMap::Clamp, 0.0).len(),
-            3
-        );
+        assert_eq!(encode_srgb8(2, 2, &[[1.0; 3]], ToneMap::Clamp, 0.0).len(), 3);
+        assert_eq!(encode_srgb8(1, 1, &[[1.0; 3]; 4], ToneMap::Clamp, 0.0).len(), 3);
         assert!(encode_srgb8(0, 5, &[[1.0; 3]], ToneMap::Clamp, 0.0).is_empty());
     }
 }

@@ -2,3 +2,4 @@
 //! everything that touches the file system lives here.
 
 pub mod image_out;
+pub mod scene_file;

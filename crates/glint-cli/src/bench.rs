@@ -1,0 +1,147 @@
+//! `glint bench`: speed measurements (never run as tests: machines are shared and noisy).
+//!
+//! `glint bench primary` times camera rays only (closest hit, no shading) on a scene or on a
+//! generated field of N spheres, and reports the median over several runs.
+
+use crate::render_cmd::load;
+use clap::{Args, Subcommand};
+use glam::Vec3;
+use glint_core::camera::Camera;
+use glint_core::integrator::{Integrator, TraceSettings};
+use glint_core::material::Material;
+use glint_core::render::{render, RenderSettings};
+use glint_core::sampling::Rng;
+use glint_core::scene::Scene;
+use glint_core::texture::Texture;
+use serde_json::json;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    pub what: BenchWhat,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum BenchWhat {
+    /// Primary (camera) rays per second: closest hit only, one ray per pixel centre.
+    Primary(PrimaryArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct PrimaryArgs {
+    /// Scene file; without one (and without --spheres) the built-in showcase.
+    pub scene: Option<PathBuf>,
+    /// Instead of a scene, a generated field of this many random spheres.
+    #[arg(long, conflicts_with = "scene")]
+    pub spheres: Option<usize>,
+    #[arg(long, default_value_t = 640)]
+    pub width: u32,
+    #[arg(long, default_value_t = 360)]
+    pub height: u32,
+    /// Timed runs; the median is reported.
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
+    /// Threads (rays per second per core is reported too).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// One JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: BenchArgs) -> Result<(), String> {
+    match args.what {
+        BenchWhat::Primary(a) => primary(a),
+    }
+}
+
+/// N random spheres filling a cube, all visible from the camera, with total projected area
+/// kept about constant as N grows (so every N covers a similar share of the image).
+pub fn sphere_field(n: usize, width: u32, height: u32) -> Result<(Scene, Camera), String> {
+    let mut scene = Scene::new();
+    let m = scene.add_material(
+        "white",
+        Material::Diffuse {
+            albedo: Texture::Constant(Vec3::splat(0.8)),
+        },
+    );
+    let mut rng = Rng::new(1, 1);
+    let radius = 0.6 / (n.max(1) as f32).cbrt();
+    for i in 0..n {
+        let c = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 2.0 - Vec3::ONE;
+        scene.add_sphere(format!("sphere {i}"), c * 4.0, radius * 4.0 * 0.5, m);
+    }
+    let cam =
+        Camera::new(Vec3::new(0.0, 0.0, 16.0), Vec3::ZERO, Vec3::Y, 35.0, width, height).map_err(|e| e.to_string())?;
+    Ok((scene, cam))
+}
+
+fn primary(a: PrimaryArgs) -> Result<(), String> {
+    let (scene, camera, label) = match a.spheres {
+        Some(n) => {
+            let (s, c) = sphere_field(n, a.width, a.height)?;
+            (s, c, format!("{n} random spheres"))
+        }
+        None => {
+            let sf = load(a.scene.as_deref())?;
+            let cam = sf.camera.with_size(a.width, a.height).map_err(|e| e.to_string())?;
+            let label = a
+                .scene
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_else(|| "showcase".into());
+            (sf.scene, cam, label)
+        }
+    };
+    let settings = RenderSettings {
+        spp: 1,
+        seed: 0,
+        threads: a.threads,
+        integrator: Integrator::Depth,
+        trace: TraceSettings::default(),
+    };
+    let rays = a.width as f64 * a.height as f64;
+    let mut times = Vec::with_capacity(a.runs.max(1));
+    for _ in 0..a.runs.max(1) {
+        let start = Instant::now();
+        render(&scene, &camera, &settings, &|_| {}).map_err(|e| e.to_string())?;
+        times.push(start.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    let median = times[times.len() / 2];
+    let rays_per_second = rays / median;
+    let threads = if a.threads == 0 {
+        rayon::current_num_threads()
+    } else {
+        a.threads
+    };
+    if a.json {
+        println!(
+            "{}",
+            json!({
+                "scene": label, "objects": scene.objects.len(), "width": a.width, "height": a.height,
+                "threads": threads, "runs": times.len(), "median_seconds": median,
+                "primary_rays_per_second": rays_per_second,
+                "primary_rays_per_second_per_core": rays_per_second / threads as f64,
+                "accel": "none",
+            })
+        );
+    } else {
+        println!(
+            "scene: {label} ({} objects), {}x{} primary rays, {threads} thread(s), naive loop",
+            scene.objects.len(),
+            a.width,
+            a.height
+        );
+        println!(
+            "median of {} runs: {:.4} s  ->  {:.3} Mrays/s  ({:.3} Mrays/s per core)",
+            times.len(),
+            median,
+            rays_per_second / 1e6,
+            rays_per_second / 1e6 / threads as f64
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,47 @@
+//! A progress bar with ETA and rays/s on a terminal; silent when stderr is not a terminal.
+
+use glint_core::render::Progress;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::time::Instant;
+
+pub struct RenderProgress {
+    bar: ProgressBar,
+    start: Instant,
+}
+
+impl RenderProgress {
+    pub fn new(rows: u32, quiet: bool) -> RenderProgress {
+        let bar = ProgressBar::with_draw_target(
+            Some(rows as u64),
+            if quiet || !std::io::stderr().is_terminal() {
+                ProgressDrawTarget::hidden()
+            } else {
+                ProgressDrawTarget::stderr()
+            },
+        );
+        if let Ok(style) =
+            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} rows  {msg}  ETA {eta}")
+        {
+            bar.set_style(style);
+        }
+        RenderProgress {
+            bar,
+            start: Instant::now(),
+        }
+    }
+
+    /// Called from render threads after each row.
+    pub fn update(&self, p: Progress) {
+        self.bar.set_position(p.rows_done as u64);
+        let secs = self.start.elapsed().as_secs_f64();
+        if secs > 0.0 {
+            self.bar
+                .set_message(format!("{:.2} Mrays/s", p.rays as f64 / secs / 1e6));
+        }
+    }
+
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}

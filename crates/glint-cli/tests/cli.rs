@@ -1,0 +1,379 @@
+//! End-to-end tests of the `glint` program: what a user types and what they get.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn glint(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_glint"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("glint runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scene(name: &str) -> String {
+    repo().join("scenes").join(name).display().to_string()
+}
+
+#[test]
+fn trace_worked_example_in_words() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = glint(
+        &[
+            "trace",
+            "--origin",
+            "0,0,0",
+            "--direction",
+            "1,0,0",
+            "--sphere",
+            "3,0,0,1",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = stdout(&o);
+    for needle in [
+        "a = D.D           = 1",
+        "b = 2 D.m         = -6",
+        "c = m.m - r^2     = 8",
+        "discriminant b^2 - 4ac = 4",
+        "t1 = 2  and  t2 = 4",
+        "t = 2",
+        "P = O + tD          = (2, 0, 0)",
+        "N = (P - C) / r     = (-1, 0, 0)",
+        "R = D - 2(D.N)N     = (-1, 0, 0)",
+    ] {
+        assert!(s.contains(needle), "missing '{needle}' in:\n{s}");
+    }
+}
+
+#[test]
+fn trace_worked_example_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = glint(
+        &[
+            "trace",
+            "--origin",
+            "0,0,0",
+            "--direction",
+            "1,0,0",
+            "--sphere",
+            "3,0,0,1",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).expect("one JSON object");
+    assert_eq!(v["a"], 1.0);
+    assert_eq!(v["b"], -6.0);
+    assert_eq!(v["c"], 8.0);
+    assert_eq!(v["discriminant"], 4.0);
+    assert_eq!(v["hit"], true);
+    assert_eq!(v["roots"], serde_json::json!([2.0, 4.0]));
+    assert_eq!(v["t"], 2.0);
+    assert_eq!(v["point"], serde_json::json!([2.0, 0.0, 0.0]));
+    assert_eq!(v["normal"], serde_json::json!([-1.0, 0.0, 0.0]));
+    assert_eq!(v["reflected"], serde_json::json!([-1.0, 0.0, 0.0]));
+}
+
+#[test]
+fn trace_miss_json_and_words() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = glint(
+        &[
+            "trace",
+            "--origin",
+            "0,0,0",
+            "--direction",
+            "1,2,0",
+            "--sphere",
+            "3,0,0,1",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["a"], 5.0);
+    assert_eq!(v["b"], -6.0);
+    assert_eq!(v["c"], 8.0);
+    assert!((v["discriminant"].as_f64().unwrap() + 124.0).abs() < 1e-3);
+    assert_eq!(v["hit"], false);
+    assert_eq!(v["roots"], serde_json::json!([]));
+    assert!(v["t"].is_null() && v["point"].is_null());
+    let o = glint(
+        &[
+            "trace",
+            "--origin",
+            "0,0,0",
+            "--direction",
+            "1,2,0",
+            "--sphere",
+            "3,0,0,1",
+        ],
+        dir.path(),
+    );
+    assert!(stdout(&o).contains("misses"), "{}", stdout(&o));
+}
+
+#[test]
+fn trace_bad_arguments_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = glint(
+        &[
+            "trace",
+            "--origin",
+            "0,0",
+            "--direction",
+            "1,0,0",
+            "--sphere",
+            "3,0,0,1",
+        ],
+        dir.path(),
+    );
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("expected 3 comma-separated numbers"),
+        "{}",
+        stderr(&o)
+    );
+    let o = glint(
+        &[
+            "trace",
+            "--origin",
+            "0,0,0",
+            "--direction",
+            "0,0,0",
+            "--sphere",
+            "3,0,0,1",
+        ],
+        dir.path(),
+    );
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--direction must not be zero"), "{}", stderr(&o));
+    let o = glint(&["trace"], dir.path());
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--pixel"));
+}
+
+#[test]
+fn trace_pixel_follows_bounces_and_shadow_rays() {
+    let dir = tempfile::tempdir().unwrap();
+    // The showcase's centre column passes through its spheres; a mirror or glass hit spawns more segments.
+    let o = glint(
+        &["trace", "--pixel", "32,20", "--width", "64", "--height", "36", "--json"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let segs = v["segments"].as_array().unwrap();
+    assert!(!segs.is_empty());
+    assert_eq!(segs[0]["kind"], "primary");
+    assert_eq!(v["color"].as_array().unwrap().len(), 3);
+    // Every segment either hit something or saw the sky.
+    for s in segs {
+        assert!(s["hit"].is_object() || s["sky"].is_array(), "{s}");
+    }
+    let o = glint(
+        &["trace", "--pixel", "32,20", "--width", "64", "--height", "36"],
+        dir.path(),
+    );
+    assert!(stdout(&o).contains("primary ray, depth 1"), "{}", stdout(&o));
+    let o = glint(
+        &["trace", "--pixel", "64,0", "--width", "64", "--height", "36"],
+        dir.path(),
+    );
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("outside the 64x36 image"), "{}", stderr(&o));
+}
+
+#[test]
+fn trace_pixel_reports_blocked_shadow_ray() {
+    let dir = tempfile::tempdir().unwrap();
+    // Find a floor pixel in the acne scene's shadow: scan the bottom half for a blocked shadow ray.
+    let mut found = false;
+    for y in (30..60).step_by(3) {
+        for x in (0..80).step_by(4) {
+            let px = format!("{x},{y}");
+            let o = glint(
+                &[
+                    "trace",
+                    &scene("acne.toml"),
+                    "--pixel",
+                    &px,
+                    "--width",
+                    "80",
+                    "--height",
+                    "60",
+                    "--json",
+                ],
+                dir.path(),
+            );
+            assert!(o.status.success(), "{}", stderr(&o));
+            let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+            let seg = &v["segments"][0];
+            if seg["shadow_rays"]
+                .as_array()
+                .is_some_and(|a| a.iter().any(|s| s["blocked"] == true))
+            {
+                let s = seg["shadow_rays"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .find(|s| s["blocked"] == true)
+                    .unwrap();
+                assert!(s["blocked_by"].is_string());
+                assert_eq!(s["contribution"], serde_json::json!([0.0, 0.0, 0.0]));
+                found = true;
+                break;
+            }
+        }
+        if found {
+            break;
+        }
+    }
+    assert!(found, "no pixel of the acne scene's floor is in the sphere's shadow");
+}
+
+fn read_pfm(path: &Path) -> Vec<u8> {
+    std::fs::read(path).expect("image written")
+}
+
+#[test]
+fn render_is_identical_for_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = [
+        "render", "--width", "48", "--height", "27", "--spp", "3", "--seed", "5", "--quiet",
+    ];
+    let mut a = base.to_vec();
+    a.extend(["--threads", "1", "-o", "one.pfm"]);
+    let mut b = base.to_vec();
+    b.extend(["--threads", "2", "-o", "two.pfm"]);
+    assert!(glint(&a, dir.path()).status.success());
+    assert!(glint(&b, dir.path()).status.success());
+    let (x, y) = (
+        read_pfm(&dir.path().join("one.pfm")),
+        read_pfm(&dir.path().join("two.pfm")),
+    );
+    assert_eq!(x.len(), "PF\n48 27\n-1.0\n".len() + 48 * 27 * 12);
+    assert!(x == y, "thread count changed the image");
+}
+
+#[test]
+fn render_showcase_by_default_writes_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = glint(&["render", "--width", "40", "--height", "24", "--spp", "1"], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = std::fs::read(dir.path().join("showcase.png")).expect("showcase.png written");
+    assert_eq!(&png[1..4], b"PNG");
+    assert!(stderr(&o).contains("wrote showcase.png"), "{}", stderr(&o));
+    // No temporary files are left behind.
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+}
+
+#[test]
+fn bad_output_leaves_existing_file_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("keep.jpg"), b"precious").unwrap();
+    let o = glint(
+        &["render", "--width", "8", "--height", "8", "-o", "keep.jpg"],
+        dir.path(),
+    );
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains(".jpg"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(dir.path().join("keep.jpg")).unwrap(), b"precious");
+}
+
+#[test]
+fn bad_scene_names_file_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    std::fs::write(
+        &path,
+        "[camera]\neye = [0, 1, 5]\nlook_at = [0, 0, 0]\n\n[materials.white]\ntype = \"diffuse\"\n\n[[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradiu = 1\nmaterial = \"white\"\n",
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("bad.png"), b"old image").unwrap();
+    let o = glint(&["render", "bad.toml", "-o", "bad.png"], dir.path());
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("bad.toml:11:"), "{e}");
+    assert!(e.contains("radiu"), "{e}");
+    assert_eq!(std::fs::read(dir.path().join("bad.png")).unwrap(), b"old image");
+    let o = glint(&["render", "missing.toml"], dir.path());
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("missing.toml"), "{}", stderr(&o));
+}
+
+#[test]
+fn every_command_has_help() {
+    let dir = tempfile::tempdir().unwrap();
+    for args in [
+        vec!["--help"],
+        vec!["render", "--help"],
+        vec!["trace", "--help"],
+        vec!["bench", "--help"],
+        vec!["bench", "primary", "--help"],
+    ] {
+        let o = glint(&args, dir.path());
+        assert!(o.status.success(), "{args:?}");
+        assert!(stdout(&o).contains("Usage"), "{args:?}");
+    }
+    let o = glint(&["render", "--help"], dir.path());
+    for flag in [
+        "--spp",
+        "--width",
+        "--height",
+        "--threads",
+        "--seed",
+        "--ray-epsilon",
+        "--tonemap",
+        "--integrator",
+        "--output",
+    ] {
+        assert!(stdout(&o).contains(flag), "render --help lacks {flag}");
+    }
+}
+
+#[test]
+fn bench_primary_reports_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = glint(
+        &[
+            "bench",
+            "primary",
+            "--spheres",
+            "50",
+            "--width",
+            "32",
+            "--height",
+            "18",
+            "--runs",
+            "1",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["objects"], 50);
+    assert!(v["primary_rays_per_second"].as_f64().unwrap() > 0.0);
+}

@@ -1,0 +1,296 @@
+//! glint's own scene format: a TOML file with a camera, render settings, a sky, named
+//! materials, shapes and lights. `docs/scene-format.md` describes every table and field.
+//!
+//! The loader reads `toml_edit`'s span-preserving document by hand (no serde), so that
+//! every error names the file, the line and column of the offending value, the field path
+//! (`shapes[2].radius`, `materials.glass.ior`) and what was expected and found. Unknown
+//! fields are errors, with a "did you mean" suggestion. Nothing in here panics on any
+//! input.
+
+mod doc;
+mod objects;
+
+use crate::image_out::ToneMap;
+use doc::{suggest, Ctx, Obj};
+use glam::Vec3;
+use glint_core::camera::{Camera, CameraError};
+use glint_core::integrator::{Integrator, TraceSettings};
+use glint_core::render::RenderSettings;
+use glint_core::scene::Scene;
+use glint_core::sky::Sky;
+use std::fmt;
+use std::path::Path;
+
+/// A loaded scene file: everything needed to render it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneFile {
+    pub scene: Scene,
+    /// Built with the `[render]` width and height.
+    pub camera: Camera,
+    /// spp, seed, integrator and trace settings from `[render]`; `threads` is 0 (all cores).
+    pub render: RenderSettings,
+    pub tonemap: ToneMap,
+    /// Exposure in stops: the image is multiplied by 2^exposure before tone mapping.
+    pub exposure: f32,
+}
+
+/// Why a scene file could not be loaded, and where.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneError {
+    pub file: String,
+    /// 1-based; 0 when the error is not about a place in the file (it could not be read).
+    pub line: usize,
+    /// 1-based, in characters; 0 with line 0.
+    pub column: usize,
+    /// The field path, like `shapes[2].radius` or `materials.glass.ior`; empty for syntax
+    /// and I/O errors.
+    pub field: String,
+    pub message: String,
+}
+
+impl fmt::Display for SceneError {
+    /// `file:line:column: field: message`; the field part is left out when empty, and the
+    /// position when the line is 0.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file)?;
+        if self.line > 0 {
+            write!(f, ":{}:{}", self.line, self.column)?;
+        }
+        if !self.field.is_empty() {
+            write!(f, ": {}", self.field)?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// The largest image side, in pixels.
+pub const MAX_IMAGE_SIDE: i64 = 65536;
+/// The largest image, in pixels (width x height): 16384 x 16384.
+pub const MAX_PIXELS: i64 = 1 << 28;
+pub const MAX_SPP: i64 = 1_000_000;
+pub const MAX_DEPTH: i64 = 1024;
+pub const MAX_LIGHT_SAMPLES: i64 = 4096;
+/// Exposure is limited to +-this many stops.
+pub const MAX_EXPOSURE: f64 = 64.0;
+
+pub const DEFAULT_WIDTH: u32 = 640;
+pub const DEFAULT_HEIGHT: u32 = 360;
+pub const DEFAULT_FOV: f32 = 40.0;
+
+/// The built-in showcase scene, rendered by `glint render` with no scene file.
+pub const SHOWCASE_TOML: &str = include_str!("../../../scenes/showcase.toml");
+
+/// The built-in showcase scene, parsed.
+pub fn showcase() -> SceneFile {
+    // SHOWCASE_TOML is a constant that the tests load: it cannot fail.
+    parse_scene(SHOWCASE_TOML, "showcase.toml").expect("the built-in showcase scene is valid (tested)")
+}
+
+/// Reads and parses a scene file. I/O errors become a [`SceneError`] at line 0.
+pub fn load_scene(path: &Path) -> Result<SceneFile, SceneError> {
+    let file = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(source) => parse_scene(&source, &file),
+        Err(e) => Err(SceneError {
+            file,
+            line: 0,
+            column: 0,
+            field: String::new(),
+            message: format!("cannot read the scene file: {e}"),
+        }),
+    }
+}
+
+const TOP_FIELDS: [&str; 7] = ["ambient", "camera", "render", "sky", "materials", "shapes", "lights"];
+
+/// Parses a scene from TOML source; `file_name` is used in error messages.
+pub fn parse_scene(source: &str, file_name: &str) -> Result<SceneFile, SceneError> {
+    let ctx = Ctx {
+        src: source,
+        file: file_name,
+    };
+    let document = toml_edit::ImDocument::parse(source).map_err(|e| syntax_error(&ctx, &e))?;
+    let root = Obj::root(document.as_table());
+    root.check_fields(&ctx, &TOP_FIELDS)?;
+
+    let mut scene = Scene::new();
+    scene.ambient = root.color_or(&ctx, "ambient", Vec3::ZERO)?;
+    let render = read_render(&ctx, &root)?;
+    scene.sky = read_sky(&ctx, &root)?;
+    let materials = objects::read_materials(&ctx, &root, &mut scene)?;
+    objects::read_shapes(&ctx, &root, &mut scene, &materials)?;
+    objects::read_lights(&ctx, &root, &mut scene)?;
+    let camera = read_camera(&ctx, &root, render.width, render.height)?;
+    Ok(SceneFile {
+        scene,
+        camera,
+        render: render.settings,
+        tonemap: render.tonemap,
+        exposure: render.exposure,
+    })
+}
+
+fn syntax_error(ctx: &Ctx, e: &toml_edit::TomlError) -> SceneError {
+    let offset = e.span().map_or(0, |s| s.start);
+    let message = e.message().trim().replace('\n', "; ");
+    let message = if !message.is_empty() {
+        message
+    } else if offset >= ctx.src.trim_end().len() {
+        "unexpected end of file".to_string()
+    } else {
+        "invalid TOML".to_string()
+    };
+    ctx.error(offset, "", format!("TOML syntax error: {message}"))
+}
+
+struct RenderPart {
+    settings: RenderSettings,
+    width: u32,
+    height: u32,
+    tonemap: ToneMap,
+    exposure: f32,
+}
+
+const RENDER_FIELDS: [&str; 10] = [
+    "width",
+    "height",
+    "spp",
+    "max_depth",
+    "seed",
+    "integrator",
+    "ray_epsilon",
+    "light_samples",
+    "tonemap",
+    "exposure",
+];
+
+fn read_render(ctx: &Ctx, root: &Obj) -> Result<RenderPart, SceneError> {
+    let mut part = RenderPart {
+        settings: RenderSettings::default(),
+        width: DEFAULT_WIDTH,
+        height: DEFAULT_HEIGHT,
+        tonemap: ToneMap::default(),
+        exposure: 0.0,
+    };
+    let Some(field) = root.get("render") else {
+        return Ok(part);
+    };
+    let t = field.table(ctx, "the [render] table".to_string())?;
+    t.check_fields(ctx, &RENDER_FIELDS)?;
+    let width = t.int_or(ctx, "width", DEFAULT_WIDTH.into(), 1, MAX_IMAGE_SIDE)?;
+    let height = t.int_or(ctx, "height", DEFAULT_HEIGHT.into(), 1, MAX_IMAGE_SIDE)?;
+    if width * height > MAX_PIXELS {
+        let at = t.get("height").or_else(|| t.get("width"));
+        let (pos, path) = at.map_or((t.pos, "render.height".to_string()), |f| (f.pos, f.path));
+        return Err(ctx.error(
+            pos,
+            &path,
+            format!(
+                "the image is too large: {width} x {height} pixels, at most {MAX_PIXELS} pixels (16384 x 16384) in all"
+            ),
+        ));
+    }
+    // Both are within 1..=65536 here.
+    part.width = width as u32;
+    part.height = height as u32;
+    let s = &mut part.settings;
+    s.spp = t.int_or(ctx, "spp", s.spp.into(), 1, MAX_SPP)? as u32;
+    s.seed = t.int_or(ctx, "seed", 0, 0, i64::MAX)? as u64;
+    let max_depth = t.int_or(ctx, "max_depth", s.trace.max_depth.into(), 1, MAX_DEPTH)? as u32;
+    let light_samples = t.int_or(ctx, "light_samples", s.trace.light_samples.into(), 1, MAX_LIGHT_SAMPLES)? as u32;
+    let ray_epsilon = t.f32_or(ctx, "ray_epsilon", s.trace.ray_epsilon, "a number from 0 to 1", |x| {
+        (0.0..=1.0).contains(&x)
+    })?;
+    s.trace = TraceSettings {
+        max_depth,
+        ray_epsilon,
+        light_samples,
+    };
+    if let Some(f) = t.get("integrator") {
+        let name = f.string(ctx)?;
+        s.integrator = Integrator::from_name(name)
+            .ok_or_else(|| ctx.error(f.pos, &f.path, one_of("integrator", name, &Integrator::NAMES)))?;
+    }
+    if let Some(f) = t.get("tonemap") {
+        let name = f.string(ctx)?;
+        part.tonemap = name
+            .parse()
+            .map_err(|_| ctx.error(f.pos, &f.path, one_of("tone map", name, &ToneMap::NAMES)))?;
+    }
+    part.exposure = t.f32_or(ctx, "exposure", 0.0, "a number of stops from -64 to 64", |x| {
+        x.abs() <= MAX_EXPOSURE
+    })?;
+    Ok(part)
+}
+
+/// `unknown integrator "path": expected one of "whitted", "normals", "depth"`.
+fn one_of(what: &str, found: &str, names: &[&str]) -> String {
+    let quoted = names.iter().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ");
+    let hint = suggest(found, names).map_or(String::new(), |s| format!("; did you mean \"{s}\"?"));
+    format!("unknown {what} {found:?}: expected one of {quoted}{hint}")
+}
+
+fn read_sky(ctx: &Ctx, root: &Obj) -> Result<Sky, SceneError> {
+    let Some(field) = root.get("sky") else {
+        return Ok(Sky::default());
+    };
+    let mut t = field.table(ctx, "the [sky] table".to_string())?;
+    let kind = t.kind(ctx, &["constant", "gradient"], "sky")?;
+    t.what = format!("a {kind} sky");
+    match kind {
+        "constant" => {
+            t.check_fields(ctx, &["type", "color"])?;
+            Ok(Sky::Constant(t.req_color(ctx, "color")?))
+        }
+        _ => {
+            t.check_fields(ctx, &["type", "horizon", "zenith", "ground"])?;
+            let horizon = t.req_color(ctx, "horizon")?;
+            let zenith = t.req_color(ctx, "zenith")?;
+            let ground = t.color_or(ctx, "ground", horizon * 0.5)?;
+            Ok(Sky::Gradient {
+                horizon,
+                zenith,
+                ground,
+            })
+        }
+    }
+}
+
+fn read_camera(ctx: &Ctx, root: &Obj, width: u32, height: u32) -> Result<Camera, SceneError> {
+    let t = root
+        .require(ctx, "camera", "a [camera] table with at least `eye` and `look_at`")?
+        .table(ctx, "the [camera] table".to_string())?;
+    t.check_fields(ctx, &["eye", "look_at", "up", "fov"])?;
+    let (eye, _) = t.req_vec3(ctx, "eye")?;
+    let (look_at, look_field) = t.req_vec3(ctx, "look_at")?;
+    let up = t.vec3_or(ctx, "up", Vec3::Y)?;
+    let fov = t.f32_or(
+        ctx,
+        "fov",
+        DEFAULT_FOV,
+        "a vertical field of view in degrees, greater than 0 and less than 180",
+        |x| x > 0.0 && x < 180.0,
+    )?;
+    Camera::new(eye, look_at, up, fov, width, height).map_err(|e| {
+        let (pos, path, message) = match e {
+            CameraError::EyeAtLookAt => (
+                look_field.pos,
+                look_field.path,
+                format!("expected a point different from the eye, found the eye's position {}: the camera would look nowhere", show(look_at)),
+            ),
+            CameraError::UpParallelToView => {
+                let (pos, path) = t.get("up").map_or((t.pos, "camera.up".to_string()), |f| (f.pos, f.path));
+                (pos, path, format!("the up vector {} is zero or parallel to the viewing direction (from `eye` to `look_at`); set `up` to another direction", show(up)))
+            }
+            other => (t.pos, "camera".to_string(), other.to_string()),
+        };
+        ctx.error(pos, &path, message)
+    })
+}
+
+/// `[1, 2, 3]` for messages.
+fn show(v: Vec3) -> String {
+    format!("[{}, {}, {}]", v.x, v.y, v.z)
+}

@@ -1,0 +1,224 @@
+//! The `[materials.NAME]` tables, the `[[shapes]]` and the `[[lights]]`.
+
+use super::doc::{list, suggest, Ctx, Field, Obj};
+use super::SceneError;
+use glam::Vec3;
+use glint_core::light::Light;
+use glint_core::material::Material;
+use glint_core::scene::{MaterialId, Scene};
+use glint_core::shape::{Plane, Quad, Shape, Sphere};
+use glint_core::texture::Texture;
+
+/// The user's materials, by name, in file order.
+pub(super) type Materials = Vec<(String, MaterialId)>;
+
+const MATERIAL_TYPES: [&str; 4] = ["diffuse", "mirror", "glass", "emissive"];
+const DEFAULT_ALBEDO: f32 = 0.8;
+const DEFAULT_IOR: f32 = 1.5;
+
+pub(super) fn read_materials(ctx: &Ctx, root: &Obj, scene: &mut Scene) -> Result<Materials, SceneError> {
+    let mut out = Materials::new();
+    let Some(field) = root.get("materials") else {
+        return Ok(out);
+    };
+    let table = field.table(ctx, "the [materials] table".to_string())?;
+    for (name, _) in table.keys() {
+        let Some(f) = table.get(name) else { continue };
+        let t = f.table(ctx, format!("material `{name}`"))?;
+        let material = read_material(ctx, t)?;
+        out.push((name.to_string(), scene.add_material(name, material)));
+    }
+    Ok(out)
+}
+
+fn read_material(ctx: &Ctx, mut t: Obj) -> Result<Material, SceneError> {
+    let kind = t.kind(ctx, &MATERIAL_TYPES, "material")?;
+    t.what = format!("{} (a {kind} material)", t.what);
+    Ok(match kind {
+        "diffuse" => {
+            t.check_fields(ctx, &["type", "albedo", "checker"])?;
+            let albedo = match (t.get("albedo"), t.get("checker")) {
+                (Some(_), Some(c)) => {
+                    return Err(ctx.error(
+                        c.pos,
+                        &c.path,
+                        "a diffuse material takes either `albedo` or `checker`, not both",
+                    ));
+                }
+                (Some(a), None) => Texture::Constant(a.color(ctx)?),
+                (None, Some(c)) => read_checker(ctx, &c)?,
+                (None, None) => Texture::Constant(Vec3::splat(DEFAULT_ALBEDO)),
+            };
+            Material::Diffuse { albedo }
+        }
+        "mirror" => {
+            t.check_fields(ctx, &["type", "tint"])?;
+            Material::Mirror {
+                tint: t.color_or(ctx, "tint", Vec3::ONE)?,
+            }
+        }
+        "glass" => {
+            t.check_fields(ctx, &["type", "ior", "tint"])?;
+            let ior = t.f32_or(ctx, "ior", DEFAULT_IOR, "a positive index of refraction", |x| x > 0.0)?;
+            Material::Glass {
+                ior,
+                tint: t.color_or(ctx, "tint", Vec3::ONE)?,
+            }
+        }
+        _ => {
+            t.check_fields(ctx, &["type", "radiance"])?;
+            Material::Emissive {
+                radiance: t.req_color(ctx, "radiance")?,
+            }
+        }
+    })
+}
+
+fn read_checker(ctx: &Ctx, field: &Field) -> Result<Texture, SceneError> {
+    let t = field.table(ctx, "a checker texture".to_string())?;
+    t.check_fields(ctx, &["a", "b", "scale"])?;
+    let a = t.req_color(ctx, "a")?;
+    let b = t.req_color(ctx, "b")?;
+    let scale = t.f32_or(ctx, "scale", 1.0, "a positive size in scene units", |x| x > 0.0)?;
+    Ok(Texture::Checker { a, b, scale })
+}
+
+const SHAPE_TYPES: [&str; 3] = ["sphere", "quad", "plane"];
+
+pub(super) fn read_shapes(ctx: &Ctx, root: &Obj, scene: &mut Scene, materials: &Materials) -> Result<(), SceneError> {
+    let Some(field) = root.get("shapes") else {
+        return Ok(());
+    };
+    for (i, mut t) in field.tables(ctx, |i| format!("shapes[{i}]"))?.into_iter().enumerate() {
+        let kind = t.kind(ctx, &SHAPE_TYPES, "shape")?;
+        t.what = format!("a {kind} ({})", t.path);
+        let shape = match kind {
+            "sphere" => {
+                t.check_fields(ctx, &["type", "center", "radius", "material", "name"])?;
+                let (center, _) = t.req_vec3(ctx, "center")?;
+                Shape::Sphere(Sphere::new(center, t.req_positive(ctx, "radius")?))
+            }
+            "quad" => {
+                t.check_fields(ctx, &["type", "corner", "u", "v", "material", "name"])?;
+                Shape::Quad(read_quad(ctx, &t)?)
+            }
+            _ => {
+                t.check_fields(ctx, &["type", "point", "normal", "material", "name"])?;
+                let (point, _) = t.req_vec3(ctx, "point")?;
+                let (normal, nf) = t.req_vec3(ctx, "normal")?;
+                Shape::Plane(Plane::new(point, normal).ok_or_else(|| zero_vector(ctx, &nf, normal))?)
+            }
+        };
+        let material = material_ref(ctx, &t, materials)?;
+        let name = t.name_or(ctx, || format!("{kind} #{i}"))?;
+        scene.add_object(name, shape, material);
+    }
+    Ok(())
+}
+
+fn zero_vector(ctx: &Ctx, f: &Field, v: Vec3) -> SceneError {
+    ctx.error(
+        f.pos,
+        &f.path,
+        format!("expected a non-zero vector, found [{}, {}, {}]", v.x, v.y, v.z),
+    )
+}
+
+/// `corner`, `u`, `v` of a quad shape or light, checked for degeneracy.
+fn read_quad(ctx: &Ctx, t: &Obj) -> Result<Quad, SceneError> {
+    let (corner, _) = t.req_vec3(ctx, "corner")?;
+    let (u, uf) = t.req_vec3(ctx, "u")?;
+    let (v, vf) = t.req_vec3(ctx, "v")?;
+    if u == Vec3::ZERO {
+        return Err(zero_vector(ctx, &uf, u));
+    }
+    if v == Vec3::ZERO {
+        return Err(zero_vector(ctx, &vf, v));
+    }
+    Quad::new(corner, u, v).ok_or_else(|| {
+        ctx.error(
+            vf.pos,
+            &vf.path,
+            format!(
+                "the quad is degenerate: expected edges `u` and `v` that are not parallel, found u = [{}, {}, {}] and v = [{}, {}, {}] (u x v = 0)",
+                u.x, u.y, u.z, v.x, v.y, v.z
+            ),
+        )
+    })
+}
+
+fn material_ref(ctx: &Ctx, t: &Obj, materials: &Materials) -> Result<MaterialId, SceneError> {
+    let f = t.require(
+        ctx,
+        "material",
+        "the name of a material defined in a [materials.NAME] table",
+    )?;
+    let name = f.string(ctx)?;
+    if let Some((_, id)) = materials.iter().find(|(n, _)| n == name) {
+        return Ok(*id);
+    }
+    let names: Vec<&str> = materials.iter().map(|(n, _)| n.as_str()).collect();
+    let message = if names.is_empty() {
+        format!("unknown material {name:?}: no materials are defined; add a [materials.{name}] table")
+    } else {
+        let hint = suggest(name, &names).map_or(String::new(), |s| format!("did you mean `{s}`? "));
+        format!(
+            "unknown material {name:?}: {hint}the defined materials are {}",
+            list(&names)
+        )
+    };
+    Err(ctx.error(f.pos, &f.path, message))
+}
+
+const LIGHT_TYPES: [&str; 4] = ["point", "directional", "sphere", "quad"];
+
+pub(super) fn read_lights(ctx: &Ctx, root: &Obj, scene: &mut Scene) -> Result<(), SceneError> {
+    let Some(field) = root.get("lights") else {
+        return Ok(());
+    };
+    for (i, mut t) in field.tables(ctx, |i| format!("lights[{i}]"))?.into_iter().enumerate() {
+        let kind = t.kind(ctx, &LIGHT_TYPES, "light")?;
+        t.what = format!("a {kind} light ({})", t.path);
+        let light = match kind {
+            "point" => {
+                t.check_fields(ctx, &["type", "position", "intensity", "name"])?;
+                let (position, _) = t.req_vec3(ctx, "position")?;
+                Light::Point {
+                    position,
+                    intensity: t.req_color(ctx, "intensity")?,
+                }
+            }
+            "directional" => {
+                t.check_fields(ctx, &["type", "direction", "irradiance", "name"])?;
+                let (direction, df) = t.req_vec3(ctx, "direction")?;
+                let direction = direction
+                    .try_normalize()
+                    .ok_or_else(|| zero_vector(ctx, &df, direction))?;
+                Light::Directional {
+                    direction,
+                    irradiance: t.req_color(ctx, "irradiance")?,
+                }
+            }
+            "sphere" => {
+                t.check_fields(ctx, &["type", "center", "radius", "radiance", "name"])?;
+                let (center, _) = t.req_vec3(ctx, "center")?;
+                let sphere = Sphere::new(center, t.req_positive(ctx, "radius")?);
+                Light::Sphere {
+                    sphere,
+                    radiance: t.req_color(ctx, "radiance")?,
+                }
+            }
+            _ => {
+                t.check_fields(ctx, &["type", "corner", "u", "v", "radiance", "name"])?;
+                let quad = read_quad(ctx, &t)?;
+                Light::Quad {
+                    quad,
+                    radiance: t.req_color(ctx, "radiance")?,
+                }
+            }
+        };
+        let name = t.name_or(ctx, || format!("{kind} light #{i}"))?;
+        scene.add_light(name, light);
+    }
+    Ok(())
+}
