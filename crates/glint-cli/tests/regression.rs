@@ -31,19 +31,35 @@ fn check(scene: &str, size: (u32, u32), spp: u32) {
     let scene_path = repo().join("scenes").join(scene);
     let status = Command::new(env!("CARGO_BIN_EXE_glint"))
         .args(["render", scene_path.to_str().unwrap(), "--quiet", "--seed", "1"])
-        .args(["--width", &size.0.to_string(), "--height", &size.1.to_string(), "--spp", &spp.to_string()])
+        .args([
+            "--width",
+            &size.0.to_string(),
+            "--height",
+            &size.1.to_string(),
+            "--spp",
+            &spp.to_string(),
+        ])
         .arg("-o")
         .arg(&out)
         .status()
         .unwrap();
     assert!(status.success());
-    let reference = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/reference").join(scene.replace(".toml", ".pfm"));
+    let reference = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/reference")
+        .join(scene.replace(".toml", ".pfm"));
     if std::env::var_os("GLINT_BLESS").is_some() {
         std::fs::copy(&out, &reference).unwrap();
         let png = reference.with_extension("png");
         let _ = Command::new(env!("CARGO_BIN_EXE_glint"))
             .args(["render", scene_path.to_str().unwrap(), "--quiet", "--seed", "1"])
-            .args(["--width", &size.0.to_string(), "--height", &size.1.to_string(), "--spp", &spp.to_string()])
+            .args([
+                "--width",
+                &size.0.to_string(),
+                "--height",
+                &size.1.to_string(),
+                "--spp",
+                &spp.to_string(),
+            ])
             .arg("-o")
             .arg(&png)
             .status();
@@ -66,10 +82,18 @@ fn check(scene: &str, size: (u32, u32), spp: u32) {
         }
     }
     let rmse = (se / n).sqrt();
-    assert!(rmse < RMSE_TOLERANCE, "{scene}: RMSE {rmse:.5} against the reference exceeds {RMSE_TOLERANCE}");
+    assert!(
+        rmse < RMSE_TOLERANCE,
+        "{scene}: RMSE {rmse:.5} against the reference exceeds {RMSE_TOLERANCE}"
+    );
     for c in 0..3 {
         let rel = (mean_got[c] - mean_want[c]).abs() / mean_want[c].max(1e-6);
-        assert!(rel < MEAN_TOLERANCE, "{scene}: channel {c} mean {} vs reference {}", mean_got[c], mean_want[c]);
+        assert!(
+            rel < MEAN_TOLERANCE,
+            "{scene}: channel {c} mean {} vs reference {}",
+            mean_got[c],
+            mean_want[c]
+        );
     }
 }
 

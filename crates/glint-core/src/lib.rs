@@ -2,10 +2,12 @@
 //!
 //! The layout follows pbrt's separation of concerns, one module per concept:
 //! geometry ([`ray`], [`shape`]), [`camera`], [`sampling`], [`texture`], [`material`],
-//! [`light`], [`sky`], [`scene`], [`integrator`], [`film`] and [`render`].
+//! [`light`], [`sky`], [`scene`] (with its acceleration structure, [`bvh`]), [`integrator`],
+//! [`film`] and [`render`].
 //! This crate knows nothing of files or terminals: loaders and front ends sit at the edge
 //! (`glint-io`, `glint-cli`) and talk to it through plain values and callbacks.
 
+pub mod bvh;
 pub mod camera;
 pub mod film;
 pub mod integrator;
@@ -19,5 +21,6 @@ pub mod scene;
 pub mod shape;
 pub mod sky;
 pub mod texture;
+pub mod triangle;
 
 pub use glam::Vec3;

@@ -1,14 +1,24 @@
 //! A scene: objects (a shape with a material), lights, a sky. Built in code or by a loader.
 //!
-//! The nearest hit is found by testing every object (the naive loop, O(objects) per ray);
-//! the acceleration structure replaces exactly [`Scene::intersect`] and [`Scene::occluded`].
+//! Ray queries ([`Scene::intersect`], [`Scene::occluded`]) test every object (the naive
+//! loop, O(objects) per ray) until [`Scene::build_accel`] builds a bounding volume
+//! hierarchy ([`crate::bvh`]) over the bounded objects; planes stay in a short list that is
+//! tested for every ray. The caller builds it once the scene is complete: adding an object
+//! or a light drops it (back to the naive loop), so a query never sees a stale tree.
+//!
+//! Both paths give the same closest hit, bit for bit: among hits at the same t the object
+//! with the highest id wins, as in the naive loop. `occluded` reports *a* blocker, which
+//! may be a different one with and without the tree.
 
+pub use crate::bvh::{Accel, BvhStats, TraversalStats};
+use crate::bvh::{Bvh, NoCount, TraversalCounter};
 use crate::light::Light;
 use crate::material::Material;
 use crate::ray::Ray;
 use crate::shape::{Shape, Sphere, SurfaceHit};
 use crate::sky::Sky;
 use glam::Vec3;
+use std::sync::Arc;
 
 /// Index of a material in [`Scene::materials`].
 pub type MaterialId = u32;
@@ -44,6 +54,95 @@ pub struct Scene {
     /// Constant ambient light added to diffuse surfaces (Whitted's ambient term); zero by
     /// default, because it is not physical.
     pub ambient: Vec3,
+    /// The acceleration structure, if built (see [`Scene::build_accel`]).
+    accel: AccelCache,
+}
+
+/// The BVH of a scene, shared between clones. It is a cache of `objects`, so it takes no
+/// part in equality, and prints as its statistics.
+#[derive(Clone, Default)]
+struct AccelCache(Option<Arc<SceneBvh>>);
+
+impl PartialEq for AccelCache {
+    fn eq(&self, _: &AccelCache) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for AccelCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.0 {
+            None => f.write_str("None"),
+            Some(a) => write!(f, "Bvh({:?})", a.stats),
+        }
+    }
+}
+
+/// A [`Bvh`] over the bounded objects, with copies of their shapes in the tree's order.
+struct SceneBvh {
+    bvh: Bvh,
+    /// Shapes and object ids in the tree's primitive order.
+    shapes: Vec<Shape>,
+    ids: Vec<ObjectId>,
+    /// Objects without (finite) bounds, planes: tested for every ray.
+    unbounded: Vec<ObjectId>,
+    /// `objects.len()` when built: a tree for fewer objects is never used.
+    object_count: usize,
+    stats: BvhStats,
+}
+
+/// Relative padding of the primitive boxes in the tree: the shapes' own intersection
+/// routines may accept, by rounding, points a few ulps outside their exact bounds.
+const BOUNDS_PADDING: f32 = 1e-6;
+
+impl SceneBvh {
+    fn build(objects: &[Object]) -> SceneBvh {
+        let mut boxes = Vec::with_capacity(objects.len());
+        let mut ids = Vec::with_capacity(objects.len());
+        let mut unbounded = Vec::new();
+        for (i, o) in objects.iter().enumerate() {
+            let padded = o.shape.bounds().map(|(lo, hi)| {
+                let scale = lo.abs().max(hi.abs()).max_element() + (hi - lo).max_element();
+                let pad = Vec3::splat(scale * BOUNDS_PADDING);
+                (lo - pad, hi + pad)
+            });
+            match padded {
+                Some((lo, hi)) if lo.is_finite() && hi.is_finite() && lo.cmple(hi).all() => {
+                    boxes.push((lo, hi));
+                    ids.push(i as ObjectId);
+                }
+                // Unbounded, or bounds that overflow or are NaN: always tested.
+                _ => unbounded.push(i as ObjectId),
+            }
+        }
+        let bvh = Bvh::build(&boxes);
+        let order = bvh.indices();
+        let shapes = order.iter().map(|&k| objects[ids[k as usize] as usize].shape).collect();
+        let ids: Vec<ObjectId> = order.iter().map(|&k| ids[k as usize]).collect();
+        let stats = BvhStats {
+            unbounded: unbounded.len(),
+            ..bvh.stats()
+        };
+        SceneBvh {
+            bvh,
+            shapes,
+            ids,
+            unbounded,
+            object_count: objects.len(),
+            stats,
+        }
+    }
+}
+
+/// Whether a hit at `t` on `object`, found with t_max = the best t so far, replaces `best`:
+/// nearer, or as near and a higher id (what the naive loop does, testing in id order with
+/// an inclusive t_max).
+#[inline(always)]
+fn replaces(t: f32, object: ObjectId, best: &Option<Hit>) -> bool {
+    match best {
+        None => true,
+        Some(b) => t < b.surface.t || object > b.object,
+    }
 }
 
 /// A hit on an object of the scene.
@@ -71,7 +170,10 @@ impl Scene {
             .map(|i| i as MaterialId)
     }
 
+    /// Adds an object; drops a built acceleration structure (call [`Scene::build_accel`]
+    /// again when the scene is complete).
     pub fn add_object(&mut self, name: impl Into<String>, shape: Shape, material: MaterialId) -> ObjectId {
+        self.accel = AccelCache::default();
         self.objects.push(Object {
             name: name.into(),
             shape,
@@ -82,8 +184,9 @@ impl Scene {
     }
 
     /// Adds a light. Area lights (sphere, quad) also get an emissive object so that the
-    /// camera, mirrors and glass see them.
+    /// camera, mirrors and glass see them. Drops a built acceleration structure.
     pub fn add_light(&mut self, name: impl Into<String>, light: Light) -> LightId {
+        self.accel = AccelCache::default();
         let name = name.into();
         let id = self.lights.len() as LightId;
         let object = match light {
@@ -106,12 +209,83 @@ impl Scene {
         self.add_object(name, Shape::Sphere(Sphere::new(center, radius)), material)
     }
 
+    /// Builds the acceleration structure that [`Scene::intersect`] and [`Scene::occluded`]
+    /// use from now on (`Accel::None` drops it: the naive loop). Call it after the last
+    /// object is added; adding objects or lights drops it again. The objects must not be
+    /// changed in place while it is built: it holds copies of their shapes.
+    pub fn build_accel(&mut self, accel: Accel) {
+        self.accel = match accel {
+            Accel::None => AccelCache::default(),
+            Accel::Bvh => AccelCache(Some(Arc::new(SceneBvh::build(&self.objects)))),
+        };
+    }
+
+    /// The acceleration structure the ray queries use now.
+    pub fn accel(&self) -> Accel {
+        match self.bvh() {
+            Some(_) => Accel::Bvh,
+            None => Accel::None,
+        }
+    }
+
+    /// Statistics of the BVH, `None` when the queries use the naive loop.
+    pub fn accel_stats(&self) -> Option<BvhStats> {
+        self.bvh().map(|a| a.stats)
+    }
+
+    /// The built BVH, unless objects were pushed since (through the public field).
+    #[inline(always)]
+    fn bvh(&self) -> Option<&SceneBvh> {
+        self.accel.0.as_deref().filter(|a| a.object_count == self.objects.len())
+    }
+
     /// The nearest hit with t in [t_min, t_max] over all objects.
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<Hit> {
+        self.intersect_with(ray, t_min, t_max, &mut NoCount)
+    }
+
+    /// [`Scene::intersect`], counting the work into `stats`.
+    pub fn intersect_counted(&self, ray: &Ray, t_min: f32, t_max: f32, stats: &mut TraversalStats) -> Option<Hit> {
+        stats.rays += 1;
+        self.intersect_with(ray, t_min, t_max, stats)
+    }
+
+    #[inline]
+    fn intersect_with<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> Option<Hit> {
+        let Some(accel) = self.bvh() else {
+            return self.intersect_naive(ray, t_min, t_max, counter);
+        };
+        let mut best: Option<Hit> = None;
+        let mut t_best = t_max;
+        for &id in &accel.unbounded {
+            counter.prim();
+            if let Some(surface) = self.objects[id as usize].shape.intersect(ray, t_min, t_best) {
+                if replaces(surface.t, id, &best) {
+                    t_best = surface.t;
+                    best = Some(Hit { object: id, surface });
+                }
+            }
+        }
+        accel.bvh.closest(ray, t_min, t_best, counter, |i, t_max| {
+            let surface = accel.shapes[i].intersect(ray, t_min, t_max)?;
+            let object = accel.ids[i];
+            if replaces(surface.t, object, &best) {
+                best = Some(Hit { object, surface });
+                Some(surface.t)
+            } else {
+                None
+            }
+        });
+        best
+    }
+
+    #[inline]
+    fn intersect_naive<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_best = t_max;
         for (i, obj) in self.objects.iter().enumerate() {
+            counter.prim();
             if let Some(surface) = obj.shape.intersect(ray, t_min, t_best) {
                 t_best = surface.t;
                 best = Some(Hit {
@@ -124,14 +298,66 @@ impl Scene {
     }
 
     /// Any hit with t in [t_min, t_max], skipping object `ignore` (the light being sampled):
-    /// returns the first blocker found, so shadow rays stop early.
+    /// returns the first blocker found, so shadow rays stop early. Which blocker that is
+    /// depends on the search order (object order, or the tree's front-to-back order).
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32, ignore: Option<ObjectId>) -> Option<ObjectId> {
-        self.objects
+        self.occluded_with(ray, t_min, t_max, ignore, &mut NoCount)
+    }
+
+    /// [`Scene::occluded`], counting the work into `stats`.
+    pub fn occluded_counted(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        ignore: Option<ObjectId>,
+        stats: &mut TraversalStats,
+    ) -> Option<ObjectId> {
+        stats.rays += 1;
+        self.occluded_with(ray, t_min, t_max, ignore, stats)
+    }
+
+    #[inline]
+    fn occluded_with<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        ignore: Option<ObjectId>,
+        counter: &mut C,
+    ) -> Option<ObjectId> {
+        let blocks = |id: ObjectId, shape: &Shape, counter: &mut C| {
+            counter.prim();
+            Some(id) != ignore && shape.intersect(ray, t_min, t_max).is_some()
+        };
+        let Some(accel) = self.bvh() else {
+            return self
+                .objects
+                .iter()
+                .enumerate()
+                .find(|(i, obj)| blocks(*i as ObjectId, &obj.shape, counter))
+                .map(|(i, _)| i as ObjectId);
+        };
+        if let Some(&id) = accel
+            .unbounded
             .iter()
-            .enumerate()
-            .find(|(i, obj)| Some(*i as ObjectId) != ignore && obj.shape.intersect(ray, t_min, t_max).is_some())
-            .map(|(i, _)| i as ObjectId)
+            .find(|&&id| blocks(id, &self.objects[id as usize].shape, counter))
+        {
+            return Some(id);
+        }
+        let mut blocker = None;
+        // The counter is borrowed by the traversal; primitive tests are counted by it.
+        accel.bvh.any(ray, t_min, t_max, counter, |i| {
+            let id = accel.ids[i];
+            if Some(id) != ignore && accel.shapes[i].intersect(ray, t_min, t_max).is_some() {
+                blocker = Some(id);
+                true
+            } else {
+                false
+            }
+        });
+        blocker
     }
 
     /// Bounds of all bounded objects, `None` when there are none.

@@ -1,0 +1,997 @@
+//! A bounding volume hierarchy (BVH) over axis-aligned boxes: what makes the cost of a ray
+//! grow roughly with the logarithm of the object count instead of linearly.
+//!
+//! **Layout.** Nodes are flattened into one `Vec<BvhNode>`, 32 bytes each (half a cache
+//! line, and aligned to it): the box as `min`/`max`, then `left_first` and `count`. A leaf
+//! has `count > 0` primitives, at positions `left_first .. left_first + count` of the
+//! reordered primitive array ([`Bvh::indices`] maps those positions back to the caller's
+//! box indices). An interior node has `count == 0` and its two children are adjacent, at
+//! `left_first` and `left_first + 1`. The root is node 0; nodes are in depth-first order
+//! (a pair of siblings, then the left sibling's subtree, then the right one's).
+//!
+//! **Builder.** Top-down binned SAH (Wald 2007): the centroids of a node's primitives are
+//! binned into [`BINS`] equal bins along the longest axis of their bounds, and the split
+//! between two bins with the lowest surface area heuristic cost is taken when it is cheaper
+//! than a leaf, with the costs [`COST_TRAVERSAL`] and [`COST_INTERSECT`]. A node becomes a
+//! leaf when it has at most [`MAX_LEAF_PRIMS`] primitives, when the SAH says splitting does
+//! not pay, when all its centroids coincide (nothing to bin), or at depth [`MAX_DEPTH`]
+//! (which bounds the traversal stack). Areas and costs are computed in f64, so boxes of
+//! 1e30 and more do not overflow into infinite or NaN costs. Above [`PARALLEL_THRESHOLD`]
+//! primitives the two halves are built in parallel (`rayon::join`), into preassigned node
+//! slots, so the tree does not depend on the number of threads.
+//!
+//! **Traversal.** Iterative, with a fixed-size stack of (node, entry distance) on the
+//! program stack: no allocation per ray. At an interior node both children are tested with
+//! the slab test and the nearer one is visited first; the farther one is pushed with its
+//! entry distance and skipped when popped if it now starts beyond the closest hit.
+//! [`Bvh::any`] stops at the first primitive the caller accepts (shadow rays).
+//!
+//! **The slab test** uses the inverse direction precomputed per ray. For each axis it takes
+//! the near and far slab planes by the sign bit of the direction (so -0.0 counts as
+//! negative, consistent with 1/-0 = -inf) and combines them with `f32::max`/`f32::min`,
+//! which ignore a NaN operand. A zero direction component gives an infinite inverse; then
+//! (plane - origin) * inf is +-inf (the ray is inside or outside that slab for every t),
+//! or NaN when the origin lies exactly on the plane, which is ignored: the ray runs along
+//! the face, which counts as inside. So axis-parallel rays get exact answers, with neither
+//! false hits nor false misses. The interval is widened by 2 gamma(3) relative (pbrt's
+//! robust bounds test), so rounding in the test never culls a box the ray touches.
+
+use crate::ray::Ray;
+use glam::{DVec3, Vec3, Vec3A};
+
+/// Number of centroid bins per split.
+pub const BINS: usize = 16;
+/// Nodes with at most this many primitives are always leaves.
+pub const MAX_LEAF_PRIMS: usize = 4;
+/// Maximum depth of a leaf (the root has depth 0); also the traversal stack size.
+pub const MAX_DEPTH: usize = 64;
+/// SAH cost of visiting an interior node (two box tests), relative to [`COST_INTERSECT`].
+pub const COST_TRAVERSAL: f64 = 1.0;
+/// SAH cost of one primitive intersection test.
+pub const COST_INTERSECT: f64 = 1.0;
+/// Subtrees with at least this many primitives build their two halves in parallel.
+pub const PARALLEL_THRESHOLD: usize = 16 * 1024;
+
+/// 2 gamma(3) with gamma(n) = n u / (1 - n u), u = 2^-24: the relative slack of the
+/// robust slab test (pbrt-v3, section 3.9.2).
+const SLAB_SLACK: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+
+/// Which acceleration structure [`crate::scene::Scene`] uses for its ray queries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Accel {
+    /// Test every object (O(objects) per ray); for comparisons and tiny scenes.
+    None,
+    /// A bounding volume hierarchy over the bounded objects; planes are tested separately.
+    #[default]
+    Bvh,
+}
+
+impl Accel {
+    pub const NAMES: [&'static str; 2] = ["none", "bvh"];
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Accel::None => "none",
+            Accel::Bvh => "bvh",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Accel> {
+        match name.to_ascii_lowercase().as_str() {
+            "none" => Some(Accel::None),
+            "bvh" => Some(Accel::Bvh),
+            _ => None,
+        }
+    }
+}
+
+/// One node of the flattened tree (see the module documentation).
+#[repr(C, align(32))]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BvhNode {
+    pub min: [f32; 3],
+    /// Interior: index of the left child (the right one follows it). Leaf: first position
+    /// in the reordered primitive array.
+    pub left_first: u32,
+    pub max: [f32; 3],
+    /// Number of primitives of a leaf; 0 for an interior node.
+    pub count: u32,
+}
+
+const _: () = assert!(std::mem::size_of::<BvhNode>() == 32);
+const _: () = assert!(std::mem::align_of::<BvhNode>() == 32);
+
+impl BvhNode {
+    const ZERO: BvhNode = BvhNode {
+        min: [0.0; 3],
+        left_first: 0,
+        max: [0.0; 3],
+        count: 0,
+    };
+
+    #[inline]
+    pub fn is_leaf(&self) -> bool {
+        self.count > 0
+    }
+
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        (Vec3::from(self.min), Vec3::from(self.max))
+    }
+}
+
+/// Shape of a built tree. `sah_cost` is the expected cost of a ray that hits the root box,
+/// in units of [`COST_INTERSECT`]: the sum over interior nodes of [`COST_TRAVERSAL`] and
+/// over leaves of [`COST_INTERSECT`] times their primitive count, each weighted by the
+/// node's surface area relative to the root's.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct BvhStats {
+    /// Primitives in the tree.
+    pub primitives: usize,
+    /// Objects outside the tree (unbounded ones, planes), tested for every ray. Always 0
+    /// for a bare [`Bvh`]; filled in by the scene.
+    pub unbounded: usize,
+    pub nodes: usize,
+    pub leaves: usize,
+    /// Depth of the deepest leaf; the root has depth 0.
+    pub max_depth: usize,
+    pub max_leaf_size: usize,
+    pub sah_cost: f64,
+}
+
+/// Counts what a traversal does. The no-op [`NoCount`] compiles away.
+pub trait TraversalCounter {
+    /// A node was entered (its box had been hit).
+    #[inline(always)]
+    fn node(&mut self) {}
+    /// A node's box was tested against the ray.
+    #[inline(always)]
+    fn box_test(&mut self) {}
+    /// A primitive was tested against the ray.
+    #[inline(always)]
+    fn prim(&mut self) {}
+}
+
+/// Counts nothing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoCount;
+
+impl TraversalCounter for NoCount {}
+
+/// Traversal cost counters, summed over rays (for tests, benchmarks and `--stats`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TraversalStats {
+    /// Queries counted (incremented by the scene's `*_counted` methods).
+    pub rays: u64,
+    /// Nodes entered.
+    pub nodes: u64,
+    /// Node boxes tested.
+    pub box_tests: u64,
+    /// Primitive intersection tests, including the always-tested unbounded objects.
+    pub prims: u64,
+}
+
+impl TraversalStats {
+    /// Mean number of nodes entered plus primitives tested per ray.
+    pub fn cost_per_ray(&self) -> f64 {
+        (self.nodes + self.prims) as f64 / self.rays.max(1) as f64
+    }
+}
+
+impl TraversalCounter for TraversalStats {
+    #[inline(always)]
+    fn node(&mut self) {
+        self.nodes += 1;
+    }
+    #[inline(always)]
+    fn box_test(&mut self) {
+        self.box_tests += 1;
+    }
+    #[inline(always)]
+    fn prim(&mut self) {
+        self.prims += 1;
+    }
+}
+
+/// A bounding volume hierarchy over boxes given by the caller (see the module docs).
+#[derive(Clone, Default, PartialEq)]
+pub struct Bvh {
+    nodes: Vec<BvhNode>,
+    /// Reordered primitive positions -> the caller's box index.
+    indices: Vec<u32>,
+    stats: BvhStats,
+}
+
+impl std::fmt::Debug for Bvh {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Bvh")
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Aabb {
+    min: Vec3A,
+    max: Vec3A,
+}
+
+impl Aabb {
+    const EMPTY: Aabb = Aabb {
+        min: Vec3A::INFINITY,
+        max: Vec3A::NEG_INFINITY,
+    };
+
+    #[inline]
+    fn grow(&mut self, o: &Aabb) {
+        self.min = self.min.min(o.min);
+        self.max = self.max.max(o.max);
+    }
+
+    #[inline]
+    fn grow_point(&mut self, p: Vec3A) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+
+    /// Half the surface area, in f64 (no overflow for any finite f32 box); 0 when empty.
+    #[inline]
+    fn half_area(&self) -> f64 {
+        if self.min.x > self.max.x {
+            return 0.0;
+        }
+        let d: DVec3 = self.max.as_dvec3() - self.min.as_dvec3();
+        d.x * d.y + d.y * d.z + d.z * d.x
+    }
+
+    /// Computed as min/2 + max/2 so that it cannot overflow.
+    #[inline]
+    fn centroid(&self) -> Vec3A {
+        self.min * 0.5 + self.max * 0.5
+    }
+}
+
+#[derive(Clone, Copy)]
+struct BuildPrim {
+    bounds: Aabb,
+    index: u32,
+}
+
+#[derive(Clone, Copy)]
+struct Bin {
+    bounds: Aabb,
+    centroids: Aabb,
+    count: u32,
+}
+
+impl Bin {
+    const EMPTY: Bin = Bin {
+        bounds: Aabb::EMPTY,
+        centroids: Aabb::EMPTY,
+        count: 0,
+    };
+
+    fn merge(&mut self, o: &Bin) {
+        self.bounds.grow(&o.bounds);
+        self.centroids.grow(&o.centroids);
+        self.count += o.count;
+    }
+}
+
+/// Partitions `v` in place; returns the number of elements for which `left` is true,
+/// which are then at the front.
+fn partition<T>(v: &mut [T], mut left: impl FnMut(&T) -> bool) -> usize {
+    let (mut i, mut j) = (0, v.len());
+    while i < j {
+        if left(&v[i]) {
+            i += 1;
+        } else {
+            j -= 1;
+            v.swap(i, j);
+        }
+    }
+    i
+}
+
+/// Builds the subtree of `prims` (at `first` in the global primitive array) into `node`,
+/// with `below` (2 n - 2 slots, the first at global index `below_base`) for its
+/// descendants: a split into n_l + n_r takes two slots for the children, then 2 n_l - 2 for
+/// the left subtree and 2 n_r - 2 for the right one. Slots a leaf does not need stay
+/// unused and are squeezed out afterwards.
+#[allow(clippy::too_many_arguments)]
+fn build_rec(
+    parallel_threshold: usize,
+    prims: &mut [BuildPrim],
+    first: u32,
+    bounds: Aabb,
+    centroids: Aabb,
+    node: &mut BvhNode,
+    below: &mut [BvhNode],
+    below_base: u32,
+    depth: usize,
+) {
+    let n = prims.len();
+    *node = BvhNode {
+        min: bounds.min.to_array(),
+        left_first: first,
+        max: bounds.max.to_array(),
+        count: n as u32,
+    };
+    if n <= MAX_LEAF_PRIMS || depth >= MAX_DEPTH {
+        return;
+    }
+    let ext = centroids.max - centroids.min;
+    let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    let lo = centroids.min[axis];
+    let extent = centroids.max[axis] as f64 - lo as f64;
+    if extent <= 0.0 {
+        // All centroids coincide: binning cannot separate them, and no split of boxes
+        // around one point can shrink them much; a leaf is the safe answer.
+        return;
+    }
+    let scale = (BINS as f64 / extent) as f32;
+    // NaN (0 * inf for a subnormal extent) casts to 0 and overflow saturates, so every
+    // centroid lands in a valid bin; the same expression is used to partition below.
+    let bin_of = |p: &BuildPrim| (((p.bounds.centroid()[axis] - lo) * scale) as usize).min(BINS - 1);
+
+    let mut bins = [Bin::EMPTY; BINS];
+    for p in prims.iter() {
+        let b = &mut bins[bin_of(p)];
+        b.bounds.grow(&p.bounds);
+        b.centroids.grow_point(p.bounds.centroid());
+        b.count += 1;
+    }
+    // Sweep from the right: cost terms of the right side of every split plane.
+    let mut right_area_count = [0.0f64; BINS];
+    let mut acc = Bin::EMPTY;
+    for i in (1..BINS).rev() {
+        acc.merge(&bins[i]);
+        right_area_count[i] = acc.bounds.half_area() * acc.count as f64;
+    }
+    // Sweep from the left; split i puts bins[..i] on the left.
+    let mut best = (f64::INFINITY, 0usize);
+    let mut acc = Bin::EMPTY;
+    for i in 1..BINS {
+        acc.merge(&bins[i - 1]);
+        let n_left = acc.count as usize;
+        if n_left == 0 || n_left == n {
+            continue;
+        }
+        let cost = acc.bounds.half_area() * n_left as f64 + right_area_count[i];
+        if cost < best.0 {
+            best = (cost, i);
+        }
+    }
+    let split = best.1;
+    if split == 0 {
+        return;
+    }
+    let area = bounds.half_area();
+    let leaf_cost = COST_INTERSECT * n as f64 * area;
+    let split_cost = COST_TRAVERSAL * area + COST_INTERSECT * best.0;
+    // Both are finite: areas of finite f32 boxes are at most ~1e78 in f64.
+    if split_cost >= leaf_cost {
+        return;
+    }
+
+    let mut left = Bin::EMPTY;
+    let mut right = Bin::EMPTY;
+    for b in &bins[..split] {
+        left.merge(b);
+    }
+    for b in &bins[split..] {
+        right.merge(b);
+    }
+    let mid = partition(prims, |p| bin_of(p) < split);
+    debug_assert_eq!(mid, left.count as usize);
+
+    node.left_first = below_base;
+    node.count = 0;
+    let (children, rest) = below.split_at_mut(2);
+    let (left_below, right_below) = rest.split_at_mut(2 * mid - 2);
+    let (left_node, right_node) = children.split_at_mut(1);
+    let (left_prims, right_prims) = prims.split_at_mut(mid);
+    let mut build_left = || {
+        build_rec(
+            parallel_threshold,
+            left_prims,
+            first,
+            left.bounds,
+            left.centroids,
+            &mut left_node[0],
+            left_below,
+            below_base + 2,
+            depth + 1,
+        )
+    };
+    let mut build_right = || {
+        build_rec(
+            parallel_threshold,
+            right_prims,
+            first + mid as u32,
+            right.bounds,
+            right.centroids,
+            &mut right_node[0],
+            right_below,
+            below_base + 2 * mid as u32,
+            depth + 1,
+        )
+    };
+    if n >= parallel_threshold {
+        rayon::join(build_left, build_right);
+    } else {
+        build_left();
+        build_right();
+    }
+}
+
+/// Copies the used slots into depth-first order, siblings adjacent.
+fn compact(slots: &[BvhNode]) -> Vec<BvhNode> {
+    let mut out = Vec::with_capacity(slots.len() / 2 + 1);
+    out.push(slots[0]);
+    let mut stack = vec![(0usize, 0usize)];
+    while let Some((old, new)) = stack.pop() {
+        let n = slots[old];
+        if n.is_leaf() {
+            continue;
+        }
+        let l = n.left_first as usize;
+        let c = out.len();
+        out.push(slots[l]);
+        out.push(slots[l + 1]);
+        out[new].left_first = c as u32;
+        stack.push((l + 1, c + 1));
+        stack.push((l, c));
+    }
+    out
+}
+
+fn compute_stats(nodes: &[BvhNode], primitives: usize) -> BvhStats {
+    let mut s = BvhStats {
+        primitives,
+        nodes: nodes.len(),
+        ..BvhStats::default()
+    };
+    let Some(root) = nodes.first() else {
+        return s;
+    };
+    let area = |n: &BvhNode| {
+        Aabb {
+            min: Vec3A::from(n.min),
+            max: Vec3A::from(n.max),
+        }
+        .half_area()
+    };
+    let root_area = area(root);
+    let mut stack = vec![(0usize, 0usize)];
+    while let Some((i, depth)) = stack.pop() {
+        let n = &nodes[i];
+        let rel = if root_area > 0.0 { area(n) / root_area } else { 1.0 };
+        if n.is_leaf() {
+            s.leaves += 1;
+            s.max_depth = s.max_depth.max(depth);
+            s.max_leaf_size = s.max_leaf_size.max(n.count as usize);
+            s.sah_cost += COST_INTERSECT * n.count as f64 * rel;
+        } else {
+            s.sah_cost += COST_TRAVERSAL * rel;
+            stack.push((n.left_first as usize, depth + 1));
+            stack.push((n.left_first as usize + 1, depth + 1));
+        }
+    }
+    s
+}
+
+/// Per-ray data of the slab test.
+struct RayBox {
+    origin: [f32; 3],
+    inv_dir: [f32; 3],
+    negative: [bool; 3],
+}
+
+impl RayBox {
+    #[inline]
+    fn new(ray: &Ray) -> RayBox {
+        let d = ray.dir;
+        RayBox {
+            origin: ray.origin.to_array(),
+            inv_dir: [1.0 / d.x, 1.0 / d.y, 1.0 / d.z],
+            negative: [d.x.is_sign_negative(), d.y.is_sign_negative(), d.z.is_sign_negative()],
+        }
+    }
+
+    /// Where the ray enters the node's box within [t_lo, t_hi], or `None` if it misses.
+    #[inline(always)]
+    fn hit(&self, n: &BvhNode, t_lo: f32, t_hi: f32) -> Option<f32> {
+        let mut t_near = f32::NEG_INFINITY;
+        let mut t_far = f32::INFINITY;
+        for a in 0..3 {
+            let (near, far) = if self.negative[a] {
+                (n.max[a], n.min[a])
+            } else {
+                (n.min[a], n.max[a])
+            };
+            // A NaN (0 * inf) fails the comparison and is ignored; written this way each
+            // line is one maxss / minss.
+            let t0 = (near - self.origin[a]) * self.inv_dir[a];
+            let t1 = (far - self.origin[a]) * self.inv_dir[a];
+            t_near = if t0 > t_near { t0 } else { t_near };
+            t_far = if t1 < t_far { t1 } else { t_far };
+        }
+        // Widen for rounding. An infinite t_near (or -infinite t_far), a miss, becomes NaN
+        // here, and then every comparison below fails: still a miss.
+        let t_near = t_near - t_near.abs() * SLAB_SLACK;
+        let t_far = t_far + t_far.abs() * SLAB_SLACK;
+        if t_near <= t_far && t_near <= t_hi && t_far >= t_lo {
+            Some(t_near.max(t_lo))
+        } else {
+            None
+        }
+    }
+}
+
+/// The bound used to cull boxes against the closest hit so far, widened like the boxes.
+#[inline(always)]
+fn widen(t: f32) -> f32 {
+    t + t.abs() * SLAB_SLACK
+}
+
+impl Bvh {
+    /// Builds a tree over `boxes` (min, max), which must be finite with min <= max.
+    pub fn build(boxes: &[(Vec3, Vec3)]) -> Bvh {
+        Bvh::build_with_threshold(boxes, PARALLEL_THRESHOLD)
+    }
+
+    /// [`Bvh::build`] with the subtree size above which halves are built in parallel
+    /// (`usize::MAX`: never). The tree is the same whatever the threshold.
+    pub fn build_with_threshold(boxes: &[(Vec3, Vec3)], parallel_threshold: usize) -> Bvh {
+        assert!(
+            boxes
+                .iter()
+                .all(|(lo, hi)| lo.is_finite() && hi.is_finite() && lo.cmple(*hi).all()),
+            "Bvh::build needs finite boxes with min <= max"
+        );
+        assert!(boxes.len() < u32::MAX as usize / 2, "too many primitives for a Bvh");
+        if boxes.is_empty() {
+            return Bvh::default();
+        }
+        let mut prims: Vec<BuildPrim> = boxes
+            .iter()
+            .enumerate()
+            .map(|(i, &(min, max))| BuildPrim {
+                bounds: Aabb {
+                    min: min.into(),
+                    max: max.into(),
+                },
+                index: i as u32,
+            })
+            .collect();
+        let mut bounds = Aabb::EMPTY;
+        let mut centroids = Aabb::EMPTY;
+        for p in &prims {
+            bounds.grow(&p.bounds);
+            centroids.grow_point(p.bounds.centroid());
+        }
+        let mut slots = vec![BvhNode::ZERO; 2 * prims.len() - 1];
+        let (root, below) = slots.split_first_mut().expect("at least one slot");
+        build_rec(
+            parallel_threshold.max(2),
+            &mut prims,
+            0,
+            bounds,
+            centroids,
+            root,
+            below,
+            1,
+            0,
+        );
+        let nodes = compact(&slots);
+        let indices: Vec<u32> = prims.iter().map(|p| p.index).collect();
+        let stats = compute_stats(&nodes, indices.len());
+        Bvh { nodes, indices, stats }
+    }
+
+    pub fn nodes(&self) -> &[BvhNode] {
+        &self.nodes
+    }
+
+    /// For each position of the reordered primitive array, the index of its box in the
+    /// slice given to [`Bvh::build`].
+    pub fn indices(&self) -> &[u32] {
+        &self.indices
+    }
+
+    pub fn stats(&self) -> BvhStats {
+        self.stats
+    }
+
+    /// The ray's closest-hit traversal. `hit(position, t_max)` tests the primitive at
+    /// `position` of the reordered array for a hit in [t_min, t_max] and returns the hit's
+    /// t if it accepts it as the new closest (then boxes beyond it are culled).
+    #[inline]
+    pub fn closest<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        mut hit: impl FnMut(usize, f32) -> Option<f32>,
+    ) {
+        self.traverse(ray, t_min, t_max, counter, |i, t| {
+            if let Some(new_t) = hit(i, *t) {
+                *t = new_t;
+            }
+            false
+        });
+    }
+
+    /// The ray's any-hit traversal: returns true as soon as `hit(position)` does.
+    #[inline]
+    pub fn any<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        mut hit: impl FnMut(usize) -> bool,
+    ) -> bool {
+        self.traverse(ray, t_min, t_max, counter, |i, _| hit(i))
+    }
+
+    /// Ordered traversal; `leaf(position, &mut t_best)` may lower t_best and returns true
+    /// to stop. Returns whether it was stopped.
+    #[inline]
+    fn traverse<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        mut leaf: impl FnMut(usize, &mut f32) -> bool,
+    ) -> bool {
+        let Some(root) = self.nodes.first() else {
+            return false;
+        };
+        if t_min.is_nan() || t_max.is_nan() || t_min > t_max {
+            return false;
+        }
+        let rb = RayBox::new(ray);
+        let mut t_best = t_max;
+        counter.box_test();
+        if rb.hit(root, t_min, widen(t_best)).is_none() {
+            return false;
+        }
+        let mut stack = [(0u32, 0.0f32); MAX_DEPTH];
+        let mut sp = 0usize;
+        let mut idx = 0usize;
+        loop {
+            counter.node();
+            let node = &self.nodes[idx];
+            if node.is_leaf() {
+                let first = node.left_first as usize;
+                for i in first..first + node.count as usize {
+                    counter.prim();
+                    if leaf(i, &mut t_best) {
+                        return true;
+                    }
+                }
+            } else {
+                let l = node.left_first as usize;
+                let t_hi = widen(t_best);
+                counter.box_test();
+                counter.box_test();
+                let e0 = rb.hit(&self.nodes[l], t_min, t_hi);
+                let e1 = rb.hit(&self.nodes[l + 1], t_min, t_hi);
+                match (e0, e1) {
+                    (Some(a), Some(b)) => {
+                        let (near, far, t_far) = if a <= b { (l, l + 1, b) } else { (l + 1, l, a) };
+                        stack[sp] = (far as u32, t_far);
+                        sp += 1;
+                        idx = near;
+                        continue;
+                    }
+                    (Some(_), None) => {
+                        idx = l;
+                        continue;
+                    }
+                    (None, Some(_)) => {
+                        idx = l + 1;
+                        continue;
+                    }
+                    (None, None) => {}
+                }
+            }
+            // Pop the next node that still starts before the closest hit.
+            let t_hi = widen(t_best);
+            loop {
+                if sp == 0 {
+                    return false;
+                }
+                sp -= 1;
+                let (n, entry) = stack[sp];
+                if entry <= t_hi {
+                    idx = n as usize;
+                    break;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::Rng;
+
+    fn node(min: [f32; 3], max: [f32; 3]) -> BvhNode {
+        BvhNode {
+            min,
+            left_first: 0,
+            max,
+            count: 1,
+        }
+    }
+
+    fn hits(o: Vec3, d: Vec3, n: &BvhNode) -> Option<f32> {
+        RayBox::new(&Ray::new(o, d)).hit(n, 0.0, f32::INFINITY)
+    }
+
+    #[test]
+    fn node_is_32_bytes() {
+        assert_eq!(std::mem::size_of::<BvhNode>(), 32);
+        assert_eq!(std::mem::align_of::<BvhNode>(), 32);
+    }
+
+    #[test]
+    fn slab_test_basic() {
+        let b = node([1.0, -1.0, -1.0], [3.0, 1.0, 1.0]);
+        let t = hits(Vec3::ZERO, Vec3::X, &b).unwrap();
+        assert!((t - 1.0).abs() < 1e-6);
+        assert!(hits(Vec3::ZERO, -Vec3::X, &b).is_none(), "behind");
+        assert!(hits(Vec3::ZERO, Vec3::new(1.0, 2.0, 0.0), &b).is_none());
+        // t range.
+        let rb = RayBox::new(&Ray::new(Vec3::ZERO, Vec3::X));
+        assert!(rb.hit(&b, 0.0, 0.5).is_none());
+        assert!(rb.hit(&b, 3.5, 10.0).is_none());
+        assert_eq!(rb.hit(&b, 2.0, 10.0), Some(2.0), "inside: entry is t_min");
+    }
+
+    #[test]
+    fn slab_test_axis_parallel_rays_are_exact() {
+        let b = node([-1.0, -1.0, -1.0], [1.0, 1.0, 1.0]);
+        for axis in 0..3 {
+            for sign in [1.0f32, -1.0] {
+                let mut d = [0.0f32; 3];
+                d[axis] = sign;
+                let d = Vec3::from(d);
+                for zero_sign in [1.0f32, -1.0] {
+                    // The zero components carry both signs of zero.
+                    let d = Vec3::select(d.cmpeq(Vec3::ZERO), Vec3::splat(0.0 * zero_sign), d);
+                    for (off, expect) in [
+                        (0.0, true),
+                        (0.5, true),
+                        (1.0, true),
+                        (-1.0, true),
+                        (1.0001, false),
+                        (-1.5, false),
+                    ] {
+                        for other in 0..3 {
+                            if other == axis {
+                                continue;
+                            }
+                            let mut o = [0.0f32; 3];
+                            o[axis] = -5.0 * sign;
+                            o[other] = off;
+                            let got = hits(Vec3::from(o), d, &b);
+                            assert_eq!(
+                                got.is_some(),
+                                expect,
+                                "axis {axis} sign {sign} other {other} off {off} d {d}"
+                            );
+                            if let Some(t) = got {
+                                assert!((t - 4.0).abs() < 1e-5, "{t}");
+                            }
+                        }
+                    }
+                    // Along an edge (two coordinates on faces) and along a face.
+                    let mut o = [1.0f32; 3];
+                    o[axis] = -5.0 * sign;
+                    assert!(hits(Vec3::from(o), d, &b).is_some(), "edge");
+                    o = [-1.0f32; 3];
+                    o[axis] = -5.0 * sign;
+                    assert!(hits(Vec3::from(o), d, &b).is_some(), "edge");
+                }
+            }
+        }
+        // A flat box (zero thickness) hit by a ray in its plane and across it.
+        let flat = node([-1.0, 0.0, -1.0], [1.0, 0.0, 1.0]);
+        assert!(hits(Vec3::new(-5.0, 0.0, 0.0), Vec3::X, &flat).is_some());
+        assert!(hits(Vec3::new(-5.0, 0.0, 0.0), -Vec3::X, &flat).is_none());
+        assert!(hits(Vec3::new(0.0, 3.0, 0.0), -Vec3::Y, &flat).is_some());
+        assert!(hits(Vec3::new(0.0, 3.0, 0.0), Vec3::Y, &flat).is_none());
+        assert!(hits(Vec3::new(-5.0, 1e-3, 0.0), Vec3::X, &flat).is_none());
+        // The origin on a face with the ray running along it, and an origin inside.
+        assert!(hits(Vec3::new(-1.0, 0.0, 0.0), Vec3::Y, &b).is_some());
+        assert!(hits(Vec3::new(0.2, 0.3, 0.4), Vec3::Z, &b).is_some());
+    }
+
+    #[test]
+    fn slab_test_huge_boxes() {
+        let b = node([-1e30, -1e30, -1e30], [1e30, 1e30, 1e30]);
+        assert!(hits(Vec3::ZERO, Vec3::X, &b).is_some());
+        assert!(hits(Vec3::splat(-3e30), Vec3::ONE, &b).is_some());
+        assert!(hits(Vec3::new(-3e30, 2e30, 0.0), Vec3::X, &b).is_none());
+        let far = node([1e30, -1.0, -1.0], [1.1e30, 1.0, 1.0]);
+        let t = hits(Vec3::ZERO, Vec3::X, &far).unwrap();
+        assert!((t / 1e30 - 1.0).abs() < 1e-5);
+        let max = node([-f32::MAX, -f32::MAX, -f32::MAX], [f32::MAX, f32::MAX, f32::MAX]);
+        assert!(hits(Vec3::ZERO, Vec3::new(0.0, -1.0, 0.0), &max).is_some());
+    }
+
+    fn random_boxes(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
+        let mut rng = Rng::new(seed, 1);
+        (0..n)
+            .map(|_| {
+                let c = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 100.0 - 50.0;
+                let h = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 2.0;
+                (c - h, c + h)
+            })
+            .collect()
+    }
+
+    /// Checks the tree's invariants; returns the maximum leaf depth.
+    fn check_structure(bvh: &Bvh, boxes: &[(Vec3, Vec3)]) {
+        let nodes = bvh.nodes();
+        assert_eq!(bvh.indices().len(), boxes.len());
+        if boxes.is_empty() {
+            assert!(nodes.is_empty());
+            return;
+        }
+        let contains = |outer: &BvhNode, lo: Vec3, hi: Vec3| {
+            Vec3::from(outer.min).cmple(lo).all() && Vec3::from(outer.max).cmpge(hi).all()
+        };
+        let mut seen = vec![0u32; boxes.len()];
+        let mut reached = vec![false; nodes.len()];
+        let mut stack = vec![(0usize, 0usize)];
+        let mut max_depth = 0;
+        while let Some((i, depth)) = stack.pop() {
+            assert!(!reached[i], "node {i} reached twice");
+            reached[i] = true;
+            let n = &nodes[i];
+            assert!(Vec3::from(n.min).cmple(Vec3::from(n.max)).all());
+            if n.is_leaf() {
+                max_depth = max_depth.max(depth);
+                for pos in n.left_first..n.left_first + n.count {
+                    let prim = bvh.indices()[pos as usize] as usize;
+                    seen[prim] += 1;
+                    let (lo, hi) = boxes[prim];
+                    assert!(contains(n, lo, hi), "leaf {i} does not contain primitive {prim}");
+                }
+            } else {
+                let l = n.left_first as usize;
+                assert!(l > i && l + 1 < nodes.len(), "children after parent");
+                for c in [l, l + 1] {
+                    let (lo, hi) = nodes[c].bounds();
+                    assert!(contains(n, lo, hi), "node {i} does not contain child {c}");
+                    stack.push((c, depth + 1));
+                }
+            }
+        }
+        assert!(seen.iter().all(|&s| s == 1), "every primitive exactly once");
+        assert!(reached.iter().all(|&r| r), "no unreachable nodes");
+        assert!(max_depth <= MAX_DEPTH);
+        let s = bvh.stats();
+        assert_eq!(s.nodes, nodes.len());
+        assert_eq!(s.leaves, nodes.len().div_ceil(2), "binary tree: leaves = interior + 1");
+        assert_eq!(s.max_depth, max_depth);
+        assert_eq!(s.primitives, boxes.len());
+        assert!(s.sah_cost.is_finite() && s.sah_cost > 0.0);
+    }
+
+    #[test]
+    fn structure_of_random_trees() {
+        for (n, seed) in [(1, 1), (2, 2), (5, 3), (17, 4), (100, 5), (3000, 6)] {
+            let boxes = random_boxes(n, seed);
+            let bvh = Bvh::build(&boxes);
+            check_structure(&bvh, &boxes);
+            if n > 100 {
+                assert!(bvh.stats().leaves > n / (2 * MAX_LEAF_PRIMS), "{:?}", bvh.stats());
+                assert!(bvh.stats().max_depth < 40, "{:?}", bvh.stats());
+            }
+        }
+    }
+
+    #[test]
+    fn empty_and_identical_and_huge() {
+        let empty = Bvh::build(&[]);
+        check_structure(&empty, &[]);
+        let mut c = NoCount;
+        assert!(!empty.any(&Ray::new(Vec3::ZERO, Vec3::X), 0.0, f32::INFINITY, &mut c, |_| true));
+
+        // Identical centroids, different sizes: a valid tree (one leaf).
+        let same: Vec<_> = (0..1000)
+            .map(|i| (Vec3::splat(-1.0 - i as f32), Vec3::splat(1.0 + i as f32)))
+            .collect();
+        let bvh = Bvh::build(&same);
+        check_structure(&bvh, &same);
+        assert_eq!(bvh.stats().leaves, 1);
+
+        // Huge coordinates: finite SAH costs, a real tree, no NaN boxes.
+        let huge: Vec<_> = random_boxes(500, 9)
+            .into_iter()
+            .map(|(lo, hi)| (lo * 1e30, hi * 1e30))
+            .collect();
+        let bvh = Bvh::build(&huge);
+        check_structure(&bvh, &huge);
+        assert!(bvh.stats().leaves > 50, "{:?}", bvh.stats());
+        assert!(bvh
+            .nodes()
+            .iter()
+            .all(|n| n.bounds().0.is_finite() && n.bounds().1.is_finite()));
+        let extreme = [
+            (Vec3::splat(-f32::MAX), Vec3::splat(f32::MAX)),
+            (Vec3::splat(f32::MAX * 0.5), Vec3::splat(f32::MAX)),
+            (Vec3::splat(-f32::MAX), Vec3::splat(-f32::MAX * 0.5)),
+            (Vec3::ZERO, Vec3::ONE),
+            (Vec3::ONE, Vec3::splat(2.0)),
+            (Vec3::splat(3.0), Vec3::splat(4.0)),
+        ];
+        check_structure(&Bvh::build(&extreme), &extreme);
+    }
+
+    #[test]
+    fn parallel_build_equals_sequential() {
+        let boxes = random_boxes(20_000, 11);
+        let seq = Bvh::build_with_threshold(&boxes, usize::MAX);
+        let par = Bvh::build_with_threshold(&boxes, 64);
+        check_structure(&par, &boxes);
+        assert!(seq == par, "the tree must not depend on the threading");
+    }
+
+    #[test]
+    fn any_and_closest_visit_the_right_primitives() {
+        // Boxes on the x axis; a ray along it meets them in order.
+        let boxes: Vec<_> = (0..64)
+            .map(|i| {
+                (
+                    Vec3::new(i as f32 * 2.0, -0.5, -0.5),
+                    Vec3::new(i as f32 * 2.0 + 1.0, 0.5, 0.5),
+                )
+            })
+            .collect();
+        let bvh = Bvh::build(&boxes);
+        let ray = Ray::new(Vec3::new(-1.0, 0.0, 0.0), Vec3::X);
+        let mut stats = TraversalStats::default();
+        let mut best = None;
+        bvh.closest(&ray, 0.0, f32::INFINITY, &mut stats, |pos, t_max| {
+            let i = bvh.indices()[pos] as usize;
+            let t = boxes[i].0.x + 1.0;
+            if t <= t_max {
+                best = Some(i);
+                Some(t)
+            } else {
+                None
+            }
+        });
+        assert_eq!(best, Some(0));
+        assert!(
+            stats.prims <= 2 * MAX_LEAF_PRIMS as u64,
+            "front to back culls the rest: {stats:?}"
+        );
+        let mut tested = Vec::new();
+        let found = bvh.any(&ray, 0.0, f32::INFINITY, &mut NoCount, |pos| {
+            tested.push(pos);
+            bvh.indices()[pos] == 40
+        });
+        assert!(found);
+        assert!(tested.len() < 64);
+        // t_max before every box: nothing is tested.
+        let mut stats = TraversalStats::default();
+        assert!(!bvh.any(&ray, 0.0, 0.5, &mut stats, |_| true));
+        assert_eq!(stats.prims, 0);
+    }
+}

@@ -1,0 +1,234 @@
+//! Watertight ray-triangle intersection (Woop, Benthin and Wald, "Watertight Ray/Triangle
+//! Intersection", JCGT 2013).
+//!
+//! The ray is sheared so that it points along +z; the triangle's vertices are transformed
+//! the same way and the hit test becomes a 2D edge-function test at the origin. Because
+//! a shared edge gives exactly opposite edge functions in both triangles, a ray through an
+//! edge or a vertex cannot slip between two triangles that share it ("watertight").
+
+use crate::ray::Ray;
+use glam::{DVec3, Vec3};
+
+/// The per-ray part of the test, computed once per ray and reused for every triangle.
+#[derive(Clone, Copy, Debug)]
+pub struct ShearedRay {
+    pub origin: Vec3,
+    kx: usize,
+    ky: usize,
+    kz: usize,
+    sx: f32,
+    sy: f32,
+    sz: f32,
+}
+
+impl ShearedRay {
+    #[inline]
+    pub fn new(ray: &Ray) -> ShearedRay {
+        let d = ray.dir;
+        let ad = d.abs();
+        let kz = if ad.x > ad.y {
+            if ad.x > ad.z {
+                0
+            } else {
+                2
+            }
+        } else if ad.y > ad.z {
+            1
+        } else {
+            2
+        };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        // Keep the winding: swap when the dominant axis points backwards.
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        let sz = 1.0 / d[kz];
+        ShearedRay {
+            origin: ray.origin,
+            kx,
+            ky,
+            kz,
+            sx: d[kx] * sz,
+            sy: d[ky] * sz,
+            sz,
+        }
+    }
+}
+
+/// A hit on a triangle: distance and barycentric weights of (v0, v1, v2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleHit {
+    pub t: f32,
+    pub b0: f32,
+    pub b1: f32,
+    pub b2: f32,
+}
+
+#[inline]
+pub fn intersect_triangle(r: &ShearedRay, v0: Vec3, v1: Vec3, v2: Vec3, t_min: f32, t_max: f32) -> Option<TriangleHit> {
+    let a = v0 - r.origin;
+    let b = v1 - r.origin;
+    let c = v2 - r.origin;
+    let (kx, ky, kz) = (r.kx, r.ky, r.kz);
+    let ax = a[kx] - r.sx * a[kz];
+    let ay = a[ky] - r.sy * a[kz];
+    let bx = b[kx] - r.sx * b[kz];
+    let by = b[ky] - r.sy * b[kz];
+    let cx = c[kx] - r.sx * c[kz];
+    let cy = c[ky] - r.sy * c[kz];
+    let mut u = cx * by - cy * bx;
+    let mut v = ax * cy - ay * cx;
+    let mut w = bx * ay - by * ax;
+    // Exactly zero means the ray passes through an edge (or f32 could not tell): decide in f64.
+    if u == 0.0 || v == 0.0 || w == 0.0 {
+        let (ax, ay, bx, by, cx, cy) = (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
+        u = (cx * by - cy * bx) as f32;
+        v = (ax * cy - ay * cx) as f32;
+        w = (bx * ay - by * ax) as f32;
+    }
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return None;
+    }
+    let det = u + v + w;
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let az = r.sz * a[kz];
+    let bz = r.sz * b[kz];
+    let cz = r.sz * c[kz];
+    let t_scaled = u * az + v * bz + w * cz;
+    let inv = 1.0 / det;
+    let t = t_scaled * inv;
+    if !(t >= t_min && t <= t_max) {
+        return None;
+    }
+    Some(TriangleHit {
+        t,
+        b0: u * inv,
+        b1: v * inv,
+        b2: w * inv,
+    })
+}
+
+/// f64 Moller-Trumbore, the reference for tests.
+pub fn reference_intersect(o: DVec3, d: DVec3, v0: DVec3, v1: DVec3, v2: DVec3) -> Option<f64> {
+    let e1 = v1 - v0;
+    let e2 = v2 - v0;
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-300 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = o - v0;
+    let u = s.dot(p) * inv;
+    let q = s.cross(e1);
+    let v = d.dot(q) * inv;
+    if u < 0.0 || v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(q) * inv;
+    (t >= 0.0).then_some(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::Rng;
+    use proptest::prelude::*;
+
+    fn hit(o: Vec3, d: Vec3, v: [Vec3; 3]) -> Option<TriangleHit> {
+        intersect_triangle(&ShearedRay::new(&Ray::new(o, d)), v[0], v[1], v[2], 0.0, f32::INFINITY)
+    }
+
+    #[test]
+    fn hits_centre_with_barycentrics() {
+        let v = [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
+        let h = hit(Vec3::new(0.25, 0.25, 2.0), -Vec3::Z, v).unwrap();
+        assert!((h.t - 2.0).abs() < 1e-6);
+        assert!((h.b0 - 0.5).abs() < 1e-6 && (h.b1 - 0.25).abs() < 1e-6 && (h.b2 - 0.25).abs() < 1e-6);
+        // Both sides are hit (culling is the material's business), and barycentrics agree.
+        let back = hit(Vec3::new(0.25, 0.25, -2.0), Vec3::Z, v).unwrap();
+        assert!((back.b1 - 0.25).abs() < 1e-6);
+        assert!(hit(Vec3::new(0.75, 0.75, 2.0), -Vec3::Z, v).is_none());
+        assert!(hit(Vec3::new(0.25, 0.25, 2.0), Vec3::Z, v).is_none(), "behind the ray");
+        // Non-unit direction.
+        let h = hit(Vec3::new(0.25, 0.25, 2.0), -Vec3::Z * 4.0, v).unwrap();
+        assert!((h.t - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn degenerate_triangles_never_hit() {
+        let v = [Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
+        assert!(hit(Vec3::new(0.5, 0.0, 1.0), -Vec3::Z, v).is_none());
+        let p = [Vec3::ONE; 3];
+        assert!(hit(Vec3::new(1.0, 1.0, 2.0), -Vec3::Z, p).is_none());
+        let nan = [Vec3::NAN, Vec3::X, Vec3::Y];
+        assert!(hit(Vec3::new(0.2, 0.2, 1.0), -Vec3::Z, nan).is_none());
+    }
+
+    /// A fan of triangles around a centre vertex: rays aimed exactly at shared edges and the
+    /// shared vertex must hit at least one triangle (no cracks).
+    #[test]
+    fn shared_edges_are_watertight() {
+        let n = 7;
+        let centre = Vec3::new(0.1, -0.2, 0.0);
+        let ring: Vec<Vec3> = (0..n)
+            .map(|i| {
+                let a = i as f32 / n as f32 * std::f32::consts::TAU;
+                centre + Vec3::new(a.cos(), a.sin(), 0.3 * (i as f32 * 1.7).sin())
+            })
+            .collect();
+        let tris: Vec<[Vec3; 3]> = (0..n).map(|i| [centre, ring[i], ring[(i + 1) % n]]).collect();
+        let mut rng = Rng::new(42, 0);
+        for (i, &corner) in ring.iter().enumerate() {
+            for k in 0..50 {
+                // A point on the edge centre -> corner, at a random fraction, seen from random origins.
+                let f = if k == 0 { 0.0 } else { rng.next_f32() };
+                let target = centre + (corner - centre) * f;
+                let o = target + Vec3::new(rng.next_f32() - 0.5, rng.next_f32() - 0.5, 1.0 + rng.next_f32()) * 3.0;
+                let d = target - o;
+                let hits = tris.iter().filter(|t| hit(o, d, **t).is_some()).count();
+                assert!(hits >= 1, "ray through edge {i} at {f} leaked");
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(3000))]
+        #[test]
+        fn agrees_with_f64_reference(
+            o in prop::array::uniform3(-10.0f32..10.0),
+            d in prop::array::uniform3(-1.0f32..1.0),
+            a in prop::array::uniform3(-5.0f32..5.0),
+            b in prop::array::uniform3(-5.0f32..5.0),
+            c in prop::array::uniform3(-5.0f32..5.0),
+        ) {
+            let (o, d, a, b, c) = (Vec3::from(o), Vec3::from(d), Vec3::from(a), Vec3::from(b), Vec3::from(c));
+            prop_assume!(d.length() > 1e-3);
+            let n = (b - a).cross(c - a);
+            prop_assume!(n.length() > 1e-3);
+            let reference = reference_intersect(o.as_dvec3(), d.as_dvec3(), a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
+            let got = hit(o, d, [a, b, c]);
+            match (got, reference) {
+                (Some(h), Some(t)) => prop_assert!(((h.t as f64) - t).abs() <= 1e-3 * t.max(1.0), "t {} vs {}", h.t, t),
+                (None, None) => {}
+                (g, r) => {
+                    // Disagreement is allowed only within rounding of an edge: check the
+                    // reference's barycentrics are near an edge.
+                    let e1 = (b - a).as_dvec3(); let e2 = (c - a).as_dvec3();
+                    let p = d.as_dvec3().cross(e2); let det = e1.dot(p);
+                    let s = (o - a).as_dvec3(); let u = s.dot(p) / det; let q = s.cross(e1); let v = d.as_dvec3().dot(q) / det;
+                    let near_edge = u.abs() < 1e-4 || v.abs() < 1e-4 || (1.0 - u - v).abs() < 1e-4;
+                    let t_ref = e2.dot(q) / det;
+                    prop_assert!(near_edge || t_ref.abs() < 1e-4, "glint {:?} vs reference {:?} (u {u}, v {v})", g, r);
+                }
+            }
+        }
+    }
+}
