@@ -605,6 +605,17 @@ impl Bvh {
         &self.indices
     }
 
+    /// Moves the position -> box index map out, for callers that reorder their primitives
+    /// into tree order and keep their own ids (it is then empty here).
+    pub fn take_indices(&mut self) -> Vec<u32> {
+        std::mem::take(&mut self.indices)
+    }
+
+    /// Heap memory of the tree: nodes and the index map.
+    pub fn bytes(&self) -> usize {
+        self.nodes.capacity() * std::mem::size_of::<BvhNode>() + self.indices.capacity() * 4
+    }
+
     pub fn stats(&self) -> BvhStats {
         self.stats
     }

@@ -225,7 +225,7 @@ pub fn radiance<O: Observer>(
                 Some(hit) => {
                     obs.hit(seg, &hit);
                     if integrator == Integrator::Normals {
-                        (hit.surface.normal + Vec3::ONE) * 0.5
+                        (hit.surface.shading_normal + Vec3::ONE) * 0.5
                     } else {
                         Vec3::splat(hit.surface.t * ray.dir.length())
                     }
@@ -273,6 +273,14 @@ fn whitted<O: Observer>(
     let front_face = s.normal.dot(dir) < 0.0;
     // The normal on the side the ray arrived from.
     let n = if front_face { s.normal } else { -s.normal };
+    // The shading normal (smooth meshes) on the same side. Offsets and the side tests use
+    // the geometric normal `n`, shading uses `ns`: so interpolated normals never send a
+    // ray into the surface.
+    let ns = if s.shading_normal.dot(n) < 0.0 {
+        -s.shading_normal
+    } else {
+        s.shading_normal
+    };
     let extent = object.shape.extent();
     let raw = ray.at(s.t);
     let eps = settings.ray_epsilon;
@@ -286,7 +294,7 @@ fn whitted<O: Observer>(
         }
         Material::Diffuse { albedo } => {
             let albedo = albedo.eval(s.uv);
-            let origin = spawn_origin(raw, s.point, n, eps, extent);
+            let origin = spawn_origin(raw, s.shading_point, n, eps, extent);
             let mut irradiance = Vec3::ZERO;
             for (li, light) in scene.lights.iter().enumerate() {
                 let samples = if light.light.is_area() {
@@ -304,7 +312,7 @@ fn whitted<O: Observer>(
                         &light.light,
                         light.object,
                         origin,
-                        n,
+                        ns,
                         secondary_t_min(eps),
                         shade,
                         rng,
@@ -319,7 +327,10 @@ fn whitted<O: Observer>(
         Material::Mirror { tint } => {
             let w = weight * tint;
             if can_recurse && w.max_element() > MIN_WEIGHT {
-                let r = Ray::new(spawn_origin(raw, s.point, n, eps, extent), reflect(dir, n));
+                let r = Ray::new(
+                    spawn_origin(raw, s.shading_point, n, eps, extent),
+                    reflect_above(dir, ns, n),
+                );
                 tint * whitted(
                     scene,
                     &r,
@@ -337,14 +348,17 @@ fn whitted<O: Observer>(
         }
         Material::Glass { ior, tint } => {
             let eta = if front_face { ior } else { 1.0 / ior };
-            let (f, cos_t) = fresnel_dielectric(-dir.dot(n), eta);
+            let (f, cos_t) = fresnel_dielectric(-dir.dot(ns), eta);
             let tir = f >= 1.0;
             obs.fresnel(seg, f, tir);
             let mut l = Vec3::ZERO;
             if can_recurse {
                 let wr = weight * tint * f;
                 if wr.max_element() > MIN_WEIGHT {
-                    let r = Ray::new(spawn_origin(raw, s.point, n, eps, extent), reflect(dir, n));
+                    let r = Ray::new(
+                        spawn_origin(raw, s.shading_point, n, eps, extent),
+                        reflect_above(dir, ns, n),
+                    );
                     l += f * whitted(
                         scene,
                         &r,
@@ -359,7 +373,10 @@ fn whitted<O: Observer>(
                 }
                 let wt = weight * tint * (1.0 - f);
                 if !tir && wt.max_element() > MIN_WEIGHT {
-                    let t = Ray::new(spawn_origin(raw, s.point, -n, eps, extent), refract(dir, n, eta, cos_t));
+                    let t = Ray::new(
+                        spawn_origin(raw, s.shading_point, -n, eps, extent),
+                        refract_below(dir, ns, n, eta, cos_t),
+                    );
                     l += (1.0 - f)
                         * whitted(
                             scene,
@@ -381,6 +398,30 @@ fn whitted<O: Observer>(
     result
 }
 
+/// Mirror reflection about the shading normal `ns`, or about the geometric normal `n` when
+/// that would leave through the surface.
+#[inline]
+fn reflect_above(dir: Vec3, ns: Vec3, n: Vec3) -> Vec3 {
+    let r = reflect(dir, ns);
+    if r.dot(n) > 0.0 {
+        r
+    } else {
+        reflect(dir, n)
+    }
+}
+
+/// Refraction about the shading normal, or the geometric one when that would not enter.
+#[inline]
+fn refract_below(dir: Vec3, ns: Vec3, n: Vec3, eta: f32, cos_t: f32) -> Vec3 {
+    let t = refract(dir, ns, eta, cos_t);
+    if t.dot(n) < 0.0 {
+        t
+    } else {
+        let (_, cos_t) = fresnel_dielectric(-dir.dot(n), eta);
+        refract(dir, n, eta, cos_t)
+    }
+}
+
 /// Irradiance at a diffuse point from one sample of one light, after its shadow ray.
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -390,7 +431,7 @@ fn direct_light<O: Observer>(
     light: &Light,
     light_object: Option<ObjectId>,
     origin: Vec3,
-    n: Vec3,
+    ns: Vec3,
     t_min: f32,
     shade: Vec3,
     rng: &mut Rng,
@@ -401,7 +442,7 @@ fn direct_light<O: Observer>(
     let Some(sample) = light.sample(origin, u) else {
         return Vec3::ZERO;
     };
-    let cos_theta = sample.wi.dot(n);
+    let cos_theta = sample.wi.dot(ns);
     if cos_theta <= 0.0 {
         return Vec3::ZERO;
     }

@@ -15,7 +15,7 @@ use crate::bvh::{Bvh, NoCount, TraversalCounter};
 use crate::light::Light;
 use crate::material::Material;
 use crate::ray::Ray;
-use crate::shape::{Shape, Sphere, SurfaceHit};
+use crate::shape::{PrimHit, Shape, Sphere, SurfaceHit};
 use crate::sky::Sky;
 use glam::Vec3;
 use std::sync::Arc;
@@ -117,7 +117,10 @@ impl SceneBvh {
         }
         let bvh = Bvh::build(&boxes);
         let order = bvh.indices();
-        let shapes = order.iter().map(|&k| objects[ids[k as usize] as usize].shape).collect();
+        let shapes = order
+            .iter()
+            .map(|&k| objects[ids[k as usize] as usize].shape.clone())
+            .collect();
         let ids: Vec<ObjectId> = order.iter().map(|&k| ids[k as usize]).collect();
         let stats = BvhStats {
             unbounded: unbounded.len(),
@@ -138,10 +141,10 @@ impl SceneBvh {
 /// nearer, or as near and a higher id (what the naive loop does, testing in id order with
 /// an inclusive t_max).
 #[inline(always)]
-fn replaces(t: f32, object: ObjectId, best: &Option<Hit>) -> bool {
+fn replaces(t: f32, object: ObjectId, best: &Option<(ObjectId, PrimHit, &Shape)>) -> bool {
     match best {
         None => true,
-        Some(b) => t < b.surface.t || object > b.object,
+        Some((id, h, _)) => t < h.t || object > *id,
     }
 }
 
@@ -256,45 +259,50 @@ impl Scene {
         let Some(accel) = self.bvh() else {
             return self.intersect_naive(ray, t_min, t_max, counter);
         };
-        let mut best: Option<Hit> = None;
+        // Only distances are computed during the search; the surface of the winner once.
+        let mut best: Option<(ObjectId, PrimHit, &Shape)> = None;
         let mut t_best = t_max;
         for &id in &accel.unbounded {
             counter.prim();
-            if let Some(surface) = self.objects[id as usize].shape.intersect(ray, t_min, t_best) {
-                if replaces(surface.t, id, &best) {
-                    t_best = surface.t;
-                    best = Some(Hit { object: id, surface });
+            let shape = &self.objects[id as usize].shape;
+            if let Some(h) = shape.intersect_t(ray, t_min, t_best) {
+                if replaces(h.t, id, &best) {
+                    t_best = h.t;
+                    best = Some((id, h, shape));
                 }
             }
         }
         accel.bvh.closest(ray, t_min, t_best, counter, |i, t_max| {
-            let surface = accel.shapes[i].intersect(ray, t_min, t_max)?;
+            let h = accel.shapes[i].intersect_t(ray, t_min, t_max)?;
             let object = accel.ids[i];
-            if replaces(surface.t, object, &best) {
-                best = Some(Hit { object, surface });
-                Some(surface.t)
+            if replaces(h.t, object, &best) {
+                best = Some((object, h, &accel.shapes[i]));
+                Some(h.t)
             } else {
                 None
             }
         });
-        best
+        best.map(|(object, h, shape)| Hit {
+            object,
+            surface: shape.surface(ray, &h),
+        })
     }
 
     #[inline]
     fn intersect_naive<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
+        let mut best: Option<(usize, PrimHit)> = None;
         let mut t_best = t_max;
         for (i, obj) in self.objects.iter().enumerate() {
             counter.prim();
-            if let Some(surface) = obj.shape.intersect(ray, t_min, t_best) {
-                t_best = surface.t;
-                best = Some(Hit {
-                    object: i as ObjectId,
-                    surface,
-                });
+            if let Some(h) = obj.shape.intersect_t(ray, t_min, t_best) {
+                t_best = h.t;
+                best = Some((i, h));
             }
         }
-        best
+        best.map(|(i, h)| Hit {
+            object: i as ObjectId,
+            surface: self.objects[i].shape.surface(ray, &h),
+        })
     }
 
     /// Any hit with t in [t_min, t_max], skipping object `ignore` (the light being sampled):
@@ -329,7 +337,7 @@ impl Scene {
     ) -> Option<ObjectId> {
         let blocks = |id: ObjectId, shape: &Shape, counter: &mut C| {
             counter.prim();
-            Some(id) != ignore && shape.intersect(ray, t_min, t_max).is_some()
+            Some(id) != ignore && shape.occluded(ray, t_min, t_max)
         };
         let Some(accel) = self.bvh() else {
             return self
@@ -350,7 +358,7 @@ impl Scene {
         // The counter is borrowed by the traversal; primitive tests are counted by it.
         accel.bvh.any(ray, t_min, t_max, counter, |i| {
             let id = accel.ids[i];
-            if Some(id) != ignore && accel.shapes[i].intersect(ray, t_min, t_max).is_some() {
+            if Some(id) != ignore && accel.shapes[i].occluded(ray, t_min, t_max) {
                 blocker = Some(id);
                 true
             } else {

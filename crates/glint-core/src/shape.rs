@@ -2,8 +2,10 @@
 //! and infinite planes. Every routine takes a ray with any non-zero direction and accepts
 //! a hit only for t in [t_min, t_max].
 
+use crate::mesh::Mesh;
 use crate::ray::Ray;
-use glam::{Vec2, Vec3};
+use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
+use std::sync::Arc;
 
 /// The geometry of a hit, before any material is looked at.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -11,10 +13,58 @@ pub struct SurfaceHit {
     pub t: f32,
     /// The hit point, re-projected onto the surface to remove most of the error of O + tD.
     pub point: Vec3,
-    /// Unit outward (geometric) normal of the surface.
+    /// Unit outward (geometric) normal of the surface: the true orientation of the surface,
+    /// used for offsets and to tell front from back.
     pub normal: Vec3,
-    /// Surface coordinates in world units (for textures).
+    /// Unit shading normal: the interpolated vertex normal of smooth meshes, else `normal`.
+    pub shading_normal: Vec3,
+    /// Surface coordinates (world units for analytic shapes; the mesh's uvs, or barycentrics).
     pub uv: Vec2,
+    /// Which primitive of the shape was hit: the triangle's index in the mesh's input, else 0.
+    pub prim: u32,
+    /// Where secondary rays start from (before the offset): `point`, except on smooth
+    /// meshes, where it is lifted onto the curved surface that the vertex normals describe
+    /// (Hanika 2021, "Hacking the shadow terminator"), so that flat facets do not shadow
+    /// themselves where the shading says the surface faces the light.
+    pub shading_point: Vec3,
+}
+
+impl SurfaceHit {
+    /// A hit on a surface whose shading normal is its geometric normal.
+    pub fn flat(t: f32, point: Vec3, normal: Vec3, uv: Vec2) -> SurfaceHit {
+        SurfaceHit {
+            t,
+            point,
+            normal,
+            shading_normal: normal,
+            uv,
+            prim: 0,
+            shading_point: point,
+        }
+    }
+}
+
+/// The cheap part of a hit: the distance, the primitive and two surface parameters
+/// (barycentrics for triangles, edge coordinates for quads). [`Shape::surface`] turns it
+/// into a [`SurfaceHit`] once the nearest hit over all objects is known.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PrimHit {
+    pub t: f32,
+    pub prim: u32,
+    pub b1: f32,
+    pub b2: f32,
+}
+
+impl PrimHit {
+    #[inline]
+    pub fn at(t: f32) -> PrimHit {
+        PrimHit {
+            t,
+            prim: 0,
+            b1: 0.0,
+            b2: 0.0,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -104,12 +154,7 @@ impl Sphere {
         let point = self.center + normal * self.radius;
         let phi = normal.z.atan2(normal.x) + std::f32::consts::PI;
         let theta = normal.y.clamp(-1.0, 1.0).acos();
-        SurfaceHit {
-            t,
-            point,
-            normal,
-            uv: Vec2::new(phi * self.radius, theta * self.radius),
-        }
+        SurfaceHit::flat(t, point, normal, Vec2::new(phi * self.radius, theta * self.radius))
     }
 }
 
@@ -149,8 +194,9 @@ impl Quad {
         self.u.cross(self.v).length()
     }
 
+    /// The hit distance, with the edge coordinates (alpha, beta) in `b1`, `b2`.
     #[inline]
-    pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<SurfaceHit> {
+    pub fn intersect_t(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<PrimHit> {
         let denom = self.normal.dot(ray.dir);
         if denom == 0.0 {
             return None;
@@ -165,16 +211,25 @@ impl Quad {
         if !(0.0..=1.0).contains(&alpha) || !(0.0..=1.0).contains(&beta) {
             return None;
         }
+        Some(PrimHit {
+            t,
+            prim: 0,
+            b1: alpha,
+            b2: beta,
+        })
+    }
+
+    fn surface(&self, h: &PrimHit) -> SurfaceHit {
         // Rebuild the point from its edge coordinates: it then lies in the plane up to
         // rounding of |corner| + |u| + |v|.
-        let point = self.corner + alpha * self.u + beta * self.v;
-        let uv = Vec2::new(alpha * self.u.length(), beta * self.v.length());
-        Some(SurfaceHit {
-            t,
-            point,
-            normal: self.normal,
-            uv,
-        })
+        let point = self.corner + h.b1 * self.u + h.b2 * self.v;
+        let uv = Vec2::new(h.b1 * self.u.length(), h.b2 * self.v.length());
+        SurfaceHit::flat(h.t, point, self.normal, uv)
+    }
+
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<SurfaceHit> {
+        self.intersect_t(ray, t_min, t_max).map(|h| self.surface(&h))
     }
 }
 
@@ -204,53 +259,166 @@ impl Plane {
     }
 
     #[inline]
-    pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<SurfaceHit> {
+    pub fn intersect_t(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<f32> {
         let denom = self.normal.dot(ray.dir);
         if denom == 0.0 {
             return None;
         }
         let t = self.normal.dot(self.point - ray.origin) / denom;
-        if !(t >= t_min && t <= t_max) {
-            return None;
-        }
+        (t >= t_min && t <= t_max).then_some(t)
+    }
+
+    fn surface(&self, ray: &Ray, t: f32) -> SurfaceHit {
         let rel = ray.at(t) - self.point;
         let (s, r) = (rel.dot(self.tangent), rel.dot(self.bitangent));
         // Re-project into the plane to drop the error along the normal.
         let point = self.point + s * self.tangent + r * self.bitangent;
-        Some(SurfaceHit {
-            t,
-            point,
-            normal: self.normal,
-            uv: Vec2::new(s, r),
-        })
+        SurfaceHit::flat(t, point, self.normal, Vec2::new(s, r))
+    }
+
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<SurfaceHit> {
+        self.intersect_t(ray, t_min, t_max).map(|t| self.surface(ray, t))
     }
 }
 
-/// The closed set of shapes. A `match` here is the whole dispatch: no vtables.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A shape placed by an affine transform (translate, rotate, scale, any matrix). The inner
+/// shape is in its own ("local") space; a mesh inside is shared, not copied, however many
+/// times it is placed: the two-level BVH (top level over objects, bottom level per mesh).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Instance {
+    pub shape: Shape,
+    world_from_local: Affine3A,
+    local_from_world: Affine3A,
+    /// Transforms normals: the inverse transpose of the linear part.
+    normal_matrix: Mat3A,
+    bounds: Option<(Vec3, Vec3)>,
+    scale: f32,
+}
+
+impl Instance {
+    /// `None` when the matrix is not invertible or not finite.
+    pub fn new(shape: Shape, world_from_local: Affine3A) -> Option<Instance> {
+        let det = world_from_local.matrix3.determinant();
+        if !(det.is_finite() && det != 0.0 && world_from_local.translation.is_finite()) {
+            return None;
+        }
+        let local_from_world = world_from_local.inverse();
+        if !(local_from_world.matrix3.is_finite() && local_from_world.translation.is_finite()) {
+            return None;
+        }
+        let normal_matrix = local_from_world.matrix3.transpose();
+        let bounds = shape.bounds().map(|(lo, hi)| {
+            let mut b = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+            for i in 0..8 {
+                let c = Vec3::new(
+                    if i & 1 == 0 { lo.x } else { hi.x },
+                    if i & 2 == 0 { lo.y } else { hi.y },
+                    if i & 4 == 0 { lo.z } else { hi.z },
+                );
+                let w = world_from_local.transform_point3(c);
+                b = (b.0.min(w), b.1.max(w));
+            }
+            b
+        });
+        let m = world_from_local.matrix3;
+        let scale = m.x_axis.length().max(m.y_axis.length()).max(m.z_axis.length());
+        Some(Instance {
+            shape,
+            world_from_local,
+            local_from_world,
+            normal_matrix,
+            bounds,
+            scale,
+        })
+    }
+
+    pub fn world_from_local(&self) -> Affine3A {
+        self.world_from_local
+    }
+
+    /// The ray in local space. The direction is not renormalised, so t is the same in both.
+    #[inline]
+    fn local_ray(&self, ray: &Ray) -> Ray {
+        Ray::new(
+            self.local_from_world.transform_point3(ray.origin),
+            self.local_from_world.transform_vector3(ray.dir),
+        )
+    }
+
+    fn surface(&self, ray: &Ray, h: &PrimHit) -> SurfaceHit {
+        let local = self.shape.surface(&self.local_ray(ray), h);
+        let to_world = |n: Vec3| (self.normal_matrix * Vec3A::from(n)).normalize_or_zero().into();
+        SurfaceHit {
+            point: self.world_from_local.transform_point3(local.point),
+            shading_point: self.world_from_local.transform_point3(local.shading_point),
+            normal: to_world(local.normal),
+            shading_normal: to_world(local.shading_normal),
+            ..local
+        }
+    }
+}
+
+/// The closed set of shapes. A `match` here is the whole dispatch: no vtables. Meshes and
+/// instances are behind `Arc`s: cloning a shape never copies triangles.
+#[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
     Sphere(Sphere),
     Quad(Quad),
     Plane(Plane),
+    Mesh(Arc<Mesh>),
+    Instance(Arc<Instance>),
 }
 
 impl Shape {
+    /// The nearest hit, as cheaply as possible: the distance and what [`Shape::surface`]
+    /// needs to finish the job (done once, for the nearest hit of all objects only).
     #[inline]
-    pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<SurfaceHit> {
+    pub fn intersect_t(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<PrimHit> {
         match self {
-            Shape::Sphere(s) => s.intersect(ray, t_min, t_max),
-            Shape::Quad(q) => q.intersect(ray, t_min, t_max),
-            Shape::Plane(p) => p.intersect(ray, t_min, t_max),
+            Shape::Sphere(s) => s.intersect_t(ray, t_min, t_max).map(PrimHit::at),
+            Shape::Quad(q) => q.intersect_t(ray, t_min, t_max),
+            Shape::Plane(p) => p.intersect_t(ray, t_min, t_max).map(PrimHit::at),
+            Shape::Mesh(m) => m.intersect_t(ray, t_min, t_max),
+            Shape::Instance(i) => i.shape.intersect_t(&i.local_ray(ray), t_min, t_max),
         }
     }
 
+    /// Whether anything is hit in [t_min, t_max] (stops at the first hit for meshes).
+    #[inline]
+    pub fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool {
+        match self {
+            Shape::Mesh(m) => m.occluded(ray, t_min, t_max, &mut crate::bvh::NoCount),
+            Shape::Instance(i) => i.shape.occluded(&i.local_ray(ray), t_min, t_max),
+            _ => self.intersect_t(ray, t_min, t_max).is_some(),
+        }
+    }
+
+    /// The full description of a hit found by [`Shape::intersect_t`] with the same ray.
+    pub fn surface(&self, ray: &Ray, h: &PrimHit) -> SurfaceHit {
+        match self {
+            Shape::Sphere(s) => s.surface_at(ray.at(h.t), h.t),
+            Shape::Quad(q) => q.surface(h),
+            Shape::Plane(p) => p.surface(ray, h.t),
+            Shape::Mesh(m) => m.surface(h),
+            Shape::Instance(i) => i.surface(ray, h),
+        }
+    }
+
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<SurfaceHit> {
+        self.intersect_t(ray, t_min, t_max).map(|h| self.surface(ray, &h))
+    }
+
     /// A length that bounds the rounding error of points on the shape together with the
-    /// point's own coordinates (see [`crate::ray::offset_origin`]).
+    /// point's own coordinates (see [`crate::ray::offset_origin`]). Triangles are small
+    /// next to their coordinates, whose error the offset already covers: 0.
     pub fn extent(&self) -> f32 {
         match self {
             Shape::Sphere(s) => s.radius,
             Shape::Quad(q) => q.u.abs().max_element() + q.v.abs().max_element(),
-            Shape::Plane(_) => 0.0,
+            Shape::Plane(_) | Shape::Mesh(_) => 0.0,
+            Shape::Instance(i) => i.shape.extent() * i.scale,
         }
     }
 
@@ -259,10 +427,15 @@ impl Shape {
             Shape::Sphere(_) => "sphere",
             Shape::Quad(_) => "quad",
             Shape::Plane(_) => "plane",
+            Shape::Mesh(_) => "mesh",
+            Shape::Instance(i) => match i.shape {
+                Shape::Mesh(_) => "mesh instance",
+                _ => "transformed shape",
+            },
         }
     }
 
-    /// Axis-aligned bounds, `None` for unbounded shapes (planes).
+    /// Axis-aligned bounds, `None` for unbounded shapes (planes) and empty meshes.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         match self {
             Shape::Sphere(s) => Some((s.center - Vec3::splat(s.radius), s.center + Vec3::splat(s.radius))),
@@ -273,6 +446,17 @@ impl Shape {
                 Some((lo, hi))
             }
             Shape::Plane(_) => None,
+            Shape::Mesh(m) => m.bounds(),
+            Shape::Instance(i) => i.bounds,
+        }
+    }
+
+    /// Triangles in this shape (0 for analytic shapes).
+    pub fn triangle_count(&self) -> usize {
+        match self {
+            Shape::Mesh(m) => m.triangle_count(),
+            Shape::Instance(i) => i.shape.triangle_count(),
+            _ => 0,
         }
     }
 }

@@ -154,10 +154,11 @@ fn make_ray(spec: &RaySpec, shapes: &[Shape]) -> Option<(Ray, f32, f32, Option<u
         0 => Vec3::from(spec.o),
         1 => Vec3::from(spec.grid_o.map(|x| x as f32)),
         // Inside (or on) an object.
-        _ => match shapes[spec.target % shapes.len()] {
+        _ => match &shapes[spec.target % shapes.len()] {
             Shape::Sphere(s) => s.center + Vec3::from(spec.o) / 25.0 * (0.5 * s.radius),
             Shape::Quad(q) => q.corner + 0.5 * (q.u + q.v),
             Shape::Plane(p) => p.point,
+            other => other.bounds().map(|(lo, hi)| 0.5 * (lo + hi)).unwrap_or(Vec3::ZERO),
         },
     };
     let sign = |b: bool| if b { -1.0f32 } else { 1.0 };
@@ -209,7 +210,7 @@ proptest! {
     ) {
         let scene = build_scene(&specs, plane);
         prop_assume!(!scene.objects.is_empty());
-        let shapes: Vec<Shape> = scene.objects.iter().map(|o| o.shape).collect();
+        let shapes: Vec<Shape> = scene.objects.iter().map(|o| o.shape.clone()).collect();
         let (naive, bvh) = pair(scene);
         for spec in &rays {
             if let Some((ray, t_min, t_max, ignore)) = make_ray(spec, &shapes) {

@@ -1,0 +1,427 @@
+//! Indexed triangle meshes with their own BVH (the bottom level of the two-level tree:
+//! a mesh placed many times by [`crate::shape::Instance`] shares one copy of this).
+
+use crate::bvh::{Bvh, NoCount, TraversalCounter};
+use crate::ray::Ray;
+use crate::shape::{PrimHit, SurfaceHit};
+use crate::triangle::{intersect_triangle, ShearedRay};
+use glam::{Vec2, Vec3};
+
+/// What [`Mesh::new`] kept and skipped.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MeshReport {
+    pub triangles_in: usize,
+    pub triangles_kept: usize,
+    /// Zero-area triangles (collinear or repeated vertices): they can never be hit.
+    pub degenerate: usize,
+    /// Triangles with a NaN or infinite vertex.
+    pub non_finite: usize,
+    /// Triangles that name a vertex that does not exist.
+    pub bad_index: usize,
+}
+
+impl MeshReport {
+    pub fn skipped(&self) -> usize {
+        self.degenerate + self.non_finite + self.bad_index
+    }
+}
+
+impl std::fmt::Display for MeshReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} of {} triangles kept", self.triangles_kept, self.triangles_in)?;
+        if self.skipped() > 0 {
+            write!(
+                f,
+                "; skipped {} degenerate (zero area), {} with NaN or infinite vertices, {} with vertex indices out of range",
+                self.degenerate, self.non_finite, self.bad_index
+            )?;
+        }
+        Ok(())
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum MeshError {
+    /// Per-vertex normals or uvs must have one entry per vertex.
+    AttributeCount {
+        attribute: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    /// More than 2^32 - 2 vertices or triangles.
+    TooLarge,
+}
+
+impl std::fmt::Display for MeshError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MeshError::AttributeCount {
+                attribute,
+                expected,
+                got,
+            } => {
+                write!(
+                    f,
+                    "the mesh has {expected} vertices but {got} {attribute}; expected one per vertex"
+                )
+            }
+            MeshError::TooLarge => write!(f, "the mesh has more than 4294967294 vertices or triangles"),
+        }
+    }
+}
+
+impl std::error::Error for MeshError {}
+
+/// A triangle mesh. Triangles are stored in BVH leaf order; `prim_ids` maps them back to
+/// their index in the input, which is what hits report.
+#[derive(Clone)]
+pub struct Mesh {
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    uvs: Vec<Vec2>,
+    triangles: Vec<[u32; 3]>,
+    prim_ids: Vec<u32>,
+    bvh: Bvh,
+    bounds: Option<(Vec3, Vec3)>,
+    report: MeshReport,
+}
+
+impl std::fmt::Debug for Mesh {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Mesh")
+            .field("vertices", &self.positions.len())
+            .field("triangles", &self.triangles.len())
+            .field("smooth", &!self.normals.is_empty())
+            .finish()
+    }
+}
+
+impl PartialEq for Mesh {
+    fn eq(&self, other: &Mesh) -> bool {
+        std::ptr::eq(self, other)
+    }
+}
+
+impl Mesh {
+    /// Builds a mesh and its BVH. Triangles that can never be hit (zero area, NaN or
+    /// infinite vertices, indices out of range) are skipped and counted in the report,
+    /// never a panic. Normals (smooth shading) and uvs are optional, one per vertex;
+    /// normals need not be unit length, and invalid ones fall back to the face normal.
+    pub fn new(
+        positions: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+        normals: Option<Vec<Vec3>>,
+        uvs: Option<Vec<Vec2>>,
+    ) -> Result<(Mesh, MeshReport), MeshError> {
+        if positions.len() >= u32::MAX as usize || triangles.len() >= u32::MAX as usize {
+            return Err(MeshError::TooLarge);
+        }
+        let normals = normals.unwrap_or_default();
+        let uvs = uvs.unwrap_or_default();
+        for (attribute, got) in [("normals", normals.len()), ("uvs", uvs.len())] {
+            if got != 0 && got != positions.len() {
+                return Err(MeshError::AttributeCount {
+                    attribute,
+                    expected: positions.len(),
+                    got,
+                });
+            }
+        }
+        let mut report = MeshReport {
+            triangles_in: triangles.len(),
+            ..MeshReport::default()
+        };
+        let mut kept = Vec::with_capacity(triangles.len());
+        let mut boxes = Vec::with_capacity(triangles.len());
+        for (i, tri) in triangles.iter().enumerate() {
+            let Some(v) = tri
+                .map(|k| positions.get(k as usize).copied())
+                .into_iter()
+                .collect::<Option<Vec<Vec3>>>()
+            else {
+                report.bad_index += 1;
+                continue;
+            };
+            if !v.iter().all(|p| p.is_finite()) {
+                report.non_finite += 1;
+                continue;
+            }
+            let n = (v[1] - v[0]).cross(v[2] - v[0]);
+            if n.length_squared() <= 0.0 || !n.is_finite() {
+                report.degenerate += 1;
+                continue;
+            }
+            kept.push(i as u32);
+            boxes.push((v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2])));
+        }
+        report.triangles_kept = kept.len();
+        let mut bvh = Bvh::build(&boxes);
+        let order = bvh.take_indices();
+        let prim_ids: Vec<u32> = order.iter().map(|&k| kept[k as usize]).collect();
+        let ordered: Vec<[u32; 3]> = prim_ids.iter().map(|&id| triangles[id as usize]).collect();
+        drop(triangles);
+        let bounds = boxes.iter().copied().reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)));
+        let mesh = Mesh {
+            positions,
+            normals,
+            uvs,
+            triangles: ordered,
+            prim_ids,
+            bvh,
+            bounds,
+            report,
+        };
+        Ok((mesh, report))
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.triangles.len()
+    }
+
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    pub fn report(&self) -> MeshReport {
+        self.report
+    }
+
+    pub fn has_normals(&self) -> bool {
+        !self.normals.is_empty()
+    }
+
+    /// Bounds of the kept triangles; `None` for an empty mesh.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        self.bounds
+    }
+
+    /// Heap memory of the mesh and its BVH, in bytes.
+    pub fn bytes(&self) -> usize {
+        self.positions.capacity() * 12
+            + self.normals.capacity() * 12
+            + self.uvs.capacity() * 8
+            + self.triangles.capacity() * 12
+            + self.prim_ids.capacity() * 4
+            + self.bvh.bytes()
+    }
+
+    pub fn bvh(&self) -> &Bvh {
+        &self.bvh
+    }
+
+    #[inline(always)]
+    fn vertices(&self, pos: usize) -> (Vec3, Vec3, Vec3) {
+        let [a, b, c] = self.triangles[pos];
+        (
+            self.positions[a as usize],
+            self.positions[b as usize],
+            self.positions[c as usize],
+        )
+    }
+
+    /// The nearest triangle hit in [t_min, t_max], in the mesh's own space.
+    #[inline]
+    pub fn intersect_t(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<PrimHit> {
+        self.intersect_counted(ray, t_min, t_max, &mut NoCount)
+    }
+
+    #[inline]
+    pub fn intersect_counted<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+    ) -> Option<PrimHit> {
+        let sheared = ShearedRay::new(ray);
+        let mut best: Option<PrimHit> = None;
+        self.bvh.closest(ray, t_min, t_max, counter, |pos, t_best| {
+            let (v0, v1, v2) = self.vertices(pos);
+            let h = intersect_triangle(&sheared, v0, v1, v2, t_min, t_best)?;
+            best = Some(PrimHit {
+                t: h.t,
+                prim: pos as u32,
+                b1: h.b1,
+                b2: h.b2,
+            });
+            Some(h.t)
+        });
+        best
+    }
+
+    /// Whether any triangle is hit in [t_min, t_max].
+    #[inline]
+    pub fn occluded<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> bool {
+        let sheared = ShearedRay::new(ray);
+        self.bvh.any(ray, t_min, t_max, counter, |pos| {
+            let (v0, v1, v2) = self.vertices(pos);
+            intersect_triangle(&sheared, v0, v1, v2, t_min, t_max).is_some()
+        })
+    }
+
+    /// The full surface description of a hit found by [`Mesh::intersect_t`].
+    pub fn surface(&self, hit: &PrimHit) -> SurfaceHit {
+        let pos = hit.prim as usize;
+        let (v0, v1, v2) = self.vertices(pos);
+        let b0 = 1.0 - hit.b1 - hit.b2;
+        // The point from barycentrics lies on the triangle up to rounding of the vertices,
+        // whatever the ray's origin: the same re-projection the other shapes do.
+        let point = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
+        let normal = (v1 - v0).cross(v2 - v0).normalize();
+        let [a, b, c] = self.triangles[pos];
+        let (shading_normal, shading_point) = if self.normals.is_empty() {
+            (normal, point)
+        } else {
+            let (na, nb, nc) = (
+                self.normals[a as usize],
+                self.normals[b as usize],
+                self.normals[c as usize],
+            );
+            let n = b0 * na + hit.b1 * nb + hit.b2 * nc;
+            // Lift the point onto the vertices' tangent planes where it lies below them,
+            // blended by the barycentrics (Hanika 2021).
+            let lift = |v: Vec3, vn: Vec3| {
+                let vn = vn.try_normalize().unwrap_or(normal);
+                -(point - v).dot(vn).min(0.0) * vn
+            };
+            let lifted = point + b0 * lift(v0, na) + hit.b1 * lift(v1, nb) + hit.b2 * lift(v2, nc);
+            let lifted = if lifted.is_finite() { lifted } else { point };
+            (n.try_normalize().filter(|n| n.is_finite()).unwrap_or(normal), lifted)
+        };
+        let uv = if self.uvs.is_empty() {
+            Vec2::new(hit.b1, hit.b2)
+        } else {
+            b0 * self.uvs[a as usize] + hit.b1 * self.uvs[b as usize] + hit.b2 * self.uvs[c as usize]
+        };
+        SurfaceHit {
+            t: hit.t,
+            point,
+            normal,
+            shading_normal,
+            uv,
+            prim: self.prim_ids[pos],
+            shading_point,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad_mesh() -> Mesh {
+        // Two triangles making the unit square in z = 0, normal +z.
+        let p = vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
+        Mesh::new(p, vec![[0, 1, 2], [0, 2, 3]], None, None).unwrap().0
+    }
+
+    #[test]
+    fn hits_report_input_triangle_index_and_normal() {
+        let m = quad_mesh();
+        let ray = Ray::new(Vec3::new(0.2, 0.7, 1.0), -Vec3::Z);
+        let h = m.intersect_t(&ray, 0.0, f32::INFINITY).unwrap();
+        let s = m.surface(&h);
+        assert_eq!(s.prim, 1, "the point (0.2, 0.7) is in the second triangle");
+        assert!((s.t - 1.0).abs() < 1e-6);
+        assert!((s.point - Vec3::new(0.2, 0.7, 0.0)).length() < 1e-6);
+        assert!((s.normal - Vec3::Z).length() < 1e-6);
+        assert_eq!(s.normal, s.shading_normal);
+        let h = m
+            .intersect_t(&Ray::new(Vec3::new(0.7, 0.2, 1.0), -Vec3::Z), 0.0, f32::INFINITY)
+            .unwrap();
+        assert_eq!(m.surface(&h).prim, 0);
+        assert!(m
+            .intersect_t(&Ray::new(Vec3::new(1.2, 0.2, 1.0), -Vec3::Z), 0.0, f32::INFINITY)
+            .is_none());
+        assert!(m.occluded(&ray, 0.0, 2.0, &mut NoCount));
+        assert!(!m.occluded(&ray, 0.0, 0.5, &mut NoCount));
+    }
+
+    #[test]
+    fn smooth_normals_are_interpolated() {
+        let p = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
+        let n = vec![Vec3::new(-1.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::Z * 2.0];
+        let (m, _) = Mesh::new(p, vec![[0, 1, 2]], Some(n), None).unwrap();
+        assert!(m.has_normals());
+        // Halfway along the edge v0-v1 the interpolated normal is straight up.
+        let h = m
+            .intersect_t(&Ray::new(Vec3::new(0.5, 0.0, 1.0), -Vec3::Z), 0.0, f32::INFINITY)
+            .unwrap();
+        let s = m.surface(&h);
+        assert!((s.shading_normal - Vec3::Z).length() < 1e-5, "{}", s.shading_normal);
+        // Near v0 it leans towards -x, while the geometric normal stays +z.
+        let h = m
+            .intersect_t(&Ray::new(Vec3::new(0.05, 0.05, 1.0), -Vec3::Z), 0.0, f32::INFINITY)
+            .unwrap();
+        let s = m.surface(&h);
+        assert!(s.shading_normal.x < -0.3);
+        assert!((s.normal - Vec3::Z).length() < 1e-6);
+    }
+
+    #[test]
+    fn degenerate_input_is_skipped_and_counted() {
+        let p = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::X * 2.0, Vec3::NAN, Vec3::INFINITY];
+        let tris = vec![[0, 1, 2], [0, 1, 3], [0, 1, 4], [5, 1, 2], [0, 1, 99], [2, 2, 2]];
+        let (m, r) = Mesh::new(p, tris, None, None).unwrap();
+        assert_eq!(
+            r,
+            MeshReport {
+                triangles_in: 6,
+                triangles_kept: 1,
+                degenerate: 2,
+                non_finite: 2,
+                bad_index: 1
+            }
+        );
+        assert_eq!(m.triangle_count(), 1);
+        assert!(r.to_string().contains("skipped 2 degenerate"));
+        let (empty, r) = Mesh::new(vec![], vec![], None, None).unwrap();
+        assert_eq!(r.triangles_kept, 0);
+        assert!(empty.bounds().is_none());
+        assert!(empty
+            .intersect_t(&Ray::new(Vec3::Z, -Vec3::Z), 0.0, f32::INFINITY)
+            .is_none());
+    }
+
+    #[test]
+    fn attribute_counts_are_checked() {
+        let p = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
+        let e = Mesh::new(p, vec![[0, 1, 2]], Some(vec![Vec3::Z]), None).unwrap_err();
+        assert!(e.to_string().contains("3 vertices but 1 normals"), "{e}");
+    }
+
+    /// A closed tetrahedron-fan mesh: random rays from inside always hit (watertight through
+    /// the BVH and the shared edges).
+    #[test]
+    fn closed_mesh_has_no_leaks() {
+        // An octahedron.
+        let p = vec![Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
+        let tris = vec![
+            [0, 2, 4],
+            [2, 1, 4],
+            [1, 3, 4],
+            [3, 0, 4],
+            [2, 0, 5],
+            [1, 2, 5],
+            [3, 1, 5],
+            [0, 3, 5],
+        ];
+        let (m, _) = Mesh::new(p, tris, None, None).unwrap();
+        let mut rng = crate::sampling::Rng::new(3, 3);
+        for i in 0..20_000 {
+            // Aim at vertices and edges often.
+            let d = if i % 3 == 0 {
+                crate::sampling::sample_sphere(rng.next_2d())
+            } else {
+                let a = [Vec3::X, Vec3::Y, Vec3::Z][i % 3];
+                let b = [Vec3::Y, Vec3::Z, -Vec3::X][(i / 3) % 3];
+                a.lerp(b, rng.next_f32())
+            };
+            let o = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 0.0;
+            assert!(
+                m.intersect_t(&Ray::new(o, d), 0.0, f32::INFINITY).is_some(),
+                "ray {i} {d} leaked"
+            );
+        }
+    }
+}
