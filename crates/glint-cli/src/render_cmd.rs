@@ -4,13 +4,14 @@
 use crate::progress::RenderProgress;
 use clap::Args;
 use glint_core::integrator::Integrator;
+use glint_core::scene::Accel;
 use glint_io::image_out::{write_image, ImageFormat, ToneMap};
 use glint_io::scene_file::{load_scene, showcase, SceneFile};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Settings that override what the scene file says.
-#[derive(Args, Debug, Default, Clone)]
+#[derive(Args, Debug, Clone)]
 pub struct SceneOverrides {
     /// Image width in pixels (keeps the scene's aspect ratio when --height is not given).
     #[arg(long)]
@@ -36,6 +37,25 @@ pub struct SceneOverrides {
     /// Shadow rays per area light at each diffuse hit.
     #[arg(long)]
     pub light_samples: Option<u32>,
+    /// Acceleration structure: bvh (default), or none (test every object: for comparison).
+    #[arg(long, value_parser = parse_accel, default_value = "bvh")]
+    pub accel: Accel,
+}
+
+fn parse_accel(s: &str) -> Result<Accel, String> {
+    Accel::from_name(s).ok_or_else(|| {
+        format!(
+            "unknown acceleration structure '{s}'; expected one of {}",
+            Accel::NAMES.join(", ")
+        )
+    })
+}
+
+/// Builds the scene's acceleration structure; returns the seconds it took.
+pub fn build_accel(sf: &mut SceneFile, accel: Accel) -> f64 {
+    let start = Instant::now();
+    sf.scene.build_accel(accel);
+    start.elapsed().as_secs_f64()
 }
 
 fn parse_integrator(s: &str) -> Result<Integrator, String> {
@@ -148,6 +168,7 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
     // Fail on a bad output name before spending time on the render.
     let format = ImageFormat::from_path(&output).map_err(|e| e.to_string())?;
 
+    let build_seconds = build_accel(&mut sf, args.overrides.accel);
     let progress = RenderProgress::new(sf.camera.height, args.quiet);
     let start = Instant::now();
     let (film, stats) = glint_core::render::render(&sf.scene, &sf.camera, &sf.render, &|p| progress.update(p))
@@ -164,12 +185,14 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
     write_image(&output, film.width, film.height, &film.pixels, tonemap, exposure).map_err(|e| e.to_string())?;
     if !args.quiet {
         eprintln!(
-            "wrote {} ({}x{}, {} spp, {}) in {:.2} s: {} rays, {:.2} Mrays/s",
+            "wrote {} ({}x{}, {} spp, {}, {} built in {:.3} s) in {:.2} s: {} rays, {:.2} Mrays/s",
             output.display(),
             film.width,
             film.height,
             sf.render.spp,
             sf.render.integrator.name(),
+            sf.scene.accel().name(),
+            build_seconds,
             seconds,
             stats.rays,
             stats.rays as f64 / seconds.max(1e-9) / 1e6

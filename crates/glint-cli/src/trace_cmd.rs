@@ -3,7 +3,7 @@
 //! Two modes: a single ray against a single sphere (`--origin --direction --sphere`), and one
 //! pixel of a scene (`SCENE --pixel X,Y`) followed through every bounce and shadow ray.
 
-use crate::render_cmd::{load, SceneOverrides};
+use crate::render_cmd::{build_accel, load, SceneOverrides};
 use crate::vec_arg::{num, parse_numbers, parse_pixel, parse_vec3, vec};
 use clap::Args;
 use glam::Vec3;
@@ -157,6 +157,7 @@ fn pixel(
 ) -> Result<(), String> {
     let mut sf = load(scene_path.as_deref())?;
     overrides.apply(&mut sf)?;
+    build_accel(&mut sf, overrides.accel);
     let (w, h) = (sf.camera.width, sf.camera.height);
     if x >= w || y >= h {
         return Err(format!(

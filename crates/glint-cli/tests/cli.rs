@@ -377,3 +377,52 @@ fn bench_primary_reports_json() {
     assert_eq!(v["objects"], 50);
     assert!(v["primary_rays_per_second"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn bvh_and_naive_loop_render_the_same_image() {
+    let dir = tempfile::tempdir().unwrap();
+    for (accel, out) in [("bvh", "bvh.pfm"), ("none", "none.pfm")] {
+        let o = glint(
+            &[
+                "render",
+                &scene("cornell.toml"),
+                "--width",
+                "40",
+                "--height",
+                "40",
+                "--spp",
+                "2",
+                "--quiet",
+                "--accel",
+                accel,
+                "-o",
+                out,
+            ],
+            dir.path(),
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert!(read_pfm(&dir.path().join("bvh.pfm")) == read_pfm(&dir.path().join("none.pfm")));
+    let o = glint(&["render", "--accel", "kd-tree"], dir.path());
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("expected one of none, bvh"), "{}", stderr(&o));
+}
+
+#[test]
+fn info_reports_counts_bounds_and_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = glint(&["info", &scene("cornell.toml"), "--json"], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    for key in ["objects", "triangles", "lights", "bounds", "bytes"] {
+        assert!(!v[key].is_null(), "missing {key}");
+    }
+    assert_eq!(v["lights"], 1);
+    assert!(
+        v["objects"].as_u64().unwrap() >= 8,
+        "five walls, two balls and the light's emitter"
+    );
+    assert!(v["bytes"].as_u64().unwrap() > 0);
+    let o = glint(&["info"], dir.path());
+    assert!(stdout(&o).contains("objects"), "{}", stdout(&o));
+}

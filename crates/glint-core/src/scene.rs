@@ -148,6 +148,25 @@ fn replaces(t: f32, object: ObjectId, best: &Option<(ObjectId, PrimHit, &Shape)>
     }
 }
 
+/// What [`Scene::memory`] counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct SceneMemory {
+    /// The object list (with names and instance transforms).
+    pub objects: usize,
+    /// Triangle meshes with their own (bottom-level) BVHs, each shared mesh once.
+    pub meshes: usize,
+    /// The top-level BVH over objects.
+    pub accel: usize,
+    /// Triangles stored (a mesh placed many times counts once).
+    pub unique_triangles: usize,
+}
+
+impl SceneMemory {
+    pub fn total(&self) -> usize {
+        self.objects + self.meshes + self.accel
+    }
+}
+
 /// A hit on an object of the scene.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
@@ -234,6 +253,53 @@ impl Scene {
     /// Statistics of the BVH, `None` when the queries use the naive loop.
     pub fn accel_stats(&self) -> Option<BvhStats> {
         self.bvh().map(|a| a.stats)
+    }
+
+    /// Memory the scene holds, in bytes, counting each shared mesh once.
+    pub fn memory(&self) -> SceneMemory {
+        let mut seen: Vec<*const crate::mesh::Mesh> = Vec::new();
+        let mut meshes = 0;
+        let mut triangles = 0;
+        for o in &self.objects {
+            let mesh = match &o.shape {
+                Shape::Mesh(m) => Some(m),
+                Shape::Instance(i) => match &i.shape {
+                    Shape::Mesh(m) => Some(m),
+                    _ => None,
+                },
+                _ => None,
+            };
+            if let Some(m) = mesh {
+                if !seen.contains(&Arc::as_ptr(m)) {
+                    seen.push(Arc::as_ptr(m));
+                    meshes += m.bytes();
+                    triangles += m.triangle_count();
+                }
+            }
+        }
+        let instances = self
+            .objects
+            .iter()
+            .map(|o| match &o.shape {
+                Shape::Instance(_) => std::mem::size_of::<crate::shape::Instance>(),
+                _ => 0,
+            })
+            .sum::<usize>();
+        let objects = self.objects.capacity() * std::mem::size_of::<Object>()
+            + self.objects.iter().map(|o| o.name.capacity()).sum::<usize>()
+            + instances;
+        let accel = self.bvh().map_or(0, |a| {
+            a.bvh.bytes()
+                + a.shapes.capacity() * std::mem::size_of::<Shape>()
+                + a.ids.capacity() * 4
+                + a.unbounded.capacity() * 4
+        });
+        SceneMemory {
+            objects,
+            meshes,
+            accel,
+            unique_triangles: triangles,
+        }
     }
 
     /// The built BVH, unless objects were pushed since (through the public field).

@@ -1,0 +1,108 @@
+//! `glint info`: what a scene holds and what its acceleration structure costs, in numbers,
+//! so that changes to the BVH builder are judged by measurement.
+
+use crate::render_cmd::{build_accel, load};
+use crate::vec_arg::vec;
+use clap::Args;
+use glint_core::scene::Accel;
+use serde_json::json;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct InfoArgs {
+    /// Scene file; without one, the built-in showcase.
+    pub scene: Option<PathBuf>,
+    /// One JSON object (keys: objects, triangles, unique_triangles, lights, bounds, bytes, ...).
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: InfoArgs) -> Result<(), String> {
+    let mut sf = load(args.scene.as_deref())?;
+    // Median of three builds: the first one also pays for page faults.
+    let mut times: Vec<f64> = (0..3).map(|_| build_accel(&mut sf, Accel::Bvh)).collect();
+    times.sort_by(f64::total_cmp);
+    let build_seconds = times[1];
+    let scene = &sf.scene;
+    let triangles: usize = scene.objects.iter().map(|o| o.shape.triangle_count()).sum();
+    let mem = scene.memory();
+    let stats = scene.accel_stats();
+    let bounds = scene.bounds();
+    let per_triangle =
+        (mem.unique_triangles > 0).then(|| (mem.meshes + mem.accel) as f64 / mem.unique_triangles as f64);
+    let mut kinds: Vec<(&str, usize)> = Vec::new();
+    for o in &scene.objects {
+        match kinds.iter_mut().find(|(k, _)| *k == o.shape.kind()) {
+            Some((_, n)) => *n += 1,
+            None => kinds.push((o.shape.kind(), 1)),
+        }
+    }
+    if args.json {
+        let out = json!({
+            "objects": scene.objects.len(),
+            "object_kinds": kinds.iter().map(|(k, n)| (k.to_string(), json!(n))).collect::<serde_json::Map<_, _>>(),
+            "triangles": triangles,
+            "unique_triangles": mem.unique_triangles,
+            "lights": scene.lights.len(),
+            "materials": scene.materials.len(),
+            "bounds": bounds.map(|(lo, hi)| json!({"min": [lo.x, lo.y, lo.z], "max": [hi.x, hi.y, hi.z]})),
+            "bytes": mem.total(),
+            "bytes_objects": mem.objects,
+            "bytes_meshes": mem.meshes,
+            "bytes_accel": mem.accel,
+            "bytes_per_triangle": per_triangle,
+            "build_seconds": build_seconds,
+            "bvh": stats.map(|s| json!({
+                "primitives": s.primitives, "unbounded": s.unbounded, "nodes": s.nodes, "leaves": s.leaves,
+                "max_depth": s.max_depth, "max_leaf_size": s.max_leaf_size, "sah_cost": s.sah_cost,
+            })),
+            "image": [sf.camera.width, sf.camera.height],
+            "spp": sf.render.spp,
+        });
+        println!("{out}");
+        return Ok(());
+    }
+    let name = args
+        .scene
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .unwrap_or_else(|| "built-in showcase".into());
+    println!("scene       {name}");
+    let kinds_text: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
+    println!("objects     {} ({})", scene.objects.len(), kinds_text.join(", "));
+    println!("triangles   {triangles} placed, {} stored", mem.unique_triangles);
+    println!("lights      {}", scene.lights.len());
+    println!("materials   {}", scene.materials.len());
+    match bounds {
+        Some((lo, hi)) => println!("bounds      {} to {}", vec(lo), vec(hi)),
+        None => println!("bounds      none (only unbounded shapes)"),
+    }
+    println!(
+        "memory      {} bytes: objects {}, meshes with their BVHs {}, top-level BVH {}",
+        mem.total(),
+        mem.objects,
+        mem.meshes,
+        mem.accel
+    );
+    if let Some(b) = per_triangle {
+        println!("            {b:.1} bytes per stored triangle (mesh + BVHs)");
+    }
+    if let Some(s) = stats {
+        println!(
+            "top BVH     {} primitives (+{} unbounded), {} nodes, {} leaves, depth {}, largest leaf {}, SAH cost {:.2}",
+            s.primitives, s.unbounded, s.nodes, s.leaves, s.max_depth, s.max_leaf_size, s.sah_cost
+        );
+    }
+    println!(
+        "build       {:.4} s (median of 3, top level; meshes build their own BVH when loaded)",
+        build_seconds
+    );
+    println!(
+        "image       {}x{}, {} spp, {}",
+        sf.camera.width,
+        sf.camera.height,
+        sf.render.spp,
+        sf.render.integrator.name()
+    );
+    Ok(())
+}
