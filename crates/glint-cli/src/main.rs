@@ -2,6 +2,7 @@
 //! glint-io, calls glint-core, shows progress and writes images.
 
 mod bench;
+mod info_cmd;
 mod progress;
 mod render_cmd;
 mod trace_cmd;
@@ -31,6 +32,8 @@ enum Command {
     Render(render_cmd::RenderArgs),
     /// Explain one ray: a ray against a sphere, step by step, or one pixel of a scene.
     Trace(trace_cmd::TraceArgs),
+    /// What a scene holds: objects, triangles, lights, bounds, memory and BVH statistics.
+    Info(info_cmd::InfoArgs),
     /// Measure speed (not a test): rays per second on a scene.
     Bench(bench::BenchArgs),
 }
@@ -40,6 +43,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render(args) => render_cmd::run(args),
         Command::Trace(args) => trace_cmd::run(args),
+        Command::Info(args) => info_cmd::run(args),
         Command::Bench(args) => bench::run(args),
     };
     match result {
