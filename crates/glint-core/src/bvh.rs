@@ -196,6 +196,8 @@ impl TraversalCounter for TraversalStats {
 #[derive(Clone, Default, PartialEq)]
 pub struct Bvh {
     nodes: Vec<BvhNode>,
+    /// The same tree collapsed to 4-wide nodes: what rays traverse.
+    wide: crate::bvh4::Bvh4,
     /// Reordered primitive positions -> the caller's box index.
     indices: Vec<u32>,
     stats: BvhStats,
@@ -592,7 +594,13 @@ impl Bvh {
         let nodes = compact(&slots);
         let indices: Vec<u32> = prims.iter().map(|p| p.index).collect();
         let stats = compute_stats(&nodes, indices.len());
-        Bvh { nodes, indices, stats }
+        let wide = crate::bvh4::Bvh4::from_binary(&nodes);
+        Bvh {
+            nodes,
+            wide,
+            indices,
+            stats,
+        }
     }
 
     pub fn nodes(&self) -> &[BvhNode] {
@@ -611,9 +619,14 @@ impl Bvh {
         std::mem::take(&mut self.indices)
     }
 
-    /// Heap memory of the tree: nodes and the index map.
+    /// Heap memory of the tree: binary and 4-wide nodes and the index map.
     pub fn bytes(&self) -> usize {
-        self.nodes.capacity() * std::mem::size_of::<BvhNode>() + self.indices.capacity() * 4
+        self.nodes.capacity() * std::mem::size_of::<BvhNode>() + self.wide.bytes() + self.indices.capacity() * 4
+    }
+
+    /// The 4-wide tree that rays traverse.
+    pub fn wide(&self) -> &crate::bvh4::Bvh4 {
+        &self.wide
     }
 
     pub fn stats(&self) -> BvhStats {
@@ -662,7 +675,7 @@ impl Bvh {
         t_min: f32,
         t_max: f32,
         counter: &mut C,
-        mut leaf: impl FnMut(usize, &mut f32) -> bool,
+        leaf: impl FnMut(usize, &mut f32) -> bool,
     ) -> bool {
         let Some(root) = self.nodes.first() else {
             return false;
@@ -671,65 +684,11 @@ impl Bvh {
             return false;
         }
         let rb = RayBox::new(ray);
-        let mut t_best = t_max;
         counter.box_test();
-        if rb.hit(root, t_min, widen(t_best)).is_none() {
+        if rb.hit(root, t_min, widen(t_max)).is_none() {
             return false;
         }
-        let mut stack = [(0u32, 0.0f32); MAX_DEPTH];
-        let mut sp = 0usize;
-        let mut idx = 0usize;
-        loop {
-            counter.node();
-            let node = &self.nodes[idx];
-            if node.is_leaf() {
-                let first = node.left_first as usize;
-                for i in first..first + node.count as usize {
-                    counter.prim();
-                    if leaf(i, &mut t_best) {
-                        return true;
-                    }
-                }
-            } else {
-                let l = node.left_first as usize;
-                let t_hi = widen(t_best);
-                counter.box_test();
-                counter.box_test();
-                let e0 = rb.hit(&self.nodes[l], t_min, t_hi);
-                let e1 = rb.hit(&self.nodes[l + 1], t_min, t_hi);
-                match (e0, e1) {
-                    (Some(a), Some(b)) => {
-                        let (near, far, t_far) = if a <= b { (l, l + 1, b) } else { (l + 1, l, a) };
-                        stack[sp] = (far as u32, t_far);
-                        sp += 1;
-                        idx = near;
-                        continue;
-                    }
-                    (Some(_), None) => {
-                        idx = l;
-                        continue;
-                    }
-                    (None, Some(_)) => {
-                        idx = l + 1;
-                        continue;
-                    }
-                    (None, None) => {}
-                }
-            }
-            // Pop the next node that still starts before the closest hit.
-            let t_hi = widen(t_best);
-            loop {
-                if sp == 0 {
-                    return false;
-                }
-                sp -= 1;
-                let (n, entry) = stack[sp];
-                if entry <= t_hi {
-                    idx = n as usize;
-                    break;
-                }
-            }
-        }
+        self.wide.traverse(ray, t_min, t_max, counter, leaf)
     }
 }
 

@@ -8,6 +8,7 @@
 //! (`glint-io`, `glint-cli`) and talk to it through plain values and callbacks.
 
 pub mod bvh;
+pub mod bvh4;
 pub mod camera;
 pub mod film;
 pub mod integrator;
