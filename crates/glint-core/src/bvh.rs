@@ -198,6 +198,8 @@ pub struct Bvh {
     nodes: Vec<BvhNode>,
     /// The same tree collapsed to 4-wide nodes: what rays traverse.
     wide: crate::bvh4::Bvh4,
+    /// The root node (its box), kept when the binary nodes are dropped.
+    root: Option<BvhNode>,
     /// Reordered primitive positions -> the caller's box index.
     indices: Vec<u32>,
     stats: BvhStats,
@@ -595,9 +597,11 @@ impl Bvh {
         let indices: Vec<u32> = prims.iter().map(|p| p.index).collect();
         let stats = compute_stats(&nodes, indices.len());
         let wide = crate::bvh4::Bvh4::from_binary(&nodes);
+        let root = nodes.first().copied();
         Bvh {
             nodes,
             wide,
+            root,
             indices,
             stats,
         }
@@ -622,6 +626,12 @@ impl Bvh {
     /// Heap memory of the tree: binary and 4-wide nodes and the index map.
     pub fn bytes(&self) -> usize {
         self.nodes.capacity() * std::mem::size_of::<BvhNode>() + self.wide.bytes() + self.indices.capacity() * 4
+    }
+
+    /// Drops the binary nodes, which only tests and statistics look at (computed already):
+    /// rays traverse the 4-wide tree. Saves 32 bytes per binary node.
+    pub fn drop_binary_nodes(&mut self) {
+        self.nodes = Vec::new();
     }
 
     /// The 4-wide tree that rays traverse.
@@ -677,7 +687,7 @@ impl Bvh {
         counter: &mut C,
         leaf: impl FnMut(usize, &mut f32) -> bool,
     ) -> bool {
-        let Some(root) = self.nodes.first() else {
+        let Some(root) = &self.root else {
             return false;
         };
         if t_min.is_nan() || t_max.is_nan() || t_min > t_max {

@@ -156,6 +156,7 @@ impl Mesh {
         }
         report.triangles_kept = kept.len();
         let mut bvh = Bvh::build(&boxes);
+        bvh.drop_binary_nodes();
         let order = bvh.take_indices();
         let prim_ids: Vec<u32> = order.iter().map(|&k| kept[k as usize]).collect();
         let ordered: Vec<[u32; 3]> = prim_ids.iter().map(|&id| triangles[id as usize]).collect();

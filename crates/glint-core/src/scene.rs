@@ -115,7 +115,8 @@ impl SceneBvh {
                 _ => unbounded.push(i as ObjectId),
             }
         }
-        let bvh = Bvh::build(&boxes);
+        let mut bvh = Bvh::build(&boxes);
+        bvh.drop_binary_nodes();
         let order = bvh.indices();
         let shapes = order
             .iter()
