@@ -639,6 +639,35 @@ impl Bvh {
         &self.wide
     }
 
+    /// The 4-wide tree, to remap its leaves ([`crate::bvh4::Bvh4::remap_leaves`]).
+    pub fn wide_mut(&mut self) -> &mut crate::bvh4::Bvh4 {
+        &mut self.wide
+    }
+
+    /// Ordered traversal leaf by leaf (see [`crate::bvh4::Bvh4::traverse_leaves`]), after
+    /// testing the root box.
+    #[inline]
+    pub fn traverse_leaves<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+    ) -> bool {
+        let Some(root) = &self.root else {
+            return false;
+        };
+        if t_min.is_nan() || t_max.is_nan() || t_min > t_max {
+            return false;
+        }
+        counter.box_test();
+        if RayBox::new(ray).hit(root, t_min, widen(t_max)).is_none() {
+            return false;
+        }
+        self.wide.traverse_leaves(ray, t_min, t_max, counter, leaf)
+    }
+
     pub fn stats(&self) -> BvhStats {
         self.stats
     }

@@ -73,6 +73,7 @@ impl Bvh4 {
             root: (0, 0),
         };
         out.collapse(binary, 0);
+        out.nodes.shrink_to_fit();
         out
     }
 
@@ -135,8 +136,7 @@ impl Bvh4 {
     }
 
     /// Ordered traversal: `leaf(position, &mut t_best)` may lower t_best and returns true
-    /// to stop. Returns whether it was stopped. `root_hit` is false when the caller's
-    /// bounds test of the whole tree already failed.
+    /// to stop. Returns whether it was stopped.
     #[inline]
     pub fn traverse<C: TraversalCounter>(
         &self,
@@ -146,17 +146,49 @@ impl Bvh4 {
         counter: &mut C,
         mut leaf: impl FnMut(usize, &mut f32) -> bool,
     ) -> bool {
+        self.traverse_leaves(ray, t_min, t_max, counter, |first, count, t_best, counter| {
+            for i in first as usize..(first + count) as usize {
+                counter.prim();
+                if leaf(i, t_best) {
+                    return true;
+                }
+            }
+            false
+        })
+    }
+
+    /// Rewrites every leaf's (first, count), e.g. to point at blocks of primitives packed
+    /// for SIMD tests; [`Bvh4::traverse_leaves`] then hands the new values to its callback.
+    pub fn remap_leaves(&mut self, mut f: impl FnMut(u32, u32) -> (u32, u32)) {
+        if self.root.1 > 0 {
+            self.root = f(self.root.0, self.root.1);
+        }
+        for n in &mut self.nodes {
+            for s in 0..4 {
+                if n.count[s] != 0 && n.count[s] != EMPTY {
+                    (n.child[s], n.count[s]) = f(n.child[s], n.count[s]);
+                }
+            }
+        }
+    }
+
+    /// Ordered traversal calling `leaf(first, count, &mut t_best, counter)` once per leaf
+    /// whose box the ray enters before the closest hit so far; it returns true to stop.
+    #[inline]
+    pub fn traverse_leaves<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        mut leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+    ) -> bool {
         let mut t_best = t_max;
         let (root_child, root_count) = self.root;
         if root_count > 0 {
             // The whole tree is one leaf (the caller tested its box).
-            for i in root_child as usize..(root_child + root_count) as usize {
-                counter.prim();
-                if leaf(i, &mut t_best) {
-                    return true;
-                }
-            }
-            return false;
+            counter.node();
+            return leaf(root_child, root_count, &mut t_best, counter);
         }
         if self.nodes.is_empty() {
             return false;
@@ -180,11 +212,8 @@ impl Bvh4 {
             if entry <= t_best + t_best.abs() * SLAB_SLACK {
                 if count > 0 {
                     counter.node();
-                    for i in child as usize..(child + count) as usize {
-                        counter.prim();
-                        if leaf(i, &mut t_best) {
-                            return true;
-                        }
+                    if leaf(child, count, &mut t_best, counter) {
+                        return true;
                     }
                 } else {
                     counter.node();

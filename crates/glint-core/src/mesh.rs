@@ -4,7 +4,7 @@
 use crate::bvh::{Bvh, NoCount, TraversalCounter};
 use crate::ray::Ray;
 use crate::shape::{PrimHit, SurfaceHit};
-use crate::triangle::{intersect_triangle, ShearedRay};
+use crate::triangle::{intersect_tri4, ShearedRay, Tri4};
 use glam::{Vec2, Vec3};
 
 /// What [`Mesh::new`] kept and skipped.
@@ -72,15 +72,19 @@ impl std::fmt::Display for MeshError {
 
 impl std::error::Error for MeshError {}
 
-/// A triangle mesh. Triangles are stored in BVH leaf order; `prim_ids` maps them back to
-/// their index in the input, which is what hits report.
+/// A triangle mesh. For speed the triangles are stored in BVH leaf order, four to a block
+/// ([`Tri4`]: one SIMD test per block), each leaf of the tree pointing at its blocks; hits
+/// report the triangle's index in the input. Vertex indices are kept only when there are
+/// per-vertex normals or uvs to interpolate.
 #[derive(Clone)]
 pub struct Mesh {
-    positions: Vec<Vec3>,
+    blocks: Vec<Tri4>,
     normals: Vec<Vec3>,
     uvs: Vec<Vec2>,
+    /// Input triangles (vertex indices, input order), when normals or uvs need them.
     triangles: Vec<[u32; 3]>,
-    prim_ids: Vec<u32>,
+    vertex_count: usize,
+    triangle_count: usize,
     bvh: Bvh,
     bounds: Option<(Vec3, Vec3)>,
     report: MeshReport,
@@ -89,8 +93,8 @@ pub struct Mesh {
 impl std::fmt::Debug for Mesh {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Mesh")
-            .field("vertices", &self.positions.len())
-            .field("triangles", &self.triangles.len())
+            .field("vertices", &self.vertex_count)
+            .field("triangles", &self.triangle_count)
             .field("smooth", &!self.normals.is_empty())
             .finish()
     }
@@ -120,25 +124,14 @@ impl Mesh {
         let uvs = uvs.unwrap_or_default();
         for (attribute, got) in [("normals", normals.len()), ("uvs", uvs.len())] {
             if got != 0 && got != positions.len() {
-                return Err(MeshError::AttributeCount {
-                    attribute,
-                    expected: positions.len(),
-                    got,
-                });
+                return Err(MeshError::AttributeCount { attribute, expected: positions.len(), got });
             }
         }
-        let mut report = MeshReport {
-            triangles_in: triangles.len(),
-            ..MeshReport::default()
-        };
+        let mut report = MeshReport { triangles_in: triangles.len(), ..MeshReport::default() };
         let mut kept = Vec::with_capacity(triangles.len());
         let mut boxes = Vec::with_capacity(triangles.len());
         for (i, tri) in triangles.iter().enumerate() {
-            let Some(v) = tri
-                .map(|k| positions.get(k as usize).copied())
-                .into_iter()
-                .collect::<Option<Vec<Vec3>>>()
-            else {
+            let Some(v) = tri.map(|k| positions.get(k as usize).copied()).into_iter().collect::<Option<Vec<Vec3>>>() else {
                 report.bad_index += 1;
                 continue;
             };
@@ -158,16 +151,30 @@ impl Mesh {
         let mut bvh = Bvh::build(&boxes);
         bvh.drop_binary_nodes();
         let order = bvh.take_indices();
-        let prim_ids: Vec<u32> = order.iter().map(|&k| kept[k as usize]).collect();
-        let ordered: Vec<[u32; 3]> = prim_ids.iter().map(|&id| triangles[id as usize]).collect();
-        drop(triangles);
+        // Pack each leaf's triangles into blocks of four, and point the leaf at its blocks.
+        let mut blocks: Vec<Tri4> = Vec::with_capacity(kept.len() / 3 + 1);
+        bvh.wide_mut().remap_leaves(|first, count| {
+            let start = blocks.len() as u32;
+            for chunk in (first..first + count).step_by(4) {
+                let mut block = Tri4::EMPTY;
+                for (lane, pos) in (chunk..(chunk + 4).min(first + count)).enumerate() {
+                    let id = kept[order[pos as usize] as usize];
+                    block.set(lane, triangles[id as usize].map(|k| positions[k as usize]), id);
+                }
+                blocks.push(block);
+            }
+            (start, blocks.len() as u32 - start)
+        });
+        blocks.shrink_to_fit();
         let bounds = boxes.iter().copied().reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)));
+        let smooth_or_uv = !normals.is_empty() || !uvs.is_empty();
         let mesh = Mesh {
-            positions,
+            blocks,
             normals,
             uvs,
-            triangles: ordered,
-            prim_ids,
+            triangles: if smooth_or_uv { triangles } else { Vec::new() },
+            vertex_count: positions.len(),
+            triangle_count: kept.len(),
             bvh,
             bounds,
             report,
@@ -175,12 +182,13 @@ impl Mesh {
         Ok((mesh, report))
     }
 
+    /// Triangles kept (the input's, less the skipped ones).
     pub fn triangle_count(&self) -> usize {
-        self.triangles.len()
+        self.triangle_count
     }
 
     pub fn vertex_count(&self) -> usize {
-        self.positions.len()
+        self.vertex_count
     }
 
     pub fn report(&self) -> MeshReport {
@@ -198,26 +206,15 @@ impl Mesh {
 
     /// Heap memory of the mesh and its BVH, in bytes.
     pub fn bytes(&self) -> usize {
-        self.positions.capacity() * 12
+        self.blocks.capacity() * std::mem::size_of::<Tri4>()
             + self.normals.capacity() * 12
             + self.uvs.capacity() * 8
             + self.triangles.capacity() * 12
-            + self.prim_ids.capacity() * 4
             + self.bvh.bytes()
     }
 
     pub fn bvh(&self) -> &Bvh {
         &self.bvh
-    }
-
-    #[inline(always)]
-    fn vertices(&self, pos: usize) -> (Vec3, Vec3, Vec3) {
-        let [a, b, c] = self.triangles[pos];
-        (
-            self.positions[a as usize],
-            self.positions[b as usize],
-            self.positions[c as usize],
-        )
     }
 
     /// The nearest triangle hit in [t_min, t_max], in the mesh's own space.
@@ -227,25 +224,23 @@ impl Mesh {
     }
 
     #[inline]
-    pub fn intersect_counted<C: TraversalCounter>(
-        &self,
-        ray: &Ray,
-        t_min: f32,
-        t_max: f32,
-        counter: &mut C,
-    ) -> Option<PrimHit> {
+    pub fn intersect_counted<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> Option<PrimHit> {
         let sheared = ShearedRay::new(ray);
         let mut best: Option<PrimHit> = None;
-        self.bvh.closest(ray, t_min, t_max, counter, |pos, t_best| {
-            let (v0, v1, v2) = self.vertices(pos);
-            let h = intersect_triangle(&sheared, v0, v1, v2, t_min, t_best)?;
-            best = Some(PrimHit {
-                t: h.t,
-                prim: pos as u32,
-                b1: h.b1,
-                b2: h.b2,
-            });
-            Some(h.t)
+        self.bvh.traverse_leaves(ray, t_min, t_max, counter, |first, count, t_best, counter| {
+            for b in first..first + count {
+                let block = &self.blocks[b as usize];
+                for &id in &block.id {
+                    if id != u32::MAX {
+                        counter.prim();
+                    }
+                }
+                if let Some((lane, h)) = intersect_tri4(&sheared, block, t_min, *t_best) {
+                    *t_best = h.t;
+                    best = Some(PrimHit { t: h.t, prim: b * 4 + lane as u32, b1: h.b1, b2: h.b2 });
+                }
+            }
+            false
         });
         best
     }
@@ -254,30 +249,30 @@ impl Mesh {
     #[inline]
     pub fn occluded<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> bool {
         let sheared = ShearedRay::new(ray);
-        self.bvh.any(ray, t_min, t_max, counter, |pos| {
-            let (v0, v1, v2) = self.vertices(pos);
-            intersect_triangle(&sheared, v0, v1, v2, t_min, t_max).is_some()
+        self.bvh.traverse_leaves(ray, t_min, t_max, counter, |first, count, _, counter| {
+            (first..first + count).any(|b| {
+                counter.prim();
+                intersect_tri4(&sheared, &self.blocks[b as usize], t_min, t_max).is_some()
+            })
         })
     }
 
     /// The full surface description of a hit found by [`Mesh::intersect_t`].
     pub fn surface(&self, hit: &PrimHit) -> SurfaceHit {
-        let pos = hit.prim as usize;
-        let (v0, v1, v2) = self.vertices(pos);
+        let block = &self.blocks[(hit.prim / 4) as usize];
+        let lane = (hit.prim % 4) as usize;
+        let [v0, v1, v2] = block.vertices(lane);
+        let id = block.id[lane];
         let b0 = 1.0 - hit.b1 - hit.b2;
         // The point from barycentrics lies on the triangle up to rounding of the vertices,
         // whatever the ray's origin: the same re-projection the other shapes do.
         let point = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
         let normal = (v1 - v0).cross(v2 - v0).normalize();
-        let [a, b, c] = self.triangles[pos];
+        let [a, b, c] = self.triangles.get(id as usize).copied().unwrap_or([0; 3]);
         let (shading_normal, shading_point) = if self.normals.is_empty() {
             (normal, point)
         } else {
-            let (na, nb, nc) = (
-                self.normals[a as usize],
-                self.normals[b as usize],
-                self.normals[c as usize],
-            );
+            let (na, nb, nc) = (self.normals[a as usize], self.normals[b as usize], self.normals[c as usize]);
             let n = b0 * na + hit.b1 * nb + hit.b2 * nc;
             // Lift the point onto the vertices' tangent planes where it lies below them,
             // blended by the barycentrics (Hanika 2021).
@@ -294,15 +289,7 @@ impl Mesh {
         } else {
             b0 * self.uvs[a as usize] + hit.b1 * self.uvs[b as usize] + hit.b2 * self.uvs[c as usize]
         };
-        SurfaceHit {
-            t: hit.t,
-            point,
-            normal,
-            shading_normal,
-            uv,
-            prim: self.prim_ids[pos],
-            shading_point,
-        }
+        SurfaceHit { t: hit.t, point, normal, shading_normal, uv, prim: id, shading_point }
     }
 }
 

@@ -111,6 +111,94 @@ pub fn intersect_triangle(r: &ShearedRay, v0: Vec3, v1: Vec3, v2: Vec3, t_min: f
     })
 }
 
+/// Up to four triangles packed side by side (structure of arrays) so that one ray is tested
+/// against all of them with 4-lane SIMD: `v[vertex][axis][lane]`. Unused lanes hold NaN
+/// vertices, which fail every comparison and so never hit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+pub struct Tri4 {
+    pub v: [[[f32; 4]; 3]; 3],
+    /// Caller's id of the triangle in each lane; `u32::MAX` for an unused lane.
+    pub id: [u32; 4],
+}
+
+impl Tri4 {
+    pub const EMPTY: Tri4 = Tri4 { v: [[[f32::NAN; 4]; 3]; 3], id: [u32::MAX; 4] };
+
+    pub fn set(&mut self, lane: usize, tri: [Vec3; 3], id: u32) {
+        for (k, vertex) in tri.iter().enumerate() {
+            for axis in 0..3 {
+                self.v[k][axis][lane] = vertex[axis];
+            }
+        }
+        self.id[lane] = id;
+    }
+
+    pub fn vertices(&self, lane: usize) -> [Vec3; 3] {
+        [0, 1, 2].map(|k| Vec3::new(self.v[k][0][lane], self.v[k][1][lane], self.v[k][2][lane]))
+    }
+}
+
+/// The watertight test of [`intersect_triangle`] on four triangles at once, with the same
+/// arithmetic lane by lane (so the same answers). Returns the nearest hit's lane.
+#[inline]
+pub fn intersect_tri4(r: &ShearedRay, tris: &Tri4, t_min: f32, t_max: f32) -> Option<(usize, TriangleHit)> {
+    use glam::Vec4;
+    let (kx, ky, kz) = (r.kx, r.ky, r.kz);
+    let o = r.origin;
+    let rel = |k: usize, axis: usize| Vec4::from(tris.v[k][axis]) - Vec4::splat(o[axis]);
+    let (sx, sy) = (Vec4::splat(r.sx), Vec4::splat(r.sy));
+    let (az, bz, cz) = (rel(0, kz), rel(1, kz), rel(2, kz));
+    let ax = rel(0, kx) - sx * az;
+    let ay = rel(0, ky) - sy * az;
+    let bx = rel(1, kx) - sx * bz;
+    let by = rel(1, ky) - sy * bz;
+    let cx = rel(2, kx) - sx * cz;
+    let cy = rel(2, ky) - sy * cz;
+    let mut u = cx * by - cy * bx;
+    let mut v = ax * cy - ay * cx;
+    let mut w = bx * ay - by * ax;
+    let zero = Vec4::ZERO;
+    let on_edge = (u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero)).bitmask();
+    if on_edge != 0 {
+        // As in the scalar test: decide exact zeros in f64, lane by lane.
+        let (axa, aya, bxa, bya, cxa, cya) = (ax.to_array(), ay.to_array(), bx.to_array(), by.to_array(), cx.to_array(), cy.to_array());
+        let (mut ua, mut va, mut wa) = (u.to_array(), v.to_array(), w.to_array());
+        for lane in 0..4 {
+            if on_edge & (1 << lane) != 0 {
+                let (ax, ay, bx, by, cx, cy) = (axa[lane] as f64, aya[lane] as f64, bxa[lane] as f64, bya[lane] as f64, cxa[lane] as f64, cya[lane] as f64);
+                ua[lane] = (cx * by - cy * bx) as f32;
+                va[lane] = (ax * cy - ay * cx) as f32;
+                wa[lane] = (bx * ay - by * ax) as f32;
+            }
+        }
+        (u, v, w) = (Vec4::from(ua), Vec4::from(va), Vec4::from(wa));
+    }
+    let outside = (u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero)) & (u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero));
+    let det = u + v + w;
+    let sz = Vec4::splat(r.sz);
+    let t_scaled = u * (sz * az) + v * (sz * bz) + w * (sz * cz);
+    let inv = Vec4::ONE / det;
+    let t = t_scaled * inv;
+    let valid = !outside & det.cmpne(zero) & t.cmpge(Vec4::splat(t_min)) & t.cmple(Vec4::splat(t_max)) & det.is_finite_mask();
+    let mut mask = valid.bitmask();
+    if mask == 0 {
+        return None;
+    }
+    let ta = t.to_array();
+    let mut best = mask.trailing_zeros() as usize;
+    mask &= mask - 1;
+    while mask != 0 {
+        let lane = mask.trailing_zeros() as usize;
+        if ta[lane] < ta[best] {
+            best = lane;
+        }
+        mask &= mask - 1;
+    }
+    let (inv, u, v, w) = (inv.to_array()[best], u.to_array()[best], v.to_array()[best], w.to_array()[best]);
+    Some((best, TriangleHit { t: ta[best], b0: u * inv, b1: v * inv, b2: w * inv }))
+}
+
 /// f64 Moller-Trumbore, the reference for tests.
 pub fn reference_intersect(o: DVec3, d: DVec3, v0: DVec3, v1: DVec3, v2: DVec3) -> Option<f64> {
     let e1 = v1 - v0;
@@ -195,6 +283,44 @@ mod tests {
                 let d = target - o;
                 let hits = tris.iter().filter(|t| hit(o, d, **t).is_some()).count();
                 assert!(hits >= 1, "ray through edge {i} at {f} leaked");
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+        /// The 4-lane test gives exactly the scalar test's nearest hit.
+        #[test]
+        fn tri4_matches_scalar(
+            o in prop::array::uniform3(-4.0f32..4.0),
+            d in prop::array::uniform3(-1.0f32..1.0),
+            tris in prop::collection::vec(prop::array::uniform3(prop::array::uniform3(-3.0f32..3.0)), 1..=4),
+            grid in any::<bool>(),
+        ) {
+            // On a grid, rays often pass exactly through edges and vertices.
+            let snap = |x: f32| if grid { x.round() } else { x };
+            let o = Vec3::from(o).map(snap);
+            let d = Vec3::from(d).map(|x| if grid { (x * 2.0).round() } else { x });
+            prop_assume!(d.length() > 1e-3);
+            let ray = ShearedRay::new(&Ray::new(o, d));
+            let mut block = Tri4::EMPTY;
+            let mut best: Option<(usize, TriangleHit)> = None;
+            for (lane, t) in tris.iter().enumerate() {
+                let v = t.map(|p| Vec3::from(p).map(snap));
+                block.set(lane, v, lane as u32);
+                if let Some(h) = intersect_triangle(&ray, v[0], v[1], v[2], 0.0, f32::INFINITY) {
+                    if best.is_none_or(|(_, b)| h.t < b.t) {
+                        best = Some((lane, h));
+                    }
+                }
+            }
+            let got = intersect_tri4(&ray, &block, 0.0, f32::INFINITY);
+            match (got, best) {
+                (None, None) => {}
+                (Some((_, g)), Some((_, b))) => {
+                    prop_assert_eq!(g.t, b.t);
+                }
+                (g, b) => prop_assert!(false, "tri4 {:?} vs scalar {:?}", g, b),
             }
         }
     }
