@@ -2,6 +2,10 @@
 //!
 //! `glint bench primary` times camera rays only (closest hit, no shading) on a scene or on a
 //! generated field of N spheres, and reports the median over several runs.
+//! `glint bench rays` traces the ray sets of the shared ray-casting benchmark
+//! (`shared/bench`, side by side with Embree; [`crate::bench_rays`]), and `glint bench
+//! scaling` measures how the time per ray grows with the sphere count, naive loop vs BVH
+//! ([`crate::bench_scaling`]).
 
 use crate::render_cmd::load;
 use clap::{Args, Subcommand};
@@ -27,6 +31,11 @@ pub struct BenchArgs {
 pub enum BenchWhat {
     /// Primary (camera) rays per second: closest hit only, one ray per pixel centre.
     Primary(PrimaryArgs),
+    /// Rays per second on a benchmark scene and ray file (shared/bench/FORMAT.md), timed like
+    /// Embree's reference (embree_ref --apis 1); optionally writes the hits (.hit).
+    Rays(crate::bench_rays::RaysArgs),
+    /// Time per primary ray against the sphere count, naive loop vs BVH (table, JSON, PNG plot).
+    Scaling(crate::bench_scaling::ScalingArgs),
 }
 
 #[derive(Args, Debug)]
@@ -54,12 +63,20 @@ pub struct PrimaryArgs {
 pub fn run(args: BenchArgs) -> Result<(), String> {
     match args.what {
         BenchWhat::Primary(a) => primary(a),
+        BenchWhat::Rays(a) => crate::bench_rays::run(a),
+        BenchWhat::Scaling(a) => crate::bench_scaling::run(a),
     }
 }
 
 /// N random spheres filling a cube, all visible from the camera, with total projected area
 /// kept about constant as N grows (so every N covers a similar share of the image).
 pub fn sphere_field(n: usize, width: u32, height: u32) -> Result<(Scene, Camera), String> {
+    sphere_field_with(n, width, height, true)
+}
+
+/// [`sphere_field`], with object names ("sphere 7") or without (empty names, no
+/// allocation per sphere: for millions of spheres). The spheres are the same either way.
+pub fn sphere_field_with(n: usize, width: u32, height: u32, named: bool) -> Result<(Scene, Camera), String> {
     let mut scene = Scene::new();
     let m = scene.add_material(
         "white",
@@ -71,7 +88,8 @@ pub fn sphere_field(n: usize, width: u32, height: u32) -> Result<(Scene, Camera)
     let radius = 0.6 / (n.max(1) as f32).cbrt();
     for i in 0..n {
         let c = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 2.0 - Vec3::ONE;
-        scene.add_sphere(format!("sphere {i}"), c * 4.0, radius * 4.0 * 0.5, m);
+        let name = if named { format!("sphere {i}") } else { String::new() };
+        scene.add_sphere(name, c * 4.0, radius * 4.0 * 0.5, m);
     }
     let cam =
         Camera::new(Vec3::new(0.0, 0.0, 16.0), Vec3::ZERO, Vec3::Y, 35.0, width, height).map_err(|e| e.to_string())?;

@@ -58,6 +58,7 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
             })),
             "image": [sf.camera.width, sf.camera.height],
             "spp": sf.render.spp,
+            "warnings": sf.warnings,
         });
         println!("{out}");
         return Ok(());

@@ -2,6 +2,12 @@
 //! glint-io, calls glint-core, shows progress and writes images.
 
 mod bench;
+mod bench_files;
+mod bench_mesh;
+mod bench_plot;
+mod bench_rays;
+mod bench_scaling;
+mod bench_timing;
 mod info_cmd;
 mod progress;
 mod render_cmd;

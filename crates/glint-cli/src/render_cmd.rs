@@ -142,12 +142,17 @@ pub struct RenderArgs {
     pub quiet: bool,
 }
 
-/// Loads the scene named on the command line, or the showcase.
+/// Loads the scene named on the command line, or the showcase, and prints its warnings
+/// (what the file says that glint skipped) to stderr.
 pub fn load(scene: Option<&Path>) -> Result<SceneFile, String> {
-    match scene {
-        Some(path) => load_scene(path).map_err(|e| e.to_string()),
-        None => Ok(showcase()),
+    let sf = match scene {
+        Some(path) => load_scene(path).map_err(|e| e.to_string())?,
+        None => showcase(),
+    };
+    for w in &sf.warnings {
+        eprintln!("warning: {w}");
     }
+    Ok(sf)
 }
 
 pub fn run(args: RenderArgs) -> Result<(), String> {

@@ -426,3 +426,22 @@ fn info_reports_counts_bounds_and_memory() {
     let o = glint(&["info"], dir.path());
     assert!(stdout(&o).contains("objects"), "{}", stdout(&o));
 }
+
+#[test]
+fn skipped_triangles_are_reported_not_silent() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("mesh.toml"),
+        "[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\n\n[materials.m]\ntype = \"diffuse\"\n\n\
+         [meshes.m]\npositions = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0]]\ntriangles = [[0, 1, 2], [0, 1, 3]]\n\n\
+         [[shapes]]\ntype = \"mesh\"\nmesh = \"m\"\nmaterial = \"m\"\n",
+    )
+    .unwrap();
+    let o = glint(&["info", "mesh.toml", "--json"], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("warning: "), "{}", stderr(&o));
+    assert!(stderr(&o).contains("degenerate"), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["triangles"], 1);
+    assert_eq!(v["warnings"].as_array().unwrap().len(), 1);
+}

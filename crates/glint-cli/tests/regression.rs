@@ -106,3 +106,8 @@ fn showcase_matches_reference() {
 fn cornell_matches_reference() {
     check("cornell.toml", (64, 64), 16);
 }
+
+#[test]
+fn instancing_matches_reference() {
+    check("instancing.toml", (80, 45), 4);
+}

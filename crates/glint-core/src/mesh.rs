@@ -124,14 +124,25 @@ impl Mesh {
         let uvs = uvs.unwrap_or_default();
         for (attribute, got) in [("normals", normals.len()), ("uvs", uvs.len())] {
             if got != 0 && got != positions.len() {
-                return Err(MeshError::AttributeCount { attribute, expected: positions.len(), got });
+                return Err(MeshError::AttributeCount {
+                    attribute,
+                    expected: positions.len(),
+                    got,
+                });
             }
         }
-        let mut report = MeshReport { triangles_in: triangles.len(), ..MeshReport::default() };
+        let mut report = MeshReport {
+            triangles_in: triangles.len(),
+            ..MeshReport::default()
+        };
         let mut kept = Vec::with_capacity(triangles.len());
         let mut boxes = Vec::with_capacity(triangles.len());
         for (i, tri) in triangles.iter().enumerate() {
-            let Some(v) = tri.map(|k| positions.get(k as usize).copied()).into_iter().collect::<Option<Vec<Vec3>>>() else {
+            let Some(v) = tri
+                .map(|k| positions.get(k as usize).copied())
+                .into_iter()
+                .collect::<Option<Vec<Vec3>>>()
+            else {
                 report.bad_index += 1;
                 continue;
             };
@@ -224,24 +235,36 @@ impl Mesh {
     }
 
     #[inline]
-    pub fn intersect_counted<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> Option<PrimHit> {
+    pub fn intersect_counted<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+    ) -> Option<PrimHit> {
         let sheared = ShearedRay::new(ray);
         let mut best: Option<PrimHit> = None;
-        self.bvh.traverse_leaves(ray, t_min, t_max, counter, |first, count, t_best, counter| {
-            for b in first..first + count {
-                let block = &self.blocks[b as usize];
-                for &id in &block.id {
-                    if id != u32::MAX {
-                        counter.prim();
+        self.bvh
+            .traverse_leaves(ray, t_min, t_max, counter, |first, count, t_best, counter| {
+                for b in first..first + count {
+                    let block = &self.blocks[b as usize];
+                    for &id in &block.id {
+                        if id != u32::MAX {
+                            counter.prim();
+                        }
+                    }
+                    if let Some((lane, h)) = intersect_tri4(&sheared, block, t_min, *t_best) {
+                        *t_best = h.t;
+                        best = Some(PrimHit {
+                            t: h.t,
+                            prim: b * 4 + lane as u32,
+                            b1: h.b1,
+                            b2: h.b2,
+                        });
                     }
                 }
-                if let Some((lane, h)) = intersect_tri4(&sheared, block, t_min, *t_best) {
-                    *t_best = h.t;
-                    best = Some(PrimHit { t: h.t, prim: b * 4 + lane as u32, b1: h.b1, b2: h.b2 });
-                }
-            }
-            false
-        });
+                false
+            });
         best
     }
 
@@ -249,12 +272,13 @@ impl Mesh {
     #[inline]
     pub fn occluded<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> bool {
         let sheared = ShearedRay::new(ray);
-        self.bvh.traverse_leaves(ray, t_min, t_max, counter, |first, count, _, counter| {
-            (first..first + count).any(|b| {
-                counter.prim();
-                intersect_tri4(&sheared, &self.blocks[b as usize], t_min, t_max).is_some()
+        self.bvh
+            .traverse_leaves(ray, t_min, t_max, counter, |first, count, _, counter| {
+                (first..first + count).any(|b| {
+                    counter.prim();
+                    intersect_tri4(&sheared, &self.blocks[b as usize], t_min, t_max).is_some()
+                })
             })
-        })
     }
 
     /// The full surface description of a hit found by [`Mesh::intersect_t`].
@@ -272,7 +296,11 @@ impl Mesh {
         let (shading_normal, shading_point) = if self.normals.is_empty() {
             (normal, point)
         } else {
-            let (na, nb, nc) = (self.normals[a as usize], self.normals[b as usize], self.normals[c as usize]);
+            let (na, nb, nc) = (
+                self.normals[a as usize],
+                self.normals[b as usize],
+                self.normals[c as usize],
+            );
             let n = b0 * na + hit.b1 * nb + hit.b2 * nc;
             // Lift the point onto the vertices' tangent planes where it lies below them,
             // blended by the barycentrics (Hanika 2021).
@@ -289,7 +317,15 @@ impl Mesh {
         } else {
             b0 * self.uvs[a as usize] + hit.b1 * self.uvs[b as usize] + hit.b2 * self.uvs[c as usize]
         };
-        SurfaceHit { t: hit.t, point, normal, shading_normal, uv, prim: id, shading_point }
+        SurfaceHit {
+            t: hit.t,
+            point,
+            normal,
+            shading_normal,
+            uv,
+            prim: id,
+            shading_point,
+        }
     }
 }
 

@@ -123,7 +123,10 @@ pub struct Tri4 {
 }
 
 impl Tri4 {
-    pub const EMPTY: Tri4 = Tri4 { v: [[[f32::NAN; 4]; 3]; 3], id: [u32::MAX; 4] };
+    pub const EMPTY: Tri4 = Tri4 {
+        v: [[[f32::NAN; 4]; 3]; 3],
+        id: [u32::MAX; 4],
+    };
 
     pub fn set(&mut self, lane: usize, tri: [Vec3; 3], id: u32) {
         for (k, vertex) in tri.iter().enumerate() {
@@ -162,11 +165,25 @@ pub fn intersect_tri4(r: &ShearedRay, tris: &Tri4, t_min: f32, t_max: f32) -> Op
     let on_edge = (u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero)).bitmask();
     if on_edge != 0 {
         // As in the scalar test: decide exact zeros in f64, lane by lane.
-        let (axa, aya, bxa, bya, cxa, cya) = (ax.to_array(), ay.to_array(), bx.to_array(), by.to_array(), cx.to_array(), cy.to_array());
+        let (axa, aya, bxa, bya, cxa, cya) = (
+            ax.to_array(),
+            ay.to_array(),
+            bx.to_array(),
+            by.to_array(),
+            cx.to_array(),
+            cy.to_array(),
+        );
         let (mut ua, mut va, mut wa) = (u.to_array(), v.to_array(), w.to_array());
         for lane in 0..4 {
             if on_edge & (1 << lane) != 0 {
-                let (ax, ay, bx, by, cx, cy) = (axa[lane] as f64, aya[lane] as f64, bxa[lane] as f64, bya[lane] as f64, cxa[lane] as f64, cya[lane] as f64);
+                let (ax, ay, bx, by, cx, cy) = (
+                    axa[lane] as f64,
+                    aya[lane] as f64,
+                    bxa[lane] as f64,
+                    bya[lane] as f64,
+                    cxa[lane] as f64,
+                    cya[lane] as f64,
+                );
                 ua[lane] = (cx * by - cy * bx) as f32;
                 va[lane] = (ax * cy - ay * cx) as f32;
                 wa[lane] = (bx * ay - by * ax) as f32;
@@ -180,7 +197,8 @@ pub fn intersect_tri4(r: &ShearedRay, tris: &Tri4, t_min: f32, t_max: f32) -> Op
     let t_scaled = u * (sz * az) + v * (sz * bz) + w * (sz * cz);
     let inv = Vec4::ONE / det;
     let t = t_scaled * inv;
-    let valid = !outside & det.cmpne(zero) & t.cmpge(Vec4::splat(t_min)) & t.cmple(Vec4::splat(t_max)) & det.is_finite_mask();
+    let valid =
+        !outside & det.cmpne(zero) & t.cmpge(Vec4::splat(t_min)) & t.cmple(Vec4::splat(t_max)) & det.is_finite_mask();
     let mut mask = valid.bitmask();
     if mask == 0 {
         return None;
@@ -195,8 +213,21 @@ pub fn intersect_tri4(r: &ShearedRay, tris: &Tri4, t_min: f32, t_max: f32) -> Op
         }
         mask &= mask - 1;
     }
-    let (inv, u, v, w) = (inv.to_array()[best], u.to_array()[best], v.to_array()[best], w.to_array()[best]);
-    Some((best, TriangleHit { t: ta[best], b0: u * inv, b1: v * inv, b2: w * inv }))
+    let (inv, u, v, w) = (
+        inv.to_array()[best],
+        u.to_array()[best],
+        v.to_array()[best],
+        w.to_array()[best],
+    );
+    Some((
+        best,
+        TriangleHit {
+            t: ta[best],
+            b0: u * inv,
+            b1: v * inv,
+            b2: w * inv,
+        },
+    ))
 }
 
 /// f64 Moller-Trumbore, the reference for tests.

@@ -1,5 +1,6 @@
 //! glint's own scene format: a TOML file with a camera, render settings, a sky, named
-//! materials, shapes and lights. `docs/scene-format.md` describes every table and field.
+//! materials, named triangle meshes, shapes (each placed by an optional transform) and
+//! lights. `docs/scene-format.md` describes every table and field.
 //!
 //! The loader reads `toml_edit`'s span-preserving document by hand (no serde), so that
 //! every error names the file, the line and column of the offending value, the field path
@@ -8,6 +9,7 @@
 //! input.
 
 mod doc;
+mod geometry;
 mod objects;
 
 use crate::image_out::ToneMap;
@@ -32,6 +34,10 @@ pub struct SceneFile {
     pub tonemap: ToneMap,
     /// Exposure in stops: the image is multiplied by 2^exposure before tone mapping.
     pub exposure: f32,
+    /// What loaded but is probably not what was meant (triangles skipped because they have
+    /// zero area, a mesh without triangles, zero normals), each as
+    /// `file:line:column: field: message` like an error. Empty for a clean file.
+    pub warnings: Vec<String>,
 }
 
 /// Why a scene file could not be loaded, and where.
@@ -103,7 +109,16 @@ pub fn load_scene(path: &Path) -> Result<SceneFile, SceneError> {
     }
 }
 
-const TOP_FIELDS: [&str; 7] = ["ambient", "camera", "render", "sky", "materials", "shapes", "lights"];
+const TOP_FIELDS: [&str; 8] = [
+    "ambient",
+    "camera",
+    "render",
+    "sky",
+    "materials",
+    "meshes",
+    "shapes",
+    "lights",
+];
 
 /// Parses a scene from TOML source; `file_name` is used in error messages.
 pub fn parse_scene(source: &str, file_name: &str) -> Result<SceneFile, SceneError> {
@@ -120,7 +135,9 @@ pub fn parse_scene(source: &str, file_name: &str) -> Result<SceneFile, SceneErro
     let render = read_render(&ctx, &root)?;
     scene.sky = read_sky(&ctx, &root)?;
     let materials = objects::read_materials(&ctx, &root, &mut scene)?;
-    objects::read_shapes(&ctx, &root, &mut scene, &materials)?;
+    let mut warnings = Vec::new();
+    let meshes = geometry::read_meshes(&ctx, &root, &mut warnings)?;
+    objects::read_shapes(&ctx, &root, &mut scene, &materials, &meshes, &mut warnings)?;
     objects::read_lights(&ctx, &root, &mut scene)?;
     let camera = read_camera(&ctx, &root, render.width, render.height)?;
     Ok(SceneFile {
@@ -129,6 +146,7 @@ pub fn parse_scene(source: &str, file_name: &str) -> Result<SceneFile, SceneErro
         render: render.settings,
         tonemap: render.tonemap,
         exposure: render.exposure,
+        warnings,
     })
 }
 

@@ -66,7 +66,13 @@ fn every_example_scene_loads() {
         .iter()
         .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
         .collect();
-    for expected in ["showcase.toml", "worked-example.toml", "acne.toml", "cornell.toml"] {
+    for expected in [
+        "showcase.toml",
+        "worked-example.toml",
+        "acne.toml",
+        "cornell.toml",
+        "instancing.toml",
+    ] {
         assert!(
             names.iter().any(|n| n == expected),
             "scenes/{expected} is missing: {names:?}"
@@ -772,7 +778,7 @@ mod robustness {
     }
 
     proptest! {
-        // 500 cases x 4 example scenes = 2000 mutated files.
+        // 500 cases x 5 example scenes = 2500 mutated files.
         #![proptest_config(ProptestConfig { cases: 500, failure_persistence: None, ..ProptestConfig::default() })]
         #[test]
         fn mutated_scenes_never_panic(edits in prop::collection::vec(edit(), 1..8)) {

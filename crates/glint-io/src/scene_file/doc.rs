@@ -8,7 +8,7 @@
 
 use super::SceneError;
 use glam::Vec3;
-use toml_edit::{InlineTable, Item, Table, Value};
+use toml_edit::{Array, InlineTable, Item, Table, Value};
 
 /// The source being read, for turning byte offsets into positions.
 pub(crate) struct Ctx<'s> {
@@ -415,6 +415,19 @@ impl<'a> Field<'a> {
         Ok(Vec3::from(out))
     }
 
+    /// An inline array (`[1, 2, 3]`); `expected` describes it for the error.
+    pub fn array(&self, ctx: &Ctx, expected: &str) -> Result<&'a Array, SceneError> {
+        match self.value() {
+            Some(Value::Array(a)) => Ok(a),
+            _ => Err(self.wrong(ctx, expected)),
+        }
+    }
+
+    /// Whether the value is a `[header]` or `{ inline }` table.
+    pub fn is_table(&self) -> bool {
+        matches!(self.item, Item::Table(_) | Item::Value(Value::InlineTable(_)))
+    }
+
     /// A `[header]` or `{ inline }` table; `what` names it in later messages.
     pub fn table(&self, ctx: &Ctx, what: String) -> Result<Obj<'a>, SceneError> {
         match self.item {
@@ -468,6 +481,91 @@ impl<'a> Field<'a> {
                     }
                 })
                 .collect(),
+            _ => Err(self.wrong(ctx, expect)),
+        }
+    }
+}
+
+/// Where an array element starts, or `fallback` where it has no span.
+pub(crate) fn value_pos(v: &Value, fallback: usize) -> usize {
+    span_start(v.span()).unwrap_or(fallback)
+}
+
+/// A number as an f32 when it is finite and fits, else `None`: the quick check for long
+/// arrays (mesh data), which report errors through [`value_f32`].
+#[inline]
+fn quick_f32(v: &Value) -> Option<f32> {
+    let x = match v {
+        Value::Integer(i) => *i.value() as f64,
+        Value::Float(f) => *f.value(),
+        _ => return None,
+    };
+    (x.is_finite() && x.abs() <= f32::MAX as f64).then_some(x as f32)
+}
+
+/// An element of a long array (`positions[17]`, `triangles[3][2]`): its value, and its
+/// path, which is only built when there is an error to report.
+pub(crate) struct Elem<'a, 'p> {
+    pub v: &'a Value,
+    pub parent: &'p str,
+    pub index: usize,
+    /// Where the element points when it has no span of its own.
+    pub fallback: usize,
+}
+
+impl Elem<'_, '_> {
+    pub fn path(&self) -> String {
+        format!("{}[{}]", self.parent, self.index)
+    }
+
+    pub fn pos(&self) -> usize {
+        value_pos(self.v, self.fallback)
+    }
+
+    /// `expected EXPECT, found ...` at the element.
+    pub fn wrong(&self, ctx: &Ctx, expect: &str) -> SceneError {
+        ctx.error(
+            self.pos(),
+            &self.path(),
+            format!("expected {expect}, found {}", ctx.describe_value(self.v)),
+        )
+    }
+
+    /// Exactly N finite numbers, `[x, y, z]` or `[u, v]`; `expect` describes the array.
+    pub fn numbers<const N: usize>(&self, ctx: &Ctx, expect: &str) -> Result<[f32; N], SceneError> {
+        let Value::Array(a) = self.v else {
+            return Err(self.wrong(ctx, expect));
+        };
+        if a.len() != N {
+            return Err(self.wrong(ctx, expect));
+        }
+        let mut out = [0.0f32; N];
+        for (i, (o, v)) in out.iter_mut().zip(a.iter()).enumerate() {
+            *o = match quick_f32(v) {
+                Some(x) => x,
+                None => {
+                    let path = format!("{}[{i}]", self.path());
+                    let pos = value_pos(v, self.pos());
+                    value_f32(
+                        ctx,
+                        Some(v),
+                        ctx.describe_value(v),
+                        &path,
+                        pos,
+                        "a finite number",
+                        |_| true,
+                    )?
+                }
+            };
+        }
+        Ok(out)
+    }
+
+    /// The element as an array, with its path (the parent of its own elements); `expect`
+    /// describes the array for the error.
+    pub fn elems(&self, ctx: &Ctx, expect: &str) -> Result<(&Array, String), SceneError> {
+        match self.v {
+            Value::Array(a) => Ok((a, self.path())),
             _ => Err(self.wrong(ctx, expect)),
         }
     }

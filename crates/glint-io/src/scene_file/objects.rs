@@ -1,6 +1,7 @@
 //! The `[materials.NAME]` tables, the `[[shapes]]` and the `[[lights]]`.
 
-use super::doc::{list, suggest, Ctx, Field, Obj};
+use super::doc::{join, list, suggest, Ctx, Field, Obj};
+use super::geometry::{self, Meshes, MESH_DATA};
 use super::SceneError;
 use glam::Vec3;
 use glint_core::light::Light;
@@ -8,6 +9,7 @@ use glint_core::material::Material;
 use glint_core::scene::{MaterialId, Scene};
 use glint_core::shape::{Plane, Quad, Shape, Sphere};
 use glint_core::texture::Texture;
+use std::sync::Arc;
 
 /// The user's materials, by name, in file order.
 pub(super) type Materials = Vec<(String, MaterialId)>;
@@ -83,9 +85,27 @@ fn read_checker(ctx: &Ctx, field: &Field) -> Result<Texture, SceneError> {
     Ok(Texture::Checker { a, b, scale })
 }
 
-const SHAPE_TYPES: [&str; 3] = ["sphere", "quad", "plane"];
+const SHAPE_TYPES: [&str; 4] = ["sphere", "quad", "plane", "mesh"];
 
-pub(super) fn read_shapes(ctx: &Ctx, root: &Obj, scene: &mut Scene, materials: &Materials) -> Result<(), SceneError> {
+/// The fields every shape takes.
+const SHAPE_COMMON: [&str; 4] = ["type", "material", "name", "transform"];
+
+/// `SHAPE_COMMON` and `own`.
+fn shape_fields<'f>(own: &[&'f str]) -> Vec<&'f str> {
+    let mut all = SHAPE_COMMON[..1].to_vec();
+    all.extend_from_slice(own);
+    all.extend_from_slice(&SHAPE_COMMON[1..]);
+    all
+}
+
+pub(super) fn read_shapes(
+    ctx: &Ctx,
+    root: &Obj,
+    scene: &mut Scene,
+    materials: &Materials,
+    meshes: &Meshes,
+    warnings: &mut Vec<String>,
+) -> Result<(), SceneError> {
     let Some(field) = root.get("shapes") else {
         return Ok(());
     };
@@ -94,26 +114,66 @@ pub(super) fn read_shapes(ctx: &Ctx, root: &Obj, scene: &mut Scene, materials: &
         t.what = format!("a {kind} ({})", t.path);
         let shape = match kind {
             "sphere" => {
-                t.check_fields(ctx, &["type", "center", "radius", "material", "name"])?;
+                t.check_fields(ctx, &shape_fields(&["center", "radius"]))?;
                 let (center, _) = t.req_vec3(ctx, "center")?;
                 Shape::Sphere(Sphere::new(center, t.req_positive(ctx, "radius")?))
             }
             "quad" => {
-                t.check_fields(ctx, &["type", "corner", "u", "v", "material", "name"])?;
+                t.check_fields(ctx, &shape_fields(&["corner", "u", "v"]))?;
                 Shape::Quad(read_quad(ctx, &t)?)
             }
-            _ => {
-                t.check_fields(ctx, &["type", "point", "normal", "material", "name"])?;
+            "plane" => {
+                t.check_fields(ctx, &shape_fields(&["point", "normal"]))?;
                 let (point, _) = t.req_vec3(ctx, "point")?;
                 let (normal, nf) = t.req_vec3(ctx, "normal")?;
                 Shape::Plane(Plane::new(point, normal).ok_or_else(|| zero_vector(ctx, &nf, normal))?)
             }
+            _ => {
+                let mut own = vec!["mesh"];
+                own.extend_from_slice(&MESH_DATA);
+                t.check_fields(ctx, &shape_fields(&own))?;
+                read_mesh_shape(ctx, &t, meshes, warnings)?
+            }
         };
+        let shape = geometry::transformed(ctx, &t, shape)?;
         let material = material_ref(ctx, &t, materials)?;
         let name = t.name_or(ctx, || format!("{kind} #{i}"))?;
         scene.add_object(name, shape, material);
     }
     Ok(())
+}
+
+/// A mesh shape: `mesh = "NAME"` places a mesh from `[meshes]` (shared, not copied);
+/// `positions`, `triangles`, ... give the shape its own mesh.
+fn read_mesh_shape(ctx: &Ctx, t: &Obj, meshes: &Meshes, warnings: &mut Vec<String>) -> Result<Shape, SceneError> {
+    let inline = t
+        .keys()
+        .into_iter()
+        .find(|(k, _)| MESH_DATA.contains(k))
+        .and_then(|(k, _)| t.get(k));
+    match (t.get("mesh"), inline) {
+        (Some(_), Some(d)) => Err(ctx.error(
+            d.pos,
+            &d.path,
+            "a mesh shape takes either `mesh` (the name of a mesh from [meshes]) or an inline mesh (`positions`, `triangles`, ...), not both",
+        )),
+        (None, Some(_)) => Ok(Shape::Mesh(Arc::new(geometry::read_mesh(ctx, t, warnings)?))),
+        (_, None) => {
+            let f = t.require(
+                ctx,
+                "mesh",
+                "the name of a mesh defined in a [meshes.NAME] table, or an inline mesh (`positions` and `triangles`)",
+            )?;
+            let name = f.string(ctx)?;
+            match meshes.iter().find(|(n, _)| n == name) {
+                Some((_, mesh)) => Ok(Shape::Mesh(Arc::clone(mesh))),
+                None => {
+                    let names: Vec<&str> = meshes.iter().map(|(n, _)| n.as_str()).collect();
+                    Err(ctx.error(f.pos, &f.path, unknown_name("mesh", "meshes", name, &names)))
+                }
+            }
+        }
+    }
 }
 
 fn zero_vector(ctx: &Ctx, f: &Field, v: Vec3) -> SceneError {
@@ -158,16 +218,21 @@ fn material_ref(ctx: &Ctx, t: &Obj, materials: &Materials) -> Result<MaterialId,
         return Ok(*id);
     }
     let names: Vec<&str> = materials.iter().map(|(n, _)| n.as_str()).collect();
-    let message = if names.is_empty() {
-        format!("unknown material {name:?}: no materials are defined; add a [materials.{name}] table")
-    } else {
-        let hint = suggest(name, &names).map_or(String::new(), |s| format!("did you mean `{s}`? "));
+    Err(ctx.error(f.pos, &f.path, unknown_name("material", "materials", name, &names)))
+}
+
+/// `unknown material "glas": did you mean `glass`? the defined materials are ...`, for a
+/// reference to a `[TABLE.NAME]` that does not exist.
+fn unknown_name(what: &str, table: &str, name: &str, names: &[&str]) -> String {
+    if names.is_empty() {
         format!(
-            "unknown material {name:?}: {hint}the defined materials are {}",
-            list(&names)
+            "unknown {what} {name:?}: no {table} are defined; add a [{}] table",
+            join(table, name)
         )
-    };
-    Err(ctx.error(f.pos, &f.path, message))
+    } else {
+        let hint = suggest(name, names).map_or(String::new(), |s| format!("did you mean `{s}`? "));
+        format!("unknown {what} {name:?}: {hint}the defined {table} are {}", list(names))
+    }
 }
 
 const LIGHT_TYPES: [&str; 4] = ["point", "directional", "sphere", "quad"];
