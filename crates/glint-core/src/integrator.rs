@@ -286,7 +286,10 @@ fn whitted<O: Observer>(
     let eps = settings.ray_epsilon;
     let can_recurse = depth < settings.max_depth;
 
-    let result = match scene.materials[object.material as usize] {
+    let material = scene.materials[object.material as usize];
+    let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, Material::Glass { .. });
+    let result = match material {
+        _ if back_of_one_sided => Vec3::ZERO,
         Material::Emissive { radiance } => {
             let e = if front_face { radiance } else { Vec3::ZERO };
             obs.emitted(seg, e);
@@ -610,6 +613,41 @@ mod tests {
         let shadow = rec.segments[0].shadows[0];
         assert_eq!(shadow.blocked_by, Some(1));
         assert_eq!(shadow.contribution, Vec3::ZERO);
+    }
+
+    #[test]
+    fn one_sided_back_is_black_two_sided_back_is_lit() {
+        let mut s = Scene::new();
+        let white = s.add_material(
+            "white",
+            Material::Diffuse {
+                albedo: Texture::Constant(Vec3::ONE),
+            },
+        );
+        // A wall facing +z (u x v = x cross y), seen and lit from -z: its back.
+        let q = crate::shape::Quad::new(Vec3::new(-1.0, -1.0, 0.0), Vec3::X * 2.0, Vec3::Y * 2.0).unwrap();
+        let id = s.add_object("wall", Shape::Quad(q), white);
+        s.add_light(
+            "sun",
+            Light::Directional {
+                direction: Vec3::Z,
+                irradiance: Vec3::splat(std::f32::consts::PI),
+            },
+        );
+        let ray = Ray::new(Vec3::new(0.0, 0.0, -3.0), Vec3::Z);
+        let shade = |s: &Scene| {
+            radiance(
+                Integrator::Whitted,
+                s,
+                &ray,
+                &TraceSettings::default(),
+                &mut Rng::new(0, 0),
+                &mut NoObserver::default(),
+            )
+        };
+        assert!((shade(&s).x - 1.0).abs() < 1e-5);
+        s.objects[id as usize].two_sided = false;
+        assert_eq!(shade(&s), Vec3::ZERO);
     }
 
     #[test]

@@ -34,6 +34,10 @@ pub struct Object {
     pub material: MaterialId,
     /// The area light this object is the visible surface of, if any.
     pub light: Option<LightId>,
+    /// Whether the back side (against the geometric normal) is shaded like the front. A
+    /// one-sided object's back is black (as in Mitsuba); glass ignores this, because light
+    /// must leave it through the back of its surface.
+    pub two_sided: bool,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -202,6 +206,7 @@ impl Scene {
             shape,
             material,
             light: None,
+            two_sided: true,
         });
         (self.objects.len() - 1) as ObjectId
     }

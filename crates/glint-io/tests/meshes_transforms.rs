@@ -827,3 +827,18 @@ fn extreme_values_never_panic() {
         }
     }
 }
+
+#[test]
+fn two_sided_flag_is_read_and_checked() {
+    let base = "[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\n[materials.m]\ntype = \"diffuse\"\n[[shapes]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"m\"\n";
+    let sf = glint_io::scene_file::parse_scene(&format!("{base}two_sided = false\n"), "s.toml").unwrap();
+    assert!(!sf.scene.objects[0].two_sided);
+    let sf = glint_io::scene_file::parse_scene(base, "s.toml").unwrap();
+    assert!(sf.scene.objects[0].two_sided);
+    let e = glint_io::scene_file::parse_scene(&format!("{base}two_sided = \"no\"\n"), "s.toml").unwrap_err();
+    assert_eq!((e.line, e.column), (11, 13), "{e}");
+    assert!(
+        e.field.ends_with("two_sided") && e.message.contains("true or false"),
+        "{e}"
+    );
+}

@@ -343,6 +343,13 @@ impl<'a> Field<'a> {
         )
     }
 
+    pub fn boolean(&self, ctx: &Ctx) -> Result<bool, SceneError> {
+        match self.value() {
+            Some(Value::Boolean(b)) => Ok(*b.value()),
+            _ => Err(self.wrong(ctx, "true or false")),
+        }
+    }
+
     pub fn string(&self, ctx: &Ctx) -> Result<&'a str, SceneError> {
         match self.value() {
             Some(Value::String(s)) => Ok(s.value().as_str()),

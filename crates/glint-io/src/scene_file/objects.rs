@@ -88,7 +88,7 @@ fn read_checker(ctx: &Ctx, field: &Field) -> Result<Texture, SceneError> {
 const SHAPE_TYPES: [&str; 4] = ["sphere", "quad", "plane", "mesh"];
 
 /// The fields every shape takes.
-const SHAPE_COMMON: [&str; 4] = ["type", "material", "name", "transform"];
+const SHAPE_COMMON: [&str; 5] = ["type", "material", "name", "transform", "two_sided"];
 
 /// `SHAPE_COMMON` and `own`.
 fn shape_fields<'f>(own: &[&'f str]) -> Vec<&'f str> {
@@ -138,7 +138,12 @@ pub(super) fn read_shapes(
         let shape = geometry::transformed(ctx, &t, shape)?;
         let material = material_ref(ctx, &t, materials)?;
         let name = t.name_or(ctx, || format!("{kind} #{i}"))?;
-        scene.add_object(name, shape, material);
+        let two_sided = match t.get("two_sided") {
+            Some(f) => f.boolean(ctx)?,
+            None => true,
+        };
+        let id = scene.add_object(name, shape, material);
+        scene.objects[id as usize].two_sided = two_sided;
     }
     Ok(())
 }
