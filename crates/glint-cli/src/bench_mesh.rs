@@ -1,11 +1,11 @@
 //! The benchmark's use of glint-core's triangle meshes: a triangle scene file becomes one
 //! mesh object. Everything that touches the mesh API is here.
 
-use crate::bench_timing::{BenchRay, Kernel};
+use crate::bench_timing::{BenchRay, Kernel, Work, WorkCounter};
 use glam::Vec3;
 use glint_core::material::Material;
 use glint_core::mesh::{Mesh, MeshReport};
-use glint_core::scene::{BvhStats, Hit, Scene, TraversalStats};
+use glint_core::scene::{BvhStats, Hit, Scene};
 use glint_core::shape::Shape;
 use glint_core::texture::Texture;
 use std::sync::Arc;
@@ -47,22 +47,23 @@ pub fn mesh_scene(positions: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> Result<(Sce
 
 /// The work in the mesh's own BVH per ray (the scene-level counters stop at the mesh
 /// object: one box, one node, one primitive test per ray), counted on every `stride`-th
-/// ray. `None` when the scene's first object is not a mesh.
-pub fn count_mesh_work(scene: &Scene, kernel: Kernel, rays: &[BenchRay], stride: usize) -> Option<TraversalStats> {
+/// ray with [`WorkCounter`], which tells inner nodes from leaves. `None` when the scene's
+/// first object is not a mesh.
+pub fn count_mesh_work(scene: &Scene, kernel: Kernel, rays: &[BenchRay], stride: usize) -> Option<Work> {
     let Shape::Mesh(mesh) = &scene.objects.first()?.shape else {
         return None;
     };
-    let mut stats = TraversalStats::default();
+    let mut w = WorkCounter::default();
     for r in rays.iter().step_by(stride.max(1)) {
-        stats.rays += 1;
         match kernel {
             Kernel::Occlusion => {
-                mesh.occluded(&r.ray, r.tmin, r.tmax, &mut stats);
+                mesh.occluded(&r.ray, r.tmin, r.tmax, &mut w);
             }
             _ => {
-                mesh.intersect_counted(&r.ray, r.tmin, r.tmax, &mut stats);
+                mesh.intersect_counted(&r.ray, r.tmin, r.tmax, &mut w);
             }
         }
+        w.end_ray();
     }
-    Some(stats)
+    Some(w.work())
 }

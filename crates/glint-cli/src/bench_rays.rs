@@ -9,7 +9,7 @@ use clap::Args;
 use glam::Vec3;
 use glint_core::material::Material;
 use glint_core::ray::Ray;
-use glint_core::scene::{Accel, Scene, TraversalStats};
+use glint_core::scene::{Accel, Scene};
 use glint_core::shape::{Shape, Sphere};
 use glint_core::texture::Texture;
 use serde_json::{json, Value};
@@ -297,10 +297,10 @@ pub fn run(a: RaysArgs) -> Result<(), String> {
         say(format!(
             "work per ray ({} rays, stride {stride}): {}",
             w.rays,
-            describe_work(w)
+            w.describe()
         ));
         if let Some(m) = mesh {
-            say(format!("  of which inside the mesh's own BVH: {}", describe_work(m)));
+            say(format!("  of which inside the mesh's own BVH: {}", m.describe()));
         }
     }
 
@@ -361,9 +361,9 @@ pub fn run(a: RaysArgs) -> Result<(), String> {
                     "max_leaf_size": b.max_leaf_size, "sah_cost": b.sah_cost}});
         }
         if let Some((stride, w, mesh)) = &work {
-            v["work_per_ray"] = work_json(w, *stride);
+            v["work_per_ray"] = w.json(*stride);
             if let Some(m) = mesh {
-                v["mesh_work_per_ray"] = work_json(m, *stride);
+                v["mesh_work_per_ray"] = m.json(*stride);
             }
         }
         v["memory"] = json!({"objects": memory.objects, "scene_accel": memory.accel, "meshes": memory.meshes});
@@ -373,35 +373,4 @@ pub fn run(a: RaysArgs) -> Result<(), String> {
         println!("{v}");
     }
     Ok(())
-}
-
-fn per_ray(x: u64, w: &TraversalStats) -> f64 {
-    x as f64 / w.rays.max(1) as f64
-}
-
-/// Inner nodes and leaves, derived from the scene traversal's counters: every ray tests
-/// the root box, and every inner node entered tests both children, so box tests =
-/// rays + 2 x inner nodes (for a scene without unbounded objects).
-fn inner_and_leaves(w: &TraversalStats) -> (f64, f64) {
-    let inner = w.box_tests.saturating_sub(w.rays) as f64 / 2.0 / w.rays.max(1) as f64;
-    (inner, per_ray(w.nodes, w) - inner)
-}
-
-fn describe_work(w: &TraversalStats) -> String {
-    let (inner, leaves) = inner_and_leaves(w);
-    format!(
-        "{:.2} nodes entered ({inner:.2} inner + {leaves:.2} leaves), {:.2} box tests, {:.2} primitive tests",
-        per_ray(w.nodes, w),
-        per_ray(w.box_tests, w),
-        per_ray(w.prims, w)
-    )
-}
-
-fn work_json(w: &TraversalStats, stride: usize) -> Value {
-    let (inner, leaves) = inner_and_leaves(w);
-    json!({
-        "rays_counted": w.rays, "stride": stride,
-        "nodes": per_ray(w.nodes, w), "inner_nodes": inner, "leaves": leaves,
-        "box_tests": per_ray(w.box_tests, w), "prim_tests": per_ray(w.prims, w),
-    })
 }

@@ -7,6 +7,8 @@
 //! other load took the CPUs).
 
 use crate::bench_files::{HitRecord, Query};
+use glam::Vec3;
+use glint_core::bvh::{Bvh, TraversalCounter};
 use glint_core::ray::Ray;
 use glint_core::scene::{Hit, Scene, TraversalStats};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -108,8 +110,131 @@ pub fn trace_pass(scene: &Scene, kernel: Kernel, rays: &[BenchRay], out: &mut [H
     });
 }
 
-/// Work per ray, counted on every `stride`-th ray (one thread), as `bvh_stats` samples.
-pub fn count_work(scene: &Scene, kernel: Kernel, rays: &[BenchRay], stride: usize) -> TraversalStats {
+/// Work summed over the rays counted: nodes entered (inner nodes and leaves), node boxes
+/// tested, primitive tests, and how many of the nodes were inner nodes where that is known.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Work {
+    pub rays: u64,
+    pub nodes: u64,
+    pub box_tests: u64,
+    pub prims: u64,
+    /// Inner nodes entered (the rest of `nodes` are leaves); `None` when unknown.
+    pub inner: Option<f64>,
+}
+
+impl Work {
+    fn per_ray(&self, x: f64) -> f64 {
+        x / self.rays.max(1) as f64
+    }
+
+    /// One line, per ray.
+    pub fn describe(&self) -> String {
+        let split = match self.inner {
+            Some(i) => format!(
+                " ({:.2} inner + {:.2} leaves)",
+                self.per_ray(i),
+                self.per_ray(self.nodes as f64 - i)
+            ),
+            None => String::new(),
+        };
+        format!(
+            "{:.2} nodes entered{split}, {:.2} box tests, {:.2} primitive tests",
+            self.per_ray(self.nodes as f64),
+            self.per_ray(self.box_tests as f64),
+            self.per_ray(self.prims as f64)
+        )
+    }
+
+    pub fn json(&self, stride: usize) -> serde_json::Value {
+        serde_json::json!({
+            "rays_counted": self.rays, "stride": stride,
+            "nodes": self.per_ray(self.nodes as f64),
+            "inner_nodes": self.inner.map(|i| self.per_ray(i)),
+            "leaves": self.inner.map(|i| self.per_ray(self.nodes as f64 - i)),
+            "box_tests": self.per_ray(self.box_tests as f64),
+            "prim_tests": self.per_ray(self.prims as f64),
+        })
+    }
+}
+
+/// A [`TraversalCounter`] that also tells inner nodes from leaves, by what follows each
+/// `node()`: an inner node goes on to test its children's boxes, a leaf does not. (This
+/// needs no knowledge of the tree's width.) Call [`WorkCounter::end_ray`] after each ray.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WorkCounter {
+    pub rays: u64,
+    pub nodes: u64,
+    pub box_tests: u64,
+    pub prims: u64,
+    pub inner: u64,
+    /// A node was entered and has not tested a box yet.
+    open: bool,
+}
+
+impl WorkCounter {
+    pub fn end_ray(&mut self) {
+        self.open = false;
+        self.rays += 1;
+    }
+
+    pub fn work(&self) -> Work {
+        Work {
+            rays: self.rays,
+            nodes: self.nodes,
+            box_tests: self.box_tests,
+            prims: self.prims,
+            inner: Some(self.inner as f64),
+        }
+    }
+}
+
+impl TraversalCounter for WorkCounter {
+    #[inline(always)]
+    fn node(&mut self) {
+        self.nodes += 1;
+        self.open = true;
+    }
+    #[inline(always)]
+    fn box_test(&mut self) {
+        if self.open {
+            self.inner += 1;
+            self.open = false;
+        }
+        self.box_tests += 1;
+    }
+    #[inline(always)]
+    fn prim(&mut self) {
+        self.prims += 1;
+    }
+}
+
+/// Boxes the BVH traversal tests per inner node it enters (2 for a binary tree, the width
+/// of a wide one), measured on a small probe tree with [`WorkCounter`]; `None` if the probe
+/// entered no inner node.
+pub fn box_tests_per_inner_node() -> Option<f64> {
+    let boxes: Vec<(Vec3, Vec3)> = (0..64)
+        .map(|i| {
+            let c = Vec3::new((i % 4) as f32, ((i / 4) % 4) as f32, (i / 16) as f32) * 2.0;
+            (c, c + Vec3::ONE)
+        })
+        .collect();
+    let bvh = Bvh::build(&boxes);
+    let mut w = WorkCounter::default();
+    for k in 0..16 {
+        let o = Vec3::new(-1.0, 0.5 + 0.4 * k as f32, 0.3 + 0.45 * k as f32);
+        let ray = Ray::new(o, Vec3::new(1.0, 0.05, 0.02).normalize());
+        // No primitive accepts a hit: every leaf along the ray is visited.
+        bvh.closest(&ray, 0.0, f32::INFINITY, &mut w, |_, _| None);
+        w.end_ray();
+    }
+    (w.inner > 0).then(|| w.box_tests.saturating_sub(w.rays) as f64 / w.inner as f64)
+}
+
+/// Work per ray in the scene's own traversal ([`Scene::intersect_counted`] /
+/// [`Scene::occluded_counted`]), counted on every `stride`-th ray (one thread), as
+/// `bvh_stats` samples. The scene's counters do not tell inner nodes from leaves; the
+/// split is derived as (box tests - one root test per ray) / [`box_tests_per_inner_node`].
+pub fn count_work(scene: &Scene, kernel: Kernel, rays: &[BenchRay], stride: usize) -> Work {
     let mut stats = TraversalStats::default();
     for r in rays.iter().step_by(stride.max(1)) {
         match kernel {
@@ -121,7 +246,19 @@ pub fn count_work(scene: &Scene, kernel: Kernel, rays: &[BenchRay], stride: usiz
             }
         }
     }
-    stats
+    let inner = match (scene.accel_stats(), box_tests_per_inner_node()) {
+        (Some(s), Some(per)) if s.unbounded == 0 && stats.box_tests > 0 => {
+            Some(stats.box_tests.saturating_sub(stats.rays) as f64 / per)
+        }
+        _ => None,
+    };
+    Work {
+        rays: stats.rays,
+        nodes: stats.nodes,
+        box_tests: stats.box_tests,
+        prims: stats.prims,
+        inner,
+    }
 }
 
 /// The result of [`measure`] for one thread count.
@@ -274,6 +411,12 @@ mod tests {
         assert!(parse_threads("0").is_err());
         assert!(parse_threads("x").is_err());
         assert!(parse_threads(",").is_err());
+    }
+
+    #[test]
+    fn probe_sees_the_tree_width() {
+        let per = box_tests_per_inner_node().expect("the probe tree has inner nodes");
+        assert!(per >= 2.0 && per == per.round(), "{per}");
     }
 
     #[test]
