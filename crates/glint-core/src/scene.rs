@@ -82,11 +82,20 @@ impl std::fmt::Debug for AccelCache {
     }
 }
 
-/// A [`Bvh`] over the bounded objects, with copies of their shapes in the tree's order.
+/// What the tree's leaves test, in the tree's order: spheres inline (20 bytes, the common
+/// case of scenes with very many objects, so that a leaf's spheres share cache lines),
+/// anything else through its object.
+#[derive(Clone, Copy)]
+enum TreePrim {
+    Sphere(Sphere),
+    Object,
+}
+
+/// A [`Bvh`] over the bounded objects, with copies of their spheres in the tree's order.
 struct SceneBvh {
     bvh: Bvh,
-    /// Shapes and object ids in the tree's primitive order.
-    shapes: Vec<Shape>,
+    /// Primitives and object ids in the tree's primitive order.
+    shapes: Vec<TreePrim>,
     ids: Vec<ObjectId>,
     /// Objects without (finite) bounds, planes: tested for every ray.
     unbounded: Vec<ObjectId>,
@@ -124,7 +133,10 @@ impl SceneBvh {
         let order = bvh.indices();
         let shapes = order
             .iter()
-            .map(|&k| objects[ids[k as usize] as usize].shape.clone())
+            .map(|&k| match objects[ids[k as usize] as usize].shape {
+                Shape::Sphere(s) => TreePrim::Sphere(s),
+                _ => TreePrim::Object,
+            })
             .collect();
         let ids: Vec<ObjectId> = order.iter().map(|&k| ids[k as usize]).collect();
         let stats = BvhStats {
@@ -240,7 +252,7 @@ impl Scene {
     /// Builds the acceleration structure that [`Scene::intersect`] and [`Scene::occluded`]
     /// use from now on (`Accel::None` drops it: the naive loop). Call it after the last
     /// object is added; adding objects or lights drops it again. The objects must not be
-    /// changed in place while it is built: it holds copies of their shapes.
+    /// changed in place while it is built: it holds copies of their spheres.
     pub fn build_accel(&mut self, accel: Accel) {
         self.accel = match accel {
             Accel::None => AccelCache::default(),
@@ -296,7 +308,7 @@ impl Scene {
             + instances;
         let accel = self.bvh().map_or(0, |a| {
             a.bvh.bytes()
-                + a.shapes.capacity() * std::mem::size_of::<Shape>()
+                + a.shapes.capacity() * std::mem::size_of::<TreePrim>()
                 + a.ids.capacity() * 4
                 + a.unbounded.capacity() * 4
         });
@@ -345,10 +357,13 @@ impl Scene {
             }
         }
         accel.bvh.closest(ray, t_min, t_best, counter, |i, t_max| {
-            let h = accel.shapes[i].intersect_t(ray, t_min, t_max)?;
             let object = accel.ids[i];
+            let h = match &accel.shapes[i] {
+                TreePrim::Sphere(s) => PrimHit::at(s.intersect_t(ray, t_min, t_max)?),
+                TreePrim::Object => self.objects[object as usize].shape.intersect_t(ray, t_min, t_max)?,
+            };
             if replaces(h.t, object, &best) {
-                best = Some((object, h, &accel.shapes[i]));
+                best = Some((object, h, &self.objects[object as usize].shape));
                 Some(h.t)
             } else {
                 None
@@ -430,7 +445,11 @@ impl Scene {
         // The counter is borrowed by the traversal; primitive tests are counted by it.
         accel.bvh.any(ray, t_min, t_max, counter, |i| {
             let id = accel.ids[i];
-            if Some(id) != ignore && accel.shapes[i].occluded(ray, t_min, t_max) {
+            let blocks = match &accel.shapes[i] {
+                TreePrim::Sphere(s) => s.intersect_t(ray, t_min, t_max).is_some(),
+                TreePrim::Object => self.objects[id as usize].shape.occluded(ray, t_min, t_max),
+            };
+            if Some(id) != ignore && blocks {
                 blocker = Some(id);
                 true
             } else {
