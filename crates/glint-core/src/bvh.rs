@@ -43,6 +43,10 @@ use glam::{DVec3, Vec3, Vec3A};
 pub const BINS: usize = 16;
 /// Nodes with at most this many primitives are always leaves.
 pub const MAX_LEAF_PRIMS: usize = 4;
+/// By default, nodes with at most this many primitives are never split (right for
+/// triangles, tested four at once); [`Bvh::build_with`] lets expensive, one-at-a-time
+/// primitives (spheres) split further when the SAH says it pays.
+pub const MIN_SPLIT_PRIMS: usize = 4;
 /// Maximum depth of a leaf (the root has depth 0); also the traversal stack size.
 pub const MAX_DEPTH: usize = 64;
 /// SAH cost of visiting an interior node (two box tests), relative to [`COST_INTERSECT`].
@@ -304,6 +308,7 @@ fn partition<T>(v: &mut [T], mut left: impl FnMut(&T) -> bool) -> usize {
 #[allow(clippy::too_many_arguments)]
 fn build_rec(
     parallel_threshold: usize,
+    min_split: usize,
     prims: &mut [BuildPrim],
     first: u32,
     bounds: Aabb,
@@ -320,7 +325,7 @@ fn build_rec(
         max: bounds.max.to_array(),
         count: n as u32,
     };
-    if n <= MAX_LEAF_PRIMS || depth >= MAX_DEPTH {
+    if n <= min_split || depth >= MAX_DEPTH {
         return;
     }
     let ext = centroids.max - centroids.min;
@@ -403,6 +408,7 @@ fn build_rec(
     let mut build_left = || {
         build_rec(
             parallel_threshold,
+            min_split,
             left_prims,
             first,
             left.bounds,
@@ -416,6 +422,7 @@ fn build_rec(
     let mut build_right = || {
         build_rec(
             parallel_threshold,
+            min_split,
             right_prims,
             first + mid as u32,
             right.bounds,
@@ -553,6 +560,13 @@ impl Bvh {
     /// [`Bvh::build`] with the subtree size above which halves are built in parallel
     /// (`usize::MAX`: never). The tree is the same whatever the threshold.
     pub fn build_with_threshold(boxes: &[(Vec3, Vec3)], parallel_threshold: usize) -> Bvh {
+        Bvh::build_with(boxes, parallel_threshold, MIN_SPLIT_PRIMS)
+    }
+
+    /// Builds with explicit parameters: subtrees of `parallel_threshold` or more primitives
+    /// build their halves in parallel; nodes of at most `min_split` primitives become
+    /// leaves without asking the SAH (at least 1).
+    pub fn build_with(boxes: &[(Vec3, Vec3)], parallel_threshold: usize, min_split: usize) -> Bvh {
         assert!(
             boxes
                 .iter()
@@ -584,6 +598,7 @@ impl Bvh {
         let (root, below) = slots.split_first_mut().expect("at least one slot");
         build_rec(
             parallel_threshold.max(2),
+            min_split.max(1),
             &mut prims,
             0,
             bounds,

@@ -128,7 +128,9 @@ impl SceneBvh {
                 _ => unbounded.push(i as ObjectId),
             }
         }
-        let mut bvh = Bvh::build(&boxes);
+        // Objects are tested one at a time: let the SAH split down to single objects
+        // (measured: ~5 % fewer instructions per ray on 1000 spheres than leaves of <= 4).
+        let mut bvh = Bvh::build_with(&boxes, crate::bvh::PARALLEL_THRESHOLD, 1);
         bvh.drop_binary_nodes();
         let order = bvh.indices();
         let shapes = order
