@@ -1,0 +1,569 @@
+//! glint-wasm: glint's core, compiled to WebAssembly for the page in `web/`.
+//!
+//! Two things live here, both plain Rust that the native tests exercise:
+//!
+//! * [`explain`]: the 2D ray-sphere explainer. A ray in the z = 0 plane is followed
+//!   through mirror bounces between spheres; every number the page shows (a, b, c, the
+//!   discriminant, the roots, hit points, normals, reflected directions) comes from
+//!   [`Sphere::quadratic`], [`Sphere::intersect`] and [`reflect`].
+//! * [`Renderer`]: a progressive renderer for a glint scene file. The core's
+//!   `render::render` runs rows in parallel with rayon, which cannot spawn threads in a
+//!   browser, so the rows are rendered here one pixel at a time with
+//!   [`render_pixel`], sequentially, a few rows per call so that the Web Worker running
+//!   it can answer a stop message between calls.
+//!
+//! **Seeds of the progressive passes.** Pass 0 (the first) is exactly what the native
+//! renderer does with `--spp 1 --seed S`: [`render_pixel`] with `spp = 1` and seed `S`,
+//! one ray through each pixel centre. Pass `k >= 1` uses the seed [`pass_seed`]`(S, k)`
+//! = `mix64(S ^ mix64(k))` and, like the native renderer's multi-sample loop, draws the
+//! pixel jitter (x then y) from `Rng::for_pixel(pass_seed, y * width + x)` before
+//! tracing, so later passes anti-alias and soften shadows. The displayed image is the
+//! mean of the passes so far. (So pass 1 alone matches native `--spp 1` exactly; the
+//! mean of N passes is an N-sample estimate like `--spp N`, though not bit-identical to
+//! it, because native `--spp N` draws all N samples from one generator.)
+//!
+//! The `extern "C"` exports the page calls are in [`exports`] (wasm32 only): no
+//! wasm-bindgen, so building needs nothing but `rustup target add wasm32-unknown-unknown`.
+
+use glam::Vec3;
+use glint_core::integrator::{radiance, NoObserver, Recorder, Segment};
+use glint_core::math::reflect;
+use glint_core::ray::Ray;
+use glint_core::render::{render_pixel, RenderSettings};
+use glint_core::sampling::{mix64, Rng};
+use glint_core::scene::{Accel, Scene};
+use glint_core::shape::Sphere;
+use glint_io::image_out::{linear_to_srgb, tonemap};
+use glint_io::scene_file::{parse_scene, SceneFile};
+use serde_json::{json, Value};
+
+#[cfg(target_arch = "wasm32")]
+pub mod exports;
+
+/// The largest image side the page may ask for.
+pub const MAX_SIDE: u32 = 4096;
+
+fn v3(v: Vec3) -> Value {
+    json!([v.x, v.y, v.z])
+}
+
+/// A finite number as JSON, else null (JSON has no infinity or NaN).
+fn num(x: f32) -> Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        Value::Null
+    }
+}
+
+/// Everything [`Sphere::quadratic`] says about one ray and one sphere, plus the nearest hit
+/// with t >= 0 (the same answer and field names as `glint trace --origin --direction
+/// --sphere --json`).
+pub fn quadratic_json(origin: Vec3, direction: Vec3, center: Vec3, radius: f32) -> Value {
+    let sphere = Sphere::new(center, radius);
+    let ray = Ray::new(origin, direction);
+    let q = sphere.quadratic(&ray);
+    let hit = sphere.intersect(&ray, 0.0, f32::INFINITY);
+    let verdict = match (q.roots, hit) {
+        (None, _) => "miss: the discriminant is negative, no real roots",
+        (Some(_), None) => "miss: both roots are negative, the sphere is behind the ray",
+        (Some((t0, _)), Some(_)) if t0 < 0.0 => "hit: the origin is inside, the far root is the hit",
+        (Some(_), Some(_)) => "hit: the nearest root with t >= 0",
+    };
+    json!({
+        "origin": v3(origin),
+        "direction": v3(direction),
+        "center": v3(center),
+        "radius": radius,
+        "a": num(q.a), "b": num(q.b), "c": num(q.c),
+        "discriminant": num(q.discriminant),
+        "hit": hit.is_some(),
+        "roots": q.roots.map(|(t0, t1)| vec![num(t0), num(t1)]).unwrap_or_default(),
+        "t": hit.map(|h| num(h.t)).unwrap_or(Value::Null),
+        "point": hit.map(|h| v3(h.point)).unwrap_or(Value::Null),
+        "normal": hit.map(|h| v3(h.normal)).unwrap_or(Value::Null),
+        "reflected": hit.map(|h| v3(reflect(direction, h.normal))).unwrap_or(Value::Null),
+        "verdict": verdict,
+    })
+}
+
+/// The explainer: a ray from `origin` along `direction` (2D, in the z = 0 plane) among
+/// `spheres` (circles: centre x, y and radius), followed through at most `max_segments`
+/// mirror bounces. Each segment lists the quadratic against every sphere and the nearest
+/// hit; a segment that hits nothing is the last one ("sails past").
+pub fn explain(origin: [f32; 2], direction: [f32; 2], spheres: &[[f32; 3]], max_segments: u32) -> Value {
+    let spheres: Vec<Sphere> = spheres
+        .iter()
+        .map(|s| Sphere::new(Vec3::new(s[0], s[1], 0.0), s[2]))
+        .collect();
+    let mut ray = Ray::new(
+        Vec3::new(origin[0], origin[1], 0.0),
+        Vec3::new(direction[0], direction[1], 0.0),
+    );
+    let mut segments = Vec::new();
+    let mut last_hit: Option<usize> = None;
+    for _ in 0..max_segments.max(1) {
+        if ray.dir == Vec3::ZERO || !ray.dir.is_finite() || !ray.origin.is_finite() {
+            break;
+        }
+        let per_sphere: Vec<Value> = spheres
+            .iter()
+            .map(|s| quadratic_json(ray.origin, ray.dir, s.center, s.radius))
+            .collect();
+        // The nearest hit over the spheres. A mirror bounce leaves a convex sphere from
+        // outside, so the sphere just hit cannot be hit again and is skipped (this also
+        // removes the self-hit at t ~ 0 that rounding would otherwise give).
+        let mut nearest: Option<(usize, glint_core::shape::SurfaceHit)> = None;
+        for (i, s) in spheres.iter().enumerate() {
+            if Some(i) == last_hit || s.radius <= 0.0 {
+                continue;
+            }
+            if let Some(h) = s.intersect(&ray, 0.0, f32::INFINITY) {
+                let nearer = match nearest {
+                    None => true,
+                    Some((_, n)) => h.t < n.t,
+                };
+                if nearer {
+                    nearest = Some((i, h));
+                }
+            }
+        }
+        match nearest {
+            Some((i, h)) => {
+                let reflected = reflect(ray.dir, h.normal);
+                segments.push(json!({
+                    "origin": v3(ray.origin),
+                    "direction": v3(ray.dir),
+                    "spheres": per_sphere,
+                    "hit": {
+                        "sphere": i,
+                        "t": num(h.t),
+                        "point": v3(h.point),
+                        "normal": v3(h.normal),
+                        "reflected": v3(reflected),
+                        "inside": (ray.origin - spheres[i].center).length() < spheres[i].radius,
+                    },
+                }));
+                // An origin inside a sphere hits it from within: stop there, the explainer
+                // is about mirror bounces off the outside.
+                if (ray.origin - spheres[i].center).length() < spheres[i].radius {
+                    break;
+                }
+                ray = Ray::new(h.point, reflected);
+                last_hit = Some(i);
+            }
+            None => {
+                segments.push(json!({
+                    "origin": v3(ray.origin),
+                    "direction": v3(ray.dir),
+                    "spheres": per_sphere,
+                    "hit": Value::Null,
+                }));
+                break;
+            }
+        }
+    }
+    json!({ "segments": segments })
+}
+
+/// The seed of progressive pass `pass` (0-based) of a render with seed `seed`: pass 0 uses
+/// the seed itself (so it equals the native `--spp 1 --seed S` render), later passes
+/// `mix64(seed ^ mix64(pass))`.
+pub fn pass_seed(seed: u64, pass: u32) -> u64 {
+    if pass == 0 {
+        seed
+    } else {
+        mix64(seed ^ mix64(pass as u64))
+    }
+}
+
+/// One sample of pixel (x, y) in progressive pass `pass`. Non-finite samples count as
+/// black and are added to `non_finite` (native rendering drops them the same way).
+pub fn pass_sample(sf: &SceneFile, seed: u64, pass: u32, x: u32, y: u32, non_finite: &mut u64) -> Vec3 {
+    let settings = RenderSettings {
+        spp: 1,
+        seed: pass_seed(seed, pass),
+        threads: 1,
+        ..sf.render
+    };
+    let mut obs = NoObserver::default();
+    if pass == 0 {
+        return render_pixel(&sf.scene, &sf.camera, &settings, x, y, &mut obs, non_finite);
+    }
+    let mut rng = Rng::for_pixel(settings.seed, y as u64 * sf.camera.width as u64 + x as u64);
+    let (jx, jy) = (rng.next_f32(), rng.next_f32());
+    let ray = sf.camera.ray(x as f32 + jx, y as f32 + jy);
+    let l = radiance(
+        settings.integrator,
+        &sf.scene,
+        &ray,
+        &settings.trace,
+        &mut rng,
+        &mut obs,
+    );
+    if l.is_finite() {
+        l
+    } else {
+        *non_finite += 1;
+        Vec3::ZERO
+    }
+}
+
+/// The image size `glint render --width W --height H` gives: both given, exactly that;
+/// one given, the other follows the scene's aspect ratio; none, the scene's size.
+pub fn resolve_size(scene_w: u32, scene_h: u32, width: Option<u32>, height: Option<u32>) -> (u32, u32) {
+    match (width, height) {
+        (None, None) => (scene_w, scene_h),
+        (Some(w), Some(h)) => (w, h),
+        (Some(w), None) => (w, ((w as f64 * scene_h as f64 / scene_w as f64).round() as u32).max(1)),
+        (None, Some(h)) => (((h as f64 * scene_w as f64 / scene_h as f64).round() as u32).max(1), h),
+    }
+}
+
+/// A loaded scene and its progressive accumulation.
+pub struct Renderer {
+    pub sf: SceneFile,
+    pub seed: u64,
+    /// Finished passes.
+    pub passes: u32,
+    sum: Vec<f32>,
+    /// The mean of the finished passes, linear RGB, row-major, top row first, 3 floats a pixel.
+    pub mean: Vec<f32>,
+    /// `mean` tone-mapped with the scene's tone curve and exposure, sRGB, 4 bytes a pixel.
+    pub rgba: Vec<u8>,
+    pub non_finite: u64,
+}
+
+impl Renderer {
+    /// Parses `source` (a glint TOML scene; `file_name` is used in errors), sets the size as
+    /// `glint render --width --height` would and the seed (None: the scene's), and builds
+    /// the BVH as the native renderer does.
+    pub fn new(
+        source: &str,
+        file_name: &str,
+        width: Option<u32>,
+        height: Option<u32>,
+        seed: Option<u64>,
+    ) -> Result<Renderer, String> {
+        let mut sf = parse_scene(source, file_name).map_err(|e| e.to_string())?;
+        let (w, h) = resolve_size(sf.camera.width, sf.camera.height, width, height);
+        if w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE {
+            return Err(format!(
+                "image size {w}x{h}: width and height must be between 1 and {MAX_SIDE}"
+            ));
+        }
+        sf.camera = sf.camera.with_size(w, h).map_err(|e| e.to_string())?;
+        if let Some(s) = seed {
+            sf.render.seed = s;
+        }
+        sf.render.spp = 1;
+        sf.scene.build_accel(Accel::Bvh);
+        let n = w as usize * h as usize;
+        Ok(Renderer {
+            seed: sf.render.seed,
+            sf,
+            passes: 0,
+            sum: vec![0.0; n * 3],
+            mean: vec![0.0; n * 3],
+            rgba: vec![0; n * 4],
+            non_finite: 0,
+        })
+    }
+
+    pub fn width(&self) -> u32 {
+        self.sf.camera.width
+    }
+
+    pub fn height(&self) -> u32 {
+        self.sf.camera.height
+    }
+
+    /// What the page shows about the scene, as JSON.
+    pub fn info(&self) -> Value {
+        json!({
+            "width": self.width(),
+            "height": self.height(),
+            "seed": self.seed,
+            "integrator": self.sf.render.integrator.name(),
+            "max_depth": self.sf.render.trace.max_depth,
+            "light_samples": self.sf.render.trace.light_samples,
+            "tonemap": self.sf.tonemap.to_string(),
+            "exposure": self.sf.exposure,
+            "objects": self.sf.scene.objects.len(),
+            "lights": self.sf.scene.lights.len(),
+            "warnings": self.sf.warnings,
+        })
+    }
+
+    /// Renders rows `y0..y1` (clamped to the image) of the pass in progress (pass number
+    /// `self.passes`) into the running sum.
+    pub fn render_rows(&mut self, y0: u32, y1: u32) {
+        let (w, h) = (self.width(), self.height());
+        for y in y0.min(h)..y1.min(h) {
+            for x in 0..w {
+                let c = pass_sample(&self.sf, self.seed, self.passes, x, y, &mut self.non_finite);
+                let i = 3 * (y as usize * w as usize + x as usize);
+                self.sum[i] += c.x;
+                self.sum[i + 1] += c.y;
+                self.sum[i + 2] += c.z;
+            }
+        }
+    }
+
+    /// Ends the pass in progress: updates `mean` and `rgba`; returns the passes done.
+    pub fn finish_pass(&mut self) -> u32 {
+        self.passes += 1;
+        let inv = 1.0 / self.passes as f32;
+        for (m, s) in self.mean.iter_mut().zip(&self.sum) {
+            // For pass 1 this is the sample itself, bit for bit (x * 1.0 == x).
+            *m = s * inv;
+        }
+        for (px, rgb) in self.rgba.chunks_exact_mut(4).zip(self.mean.chunks_exact(3)) {
+            let t = tonemap([rgb[0], rgb[1], rgb[2]], self.sf.tonemap, self.sf.exposure);
+            for c in 0..3 {
+                px[c] = (linear_to_srgb(t[c]) * 255.0).round().clamp(0.0, 255.0) as u8;
+            }
+            px[3] = 255;
+        }
+        self.passes
+    }
+
+    /// Renders one whole pass (for tests and simple callers).
+    pub fn render_pass(&mut self) -> u32 {
+        self.render_rows(0, self.height());
+        self.finish_pass()
+    }
+
+    /// Where a world point lands on the image, in pixel units ((0, 0) is the top-left
+    /// corner), or None behind the camera. The inverse of `Camera::ray`.
+    pub fn project(&self, p: Vec3) -> Option<[f32; 2]> {
+        let cam = &self.sf.camera;
+        let forward = (cam.look_at - cam.eye).normalize();
+        let right = forward.cross(cam.up).normalize();
+        let true_up = right.cross(forward);
+        let half_height = (cam.vfov_degrees.to_radians() * 0.5).tan();
+        let half_width = half_height * cam.width as f32 / cam.height as f32;
+        let d = p - cam.eye;
+        let z = d.dot(forward);
+        if z.is_nan() || z <= 1e-6 {
+            return None;
+        }
+        let sx = d.dot(right) / z / half_width;
+        let sy = d.dot(true_up) / z / half_height;
+        Some([
+            (sx + 1.0) * 0.5 * cam.width as f32,
+            (1.0 - sy) * 0.5 * cam.height as f32,
+        ])
+    }
+
+    /// The path of pixel (x, y)'s centre ray with the pixel's random numbers of pass 0:
+    /// the JSON of `glint trace --pixel X,Y --json`, plus image positions for drawing
+    /// (`screen_from`, `screen_to` per segment and shadow ray).
+    pub fn trace_pixel(&self, x: u32, y: u32) -> Result<Value, String> {
+        let (w, h) = (self.width(), self.height());
+        if x >= w || y >= h {
+            return Err(format!("pixel {x},{y} is outside the {w}x{h} image"));
+        }
+        let sf = &self.sf;
+        let ray = sf.camera.ray(x as f32 + 0.5, y as f32 + 0.5);
+        let mut rng = Rng::for_pixel(self.seed, y as u64 * w as u64 + x as u64);
+        let mut rec = Recorder::default();
+        let colour = radiance(
+            sf.render.integrator,
+            &sf.scene,
+            &ray,
+            &sf.render.trace,
+            &mut rng,
+            &mut rec,
+        );
+        Ok(json!({
+            "pixel": [x, y],
+            "integrator": sf.render.integrator.name(),
+            "color": [colour.x, colour.y, colour.z],
+            "rays": rec.rays,
+            "segments": rec.segments.iter().map(|s| self.segment_json(s)).collect::<Vec<_>>(),
+        }))
+    }
+
+    /// A far point along a ray, for drawing rays that leave the scene.
+    fn far_point(&self, ray: &Ray) -> Vec3 {
+        let extent = self
+            .sf
+            .scene
+            .bounds()
+            .map(|(lo, hi)| (hi - lo).length())
+            .filter(|e| e.is_finite())
+            .unwrap_or(100.0)
+            .clamp(1.0, 1e4);
+        let reach = extent + (ray.origin - self.sf.camera.eye).length();
+        ray.origin + ray.dir.normalize_or_zero() * reach
+    }
+
+    fn screen(&self, p: Vec3) -> Value {
+        self.project(p).map(|[a, b]| json!([a, b])).unwrap_or(Value::Null)
+    }
+
+    /// One segment, in the shape `glint trace --pixel --json` prints.
+    fn segment_json(&self, s: &Segment) -> Value {
+        let scene: &Scene = &self.sf.scene;
+        let hit = s.hit.map(|h| {
+            let o = &scene.objects[h.object as usize];
+            json!({
+                "object": o.name,
+                "object_id": h.object,
+                "shape": o.shape.kind(),
+                "material": scene.material_names[o.material as usize],
+                "material_type": scene.materials[o.material as usize].kind(),
+                "t": h.surface.t,
+                "point": v3(h.surface.point),
+                "normal": v3(h.surface.normal),
+                "front_face": h.surface.normal.dot(s.ray.dir) < 0.0,
+            })
+        });
+        let shadows: Vec<Value> = s
+            .shadows
+            .iter()
+            .map(|sh| {
+                let end = if sh.distance.is_finite() {
+                    sh.ray.origin + sh.ray.dir.normalize_or_zero() * sh.distance
+                } else {
+                    self.far_point(&sh.ray)
+                };
+                json!({
+                    "light": scene.lights[sh.light as usize].name,
+                    "light_type": scene.lights[sh.light as usize].light.kind(),
+                    "origin": v3(sh.ray.origin),
+                    "direction": v3(sh.ray.dir),
+                    "distance": if sh.distance.is_finite() { json!(sh.distance) } else { Value::Null },
+                    "cos_theta": sh.cos_theta,
+                    "blocked": sh.blocked_by.is_some(),
+                    "blocked_by": sh.blocked_by.map(|b| json!(scene.objects[b as usize].name)).unwrap_or(Value::Null),
+                    "contribution": v3(sh.contribution),
+                    "screen_from": self.screen(sh.ray.origin),
+                    "screen_to": self.screen(end),
+                })
+            })
+            .collect();
+        let end = match &s.hit {
+            Some(h) => h.surface.point,
+            None => self.far_point(&s.ray),
+        };
+        json!({
+            "kind": s.kind.name(),
+            "depth": s.depth,
+            "parent": s.parent,
+            "origin": v3(s.ray.origin),
+            "direction": v3(s.ray.dir),
+            "weight": v3(s.weight),
+            "hit": hit,
+            "sky": s.sky.map(v3),
+            "emitted": v3(s.emitted),
+            "shadow_rays": shadows,
+            "fresnel": s.fresnel.map(|(f, tir)| json!({"reflectance": f, "total_internal_reflection": tir})),
+            "radiance": v3(s.radiance),
+            "contribution": v3(s.radiance * s.weight),
+            "screen_from": self.screen(s.ray.origin),
+            "screen_to": self.screen(end),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glint_io::scene_file::SHOWCASE_TOML;
+
+    #[test]
+    fn worked_example_hit_and_miss() {
+        let q = quadratic_json(Vec3::ZERO, Vec3::X, Vec3::new(3.0, 0.0, 0.0), 1.0);
+        assert_eq!(
+            (q["a"].as_f64(), q["b"].as_f64(), q["c"].as_f64()),
+            (Some(1.0), Some(-6.0), Some(8.0))
+        );
+        assert_eq!(q["discriminant"], json!(4.0));
+        assert_eq!(q["t"], json!(2.0));
+        assert_eq!(q["roots"], json!([2.0, 4.0]));
+        let miss = quadratic_json(Vec3::ZERO, Vec3::new(1.0, 2.0, 0.0), Vec3::new(3.0, 0.0, 0.0), 1.0);
+        assert_eq!(miss["hit"], json!(false));
+        assert!((miss["discriminant"].as_f64().unwrap() + 124.0).abs() < 1e-3);
+        assert!(miss["verdict"].as_str().unwrap().starts_with("miss"));
+    }
+
+    #[test]
+    fn explainer_follows_a_bounce_to_the_second_sphere() {
+        // Straight at sphere 1 and back along -x into sphere 2 behind the eye.
+        let out = explain([0.0, 0.0], [1.0, 0.0], &[[3.0, 0.0, 1.0], [-3.0, 0.0, 1.0]], 8);
+        let segs = out["segments"].as_array().unwrap();
+        assert_eq!(segs[0]["hit"]["sphere"], json!(0));
+        assert_eq!(segs[0]["hit"]["t"], json!(2.0));
+        assert_eq!(segs[0]["hit"]["reflected"], json!([-1.0, 0.0, 0.0]));
+        assert_eq!(segs[1]["hit"]["sphere"], json!(1));
+        // Then back and forth until the segment limit.
+        assert_eq!(segs.len(), 8);
+        // Aimed high: a miss, one segment.
+        let out = explain([0.0, 0.0], [1.0, 2.0], &[[3.0, 0.0, 1.0], [-3.0, 0.0, 1.0]], 8);
+        let segs = out["segments"].as_array().unwrap();
+        assert_eq!(segs.len(), 1);
+        assert_eq!(segs[0]["hit"], Value::Null);
+    }
+
+    #[test]
+    fn first_pass_is_native_spp1_and_later_passes_differ() {
+        let mut r = Renderer::new(SHOWCASE_TOML, "showcase.toml", Some(32), Some(18), Some(7)).unwrap();
+        assert_eq!((r.width(), r.height()), (32, 18));
+        r.render_pass();
+        // The native renderer's one-sample image, with the same settings.
+        let mut sf = parse_scene(SHOWCASE_TOML, "showcase.toml").unwrap();
+        sf.camera = sf.camera.with_size(32, 18).unwrap();
+        sf.render.spp = 1;
+        sf.render.seed = 7;
+        sf.render.threads = 1;
+        sf.scene.build_accel(Accel::Bvh);
+        let (film, _) = glint_core::render::render(&sf.scene, &sf.camera, &sf.render, &|_| {}).unwrap();
+        let native: Vec<f32> = film.pixels.iter().flatten().copied().collect();
+        assert_eq!(r.mean, native);
+        let first = r.mean.clone();
+        r.render_pass();
+        assert_eq!(r.passes, 2);
+        assert_ne!(r.mean, first);
+        assert!(r.rgba.chunks(4).all(|p| p[3] == 255));
+        assert_ne!(pass_seed(7, 1), pass_seed(7, 2));
+        assert_eq!(pass_seed(7, 0), 7);
+    }
+
+    #[test]
+    fn trace_pixel_matches_the_first_pass_and_projects_its_hits() {
+        let mut r = Renderer::new(SHOWCASE_TOML, "showcase.toml", Some(40), None, Some(3)).unwrap();
+        assert_eq!(r.height(), 23, "aspect ratio of 800x450 kept");
+        r.render_pass();
+        let (x, y) = (20, 12);
+        let t = r.trace_pixel(x, y).unwrap();
+        let i = 3 * (y as usize * 40 + x as usize);
+        let c: Vec<f64> = t["color"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        for k in 0..3 {
+            assert!((c[k] - r.mean[i + k] as f64).abs() < 1e-6, "{c:?}");
+        }
+        let seg0 = &t["segments"][0];
+        assert_eq!(seg0["kind"], json!("primary"));
+        // The primary ray starts at the eye and ends where it hits: its hit projects back
+        // onto the pixel centre.
+        if let Some(to) = seg0["screen_to"].as_array() {
+            assert!((to[0].as_f64().unwrap() - 20.5).abs() < 1e-2, "{to:?}");
+            assert!((to[1].as_f64().unwrap() - 12.5).abs() < 1e-2, "{to:?}");
+        }
+        assert!(r.trace_pixel(40, 0).is_err());
+    }
+
+    #[test]
+    fn bad_scenes_and_sizes_are_errors() {
+        let e = Renderer::new("[camera\n", "bad.toml", None, None, None).err().unwrap();
+        assert!(e.starts_with("bad.toml:"), "{e}");
+        assert!(Renderer::new(SHOWCASE_TOML, "s.toml", Some(0), Some(5), None).is_err());
+        assert!(Renderer::new(SHOWCASE_TOML, "s.toml", Some(MAX_SIDE + 1), Some(5), None).is_err());
+    }
+}
