@@ -1,0 +1,238 @@
+"""Type stubs of glint's native module ``glint._glint`` (built from crates/glint-py).
+
+Use it through the ``glint`` package, which re-exports these names; ``glint.Scene`` is a
+pure-Python subclass of the native ``Scene`` below.
+
+Array arguments accept anything ``numpy.asarray`` takes (lists, float64 arrays,
+non-contiguous views); they are converted to float32 (indices to int64) for the core.
+A wrong shape raises ``ValueError`` and a wrong dtype ``TypeError``, each naming the
+argument and the expected shape.
+"""
+
+from os import PathLike
+from typing import Dict, List, Optional, Sequence, Tuple, Union, Callable, Any
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+"""The glint version this module was built from."""
+
+Vec3Like = Union[Sequence[float], npt.NDArray[Any]]
+ColorLike = Union[float, Sequence[float], npt.NDArray[Any]]
+Triple = Tuple[float, float, float]
+
+class SceneError(ValueError):
+    """A scene file could not be loaded (or read).
+
+    ``str(err)`` is ``file:line:column: field: message`` (the position is left out for I/O
+    errors, the field for syntax errors). The parts are also attributes.
+    """
+
+    file: str
+    """The scene file's path as given."""
+    line: int
+    """1-based line of the offending value; 0 when the file could not be read."""
+    column: int
+    """1-based column (in characters); 0 with line 0."""
+    field: str
+    """The field path, like ``shapes[2].radius``; empty for syntax and I/O errors."""
+    message: str
+    """What was expected and found."""
+
+class Material:
+    """A material. Create with :func:`diffuse`, :func:`mirror`, :func:`glass`, :func:`emissive`."""
+
+    @property
+    def kind(self) -> str:
+        """``"diffuse"``, ``"mirror"``, ``"glass"`` or ``"emissive"``."""
+
+def diffuse(color: Optional[ColorLike] = None) -> Material:
+    """A Lambertian material with albedo ``color`` (RGB triple or one grey; default 0.8 grey)."""
+
+def mirror(tint: Optional[ColorLike] = None) -> Material:
+    """A perfect mirror; its reflection is multiplied by ``tint`` (default white)."""
+
+def glass(ior: float = 1.5, tint: Optional[ColorLike] = None) -> Material:
+    """Smooth glass (exact Fresnel) with index of refraction ``ior``; ``tint`` multiplies both
+    reflection and transmission."""
+
+def emissive(radiance: ColorLike) -> Material:
+    """An emitter of ``radiance`` (it is seen by the camera but lights nothing by itself:
+    use an area light for that)."""
+
+class Hits:
+    """The result of :meth:`Scene.intersect`, one entry per ray (N rays)."""
+
+    t: npt.NDArray[np.float32]
+    """(N,) distance along each ray, in units of the given direction's length; ``inf`` on a miss."""
+    prim_id: npt.NDArray[np.int64]
+    """(N,) primitive hit: the triangle's row in ``indices`` for meshes, 0 for analytic
+    shapes (spheres, planes, quads); -1 on a miss."""
+    instance_id: npt.NDArray[np.int64]
+    """(N,) object id (as returned by ``add_*``, or the file's object order); -1 on a miss."""
+    point: npt.NDArray[np.float32]
+    """(N, 3) hit points (NaN on a miss)."""
+    normal: npt.NDArray[np.float32]
+    """(N, 3) unit geometric normals, outward (not flipped towards the ray); NaN on a miss."""
+    @property
+    def hit(self) -> npt.NDArray[np.bool_]:
+        """(N,) True where the ray hit something."""
+    def __len__(self) -> int:
+        """The number of rays, N."""
+
+class Scene:
+    """A scene: objects (shapes with materials), lights, a sky, an optional camera and
+    render defaults. Object ids are returned by ``add_*`` and run from 0 in insertion order
+    (an area light also adds one object: its visible surface)."""
+
+    def __init__(self) -> None:
+        """An empty scene: no objects, black sky, no camera."""
+    def _load(self, path: Union[str, PathLike[str]]) -> List[str]:
+        """Replaces this scene with a scene file's; returns its warnings (use ``glint.load``)."""
+    def add_sphere(
+        self, center: Vec3Like, radius: float, material: Union[Material, str, None] = None, *, name: Optional[str] = None
+    ) -> int:
+        """Adds a sphere; returns its object id. ``material``: a :class:`Material`, the name
+        of a material in the scene (``material_names``), or None for 0.8 grey diffuse."""
+    def add_plane(
+        self, point: Vec3Like, normal: Vec3Like, material: Union[Material, str, None] = None, *, name: Optional[str] = None
+    ) -> int:
+        """Adds an infinite plane through ``point`` facing ``normal``; returns its object id."""
+    def add_quad(
+        self,
+        corner: Vec3Like,
+        u: Vec3Like,
+        v: Vec3Like,
+        material: Union[Material, str, None] = None,
+        *,
+        name: Optional[str] = None,
+    ) -> int:
+        """Adds the parallelogram ``corner + a*u + b*v`` (a, b in [0, 1]); returns its object id."""
+    def add_mesh(
+        self,
+        vertices: npt.ArrayLike,
+        indices: npt.ArrayLike,
+        material: Union[Material, str, None] = None,
+        normals: Optional[npt.ArrayLike] = None,
+        *,
+        name: Optional[str] = None,
+    ) -> int:
+        """Adds a triangle mesh: ``vertices`` (N, 3) floats, ``indices`` (M, 3) integers in
+        [0, N), optional per-vertex ``normals`` (N, 3) for smooth shading. Returns its object
+        id. Zero-area triangles are skipped with a warning (they can never be hit)."""
+    def add_point_light(self, position: Vec3Like, intensity: ColorLike, *, name: Optional[str] = None) -> int:
+        """Adds a point light of radiant intensity ``intensity`` (W/sr); returns its light id."""
+    def add_directional_light(
+        self, direction: Vec3Like, irradiance: ColorLike, *, name: Optional[str] = None
+    ) -> int:
+        """Adds a light from infinitely far, travelling along ``direction``; returns its light id."""
+    def add_sphere_light(
+        self, center: Vec3Like, radius: float, radiance: ColorLike, *, name: Optional[str] = None
+    ) -> int:
+        """Adds a spherical area light (soft shadows) and its visible emissive sphere;
+        returns its light id (see :meth:`light_object` for the object id)."""
+    def add_quad_light(
+        self, corner: Vec3Like, u: Vec3Like, v: Vec3Like, radiance: ColorLike, *, name: Optional[str] = None
+    ) -> int:
+        """Adds a parallelogram area light emitting towards ``u x v``; returns its light id."""
+    def light_object(self, light_id: int) -> Optional[int]:
+        """The object id of an area light's visible surface; None for point/directional lights."""
+    def set_sky(
+        self,
+        color: Optional[ColorLike] = None,
+        *,
+        horizon: Optional[ColorLike] = None,
+        zenith: Optional[ColorLike] = None,
+        ground: Optional[ColorLike] = None,
+    ) -> None:
+        """Sets a constant sky ``color``, or a gradient from ``horizon`` (default white) to
+        ``zenith`` (default light blue) with ``ground`` (default 0.2 grey) below the horizon."""
+    @property
+    def sky(self) -> Tuple[str, List[Triple]]:
+        """``("constant", [color])`` or ``("gradient", [horizon, zenith, ground])``. Assign a
+        colour or a dict with keys horizon/zenith/ground."""
+    @sky.setter
+    def sky(self, value: Union[ColorLike, Dict[str, ColorLike]]) -> None: ...
+    @property
+    def ambient(self) -> Triple:
+        """Constant ambient light on diffuse surfaces (Whitted's ambient term); default black."""
+    @ambient.setter
+    def ambient(self, value: ColorLike) -> None: ...
+    def set_camera(
+        self,
+        eye: Vec3Like,
+        look_at: Vec3Like,
+        up: Optional[Vec3Like] = None,
+        fov: Optional[float] = None,
+        width: Optional[int] = None,
+        height: Optional[int] = None,
+    ) -> None:
+        """Sets the pinhole camera; ``up`` defaults to (0, 1, 0), ``fov`` (vertical, degrees)
+        to 40, width/height to the current camera's (640 x 360 for a new scene)."""
+    @property
+    def camera(self) -> Optional[Dict[str, Any]]:
+        """The camera (eye, look_at, up, fov, width, height), or None if not set."""
+    @property
+    def render_settings(self) -> Dict[str, Any]:
+        """Render defaults: spp, seed, integrator, max_depth, light_samples, tonemap, exposure
+        (from the scene file's ``[render]`` table, else glint's defaults)."""
+    @property
+    def object_count(self) -> int:
+        """The number of objects."""
+    @property
+    def light_count(self) -> int:
+        """The number of lights."""
+    @property
+    def object_names(self) -> List[str]:
+        """Object names, indexed by object id."""
+    @property
+    def material_names(self) -> List[str]:
+        """Names of the scene's materials (usable as ``material=``)."""
+    def material(self, name: str) -> Material:
+        """The material called ``name``."""
+    def bounds(self) -> Optional[Tuple[Triple, Triple]]:
+        """Bounds ``(lo, hi)`` of the bounded objects (planes excluded), or None."""
+    def build_accel(self) -> None:
+        """Builds the BVH now; otherwise it is built lazily before the first query or render
+        after a change."""
+    def intersect(
+        self,
+        origins: npt.ArrayLike,
+        directions: npt.ArrayLike,
+        t_max: Union[float, npt.ArrayLike, None] = ...,
+        t_min: float = 0.0,
+    ) -> Hits:
+        """Nearest hits of N rays ``origins + t * directions`` with ``t_min <= t <= t_max``.
+
+        ``origins``/``directions``: (N, 3) arrays (directions need not be unit length: ``t``
+        is in units of their length). ``t_max``: a number (default inf) or an (N,) array.
+        Runs on all cores with the GIL released. ``glint.Scene.intersect`` also accepts
+        ``ray_origins=``/``ray_directions=`` (trimesh's names)."""
+    def occluded(
+        self,
+        origins: npt.ArrayLike,
+        directions: npt.ArrayLike,
+        t_max: Union[float, npt.ArrayLike, None] = ...,
+        t_min: float = 0.0,
+    ) -> npt.NDArray[np.bool_]:
+        """Whether each ray hits anything with ``t_min <= t <= t_max``: an (N,) bool array.
+        Stops at the first blocker found (faster than ``intersect``)."""
+    def _render(
+        self,
+        spp: Optional[int] = None,
+        integrator: Optional[str] = None,
+        threads: int = 0,
+        seed: Optional[int] = None,
+        width: Optional[int] = None,
+        height: Optional[int] = None,
+        max_depth: Optional[int] = None,
+        progress: Optional[Callable[[int, int], Any]] = None,
+    ) -> npt.NDArray[np.float32]:
+        """The native render (use ``glint.render``)."""
+
+def _write_image(path: Union[str, PathLike[str]], image: npt.ArrayLike, tonemap: str = "clamp", exposure: float = 0.0) -> None:
+    """Writes an (H, W, 3) image; format by extension (.png, .exr, .pfm). Raises OSError."""
+
+def _encode_png(image: npt.ArrayLike, tonemap: str = "clamp", exposure: float = 0.0) -> bytes:
+    """PNG bytes of an (H, W, 3) linear image (scaled by 2**exposure, tone-mapped, sRGB)."""

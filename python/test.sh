@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Builds the glint Python package from source (maturin, via pip) into a virtual
+# environment and runs its pytest suite. Run from anywhere; needs python3 (>= 3.8) and a
+# Rust toolchain. The venv is $GLINT_VENV, else ./.venv-py (relative to the current
+# directory); it is created if missing and reused afterwards (pip then rebuilds the wheel,
+# incrementally, in the workspace's target/).
+set -euo pipefail
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+repo="$(dirname "$here")"
+venv="${GLINT_VENV:-.venv-py}"
+python="${PYTHON:-python3}"
+
+if [ ! -x "$venv/bin/python" ]; then
+    echo "test.sh: creating the virtual environment $venv"
+    "$python" -m venv "$venv"
+fi
+venv="$(cd "$venv" && pwd)"
+# Keep the venv out of git status wherever it is (as Python 3.13's venv does).
+[ -e "$venv/.gitignore" ] || echo '*' >"$venv/.gitignore"
+
+# pytest and numpy first, then the package (pip fetches maturin as its build backend).
+"$venv/bin/python" -m pip install --quiet pytest numpy
+"$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$repo/python"
+
+# Run from the repo root, so that the source tree's python/glint (without the native
+# module) does not shadow the installed package.
+cd "$repo"
+exec "$venv/bin/python" -m pytest -q -p no:cacheprovider python/tests "$@"
