@@ -184,7 +184,7 @@ fn pixel(
             "integrator": sf.render.integrator.name(),
             "color": [colour.x, colour.y, colour.z],
             "rays": rec.rays,
-            "segments": rec.segments.iter().map(|s| segment_json(&sf.scene, s)).collect::<Vec<_>>(),
+            "segments": rec.segments.iter().map(|s| glint_io::trace_json::segment(&sf.scene, s)).collect::<Vec<_>>(),
         });
         println!("{out}");
         return Ok(());
@@ -209,10 +209,6 @@ fn pixel(
         );
     }
     Ok(())
-}
-
-fn v3(v: Vec3) -> Value {
-    json!([v.x, v.y, v.z])
 }
 
 fn object_desc(scene: &Scene, id: u32) -> String {
@@ -297,53 +293,4 @@ fn print_segment(scene: &Scene, index: usize, s: &Segment) {
         vec(s.radiance),
         vec(s.radiance * s.weight)
     );
-}
-
-fn segment_json(scene: &Scene, s: &Segment) -> Value {
-    let hit = s.hit.map(|h| {
-        let o = &scene.objects[h.object as usize];
-        json!({
-            "object": o.name,
-            "object_id": h.object,
-            "shape": o.shape.kind(),
-            "material": scene.material_names[o.material as usize],
-            "material_type": scene.materials[o.material as usize].kind(),
-            "t": h.surface.t,
-            "point": v3(h.surface.point),
-            "normal": v3(h.surface.normal),
-            "front_face": h.surface.normal.dot(s.ray.dir) < 0.0,
-        })
-    });
-    let shadows: Vec<Value> = s
-        .shadows
-        .iter()
-        .map(|sh| {
-            json!({
-                "light": scene.lights[sh.light as usize].name,
-                "light_type": scene.lights[sh.light as usize].light.kind(),
-                "origin": v3(sh.ray.origin),
-                "direction": v3(sh.ray.dir),
-                "distance": if sh.distance.is_finite() { json!(sh.distance) } else { Value::Null },
-                "cos_theta": sh.cos_theta,
-                "blocked": sh.blocked_by.is_some(),
-                "blocked_by": sh.blocked_by.map(|b| json!(scene.objects[b as usize].name)).unwrap_or(Value::Null),
-                "contribution": v3(sh.contribution),
-            })
-        })
-        .collect();
-    json!({
-        "kind": s.kind.name(),
-        "depth": s.depth,
-        "parent": s.parent,
-        "origin": v3(s.ray.origin),
-        "direction": v3(s.ray.dir),
-        "weight": v3(s.weight),
-        "hit": hit,
-        "sky": s.sky.map(v3),
-        "emitted": v3(s.emitted),
-        "shadow_rays": shadows,
-        "fresnel": s.fresnel.map(|(f, tir)| json!({"reflectance": f, "total_internal_reflection": tir})),
-        "radiance": v3(s.radiance),
-        "contribution": v3(s.radiance * s.weight),
-    })
 }

@@ -3,3 +3,4 @@
 
 pub mod image_out;
 pub mod scene_file;
+pub mod trace_json;

@@ -31,7 +31,7 @@ use glint_core::math::reflect;
 use glint_core::ray::Ray;
 use glint_core::render::{render_pixel, RenderSettings};
 use glint_core::sampling::{mix64, Rng};
-use glint_core::scene::{Accel, Scene};
+use glint_core::scene::Accel;
 use glint_core::shape::Sphere;
 use glint_io::image_out::{linear_to_srgb, tonemap};
 use glint_io::scene_file::{parse_scene, SceneFile};
@@ -43,9 +43,7 @@ pub mod exports;
 /// The largest image side the page may ask for.
 pub const MAX_SIDE: u32 = 4096;
 
-fn v3(v: Vec3) -> Value {
-    json!([v.x, v.y, v.z])
-}
+use glint_io::trace_json::v3;
 
 /// A finite number as JSON, else null (JSON has no infinity or NaN).
 fn num(x: f32) -> Value {
@@ -403,68 +401,29 @@ impl Renderer {
         self.project(p).map(|[a, b]| json!([a, b])).unwrap_or(Value::Null)
     }
 
-    /// One segment, in the shape `glint trace --pixel --json` prints.
+    /// One segment, in the shape `glint trace --pixel --json` prints
+    /// ([`glint_io::trace_json::segment`]), plus where it and its shadow rays start and end
+    /// on the image, for drawing.
     fn segment_json(&self, s: &Segment) -> Value {
-        let scene: &Scene = &self.sf.scene;
-        let hit = s.hit.map(|h| {
-            let o = &scene.objects[h.object as usize];
-            json!({
-                "object": o.name,
-                "object_id": h.object,
-                "shape": o.shape.kind(),
-                "material": scene.material_names[o.material as usize],
-                "material_type": scene.materials[o.material as usize].kind(),
-                "t": h.surface.t,
-                "point": v3(h.surface.point),
-                "normal": v3(h.surface.normal),
-                "front_face": h.surface.normal.dot(s.ray.dir) < 0.0,
-            })
-        });
-        let shadows: Vec<Value> = s
-            .shadows
-            .iter()
-            .map(|sh| {
+        let mut v = glint_io::trace_json::segment(&self.sf.scene, s);
+        if let Some(shadows) = v["shadow_rays"].as_array_mut() {
+            for (j, sh) in s.shadows.iter().enumerate() {
                 let end = if sh.distance.is_finite() {
                     sh.ray.origin + sh.ray.dir.normalize_or_zero() * sh.distance
                 } else {
                     self.far_point(&sh.ray)
                 };
-                json!({
-                    "light": scene.lights[sh.light as usize].name,
-                    "light_type": scene.lights[sh.light as usize].light.kind(),
-                    "origin": v3(sh.ray.origin),
-                    "direction": v3(sh.ray.dir),
-                    "distance": if sh.distance.is_finite() { json!(sh.distance) } else { Value::Null },
-                    "cos_theta": sh.cos_theta,
-                    "blocked": sh.blocked_by.is_some(),
-                    "blocked_by": sh.blocked_by.map(|b| json!(scene.objects[b as usize].name)).unwrap_or(Value::Null),
-                    "contribution": v3(sh.contribution),
-                    "screen_from": self.screen(sh.ray.origin),
-                    "screen_to": self.screen(end),
-                })
-            })
-            .collect();
+                shadows[j]["screen_from"] = self.screen(sh.ray.origin);
+                shadows[j]["screen_to"] = self.screen(end);
+            }
+        }
         let end = match &s.hit {
             Some(h) => h.surface.point,
             None => self.far_point(&s.ray),
         };
-        json!({
-            "kind": s.kind.name(),
-            "depth": s.depth,
-            "parent": s.parent,
-            "origin": v3(s.ray.origin),
-            "direction": v3(s.ray.dir),
-            "weight": v3(s.weight),
-            "hit": hit,
-            "sky": s.sky.map(v3),
-            "emitted": v3(s.emitted),
-            "shadow_rays": shadows,
-            "fresnel": s.fresnel.map(|(f, tir)| json!({"reflectance": f, "total_internal_reflection": tir})),
-            "radiance": v3(s.radiance),
-            "contribution": v3(s.radiance * s.weight),
-            "screen_from": self.screen(s.ray.origin),
-            "screen_to": self.screen(end),
-        })
+        v["screen_from"] = self.screen(s.ray.origin);
+        v["screen_to"] = self.screen(end);
+        v
     }
 }
 
