@@ -128,9 +128,11 @@ impl SceneBvh {
                 _ => unbounded.push(i as ObjectId),
             }
         }
-        // Objects are tested one at a time: let the SAH split down to single objects
-        // (measured: ~5 % fewer instructions per ray on 1000 spheres than leaves of <= 4).
-        let mut bvh = Bvh::build_with(&boxes, crate::bvh::PARALLEL_THRESHOLD, 1);
+        // Leaves of up to 4 objects. Splitting down to single objects (min_split 1) saves
+        // ~5 % of instructions per ray at 1,000 spheres (callgrind), but at 1,000,000 the
+        // deeper, larger tree measured 729-1043 ns per primary ray against 623 ns with
+        // leaves of 4 (`glint bench scaling`), so 4 it is.
+        let mut bvh = Bvh::build_with(&boxes, crate::bvh::PARALLEL_THRESHOLD, crate::bvh::MIN_SPLIT_PRIMS);
         bvh.drop_binary_nodes();
         let order = bvh.indices();
         let shapes = order
@@ -160,11 +162,20 @@ impl SceneBvh {
 /// nearer, or as near and a higher id (what the naive loop does, testing in id order with
 /// an inclusive t_max).
 #[inline(always)]
-fn replaces(t: f32, object: ObjectId, best: &Option<(ObjectId, PrimHit, &Shape)>) -> bool {
+fn replaces(t: f32, object: ObjectId, best: &Option<(ObjectId, PrimHit, Winner)>) -> bool {
     match best {
         None => true,
         Some((id, h, _)) => t < h.t || object > *id,
     }
+}
+
+/// Where the surface of the nearest hit is computed from: the tree's own copy of a sphere
+/// (already in cache; in a scene of a million spheres the object list is not), or the
+/// object's shape.
+#[derive(Clone, Copy)]
+enum Winner<'a> {
+    Sphere(Sphere),
+    Shape(&'a Shape),
 }
 
 /// What [`Scene::memory`] counts.
@@ -346,7 +357,7 @@ impl Scene {
             return self.intersect_naive(ray, t_min, t_max, counter);
         };
         // Only distances are computed during the search; the surface of the winner once.
-        let mut best: Option<(ObjectId, PrimHit, &Shape)> = None;
+        let mut best: Option<(ObjectId, PrimHit, Winner)> = None;
         let mut t_best = t_max;
         for &id in &accel.unbounded {
             counter.prim();
@@ -354,26 +365,32 @@ impl Scene {
             if let Some(h) = shape.intersect_t(ray, t_min, t_best) {
                 if replaces(h.t, id, &best) {
                     t_best = h.t;
-                    best = Some((id, h, shape));
+                    best = Some((id, h, Winner::Shape(shape)));
                 }
             }
         }
         accel.bvh.closest(ray, t_min, t_best, counter, |i, t_max| {
             let object = accel.ids[i];
-            let h = match &accel.shapes[i] {
-                TreePrim::Sphere(s) => PrimHit::at(s.intersect_t(ray, t_min, t_max)?),
-                TreePrim::Object => self.objects[object as usize].shape.intersect_t(ray, t_min, t_max)?,
+            let (h, winner) = match &accel.shapes[i] {
+                TreePrim::Sphere(s) => (PrimHit::at(s.intersect_t(ray, t_min, t_max)?), Winner::Sphere(*s)),
+                TreePrim::Object => {
+                    let shape = &self.objects[object as usize].shape;
+                    (shape.intersect_t(ray, t_min, t_max)?, Winner::Shape(shape))
+                }
             };
             if replaces(h.t, object, &best) {
-                best = Some((object, h, &self.objects[object as usize].shape));
+                best = Some((object, h, winner));
                 Some(h.t)
             } else {
                 None
             }
         });
-        best.map(|(object, h, shape)| Hit {
+        best.map(|(object, h, winner)| Hit {
             object,
-            surface: shape.surface(ray, &h),
+            surface: match winner {
+                Winner::Sphere(s) => s.intersect_surface(ray, h.t),
+                Winner::Shape(shape) => shape.surface(ray, &h),
+            },
         })
     }
 

@@ -146,6 +146,12 @@ impl Sphere {
         Some(self.surface_at(ray.at(t), t))
     }
 
+    /// The surface at the hit `t` of `ray` found by [`Sphere::intersect_t`].
+    #[inline]
+    pub fn intersect_surface(&self, ray: &Ray, t: f32) -> SurfaceHit {
+        self.surface_at(ray.at(t), t)
+    }
+
     fn surface_at(&self, p: Vec3, t: f32) -> SurfaceHit {
         let dir = p - self.center;
         let len = dir.length();
