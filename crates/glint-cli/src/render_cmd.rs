@@ -6,7 +6,8 @@ use clap::Args;
 use glint_core::integrator::Integrator;
 use glint_core::scene::Accel;
 use glint_io::image_out::{write_image, ImageFormat, ToneMap};
-use glint_io::scene_file::{load_scene, showcase, SceneFile};
+use glint_io::mesh_file::load_any;
+use glint_io::scene_file::{showcase, SceneFile};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -146,7 +147,7 @@ pub struct RenderArgs {
 /// (what the file says that glint skipped) to stderr.
 pub fn load(scene: Option<&Path>) -> Result<SceneFile, String> {
     let sf = match scene {
-        Some(path) => load_scene(path).map_err(|e| e.to_string())?,
+        Some(path) => load_any(path).map_err(|e| e.to_string())?,
         None => showcase(),
     };
     for w in &sf.warnings {

@@ -2,5 +2,8 @@
 //! everything that touches the file system lives here.
 
 pub mod image_out;
+pub mod mesh_file;
+pub mod obj;
+pub mod ply;
 pub mod scene_file;
 pub mod trace_json;

@@ -1,0 +1,82 @@
+//! Wavefront OBJ files through the `tobj` crate: faces triangulated, one index per vertex
+//! (so normals and uvs line up), one mesh per model with its MTL material's `Kd`.
+
+use crate::scene_file::SceneError;
+use glam::{Vec2, Vec3};
+use glint_core::mesh::Mesh;
+use std::path::Path;
+
+/// One model of an OBJ file.
+pub struct ObjModel {
+    pub name: String,
+    pub mesh: Mesh,
+    /// The diffuse albedo (`Kd`) of its material, when the .mtl loaded and has one.
+    pub albedo: Option<Vec3>,
+}
+
+/// Reads an OBJ file; what loaded but was skipped (triangles, a missing .mtl) goes into
+/// `warnings`.
+pub fn read_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<ObjModel>, SceneError> {
+    let file = path.display().to_string();
+    let error = |message: String| SceneError {
+        file: file.clone(),
+        line: 0,
+        column: 0,
+        field: String::new(),
+        message,
+    };
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ..tobj::LoadOptions::default()
+    };
+    let (models, materials) =
+        tobj::load_obj(path, &options).map_err(|e| error(format!("cannot load the OBJ file: {e}")))?;
+    let materials = match materials {
+        Ok(m) => m,
+        Err(e) => {
+            warnings.push(format!("{file}: the materials (.mtl) did not load ({e}): using grey"));
+            Vec::new()
+        }
+    };
+    let mut out = Vec::new();
+    for (i, model) in models.into_iter().enumerate() {
+        let m = model.mesh;
+        let positions: Vec<Vec3> = m
+            .positions
+            .chunks_exact(3)
+            .map(|c| Vec3::new(c[0], c[1], c[2]))
+            .collect();
+        let triangles: Vec<[u32; 3]> = m.indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let normals = (!m.normals.is_empty() && m.normals.len() == m.positions.len())
+            .then(|| m.normals.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect());
+        let uvs = (!m.texcoords.is_empty() && m.texcoords.len() / 2 == positions.len())
+            .then(|| m.texcoords.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])).collect());
+        let name = if model.name.is_empty() {
+            format!("model{i}")
+        } else {
+            model.name
+        };
+        if triangles.is_empty() {
+            warnings.push(format!("{file}: model {name:?} has no faces: skipped"));
+            continue;
+        }
+        let (mesh, report) =
+            Mesh::new(positions, triangles, normals, uvs).map_err(|e| error(format!("model {name:?}: {e}")))?;
+        if report.skipped() > 0 {
+            warnings.push(format!("{file}: model {name:?}: {report}"));
+        }
+        let albedo = m
+            .material_id
+            .and_then(|id| materials.get(id))
+            .and_then(|mat| mat.diffuse)
+            .map(Vec3::from_array);
+        out.push(ObjModel { name, mesh, albedo });
+    }
+    if out.is_empty() {
+        return Err(error(
+            "the OBJ file has no faces: expected at least one `f` line".into(),
+        ));
+    }
+    Ok(out)
+}
