@@ -177,19 +177,20 @@ fn parse_header(bytes: &[u8], file: &str) -> Result<(Format, Vec<Element>, usize
                         "expected `format ascii|binary_little_endian|binary_big_endian 1.0`".into(),
                     ));
                 }
-                format =
-                    Some(match words[1] {
-                        "ascii" => Format::Ascii,
-                        "binary_little_endian" => Format::Little,
-                        "binary_big_endian" => Format::Big,
-                        other => return Err(err(
+                format = Some(match words[1] {
+                    "ascii" => Format::Ascii,
+                    "binary_little_endian" => Format::Little,
+                    "binary_big_endian" => Format::Big,
+                    other => {
+                        return Err(err(
                             file,
                             line_no,
                             format!(
                                 "unknown format {other:?}: expected ascii, binary_little_endian or binary_big_endian"
                             ),
-                        )),
-                    });
+                        ))
+                    }
+                });
                 if words[2] != "1.0" {
                     return Err(err(
                         file,
