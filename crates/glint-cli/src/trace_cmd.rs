@@ -7,10 +7,9 @@ use crate::render_cmd::{build_accel, load, SceneOverrides};
 use crate::vec_arg::{num, parse_numbers, parse_pixel, parse_vec3, vec};
 use clap::Args;
 use glam::Vec3;
-use glint_core::integrator::{radiance, Recorder, Segment};
+use glint_core::integrator::Segment;
 use glint_core::math::reflect;
 use glint_core::ray::Ray;
-use glint_core::sampling::Rng;
 use glint_core::scene::Scene;
 use glint_core::shape::Sphere;
 use serde_json::{json, Value};
@@ -166,18 +165,7 @@ fn pixel(
             h - 1
         ));
     }
-    // The ray through the pixel centre, with the random numbers of that pixel.
-    let ray = sf.camera.ray(x as f32 + 0.5, y as f32 + 0.5);
-    let mut rng = Rng::for_pixel(sf.render.seed, y as u64 * w as u64 + x as u64);
-    let mut rec = Recorder::default();
-    let colour = radiance(
-        sf.render.integrator,
-        &sf.scene,
-        &ray,
-        &sf.render.trace,
-        &mut rng,
-        &mut rec,
-    );
+    let (colour, rec) = glint_core::render::trace_pixel(&sf.scene, &sf.camera, &sf.render, x, y);
     if json_out {
         let out = json!({
             "pixel": [x, y],

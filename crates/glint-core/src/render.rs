@@ -101,6 +101,23 @@ pub fn render_pixel<O: Observer>(
     sum / spp as f32
 }
 
+/// Follows the ray through the centre of pixel (x, y), with that pixel's random numbers
+/// (the same generator as [`render_pixel`]), recording every segment and shadow ray: what
+/// `glint trace --pixel` and the web page explain.
+pub fn trace_pixel(
+    scene: &Scene,
+    camera: &Camera,
+    settings: &RenderSettings,
+    x: u32,
+    y: u32,
+) -> (Vec3, crate::integrator::Recorder) {
+    let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5);
+    let mut rng = Rng::for_pixel(settings.seed, y as u64 * camera.width as u64 + x as u64);
+    let mut rec = crate::integrator::Recorder::default();
+    let colour = radiance(settings.integrator, scene, &ray, &settings.trace, &mut rng, &mut rec);
+    (colour, rec)
+}
+
 /// Renders the image. `progress` is called (from worker threads) after every row.
 pub fn render(
     scene: &Scene,

@@ -26,7 +26,7 @@
 //! wasm-bindgen, so building needs nothing but `rustup target add wasm32-unknown-unknown`.
 
 use glam::Vec3;
-use glint_core::integrator::{radiance, NoObserver, Recorder, Segment};
+use glint_core::integrator::{radiance, NoObserver, Segment};
 use glint_core::math::reflect;
 use glint_core::ray::Ray;
 use glint_core::render::{render_pixel, RenderSettings};
@@ -363,17 +363,11 @@ impl Renderer {
             return Err(format!("pixel {x},{y} is outside the {w}x{h} image"));
         }
         let sf = &self.sf;
-        let ray = sf.camera.ray(x as f32 + 0.5, y as f32 + 0.5);
-        let mut rng = Rng::for_pixel(self.seed, y as u64 * w as u64 + x as u64);
-        let mut rec = Recorder::default();
-        let colour = radiance(
-            sf.render.integrator,
-            &sf.scene,
-            &ray,
-            &sf.render.trace,
-            &mut rng,
-            &mut rec,
-        );
+        let settings = RenderSettings {
+            seed: self.seed,
+            ..sf.render
+        };
+        let (colour, rec) = glint_core::render::trace_pixel(&sf.scene, &sf.camera, &settings, x, y);
         Ok(json!({
             "pixel": [x, y],
             "integrator": sf.render.integrator.name(),
