@@ -286,7 +286,7 @@ fn whitted<O: Observer>(
     let eps = settings.ray_epsilon;
     let can_recurse = depth < settings.max_depth;
 
-    let material = scene.materials[object.material as usize];
+    let material = whitted_material(&scene.materials[object.material as usize], s.uv);
     let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, Material::Glass { .. });
     let result = match material {
         _ if back_of_one_sided => Vec3::ZERO,
@@ -396,9 +396,44 @@ fn whitted<O: Observer>(
             }
             tint * l
         }
+        // whitted_material maps every other material to one of the above.
+        _ => Vec3::ZERO,
     };
     obs.end_segment(seg, result);
     result
+}
+
+/// The smooth material the Whitted model uses for `m`: rough glass as smooth glass, metals as
+/// tinted mirrors (their normal-incidence reflectance), plastic as its diffuse base.
+fn whitted_material(m: &Material, uv: glam::Vec2) -> Material {
+    use crate::texture::Texture;
+    match *m {
+        Material::RoughGlass { ior, tint, .. } => Material::Glass { ior, tint },
+        Material::Conductor { eta, k, tint, .. } => {
+            let r0 = ((eta - Vec3::ONE) * (eta - Vec3::ONE) + k * k) / ((eta + Vec3::ONE) * (eta + Vec3::ONE) + k * k);
+            Material::Mirror { tint: tint * r0 }
+        }
+        Material::Plastic { diffuse, .. } => Material::Diffuse { albedo: diffuse },
+        Material::MetalRough {
+            base_color,
+            metallic,
+            transmission,
+            ior,
+            ..
+        } => {
+            let base = base_color.eval(uv);
+            if transmission > 0.5 {
+                Material::Glass { ior, tint: base }
+            } else if metallic.eval(uv).x > 0.5 {
+                Material::Mirror { tint: base }
+            } else {
+                Material::Diffuse {
+                    albedo: Texture::Constant(base),
+                }
+            }
+        }
+        _ => *m,
+    }
 }
 
 /// Mirror reflection about the shading normal `ns`, or about the geometric normal `n` when

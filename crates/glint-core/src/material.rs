@@ -1,5 +1,11 @@
-//! Materials of the Whitted model: Lambertian diffuse, perfect mirror, smooth glass and
-//! emitters, with the exact dielectric Fresnel equations.
+//! Materials: what a surface is made of, as a scene describes it (with textures). The path
+//! tracer turns a material into a [`crate::bsdf::Bsdf`] at each hit by looking its textures
+//! up; the Whitted integrator understands the smooth ones (diffuse, mirror, glass) and treats
+//! the others by their closest smooth equivalent.
+//!
+//! Roughness is the GGX `alpha` everywhere (Mitsuba's convention: 0 = perfectly smooth),
+//! except in [`Material::MetalRough`], which keeps glTF's perceptual roughness (alpha =
+//! roughness^2). Scalar textures (roughness, metallic) use the texture's first channel.
 
 use crate::texture::Texture;
 use glam::Vec3;
@@ -13,17 +19,48 @@ pub enum Material {
     /// A smooth dielectric (glass, water) with index of refraction `ior` (relative to the
     /// outside medium, vacuum); `tint` multiplies both reflection and transmission.
     Glass { ior: f32, tint: Vec3 },
+    /// A rough dielectric (Walter et al. 2007, GGX): frosted glass. `roughness` is alpha > 0.
+    RoughGlass { ior: f32, tint: Vec3, roughness: f32 },
+    /// A metal with complex index of refraction `eta + i k` (per RGB channel; see
+    /// [`crate::bsdf::conductor_preset`]), smooth when `roughness` is 0, GGX otherwise.
+    /// `tint` multiplies the Fresnel reflectance.
+    Conductor { eta: Vec3, k: Vec3, tint: Vec3, roughness: Texture },
+    /// A diffuse base under a smooth (roughness 0) or rough dielectric coat of index `ior`:
+    /// Mitsuba's plastic / roughplastic.
+    Plastic { diffuse: Texture, ior: f32, roughness: f32 },
+    /// glTF 2.0's metallic-roughness model: `roughness` is perceptual (alpha = r^2);
+    /// `transmission` is KHR_materials_transmission's factor, `ior` KHR_materials_ior's.
+    MetalRough {
+        base_color: Texture,
+        metallic: Texture,
+        roughness: Texture,
+        transmission: f32,
+        ior: f32,
+    },
     /// Emits `radiance` from its front side (and both sides for closed shapes seen from
     /// outside). Emitters do not reflect light.
     Emissive { radiance: Vec3 },
 }
 
 impl Material {
+    /// True for materials that let light through (their backs are never black).
+    pub fn transmits(&self) -> bool {
+        match self {
+            Material::Glass { .. } | Material::RoughGlass { .. } => true,
+            Material::MetalRough { transmission, .. } => *transmission > 0.0,
+            _ => false,
+        }
+    }
+
     pub fn kind(&self) -> &'static str {
         match self {
             Material::Diffuse { .. } => "diffuse",
             Material::Mirror { .. } => "mirror",
             Material::Glass { .. } => "glass",
+            Material::RoughGlass { .. } => "rough-glass",
+            Material::Conductor { .. } => "conductor",
+            Material::Plastic { .. } => "plastic",
+            Material::MetalRough { .. } => "metal-rough",
             Material::Emissive { .. } => "emissive",
         }
     }

@@ -84,6 +84,7 @@ impl PyMaterial {
             Material::Mirror { tint } => format!("glint.mirror({:?})", tuple3(tint)),
             Material::Glass { ior, tint } => format!("glint.glass({ior}, {:?})", tuple3(tint)),
             Material::Emissive { radiance } => format!("glint.emissive({:?})", tuple3(radiance)),
+            ref other => format!("<glint.Material {} {other:?}>", other.kind()),
         }
     }
 
