@@ -22,6 +22,9 @@ use std::f32::consts::FRAC_1_PI;
 pub enum Integrator {
     #[default]
     Whitted,
+    /// Unidirectional path tracing with next-event estimation and multiple importance
+    /// sampling ([`crate::path`]): the physically based one.
+    Path,
     /// Outward geometric normal mapped to colour: (n + 1) / 2. Black on a miss.
     Normals,
     /// Distance from the eye to the first hit, in scene units. Zero on a miss.
@@ -29,11 +32,12 @@ pub enum Integrator {
 }
 
 impl Integrator {
-    pub const NAMES: [&'static str; 3] = ["whitted", "normals", "depth"];
+    pub const NAMES: [&'static str; 4] = ["whitted", "path", "normals", "depth"];
 
     pub fn name(&self) -> &'static str {
         match self {
             Integrator::Whitted => "whitted",
+            Integrator::Path => "path",
             Integrator::Normals => "normals",
             Integrator::Depth => "depth",
         }
@@ -42,6 +46,7 @@ impl Integrator {
     pub fn from_name(name: &str) -> Option<Integrator> {
         match name.to_ascii_lowercase().as_str() {
             "whitted" => Some(Integrator::Whitted),
+            "path" => Some(Integrator::Path),
             "normals" => Some(Integrator::Normals),
             "depth" => Some(Integrator::Depth),
             _ => None,
@@ -217,7 +222,8 @@ pub fn radiance<O: Observer>(
     obs: &mut O,
 ) -> Vec3 {
     match integrator {
-        Integrator::Whitted => whitted(scene, ray, None, SegmentKind::Primary, 1, Vec3::ONE, settings, rng, obs),
+        // Until the path tracer is wired in (same commit series), fall back to Whitted.
+        Integrator::Whitted | Integrator::Path => whitted(scene, ray, None, SegmentKind::Primary, 1, Vec3::ONE, settings, rng, obs),
         Integrator::Normals | Integrator::Depth => {
             let seg = obs.begin_segment(None, SegmentKind::Primary, 1, ray, Vec3::ONE);
             obs.count_rays(1);

@@ -1,14 +1,33 @@
-//! Lights of the Whitted model: point and directional lights (hard shadows) and
-//! spherical and quad area lights (soft shadows, by sampling).
+//! Lights: point, spot and directional lights (delta lights: hard shadows) and area lights
+//! on spheres (sampled by the cone they subtend), quads and triangle meshes (sampled by
+//! area), which cast soft shadows. The sky ([`crate::sky`]) is the scene's one infinite
+//! light.
+//!
+//! Every sample reports its solid-angle pdf, and [`Light::pdf`] gives the same density for a
+//! direction found another way (a BSDF sample that hit the light): multiple importance
+//! sampling needs both.
 
 use crate::sampling::{sample_cone, sample_sphere};
-use crate::shape::{Quad, Sphere};
-use glam::Vec3;
+use crate::shape::{Quad, Shape, Sphere};
+use glam::{Affine3A, Vec3};
+use std::sync::Arc;
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Light {
     /// Radiant intensity `intensity` (W/sr) from a point: irradiance falls as 1/d^2.
     Point { position: Vec3, intensity: Vec3 },
+    /// A point that shines `intensity` (W/sr) inside a cone around `direction` (unit): full
+    /// inside `cos_falloff_start`, smoothly (smoothstep in cos) down to zero at
+    /// `cos_cutoff` (pbrt-v4's spot light).
+    Spot {
+        position: Vec3,
+        direction: Vec3,
+        intensity: Vec3,
+        cos_falloff_start: f32,
+        cos_cutoff: f32,
+    },
+    /// Triangles (any mesh, placed in the world) that emit `radiance`, sampled by area.
+    Mesh(Arc<MeshEmitter>),
     /// Light arriving from infinitely far along `direction` (the way the light travels,
     /// unit length), with `irradiance` on a surface facing it.
     Directional { direction: Vec3, irradiance: Vec3 },
@@ -30,12 +49,122 @@ pub struct LightSample {
     /// irradiance = incident * cos(theta_i). For point and directional lights it is the
     /// irradiance on a surface facing the light.
     pub incident: Vec3,
+    /// The solid-angle density of `wi`; infinite for delta lights (point, spot,
+    /// directional), which no BSDF sample can hit.
+    pub pdf: f32,
+}
+
+/// An emitting triangle mesh in world space, with its triangles' areas for sampling.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshEmitter {
+    triangles: Vec<[Vec3; 3]>,
+    /// Running sum of the triangle areas, normalised to end at 1.
+    cdf: Vec<f32>,
+    area: f32,
+    pub radiance: Vec3,
+    /// Emits from both sides; otherwise only from the front (counter-clockwise winding).
+    pub two_sided: bool,
+}
+
+impl MeshEmitter {
+    /// `None` when the shape has no area (no triangles, or all degenerate).
+    pub fn new(triangles: Vec<[Vec3; 3]>, radiance: Vec3, two_sided: bool) -> Option<MeshEmitter> {
+        let mut sum = 0.0f64;
+        let mut cdf = Vec::with_capacity(triangles.len());
+        for t in &triangles {
+            let a = 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length() as f64;
+            sum += if a.is_finite() { a } else { 0.0 };
+            cdf.push(sum);
+        }
+        if sum.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+            return None;
+        }
+        let cdf = cdf.into_iter().map(|c| (c / sum) as f32).collect();
+        Some(MeshEmitter {
+            triangles,
+            cdf,
+            area: sum as f32,
+            radiance,
+            two_sided,
+        })
+    }
+
+    /// The emitter of a shape placed in the world by `world_from_local` (meshes and
+    /// instances of meshes; quads become two triangles).
+    pub fn from_shape(shape: &Shape, world_from_local: Affine3A, radiance: Vec3, two_sided: bool) -> Option<MeshEmitter> {
+        let mut tris = Vec::new();
+        collect_triangles(shape, world_from_local, &mut tris);
+        MeshEmitter::new(tris, radiance, two_sided)
+    }
+
+    pub fn area(&self) -> f32 {
+        self.area
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// A point on the surface, uniform by area: (point, unit geometric normal).
+    fn sample_point(&self, u: [f32; 2]) -> (Vec3, Vec3) {
+        let i = self.cdf.partition_point(|&c| c <= u[0]).min(self.triangles.len() - 1);
+        // Reuse u[0] within the chosen triangle's share of [0, 1).
+        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        let w = self.cdf[i] - lo;
+        let u0 = if w > 0.0 { ((u[0] - lo) / w).clamp(0.0, 1.0) } else { 0.5 };
+        let [a, b, c] = self.triangles[i];
+        // Uniform on a triangle: the square-root map (Shirley's).
+        let s = u0.sqrt();
+        let (b1, b2) = (1.0 - s, u[1] * s);
+        let p = a * (1.0 - b1 - b2) + b * b1 + c * b2;
+        let n = (b - a).cross(c - a).normalize_or_zero();
+        (p, n)
+    }
+}
+
+fn collect_triangles(shape: &Shape, m: Affine3A, out: &mut Vec<[Vec3; 3]>) {
+    match shape {
+        Shape::Mesh(mesh) => out.extend(mesh.triangles().map(|t| t.map(|v| m.transform_point3(v)))),
+        Shape::Instance(inst) => collect_triangles(&inst.shape, m * inst.world_from_local(), out),
+        Shape::Quad(q) => {
+            let c = [q.corner, q.corner + q.u, q.corner + q.u + q.v, q.corner + q.v].map(|v| m.transform_point3(v));
+            out.push([c[0], c[1], c[2]]);
+            out.push([c[0], c[2], c[3]]);
+        }
+        Shape::Sphere(_) | Shape::Plane(_) => {}
+    }
+}
+
+/// Radiance leaving an area light's surface with unit normal `n` towards `w` (pointing
+/// away from the surface).
+#[inline]
+fn one_sided(radiance: Vec3, n: Vec3, w: Vec3, two_sided: bool) -> Vec3 {
+    if two_sided || n.dot(w) > 0.0 {
+        radiance
+    } else {
+        Vec3::ZERO
+    }
+}
+
+/// pbrt-v4's spot falloff: smoothstep in cos(theta) between the cutoff and the falloff start.
+#[inline]
+fn spot_falloff(cos: f32, cos_falloff_start: f32, cos_cutoff: f32) -> f32 {
+    if cos >= cos_falloff_start {
+        return 1.0;
+    }
+    if cos <= cos_cutoff || cos_falloff_start <= cos_cutoff {
+        return 0.0;
+    }
+    let t = (cos - cos_cutoff) / (cos_falloff_start - cos_cutoff);
+    t * t * (3.0 - 2.0 * t)
 }
 
 impl Light {
     pub fn kind(&self) -> &'static str {
         match self {
             Light::Point { .. } => "point",
+            Light::Spot { .. } => "spot",
+            Light::Mesh(_) => "mesh",
             Light::Directional { .. } => "directional",
             Light::Sphere { .. } => "sphere",
             Light::Quad { .. } => "quad",
@@ -44,7 +173,7 @@ impl Light {
 
     /// True for lights that need several samples to estimate (they cast soft shadows).
     pub fn is_area(&self) -> bool {
-        matches!(self, Light::Sphere { .. } | Light::Quad { .. })
+        matches!(self, Light::Sphere { .. } | Light::Quad { .. } | Light::Mesh(_))
     }
 
     /// Samples the light as seen from point `p`. `None` when the light cannot reach `p`
@@ -63,12 +192,64 @@ impl Light {
                     wi: d / distance,
                     distance,
                     incident: intensity / d2,
+                    pdf: f32::INFINITY,
+                })
+            }
+            Light::Spot {
+                position,
+                direction,
+                intensity,
+                cos_falloff_start,
+                cos_cutoff,
+            } => {
+                let d = position - p;
+                let d2 = d.length_squared();
+                if d2.is_nan() || d2 <= 0.0 {
+                    return None;
+                }
+                let distance = d2.sqrt();
+                let wi = d / distance;
+                let f = spot_falloff(direction.dot(-wi), cos_falloff_start, cos_cutoff);
+                if f <= 0.0 {
+                    return None;
+                }
+                Some(LightSample {
+                    wi,
+                    distance,
+                    incident: intensity * (f / d2),
+                    pdf: f32::INFINITY,
+                })
+            }
+            Light::Mesh(ref m) => {
+                let (q, n) = m.sample_point(u);
+                let d = q - p;
+                let d2 = d.length_squared();
+                if d2.is_nan() || d2 <= 0.0 {
+                    return None;
+                }
+                let distance = d2.sqrt();
+                let wi = d / distance;
+                let le = one_sided(m.radiance, n, -wi, m.two_sided);
+                let cos_light = n.dot(wi).abs();
+                if le == Vec3::ZERO || cos_light <= 0.0 {
+                    return None;
+                }
+                let pdf = d2 / (m.area * cos_light);
+                if !pdf.is_finite() {
+                    return None;
+                }
+                Some(LightSample {
+                    wi,
+                    distance,
+                    incident: le / pdf,
+                    pdf,
                 })
             }
             Light::Directional { direction, irradiance } => Some(LightSample {
                 wi: -direction,
                 distance: f32::INFINITY,
                 incident: irradiance,
+                pdf: f32::INFINITY,
             }),
             Light::Sphere { sphere, radiance } => {
                 let to_c = sphere.center - p;
@@ -95,6 +276,7 @@ impl Light {
                     wi,
                     distance,
                     incident: radiance / pdf,
+                    pdf,
                 })
             }
             Light::Quad { quad, radiance } => {
@@ -112,16 +294,93 @@ impl Light {
                 }
                 // Area sampling converted to solid angle: pdf = d^2 / (A cos_light).
                 let incident = radiance * (quad.area() * cos_light / d2);
-                Some(LightSample { wi, distance, incident })
+                Some(LightSample {
+                    wi,
+                    distance,
+                    incident,
+                    pdf: d2 / (quad.area() * cos_light),
+                })
             }
         }
     }
 
-    /// Total emitted power (W), used to report and, later, to pick lights.
+    /// The solid-angle density with which [`Light::sample`] from `p` returns the direction
+    /// to `q`, a point on the light with unit geometric normal `n` (found by a BSDF
+    /// sample); zero for delta lights.
+    pub fn pdf(&self, p: Vec3, q: Vec3, n: Vec3) -> f32 {
+        let d = q - p;
+        let d2 = d.length_squared();
+        if !(d2 > 0.0) {
+            return 0.0;
+        }
+        let wi = d / d2.sqrt();
+        let area_pdf = |area: f32| {
+            let c = n.dot(wi).abs();
+            if c > 0.0 && area > 0.0 {
+                d2 / (area * c)
+            } else {
+                0.0
+            }
+        };
+        match *self {
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => 0.0,
+            Light::Sphere { sphere, .. } => {
+                let dc2 = (sphere.center - p).length_squared();
+                let r2 = sphere.radius * sphere.radius;
+                if dc2 <= r2 {
+                    return 0.0;
+                }
+                let sin2_max = r2 / dc2;
+                let one_minus_cos_max = sin2_max / (1.0 + (1.0 - sin2_max).max(0.0).sqrt());
+                1.0 / (2.0 * std::f32::consts::PI * one_minus_cos_max)
+            }
+            Light::Quad { quad, .. } => {
+                if quad.normal().dot(wi) >= 0.0 {
+                    0.0
+                } else {
+                    area_pdf(quad.area())
+                }
+            }
+            Light::Mesh(ref m) => {
+                if !m.two_sided && n.dot(wi) >= 0.0 {
+                    0.0
+                } else {
+                    area_pdf(m.area)
+                }
+            }
+        }
+    }
+
+    /// Radiance the light's surface sends from a point with unit geometric normal `n`
+    /// towards `w` (unit, pointing away from the surface). Zero for delta lights.
+    pub fn emitted(&self, n: Vec3, w: Vec3) -> Vec3 {
+        match *self {
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => Vec3::ZERO,
+            Light::Sphere { radiance, .. } => one_sided(radiance, n, w, false),
+            Light::Quad { radiance, quad } => one_sided(radiance, quad.normal(), w, false),
+            Light::Mesh(ref m) => one_sided(m.radiance, n, w, m.two_sided),
+        }
+    }
+
+    /// True for lights no ray can hit (point, spot, directional).
+    pub fn is_delta(&self) -> bool {
+        matches!(self, Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. })
+    }
+
+    /// Total emitted power (W), used to report and to pick lights. A directional light
+    /// has no finite power: this is its power through a unit area; callers scale it by
+    /// the scene's cross-section.
     pub fn power(&self) -> Vec3 {
         use std::f32::consts::PI;
         match *self {
             Light::Point { intensity, .. } => 4.0 * PI * intensity,
+            Light::Spot {
+                intensity,
+                cos_falloff_start,
+                cos_cutoff,
+                ..
+            } => 2.0 * PI * intensity * (1.0 - 0.5 * (cos_falloff_start + cos_cutoff)),
+            Light::Mesh(ref m) => m.radiance * (PI * m.area * if m.two_sided { 2.0 } else { 1.0 }),
             Light::Directional { irradiance, .. } => irradiance, // per unit area; no finite power
             Light::Sphere { sphere, radiance } => radiance * (4.0 * PI * PI * sphere.radius * sphere.radius),
             Light::Quad { quad, radiance } => radiance * (PI * quad.area()),
@@ -131,7 +390,8 @@ impl Light {
     /// A uniformly random point on the light's surface (for tests and visualisation).
     pub fn sample_point(&self, u: [f32; 2]) -> Vec3 {
         match *self {
-            Light::Point { position, .. } => position,
+            Light::Point { position, .. } | Light::Spot { position, .. } => position,
+            Light::Mesh(ref m) => m.sample_point(u).0,
             Light::Directional { direction, .. } => -direction * f32::INFINITY,
             Light::Sphere { sphere, .. } => sphere.center + sphere.radius * sample_sphere(u),
             Light::Quad { quad, .. } => quad.corner + u[0] * quad.u + u[1] * quad.v,

@@ -282,6 +282,13 @@ impl Mesh {
     }
 
     /// The full surface description of a hit found by [`Mesh::intersect_t`].
+    /// Every kept triangle's vertices (in the mesh's space), in BVH leaf order.
+    pub fn triangles(&self) -> impl Iterator<Item = [Vec3; 3]> + '_ {
+        self.blocks
+            .iter()
+            .flat_map(|b| (0..4).filter(|&l| b.id[l] != u32::MAX).map(move |l| b.vertices(l)))
+    }
+
     pub fn surface(&self, hit: &PrimHit) -> SurfaceHit {
         let block = &self.blocks[(hit.prim / 4) as usize];
         let lane = (hit.prim % 4) as usize;

@@ -245,7 +245,8 @@ impl Scene {
         let object = match light {
             Light::Sphere { sphere, radiance } => Some((Shape::Sphere(sphere), radiance)),
             Light::Quad { quad, radiance } => Some((Shape::Quad(quad), radiance)),
-            Light::Point { .. } | Light::Directional { .. } => None,
+            // A mesh light is made visible by the object it came from: see `add_emitter`.
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } | Light::Mesh(_) => None,
         }
         .map(|(shape, radiance)| {
             let m = self.add_material(format!("{name} (emitter)"), Material::Emissive { radiance });
@@ -255,6 +256,48 @@ impl Scene {
         });
         self.lights.push(NamedLight { name, light, object });
         id
+    }
+
+    /// Makes an existing object an area light that emits `radiance` (from its front, or both
+    /// sides when `two_sided`), keeping its material (a lamp's surface may also reflect).
+    /// Spheres (also uniformly scaled instances of spheres) are sampled by solid angle, any
+    /// other shape by area. `None` when the shape has no area to emit from (a plane, or a
+    /// degenerate mesh) or is a non-uniformly scaled sphere.
+    pub fn add_emitter(&mut self, object: ObjectId, radiance: Vec3, two_sided: bool) -> Option<LightId> {
+        let o = self.objects.get(object as usize)?;
+        let light = match &o.shape {
+            Shape::Sphere(sphere) => Light::Sphere { sphere: *sphere, radiance },
+            Shape::Quad(quad) if !two_sided => Light::Quad { quad: *quad, radiance },
+            Shape::Instance(inst) if matches!(inst.shape, Shape::Sphere(_)) => {
+                let Shape::Sphere(sp) = inst.shape else { unreachable!() };
+                let m = inst.world_from_local();
+                let (sx, sy, sz) = (m.matrix3.x_axis.length(), m.matrix3.y_axis.length(), m.matrix3.z_axis.length());
+                let uniform = (sx - sy).abs() <= 1e-4 * sx && (sx - sz).abs() <= 1e-4 * sx;
+                if !uniform {
+                    return None;
+                }
+                Light::Sphere {
+                    sphere: Sphere::new(m.transform_point3(sp.center), sp.radius * sx),
+                    radiance,
+                }
+            }
+            shape => Light::Mesh(Arc::new(crate::light::MeshEmitter::from_shape(
+                shape,
+                glam::Affine3A::IDENTITY,
+                radiance,
+                two_sided,
+            )?)),
+        };
+        let id = self.lights.len() as LightId;
+        let name = o.name.clone();
+        self.lights.push(NamedLight {
+            name,
+            light,
+            object: Some(object),
+        });
+        self.objects[object as usize].light = Some(id);
+        self.accel = AccelCache::default();
+        Some(id)
     }
 
     /// Convenience for code and tests: a sphere with a material.
