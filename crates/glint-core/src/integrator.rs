@@ -726,6 +726,7 @@ mod tests {
             Vec3::ZERO
         );
         assert_eq!(Integrator::from_name("NORMALS"), Some(Integrator::Normals));
-        assert_eq!(Integrator::from_name("path"), None);
+        assert_eq!(Integrator::from_name("path"), Some(Integrator::Path));
+        assert_eq!(Integrator::from_name("bidir"), None);
     }
 }
