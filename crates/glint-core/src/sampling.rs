@@ -75,6 +75,25 @@ pub fn sample_cone(axis: Vec3, one_minus_cos_max: f32, u: [f32; 2]) -> (Vec3, f3
     (dir, cos_theta)
 }
 
+/// A source of the random numbers one sample (one camera path) consumes, dimension by
+/// dimension: a plain generator ([`Rng`]) or a low-discrepancy sequence
+/// ([`crate::sampler::PixelSampler`]).
+pub trait Sampler {
+    fn next_1d(&mut self) -> f32;
+    fn next_2d(&mut self) -> [f32; 2];
+}
+
+impl Sampler for Rng {
+    #[inline]
+    fn next_1d(&mut self) -> f32 {
+        self.next_f32()
+    }
+    #[inline]
+    fn next_2d(&mut self) -> [f32; 2] {
+        Rng::next_2d(self)
+    }
+}
+
 /// Uniform point on the unit sphere.
 #[inline]
 pub fn sample_sphere(u: [f32; 2]) -> Vec3 {

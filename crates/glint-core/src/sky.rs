@@ -41,6 +41,43 @@ impl Sky {
     }
 }
 
+impl Sky {
+    /// True when no light comes from the sky.
+    pub fn is_black(&self) -> bool {
+        self.mean_radiance() == Vec3::ZERO
+    }
+
+    /// The radiance averaged over all directions (for picking lights by power).
+    pub fn mean_radiance(&self) -> Vec3 {
+        match *self {
+            Sky::Constant(c) => c,
+            // Half the sphere is ground; the upper half blends as horizon.lerp(zenith,
+            // sqrt(y)), whose mean over the hemisphere (y uniform in [0, 1]) is 2/3.
+            Sky::Gradient {
+                horizon,
+                zenith,
+                ground,
+            } => 0.5 * ground + 0.5 * horizon.lerp(zenith, 2.0 / 3.0),
+        }
+    }
+
+    /// Samples a direction the sky's light arrives from: (direction, radiance, solid-angle
+    /// pdf). Uniform over the sphere.
+    pub fn sample(&self, u: [f32; 2]) -> (Vec3, Vec3, f32) {
+        let d = crate::sampling::sample_sphere(u);
+        (d, self.radiance(d), self.pdf(d))
+    }
+
+    /// The solid-angle density of [`Sky::sample`] for direction `dir`.
+    pub fn pdf(&self, _dir: Vec3) -> f32 {
+        if self.is_black() {
+            0.0
+        } else {
+            1.0 / (4.0 * std::f32::consts::PI)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
