@@ -1,4 +1,5 @@
-//! A pinhole camera: eye, look-at point, up vector and vertical field of view.
+//! A camera: eye, look-at point, up vector and vertical field of view; a pinhole by default,
+//! a thin lens (depth of field) with an aperture radius and a focus distance.
 
 use crate::ray::Ray;
 use glam::Vec3;
@@ -12,6 +13,10 @@ pub struct Camera {
     pub vfov_degrees: f32,
     pub width: u32,
     pub height: u32,
+    /// Radius of the thin lens, in scene units; 0 is a pinhole (everything sharp).
+    pub aperture_radius: f32,
+    /// Distance from the eye to the plane in focus, along the view direction.
+    pub focus_distance: f32,
     // Derived: the image plane at distance 1 in front of the eye.
     forward: Vec3,
     right: Vec3,
@@ -27,6 +32,7 @@ pub enum CameraError {
     BadFov(f32),
     BadSize(u32, u32),
     NotFinite,
+    BadLens(f32, f32),
 }
 
 impl std::fmt::Display for CameraError {
@@ -37,6 +43,11 @@ impl std::fmt::Display for CameraError {
             CameraError::BadFov(v) => write!(f, "vertical field of view {v} is not in (0, 180) degrees"),
             CameraError::BadSize(w, h) => write!(f, "image size {w}x{h}: both must be at least 1"),
             CameraError::NotFinite => write!(f, "camera vectors must be finite numbers"),
+            CameraError::BadLens(a, d) => write!(
+                f,
+                "thin lens with aperture radius {a} and focus distance {d}: the radius must be at least 0 \
+                 and the focus distance greater than 0, both finite"
+            ),
         }
     }
 }
@@ -73,6 +84,8 @@ impl Camera {
             vfov_degrees,
             width,
             height,
+            aperture_radius: 0.0,
+            focus_distance: (look_at - eye).length(),
             forward,
             right,
             true_up,
@@ -83,7 +96,35 @@ impl Camera {
 
     /// The same camera with another image size (the field of view stays vertical).
     pub fn with_size(&self, width: u32, height: u32) -> Result<Camera, CameraError> {
-        Camera::new(self.eye, self.look_at, self.up, self.vfov_degrees, width, height)
+        Camera::new(self.eye, self.look_at, self.up, self.vfov_degrees, width, height)?
+            .with_lens(self.aperture_radius, self.focus_distance)
+    }
+
+    /// The same camera with a thin lens: depth of field, sharp at `focus_distance`.
+    pub fn with_lens(mut self, aperture_radius: f32, focus_distance: f32) -> Result<Camera, CameraError> {
+        if !(aperture_radius >= 0.0 && aperture_radius.is_finite() && focus_distance > 0.0 && focus_distance.is_finite())
+        {
+            return Err(CameraError::BadLens(aperture_radius, focus_distance));
+        }
+        self.aperture_radius = aperture_radius;
+        self.focus_distance = focus_distance;
+        Ok(self)
+    }
+
+    /// The primary ray through image position (x, y) through lens position `u` (two
+    /// uniform numbers, mapped to the aperture disc concentrically). A pinhole ignores `u`.
+    #[inline]
+    pub fn ray_lens(&self, x: f32, y: f32, u: [f32; 2]) -> Ray {
+        let pinhole = self.ray(x, y);
+        if self.aperture_radius == 0.0 {
+            return pinhole;
+        }
+        // Where the pinhole ray meets the plane of focus is sharp: every lens ray aims there.
+        let t = self.focus_distance / pinhole.dir.dot(self.forward);
+        let focus = self.eye + pinhole.dir * t;
+        let (lx, ly) = crate::sampling::concentric_disk(u);
+        let origin = self.eye + self.aperture_radius * (lx * self.right + ly * self.true_up);
+        Ray::new(origin, (focus - origin).normalize())
     }
 
     /// The primary ray through image position (x, y) in pixel units: (0, 0) is the top-left
@@ -125,6 +166,28 @@ mod tests {
         assert!((right.x / -right.z - 2.0).abs() < 1e-5);
         // Image y grows downwards.
         assert!(cam.ray(100.0, 99.0).dir.y < 0.0);
+    }
+
+    #[test]
+    fn thin_lens_focuses_on_its_plane() {
+        let cam = Camera::new(Vec3::ZERO, -Vec3::Z, Vec3::Y, 60.0, 64, 48)
+            .unwrap()
+            .with_lens(0.2, 5.0)
+            .unwrap();
+        let pin = cam.ray(20.3, 11.7);
+        let focus = pin.at(5.0 / pin.dir.dot(-Vec3::Z));
+        let mut spread = 0.0f32;
+        for u in [[0.1, 0.9], [0.5, 0.5], [0.95, 0.2], [0.3, 0.3]] {
+            let r = cam.ray_lens(20.3, 11.7, u);
+            assert!(r.origin.z == 0.0 && r.origin.length() <= 0.2 + 1e-6, "origin on the lens disc");
+            // Every lens ray passes through the pinhole ray's point on the focus plane.
+            let t = (focus.z - r.origin.z) / r.dir.z;
+            assert!((r.at(t) - focus).length() < 1e-4, "{:?} vs {focus:?}", r.at(t));
+            spread = spread.max(r.origin.length());
+        }
+        assert!(spread > 0.05, "the lens has an aperture");
+        assert_eq!(cam.with_size(32, 24).unwrap().aperture_radius, 0.2);
+        assert!(cam.with_lens(-1.0, 1.0).is_err() && cam.with_lens(0.1, 0.0).is_err());
     }
 
     #[test]

@@ -94,6 +94,22 @@ impl Sampler for Rng {
     }
 }
 
+/// Uniform point on the unit disc by Shirley and Chiu's concentric map (keeps strata
+/// compact, unlike the polar map).
+#[inline]
+pub fn concentric_disk(u: [f32; 2]) -> (f32, f32) {
+    let (a, b) = (2.0 * u[0] - 1.0, 2.0 * u[1] - 1.0);
+    if a == 0.0 && b == 0.0 {
+        return (0.0, 0.0);
+    }
+    let (r, phi) = if a.abs() > b.abs() {
+        (a, std::f32::consts::FRAC_PI_4 * (b / a))
+    } else {
+        (b, std::f32::consts::FRAC_PI_2 - std::f32::consts::FRAC_PI_4 * (a / b))
+    };
+    (r * phi.cos(), r * phi.sin())
+}
+
 /// Uniform point on the unit sphere.
 #[inline]
 pub fn sample_sphere(u: [f32; 2]) -> Vec3 {
