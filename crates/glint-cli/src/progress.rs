@@ -11,9 +11,9 @@ pub struct RenderProgress {
 }
 
 impl RenderProgress {
-    pub fn new(rows: u32, quiet: bool) -> RenderProgress {
+    pub fn new(samples: u64, quiet: bool) -> RenderProgress {
         let bar = ProgressBar::with_draw_target(
-            Some(rows as u64),
+            Some(samples),
             if quiet || !std::io::stderr().is_terminal() {
                 ProgressDrawTarget::hidden()
             } else {
@@ -21,7 +21,7 @@ impl RenderProgress {
             },
         );
         if let Ok(style) =
-            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} rows  {msg}  ETA {eta}")
+            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {percent}% of samples  {msg}  ETA {eta}")
         {
             bar.set_style(style);
         }
@@ -31,13 +31,16 @@ impl RenderProgress {
         }
     }
 
-    /// Called from render threads after each row.
+    /// Called from render threads after each row of each pass.
     pub fn update(&self, p: Progress) {
-        self.bar.set_position(p.rows_done as u64);
+        self.bar.set_position(p.samples_done);
         let secs = self.start.elapsed().as_secs_f64();
         if secs > 0.0 {
-            self.bar
-                .set_message(format!("{:.2} Mrays/s", p.rays as f64 / secs / 1e6));
+            self.bar.set_message(format!(
+                "pass {}  {:.2} Mrays/s",
+                p.pass + 1,
+                p.rays as f64 / secs / 1e6
+            ));
         }
     }
 

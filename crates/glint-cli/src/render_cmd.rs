@@ -3,7 +3,13 @@
 
 use crate::progress::RenderProgress;
 use clap::Args;
+use glint_core::film::{Accumulator, Film};
+use glint_core::filter::Filter;
 use glint_core::integrator::Integrator;
+use glint_core::render::{RenderControl, StopReason};
+use glint_core::sampler::SamplerKind;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
 use glint_core::scene::Accel;
 use glint_io::image_out::{write_image, ImageFormat, ToneMap};
 use glint_io::mesh_file::load_any;
@@ -26,7 +32,7 @@ pub struct SceneOverrides {
     /// Random seed: the same seed gives the same image, whatever the thread count.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Integrator: whitted (the ray tracer), normals or depth (debug views).
+    /// Integrator: path (physically based path tracing), whitted (the classic ray tracer), normals or depth (debug views).
     #[arg(long, value_parser = parse_integrator)]
     pub integrator: Option<Integrator>,
     /// Maximum path segments, counting the camera ray (1 = no reflections or refraction).
@@ -38,6 +44,27 @@ pub struct SceneOverrides {
     /// Shadow rays per area light at each diffuse hit.
     #[arg(long)]
     pub light_samples: Option<u32>,
+    /// Sampler: sobol (Owen-scrambled, low discrepancy; the default) or independent.
+    #[arg(long, value_parser = parse_sampler)]
+    pub sampler: Option<SamplerKind>,
+    /// Pixel filter: box (the pixel square), gaussian or mitchell.
+    #[arg(long, value_parser = parse_filter)]
+    pub filter: Option<Filter>,
+    /// Thin-lens aperture radius in scene units (0 = pinhole: no depth of field).
+    #[arg(long)]
+    pub aperture: Option<f32>,
+    /// Distance to the plane in focus (default: the distance to the camera's look-at point).
+    #[arg(long)]
+    pub focus_distance: Option<f32>,
+    /// Stop after this many seconds of rendering and write what is done.
+    #[arg(long)]
+    pub time_limit: Option<f32>,
+    /// Adaptive sampling: pixels stop once the relative error of their mean falls below this (e.g. 0.01).
+    #[arg(long)]
+    pub noise_threshold: Option<f32>,
+    /// Clamp each sample's radiance to this value per channel (removes fireflies, adds bias). Off by default.
+    #[arg(long)]
+    pub clamp: Option<f32>,
     /// Acceleration structure: bvh (default), or none (test every object: for comparison).
     #[arg(long, value_parser = parse_accel, default_value = "bvh")]
     pub accel: Accel,
@@ -57,6 +84,15 @@ pub fn build_accel(sf: &mut SceneFile, accel: Accel) -> f64 {
     let start = Instant::now();
     sf.scene.build_accel(accel);
     start.elapsed().as_secs_f64()
+}
+
+fn parse_sampler(s: &str) -> Result<SamplerKind, String> {
+    SamplerKind::from_name(s)
+        .ok_or_else(|| format!("unknown sampler '{s}'; expected one of {}", SamplerKind::NAMES.join(", ")))
+}
+
+fn parse_filter(s: &str) -> Result<Filter, String> {
+    Filter::from_name(s).ok_or_else(|| format!("unknown filter '{s}'; expected one of {}", Filter::NAMES.join(", ")))
 }
 
 fn parse_integrator(s: &str) -> Result<Integrator, String> {
@@ -109,6 +145,36 @@ impl SceneOverrides {
             }
             r.trace.ray_epsilon = e;
         }
+        if let Some(k) = self.sampler {
+            r.sampler = k;
+        }
+        if let Some(f) = self.filter {
+            r.filter = f;
+        }
+        if let Some(t) = self.time_limit {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(format!("--time-limit {t}: expected a positive number of seconds"));
+            }
+            r.time_limit = Some(t);
+        }
+        if let Some(t) = self.noise_threshold {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(format!("--noise-threshold {t}: expected a positive relative error such as 0.01"));
+            }
+            r.noise_threshold = Some(t);
+        }
+        if let Some(c) = self.clamp {
+            if !(c > 0.0) {
+                return Err(format!("--clamp {c}: expected a positive radiance"));
+            }
+            r.clamp = Some(c);
+        }
+        if self.aperture.is_some() || self.focus_distance.is_some() {
+            let a = self.aperture.unwrap_or(sf.camera.aperture_radius);
+            let d = self.focus_distance.unwrap_or(sf.camera.focus_distance);
+            sf.camera = sf.camera.with_lens(a, d).map_err(|e| format!("--aperture/--focus-distance: {e}"))?;
+        }
+        let r = &mut sf.render;
         if let Some(n) = self.light_samples {
             if n == 0 {
                 return Err("--light-samples must be at least 1".into());
@@ -138,6 +204,19 @@ pub struct RenderArgs {
     /// Exposure in stops (each +1 doubles the brightness) applied before tone mapping.
     #[arg(long, allow_hyphen_values = true)]
     pub exposure: Option<f32>,
+    /// Also write auxiliary images for denoisers, beside the output: NAME.albedo.EXT,
+    /// NAME.normal.EXT, NAME.depth.EXT (first hit; linear, best as .exr or .pfm).
+    #[arg(long)]
+    pub aux: bool,
+    /// Save the render's state to this file now and then (and when stopped), to --resume later.
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    /// Seconds between checkpoints.
+    #[arg(long, default_value_t = 60.0)]
+    pub checkpoint_interval: f32,
+    /// Continue the render saved in this checkpoint (same scene and settings; --spp may grow).
+    #[arg(long)]
+    pub resume: Option<PathBuf>,
     /// No progress bar and no summary.
     #[arg(short, long)]
     pub quiet: bool,
@@ -175,26 +254,84 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
     let format = ImageFormat::from_path(&output).map_err(|e| e.to_string())?;
 
     let build_seconds = build_accel(&mut sf, args.overrides.accel);
-    let progress = RenderProgress::new(sf.camera.height, args.quiet);
+    let (w, h) = (sf.camera.width, sf.camera.height);
+    let fingerprint = scene_fingerprint(args.scene.as_deref(), &sf);
+    let mut acc = match &args.resume {
+        Some(path) => {
+            let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read the checkpoint: {e}", path.display()))?;
+            Accumulator::from_bytes(&bytes, fingerprint, w, h).map_err(|e| format!("{}: {e}", path.display()))?
+        }
+        None => Accumulator::new(w, h),
+    };
+    let progress = RenderProgress::new(sf.render.spp as u64 * w as u64 * h as u64, args.quiet);
+    let cancel = signal_flag();
+    let save_checkpoint = |acc: &Accumulator| {
+        if let Some(path) = &args.checkpoint {
+            if let Err(e) = write_atomic(path, &acc.to_bytes(fingerprint)) {
+                eprintln!("warning: {}: could not write the checkpoint: {e}", path.display());
+            }
+        }
+    };
+    let control = RenderControl {
+        progress: &|p| progress.update(p),
+        cancel: Some(cancel),
+        checkpoint: args.checkpoint.as_ref().map(|_| {
+            (
+                Duration::from_secs_f32(args.checkpoint_interval.max(0.0)),
+                &save_checkpoint as &(dyn Fn(&Accumulator) + Sync),
+            )
+        }),
+    };
     let start = Instant::now();
-    let (film, stats) = glint_core::render::render(&sf.scene, &sf.camera, &sf.render, &|p| progress.update(p))
+    let (stats, reason) = glint_core::render::render_progressive(&sf.scene, &sf.camera, &sf.render, &mut acc, &control)
         .map_err(|e| e.to_string())?;
     let seconds = start.elapsed().as_secs_f64();
     progress.finish();
+    if args.checkpoint.is_some() {
+        save_checkpoint(&acc);
+    }
+    let film = acc.film();
 
     // A depth image is in scene units; scale it to [0, 1] so a PNG shows something.
-    let film = if sf.render.integrator == Integrator::Depth && format == ImageFormat::Png {
-        film.normalized()
-    } else {
-        film
+    let for_format = |film: Film, depth: bool| {
+        if depth && format == ImageFormat::Png {
+            film.normalized()
+        } else {
+            film
+        }
     };
+    let film = for_format(film, sf.render.integrator == Integrator::Depth);
     write_image(&output, film.width, film.height, &film.pixels, tonemap, exposure).map_err(|e| e.to_string())?;
+    if args.aux {
+        let (albedo, normal, depth) = acc.aux_films();
+        // Normals in [-1, 1] are shown as (n + 1) / 2 in a PNG; floats keep them as they are.
+        let normal = if format == ImageFormat::Png {
+            Film {
+                pixels: normal.pixels.iter().map(|n| n.map(|v| 0.5 * (v + 1.0))).collect(),
+                ..normal
+            }
+        } else {
+            normal
+        };
+        for (name, img) in [("albedo", albedo), ("normal", normal), ("depth", for_format(depth, true))] {
+            let path = aux_path(&output, name);
+            let tone = if format == ImageFormat::Png { ToneMap::Clamp } else { tonemap };
+            write_image(&path, img.width, img.height, &img.pixels, tone, 0.0).map_err(|e| e.to_string())?;
+        }
+    }
     if !args.quiet {
+        let how = match reason {
+            StopReason::Finished => String::new(),
+            StopReason::TimeLimit => " (time limit reached)".into(),
+            StopReason::Cancelled => " (interrupted: partial image)".into(),
+        };
+        let spp_mean = acc.total_samples() as f64 / (w as f64 * h as f64);
         eprintln!(
-            "wrote {} ({}x{}, {} spp, {}, {} built in {:.3} s) in {:.2} s: {} rays, {:.2} Mrays/s",
+            "wrote {}{how} ({}x{}, {:.1} spp mean of {}, {}, {} built in {:.3} s) in {:.2} s: {} rays, {:.2} Mrays/s",
             output.display(),
             film.width,
             film.height,
+            spp_mean,
             sf.render.spp,
             sf.render.integrator.name(),
             sf.scene.accel().name(),
@@ -203,6 +340,9 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
             stats.rays,
             stats.rays as f64 / seconds.max(1e-9) / 1e6
         );
+        if sf.render.noise_threshold.is_some() {
+            eprintln!("adaptive sampling: {} of {} pixels converged", acc.converged_pixels(), w as u64 * h as u64);
+        }
         if stats.non_finite_samples > 0 {
             eprintln!(
                 "warning: {} samples were NaN or infinite and were dropped",
@@ -210,5 +350,55 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
             );
         }
     }
+    if reason == StopReason::Cancelled {
+        return Err("interrupted: the image holds the samples rendered so far".into());
+    }
     Ok(())
+}
+
+/// `out.png` -> `out.albedo.png`.
+fn aux_path(output: &Path, name: &str) -> PathBuf {
+    let stem = output.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let ext = output.extension().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    output.with_file_name(format!("{stem}.{name}.{ext}"))
+}
+
+/// What a checkpoint must match to be resumed: the scene file's bytes, the settings that
+/// decide the samples, and the image size (the camera).
+fn scene_fingerprint(scene: Option<&Path>, sf: &SceneFile) -> u64 {
+    let mut h = sf.render.fingerprint();
+    let mut add = |bytes: &[u8]| {
+        for chunk in bytes.chunks(8) {
+            let mut b = [0u8; 8];
+            b[..chunk.len()].copy_from_slice(chunk);
+            h = glint_core::sampling::mix64(h ^ u64::from_le_bytes(b));
+        }
+    };
+    match scene {
+        Some(p) => add(&std::fs::read(p).unwrap_or_default()),
+        None => add(b"showcase"),
+    }
+    add(format!("{:?}", sf.camera).as_bytes());
+    h
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)
+}
+
+/// A flag that Ctrl-C (SIGINT) or SIGTERM sets, so the render stops at the next row and
+/// writes what it has. A second Ctrl-C exits at once.
+fn signal_flag() -> &'static AtomicBool {
+    static FLAG: AtomicBool = AtomicBool::new(false);
+    static INSTALLED: std::sync::Once = std::sync::Once::new();
+    INSTALLED.call_once(|| {
+        let _ = ctrlc::set_handler(|| {
+            if FLAG.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+    });
+    &FLAG
 }

@@ -13,6 +13,8 @@ use crate::light::Light;
 use crate::material::{fresnel_dielectric, refract, Material};
 use crate::math::reflect;
 use crate::ray::{secondary_t_min, spawn_origin, Ray};
+use crate::sampling::Sampler;
+#[cfg(test)]
 use crate::sampling::Rng;
 use crate::scene::{Hit, LightId, ObjectId, Scene};
 use glam::Vec3;
@@ -213,17 +215,21 @@ impl Observer for Recorder {
 
 /// The radiance arriving at the camera along a primary ray.
 #[inline]
-pub fn radiance<O: Observer>(
+pub fn radiance<S: Sampler, O: Observer>(
     integrator: Integrator,
     scene: &Scene,
     ray: &Ray,
     settings: &TraceSettings,
-    rng: &mut Rng,
+    rng: &mut S,
     obs: &mut O,
 ) -> Vec3 {
     match integrator {
-        // Until the path tracer is wired in (same commit series), fall back to Whitted.
-        Integrator::Whitted | Integrator::Path => whitted(scene, ray, None, SegmentKind::Primary, 1, Vec3::ONE, settings, rng, obs),
+        // The renderer builds the light table once per image; a lone ray builds its own.
+        Integrator::Path => {
+            let lights = crate::path::LightTable::new(scene);
+            crate::path::radiance(scene, &lights, ray, settings, rng, obs, &mut Default::default())
+        }
+        Integrator::Whitted => whitted(scene, ray, None, SegmentKind::Primary, 1, Vec3::ONE, settings, rng, obs),
         Integrator::Normals | Integrator::Depth => {
             let seg = obs.begin_segment(None, SegmentKind::Primary, 1, ray, Vec3::ONE);
             obs.count_rays(1);
@@ -248,7 +254,7 @@ pub fn radiance<O: Observer>(
 }
 
 #[allow(clippy::too_many_arguments)]
-fn whitted<O: Observer>(
+fn whitted<S: Sampler, O: Observer>(
     scene: &Scene,
     ray: &Ray,
     parent: Option<u32>,
@@ -256,7 +262,7 @@ fn whitted<O: Observer>(
     depth: u32,
     weight: Vec3,
     settings: &TraceSettings,
-    rng: &mut Rng,
+    rng: &mut S,
     obs: &mut O,
 ) -> Vec3 {
     let seg = obs.begin_segment(parent, kind, depth, ray, weight);
@@ -469,7 +475,7 @@ fn refract_below(dir: Vec3, ns: Vec3, n: Vec3, eta: f32, cos_t: f32) -> Vec3 {
 /// Irradiance at a diffuse point from one sample of one light, after its shadow ray.
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn direct_light<O: Observer>(
+fn direct_light<S: Sampler, O: Observer>(
     scene: &Scene,
     id: LightId,
     light: &Light,
@@ -478,7 +484,7 @@ fn direct_light<O: Observer>(
     ns: Vec3,
     t_min: f32,
     shade: Vec3,
-    rng: &mut Rng,
+    rng: &mut S,
     seg: u32,
     obs: &mut O,
 ) -> Vec3 {

@@ -1,27 +1,48 @@
-//! Rendering a whole image: one or more camera rays per pixel, in parallel over rows.
+//! Rendering a whole image, progressively: every pixel takes its samples in rounds (1, 2, 4,
+//! 8, 16, then 16 at a time), all pixels one round per pass, rows in parallel. The film can
+//! be read between passes, a render can stop at `spp`, at a time limit, when every pixel's
+//! noise is below a threshold (adaptive sampling), or when cancelled, and it can be saved
+//! and resumed.
 //!
-//! Determinism: pixel (x, y) draws its random numbers from its own generator seeded by
-//! (seed, y * width + x), so the image is identical whatever the number of threads.
+//! Determinism: sample `i` of pixel `p` draws its random numbers from a sampler seeded by
+//! (seed, p, i) alone, each pixel adds its samples in order, and each pixel's adaptive
+//! decisions look only at its own samples at fixed counts. So the image is identical
+//! whatever the number of threads, and a resumed render equals an uninterrupted one.
 
 use crate::camera::Camera;
-use crate::film::Film;
-use crate::integrator::{radiance, Integrator, NoObserver, Observer, TraceSettings};
-use crate::sampling::Rng;
+use crate::film::{Accumulator, Film, PixelState};
+use crate::filter::{Filter, FilterSampler};
+use crate::integrator::{Integrator, NoObserver, Observer, TraceSettings};
+use crate::path::{FirstHit, LightTable};
+use crate::sampler::{PixelSampler, SamplerKind};
+use crate::sampling::{mix64, Sampler};
 use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderSettings {
-    /// Samples per pixel. 1 traces through the pixel centre; more jitter uniformly inside
-    /// the pixel (anti-aliasing, soft shadows).
+    /// Samples per pixel. With the box filter, 1 traces through the pixel centre; more
+    /// spread over the filter's footprint (anti-aliasing, soft shadows).
     pub spp: u32,
     pub seed: u64,
     /// Worker threads; 0 uses every core.
     pub threads: usize,
     pub integrator: Integrator,
     pub trace: TraceSettings,
+    pub sampler: SamplerKind,
+    pub filter: Filter,
+    /// Stop after this many seconds of rendering (the passes done so far make the image).
+    pub time_limit: Option<f32>,
+    /// Adaptive sampling: a pixel stops once the relative standard error of its mean
+    /// luminance falls below this (e.g. 0.01), after at least `min_spp` samples.
+    pub noise_threshold: Option<f32>,
+    pub min_spp: u32,
+    /// Clamp each sample's radiance to at most this per channel (fights fireflies at the
+    /// price of bias); off by default.
+    pub clamp: Option<f32>,
 }
 
 impl Default for RenderSettings {
@@ -32,17 +53,45 @@ impl Default for RenderSettings {
             threads: 0,
             integrator: Integrator::Whitted,
             trace: TraceSettings::default(),
+            sampler: SamplerKind::default(),
+            filter: Filter::Box { radius: 0.5 },
+            time_limit: None,
+            noise_threshold: None,
+            min_spp: 16,
+            clamp: None,
         }
     }
 }
 
-/// Progress reported after each finished row.
+impl RenderSettings {
+    /// A hash of everything that decides the samples' values (not spp, threads or when to
+    /// stop): a checkpoint resumes only into a render with the same fingerprint.
+    pub fn fingerprint(&self) -> u64 {
+        let mut h = mix64(self.seed);
+        let mut add = |v: u64| h = mix64(h ^ v);
+        add(self.integrator.name().len() as u64 ^ (self.integrator as u64) << 8);
+        add(self.trace.max_depth as u64);
+        add(self.trace.ray_epsilon.to_bits() as u64);
+        add(self.trace.light_samples as u64);
+        add(self.sampler as u64);
+        add(format!("{:?}", self.filter).bytes().fold(0u64, |a, b| mix64(a ^ b as u64)));
+        add(self.noise_threshold.map_or(u64::MAX, |t| t.to_bits() as u64));
+        add(self.min_spp as u64);
+        add(self.clamp.map_or(u64::MAX, |c| c.to_bits() as u64));
+        h
+    }
+}
+
+/// Progress, reported after each finished row of each pass.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Progress {
-    pub rows_done: u32,
-    pub rows_total: u32,
+    /// Samples taken so far and the most the render will take (spp x pixels).
+    pub samples_done: u64,
+    pub samples_total: u64,
     /// Rays traced so far (camera, secondary and shadow rays).
     pub rays: u64,
+    /// The pass in progress (0-based).
+    pub pass: u32,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -50,12 +99,26 @@ pub struct RenderStats {
     pub rays: u64,
     /// Samples that came out NaN or infinite and were dropped (should be zero).
     pub non_finite_samples: u64,
+    /// Samples taken in this call.
+    pub samples: u64,
+    /// Passes run in this call.
+    pub passes: u32,
+}
+
+/// Why a render stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopReason {
+    /// Every pixel reached spp or converged.
+    Finished,
+    TimeLimit,
+    Cancelled,
 }
 
 #[derive(Debug)]
 pub enum RenderError {
     ThreadPool(String),
     ZeroSpp,
+    BadFilter(String),
 }
 
 impl std::fmt::Display for RenderError {
@@ -63,46 +126,149 @@ impl std::fmt::Display for RenderError {
         match self {
             RenderError::ThreadPool(e) => write!(f, "could not start the render threads: {e}"),
             RenderError::ZeroSpp => write!(f, "samples per pixel must be at least 1"),
+            RenderError::BadFilter(e) => write!(f, "pixel filter: {e}"),
         }
     }
 }
 
 impl std::error::Error for RenderError {}
 
-/// The colour of one pixel: the mean over its samples. Non-finite samples are dropped and
-/// counted, so NaN and infinity never reach the film.
-#[inline]
-pub fn render_pixel<O: Observer>(
-    scene: &Scene,
-    camera: &Camera,
-    settings: &RenderSettings,
-    x: u32,
-    y: u32,
-    obs: &mut O,
-    non_finite: &mut u64,
-) -> Vec3 {
-    let mut rng = Rng::for_pixel(settings.seed, y as u64 * camera.width as u64 + x as u64);
-    let spp = settings.spp.max(1);
-    let mut sum = Vec3::ZERO;
-    for _ in 0..spp {
-        let (jx, jy) = if spp == 1 {
-            (0.5, 0.5)
-        } else {
-            (rng.next_f32(), rng.next_f32())
-        };
-        let ray = camera.ray(x as f32 + jx, y as f32 + jy);
-        let l = radiance(settings.integrator, scene, &ray, &settings.trace, &mut rng, obs);
-        if l.is_finite() {
-            sum += l;
-        } else {
-            *non_finite += 1;
-        }
-    }
-    sum / spp as f32
+/// What one render call may be told while it runs.
+pub struct RenderControl<'a> {
+    /// Called (from worker threads) after every row of every pass.
+    pub progress: &'a (dyn Fn(Progress) + Sync),
+    /// Set it (from a signal handler, another thread) to stop at the next row.
+    pub cancel: Option<&'a AtomicBool>,
+    /// Called between passes at most every `interval`, with the state so far.
+    pub checkpoint: Option<(Duration, &'a (dyn Fn(&Accumulator) + Sync))>,
 }
 
-/// Follows the ray through the centre of pixel (x, y), with that pixel's random numbers
-/// (the same generator as [`render_pixel`]), recording every segment and shadow ray: what
+impl<'a> RenderControl<'a> {
+    pub fn new(progress: &'a (dyn Fn(Progress) + Sync)) -> RenderControl<'a> {
+        RenderControl {
+            progress,
+            cancel: None,
+            checkpoint: None,
+        }
+    }
+}
+
+/// One camera sample's result.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sample {
+    pub radiance: Vec3,
+    /// The filter weight (1 for box and Gaussian; signed for Mitchell's negative lobes).
+    pub weight: f32,
+    pub first: FirstHit,
+}
+
+/// What every sample of a render shares: the scene, the camera, the settings, the light
+/// table and the filter's sampling table.
+pub struct RenderContext<'a> {
+    pub scene: &'a Scene,
+    pub camera: &'a Camera,
+    pub settings: &'a RenderSettings,
+    pub lights: LightTable,
+    filter: FilterSampler,
+}
+
+impl<'a> RenderContext<'a> {
+    pub fn new(scene: &'a Scene, camera: &'a Camera, settings: &'a RenderSettings) -> Result<RenderContext<'a>, RenderError> {
+        settings.filter.validate().map_err(RenderError::BadFilter)?;
+        Ok(RenderContext {
+            scene,
+            camera,
+            settings,
+            lights: LightTable::new(scene),
+            filter: FilterSampler::new(settings.filter),
+        })
+    }
+
+    /// Sample `index` of pixel (x, y): a pure function of its arguments and the settings.
+    #[inline]
+    pub fn sample<O: Observer>(&self, x: u32, y: u32, index: u32, obs: &mut O) -> Sample {
+        let pixel = y as u64 * self.camera.width as u64 + x as u64;
+        let mut sampler = PixelSampler::new(self.settings.sampler, self.settings.seed, pixel, index);
+        self.sample_with(x, y, &mut sampler, obs)
+    }
+
+    /// One sample of pixel (x, y) drawing its numbers from `sampler`.
+    pub fn sample_with<S: Sampler, O: Observer>(&self, x: u32, y: u32, sampler: &mut S, obs: &mut O) -> Sample {
+        let centre_only = self.settings.spp == 1 && matches!(self.settings.filter, Filter::Box { .. });
+        let u_film = sampler.next_2d();
+        let u_lens = sampler.next_2d();
+        let (offset, weight) = if centre_only {
+            ([0.0, 0.0], 1.0)
+        } else {
+            self.filter.sample(u_film)
+        };
+        let ray = self
+            .camera
+            .ray_lens(x as f32 + 0.5 + offset[0], y as f32 + 0.5 + offset[1], u_lens);
+        let mut first = FirstHit::default();
+        let radiance = match self.settings.integrator {
+            Integrator::Path => crate::path::radiance(
+                self.scene,
+                &self.lights,
+                &ray,
+                &self.settings.trace,
+                sampler,
+                obs,
+                &mut first,
+            ),
+            other => crate::integrator::radiance(other, self.scene, &ray, &self.settings.trace, sampler, obs),
+        };
+        let radiance = match self.settings.clamp {
+            Some(c) if radiance.max_element() > c => radiance * (c / radiance.max_element()),
+            _ => radiance,
+        };
+        Sample { radiance, weight, first }
+    }
+
+    /// Adds samples `[state.samples, until)` of pixel (x, y) to `state`. Non-finite
+    /// samples are dropped and counted, so NaN and infinity never reach the film.
+    pub fn add_samples<O: Observer>(&self, x: u32, y: u32, state: &mut PixelState, until: u32, obs: &mut O, non_finite: &mut u64) {
+        while state.samples < until {
+            let s = self.sample(x, y, state.samples, obs);
+            state.samples += 1;
+            let ok = s.radiance.is_finite() && s.weight.is_finite() && s.first.normal.is_finite() && s.first.depth.is_finite();
+            if !ok {
+                *non_finite += 1;
+                continue;
+            }
+            let w = s.weight as f64;
+            for c in 0..3 {
+                state.sum[c] += w * s.radiance[c] as f64;
+            }
+            state.weight += w;
+            let lum = (0.2126 * s.radiance.x + 0.7152 * s.radiance.y + 0.0722 * s.radiance.z) as f64;
+            state.lum_sum += lum;
+            state.lum_sq += lum * lum;
+            for c in 0..3 {
+                state.albedo[c] += s.first.albedo[c];
+                state.normal[c] += s.first.normal[c];
+            }
+            state.depth += s.first.depth;
+        }
+    }
+}
+
+/// The sample count at which a pixel with `n` samples ends its current round: 1, 2, 4,
+/// 8, 16, 32, 48, ... capped at `spp`.
+pub fn round_end(n: u32, spp: u32) -> u32 {
+    let next = if n < 16 { (n + 1).next_power_of_two() } else { (n / 16 + 1) * 16 };
+    next.min(spp)
+}
+
+/// The colour of one pixel: the filter-weighted mean over its `spp` samples.
+pub fn render_pixel<O: Observer>(ctx: &RenderContext, x: u32, y: u32, obs: &mut O, non_finite: &mut u64) -> Vec3 {
+    let mut state = PixelState::default();
+    ctx.add_samples(x, y, &mut state, ctx.settings.spp.max(1), obs, non_finite);
+    Vec3::from(state.mean())
+}
+
+/// Follows the ray of sample 0 of pixel (x, y) (the pixel centre at spp 1) with that
+/// sample's random numbers, recording every segment and shadow ray: what
 /// `glint trace --pixel` and the web page explain.
 pub fn trace_pixel(
     scene: &Scene,
@@ -111,24 +277,45 @@ pub fn trace_pixel(
     x: u32,
     y: u32,
 ) -> (Vec3, crate::integrator::Recorder) {
-    let ray = camera.ray(x as f32 + 0.5, y as f32 + 0.5);
-    let mut rng = Rng::for_pixel(settings.seed, y as u64 * camera.width as u64 + x as u64);
+    let one = RenderSettings { spp: 1, ..*settings };
     let mut rec = crate::integrator::Recorder::default();
-    let colour = radiance(settings.integrator, scene, &ray, &settings.trace, &mut rng, &mut rec);
+    let colour = match RenderContext::new(scene, camera, &one) {
+        Ok(ctx) => ctx.sample(x, y, 0, &mut rec).radiance,
+        Err(_) => Vec3::ZERO,
+    };
     (colour, rec)
 }
 
-/// Renders the image. `progress` is called (from worker threads) after every row.
+/// Renders the image to `spp` (or until stopped), from scratch. `progress` is called from
+/// worker threads.
 pub fn render(
     scene: &Scene,
     camera: &Camera,
     settings: &RenderSettings,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<(Film, RenderStats), RenderError> {
+    let mut acc = Accumulator::new(camera.width, camera.height);
+    let (stats, _) = render_progressive(scene, camera, settings, &mut acc, &RenderControl::new(progress))?;
+    Ok((acc.film(), stats))
+}
+
+/// Continues the render in `acc` (fresh, or restored from a checkpoint) until every pixel
+/// has `spp` samples or has converged, the time limit passes or `control.cancel` is set.
+pub fn render_progressive(
+    scene: &Scene,
+    camera: &Camera,
+    settings: &RenderSettings,
+    acc: &mut Accumulator,
+    control: &RenderControl,
+) -> Result<(RenderStats, StopReason), RenderError> {
     if settings.spp == 0 {
         return Err(RenderError::ZeroSpp);
     }
-    let work = || render_rows(scene, camera, settings, progress);
+    if (acc.width, acc.height) != (camera.width, camera.height) {
+        *acc = Accumulator::new(camera.width, camera.height);
+    }
+    let ctx = RenderContext::new(scene, camera, settings)?;
+    let work = || passes(&ctx, acc, control);
     if settings.threads == 0 {
         Ok(work())
     } else {
@@ -140,39 +327,82 @@ pub fn render(
     }
 }
 
-fn render_rows(
-    scene: &Scene,
-    camera: &Camera,
-    settings: &RenderSettings,
-    progress: &(dyn Fn(Progress) + Sync),
-) -> (Film, RenderStats) {
-    let mut film = Film::new(camera.width, camera.height);
+fn passes(ctx: &RenderContext, acc: &mut Accumulator, control: &RenderControl) -> (RenderStats, StopReason) {
+    let settings = ctx.settings;
+    let spp = settings.spp;
+    let width = ctx.camera.width as usize;
+    let start = Instant::now();
+    let deadline = settings
+        .time_limit
+        .filter(|t| t.is_finite() && *t >= 0.0)
+        .map(|t| start + Duration::from_secs_f32(t));
     let rays = AtomicU64::new(0);
     let non_finite = AtomicU64::new(0);
-    let rows_done = AtomicU64::new(0);
-    film.pixels
-        .par_chunks_mut(camera.width as usize)
-        .enumerate()
-        .for_each(|(y, row)| {
+    let samples_total = spp as u64 * acc.pixels.len() as u64;
+    let samples_done = AtomicU64::new(acc.pixels.iter().map(|p| p.samples.min(spp) as u64).sum());
+    let stopped = AtomicBool::new(false);
+    let mut stats = RenderStats::default();
+    let mut last_checkpoint = Instant::now();
+    let before = acc.total_samples();
+    let reason = loop {
+        let active = acc.pixels.iter().any(|p| !p.converged && p.samples < spp);
+        if !active {
+            break StopReason::Finished;
+        }
+        let pass = stats.passes;
+        acc.pixels.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
+            let cancelled = control.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+            if cancelled || deadline.is_some_and(|d| Instant::now() >= d) {
+                stopped.store(true, Ordering::Relaxed);
+                return;
+            }
             let mut obs = NoObserver::default();
             let mut bad = 0u64;
+            let mut added = 0u64;
             for (x, px) in row.iter_mut().enumerate() {
-                *px = render_pixel(scene, camera, settings, x as u32, y as u32, &mut obs, &mut bad).to_array();
+                if px.converged || px.samples >= spp {
+                    continue;
+                }
+                let n0 = px.samples;
+                let until = round_end(n0, spp);
+                ctx.add_samples(x as u32, y as u32, px, until, &mut obs, &mut bad);
+                added += (until - n0) as u64;
+                if let Some(threshold) = settings.noise_threshold {
+                    if px.samples >= settings.min_spp.max(2) && px.relative_error(1e-3) < threshold as f64 {
+                        px.converged = true;
+                        added += (spp - px.samples) as u64; // counts as done for progress
+                    }
+                }
             }
             let total_rays = rays.fetch_add(obs.rays, Ordering::Relaxed) + obs.rays;
             non_finite.fetch_add(bad, Ordering::Relaxed);
-            let done = rows_done.fetch_add(1, Ordering::Relaxed) + 1;
-            progress(Progress {
-                rows_done: done as u32,
-                rows_total: camera.height,
+            let done = samples_done.fetch_add(added, Ordering::Relaxed) + added;
+            (control.progress)(Progress {
+                samples_done: done,
+                samples_total,
                 rays: total_rays,
+                pass,
             });
         });
-    let stats = RenderStats {
-        rays: rays.into_inner(),
-        non_finite_samples: non_finite.into_inner(),
+        stats.passes += 1;
+        if stopped.load(Ordering::Relaxed) {
+            break if control.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                StopReason::Cancelled
+            } else {
+                StopReason::TimeLimit
+            };
+        }
+        if let Some((interval, save)) = control.checkpoint {
+            if last_checkpoint.elapsed() >= interval {
+                save(acc);
+                last_checkpoint = Instant::now();
+            }
+        }
     };
-    (film, stats)
+    stats.rays = rays.into_inner();
+    stats.non_finite_samples = non_finite.into_inner();
+    stats.samples = acc.total_samples() - before;
+    (stats, reason)
 }
 
 #[cfg(test)]
