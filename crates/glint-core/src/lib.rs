@@ -10,7 +10,10 @@
 pub mod bvh;
 pub mod bvh4;
 pub mod camera;
+pub mod distribution;
+pub mod envmap;
 pub mod film;
+pub mod image_texture;
 pub mod integrator;
 pub mod light;
 pub mod material;
