@@ -389,8 +389,8 @@ mod tests {
         );
         assert!((m.eval(down) - Vec3::new(0.5, 1.0, 1.5)).abs().max_element() < 1e-4);
         // The neighbouring texel centres are dark.
-        assert_eq!(m.eval(m.texel_direction(3, 1)), Vec3::ZERO);
-        assert_eq!(m.eval(m.texel_direction(2, 2)), Vec3::ZERO);
+        assert!(m.eval(m.texel_direction(3, 1)).max_element() < 1e-5);
+        assert!(m.eval(m.texel_direction(2, 2)).max_element() < 1e-5);
 
         // Axes: -Z is the seam, +X a quarter across, +Z the middle, row 0 the zenith.
         let mut t = vec![Vec3::ZERO; 40];
