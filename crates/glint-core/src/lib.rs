@@ -7,11 +7,15 @@
 //! This crate knows nothing of files or terminals: loaders and front ends sit at the edge
 //! (`glint-io`, `glint-cli`) and talk to it through plain values and callbacks.
 
-pub mod bvh;
+
 pub mod bvh4;
+pub mod bvh;
 pub mod camera;
+pub mod distribution;
+pub mod envmap;
 pub mod film;
 pub mod filter;
+pub mod image_texture;
 pub mod integrator;
 pub mod light;
 pub mod material;
