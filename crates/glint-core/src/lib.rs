@@ -7,6 +7,7 @@
 //! This crate knows nothing of files or terminals: loaders and front ends sit at the edge
 //! (`glint-io`, `glint-cli`) and talk to it through plain values and callbacks.
 
+pub mod bsdf;
 pub mod bvh;
 pub mod bvh4;
 pub mod camera;
@@ -16,6 +17,7 @@ pub mod light;
 pub mod material;
 pub mod math;
 pub mod mesh;
+pub mod microfacet;
 pub mod ray;
 pub mod render;
 pub mod sampling;
