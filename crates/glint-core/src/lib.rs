@@ -8,6 +8,8 @@
 //! (`glint-io`, `glint-cli`) and talk to it through plain values and callbacks.
 
 
+
+pub mod bsdf;
 pub mod bvh4;
 pub mod bvh;
 pub mod camera;
@@ -21,6 +23,7 @@ pub mod light;
 pub mod material;
 pub mod math;
 pub mod mesh;
+pub mod microfacet;
 pub mod ray;
 pub mod render;
 pub mod sampler;
