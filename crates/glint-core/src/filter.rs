@@ -176,23 +176,36 @@ pub fn erf(x: f64) -> f64 {
     if a >= 6.0 {
         return 1.0f64.copysign(x);
     }
-    let a2 = a * a;
+    let y = 2.0 * a * a;
     let (mut term, mut sum) = (a, a);
-    let mut n = 0.0;
-    while term > sum * 1e-17 {
-        n += 1.0;
-        term *= 2.0 * a2 / (2.0 * n + 1.0);
+    // Below 6, at most about 140 terms are needed; the table has room to spare.
+    for inv in &INV_ODD[1..] {
+        term *= y * inv;
         sum += term;
+        if term <= sum * 1e-17 {
+            break;
+        }
     }
-    (FRAC_2_SQRT_PI * (-a2).exp() * sum).copysign(x)
+    (FRAC_2_SQRT_PI * (-0.5 * y).exp() * sum).copysign(x)
 }
 
+/// `1 / (2n + 1)`, so that the erf series multiplies instead of divides.
+const INV_ODD: [f64; 200] = {
+    let mut t = [0.0; 200];
+    let mut n = 0;
+    while n < 200 {
+        t[n] = 1.0 / (2 * n + 1) as f64;
+        n += 1;
+    }
+    t
+};
+
 /// Cells of the table that brackets the inverse CDF before the Newton iterations.
-const CELLS: usize = 64;
+const CELLS: usize = 256;
 /// Most segments of constant sign of a 1D kernel on its half domain.
 const MAX_SEGMENTS: usize = 8;
 
-/// Draws sample offsets from a [`Filter`]: build once (one small allocation, about 1.3 KB),
+/// Draws sample offsets from a [`Filter`]: build once (one small allocation, about 2.5 KB),
 /// then call [`FilterSampler::sample`] per camera sample (no allocation).
 #[derive(Clone, Debug)]
 pub struct FilterSampler {
@@ -395,7 +408,7 @@ impl HalfCdf {
         } else {
             lo
         };
-        let tolerance = 1e-12 * self.extent;
+        let tolerance = 1e-10 * self.extent;
         for _ in 0..100 {
             let excess = self.cdf(t) - target;
             if excess == 0.0 {

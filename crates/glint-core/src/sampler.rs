@@ -321,7 +321,6 @@ mod tests {
         for kind in [SamplerKind::Sobol, SamplerKind::Independent] {
             let base = seq(kind, 5, 100, 17);
             assert_eq!(base, seq(kind, 5, 100, 17));
-            assert_eq!(base, seq(kind, 5, 100, 17).clone());
             for other in [seq(kind, 6, 100, 17), seq(kind, 5, 101, 17), seq(kind, 5, 100, 18)] {
                 let same = base.iter().zip(&other).filter(|(a, b)| a == b).count();
                 assert!(same <= 1, "{kind:?}: {same} equal values");
