@@ -547,7 +547,7 @@ mod tests {
         let d = Distribution1D::new(&[0.0, 1.0, 2.0, 0.0, 0.0]);
         let (x, pdf, bin) = d.sample_continuous(top);
         assert_eq!(bin, 2);
-        assert!(x < 0.6 && x >= 0.4 && pdf > 0.0);
+        assert!((0.4..0.6).contains(&x) && pdf > 0.0);
         assert_eq!(d.sample_discrete(top).0, 2);
         assert_eq!(d.sample_discrete(1.0).0, 2);
         assert_eq!(d.sample_discrete(f32::NAN).0, 1);
@@ -715,8 +715,8 @@ mod tests {
         for k in 0..m {
             counts[a.sample((k as f32 + 0.5) / m as f32).0] += 1;
         }
-        for i in 0..6 {
-            let f = counts[i] as f64 / m as f64;
+        for (i, &c) in counts.iter().enumerate() {
+            let f = c as f64 / m as f64;
             assert!((f - a.pmf(i) as f64).abs() < 1e-4, "{i}: {f} vs {}", a.pmf(i));
         }
         assert_eq!(counts[2], 0);

@@ -371,7 +371,7 @@ mod tests {
         let mut t = vec![Vec3::ZERO; 40];
         t[8 + 2] = Vec3::new(1.0, 2.0, 3.0);
         let m = EnvMap::new(w, h, t, 1.0).unwrap();
-        let d = Vec3::new(0.65328, 0.70711, 0.27060);
+        let d = Vec3::new(0.65328, std::f32::consts::FRAC_1_SQRT_2, 0.27060); // cos 45 deg = 0.70711
         assert!((m.texel_direction(2, 1) - d).abs().max_element() < 1e-4);
         assert!(
             (m.eval(d) - Vec3::new(1.0, 2.0, 3.0)).abs().max_element() < 1e-3,
