@@ -534,6 +534,29 @@ mod tests {
     }
 
     #[test]
+    fn pdf_positive_wherever_radiance_is() {
+        // Unbiased MIS needs pdf > 0 wherever eval > 0; and a black region is never sampled.
+        let mut t = vec![Vec3::ZERO; 10 * 6];
+        t[2 * 10 + 9] = Vec3::new(0.0, 0.0, 1e-30); // tiny, on the seam
+        t[4 * 10 + 3] = Vec3::splat(5.0);
+        let sparse = EnvMap::new(10, 6, t, 1.0).unwrap();
+        for (m, must_have_dark) in [(random_map(16, 9, 21), false), (sparse, true)] {
+            let mut rng = Rng::new(23, 5);
+            let (mut lit, mut dark) = (0, 0);
+            for _ in 0..100_000 {
+                let d = sample_sphere(rng.next_2d());
+                if m.eval(d).max_element() > 0.0 {
+                    assert!(m.pdf(d) > 0.0, "radiance {} but pdf 0 at {d}", m.eval(d));
+                    lit += 1;
+                } else {
+                    dark += 1;
+                }
+            }
+            assert!(lit > 0 && (dark > 0 || !must_have_dark));
+        }
+    }
+
+    #[test]
     fn black_map_and_poles_are_safe() {
         let m = EnvMap::new(4, 3, vec![Vec3::ZERO; 12], 1.0).unwrap();
         let (d, l, pdf) = m.sample([0.3, 0.7]);
