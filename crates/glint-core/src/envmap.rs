@@ -371,7 +371,7 @@ mod tests {
         let mut t = vec![Vec3::ZERO; 40];
         t[8 + 2] = Vec3::new(1.0, 2.0, 3.0);
         let m = EnvMap::new(w, h, t, 1.0).unwrap();
-        let d = Vec3::new(0.65328, 0.70711, 0.27060);
+        let d = Vec3::new(0.65328, std::f32::consts::FRAC_1_SQRT_2, 0.27060); // cos 45 deg = 0.70711
         assert!((m.texel_direction(2, 1) - d).abs().max_element() < 1e-4);
         assert!(
             (m.eval(d) - Vec3::new(1.0, 2.0, 3.0)).abs().max_element() < 1e-3,
@@ -530,6 +530,29 @@ mod tests {
         for (k, &q) in all.iter().enumerate() {
             let q = q / (4.0 * PI);
             assert!((mean[k] as f64 - q).abs() < 1e-3 * q, "mean {k}: {} vs {q}", mean[k]);
+        }
+    }
+
+    #[test]
+    fn pdf_positive_wherever_radiance_is() {
+        // Unbiased MIS needs pdf > 0 wherever eval > 0; and a black region is never sampled.
+        let mut t = vec![Vec3::ZERO; 10 * 6];
+        t[2 * 10 + 9] = Vec3::new(0.0, 0.0, 1e-30); // tiny, on the seam
+        t[4 * 10 + 3] = Vec3::splat(5.0);
+        let sparse = EnvMap::new(10, 6, t, 1.0).unwrap();
+        for (m, must_have_dark) in [(random_map(16, 9, 21), false), (sparse, true)] {
+            let mut rng = Rng::new(23, 5);
+            let (mut lit, mut dark) = (0, 0);
+            for _ in 0..100_000 {
+                let d = sample_sphere(rng.next_2d());
+                if m.eval(d).max_element() > 0.0 {
+                    assert!(m.pdf(d) > 0.0, "radiance {} but pdf 0 at {d}", m.eval(d));
+                    lit += 1;
+                } else {
+                    dark += 1;
+                }
+            }
+            assert!(lit > 0 && (dark > 0 || !must_have_dark));
         }
     }
 
