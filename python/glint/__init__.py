@@ -150,7 +150,7 @@ def _progress_callback(progress: ProgressArg, total_hint: str) -> tuple:
     def update(done: int, total: int) -> None:
         nonlocal bar
         if bar is None:
-            bar = tqdm(total=total, unit="row", desc=total_hint, leave=False)
+            bar = tqdm(total=total, unit="sample", unit_scale=True, desc=total_hint, leave=False)
         bar.update(done - bar.n)
 
     def close() -> None:
@@ -174,9 +174,9 @@ def render(
     """Renders ``scene`` through its camera into an (H, W, 3) float32 array of linear RGB.
 
     ``None`` arguments take the scene's settings (its file's ``[render]`` table, else
-    spp=16, integrator="whitted", seed=0, max_depth=8). The result is identical for a given
+    spp=16, integrator="whitted", seed=0, max_depth=8; integrator may be "path"). The result is identical for a given
     seed whatever ``threads`` is (0 = all cores). ``progress``: None shows a tqdm bar if tqdm
-    is installed, False shows nothing, a callable gets ``(rows_done, rows_total)``.
+    is installed, False shows nothing, a callable gets ``(samples_done, samples_total)``.
     The GIL is released while rendering.
     """
     callback, close = _progress_callback(progress, "glint render")

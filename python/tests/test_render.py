@@ -50,11 +50,12 @@ def test_no_camera_is_an_error():
     assert s._repr_png_() is None
 
 
-def test_progress_callback_reaches_the_last_row(small_scene):
+def test_progress_callback_reaches_the_last_sample(small_scene):
     seen = []
-    glint.render(small_scene, spp=1, progress=lambda done, total: seen.append((done, total)))
-    assert seen and seen[-1] == (24, 24)
-    assert all(t == 24 for _, t in seen)
+    glint.render(small_scene, spp=2, progress=lambda done, total: seen.append((done, total)))
+    # (samples done, samples in all): 40 x 24 pixels x 2 spp.
+    assert seen and seen[-1] == (1920, 1920)
+    assert all(t == 1920 for _, t in seen)
 
 
 def test_progress_callback_errors_propagate(small_scene):

@@ -119,6 +119,7 @@ fn primary(a: PrimaryArgs) -> Result<(), String> {
         threads: a.threads,
         integrator: Integrator::Depth,
         trace: TraceSettings::default(),
+        ..RenderSettings::default()
     };
     let rays = a.width as f64 * a.height as f64;
     let mut times = Vec::with_capacity(a.runs.max(1));

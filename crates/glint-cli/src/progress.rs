@@ -20,9 +20,9 @@ impl RenderProgress {
                 ProgressDrawTarget::stderr()
             },
         );
-        if let Ok(style) =
-            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {percent}% of samples  {msg}  ETA {eta}")
-        {
+        if let Ok(style) = ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {wide_bar} {percent}% of samples  {msg}  ETA {eta}",
+        ) {
             bar.set_style(style);
         }
         RenderProgress {

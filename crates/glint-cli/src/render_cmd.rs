@@ -8,13 +8,13 @@ use glint_core::filter::Filter;
 use glint_core::integrator::Integrator;
 use glint_core::render::{RenderControl, StopReason};
 use glint_core::sampler::SamplerKind;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 use glint_core::scene::Accel;
 use glint_io::image_out::{write_image, ImageFormat, ToneMap};
 use glint_io::mesh_file::load_any;
 use glint_io::scene_file::{showcase, SceneFile};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
 use std::time::Instant;
 
 /// Settings that override what the scene file says.
@@ -87,8 +87,12 @@ pub fn build_accel(sf: &mut SceneFile, accel: Accel) -> f64 {
 }
 
 fn parse_sampler(s: &str) -> Result<SamplerKind, String> {
-    SamplerKind::from_name(s)
-        .ok_or_else(|| format!("unknown sampler '{s}'; expected one of {}", SamplerKind::NAMES.join(", ")))
+    SamplerKind::from_name(s).ok_or_else(|| {
+        format!(
+            "unknown sampler '{s}'; expected one of {}",
+            SamplerKind::NAMES.join(", ")
+        )
+    })
 }
 
 fn parse_filter(s: &str) -> Result<Filter, String> {
@@ -159,12 +163,14 @@ impl SceneOverrides {
         }
         if let Some(t) = self.noise_threshold {
             if !(t.is_finite() && t > 0.0) {
-                return Err(format!("--noise-threshold {t}: expected a positive relative error such as 0.01"));
+                return Err(format!(
+                    "--noise-threshold {t}: expected a positive relative error such as 0.01"
+                ));
             }
             r.noise_threshold = Some(t);
         }
         if let Some(c) = self.clamp {
-            if !(c > 0.0) {
+            if c.is_nan() || c <= 0.0 {
                 return Err(format!("--clamp {c}: expected a positive radiance"));
             }
             r.clamp = Some(c);
@@ -172,7 +178,10 @@ impl SceneOverrides {
         if self.aperture.is_some() || self.focus_distance.is_some() {
             let a = self.aperture.unwrap_or(sf.camera.aperture_radius);
             let d = self.focus_distance.unwrap_or(sf.camera.focus_distance);
-            sf.camera = sf.camera.with_lens(a, d).map_err(|e| format!("--aperture/--focus-distance: {e}"))?;
+            sf.camera = sf
+                .camera
+                .with_lens(a, d)
+                .map_err(|e| format!("--aperture/--focus-distance: {e}"))?;
         }
         let r = &mut sf.render;
         if let Some(n) = self.light_samples {
@@ -258,7 +267,8 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
     let fingerprint = scene_fingerprint(args.scene.as_deref(), &sf);
     let mut acc = match &args.resume {
         Some(path) => {
-            let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read the checkpoint: {e}", path.display()))?;
+            let bytes =
+                std::fs::read(path).map_err(|e| format!("{}: cannot read the checkpoint: {e}", path.display()))?;
             Accumulator::from_bytes(&bytes, fingerprint, w, h).map_err(|e| format!("{}: {e}", path.display()))?
         }
         None => Accumulator::new(w, h),
@@ -313,9 +323,17 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
         } else {
             normal
         };
-        for (name, img) in [("albedo", albedo), ("normal", normal), ("depth", for_format(depth, true))] {
+        for (name, img) in [
+            ("albedo", albedo),
+            ("normal", normal),
+            ("depth", for_format(depth, true)),
+        ] {
             let path = aux_path(&output, name);
-            let tone = if format == ImageFormat::Png { ToneMap::Clamp } else { tonemap };
+            let tone = if format == ImageFormat::Png {
+                ToneMap::Clamp
+            } else {
+                tonemap
+            };
             write_image(&path, img.width, img.height, &img.pixels, tone, 0.0).map_err(|e| e.to_string())?;
         }
     }
@@ -341,7 +359,11 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
             stats.rays as f64 / seconds.max(1e-9) / 1e6
         );
         if sf.render.noise_threshold.is_some() {
-            eprintln!("adaptive sampling: {} of {} pixels converged", acc.converged_pixels(), w as u64 * h as u64);
+            eprintln!(
+                "adaptive sampling: {} of {} pixels converged",
+                acc.converged_pixels(),
+                w as u64 * h as u64
+            );
         }
         if stats.non_finite_samples > 0 {
             eprintln!(
@@ -358,8 +380,14 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
 
 /// `out.png` -> `out.albedo.png`.
 fn aux_path(output: &Path, name: &str) -> PathBuf {
-    let stem = output.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let ext = output.extension().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = output
+        .extension()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     output.with_file_name(format!("{stem}.{name}.{ext}"))
 }
 

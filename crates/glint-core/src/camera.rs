@@ -102,7 +102,10 @@ impl Camera {
 
     /// The same camera with a thin lens: depth of field, sharp at `focus_distance`.
     pub fn with_lens(mut self, aperture_radius: f32, focus_distance: f32) -> Result<Camera, CameraError> {
-        if !(aperture_radius >= 0.0 && aperture_radius.is_finite() && focus_distance > 0.0 && focus_distance.is_finite())
+        if !(aperture_radius >= 0.0
+            && aperture_radius.is_finite()
+            && focus_distance > 0.0
+            && focus_distance.is_finite())
         {
             return Err(CameraError::BadLens(aperture_radius, focus_distance));
         }
@@ -179,7 +182,10 @@ mod tests {
         let mut spread = 0.0f32;
         for u in [[0.1, 0.9], [0.5, 0.5], [0.95, 0.2], [0.3, 0.3]] {
             let r = cam.ray_lens(20.3, 11.7, u);
-            assert!(r.origin.z == 0.0 && r.origin.length() <= 0.2 + 1e-6, "origin on the lens disc");
+            assert!(
+                r.origin.z == 0.0 && r.origin.length() <= 0.2 + 1e-6,
+                "origin on the lens disc"
+            );
             // Every lens ray passes through the pinhole ray's point on the focus plane.
             let t = (focus.z - r.origin.z) / r.dir.z;
             assert!((r.at(t) - focus).length() < 1e-4, "{:?} vs {focus:?}", r.at(t));

@@ -267,7 +267,10 @@ mod tests {
         };
         let bytes = a.to_bytes(42);
         assert_eq!(Accumulator::from_bytes(&bytes, 42, 3, 2).unwrap(), a);
-        assert!(Accumulator::from_bytes(&bytes, 43, 3, 2).unwrap_err().0.contains("different render"));
+        assert!(Accumulator::from_bytes(&bytes, 43, 3, 2)
+            .unwrap_err()
+            .0
+            .contains("different render"));
         assert!(Accumulator::from_bytes(&bytes, 42, 2, 3).unwrap_err().0.contains("3x2"));
         assert!(Accumulator::from_bytes(&bytes[..bytes.len() - 1], 42, 3, 2)
             .unwrap_err()

@@ -13,9 +13,9 @@ use crate::light::Light;
 use crate::material::{fresnel_dielectric, refract, Material};
 use crate::math::reflect;
 use crate::ray::{secondary_t_min, spawn_origin, Ray};
-use crate::sampling::Sampler;
 #[cfg(test)]
 use crate::sampling::Rng;
+use crate::sampling::Sampler;
 use crate::scene::{Hit, LightId, ObjectId, Scene};
 use glam::Vec3;
 use std::f32::consts::FRAC_1_PI;

@@ -7,11 +7,9 @@
 //! This crate knows nothing of files or terminals: loaders and front ends sit at the edge
 //! (`glint-io`, `glint-cli`) and talk to it through plain values and callbacks.
 
-
-
 pub mod bsdf;
-pub mod bvh4;
 pub mod bvh;
+pub mod bvh4;
 pub mod camera;
 pub mod distribution;
 pub mod envmap;
@@ -24,6 +22,7 @@ pub mod material;
 pub mod math;
 pub mod mesh;
 pub mod microfacet;
+pub mod path;
 pub mod ray;
 pub mod render;
 pub mod sampler;

@@ -91,7 +91,12 @@ impl MeshEmitter {
 
     /// The emitter of a shape placed in the world by `world_from_local` (meshes and
     /// instances of meshes; quads become two triangles).
-    pub fn from_shape(shape: &Shape, world_from_local: Affine3A, radiance: Vec3, two_sided: bool) -> Option<MeshEmitter> {
+    pub fn from_shape(
+        shape: &Shape,
+        world_from_local: Affine3A,
+        radiance: Vec3,
+        two_sided: bool,
+    ) -> Option<MeshEmitter> {
         let mut tris = Vec::new();
         collect_triangles(shape, world_from_local, &mut tris);
         MeshEmitter::new(tris, radiance, two_sided)
@@ -111,7 +116,11 @@ impl MeshEmitter {
         // Reuse u[0] within the chosen triangle's share of [0, 1).
         let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
         let w = self.cdf[i] - lo;
-        let u0 = if w > 0.0 { ((u[0] - lo) / w).clamp(0.0, 1.0) } else { 0.5 };
+        let u0 = if w > 0.0 {
+            ((u[0] - lo) / w).clamp(0.0, 1.0)
+        } else {
+            0.5
+        };
         let [a, b, c] = self.triangles[i];
         // Uniform on a triangle: the square-root map (Shirley's).
         let s = u0.sqrt();
@@ -310,7 +319,7 @@ impl Light {
     pub fn pdf(&self, p: Vec3, q: Vec3, n: Vec3) -> f32 {
         let d = q - p;
         let d2 = d.length_squared();
-        if !(d2 > 0.0) {
+        if d2.is_nan() || d2 <= 0.0 {
             return 0.0;
         }
         let wi = d / d2.sqrt();
@@ -364,7 +373,10 @@ impl Light {
 
     /// True for lights no ray can hit (point, spot, directional).
     pub fn is_delta(&self) -> bool {
-        matches!(self, Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. })
+        matches!(
+            self,
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. }
+        )
     }
 
     /// Total emitted power (W), used to report and to pick lights. A directional light

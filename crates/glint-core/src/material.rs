@@ -24,7 +24,12 @@ pub enum Material {
     /// A metal with complex index of refraction `eta + i k` (per RGB channel; see
     /// [`crate::bsdf::conductor_preset`]), smooth when `roughness` is 0, GGX otherwise.
     /// `tint` multiplies the Fresnel reflectance.
-    Conductor { eta: Vec3, k: Vec3, tint: Vec3, roughness: Texture },
+    Conductor {
+        eta: Vec3,
+        k: Vec3,
+        tint: Vec3,
+        roughness: Texture,
+    },
     /// A diffuse base under a smooth (roughness 0) or rough dielectric coat of index `ior`:
     /// Mitsuba's plastic / roughplastic.
     Plastic { diffuse: Texture, ior: f32, roughness: f32 },

@@ -143,7 +143,12 @@ pub fn bsdf_at(material: &Material, uv: Vec2) -> Bsdf {
             tint: *tint,
             alpha: *roughness,
         },
-        Material::Conductor { eta, k, tint, roughness } => Bsdf::Conductor {
+        Material::Conductor {
+            eta,
+            k,
+            tint,
+            roughness,
+        } => Bsdf::Conductor {
             fresnel: ConductorFresnel::Complex { eta: *eta, k: *k },
             tint: *tint,
             alpha: roughness.eval(uv).x.max(0.0),
@@ -383,7 +388,7 @@ pub fn radiance<S: Sampler, O: Observer>(
         }
         if depth >= RR_DEPTH {
             let q = (beta.max_element() * eta_scale).min(0.95);
-            if !(sampler.next_1d() < q) {
+            if sampler.next_1d() >= q || q.is_nan() {
                 break;
             }
             beta /= q;

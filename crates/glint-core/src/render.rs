@@ -74,7 +74,9 @@ impl RenderSettings {
         add(self.trace.ray_epsilon.to_bits() as u64);
         add(self.trace.light_samples as u64);
         add(self.sampler as u64);
-        add(format!("{:?}", self.filter).bytes().fold(0u64, |a, b| mix64(a ^ b as u64)));
+        add(format!("{:?}", self.filter)
+            .bytes()
+            .fold(0u64, |a, b| mix64(a ^ b as u64)));
         add(self.noise_threshold.map_or(u64::MAX, |t| t.to_bits() as u64));
         add(self.min_spp as u64);
         add(self.clamp.map_or(u64::MAX, |c| c.to_bits() as u64));
@@ -133,6 +135,9 @@ impl std::fmt::Display for RenderError {
 
 impl std::error::Error for RenderError {}
 
+/// Receives the render's state between passes (to save a checkpoint).
+pub type CheckpointFn<'a> = dyn Fn(&Accumulator) + Sync + 'a;
+
 /// What one render call may be told while it runs.
 pub struct RenderControl<'a> {
     /// Called (from worker threads) after every row of every pass.
@@ -140,7 +145,7 @@ pub struct RenderControl<'a> {
     /// Set it (from a signal handler, another thread) to stop at the next row.
     pub cancel: Option<&'a AtomicBool>,
     /// Called between passes at most every `interval`, with the state so far.
-    pub checkpoint: Option<(Duration, &'a (dyn Fn(&Accumulator) + Sync))>,
+    pub checkpoint: Option<(Duration, &'a CheckpointFn<'a>)>,
 }
 
 impl<'a> RenderControl<'a> {
@@ -173,7 +178,11 @@ pub struct RenderContext<'a> {
 }
 
 impl<'a> RenderContext<'a> {
-    pub fn new(scene: &'a Scene, camera: &'a Camera, settings: &'a RenderSettings) -> Result<RenderContext<'a>, RenderError> {
+    pub fn new(
+        scene: &'a Scene,
+        camera: &'a Camera,
+        settings: &'a RenderSettings,
+    ) -> Result<RenderContext<'a>, RenderError> {
         settings.filter.validate().map_err(RenderError::BadFilter)?;
         Ok(RenderContext {
             scene,
@@ -222,16 +231,31 @@ impl<'a> RenderContext<'a> {
             Some(c) if radiance.max_element() > c => radiance * (c / radiance.max_element()),
             _ => radiance,
         };
-        Sample { radiance, weight, first }
+        Sample {
+            radiance,
+            weight,
+            first,
+        }
     }
 
     /// Adds samples `[state.samples, until)` of pixel (x, y) to `state`. Non-finite
     /// samples are dropped and counted, so NaN and infinity never reach the film.
-    pub fn add_samples<O: Observer>(&self, x: u32, y: u32, state: &mut PixelState, until: u32, obs: &mut O, non_finite: &mut u64) {
+    pub fn add_samples<O: Observer>(
+        &self,
+        x: u32,
+        y: u32,
+        state: &mut PixelState,
+        until: u32,
+        obs: &mut O,
+        non_finite: &mut u64,
+    ) {
         while state.samples < until {
             let s = self.sample(x, y, state.samples, obs);
             state.samples += 1;
-            let ok = s.radiance.is_finite() && s.weight.is_finite() && s.first.normal.is_finite() && s.first.depth.is_finite();
+            let ok = s.radiance.is_finite()
+                && s.weight.is_finite()
+                && s.first.normal.is_finite()
+                && s.first.depth.is_finite();
             if !ok {
                 *non_finite += 1;
                 continue;
@@ -256,7 +280,11 @@ impl<'a> RenderContext<'a> {
 /// The sample count at which a pixel with `n` samples ends its current round: 1, 2, 4,
 /// 8, 16, 32, 48, ... capped at `spp`.
 pub fn round_end(n: u32, spp: u32) -> u32 {
-    let next = if n < 16 { (n + 1).next_power_of_two() } else { (n / 16 + 1) * 16 };
+    let next = if n < 16 {
+        (n + 1).next_power_of_two()
+    } else {
+        (n / 16 + 1) * 16
+    };
     next.min(spp)
 }
 
@@ -315,7 +343,7 @@ pub fn render_progressive(
         *acc = Accumulator::new(camera.width, camera.height);
     }
     let ctx = RenderContext::new(scene, camera, settings)?;
-    let work = || passes(&ctx, acc, control);
+    let mut work = move || passes(&ctx, acc, control);
     if settings.threads == 0 {
         Ok(work())
     } else {
@@ -469,24 +497,129 @@ mod tests {
     }
 
     #[test]
-    fn progress_reaches_every_row_and_counts_rays() {
+    fn progress_reaches_every_sample_and_counts_rays() {
         let (scene, cam) = small_scene();
-        let max_row = AtomicU64::new(0);
+        let max_done = AtomicU64::new(0);
+        let max_pass = AtomicU64::new(0);
         let (_, stats) = render(
             &scene,
             &cam,
             &RenderSettings {
-                spp: 1,
+                spp: 3,
                 ..RenderSettings::default()
             },
             &|p| {
-                max_row.fetch_max(p.rows_done as u64, Ordering::Relaxed);
+                assert_eq!(p.samples_total, 3 * 24 * 16);
+                max_done.fetch_max(p.samples_done, Ordering::Relaxed);
+                max_pass.fetch_max(p.pass as u64, Ordering::Relaxed);
             },
         )
         .unwrap();
-        assert_eq!(max_row.into_inner(), 16);
-        assert!(stats.rays >= 24 * 16);
+        assert_eq!(max_done.into_inner(), 3 * 24 * 16);
+        // Rounds end at 1, 2 and 3 samples: three passes.
+        assert_eq!((max_pass.into_inner(), stats.passes), (2, 3));
+        assert_eq!(stats.samples, 3 * 24 * 16);
+        assert!(stats.rays >= 3 * 24 * 16);
         assert_eq!(stats.non_finite_samples, 0);
+    }
+
+    #[test]
+    fn rounds_double_then_step_by_sixteen() {
+        let mut n = 0;
+        let mut ends = Vec::new();
+        while n < 70 {
+            n = round_end(n, 70);
+            ends.push(n);
+        }
+        assert_eq!(ends, [1, 2, 4, 8, 16, 32, 48, 64, 70]);
+    }
+
+    fn path_settings(spp: u32) -> RenderSettings {
+        RenderSettings {
+            spp,
+            seed: 3,
+            threads: 2,
+            integrator: Integrator::Path,
+            ..RenderSettings::default()
+        }
+    }
+
+    #[test]
+    fn resumed_render_equals_an_uninterrupted_one() {
+        let (mut scene, cam) = small_scene();
+        scene.build_accel(crate::scene::Accel::Bvh);
+        let full = path_settings(20);
+        let (whole, _) = render(&scene, &cam, &full, &|_| {}).unwrap();
+        // Cancel from the progress callback in the middle of the pass to 8 samples (rows
+        // already started finish their round, the rest stay at 4), save, restore, go on.
+        let cancel = AtomicBool::new(false);
+        let progress = |p: Progress| {
+            if p.pass == 3 {
+                cancel.store(true, Ordering::Relaxed);
+            }
+        };
+        let control = RenderControl {
+            progress: &progress,
+            cancel: Some(&cancel),
+            checkpoint: None,
+        };
+        let mut acc = Accumulator::new(cam.width, cam.height);
+        let (_, reason) = render_progressive(&scene, &cam, &full, &mut acc, &control).unwrap();
+        assert_eq!(reason, StopReason::Cancelled);
+        let partial = acc.total_samples();
+        assert!(partial > 4 * 24 * 16 && partial < 8 * 24 * 16, "{partial}");
+        let bytes = acc.to_bytes(full.fingerprint());
+        let mut restored = Accumulator::from_bytes(&bytes, full.fingerprint(), cam.width, cam.height).unwrap();
+        let one_thread = RenderSettings { threads: 1, ..full };
+        assert_eq!(
+            one_thread.fingerprint(),
+            full.fingerprint(),
+            "threads do not change the samples"
+        );
+        let (_, reason) =
+            render_progressive(&scene, &cam, &one_thread, &mut restored, &RenderControl::new(&|_| {})).unwrap();
+        assert_eq!(reason, StopReason::Finished);
+        assert_eq!(restored.film().pixels, whole.pixels, "bit for bit");
+        assert_ne!(
+            path_settings(20).fingerprint(),
+            RenderSettings { seed: 4, ..full }.fingerprint()
+        );
+    }
+
+    #[test]
+    fn time_limit_stops_early_with_a_usable_image() {
+        let (scene, cam) = small_scene();
+        let settings = RenderSettings {
+            time_limit: Some(0.0),
+            ..path_settings(1000)
+        };
+        let mut acc = Accumulator::new(cam.width, cam.height);
+        let (stats, reason) =
+            render_progressive(&scene, &cam, &settings, &mut acc, &RenderControl::new(&|_| {})).unwrap();
+        assert_eq!(reason, StopReason::TimeLimit);
+        assert!(stats.samples < 1000 * 24 * 16);
+        assert!(acc.film().pixels.iter().all(|p| p.iter().all(|v| v.is_finite())));
+    }
+
+    #[test]
+    fn adaptive_sampling_spends_less_on_easy_pixels() {
+        let (scene, cam) = small_scene();
+        let settings = RenderSettings {
+            noise_threshold: Some(0.05),
+            min_spp: 8,
+            ..path_settings(256)
+        };
+        let mut acc = Accumulator::new(cam.width, cam.height);
+        render_progressive(&scene, &cam, &settings, &mut acc, &RenderControl::new(&|_| {})).unwrap();
+        let counts: Vec<u32> = acc.pixels.iter().map(|p| p.samples).collect();
+        let (min, max) = (*counts.iter().min().unwrap(), *counts.iter().max().unwrap());
+        assert!(min >= 8, "at least min_spp: {min}");
+        assert!(max > min, "noisy pixels take more samples ({min}..{max})");
+        assert!(acc.converged_pixels() > 0);
+        assert!(acc.total_samples() < 256 * 24 * 16);
+        for p in acc.pixels.iter().filter(|p| p.converged) {
+            assert!(p.relative_error(1e-3) < 0.05);
+        }
     }
 
     #[test]

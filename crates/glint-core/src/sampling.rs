@@ -94,6 +94,17 @@ impl Sampler for Rng {
     }
 }
 
+impl Sampler for crate::sampler::PixelSampler {
+    #[inline]
+    fn next_1d(&mut self) -> f32 {
+        crate::sampler::PixelSampler::next_1d(self)
+    }
+    #[inline]
+    fn next_2d(&mut self) -> [f32; 2] {
+        crate::sampler::PixelSampler::next_2d(self)
+    }
+}
+
 /// Uniform point on the unit disc by Shirley and Chiu's concentric map (keeps strata
 /// compact, unlike the polar map).
 #[inline]

@@ -266,12 +266,19 @@ impl Scene {
     pub fn add_emitter(&mut self, object: ObjectId, radiance: Vec3, two_sided: bool) -> Option<LightId> {
         let o = self.objects.get(object as usize)?;
         let light = match &o.shape {
-            Shape::Sphere(sphere) => Light::Sphere { sphere: *sphere, radiance },
+            Shape::Sphere(sphere) => Light::Sphere {
+                sphere: *sphere,
+                radiance,
+            },
             Shape::Quad(quad) if !two_sided => Light::Quad { quad: *quad, radiance },
             Shape::Instance(inst) if matches!(inst.shape, Shape::Sphere(_)) => {
                 let Shape::Sphere(sp) = inst.shape else { unreachable!() };
                 let m = inst.world_from_local();
-                let (sx, sy, sz) = (m.matrix3.x_axis.length(), m.matrix3.y_axis.length(), m.matrix3.z_axis.length());
+                let (sx, sy, sz) = (
+                    m.matrix3.x_axis.length(),
+                    m.matrix3.y_axis.length(),
+                    m.matrix3.z_axis.length(),
+                );
                 let uniform = (sx - sy).abs() <= 1e-4 * sx && (sx - sz).abs() <= 1e-4 * sx;
                 if !uniform {
                     return None;

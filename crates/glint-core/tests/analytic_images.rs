@@ -22,6 +22,7 @@ fn settings(ray_epsilon: f32) -> RenderSettings {
             ray_epsilon,
             light_samples: 1,
         },
+        ..RenderSettings::default()
     }
 }
 

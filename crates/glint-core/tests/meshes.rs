@@ -232,6 +232,7 @@ fn smooth_mesh_sphere_matches_analytic_sphere() {
         threads: 0,
         integrator: Integrator::Whitted,
         trace: TraceSettings::default(),
+        ..RenderSettings::default()
     };
     let (a, _) = render(&mesh_scene, &cam, &settings, &|_| {}).unwrap();
     let (b, _) = render(&exact_scene, &cam, &settings, &|_| {}).unwrap();

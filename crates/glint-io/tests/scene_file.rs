@@ -618,11 +618,11 @@ fn out_of_range_render_settings() {
     assert_err(&r("ray_epsilon = -0.1"), 5, 15, "render.ray_epsilon", "from 0 to 1");
     assert_err(&r("exposure = 100"), 5, 12, "render.exposure", "from -64 to 64");
     assert_err(
-        &r("integrator = \"path\""),
+        &r("integrator = \"bidir\""),
         5,
         14,
         "render.integrator",
-        "expected one of \"whitted\", \"normals\", \"depth\"",
+        "expected one of \"whitted\", \"path\", \"normals\", \"depth\"",
     );
     assert_err(
         &r("tonemap = \"filmic\""),

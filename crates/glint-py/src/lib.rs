@@ -35,7 +35,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use rayon::prelude::*;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -893,10 +893,11 @@ impl PyScene {
             settings.trace.max_depth = d;
         }
         let scene = PyScene::shared(slf)?;
-        let rows = AtomicU32::new(0);
+        let samples_done = AtomicU64::new(0);
+        let total = settings.spp as u64 * cam.width as u64 * cam.height as u64;
         let run = || {
             render(&scene, &cam, &settings, &|p| {
-                rows.fetch_max(p.rows_done, Ordering::Relaxed);
+                samples_done.fetch_max(p.samples_done, Ordering::Relaxed);
             })
         };
         let finished = AtomicBool::new(false);
@@ -921,7 +922,7 @@ impl PyScene {
                     });
                     let done = finished.load(Ordering::Acquire);
                     if callback_error.is_none() {
-                        if let Err(e) = cb.call1(py, (rows.load(Ordering::Relaxed), cam.height)) {
+                        if let Err(e) = cb.call1(py, (samples_done.load(Ordering::Relaxed), total)) {
                             callback_error = Some(e);
                         }
                     }

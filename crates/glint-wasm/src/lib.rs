@@ -9,28 +9,23 @@
 //! * [`Renderer`]: a progressive renderer for a glint scene file. The core's
 //!   `render::render` runs rows in parallel with rayon, which cannot spawn threads in a
 //!   browser, so the rows are rendered here one pixel at a time with
-//!   [`render_pixel`], sequentially, a few rows per call so that the Web Worker running
-//!   it can answer a stop message between calls.
+//!   [`pass_sample`] (the core's `RenderContext::sample`), sequentially, a few rows per
+//!   call so that the Web Worker running it can answer a stop message between calls.
 //!
-//! **Seeds of the progressive passes.** Pass 0 (the first) is exactly what the native
-//! renderer does with `--spp 1 --seed S`: [`render_pixel`] with `spp = 1` and seed `S`,
-//! one ray through each pixel centre. Pass `k >= 1` uses the seed [`pass_seed`]`(S, k)`
-//! = `mix64(S ^ mix64(k))` and, like the native renderer's multi-sample loop, draws the
-//! pixel jitter (x then y) from `Rng::for_pixel(pass_seed, y * width + x)` before
-//! tracing, so later passes anti-alias and soften shadows. The displayed image is the
-//! mean of the passes so far. (So pass 1 alone matches native `--spp 1` exactly; the
-//! mean of N passes is an N-sample estimate like `--spp N`, though not bit-identical to
-//! it, because native `--spp N` draws all N samples from one generator.)
+//! **The progressive passes.** Pass 0 (the first) is exactly what the native renderer does
+//! with `--spp 1 --seed S`: one ray through each pixel centre. Pass `k >= 1` is sample `k`
+//! of a native render with more samples per pixel (the core's samplers make every sample a
+//! pure function of seed, pixel and sample index), so later passes anti-alias and soften
+//! shadows. The displayed image is the mean of the passes so far.
 //!
 //! The `extern "C"` exports the page calls are in [`exports`] (wasm32 only): no
 //! wasm-bindgen, so building needs nothing but `rustup target add wasm32-unknown-unknown`.
 
 use glam::Vec3;
-use glint_core::integrator::{radiance, NoObserver, Segment};
+use glint_core::integrator::{NoObserver, Segment};
 use glint_core::math::reflect;
 use glint_core::ray::Ray;
-use glint_core::render::{render_pixel, RenderSettings};
-use glint_core::sampling::{mix64, Rng};
+use glint_core::render::{RenderContext, RenderSettings};
 use glint_core::scene::Accel;
 use glint_core::shape::Sphere;
 use glint_io::image_out::{linear_to_srgb, tonemap};
@@ -164,43 +159,23 @@ pub fn explain(origin: [f32; 2], direction: [f32; 2], spheres: &[[f32; 3]], max_
     json!({ "segments": segments })
 }
 
-/// The seed of progressive pass `pass` (0-based) of a render with seed `seed`: pass 0 uses
-/// the seed itself (so it equals the native `--spp 1 --seed S` render), later passes
-/// `mix64(seed ^ mix64(pass))`.
-pub fn pass_seed(seed: u64, pass: u32) -> u64 {
-    if pass == 0 {
-        seed
-    } else {
-        mix64(seed ^ mix64(pass as u64))
-    }
-}
-
-/// One sample of pixel (x, y) in progressive pass `pass`. Non-finite samples count as
-/// black and are added to `non_finite` (native rendering drops them the same way).
+/// One sample of pixel (x, y) in progressive pass `pass`: pass 0 is the native renderer's
+/// `--spp 1` image (the pixel centre), pass `k >= 1` is sample `k` of a native render with
+/// more samples (spread over the pixel filter). Non-finite samples count as black and are
+/// added to `non_finite` (native rendering drops them the same way).
 pub fn pass_sample(sf: &SceneFile, seed: u64, pass: u32, x: u32, y: u32, non_finite: &mut u64) -> Vec3 {
     let settings = RenderSettings {
-        spp: 1,
-        seed: pass_seed(seed, pass),
+        spp: if pass == 0 { 1 } else { u32::MAX },
+        seed,
         threads: 1,
         ..sf.render
     };
-    let mut obs = NoObserver::default();
-    if pass == 0 {
-        return render_pixel(&sf.scene, &sf.camera, &settings, x, y, &mut obs, non_finite);
-    }
-    let mut rng = Rng::for_pixel(settings.seed, y as u64 * sf.camera.width as u64 + x as u64);
-    let (jx, jy) = (rng.next_f32(), rng.next_f32());
-    let ray = sf.camera.ray(x as f32 + jx, y as f32 + jy);
-    let l = radiance(
-        settings.integrator,
-        &sf.scene,
-        &ray,
-        &settings.trace,
-        &mut rng,
-        &mut obs,
-    );
-    if l.is_finite() {
-        l
+    let Ok(ctx) = RenderContext::new(&sf.scene, &sf.camera, &settings) else {
+        return Vec3::ZERO;
+    };
+    let s = ctx.sample(x, y, pass, &mut NoObserver::default());
+    if s.radiance.is_finite() {
+        s.radiance
     } else {
         *non_finite += 1;
         Vec3::ZERO
@@ -480,8 +455,6 @@ mod tests {
         assert_eq!(r.passes, 2);
         assert_ne!(r.mean, first);
         assert!(r.rgba.chunks(4).all(|p| p[3] == 255));
-        assert_ne!(pass_seed(7, 1), pass_seed(7, 2));
-        assert_eq!(pass_seed(7, 0), 7);
     }
 
     #[test]
