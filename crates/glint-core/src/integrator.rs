@@ -299,16 +299,15 @@ fn whitted<S: Sampler, O: Observer>(
     let can_recurse = depth < settings.max_depth;
 
     let material = whitted_material(&scene.materials[object.material as usize], s.uv);
-    let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, Material::Glass { .. });
+    let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, Whitted::Glass { .. });
     let result = match material {
         _ if back_of_one_sided => Vec3::ZERO,
-        Material::Emissive { radiance } => {
+        Whitted::Emissive { radiance } => {
             let e = if front_face { radiance } else { Vec3::ZERO };
             obs.emitted(seg, e);
             e
         }
-        Material::Diffuse { albedo } => {
-            let albedo = albedo.eval(s.uv);
+        Whitted::Diffuse { albedo } => {
             let origin = spawn_origin(raw, s.shading_point, n, eps, extent);
             let mut irradiance = Vec3::ZERO;
             for (li, light) in scene.lights.iter().enumerate() {
@@ -339,7 +338,7 @@ fn whitted<S: Sampler, O: Observer>(
             }
             albedo * (irradiance * FRAC_1_PI + scene.ambient)
         }
-        Material::Mirror { tint } => {
+        Whitted::Mirror { tint } => {
             let w = weight * tint;
             if can_recurse && w.max_element() > MIN_WEIGHT {
                 let r = Ray::new(
@@ -361,7 +360,7 @@ fn whitted<S: Sampler, O: Observer>(
                 Vec3::ZERO
             }
         }
-        Material::Glass { ior, tint } => {
+        Whitted::Glass { ior, tint } => {
             let eta = if front_face { ior } else { 1.0 / ior };
             let (f, cos_t) = fresnel_dielectric(-dir.dot(ns), eta);
             let tir = f >= 1.0;
@@ -408,24 +407,37 @@ fn whitted<S: Sampler, O: Observer>(
             }
             tint * l
         }
-        // whitted_material maps every other material to one of the above.
-        _ => Vec3::ZERO,
     };
     obs.end_segment(seg, result);
     result
 }
 
-/// The smooth material the Whitted model uses for `m`: rough glass as smooth glass, metals as
-/// tinted mirrors (their normal-incidence reflectance), plastic as its diffuse base.
-fn whitted_material(m: &Material, uv: glam::Vec2) -> Material {
-    use crate::texture::Texture;
-    match *m {
-        Material::RoughGlass { ior, tint, .. } => Material::Glass { ior, tint },
+/// A material as the Whitted model sees it at one point: textures looked up, and every
+/// material mapped to its closest smooth equivalent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Whitted {
+    Diffuse { albedo: Vec3 },
+    Mirror { tint: Vec3 },
+    Glass { ior: f32, tint: Vec3 },
+    Emissive { radiance: Vec3 },
+}
+
+/// Rough glass is traced as smooth glass, metals as mirrors tinted by their normal-incidence
+/// reflectance, plastic as its diffuse base, glTF materials by their dominant lobe.
+fn whitted_material(m: &Material, uv: glam::Vec2) -> Whitted {
+    match m {
+        Material::Diffuse { albedo } => Whitted::Diffuse { albedo: albedo.eval(uv) },
+        Material::Mirror { tint } => Whitted::Mirror { tint: *tint },
+        Material::Glass { ior, tint } | Material::RoughGlass { ior, tint, .. } => Whitted::Glass { ior: *ior, tint: *tint },
+        Material::Emissive { radiance } => Whitted::Emissive { radiance: *radiance },
         Material::Conductor { eta, k, tint, .. } => {
+            let (eta, k) = (*eta, *k);
             let r0 = ((eta - Vec3::ONE) * (eta - Vec3::ONE) + k * k) / ((eta + Vec3::ONE) * (eta + Vec3::ONE) + k * k);
-            Material::Mirror { tint: tint * r0 }
+            Whitted::Mirror { tint: *tint * r0 }
         }
-        Material::Plastic { diffuse, .. } => Material::Diffuse { albedo: diffuse },
+        Material::Plastic { diffuse, .. } => Whitted::Diffuse {
+            albedo: diffuse.eval(uv),
+        },
         Material::MetalRough {
             base_color,
             metallic,
@@ -434,17 +446,14 @@ fn whitted_material(m: &Material, uv: glam::Vec2) -> Material {
             ..
         } => {
             let base = base_color.eval(uv);
-            if transmission > 0.5 {
-                Material::Glass { ior, tint: base }
+            if *transmission > 0.5 {
+                Whitted::Glass { ior: *ior, tint: base }
             } else if metallic.eval(uv).x > 0.5 {
-                Material::Mirror { tint: base }
+                Whitted::Mirror { tint: base }
             } else {
-                Material::Diffuse {
-                    albedo: Texture::Constant(base),
-                }
+                Whitted::Diffuse { albedo: base }
             }
         }
-        _ => *m,
     }
 }
 

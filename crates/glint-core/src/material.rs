@@ -10,7 +10,7 @@
 use crate::texture::Texture;
 use glam::Vec3;
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Material {
     /// Lambertian: reflects `albedo / pi` of the irradiance in every direction.
     Diffuse { albedo: Texture },
