@@ -941,14 +941,20 @@ impl Bsdf {
         if up.z <= COS_EPS {
             return None;
         }
-        // Pick the component with u1, then reuse the remapped u1 inside it.
+        // Pick the component with u1, then reuse the remapped u1 inside it. A component whose own sample is
+        // invalid (reflected below the horizon) yields None: its pdf has no mass there, so returning the
+        // direction anyway would break the mixture density.
+        let reflect_upper = |u2: [f32; 2]| {
+            let wi = reflect(up, g.sample_visible(up, u2));
+            (wi.z > COS_EPS).then(|| unflip(wi))
+        };
         let wi = if u1 < w[0] {
-            unflip(reflect(up, g.sample_visible(up, u2)))
+            reflect_upper(u2)?
         } else if u1 < w[0] + w[1] {
             let u = ((u1 - w[0]) / w[1]).min(1.0 - f32::EPSILON);
             let f0 = ((eta - 1.0) / (eta + 1.0)).powi(2);
             if u < gltf_spec_prob(base, f0, up) {
-                unflip(reflect(up, g.sample_visible(up, u2)))
+                reflect_upper(u2)?
             } else {
                 unflip(sample_cosine_hemisphere(u2))
             }
@@ -1004,5 +1010,1017 @@ impl Bsdf {
             Bsdf::Plastic { diffuse, .. } => diffuse,
             Bsdf::Principled { base_color, .. } => base_color,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::microfacet::gauss_legendre;
+    use crate::sampling::{sample_sphere, Rng};
+
+    // ---- Statistics helpers -------------------------------------------------------------------
+
+    fn ln_gamma(x: f64) -> f64 {
+        // Lanczos (g = 7, n = 9).
+        const C: [f64; 9] = [
+            0.999_999_999_999_809_9,
+            676.520_368_121_885_1,
+            -1_259.139_216_722_402_8,
+            771.323_428_777_653_1,
+            -176.615_029_162_140_6,
+            12.507_343_278_686_905,
+            -0.138_571_095_265_720_12,
+            9.984_369_578_019_572e-6,
+            1.505_632_735_149_311_6e-7,
+        ];
+        if x < 0.5 {
+            return (std::f64::consts::PI / (std::f64::consts::PI * x).sin()).ln() - ln_gamma(1.0 - x);
+        }
+        let x = x - 1.0;
+        let mut a = C[0];
+        let t = x + 7.5;
+        for (i, c) in C.iter().enumerate().skip(1) {
+            a += c / (x + i as f64);
+        }
+        0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
+    }
+
+    /// Regularised upper incomplete gamma Q(a, x) = Γ(a, x) / Γ(a): series for x < a + 1, continued fraction otherwise.
+    fn gamma_q(a: f64, x: f64) -> f64 {
+        if x <= 0.0 {
+            return 1.0;
+        }
+        let gln = ln_gamma(a);
+        if x < a + 1.0 {
+            let (mut ap, mut sum) = (a, 1.0 / a);
+            let mut del = sum;
+            for _ in 0..10_000 {
+                ap += 1.0;
+                del *= x / ap;
+                sum += del;
+                if del.abs() < sum.abs() * 1e-15 {
+                    break;
+                }
+            }
+            1.0 - sum * (-x + a * x.ln() - gln).exp()
+        } else {
+            // Modified Lentz.
+            let tiny = 1e-300;
+            let mut b = x + 1.0 - a;
+            let mut c = 1.0 / tiny;
+            let mut d = 1.0 / b;
+            let mut h = d;
+            for i in 1..10_000 {
+                let an = -(i as f64) * (i as f64 - a);
+                b += 2.0;
+                d = an * d + b;
+                if d.abs() < tiny {
+                    d = tiny;
+                }
+                c = b + an / c;
+                if c.abs() < tiny {
+                    c = tiny;
+                }
+                d = 1.0 / d;
+                let del = d * c;
+                h *= del;
+                if (del - 1.0).abs() < 1e-15 {
+                    break;
+                }
+            }
+            (-x + a * x.ln() - gln).exp() * h
+        }
+    }
+
+    /// p-value of a chi-square statistic with `dof` degrees of freedom.
+    fn chi2_p_value(chi2: f64, dof: f64) -> f64 {
+        gamma_q(0.5 * dof, 0.5 * chi2)
+    }
+
+    #[test]
+    fn chi2_p_value_known_values() {
+        // Q(1, x) = exp(-x).
+        for x in [0.1, 1.0, 5.0, 20.0] {
+            assert!((gamma_q(1.0, x) - (-x as f64).exp()).abs() < 1e-12);
+        }
+        // Upper 5% / 1% points of the chi-square distribution (tables).
+        for (x, dof, p) in [
+            (3.841_459, 1.0, 0.05),
+            (18.307_038, 10.0, 0.05),
+            (124.342_113, 100.0, 0.05),
+            (6.634_897, 1.0, 0.01),
+            (37.566_235, 20.0, 0.01),
+            (9.341_818, 10.0, 0.5),
+        ] {
+            let got = chi2_p_value(x, dof);
+            assert!((got - p).abs() < 1e-6, "chi2 {x} dof {dof}: {got} != {p}");
+        }
+        assert!((ln_gamma(5.0) - 24f64.ln()).abs() < 1e-12);
+        assert!((ln_gamma(0.5) - std::f64::consts::PI.sqrt().ln()).abs() < 1e-12);
+    }
+
+    // ---- Test material ------------------------------------------------------------------------
+
+    fn dir(theta: f32, phi: f32) -> Vec3 {
+        Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
+    }
+
+    fn gold() -> ConductorFresnel {
+        let (eta, k) = conductor_preset("gold").unwrap();
+        ConductorFresnel::Complex { eta, k }
+    }
+
+    const ALPHAS: [f32; 4] = [0.0, 0.05, 0.3, 0.8];
+
+    /// Every variant with several parameter sets.
+    fn cases() -> Vec<(String, Bsdf)> {
+        let mut v = vec![
+            ("black".to_string(), Bsdf::Black),
+            (
+                "diffuse".into(),
+                Bsdf::Diffuse {
+                    albedo: Vec3::new(0.8, 0.5, 0.2),
+                },
+            ),
+        ];
+        for alpha in ALPHAS {
+            v.push((
+                format!("conductor one a={alpha}"),
+                Bsdf::Conductor {
+                    fresnel: ConductorFresnel::One,
+                    tint: Vec3::ONE,
+                    alpha,
+                },
+            ));
+            v.push((
+                format!("conductor gold a={alpha}"),
+                Bsdf::Conductor {
+                    fresnel: gold(),
+                    tint: Vec3::new(1.0, 0.9, 0.8),
+                    alpha,
+                },
+            ));
+            v.push((
+                format!("conductor schlick a={alpha}"),
+                Bsdf::Conductor {
+                    fresnel: ConductorFresnel::Schlick {
+                        f0: Vec3::new(0.9, 0.6, 0.3),
+                    },
+                    tint: Vec3::ONE,
+                    alpha,
+                },
+            ));
+            for eta in [1.5, 1.0 / 1.5] {
+                v.push((
+                    format!("dielectric eta={eta} a={alpha}"),
+                    Bsdf::Dielectric {
+                        eta,
+                        tint: Vec3::ONE,
+                        alpha,
+                    },
+                ));
+            }
+            v.push((
+                format!("plastic eta=1.5 a={alpha}"),
+                Bsdf::Plastic {
+                    diffuse: Vec3::new(0.5, 0.3, 0.8),
+                    eta: 1.5,
+                    alpha,
+                },
+            ));
+        }
+        v.push((
+            "dielectric tinted eta=1.33 a=0.3".into(),
+            Bsdf::Dielectric {
+                eta: 1.33,
+                tint: Vec3::new(0.9, 0.7, 0.5),
+                alpha: 0.3,
+            },
+        ));
+        v.push((
+            "plastic eta=1/1.5 a=0.3".into(),
+            Bsdf::Plastic {
+                diffuse: Vec3::new(0.5, 0.3, 0.8),
+                eta: 1.0 / 1.5,
+                alpha: 0.3,
+            },
+        ));
+        let base_color = Vec3::new(0.9, 0.5, 0.3);
+        for (name, metallic, alpha, transmission) in [
+            ("metal", 1.0, 0.3, 0.0),
+            ("dielectric", 0.0, 0.05, 0.0),
+            ("dielectric", 0.0, 0.3, 0.0),
+            ("dielectric", 0.0, 0.8, 0.0),
+            ("glass", 0.0, 0.3, 1.0),
+            ("mix", 0.3, 0.3, 0.5),
+            ("smoothest", 0.5, 0.0, 0.5),
+        ] {
+            v.push((
+                format!("principled {name} m={metallic} a={alpha} tr={transmission}"),
+                Bsdf::Principled {
+                    base_color,
+                    metallic,
+                    alpha,
+                    transmission,
+                    eta: 1.5,
+                },
+            ));
+        }
+        v
+    }
+
+    /// Relative IOR on the side of `w` for BSDFs with true sides (n = 1 outside).
+    fn side_ior(b: &Bsdf, w: Vec3) -> f32 {
+        match *b {
+            Bsdf::Dielectric { eta, .. } | Bsdf::Principled { eta, .. } if w.z < 0.0 => eta,
+            _ => 1.0,
+        }
+    }
+
+    // ---- 1. Reciprocity -----------------------------------------------------------------------
+
+    #[test]
+    fn reciprocity_all_variants() {
+        let mut rng = Rng::new(11, 1);
+        for (name, b) in cases() {
+            let mut nonzero = 0;
+            for i in 0..4000 {
+                let wo = sample_sphere(rng.next_2d());
+                // Half the pairs near the specular directions so that peaked lobes are exercised too.
+                let wi = if i % 2 == 0 {
+                    sample_sphere(rng.next_2d())
+                } else {
+                    match b.sample(wo, rng.next_f32(), rng.next_2d()) {
+                        Some(s) if !s.delta => s.wi,
+                        _ => sample_sphere(rng.next_2d()),
+                    }
+                };
+                if wo.z.abs() < 1e-2 || wi.z.abs() < 1e-2 {
+                    continue;
+                }
+                // f(wo, wi) n(wi)^2 == f(wi, wo) n(wo)^2 (plain reciprocity when both are on the same side).
+                let a = b.eval(wo, wi) / wi.z.abs() * side_ior(&b, wi).powi(2);
+                let c = b.eval(wi, wo) / wo.z.abs() * side_ior(&b, wo).powi(2);
+                let scale = a.max(c).max_element();
+                if scale > 1e-6 {
+                    nonzero += 1;
+                }
+                // Transmission near the critical angle is ill-conditioned in f32 (1 - F ~ sqrt(cos - cos_c) there, and
+                // the half vector carries rounding): a looser relative and a small absolute tolerance.
+                let (rel, abs) = if wo.z * wi.z < 0.0 { (1e-2, 1e-5) } else { (2e-3, 1e-7) };
+                assert!(
+                    (a - c).abs().max_element() <= rel * scale + abs,
+                    "{name}: wo {wo} wi {wi}: {a} vs {c}"
+                );
+            }
+            let expect_nonzero = b.has_non_delta();
+            assert_eq!(nonzero > 500, expect_nonzero, "{name}: {nonzero} nonzero pairs");
+        }
+    }
+
+    // ---- 2. Energy ----------------------------------------------------------------------------
+
+    /// Directional albedo ∫ f |cos| dwi from `n` samples, with transmitted energy counted (weights times eta'^2,
+    /// undoing the radiance scale). Returns (mean, standard error of the mean of the max channel).
+    fn albedo_of(b: &Bsdf, wo: Vec3, n: usize, seed: u64) -> (Vec3, f64) {
+        let mut rng = Rng::new(seed, 7);
+        let mut sum = glam::DVec3::ZERO;
+        let mut sum2 = 0.0f64;
+        for _ in 0..n {
+            if let Some(s) = b.sample(wo, rng.next_f32(), rng.next_2d()) {
+                let w = (s.weight * s.eta * s.eta).as_dvec3();
+                sum += w;
+                sum2 += w.max_element() * w.max_element();
+            }
+        }
+        let m = sum / n as f64;
+        let var = (sum2 / n as f64 - m.max_element().powi(2)).max(0.0);
+        (m.as_vec3(), (var / n as f64).sqrt())
+    }
+
+    #[test]
+    fn energy_directional_albedo_at_most_one() {
+        for (name, b) in cases() {
+            for (k, theta) in [0.05f32, 0.5, 1.0, 1.3, 1.5, 2.0, 2.8].into_iter().enumerate() {
+                let wo = dir(theta, 0.7);
+                let (a, se) = albedo_of(&b, wo, 40_000, 100 + k as u64);
+                assert!(a.is_finite());
+                // The one exception: glTF's fresnel_mix (spec Appendix B, as the glTF Sample Viewer renders it) weights
+                // the Lambertian base by 1 - F(V.H), which gains energy at grazing view (white base: 1.17 at 75
+                // degrees, 1.42 at 86 degrees for alpha 0.05; see rough_furnace_loss_measured). glint follows the spec.
+                let gltf_opaque = matches!(b, Bsdf::Principled { metallic, transmission, .. } if metallic < 1.0 && transmission < 1.0);
+                let limit = if gltf_opaque && wo.z < 0.5 { 1.5 } else { 1.0 };
+                assert!(
+                    a.max_element() as f64 <= limit + 4.0 * se + 2e-3,
+                    "{name} theta {theta}: albedo {a} (se {se})"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn white_furnace_lossless_within_one_percent() {
+        let mirror = |alpha| Bsdf::Conductor {
+            fresnel: ConductorFresnel::One,
+            tint: Vec3::ONE,
+            alpha,
+        };
+        let glass = |eta, alpha| Bsdf::Dielectric {
+            eta,
+            tint: Vec3::ONE,
+            alpha,
+        };
+        // (name, bsdf, largest theta_o tested). Smith microfacet lobes (single scattering) lose energy towards grazing,
+        // so the rough ones are held to 1% only up to 57 degrees; see rough_furnace_loss_measured for the rest.
+        let cases = [
+            ("diffuse 1", Bsdf::Diffuse { albedo: Vec3::ONE }, 1.5),
+            ("smooth mirror", mirror(0.0), 1.5),
+            ("smooth glass 1.5", glass(1.5, 0.0), 1.5),
+            ("smooth glass 1/1.5", glass(1.0 / 1.5, 0.0), 1.5),
+            // Mitsuba's plastic is energy conserving up to its diffuse-Fresnel fits (diffuse = 1).
+            (
+                "smooth plastic white",
+                Bsdf::Plastic {
+                    diffuse: Vec3::ONE,
+                    eta: 1.5,
+                    alpha: 0.0,
+                },
+                1.5,
+            ),
+            ("rough mirror a=0.05", mirror(0.05), 1.0),
+            ("rough glass 1.5 a=0.05", glass(1.5, 0.05), 1.0),
+            ("rough glass 1/1.5 a=0.05", glass(1.0 / 1.5, 0.05), 1.0),
+        ];
+        for (name, b, max_theta) in cases {
+            for theta in [0.0f32, 0.5, 1.0, 1.2, 1.5] {
+                if theta > max_theta {
+                    continue;
+                }
+                for wo in [dir(theta, 0.3), -dir(theta, 0.3)] {
+                    let (a, se) = albedo_of(&b, wo, 100_000, 5);
+                    let err = (a - Vec3::ONE).abs().max_element();
+                    assert!(err < 0.01, "{name} wo {wo}: albedo {a} (se {se})");
+                }
+            }
+        }
+    }
+
+    /// Measured single-scattering energy (directional albedo, energy of transmission counted) of the rough lobes with
+    /// tint / base colour 1. Smith microfacets without multiple scattering lose energy, most at high roughness; these
+    /// are the measured values, pinned (±0.015) so that a change shows. Run with --nocapture to print the table.
+    /// Columns: theta_o = 0, 0.5, 1.0, 1.3, 1.5 rad.
+    ///
+    /// alpha 0.05: mirror .998 .997 .993 .977 .894 | glass 1.5 .9997 .9995 .998 .990 .920 | glass 1/1.5 .998 .997 .992 .975 .886
+    ///             plastic .957 .957 .957 .956 .896 | glTF dielectric .999 .999 1.017 1.173 1.421
+    /// alpha 0.3:  mirror .877 .867 .825 .821 .913 | glass 1.5 .989 .983 .953 .911 .915 | glass 1/1.5 .900 .875 .788 .762 .797
+    ///             plastic .691 .688 .673 .650 .621 | glTF dielectric .996 .994 1.003 1.040 1.098
+    /// alpha 0.8:  mirror .427 .449 .527 .649 .842 | glass 1.5 .926 .901 .809 .751 .803 | glass 1/1.5 .534 .544 .556 .541 .582
+    ///             plastic .400 .389 .342 .285 .231 | glTF dielectric .977 .978 .981 .988 1.008
+    ///
+    /// Plastic's loss is Mitsuba's roughplastic model itself (its rough transmittance and internal reflectance tables
+    /// include the Smith masking losses, and its internal reflectance is Mitsuba's 64-point mean); the glTF dielectric's
+    /// gain at grazing is the spec's fresnel_mix. The glTF glass (transmission 1) equals the rough glass 1.5 column.
+    #[test]
+    fn rough_furnace_loss_measured() {
+        let thetas = [0.0f32, 0.5, 1.0, 1.3, 1.5];
+        #[rustfmt::skip]
+        let pinned: [(f32, [[f32; 5]; 5]); 3] = [
+            (0.05, [[0.9976, 0.9971, 0.9931, 0.9769, 0.8936], [0.9997, 0.9995, 0.9984, 0.9904, 0.9197],
+                    [0.9976, 0.9968, 0.9917, 0.9752, 0.8859], [0.9569, 0.9569, 0.9569, 0.9563, 0.8956],
+                    [0.9993, 0.9993, 1.0166, 1.1725, 1.4213]]),
+            (0.3, [[0.8774, 0.8669, 0.8247, 0.8210, 0.9132], [0.9894, 0.9831, 0.9534, 0.9108, 0.9153],
+                   [0.8996, 0.8748, 0.7883, 0.7622, 0.7972], [0.6914, 0.6883, 0.6729, 0.6496, 0.6211],
+                   [0.9955, 0.9944, 1.0030, 1.0398, 1.0983]]),
+            (0.8, [[0.4270, 0.4492, 0.5272, 0.6486, 0.8419], [0.9264, 0.9014, 0.8094, 0.7513, 0.8033],
+                   [0.5338, 0.5444, 0.5556, 0.5409, 0.5817], [0.3999, 0.3894, 0.3417, 0.2854, 0.2306],
+                   [0.9771, 0.9781, 0.9808, 0.9875, 1.0078]]),
+        ];
+        let mut report = String::new();
+        for (alpha, expect) in pinned {
+            let lobes = [
+                (
+                    "mirror",
+                    Bsdf::Conductor {
+                        fresnel: ConductorFresnel::One,
+                        tint: Vec3::ONE,
+                        alpha,
+                    },
+                ),
+                (
+                    "glass 1.5",
+                    Bsdf::Dielectric {
+                        eta: 1.5,
+                        tint: Vec3::ONE,
+                        alpha,
+                    },
+                ),
+                (
+                    "glass 1/1.5",
+                    Bsdf::Dielectric {
+                        eta: 1.0 / 1.5,
+                        tint: Vec3::ONE,
+                        alpha,
+                    },
+                ),
+                (
+                    "plastic white",
+                    Bsdf::Plastic {
+                        diffuse: Vec3::ONE,
+                        eta: 1.5,
+                        alpha,
+                    },
+                ),
+                (
+                    "gltf dielectric white",
+                    Bsdf::Principled {
+                        base_color: Vec3::ONE,
+                        metallic: 0.0,
+                        alpha,
+                        transmission: 0.0,
+                        eta: 1.5,
+                    },
+                ),
+            ];
+            for ((name, b), expect) in lobes.into_iter().zip(expect) {
+                report += &format!("alpha {alpha} {name:>22}:");
+                for (k, theta) in thetas.into_iter().enumerate() {
+                    let (e, _) = albedo_of(&b, dir(theta, 0.0), 100_000, 40 + k as u64);
+                    report += &format!(" {:.4}", e.x);
+                    assert!(
+                        (e.x - expect[k]).abs() < 0.015,
+                        "alpha {alpha} {name} theta {theta}: {}",
+                        e.x
+                    );
+                    if name != "gltf dielectric white" {
+                        assert!(e.x < 1.003, "{name}: gains energy");
+                    }
+                }
+                report += "\n";
+            }
+            // glTF glass with white base is the plain rough dielectric.
+            let gltf_glass = Bsdf::Principled {
+                base_color: Vec3::ONE,
+                metallic: 0.0,
+                alpha,
+                transmission: 1.0,
+                eta: 1.5,
+            };
+            let (e, _) = albedo_of(&gltf_glass, dir(0.5, 0.0), 100_000, 41);
+            assert!((e.x - expect[1][1]).abs() < 0.015, "gltf glass alpha {alpha}: {}", e.x);
+        }
+        println!("furnace (theta_o = {thetas:?} rad):\n{report}");
+    }
+
+    #[test]
+    fn smooth_dielectric_r_plus_t_is_one() {
+        for eta in [1.5f32, 1.0 / 1.5, 2.4] {
+            for theta in [0.0f32, 0.3, 0.7, 1.0, 1.4] {
+                for wo in [dir(theta, 1.0), -dir(theta, 1.0)] {
+                    let b = Bsdf::Dielectric {
+                        eta,
+                        tint: Vec3::ONE,
+                        alpha: 0.0,
+                    };
+                    let r = fresnel_dielectric(wo.z, eta).0;
+                    let mut rng = Rng::new(3, 3);
+                    let n = 20_000;
+                    let mut reflected = 0;
+                    for _ in 0..n {
+                        let s = b.sample(wo, rng.next_f32(), rng.next_2d()).unwrap();
+                        assert!(s.delta);
+                        let energy = s.weight.x * s.eta * s.eta;
+                        assert!((energy - 1.0).abs() < 1e-5, "{energy}");
+                        if s.wi.z * wo.z > 0.0 {
+                            reflected += 1;
+                            assert!((s.pdf - r).abs() < 1e-6);
+                            assert_eq!(s.eta, 1.0);
+                        } else {
+                            assert!((s.pdf - (1.0 - r)).abs() < 1e-6);
+                            // Snell: n_o sin_o = n_i sin_i.
+                            let sin_o = (1.0 - wo.z * wo.z).sqrt();
+                            let sin_i = (1.0 - s.wi.z * s.wi.z).sqrt();
+                            assert!((sin_o - s.eta * sin_i).abs() < 1e-4);
+                        }
+                    }
+                    // The delta lobes are picked with the probabilities they report.
+                    let f = reflected as f32 / n as f32;
+                    let sigma = (r * (1.0 - r) / n as f32).sqrt();
+                    assert!((f - r).abs() <= 4.0 * sigma + 1e-6, "eta {eta} wo {wo}: {f} vs R {r}");
+                }
+            }
+        }
+    }
+
+    // ---- 3 & 4. pdf integral and chi-square ---------------------------------------------------
+
+    const COS_BINS: usize = 20;
+    const PHI_BINS: usize = 40;
+    const CHI2_SAMPLES: usize = 1_000_000;
+
+    /// ∫∫ f over the (cos θ, φ) rectangle, adaptive 3x3 Gauss-Legendre cubature.
+    fn cubature(f: &dyn Fn(f64, f64) -> f64, c0: f64, c1: f64, p0: f64, p1: f64, tol: f64, depth: u32) -> f64 {
+        let gl3 = |c0: f64, c1: f64, p0: f64, p1: f64| {
+            let x = [-0.774_596_669_241_483_4, 0.0, 0.774_596_669_241_483_4];
+            let w = [5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0];
+            let mut s = 0.0;
+            for i in 0..3 {
+                for j in 0..3 {
+                    let c = 0.5 * (c0 + c1) + 0.5 * (c1 - c0) * x[i];
+                    let p = 0.5 * (p0 + p1) + 0.5 * (p1 - p0) * x[j];
+                    s += w[i] * w[j] * f(c, p);
+                }
+            }
+            s * 0.25 * (c1 - c0) * (p1 - p0)
+        };
+        let (cm, pm) = (0.5 * (c0 + c1), 0.5 * (p0 + p1));
+        let whole = gl3(c0, c1, p0, p1);
+        let parts = [(c0, cm, p0, pm), (cm, c1, p0, pm), (c0, cm, pm, p1), (cm, c1, pm, p1)];
+        let split: f64 = parts.iter().map(|&(a, b, c, d)| gl3(a, b, c, d)).sum();
+        if (whole - split).abs() <= tol || depth == 0 {
+            return split;
+        }
+        parts
+            .iter()
+            .map(|&(a, b, c, d)| cubature(f, a, b, c, d, tol * 0.5, depth - 1))
+            .sum()
+    }
+
+    fn sphere_dir(cos: f64, phi: f64) -> Vec3 {
+        let s = (1.0 - cos * cos).max(0.0).sqrt();
+        Vec3::new((s * phi.cos()) as f32, (s * phi.sin()) as f32, cos as f32)
+    }
+
+    /// Probability mass of pdf() in each (cos θ, φ) bin.
+    fn integrate_pdf_bins(b: &Bsdf, wo: Vec3) -> Vec<f64> {
+        let f = |c: f64, p: f64| b.pdf(wo, sphere_dir(c, p)) as f64;
+        let mut out = vec![0.0; COS_BINS * PHI_BINS];
+        let dc = 2.0 / COS_BINS as f64;
+        let dp = 2.0 * std::f64::consts::PI / PHI_BINS as f64;
+        for i in 0..COS_BINS {
+            for j in 0..PHI_BINS {
+                let (c0, p0) = (-1.0 + i as f64 * dc, j as f64 * dp);
+                // Start from a 4x4 split so narrow lobes are not missed, then refine adaptively.
+                let mut s = 0.0;
+                for a in 0..4 {
+                    for k in 0..4 {
+                        let (ca, pa) = (c0 + a as f64 * dc / 4.0, p0 + k as f64 * dp / 4.0);
+                        s += cubature(&f, ca, ca + dc / 4.0, pa, pa + dp / 4.0, 2e-9, 7);
+                    }
+                }
+                out[i * PHI_BINS + j] = s;
+            }
+        }
+        out
+    }
+
+    struct Histogram {
+        counts: Vec<f64>,
+        /// Valid non-delta samples / all samples.
+        non_delta: f64,
+        delta: f64,
+    }
+
+    fn histogram(b: &Bsdf, wo: Vec3, seed: u64) -> Histogram {
+        let mut rng = Rng::new(seed, 99);
+        let mut counts = vec![0.0; COS_BINS * PHI_BINS];
+        let (mut nd, mut d) = (0usize, 0usize);
+        for _ in 0..CHI2_SAMPLES {
+            let Some(s) = b.sample(wo, rng.next_f32(), rng.next_2d()) else {
+                continue;
+            };
+            if s.delta {
+                d += 1;
+                continue;
+            }
+            nd += 1;
+            let c = ((s.wi.z as f64 + 1.0) * 0.5 * COS_BINS as f64) as usize;
+            let mut phi = (s.wi.y as f64).atan2(s.wi.x as f64);
+            if phi < 0.0 {
+                phi += 2.0 * std::f64::consts::PI;
+            }
+            let p = (phi / (2.0 * std::f64::consts::PI) * PHI_BINS as f64) as usize;
+            counts[c.min(COS_BINS - 1) * PHI_BINS + p.min(PHI_BINS - 1)] += 1.0;
+        }
+        Histogram {
+            counts,
+            non_delta: nd as f64 / CHI2_SAMPLES as f64,
+            delta: d as f64 / CHI2_SAMPLES as f64,
+        }
+    }
+
+    /// Pearson chi-square of observed vs expected counts, cells with expected < 5 pooled (as Mitsuba's chi2).
+    /// Returns (p-value, dof) or an error string.
+    fn chi2_test(observed: &[f64], expected: &[f64]) -> Result<(f64, usize), String> {
+        let mut idx: Vec<usize> = (0..observed.len()).collect();
+        idx.sort_by(|&a, &b| expected[a].partial_cmp(&expected[b]).unwrap());
+        let (mut pool_o, mut pool_e, mut chi2, mut cells) = (0.0, 0.0, 0.0, 0usize);
+        for &i in &idx {
+            let (o, e) = (observed[i], expected[i]);
+            if e <= 0.0 && o > 0.0 {
+                return Err(format!("{o} samples in a cell with expected count 0 (cell {i})"));
+            }
+            if e < 5.0 {
+                pool_o += o;
+                pool_e += e;
+                if pool_e >= 5.0 {
+                    chi2 += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
+                    cells += 1;
+                    pool_o = 0.0;
+                    pool_e = 0.0;
+                }
+            } else {
+                chi2 += (o - e) * (o - e) / e;
+                cells += 1;
+            }
+        }
+        if pool_e > 0.0 {
+            // Fold the remainder into the statistic as one more cell.
+            chi2 += (pool_o - pool_e) * (pool_o - pool_e) / pool_e.max(1.0);
+            cells += 1;
+        }
+        if cells < 2 {
+            return Err("too few cells".into());
+        }
+        Ok((chi2_p_value(chi2, (cells - 1) as f64), cells - 1))
+    }
+
+    /// (name, bsdf, wo) triples of the chi-square tests; the Bonferroni correction divides by their number.
+    fn chi2_cases() -> Vec<(String, Bsdf, Vec3)> {
+        let mut v = Vec::new();
+        // Directions where neither the reflected nor the refracted lobe sits on a pole of the (cos θ, φ) grid.
+        let w_a = dir(0.9, 0.4);
+        let w_b = dir(1.35, 2.0);
+        for (name, b) in cases() {
+            if !b.has_non_delta() {
+                continue;
+            }
+            v.push((name.clone(), b, w_a));
+            let two_sided_or_glass = matches!(b, Bsdf::Dielectric { .. } | Bsdf::Principled { .. });
+            if two_sided_or_glass {
+                v.push((format!("{name} from below"), b, -w_a));
+            } else {
+                v.push((format!("{name} grazing"), b, w_b));
+            }
+        }
+        v
+    }
+
+    fn run_chi2(filter: fn(&Bsdf) -> bool) {
+        let all = chi2_cases();
+        let significance = 0.01 / all.len() as f64;
+        let mut ran = 0;
+        for (k, (name, b, wo)) in all.iter().enumerate() {
+            if !filter(b) {
+                continue;
+            }
+            ran += 1;
+            let mass = integrate_pdf_bins(b, *wo);
+            let hist = histogram(b, *wo, 1000 + k as u64);
+            let total: f64 = mass.iter().sum();
+            // 3. The pdf integrates to the probability that sample() returns a valid non-delta sample.
+            let sigma = (hist.non_delta * (1.0 - hist.non_delta) / CHI2_SAMPLES as f64).sqrt();
+            assert!(
+                (total - hist.non_delta).abs() < 5.0 * sigma + 2e-3,
+                "{name}: ∫pdf = {total}, non-delta sample fraction {} (delta {})",
+                hist.non_delta,
+                hist.delta
+            );
+            let expected: Vec<f64> = mass.iter().map(|m| m * CHI2_SAMPLES as f64).collect();
+            match chi2_test(&hist.counts, &expected) {
+                Ok((p, dof)) => {
+                    println!("chi2 {name} wo {wo}: p = {p:.4} (dof {dof}), ∫pdf = {total:.5}");
+                    assert!(
+                        p > significance,
+                        "{name} wo {wo}: chi-square p = {p} < {significance} (dof {dof})"
+                    );
+                }
+                Err(e) => panic!("{name} wo {wo}: {e}"),
+            }
+        }
+        assert!(ran > 0);
+    }
+
+    #[test]
+    fn chi2_diffuse_and_conductor() {
+        run_chi2(|b| matches!(b, Bsdf::Diffuse { .. } | Bsdf::Conductor { .. }));
+    }
+
+    #[test]
+    fn chi2_dielectric() {
+        run_chi2(|b| matches!(b, Bsdf::Dielectric { .. }));
+    }
+
+    #[test]
+    fn chi2_plastic() {
+        run_chi2(|b| matches!(b, Bsdf::Plastic { .. }));
+    }
+
+    #[test]
+    fn chi2_principled() {
+        run_chi2(|b| matches!(b, Bsdf::Principled { .. }));
+    }
+
+    #[test]
+    fn pdf_integrates_to_one_where_sampling_never_fails() {
+        // Exact targets (not estimated from sample()): Lambert 1; smooth plastic 1 - P(specular).
+        let wo = dir(0.9, 0.4);
+        let total = |b: &Bsdf| integrate_pdf_bins(b, wo).iter().sum::<f64>();
+        let d = total(&Bsdf::Diffuse {
+            albedo: Vec3::splat(0.5),
+        });
+        assert!((d - 1.0).abs() < 1e-4, "{d}");
+        let diffuse = Vec3::new(0.5, 0.3, 0.8);
+        let p = Bsdf::Plastic {
+            diffuse,
+            eta: 1.5,
+            alpha: 0.0,
+        };
+        let fi = fresnel_dielectric(wo.z, 1.5).0;
+        let p_spec = plastic_spec_prob(fi, plastic_sampling_weight(diffuse));
+        let t = total(&p);
+        assert!((t - (1.0 - p_spec as f64)).abs() < 1e-4, "{t} vs {}", 1.0 - p_spec);
+    }
+
+    // ---- 5. sample() consistent with eval() / pdf() -------------------------------------------
+
+    #[test]
+    fn sample_weight_is_eval_over_pdf() {
+        let mut rng = Rng::new(21, 5);
+        for (name, b) in cases() {
+            let mut checked = 0;
+            for _ in 0..3000 {
+                let wo = sample_sphere(rng.next_2d());
+                let Some(s) = b.sample(wo, rng.next_f32(), rng.next_2d()) else {
+                    continue;
+                };
+                assert!((s.wi.length() - 1.0).abs() < 1e-4, "{name}: |wi| = {}", s.wi.length());
+                if s.delta {
+                    // Delta lobes are invisible to eval / pdf.
+                    if b.is_delta() {
+                        assert_eq!(b.eval(wo, s.wi), Vec3::ZERO, "{name}");
+                        assert_eq!(b.pdf(wo, s.wi), 0.0, "{name}");
+                    }
+                    continue;
+                }
+                let (f, pdf) = b.eval_pdf(wo, s.wi);
+                assert!(pdf > 0.0, "{name}: sampled wi {} has pdf 0 (wo {wo})", s.wi);
+                assert!(((s.pdf - pdf) / pdf).abs() < 2e-3, "{name}: pdf {} vs {pdf}", s.pdf);
+                let w = f / pdf;
+                let scale = w.max_element().max(1e-4);
+                assert!(
+                    (s.weight - w).abs().max_element() < 2e-3 * scale,
+                    "{name}: weight {} vs eval/pdf {w} (wo {wo}, wi {})",
+                    s.weight,
+                    s.wi
+                );
+                // eta: 1 for reflection, eta' for transmission.
+                if s.wi.z * wo.z > 0.0 {
+                    assert_eq!(s.eta, 1.0);
+                } else {
+                    assert!((s.eta - side_ior(&b, s.wi) / side_ior(&b, wo)).abs() < 1e-5, "{name}");
+                }
+                checked += 1;
+            }
+            assert_eq!(checked > 100, b.has_non_delta(), "{name}: {checked} non-delta samples");
+        }
+    }
+
+    #[test]
+    fn delta_only_bsdfs_have_zero_eval_and_pdf() {
+        let mut rng = Rng::new(8, 8);
+        for (name, b) in cases() {
+            if !b.is_delta() {
+                continue;
+            }
+            assert!(!b.has_non_delta());
+            for _ in 0..1000 {
+                let wo = sample_sphere(rng.next_2d());
+                let wi = sample_sphere(rng.next_2d());
+                assert_eq!(b.eval(wo, wi), Vec3::ZERO, "{name}");
+                assert_eq!(b.pdf(wo, wi), 0.0, "{name}");
+                if let Some(s) = b.sample(wo, rng.next_f32(), rng.next_2d()) {
+                    assert!(s.delta, "{name}");
+                    assert_eq!(b.eval(wo, s.wi), Vec3::ZERO);
+                }
+            }
+        }
+        assert!(Bsdf::Conductor {
+            fresnel: ConductorFresnel::One,
+            tint: Vec3::ONE,
+            alpha: 0.0
+        }
+        .is_delta());
+        assert!(!Bsdf::Plastic {
+            diffuse: Vec3::ONE,
+            eta: 1.5,
+            alpha: 0.0
+        }
+        .is_delta());
+        assert!(Bsdf::Plastic {
+            diffuse: Vec3::ONE,
+            eta: 1.5,
+            alpha: 0.0
+        }
+        .has_non_delta());
+        assert!(!Bsdf::Black.has_non_delta() && !Bsdf::Black.is_delta());
+        assert!(Bsdf::Black.sample(Vec3::Z, 0.5, [0.5, 0.5]).is_none());
+    }
+
+    #[test]
+    fn never_nan_even_at_grazing_and_poles() {
+        let special = [
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::X,
+            -Vec3::Y,
+            Vec3::new(1.0, 0.0, 1e-8).normalize(),
+            Vec3::new(0.0, 1.0, -1e-7).normalize(),
+            dir(1.5707, 0.3),
+            dir(1.5709, 0.3),
+        ];
+        let mut rng = Rng::new(4, 4);
+        for (name, b) in cases() {
+            for &wo in &special {
+                for &wi in special.iter().chain([sample_sphere(rng.next_2d())].iter()) {
+                    let (f, p) = b.eval_pdf(wo, wi);
+                    assert!(f.is_finite() && p.is_finite() && p >= 0.0, "{name} {wo} {wi}");
+                }
+                for _ in 0..200 {
+                    let u = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+                    for u in [u, [0.0, 0.0, 0.0], [0.999_999_9, 0.999_999_9, 0.999_999_9]] {
+                        if let Some(s) = b.sample(wo, u[0], [u[1], u[2]]) {
+                            assert!(s.weight.is_finite() && s.wi.is_finite() && s.pdf > 0.0, "{name}");
+                            assert!(s.weight.min_element() >= 0.0, "{name}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn two_sided_lobes_mirror_and_reflect_only() {
+        let wo = dir(0.6, 0.2);
+        let wi = dir(0.9, 2.5);
+        for (name, b) in cases() {
+            if matches!(
+                b,
+                Bsdf::Dielectric { .. }
+                    | Bsdf::Principled {
+                        transmission: 0.01..,
+                        ..
+                    }
+            ) {
+                continue;
+            }
+            let up = b.eval(wo, wi);
+            let down = b.eval(mirror_z(wo), mirror_z(wi));
+            assert!(
+                (up - down).abs().max_element() <= 1e-6 * up.max_element().max(1.0),
+                "{name}"
+            );
+            assert_eq!(b.eval(wo, mirror_z(wi)), Vec3::ZERO, "{name}: transmits");
+            assert_eq!(b.pdf(wo, mirror_z(wi)), 0.0, "{name}");
+        }
+    }
+
+    // ---- 6. Worked values ---------------------------------------------------------------------
+
+    #[test]
+    fn fresnel_worked_values() {
+        // Conductor at normal incidence: ((eta - 1)^2 + k^2) / ((eta + 1)^2 + k^2).
+        for (eta, k) in [(0.2f32, 3.9f32), (1.5, 0.0), (2.0, 1.0), (0.14, 3.98)] {
+            let r = fresnel_conductor(1.0, Vec3::splat(eta), Vec3::splat(k)).x;
+            let expect = ((eta - 1.0).powi(2) + k * k) / ((eta + 1.0).powi(2) + k * k);
+            assert!((r - expect).abs() < 1e-6, "{eta} {k}: {r} vs {expect}");
+        }
+        // k = 0: the dielectric formula at any angle; grazing: 1.
+        for c in [0.1f32, 0.5, 0.9] {
+            let a = fresnel_conductor(c, Vec3::splat(1.5), Vec3::ZERO).x;
+            let b = fresnel_dielectric(c, 1.5).0;
+            assert!((a - b).abs() < 1e-5, "{a} {b}");
+        }
+        assert!(fresnel_conductor(0.0, Vec3::splat(0.2), Vec3::splat(3.0)).x > 0.9999);
+        // Gold is yellow: red reflects more than blue.
+        let (eta, k) = conductor_preset("Au").unwrap();
+        let f = fresnel_conductor(1.0, eta, k);
+        assert!(f.x > 0.9 && f.z < 0.45, "{f}");
+        // Dielectric: 0.04 at normal incidence for 1.5, from both sides; signed cosines invert eta.
+        assert!((fresnel_dielectric(1.0, 1.5).0 - 0.04).abs() < 1e-6);
+        assert!((fresnel_dielectric(-1.0, 1.5).0 - 0.04).abs() < 1e-6);
+        assert_eq!(fresnel_dielectric(-0.3, 1.5), fresnel_dielectric(0.3, 1.0 / 1.5));
+        assert_eq!(
+            fresnel_dielectric(-0.3, 1.5).0,
+            1.0,
+            "total internal reflection from inside"
+        );
+        // Schlick.
+        assert_eq!(fresnel_schlick(Vec3::splat(0.04), 1.0), Vec3::splat(0.04));
+        assert!(
+            (fresnel_schlick(Vec3::splat(0.04), 0.0) - Vec3::ONE)
+                .abs()
+                .max_element()
+                < 1e-6
+        );
+        assert!((fresnel_schlick_f32(0.04, 0.5) - (0.04 + 0.96 / 32.0)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn diffuse_fresnel_reflectance_matches_quadrature() {
+        // Fdr(eta) = ∫ F(cos, eta) 2 cos dcos; the fits are good to ~1% for these etas.
+        for eta in [1.33f32, 1.5, 1.0 / 1.5, 2.0] {
+            let (x, w) = gauss_legendre(256);
+            let q: f64 = x
+                .iter()
+                .zip(&w)
+                .map(|(x, w)| {
+                    let c = 0.5 * (x + 1.0);
+                    0.5 * w * fresnel_dielectric(c as f32, eta).0 as f64 * 2.0 * c
+                })
+                .sum();
+            let fit = fresnel_diffuse_reflectance(eta) as f64;
+            assert!(
+                (fit - q).abs() < 0.01 * q.max(0.05),
+                "eta {eta}: fit {fit} quadrature {q}"
+            );
+        }
+        // The reciprocity identity the plastic model relies on: 1 - Fdr(eta) = eta^2 (1 - Fdr(1/eta)).
+        let eta = 1.5f32;
+        let lhs = 1.0 - fresnel_diffuse_reflectance(eta);
+        let rhs = eta * eta * (1.0 - fresnel_diffuse_reflectance(1.0 / eta));
+        assert!((lhs - rhs).abs() < 0.01, "{lhs} {rhs}");
+    }
+
+    #[test]
+    fn plastic_table_is_sane() {
+        // Smooth-ish coat: the table's transmittance approaches 1 - F, internal reflectance approaches Fdr(1/eta).
+        let t = PlasticTable::compute(1.5, 0.01);
+        for mu in [0.2f32, 0.5, 1.0] {
+            let expect = 1.0 - fresnel_dielectric(mu, 1.5).0;
+            assert!(
+                (t.transmittance(mu) - expect).abs() < 0.01,
+                "{mu}: {} vs {expect}",
+                t.transmittance(mu)
+            );
+        }
+        assert!(
+            (t.int_r - fresnel_diffuse_reflectance(1.0 / 1.5)).abs() < 0.02,
+            "{}",
+            t.int_r
+        );
+        // A rough coat: values in (0, 1), and the cache returns the same table.
+        let r = plastic_table(1.5, 0.5);
+        assert!(r.ext_t.iter().all(|&t| t > 0.0 && t < 1.0), "{:?}", r.ext_t);
+        assert!(r.int_r > 0.0 && r.int_r < 1.0);
+        assert!(Arc::ptr_eq(&r, &plastic_table(1.5, 0.5)));
+    }
+
+    #[test]
+    fn conductor_presets_case_insensitive() {
+        for name in CONDUCTOR_PRESETS {
+            assert!(conductor_preset(name).is_some(), "{name}");
+            assert_eq!(conductor_preset(name), conductor_preset(&name.to_uppercase()));
+        }
+        assert_eq!(conductor_preset("GOLD"), conductor_preset("au"));
+        assert_eq!(conductor_preset("aluminum"), conductor_preset("Aluminium"));
+        assert!(conductor_preset("unobtainium").is_none());
+    }
+
+    #[test]
+    fn frame_is_orthonormal_and_round_trips() {
+        let mut rng = Rng::new(2, 2);
+        for i in 0..1000 {
+            let n = if i < 4 {
+                [Vec3::Z, -Vec3::Z, Vec3::X, Vec3::new(0.0, 1e-7, -1.0).normalize()][i]
+            } else {
+                sample_sphere(rng.next_2d())
+            };
+            let f = Frame::from_normal(n);
+            assert!((f.s.length() - 1.0).abs() < 1e-5 && (f.t.length() - 1.0).abs() < 1e-5);
+            assert!(f.s.dot(f.t).abs() < 1e-5 && f.s.dot(n).abs() < 1e-5 && f.t.dot(n).abs() < 1e-5);
+            assert!((f.s.cross(f.t) - n).length() < 1e-4, "right-handed");
+            let v = sample_sphere(rng.next_2d());
+            assert!((f.to_world(f.to_local(v)) - v).length() < 1e-5);
+            assert!((f.to_local(n) - Vec3::Z).length() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn albedo_estimates() {
+        assert_eq!(
+            Bsdf::Diffuse {
+                albedo: Vec3::splat(0.3)
+            }
+            .albedo(),
+            Vec3::splat(0.3)
+        );
+        assert_eq!(Bsdf::Black.albedo(), Vec3::ZERO);
+        let c = Bsdf::Conductor {
+            fresnel: ConductorFresnel::One,
+            tint: Vec3::splat(0.5),
+            alpha: 0.2,
+        };
+        assert_eq!(c.albedo(), Vec3::splat(0.5));
     }
 }
