@@ -1102,7 +1102,7 @@ mod tests {
     fn chi2_p_value_known_values() {
         // Q(1, x) = exp(-x).
         for x in [0.1, 1.0, 5.0, 20.0] {
-            assert!((gamma_q(1.0, x) - (-x as f64).exp()).abs() < 1e-12);
+            assert!((gamma_q(1.0, x) - (-x).exp()).abs() < 1e-12);
         }
         // Upper 5% / 1% points of the chi-square distribution (tables).
         for (x, dof, p) in [
@@ -1565,7 +1565,7 @@ mod tests {
                 for a in 0..4 {
                     for k in 0..4 {
                         let (ca, pa) = (c0 + a as f64 * dc / 4.0, p0 + k as f64 * dp / 4.0);
-                        s += cubature(&f, ca, ca + dc / 4.0, pa, pa + dp / 4.0, 2e-9, 7);
+                        s += cubature(&f, ca, ca + dc / 4.0, pa, pa + dp / 4.0, 1e-8, 7);
                     }
                 }
                 out[i * PHI_BINS + j] = s;
@@ -1652,7 +1652,10 @@ mod tests {
         let w_a = dir(0.9, 0.4);
         let w_b = dir(1.35, 2.0);
         for (name, b) in cases() {
-            if !b.has_non_delta() {
+            // The conductor's Fresnel and tints scale the weight but not the distribution of directions:
+            // one conductor per roughness is enough here.
+            let same_distribution = matches!(b, Bsdf::Conductor { fresnel, .. } if fresnel != ConductorFresnel::One);
+            if !b.has_non_delta() || same_distribution {
                 continue;
             }
             v.push((name.clone(), b, w_a));
@@ -1836,8 +1839,8 @@ mod tests {
             -Vec3::Y,
             Vec3::new(1.0, 0.0, 1e-8).normalize(),
             Vec3::new(0.0, 1.0, -1e-7).normalize(),
-            dir(1.5707, 0.3),
-            dir(1.5709, 0.3),
+            dir(std::f32::consts::FRAC_PI_2 - 1e-4, 0.3),
+            dir(std::f32::consts::FRAC_PI_2 + 1e-4, 0.3),
         ];
         let mut rng = Rng::new(4, 4);
         for (name, b) in cases() {
