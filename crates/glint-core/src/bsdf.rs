@@ -283,6 +283,13 @@ pub enum Bsdf {
     Dielectric { eta: f32, tint: Vec3, alpha: f32 },
     /// Plastic (Mitsuba 3 `plastic` / `roughplastic`, nonlinear = false, no specular_reflectance): a diffuse base under a
     /// dielectric coat of relative IOR eta; the coat's lobe is a delta if alpha < SMOOTH_ALPHA, GGX otherwise.
+    /// As Mitsuba: smooth diffuse = diffuse / (1 - Fdr(1/eta)) (1 - F_i)(1 - F_o) cos / (pi eta^2) with the Fdr fits;
+    /// rough: the coat lobe F(wo.h) D G1(wo) G1(wi) / (4 cos_o) (Mitsuba's uncorrelated G, not the height-correlated
+    /// one) and diffuse / (1 - R_int) t(cos_o) t(cos_i) cos / (pi eta^2) from Mitsuba's precomputed rough transmittance
+    /// table and internal reflectance; lobe selection prob_spec ∝ F_i (or 1 - t_i) * w, prob_diffuse ∝ (1 - F_i) (1 - w)
+    /// with w = 1 / (mean(diffuse) + 1). Mitsuba's distribution must be set to "ggx" (its default is beckmann) to compare.
+    /// Mitsuba computes w from the texture's mean; glint sees one texel and uses its mean, so sampling (not the
+    /// expected image) differs for textured diffuse.
     Plastic { diffuse: Vec3, eta: f32, alpha: f32 },
     /// glTF 2.0 metallic-roughness (spec Appendix B) with KHR_materials_transmission; alpha = perceptual_roughness^2,
     /// clamped to at least PRINCIPLED_MIN_ALPHA.
@@ -594,9 +601,12 @@ impl PlasticTable {
 
 type TableKey = (u32, u32);
 
-/// The table for (eta, alpha), computed once (tens of ms) and cached process-wide. The cache is
-/// bounded (cleared past 1024 entries), so textured roughness stays correct, only slower.
+/// The table for (eta, alpha), computed once (~0.1 s in release: 64 x (32^2 + 128^2) quadrature points, as Mitsuba)
+/// and cached process-wide. The table's alpha is rounded to a multiple of 1/1024 (the coat's own lobe keeps the exact
+/// alpha; the transmittance changes by ~1e-5 over such a step), so textured roughness needs at most ~1000 tables per
+/// eta. The cache is bounded (cleared past 4096 entries).
 fn plastic_table(eta: f32, alpha: f32) -> Arc<PlasticTable> {
+    let alpha = ((alpha * 1024.0).round() / 1024.0).max(SMOOTH_ALPHA);
     thread_local! {
         static RECENT: RefCell<Vec<(TableKey, Arc<PlasticTable>)>> = const { RefCell::new(Vec::new()) };
     }
@@ -610,7 +620,7 @@ fn plastic_table(eta: f32, alpha: f32) -> Arc<PlasticTable> {
     let table = found.unwrap_or_else(|| {
         let t = Arc::new(PlasticTable::compute(eta, alpha));
         let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
-        if map.len() >= 1024 {
+        if map.len() >= 4096 {
             map.clear();
         }
         map.entry(key).or_insert(t).clone()
