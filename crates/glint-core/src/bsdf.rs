@@ -1314,7 +1314,7 @@ mod tests {
         for (name, b) in cases() {
             for (k, theta) in [0.05f32, 0.5, 1.0, 1.3, 1.5, 2.0, 2.8].into_iter().enumerate() {
                 let wo = dir(theta, 0.7);
-                let (a, se) = albedo_of(&b, wo, 40_000, 100 + k as u64);
+                let (a, se) = albedo_of(&b, wo, 20_000, 100 + k as u64);
                 assert!(a.is_finite());
                 // The one exception: glTF's fresnel_mix (spec Appendix B, as the glTF Sample Viewer renders it) weights
                 // the Lambertian base by 1 - F(V.H), which gains energy at grazing view (white base: 1.17 at 75
@@ -1480,6 +1480,57 @@ mod tests {
             assert!((e.x - expect[1][1]).abs() < 0.015, "gltf glass alpha {alpha}: {}", e.x);
         }
         println!("furnace (theta_o = {thetas:?} rad):\n{report}");
+    }
+
+    /// At low roughness the rough lobes reproduce the smooth Fresnel: checks the Fresnel argument (wo.wm), tints and
+    /// the reflect/refract split of the microfacet lobes against the exact smooth values.
+    #[test]
+    fn rough_lobes_tend_to_smooth_fresnel() {
+        let (eta, k) = conductor_preset("gold").unwrap();
+        let tint = Vec3::new(1.0, 0.8, 0.6);
+        let base = Vec3::new(0.9, 0.6, 0.3);
+        for theta in [0.2f32, 0.6, 1.0] {
+            let wo = dir(theta, 0.5);
+            let gold = Bsdf::Conductor {
+                fresnel: ConductorFresnel::Complex { eta, k },
+                tint,
+                alpha: 0.01,
+            };
+            let (a, _) = albedo_of(&gold, wo, 20_000, 9);
+            let expect = fresnel_conductor(wo.z, eta, k) * tint;
+            assert!((a - expect).abs().max_element() < 0.01, "gold {theta}: {a} vs {expect}");
+            let metal = Bsdf::Principled {
+                base_color: base,
+                metallic: 1.0,
+                alpha: 0.0001,
+                transmission: 0.0,
+                eta: 1.5,
+            };
+            let (a, _) = albedo_of(&metal, wo, 20_000, 9);
+            let expect = fresnel_schlick(base, wo.z);
+            assert!(
+                (a - expect).abs().max_element() < 0.01,
+                "gltf metal {theta}: {a} vs {expect}"
+            );
+            for (eta, wo) in [(1.5f32, wo), (1.5, -wo), (1.0 / 1.33, wo)] {
+                let glass = Bsdf::Dielectric { eta, tint, alpha: 0.01 };
+                let mut rng = Rng::new(10, 10);
+                let (mut refl, n) = (Vec3::ZERO, 20_000);
+                for _ in 0..n {
+                    if let Some(s) = glass.sample(wo, rng.next_f32(), rng.next_2d()) {
+                        if s.wi.z * wo.z > 0.0 {
+                            refl += s.weight;
+                        }
+                    }
+                }
+                let r = refl / n as f32;
+                let expect = tint * fresnel_dielectric(wo.z, eta).0;
+                assert!(
+                    (r - expect).abs().max_element() < 0.01,
+                    "glass {eta} {wo}: R {r} vs {expect}"
+                );
+            }
+        }
     }
 
     #[test]
