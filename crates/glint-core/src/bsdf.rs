@@ -292,7 +292,15 @@ pub enum Bsdf {
     /// expected image) differs for textured diffuse.
     Plastic { diffuse: Vec3, eta: f32, alpha: f32 },
     /// glTF 2.0 metallic-roughness (spec Appendix B) with KHR_materials_transmission; alpha = perceptual_roughness^2,
-    /// clamped to at least PRINCIPLED_MIN_ALPHA.
+    /// clamped to at least PRINCIPLED_MIN_ALPHA (so never a delta). The mixture, weights summing to 1:
+    /// - metallic: GGX conductor, Schlick F(|V.H|) with f0 = base_color (two-sided);
+    /// - (1 - metallic)(1 - transmission): fresnel_mix(eta) = F D G / (4 cos cos) + (1 - F) base_color / pi, Schlick
+    ///   F(|V.H|) with f0 = ((eta - 1) / (eta + 1))^2 (two-sided). As in the spec (and the glTF Sample Viewer) this
+    ///   is not energy conserving at grazing view: up to 1.42x for a white base at 86 degrees, alpha 0.05;
+    /// - (1 - metallic) transmission: the rough `Dielectric` with this eta (exact dielectric Fresnel, true sides),
+    ///   its transmission tinted by base_color (specular_btdf * baseColor), its reflection untinted.
+    ///
+    /// `sample` picks the component with probability equal to its weight and returns eval/pdf of the whole mixture.
     Principled {
         base_color: Vec3,
         metallic: f32,
