@@ -201,7 +201,7 @@ fn pixel(
 
 fn object_desc(scene: &Scene, id: u32) -> String {
     let o = &scene.objects[id as usize];
-    let m = scene.materials[o.material as usize];
+    let m = &scene.materials[o.material as usize];
     format!(
         "'{}' ({}, material '{}': {})",
         o.name,

@@ -424,7 +424,7 @@ fn conductor_eval_pdf(fresnel: &ConductorFresnel, g: Ggx, wo: Vec3, wi: Vec3) ->
         return (Vec3::ZERO, 0.0);
     }
     let c = wo.dot(wm);
-    let f = fresnel.eval(c) * (g.d(wm) * g.g(wo, wi) / (4.0 * wo.z));
+    let f = fresnel.eval(c) * (g.d(wm) * g.g_separable(wo, wi) / (4.0 * wo.z));
     let pdf = g.pdf_visible(wo, wm) / (4.0 * c);
     (f, pdf)
 }
@@ -442,7 +442,7 @@ fn conductor_sample(fresnel: &ConductorFresnel, g: Ggx, wo: Vec3, u: [f32; 2]) -
     let c = wo.dot(wm);
     let pdf = g.pdf_visible(wo, wm) / (4.0 * c);
     // f cos / pdf = F D G / (4 cos_o) / (G1(wo) D / (4 cos_o)) = F G / G1(wo).
-    let weight = fresnel.eval(c) * (g.g(wo, wi) / g.g1(wo));
+    let weight = fresnel.eval(c) * (g.g_separable(wo, wi) / g.g1(wo));
     Some((wi, weight, pdf))
 }
 
@@ -478,7 +478,7 @@ fn rough_dielectric_eval_pdf(eta: f32, g: Ggx, wo: Vec3, wi: Vec3) -> (f32, f32)
     let r = fresnel_dielectric(dwo, eta).0;
     let t = 1.0 - r;
     if reflect {
-        let f = g.d(wm) * g.g(wo, wi) * r / (4.0 * co.abs());
+        let f = g.d(wm) * g.g_separable(wo, wi) * r / (4.0 * co.abs());
         let pdf = g.pdf_visible(wo, wm) / (4.0 * dwo.abs()) * r;
         (f, pdf)
     } else {
@@ -486,7 +486,7 @@ fn rough_dielectric_eval_pdf(eta: f32, g: Ggx, wo: Vec3, wi: Vec3) -> (f32, f32)
         if denom <= 0.0 {
             return (0.0, 0.0);
         }
-        let f = g.d(wm) * t * g.g(wo, wi) * (dwi * dwo).abs() / (denom * co.abs()) / (etap * etap);
+        let f = g.d(wm) * t * g.g_separable(wo, wi) * (dwi * dwo).abs() / (denom * co.abs()) / (etap * etap);
         let pdf = g.pdf_visible(wo, wm) * dwi.abs() / denom * t;
         (f, pdf)
     }
@@ -508,7 +508,7 @@ fn rough_dielectric_sample(eta: f32, g: Ggx, wo: Vec3, u1: f32, u2: [f32; 2]) ->
             return None;
         }
         let pdf = pvis / (4.0 * dwo.abs()) * r;
-        Some((wi, g.g(wo, wi) / g.g1(wo), pdf, 1.0))
+        Some((wi, g.g_separable(wo, wi) / g.g1(wo), pdf, 1.0))
     } else {
         let (wi, etap) = refract(wo, wm, eta)?;
         if wi.z * wo.z >= 0.0 || wi.z.abs() < COS_EPS {
@@ -517,7 +517,7 @@ fn rough_dielectric_sample(eta: f32, g: Ggx, wo: Vec3, u1: f32, u2: [f32; 2]) ->
         let dwi = wi.dot(wm);
         let denom = (dwi + dwo / etap) * (dwi + dwo / etap);
         let pdf = pvis * dwi.abs() / denom * t;
-        Some((wi, g.g(wo, wi) / g.g1(wo) / (etap * etap), pdf, etap))
+        Some((wi, g.g_separable(wo, wi) / g.g1(wo) / (etap * etap), pdf, etap))
     }
 }
 
@@ -1389,12 +1389,13 @@ mod tests {
     /// are the measured values, pinned (±0.015) so that a change shows. Run with --nocapture to print the table.
     /// Columns: theta_o = 0, 0.5, 1.0, 1.3, 1.5 rad.
     ///
-    /// alpha 0.05: mirror .998 .997 .993 .977 .894 | glass 1.5 .9997 .9995 .998 .990 .920 | glass 1/1.5 .998 .997 .992 .975 .886
-    ///             plastic .957 .957 .957 .956 .896 | glTF dielectric .999 .999 1.017 1.173 1.421
-    /// alpha 0.3:  mirror .877 .867 .825 .821 .913 | glass 1.5 .989 .983 .953 .911 .915 | glass 1/1.5 .900 .875 .788 .762 .797
-    ///             plastic .691 .688 .673 .650 .621 | glTF dielectric .996 .994 1.003 1.040 1.098
-    /// alpha 0.8:  mirror .427 .449 .527 .649 .842 | glass 1.5 .926 .901 .809 .751 .803 | glass 1/1.5 .534 .544 .556 .541 .582
+    /// alpha 0.05: mirror .998 .997 .993 .977 .888 | glass 1.5 .9997 .9995 .998 .990 .916 | glass 1/1.5 .998 .997 .992 .975 .880
+    ///             plastic .957 .957 .957 .956 .895 | glTF dielectric .999 .999 1.017 1.173 1.421
+    /// alpha 0.3:  mirror .877 .867 .822 .807 .855 | glass 1.5 .989 .983 .952 .900 .838 | glass 1/1.5 .900 .875 .785 .746 .740
+    ///             plastic .692 .689 .673 .650 .621 | glTF dielectric .996 .994 1.003 1.040 1.098
+    /// alpha 0.8:  mirror .427 .445 .501 .573 .658 | glass 1.5 .926 .899 .776 .625 .475 | glass 1/1.5 .534 .541 .520 .448 .435
     ///             plastic .400 .389 .342 .285 .231 | glTF dielectric .977 .978 .981 .988 1.008
+    /// (Conductor and glass use Mitsuba's separable G1 G1; the glTF dielectric the height-correlated G.)
     ///
     /// Plastic's loss is Mitsuba's roughplastic model itself (its rough transmittance and internal reflectance tables
     /// include the Smith masking losses, and its internal reflectance is Mitsuba's 64-point mean); the glTF dielectric's
@@ -1404,14 +1405,14 @@ mod tests {
         let thetas = [0.0f32, 0.5, 1.0, 1.3, 1.5];
         #[rustfmt::skip]
         let pinned: [(f32, [[f32; 5]; 5]); 3] = [
-            (0.05, [[0.9976, 0.9971, 0.9931, 0.9769, 0.8936], [0.9997, 0.9995, 0.9984, 0.9904, 0.9197],
-                    [0.9976, 0.9968, 0.9917, 0.9752, 0.8859], [0.9569, 0.9569, 0.9569, 0.9563, 0.8956],
+            (0.05, [[0.9976, 0.9971, 0.9931, 0.9768, 0.8881], [0.9997, 0.9995, 0.9984, 0.9904, 0.9158],
+                    [0.9976, 0.9968, 0.9917, 0.9751, 0.8803], [0.9570, 0.9571, 0.9570, 0.9564, 0.8951],
                     [0.9993, 0.9993, 1.0166, 1.1725, 1.4213]]),
-            (0.3, [[0.8774, 0.8669, 0.8247, 0.8210, 0.9132], [0.9894, 0.9831, 0.9534, 0.9108, 0.9153],
-                   [0.8996, 0.8748, 0.7883, 0.7622, 0.7972], [0.6914, 0.6883, 0.6729, 0.6496, 0.6211],
+            (0.3, [[0.8774, 0.8667, 0.8219, 0.8065, 0.8549], [0.9894, 0.9830, 0.9523, 0.8999, 0.8378],
+                   [0.8996, 0.8745, 0.7845, 0.7458, 0.7398], [0.6916, 0.6885, 0.6731, 0.6497, 0.6213],
                    [0.9955, 0.9944, 1.0030, 1.0398, 1.0983]]),
-            (0.8, [[0.4270, 0.4492, 0.5272, 0.6486, 0.8419], [0.9264, 0.9014, 0.8094, 0.7513, 0.8033],
-                   [0.5338, 0.5444, 0.5556, 0.5409, 0.5817], [0.3999, 0.3894, 0.3417, 0.2854, 0.2306],
+            (0.8, [[0.4270, 0.4452, 0.5014, 0.5733, 0.6576], [0.9264, 0.8993, 0.7762, 0.6250, 0.4751],
+                   [0.5338, 0.5414, 0.5198, 0.4477, 0.4349], [0.4000, 0.3894, 0.3418, 0.2854, 0.2307],
                    [0.9771, 0.9781, 0.9808, 0.9875, 1.0078]]),
         ];
         let mut report = String::new();
@@ -2220,7 +2221,6 @@ mod mitsuba_reference {
 
     #[test]
     fn matches_mitsuba3() {
-        let mut worst_g = 0.0f32;
         for &(name, wo, wi, f, p) in REF {
             let b = bsdf(name);
             let (wo, wi, f) = (Vec3::from(wo), Vec3::from(wi), Vec3::from(f));
@@ -2251,22 +2251,18 @@ mod mitsuba_reference {
                         "{name} {wo} {wi}: {g} {q} vs {f} {p}"
                     );
                 }
-                // Same pdf; f differs only by Smith's G: glint uses the height-correlated form (pbrt-v4), Mitsuba 3 the
-                // separable G1 G1. With G swapped the values agree.
+                // Rough conductor and glass use Mitsuba's separable Smith G1 G1 (not pbrt-v4's
+                // height-correlated form, which differs by up to ~9.5% at cos = 0.12, alpha 0.3),
+                // so that glint's renders can be validated against Mitsuba's: same pdf, same f.
                 _ => {
                     assert!(pdf_err < 1e-4, "{name} {wo} {wi}: pdf {q} vs {p}");
-                    let ggx = Ggx::new(0.3);
-                    let ratio = ggx.g_separable(wo, wi) / ggx.g(wo, wi);
                     if f.max_element() > 0.0 {
-                        worst_g = worst_g.max(rel(g, f));
-                        assert!(rel(g * ratio, f) < 2e-4, "{name} {wo} {wi}: {} vs {f}", g * ratio);
+                        assert!(rel(g, f) < 2e-4, "{name} {wo} {wi}: {g} vs {f}");
                     } else {
                         assert_eq!(g, Vec3::ZERO, "{name}");
                     }
                 }
             }
         }
-        // The measured effect of the G choice on these directions (alpha 0.3): up to ~9.5% at cos = 0.12.
-        assert!(worst_g > 0.05 && worst_g < 0.12, "{worst_g}");
     }
 }

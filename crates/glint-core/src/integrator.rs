@@ -426,9 +426,13 @@ enum Whitted {
 /// reflectance, plastic as its diffuse base, glTF materials by their dominant lobe.
 fn whitted_material(m: &Material, uv: glam::Vec2) -> Whitted {
     match m {
-        Material::Diffuse { albedo } => Whitted::Diffuse { albedo: albedo.eval(uv) },
+        Material::Diffuse { albedo } => Whitted::Diffuse {
+            albedo: albedo.eval(uv),
+        },
         Material::Mirror { tint } => Whitted::Mirror { tint: *tint },
-        Material::Glass { ior, tint } | Material::RoughGlass { ior, tint, .. } => Whitted::Glass { ior: *ior, tint: *tint },
+        Material::Glass { ior, tint } | Material::RoughGlass { ior, tint, .. } => {
+            Whitted::Glass { ior: *ior, tint: *tint }
+        }
         Material::Emissive { radiance } => Whitted::Emissive { radiance: *radiance },
         Material::Conductor { eta, k, tint, .. } => {
             let (eta, k) = (*eta, *k);

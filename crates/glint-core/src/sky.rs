@@ -1,10 +1,15 @@
-//! What a ray that escapes the scene sees.
+//! What a ray that escapes the scene sees: a constant, a gradient or an environment map
+//! (an equirectangular HDR image, importance-sampled by the path tracer).
 
-use glam::Vec3;
+use crate::envmap::EnvMap;
+use glam::{Mat3, Vec3};
+use std::sync::Arc;
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Sky {
     Constant(Vec3),
+    /// An environment map, turned by `world_from_map` (a rotation).
+    Map(Environment),
     /// Blends from `horizon` (direction.y = 0) to `zenith` (straight up); below the
     /// horizon it shows `ground`.
     Gradient {
@@ -12,6 +17,43 @@ pub enum Sky {
         zenith: Vec3,
         ground: Vec3,
     },
+}
+
+/// An environment map placed in the world.
+#[derive(Clone, Debug)]
+pub struct Environment {
+    pub map: Arc<EnvMap>,
+    world_from_map: Mat3,
+    map_from_world: Mat3,
+}
+
+impl PartialEq for Environment {
+    fn eq(&self, o: &Environment) -> bool {
+        Arc::ptr_eq(&self.map, &o.map) && self.world_from_map == o.world_from_map
+    }
+}
+
+impl Environment {
+    /// `rotation` turns the map's frame (+Y up, Mitsuba's convention) into the world's; its
+    /// scale and shear are removed (only the orientation of a direction matters).
+    pub fn new(map: Arc<EnvMap>, rotation: Mat3) -> Environment {
+        // Gram-Schmidt keeps the axes' directions but makes the matrix a rotation.
+        let x = rotation.x_axis.try_normalize().unwrap_or(Vec3::X);
+        let y = (rotation.y_axis - x * x.dot(rotation.y_axis))
+            .try_normalize()
+            .unwrap_or(Vec3::Y);
+        let z = x.cross(y) * if rotation.determinant() < 0.0 { -1.0 } else { 1.0 };
+        let world_from_map = Mat3::from_cols(x, y, z);
+        Environment {
+            map,
+            world_from_map,
+            map_from_world: world_from_map.transpose(),
+        }
+    }
+
+    pub fn world_from_map(&self) -> Mat3 {
+        self.world_from_map
+    }
 }
 
 impl Default for Sky {
@@ -25,6 +67,7 @@ impl Sky {
     pub fn radiance(&self, dir: Vec3) -> Vec3 {
         match *self {
             Sky::Constant(c) => c,
+            Sky::Map(ref e) => e.map.eval((e.map_from_world * dir).normalize_or_zero()),
             Sky::Gradient {
                 horizon,
                 zenith,
@@ -51,6 +94,7 @@ impl Sky {
     pub fn mean_radiance(&self) -> Vec3 {
         match *self {
             Sky::Constant(c) => c,
+            Sky::Map(ref e) => e.map.mean_radiance(),
             // Half the sphere is ground; the upper half blends as horizon.lerp(zenith,
             // sqrt(y)), whose mean over the hemisphere (y uniform in [0, 1]) is 2/3.
             Sky::Gradient {
@@ -62,14 +106,21 @@ impl Sky {
     }
 
     /// Samples a direction the sky's light arrives from: (direction, radiance, solid-angle
-    /// pdf). Uniform over the sphere.
+    /// pdf). An environment map by its luminance, the others uniformly over the sphere.
     pub fn sample(&self, u: [f32; 2]) -> (Vec3, Vec3, f32) {
+        if let Sky::Map(e) = self {
+            let (d, l, pdf) = e.map.sample(u);
+            return (e.world_from_map * d, l, pdf);
+        }
         let d = crate::sampling::sample_sphere(u);
         (d, self.radiance(d), self.pdf(d))
     }
 
-    /// The solid-angle density of [`Sky::sample`] for direction `dir`.
-    pub fn pdf(&self, _dir: Vec3) -> f32 {
+    /// The solid-angle density of [`Sky::sample`] for direction `dir` (unit).
+    pub fn pdf(&self, dir: Vec3) -> f32 {
+        if let Sky::Map(e) = self {
+            return e.map.pdf(e.map_from_world * dir);
+        }
         if self.is_black() {
             0.0
         } else {
@@ -93,5 +144,38 @@ mod tests {
         assert_eq!(s.radiance(Vec3::X), Vec3::ONE);
         assert_eq!(s.radiance(-Vec3::Y), Vec3::X);
         assert_eq!(Sky::Constant(Vec3::ONE).radiance(Vec3::Z), Vec3::ONE);
+    }
+
+    #[test]
+    fn environment_turns_with_its_rotation_and_samples_consistently() {
+        // A map that is bright only near its +Y pole, turned so that its up is the world's +Z.
+        let (w, h) = (16u32, 8u32);
+        let texels: Vec<Vec3> = (0..w * h)
+            .map(|i| {
+                if i / w <= 1 {
+                    Vec3::splat(10.0)
+                } else {
+                    Vec3::splat(0.1)
+                }
+            })
+            .collect();
+        let map = Arc::new(EnvMap::new(w, h, texels, 1.0).unwrap());
+        let rot = Mat3::from_rotation_x(std::f32::consts::FRAC_PI_2); // +Y -> +Z
+        let sky = Sky::Map(Environment::new(map, rot * 3.0));
+        assert!(sky.radiance(Vec3::Z).x > 5.0 && sky.radiance(Vec3::Y).x < 1.0);
+        let mut rng = crate::sampling::Rng::new(1, 2);
+        let mut up = 0;
+        for _ in 0..1000 {
+            let (d, l, pdf) = sky.sample(rng.next_2d());
+            assert!((d.length() - 1.0).abs() < 1e-4);
+            assert!(
+                (sky.pdf(d) - pdf).abs() <= 1e-3 * pdf.max(1.0),
+                "{} vs {pdf}",
+                sky.pdf(d)
+            );
+            assert!((sky.radiance(d) - l).length() <= 1e-3 * l.length().max(1.0));
+            up += (d.z > 0.5) as u32;
+        }
+        assert!(up > 800, "samples go where the light is: {up} of 1000");
     }
 }

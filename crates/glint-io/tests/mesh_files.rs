@@ -264,7 +264,7 @@ fn obj_quad_triangulates_and_reads_mtl() {
     let sf = load_any(&temp_file(dir.path(), "q.obj", obj)).unwrap();
     assert_eq!(sf.scene.objects.len(), 1);
     assert_eq!(sf.scene.objects[0].shape.triangle_count(), 2);
-    let m = sf.scene.materials[sf.scene.objects[0].material as usize];
+    let m = &sf.scene.materials[sf.scene.objects[0].material as usize];
     assert_eq!(
         format!("{m:?}"),
         format!(

@@ -76,15 +76,15 @@ impl PyMaterial {
     }
 
     fn __repr__(&self) -> String {
-        match self.inner {
+        match &self.inner {
             Material::Diffuse {
                 albedo: Texture::Constant(c),
-            } => format!("glint.diffuse({:?})", tuple3(c)),
+            } => format!("glint.diffuse({:?})", tuple3(*c)),
             Material::Diffuse { albedo } => format!("glint.diffuse({albedo:?})"),
-            Material::Mirror { tint } => format!("glint.mirror({:?})", tuple3(tint)),
-            Material::Glass { ior, tint } => format!("glint.glass({ior}, {:?})", tuple3(tint)),
-            Material::Emissive { radiance } => format!("glint.emissive({:?})", tuple3(radiance)),
-            ref other => format!("<glint.Material {} {other:?}>", other.kind()),
+            Material::Mirror { tint } => format!("glint.mirror({:?})", tuple3(*tint)),
+            Material::Glass { ior, tint } => format!("glint.glass({ior}, {:?})", tuple3(*tint)),
+            Material::Emissive { radiance } => format!("glint.emissive({:?})", tuple3(*radiance)),
+            other => format!("<glint.Material {} {other:?}>", other.kind()),
         }
     }
 
@@ -283,7 +283,7 @@ impl PyScene {
             },
             Some(m) => {
                 if let Ok(pm) = m.downcast::<PyMaterial>() {
-                    pm.get().inner
+                    pm.get().inner.clone()
                 } else if let Ok(name) = m.extract::<String>() {
                     return self.scene.material_id(&name).ok_or_else(|| {
                         PyValueError::new_err(format!(
@@ -592,7 +592,8 @@ impl PyScene {
         Ok(())
     }
 
-    /// The sky: `("constant", color)` or `("gradient", horizon, zenith, ground)`. Assign a
+    /// The sky: `("constant", color)`, `("gradient", horizon, zenith, ground)` or
+    /// `("envmap", mean radiance)` for an environment map from a scene file. Assign a
     /// colour, or a dict with keys horizon/zenith/ground, to change it.
     #[getter]
     fn get_sky(&self) -> (&'static str, Vec<(f32, f32, f32)>) {
@@ -603,6 +604,7 @@ impl PyScene {
                 zenith,
                 ground,
             } => ("gradient", vec![tuple3(horizon), tuple3(zenith), tuple3(ground)]),
+            ref map @ Sky::Map(_) => ("envmap", vec![tuple3(map.mean_radiance())]),
         }
     }
 
@@ -724,7 +726,7 @@ impl PyScene {
         self.scene
             .material_id(&name)
             .map(|i| PyMaterial {
-                inner: self.scene.materials[i as usize],
+                inner: self.scene.materials[i as usize].clone(),
             })
             .ok_or_else(|| PyValueError::new_err(format!("no material named '{name}'")))
     }
