@@ -4,6 +4,7 @@
 pub mod image_out;
 pub mod mesh_file;
 pub mod obj;
+pub mod pbrt;
 pub mod ply;
 pub mod scene_file;
 pub mod trace_json;

@@ -1,4 +1,4 @@
-//! Bare mesh files (.ply, .obj) as scenes, "as a viewer would show them": the mesh in
+//! Bare mesh files (.ply, .obj) as scenes (and [`load_any`], which also reads .toml and .pbrt scenes), "as a viewer would show them": the mesh in
 //! light grey, a camera framing its bounds from the +z side and a bit above, a gradient
 //! sky, a directional key light from above the front and a little ambient light.
 
@@ -19,7 +19,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 /// The extensions [`load_any`] reads.
-pub const SUPPORTED: [&str; 3] = ["toml", "ply", "obj"];
+pub const SUPPORTED: [&str; 4] = ["toml", "ply", "obj", "pbrt"];
 
 const MESH_GREY: f32 = 0.75;
 
@@ -29,6 +29,7 @@ pub fn load_any(path: &Path) -> Result<SceneFile, SceneError> {
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("toml") => load_scene(path),
+        Some("pbrt") => crate::pbrt::load_pbrt(path),
         Some("ply") => {
             let data = ply::read_ply(path)?;
             let (mesh, report) =
@@ -60,7 +61,7 @@ pub fn load_any(path: &Path) -> Result<SceneFile, SceneError> {
             column: 0,
             field: String::new(),
             message: format!(
-                "unknown file type: expected one of {} (a glint scene, a PLY or an OBJ mesh)",
+                "unknown file type: expected one of {} (a glint scene, a PLY or an OBJ mesh, a pbrt-v4 scene)",
                 SUPPORTED.map(|e| format!(".{e}")).join(", ")
             ),
         }),

@@ -1,0 +1,1972 @@
+//! A pbrt-v4 scene loader (`.pbrt`): the subset of the format that glint can render,
+//! described in `docs/formats-pbrt.md`. The tokenizer ([`lexer`]) and the parser are
+//! written by hand; the directives are interpreted as they are read, with pbrt's graphics
+//! state (current transform, material, area light, attribute stack).
+//!
+//! Everything glint cannot represent loads with a warning
+//! `FILE:LINE:COL: Directive "name": what is unsupported and what glint does instead`;
+//! syntax errors, wrong parameter types, missing files and unknown names are a
+//! [`SceneError`] with the file, line and column. Nothing in here panics, `Include` and
+//! `Import` are guarded against cycles and depth, and no count in a file is trusted.
+//!
+//! Coordinate conventions: pbrt's camera space is left-handed (x right, y up, z forward
+//! on screen). glint's camera is right-handed (right = forward x up). When the file's
+//! camera-to-world transform keeps its handedness, so that the image would come out
+//! mirrored, the whole world is reflected through the plane of the camera's forward and
+//! up axes instead (geometry, lights and winding), which gives pbrt's image.
+
+mod lexer;
+mod params;
+mod spectrum;
+
+use crate::image_out::ToneMap;
+use crate::scene_file::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
+use glam::{Affine3A, DMat3, DMat4, DVec3, Vec2, Vec3};
+use glint_core::camera::Camera;
+use glint_core::integrator::Integrator;
+use glint_core::light::Light;
+use glint_core::material::Material;
+use glint_core::mesh::Mesh;
+use glint_core::render::RenderSettings;
+use glint_core::scene::{MaterialId, Scene};
+use glint_core::shape::{Instance, Shape, Sphere};
+use glint_core::sky::Sky;
+use glint_core::texture::Texture;
+use lexer::{Tok, Token};
+use params::{Loc, Param, Params, Value};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+pub use spectrum::blackbody_rgb;
+
+/// The deepest `Include`/`Import` nesting.
+pub const MAX_INCLUDE_DEPTH: usize = 32;
+/// The most files included in all (a file included twice counts twice).
+pub const MAX_INCLUDES: usize = 1000;
+/// The deepest `AttributeBegin`/`TransformBegin` nesting.
+pub const MAX_ATTRIBUTE_DEPTH: usize = 10_000;
+/// After this many warnings of one kind, the rest are counted in a summary line.
+const WARN_REPEAT: usize = 10;
+
+/// Reads a pbrt-v4 scene file. Relative paths in it (`Include`, `Import`, `plymesh`) are
+/// resolved against the file's directory.
+pub fn load_pbrt(path: &Path) -> Result<SceneFile, SceneError> {
+    let file = path.display().to_string();
+    let source = std::fs::read_to_string(path).map_err(|e| SceneError {
+        file: file.clone(),
+        line: 0,
+        column: 0,
+        field: String::new(),
+        message: format!("cannot read the pbrt file: {e}"),
+    })?;
+    let dir = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    let mut loader = Loader::new(dir.clone());
+    loader
+        .include_stack
+        .push(path.canonicalize().unwrap_or_else(|_| path.to_path_buf()));
+    loader.run(&file, &source, &dir)?;
+    loader.finish()
+}
+
+/// Parses pbrt-v4 source; `file_name` is used in messages and `base_dir` resolves relative
+/// paths.
+pub fn parse_pbrt(source: &str, file_name: &str, base_dir: &Path) -> Result<SceneFile, SceneError> {
+    let mut loader = Loader::new(base_dir.to_path_buf());
+    loader.run(file_name, source, base_dir)?;
+    loader.finish()
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mat {
+    Id(MaterialId),
+    /// pbrt's "interface" (or an empty type): no surface, only a boundary between media.
+    Interface,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct AreaLight {
+    radiance: Vec3,
+    two_sided: bool,
+    /// pbrt-v4's "power": the radiance is scaled so that the shape emits this much.
+    power: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct GState {
+    ctm: DMat4,
+    reverse: bool,
+    material: Mat,
+    area: Option<AreaLight>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Block {
+    Attribute,
+    Transform,
+    Object,
+}
+
+struct CameraDef {
+    camera_to_world: DMat4,
+    fov: f64,
+    loc: Loc,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Kind {
+    Illuminant,
+    Reflectance,
+    Unbounded,
+}
+
+struct Loader {
+    base_dir: PathBuf,
+    scene: Scene,
+    warnings: Vec<String>,
+    warn_counts: HashMap<String, usize>,
+    warn_order: Vec<String>,
+    include_stack: Vec<PathBuf>,
+    includes: usize,
+    width: u32,
+    height: u32,
+    render: RenderSettings,
+    camera: Option<CameraDef>,
+    /// Set by WorldBegin: the reflection applied to the world (identity when none).
+    world: Option<DMat4>,
+    gs: GState,
+    stack: Vec<(GState, Block, Loc)>,
+    named_coords: HashMap<String, DMat4>,
+    named_materials: HashMap<String, Mat>,
+    color_textures: HashMap<String, Texture>,
+    float_textures: HashMap<String, f32>,
+    objects: HashMap<String, Vec<(Shape, MaterialId)>>,
+    current_object: Option<(String, Vec<(Shape, MaterialId)>)>,
+    sky: Option<Vec3>,
+    coated_warned: bool,
+    shape_count: usize,
+}
+
+fn det3(m: &DMat4) -> f64 {
+    DMat3::from_mat4(*m).determinant()
+}
+
+fn to_vec3(p: DVec3) -> Vec3 {
+    p.as_vec3()
+}
+
+fn dvec(a: [f64; 3]) -> DVec3 {
+    DVec3::from_array(a)
+}
+
+impl Loader {
+    fn new(base_dir: PathBuf) -> Loader {
+        let mut scene = Scene::new();
+        let default = scene.add_material(
+            "pbrt default (diffuse 0.5)",
+            Material::Diffuse {
+                albedo: Texture::Constant(Vec3::splat(0.5)),
+            },
+        );
+        let render = RenderSettings {
+            spp: 16,
+            integrator: Integrator::Path,
+            trace: glint_core::integrator::TraceSettings {
+                // pbrt-v4's default: volpath, maxdepth 5 (bounces) = 6 segments.
+                max_depth: 6,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        Loader {
+            base_dir,
+            scene,
+            warnings: Vec::new(),
+            warn_counts: HashMap::new(),
+            warn_order: Vec::new(),
+            include_stack: Vec::new(),
+            includes: 0,
+            width: 1280,
+            height: 720,
+            render,
+            camera: None,
+            world: None,
+            gs: GState {
+                ctm: DMat4::IDENTITY,
+                reverse: false,
+                material: Mat::Id(default),
+                area: None,
+            },
+            stack: Vec::new(),
+            named_coords: HashMap::new(),
+            named_materials: HashMap::new(),
+            color_textures: HashMap::new(),
+            float_textures: HashMap::new(),
+            objects: HashMap::new(),
+            current_object: None,
+            sky: None,
+            coated_warned: false,
+            shape_count: 0,
+        }
+    }
+
+    fn warn(&mut self, loc: &Loc, directive: &str, message: &str) {
+        let key = format!("Directive \"{directive}\": {message}");
+        let n = self.warn_counts.entry(key.clone()).or_insert(0);
+        *n += 1;
+        if *n == 1 {
+            self.warn_order.push(key);
+        }
+        if *n <= WARN_REPEAT {
+            self.warnings.push(loc.warning(directive, message));
+        }
+    }
+
+    fn finish(mut self) -> Result<SceneFile, SceneError> {
+        for key in std::mem::take(&mut self.warn_order) {
+            let n = self.warn_counts[&key];
+            if n > WARN_REPEAT {
+                self.warnings
+                    .push(format!("({} more warnings like: {key})", n - WARN_REPEAT));
+            }
+        }
+        if self.world.is_none() {
+            // A file without WorldBegin: still build the camera from its options.
+            self.world = Some(self.world_reflection());
+        }
+        if let Some((name, _)) = &self.current_object {
+            self.warnings.push(format!(
+                "ObjectBegin \"{name}\" has no ObjectEnd; the object is discarded"
+            ));
+        }
+        if let Some(sky) = self.sky {
+            self.scene.sky = Sky::Constant(sky);
+        }
+        let camera = self.make_camera()?;
+        Ok(SceneFile {
+            scene: self.scene,
+            camera,
+            render: self.render,
+            tonemap: ToneMap::default(),
+            exposure: 0.0,
+            warnings: self.warnings,
+        })
+    }
+
+    /// The camera's (eye, forward, up, right) in pbrt's world.
+    fn camera_frame(&self) -> (DVec3, DVec3, DVec3, DVec3) {
+        let m = self.camera.as_ref().map_or(DMat4::IDENTITY, |c| c.camera_to_world);
+        (
+            m.transform_point3(DVec3::ZERO),
+            m.transform_vector3(DVec3::Z),
+            m.transform_vector3(DVec3::Y),
+            m.transform_vector3(DVec3::X),
+        )
+    }
+
+    /// The reflection that makes glint's right-handed camera see pbrt's image (identity when
+    /// the camera transform already flips handedness, as Bitterli's exports do).
+    fn world_reflection(&self) -> DMat4 {
+        let (eye, f, u, r) = self.camera_frame();
+        let n = f.cross(u);
+        if !(n.is_finite() && n.length() > 0.0) || n.dot(r) >= 0.0 {
+            return DMat4::IDENTITY;
+        }
+        let n = n.normalize();
+        let lin = DMat3::IDENTITY - 2.0 * DMat3::from_cols(n * n.x, n * n.y, n * n.z);
+        let t = 2.0 * n * n.dot(eye);
+        DMat4::from_cols(
+            lin.x_axis.extend(0.0),
+            lin.y_axis.extend(0.0),
+            lin.z_axis.extend(0.0),
+            t.extend(1.0),
+        )
+    }
+
+    fn make_camera(&self) -> Result<Camera, SceneError> {
+        let (eye, f, u, _) = self.camera_frame();
+        let fov = self.camera.as_ref().map_or(90.0, |c| c.fov);
+        let loc = self.camera.as_ref().map_or(
+            Loc {
+                file: String::new(),
+                line: 0,
+                col: 0,
+            },
+            |c| c.loc.clone(),
+        );
+        let vfov = vertical_fov(fov, self.width, self.height);
+        let f = f.normalize_or_zero();
+        Camera::new(
+            to_vec3(eye),
+            to_vec3(eye + f),
+            to_vec3(u),
+            vfov as f32,
+            self.width,
+            self.height,
+        )
+        .map_err(|e| {
+            loc.error(
+                "Directive \"Camera\"",
+                format!("the camera transform cannot be used: {e}"),
+            )
+        })
+    }
+
+    /// Runs the directives of one file.
+    fn run(&mut self, file: &str, src: &str, dir: &Path) -> Result<(), SceneError> {
+        let toks = lexer::tokenize(src).map_err(|(line, column, message)| SceneError {
+            file: file.to_string(),
+            line,
+            column,
+            field: String::new(),
+            message,
+        })?;
+        let mut c = Cursor {
+            toks: &toks,
+            i: 0,
+            file,
+        };
+        while let Some(t) = c.next() {
+            let loc = c.loc_of(t);
+            let Tok::Word(name) = &t.tok else {
+                return Err(loc.error(
+                    "",
+                    format!("expected a directive (like Shape or WorldBegin), found {}", t.tok),
+                ));
+            };
+            self.directive(name, loc, &mut c, dir)?;
+        }
+        Ok(())
+    }
+
+    fn directive(&mut self, name: &str, loc: Loc, c: &mut Cursor, dir: &Path) -> Result<(), SceneError> {
+        match name {
+            "Identity" => self.gs.ctm = DMat4::IDENTITY,
+            "Translate" => {
+                let v = c.nums(3, name, &loc)?;
+                self.gs.ctm *= DMat4::from_translation(DVec3::new(v[0], v[1], v[2]));
+            }
+            "Scale" => {
+                let v = c.nums(3, name, &loc)?;
+                self.gs.ctm *= DMat4::from_scale(DVec3::new(v[0], v[1], v[2]));
+            }
+            "Rotate" => {
+                let v = c.nums(4, name, &loc)?;
+                let axis = DVec3::new(v[1], v[2], v[3]);
+                match axis.try_normalize() {
+                    Some(a) => self.gs.ctm *= DMat4::from_axis_angle(a, v[0].to_radians()),
+                    None => self.warn(&loc, name, "the rotation axis is zero; the rotation is ignored"),
+                }
+            }
+            "LookAt" => {
+                let v = c.nums(9, name, &loc)?;
+                match look_at(
+                    dvec([v[0], v[1], v[2]]),
+                    dvec([v[3], v[4], v[5]]),
+                    dvec([v[6], v[7], v[8]]),
+                ) {
+                    Some(m) => self.gs.ctm *= m,
+                    None => self.warn(
+                        &loc,
+                        name,
+                        "the eye equals the look-at point or the up vector is parallel to the view; ignored",
+                    ),
+                }
+            }
+            "Transform" | "ConcatTransform" => {
+                let v = c.nums(16, name, &loc)?;
+                let mut a = [0.0; 16];
+                a.copy_from_slice(&v);
+                // pbrt lists the matrix column by column (the transpose of its rows).
+                let m = DMat4::from_cols_array(&a);
+                if name == "Transform" {
+                    self.gs.ctm = m;
+                } else {
+                    self.gs.ctm *= m;
+                }
+            }
+            "CoordinateSystem" => {
+                let n = c.string(name, &loc)?;
+                self.named_coords.insert(n, self.gs.ctm);
+            }
+            "CoordSysTransform" => {
+                let n = c.string(name, &loc)?;
+                match self.named_coords.get(&n) {
+                    Some(m) => self.gs.ctm = *m,
+                    None => self.warn(
+                        &loc,
+                        name,
+                        &format!("no coordinate system named \"{n}\"; the transform is unchanged"),
+                    ),
+                }
+            }
+            "TransformTimes" => {
+                c.nums(2, name, &loc)?;
+                self.warn(&loc, name, "motion blur is not supported; ignored");
+            }
+            "ActiveTransform" => {
+                let w = c.word(name, &loc)?;
+                if !matches!(w.as_str(), "StartTime" | "EndTime" | "All") {
+                    return Err(loc.error(
+                        &format!("Directive \"{name}\""),
+                        format!("expected StartTime, EndTime or All, found `{w}`"),
+                    ));
+                }
+                self.warn(
+                    &loc,
+                    name,
+                    "motion blur is not supported; transforms apply at all times",
+                );
+            }
+            "ReverseOrientation" => self.gs.reverse = !self.gs.reverse,
+            "WorldBegin" => {
+                if self.world.is_some() {
+                    self.warn(&loc, name, "a second WorldBegin; ignored");
+                } else {
+                    self.world = Some(self.world_reflection());
+                }
+                self.gs.ctm = DMat4::IDENTITY;
+                self.named_coords.insert("world".into(), DMat4::IDENTITY);
+            }
+            "WorldEnd" => {}
+            "AttributeBegin" | "TransformBegin" => {
+                if self.stack.len() >= MAX_ATTRIBUTE_DEPTH {
+                    return Err(loc.error(
+                        &format!("Directive \"{name}\""),
+                        format!("more than {MAX_ATTRIBUTE_DEPTH} nested blocks"),
+                    ));
+                }
+                let block = if name == "AttributeBegin" {
+                    Block::Attribute
+                } else {
+                    Block::Transform
+                };
+                self.stack.push((self.gs.clone(), block, loc));
+            }
+            "AttributeEnd" | "TransformEnd" => {
+                let want = if name == "AttributeEnd" {
+                    Block::Attribute
+                } else {
+                    Block::Transform
+                };
+                match self.stack.last() {
+                    Some((_, b, _)) if *b == want => {
+                        let (gs, _, _) = self.stack.pop().expect("checked");
+                        if want == Block::Attribute {
+                            self.gs = gs;
+                        } else {
+                            self.gs.ctm = gs.ctm;
+                        }
+                    }
+                    _ => self.warn(&loc, name, "no matching Begin; ignored"),
+                }
+            }
+            "Attribute" => {
+                c.string(name, &loc)?;
+                let p = c.params(name)?;
+                p.list.iter().for_each(|q| q.used.set(true));
+                self.warn(&loc, name, "shared attributes are not supported; ignored");
+            }
+            "ObjectBegin" => {
+                let n = c.string(name, &loc)?;
+                if self.current_object.is_some() {
+                    return Err(loc.error(
+                        &format!("Directive \"{name}\""),
+                        "ObjectBegin inside another ObjectBegin: expected ObjectEnd first",
+                    ));
+                }
+                self.require_world(name, &loc)?;
+                self.stack.push((self.gs.clone(), Block::Object, loc));
+                self.current_object = Some((n, Vec::new()));
+            }
+            "ObjectEnd" => match self.stack.last() {
+                Some((_, Block::Object, _)) => {
+                    let (gs, _, _) = self.stack.pop().expect("checked");
+                    self.gs = gs;
+                    if let Some((n, shapes)) = self.current_object.take() {
+                        self.objects.insert(n, shapes);
+                    }
+                }
+                _ => self.warn(&loc, name, "no matching ObjectBegin; ignored"),
+            },
+            "ObjectInstance" => {
+                let n = c.string(name, &loc)?;
+                self.object_instance(&n, &loc)?;
+            }
+            "Include" | "Import" => {
+                let n = c.string(name, &loc)?;
+                self.include(&n, &loc, dir, name)?;
+            }
+            "Camera" => {
+                let ty = c.string(name, &loc)?;
+                let p = c.params(name)?;
+                self.camera_directive(&ty, &p, loc.clone())?;
+                self.unused(&p, &loc);
+            }
+            "Film" => {
+                let ty = c.string(name, &loc)?;
+                let p = c.params(name)?;
+                self.film(&ty, &p, &loc)?;
+                self.unused(&p, &loc);
+            }
+            "Sampler" => {
+                let ty = c.string(name, &loc)?;
+                let p = c.params(name)?;
+                self.sampler(&ty, &p, &loc)?;
+                self.unused(&p, &loc);
+            }
+            "Integrator" => {
+                let ty = c.string(name, &loc)?;
+                let p = c.params(name)?;
+                self.integrator(&ty, &p, &loc)?;
+                self.unused(&p, &loc);
+            }
+            "PixelFilter" | "Accelerator" | "MakeNamedMedium" => {
+                let ty = c.string(name, &loc)?;
+                let p = c.params(name)?;
+                p.list.iter().for_each(|q| q.used.set(true));
+                let what = match name {
+                    "PixelFilter" => "glint uses its own pixel filter (uniform jitter in the pixel, a box)",
+                    "Accelerator" => "glint always builds its own BVH",
+                    _ => "participating media are not supported; the medium is ignored",
+                };
+                self.warn(&loc, name, &format!("\"{ty}\" is not supported: {what}"));
+            }
+            "ColorSpace" => {
+                let n = c.string(name, &loc)?;
+                if n != "srgb" {
+                    self.warn(
+                        &loc,
+                        name,
+                        &format!("colour space \"{n}\" is not supported; glint uses linear sRGB"),
+                    );
+                }
+            }
+            "Option" => {
+                let p = c.params(name)?;
+                for q in &p.list {
+                    q.used.set(true);
+                    self.warn(
+                        &q.loc,
+                        name,
+                        &format!("option \"{}\" is not supported; ignored", q.name),
+                    );
+                }
+            }
+            "MediumInterface" => {
+                c.string(name, &loc)?;
+                if matches!(c.peek().map(|t| &t.tok), Some(Tok::Str(_))) {
+                    c.string(name, &loc)?;
+                }
+                self.warn(&loc, name, "participating media are not supported; ignored");
+            }
+            "Shape" => {
+                let ty = c.string(name, &loc)?;
+                let p = c.params(name)?;
+                self.require_world(name, &loc)?;
+                self.shape(&ty, &p, &loc)?;
+                self.unused(&p, &loc);
+            }
+            "Material" => {
+                let ty = c.string(name, &loc)?;
+                let p = c.params(name)?;
+                let m = self.material(&ty, &p, &loc, name, &format!("{ty} material at line {}", loc.line))?;
+                self.gs.material = m;
+                self.unused(&p, &loc);
+            }
+            "MakeNamedMaterial" => {
+                let n = c.string(name, &loc)?;
+                let p = c.params(name)?;
+                let field = format!("Directive \"{name}\"");
+                let ty = p
+                    .string("type")?
+                    .ok_or_else(|| loc.error(&field, format!("material \"{n}\" has no \"string type\" parameter")))?;
+                let m = self.material(&ty, &p, &loc, name, &n)?;
+                self.named_materials.insert(n, m);
+                self.unused(&p, &loc);
+            }
+            "NamedMaterial" => {
+                let n = c.string(name, &loc)?;
+                match self.named_materials.get(&n) {
+                    Some(m) => self.gs.material = *m,
+                    None => {
+                        return Err(loc.error(
+                            &format!("Directive \"{name}\""),
+                            format!(
+                                "unknown named material \"{n}\": expected a name defined by MakeNamedMaterial before"
+                            ),
+                        ))
+                    }
+                }
+            }
+            "Texture" => {
+                let n = c.string(name, &loc)?;
+                let ty = c.string(name, &loc)?;
+                let class = c.string(name, &loc)?;
+                let p = c.params(name)?;
+                self.texture(&n, &ty, &class, &p, &loc)?;
+                self.unused(&p, &loc);
+            }
+            "LightSource" => {
+                let ty = c.string(name, &loc)?;
+                let p = c.params(name)?;
+                self.require_world(name, &loc)?;
+                self.light(&ty, &p, &loc)?;
+                self.unused(&p, &loc);
+            }
+            "AreaLightSource" => {
+                let ty = c.string(name, &loc)?;
+                let p = c.params(name)?;
+                self.area_light(&ty, &p, &loc)?;
+                self.unused(&p, &loc);
+            }
+            _ => {
+                return Err(loc.error(
+                    "",
+                    format!(
+                        "unknown directive `{name}`: expected a pbrt-v4 directive (Shape, Material, LightSource, ...)"
+                    ),
+                ))
+            }
+        }
+        Ok(())
+    }
+
+    fn require_world(&self, name: &str, loc: &Loc) -> Result<(), SceneError> {
+        if self.world.is_none() {
+            return Err(loc.error(
+                &format!("Directive \"{name}\""),
+                "only allowed after WorldBegin (the scene's options come first)",
+            ));
+        }
+        Ok(())
+    }
+
+    fn unused(&mut self, p: &Params, loc: &Loc) {
+        let _ = loc;
+        let unused: Vec<(Loc, String)> = p
+            .unused()
+            .map(|q| {
+                (
+                    q.loc.clone(),
+                    format!("parameter \"{} {}\" is not supported; ignored", q.ty, q.name),
+                )
+            })
+            .collect();
+        for (l, m) in unused {
+            self.warn(&l, &p.directive, &m);
+        }
+    }
+
+    fn include(&mut self, name: &str, loc: &Loc, dir: &Path, directive: &str) -> Result<(), SceneError> {
+        let field = format!("Directive \"{directive}\"");
+        let path = self.resolve(name, dir);
+        if self.include_stack.len() >= MAX_INCLUDE_DEPTH {
+            return Err(loc.error(&field, format!("more than {MAX_INCLUDE_DEPTH} nested includes")));
+        }
+        if self.includes >= MAX_INCLUDES {
+            return Err(loc.error(&field, format!("more than {MAX_INCLUDES} included files in all")));
+        }
+        let canon = path.canonicalize().unwrap_or_else(|_| path.clone());
+        if self.include_stack.contains(&canon) {
+            return Err(loc.error(
+                &field,
+                format!("include cycle: \"{}\" is already being read", path.display()),
+            ));
+        }
+        let source = std::fs::read_to_string(&path).map_err(|e| {
+            loc.error(
+                &field,
+                format!("cannot read the included file \"{}\": {e}", path.display()),
+            )
+        })?;
+        self.includes += 1;
+        self.include_stack.push(canon);
+        let sub_dir = path.parent().map_or_else(|| dir.to_path_buf(), Path::to_path_buf);
+        let r = self.run(&path.display().to_string(), &source, &sub_dir);
+        self.include_stack.pop();
+        r
+    }
+
+    /// pbrt-v4 resolves relative names against the main file's directory; the including
+    /// file's directory is tried next.
+    fn resolve(&self, name: &str, dir: &Path) -> PathBuf {
+        let p = Path::new(name);
+        if p.is_absolute() {
+            return p.to_path_buf();
+        }
+        let main = self.base_dir.join(p);
+        if main.exists() {
+            return main;
+        }
+        let local = dir.join(p);
+        if local.exists() {
+            local
+        } else {
+            main
+        }
+    }
+
+    fn camera_directive(&mut self, ty: &str, p: &Params, loc: Loc) -> Result<(), SceneError> {
+        if self.world.is_some() {
+            self.warn(&loc, "Camera", "Camera after WorldBegin; ignored");
+            p.list.iter().for_each(|q| q.used.set(true));
+            return Ok(());
+        }
+        if ty != "perspective" {
+            self.warn(
+                &loc,
+                "Camera",
+                &format!("camera \"{ty}\" is not supported; glint uses a perspective (pinhole) camera"),
+            );
+        }
+        let fov = p.float("fov", 90.0)?;
+        if !(fov > 0.0 && fov < 180.0) {
+            let l = p.get("fov").map_or(loc.clone(), |q| q.loc.clone());
+            return Err(l.error(
+                "Directive \"Camera\"",
+                format!("\"float fov\" must be in (0, 180) degrees, found {fov}"),
+            ));
+        }
+        if p.float("lensradius", 0.0)? > 0.0 {
+            let l = p.get("lensradius").map_or(loc.clone(), |q| q.loc.clone());
+            self.warn(
+                &l,
+                "Camera",
+                "depth of field (lensradius) is not supported; glint renders a pinhole camera",
+            );
+        }
+        p.ignore("focaldistance");
+        let camera_from_world = self.gs.ctm;
+        let camera_to_world = camera_from_world.inverse();
+        if !camera_to_world.is_finite() || det3(&camera_from_world) == 0.0 {
+            return Err(loc.error("Directive \"Camera\"", "the current transform is not invertible"));
+        }
+        self.named_coords.insert("camera".into(), camera_to_world);
+        self.camera = Some(CameraDef {
+            camera_to_world,
+            fov,
+            loc,
+        });
+        Ok(())
+    }
+
+    fn film(&mut self, ty: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        if ty != "rgb" {
+            self.warn(
+                loc,
+                "Film",
+                &format!("film \"{ty}\" is not supported; glint writes an RGB image"),
+            );
+        }
+        let field = "Directive \"Film\"";
+        let w = p.int("xresolution", 1280)?;
+        let h = p.int("yresolution", 720)?;
+        if !(1..=MAX_IMAGE_SIDE).contains(&w) || !(1..=MAX_IMAGE_SIDE).contains(&h) || w * h > MAX_PIXELS {
+            return Err(loc.error(
+                field,
+                format!(
+                    "image size {w} x {h}: expected 1 to {MAX_IMAGE_SIDE} per side and at most {MAX_PIXELS} pixels"
+                ),
+            ));
+        }
+        self.width = w as u32;
+        self.height = h as u32;
+        p.ignore("filename");
+        Ok(())
+    }
+
+    fn sampler(&mut self, ty: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        let spp = if ty == "stratified" {
+            p.int("xsamples", 4)?.saturating_mul(p.int("ysamples", 4)?)
+        } else {
+            p.int("pixelsamples", 16)?
+        };
+        if !matches!(ty, "sobol" | "zsobol" | "independent" | "halton" | "stratified") {
+            self.warn(
+                loc,
+                "Sampler",
+                &format!("sampler \"{ty}\" is not supported; glint uses its own sampler"),
+            );
+        }
+        if !(1..=MAX_SPP).contains(&spp) {
+            return Err(loc.error(
+                "Directive \"Sampler\"",
+                format!("{spp} samples per pixel: expected 1 to {MAX_SPP}"),
+            ));
+        }
+        self.render.spp = spp as u32;
+        let seed = p.int("seed", 0)?;
+        self.render.seed = seed.max(0) as u64;
+        p.ignore("jitter");
+        Ok(())
+    }
+
+    fn integrator(&mut self, ty: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        if !matches!(ty, "path" | "volpath") {
+            self.warn(
+                loc,
+                "Integrator",
+                &format!("integrator \"{ty}\" is not supported; glint uses its path tracer"),
+            );
+        }
+        let depth = p.int("maxdepth", 5)?;
+        if !(0..MAX_DEPTH).contains(&depth) {
+            return Err(loc.error(
+                "Directive \"Integrator\"",
+                format!("\"integer maxdepth\" {depth}: expected 0 to {}", MAX_DEPTH - 1),
+            ));
+        }
+        self.render.integrator = Integrator::Path;
+        // pbrt counts bounces, glint counts path segments (the camera ray is the first).
+        self.render.trace.max_depth = depth as u32 + 1;
+        Ok(())
+    }
+
+    /// The world from the current object space: the world reflection times the CTM, or the
+    /// CTM alone inside an object definition (the instance adds the reflection).
+    fn world_from_object(&self) -> DMat4 {
+        if self.current_object.is_some() {
+            self.gs.ctm
+        } else {
+            self.world.unwrap_or(DMat4::IDENTITY) * self.gs.ctm
+        }
+    }
+
+    fn shape(&mut self, ty: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        let field = "Directive \"Shape\"";
+        for unsupported in ["alpha", "emissionfilename"] {
+            if let Some(q) = p.get(unsupported) {
+                let l = q.loc.clone();
+                self.warn(
+                    &l,
+                    "Shape",
+                    &format!("\"{unsupported}\" is not supported; the shape is opaque"),
+                );
+            }
+        }
+        if ty == "plymesh" {
+            for unsupported in ["displacement", "edgelength"] {
+                if let Some(q) = p.get(unsupported) {
+                    let l = q.loc.clone();
+                    self.warn(&l, "Shape", &format!("\"{unsupported}\" is not supported; ignored"));
+                }
+            }
+        }
+        let mat = match self.gs.material {
+            Mat::Interface => {
+                p.list.iter().for_each(|q| q.used.set(true));
+                self.warn(
+                    loc,
+                    "Shape",
+                    "the material is \"interface\" (a boundary between media, not a surface); the shape is left out",
+                );
+                return Ok(());
+            }
+            Mat::Id(id) => id,
+        };
+        match ty {
+            "sphere" => {
+                let r = p.float("radius", 1.0)?;
+                let zmin = p.float("zmin", -r)?;
+                let zmax = p.float("zmax", r)?;
+                let phimax = p.float("phimax", 360.0)?;
+                if zmin > -r || zmax < r || phimax < 360.0 {
+                    self.warn(
+                        loc,
+                        "Shape",
+                        "partial spheres (zmin, zmax, phimax) are not supported; glint renders the whole sphere",
+                    );
+                }
+                if !(r > 0.0 && r.is_finite()) {
+                    self.warn(
+                        loc,
+                        "Shape",
+                        &format!("sphere radius {r} is not positive; the sphere is left out"),
+                    );
+                    return Ok(());
+                }
+                if self.gs.reverse && self.gs.area.is_some() {
+                    self.warn(
+                        loc,
+                        "Shape",
+                        "an inward-emitting sphere (ReverseOrientation) is not supported; it emits outwards",
+                    );
+                }
+                let m = self.world_from_object();
+                let Some(shape) = sphere_shape(&m, r) else {
+                    self.warn(
+                        loc,
+                        "Shape",
+                        "the transform is not invertible or not affine; the sphere is left out",
+                    );
+                    return Ok(());
+                };
+                let area = match &shape {
+                    Shape::Sphere(s) => 4.0 * std::f64::consts::PI * (s.radius as f64).powi(2),
+                    _ => {
+                        let s = DMat3::from_mat4(m).determinant().abs().cbrt();
+                        4.0 * std::f64::consts::PI * (r * s).powi(2)
+                    }
+                };
+                self.place(shape, mat, area, loc, "sphere");
+            }
+            "trianglemesh" | "bilinearmesh" | "loopsubdiv" => {
+                let per = if ty == "bilinearmesh" { 4 } else { 3 };
+                let pos = p
+                    .triples("P", &["point3", "point"])?
+                    .ok_or_else(|| loc.error(field, format!("a {ty} needs \"point3 P\"")))?;
+                let idx_loc = p.get("indices").map_or(loc.clone(), |q| q.loc.clone());
+                let indices = match p.ints("indices")? {
+                    Some(v) => v,
+                    None if pos.len() == per => (0..per).map(|i| i as f64).collect(),
+                    None => {
+                        return Err(loc.error(
+                            field,
+                            format!("a {ty} with {} vertices needs \"integer indices\"", pos.len()),
+                        ))
+                    }
+                };
+                if indices.len() % per != 0 {
+                    return Err(idx_loc.error(
+                        field,
+                        format!(
+                            "\"integer indices\" has {} values: expected a multiple of {per}",
+                            indices.len()
+                        ),
+                    ));
+                }
+                if let Some(bad) = indices.iter().find(|&&i| i < 0.0 || i >= pos.len() as f64) {
+                    return Err(idx_loc.error(
+                        field,
+                        format!(
+                            "index {bad} is out of range: expected 0 to {} (there are {} vertices)",
+                            pos.len() as i64 - 1,
+                            pos.len()
+                        ),
+                    ));
+                }
+                let idx: Vec<u32> = indices.iter().map(|&i| i as u32).collect();
+                let (normals, uvs) = if ty == "loopsubdiv" {
+                    p.ignore("levels");
+                    self.warn(
+                        loc,
+                        "Shape",
+                        "loop subdivision is not supported; glint renders the control mesh",
+                    );
+                    (None, None)
+                } else {
+                    let n = p.triples("N", &["normal", "normal3"])?;
+                    let uv = p.pairs("uv", &["point2", "float"])?;
+                    if let Some(n) = &n {
+                        if n.len() != pos.len() {
+                            let l = p.get("N").map_or(loc.clone(), |q| q.loc.clone());
+                            return Err(l.error(
+                                field,
+                                format!(
+                                    "{} normals for {} vertices: expected one per vertex",
+                                    n.len(),
+                                    pos.len()
+                                ),
+                            ));
+                        }
+                    }
+                    if let Some(uv) = &uv {
+                        if uv.len() != pos.len() {
+                            let l = p.get("uv").map_or(loc.clone(), |q| q.loc.clone());
+                            return Err(l.error(
+                                field,
+                                format!("{} uvs for {} vertices: expected one per vertex", uv.len(), pos.len()),
+                            ));
+                        }
+                    }
+                    (n, uv)
+                };
+                for unsupported in ["S", "faceIndices"] {
+                    p.ignore(unsupported);
+                }
+                let tris: Vec<[u32; 3]> = if per == 4 {
+                    idx.chunks_exact(4)
+                        .flat_map(|q| [[q[0], q[1], q[3]], [q[0], q[3], q[2]]])
+                        .collect()
+                } else {
+                    idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
+                };
+                let pos: Vec<DVec3> = pos.into_iter().map(dvec).collect();
+                let normals = normals.map(|n| n.into_iter().map(dvec).collect());
+                let uvs = uvs.map(|v| v.into_iter().map(|[u, v]| Vec2::new(u as f32, v as f32)).collect());
+                self.mesh(pos, tris, normals, uvs, loc, ty)?;
+            }
+            "plymesh" => {
+                let name = p
+                    .string("filename")?
+                    .ok_or_else(|| loc.error(field, "a plymesh needs \"string filename\""))?;
+                let path = self.resolve(&name, &self.base_dir.clone());
+                if !path.is_file() {
+                    let l = p.get("filename").map_or(loc.clone(), |q| q.loc.clone());
+                    return Err(l.error(
+                        field,
+                        format!("cannot read the PLY file \"{}\": no such file", path.display()),
+                    ));
+                }
+                let data = crate::ply::read_ply(&path)?;
+                let pos = data.positions.iter().map(|v| v.as_dvec3()).collect();
+                let normals = data.normals.map(|n| n.iter().map(|v| v.as_dvec3()).collect());
+                self.mesh(pos, data.triangles, normals, data.uvs, loc, "plymesh")?;
+            }
+            _ => {
+                p.list.iter().for_each(|q| q.used.set(true));
+                self.warn(
+                    loc,
+                    "Shape",
+                    &format!("shape \"{ty}\" is not supported; it is left out"),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Places a triangle mesh given in object space (see the module notes on winding).
+    fn mesh(
+        &mut self,
+        pos: Vec<DVec3>,
+        mut tris: Vec<[u32; 3]>,
+        normals: Option<Vec<DVec3>>,
+        uvs: Option<Vec<Vec2>>,
+        loc: &Loc,
+        kind: &str,
+    ) -> Result<(), SceneError> {
+        let m = self.world_from_object();
+        let lin = DMat3::from_mat4(m);
+        let det = lin.determinant();
+        let affine = m.row(3).abs_diff_eq(glam::DVec4::W, 1e-12);
+        if !(det.is_finite() && det != 0.0 && affine && m.is_finite()) {
+            self.warn(
+                loc,
+                "Shape",
+                "the transform is not invertible or not affine; the shape is left out",
+            );
+            return Ok(());
+        }
+        let wpos: Vec<DVec3> = pos.iter().map(|&q| m.transform_point3(q)).collect();
+        let normal_matrix = lin.inverse().transpose();
+        let wn: Option<Vec<DVec3>> = normals.map(|n| n.iter().map(|&v| normal_matrix * v).collect());
+        let flip_all = self.gs.reverse ^ (det < 0.0);
+        let at = |v: &Vec<DVec3>, i: u32| v.get(i as usize).copied().unwrap_or(DVec3::ZERO);
+        for t in tris.iter_mut() {
+            let g = (at(&wpos, t[1]) - at(&wpos, t[0])).cross(at(&wpos, t[2]) - at(&wpos, t[0]));
+            let flip = match &wn {
+                // pbrt-v4 turns the geometric normal to the side of the shading normals.
+                Some(n) => g.dot(at(n, t[0]) + at(n, t[1]) + at(n, t[2])) < 0.0,
+                None => flip_all,
+            };
+            if flip {
+                t.swap(1, 2);
+            }
+        }
+        let area: f64 = tris
+            .iter()
+            .map(|t| {
+                0.5 * (at(&wpos, t[1]) - at(&wpos, t[0]))
+                    .cross(at(&wpos, t[2]) - at(&wpos, t[0]))
+                    .length()
+            })
+            .filter(|a| a.is_finite())
+            .sum();
+        let positions: Vec<Vec3> = wpos.into_iter().map(to_vec3).collect();
+        let normals = wn.map(|n| n.into_iter().map(to_vec3).collect());
+        let (mesh, report) =
+            Mesh::new(positions, tris, normals, uvs).map_err(|e| loc.error("Directive \"Shape\"", e.to_string()))?;
+        if report.skipped() > 0 {
+            self.warn(loc, "Shape", &format!("{kind}: {report}"));
+        }
+        if mesh.triangle_count() == 0 {
+            self.warn(
+                loc,
+                "Shape",
+                &format!("the {kind} has no triangles that can be rendered; it is left out"),
+            );
+            return Ok(());
+        }
+        let mat = match self.gs.material {
+            Mat::Id(id) => id,
+            Mat::Interface => return Ok(()),
+        };
+        self.place(Shape::Mesh(Arc::new(mesh)), mat, area, loc, kind);
+        Ok(())
+    }
+
+    /// Adds a world-space shape (or keeps it for an object definition), with the current
+    /// area light.
+    fn place(&mut self, shape: Shape, mat: MaterialId, area: f64, loc: &Loc, kind: &str) {
+        self.shape_count += 1;
+        if let Some((_, shapes)) = &mut self.current_object {
+            shapes.push((shape, mat));
+            if self.gs.area.is_some() {
+                self.warn(
+                    loc,
+                    "Shape",
+                    "area lights in object definitions are not supported; the instances do not emit",
+                );
+            }
+            return;
+        }
+        let name = format!("{kind} {}:{}", loc.line, loc.col);
+        let id = self.scene.add_object(name, shape, mat);
+        if let Some(a) = self.gs.area.clone() {
+            let mut radiance = a.radiance;
+            if let Some(power) = a.power {
+                let k_e = (if a.two_sided { 2.0 } else { 1.0 }) * area * std::f64::consts::PI;
+                if k_e > 0.0 {
+                    radiance *= (power / k_e) as f32;
+                }
+            }
+            if self.scene.add_emitter(id, radiance, a.two_sided).is_none() {
+                self.warn(
+                    loc,
+                    "AreaLightSource",
+                    "glint cannot make this shape an area light; it does not emit",
+                );
+            }
+        }
+    }
+
+    fn object_instance(&mut self, name: &str, loc: &Loc) -> Result<(), SceneError> {
+        let field = "Directive \"ObjectInstance\"";
+        self.require_world("ObjectInstance", loc)?;
+        if self.current_object.is_some() {
+            return Err(loc.error(field, "ObjectInstance inside ObjectBegin: expected ObjectEnd first"));
+        }
+        let Some(shapes) = self.objects.get(name).cloned() else {
+            return Err(loc.error(
+                field,
+                format!("unknown object \"{name}\": expected a name defined by ObjectBegin before"),
+            ));
+        };
+        let m = self.world_from_object();
+        let affine = m.row(3).abs_diff_eq(glam::DVec4::W, 1e-12);
+        let a = Affine3A::from_mat4(m.as_mat4());
+        for (k, (shape, mat)) in shapes.into_iter().enumerate() {
+            let placed = if m == DMat4::IDENTITY {
+                Some(shape)
+            } else if affine {
+                Instance::new(shape, a).map(|i| Shape::Instance(Arc::new(i)))
+            } else {
+                None
+            };
+            match placed {
+                Some(s) => {
+                    self.scene
+                        .add_object(format!("{name} #{k} {}:{}", loc.line, loc.col), s, mat);
+                }
+                None => {
+                    self.warn(
+                        loc,
+                        "ObjectInstance",
+                        "the transform is not invertible or not affine; the instance is left out",
+                    );
+                    break;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A colour parameter (rgb, spectrum, blackbody or texture).
+    fn color(&mut self, p: &Params, name: &str, kind: Kind) -> Result<Option<Texture>, SceneError> {
+        let Some(q) = p.get(name) else { return Ok(None) };
+        let field = format!("Directive \"{}\"", p.directive);
+        match q.ty.as_str() {
+            "texture" => {
+                let n = q
+                    .strs()
+                    .and_then(|v| v.first().map(|s| s.to_string()))
+                    .unwrap_or_default();
+                if let Some(t) = self.color_textures.get(&n) {
+                    return Ok(Some(*t));
+                }
+                if let Some(f) = self.float_textures.get(&n) {
+                    return Ok(Some(Texture::Constant(Vec3::splat(*f))));
+                }
+                Err(q.loc.error(
+                    &field,
+                    format!("unknown texture \"{n}\": expected a name defined by Texture before"),
+                ))
+            }
+            "rgb" | "color" | "spectrum" | "blackbody" | "float" => {
+                let loc = q.loc.clone();
+                let (v, warning) = spectrum_value(q, kind);
+                if let Some(w) = warning {
+                    self.warn(&loc, &p.directive, &w);
+                }
+                Ok(v.map(Texture::Constant))
+            }
+            _ => Err(q.loc.error(
+                &field,
+                format!(
+                    "parameter \"{} {}\" has the wrong type: expected rgb, spectrum, blackbody or texture",
+                    q.ty, q.name
+                ),
+            )),
+        }
+    }
+
+    fn color_const(&mut self, p: &Params, name: &str, kind: Kind) -> Result<Option<Vec3>, SceneError> {
+        Ok(match self.color(p, name, kind)? {
+            None => None,
+            Some(Texture::Constant(c)) => Some(c),
+            Some(t) => {
+                let l = p.get(name).map(|q| q.loc.clone()).unwrap_or_else(|| Loc {
+                    file: String::new(),
+                    line: 0,
+                    col: 0,
+                });
+                let d = p.directive.clone();
+                self.warn(
+                    &l,
+                    &d,
+                    &format!("a texture for \"{name}\" is not supported here; its brightest value is used"),
+                );
+                Some(t.max_value())
+            }
+        })
+    }
+
+    /// A float parameter that may be a float texture.
+    fn float_tex(&mut self, p: &Params, name: &str, default: f64) -> Result<f64, SceneError> {
+        let Some(q) = p.get(name) else { return Ok(default) };
+        if q.ty == "texture" {
+            let n = q
+                .strs()
+                .and_then(|v| v.first().map(|s| s.to_string()))
+                .unwrap_or_default();
+            return match self.float_textures.get(&n) {
+                Some(f) => Ok(*f as f64),
+                None if self.color_textures.contains_key(&n) => Ok(self.color_textures[&n].max_value().x as f64),
+                None => Err(q.loc.error(
+                    &format!("Directive \"{}\"", p.directive),
+                    format!("unknown texture \"{n}\": expected a float texture defined by Texture before"),
+                )),
+            };
+        }
+        p.float(name, default)
+    }
+
+    /// GGX alpha from pbrt's roughness parameters.
+    fn roughness(&mut self, p: &Params, loc: &Loc, directive: &str) -> Result<f32, SceneError> {
+        let r = self.float_tex(p, "roughness", 0.0)?;
+        let u = self.float_tex(p, "uroughness", r)?;
+        let v = self.float_tex(p, "vroughness", r)?;
+        let remap = p.bool("remaproughness", true)?;
+        if (u - v).abs() > 1e-6 {
+            self.warn(
+                loc,
+                directive,
+                "anisotropic roughness is not supported; glint uses the mean of u and v",
+            );
+        }
+        let x = (0.5 * (u + v)).max(0.0);
+        // pbrt-v4's RoughnessToAlpha is sqrt(roughness).
+        Ok(if remap { x.sqrt() } else { x } as f32)
+    }
+
+    fn material(&mut self, ty: &str, p: &Params, loc: &Loc, directive: &str, name: &str) -> Result<Mat, SceneError> {
+        p.ignore("type");
+        for unsupported in ["displacement", "normalmap"] {
+            if let Some(q) = p.get(unsupported) {
+                let l = q.loc.clone();
+                self.warn(&l, directive, &format!("\"{unsupported}\" is not supported; ignored"));
+            }
+        }
+        let grey = |x: f32| Texture::Constant(Vec3::splat(x));
+        let m = match ty {
+            "" | "none" | "interface" => return Ok(Mat::Interface),
+            "diffuse" => Material::Diffuse {
+                albedo: self.color(p, "reflectance", Kind::Reflectance)?.unwrap_or(grey(0.5)),
+            },
+            "conductor" => {
+                let roughness = self.roughness(p, loc, directive)?;
+                let (eta, k) = if let Some(r) = self.color_const(p, "reflectance", Kind::Reflectance)? {
+                    // pbrt-v4's reflectance mode: eta 1 and the k that gives this
+                    // reflectance at normal incidence.
+                    let r = r.clamp(Vec3::ZERO, Vec3::splat(0.9999));
+                    let k = 2.0 * r.powf(0.5) / (Vec3::ONE - r).powf(0.5);
+                    p.ignore("eta");
+                    p.ignore("k");
+                    (Vec3::ONE, k)
+                } else {
+                    // TODO(merge): use bsdf::conductor_preset for the named metals.
+                    let eta = self.color_const(p, "eta", Kind::Unbounded)?;
+                    let k = self.color_const(p, "k", Kind::Unbounded)?;
+                    let cu = |n| match spectrum::named(n) {
+                        Some(spectrum::Named::Rgb(c)) => c,
+                        _ => Vec3::ONE,
+                    };
+                    (eta.unwrap_or(cu("metal-Cu-eta")), k.unwrap_or(cu("metal-Cu-k")))
+                };
+                Material::Conductor {
+                    eta,
+                    k,
+                    tint: Vec3::ONE,
+                    roughness: grey(roughness),
+                }
+            }
+            "dielectric" | "thindielectric" => {
+                if ty == "thindielectric" {
+                    self.warn(
+                        loc,
+                        directive,
+                        "\"thindielectric\" is not supported; glint uses a solid dielectric",
+                    );
+                }
+                let eta = self.eta(p, directive)?;
+                let roughness = self.roughness(p, loc, directive)?;
+                if roughness > 0.0 {
+                    Material::RoughGlass {
+                        ior: eta,
+                        tint: Vec3::ONE,
+                        roughness,
+                    }
+                } else {
+                    Material::Glass {
+                        ior: eta,
+                        tint: Vec3::ONE,
+                    }
+                }
+            }
+            "coateddiffuse" => {
+                if !self.coated_warned {
+                    self.coated_warned = true;
+                    self.warn(
+                        loc,
+                        directive,
+                        "\"coateddiffuse\" is approximated by glint's plastic (a diffuse base under a dielectric coat, without pbrt's layer simulation: thickness, albedo, g, maxdepth, nsamples)",
+                    );
+                }
+                for ignored in ["thickness", "albedo", "g", "maxdepth", "nsamples"] {
+                    p.ignore(ignored);
+                }
+                let diffuse = self.color(p, "reflectance", Kind::Reflectance)?.unwrap_or(grey(0.5));
+                let ior = self.eta(p, directive)?;
+                let roughness = self.roughness(p, loc, directive)?;
+                Material::Plastic {
+                    diffuse,
+                    ior,
+                    roughness,
+                }
+            }
+            "mix" => {
+                p.ignore("amount");
+                let names = p.strings("materials")?.unwrap_or_default();
+                self.warn(
+                    loc,
+                    directive,
+                    "\"mix\" is not supported; glint uses the first of the two materials",
+                );
+                return match names.first().and_then(|n| self.named_materials.get(n)) {
+                    Some(m) => Ok(*m),
+                    None => Err(loc.error(
+                        &format!("Directive \"{directive}\""),
+                        "a mix material needs \"string materials\" naming two materials defined before",
+                    )),
+                };
+            }
+            "coatedconductor" | "diffusetransmission" | "measured" | "hair" | "subsurface" => {
+                let fallback = if ty == "diffusetransmission" {
+                    self.color(p, "reflectance", Kind::Reflectance)?.unwrap_or(grey(0.25))
+                } else {
+                    grey(0.5)
+                };
+                p.list.iter().for_each(|q| q.used.set(true));
+                self.warn(
+                    loc,
+                    directive,
+                    &format!("material \"{ty}\" is not supported; glint uses a diffuse material"),
+                );
+                Material::Diffuse { albedo: fallback }
+            }
+            _ => {
+                p.list.iter().for_each(|q| q.used.set(true));
+                self.warn(
+                    loc,
+                    directive,
+                    &format!("unknown material type \"{ty}\"; glint uses diffuse 0.5"),
+                );
+                Material::Diffuse { albedo: grey(0.5) }
+            }
+        };
+        Ok(Mat::Id(self.scene.add_material(name, m)))
+    }
+
+    fn eta(&mut self, p: &Params, directive: &str) -> Result<f32, SceneError> {
+        let Some(q) = p.get("eta") else { return Ok(1.5) };
+        let loc = q.loc.clone();
+        let value = match q.ty.as_str() {
+            "float" => q.nums().and_then(|v| v.first().copied()).map(|x| x as f32),
+            "texture" => {
+                self.warn(
+                    &loc,
+                    directive,
+                    "a texture for \"eta\" is not supported; glint uses 1.5",
+                );
+                Some(1.5)
+            }
+            _ => {
+                let (v, w) = spectrum_value(q, Kind::Unbounded);
+                if let Some(w) = w {
+                    self.warn(&loc, directive, &w);
+                }
+                if q.ty == "spectrum" && q.strs().is_none() {
+                    self.warn(&loc, directive, "dispersion is not supported; glint uses eta at 550 nm");
+                }
+                v.map(|c| c.y)
+            }
+        };
+        match value {
+            Some(x) if x.is_finite() && x > 0.0 => Ok(x),
+            _ => Err(loc.error(
+                &format!("Directive \"{directive}\""),
+                "\"eta\": expected a positive number",
+            )),
+        }
+    }
+
+    fn texture(&mut self, name: &str, ty: &str, class: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        let field = "Directive \"Texture\"";
+        let is_float = match ty {
+            "float" => true,
+            "spectrum" | "color" | "rgb" => false,
+            _ => {
+                return Err(loc.error(
+                    field,
+                    format!("texture type \"{ty}\": expected \"float\" or \"spectrum\""),
+                ))
+            }
+        };
+        // Textures resolve to constants or glint's checker.
+        let value = |this: &mut Loader, key: &str, default: f32| -> Result<Texture, SceneError> {
+            if is_float {
+                Ok(Texture::Constant(Vec3::splat(
+                    this.float_tex(p, key, default as f64)? as f32
+                )))
+            } else {
+                Ok(this
+                    .color(p, key, Kind::Reflectance)?
+                    .unwrap_or(Texture::Constant(Vec3::splat(default))))
+            }
+        };
+        let tex = match class {
+            "constant" => value(self, "value", 1.0)?,
+            "checkerboard" => {
+                let dim = p.int("dimension", 2)?;
+                let a = value(self, "tex1", 1.0)?;
+                let b = value(self, "tex2", 0.0)?;
+                let us = p.float("uscale", 1.0)?;
+                let vs = p.float("vscale", 1.0)?;
+                let ud = p.float("udelta", 0.0)?;
+                let vd = p.float("vdelta", 0.0)?;
+                let mapping = p.string("mapping")?.unwrap_or_else(|| "uv".into());
+                match (a, b) {
+                    (Texture::Constant(a), Texture::Constant(b))
+                        if dim == 2 && us == vs && us > 0.0 && ud == 0.0 && vd == 0.0 && mapping == "uv" =>
+                    {
+                        Texture::Checker {
+                            a,
+                            b,
+                            scale: (1.0 / us) as f32,
+                        }
+                    }
+                    _ => {
+                        self.warn(
+                            loc,
+                            "Texture",
+                            "this checkerboard (3D, non-uv mapping, uscale != vscale, deltas or textured squares) is not supported; glint uses the mean of tex1 and tex2",
+                        );
+                        Texture::Constant((a.max_value() + b.max_value()) * 0.5)
+                    }
+                }
+            }
+            "scale" => {
+                let t = value(self, "tex", 1.0)?;
+                let s = self.float_tex(p, "scale", 1.0)? as f32;
+                match t {
+                    Texture::Constant(c) => Texture::Constant(c * s),
+                    Texture::Checker { a, b, scale } => Texture::Checker {
+                        a: a * s,
+                        b: b * s,
+                        scale,
+                    },
+                }
+            }
+            "imagemap" => {
+                // TODO(merge): image textures land soon; load "filename" then.
+                p.list.iter().for_each(|q| q.used.set(true));
+                let f = p.string("filename").ok().flatten().unwrap_or_default();
+                self.warn(
+                    loc,
+                    "Texture",
+                    &format!("image textures (\"{f}\") are not supported yet; glint uses a constant 0.5"),
+                );
+                Texture::Constant(Vec3::splat(0.5))
+            }
+            _ => {
+                p.list.iter().for_each(|q| q.used.set(true));
+                self.warn(
+                    loc,
+                    "Texture",
+                    &format!("texture \"{class}\" is not supported; glint uses a constant 0.5"),
+                );
+                Texture::Constant(Vec3::splat(0.5))
+            }
+        };
+        if is_float {
+            self.float_textures.insert(name.to_string(), tex.max_value().x);
+        } else {
+            self.color_textures.insert(name.to_string(), tex);
+        }
+        Ok(())
+    }
+
+    /// The radiometric scale of a light: "scale", with "power" (or "illuminance") turned
+    /// into a factor by `k_e` as pbrt-v4 does. pbrt-v4 also divides by the spectrum's
+    /// luminance; for RGB that is the colour space's white (1 here), and spectra are
+    /// already normalised to luminance 1.
+    fn light_scale(&mut self, p: &Params, loc: &Loc, key: &str, k_e: f64) -> Result<f32, SceneError> {
+        let mut s = p.float("scale", 1.0)?;
+        let v = p.float(key, -1.0)?;
+        if v > 0.0 {
+            if k_e > 0.0 {
+                s *= v / k_e;
+            } else {
+                self.warn(
+                    loc,
+                    "LightSource",
+                    &format!("\"{key}\" cannot be applied to this light; ignored"),
+                );
+            }
+        }
+        Ok(s as f32)
+    }
+
+    fn light(&mut self, ty: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        let m = self.world_from_object();
+        let pi = std::f64::consts::PI;
+        let name = format!("{ty} {}:{}", loc.line, loc.col);
+        match ty {
+            "point" => {
+                let i = self.color_const(p, "I", Kind::Illuminant)?.unwrap_or(Vec3::ONE);
+                let s = self.light_scale(p, loc, "power", 4.0 * pi)?;
+                let from = m.transform_point3(dvec(p.point3("from", [0.0; 3])?));
+                self.scene.add_light(
+                    name,
+                    Light::Point {
+                        position: to_vec3(from),
+                        intensity: i * s,
+                    },
+                );
+            }
+            "spot" => {
+                let i = self.color_const(p, "I", Kind::Illuminant)?.unwrap_or(Vec3::ONE);
+                let cone = p.float("coneangle", 30.0)?;
+                let delta = p.float("conedelta", 5.0)?;
+                let cos_end = cone.to_radians().cos();
+                let cos_start = (cone - delta).to_radians().cos();
+                let k_e = 2.0 * pi * ((1.0 - cos_start) + (cos_start - cos_end) / 2.0);
+                let s = self.light_scale(p, loc, "power", k_e)?;
+                let from = dvec(p.point3("from", [0.0; 3])?);
+                let to = dvec(p.point3("to", [0.0, 0.0, 1.0])?);
+                let Some(dir) = m.transform_vector3(to - from).try_normalize() else {
+                    self.warn(
+                        loc,
+                        "LightSource",
+                        "the spot light's from and to are the same point; it is left out",
+                    );
+                    return Ok(());
+                };
+                self.scene.add_light(
+                    name,
+                    Light::Spot {
+                        position: to_vec3(m.transform_point3(from)),
+                        direction: to_vec3(dir),
+                        intensity: i * s,
+                        cos_falloff_start: cos_start as f32,
+                        cos_cutoff: cos_end as f32,
+                    },
+                );
+            }
+            "distant" => {
+                let l = self.color_const(p, "L", Kind::Illuminant)?.unwrap_or(Vec3::ONE);
+                let s = self.light_scale(p, loc, "illuminance", 1.0)?;
+                let from = dvec(p.point3("from", [0.0; 3])?);
+                let to = dvec(p.point3("to", [0.0, 0.0, 1.0])?);
+                let Some(dir) = m.transform_vector3(to - from).try_normalize() else {
+                    self.warn(
+                        loc,
+                        "LightSource",
+                        "the distant light's from and to are the same point; it is left out",
+                    );
+                    return Ok(());
+                };
+                self.scene.add_light(
+                    name,
+                    Light::Directional {
+                        direction: to_vec3(dir),
+                        irradiance: l * s,
+                    },
+                );
+            }
+            "infinite" => {
+                if let Some(f) = p.string("filename")? {
+                    // TODO(merge): an environment-map sky is being written elsewhere.
+                    p.ignore("illuminance");
+                    p.ignore("scale");
+                    p.ignore("portal");
+                    self.warn(
+                        loc,
+                        "LightSource",
+                        &format!("environment maps (\"{f}\") are not supported yet; the light is left out"),
+                    );
+                    return Ok(());
+                }
+                if let Some(q) = p.get("portal") {
+                    let l = q.loc.clone();
+                    self.warn(&l, "LightSource", "portals are not supported; ignored");
+                }
+                let l = self.color_const(p, "L", Kind::Illuminant)?.unwrap_or(Vec3::ONE);
+                // A uniform sky of radiance L gives illuminance pi L on a surface.
+                let s = self.light_scale(p, loc, "illuminance", pi)?;
+                let add = l * s;
+                if self.sky.is_some() {
+                    self.warn(
+                        loc,
+                        "LightSource",
+                        "several infinite lights: glint adds their constant radiances",
+                    );
+                }
+                self.sky = Some(self.sky.unwrap_or(Vec3::ZERO) + add);
+            }
+            _ => {
+                p.list.iter().for_each(|q| q.used.set(true));
+                self.warn(
+                    loc,
+                    "LightSource",
+                    &format!("light \"{ty}\" is not supported; it is left out"),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    fn area_light(&mut self, ty: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        if ty != "diffuse" {
+            p.list.iter().for_each(|q| q.used.set(true));
+            self.warn(
+                loc,
+                "AreaLightSource",
+                &format!("area light \"{ty}\" is not supported; shapes do not emit"),
+            );
+            self.gs.area = None;
+            return Ok(());
+        }
+        if let Some(f) = p.string("filename")? {
+            self.warn(
+                loc,
+                "AreaLightSource",
+                &format!("image area lights (\"{f}\") are not supported; glint uses L"),
+            );
+        }
+        let l = self.color_const(p, "L", Kind::Illuminant)?.unwrap_or(Vec3::ONE);
+        let scale = p.float("scale", 1.0)? as f32;
+        let two_sided = p.bool("twosided", false)?;
+        let power = p.float("power", -1.0)?;
+        self.gs.area = Some(AreaLight {
+            radiance: l * scale,
+            two_sided,
+            power: (power > 0.0).then_some(power),
+        });
+        Ok(())
+    }
+}
+
+/// The vertical field of view for glint from pbrt's, which spans the shorter image axis.
+pub fn vertical_fov(fov_degrees: f64, width: u32, height: u32) -> f64 {
+    if height <= width {
+        fov_degrees
+    } else {
+        let half = (fov_degrees.to_radians() * 0.5).tan() * height as f64 / width as f64;
+        2.0 * half.atan().to_degrees()
+    }
+}
+
+/// pbrt's LookAt: the camera-from-world matrix.
+fn look_at(eye: DVec3, target: DVec3, up: DVec3) -> Option<DMat4> {
+    let dir = (target - eye).try_normalize()?;
+    let right = up.try_normalize()?.cross(dir).try_normalize()?;
+    let new_up = dir.cross(right);
+    let world_from_camera = DMat4::from_cols(right.extend(0.0), new_up.extend(0.0), dir.extend(0.0), eye.extend(1.0));
+    let m = world_from_camera.inverse();
+    m.is_finite().then_some(m)
+}
+
+/// A sphere of radius `r` at the origin placed by `m`: a world sphere when `m` is a
+/// similarity, an instance otherwise.
+fn sphere_shape(m: &DMat4, r: f64) -> Option<Shape> {
+    let lin = DMat3::from_mat4(*m);
+    let (sx, sy, sz) = (lin.x_axis.length(), lin.y_axis.length(), lin.z_axis.length());
+    let orthogonal = lin.x_axis.dot(lin.y_axis).abs() <= 1e-9 * sx * sy
+        && lin.x_axis.dot(lin.z_axis).abs() <= 1e-9 * sx * sz
+        && lin.y_axis.dot(lin.z_axis).abs() <= 1e-9 * sy * sz;
+    let affine = m.row(3).abs_diff_eq(glam::DVec4::W, 1e-12);
+    if !affine || !m.is_finite() {
+        return None;
+    }
+    if orthogonal && (sx - sy).abs() <= 1e-9 * sx && (sx - sz).abs() <= 1e-9 * sx && sx > 0.0 {
+        let c = m.transform_point3(DVec3::ZERO);
+        return Some(Shape::Sphere(Sphere::new(to_vec3(c), (r * sx) as f32)));
+    }
+    let inst = Instance::new(
+        Shape::Sphere(Sphere::new(Vec3::ZERO, r as f32)),
+        Affine3A::from_mat4(m.as_mat4()),
+    )?;
+    Some(Shape::Instance(Arc::new(inst)))
+}
+
+/// A spectrum-valued parameter as RGB, with a warning when glint had to guess.
+fn spectrum_value(q: &Param, kind: Kind) -> (Option<Vec3>, Option<String>) {
+    let nums = q.nums().unwrap_or_default();
+    match q.ty.as_str() {
+        "rgb" | "color" => (Some(Vec3::new(nums[0] as f32, nums[1] as f32, nums[2] as f32)), None),
+        "float" => (nums.first().map(|&x| Vec3::splat(x as f32)), None),
+        "blackbody" => {
+            let mut c = spectrum::blackbody_rgb(nums[0]);
+            // pbrt-v3 gave a second value, a scale.
+            if let Some(&s) = nums.get(1) {
+                c *= s as f32;
+            }
+            (Some(c), None)
+        }
+        _ => {
+            if let Some(v) = q.strs() {
+                let n = v.first().copied().unwrap_or_default();
+                return match spectrum::named(n) {
+                    Some(spectrum::Named::Rgb(c)) => (Some(c), None),
+                    Some(spectrum::Named::Ior(x)) => (Some(Vec3::splat(x)), None),
+                    None => (
+                        None,
+                        Some(format!(
+                            "spectrum \"{n}\" (a named spectrum or file) is not known to glint; the default is used"
+                        )),
+                    ),
+                };
+            }
+            let mut pairs: Vec<(f64, f64)> = nums.chunks_exact(2).map(|c| (c[0], c[1])).collect();
+            pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let f = spectrum::piecewise(&pairs);
+            let c = match kind {
+                Kind::Illuminant => spectrum::illuminant_rgb(f),
+                Kind::Reflectance => spectrum::reflectance_rgb(f),
+                Kind::Unbounded => spectrum::sampled_rgb(f),
+            };
+            (Some(c), None)
+        }
+    }
+}
+
+/// Reads tokens of one file.
+struct Cursor<'a> {
+    toks: &'a [Token],
+    i: usize,
+    file: &'a str,
+}
+
+impl<'a> Cursor<'a> {
+    fn next(&mut self) -> Option<&'a Token> {
+        let t = self.toks.get(self.i)?;
+        self.i += 1;
+        Some(t)
+    }
+
+    fn peek(&self) -> Option<&'a Token> {
+        self.toks.get(self.i)
+    }
+
+    fn loc_of(&self, t: &Token) -> Loc {
+        Loc {
+            file: self.file.to_string(),
+            line: t.line,
+            col: t.col,
+        }
+    }
+
+    /// Where the next token is, or the directive's place at the end of the file.
+    fn here(&self, fallback: &Loc) -> Loc {
+        self.peek().map_or_else(|| fallback.clone(), |t| self.loc_of(t))
+    }
+
+    fn found(&self) -> String {
+        self.peek()
+            .map_or_else(|| "the end of the file".to_string(), |t| t.tok.to_string())
+    }
+
+    fn string(&mut self, directive: &str, loc: &Loc) -> Result<String, SceneError> {
+        if let Some(Token { tok: Tok::Str(s), .. }) = self.peek() {
+            self.i += 1;
+            return Ok(s.clone());
+        }
+        Err(self.here(loc).error(
+            &format!("Directive \"{directive}\""),
+            format!("expected a quoted string, found {}", self.found()),
+        ))
+    }
+
+    fn word(&mut self, directive: &str, loc: &Loc) -> Result<String, SceneError> {
+        if let Some(Token { tok: Tok::Word(s), .. }) = self.peek() {
+            self.i += 1;
+            return Ok(s.clone());
+        }
+        Err(self.here(loc).error(
+            &format!("Directive \"{directive}\""),
+            format!("expected a word, found {}", self.found()),
+        ))
+    }
+
+    /// `n` numbers, optionally in brackets.
+    fn nums(&mut self, n: usize, directive: &str, loc: &Loc) -> Result<Vec<f64>, SceneError> {
+        let field = format!("Directive \"{directive}\"");
+        let bracket = matches!(self.peek().map(|t| &t.tok), Some(Tok::Open));
+        if bracket {
+            self.i += 1;
+        }
+        let mut v = Vec::with_capacity(n);
+        while v.len() < n {
+            match self.peek() {
+                Some(Token { tok: Tok::Num(x), .. }) => {
+                    v.push(*x);
+                    self.i += 1;
+                }
+                _ => {
+                    return Err(self.here(loc).error(
+                        &field,
+                        format!("expected {n} numbers, found {} after {}", self.found(), v.len()),
+                    ))
+                }
+            }
+        }
+        if bracket {
+            match self.peek() {
+                Some(Token { tok: Tok::Close, .. }) => self.i += 1,
+                _ => {
+                    return Err(self.here(loc).error(
+                        &field,
+                        format!("expected `]` after {n} numbers, found {}", self.found()),
+                    ))
+                }
+            }
+        }
+        Ok(v)
+    }
+
+    /// A parameter list: `"type name" value` or `"type name" [ values ]`, repeated.
+    fn params(&mut self, directive: &str) -> Result<Params, SceneError> {
+        let field = format!("Directive \"{directive}\"");
+        let mut out = Params {
+            list: Vec::new(),
+            directive: directive.to_string(),
+        };
+        while let Some(t) = self.peek() {
+            let Tok::Str(decl) = &t.tok else { break };
+            let loc = self.loc_of(t);
+            self.i += 1;
+            let parts: Vec<&str> = decl.split_whitespace().collect();
+            let [ty, name] = parts[..] else {
+                return Err(loc.error(
+                    &field,
+                    format!("expected a parameter declaration \"type name\" (like \"float radius\"), found {decl:?}"),
+                ));
+            };
+            if !params::TYPES.contains(&ty) {
+                return Err(loc.error(
+                    &field,
+                    format!(
+                        "unknown parameter type \"{ty}\" in {decl:?}: expected one of {}",
+                        params::TYPES.join(", ")
+                    ),
+                ));
+            }
+            let is_bool = ty == "bool";
+            let value = |t: &Token| -> Option<Value> {
+                match &t.tok {
+                    Tok::Num(x) => Some(Value::Num(*x)),
+                    Tok::Str(s) if is_bool && (s == "true" || s == "false") => Some(Value::Bool(s == "true")),
+                    Tok::Str(s) => Some(Value::Str(s.clone())),
+                    Tok::Word(w) if w == "true" || w == "false" => Some(Value::Bool(w == "true")),
+                    _ => None,
+                }
+            };
+            let mut values = Vec::new();
+            match self.peek() {
+                Some(open @ Token { tok: Tok::Open, .. }) => {
+                    let open_loc = self.loc_of(open);
+                    self.i += 1;
+                    loop {
+                        match self.peek() {
+                            Some(Token { tok: Tok::Close, .. }) => {
+                                self.i += 1;
+                                break;
+                            }
+                            Some(t) => match value(t) {
+                                Some(v) => {
+                                    values.push(v);
+                                    self.i += 1;
+                                }
+                                None => {
+                                    return Err(self.loc_of(t).error(
+                                        &field,
+                                        format!("parameter {decl:?}: expected a value or `]`, found {}", t.tok),
+                                    ))
+                                }
+                            },
+                            None => {
+                                return Err(open_loc.error(
+                                    &field,
+                                    format!("parameter {decl:?}: `[` is never closed (expected `]`)"),
+                                ))
+                            }
+                        }
+                    }
+                }
+                Some(t) => {
+                    let takes_string = matches!(ty, "string" | "texture" | "spectrum" | "bool");
+                    match value(t) {
+                        Some(v) if takes_string || !matches!(v, Value::Str(_)) => {
+                            values.push(v);
+                            self.i += 1;
+                        }
+                        _ => {
+                            return Err(self.loc_of(t).error(
+                                &field,
+                                format!("parameter {decl:?}: expected a value or `[`, found {}", t.tok),
+                            ))
+                        }
+                    }
+                }
+                None => {
+                    return Err(loc.error(
+                        &field,
+                        format!("parameter {decl:?}: expected a value, found the end of the file"),
+                    ))
+                }
+            }
+            let p = Param {
+                ty: ty.to_string(),
+                name: name.to_string(),
+                values,
+                loc,
+                used: std::cell::Cell::new(false),
+            };
+            p.check(directive)?;
+            out.list.push(p);
+        }
+        Ok(out)
+    }
+}
