@@ -119,7 +119,7 @@ impl Param {
                 if all_str && self.values.len() == 1 {
                     return Ok(());
                 }
-                if all_num && self.values.len() % 2 == 0 && !self.values.is_empty() {
+                if all_num && self.values.len().is_multiple_of(2) && !self.values.is_empty() {
                     return Ok(());
                 }
                 return fail("a named spectrum (one string) or wavelength-value pairs");
@@ -129,7 +129,7 @@ impl Param {
         if !all_num {
             return fail("numbers");
         }
-        if self.values.is_empty() || self.values.len() % per != 0 {
+        if self.values.is_empty() || !self.values.len().is_multiple_of(per) {
             return fail(&format!("a multiple of {per} numbers, found {}", self.values.len()));
         }
         if self.ty == "integer" {

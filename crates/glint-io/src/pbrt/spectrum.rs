@@ -59,7 +59,7 @@ fn to_vec(c: [f64; 3]) -> Vec3 {
 /// An emission spectrum as linear sRGB of luminance 1 (black if it has none).
 pub fn illuminant_rgb(f: impl Fn(f64) -> f64) -> Vec3 {
     let xyz = xyz_of(f);
-    if !(xyz[1] > 0.0) {
+    if xyz[1].is_nan() || xyz[1] <= 0.0 {
         return Vec3::ZERO;
     }
     let rgb = xyz_to_srgb([xyz[0] / xyz[1], 1.0, xyz[2] / xyz[1]]);
@@ -92,7 +92,7 @@ pub fn planck(lambda_nm: f64, t: f64) -> f64 {
 
 /// A blackbody of temperature `t` kelvin, luminance 1 (pbrt-v4 normalises it).
 pub fn blackbody_rgb(t: f64) -> Vec3 {
-    if !(t > 0.0) {
+    if t.is_nan() || t <= 0.0 {
         return Vec3::ZERO;
     }
     illuminant_rgb(|l| planck(l, t))
@@ -137,11 +137,11 @@ pub fn named(name: &str) -> Option<Named> {
         "metal-Cu-eta" => rgb(0.200438, 0.924033, 1.102212),
         "metal-Cu-k" => rgb(3.912949, 2.452848, 2.142188),
         "metal-Au-eta" => rgb(0.143119, 0.374957, 1.442479),
-        "metal-Au-k" => rgb(3.983160, 2.385721, 1.603215),
+        "metal-Au-k" => rgb(3.98316, 2.385721, 1.603215),
         "metal-Ag-eta" => rgb(0.155265, 0.116723, 0.138342),
-        "metal-Ag-k" => rgb(4.828350, 3.122250, 2.146960),
-        "metal-Al-eta" => rgb(1.657460, 0.880369, 0.521229),
-        "metal-Al-k" => rgb(9.223869, 6.269523, 4.837001),
+        "metal-Ag-k" => rgb(4.82835, 3.12225, 2.14696),
+        "metal-Al-eta" => rgb(1.65746, 0.880369, 0.521229),
+        "metal-Al-k" => rgb(9.223869, 6.269523, 4.837),
         "glass-BK7" => Some(Named::Ior(1.5168)),
         "glass-BAF10" => Some(Named::Ior(1.6700)),
         "glass-FK51A" => Some(Named::Ior(1.4866)),
