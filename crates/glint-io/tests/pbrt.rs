@@ -155,7 +155,7 @@ fn pbrt_veach_bidir_loads() {
         }
     );
     let lamp = sf.scene.material_id("Lamp").unwrap();
-    let Material::Conductor { eta, k, roughness, .. } = sf.scene.materials[lamp as usize] else {
+    let Material::Conductor { eta, k, roughness, .. } = sf.scene.materials[lamp as usize].clone() else {
         panic!()
     };
     assert_eq!(eta, Vec3::new(2.865601, 2.119182, 1.940077));
@@ -362,7 +362,7 @@ Material "diffuse" "blackbody reflectance" 6500
 Shape "sphere"
 "#,
     );
-    let get = |n: &str| sf.scene.materials[sf.scene.material_id(n).unwrap() as usize];
+    let get = |n: &str| sf.scene.materials[sf.scene.material_id(n).unwrap() as usize].clone();
     assert_eq!(
         get("red"),
         Material::Diffuse {
@@ -441,7 +441,7 @@ Material "conductor" "texture roughness" "r"
 Shape "sphere"
 "#,
     );
-    let m = |i: usize| sf.scene.materials[sf.scene.objects[i].material as usize];
+    let m = |i: usize| sf.scene.materials[sf.scene.objects[i].material as usize].clone();
     assert_eq!(
         m(0),
         Material::Diffuse {
@@ -565,7 +565,7 @@ fn pbrt_spectra() {
     assert!((lum - 1.0).abs() < 0.02 && radiance.x > radiance.z, "{radiance}");
     // Inline wavelength-value pairs: a flat reflectance stays grey.
     let sf = world("Material \"diffuse\" \"spectrum reflectance\" [300 0.4 800 0.4]\nShape \"sphere\"\n");
-    let Material::Diffuse { albedo } = sf.scene.materials[sf.scene.objects[0].material as usize] else {
+    let Material::Diffuse { albedo } = sf.scene.materials[sf.scene.objects[0].material as usize].clone() else {
         panic!()
     };
     assert!(close(albedo.max_value(), Vec3::splat(0.4), 1e-3), "{:?}", albedo);

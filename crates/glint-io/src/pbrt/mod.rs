@@ -1183,7 +1183,7 @@ impl Loader {
                     .and_then(|v| v.first().map(|s| s.to_string()))
                     .unwrap_or_default();
                 if let Some(t) = self.color_textures.get(&n) {
-                    return Ok(Some(*t));
+                    return Ok(Some(t.clone()));
                 }
                 if let Some(f) = self.float_textures.get(&n) {
                     return Ok(Some(Texture::Constant(Vec3::splat(*f))));
@@ -1466,7 +1466,7 @@ impl Loader {
                 let ud = p.float("udelta", 0.0)?;
                 let vd = p.float("vdelta", 0.0)?;
                 let mapping = p.string("mapping")?.unwrap_or_else(|| "uv".into());
-                match (a, b) {
+                match (a.clone(), b.clone()) {
                     (Texture::Constant(a), Texture::Constant(b))
                         if dim == 2 && us == vs && us > 0.0 && ud == 0.0 && vd == 0.0 && mapping == "uv" =>
                     {
@@ -1495,6 +1495,11 @@ impl Loader {
                         a: a * s,
                         b: b * s,
                         scale,
+                    },
+                    Texture::Image { image, factor, channel } => Texture::Image {
+                        image,
+                        factor: factor * s,
+                        channel,
                     },
                 }
             }
