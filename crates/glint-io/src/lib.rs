@@ -3,6 +3,7 @@
 
 pub mod image_out;
 pub mod mesh_file;
+pub mod mitsuba;
 pub mod obj;
 pub mod ply;
 pub mod scene_file;

@@ -19,16 +19,18 @@ use std::path::Path;
 use std::sync::Arc;
 
 /// The extensions [`load_any`] reads.
-pub const SUPPORTED: [&str; 3] = ["toml", "ply", "obj"];
+pub const SUPPORTED: [&str; 4] = ["toml", "ply", "obj", "xml"];
 
 const MESH_GREY: f32 = 0.75;
 
-/// Loads a scene file (.toml) or a bare mesh (.ply, .obj), by the file's extension.
+/// Loads a scene file (.toml, or a Mitsuba 3 scene .xml) or a bare mesh (.ply, .obj), by the
+/// file's extension.
 pub fn load_any(path: &Path) -> Result<SceneFile, SceneError> {
     let file = path.display().to_string();
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("toml") => load_scene(path),
+        Some("xml") => crate::mitsuba::load_mitsuba(path),
         Some("ply") => {
             let data = ply::read_ply(path)?;
             let (mesh, report) =
@@ -60,7 +62,7 @@ pub fn load_any(path: &Path) -> Result<SceneFile, SceneError> {
             column: 0,
             field: String::new(),
             message: format!(
-                "unknown file type: expected one of {} (a glint scene, a PLY or an OBJ mesh)",
+                "unknown file type: expected one of {} (a glint scene, a PLY or an OBJ mesh, a Mitsuba 3 scene)",
                 SUPPORTED.map(|e| format!(".{e}")).join(", ")
             ),
         }),
