@@ -1093,3 +1093,37 @@ proptest! {
         }
     }
 }
+
+/// Not a check: renders `GLINT_MITSUBA_RENDER=scene.xml` with glint's Whitted renderer to
+/// `GLINT_MITSUBA_OUT` (a PNG), for comparing by eye with Mitsuba's own image of the scene.
+/// `cargo test -p glint-io --test mitsuba render_for_comparison -- --ignored`
+#[test]
+#[ignore]
+fn render_for_comparison() {
+    let (Ok(scene), Ok(out)) = (
+        std::env::var("GLINT_MITSUBA_RENDER"),
+        std::env::var("GLINT_MITSUBA_OUT"),
+    ) else {
+        println!("set GLINT_MITSUBA_RENDER and GLINT_MITSUBA_OUT");
+        return;
+    };
+    let mut s = load_any(Path::new(&scene)).unwrap();
+    for w in &s.warnings {
+        println!("warning: {w}");
+    }
+    s.scene.build_accel(glint_core::scene::Accel::default());
+    let settings = glint_core::render::RenderSettings {
+        integrator: Integrator::Whitted,
+        ..s.render
+    };
+    let (film, _) = glint_core::render::render(&s.scene, &s.camera, &settings, &|_| {}).unwrap();
+    glint_io::image_out::write_image(
+        Path::new(&out),
+        film.width,
+        film.height,
+        &film.pixels,
+        s.tonemap,
+        s.exposure,
+    )
+    .unwrap();
+}

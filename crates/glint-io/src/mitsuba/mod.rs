@@ -505,12 +505,14 @@ impl<'a> Builder<'a> {
                 p.ignore(&["aperture_radius"]);
                 self.warn(node, "depth of field is not supported: glint renders a pinhole camera");
             }
-            _ => return Err(self.error(
-                node,
-                format!(
+            _ => {
+                return Err(self.error(
+                    node,
+                    format!(
                     "unsupported sensor type {kind:?}: glint renders perspective (and thinlens, as a pinhole) sensors"
                 ),
-            )),
+                ))
+            }
         }
         // Film first: the field of view's axis needs its aspect.
         let (width, height) = match p.take_object(self, &["film"])? {
@@ -726,15 +728,14 @@ impl<'a> Builder<'a> {
                 };
                 p.ignore(&["maximum_area_light_samples"]);
                 let (pos, tris, normals, uvs) = data;
-                self.mesh(
-                    node,
-                    pos,
-                    tris,
-                    if face_normals { None } else { normals },
-                    uvs,
-                    to_world,
-                    flip,
-                )?
+                // Without normals in the file, Mitsuba smooths the mesh (angle-weighted vertex
+                // normals) unless face_normals is set.
+                let normals = match (face_normals, normals) {
+                    (true, _) => None,
+                    (false, Some(n)) => Some(n),
+                    (false, None) => Some(vertex_normals(&pos, &tris)),
+                };
+                self.mesh(node, pos, tris, normals, uvs, to_world, flip)?
             }
             "sphere" => {
                 let center = p.point(self, "center")?.unwrap_or(DVec3::ZERO);
@@ -1099,6 +1100,35 @@ fn read_obj_merged(path: &Path, flip_v: bool) -> Result<MeshParts, String> {
     let normals = (all_normals && !positions.is_empty()).then_some(normals);
     let uvs = (all_uvs && !positions.is_empty()).then_some(uvs);
     Ok((positions, triangles, normals, uvs))
+}
+
+/// Mitsuba's `recompute_vertex_normals`: each face's unit normal, weighted by the face's
+/// angle at the vertex (zero vectors where no face has area: Mesh::new then uses the face
+/// normal).
+fn vertex_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
+    let mut normals = vec![Vec3::ZERO; positions.len()];
+    for t in triangles {
+        let [Some(&p0), Some(&p1), Some(&p2)] = t.map(|i| positions.get(i as usize)) else {
+            continue;
+        };
+        let Some(n) = (p1 - p0).cross(p2 - p0).try_normalize() else {
+            continue;
+        };
+        let corners = [(p0, p1, p2), (p1, p2, p0), (p2, p0, p1)];
+        for (k, (a, b, c)) in corners.into_iter().enumerate() {
+            let (Some(d0), Some(d1)) = ((b - a).try_normalize(), (c - a).try_normalize()) else {
+                continue;
+            };
+            let angle = d0.dot(d1).clamp(-1.0, 1.0).acos();
+            if angle.is_finite() {
+                normals[t[k] as usize] += n * angle;
+            }
+        }
+    }
+    for n in &mut normals {
+        *n = n.normalize_or_zero();
+    }
+    normals
 }
 
 /// Mitsuba's `cube`: [-1, 1]^3, faces outwards.

@@ -374,13 +374,15 @@ impl Loader {
             let name = &after[..n];
             match self.params.get(name) {
                 Some(v) => out.push_str(v),
-                None => return Err(self.files.error(
-                    at,
-                    &format!("<{tag}>"),
-                    format!(
+                None => {
+                    return Err(self.files.error(
+                        at,
+                        &format!("<{tag}>"),
+                        format!(
                         "undefined parameter ${name}: declare it first with <default name=\"{name}\" value=\"...\"/>"
                     ),
-                )),
+                    ))
+                }
             }
             if out.len() > MAX_ATTRIBUTE_LEN {
                 return Err(self
