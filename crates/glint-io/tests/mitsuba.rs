@@ -233,6 +233,13 @@ fn simple_teapot_with_point_lights_direct_integrator_and_z_up_camera() {
     let s = load_any(&path).unwrap();
     assert_eq!(s.scene.objects.len(), 1);
     assert_eq!(triangles(&s), 2256);
+    let Shape::Mesh(teapot) = &s.scene.objects[0].shape else {
+        panic!()
+    };
+    assert!(
+        teapot.has_normals(),
+        "a PLY without normals is smoothed, as Mitsuba does"
+    );
     assert_eq!(s.scene.lights.len(), 2);
     let (lo, hi) = s.scene.bounds().unwrap();
     // Mitsuba's own bbox of the scene.
@@ -801,10 +808,17 @@ fn unsupported_things_warn_once_each_with_their_place() {
     <shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="wood.png"/></texture></bsdf></shape>
     <shape type="sphere"><bsdf type="mask"><float name="opacity" value="0.5"/><bsdf type="diffuse"/></bsdf></shape>
     <shape type="sphere"><bsdf type="thindielectric"/></shape>
-    <medium type="homogeneous"/>"#,
+    <medium type="homogeneous"/>
+    <shape type="sphere" colour="red"/>"#,
     ));
     let w = &s.warnings;
-    assert_eq!(w.len(), 7, "{w:#?}");
+    assert_eq!(w.len(), 8, "{w:#?}");
+    // Attributes are checked as the file is read, before the elements are interpreted.
+    assert_eq!(
+        w[0],
+        "inline.xml:14:26: <shape type=\"sphere\">: attribute `colour` is not supported here: ignored"
+    );
+    let w = &w[1..];
     assert_eq!(
         w[0],
         "inline.xml:8:5: <shape type=\"cylinder\">: shape type \"cylinder\" is not supported: skipped"
@@ -829,7 +843,7 @@ fn unsupported_things_warn_once_each_with_their_place() {
         w[5]
     );
     assert_eq!(w[6], "inline.xml:13:5: <medium type=\"homogeneous\">: participating media are not supported: ignored (glint renders without the medium)");
-    assert_eq!(s.scene.objects.len(), 4, "the cylinder is skipped");
+    assert_eq!(s.scene.objects.len(), 5, "the cylinder is skipped");
 }
 
 #[test]

@@ -310,6 +310,16 @@ impl Loader {
             children: Vec::new(),
             at,
         };
+        if let Some(allowed) = allowed_attributes(&node.tag) {
+            for a in node.attrs.iter().filter(|a| !allowed.contains(&a.name.as_str())) {
+                let w = self.files.warning(
+                    a.at,
+                    &node.describe(),
+                    format!("attribute `{}` is not supported here: ignored", a.name),
+                );
+                self.warnings.push(w);
+            }
+        }
         match node.tag.as_str() {
             "default" if depth > 0 => {
                 let (Some(name), Some(value)) = (node.get("name"), node.get("value")) else {
@@ -394,6 +404,27 @@ impl Loader {
         out.push_str(rest);
         Ok(out)
     }
+}
+
+/// The attributes each known element may have (None: an unknown element, warned about
+/// where it is read).
+fn allowed_attributes(tag: &str) -> Option<&'static [&'static str]> {
+    Some(match tag {
+        "scene" => &["version"],
+        "shape" | "bsdf" | "emitter" | "sensor" | "film" | "sampler" | "rfilter" | "integrator" | "texture"
+        | "medium" | "phase" | "volume" => &["type", "id", "name"],
+        "float" | "integer" | "boolean" | "string" | "rgb" | "color" => &["name", "value"],
+        "spectrum" => &["name", "value", "filename"],
+        "point" | "vector" | "translate" | "scale" => &["name", "value", "x", "y", "z"],
+        "rotate" => &["value", "x", "y", "z", "angle"],
+        "transform" => &["name"],
+        "matrix" => &["value"],
+        "lookat" | "lookAt" => &["origin", "target", "up"],
+        "ref" => &["id", "name"],
+        "default" => &["name", "value"],
+        "include" => &["filename"],
+        _ => return None,
+    })
 }
 
 /// Tags of property elements.
