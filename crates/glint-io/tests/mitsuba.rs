@@ -1025,6 +1025,8 @@ enum Mutation {
     Truncate(usize),
     Insert(usize, String),
     Delete(usize, usize),
+    /// The content of the n-th attribute value replaced.
+    Value(usize, String),
 }
 
 fn mutation() -> impl Strategy<Value = Mutation> {
@@ -1055,11 +1057,52 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         "<spectrum name=\"radiance\" value=\"900:1, 300:2\"/>",
     ])
     .prop_map(str::to_string);
+    let values = prop::sample::select(vec![
+        "",
+        "0",
+        "-0",
+        "-1",
+        "1e309",
+        "nan",
+        "inf",
+        "1e-45",
+        "99999999999",
+        "65537",
+        "4294967297",
+        "abc",
+        "1 2",
+        "0 0 0",
+        "1, 2, 3, 4",
+        "400:1, 300:2",
+        "500:1",
+        "$spp",
+        "$",
+        "x",
+        "y",
+        "diagonal",
+        "none",
+        "Au",
+        "bk7",
+        "beckmann",
+        "twosided",
+        "meshes/cbox_floor.obj",
+        "../cbox.xml",
+        "cbox.xml",
+        "fragments/base.xml",
+        "area-emitter",
+        "white",
+        "true",
+        "false",
+        "-90",
+        "1e30",
+    ])
+    .prop_map(str::to_string);
     prop_oneof![
-        (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Mutation::Flip(i, b)),
-        any::<usize>().prop_map(Mutation::Truncate),
-        (any::<usize>(), snippets).prop_map(|(i, s)| Mutation::Insert(i, s)),
-        (any::<usize>(), 1usize..64).prop_map(|(i, n)| Mutation::Delete(i, n)),
+        3 => (any::<usize>(), values).prop_map(|(i, v)| Mutation::Value(i, v)),
+        1 => (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Mutation::Flip(i, b)),
+        1 => any::<usize>().prop_map(Mutation::Truncate),
+        2 => (any::<usize>(), snippets).prop_map(|(i, s)| Mutation::Insert(i, s)),
+        1 => (any::<usize>(), 1usize..64).prop_map(|(i, n)| Mutation::Delete(i, n)),
     ]
 }
 
@@ -1078,6 +1121,15 @@ fn apply(text: &str, ms: &[Mutation]) -> String {
                 let at = i % (bytes.len() + 1);
                 bytes.splice(at..at, s.bytes());
             }
+            Mutation::Value(i, v) => {
+                let text = String::from_utf8_lossy(&bytes).into_owned();
+                let starts: Vec<usize> = text.match_indices("=\"").map(|(k, _)| k + 2).collect();
+                if !starts.is_empty() {
+                    let start = starts[i % starts.len()];
+                    let end = text[start..].find('"').map_or(text.len(), |e| start + e);
+                    bytes = format!("{}{v}{}", &text[..start], &text[end..]).into_bytes();
+                }
+            }
             Mutation::Delete(i, n) => {
                 let at = i % len;
                 let end = (at + n).min(bytes.len());
@@ -1091,9 +1143,9 @@ fn apply(text: &str, ms: &[Mutation]) -> String {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 400, failure_persistence: None, ..ProptestConfig::default() })]
     #[test]
-    fn mutated_real_scenes_never_panic(which in any::<usize>(), ms in prop::collection::vec(mutation(), 1..6)) {
+    fn mutated_real_scenes_never_panic(which in any::<usize>(), ms in prop::collection::vec(mutation(), 1..5)) {
         let files = real_files();
         if files.is_empty() {
             return Ok(());
