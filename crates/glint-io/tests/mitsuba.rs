@@ -1193,3 +1193,15 @@ fn render_for_comparison() {
     )
     .unwrap();
 }
+
+#[test]
+fn parameter_substitution_cannot_blow_up() {
+    // 300 attributes of 1 MiB each would be 300 MiB: refused at 256 MiB, not allocated.
+    let big = "x".repeat(1 << 20);
+    let uses = "<string name=\"s\" value=\"$big\"/>".repeat(300);
+    let xml = format!(
+        "<scene version=\"3.0.0\"><default name=\"big\" value=\"{big}\"/><shape type=\"cube\">{uses}</shape></scene>"
+    );
+    let e = parse_err(&xml);
+    assert!(e.message.contains("too long after substitution"), "{e}");
+}

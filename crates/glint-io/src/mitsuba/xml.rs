@@ -20,6 +20,8 @@ pub(super) const MAX_NODES: usize = 4_000_000;
 pub(super) const MAX_ELEMENT_DEPTH: usize = 64;
 /// The longest attribute value after `$name` substitution, in bytes.
 const MAX_ATTRIBUTE_LEN: usize = 64 << 20;
+/// What `$name` substitution may add to the whole scene, in bytes.
+const MAX_SUBSTITUTED: usize = 256 << 20;
 /// The largest file read (an XML file, a .spd spectrum).
 pub(super) const MAX_FILE_BYTES: u64 = 256 << 20;
 
@@ -175,6 +177,8 @@ pub(super) struct Loader {
     nodes: usize,
     /// The file whose <include> is being read.
     including: Option<usize>,
+    /// Bytes produced by `$name` substitution so far.
+    substituted: usize,
     pub warnings: Vec<String>,
 }
 
@@ -187,6 +191,7 @@ impl Loader {
             includes: 0,
             nodes: 0,
             including: None,
+            substituted: 0,
             warnings: Vec::new(),
         }
     }
@@ -364,12 +369,13 @@ impl Loader {
     }
 
     /// Replaces every `$name` by the parameter's value.
-    fn substitute(&self, s: &str, at: At, tag: &str) -> Result<String, SceneError> {
+    fn substitute(&mut self, s: &str, at: At, tag: &str) -> Result<String, SceneError> {
         if !s.contains('$') {
             return Ok(s.to_string());
         }
         let mut out = String::new();
         let mut rest = s;
+        let mut added = 0;
         while let Some(i) = rest.find('$') {
             out.push_str(&rest[..i]);
             let after = &rest[i + 1..];
@@ -383,7 +389,10 @@ impl Loader {
             }
             let name = &after[..n];
             match self.params.get(name) {
-                Some(v) => out.push_str(v),
+                Some(v) => {
+                    out.push_str(v);
+                    added += v.len();
+                }
                 None => {
                     return Err(self.files.error(
                         at,
@@ -394,7 +403,7 @@ impl Loader {
                     ))
                 }
             }
-            if out.len() > MAX_ATTRIBUTE_LEN {
+            if out.len() > MAX_ATTRIBUTE_LEN || self.substituted + added > MAX_SUBSTITUTED {
                 return Err(self
                     .files
                     .error(at, &format!("<{tag}>"), "the attribute is too long after substitution"));
@@ -402,6 +411,7 @@ impl Loader {
             rest = &after[n..];
         }
         out.push_str(rest);
+        self.substituted += added;
         Ok(out)
     }
 }
