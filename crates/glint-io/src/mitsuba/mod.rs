@@ -726,7 +726,6 @@ impl<'a> Builder<'a> {
                         .map_err(|e| self.files.error(fnode.at, &fnode.describe(), format!("{}", e)))?;
                     (d.positions, d.triangles, d.normals, d.uvs)
                 };
-                p.ignore(&["maximum_area_light_samples"]);
                 let (pos, tris, normals, uvs) = data;
                 // Without normals in the file, Mitsuba smooths the mesh (angle-weighted vertex
                 // normals) unless face_normals is set.
