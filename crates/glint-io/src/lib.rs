@@ -4,6 +4,7 @@
 pub mod image_in;
 pub mod image_out;
 pub mod mesh_file;
+pub mod mitsuba;
 pub mod obj;
 pub mod pbrt;
 pub mod ply;
