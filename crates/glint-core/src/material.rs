@@ -41,10 +41,21 @@ pub enum Material {
         roughness: Texture,
         transmission: f32,
         ior: f32,
+        /// A tangent-space normal map (glTF's convention: +Y green up, linear RGB in [0, 1]
+        /// mapped to [-1, 1]), with its strength `scale`.
+        normal_map: Option<NormalMap>,
     },
     /// Emits `radiance` from its front side (and both sides for closed shapes seen from
     /// outside). Emitters do not reflect light.
     Emissive { radiance: Vec3 },
+}
+
+/// A tangent-space normal map: the shading normal at uv is `image(uv) * 2 - 1` in the frame
+/// (tangent = dP/du, bitangent, normal), with x and y scaled by `scale`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NormalMap {
+    pub image: std::sync::Arc<crate::image_texture::ImageTexture>,
+    pub scale: f32,
 }
 
 impl Material {

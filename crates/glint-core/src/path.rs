@@ -168,6 +168,7 @@ pub fn bsdf_at(material: &Material, uv: Vec2) -> Bsdf {
             roughness,
             transmission,
             ior,
+            ..
         } => {
             let r = roughness.eval(uv).x.clamp(0.0, 1.0);
             Bsdf::Principled {
