@@ -300,114 +300,124 @@ fn whitted<S: Sampler, O: Observer>(
 
     let material = whitted_material(&scene.materials[object.material as usize], s.uv);
     let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, Whitted::Glass { .. });
-    let result = match material {
-        _ if back_of_one_sided => Vec3::ZERO,
-        Whitted::Emissive { radiance } => {
-            let e = if front_face { radiance } else { Vec3::ZERO };
-            obs.emitted(seg, e);
-            e
-        }
-        Whitted::Diffuse { albedo } => {
-            let origin = spawn_origin(raw, s.shading_point, n, eps, extent);
-            let mut irradiance = Vec3::ZERO;
-            for (li, light) in scene.lights.iter().enumerate() {
-                let samples = if light.light.is_area() {
-                    settings.light_samples.max(1)
-                } else {
-                    1
-                };
-                let mut sum = Vec3::ZERO;
-                // What one shadow ray adds to this surface's radiance, for the observer.
-                let shade = albedo * (FRAC_1_PI / samples as f32);
-                for _ in 0..samples {
-                    sum += direct_light(
-                        scene,
-                        li as LightId,
-                        &light.light,
-                        light.object,
-                        origin,
-                        ns,
-                        secondary_t_min(eps),
-                        shade,
-                        rng,
-                        seg,
-                        obs,
-                    );
+    // A lamp whose surface also reflects (an object made an emitter by `add_emitter`, as
+    // scene loaders do) shows its light on top of its material.
+    let lamp = match (material, object.light) {
+        (Whitted::Emissive { .. }, _) | (_, None) => Vec3::ZERO,
+        (_, Some(id)) => scene.lights[id as usize].light.emitted(s.normal, -dir),
+    };
+    if lamp != Vec3::ZERO {
+        obs.emitted(seg, lamp);
+    }
+    let result = lamp
+        + match material {
+            _ if back_of_one_sided => Vec3::ZERO,
+            Whitted::Emissive { radiance } => {
+                let e = if front_face { radiance } else { Vec3::ZERO };
+                obs.emitted(seg, e);
+                e
+            }
+            Whitted::Diffuse { albedo } => {
+                let origin = spawn_origin(raw, s.shading_point, n, eps, extent);
+                let mut irradiance = Vec3::ZERO;
+                for (li, light) in scene.lights.iter().enumerate() {
+                    let samples = if light.light.is_area() {
+                        settings.light_samples.max(1)
+                    } else {
+                        1
+                    };
+                    let mut sum = Vec3::ZERO;
+                    // What one shadow ray adds to this surface's radiance, for the observer.
+                    let shade = albedo * (FRAC_1_PI / samples as f32);
+                    for _ in 0..samples {
+                        sum += direct_light(
+                            scene,
+                            li as LightId,
+                            &light.light,
+                            light.object,
+                            origin,
+                            ns,
+                            secondary_t_min(eps),
+                            shade,
+                            rng,
+                            seg,
+                            obs,
+                        );
+                    }
+                    irradiance += sum / samples as f32;
                 }
-                irradiance += sum / samples as f32;
+                albedo * (irradiance * FRAC_1_PI + scene.ambient)
             }
-            albedo * (irradiance * FRAC_1_PI + scene.ambient)
-        }
-        Whitted::Mirror { tint } => {
-            let w = weight * tint;
-            if can_recurse && w.max_element() > MIN_WEIGHT {
-                let r = Ray::new(
-                    spawn_origin(raw, s.shading_point, n, eps, extent),
-                    reflect_above(dir, ns, n),
-                );
-                tint * whitted(
-                    scene,
-                    &r,
-                    Some(seg),
-                    SegmentKind::Reflection,
-                    depth + 1,
-                    w,
-                    settings,
-                    rng,
-                    obs,
-                )
-            } else {
-                Vec3::ZERO
-            }
-        }
-        Whitted::Glass { ior, tint } => {
-            let eta = if front_face { ior } else { 1.0 / ior };
-            let (f, cos_t) = fresnel_dielectric(-dir.dot(ns), eta);
-            let tir = f >= 1.0;
-            obs.fresnel(seg, f, tir);
-            let mut l = Vec3::ZERO;
-            if can_recurse {
-                let wr = weight * tint * f;
-                if wr.max_element() > MIN_WEIGHT {
+            Whitted::Mirror { tint } => {
+                let w = weight * tint;
+                if can_recurse && w.max_element() > MIN_WEIGHT {
                     let r = Ray::new(
                         spawn_origin(raw, s.shading_point, n, eps, extent),
                         reflect_above(dir, ns, n),
                     );
-                    l += f * whitted(
+                    tint * whitted(
                         scene,
                         &r,
                         Some(seg),
                         SegmentKind::Reflection,
                         depth + 1,
-                        wr,
+                        w,
                         settings,
                         rng,
                         obs,
-                    );
+                    )
+                } else {
+                    Vec3::ZERO
                 }
-                let wt = weight * tint * (1.0 - f);
-                if !tir && wt.max_element() > MIN_WEIGHT {
-                    let t = Ray::new(
-                        spawn_origin(raw, s.shading_point, -n, eps, extent),
-                        refract_below(dir, ns, n, eta, cos_t),
-                    );
-                    l += (1.0 - f)
-                        * whitted(
+            }
+            Whitted::Glass { ior, tint } => {
+                let eta = if front_face { ior } else { 1.0 / ior };
+                let (f, cos_t) = fresnel_dielectric(-dir.dot(ns), eta);
+                let tir = f >= 1.0;
+                obs.fresnel(seg, f, tir);
+                let mut l = Vec3::ZERO;
+                if can_recurse {
+                    let wr = weight * tint * f;
+                    if wr.max_element() > MIN_WEIGHT {
+                        let r = Ray::new(
+                            spawn_origin(raw, s.shading_point, n, eps, extent),
+                            reflect_above(dir, ns, n),
+                        );
+                        l += f * whitted(
                             scene,
-                            &t,
+                            &r,
                             Some(seg),
-                            SegmentKind::Refraction,
+                            SegmentKind::Reflection,
                             depth + 1,
-                            wt,
+                            wr,
                             settings,
                             rng,
                             obs,
                         );
+                    }
+                    let wt = weight * tint * (1.0 - f);
+                    if !tir && wt.max_element() > MIN_WEIGHT {
+                        let t = Ray::new(
+                            spawn_origin(raw, s.shading_point, -n, eps, extent),
+                            refract_below(dir, ns, n, eta, cos_t),
+                        );
+                        l += (1.0 - f)
+                            * whitted(
+                                scene,
+                                &t,
+                                Some(seg),
+                                SegmentKind::Refraction,
+                                depth + 1,
+                                wt,
+                                settings,
+                                rng,
+                                obs,
+                            );
+                    }
                 }
+                tint * l
             }
-            tint * l
-        }
-    };
+        };
     obs.end_segment(seg, result);
     result
 }

@@ -58,6 +58,24 @@ pub struct NormalMap {
     pub scale: f32,
 }
 
+impl NormalMap {
+    /// The shading normal at `uv` for a surface with unit shading normal `n` and uv gradient
+    /// (`dpdu`, `dpdv`): the map's vector in the frame (T, B, N), where T is dP/du made
+    /// orthogonal to N and B = N x T, flipped where the uv mapping is mirrored (so that B
+    /// follows dP/dv, glTF's +Y). `n` itself where there is no usable frame.
+    pub fn perturb(&self, uv: glam::Vec2, n: Vec3, dpdu: Vec3, dpdv: Vec3) -> Vec3 {
+        let t = (dpdu - n * n.dot(dpdu)).try_normalize();
+        let Some(t) = t else { return n };
+        let mut b = n.cross(t);
+        if b.dot(dpdv) < 0.0 {
+            b = -b;
+        }
+        let m = self.image.eval(uv).truncate() * 2.0 - Vec3::ONE;
+        let v = t * (m.x * self.scale) + b * (m.y * self.scale) + n * m.z;
+        v.try_normalize().filter(|v| v.is_finite()).unwrap_or(n)
+    }
+}
+
 impl Material {
     /// True for materials that let light through (their backs are never black).
     pub fn transmits(&self) -> bool {
@@ -111,6 +129,31 @@ pub fn refract(d: Vec3, n: Vec3, eta: f32, cos_t: f32) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn normal_map_tilts_along_the_tangent_frame() {
+        use crate::image_texture::{ImageTexture, Wrap};
+        // A texel pointing half-way towards +u: (x, y, z) = (0.6, 0, 0.8) encoded in [0, 1].
+        let enc = |v: f32| 0.5 * (v + 1.0);
+        let img = ImageTexture::new(1, 1, vec![[enc(0.6), enc(0.0), enc(0.8), 1.0]], Wrap::Repeat).unwrap();
+        let map = NormalMap {
+            image: std::sync::Arc::new(img),
+            scale: 1.0,
+        };
+        let p = map.perturb(glam::Vec2::ZERO, Vec3::Z, Vec3::new(2.0, 0.0, 0.5), Vec3::Y);
+        assert!((p - Vec3::new(0.6, 0.0, 0.8)).length() < 1e-2, "{p}");
+        // Green = +v: a texel (0, 0.6, 0.8) tilts towards dP/dv, also when v is mirrored.
+        let img = ImageTexture::new(1, 1, vec![[enc(0.0), enc(0.6), enc(0.8), 1.0]], Wrap::Repeat).unwrap();
+        let map = NormalMap {
+            image: std::sync::Arc::new(img),
+            scale: 1.0,
+        };
+        let up = map.perturb(glam::Vec2::ZERO, Vec3::Z, Vec3::X, Vec3::Y);
+        let down = map.perturb(glam::Vec2::ZERO, Vec3::Z, Vec3::X, -Vec3::Y);
+        assert!(up.y > 0.55 && down.y < -0.55, "{up} {down}");
+        // No frame: the normal is kept.
+        assert_eq!(map.perturb(glam::Vec2::ZERO, Vec3::Z, Vec3::ZERO, Vec3::ZERO), Vec3::Z);
+    }
 
     #[test]
     fn fresnel_normal_incidence() {

@@ -319,10 +319,19 @@ impl Mesh {
             let lifted = if lifted.is_finite() { lifted } else { point };
             (n.try_normalize().filter(|n| n.is_finite()).unwrap_or(normal), lifted)
         };
-        let uv = if self.uvs.is_empty() {
-            Vec2::new(hit.b1, hit.b2)
+        let (uv, dpdu, dpdv) = if self.uvs.is_empty() {
+            (Vec2::new(hit.b1, hit.b2), Vec3::ZERO, Vec3::ZERO)
         } else {
-            b0 * self.uvs[a as usize] + hit.b1 * self.uvs[b as usize] + hit.b2 * self.uvs[c as usize]
+            let (ta, tb, tc) = (self.uvs[a as usize], self.uvs[b as usize], self.uvs[c as usize]);
+            // Solve [e1 e2] = [dpdu dpdv] [duv1 duv2] for the triangle's uv gradient.
+            let (e1, e2, d1, d2) = (v1 - v0, v2 - v0, tb - ta, tc - ta);
+            let det = d1.x * d2.y - d1.y * d2.x;
+            let (dpdu, dpdv) = if det.abs() > 1e-20 && det.is_finite() {
+                ((e1 * d2.y - e2 * d1.y) / det, (e2 * d1.x - e1 * d2.x) / det)
+            } else {
+                (Vec3::ZERO, Vec3::ZERO)
+            };
+            (b0 * ta + hit.b1 * tb + hit.b2 * tc, dpdu, dpdv)
         };
         SurfaceHit {
             t: hit.t,
@@ -332,6 +341,8 @@ impl Mesh {
             uv,
             prim: id,
             shading_point,
+            dpdu,
+            dpdv,
         }
     }
 }
@@ -344,6 +355,27 @@ mod tests {
         // Two triangles making the unit square in z = 0, normal +z.
         let p = vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
         Mesh::new(p, vec![[0, 1, 2], [0, 2, 3]], None, None).unwrap().0
+    }
+
+    #[test]
+    fn uv_gradient_of_a_stretched_mapping() {
+        // The square [0, 2] x [0, 3] mapped to uv [0, 1]^2: dP/du = (2, 0, 0), dP/dv = (0, 3, 0).
+        let p = vec![
+            Vec3::ZERO,
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(2.0, 3.0, 0.0),
+            Vec3::new(0.0, 3.0, 0.0),
+        ];
+        let uv = vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];
+        let (m, _) = Mesh::new(p, vec![[0, 1, 2], [0, 2, 3]], None, Some(uv)).unwrap();
+        for (x, y) in [(1.5, 0.5), (0.3, 2.5)] {
+            let ray = Ray::new(Vec3::new(x, y, 1.0), -Vec3::Z);
+            let h = m.intersect_t(&ray, 0.0, f32::INFINITY).unwrap();
+            let s = m.surface(&h);
+            assert!((s.dpdu - Vec3::new(2.0, 0.0, 0.0)).length() < 1e-5, "{}", s.dpdu);
+            assert!((s.dpdv - Vec3::new(0.0, 3.0, 0.0)).length() < 1e-5, "{}", s.dpdv);
+            assert!((s.uv - Vec2::new(x / 2.0, y / 3.0)).length() < 1e-5);
+        }
     }
 
     #[test]

@@ -277,11 +277,21 @@ pub fn radiance<S: Sampler, O: Observer>(
         }
         // The shading frame has the shading normal on the side of the geometric normal, so
         // that a dielectric's +Z is its outside.
-        let ns = if s.shading_normal.dot(ng) < 0.0 {
+        let mut ns = if s.shading_normal.dot(ng) < 0.0 {
             -s.shading_normal
         } else {
             s.shading_normal
         };
+        if let Material::MetalRough {
+            normal_map: Some(map), ..
+        } = material
+        {
+            let mapped = map.perturb(s.uv, ns, s.dpdu, s.dpdv);
+            // A mapped normal below the true surface would let light through it.
+            if mapped.dot(ng) > 1e-3 {
+                ns = mapped;
+            }
+        }
         let frame = Frame::from_normal(ns);
         let wo = frame.to_local(wo_world);
         let extent = object.shape.extent();

@@ -27,6 +27,11 @@ pub struct SurfaceHit {
     /// (Hanika 2021, "Hacking the shadow terminator"), so that flat facets do not shadow
     /// themselves where the shading says the surface faces the light.
     pub shading_point: Vec3,
+    /// How the point moves with the uv coordinates (dP/du, dP/dv; not normalised): the
+    /// tangent frame of normal maps. Zero where the shape has no such parameterisation
+    /// (analytic shapes, meshes without uvs).
+    pub dpdu: Vec3,
+    pub dpdv: Vec3,
 }
 
 impl SurfaceHit {
@@ -40,6 +45,8 @@ impl SurfaceHit {
             uv,
             prim: 0,
             shading_point: point,
+            dpdu: Vec3::ZERO,
+            dpdv: Vec3::ZERO,
         }
     }
 }
@@ -360,6 +367,8 @@ impl Instance {
             shading_point: self.world_from_local.transform_point3(local.shading_point),
             normal: to_world(local.normal),
             shading_normal: to_world(local.shading_normal),
+            dpdu: self.world_from_local.transform_vector3(local.dpdu),
+            dpdv: self.world_from_local.transform_vector3(local.dpdv),
             ..local
         }
     }
