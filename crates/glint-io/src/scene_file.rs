@@ -16,10 +16,12 @@ use crate::image_out::ToneMap;
 use doc::{suggest, Ctx, Obj};
 use glam::Vec3;
 use glint_core::camera::{Camera, CameraError};
+use glint_core::filter::Filter;
 use glint_core::integrator::{Integrator, TraceSettings};
 use glint_core::render::RenderSettings;
+use glint_core::sampler::SamplerKind;
 use glint_core::scene::Scene;
-use glint_core::sky::Sky;
+use glint_core::sky::{Environment, Sky};
 use std::fmt;
 use std::path::Path;
 
@@ -171,7 +173,7 @@ struct RenderPart {
     exposure: f32,
 }
 
-const RENDER_FIELDS: [&str; 10] = [
+const RENDER_FIELDS: [&str; 16] = [
     "width",
     "height",
     "spp",
@@ -182,6 +184,12 @@ const RENDER_FIELDS: [&str; 10] = [
     "light_samples",
     "tonemap",
     "exposure",
+    "sampler",
+    "filter",
+    "noise_threshold",
+    "min_spp",
+    "time_limit",
+    "clamp",
 ];
 
 fn read_render(ctx: &Ctx, root: &Obj) -> Result<RenderPart, SceneError> {
@@ -231,6 +239,26 @@ fn read_render(ctx: &Ctx, root: &Obj) -> Result<RenderPart, SceneError> {
         s.integrator = Integrator::from_name(name)
             .ok_or_else(|| ctx.error(f.pos, &f.path, one_of("integrator", name, &Integrator::NAMES)))?;
     }
+    if let Some(f) = t.get("sampler") {
+        let name = f.string(ctx)?;
+        s.sampler = SamplerKind::from_name(name)
+            .ok_or_else(|| ctx.error(f.pos, &f.path, one_of("sampler", name, SamplerKind::NAMES)))?;
+    }
+    if let Some(f) = t.get("filter") {
+        let name = f.string(ctx)?;
+        s.filter =
+            Filter::from_name(name).ok_or_else(|| ctx.error(f.pos, &f.path, one_of("filter", name, Filter::NAMES)))?;
+    }
+    if let Some(f) = t.get("noise_threshold") {
+        s.noise_threshold = Some(f.f32_where(ctx, "a relative error greater than 0, such as 0.01", |x| x > 0.0)?);
+    }
+    s.min_spp = t.int_or(ctx, "min_spp", s.min_spp.into(), 1, MAX_SPP)? as u32;
+    if let Some(f) = t.get("time_limit") {
+        s.time_limit = Some(f.f32_where(ctx, "a positive number of seconds", |x| x > 0.0 && x.is_finite())?);
+    }
+    if let Some(f) = t.get("clamp") {
+        s.clamp = Some(f.f32_where(ctx, "a positive radiance", |x| x > 0.0)?);
+    }
     if let Some(f) = t.get("tonemap") {
         let name = f.string(ctx)?;
         part.tonemap = name
@@ -255,9 +283,22 @@ fn read_sky(ctx: &Ctx, root: &Obj) -> Result<Sky, SceneError> {
         return Ok(Sky::default());
     };
     let mut t = field.table(ctx, "the [sky] table".to_string())?;
-    let kind = t.kind(ctx, &["constant", "gradient"], "sky")?;
+    let kind = t.kind(ctx, &["constant", "gradient", "envmap"], "sky")?;
     t.what = format!("a {kind} sky");
     match kind {
+        "envmap" => {
+            t.check_fields(ctx, &["type", "file", "scale", "rotate_y"])?;
+            let f = t.require(ctx, "file", "the path of an equirectangular image (.hdr, .exr or .pfm)")?;
+            let path = ctx.resolve(f.string(ctx)?);
+            let scale = t.f32_or(ctx, "scale", 1.0, "a non-negative multiplier", |x| x >= 0.0)?;
+            let map = crate::image_in::load_env_map(&path, scale)
+                .map_err(|e| ctx.error(f.pos, &f.path, format!("cannot load the environment map: {e}")))?;
+            let turn = t.f32_or(ctx, "rotate_y", 0.0, "an angle in degrees", |x| x.is_finite())?;
+            Ok(Sky::Map(Environment::new(
+                std::sync::Arc::new(map),
+                glam::Mat3::from_rotation_y(turn.to_radians()),
+            )))
+        }
         "constant" => {
             t.check_fields(ctx, &["type", "color"])?;
             Ok(Sky::Constant(t.req_color(ctx, "color")?))
@@ -280,7 +321,7 @@ fn read_camera(ctx: &Ctx, root: &Obj, width: u32, height: u32) -> Result<Camera,
     let t = root
         .require(ctx, "camera", "a [camera] table with at least `eye` and `look_at`")?
         .table(ctx, "the [camera] table".to_string())?;
-    t.check_fields(ctx, &["eye", "look_at", "up", "fov"])?;
+    t.check_fields(ctx, &["eye", "look_at", "up", "fov", "aperture", "focus_distance"])?;
     let (eye, _) = t.req_vec3(ctx, "eye")?;
     let (look_at, look_field) = t.req_vec3(ctx, "look_at")?;
     let up = t.vec3_or(ctx, "up", Vec3::Y)?;
@@ -291,7 +332,19 @@ fn read_camera(ctx: &Ctx, root: &Obj, width: u32, height: u32) -> Result<Camera,
         "a vertical field of view in degrees, greater than 0 and less than 180",
         |x| x > 0.0 && x < 180.0,
     )?;
-    Camera::new(eye, look_at, up, fov, width, height).map_err(|e| {
+    let aperture = t.f32_or(ctx, "aperture", 0.0, "a lens radius of at least 0 (0 = pinhole)", |x| {
+        x >= 0.0 && x.is_finite()
+    })?;
+    let focus = match t.get("focus_distance") {
+        Some(f) => Some(f.f32_where(ctx, "a positive distance", |x| x > 0.0 && x.is_finite())?),
+        None => None,
+    };
+    Camera::new(eye, look_at, up, fov, width, height)
+        .and_then(|c| {
+            let d = focus.unwrap_or(c.focus_distance);
+            c.with_lens(aperture, d)
+        })
+        .map_err(|e| {
         let (pos, path, message) = match e {
             CameraError::EyeAtLookAt => (
                 look_field.pos,

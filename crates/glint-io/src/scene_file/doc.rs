@@ -17,6 +17,18 @@ pub(crate) struct Ctx<'s> {
 }
 
 impl Ctx<'_> {
+    /// A path named in the file, relative to the file's folder unless absolute.
+    pub fn resolve(&self, path: &str) -> std::path::PathBuf {
+        let p = std::path::Path::new(path);
+        if p.is_absolute() {
+            return p.to_path_buf();
+        }
+        match std::path::Path::new(self.file).parent() {
+            Some(dir) => dir.join(p),
+            None => p.to_path_buf(),
+        }
+    }
+
     /// 1-based line and column (in characters) of byte `offset`.
     pub fn line_col(&self, offset: usize) -> (usize, usize) {
         let mut o = offset.min(self.src.len());

@@ -32,11 +32,63 @@ pub(super) fn read_meshes(ctx: &Ctx, root: &Obj, warnings: &mut Vec<String>) -> 
     for (name, _) in table.keys() {
         let Some(f) = table.get(name) else { continue };
         let t = f.table(ctx, format!("mesh `{name}`"))?;
-        t.check_fields(ctx, &MESH_DATA)?;
-        let mesh = read_mesh(ctx, &t, warnings)?;
+        let mut fields = MESH_DATA.to_vec();
+        fields.push("file");
+        t.check_fields(ctx, &fields)?;
+        let mesh =
+            match t.get("file") {
+                Some(f) if t.get("positions").is_none() => read_mesh_file(ctx, &f, warnings)?,
+                Some(f) => return Err(ctx.error(
+                    f.pos,
+                    &f.path,
+                    "a mesh takes either `file` (a .ply or .obj file) or inline `positions` and `triangles`, not both",
+                )),
+                None => read_mesh(ctx, &t, warnings)?,
+            };
         out.push((name.to_string(), Arc::new(mesh)));
     }
     Ok(out)
+}
+
+/// A `[meshes.NAME] file = "..."` mesh: a PLY, or all of an OBJ's groups as one mesh.
+fn read_mesh_file(ctx: &Ctx, f: &super::doc::Field, warnings: &mut Vec<String>) -> Result<Mesh, SceneError> {
+    let path = ctx.resolve(f.string(ctx)?);
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let at = |e: SceneError| ctx.error(f.pos, &f.path, format!("cannot load the mesh: {e}"));
+    let (mesh, report) = match ext.as_deref() {
+        Some("ply") => {
+            let d = crate::ply::read_ply(&path).map_err(at)?;
+            Mesh::new(d.positions, d.triangles, d.normals, d.uvs)
+        }
+        Some("obj") => {
+            let models = crate::obj::read_obj(&path, warnings).map_err(at)?;
+            // Concatenate the groups (their materials are not used here).
+            let (mut p, mut t) = (Vec::new(), Vec::new());
+            for m in &models {
+                let base = p.len() as u32;
+                p.extend(m.mesh.triangles().flatten());
+                t.extend(
+                    (0..m.mesh.triangle_count() as u32).map(|i| [base + 3 * i, base + 3 * i + 1, base + 3 * i + 2]),
+                );
+            }
+            Mesh::new(p, t, None, None)
+        }
+        _ => {
+            return Err(ctx.error(
+                f.pos,
+                &f.path,
+                format!(
+                    "unknown mesh file type {:?}: expected a .ply or .obj file",
+                    path.display().to_string()
+                ),
+            ))
+        }
+    }
+    .map_err(|e| ctx.error(f.pos, &f.path, e.to_string()))?;
+    if report.skipped() > 0 {
+        warnings.push(ctx.error(f.pos, &f.path, report.to_string()).to_string());
+    }
+    Ok(mesh)
 }
 
 const POSITIONS: &str = "an array of vertex positions [[x, y, z], ...]";

@@ -14,7 +14,15 @@ use std::sync::Arc;
 /// The user's materials, by name, in file order.
 pub(super) type Materials = Vec<(String, MaterialId)>;
 
-const MATERIAL_TYPES: [&str; 4] = ["diffuse", "mirror", "glass", "emissive"];
+const MATERIAL_TYPES: [&str; 7] = [
+    "diffuse",
+    "mirror",
+    "glass",
+    "conductor",
+    "plastic",
+    "metal-rough",
+    "emissive",
+];
 const DEFAULT_ALBEDO: f32 = 0.8;
 const DEFAULT_IOR: f32 = 1.5;
 
@@ -33,10 +41,95 @@ pub(super) fn read_materials(ctx: &Ctx, root: &Obj, scene: &mut Scene) -> Result
     Ok(out)
 }
 
+/// A colour-valued field: `[r, g, b]` (or one grey number), a checker table
+/// `{ a = .., b = .., scale = .. }`, or the path of an image (sRGB for colours, linear for
+/// numbers such as roughness), relative to the scene file.
+fn read_texture(ctx: &Ctx, t: &Obj, key: &str, default: Vec3, colour: bool) -> Result<Texture, SceneError> {
+    let Some(f) = t.get(key) else {
+        return Ok(Texture::Constant(default));
+    };
+    if f.is_table() {
+        return read_checker(ctx, &f);
+    }
+    if let Ok(path) = f.string(ctx) {
+        let full = ctx.resolve(path);
+        let image = crate::image_in::load_texture(&full, colour, Default::default())
+            .map_err(|e| ctx.error(f.pos, &f.path, format!("cannot load the texture: {e}")))?;
+        return Ok(Texture::Image {
+            image: Arc::new(image),
+            factor: Vec3::ONE,
+            channel: (!colour).then_some(0),
+        });
+    }
+    if colour {
+        Ok(Texture::Constant(f.color(ctx)?))
+    } else {
+        let x = f.f32_where(ctx, "a number from 0 to 1, or the path of an image", |x| {
+            (0.0..=1.0).contains(&x)
+        })?;
+        Ok(Texture::Constant(Vec3::splat(x)))
+    }
+}
+
 fn read_material(ctx: &Ctx, mut t: Obj) -> Result<Material, SceneError> {
     let kind = t.kind(ctx, &MATERIAL_TYPES, "material")?;
     t.what = format!("{} (a {kind} material)", t.what);
+    let roughness = |t: &Obj| {
+        t.f32_or(ctx, "roughness", 0.0, "a GGX alpha from 0 (smooth) to 1", |x| {
+            (0.0..=1.0).contains(&x)
+        })
+    };
     Ok(match kind {
+        "conductor" => {
+            t.check_fields(ctx, &["type", "metal", "eta", "k", "tint", "roughness"])?;
+            let (eta, k) = match t.get("metal") {
+                Some(f) => {
+                    let name = f.string(ctx)?;
+                    glint_core::bsdf::conductor_preset(name).ok_or_else(|| {
+                        let names = glint_core::bsdf::CONDUCTOR_PRESETS;
+                        let hint = suggest(name, names).map_or(String::new(), |s| format!("did you mean `{s}`? "));
+                        ctx.error(
+                            f.pos,
+                            &f.path,
+                            format!("unknown metal {name:?}: {hint}the known metals are {}", list(names)),
+                        )
+                    })?
+                }
+                None => (t.req_color(ctx, "eta")?, t.req_color(ctx, "k")?),
+            };
+            Material::Conductor {
+                eta,
+                k,
+                tint: t.color_or(ctx, "tint", Vec3::ONE)?,
+                roughness: read_texture(ctx, &t, "roughness", Vec3::ZERO, false)?,
+            }
+        }
+        "plastic" => {
+            t.check_fields(ctx, &["type", "albedo", "ior", "roughness"])?;
+            Material::Plastic {
+                diffuse: read_texture(ctx, &t, "albedo", Vec3::splat(DEFAULT_ALBEDO), true)?,
+                ior: t.f32_or(ctx, "ior", DEFAULT_IOR, "an index of refraction greater than 1", |x| {
+                    x > 1.0
+                })?,
+                roughness: roughness(&t)?,
+            }
+        }
+        "metal-rough" => {
+            t.check_fields(
+                ctx,
+                &["type", "base_color", "metallic", "roughness", "transmission", "ior"],
+            )?;
+            Material::MetalRough {
+                base_color: read_texture(ctx, &t, "base_color", Vec3::splat(DEFAULT_ALBEDO), true)?,
+                metallic: read_texture(ctx, &t, "metallic", Vec3::ZERO, false)?,
+                roughness: read_texture(ctx, &t, "roughness", Vec3::splat(0.5), false)?,
+                transmission: t.f32_or(ctx, "transmission", 0.0, "a number from 0 to 1", |x| {
+                    (0.0..=1.0).contains(&x)
+                })?,
+                ior: t.f32_or(ctx, "ior", DEFAULT_IOR, "a positive index of refraction", |x| x > 0.0)?,
+                normal_map: None,
+            }
+        }
         "diffuse" => {
             t.check_fields(ctx, &["type", "albedo", "checker"])?;
             let albedo = match (t.get("albedo"), t.get("checker")) {
@@ -47,9 +140,8 @@ fn read_material(ctx: &Ctx, mut t: Obj) -> Result<Material, SceneError> {
                         "a diffuse material takes either `albedo` or `checker`, not both",
                     ));
                 }
-                (Some(a), None) => Texture::Constant(a.color(ctx)?),
                 (None, Some(c)) => read_checker(ctx, &c)?,
-                (None, None) => Texture::Constant(Vec3::splat(DEFAULT_ALBEDO)),
+                _ => read_texture(ctx, &t, "albedo", Vec3::splat(DEFAULT_ALBEDO), true)?,
             };
             Material::Diffuse { albedo }
         }
@@ -60,11 +152,16 @@ fn read_material(ctx: &Ctx, mut t: Obj) -> Result<Material, SceneError> {
             }
         }
         "glass" => {
-            t.check_fields(ctx, &["type", "ior", "tint"])?;
+            t.check_fields(ctx, &["type", "ior", "tint", "roughness"])?;
             let ior = t.f32_or(ctx, "ior", DEFAULT_IOR, "a positive index of refraction", |x| x > 0.0)?;
-            Material::Glass {
-                ior,
-                tint: t.color_or(ctx, "tint", Vec3::ONE)?,
+            let tint = t.color_or(ctx, "tint", Vec3::ONE)?;
+            match roughness(&t)? {
+                r if r > 0.0 => Material::RoughGlass {
+                    ior,
+                    tint,
+                    roughness: r,
+                },
+                _ => Material::Glass { ior, tint },
             }
         }
         _ => {
@@ -88,7 +185,15 @@ fn read_checker(ctx: &Ctx, field: &Field) -> Result<Texture, SceneError> {
 const SHAPE_TYPES: [&str; 4] = ["sphere", "quad", "plane", "mesh"];
 
 /// The fields every shape takes.
-const SHAPE_COMMON: [&str; 5] = ["type", "material", "name", "transform", "two_sided"];
+const SHAPE_COMMON: [&str; 7] = [
+    "type",
+    "material",
+    "name",
+    "transform",
+    "two_sided",
+    "emission",
+    "emission_two_sided",
+];
 
 /// `SHAPE_COMMON` and `own`.
 fn shape_fields<'f>(own: &[&'f str]) -> Vec<&'f str> {
@@ -144,6 +249,20 @@ pub(super) fn read_shapes(
         };
         let id = scene.add_object(name, shape, material);
         scene.objects[id as usize].two_sided = two_sided;
+        if let Some(f) = t.get("emission") {
+            let radiance = f.color(ctx)?;
+            let both = match t.get("emission_two_sided") {
+                Some(b) => b.boolean(ctx)?,
+                None => false,
+            };
+            if radiance != Vec3::ZERO && scene.add_emitter(id, radiance, both).is_none() {
+                return Err(ctx.error(
+                    f.pos,
+                    &f.path,
+                    format!("a {kind} cannot emit light: glint's area lights need a finite surface (a sphere, quad or mesh; spheres only scaled uniformly)"),
+                ));
+            }
+        }
     }
     Ok(())
 }
@@ -240,7 +359,7 @@ fn unknown_name(what: &str, table: &str, name: &str, names: &[&str]) -> String {
     }
 }
 
-const LIGHT_TYPES: [&str; 4] = ["point", "directional", "sphere", "quad"];
+const LIGHT_TYPES: [&str; 5] = ["point", "spot", "directional", "sphere", "quad"];
 
 pub(super) fn read_lights(ctx: &Ctx, root: &Obj, scene: &mut Scene) -> Result<(), SceneError> {
     let Some(field) = root.get("lights") else {
@@ -256,6 +375,46 @@ pub(super) fn read_lights(ctx: &Ctx, root: &Obj, scene: &mut Scene) -> Result<()
                 Light::Point {
                     position,
                     intensity: t.req_color(ctx, "intensity")?,
+                }
+            }
+            "spot" => {
+                t.check_fields(
+                    ctx,
+                    &[
+                        "type",
+                        "position",
+                        "look_at",
+                        "intensity",
+                        "cone_angle",
+                        "falloff_angle",
+                        "name",
+                    ],
+                )?;
+                let (position, _) = t.req_vec3(ctx, "position")?;
+                let (target, tf) = t.req_vec3(ctx, "look_at")?;
+                let direction = (target - position)
+                    .try_normalize()
+                    .ok_or_else(|| ctx.error(tf.pos, &tf.path, "expected a point different from `position`"))?;
+                let cone = t.f32_or(
+                    ctx,
+                    "cone_angle",
+                    30.0,
+                    "a half-angle in degrees, greater than 0 and at most 90",
+                    |x| x > 0.0 && x <= 90.0,
+                )?;
+                let falloff = t.f32_or(
+                    ctx,
+                    "falloff_angle",
+                    5.0,
+                    "an angle in degrees from 0 to cone_angle",
+                    |x| (0.0..=90.0).contains(&x),
+                )?;
+                Light::Spot {
+                    position,
+                    direction,
+                    intensity: t.req_color(ctx, "intensity")?,
+                    cos_falloff_start: (cone - falloff).max(0.0).to_radians().cos(),
+                    cos_cutoff: cone.to_radians().cos(),
                 }
             }
             "directional" => {
