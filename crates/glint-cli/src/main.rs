@@ -42,6 +42,35 @@ enum Command {
     Info(info_cmd::InfoArgs),
     /// Measure speed (not a test): rays per second on a scene.
     Bench(bench::BenchArgs),
+    /// Convert any scene glint reads (.toml, .pbrt, .xml, .gltf, .glb, .ply, .obj) to glint's TOML format.
+    Convert(ConvertArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct ConvertArgs {
+    /// The scene to read.
+    input: std::path::PathBuf,
+    /// The glint scene to write (.toml); meshes and images go to a NAME_data/ folder beside it.
+    output: std::path::PathBuf,
+}
+
+fn convert(a: ConvertArgs) -> Result<(), String> {
+    if a.output.extension().and_then(|e| e.to_str()) != Some("toml") {
+        return Err(format!("{}: the output must be a .toml file", a.output.display()));
+    }
+    let sf = render_cmd::load(Some(&a.input))?;
+    let notes = glint_io::convert::write_glint_scene(&sf, &a.output).map_err(|e| e.to_string())?;
+    for n in notes {
+        eprintln!("note: {n}");
+    }
+    eprintln!(
+        "wrote {} ({} objects, {} lights, {} triangles)",
+        a.output.display(),
+        sf.scene.objects.len(),
+        sf.scene.lights.len(),
+        sf.scene.objects.iter().map(|o| o.shape.triangle_count()).sum::<usize>()
+    );
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -51,6 +80,7 @@ fn main() -> ExitCode {
         Command::Trace(args) => trace_cmd::run(args),
         Command::Info(args) => info_cmd::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Convert(args) => convert(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

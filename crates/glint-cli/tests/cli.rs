@@ -445,3 +445,117 @@ fn skipped_triangles_are_reported_not_silent() {
     assert_eq!(v["triangles"], 1);
     assert_eq!(v["warnings"].as_array().unwrap().len(), 1);
 }
+
+/// Mean absolute difference of two PFM images of the same size.
+fn pfm_diff(a: &Path, b: &Path) -> f64 {
+    let (wa, ha, pa) = glint_io::image_out::read_image(a).unwrap();
+    let (wb, hb, pb) = glint_io::image_out::read_image(b).unwrap();
+    assert_eq!((wa, ha), (wb, hb));
+    let sum: f64 = pa
+        .iter()
+        .zip(&pb)
+        .flat_map(|(x, y)| (0..3).map(move |c| (x[c] - y[c]).abs() as f64))
+        .sum();
+    sum / (3 * pa.len()) as f64
+}
+
+#[test]
+fn convert_writes_a_glint_scene_that_renders_the_same() {
+    let dir = tempfile::tempdir().unwrap();
+    for (input, name) in [(scene("instancing.toml"), "inst"), (scene("showcase.toml"), "show")] {
+        let out = format!("{name}.toml");
+        let o = glint(&["convert", &input, &out], dir.path());
+        assert!(o.status.success(), "{}", stderr(&o));
+        let args = ["--spp", "2", "--width", "48", "--quiet", "--integrator", "path"];
+        let a = glint(&[&["render", &out, "-o", "a.pfm"][..], &args].concat(), dir.path());
+        assert!(a.status.success(), "{}", stderr(&a));
+        let b = glint(&[&["render", &input, "-o", "b.pfm"][..], &args].concat(), dir.path());
+        assert!(b.status.success(), "{}", stderr(&b));
+        let d = pfm_diff(&dir.path().join("a.pfm"), &dir.path().join("b.pfm"));
+        assert!(
+            d < 1e-5,
+            "{name}: converted scene renders differently (mean |diff| {d})"
+        );
+    }
+    // Meshes went to a data folder.
+    assert!(dir.path().join("inst_data").read_dir().unwrap().count() >= 1);
+    let o = glint(&["convert", &scene("showcase.toml"), "out.png"], dir.path());
+    assert!(!o.status.success() && stderr(&o).contains("must be a .toml"));
+}
+
+#[test]
+fn path_tracer_render_with_time_limit_aux_and_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = glint(
+        &[
+            "render",
+            &scene("cornell.toml"),
+            "--integrator",
+            "path",
+            "--width",
+            "32",
+            "--spp",
+            "64",
+            "--aux",
+            "--checkpoint",
+            "ck.bin",
+            "-o",
+            "c.pfm",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["c.pfm", "c.albedo.pfm", "c.normal.pfm", "c.depth.pfm", "ck.bin"] {
+        assert!(dir.path().join(f).exists(), "{f} missing");
+    }
+    // Resuming the finished checkpoint with more samples continues it; other settings are refused.
+    let o = glint(
+        &[
+            "render",
+            &scene("cornell.toml"),
+            "--integrator",
+            "path",
+            "--width",
+            "32",
+            "--spp",
+            "80",
+            "--resume",
+            "ck.bin",
+            "-o",
+            "d.pfm",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = glint(
+        &[
+            "render",
+            &scene("cornell.toml"),
+            "--integrator",
+            "path",
+            "--width",
+            "32",
+            "--seed",
+            "9",
+            "--resume",
+            "ck.bin",
+            "-o",
+            "e.pfm",
+        ],
+        dir.path(),
+    );
+    assert!(
+        !o.status.success() && stderr(&o).contains("different render"),
+        "{}",
+        stderr(&o)
+    );
+    let o = glint(
+        &["render", &scene("cornell.toml"), "--time-limit", "0", "-o", "f.pfm"],
+        dir.path(),
+    );
+    assert!(
+        !o.status.success() && stderr(&o).contains("--time-limit"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -282,6 +282,34 @@ impl Mesh {
     }
 
     /// The full surface description of a hit found by [`Mesh::intersect_t`].
+    /// The kept triangles as unindexed data, three corners per triangle in input order:
+    /// positions, and the corners' normals and uvs when the mesh has them (for writing the
+    /// mesh to a file).
+    pub fn corners(&self) -> (Vec<Vec3>, Option<Vec<Vec3>>, Option<Vec<Vec2>>) {
+        let mut tris: Vec<(u32, [Vec3; 3])> = Vec::with_capacity(self.triangle_count);
+        for b in &self.blocks {
+            for l in 0..4 {
+                if b.id[l] != u32::MAX {
+                    tris.push((b.id[l], b.vertices(l)));
+                }
+            }
+        }
+        tris.sort_by_key(|t| t.0);
+        let positions = tris.iter().flat_map(|t| t.1).collect();
+        let per_corner = |data: &[Vec3]| -> Vec<Vec3> {
+            tris.iter()
+                .flat_map(|(id, _)| self.triangles[*id as usize].map(|i| data[i as usize]))
+                .collect()
+        };
+        let normals = (!self.normals.is_empty()).then(|| per_corner(&self.normals));
+        let uvs = (!self.uvs.is_empty()).then(|| {
+            tris.iter()
+                .flat_map(|(id, _)| self.triangles[*id as usize].map(|i| self.uvs[i as usize]))
+                .collect()
+        });
+        (positions, normals, uvs)
+    }
+
     /// Every kept triangle's vertices (in the mesh's space), in BVH leaf order.
     pub fn triangles(&self) -> impl Iterator<Item = [Vec3; 3]> + '_ {
         self.blocks

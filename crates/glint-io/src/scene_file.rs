@@ -287,16 +287,20 @@ fn read_sky(ctx: &Ctx, root: &Obj) -> Result<Sky, SceneError> {
     t.what = format!("a {kind} sky");
     match kind {
         "envmap" => {
-            t.check_fields(ctx, &["type", "file", "scale", "rotate_y"])?;
+            t.check_fields(ctx, &["type", "file", "scale", "rotate_y", "matrix"])?;
             let f = t.require(ctx, "file", "the path of an equirectangular image (.hdr, .exr or .pfm)")?;
             let path = ctx.resolve(f.string(ctx)?);
             let scale = t.f32_or(ctx, "scale", 1.0, "a non-negative multiplier", |x| x >= 0.0)?;
             let map = crate::image_in::load_env_map(&path, scale)
                 .map_err(|e| ctx.error(f.pos, &f.path, format!("cannot load the environment map: {e}")))?;
             let turn = t.f32_or(ctx, "rotate_y", 0.0, "an angle in degrees", |x| x.is_finite())?;
+            let matrix = match t.get("matrix") {
+                Some(f) => geometry::read_matrix(ctx, &f)?.matrix3.as_mat3(),
+                None => glam::Mat3::IDENTITY,
+            };
             Ok(Sky::Map(Environment::new(
                 std::sync::Arc::new(map),
-                glam::Mat3::from_rotation_y(turn.to_radians()),
+                matrix * glam::Mat3::from_rotation_y(turn.to_radians()),
             )))
         }
         "constant" => {

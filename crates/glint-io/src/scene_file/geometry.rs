@@ -437,7 +437,7 @@ fn read_scale(ctx: &Ctx, f: &Field) -> Result<DAffine3, SceneError> {
 }
 
 /// A 4x4 matrix, written as 4 rows; the last row must be [0, 0, 0, 1].
-fn read_matrix(ctx: &Ctx, f: &Field) -> Result<DAffine3, SceneError> {
+pub(super) fn read_matrix(ctx: &Ctx, f: &Field) -> Result<DAffine3, SceneError> {
     const EXPECT: &str = "a 4x4 matrix: an array of 4 rows of 4 numbers, the last row [0, 0, 0, 1]";
     let a = f.array(ctx, EXPECT)?;
     if a.len() != 4 {

@@ -117,8 +117,29 @@ fn read_material(ctx: &Ctx, mut t: Obj) -> Result<Material, SceneError> {
         "metal-rough" => {
             t.check_fields(
                 ctx,
-                &["type", "base_color", "metallic", "roughness", "transmission", "ior"],
+                &[
+                    "type",
+                    "base_color",
+                    "metallic",
+                    "roughness",
+                    "transmission",
+                    "ior",
+                    "normal_map",
+                    "normal_scale",
+                ],
             )?;
+            let normal_map = match t.get("normal_map") {
+                None => None,
+                Some(f) => {
+                    let path = ctx.resolve(f.string(ctx)?);
+                    let image = crate::image_in::load_texture(&path, false, Default::default())
+                        .map_err(|e| ctx.error(f.pos, &f.path, format!("cannot load the normal map: {e}")))?;
+                    Some(glint_core::material::NormalMap {
+                        image: Arc::new(image),
+                        scale: t.f32_or(ctx, "normal_scale", 1.0, "a number", |x| x.is_finite())?,
+                    })
+                }
+            };
             Material::MetalRough {
                 base_color: read_texture(ctx, &t, "base_color", Vec3::splat(DEFAULT_ALBEDO), true)?,
                 metallic: read_texture(ctx, &t, "metallic", Vec3::ZERO, false)?,
@@ -127,7 +148,7 @@ fn read_material(ctx: &Ctx, mut t: Obj) -> Result<Material, SceneError> {
                     (0.0..=1.0).contains(&x)
                 })?,
                 ior: t.f32_or(ctx, "ior", DEFAULT_IOR, "a positive index of refraction", |x| x > 0.0)?,
-                normal_map: None,
+                normal_map,
             }
         }
         "diffuse" => {
