@@ -5,6 +5,7 @@ use super::xml::{self, Node};
 use super::{Builder, Props};
 use crate::scene_file::SceneError;
 use glam::Vec3;
+use glint_core::image_texture::Wrap;
 use glint_core::material::Material;
 use glint_core::texture::Texture;
 
@@ -45,7 +46,8 @@ pub(super) fn bsdf<'a>(b: &mut Builder<'a>, node: &'a Node, depth: usize) -> Res
                 );
             }
             let alpha = if kind == "roughdielectric" {
-                alpha(b, &mut p, 0.1, "beckmann")?
+                let a = alpha(b, &mut p, 0.1, "beckmann")?;
+                scalar_or_mean(b, node, &a, "alpha", "glint's rough dielectric")
             } else {
                 0.0
             };
@@ -78,7 +80,8 @@ pub(super) fn bsdf<'a>(b: &mut Builder<'a>, node: &'a Node, depth: usize) -> Res
             }
             p.ignore(&["specular_sampling_weight"]);
             let roughness = if kind == "roughplastic" {
-                alpha(b, &mut p, 0.1, "beckmann")?
+                let a = alpha(b, &mut p, 0.1, "beckmann")?;
+                scalar_or_mean(b, node, &a, "alpha", "glint's rough plastic")
             } else {
                 0.0
             };
@@ -148,7 +151,11 @@ fn conductor<'a>(b: &mut Builder<'a>, p: &mut Props<'a>, rough: bool) -> Result<
     let tint = p
         .color(b, "specular_reflectance", ColorUse::Reflectance)?
         .unwrap_or(Vec3::ONE);
-    let roughness = if rough { alpha(b, p, 0.1, "beckmann")? } else { 0.0 };
+    let roughness = if rough {
+        alpha(b, p, 0.1, "beckmann")?
+    } else {
+        Texture::Constant(Vec3::ZERO)
+    };
     let (mut eta, mut k) = match &preset {
         None => (Vec3::ZERO, Vec3::ONE),
         Some((name, _)) if name == "none" => (Vec3::ZERO, Vec3::ONE),
@@ -177,7 +184,7 @@ fn conductor<'a>(b: &mut Builder<'a>, p: &mut Props<'a>, rough: bool) -> Result<
     if let Some(kk) = k_given {
         k = kk;
     }
-    if eta == Vec3::ZERO && k == Vec3::ONE && roughness == 0.0 {
+    if eta == Vec3::ZERO && k == Vec3::ONE && roughness == Texture::Constant(Vec3::ZERO) {
         // Mitsuba's "none": a reflectance of exactly 1 at every angle.
         return Ok(Material::Mirror { tint });
     }
@@ -185,8 +192,78 @@ fn conductor<'a>(b: &mut Builder<'a>, p: &mut Props<'a>, rough: bool) -> Result<
         eta,
         k,
         tint,
-        roughness: Texture::Constant(Vec3::splat(roughness)),
+        roughness,
     })
+}
+
+/// A roughness that glint's material holds as one number: a texture's mean, with a warning.
+fn scalar_or_mean(b: &mut Builder, node: &Node, t: &Texture, name: &str, what: &str) -> f32 {
+    match t {
+        Texture::Constant(c) => c.x,
+        _ => {
+            let mean = texture_mean(t);
+            b.warn(
+                node,
+                format!("a texture for `{name}` is not supported by {what}: glint uses its mean, {mean}"),
+            );
+            mean
+        }
+    }
+}
+
+/// The mean of a scalar texture (its first channel).
+fn texture_mean(t: &Texture) -> f32 {
+    match t {
+        Texture::Constant(c) => c.x,
+        Texture::Checker { a, b, .. } => 0.5 * (a.x + b.x),
+        Texture::Image { image, factor, channel } => factor.x * image.mean()[channel.unwrap_or(0).min(3) as usize],
+    }
+}
+
+/// A scalar parameter: a number, or a texture (`<texture>` or a `<ref>` to one) read as its
+/// first channel. Mitsuba's `eval_1` takes an RGB bitmap's luminance; glint takes the red
+/// channel, the same for grey images (the usual roughness map), with a warning otherwise.
+fn scalar_texture<'a>(b: &mut Builder<'a>, p: &mut Props<'a>, name: &str) -> Result<Option<Texture>, SceneError> {
+    let Some(n) = p.take(name) else { return Ok(None) };
+    let target = match n.tag.as_str() {
+        "float" | "integer" => {
+            return Ok(Some(Texture::Constant(Vec3::splat(
+                xml::float_attr(b.files, n, "value", None)? as f32,
+            ))))
+        }
+        "texture" => n,
+        "ref" => b.resolve(n)?,
+        _ => return Err(b.error(n, format!("expected a <float> or <texture> for `{name}`"))),
+    };
+    if target.tag != "texture" {
+        return Err(b.error(
+            n,
+            format!("expected a reference to a <texture>, found {}", target.describe()),
+        ));
+    }
+    Ok(Some(match texture(b, target)? {
+        Texture::Image { image, factor, .. } => {
+            if image.texels.iter().any(|t| t[0] != t[1] || t[0] != t[2]) {
+                b.warn(
+                    target,
+                    format!(
+                        "a colour image for the scalar `{name}`: Mitsuba takes its luminance, glint its red channel"
+                    ),
+                );
+            }
+            Texture::Image {
+                image,
+                factor,
+                channel: Some(0),
+            }
+        }
+        Texture::Checker { a, b: c, scale } => Texture::Checker {
+            a: Vec3::splat(a.x),
+            b: Vec3::splat(c.x),
+            scale,
+        },
+        Texture::Constant(c) => Texture::Constant(Vec3::splat(c.x)),
+    }))
 }
 
 /// The roughness alpha of a rough BSDF, with its microfacet distribution (glint's is GGX).
@@ -195,7 +272,7 @@ fn alpha<'a>(
     p: &mut Props<'a>,
     default: f64,
     default_distribution: &str,
-) -> Result<f32, SceneError> {
+) -> Result<Texture, SceneError> {
     let node = p.node;
     let distribution = p.string(b, "distribution")?;
     let (dist, at_node) = match &distribution {
@@ -224,9 +301,30 @@ fn alpha<'a>(
         }
     }
     p.ignore(&["sample_visible"]);
-    let alpha = p.float_opt(b, "alpha")?;
-    let au = p.float_opt(b, "alpha_u")?;
-    let av = p.float_opt(b, "alpha_v")?;
+    let alpha = scalar_texture(b, p, "alpha")?;
+    if let Some(t @ (Texture::Image { .. } | Texture::Checker { .. })) = &alpha {
+        for name in ["alpha_u", "alpha_v"] {
+            if let Some(n) = p.take(name) {
+                b.warn(n, "`alpha` is given: ignored");
+            }
+        }
+        return Ok(t.clone());
+    }
+    let alpha = alpha.map(|t| f64::from(texture_mean(&t)));
+    let mut uv = [None, None];
+    for (k, name) in ["alpha_u", "alpha_v"].into_iter().enumerate() {
+        uv[k] = match scalar_texture(b, p, name)? {
+            Some(t @ (Texture::Image { .. } | Texture::Checker { .. })) => Some(f64::from(scalar_or_mean(
+                b,
+                node,
+                &t,
+                name,
+                "glint's anisotropic roughness",
+            ))),
+            t => t.map(|t| f64::from(texture_mean(&t))),
+        };
+    }
+    let [au, av] = uv;
     let a = match (alpha, au, av) {
         (Some(a), _, _) => a,
         (None, Some(u), Some(v)) => {
@@ -247,7 +345,7 @@ fn alpha<'a>(
     if !(0.0..=4.0).contains(&a) {
         return Err(b.error(node, format!("alpha {a}: expected a roughness from 0 to 4")));
     }
-    Ok(a as f32)
+    Ok(Texture::Constant(Vec3::splat(a as f32)))
 }
 
 /// int_ior / ext_ior, each a number or a name from Mitsuba's table.
@@ -367,15 +465,43 @@ pub(super) fn texture<'a>(b: &mut Builder<'a>, node: &'a Node) -> Result<Texture
             Texture::Checker { a, b: c, scale }
         }
         "bitmap" => {
-            let file = p.string(b, "filename")?.map_or_else(String::new, |(f, _)| f);
-            p.ignore(&["filter_type", "wrap_mode", "raw", "to_uv", "format"]);
-            b.warn(
-                node,
-                format!(
-                    "bitmap textures are not supported yet: {file:?} is not loaded, glint uses a constant grey 0.5"
-                ),
-            );
-            Texture::Constant(Vec3::splat(0.5))
+            let (file, fnode) = p
+                .string(b, "filename")?
+                .ok_or_else(|| b.error(node, "expected a <string name=\"filename\"> (the image)"))?;
+            // raw: no sRGB decoding (Mitsuba's linear data, e.g. roughness or normal maps).
+            let srgb = !p.boolean(b, "raw", false)?;
+            let wrap = match p.string(b, "wrap_mode")? {
+                None => Wrap::Repeat,
+                Some((w, n)) => match w.as_str() {
+                    "repeat" => Wrap::Repeat,
+                    "mirror" => Wrap::Mirror,
+                    "clamp" => Wrap::Clamp,
+                    _ => {
+                        return Err(b.files.error(
+                            n.at_attr("value"),
+                            &n.describe(),
+                            format!("unknown wrap_mode {w:?}: expected \"repeat\", \"mirror\" or \"clamp\""),
+                        ))
+                    }
+                },
+            };
+            if let Some(m) = p.transform(b, "to_uv")? {
+                if m != glam::DMat4::IDENTITY {
+                    b.warn(
+                        node,
+                        "to_uv is not supported for bitmaps: glint looks the image up at the surface's own uv",
+                    );
+                }
+            }
+            // Filtering (bilinear or nearest), storage precision, hardware lookups: glint always
+            // interpolates bilinearly in f32.
+            p.ignore(&["filter_type", "format", "accel"]);
+            let image = b.image(fnode, &file, srgb, wrap)?;
+            Texture::Image {
+                image,
+                factor: Vec3::ONE,
+                channel: None,
+            }
         }
         _ => {
             b.warn(

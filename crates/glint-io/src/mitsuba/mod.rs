@@ -17,11 +17,13 @@ mod bsdf;
 mod spectrum;
 mod xml;
 
+use crate::image_in::{load_env_map, load_texture};
 use crate::image_out::ToneMap;
 use crate::ply;
 use crate::scene_file::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
 use glam::{Affine3A, DMat4, DVec3, Vec2, Vec3};
 use glint_core::camera::Camera;
+use glint_core::image_texture::{ImageTexture, Wrap};
 use glint_core::integrator::Integrator;
 use glint_core::light::Light;
 use glint_core::material::Material;
@@ -29,11 +31,11 @@ use glint_core::mesh::Mesh;
 use glint_core::render::RenderSettings;
 use glint_core::scene::{MaterialId, Scene};
 use glint_core::shape::{Instance, Quad, Shape, Sphere};
-use glint_core::sky::Sky;
+use glint_core::sky::{Environment, Sky};
 use glint_core::texture::Texture;
 use spectrum::ColorUse;
 use std::collections::{HashMap, HashSet};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use xml::{At, Files, Loader, Node};
 
@@ -70,6 +72,8 @@ fn build(loader: Loader, root: &Node) -> Result<SceneFile, SceneError> {
         default_material: None,
         sky: Vec3::ZERO,
         sky_set: false,
+        env_map: None,
+        images: HashMap::new(),
     };
     b.version(root);
     b.collect_ids(root)?;
@@ -260,6 +264,11 @@ struct Builder<'a> {
     default_material: Option<MaterialId>,
     sky: Vec3,
     sky_set: bool,
+    /// The first `envmap` emitter's map, placed in the world.
+    env_map: Option<Environment>,
+    /// Decoded texture images by (file, sRGB decoding), one per wrap mode asked for: each file
+    /// is decoded once, however many textures name it.
+    images: HashMap<(PathBuf, bool), Vec<Arc<ImageTexture>>>,
 }
 
 struct Settings {
@@ -275,6 +284,31 @@ impl<'a> Builder<'a> {
 
     fn error(&self, node: &Node, message: impl Into<String>) -> SceneError {
         self.files.error(node.at, &node.describe(), message)
+    }
+
+    /// A texture image, from the cache when this file was decoded before. `fnode` is the
+    /// `<string name="filename">` that names it (errors point at its value).
+    fn image(&mut self, fnode: &Node, filename: &str, srgb: bool, wrap: Wrap) -> Result<Arc<ImageTexture>, SceneError> {
+        let path = self.files.resolve(fnode.at.file, filename);
+        let key = (path.canonicalize().unwrap_or_else(|_| path.clone()), srgb);
+        if let Some(list) = self.images.get_mut(&key) {
+            if let Some(t) = list.iter().find(|t| t.wrap == wrap) {
+                return Ok(t.clone());
+            }
+            // Decoded already, for another wrap mode: the same texels.
+            let t = Arc::new(ImageTexture {
+                wrap,
+                ..(*list[0]).clone()
+            });
+            list.push(t.clone());
+            return Ok(t);
+        }
+        let t = Arc::new(load_texture(&path, srgb, wrap).map_err(|e| {
+            self.files
+                .error(fnode.at_attr("value"), &fnode.describe(), format!("texture: {e}"))
+        })?);
+        self.images.insert(key, vec![t.clone()]);
+        Ok(t)
     }
 
     fn version(&mut self, root: &Node) {
@@ -417,7 +451,9 @@ impl<'a> Builder<'a> {
         for n in unused {
             self.warn(n, "an area emitter that no shape references: ignored");
         }
-        if self.sky_set {
+        if let Some(env) = self.env_map.take() {
+            self.scene.sky = Sky::Map(env);
+        } else if self.sky_set {
             self.scene.sky = Sky::Constant(self.sky);
         }
         Ok(SceneFile {
@@ -724,7 +760,8 @@ impl<'a> Builder<'a> {
                 } else {
                     let d = ply::read_ply(&path)
                         .map_err(|e| self.files.error(fnode.at, &fnode.describe(), format!("{}", e)))?;
-                    (d.positions, d.triangles, d.normals, d.uvs)
+                    let uvs = d.uvs.map(|uvs| uvs.into_iter().map(glint_uv).collect());
+                    (d.positions, d.triangles, d.normals, uvs)
                 };
                 let (pos, tris, normals, uvs) = data;
                 // Without normals in the file, Mitsuba smooths the mesh (angle-weighted vertex
@@ -939,20 +976,69 @@ impl<'a> Builder<'a> {
             }
             "constant" => {
                 let radiance = p.color(self, "radiance", ColorUse::Emission)?.unwrap_or(Vec3::ONE);
-                if self.sky_set {
-                    self.warn(node, "a second environment emitter: glint adds their radiance");
+                if self.env_map.is_some() {
+                    self.warn(
+                        node,
+                        "a constant emitter besides an environment map: glint's sky is the map alone, this radiance is ignored",
+                    );
+                } else {
+                    if self.sky_set {
+                        self.warn(node, "a second environment emitter: glint adds their radiance");
+                    }
+                    self.sky += radiance;
+                    self.sky_set = true;
                 }
-                self.sky += radiance;
-                self.sky_set = true;
             }
             "envmap" => {
-                // TODO(merge): load the map with image_in::load_env_map into its Sky variant.
-                let file = p.string(self, "filename")?.map_or_else(String::new, |(f, _)| f);
-                p.ignore(&["scale", "to_world", "filter_type", "mis_compensation"]);
-                self.warn(
-                    node,
-                    format!("environment maps are not supported yet: {file:?} is not loaded, glint uses a black sky (Sky::Constant(0)) in its place"),
-                );
+                let (file, fnode) = p
+                    .string(self, "filename")?
+                    .ok_or_else(|| self.error(node, "expected a <string name=\"filename\"> (the environment map)"))?;
+                let scale = p.float(self, "scale", 1.0)?;
+                let to_world = p.transform(self, "to_world")?.unwrap_or(DMat4::IDENTITY);
+                if let Some((filter, f)) = p.string(self, "filter_type")? {
+                    if filter != "bilinear" {
+                        self.warn(
+                            f,
+                            format!("filter_type {filter:?} is not supported: glint interpolates the map bilinearly"),
+                        );
+                    }
+                }
+                // Sampling only: no difference to the expected image.
+                p.ignore(&["mis_compensation"]);
+                let path = self.files.resolve(fnode.at.file, &file);
+                let map = load_env_map(&path, scale as f32).map_err(|e| {
+                    self.files.error(
+                        fnode.at_attr("value"),
+                        &fnode.describe(),
+                        format!("environment map: {e}"),
+                    )
+                })?;
+                if map.bad_texels() > 0 {
+                    self.warn(
+                        fnode,
+                        format!(
+                            "{} texels of {file:?} are negative, infinite or NaN: glint reads them as black",
+                            map.bad_texels()
+                        ),
+                    );
+                }
+                if self.env_map.is_some() {
+                    self.warn(
+                        node,
+                        "a second environment map: glint uses the first, this one is ignored",
+                    );
+                } else {
+                    if self.sky_set && self.sky != Vec3::ZERO {
+                        self.warn(
+                            node,
+                            format!("an environment map besides a constant emitter: glint's sky is the map alone, the constant radiance {} is ignored", self.sky),
+                        );
+                    }
+                    // The map's frame is Mitsuba's envmap frame exactly (see glint_core::envmap):
+                    // to_world's linear part places it (Environment keeps only its rotation).
+                    let m = glam::DMat3::from_mat4(to_world).as_mat3();
+                    self.env_map = Some(Environment::new(Arc::new(map), m));
+                }
                 self.sky_set = true;
             }
             _ => {
@@ -1056,9 +1142,17 @@ fn sphere_shape(m: DMat4) -> Option<Option<Shape>> {
     Instance::new(unit, affine).map(|i| Some(Shape::Instance(Arc::new(i))))
 }
 
+/// glint's uv for Mitsuba's: Mitsuba's bitmap textures put v = 0 at the image's first (top) row
+/// (Dr.Jit's texture lookup), glint's at its bottom row (see glint_core::image_texture), so v
+/// turns over; u is the same.
+fn glint_uv(uv: Vec2) -> Vec2 {
+    Vec2::new(uv.x, 1.0 - uv.y)
+}
+
 type MeshParts = (Vec<Vec3>, Vec<[u32; 3]>, Option<Vec<Vec3>>, Option<Vec<Vec2>>);
 
-/// An OBJ file as one mesh (Mitsuba merges its objects), without its materials.
+/// An OBJ file as one mesh (Mitsuba merges its objects), without its materials; uvs in glint's
+/// convention (see [`glint_uv`]).
 fn read_obj_merged(path: &Path, flip_v: bool) -> Result<MeshParts, String> {
     let options = tobj::LoadOptions {
         triangulate: true,
@@ -1086,7 +1180,8 @@ fn read_obj_merged(path: &Path, flip_v: bool) -> Result<MeshParts, String> {
             uvs.extend(
                 m.texcoords
                     .chunks_exact(2)
-                    .map(|t| Vec2::new(t[0], if flip_v { 1.0 - t[1] } else { t[1] })),
+                    // Mitsuba's v is 1 - the file's with flip_tex_coords; glint's is 1 - Mitsuba's.
+                    .map(|t| Vec2::new(t[0], if flip_v { t[1] } else { 1.0 - t[1] })),
             );
             uvs.resize(positions.len(), Vec2::ZERO);
         }

@@ -234,20 +234,26 @@ pub(super) fn named_ior(name: &str) -> Option<f32> {
     IOR_TABLE.iter().find(|(n, _)| *n == lower).map(|&(_, v)| v)
 }
 
-/// Complex indices of refraction (eta, k) of Mitsuba's conductor `material` presets, as
-/// Mitsuba 3's `scalar_rgb` variant turns its spectral data into RGB.
-// TODO(merge): use bsdf::conductor_preset once it is on main.
+/// Complex indices of refraction (eta, k) of Mitsuba's conductor `material` presets. The
+/// metals glint's core knows ([`glint_core::bsdf::CONDUCTOR_PRESETS`]: Au, Ag, Cu, Al and their
+/// long names) come from [`glint_core::bsdf::conductor_preset`], matched as spelled there (Mitsuba's
+/// names are case-sensitive element symbols; the core's long names are accepted as a glint
+/// extension). The core's RGB values differ from what Mitsuba 3's `scalar_rgb` variant prints by
+/// less than 0.1%.
 pub(super) fn conductor_preset(name: &str) -> Option<(Vec3, Vec3)> {
-    let (eta, k) = match name {
-        "Au" => ([0.143036, 0.375307, 1.44205], [3.983, 2.38556, 1.60336]),
-        "Ag" => ([0.155276, 0.116728, 0.138388], [4.82835, 3.12222, 2.1469]),
-        "Cu" => ([0.201005, 0.92375, 1.10222], [3.91326, 2.45305, 2.14209]),
-        "Al" => ([1.6575, 0.880405, 0.521244], [9.22381, 6.2695, 4.837]),
-        "Cr" => ([4.36967, 2.91651, 1.6549], [5.20655, 4.23131, 3.7547]),
-        _ => return None,
-    };
-    Some((Vec3::from_array(eta), Vec3::from_array(k)))
+    if glint_core::bsdf::CONDUCTOR_PRESETS.contains(&name) {
+        return glint_core::bsdf::conductor_preset(name);
+    }
+    LOCAL_CONDUCTORS
+        .iter()
+        .find(|(n, _, _)| *n == name)
+        .map(|&(_, eta, k)| (Vec3::from_array(eta), Vec3::from_array(k)))
 }
 
-/// The conductor presets glint knows, for messages.
+/// Mitsuba presets the core's table lacks, kept here so that scenes naming them still load:
+/// (name, eta, k) as Mitsuba 3's `scalar_rgb` variant turns its spectral data into RGB.
+const LOCAL_CONDUCTORS: [(&str, [f32; 3], [f32; 3]); 1] =
+    [("Cr", [4.36967, 2.91651, 1.6549], [5.20655, 4.23131, 3.7547])];
+
+/// The conductor presets glint knows, for messages (Mitsuba's spellings; see [`conductor_preset`]).
 pub(super) const CONDUCTOR_NAMES: [&str; 6] = ["none", "Au", "Ag", "Cu", "Al", "Cr"];

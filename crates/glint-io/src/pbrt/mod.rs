@@ -19,10 +19,13 @@ mod lexer;
 mod params;
 mod spectrum;
 
+use crate::image_in::load_texture;
 use crate::image_out::ToneMap;
 use crate::scene_file::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
 use glam::{Affine3A, DMat3, DMat4, DVec3, Vec2, Vec3};
 use glint_core::camera::Camera;
+use glint_core::envmap::{luminance, EnvMap};
+use glint_core::image_texture::{ImageTexture, Wrap};
 use glint_core::integrator::Integrator;
 use glint_core::light::Light;
 use glint_core::material::Material;
@@ -30,7 +33,7 @@ use glint_core::mesh::Mesh;
 use glint_core::render::RenderSettings;
 use glint_core::scene::{MaterialId, Scene};
 use glint_core::shape::{Instance, Shape, Sphere};
-use glint_core::sky::Sky;
+use glint_core::sky::{Environment, Sky};
 use glint_core::texture::Texture;
 use lexer::{Tok, Token};
 use params::{Loc, Param, Params, Value};
@@ -113,6 +116,14 @@ struct CameraDef {
     loc: Loc,
 }
 
+/// How an image texture's 8-bit values become linear (pbrt-v4's "encoding").
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Encoding {
+    Srgb,
+    Linear,
+    Gamma(f32),
+}
+
 #[derive(Clone, Copy, PartialEq)]
 enum Kind {
     Illuminant,
@@ -139,7 +150,16 @@ struct Loader {
     named_coords: HashMap<String, DMat4>,
     named_materials: HashMap<String, Mat>,
     color_textures: HashMap<String, Texture>,
-    float_textures: HashMap<String, f32>,
+    /// Float textures: constants, or images read through their first channel.
+    float_textures: HashMap<String, Texture>,
+    /// Decoded texture images by (file, encoding), one per wrap mode asked for: each file is
+    /// decoded once, however many textures name it.
+    images: HashMap<(PathBuf, String), Vec<Arc<ImageTexture>>>,
+    /// Roughness images with pbrt's remapping (alpha = sqrt(roughness)) applied, by the
+    /// address of the image they come from (kept alive in `images`).
+    sqrt_images: HashMap<usize, Arc<ImageTexture>>,
+    /// The first infinite light's environment map, placed in the world.
+    env_map: Option<Environment>,
     objects: HashMap<String, Vec<(Shape, MaterialId)>>,
     current_object: Option<(String, Vec<(Shape, MaterialId)>)>,
     sky: Option<Vec3>,
@@ -202,6 +222,9 @@ impl Loader {
             named_materials: HashMap::new(),
             color_textures: HashMap::new(),
             float_textures: HashMap::new(),
+            images: HashMap::new(),
+            sqrt_images: HashMap::new(),
+            env_map: None,
             objects: HashMap::new(),
             current_object: None,
             sky: None,
@@ -239,7 +262,9 @@ impl Loader {
                 "ObjectBegin \"{name}\" has no ObjectEnd; the object is discarded"
             ));
         }
-        if let Some(sky) = self.sky {
+        if let Some(env) = self.env_map.take() {
+            self.scene.sky = Sky::Map(env);
+        } else if let Some(sky) = self.sky {
             self.scene.sky = Sky::Constant(sky);
         }
         let camera = self.make_camera()?;
@@ -1185,8 +1210,8 @@ impl Loader {
                 if let Some(t) = self.color_textures.get(&n) {
                     return Ok(Some(t.clone()));
                 }
-                if let Some(f) = self.float_textures.get(&n) {
-                    return Ok(Some(Texture::Constant(Vec3::splat(*f))));
+                if let Some(t) = self.float_textures.get(&n) {
+                    return Ok(Some(t.clone()));
                 }
                 Err(q.loc.error(
                     &field,
@@ -1232,24 +1257,93 @@ impl Loader {
         })
     }
 
-    /// A float parameter that may be a float texture.
-    fn float_tex(&mut self, p: &Params, name: &str, default: f64) -> Result<f64, SceneError> {
-        let Some(q) = p.get(name) else { return Ok(default) };
+    /// A float parameter that may be a float texture, as a texture (a constant for numbers).
+    fn float_texture(&mut self, p: &Params, name: &str, default: f64) -> Result<Texture, SceneError> {
+        let Some(q) = p.get(name) else {
+            return Ok(Texture::Constant(Vec3::splat(default as f32)));
+        };
         if q.ty == "texture" {
             let n = q
                 .strs()
                 .and_then(|v| v.first().map(|s| s.to_string()))
                 .unwrap_or_default();
             return match self.float_textures.get(&n) {
-                Some(f) => Ok(*f as f64),
-                None if self.color_textures.contains_key(&n) => Ok(self.color_textures[&n].max_value().x as f64),
+                Some(t) => Ok(t.clone()),
+                None if self.color_textures.contains_key(&n) => {
+                    Ok(Texture::Constant(Vec3::splat(self.color_textures[&n].max_value().x)))
+                }
                 None => Err(q.loc.error(
                     &format!("Directive \"{}\"", p.directive),
                     format!("unknown texture \"{n}\": expected a float texture defined by Texture before"),
                 )),
             };
         }
-        p.float(name, default)
+        Ok(Texture::Constant(Vec3::splat(p.float(name, default)? as f32)))
+    }
+
+    /// A float parameter that may be a float texture, where glint takes one number: an image
+    /// texture gives its mean, with a warning.
+    fn float_tex(&mut self, p: &Params, name: &str, default: f64) -> Result<f64, SceneError> {
+        match self.float_texture(p, name, default)? {
+            Texture::Constant(c) => Ok(f64::from(c.x)),
+            t => {
+                let mean = scalar_mean(&t);
+                let l = p.get(name).map_or_else(
+                    || Loc {
+                        file: String::new(),
+                        line: 0,
+                        col: 0,
+                    },
+                    |q| q.loc.clone(),
+                );
+                let d = p.directive.clone();
+                self.warn(
+                    &l,
+                    &d,
+                    &format!("an image texture for \"{name}\" is not supported here; glint uses its mean, {mean}"),
+                );
+                Ok(f64::from(mean))
+            }
+        }
+    }
+
+    /// A conductor's roughness as glint's alpha texture: an image texture for "roughness"
+    /// (with isotropic u and v) stays an image, with pbrt's remapping alpha = sqrt(roughness)
+    /// applied to its texels when "remaproughness" is on; anything else is a constant.
+    fn roughness_texture(&mut self, p: &Params, loc: &Loc, directive: &str) -> Result<Texture, SceneError> {
+        let textured = p.get("uroughness").is_none()
+            && p.get("vroughness").is_none()
+            && p.get("roughness").is_some_and(|q| q.ty == "texture");
+        if textured {
+            if let Texture::Image { image, factor, channel } = self.float_texture(p, "roughness", 0.0)? {
+                if !p.bool("remaproughness", true)? {
+                    return Ok(Texture::Image { image, factor, channel });
+                }
+                let key = Arc::as_ptr(&image) as usize;
+                let remapped = match self.sqrt_images.get(&key) {
+                    Some(r) => r.clone(),
+                    None => {
+                        let mut r = (*image).clone();
+                        for t in &mut r.texels {
+                            for c in t.iter_mut() {
+                                *c = c.max(0.0).sqrt();
+                            }
+                        }
+                        let r = Arc::new(r);
+                        self.sqrt_images.insert(key, r.clone());
+                        r
+                    }
+                };
+                // sqrt(s x) = sqrt(s) sqrt(x); pbrt remaps the filtered value, glint filters the
+                // remapped texels (the same at texel centres).
+                return Ok(Texture::Image {
+                    image: remapped,
+                    factor: factor.max(Vec3::ZERO).powf(0.5),
+                    channel,
+                });
+            }
+        }
+        Ok(Texture::Constant(Vec3::splat(self.roughness(p, loc, directive)?)))
     }
 
     /// GGX alpha from pbrt's roughness parameters.
@@ -1285,7 +1379,7 @@ impl Loader {
                 albedo: self.color(p, "reflectance", Kind::Reflectance)?.unwrap_or(grey(0.5)),
             },
             "conductor" => {
-                let roughness = self.roughness(p, loc, directive)?;
+                let roughness = self.roughness_texture(p, loc, directive)?;
                 let (eta, k) = if let Some(r) = self.color_const(p, "reflectance", Kind::Reflectance)? {
                     // pbrt-v4's reflectance mode: eta 1 and the k that gives this
                     // reflectance at normal incidence.
@@ -1295,20 +1389,17 @@ impl Loader {
                     p.ignore("k");
                     (Vec3::ONE, k)
                 } else {
-                    // TODO(merge): use bsdf::conductor_preset for the named metals.
                     let eta = self.color_const(p, "eta", Kind::Unbounded)?;
                     let k = self.color_const(p, "k", Kind::Unbounded)?;
-                    let cu = |n| match spectrum::named(n) {
-                        Some(spectrum::Named::Rgb(c)) => c,
-                        _ => Vec3::ONE,
-                    };
-                    (eta.unwrap_or(cu("metal-Cu-eta")), k.unwrap_or(cu("metal-Cu-k")))
+                    // pbrt-v4's defaults are copper's measured eta and k.
+                    let (cu_eta, cu_k) = spectrum::conductor("Cu").expect("copper is a core preset");
+                    (eta.unwrap_or(cu_eta), k.unwrap_or(cu_k))
                 };
                 Material::Conductor {
                     eta,
                     k,
                     tint: Vec3::ONE,
-                    roughness: grey(roughness),
+                    roughness,
                 }
             }
             "dielectric" | "thindielectric" => {
@@ -1446,9 +1537,7 @@ impl Loader {
         // Textures resolve to constants or glint's checker.
         let value = |this: &mut Loader, key: &str, default: f32| -> Result<Texture, SceneError> {
             if is_float {
-                Ok(Texture::Constant(Vec3::splat(
-                    this.float_tex(p, key, default as f64)? as f32
-                )))
+                this.float_texture(p, key, f64::from(default))
             } else {
                 Ok(this
                     .color(p, key, Kind::Reflectance)?
@@ -1503,17 +1592,7 @@ impl Loader {
                     },
                 }
             }
-            "imagemap" => {
-                // TODO(merge): image textures land soon; load "filename" then.
-                p.list.iter().for_each(|q| q.used.set(true));
-                let f = p.string("filename").ok().flatten().unwrap_or_default();
-                self.warn(
-                    loc,
-                    "Texture",
-                    &format!("image textures (\"{f}\") are not supported yet; glint uses a constant 0.5"),
-                );
-                Texture::Constant(Vec3::splat(0.5))
-            }
+            "imagemap" => self.imagemap(p, loc, is_float)?,
             _ => {
                 p.list.iter().for_each(|q| q.used.set(true));
                 self.warn(
@@ -1525,11 +1604,145 @@ impl Loader {
             }
         };
         if is_float {
-            self.float_textures.insert(name.to_string(), tex.max_value().x);
+            let tex = match tex {
+                Texture::Image { .. } => tex,
+                // Float checkerboards and the like: their brightest value, as before.
+                t => Texture::Constant(Vec3::splat(t.max_value().x)),
+            };
+            self.float_textures.insert(name.to_string(), tex);
         } else {
             self.color_textures.insert(name.to_string(), tex);
         }
         Ok(())
+    }
+
+    /// An "imagemap" texture: the image through glint's cache, times "scale"; a float texture
+    /// reads the image's first channel (as pbrt-v4's float image textures do).
+    fn imagemap(&mut self, p: &Params, loc: &Loc, is_float: bool) -> Result<Texture, SceneError> {
+        let field = "Directive \"Texture\"";
+        let name = p
+            .string("filename")?
+            .ok_or_else(|| loc.error(field, "an imagemap needs \"string filename\""))?;
+        let floc = p.get("filename").map_or_else(|| loc.clone(), |q| q.loc.clone());
+        let here = |key: &str| p.get(key).map_or_else(|| loc.clone(), |q| q.loc.clone());
+        let wrap =
+            match p.string("wrap")?.as_deref().unwrap_or("repeat") {
+                "repeat" => Wrap::Repeat,
+                "clamp" => Wrap::Clamp,
+                w @ ("black" | "octahedralsphere") => {
+                    let (glint, how) = if w == "black" {
+                        (Wrap::Clamp, "clamps to the edge")
+                    } else {
+                        (Wrap::Repeat, "repeats")
+                    };
+                    self.warn(
+                        &here("wrap"),
+                        "Texture",
+                        &format!("wrap mode \"{w}\" is not supported; glint {how}"),
+                    );
+                    glint
+                }
+                w => return Err(here("wrap").error(
+                    field,
+                    format!(
+                        "wrap mode \"{w}\" unknown: expected \"repeat\", \"clamp\", \"black\" or \"octahedralsphere\""
+                    ),
+                )),
+            };
+        // pbrt-v4's default: sRGB for PNG files, linear for everything else.
+        let is_png = Path::new(&name)
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+        let encoding_name = p
+            .string("encoding")?
+            .unwrap_or_else(|| if is_png { "sRGB" } else { "linear" }.to_string());
+        let encoding = match encoding_name.as_str() {
+            "sRGB" => Encoding::Srgb,
+            "linear" => Encoding::Linear,
+            g => match g.strip_prefix("gamma ").map(|x| x.trim().parse::<f32>()) {
+                Some(Ok(gamma)) if gamma.is_finite() && gamma > 0.0 => Encoding::Gamma(gamma),
+                _ => {
+                    return Err(here("encoding").error(
+                        field,
+                        format!("encoding \"{g}\" unknown: expected \"sRGB\", \"linear\" or \"gamma <value>\""),
+                    ))
+                }
+            },
+        };
+        let scale = p.float("scale", 1.0)? as f32;
+        if p.bool("invert", false)? {
+            self.warn(
+                &here("invert"),
+                "Texture",
+                "\"invert\" is not supported; glint uses the image as it is",
+            );
+        }
+        let mapping = p.string("mapping")?.unwrap_or_else(|| "uv".into());
+        let mut moved = mapping != "uv";
+        for (key, default) in [("uscale", 1.0), ("vscale", 1.0), ("udelta", 0.0), ("vdelta", 0.0)] {
+            moved |= p.float(key, default)? != default;
+        }
+        if moved {
+            self.warn(
+                loc,
+                "Texture",
+                "texture coordinate mappings (\"mapping\" other than uv, uscale, vscale, udelta, vdelta) are not supported; glint looks the image up at the surface's uv",
+            );
+        }
+        // Filtering only: glint interpolates bilinearly.
+        p.ignore("filter");
+        p.ignore("maxanisotropy");
+        let path = self.resolve(&name, &self.base_dir.clone());
+        let image = self.image(&path, encoding, wrap, &floc)?;
+        Ok(Texture::Image {
+            image,
+            factor: Vec3::splat(scale),
+            channel: is_float.then_some(0),
+        })
+    }
+
+    /// A texture image, decoded once per (file, encoding). A missing or unreadable file is an
+    /// error at `loc` (the "filename" parameter).
+    fn image(
+        &mut self,
+        path: &Path,
+        encoding: Encoding,
+        wrap: Wrap,
+        loc: &Loc,
+    ) -> Result<Arc<ImageTexture>, SceneError> {
+        let canon = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+        let key = (canon, format!("{encoding:?}"));
+        if let Some(list) = self.images.get_mut(&key) {
+            if let Some(t) = list.iter().find(|t| t.wrap == wrap) {
+                return Ok(t.clone());
+            }
+            // Decoded already, for another wrap mode: the same texels.
+            let t = Arc::new(ImageTexture {
+                wrap,
+                ..(*list[0]).clone()
+            });
+            list.push(t.clone());
+            return Ok(t);
+        }
+        let mut t = load_texture(path, encoding == Encoding::Srgb, wrap)
+            .map_err(|e| loc.error("Directive \"Texture\"", format!("image texture: {e}")))?;
+        if let Encoding::Gamma(gamma) = encoding {
+            // pbrt applies the encoding to 8- and 16-bit images; float images are linear.
+            let integer = path.extension().is_some_and(|e| {
+                let e = e.to_ascii_lowercase();
+                e == "png" || e == "jpg" || e == "jpeg"
+            });
+            if integer {
+                for texel in &mut t.texels {
+                    for c in &mut texel[..3] {
+                        *c = c.max(0.0).powf(gamma);
+                    }
+                }
+            }
+        }
+        let t = Arc::new(t);
+        self.images.insert(key, vec![t.clone()]);
+        Ok(t)
     }
 
     /// The radiometric scale of a light: "scale", with "power" (or "illuminance") turned
@@ -1622,16 +1835,7 @@ impl Loader {
             }
             "infinite" => {
                 if let Some(f) = p.string("filename")? {
-                    // TODO(merge): an environment-map sky is being written elsewhere.
-                    p.ignore("illuminance");
-                    p.ignore("scale");
-                    p.ignore("portal");
-                    self.warn(
-                        loc,
-                        "LightSource",
-                        &format!("environment maps (\"{f}\") are not supported yet; the light is left out"),
-                    );
-                    return Ok(());
+                    return self.image_infinite_light(&f, p, loc, &m);
                 }
                 if let Some(q) = p.get("portal") {
                     let l = q.loc.clone();
@@ -1641,6 +1845,14 @@ impl Loader {
                 // A uniform sky of radiance L gives illuminance pi L on a surface.
                 let s = self.light_scale(p, loc, "illuminance", pi)?;
                 let add = l * s;
+                if self.env_map.is_some() {
+                    self.warn(
+                        loc,
+                        "LightSource",
+                        "a constant infinite light besides an environment map: glint's sky is the map alone, this light is ignored",
+                    );
+                    return Ok(());
+                }
                 if self.sky.is_some() {
                     self.warn(
                         loc,
@@ -1659,6 +1871,99 @@ impl Loader {
                 );
             }
         }
+        Ok(())
+    }
+
+    /// An "infinite" light with an image: an equirectangular (2:1, pbrt's older latlong) map
+    /// becomes glint's environment map; a square one is pbrt-v4's equal-area octahedral map,
+    /// which glint cannot read: its mean radiance (exact, every texel of an equal-area map
+    /// covers the same solid angle) becomes a constant sky.
+    fn image_infinite_light(&mut self, file: &str, p: &Params, loc: &Loc, m: &DMat4) -> Result<(), SceneError> {
+        let field = "Directive \"LightSource\"";
+        let floc = p.get("filename").map_or_else(|| loc.clone(), |q| q.loc.clone());
+        if let Some(q) = p.get("L") {
+            let l = q.loc.clone();
+            self.warn(
+                &l,
+                "LightSource",
+                "\"L\" with \"filename\" (pbrt-v4 rejects the pair); glint uses the image",
+            );
+        }
+        if let Some(q) = p.get("portal") {
+            let l = q.loc.clone();
+            self.warn(&l, "LightSource", "portals are not supported; ignored");
+        }
+        let mut scale = p.float("scale", 1.0)?;
+        let illuminance = p.float("illuminance", -1.0)?;
+        let path = self.resolve(file, &self.base_dir.clone());
+        // Decoded as pbrt reads a light's image: PNG and JPEG from sRGB, float formats linear.
+        let image =
+            load_texture(&path, true, Wrap::Repeat).map_err(|e| floc.error(field, format!("environment map: {e}")))?;
+        let (w, h) = (image.width as usize, image.height as usize);
+        let texels: Vec<Vec3> = image.texels.iter().map(|&[r, g, b, _]| Vec3::new(r, g, b)).collect();
+        if w == h {
+            let mean = image.mean().truncate();
+            if illuminance > 0.0 {
+                // A uniform sky of radiance L gives illuminance pi L on a surface.
+                let e = std::f64::consts::PI * f64::from(luminance(mean));
+                if e > 0.0 {
+                    scale *= illuminance / e;
+                }
+            }
+            let c = mean * scale as f32;
+            self.warn(
+                &floc,
+                "LightSource",
+                &format!("\"{file}\" is square, pbrt-v4's equal-area octahedral map: glint reads only equirectangular maps and uses its mean radiance {c} as a constant sky"),
+            );
+            if self.env_map.is_some() {
+                self.warn(
+                    loc,
+                    "LightSource",
+                    "a constant infinite light besides an environment map: glint's sky is the map alone, this light is ignored",
+                );
+            } else {
+                self.sky = Some(self.sky.unwrap_or(Vec3::ZERO) + c);
+            }
+            return Ok(());
+        }
+        self.warn(
+            &floc,
+            "LightSource",
+            &format!("\"{file}\" is not square: pbrt-v4 reads only square equal-area maps; glint reads it as an equirectangular (latitude-longitude, +Z up) map, as pbrt-v3 did"),
+        );
+        if illuminance > 0.0 {
+            let e = latlong_illuminance(w, h, &texels);
+            if e > 0.0 {
+                scale *= illuminance / e;
+            } else {
+                self.warn(
+                    loc,
+                    "LightSource",
+                    "\"illuminance\": the map's upper hemisphere is black; ignored",
+                );
+            }
+        }
+        let map = EnvMap::new(image.width, image.height, texels, scale as f32)
+            .map_err(|e| floc.error(field, format!("environment map \"{}\": {e}", path.display())))?;
+        if self.env_map.is_some() {
+            self.warn(
+                loc,
+                "LightSource",
+                "a second environment map: glint uses the first, this one is ignored",
+            );
+            return Ok(());
+        }
+        if let Some(c) = self.sky.take() {
+            self.warn(
+                loc,
+                "LightSource",
+                &format!("an environment map besides a constant infinite light: glint's sky is the map alone, the constant radiance {c} is ignored"),
+            );
+        }
+        // world <- light (the CTM, with the world reflection) <- glint's map frame.
+        let world_from_map = DMat3::from_mat4(*m) * pbrt_light_from_glint_map();
+        self.env_map = Some(Environment::new(Arc::new(map), world_from_map.as_mat3()));
         Ok(())
     }
 
@@ -1691,6 +1996,67 @@ impl Loader {
         });
         Ok(())
     }
+}
+
+/// The mean of a scalar texture (its first channel, or the selected one).
+fn scalar_mean(t: &Texture) -> f32 {
+    match t {
+        Texture::Constant(c) => c.x,
+        Texture::Checker { a, b, .. } => 0.5 * (a.x + b.x),
+        Texture::Image { image, factor, channel } => factor.x * image.mean()[channel.unwrap_or(0).min(3) as usize],
+    }
+}
+
+/// glint's environment-map frame (Mitsuba's: +Y up, texel (c, r) of a W x H map at
+/// phi = 2 pi (c + 1/2) / W, theta = pi r / (H - 1), direction (sin phi sin theta, cos theta,
+/// -cos phi sin theta); see glint_core::envmap) in pbrt's light frame for an equirectangular
+/// map.
+///
+/// pbrt's latitude-longitude map (pbrt-v3's `InfiniteAreaLight::Le`, the map pbrt-v4's equal-
+/// area square replaced) is +Z up: a light-space direction w is looked up at
+/// `(s, t) = (SphericalPhi(w) / 2 pi, SphericalTheta(w) / pi)` with `SphericalTheta = acos(w.z)`
+/// and `SphericalPhi = atan2(w.y, w.x)` in [0, 2 pi), t = 0 the image's first (top) row and texel
+/// centres at (i + 1/2) / size. So texel (c, r) is at phi = 2 pi (c + 1/2) / W, theta =
+/// pi (r + 1/2) / H, direction (sin theta cos phi, sin theta sin phi, cos theta).
+///
+/// For the same (phi, theta) glint's direction g and pbrt's w are related by w = (-g.z, g.x, g.y):
+/// glint's x (sin phi sin theta) is pbrt's y, glint's up y is pbrt's up z, and glint's
+/// z (-cos phi sin theta) is minus pbrt's x. That matrix has determinant -1: pbrt's phi turns
+/// counter-clockwise about +Z, glint's (Mitsuba's) clockwise about +Y (seen from above), so the
+/// map is mirrored, not only turned (Environment keeps the reflection). Columns are the images of
+/// glint's x, y and z axes.
+///
+/// Worked example: texel (c, r) = (1, 1) of an 8 x 4 map has phi = 2 pi 1.5 / 8 = 67.5 degrees
+/// and theta = pi 1.5 / 4 = 67.5 degrees: pbrt shows it towards (sin 67.5 cos 67.5,
+/// sin 67.5 sin 67.5, cos 67.5) = (0.354, 0.854, 0.383) in light space. Horizontally glint puts
+/// the texel at the same phi (EnvMap's half-texel shift matches pbrt's texel centres);
+/// vertically glint's rows run pole to pole (theta = pi r / (H - 1) = 60 degrees here) where
+/// pbrt's are cell centres, an offset of at most half a row (none at the equator).
+pub fn pbrt_light_from_glint_map() -> DMat3 {
+    DMat3::from_cols(DVec3::Y, DVec3::Z, -DVec3::X)
+}
+
+/// The illuminance that an equirectangular map (pbrt's latlong layout, texels row-major from
+/// the top, unscaled) gives a patch facing its +Z (pbrt-v4 normalises "illuminance" on the
+/// upward-facing patch), with pbrt's row cells.
+fn latlong_illuminance(width: usize, height: usize, texels: &[Vec3]) -> f64 {
+    let pi = std::f64::consts::PI;
+    let mut e = 0.0f64;
+    for r in 0..height {
+        let (t0, t1) = (pi * r as f64 / height as f64, pi * (r + 1) as f64 / height as f64);
+        if t0 >= pi / 2.0 {
+            break;
+        }
+        let t1 = t1.min(pi / 2.0);
+        // Integral of cos(theta) sin(theta) over the row, times the column's 2 pi / W.
+        let w = 0.5 * (t1.sin().powi(2) - t0.sin().powi(2)) * 2.0 * pi / width as f64;
+        let row: f64 = texels[r * width..(r + 1) * width]
+            .iter()
+            .map(|&t| f64::from(luminance(t)))
+            .sum();
+        e += row * w;
+    }
+    e
 }
 
 /// The vertical field of view for glint from pbrt's, which spans the shorter image axis.

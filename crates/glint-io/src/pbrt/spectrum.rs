@@ -129,19 +129,30 @@ pub enum Named {
     Ior(f32),
 }
 
-/// The named spectra glint knows. Metal eta/k are RGB fits of the measured data.
-// TODO(merge): use bsdf::conductor_preset for the metals once it lands.
+/// eta and k of a metal by its symbol (Cu, Au, Ag, Al): glint's core presets, the measured
+/// data pbrt-v4 ships integrated against the sRGB primaries.
+pub fn conductor(symbol: &str) -> Option<(Vec3, Vec3)> {
+    glint_core::bsdf::conductor_preset(symbol)
+}
+
+/// The named spectra glint knows. Metals ("metal-Cu-eta", "metal-Cu-k", ...) come from the
+/// core's conductor presets ([`conductor`]) for the metals it has (Cu, Au, Ag, Al).
 pub fn named(name: &str) -> Option<Named> {
+    if let Some(rest) = name.strip_prefix("metal-") {
+        let (symbol, part) = rest.rsplit_once('-')?;
+        // Only the element symbols pbrt-v4 uses: the core's long names are not pbrt's.
+        if !matches!(symbol, "Cu" | "Au" | "Ag" | "Al") {
+            return None;
+        }
+        let (eta, k) = conductor(symbol)?;
+        return match part {
+            "eta" => Some(Named::Rgb(eta)),
+            "k" => Some(Named::Rgb(k)),
+            _ => None,
+        };
+    }
     let rgb = |r: f32, g: f32, b: f32| Some(Named::Rgb(Vec3::new(r, g, b)));
     match name {
-        "metal-Cu-eta" => rgb(0.200438, 0.924033, 1.102212),
-        "metal-Cu-k" => rgb(3.912949, 2.452848, 2.142188),
-        "metal-Au-eta" => rgb(0.143119, 0.374957, 1.442479),
-        "metal-Au-k" => rgb(3.98316, 2.385721, 1.603215),
-        "metal-Ag-eta" => rgb(0.155265, 0.116723, 0.138342),
-        "metal-Ag-k" => rgb(4.82835, 3.12225, 2.14696),
-        "metal-Al-eta" => rgb(1.65746, 0.880369, 0.521229),
-        "metal-Al-k" => rgb(9.223869, 6.269523, 4.837),
         "glass-BK7" => Some(Named::Ior(1.5168)),
         "glass-BAF10" => Some(Named::Ior(1.6700)),
         "glass-FK51A" => Some(Named::Ior(1.4866)),
