@@ -3,6 +3,7 @@
 //! and a fuzz test over mutated real files.
 
 use glam::Vec3;
+use glint_core::image_texture::Wrap;
 use glint_core::integrator::Integrator;
 use glint_core::light::Light;
 use glint_core::material::Material;
@@ -649,8 +650,11 @@ fn conductors_presets_and_roughness() {
     else {
         panic!()
     };
-    assert_close(eta, Vec3::new(0.143036, 0.375307, 1.44205), 1e-5);
-    assert_close(k, Vec3::new(3.983, 2.38556, 1.60336), 1e-5);
+    // glint's core preset for gold; within 0.1% of what Mitsuba 3.9.1 (scalar_rgb) prints.
+    let (core_eta, core_k) = glint_core::bsdf::conductor_preset("Au").unwrap();
+    assert_eq!((eta, k), (core_eta, core_k));
+    assert_close(eta, Vec3::new(0.143036, 0.375307, 1.44205), 1e-3);
+    assert_close(k, Vec3::new(3.983, 2.38556, 1.60336), 1e-3);
     assert_eq!((tint, roughness), (Vec3::ONE, Texture::Constant(Vec3::ZERO)));
     assert_eq!(
         material_of(&s, 1),
@@ -731,18 +735,13 @@ fn emitters_of_every_kind() {
     assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
     assert!(s.warnings[0].starts_with("inline.xml:10:5: <emitter type=\"spot\">: the falloff"));
 
-    let s = parse(&scene(
+    // A missing environment map is an error at its filename (the loaded maps: see
+    // envmap_emitter_places_the_map_by_to_world).
+    let e = parse_err(&scene(
         r#"    <emitter type="envmap"><string name="filename" value="sky.exr"/><float name="scale" value="2"/></emitter>"#,
     ));
-    assert_eq!(s.scene.sky, Sky::Constant(Vec3::ZERO));
-    assert_eq!(s.warnings.len(), 1);
-    assert!(
-        s.warnings[0].starts_with(
-            "inline.xml:8:5: <emitter type=\"envmap\">: environment maps are not supported yet: \"sky.exr\""
-        ),
-        "{}",
-        s.warnings[0]
-    );
+    assert_eq!((e.file.as_str(), e.line, e.column), ("inline.xml", 8, 52), "{e}");
+    assert!(e.message.contains("sky.exr"), "{e}");
 }
 
 #[test]
@@ -805,7 +804,7 @@ fn unsupported_things_warn_once_each_with_their_place() {
     let s = parse(&scene(
         r#"    <shape type="cylinder"/>
     <shape type="sphere"><float name="radius" value="1"/><float name="wobble" value="3"/><bsdf type="principled"/></shape>
-    <shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="wood.png"/></texture></bsdf></shape>
+    <shape type="sphere"><bsdf type="diffuse"><texture type="mesh_attribute" name="reflectance"><string name="name" value="vertex_color"/></texture></bsdf></shape>
     <shape type="sphere"><bsdf type="mask"><float name="opacity" value="0.5"/><bsdf type="diffuse"/></bsdf></shape>
     <shape type="sphere"><bsdf type="thindielectric"/></shape>
     <medium type="homogeneous"/>
@@ -831,7 +830,7 @@ fn unsupported_things_warn_once_each_with_their_place() {
         "{}",
         w[2]
     );
-    assert!(w[3].starts_with("inline.xml:10:47: <texture name=\"reflectance\" type=\"bitmap\">: bitmap textures are not supported yet: \"wood.png\""), "{}", w[3]);
+    assert!(w[3].starts_with("inline.xml:10:47: <texture name=\"reflectance\" type=\"mesh_attribute\">: texture type \"mesh_attribute\" is not supported"), "{}", w[3]);
     assert!(
         w[4].starts_with("inline.xml:11:26: <bsdf type=\"mask\">: opacity masks"),
         "{}",
@@ -1204,4 +1203,232 @@ fn parameter_substitution_cannot_blow_up() {
     );
     let e = parse_err(&xml);
     assert!(e.message.contains("too long after substitution"), "{e}");
+}
+
+// ---------------------------------------------------------------------------------------
+// Image textures and environment maps, from files written in a temporary directory.
+// ---------------------------------------------------------------------------------------
+
+fn srgb_to_linear(v: u8) -> f32 {
+    let x = f32::from(v) / 255.0;
+    if x <= 0.04045 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// A W x H Radiance HDR file, black but for one texel (column, row from the top).
+fn write_hdr_with_one_bright_texel(path: &Path, w: usize, h: usize, column: usize, row: usize, value: f32) {
+    let mut px = vec![image::Rgb([0.0f32; 3]); w * h];
+    px[row * w + column] = image::Rgb([value; 3]);
+    let mut bytes = Vec::new();
+    image::codecs::hdr::HdrEncoder::new(&mut bytes)
+        .encode(&px, w, h)
+        .unwrap();
+    std::fs::write(path, bytes).unwrap();
+}
+
+fn write_textures(dir: &Path) {
+    // 2 x 2 sRGB colour: the top-left texel is (128, 64, 255).
+    image::RgbImage::from_raw(2, 2, vec![128, 64, 255, 0, 0, 0, 10, 20, 30, 255, 255, 255])
+        .unwrap()
+        .save(dir.join("colour.png"))
+        .unwrap();
+    // 2 x 1 grey roughness map (linear data).
+    image::GrayImage::from_raw(2, 1, vec![51, 102])
+        .unwrap()
+        .save(dir.join("rough.png"))
+        .unwrap();
+}
+
+fn load_in(dir: &Path, body: &str) -> Result<SceneFile, SceneError> {
+    let path = dir.join("scene.xml");
+    std::fs::write(&path, scene(body)).unwrap();
+    load_mitsuba(&path)
+}
+
+#[test]
+fn bitmap_textures_load_once_with_srgb_wrap_and_channel() {
+    let dir = tempfile::tempdir().unwrap();
+    write_textures(dir.path());
+    let s = load_in(
+        dir.path(),
+        r#"    <texture type="bitmap" id="wood"><string name="filename" value="colour.png"/><string name="filter_type" value="nearest"/></texture>
+    <shape type="sphere"><bsdf type="diffuse"><ref name="reflectance" id="wood"/></bsdf></shape>
+    <shape type="sphere"><bsdf type="roughplastic"><string name="distribution" value="ggx"/><texture type="bitmap" name="diffuse_reflectance"><string name="filename" value="colour.png"/><string name="wrap_mode" value="clamp"/></texture></bsdf></shape>
+    <shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="./colour.png"/><boolean name="raw" value="true"/><string name="wrap_mode" value="mirror"/></texture></bsdf></shape>
+    <shape type="sphere"><bsdf type="roughconductor"><string name="distribution" value="ggx"/><texture type="bitmap" name="alpha"><string name="filename" value="rough.png"/><boolean name="raw" value="true"/></texture></bsdf></shape>
+    <shape type="sphere"><bsdf type="roughdielectric"><string name="distribution" value="ggx"/><texture type="bitmap" name="alpha"><string name="filename" value="rough.png"/><boolean name="raw" value="true"/></texture></bsdf></shape>"#,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let image_of = |m: Material| match m {
+        Material::Diffuse { albedo } | Material::Plastic { diffuse: albedo, .. } => albedo,
+        Material::Conductor { roughness, .. } => roughness,
+        m => panic!("{m:?}"),
+    };
+    let tex = |i: usize| match image_of(material_of(&s, i)) {
+        Texture::Image { image, factor, channel } => (image, factor, channel),
+        t => panic!("object {i}: {t:?}"),
+    };
+    let (diffuse, factor, channel) = tex(0);
+    assert_eq!((factor, channel), (Vec3::ONE, None));
+    assert_eq!((diffuse.width, diffuse.height, diffuse.wrap), (2, 2, Wrap::Repeat));
+    // Decoded from sRGB: texel 0 is the file's top-left pixel.
+    let want = [srgb_to_linear(128), srgb_to_linear(64), 1.0, 1.0];
+    for k in 0..4 {
+        assert!(
+            (diffuse.texels[0][k] - want[k]).abs() < 1e-6,
+            "{:?} vs {want:?}",
+            diffuse.texels[0]
+        );
+    }
+    assert!((srgb_to_linear(128) - 0.215861).abs() < 1e-5);
+    // The same file and decoding with another wrap mode: same texels, decoded once.
+    let (plastic, _, _) = tex(1);
+    assert_eq!(plastic.wrap, Wrap::Clamp);
+    assert_eq!(plastic.texels, diffuse.texels);
+    // raw: no sRGB decoding; a different decoding of the same file.
+    let (raw, _, channel) = tex(2);
+    assert_eq!((raw.wrap, channel), (Wrap::Mirror, None));
+    assert!((raw.texels[0][0] - 128.0 / 255.0).abs() < 1e-6);
+    // The conductor's alpha: a scalar texture, the first channel of the grey image.
+    let (alpha, factor, channel) = tex(3);
+    assert_eq!((factor, channel), (Vec3::ONE, Some(0)));
+    assert!((alpha.texels[1][0] - 102.0 / 255.0).abs() < 1e-6);
+    // The rough dielectric's alpha is one number: the mean, with a warning.
+    let Material::RoughGlass { roughness, .. } = material_of(&s, 4) else {
+        panic!()
+    };
+    assert!((roughness - 153.0 / 510.0).abs() < 1e-6, "{roughness}");
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("a texture for `alpha` is not supported")),
+        "{:?}",
+        s.warnings
+    );
+    // filter_type is ignored without a word; nothing else warns.
+    assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+
+    // Same (file, sRGB) and same wrap: the very same image.
+    let s = load_in(
+        dir.path(),
+        r#"    <shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="colour.png"/></texture></bsdf></shape>
+    <shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="colour.png"/></texture></bsdf></shape>"#,
+    )
+    .unwrap();
+    let (
+        Material::Diffuse {
+            albedo: Texture::Image { image: a, .. },
+        },
+        Material::Diffuse {
+            albedo: Texture::Image { image: b, .. },
+        },
+    ) = (material_of(&s, 0), material_of(&s, 1))
+    else {
+        panic!()
+    };
+    assert!(std::sync::Arc::ptr_eq(&a, &b));
+}
+
+#[test]
+fn missing_texture_and_map_files_name_the_file_and_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = load_in(
+        dir.path(),
+        r#"    <shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" name="reflectance"><string name="filename" value="nope.png"/></texture></bsdf></shape>"#,
+    )
+    .unwrap_err();
+    assert!(e.file.ends_with("scene.xml"), "{e}");
+    assert_eq!((e.line, e.column), (8, 113), "{e}");
+    assert!(e.message.contains("nope.png"), "{e}");
+    let text = e.to_string();
+    assert!(text.contains("scene.xml:8:113:"), "{text}");
+    let e = load_in(
+        dir.path(),
+        r#"    <emitter type="envmap"><string name="filename" value="nosky.hdr"/></emitter>"#,
+    )
+    .unwrap_err();
+    assert_eq!((e.line, e.column), (8, 52), "{e}");
+    assert!(e.message.contains("nosky.hdr"), "{e}");
+}
+
+/// The direction, among many spread over the sphere, in which the sky is brightest.
+fn brightest_direction(sky: &Sky) -> Vec3 {
+    let n = 200_000;
+    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+    let mut best = (0.0f32, Vec3::ZERO);
+    for i in 0..n {
+        let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let phi = golden * i as f32;
+        let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+        let l = sky.radiance(d).max_element();
+        if l > best.0 {
+            best = (l, d);
+        }
+    }
+    best.1
+}
+
+#[test]
+fn envmap_emitter_places_the_map_by_to_world() {
+    let dir = tempfile::tempdir().unwrap();
+    // 16 x 8: texel (3, 2) is at phi = 2 pi 3.5 / 16 = 78.75 degrees, theta = pi 2 / 7
+    // (Mitsuba's rows run pole to pole): (sin phi sin theta, cos theta, -cos phi sin theta).
+    write_hdr_with_one_bright_texel(&dir.path().join("env.hdr"), 16, 8, 3, 2, 100.0);
+    let (phi, theta) = (78.75f32.to_radians(), std::f32::consts::PI * 2.0 / 7.0);
+    let local = Vec3::new(phi.sin() * theta.sin(), theta.cos(), -phi.cos() * theta.sin());
+    for (to_world, world_from_local) in [
+        ("", glam::Mat3::IDENTITY),
+        (
+            r#"<transform name="to_world"><rotate x="1" angle="90"/></transform>"#,
+            glam::Mat3::from_rotation_x(90f32.to_radians()),
+        ),
+    ] {
+        let s = load_in(
+            dir.path(),
+            &format!(r#"    <emitter type="envmap"><string name="filename" value="env.hdr"/><float name="scale" value="2"/>{to_world}</emitter>"#),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+        let Sky::Map(env) = &s.scene.sky else {
+            panic!("{:?}", s.scene.sky)
+        };
+        assert_eq!((env.map.width, env.map.height, env.map.scale()), (16, 8, 2.0));
+        assert!((env.map.texel_direction(3, 2) - local).length() < 1e-5);
+        let want = world_from_local * local;
+        let peak = s.scene.sky.radiance(want);
+        assert!((peak - Vec3::splat(200.0)).abs().max_element() < 2.0, "{peak}");
+        let got = brightest_direction(&s.scene.sky);
+        assert!(got.dot(want) > 2f32.to_radians().cos(), "{got} vs {want}");
+    }
+    // A constant emitter besides the map is dropped, with a warning.
+    let s = load_in(
+        dir.path(),
+        r#"    <emitter type="envmap"><string name="filename" value="env.hdr"/></emitter>
+    <emitter type="constant"><rgb name="radiance" value="1 1 1"/></emitter>"#,
+    )
+    .unwrap();
+    assert!(matches!(s.scene.sky, Sky::Map(_)));
+    assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+    assert!(s.warnings[0].contains("the map alone"), "{}", s.warnings[0]);
+}
+
+#[test]
+fn shared_hdri_as_a_mitsuba_envmap() {
+    let Some(hdr) = shared("hdri-royal-esplanade-1k/royal_esplanade_1k.hdr") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let body = format!(
+        r#"    <emitter type="envmap"><string name="filename" value="{}"/></emitter>"#,
+        hdr.display()
+    );
+    let s = load_in(dir.path(), &body).unwrap_or_else(|e| panic!("{e}"));
+    let Sky::Map(env) = &s.scene.sky else { panic!() };
+    assert_eq!((env.map.width, env.map.height), (1024, 512));
+    // The sun is near the zenith (row < 40 of 512): high above the horizon, +Y up.
+    assert!(brightest_direction(&s.scene.sky).y > 0.9);
 }

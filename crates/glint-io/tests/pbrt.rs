@@ -426,7 +426,7 @@ fn pbrt_textures() {
         r#"Texture "c" "spectrum" "checkerboard" "float uscale" 4 "float vscale" 4 "rgb tex1" [1 0 0] "rgb tex2" [0 0 1]
 Texture "s" "spectrum" "scale" "texture tex" "c" "float scale" 0.5
 Texture "k" "spectrum" "constant" "rgb value" [0.1 0.2 0.3]
-Texture "img" "spectrum" "imagemap" "string filename" "wood.png"
+Texture "img" "spectrum" "marble"
 Texture "odd" "spectrum" "checkerboard" "float uscale" 4 "float vscale" 2
 Texture "r" "float" "constant" "float value" 0.09
 Material "diffuse" "texture reflectance" "c"
@@ -481,7 +481,7 @@ Shape "sphere"
     assert!(
         sf.warnings
             .iter()
-            .any(|w| w.contains("t.pbrt:6:1: Directive \"Texture\": image textures")),
+            .any(|w| w.contains("t.pbrt:6:1: Directive \"Texture\": texture \"marble\" is not supported")),
         "{:?}",
         sf.warnings
     );
@@ -548,10 +548,13 @@ LightSource "goniometric"
         "{:?}",
         sf.warnings
     );
-    // An environment map warns and is left out.
-    let sf = world("LightSource \"infinite\" \"string filename\" \"sky.exr\"\n");
-    assert_eq!(sf.scene.sky, Sky::Constant(Vec3::ZERO));
-    assert!(sf.warnings[0].contains("environment maps"));
+    // A missing environment map is an error at its "filename" (the loaded maps: see
+    // pbrt_environment_maps).
+    let e = err(&format!(
+        "{HEAD}LightSource \"infinite\" \"string filename\" \"sky.exr\"\n"
+    ));
+    assert_eq!((e.file.as_str(), e.line, e.column), ("t.pbrt", 3, 24), "{e}");
+    assert!(e.message.contains("sky.exr"), "{e}");
 }
 
 #[test]

@@ -1625,30 +1625,31 @@ impl Loader {
             .ok_or_else(|| loc.error(field, "an imagemap needs \"string filename\""))?;
         let floc = p.get("filename").map_or_else(|| loc.clone(), |q| q.loc.clone());
         let here = |key: &str| p.get(key).map_or_else(|| loc.clone(), |q| q.loc.clone());
-        let wrap =
-            match p.string("wrap")?.as_deref().unwrap_or("repeat") {
-                "repeat" => Wrap::Repeat,
-                "clamp" => Wrap::Clamp,
-                w @ ("black" | "octahedralsphere") => {
-                    let (glint, how) = if w == "black" {
-                        (Wrap::Clamp, "clamps to the edge")
-                    } else {
-                        (Wrap::Repeat, "repeats")
-                    };
-                    self.warn(
-                        &here("wrap"),
-                        "Texture",
-                        &format!("wrap mode \"{w}\" is not supported; glint {how}"),
-                    );
-                    glint
-                }
-                w => return Err(here("wrap").error(
+        let wrap = match p.string("wrap")?.as_deref().unwrap_or("repeat") {
+            "repeat" => Wrap::Repeat,
+            "clamp" => Wrap::Clamp,
+            w @ ("black" | "octahedralsphere") => {
+                let (glint, how) = if w == "black" {
+                    (Wrap::Clamp, "clamps to the edge")
+                } else {
+                    (Wrap::Repeat, "repeats")
+                };
+                self.warn(
+                    &here("wrap"),
+                    "Texture",
+                    &format!("wrap mode \"{w}\" is not supported; glint {how}"),
+                );
+                glint
+            }
+            w => {
+                return Err(here("wrap").error(
                     field,
                     format!(
                         "wrap mode \"{w}\" unknown: expected \"repeat\", \"clamp\", \"black\" or \"octahedralsphere\""
                     ),
-                )),
-            };
+                ))
+            }
+        };
         // pbrt-v4's default: sRGB for PNG files, linear for everything else.
         let is_png = Path::new(&name)
             .extension()
