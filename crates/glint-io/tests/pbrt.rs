@@ -829,3 +829,303 @@ proptest! {
         let _ = parse(&src);
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// Image textures and environment maps, from files written in a temporary directory.
+// ---------------------------------------------------------------------------------------
+
+fn srgb_to_linear(v: u8) -> f32 {
+    let x = f32::from(v) / 255.0;
+    if x <= 0.04045 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// A W x H Radiance HDR file, `base` everywhere but for one texel (column, row from the top).
+fn write_hdr(path: &Path, w: usize, h: usize, base: f32, bright: Option<(usize, usize, f32)>) {
+    let mut px = vec![image::Rgb([base; 3]); w * h];
+    if let Some((c, r, v)) = bright {
+        px[r * w + c] = image::Rgb([v; 3]);
+    }
+    let mut bytes = Vec::new();
+    image::codecs::hdr::HdrEncoder::new(&mut bytes)
+        .encode(&px, w, h)
+        .unwrap();
+    std::fs::write(path, bytes).unwrap();
+}
+
+fn load_in(dir: &Path, src: &str) -> Result<SceneFile, SceneError> {
+    let path = dir.join("scene.pbrt");
+    std::fs::write(&path, src).unwrap();
+    load_pbrt(&path)
+}
+
+fn image_parts(
+    t: &Texture,
+) -> (
+    std::sync::Arc<glint_core::image_texture::ImageTexture>,
+    Vec3,
+    Option<u8>,
+) {
+    match t {
+        Texture::Image { image, factor, channel } => (image.clone(), *factor, *channel),
+        t => panic!("{t:?}"),
+    }
+}
+
+#[test]
+fn pbrt_image_textures() {
+    use glint_core::image_texture::Wrap;
+    let dir = tempfile::tempdir().unwrap();
+    image::RgbImage::from_raw(2, 2, vec![128, 64, 255, 0, 0, 0, 10, 20, 30, 255, 255, 255])
+        .unwrap()
+        .save(dir.path().join("colour.png"))
+        .unwrap();
+    image::GrayImage::from_raw(2, 1, vec![51, 102])
+        .unwrap()
+        .save(dir.path().join("rough.png"))
+        .unwrap();
+    let sf = load_in(
+        dir.path(),
+        &format!(
+            r#"{HEAD}Texture "c" "spectrum" "imagemap" "string filename" "colour.png" "float scale" 0.5
+Texture "c2" "spectrum" "imagemap" "string filename" "colour.png" "string wrap" "clamp"
+Texture "lin" "spectrum" "imagemap" "string filename" "colour.png" "string encoding" "linear" "bool invert" true "float uscale" 2
+Texture "g" "spectrum" "imagemap" "string filename" "colour.png" "string encoding" "gamma 2.2"
+Texture "r" "float" "imagemap" "string filename" "rough.png" "string encoding" "linear" "string filter" "point"
+Texture "c3" "spectrum" "imagemap" "string filename" "./colour.png"
+Material "diffuse" "texture reflectance" "c"
+Shape "sphere"
+Material "diffuse" "texture reflectance" "c2"
+Shape "sphere"
+Material "diffuse" "texture reflectance" "lin"
+Shape "sphere"
+Material "diffuse" "texture reflectance" "g"
+Shape "sphere"
+Material "conductor" "texture roughness" "r"
+Shape "sphere"
+Material "conductor" "texture roughness" "r" "bool remaproughness" false
+Shape "sphere"
+Material "dielectric" "texture roughness" "r"
+Shape "sphere"
+Material "diffuse" "texture reflectance" "c3"
+Shape "sphere"
+"#
+        ),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let m = |i: usize| sf.scene.materials[sf.scene.objects[i].material as usize].clone();
+    let tex = |i: usize| match m(i) {
+        Material::Diffuse { albedo } => image_parts(&albedo),
+        Material::Conductor { roughness, .. } => image_parts(&roughness),
+        m => panic!("{m:?}"),
+    };
+    // "scale" is the factor; a PNG is sRGB by default (pbrt-v4's default encoding).
+    let (c, factor, channel) = tex(0);
+    assert_eq!((factor, channel, c.wrap), (Vec3::splat(0.5), None, Wrap::Repeat));
+    assert!((c.texels[0][0] - srgb_to_linear(128)).abs() < 1e-6 && (c.texels[0][1] - srgb_to_linear(64)).abs() < 1e-6);
+    // Same file and encoding, other wrap: the same texels (decoded once).
+    let (c2, factor, _) = tex(1);
+    assert_eq!((c2.wrap, factor), (Wrap::Clamp, Vec3::ONE));
+    assert_eq!(c2.texels, c.texels);
+    // "./colour.png" is the same file: the very same image.
+    let (c3, _, _) = tex(7);
+    assert!(std::sync::Arc::ptr_eq(&c, &c3));
+    let (lin, _, _) = tex(2);
+    assert!((lin.texels[0][0] - 128.0 / 255.0).abs() < 1e-6);
+    let (g, _, _) = tex(3);
+    assert!((g.texels[0][0] - (128.0f32 / 255.0).powf(2.2)).abs() < 1e-6);
+    // A float image for a conductor's roughness: the first channel, remapped alpha = sqrt(r).
+    let (r, factor, channel) = tex(4);
+    assert_eq!((factor, channel), (Vec3::ONE, Some(0)));
+    assert!(
+        (r.texels[1][0] - (102.0f32 / 255.0).sqrt()).abs() < 1e-6,
+        "{:?}",
+        r.texels
+    );
+    let (raw, _, _) = tex(5);
+    assert!((raw.texels[1][0] - 102.0 / 255.0).abs() < 1e-6);
+    // A dielectric's roughness is one number: the image's mean (0.3), remapped, with a warning.
+    let Material::RoughGlass { roughness, .. } = m(6) else {
+        panic!("{:?}", m(6))
+    };
+    assert!((roughness - 0.3f32.sqrt()).abs() < 1e-5, "{roughness}");
+    let w = &sf.warnings;
+    assert!(
+        w.iter()
+            .any(|w| w.contains(":5:95: Directive \"Texture\": \"invert\" is not supported")),
+        "{w:?}"
+    );
+    assert!(
+        w.iter()
+            .any(|w| w.contains(":5:1: Directive \"Texture\": texture coordinate mappings")),
+        "{w:?}"
+    );
+    assert!(
+        w.iter()
+            .any(|w| w.contains("an image texture for \"roughness\" is not supported here")),
+        "{w:?}"
+    );
+    assert_eq!(w.len(), 3, "{w:?}");
+
+    // A missing image: the file and the place of its "filename".
+    let e = load_in(
+        dir.path(),
+        &format!("{HEAD}Texture \"x\" \"spectrum\" \"imagemap\" \"string filename\" \"nope.png\"\n"),
+    )
+    .unwrap_err();
+    assert!(e.file.ends_with("scene.pbrt"), "{e}");
+    assert_eq!((e.line, e.column), (3, 35), "{e}");
+    assert!(e.message.contains("nope.png"), "{e}");
+    assert!(e.to_string().contains("scene.pbrt:3:35:"), "{e}");
+}
+
+/// The direction, among many spread over the sphere, in which the sky is brightest.
+fn brightest_direction(sky: &Sky) -> Vec3 {
+    let n = 200_000;
+    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+    let mut best = (0.0f32, Vec3::ZERO);
+    for i in 0..n {
+        let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let phi = golden * i as f32;
+        let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+        let l = sky.radiance(d).max_element();
+        if l > best.0 {
+            best = (l, d);
+        }
+    }
+    best.1
+}
+
+/// Where pbrt shows texel (c, r) of a W x H latitude-longitude map, in light space (+Z up):
+/// phi = 2 pi (c + 1/2) / W from +X towards +Y, theta = pi (r + 1/2) / H from +Z.
+fn pbrt_latlong_direction(c: usize, r: usize, w: usize, h: usize) -> Vec3 {
+    let phi = 2.0 * std::f32::consts::PI * (c as f32 + 0.5) / w as f32;
+    let theta = std::f32::consts::PI * (r as f32 + 0.5) / h as f32;
+    Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
+}
+
+fn angle_deg(a: Vec3, b: Vec3) -> f32 {
+    a.normalize().dot(b.normalize()).clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+#[test]
+fn pbrt_environment_maps() {
+    let dir = tempfile::tempdir().unwrap();
+    // The worked example of glint_io::pbrt::pbrt_light_from_glint_map: texel (1, 1) of 8 x 4.
+    write_hdr(&dir.path().join("small.hdr"), 8, 4, 0.0, Some((1, 1, 50.0)));
+    let sf = load_in(
+        dir.path(),
+        &format!("{HEAD}LightSource \"infinite\" \"string filename\" \"small.hdr\" \"float scale\" 3\n"),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let Sky::Map(env) = &sf.scene.sky else {
+        panic!("{:?}", sf.scene.sky)
+    };
+    assert_eq!(env.map.scale(), 3.0);
+    assert_eq!(sf.warnings.len(), 1, "{:?}", sf.warnings);
+    assert!(
+        sf.warnings[0].contains("not square") && sf.warnings[0].contains("+Z up"),
+        "{}",
+        sf.warnings[0]
+    );
+    let pbrt = pbrt_latlong_direction(1, 1, 8, 4);
+    assert!(close(pbrt, Vec3::new(0.353553, 0.853553, 0.382683), 1e-5), "{pbrt}");
+    let glint = env.world_from_map() * env.map.texel_direction(1, 1);
+    // Same azimuth (67.5 degrees from +X towards +Y); glint's rows run pole to pole, so the
+    // texel sits at theta = 60 degrees (z = 0.5) where pbrt's cell centre is at 67.5.
+    assert!((glint.y.atan2(glint.x).to_degrees() - 67.5).abs() < 1e-3, "{glint}");
+    assert!((glint.z - 0.5).abs() < 1e-5, "{glint}");
+    assert!((sf.scene.sky.radiance(glint) - Vec3::splat(150.0)).abs().max_element() < 1.5);
+    assert!(angle_deg(brightest_direction(&sf.scene.sky), pbrt) < 8.0);
+
+    // A finer map, turned by the CTM: Rotate 90 about +Z takes light-space x to world y.
+    write_hdr(&dir.path().join("sky.hdr"), 64, 32, 0.0, Some((10, 9, 50.0)));
+    let pbrt = pbrt_latlong_direction(10, 9, 64, 32);
+    let sf = load_in(
+        dir.path(),
+        &format!("{HEAD}AttributeBegin\nRotate 90 0 0 1\nLightSource \"infinite\" \"string filename\" \"sky.hdr\"\nAttributeEnd\n"),
+    )
+    .unwrap();
+    let want = Vec3::new(-pbrt.y, pbrt.x, pbrt.z);
+    let got = brightest_direction(&sf.scene.sky);
+    assert!(angle_deg(got, want) < 3.0, "{got} vs {want}");
+
+    // A camera that keeps pbrt's handedness: glint reflects the world, the map with it. A
+    // point light put in the map's brightest direction ends up there too.
+    let from = pbrt * 100.0;
+    let sf = load_in(
+        dir.path(),
+        &format!(
+            "LookAt 0 0 0  1 0 0  0 0 1\nCamera \"perspective\"\nWorldBegin\nLightSource \"infinite\" \"string filename\" \"sky.hdr\"\nLightSource \"point\" \"point3 from\" [{} {} {}]\n",
+            from.x, from.y, from.z
+        ),
+    )
+    .unwrap();
+    let Light::Point { position, .. } = sf.scene.lights[0].light else {
+        panic!("{:?}", sf.scene.lights)
+    };
+    assert!(
+        angle_deg(position, pbrt) > 10.0,
+        "the world should be reflected: {position}"
+    );
+    let got = brightest_direction(&sf.scene.sky);
+    assert!(angle_deg(got, position) < 3.0, "{got} vs {position}");
+
+    // "illuminance": a uniform map of 2 gives 2 pi on an upward patch; asking for pi halves it.
+    write_hdr(&dir.path().join("grey.hdr"), 32, 16, 2.0, None);
+    let sf = load_in(
+        dir.path(),
+        &format!("{HEAD}LightSource \"infinite\" \"string filename\" \"grey.hdr\" \"float illuminance\" 3.14159265\n"),
+    )
+    .unwrap();
+    let Sky::Map(env) = &sf.scene.sky else { panic!() };
+    assert!((env.map.scale() - 0.5).abs() < 1e-3, "{}", env.map.scale());
+
+    // A square map is pbrt-v4's equal-area octahedral layout: its mean becomes a constant sky.
+    image::RgbImage::from_fn(4, 4, |x, _| {
+        if x == 0 {
+            image::Rgb([255, 255, 255])
+        } else {
+            image::Rgb([0, 0, 0])
+        }
+    })
+    .save(dir.path().join("octa.png"))
+    .unwrap();
+    let sf = load_in(
+        dir.path(),
+        &format!("{HEAD}LightSource \"infinite\" \"string filename\" \"octa.png\" \"float scale\" 2\n"),
+    )
+    .unwrap();
+    assert_eq!(sf.scene.sky, Sky::Constant(Vec3::splat(0.5)));
+    assert!(
+        sf.warnings
+            .iter()
+            .any(|w| w.contains("octa.png\" is square") && w.contains("equal-area octahedral")),
+        "{:?}",
+        sf.warnings
+    );
+}
+
+#[test]
+fn pbrt_shared_hdri_is_z_up() {
+    let Some(hdr) = shared("hdri-royal-esplanade-1k/royal_esplanade_1k.hdr") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let sf = load_in(
+        dir.path(),
+        &format!(
+            "{HEAD}LightSource \"infinite\" \"string filename\" \"{}\"\n",
+            hdr.display()
+        ),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let Sky::Map(env) = &sf.scene.sky else { panic!() };
+    assert_eq!((env.map.width, env.map.height), (1024, 512));
+    // The sun is near the top rows of the image: pbrt's zenith is +Z.
+    assert!(brightest_direction(&sf.scene.sky).z > 0.9);
+}
