@@ -471,8 +471,8 @@ fn unknown_shape_type() {
     );
     let src = format!("{CAMERA}[[shapes]]\ntype = \"spere\"\n");
     assert_err(&src, 5, 8, "shapes[0].type", "did you mean \"sphere\"?");
-    let src = format!("{CAMERA}[[lights]]\ntype = \"spot\"\n");
-    assert_err(&src, 5, 8, "lights[0].type", "unknown light type \"spot\"");
+    let src = format!("{CAMERA}[[lights]]\ntype = \"laser\"\n");
+    assert_err(&src, 5, 8, "lights[0].type", "unknown light type \"laser\"");
     assert_err(
         &format!("{CAMERA}[[shapes]]\nradius = 1\n"),
         4,
@@ -686,11 +686,11 @@ fn bad_materials_and_colours() {
         "missing required field `b`",
     );
     assert_err(
-        &m("type = \"plastic\""),
+        &m("type = \"velvet\""),
         5,
         8,
         "materials.x.type",
-        "unknown material type \"plastic\"",
+        "unknown material type \"velvet\"",
     );
     assert_err(
         &format!("{CAMERA}[materials]\nx = 3\n"),
