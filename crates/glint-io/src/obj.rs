@@ -30,8 +30,37 @@ pub fn read_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<ObjModel>
         single_index: true,
         ..tobj::LoadOptions::default()
     };
-    let (models, materials) =
-        tobj::load_obj(path, &options).map_err(|e| error(format!("cannot load the OBJ file: {e}")))?;
+    // The .mtl files go through glint's own check first: tobj 4.0.5 panics on a colour line
+    // with fewer than three numbers (found by fuzzing), and this way the warning names the line.
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mtl_problem = std::cell::RefCell::new(None::<String>);
+    let bytes = std::fs::read(path).map_err(|e| error(format!("cannot read the OBJ file: {e}")))?;
+    let loaded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        tobj::load_obj_buf(&mut std::io::BufReader::new(&bytes[..]), &options, |mtl: &Path| {
+            let full = dir.join(mtl);
+            let text = std::fs::read_to_string(&full).map_err(|_| tobj::LoadError::OpenFileFailed)?;
+            if let Some((line, what)) = check_mtl(&text) {
+                *mtl_problem.borrow_mut() = Some(format!("{}:{line}: {what}", full.display()));
+                return Err(tobj::LoadError::MaterialParseError);
+            }
+            tobj::load_mtl_buf(&mut std::io::BufReader::new(text.as_bytes()))
+        })
+    }));
+    let (models, materials) = match loaded {
+        Ok(r) => r.map_err(|e| error(format!("cannot load the OBJ file: {e}")))?,
+        Err(_) => {
+            return Err(error(
+                "cannot load the OBJ file: it is malformed (the OBJ reader gave up)".into(),
+            ))
+        }
+    };
+    let materials = match (materials, mtl_problem.into_inner()) {
+        (Err(_), Some(problem)) => {
+            warnings.push(format!("{file}: the materials did not load ({problem}): using grey"));
+            Ok(Vec::new())
+        }
+        (m, _) => m,
+    };
     let materials = match materials {
         Ok(m) => m,
         Err(e) => {
@@ -79,4 +108,20 @@ pub fn read_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<ObjModel>
         ));
     }
     Ok(out)
+}
+
+/// The first line of an MTL file whose colour statement (`Ka`, `Kd`, `Ks`, `Ke`, `Tf`) does
+/// not have three numbers, with what is wrong.
+fn check_mtl(text: &str) -> Option<(usize, String)> {
+    for (i, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        let Some(key) = words.next() else { continue };
+        if matches!(key, "Ka" | "Kd" | "Ks" | "Ke" | "Tf") {
+            let numbers = words.take(3).filter(|w| w.parse::<f32>().is_ok()).count();
+            if numbers < 3 {
+                return Some((i + 1, format!("`{key}` needs three numbers (r g b), found {numbers}")));
+            }
+        }
+    }
+    None
 }
