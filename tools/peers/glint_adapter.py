@@ -178,6 +178,7 @@ def main():
     ap.add_argument("--glint", default=None, help="glint binary")
     ap.add_argument("--sampler", default=None, help="glint --sampler (default: glint's own, sobol)")
     ap.add_argument("--time-limit", type=float, default=None, help="glint --time-limit in seconds")
+    ap.add_argument("--ray-epsilon", type=float, default=None, help="glint --ray-epsilon (default: glint's own)")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
@@ -211,6 +212,8 @@ def main():
         cmd += ["--sampler", args.sampler]
     if args.time_limit:
         cmd += ["--time-limit", str(args.time_limit)]
+    if args.ray_epsilon is not None:
+        cmd += ["--ray-epsilon", repr(args.ray_epsilon)]
     t2 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True)
     t3 = time.perf_counter()
@@ -223,6 +226,7 @@ def main():
     rec = {"renderer": "glint", "glint": glint, "command": cmd, "spp": args.spp, "threads": args.threads,
            "seed": args.seed, "width": w, "height": h, "max_depth": int(sc["integrator"]["max_depth"]),
            "scene": sc.get("name"), "sampler": args.sampler or "default (sobol)",
+           "ray_epsilon": args.ray_epsilon if args.ray_epsilon is not None else "default",
            "t_convert": t1 - t0, "process_wall_glint": t3 - t2,
            "host": platform.node(), "cpu_count": os.cpu_count(), "image": stem + ".exr"}
     try:

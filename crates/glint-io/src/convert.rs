@@ -229,6 +229,26 @@ impl Writer {
                     v3(*ground)
                 );
             }
+            Sky::Sun {
+                horizon,
+                zenith,
+                ground,
+                sun,
+            } => {
+                let omc = sun.one_minus_cos;
+                let sin2 = omc * (2.0 - omc);
+                let diameter = 2.0 * (1.0 - omc).clamp(-1.0, 1.0).acos().to_degrees();
+                let _ = writeln!(
+                    s,
+                    "\n[sky]\ntype = \"sun\"\nhorizon = {}\nzenith = {}\nground = {}\nsun_direction = {}\nsun_irradiance = {}\nsun_angle = {}",
+                    v3(*horizon),
+                    v3(*zenith),
+                    v3(*ground),
+                    v3(sun.direction),
+                    v3(sun.radiance * (std::f32::consts::PI * sin2)),
+                    f(diameter)
+                );
+            }
             Sky::Map(env) => {
                 let (path, rf) = self.data_file("environment.pfm")?;
                 let map = &env.map;

@@ -283,9 +283,29 @@ fn read_sky(ctx: &Ctx, root: &Obj) -> Result<Sky, SceneError> {
         return Ok(Sky::default());
     };
     let mut t = field.table(ctx, "the [sky] table".to_string())?;
-    let kind = t.kind(ctx, &["constant", "gradient", "envmap"], "sky")?;
+    let kind = t.kind(ctx, &["constant", "gradient", "envmap", "sun"], "sky")?;
     t.what = format!("a {kind} sky");
     match kind {
+        "sun" => {
+            t.check_fields(
+                ctx,
+                &["type", "horizon", "zenith", "ground", "sun_direction", "sun_irradiance", "sun_angle"],
+            )?;
+            let (dir, df) = t.req_vec3(ctx, "sun_direction")?;
+            let irradiance = t.color_or(ctx, "sun_irradiance", Vec3::splat(3.0))?;
+            let angle = t.f32_or(ctx, "sun_angle", 0.53, "an angular diameter in degrees, from 0 to 90", |x| {
+                x > 0.0 && x < 90.0
+            })?;
+            let sun = glint_core::sky::SunDisc::new(dir, irradiance, angle)
+                .ok_or_else(|| ctx.error(df.pos, &df.path, "expected a non-zero direction towards the sun"))?;
+            let horizon = t.color_or(ctx, "horizon", Vec3::new(0.75, 0.85, 1.0))?;
+            Ok(Sky::Sun {
+                horizon,
+                zenith: t.color_or(ctx, "zenith", Vec3::new(0.25, 0.45, 0.9))?,
+                ground: t.color_or(ctx, "ground", horizon * 0.5)?,
+                sun,
+            })
+        }
         "envmap" => {
             t.check_fields(ctx, &["type", "file", "scale", "rotate_y", "matrix"])?;
             let f = t.require(ctx, "file", "the path of an equirectangular image (.hdr, .exr or .pfm)")?;

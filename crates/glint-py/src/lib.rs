@@ -605,6 +605,15 @@ impl PyScene {
                 ground,
             } => ("gradient", vec![tuple3(horizon), tuple3(zenith), tuple3(ground)]),
             ref map @ Sky::Map(_) => ("envmap", vec![tuple3(map.mean_radiance())]),
+            Sky::Sun {
+                horizon,
+                zenith,
+                ground,
+                sun,
+            } => (
+                "sun",
+                vec![tuple3(horizon), tuple3(zenith), tuple3(ground), tuple3(sun.direction), tuple3(sun.radiance)],
+            ),
         }
     }
 
