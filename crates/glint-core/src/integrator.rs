@@ -71,7 +71,7 @@ impl Default for TraceSettings {
     fn default() -> TraceSettings {
         TraceSettings {
             max_depth: 8,
-            ray_epsilon: 1e-4,
+            ray_epsilon: 1e-6,
             light_samples: 1,
         }
     }

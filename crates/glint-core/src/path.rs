@@ -337,12 +337,20 @@ pub fn radiance<S: Sampler, O: Observer>(
                     let f = bsdf.eval(wo, wi_local);
                     if f != Vec3::ZERO && consistent(wi, wi_local) && incident.is_finite() {
                         let origin = origin_towards(wi);
-                        let shadow = Ray::new(origin, wi);
-                        // Stop just short of area lights that can shadow themselves (meshes).
-                        let t_max = if distance.is_finite() && ignore.is_none() {
-                            distance * (1.0 - 1e-4)
+                        // The shadow ray runs from the offset origin to the sampled point
+                        // itself, and stops just short of it on lights that can shadow
+                        // themselves (meshes): measured from the unshifted point, the
+                        // offset could carry it into the lamp, which then blocks itself.
+                        let (shadow, t_max) = if distance.is_finite() {
+                            let to = s.shading_point + wi * distance - origin;
+                            let d = to.length();
+                            let t = if ignore.is_none() { d * (1.0 - 1e-4) } else { d };
+                            match (to / d).try_normalize() {
+                                Some(dir) if d > 0.0 => (Ray::new(origin, dir), t),
+                                _ => (Ray::new(origin, wi), 0.0),
+                            }
                         } else {
-                            distance
+                            (Ray::new(origin, wi), distance)
                         };
                         obs.count_rays(1);
                         let blocked = scene.occluded(&shadow, secondary_t_min(eps), t_max, ignore);

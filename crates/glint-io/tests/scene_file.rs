@@ -81,7 +81,11 @@ fn every_example_scene_loads() {
     for path in &paths {
         let s = load_scene(path).unwrap_or_else(|e| panic!("{e}"));
         assert!(!s.scene.objects.is_empty(), "{}: no objects", path.display());
-        assert!(!s.scene.lights.is_empty(), "{}: no lights", path.display());
+        assert!(
+            !s.scene.lights.is_empty() || !s.scene.sky.is_black(),
+            "{}: no lights",
+            path.display()
+        );
         // The camera looks at something: the centre ray hits an object.
         let ray = s.camera.ray(s.camera.width as f32 / 2.0, s.camera.height as f32 / 2.0);
         assert!(
@@ -164,7 +168,7 @@ fn defaults_are_applied() {
     assert_eq!(s.render.threads, 0);
     assert_eq!(s.render.integrator, Integrator::Whitted);
     assert_eq!(s.render.trace.max_depth, 8);
-    assert_eq!(s.render.trace.ray_epsilon, 1e-4);
+    assert_eq!(s.render.trace.ray_epsilon, 1e-6);
     assert_eq!(s.render.trace.light_samples, 1);
     assert_eq!(s.tonemap, ToneMap::Clamp);
     assert_eq!(s.exposure, 0.0);
