@@ -1,4 +1,5 @@
-//! Bare mesh files (.ply, .obj) as scenes (and [`load_any`], which also reads .toml and .pbrt scenes), "as a viewer would show them": the mesh in
+//! Bare mesh files (.ply, .obj) as scenes (and [`load_any`], which also reads .toml, .pbrt, Mitsuba .xml and glTF
+//! .gltf/.glb scenes), "as a viewer would show them": the mesh in
 //! light grey, a camera framing its bounds from the +z side and a bit above, a gradient
 //! sky, a directional key light from above the front and a little ambient light.
 
@@ -19,11 +20,11 @@ use std::path::Path;
 use std::sync::Arc;
 
 /// The extensions [`load_any`] reads.
-pub const SUPPORTED: [&str; 5] = ["toml", "ply", "obj", "pbrt", "xml"];
+pub const SUPPORTED: [&str; 7] = ["toml", "ply", "obj", "pbrt", "xml", "gltf", "glb"];
 
 const MESH_GREY: f32 = 0.75;
 
-/// Loads a scene file (.toml; a pbrt-v4 .pbrt; a Mitsuba 3 .xml) or a bare mesh (.ply, .obj),
+/// Loads a scene file (.toml; a pbrt-v4 .pbrt; a Mitsuba 3 .xml; a glTF 2.0 .gltf or .glb) or a bare mesh (.ply, .obj),
 /// by the file's extension.
 pub fn load_any(path: &Path) -> Result<SceneFile, SceneError> {
     let file = path.display().to_string();
@@ -32,6 +33,7 @@ pub fn load_any(path: &Path) -> Result<SceneFile, SceneError> {
         Some("toml") => load_scene(path),
         Some("pbrt") => crate::pbrt::load_pbrt(path),
         Some("xml") => crate::mitsuba::load_mitsuba(path),
+        Some("gltf" | "glb") => crate::gltf_scene::load_gltf(path),
         Some("ply") => {
             let data = ply::read_ply(path)?;
             let (mesh, report) =
@@ -63,7 +65,7 @@ pub fn load_any(path: &Path) -> Result<SceneFile, SceneError> {
             column: 0,
             field: String::new(),
             message: format!(
-                "unknown file type: expected one of {} (a glint scene, a PLY or an OBJ mesh, a pbrt-v4 or a Mitsuba 3 scene)",
+                "unknown file type: expected one of {} (a glint scene, a PLY or an OBJ mesh, a pbrt-v4, Mitsuba 3 or glTF 2.0 scene)",
                 SUPPORTED.map(|e| format!(".{e}")).join(", ")
             ),
         }),
@@ -109,6 +111,22 @@ pub fn viewer_scene(
     let Some((lo, hi)) = bounds else {
         return Err(error("the mesh has no triangles that can be rendered".into()));
     };
+    add_viewer_lights(&mut scene);
+    let camera = frame(lo, hi, DEFAULT_FOV, DEFAULT_WIDTH, DEFAULT_HEIGHT)
+        .ok_or_else(|| error("cannot frame the mesh: its bounds are not finite".into()))?;
+    Ok(SceneFile {
+        scene,
+        camera,
+        render: RenderSettings::default(),
+        tonemap: ToneMap::default(),
+        exposure: 0.0,
+        warnings,
+    })
+}
+
+/// The viewer's lighting: a gradient sky, a little ambient light and a directional key light
+/// from above the front.
+pub fn add_viewer_lights(scene: &mut Scene) {
     scene.sky = Sky::Gradient {
         horizon: Vec3::new(0.8, 0.85, 0.92),
         zenith: Vec3::new(0.35, 0.5, 0.8),
@@ -122,16 +140,6 @@ pub fn viewer_scene(
             irradiance: Vec3::splat(3.0),
         },
     );
-    let camera = frame(lo, hi, DEFAULT_FOV, DEFAULT_WIDTH, DEFAULT_HEIGHT)
-        .ok_or_else(|| error("cannot frame the mesh: its bounds are not finite".into()))?;
-    Ok(SceneFile {
-        scene,
-        camera,
-        render: RenderSettings::default(),
-        tonemap: ToneMap::default(),
-        exposure: 0.0,
-        warnings,
-    })
 }
 
 /// A camera looking at the centre of the bounds from the +z side and a bit above, far

@@ -1,0 +1,884 @@
+//! glTF 2.0 scenes (.gltf with external or embedded buffers, .glb), read into glint's
+//! scene: the default scene's node hierarchy (matrix or TRS, parent to child), meshes (every
+//! triangle primitive; strips and fans converted), metallic-roughness materials with their
+//! textures, normal maps, emission (as area lights), perspective cameras and
+//! KHR_lights_punctual lights. `docs/formats-gltf.md` says what is read, what is converted
+//! and how, and what is ignored with a warning.
+//!
+//! The gltf crate parses and validates the JSON (indices in range, enums known); everything
+//! that reads bytes ([`data`]) checks offsets, strides and counts against the data before
+//! reading or allocating. Nothing here panics on any input.
+
+mod data;
+
+use crate::image_in::{load_texture, load_texture_from_memory};
+use crate::image_out::ToneMap;
+use crate::mesh_file::{add_viewer_lights, frame};
+use crate::scene_file::{SceneError, SceneFile, DEFAULT_FOV, DEFAULT_HEIGHT, DEFAULT_WIDTH};
+use data::{read_accessor, resolve_uri, Buffers, UriData};
+use glam::{Affine3A, Mat4, Quat, Vec2, Vec3};
+use glint_core::camera::Camera;
+use glint_core::image_texture::{ImageTexture, Wrap};
+use glint_core::integrator::Integrator;
+use glint_core::light::Light;
+use glint_core::material::{Material, NormalMap};
+use glint_core::mesh::Mesh;
+use glint_core::render::RenderSettings;
+use glint_core::scene::{MaterialId, Scene};
+use glint_core::shape::{Instance, Shape};
+use glint_core::texture::Texture;
+use gltf::json;
+use gltf::json::accessor::{ComponentType, Type};
+use gltf::json::mesh::{Mode, Semantic};
+use gltf::json::validation::{Checked, Validate};
+use std::collections::HashMap;
+use std::path::Path;
+use std::sync::Arc;
+
+/// The extensions glint reads (others in `extensionsRequired` are an error; in
+/// `extensionsUsed`, a warning).
+pub const SUPPORTED_EXTENSIONS: [&str; 4] = [
+    "KHR_lights_punctual",
+    "KHR_materials_emissive_strength",
+    "KHR_materials_ior",
+    "KHR_materials_transmission",
+];
+
+/// Known and deliberately ignored, with a warning where it is used (not in `extensionsUsed`).
+const TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
+
+/// The deepest node hierarchy followed.
+const MAX_DEPTH: usize = 1024;
+
+/// An error before the file name is attached.
+#[derive(Debug)]
+pub(crate) struct Fail {
+    line: usize,
+    column: usize,
+    field: String,
+    message: String,
+}
+
+impl Fail {
+    fn at(field: impl Into<String>, message: impl Into<String>) -> Fail {
+        Fail {
+            line: 0,
+            column: 0,
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
+    fn into_error(self, file: &str) -> SceneError {
+        SceneError {
+            file: file.to_string(),
+            line: self.line,
+            column: self.column,
+            field: self.field,
+            message: self.message,
+        }
+    }
+}
+
+/// Reads a .gltf or .glb file; relative buffer and image URIs resolve against its folder.
+pub fn load_gltf(path: &Path) -> Result<SceneFile, SceneError> {
+    let file = path.display().to_string();
+    let bytes =
+        std::fs::read(path).map_err(|e| Fail::at("", format!("cannot read the file: {e}")).into_error(&file))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    parse_gltf(&bytes, &file, dir)
+}
+
+/// Parses a glTF document (.gltf JSON or .glb bytes). `file` names it in errors and
+/// warnings; `dir` is the folder relative URIs resolve against.
+pub fn parse_gltf(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, SceneError> {
+    parse(bytes, file, dir).map_err(|f| f.into_error(file))
+}
+
+fn parse(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, Fail> {
+    let (json_bytes, bin) = if bytes.starts_with(b"glTF") {
+        let glb = data::split_glb(bytes).map_err(|m| Fail::at("", m))?;
+        (glb.json, glb.bin)
+    } else {
+        (bytes, None)
+    };
+    let root: json::Root = json::deserialize::from_slice(json_bytes).map_err(|e| Fail {
+        line: e.line(),
+        column: e.column(),
+        field: String::new(),
+        message: if bin.is_some() || bytes.starts_with(b"glTF") {
+            format!("in the .glb's JSON chunk: {e}")
+        } else {
+            e.to_string()
+        },
+    })?;
+    let unsupported: Vec<&str> = root
+        .extensions_required
+        .iter()
+        .map(String::as_str)
+        .filter(|e| !SUPPORTED_EXTENSIONS.contains(e))
+        .collect();
+    if !unsupported.is_empty() {
+        return Err(Fail::at(
+            "extensionsRequired",
+            format!(
+                "the asset requires {}, which glint does not support (glint reads {})",
+                unsupported.join(", "),
+                SUPPORTED_EXTENSIONS.join(", ")
+            ),
+        ));
+    }
+    let mut errors = Vec::new();
+    root.validate(&root, json::Path::new, &mut |path, error| errors.push((path(), error)));
+    if let Some((path, error)) = errors.first() {
+        let more = match errors.len() {
+            1 => String::new(),
+            n => format!(" (and {} more problems)", n - 1),
+        };
+        let what = match error {
+            json::validation::Error::IndexOutOfBounds => "index out of range",
+            json::validation::Error::Invalid => "invalid value",
+            json::validation::Error::Missing => "required value missing",
+            json::validation::Error::Oversize => "size exceeds the system's limits",
+            json::validation::Error::Unsupported => "unsupported",
+        };
+        return Err(Fail::at(path.to_string(), format!("{what}{more}")));
+    }
+    let buffers = Buffers::load(&root, bin, dir)?;
+    let mut loader = Loader {
+        file,
+        dir,
+        root: &root,
+        buffers,
+        scene: Scene::new(),
+        warnings: Vec::new(),
+        textures: HashMap::new(),
+        materials: HashMap::new(),
+        meshes: HashMap::new(),
+        camera: None,
+        cameras: 0,
+        lights: 0,
+    };
+    loader.run()?;
+    loader.finish()
+}
+
+/// What a loaded material adds to the objects that use it.
+#[derive(Clone, Copy)]
+struct MatInfo {
+    id: MaterialId,
+    emission: Option<Vec3>,
+    double_sided: bool,
+}
+
+struct Loader<'a> {
+    file: &'a str,
+    dir: &'a Path,
+    root: &'a json::Root,
+    buffers: Buffers<'a>,
+    scene: Scene,
+    warnings: Vec<String>,
+    textures: HashMap<(usize, bool, u8), Arc<ImageTexture>>,
+    materials: HashMap<Option<usize>, MatInfo>,
+    meshes: HashMap<(usize, usize), Option<Arc<Mesh>>>,
+    camera: Option<Camera>,
+    cameras: usize,
+    lights: usize,
+}
+
+fn finite_affine(m: &Affine3A) -> bool {
+    m.matrix3.is_finite() && m.translation.is_finite()
+}
+
+fn local_transform(node: &json::Node) -> Mat4 {
+    if let Some(m) = node.matrix {
+        return Mat4::from_cols_array(&m);
+    }
+    let t = node.translation.map_or(Vec3::ZERO, Vec3::from);
+    let r = node
+        .rotation
+        .map_or(Quat::IDENTITY, |q| Quat::from_array(q.0).normalize());
+    let s = node.scale.map_or(Vec3::ONE, Vec3::from);
+    Mat4::from_scale_rotation_translation(s, r, t)
+}
+
+impl Loader<'_> {
+    fn warn(&mut self, path: impl AsRef<str>, message: impl AsRef<str>) {
+        self.warnings
+            .push(format!("{}: {}: {}", self.file, path.as_ref(), message.as_ref()));
+    }
+
+    fn run(&mut self) -> Result<(), Fail> {
+        let root = self.root;
+        for (i, e) in root.extensions_used.iter().enumerate() {
+            if !SUPPORTED_EXTENSIONS.contains(&e.as_str()) && e != TEXTURE_TRANSFORM {
+                self.warn(
+                    format!("extensionsUsed[{i}]"),
+                    format!("the extension {e} is not supported; glint ignores it"),
+                );
+            }
+        }
+        if !root.animations.is_empty() {
+            self.warn(
+                "animations",
+                format!(
+                    "{} animations are not supported; glint renders the nodes' static transforms",
+                    root.animations.len()
+                ),
+            );
+        }
+        let roots: Vec<usize> = match root.scene {
+            Some(s) => root
+                .scenes
+                .get(s.value())
+                .map_or(Vec::new(), |s| s.nodes.iter().map(|n| n.value()).collect()),
+            None if !root.scenes.is_empty() => root.scenes[0].nodes.iter().map(|n| n.value()).collect(),
+            None => {
+                // No scenes at all: every node that is nobody's child.
+                let mut child = vec![false; root.nodes.len()];
+                for n in &root.nodes {
+                    for c in n.children.iter().flatten() {
+                        if let Some(f) = child.get_mut(c.value()) {
+                            *f = true;
+                        }
+                    }
+                }
+                if !root.nodes.is_empty() {
+                    self.warn("scenes", "the asset has no scenes; glint renders every root node");
+                }
+                (0..root.nodes.len()).filter(|&i| !child[i]).collect()
+            }
+        };
+        if root.scene.is_none() && root.scenes.len() > 1 {
+            self.warn(
+                "scene",
+                format!(
+                    "no default scene among {} scenes; glint renders scenes[0]",
+                    root.scenes.len()
+                ),
+            );
+        }
+        let mut visited = vec![false; root.nodes.len()];
+        // Depth first, in document order (the first camera met is the one used).
+        let mut stack: Vec<(usize, Mat4, usize)> = roots.iter().rev().map(|&n| (n, Mat4::IDENTITY, 0)).collect();
+        while let Some((n, parent, depth)) = stack.pop() {
+            let Some(node) = root.nodes.get(n) else { continue };
+            let field = format!("nodes[{n}]");
+            if visited[n] {
+                self.warn(
+                    &field,
+                    "the node is reached twice (a node may have only one parent); glint places it once",
+                );
+                continue;
+            }
+            visited[n] = true;
+            if depth > MAX_DEPTH {
+                self.warn(
+                    &field,
+                    format!("the node hierarchy is deeper than {MAX_DEPTH}; glint skips what is below"),
+                );
+                continue;
+            }
+            let world = parent * local_transform(node);
+            self.node(n, node, world)?;
+            if let Some(children) = &node.children {
+                for c in children.iter().rev() {
+                    stack.push((c.value(), world, depth + 1));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn node(&mut self, n: usize, node: &json::Node, world: Mat4) -> Result<(), Fail> {
+        let field = format!("nodes[{n}]");
+        let affine = Affine3A::from_mat4(world);
+        let finite = finite_affine(&affine);
+        if node.skin.is_some() {
+            self.warn(
+                format!("{field}.skin"),
+                "skinning is not supported; glint renders the mesh in its bind pose",
+            );
+        }
+        if let Some(c) = node.camera {
+            self.camera_node(&field, c.value(), affine, finite);
+        }
+        if let Some(l) = node.extensions.as_ref().and_then(|e| e.khr_lights_punctual.as_ref()) {
+            self.light_node(&field, l.light.value(), affine, finite, node.name.as_deref());
+        }
+        let Some(m) = node.mesh else { return Ok(()) };
+        let mi = m.value();
+        let Some(mesh) = self.root.meshes.get(mi) else {
+            return Ok(());
+        };
+        if !finite {
+            self.warn(&field, "the node's transform is not finite; glint skips its mesh");
+            return Ok(());
+        }
+        let base = node
+            .name
+            .clone()
+            .or_else(|| mesh.name.clone())
+            .unwrap_or_else(|| field.clone());
+        for (pi, prim) in mesh.primitives.iter().enumerate() {
+            let Some(arc) = self.primitive(mi, pi, prim)? else {
+                continue;
+            };
+            let mat = self.material(prim.material.map(|m| m.value()))?;
+            let shape = if affine == Affine3A::IDENTITY {
+                Shape::Mesh(arc)
+            } else {
+                match Instance::new(Shape::Mesh(arc), affine) {
+                    Some(inst) => Shape::Instance(Arc::new(inst)),
+                    None => {
+                        self.warn(&field, "the node's transform is not invertible; glint skips its mesh");
+                        return Ok(());
+                    }
+                }
+            };
+            let name = if mesh.primitives.len() > 1 {
+                format!("{base} #{pi}")
+            } else {
+                base.clone()
+            };
+            let obj = self.scene.add_object(name, shape, mat.id);
+            self.scene.objects[obj as usize].two_sided = mat.double_sided;
+            if let Some(radiance) = mat.emission {
+                if self.scene.add_emitter(obj, radiance, mat.double_sided).is_none() {
+                    self.warn(
+                        format!("{field} (meshes[{mi}].primitives[{pi}])"),
+                        "the emissive primitive has no area; glint cannot make it a light",
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn camera_node(&mut self, field: &str, ci: usize, world: Affine3A, finite: bool) {
+        self.cameras += 1;
+        if self.cameras > 1 {
+            if self.cameras == 2 {
+                self.warn(field, "a second camera; glint renders from the first one it met");
+            }
+            return;
+        }
+        let Some(cam) = self.root.cameras.get(ci) else { return };
+        let cfield = format!("cameras[{ci}]");
+        let (vfov, aspect) = match (cam.type_, &cam.perspective, &cam.orthographic) {
+            (Checked::Valid(json::camera::Type::Perspective), Some(p), _) => (p.yfov.to_degrees(), p.aspect_ratio),
+            (_, _, Some(o)) => {
+                self.warn(
+                    format!("{cfield}.orthographic"),
+                    format!(
+                        "orthographic cameras are not supported; glint uses a perspective camera with a {DEFAULT_FOV} degree field of view at the same place"
+                    ),
+                );
+                (DEFAULT_FOV, Some(o.xmag / o.ymag))
+            }
+            _ => {
+                self.warn(&cfield, "the camera has no projection; glint frames the scene instead");
+                return;
+            }
+        };
+        let (width, height) = match aspect {
+            Some(a) if a.is_finite() && a > 0.0 => {
+                let h = (DEFAULT_WIDTH as f32 / a).round().clamp(1.0, 65536.0) as u32;
+                (DEFAULT_WIDTH, h)
+            }
+            _ => (DEFAULT_WIDTH, DEFAULT_HEIGHT),
+        };
+        let eye = world.transform_point3(Vec3::ZERO);
+        let forward = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
+        let up = world.transform_vector3(Vec3::Y).normalize_or_zero();
+        let camera = if finite && forward != Vec3::ZERO && up != Vec3::ZERO {
+            Camera::new(eye, eye + forward, up, vfov, width, height).map_err(|e| e.to_string())
+        } else {
+            Err("its node's transform is degenerate".to_string())
+        };
+        match camera {
+            Ok(c) => self.camera = Some(c),
+            Err(e) => self.warn(
+                &cfield,
+                format!("cannot place the camera ({e}); glint frames the scene instead"),
+            ),
+        }
+    }
+
+    fn light_node(&mut self, field: &str, li: usize, world: Affine3A, finite: bool, name: Option<&str>) {
+        let Some(light) = self
+            .root
+            .extensions
+            .as_ref()
+            .and_then(|e| e.khr_lights_punctual.as_ref())
+            .and_then(|l| l.lights.get(li))
+        else {
+            return;
+        };
+        use json::extensions::scene::khr_lights_punctual::Type as L;
+        let lfield = format!("extensions.KHR_lights_punctual.lights[{li}]");
+        let power = Vec3::from(light.color) * light.intensity;
+        let position = world.transform_point3(Vec3::ZERO);
+        let direction = world.transform_vector3(Vec3::NEG_Z).normalize_or_zero();
+        if !(finite && power.is_finite() && power.min_element() >= 0.0) {
+            self.warn(
+                &lfield,
+                format!("the light (on {field}) has a negative or non-finite intensity or transform; glint skips it"),
+            );
+            return;
+        }
+        if light.range.is_some() {
+            self.warn(
+                format!("{lfield}.range"),
+                "range is not supported; glint's light falls off as 1/d^2 without a cutoff",
+            );
+        }
+        let l = match light.type_ {
+            Checked::Valid(L::Point) => Light::Point {
+                position,
+                intensity: power,
+            },
+            Checked::Valid(L::Spot) if direction != Vec3::ZERO => {
+                let (inner, outer) = light.spot.as_ref().map_or((0.0, std::f32::consts::FRAC_PI_4), |s| {
+                    (s.inner_cone_angle, s.outer_cone_angle)
+                });
+                let outer = if outer.is_finite() {
+                    outer.clamp(1e-4, std::f32::consts::FRAC_PI_2)
+                } else {
+                    std::f32::consts::FRAC_PI_4
+                };
+                let inner = if inner.is_finite() {
+                    inner.clamp(0.0, outer)
+                } else {
+                    0.0
+                };
+                Light::Spot {
+                    position,
+                    direction,
+                    intensity: power,
+                    cos_falloff_start: inner.cos(),
+                    cos_cutoff: outer.cos(),
+                }
+            }
+            Checked::Valid(L::Directional) if direction != Vec3::ZERO => Light::Directional {
+                direction,
+                irradiance: power,
+            },
+            _ => {
+                self.warn(
+                    &lfield,
+                    format!("the light (on {field}) has no valid type or direction; glint skips it"),
+                );
+                return;
+            }
+        };
+        self.lights += 1;
+        let name = light.name.clone().or(name.map(String::from)).unwrap_or(lfield);
+        self.scene.add_light(name, l);
+    }
+
+    /// The mesh of one primitive, shared by every node that uses the mesh; `None` when the
+    /// primitive has nothing glint can render (warned once).
+    fn primitive(&mut self, mi: usize, pi: usize, prim: &json::mesh::Primitive) -> Result<Option<Arc<Mesh>>, Fail> {
+        if let Some(m) = self.meshes.get(&(mi, pi)) {
+            return Ok(m.clone());
+        }
+        let built = self.build_primitive(mi, pi, prim)?.map(Arc::new);
+        self.meshes.insert((mi, pi), built.clone());
+        Ok(built)
+    }
+
+    fn build_primitive(&mut self, mi: usize, pi: usize, prim: &json::mesh::Primitive) -> Result<Option<Mesh>, Fail> {
+        let root = self.root;
+        let field = format!("meshes[{mi}].primitives[{pi}]");
+        let mode = match prim.mode {
+            Checked::Valid(m) => m,
+            Checked::Invalid => return Err(Fail::at(format!("{field}.mode"), "invalid mode")),
+        };
+        if matches!(mode, Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip) {
+            self.warn(
+                format!("{field}.mode"),
+                "points and lines are not supported; glint skips the primitive",
+            );
+            return Ok(None);
+        }
+        if prim.targets.as_ref().is_some_and(|t| !t.is_empty()) {
+            self.warn(
+                format!("{field}.targets"),
+                "morph targets are not supported; glint renders the base mesh",
+            );
+        }
+        let attr = |s: Semantic| prim.attributes.get(&Checked::Valid(s)).map(|a| a.value());
+        let Some(pos) = attr(Semantic::Positions) else {
+            self.warn(&field, "the primitive has no POSITION; glint skips it");
+            return Ok(None);
+        };
+        if attr(Semantic::Colors(0)).is_some() {
+            self.warn(
+                format!("{field}.attributes[\"COLOR_0\"]"),
+                "vertex colours are not supported; glint uses the material's base colour alone",
+            );
+        }
+        let pfield = format!("{field}.attributes[\"POSITION\"]");
+        let (p, _) = read_accessor(root, &self.buffers, pos, &pfield, &[Type::Vec3], |x| x as f32)?;
+        let positions: Vec<Vec3> = p.chunks_exact(3).map(Vec3::from_slice).collect();
+        let n = positions.len();
+        let normals = match attr(Semantic::Normals) {
+            Some(a) => {
+                let f = format!("{field}.attributes[\"NORMAL\"]");
+                let (v, _) = read_accessor(root, &self.buffers, a, &f, &[Type::Vec3], |x| x as f32)?;
+                let v: Vec<Vec3> = v.chunks_exact(3).map(Vec3::from_slice).collect();
+                if v.len() != n {
+                    return Err(Fail::at(f, format!("{} normals for {n} positions", v.len())));
+                }
+                Some(v)
+            }
+            None => None,
+        };
+        let uvs = match attr(Semantic::TexCoords(0)) {
+            Some(a) => {
+                let f = format!("{field}.attributes[\"TEXCOORD_0\"]");
+                let (v, _) = read_accessor(root, &self.buffers, a, &f, &[Type::Vec2], |x| x as f32)?;
+                // glTF's uv origin is the image's top-left; glint's is the bottom-left.
+                let v: Vec<Vec2> = v.chunks_exact(2).map(|c| Vec2::new(c[0], 1.0 - c[1])).collect();
+                if v.len() != n {
+                    return Err(Fail::at(f, format!("{} uvs for {n} positions", v.len())));
+                }
+                Some(v)
+            }
+            None => None,
+        };
+        let indices: Vec<u32> = match prim.indices {
+            Some(a) => {
+                let f = format!("{field}.indices");
+                let a = a.value();
+                match data::component_type(root, a) {
+                    Some(ComponentType::U8 | ComponentType::U16 | ComponentType::U32) => {}
+                    _ => {
+                        return Err(Fail::at(
+                            f,
+                            "indices must be UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT",
+                        ))
+                    }
+                }
+                read_accessor(root, &self.buffers, a, &f, &[Type::Scalar], |x| x as u32)?.0
+            }
+            None => {
+                if n >= u32::MAX as usize {
+                    return Err(Fail::at(pfield, "more than 2^32 - 2 vertices"));
+                }
+                (0..n as u32).collect()
+            }
+        };
+        let triangles = match triangles(mode, &indices) {
+            Ok(t) => t,
+            Err(left) => {
+                self.warn(
+                    &field,
+                    format!("{left} indices left over after the last whole triangle; glint ignores them"),
+                );
+                triangles_lenient(&indices)
+            }
+        };
+        let (mesh, report) =
+            Mesh::new(positions, triangles, normals, uvs).map_err(|e| Fail::at(&field, e.to_string()))?;
+        if report.skipped() > 0 {
+            self.warn(&field, report.to_string());
+        }
+        if report.triangles_kept == 0 {
+            self.warn(
+                &field,
+                "the primitive has no triangles that can be rendered; glint skips it",
+            );
+            return Ok(None);
+        }
+        Ok(Some(mesh))
+    }
+
+    /// The image of texture `ti` (decoded from sRGB when `srgb`), with its sampler's wrap.
+    fn texture(&mut self, ti: usize, srgb: bool, field: &str) -> Result<Arc<ImageTexture>, Fail> {
+        let root = self.root;
+        let tex = root
+            .textures
+            .get(ti)
+            .ok_or_else(|| Fail::at(field, format!("texture {ti} does not exist")))?;
+        let mut wrap = Wrap::Repeat;
+        if let Some(si) = tex.sampler {
+            if let Some(s) = root.samplers.get(si.value()) {
+                let to_wrap = |w: Checked<json::texture::WrappingMode>| match w {
+                    Checked::Valid(json::texture::WrappingMode::ClampToEdge) => Wrap::Clamp,
+                    Checked::Valid(json::texture::WrappingMode::MirroredRepeat) => Wrap::Mirror,
+                    _ => Wrap::Repeat,
+                };
+                let (ws, wt) = (to_wrap(s.wrap_s), to_wrap(s.wrap_t));
+                if ws != wt {
+                    self.warn(
+                        format!("samplers[{}]", si.value()),
+                        "different wrapS and wrapT are not supported; glint uses wrapS for both",
+                    );
+                }
+                wrap = ws;
+            }
+        }
+        let ii = tex.source.value();
+        let key = (ii, srgb, wrap as u8);
+        if let Some(t) = self.textures.get(&key) {
+            return Ok(t.clone());
+        }
+        let ifield = format!("images[{ii}]");
+        let image = root
+            .images
+            .get(ii)
+            .ok_or_else(|| Fail::at(format!("textures[{ti}].source"), format!("image {ii} does not exist")))?;
+        let what = format!("{}: {ifield}", self.file);
+        let loaded = if let Some(bv) = image.buffer_view {
+            let (bytes, _) = self.buffers.view(root, bv.value(), &format!("{ifield}.bufferView"))?;
+            load_texture_from_memory(bytes, srgb, wrap, &what)
+        } else if let Some(uri) = &image.uri {
+            match resolve_uri(uri, self.dir).map_err(|m| Fail::at(format!("{ifield}.uri"), m))? {
+                UriData::Bytes(b) => load_texture_from_memory(&b, srgb, wrap, &what),
+                UriData::File(path) => load_texture(&path, srgb, wrap),
+            }
+        } else {
+            return Err(Fail::at(&ifield, "the image has neither a uri nor a bufferView"));
+        };
+        let t = Arc::new(loaded.map_err(|e| Fail::at(&ifield, e.to_string()))?);
+        self.textures.insert(key, t.clone());
+        Ok(t)
+    }
+
+    /// Warnings about a texture reference glint reads only in part.
+    fn texture_ref(&mut self, field: &str, tex_coord: u32, transform: bool) {
+        if tex_coord != 0 {
+            self.warn(
+                format!("{field}.texCoord"),
+                format!("TEXCOORD_{tex_coord} is not supported; glint uses TEXCOORD_0"),
+            );
+        }
+        if transform {
+            self.warn(
+                format!("{field}.extensions.{TEXTURE_TRANSFORM}"),
+                "texture transforms are not supported; glint uses the untransformed uvs",
+            );
+        }
+    }
+
+    fn info(&mut self, info: &json::texture::Info, srgb: bool, field: &str) -> Result<Arc<ImageTexture>, Fail> {
+        let transform = info
+            .extensions
+            .as_ref()
+            .is_some_and(|e| e.others.contains_key(TEXTURE_TRANSFORM));
+        self.texture_ref(field, info.tex_coord, transform);
+        self.texture(info.index.value(), srgb, field)
+    }
+
+    fn material(&mut self, index: Option<usize>) -> Result<MatInfo, Fail> {
+        if let Some(m) = self.materials.get(&index) {
+            return Ok(*m);
+        }
+        let info = match index.and_then(|i| self.root.materials.get(i).map(|m| (i, m))) {
+            Some((i, m)) => self.build_material(i, m)?,
+            None => {
+                // glTF's default material: white, fully metallic, fully rough.
+                let id = self.scene.add_material(
+                    "default",
+                    Material::MetalRough {
+                        base_color: Texture::Constant(Vec3::ONE),
+                        metallic: Texture::Constant(Vec3::ONE),
+                        roughness: Texture::Constant(Vec3::ONE),
+                        transmission: 0.0,
+                        ior: 1.5,
+                        normal_map: None,
+                    },
+                );
+                MatInfo {
+                    id,
+                    emission: None,
+                    double_sided: false,
+                }
+            }
+        };
+        self.materials.insert(index, info);
+        Ok(info)
+    }
+
+    fn build_material(&mut self, i: usize, m: &json::Material) -> Result<MatInfo, Fail> {
+        let field = format!("materials[{i}]");
+        let named = match &m.name {
+            Some(n) => format!("{field} ('{n}')"),
+            None => field.clone(),
+        };
+        let pbr = &m.pbr_metallic_roughness;
+        let pfield = format!("{field}.pbrMetallicRoughness");
+        let [r, g, b, _alpha] = pbr.base_color_factor.0;
+        let base = Vec3::new(r, g, b);
+        let base_color = match &pbr.base_color_texture {
+            Some(t) => Texture::Image {
+                image: self.info(t, true, &format!("{pfield}.baseColorTexture"))?,
+                factor: base,
+                channel: None,
+            },
+            None => Texture::Constant(base),
+        };
+        let (mf, rf) = (pbr.metallic_factor.0, pbr.roughness_factor.0);
+        let (metallic, roughness) = match &pbr.metallic_roughness_texture {
+            Some(t) => {
+                let image = self.info(t, false, &format!("{pfield}.metallicRoughnessTexture"))?;
+                (
+                    Texture::Image {
+                        image: image.clone(),
+                        factor: Vec3::splat(mf),
+                        channel: Some(2),
+                    },
+                    Texture::Image {
+                        image,
+                        factor: Vec3::splat(rf),
+                        channel: Some(1),
+                    },
+                )
+            }
+            None => (Texture::Constant(Vec3::splat(mf)), Texture::Constant(Vec3::splat(rf))),
+        };
+        let normal_map = match &m.normal_texture {
+            Some(n) => {
+                let nfield = format!("{field}.normalTexture");
+                let transform = n
+                    .extensions
+                    .as_ref()
+                    .is_some_and(|e| e.others.contains_key(TEXTURE_TRANSFORM));
+                self.texture_ref(&nfield, n.tex_coord, transform);
+                Some(NormalMap {
+                    image: self.texture(n.index.value(), false, &nfield)?,
+                    scale: n.scale,
+                })
+            }
+            None => None,
+        };
+        // occlusionTexture: ignored, a path tracer computes occlusion itself.
+        let ext = m.extensions.as_ref();
+        let (transmission, ior, strength) = match ext {
+            Some(e) => {
+                if let Some(t) = e.transmission.as_ref().and_then(|t| t.transmission_texture.as_ref()) {
+                    let _ = t;
+                    self.warn(
+                        format!("{field}.extensions.KHR_materials_transmission.transmissionTexture"),
+                        "transmission textures are not supported; glint uses transmissionFactor alone",
+                    );
+                }
+                (
+                    e.transmission.as_ref().map_or(0.0, |t| t.transmission_factor.0),
+                    e.ior.as_ref().map_or(1.5, |i| i.ior.0),
+                    e.emissive_strength.as_ref().map_or(1.0, |s| s.emissive_strength.0),
+                )
+            }
+            None => (0.0, 1.5, 1.0),
+        };
+        let ior = if ior.is_finite() && ior >= 1.0 { ior } else { 1.5 };
+        let transmission = if transmission.is_finite() {
+            transmission.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        match m.alpha_mode {
+            Checked::Valid(json::material::AlphaMode::Mask) => self.warn(
+                format!("{field}.alphaMode"),
+                "alphaMode MASK is not supported; glint renders the material opaque",
+            ),
+            Checked::Valid(json::material::AlphaMode::Blend) => self.warn(
+                format!("{field}.alphaMode"),
+                "alphaMode BLEND is not supported; glint renders the material opaque",
+            ),
+            _ => {}
+        }
+        let mut emission = Vec3::from(m.emissive_factor.0) * strength;
+        if let Some(t) = &m.emissive_texture {
+            let efield = format!("{field}.emissiveTexture");
+            let image = self.info(t, true, &efield)?;
+            let mean = image.mean();
+            let mean = Vec3::new(mean.x, mean.y, mean.z);
+            emission *= mean;
+            self.warn(
+                &efield,
+                format!(
+                    "{named}: emissive textures are not supported (glint's area lights have constant radiance); the emitter uses emissiveFactor x the texture's mean colour ({:.3}, {:.3}, {:.3})",
+                    mean.x, mean.y, mean.z
+                ),
+            );
+        }
+        let emission = (emission.is_finite() && emission.max_element() > 0.0).then_some(emission.max(Vec3::ZERO));
+        let name = m.name.clone().unwrap_or(field);
+        let id = self.scene.add_material(
+            name,
+            Material::MetalRough {
+                base_color,
+                metallic,
+                roughness,
+                transmission,
+                ior,
+                normal_map,
+            },
+        );
+        Ok(MatInfo {
+            id,
+            emission,
+            double_sided: m.double_sided,
+        })
+    }
+
+    fn finish(mut self) -> Result<SceneFile, Fail> {
+        let Some((lo, hi)) = self.scene.bounds() else {
+            return Err(Fail::at("", "the scene has no triangles that can be rendered"));
+        };
+        if self.lights == 0 {
+            // No KHR_lights_punctual light: light it as a viewer would (emissive surfaces
+            // alone rarely light an asset).
+            add_viewer_lights(&mut self.scene);
+        }
+        let camera = match self.camera.take() {
+            Some(c) => c,
+            None => frame(lo, hi, DEFAULT_FOV, DEFAULT_WIDTH, DEFAULT_HEIGHT)
+                .ok_or_else(|| Fail::at("", "cannot frame the scene: its bounds are not finite"))?,
+        };
+        Ok(SceneFile {
+            scene: self.scene,
+            camera,
+            render: RenderSettings {
+                integrator: Integrator::Path,
+                ..RenderSettings::default()
+            },
+            tonemap: ToneMap::default(),
+            exposure: 0.0,
+            warnings: self.warnings,
+        })
+    }
+}
+
+/// Triangles of a primitive of the given mode (TRIANGLES, TRIANGLE_STRIP, TRIANGLE_FAN),
+/// with glTF's winding; `Err(left over)` for a TRIANGLES list whose length is not a
+/// multiple of 3.
+pub(crate) fn triangles(mode: Mode, idx: &[u32]) -> Result<Vec<[u32; 3]>, usize> {
+    Ok(match mode {
+        Mode::TriangleStrip => (0..idx.len().saturating_sub(2))
+            .map(|i| {
+                if i % 2 == 0 {
+                    [idx[i], idx[i + 1], idx[i + 2]]
+                } else {
+                    [idx[i], idx[i + 2], idx[i + 1]]
+                }
+            })
+            .collect(),
+        Mode::TriangleFan => (1..idx.len().saturating_sub(1))
+            .map(|i| [idx[i], idx[i + 1], idx[0]])
+            .collect(),
+        _ => {
+            if idx.len() % 3 != 0 {
+                return Err(idx.len() % 3);
+            }
+            triangles_lenient(idx)
+        }
+    })
+}
+
+fn triangles_lenient(idx: &[u32]) -> Vec<[u32; 3]> {
+    idx.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
