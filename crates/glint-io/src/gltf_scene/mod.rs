@@ -106,7 +106,7 @@ fn parse(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, Fail> {
         line: e.line(),
         column: e.column(),
         field: String::new(),
-        message: if bin.is_some() || bytes.starts_with(b"glTF") {
+        message: if bytes.starts_with(b"glTF") {
             format!("in the .glb's JSON chunk: {e}")
         } else {
             e.to_string()
@@ -128,8 +128,31 @@ fn parse(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, Fail> {
             ),
         ));
     }
+    // gltf-json's validation indexes the accessors by POSITION without a check: check first.
+    for (mi, m) in root.meshes.iter().enumerate() {
+        for (pi, p) in m.primitives.iter().enumerate() {
+            if let Some(a) = p.attributes.get(&Checked::Valid(Semantic::Positions)) {
+                if a.value() >= root.accessors.len() {
+                    return Err(Fail::at(
+                        format!("meshes[{mi}].primitives[{pi}].attributes[\"POSITION\"]"),
+                        format!("index out of range: accessor {} does not exist", a.value()),
+                    ));
+                }
+            }
+        }
+    }
     let mut errors = Vec::new();
-    root.validate(&root, json::Path::new, &mut |path, error| errors.push((path(), error)));
+    root.validate(&root, json::Path::new, &mut |path, error| {
+        let path = path();
+        // POSITION's min and max are required by the spec, but glint does not need them, and
+        // a missing POSITION is a warning (the primitive is skipped).
+        let lenient = path.0.ends_with("[\"POSITION\"].min")
+            || path.0.ends_with("[\"POSITION\"].max")
+            || (path.0.ends_with("[\"POSITION\"]") && error == json::validation::Error::Missing);
+        if !lenient {
+            errors.push((path, error));
+        }
+    });
     if let Some((path, error)) = errors.first() {
         let more = match errors.len() {
             1 => String::new(),
@@ -758,8 +781,10 @@ impl Loader<'_> {
         let ext = m.extensions.as_ref();
         let (transmission, ior, strength) = match ext {
             Some(e) => {
-                if let Some(t) = e.transmission.as_ref().and_then(|t| t.transmission_texture.as_ref()) {
-                    let _ = t;
+                if e.transmission
+                    .as_ref()
+                    .is_some_and(|t| t.transmission_texture.is_some())
+                {
                     self.warn(
                         format!("{field}.extensions.KHR_materials_transmission.transmissionTexture"),
                         "transmission textures are not supported; glint uses transmissionFactor alone",
@@ -791,7 +816,7 @@ impl Loader<'_> {
             _ => {}
         }
         let mut emission = Vec3::from(m.emissive_factor.0) * strength;
-        if let Some(t) = &m.emissive_texture {
+        if let Some(t) = m.emissive_texture.as_ref().filter(|_| emission.max_element() > 0.0) {
             let efield = format!("{field}.emissiveTexture");
             let image = self.info(t, true, &efield)?;
             let mean = image.mean();

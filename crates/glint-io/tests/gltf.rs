@@ -1,0 +1,799 @@
+//! The glTF 2.0 loader: the real Khronos sample assets in ../shared/scenes (skipped with a
+//! message when that folder is absent), small hand-made documents with data: URI buffers
+//! for each construct, errors, and a fuzz test over mutated real files.
+
+use glam::{Affine3A, Quat, Vec3};
+use glint_core::integrator::Integrator;
+use glint_core::light::Light;
+use glint_core::material::Material;
+use glint_core::ray::Ray;
+use glint_core::shape::Shape;
+use glint_core::sky::Sky;
+use glint_core::texture::Texture;
+use glint_io::gltf_scene::{load_gltf, parse_gltf};
+use glint_io::mesh_file::{frame, load_any, SUPPORTED};
+use glint_io::scene_file::{SceneError, SceneFile, DEFAULT_FOV, DEFAULT_HEIGHT, DEFAULT_WIDTH};
+use proptest::prelude::*;
+use std::path::{Path, PathBuf};
+
+const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/scenes");
+
+fn shared(rel: &str) -> Option<PathBuf> {
+    let p = Path::new(SHARED).join(rel);
+    if p.exists() {
+        Some(p)
+    } else {
+        println!(
+            "skipped: {} is absent (the shared scenes are not checked out here)",
+            p.display()
+        );
+        None
+    }
+}
+
+fn load(p: &Path) -> SceneFile {
+    match load_any(p) {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    }
+}
+
+fn triangles(s: &SceneFile) -> usize {
+    s.scene.objects.iter().map(|o| o.shape.triangle_count()).sum()
+}
+
+#[track_caller]
+fn assert_close(a: Vec3, b: Vec3, tol: f32) {
+    assert!((a - b).abs().max_element() <= tol, "{a} is not within {tol} of {b}");
+}
+
+fn metal_rough(s: &SceneFile, i: usize) -> (&Texture, &Texture, &Texture, bool) {
+    match &s.scene.materials[s.scene.objects[i].material as usize] {
+        Material::MetalRough {
+            base_color,
+            metallic,
+            roughness,
+            normal_map,
+            ..
+        } => (base_color, metallic, roughness, normal_map.is_some()),
+        m => panic!("expected a metal-rough material, found {}", m.kind()),
+    }
+}
+
+/// A glTF without camera or lights: the viewer's framing camera, sky and key light, and the
+/// path tracer.
+#[track_caller]
+fn assert_viewer_defaults(s: &SceneFile) {
+    let (lo, hi) = s.scene.bounds().unwrap();
+    assert_eq!(
+        s.camera,
+        frame(lo, hi, DEFAULT_FOV, DEFAULT_WIDTH, DEFAULT_HEIGHT).unwrap()
+    );
+    assert!(matches!(s.scene.sky, Sky::Gradient { .. }));
+    assert!(s
+        .scene
+        .lights
+        .iter()
+        .any(|l| matches!(l.light, Light::Directional { .. })));
+    assert_eq!(s.render.integrator, Integrator::Path);
+}
+
+#[test]
+fn load_any_knows_gltf_and_glb() {
+    assert!(SUPPORTED.contains(&"gltf") && SUPPORTED.contains(&"glb"));
+}
+
+#[test]
+fn every_shared_gltf_asset_loads() {
+    let Some(dir) = shared("") else { return };
+    let mut found = 0;
+    for entry in std::fs::read_dir(&dir).unwrap().flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if !name.starts_with("gltf-") {
+            continue;
+        }
+        for sub in std::fs::read_dir(entry.path()).unwrap().flatten() {
+            for f in std::fs::read_dir(sub.path()).into_iter().flatten().flatten() {
+                let p = f.path();
+                if matches!(p.extension().and_then(|e| e.to_str()), Some("gltf" | "glb")) {
+                    let s = load(&p);
+                    assert!(triangles(&s) > 0, "{}", p.display());
+                    for w in &s.warnings {
+                        println!("{w}");
+                    }
+                    found += 1;
+                }
+            }
+        }
+    }
+    assert!(found >= 7, "found {found} glTF files");
+}
+
+#[test]
+fn box_gltf_and_glb_are_the_same_scene() {
+    let (Some(a), Some(b)) = (shared("gltf-Box/glTF/Box.gltf"), shared("gltf-Box/glTF-Binary/Box.glb")) else {
+        return;
+    };
+    let (a, b) = (load(&a), load(&b));
+    for s in [&a, &b] {
+        assert_eq!(triangles(s), 12, "SOURCE.md: 12 triangles");
+        assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+        let (lo, hi) = s.scene.bounds().unwrap();
+        assert_close(lo, Vec3::splat(-0.5), 1e-5);
+        assert_close(hi, Vec3::splat(0.5), 1e-5);
+        // Material "Red": baseColorFactor (0.8, 0, 0), metallic 0, roughness 1 (default).
+        let (base, metallic, roughness, normal) = metal_rough(s, 0);
+        assert_eq!(*base, Texture::Constant(Vec3::new(0.8, 0.0, 0.0)));
+        assert_eq!(*metallic, Texture::Constant(Vec3::ZERO));
+        assert_eq!(*roughness, Texture::Constant(Vec3::ONE));
+        assert!(!normal);
+        assert_eq!(s.scene.material_names[s.scene.objects[0].material as usize], "Red");
+        assert!(!s.scene.objects[0].two_sided, "doubleSided defaults to false");
+        assert_viewer_defaults(s);
+        // The parent node's matrix turns Z-up into Y-up: the mesh is placed by an instance.
+        let Shape::Instance(inst) = &s.scene.objects[0].shape else {
+            panic!("expected an instance")
+        };
+        let m = inst.world_from_local();
+        assert_close(m.transform_vector3(Vec3::Z), Vec3::Y, 1e-6);
+    }
+    assert_eq!(a.camera, b.camera);
+    assert_eq!(a.scene.materials, b.scene.materials);
+    assert_eq!(a.scene.bounds(), b.scene.bounds());
+    assert_eq!(a.scene.lights, b.scene.lights);
+    assert_eq!(a.scene.objects.len(), b.scene.objects.len());
+}
+
+#[test]
+fn box_textured_has_an_image_base_colour() {
+    for rel in [
+        "gltf-BoxTextured/glTF/BoxTextured.gltf",
+        "gltf-BoxTextured/glTF-Binary/BoxTextured.glb",
+    ] {
+        let Some(p) = shared(rel) else { return };
+        let s = load(&p);
+        assert_eq!(triangles(&s), 12);
+        assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+        let (base, metallic, _, _) = metal_rough(&s, 0);
+        let Texture::Image { image, factor, channel } = base else {
+            panic!("expected an image base colour, found {base:?}")
+        };
+        assert_eq!((image.width, image.height), (256, 256), "CesiumLogoFlat.png");
+        assert_eq!(*factor, Vec3::ONE);
+        assert_eq!(*channel, None);
+        assert_eq!(*metallic, Texture::Constant(Vec3::ZERO));
+        assert_viewer_defaults(&s);
+    }
+}
+
+#[test]
+fn damaged_helmet_has_textures_a_normal_map_and_an_emitter() {
+    let Some(p) = shared("gltf-DamagedHelmet/glTF-Binary/DamagedHelmet.glb") else {
+        return;
+    };
+    let s = load(&p);
+    assert_eq!(triangles(&s), 15_452, "SOURCE.md");
+    let (base, metallic, roughness, normal) = metal_rough(&s, 0);
+    assert!(matches!(base, Texture::Image { channel: None, .. }));
+    let (
+        Texture::Image {
+            image: mi, channel: mc, ..
+        },
+        Texture::Image {
+            image: ri, channel: rc, ..
+        },
+    ) = (metallic, roughness)
+    else {
+        panic!("expected metallicRoughness images")
+    };
+    assert!(std::sync::Arc::ptr_eq(mi, ri), "one image, two channels");
+    assert_eq!((*mc, *rc), (Some(2), Some(1)), "metallic in B, roughness in G");
+    assert_eq!((mi.width, mi.height), (2048, 2048));
+    assert!(normal, "normalTexture becomes the normal map");
+    // The emissive texture makes the helmet an area light of constant radiance (warned).
+    let emitter = s.scene.objects[0].light.expect("the helmet is an emitter");
+    let Light::Mesh(m) = &s.scene.lights[emitter as usize].light else {
+        panic!("expected a mesh light")
+    };
+    assert!(
+        m.radiance.max_element() > 0.0 && m.radiance.max_element() < 1.0,
+        "{}",
+        m.radiance
+    );
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("emissiveTexture") && w.contains("Material_MR")),
+        "{:?}",
+        s.warnings
+    );
+    // The node's +90 degree rotation about X: local (x, y, z) -> world (x, -z, y).
+    let (lo, hi) = s.scene.bounds().unwrap();
+    assert_close(lo, Vec3::new(-0.9475, -0.9010, -1.1872), 2e-3);
+    assert_close(hi, Vec3::new(0.9425, 0.9010, 0.8128), 2e-3);
+    // An emitter, but no KHR_lights_punctual light: the viewer's lights still.
+    assert_viewer_defaults(&s);
+}
+
+#[test]
+fn water_bottle_loads_its_png_textures() {
+    let Some(p) = shared("gltf-WaterBottle/glTF/WaterBottle.gltf") else {
+        return;
+    };
+    let s = load(&p);
+    assert_eq!(triangles(&s), 4_510, "SOURCE.md");
+    let (base, metallic, roughness, normal) = metal_rough(&s, 0);
+    assert!(matches!(base, Texture::Image { .. }));
+    assert!(matches!(metallic, Texture::Image { channel: Some(2), .. }));
+    assert!(matches!(roughness, Texture::Image { channel: Some(1), .. }));
+    assert!(normal);
+    let (lo, hi) = s.scene.bounds().unwrap();
+    let size = hi - lo;
+    // About 0.11 x 0.26 x 0.11 m.
+    assert!(
+        (0.09..0.13).contains(&size.x) && (0.24..0.28).contains(&size.y) && (0.09..0.13).contains(&size.z),
+        "{size}"
+    );
+    assert!(
+        s.scene.objects[0].light.is_some(),
+        "emissiveFactor (1,1,1) x the emissive texture"
+    );
+}
+
+#[test]
+fn normal_tangent_test_is_double_sided() {
+    let Some(p) = shared("gltf-NormalTangentTest/glTF-Binary/NormalTangentTest.glb") else {
+        return;
+    };
+    let s = load(&p);
+    assert_eq!(triangles(&s), 7_774, "SOURCE.md");
+    assert!(s.scene.objects.iter().all(|o| o.two_sided));
+    assert!(metal_rough(&s, 0).3);
+    assert!(s.scene.objects[0].light.is_none(), "emissiveFactor (0,0,0): no emitter");
+}
+
+// ---- hand-made documents ----
+
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::new();
+    for c in bytes.chunks(3) {
+        let n =
+            (u32::from(c[0]) << 16) | (u32::from(*c.get(1).unwrap_or(&0)) << 8) | u32::from(*c.get(2).unwrap_or(&0));
+        for k in 0..4 {
+            if k <= c.len() {
+                out.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+/// A buffer of `positions` (f32 VEC3) followed by `indices` (u16), as a data: URI, with
+/// accessors 0 (positions) and, with indices, 1.
+fn geometry(positions: &[[f32; 3]], indices: Option<&[u16]>) -> String {
+    let mut bytes: Vec<u8> = positions.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+    let plen = bytes.len();
+    let mut views = format!(r#"{{"buffer": 0, "byteOffset": 0, "byteLength": {plen}}}"#);
+    let mut accessors = format!(
+        r#"{{"bufferView": 0, "componentType": 5126, "count": {}, "type": "VEC3"}}"#,
+        positions.len()
+    );
+    if let Some(idx) = indices {
+        bytes.extend(idx.iter().flat_map(|i| i.to_le_bytes()));
+        views += &format!(
+            r#", {{"buffer": 0, "byteOffset": {plen}, "byteLength": {}}}"#,
+            idx.len() * 2
+        );
+        accessors += &format!(
+            r#", {{"bufferView": 1, "componentType": 5123, "count": {}, "type": "SCALAR"}}"#,
+            idx.len()
+        );
+    }
+    format!(
+        r#""buffers": [{{"byteLength": {}, "uri": "data:application/octet-stream;base64,{}"}}],
+           "bufferViews": [{views}], "accessors": [{accessors}]"#,
+        bytes.len(),
+        base64(&bytes)
+    )
+}
+
+const TRI: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+
+/// A document with one triangle mesh (mesh 0) and `rest` (nodes, scenes, ...).
+fn doc(geometry: &str, primitive: &str, rest: &str) -> String {
+    format!(
+        r#"{{"asset": {{"version": "2.0"}}, {geometry},
+            "meshes": [{{"primitives": [{{{primitive}}}]}}], {rest}}}"#
+    )
+}
+
+fn parse(json: &str) -> SceneFile {
+    match parse_gltf(json.as_bytes(), "inline.gltf", Path::new(".")) {
+        Ok(s) => s,
+        Err(e) => panic!("{e}\n{json}"),
+    }
+}
+
+fn parse_err(json: &str) -> SceneError {
+    match parse_gltf(json.as_bytes(), "inline.gltf", Path::new(".")) {
+        Ok(_) => panic!("expected an error"),
+        Err(e) => e,
+    }
+}
+
+const ONE_NODE: &str = r#""scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}]"#;
+
+#[test]
+fn node_transforms_compose_parent_to_child() {
+    // Parent: translate (10, 0, 0) after scaling by 2. Child: translate (0, 1, 0) after a
+    // 90 degree turn about +Z. Vertex (1, 0, 0): the turn gives (0, 1, 0), the child's
+    // translation (0, 2, 0), the parent's scale (0, 4, 0) and its translation (10, 4, 0);
+    // (0, 1, 0) turns to (-1, 0, 0), then (-1, 1, 0), (-2, 2, 0) and (8, 2, 0).
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    let rest = format!(
+        r#""scene": 0, "scenes": [{{"nodes": [0]}}], "nodes": [
+            {{"translation": [10, 0, 0], "scale": [2, 2, 2], "children": [1]}},
+            {{"translation": [0, 1, 0], "rotation": [0, 0, {h}, {h}], "mesh": 0}}]"#
+    );
+    let s = parse(&doc(&geometry(&TRI, None), r#""attributes": {"POSITION": 0}"#, &rest));
+    let Shape::Instance(inst) = &s.scene.objects[0].shape else {
+        panic!("expected an instance")
+    };
+    let m = inst.world_from_local();
+    assert_close(m.transform_point3(Vec3::X), Vec3::new(10.0, 4.0, 0.0), 1e-5);
+    assert_close(m.transform_point3(Vec3::ZERO), Vec3::new(10.0, 2.0, 0.0), 1e-5);
+    assert_close(m.transform_point3(Vec3::Y), Vec3::new(8.0, 2.0, 0.0), 1e-5);
+    let (lo, hi) = s.scene.bounds().unwrap();
+    assert_close(lo, Vec3::new(8.0, 2.0, 0.0), 1e-5);
+    assert_close(hi, Vec3::new(10.0, 4.0, 0.0), 1e-5);
+    // The same as one column-major matrix on the parent.
+    let want = Affine3A::from_scale_rotation_translation(Vec3::splat(2.0), Quat::IDENTITY, Vec3::new(10.0, 0.0, 0.0))
+        * Affine3A::from_rotation_translation(Quat::from_rotation_z(std::f32::consts::FRAC_PI_2), Vec3::Y);
+    let cols = glam::Mat4::from(want).to_cols_array();
+    let rest = format!(
+        r#""scene": 0, "scenes": [{{"nodes": [0]}}], "nodes": [{{"matrix": {cols:?}, "children": [1]}}, {{"mesh": 0}}]"#
+    );
+    let s2 = parse(&doc(&geometry(&TRI, None), r#""attributes": {"POSITION": 0}"#, &rest));
+    assert_close(s2.scene.bounds().unwrap().0, lo, 1e-5);
+    assert_close(s2.scene.bounds().unwrap().1, hi, 1e-5);
+}
+
+#[test]
+fn one_mesh_used_by_two_nodes_is_shared() {
+    let rest =
+        r#""scene": 0, "scenes": [{"nodes": [0, 1]}], "nodes": [{"mesh": 0}, {"mesh": 0, "translation": [5, 0, 0]}]"#;
+    let s = parse(&doc(&geometry(&TRI, None), r#""attributes": {"POSITION": 0}"#, rest));
+    assert_eq!(s.scene.objects.len(), 2);
+    let (Shape::Mesh(a), Shape::Instance(b)) = (&s.scene.objects[0].shape, &s.scene.objects[1].shape) else {
+        panic!("expected a mesh and an instance")
+    };
+    let Shape::Mesh(b) = &b.shape else { panic!() };
+    assert!(std::sync::Arc::ptr_eq(a, b));
+}
+
+/// Front faces (counter-clockwise, glTF's winding) of triangles in the z = 0 plane face +z.
+fn all_face_up(s: &SceneFile, points: &[(f32, f32)]) {
+    for &(x, y) in points {
+        let ray = Ray::new(Vec3::new(x, y, 1.0), Vec3::NEG_Z);
+        let hit = s
+            .scene
+            .intersect(&ray, 1e-4, 10.0)
+            .unwrap_or_else(|| panic!("no hit at ({x}, {y})"));
+        assert!(hit.surface.normal.z > 0.99, "({x}, {y}): normal {}", hit.surface.normal);
+    }
+}
+
+#[test]
+fn strips_and_fans_become_triangles_with_consistent_winding() {
+    // A strip over a row of 5 vertices zig-zagging: 3 triangles, all facing +z.
+    let strip = [
+        [0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [2.0, 0.0, 0.0],
+    ];
+    let s = parse(&doc(
+        &geometry(&strip, None),
+        r#""attributes": {"POSITION": 0}, "mode": 5"#,
+        ONE_NODE,
+    ));
+    assert_eq!(triangles(&s), 3);
+    // Vertex 0 (0,0), 1 (0,1), 2 (1,0) is clockwise seen from +z; glTF's strip order
+    // makes the first triangle (0, 1, 2): flip the strip to make it counter-clockwise.
+    let strip_ccw = [
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [2.0, 1.0, 0.0],
+    ];
+    let s = parse(&doc(
+        &geometry(&strip_ccw, None),
+        r#""attributes": {"POSITION": 0}, "mode": 5"#,
+        ONE_NODE,
+    ));
+    all_face_up(&s, &[(0.3, 0.3), (0.7, 0.7), (1.3, 0.6)]);
+    // A fan around the origin: 4 rim vertices, 3 triangles.
+    let fan = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [-1.0, 1.0, 0.0],
+    ];
+    let s = parse(&doc(
+        &geometry(&fan, None),
+        r#""attributes": {"POSITION": 0}, "mode": 6"#,
+        ONE_NODE,
+    ));
+    assert_eq!(triangles(&s), 3);
+    all_face_up(&s, &[(0.8, 0.3), (0.3, 0.8), (-0.3, 0.8)]);
+    // Indexed fan: the same through indices.
+    let s = parse(&doc(
+        &geometry(&fan, Some(&[0, 1, 2, 3, 4])),
+        r#""attributes": {"POSITION": 0}, "indices": 1, "mode": 6"#,
+        ONE_NODE,
+    ));
+    assert_eq!(triangles(&s), 3);
+    // Points and lines are skipped with a warning (and then there is nothing to render).
+    let e = parse_err(&doc(
+        &geometry(&fan, None),
+        r#""attributes": {"POSITION": 0}, "mode": 1"#,
+        ONE_NODE,
+    ));
+    assert!(e.message.contains("no triangles"), "{e}");
+}
+
+#[test]
+fn missing_indices_mean_consecutive_triangles() {
+    let six = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [2.0, 0.0, 0.0],
+        [3.0, 0.0, 0.0],
+        [2.0, 1.0, 0.0],
+    ];
+    let s = parse(&doc(
+        &geometry(&six, None),
+        r#""attributes": {"POSITION": 0}"#,
+        ONE_NODE,
+    ));
+    assert_eq!(triangles(&s), 2);
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    all_face_up(&s, &[(0.2, 0.2), (2.2, 0.2)]);
+    // With u16 indices, the same two triangles.
+    let s = parse(&doc(
+        &geometry(&six, Some(&[0, 1, 2, 3, 4, 5])),
+        r#""attributes": {"POSITION": 0}, "indices": 1"#,
+        ONE_NODE,
+    ));
+    assert_eq!(triangles(&s), 2);
+    // Left-over indices are warned about.
+    let s = parse(&doc(
+        &geometry(&six, Some(&[0, 1, 2, 3])),
+        r#""attributes": {"POSITION": 0}, "indices": 1"#,
+        ONE_NODE,
+    ));
+    assert_eq!(triangles(&s), 1);
+    assert!(s.warnings.iter().any(|w| w.contains("left over")), "{:?}", s.warnings);
+}
+
+#[test]
+fn khr_lights_punctual_convert_one_to_one() {
+    // 90 degrees about +Y turns -Z (a light's direction) into -X.
+    let h = std::f32::consts::FRAC_1_SQRT_2;
+    let rest = format!(
+        r#""extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {{"KHR_lights_punctual": {{"lights": [
+            {{"type": "point", "color": [1, 0.5, 0.25], "intensity": 10}},
+            {{"type": "spot", "intensity": 20, "spot": {{"innerConeAngle": 0.2, "outerConeAngle": 0.5}}}},
+            {{"type": "directional", "intensity": 3}}]}}}},
+        "scene": 0, "scenes": [{{"nodes": [0, 1, 2, 3]}}],
+        "nodes": [{{"mesh": 0}},
+            {{"translation": [1, 2, 3], "extensions": {{"KHR_lights_punctual": {{"light": 0}}}}}},
+            {{"translation": [0, 5, 0], "rotation": [0, {h}, 0, {h}], "extensions": {{"KHR_lights_punctual": {{"light": 1}}}}}},
+            {{"rotation": [0, {h}, 0, {h}], "extensions": {{"KHR_lights_punctual": {{"light": 2}}}}}}]"#
+    );
+    let s = parse(&doc(&geometry(&TRI, None), r#""attributes": {"POSITION": 0}"#, &rest));
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let lights: Vec<&Light> = s.scene.lights.iter().map(|l| &l.light).collect();
+    assert_eq!(lights.len(), 3, "no viewer key light when the file has lights");
+    assert_eq!(s.scene.sky, Sky::default());
+    let Light::Point { position, intensity } = lights[0] else {
+        panic!("{:?}", lights[0])
+    };
+    assert_close(*position, Vec3::new(1.0, 2.0, 3.0), 1e-6);
+    // candela taken as W/sr, times the colour.
+    assert_close(*intensity, Vec3::new(10.0, 5.0, 2.5), 1e-6);
+    let Light::Spot {
+        position,
+        direction,
+        intensity,
+        cos_falloff_start,
+        cos_cutoff,
+    } = lights[1]
+    else {
+        panic!("{:?}", lights[1])
+    };
+    assert_close(*position, Vec3::new(0.0, 5.0, 0.0), 1e-6);
+    assert_close(*direction, Vec3::NEG_X, 1e-6);
+    assert_close(*intensity, Vec3::splat(20.0), 1e-6);
+    assert!((cos_falloff_start - 0.2f32.cos()).abs() < 1e-6 && (cos_cutoff - 0.5f32.cos()).abs() < 1e-6);
+    let Light::Directional { direction, irradiance } = lights[2] else {
+        panic!("{:?}", lights[2])
+    };
+    assert_close(*direction, Vec3::NEG_X, 1e-6);
+    // lux taken as W/m^2.
+    assert_close(*irradiance, Vec3::splat(3.0), 1e-6);
+}
+
+#[test]
+fn camera_yfov_aspect_and_pose() {
+    let rest = r#""cameras": [{"type": "perspective", "perspective": {"yfov": 0.5, "aspectRatio": 2.0, "znear": 0.1}}],
+        "scene": 0, "scenes": [{"nodes": [0, 1]}],
+        "nodes": [{"mesh": 0}, {"translation": [0, 0, 5], "camera": 0}]"#;
+    let s = parse(&doc(&geometry(&TRI, None), r#""attributes": {"POSITION": 0}"#, rest));
+    assert!(
+        (s.camera.vfov_degrees - 0.5f32.to_degrees()).abs() < 1e-4,
+        "{}",
+        s.camera.vfov_degrees
+    );
+    assert_eq!((s.camera.width, s.camera.height), (640, 320));
+    assert_close(s.camera.eye, Vec3::new(0.0, 0.0, 5.0), 1e-6);
+    assert_close((s.camera.look_at - s.camera.eye).normalize(), Vec3::NEG_Z, 1e-6);
+    assert!(s.camera.up.dot(Vec3::Y) > 0.99);
+    // Orthographic: a warning and a perspective camera at the same place.
+    let rest = r#""cameras": [{"type": "orthographic", "orthographic": {"xmag": 2, "ymag": 1, "znear": 0.1, "zfar": 10}}],
+        "scene": 0, "scenes": [{"nodes": [0, 1]}],
+        "nodes": [{"mesh": 0}, {"translation": [0, 0, 5], "camera": 0}]"#;
+    let s = parse(&doc(&geometry(&TRI, None), r#""attributes": {"POSITION": 0}"#, rest));
+    assert!(
+        s.warnings.iter().any(|w| w.contains("cameras[0].orthographic")),
+        "{:?}",
+        s.warnings
+    );
+    assert_close(s.camera.eye, Vec3::new(0.0, 0.0, 5.0), 1e-6);
+    assert_eq!(s.camera.vfov_degrees, DEFAULT_FOV);
+}
+
+#[test]
+fn required_extensions_glint_lacks_are_an_error() {
+    let rest = format!(r#""extensionsRequired": ["KHR_draco_mesh_compression", "KHR_lights_punctual"], {ONE_NODE}"#);
+    let e = parse_err(&doc(&geometry(&TRI, None), r#""attributes": {"POSITION": 0}"#, &rest));
+    assert_eq!(e.field, "extensionsRequired");
+    assert!(e.message.contains("KHR_draco_mesh_compression"), "{e}");
+    assert!(!e.message.contains("requires KHR_lights_punctual"), "{e}");
+    // Used but not required: one warning each.
+    let rest = format!(r#""extensionsUsed": ["KHR_materials_clearcoat", "KHR_materials_sheen"], {ONE_NODE}"#);
+    let s = parse(&doc(&geometry(&TRI, None), r#""attributes": {"POSITION": 0}"#, &rest));
+    assert_eq!(s.warnings.len(), 2, "{:?}", s.warnings);
+    assert!(s.warnings[0].starts_with("inline.gltf: extensionsUsed[0]: ") && s.warnings[0].contains("clearcoat"));
+}
+
+#[test]
+fn out_of_range_accessors_are_errors_naming_the_field() {
+    let e = parse_err(&doc(
+        &geometry(&TRI, None),
+        r#""attributes": {"POSITION": 7}"#,
+        ONE_NODE,
+    ));
+    assert!(e.field.starts_with("meshes[0].primitives[0].attributes"), "{e}");
+    assert!(e.message.contains("out of range"), "{e}");
+    // An accessor whose count needs more bytes than its view has.
+    let g = geometry(&TRI, None).replace(r#""count": 3"#, r#""count": 4000000000"#);
+    let e = parse_err(&doc(&g, r#""attributes": {"POSITION": 0}"#, ONE_NODE));
+    assert_eq!(e.field, "accessors[0]", "{e}");
+    assert!(e.message.contains("do not fit"), "{e}");
+    // A view past the end of its buffer.
+    let g = geometry(&TRI, None).replace(
+        r#""byteOffset": 0, "byteLength": 36"#,
+        r#""byteOffset": 30, "byteLength": 36"#,
+    );
+    let e = parse_err(&doc(&g, r#""attributes": {"POSITION": 0}"#, ONE_NODE));
+    assert_eq!(e.field, "bufferViews[0]", "{e}");
+    // Index values out of range are skipped triangles, with a warning.
+    let s = parse(&doc(
+        &geometry(&TRI, Some(&[0, 1, 2, 0, 1, 9])),
+        r#""attributes": {"POSITION": 0}, "indices": 1"#,
+        ONE_NODE,
+    ));
+    assert_eq!(triangles(&s), 1);
+    assert!(
+        s.warnings.iter().any(|w| w.contains("out of range")),
+        "{:?}",
+        s.warnings
+    );
+}
+
+#[test]
+fn json_errors_have_line_and_column() {
+    let e = parse_err("{\"asset\": {\"version\": \"2.0\"},\n  \"nodes\": [ {\"mesh\": } ]\n}");
+    assert_eq!(e.line, 2, "{e}");
+    assert!(e.column > 0);
+    let e = parse_err(
+        r#"{"asset": {"version": "2.0"}, "materials": [{}, {}, {"pbrMetallicRoughness": {"baseColorTexture": {"index": 4}}}]}"#,
+    );
+    assert_eq!(
+        e.field, "materials[2].pbrMetallicRoughness.baseColorTexture.index",
+        "{e}"
+    );
+}
+
+#[test]
+fn missing_files_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("a.gltf");
+    std::fs::write(
+        &p,
+        r#"{"asset": {"version": "2.0"}, "buffers": [{"byteLength": 36, "uri": "missing%20file.bin"}]}"#,
+    )
+    .unwrap();
+    let e = load_gltf(&p).unwrap_err();
+    assert_eq!(e.field, "buffers[0].uri");
+    assert!(e.message.contains("missing file.bin"), "{e}");
+    // A missing image.
+    let json = doc(
+        &geometry(&TRI, None),
+        r#""attributes": {"POSITION": 0}, "material": 0"#,
+        &format!(
+            r#"{ONE_NODE}, "materials": [{{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0}}}}}}],
+            "textures": [{{"source": 0}}], "images": [{{"uri": "nowhere.png"}}]"#
+        ),
+    );
+    std::fs::write(&p, json).unwrap();
+    let e = load_gltf(&p).unwrap_err();
+    assert_eq!(e.field, "images[0]");
+    assert!(e.message.contains("nowhere.png"), "{e}");
+}
+
+#[test]
+fn material_parameters_and_warnings() {
+    let json = doc(
+        &geometry(&TRI, None),
+        r#""attributes": {"POSITION": 0}, "material": 0"#,
+        &format!(
+            r#"{ONE_NODE}, "extensionsUsed": ["KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_emissive_strength"],
+            "materials": [{{"name": "glow", "doubleSided": true, "alphaMode": "MASK",
+                "pbrMetallicRoughness": {{"baseColorFactor": [0.1, 0.2, 0.3, 1], "metallicFactor": 0.25, "roughnessFactor": 0.5}},
+                "emissiveFactor": [1, 0.5, 0],
+                "extensions": {{"KHR_materials_transmission": {{"transmissionFactor": 0.75}},
+                    "KHR_materials_ior": {{"ior": 1.33}},
+                    "KHR_materials_emissive_strength": {{"emissiveStrength": 4}}}}}}]"#
+        ),
+    );
+    let s = parse(&json);
+    let Material::MetalRough {
+        base_color,
+        metallic,
+        roughness,
+        transmission,
+        ior,
+        normal_map,
+    } = &s.scene.materials[s.scene.objects[0].material as usize]
+    else {
+        panic!()
+    };
+    assert_eq!(*base_color, Texture::Constant(Vec3::new(0.1, 0.2, 0.3)));
+    assert_eq!(*metallic, Texture::Constant(Vec3::splat(0.25)));
+    assert_eq!(*roughness, Texture::Constant(Vec3::splat(0.5)));
+    assert_eq!((*transmission, *ior), (0.75, 1.33));
+    assert!(normal_map.is_none());
+    assert!(s.scene.objects[0].two_sided);
+    let light = s.scene.objects[0].light.expect("emissive");
+    let Light::Mesh(m) = &s.scene.lights[light as usize].light else {
+        panic!()
+    };
+    assert_close(m.radiance, Vec3::new(4.0, 2.0, 0.0), 1e-6);
+    assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+    assert!(s.warnings[0].contains("materials[0].alphaMode") && s.warnings[0].contains("opaque"));
+}
+
+#[test]
+fn glb_containers_are_checked() {
+    for bytes in [
+        &b"glTF"[..],
+        b"glTF\x02\0\0\0\x04\0\0\0",
+        b"glTF\x02\0\0\0\xff\xff\xff\xff",
+        b"glTF\x01\0\0\0\x0c\0\0\0",
+        b"glTF\x02\0\0\0\x18\0\0\0\xff\0\0\0JSON{}  ",
+    ] {
+        let e = parse_gltf(bytes, "x.glb", Path::new(".")).unwrap_err();
+        assert!(!e.message.is_empty());
+    }
+}
+
+// ---- robustness ----
+
+fn real_files() -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    for rel in [
+        "gltf-Box/glTF/Box.gltf",
+        "gltf-Box/glTF-Binary/Box.glb",
+        "gltf-BoxTextured/glTF/BoxTextured.gltf",
+        "gltf-BoxTextured/glTF-Binary/BoxTextured.glb",
+    ] {
+        let p = Path::new(SHARED).join(rel);
+        if let Ok(b) = std::fs::read(&p) {
+            out.push((p.parent().unwrap().to_path_buf(), b));
+        }
+    }
+    out
+}
+
+#[derive(Clone, Debug)]
+enum Mutation {
+    Set(usize, u8),
+    Digit(usize, u8),
+    Truncate(usize),
+    Delete(usize, usize),
+    Insert(usize, Vec<u8>),
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    prop_oneof![
+        (any::<usize>(), any::<u8>()).prop_map(|(a, b)| Mutation::Set(a, b)),
+        (any::<usize>(), 0u8..10).prop_map(|(a, b)| Mutation::Digit(a, b)),
+        any::<usize>().prop_map(Mutation::Truncate),
+        (any::<usize>(), 1usize..64).prop_map(|(a, n)| Mutation::Delete(a, n)),
+        (
+            any::<usize>(),
+            prop::collection::vec(
+                prop_oneof![Just(b'9'), Just(b'-'), Just(b','), Just(b'"'), Just(b'['), any::<u8>()],
+                1..8
+            )
+        )
+            .prop_map(|(a, v)| Mutation::Insert(a, v)),
+    ]
+}
+
+fn apply(bytes: &[u8], ms: &[Mutation]) -> Vec<u8> {
+    let mut b = bytes.to_vec();
+    for m in ms {
+        if b.is_empty() {
+            break;
+        }
+        let n = b.len();
+        match m {
+            Mutation::Set(a, v) => b[a % n] = *v,
+            // Numbers are where the lengths, offsets, counts and indices are.
+            Mutation::Digit(a, d) => {
+                let digits: Vec<usize> = (0..n).filter(|&i| b[i].is_ascii_digit()).collect();
+                if !digits.is_empty() {
+                    b[digits[a % digits.len()]] = b'0' + d;
+                }
+            }
+            Mutation::Truncate(a) => b.truncate(a % n),
+            Mutation::Delete(a, k) => {
+                let s = a % n;
+                b.drain(s..(s + k).min(n));
+            }
+            Mutation::Insert(a, v) => {
+                let s = a % n;
+                b.splice(s..s, v.iter().copied());
+            }
+        }
+    }
+    b
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, ..ProptestConfig::default() })]
+    #[test]
+    fn mutated_real_files_never_panic(which in any::<usize>(), ms in prop::collection::vec(mutation(), 1..5)) {
+        let files = real_files();
+        if files.is_empty() {
+            return Ok(());
+        }
+        let (dir, bytes) = &files[which % files.len()];
+        let mutated = apply(bytes, &ms);
+        match parse_gltf(&mutated, "mutated.gltf", dir) {
+            Ok(s) => prop_assert!(s.camera.width >= 1),
+            Err(e) => prop_assert!(!e.message.is_empty()),
+        }
+    }
+}
