@@ -484,6 +484,37 @@ fn missing_indices_mean_consecutive_triangles() {
 }
 
 #[test]
+fn texcoords_are_flipped_to_glints_bottom_left_origin() {
+    // One triangle with uvs (0, 0), (1, 0), (0, 1): glTF's (0, 0) is the image's top-left,
+    // so glint's uv there must be (0, 1).
+    let mut bytes: Vec<u8> = TRI.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+    bytes.extend([0.0f32, 0.0, 1.0, 0.0, 0.0, 1.0].iter().flat_map(|f| f.to_le_bytes()));
+    let g = format!(
+        r#""buffers": [{{"byteLength": 60, "uri": "data:application/octet-stream;base64,{}"}}],
+        "bufferViews": [{{"buffer": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": 24}}],
+        "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}},
+            {{"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"}}]"#,
+        base64(&bytes)
+    );
+    let s = parse(&doc(&g, r#""attributes": {"POSITION": 0, "TEXCOORD_0": 1}"#, ONE_NODE));
+    for (x, y, uv) in [
+        (0.01, 0.01, glam::Vec2::new(0.0, 1.0)),
+        (0.98, 0.01, glam::Vec2::new(1.0, 1.0)),
+        (0.01, 0.98, glam::Vec2::ZERO),
+    ] {
+        let hit = s
+            .scene
+            .intersect(&Ray::new(Vec3::new(x, y, 1.0), Vec3::NEG_Z), 1e-4, 10.0)
+            .unwrap();
+        assert!(
+            (hit.surface.uv - uv).abs().max_element() < 0.03,
+            "at ({x}, {y}): uv {} for {uv}",
+            hit.surface.uv
+        );
+    }
+}
+
+#[test]
 fn khr_lights_punctual_convert_one_to_one() {
     // 90 degrees about +Y turns -Z (a light's direction) into -X.
     let h = std::f32::consts::FRAC_1_SQRT_2;

@@ -896,8 +896,9 @@ pub(crate) fn triangles(mode: Mode, idx: &[u32]) -> Result<Vec<[u32; 3]>, usize>
             .map(|i| [idx[i], idx[i + 1], idx[0]])
             .collect(),
         _ => {
-            if idx.len() % 3 != 0 {
-                return Err(idx.len() % 3);
+            let left = idx.len() % 3;
+            if left > 0 {
+                return Err(left);
             }
             triangles_lenient(idx)
         }
