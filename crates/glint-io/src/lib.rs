@@ -2,6 +2,7 @@
 //! everything that touches the file system lives here.
 
 pub mod convert;
+pub mod gltf_scene;
 pub mod image_in;
 pub mod image_out;
 pub mod mesh_file;
