@@ -2,7 +2,7 @@
 //! scene: the default scene's node hierarchy (matrix or TRS, parent to child), meshes (every
 //! triangle primitive; strips and fans converted), metallic-roughness materials with their
 //! textures, normal maps, emission (as area lights), perspective cameras and
-//! KHR_lights_punctual lights. `docs/formats-gltf.md` says what is read, what is converted
+//! KHR_lights_punctual lights. `docs/formats.md` says what is read, what is converted
 //! and how, and what is ignored with a warning.
 //!
 //! The gltf crate parses and validates the JSON (indices in range, enums known); everything

@@ -1,4 +1,4 @@
-//! Mitsuba 3 XML scenes (a subset: see `docs/formats-mitsuba.md`), loaded into glint's
+//! Mitsuba 3 XML scenes (a subset: see `docs/formats.md`), loaded into glint's
 //! [`SceneFile`].
 //!
 //! Three layers: [`xml`] reads the files into one tree (includes spliced in, `$name`

@@ -1,5 +1,5 @@
 //! A pbrt-v4 scene loader (`.pbrt`): the subset of the format that glint can render,
-//! described in `docs/formats-pbrt.md`. The tokenizer ([`lexer`]) and the parser are
+//! described in `docs/formats.md`. The tokenizer ([`lexer`]) and the parser are
 //! written by hand; the directives are interpreted as they are read, with pbrt's graphics
 //! state (current transform, material, area light, attribute stack).
 //!
