@@ -11,7 +11,12 @@ pub enum Sky {
     /// An environment map, turned by `world_from_map` (a rotation).
     Map(Environment),
     /// A gradient sky (as [`Sky::Gradient`]) with a sun: a disc around `sun.direction`.
-    Sun { horizon: Vec3, zenith: Vec3, ground: Vec3, sun: SunDisc },
+    Sun {
+        horizon: Vec3,
+        zenith: Vec3,
+        ground: Vec3,
+        sun: SunDisc,
+    },
     /// Blends from `horizon` (direction.y = 0) to `zenith` (straight up); below the
     /// horizon it shows `ground`.
     Gradient {

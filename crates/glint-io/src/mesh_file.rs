@@ -51,12 +51,29 @@ pub fn load_any(path: &Path) -> Result<SceneFile, SceneError> {
             let name = path
                 .file_stem()
                 .map_or("mesh".into(), |s| s.to_string_lossy().into_owned());
-            viewer_scene(&file, vec![(name, mesh, None)], warnings)
+            viewer_scene(
+                &file,
+                vec![ViewerMesh {
+                    name,
+                    mesh,
+                    material: None,
+                    emission: None,
+                }],
+                warnings,
+            )
         }
         Some("obj") => {
             let mut warnings = Vec::new();
             let models = obj::read_obj(path, &mut warnings)?;
-            let meshes = models.into_iter().map(|m| (m.name, m.mesh, m.albedo)).collect();
+            let meshes = models
+                .into_iter()
+                .map(|m| ViewerMesh {
+                    name: m.name,
+                    mesh: m.mesh,
+                    material: m.material,
+                    emission: m.emission,
+                })
+                .collect();
             viewer_scene(&file, meshes, warnings)
         }
         _ => Err(SceneError {
@@ -73,11 +90,15 @@ pub fn load_any(path: &Path) -> Result<SceneFile, SceneError> {
 }
 
 /// A scene of the given meshes (name, mesh, diffuse albedo or the default grey).
-pub fn viewer_scene(
-    file: &str,
-    meshes: Vec<(String, Mesh, Option<Vec3>)>,
-    warnings: Vec<String>,
-) -> Result<SceneFile, SceneError> {
+/// One mesh of a bare mesh file: its material (grey when `None`) and emitted radiance.
+pub struct ViewerMesh {
+    pub name: String,
+    pub mesh: Mesh,
+    pub material: Option<Material>,
+    pub emission: Option<Vec3>,
+}
+
+pub fn viewer_scene(file: &str, meshes: Vec<ViewerMesh>, warnings: Vec<String>) -> Result<SceneFile, SceneError> {
     let error = |message: String| SceneError {
         file: file.to_string(),
         line: 0,
@@ -93,31 +114,37 @@ pub fn viewer_scene(
         },
     );
     let mut bounds: Option<(Vec3, Vec3)> = None;
-    for (name, mesh, albedo) in meshes {
-        if let Some((lo, hi)) = mesh.bounds() {
+    let mut lamps = 0;
+    for m in meshes {
+        if let Some((lo, hi)) = m.mesh.bounds() {
             bounds = Some(bounds.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
         }
-        let material = match albedo {
-            Some(a) => scene.add_material(
-                format!("{name} (mtl)"),
-                Material::Diffuse {
-                    albedo: Texture::Constant(a.clamp(Vec3::ZERO, Vec3::ONE)),
-                },
-            ),
+        let material = match m.material {
+            Some(mat) => scene.add_material(format!("{} (mtl)", m.name), mat),
             None => grey,
         };
-        scene.add_object(name, Shape::Mesh(Arc::new(mesh)), material);
+        let id = scene.add_object(m.name, Shape::Mesh(Arc::new(m.mesh)), material);
+        if let Some(e) = m.emission {
+            lamps += scene.add_emitter(id, e, false).is_some() as usize;
+        }
     }
     let Some((lo, hi)) = bounds else {
         return Err(error("the mesh has no triangles that can be rendered".into()));
     };
-    add_viewer_lights(&mut scene);
+    // A file with its own lamps (OBJ `Ke`) is lit by them, physically: no viewer lights.
+    let mut render = RenderSettings::default();
+    if lamps == 0 {
+        add_viewer_lights(&mut scene);
+    } else {
+        render.integrator = glint_core::integrator::Integrator::Path;
+        render.spp = 64;
+    }
     let camera = frame(lo, hi, DEFAULT_FOV, DEFAULT_WIDTH, DEFAULT_HEIGHT)
         .ok_or_else(|| error("cannot frame the mesh: its bounds are not finite".into()))?;
     Ok(SceneFile {
         scene,
         camera,
-        render: RenderSettings::default(),
+        render,
         tonemap: ToneMap::default(),
         exposure: 0.0,
         warnings,

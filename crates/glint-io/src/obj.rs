@@ -1,17 +1,23 @@
 //! Wavefront OBJ files through the `tobj` crate: faces triangulated, one index per vertex
-//! (so normals and uvs line up), one mesh per model with its MTL material's `Kd`.
+//! (so normals and uvs line up), one mesh per model, its MTL material mapped to glint's
+//! materials (see [`mtl_material`]) and its `Ke` to an area light.
 
 use crate::scene_file::SceneError;
 use glam::{Vec2, Vec3};
+use glint_core::material::Material;
 use glint_core::mesh::Mesh;
+use glint_core::texture::Texture;
 use std::path::Path;
+use std::sync::Arc;
 
 /// One model of an OBJ file.
 pub struct ObjModel {
     pub name: String,
     pub mesh: Mesh,
-    /// The diffuse albedo (`Kd`) of its material, when the .mtl loaded and has one.
-    pub albedo: Option<Vec3>,
+    /// Its material from the .mtl, when that loaded and names one.
+    pub material: Option<Material>,
+    /// Its emitted radiance (`Ke`), when not black.
+    pub emission: Option<Vec3>,
 }
 
 /// Reads an OBJ file; what loaded but was skipped (triangles, a missing .mtl) goes into
@@ -95,12 +101,18 @@ pub fn read_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<ObjModel>
         if report.skipped() > 0 {
             warnings.push(format!("{file}: model {name:?}: {report}"));
         }
-        let albedo = m
-            .material_id
-            .and_then(|id| materials.get(id))
-            .and_then(|mat| mat.diffuse)
-            .map(Vec3::from_array);
-        out.push(ObjModel { name, mesh, albedo });
+        let mtl = m.material_id.and_then(|id| materials.get(id));
+        let material = mtl.map(|mat| mtl_material(mat, &dir, &file, warnings));
+        let emission = mtl
+            .and_then(|mat| mat.emissive)
+            .map(Vec3::from_array)
+            .filter(|e| e.is_finite() && e.max_element() > 0.0);
+        out.push(ObjModel {
+            name,
+            mesh,
+            material,
+            emission,
+        });
     }
     if out.is_empty() {
         return Err(error(
@@ -124,4 +136,60 @@ fn check_mtl(text: &str) -> Option<(usize, String)> {
         }
     }
     None
+}
+
+/// An MTL material as glint's: `illum` 3 and 5 (ray-traced reflection) a mirror tinted by
+/// `Ks`; 4, 6, 7 or `d` < 1 (transparency) glass of index `Ni`; a non-black `Ks` a plastic
+/// whose roughness follows the Phong exponent `Ns` (alpha = sqrt(2 / (Ns + 2)), the usual
+/// Phong-to-microfacet match); otherwise Lambertian `Kd`, or the `map_Kd` image. What is not
+/// mapped (bump and other maps) is a warning.
+pub fn mtl_material(mat: &tobj::Material, dir: &Path, file: &str, warnings: &mut Vec<String>) -> Material {
+    let rgb = |c: Option<[f32; 3]>, d: f32| c.map_or(Vec3::splat(d), Vec3::from_array).clamp(Vec3::ZERO, Vec3::ONE);
+    let kd = rgb(mat.diffuse, 0.8);
+    let ks = rgb(mat.specular, 0.0);
+    let albedo = match &mat.diffuse_texture {
+        Some(t) => match crate::image_in::load_texture(&dir.join(t.replace('\\', "/")), true, Default::default()) {
+            Ok(img) => Texture::Image {
+                image: Arc::new(img),
+                factor: mat.diffuse.map_or(Vec3::ONE, Vec3::from_array),
+                channel: None,
+            },
+            Err(e) => {
+                warnings.push(format!("{file}: material {:?}: map_Kd: {e}; using Kd", mat.name));
+                Texture::Constant(kd)
+            }
+        },
+        None => Texture::Constant(kd),
+    };
+    for (what, present) in [
+        ("map_Ks", mat.specular_texture.is_some()),
+        ("map_bump / bump", mat.normal_texture.is_some()),
+        ("map_d", mat.dissolve_texture.is_some()),
+        ("map_Ns", mat.shininess_texture.is_some()),
+    ] {
+        if present {
+            warnings.push(format!(
+                "{file}: material {:?}: {what} is not supported: ignored",
+                mat.name
+            ));
+        }
+    }
+    let ior = mat.optical_density.filter(|n| n.is_finite() && *n > 1.0).unwrap_or(1.5);
+    let illum = mat.illumination_model.unwrap_or(2);
+    let transparent = matches!(illum, 4 | 6 | 7) || mat.dissolve.is_some_and(|d| d < 1.0);
+    if transparent {
+        return Material::Glass { ior, tint: Vec3::ONE };
+    }
+    if matches!(illum, 3 | 5) && ks.max_element() > 0.0 {
+        return Material::Mirror { tint: ks };
+    }
+    if ks.max_element() > 0.0 && illum >= 2 {
+        let ns = mat.shininess.filter(|n| n.is_finite() && *n >= 0.0).unwrap_or(10.0);
+        return Material::Plastic {
+            diffuse: albedo,
+            ior,
+            roughness: (2.0 / (ns + 2.0)).sqrt().clamp(1e-3, 1.0),
+        };
+    }
+    Material::Diffuse { albedo }
 }

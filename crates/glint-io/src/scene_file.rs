@@ -289,13 +289,25 @@ fn read_sky(ctx: &Ctx, root: &Obj) -> Result<Sky, SceneError> {
         "sun" => {
             t.check_fields(
                 ctx,
-                &["type", "horizon", "zenith", "ground", "sun_direction", "sun_irradiance", "sun_angle"],
+                &[
+                    "type",
+                    "horizon",
+                    "zenith",
+                    "ground",
+                    "sun_direction",
+                    "sun_irradiance",
+                    "sun_angle",
+                ],
             )?;
             let (dir, df) = t.req_vec3(ctx, "sun_direction")?;
             let irradiance = t.color_or(ctx, "sun_irradiance", Vec3::splat(3.0))?;
-            let angle = t.f32_or(ctx, "sun_angle", 0.53, "an angular diameter in degrees, from 0 to 90", |x| {
-                x > 0.0 && x < 90.0
-            })?;
+            let angle = t.f32_or(
+                ctx,
+                "sun_angle",
+                0.53,
+                "an angular diameter in degrees, from 0 to 90",
+                |x| x > 0.0 && x < 90.0,
+            )?;
             let sun = glint_core::sky::SunDisc::new(dir, irradiance, angle)
                 .ok_or_else(|| ctx.error(df.pos, &df.path, "expected a non-zero direction towards the sun"))?;
             let horizon = t.color_or(ctx, "horizon", Vec3::new(0.75, 0.85, 1.0))?;

@@ -612,7 +612,13 @@ impl PyScene {
                 sun,
             } => (
                 "sun",
-                vec![tuple3(horizon), tuple3(zenith), tuple3(ground), tuple3(sun.direction), tuple3(sun.radiance)],
+                vec![
+                    tuple3(horizon),
+                    tuple3(zenith),
+                    tuple3(ground),
+                    tuple3(sun.direction),
+                    tuple3(sun.radiance),
+                ],
             ),
         }
     }
