@@ -24,6 +24,8 @@ pub enum Filter {
     /// Mitchell–Netravali cubic with parameters (B, C) = (`b`, `c`); its natural support
     /// [-2, 2] is scaled to `[-radius, radius]`.
     Mitchell { radius: f32, b: f32, c: f32 },
+    /// The tent: 1 - |x| / radius per axis (Mitsuba's `tent`, pbrt's `triangle`).
+    Triangle { radius: f32 },
 }
 
 impl Default for Filter {
@@ -35,13 +37,14 @@ impl Default for Filter {
 
 impl Filter {
     /// The names accepted by [`Filter::from_name`], in the order of the enum.
-    pub const NAMES: &'static [&'static str] = &["box", "gaussian", "mitchell"];
+    pub const NAMES: &'static [&'static str] = &["box", "gaussian", "mitchell", "triangle"];
 
     pub fn name(&self) -> &'static str {
         match self {
             Filter::Box { .. } => "box",
             Filter::Gaussian { .. } => "gaussian",
             Filter::Mitchell { .. } => "mitchell",
+            Filter::Triangle { .. } => "triangle",
         }
     }
 
@@ -60,6 +63,7 @@ impl Filter {
                 b: 1.0 / 3.0,
                 c: 1.0 / 3.0,
             }),
+            "triangle" | "tent" => Some(Filter::Triangle { radius: 1.0 }),
             _ => None,
         }
     }
@@ -67,7 +71,10 @@ impl Filter {
     /// Half-width of the filter's square support, in pixels.
     pub fn radius(&self) -> f32 {
         match *self {
-            Filter::Box { radius } | Filter::Gaussian { radius, .. } | Filter::Mitchell { radius, .. } => radius,
+            Filter::Box { radius }
+            | Filter::Gaussian { radius, .. }
+            | Filter::Mitchell { radius, .. }
+            | Filter::Triangle { radius } => radius,
         }
     }
 
@@ -82,7 +89,7 @@ impl Filter {
             ));
         }
         match *self {
-            Filter::Box { .. } => Ok(()),
+            Filter::Box { .. } | Filter::Triangle { .. } => Ok(()),
             Filter::Gaussian { sigma, .. } => {
                 if sigma.is_finite() && sigma > 0.0 {
                     Ok(())
@@ -116,6 +123,7 @@ impl Filter {
         }
         match *self {
             Filter::Box { .. } => 1.0,
+            Filter::Triangle { .. } => 1.0 - x / r,
             Filter::Gaussian { sigma, .. } => gaussian_minus_tail(x, r, sigma as f64),
             Filter::Mitchell { b, c, .. } => mitchell_1d(2.0 * x / r, b as f64, c as f64),
         }
@@ -216,6 +224,7 @@ pub struct FilterSampler {
 #[derive(Clone, Debug)]
 enum Shape {
     Box { radius: f64 },
+    Triangle { radius: f64 },
     Tabulated(Box<HalfCdf>),
 }
 
@@ -454,6 +463,7 @@ impl FilterSampler {
         }
         let shape = match filter {
             Filter::Box { radius } => Shape::Box { radius: radius as f64 },
+            Filter::Triangle { radius } => Shape::Triangle { radius: radius as f64 },
             Filter::Gaussian { radius, sigma } => {
                 let (r, sigma) = (radius as f64, sigma as f64);
                 let tail = (-r * r / (2.0 * sigma * sigma)).exp();
@@ -485,6 +495,19 @@ impl FilterSampler {
             Shape::Box { radius } => {
                 let r = *radius as f32;
                 let off = |u: f32| ((2.0 * u - 1.0) * r).clamp(-r, r);
+                ([off(u[0]), off(u[1])], 1.0)
+            }
+            Shape::Triangle { radius } => {
+                // The exact inverse of the tent's CDF, per axis.
+                let r = *radius as f32;
+                let off = |u: f32| {
+                    let t = if u < 0.5 {
+                        (2.0 * u).sqrt() - 1.0
+                    } else {
+                        1.0 - (2.0 - 2.0 * u).max(0.0).sqrt()
+                    };
+                    (t * r).clamp(-r, r)
+                };
                 ([off(u[0]), off(u[1])], 1.0)
             }
             Shape::Tabulated(cdf) => {
@@ -784,7 +807,7 @@ mod tests {
             let sampler = FilterSampler::new(filter);
             for (off, w) in draws(&sampler, 20_000, 8) {
                 match filter {
-                    Filter::Box { .. } | Filter::Gaussian { .. } => assert_eq!(w, 1.0),
+                    Filter::Box { .. } | Filter::Gaussian { .. } | Filter::Triangle { .. } => assert_eq!(w, 1.0),
                     Filter::Mitchell { .. } => {
                         let f = filter.eval(off[0], off[1]);
                         if f.abs() > 1e-4 {

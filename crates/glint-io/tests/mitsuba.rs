@@ -127,10 +127,15 @@ fn measured_cornell_box_loads_with_mitsubas_colours() {
     assert!(lum.shape.bounds().unwrap().1.y < 548.8);
     // Every object is one-sided: a bare diffuse is black from the back in Mitsuba.
     assert!(s.scene.objects.iter().all(|o| !o.two_sided));
-    assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
-    assert!(s.warnings[0].ends_with(
-        "cbox.xml:27:13: <rfilter type=\"gaussian\">: \"gaussian\" reconstruction filter is not supported: glint uses a box filter"
-    ));
+    // Its Gaussian reconstruction filter (stddev 0.5, out to 4 stddev) is read, not warned about.
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    assert_eq!(
+        s.render.filter,
+        glint_core::filter::Filter::Gaussian {
+            radius: 2.0,
+            sigma: 0.5
+        }
+    );
 }
 
 #[test]
@@ -218,12 +223,9 @@ fn cbox_with_spheres_loads() {
     assert_eq!(m.radiance, Vec3::new(18.387, 13.9873, 6.75357));
     assert_eq!(s.render.spp, 128);
     assert_eq!(s.render.trace.max_depth, 6);
-    assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
-    assert!(
-        s.warnings[0].contains("cbox.xml:28:13: <rfilter type=\"tent\">"),
-        "{}",
-        s.warnings[0]
-    );
+    // The tent filter is glint's triangle filter (radius 1).
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    assert_eq!(s.render.filter, glint_core::filter::Filter::Triangle { radius: 1.0 });
 }
 
 #[test]

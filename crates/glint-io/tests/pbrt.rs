@@ -98,13 +98,9 @@ fn pbrt_cornell_box_loads() {
             albedo: Texture::Constant(Vec3::new(0.63, 0.065, 0.05))
         }
     );
-    // Only the PixelFilter is unsupported.
-    assert_eq!(sf.warnings.len(), 1, "{:?}", sf.warnings);
-    assert!(
-        sf.warnings[0].contains("scene-v4.pbrt:6:1: Directive \"PixelFilter\""),
-        "{:?}",
-        sf.warnings
-    );
+    // Everything is supported, its triangle pixel filter of radius 1 too.
+    assert!(sf.warnings.is_empty(), "{:?}", sf.warnings);
+    assert_eq!(sf.render.filter, glint_core::filter::Filter::Triangle { radius: 1.0 });
 }
 
 #[test]
@@ -165,12 +161,12 @@ fn pbrt_veach_bidir_loads() {
         Texture::Constant(Vec3::splat(0.25)),
         "remaproughness false keeps alpha"
     );
-    // bdpt and the pixel filter warn.
+    // bdpt warns (rendered by the path tracer); the triangle filter is read.
     assert!(sf
         .warnings
         .iter()
         .any(|w| w.contains("Directive \"Integrator\"") && w.contains("bdpt")));
-    assert_eq!(sf.warnings.len(), 2, "{:?}", sf.warnings);
+    assert_eq!(sf.warnings.len(), 1, "{:?}", sf.warnings);
 }
 
 #[test]

@@ -23,6 +23,7 @@ use crate::ply;
 use crate::scene_file::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
 use glam::{Affine3A, DMat4, DVec3, Vec2, Vec3};
 use glint_core::camera::Camera;
+use glint_core::filter::Filter;
 use glint_core::image_texture::{ImageTexture, Wrap};
 use glint_core::integrator::Integrator;
 use glint_core::light::Light;
@@ -552,7 +553,7 @@ impl<'a> Builder<'a> {
         }
         // Film first: the field of view's axis needs its aspect.
         let (width, height) = match p.take_object(self, &["film"])? {
-            Some(film) => self.film(film)?,
+            Some(film) => self.film(film, &mut settings.render)?,
             None => (768, 576),
         };
         if let Some(sampler) = p.take_object(self, &["sampler"])? {
@@ -637,7 +638,7 @@ impl<'a> Builder<'a> {
         Ok(())
     }
 
-    fn film(&mut self, node: &'a Node) -> Result<(u32, u32), SceneError> {
+    fn film(&mut self, node: &'a Node, render: &mut RenderSettings) -> Result<(u32, u32), SceneError> {
         let kind = node.get("type").unwrap_or("");
         if kind != "hdrfilm" {
             self.warn(node, format!("film type {kind:?}: glint reads it as an hdrfilm"));
@@ -657,20 +658,45 @@ impl<'a> Builder<'a> {
             ));
         }
         match p.take_object(self, &["rfilter"])? {
-            None => self.warn(
-                node,
-                "no <rfilter>: Mitsuba's default is a Gaussian reconstruction filter; glint uses a box filter",
-            ),
+            None => {
+                // Mitsuba's default: a Gaussian of stddev 0.5 out to 4 stddev.
+                render.filter = Filter::Gaussian {
+                    radius: 2.0,
+                    sigma: 0.5,
+                };
+            }
             Some(f) => {
                 let ft = f.get("type").unwrap_or("");
-                if ft != "box" {
-                    self.warn(
-                        f,
-                        format!("{ft:?} reconstruction filter is not supported: glint uses a box filter"),
-                    );
-                }
                 let mut fp = Props::new(f);
-                fp.ignore(&["stddev", "radius", "B", "C", "lobes"]);
+                render.filter = match ft {
+                    "box" => Filter::Box { radius: 0.5 },
+                    "tent" => Filter::Triangle {
+                        radius: fp.float(self, "radius", 1.0)? as f32,
+                    },
+                    "gaussian" => {
+                        let sigma = fp.float(self, "stddev", 0.5)? as f32;
+                        Filter::Gaussian {
+                            radius: 4.0 * sigma,
+                            sigma,
+                        }
+                    }
+                    "mitchell" => Filter::Mitchell {
+                        radius: 2.0,
+                        b: fp.float(self, "B", 1.0 / 3.0)? as f32,
+                        c: fp.float(self, "C", 1.0 / 3.0)? as f32,
+                    },
+                    _ => {
+                        self.warn(
+                            f,
+                            format!("{ft:?} reconstruction filter is not supported: glint uses a box filter"),
+                        );
+                        fp.ignore(&["radius", "lobes", "B", "C", "stddev"]);
+                        Filter::Box { radius: 0.5 }
+                    }
+                };
+                if let Err(e) = render.filter.validate() {
+                    return Err(self.error(f, e));
+                }
                 fp.finish(self);
             }
         }

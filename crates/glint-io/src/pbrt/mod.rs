@@ -25,6 +25,7 @@ use crate::scene_file::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PI
 use glam::{Affine3A, DMat3, DMat4, DVec3, Vec2, Vec3};
 use glint_core::camera::Camera;
 use glint_core::envmap::{luminance, EnvMap};
+use glint_core::filter::Filter;
 use glint_core::image_texture::{ImageTexture, Wrap};
 use glint_core::integrator::Integrator;
 use glint_core::light::Light;
@@ -546,12 +547,53 @@ impl Loader {
                 self.integrator(&ty, &p, &loc)?;
                 self.unused(&p, &loc);
             }
-            "PixelFilter" | "Accelerator" | "MakeNamedMedium" => {
+            "PixelFilter" => {
+                let ty = c.string(name, &loc)?;
+                let p = c.params(name)?;
+                let radius = |default: f64| -> Result<f32, SceneError> {
+                    let x = p.float("xradius", default)?;
+                    let y = p.float("yradius", default)?;
+                    Ok(x.max(y) as f32)
+                };
+                let filter = match ty.as_str() {
+                    "box" => Some(Filter::Box { radius: radius(0.5)? }),
+                    "gaussian" => Some(Filter::Gaussian {
+                        radius: radius(1.5)?,
+                        sigma: p.float("sigma", 0.5)? as f32,
+                    }),
+                    "mitchell" => Some(Filter::Mitchell {
+                        radius: radius(2.0)?,
+                        b: p.float("B", 1.0 / 3.0)? as f32,
+                        c: p.float("C", 1.0 / 3.0)? as f32,
+                    }),
+                    "triangle" => Some(Filter::Triangle { radius: radius(2.0)? }),
+                    _ => None,
+                };
+                match filter.filter(|f| f.validate().is_ok()) {
+                    Some(f) => {
+                        if p.float("xradius", 0.0)? != p.float("yradius", 0.0)? {
+                            self.warn(&loc, name, "different x and y radii: glint uses the larger for both");
+                        }
+                        self.render.filter = f;
+                    }
+                    None => {
+                        p.list.iter().for_each(|q| q.used.set(true));
+                        self.warn(
+                            &loc,
+                            name,
+                            &format!(
+                                "\"{ty}\" is not supported (or its parameters are invalid): glint uses a box filter"
+                            ),
+                        );
+                    }
+                }
+                self.unused(&p, &loc);
+            }
+            "Accelerator" | "MakeNamedMedium" => {
                 let ty = c.string(name, &loc)?;
                 let p = c.params(name)?;
                 p.list.iter().for_each(|q| q.used.set(true));
                 let what = match name {
-                    "PixelFilter" => "glint uses its own pixel filter (uniform jitter in the pixel, a box)",
                     "Accelerator" => "glint always builds its own BVH",
                     _ => "participating media are not supported; the medium is ignored",
                 };
