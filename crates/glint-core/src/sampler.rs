@@ -107,8 +107,10 @@ impl PixelSampler {
             } => {
                 let (shuffle, sx, _) = dimension_seeds(*pixel_hash, *dimension);
                 *dimension += 1;
-                let i = owen_scramble(*sample_index, shuffle);
-                to_unit(owen_scramble(i.reverse_bits(), sx))
+                // owen_scramble(v, s) = rev(nested(rev(v), s)): the reversals that cancel
+                // are left out (same values, fewer instructions).
+                let i = nested(sample_index.reverse_bits(), shuffle).reverse_bits();
+                to_unit(nested(i, sx).reverse_bits())
             }
             Inner::Independent(rng) => rng.next_f32(),
         }
@@ -125,10 +127,10 @@ impl PixelSampler {
             } => {
                 let (shuffle, sx, sy) = dimension_seeds(*pixel_hash, *dimension);
                 *dimension += 1;
-                let i = owen_scramble(*sample_index, shuffle);
+                let i = nested(sample_index.reverse_bits(), shuffle).reverse_bits();
                 [
-                    to_unit(owen_scramble(i.reverse_bits(), sx)),
-                    to_unit(owen_scramble(sobol_dim1(i), sy)),
+                    to_unit(nested(i, sx).reverse_bits()),
+                    to_unit(nested(sobol_dim1_reversed(i), sy).reverse_bits()),
                 ]
             }
             Inner::Independent(rng) => rng.next_2d(),
@@ -166,6 +168,7 @@ const SOBOL_DIM1: [u32; 32] = {
 
 /// Sobol dimension 1 of `index`, as a 32-bit fraction.
 #[inline]
+#[cfg(test)]
 fn sobol_dim1(mut index: u32) -> u32 {
     let mut x = 0;
     while index != 0 {
@@ -182,15 +185,55 @@ fn sobol_dim1(mut index: u32) -> u32 {
 /// output digit is the input digit flipped by a function of the digits before it: a nested
 /// uniform scramble, with the flips chosen by a hash of the seed.
 #[inline]
+#[cfg(test)]
 fn owen_scramble(v: u32, seed: u32) -> u32 {
-    let mut x = v.reverse_bits();
+    nested(v.reverse_bits(), seed).reverse_bits()
+}
+
+/// The scramble in bit-reversed order (see [`owen_scramble`]).
+#[inline]
+fn nested(mut x: u32, seed: u32) -> u32 {
     x ^= x.wrapping_mul(0x3d20_adea);
     x = x.wrapping_add(seed);
     x = x.wrapping_mul((seed >> 16) | 1);
     x ^= x.wrapping_mul(0x0552_6c56);
     x ^= x.wrapping_mul(0x53a2_2864);
-    x.reverse_bits()
+    x
 }
+
+/// `sobol_dim1(index).reverse_bits()`, by byte tables: the generator matrix is linear over
+/// GF(2), so the result is the xor of one table entry per byte of the index (the scrambled
+/// indices have random high bits, which made the bit-by-bit loop slow).
+#[inline]
+fn sobol_dim1_reversed(index: u32) -> u32 {
+    let b = index.to_le_bytes();
+    SOBOL_DIM1_REV_BYTES[0][b[0] as usize]
+        ^ SOBOL_DIM1_REV_BYTES[1][b[1] as usize]
+        ^ SOBOL_DIM1_REV_BYTES[2][b[2] as usize]
+        ^ SOBOL_DIM1_REV_BYTES[3][b[3] as usize]
+}
+
+const SOBOL_DIM1_REV_BYTES: [[u32; 256]; 4] = {
+    let mut t = [[0u32; 256]; 4];
+    let mut byte = 0;
+    while byte < 4 {
+        let mut v = 0;
+        while v < 256 {
+            let mut x = 0u32;
+            let mut bit = 0;
+            while bit < 8 {
+                if v & (1 << bit) != 0 {
+                    x ^= SOBOL_DIM1[8 * byte + bit].reverse_bits();
+                }
+                bit += 1;
+            }
+            t[byte][v] = x;
+            v += 1;
+        }
+        byte += 1;
+    }
+    t
+};
 
 #[cfg(test)]
 mod tests {
@@ -269,6 +312,14 @@ mod tests {
         // The first points of the unscrambled sequence (Joe & Kuo's dimension 2).
         let first: Vec<u32> = (0..8).map(|i| sobol_dim1(i) >> 29).collect();
         assert_eq!(first, [0, 4, 6, 2, 5, 1, 3, 7]);
+    }
+
+    #[test]
+    fn byte_tables_equal_the_bit_loop() {
+        let mut rng = Rng::new(5, 6);
+        for i in (0..4096).chain((0..4096).map(|_| rng.next_u32())) {
+            assert_eq!(sobol_dim1_reversed(i), sobol_dim1(i).reverse_bits(), "{i}");
+        }
     }
 
     #[test]
