@@ -179,3 +179,21 @@ fn white_furnace_hides_lossless_objects() {
     let cam = Camera::new(Vec3::new(0.0, 0.5, 4.0), Vec3::ZERO, Vec3::Y, 50.0, 32, 16).unwrap();
     check(&s, &cam, &settings(64, 1000, SamplerKind::Sobol), 1.0, 0.01, 0.2);
 }
+
+#[test]
+fn whitted_in_the_box_gives_the_direct_lighting_answer() {
+    // Whitted adds the walls' own light to their direct lighting (no interreflection):
+    // Le (1 + a), the path tracer's answer for D = 2. Its light samples are area samples of
+    // the quad lights, so the mean must agree within 1%; single pixels near the box's edges are
+    // noisy (area sampling of the adjacent wall has a 1/d^2 singularity there).
+    let scene = emitting_box(0.5, 1.0, false);
+    let s = RenderSettings {
+        integrator: Integrator::Whitted,
+        trace: TraceSettings {
+            light_samples: 4,
+            ..TraceSettings::default()
+        },
+        ..settings(16, 8, SamplerKind::Sobol)
+    };
+    check(&scene, &camera_inside(), &s, 1.5, 0.01, 0.6);
+}
