@@ -7,7 +7,7 @@ use crate::render_cmd::{build_accel, load, SceneOverrides};
 use crate::vec_arg::{num, parse_numbers, parse_pixel, parse_vec3, vec};
 use clap::Args;
 use glam::Vec3;
-use glint_core::integrator::Segment;
+use glint_core::integrator::{Integrator, Segment};
 use glint_core::math::reflect;
 use glint_core::ray::Ray;
 use glint_core::scene::Scene;
@@ -182,7 +182,7 @@ fn pixel(
         sf.render.integrator.name()
     );
     for (i, s) in rec.segments.iter().enumerate() {
-        print_segment(&sf.scene, i, s);
+        print_segment(&sf.scene, i, s, sf.render.integrator);
     }
     println!();
     println!(
@@ -211,7 +211,7 @@ fn object_desc(scene: &Scene, id: u32) -> String {
     )
 }
 
-fn print_segment(scene: &Scene, index: usize, s: &Segment) {
+fn print_segment(scene: &Scene, index: usize, s: &Segment, integrator: Integrator) {
     let pad = "  ".repeat(s.depth as usize - 1);
     println!();
     let from = match s.parent {
@@ -252,8 +252,13 @@ fn print_segment(scene: &Scene, index: usize, s: &Segment) {
         let verdict = match sh.blocked_by {
             Some(b) => format!("blocked by {}: adds nothing", object_desc(scene, b)),
             None => format!(
-                "reaches the light: adds {} (albedo/pi x incident x cos)",
-                vec(sh.contribution)
+                "reaches the light: adds {} ({})",
+                vec(sh.contribution),
+                if integrator == Integrator::Path {
+                    "BSDF x incident radiance x cos / light pdf, MIS-weighted"
+                } else {
+                    "albedo/pi x incident x cos"
+                }
             ),
         };
         println!(

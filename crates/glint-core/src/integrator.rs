@@ -114,6 +114,9 @@ pub struct ShadowRay {
 
 /// Receives what an integrator does. Segment ids are the order of `begin_segment` calls.
 pub trait Observer {
+    /// Whether this observer keeps what it is told (the path tracer then keeps the little
+    /// extra bookkeeping that `end_segment` needs; rendering skips it).
+    const RECORDS: bool = false;
     fn begin_segment(
         &mut self,
         _parent: Option<u32>,
@@ -174,6 +177,7 @@ pub struct Recorder {
 }
 
 impl Observer for Recorder {
+    const RECORDS: bool = true;
     fn begin_segment(&mut self, parent: Option<u32>, kind: SegmentKind, depth: u32, ray: &Ray, weight: Vec3) -> u32 {
         self.segments.push(Segment {
             parent,

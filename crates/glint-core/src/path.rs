@@ -216,6 +216,17 @@ pub fn radiance<S: Sampler, O: Observer>(
     let mut depth = 1u32;
     let mut parent = None;
     let mut kind = SegmentKind::Primary;
+    // For an observer that records: (segment, throughput before it, light added at it), so
+    // that each segment's radiance (its own light plus everything after it) can be told
+    // once the path has ended. Empty, never allocated, when rendering.
+    let mut history: Vec<(u32, Vec3, Vec3)> = Vec::new();
+    let mut l_before = Vec3::ZERO;
+    let mut note = |seg: u32, beta: Vec3, l: Vec3, l_before: &mut Vec3| {
+        if O::RECORDS {
+            history.push((seg, beta, l - *l_before));
+            *l_before = l;
+        }
+    };
     loop {
         let seg = obs.begin_segment(parent, kind, depth, &ray, beta);
         obs.count_rays(1);
@@ -230,7 +241,7 @@ pub fn radiance<S: Sampler, O: Observer>(
             };
             obs.miss(seg, le);
             l += beta * le * w;
-            obs.end_segment(seg, le * w);
+            note(seg, beta, l, &mut l_before);
             break;
         };
         obs.hit(seg, &hit);
@@ -259,7 +270,7 @@ pub fn radiance<S: Sampler, O: Observer>(
             }
         }
         if depth >= settings.max_depth {
-            obs.end_segment(seg, Vec3::ZERO);
+            note(seg, beta, l, &mut l_before);
             break;
         }
 
@@ -272,7 +283,7 @@ pub fn radiance<S: Sampler, O: Observer>(
             first.albedo = bsdf.albedo();
         }
         if bsdf == Bsdf::Black {
-            obs.end_segment(seg, Vec3::ZERO);
+            note(seg, beta, l, &mut l_before);
             break;
         }
         // The shading frame has the shading normal on the side of the geometric normal, so
@@ -386,13 +397,14 @@ pub fn radiance<S: Sampler, O: Observer>(
         // Continue the path by sampling the BSDF.
         let u1 = sampler.next_1d();
         let u2 = sampler.next_2d();
+        let beta_here = beta;
         let Some(bs) = bsdf.sample(wo, u1, u2) else {
-            obs.end_segment(seg, Vec3::ZERO);
+            note(seg, beta_here, l, &mut l_before);
             break;
         };
         let wi = frame.to_world(bs.wi);
         if !consistent(wi, bs.wi) || !bs.weight.is_finite() {
-            obs.end_segment(seg, Vec3::ZERO);
+            note(seg, beta_here, l, &mut l_before);
             break;
         }
         let transmitted = (bs.wi.z > 0.0) != (wo.z > 0.0);
@@ -401,7 +413,7 @@ pub fn radiance<S: Sampler, O: Observer>(
             eta_scale *= bs.eta * bs.eta;
         }
         prev = if bs.delta { None } else { Some((s.point, bs.pdf)) };
-        obs.end_segment(seg, Vec3::ZERO);
+        note(seg, beta_here, l, &mut l_before);
         if beta == Vec3::ZERO {
             break;
         }
@@ -420,6 +432,15 @@ pub fn radiance<S: Sampler, O: Observer>(
             SegmentKind::Reflection
         };
         depth += 1;
+    }
+    if O::RECORDS {
+        // Radiance along segment k = (light added at k and after) / throughput before k.
+        let mut after = Vec3::ZERO;
+        for &(seg, beta, added) in history.iter().rev() {
+            after += added;
+            let safe = Vec3::select(beta.cmpgt(Vec3::ZERO), beta, Vec3::ONE);
+            obs.end_segment(seg, Vec3::select(beta.cmpgt(Vec3::ZERO), after / safe, Vec3::ZERO));
+        }
     }
     l
 }
