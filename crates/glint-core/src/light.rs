@@ -155,6 +155,19 @@ fn one_sided(radiance: Vec3, n: Vec3, w: Vec3, two_sided: bool) -> Vec3 {
     }
 }
 
+/// The unit direction, distance and squared distance from `p` to `q`; `None` when they
+/// coincide or the distance is not a number.
+#[inline]
+fn towards(p: Vec3, q: Vec3) -> Option<(Vec3, f32, f32)> {
+    let d = q - p;
+    let d2 = d.length_squared();
+    if d2.is_nan() || d2 <= 0.0 {
+        return None;
+    }
+    let distance = d2.sqrt();
+    Some((d / distance, distance, d2))
+}
+
 /// pbrt-v4's spot falloff: smoothstep in cos(theta) between the cutoff and the falloff start.
 #[inline]
 fn spot_falloff(cos: f32, cos_falloff_start: f32, cos_cutoff: f32) -> f32 {
@@ -191,14 +204,9 @@ impl Light {
     pub fn sample(&self, p: Vec3, u: [f32; 2]) -> Option<LightSample> {
         match *self {
             Light::Point { position, intensity } => {
-                let d = position - p;
-                let d2 = d.length_squared();
-                if d2.is_nan() || d2 <= 0.0 {
-                    return None;
-                }
-                let distance = d2.sqrt();
+                let (wi, distance, d2) = towards(p, position)?;
                 Some(LightSample {
-                    wi: d / distance,
+                    wi,
                     distance,
                     incident: intensity / d2,
                     pdf: f32::INFINITY,
@@ -211,13 +219,7 @@ impl Light {
                 cos_falloff_start,
                 cos_cutoff,
             } => {
-                let d = position - p;
-                let d2 = d.length_squared();
-                if d2.is_nan() || d2 <= 0.0 {
-                    return None;
-                }
-                let distance = d2.sqrt();
-                let wi = d / distance;
+                let (wi, distance, d2) = towards(p, position)?;
                 let f = spot_falloff(direction.dot(-wi), cos_falloff_start, cos_cutoff);
                 if f <= 0.0 {
                     return None;
@@ -231,13 +233,7 @@ impl Light {
             }
             Light::Mesh(ref m) => {
                 let (q, n) = m.sample_point(u);
-                let d = q - p;
-                let d2 = d.length_squared();
-                if d2.is_nan() || d2 <= 0.0 {
-                    return None;
-                }
-                let distance = d2.sqrt();
-                let wi = d / distance;
+                let (wi, distance, d2) = towards(p, q)?;
                 let le = one_sided(m.radiance, n, -wi, m.two_sided);
                 let cos_light = n.dot(wi).abs();
                 if le == Vec3::ZERO || cos_light <= 0.0 {
@@ -290,13 +286,7 @@ impl Light {
             }
             Light::Quad { quad, radiance } => {
                 let q = quad.corner + u[0] * quad.u + u[1] * quad.v;
-                let d = q - p;
-                let d2 = d.length_squared();
-                if d2.is_nan() || d2 <= 0.0 {
-                    return None;
-                }
-                let distance = d2.sqrt();
-                let wi = d / distance;
+                let (wi, distance, d2) = towards(p, q)?;
                 let cos_light = -quad.normal().dot(wi);
                 if cos_light <= 0.0 {
                     return None;

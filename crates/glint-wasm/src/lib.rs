@@ -159,20 +159,23 @@ pub fn explain(origin: [f32; 2], direction: [f32; 2], spheres: &[[f32; 3]], max_
     json!({ "segments": segments })
 }
 
-/// One sample of pixel (x, y) in progressive pass `pass`: pass 0 is the native renderer's
+/// The render settings of progressive pass `pass`: pass 0 is the native renderer's
 /// `--spp 1` image (the pixel centre), pass `k >= 1` is sample `k` of a native render with
-/// more samples (spread over the pixel filter). Non-finite samples count as black and are
-/// added to `non_finite` (native rendering drops them the same way).
-pub fn pass_sample(sf: &SceneFile, seed: u64, pass: u32, x: u32, y: u32, non_finite: &mut u64) -> Vec3 {
-    let settings = RenderSettings {
+/// more samples (spread over the pixel filter).
+pub fn pass_settings(sf: &SceneFile, seed: u64, pass: u32) -> RenderSettings {
+    RenderSettings {
         spp: if pass == 0 { 1 } else { u32::MAX },
         seed,
         threads: 1,
         ..sf.render
-    };
-    let Ok(ctx) = RenderContext::new(&sf.scene, &sf.camera, &settings) else {
-        return Vec3::ZERO;
-    };
+    }
+}
+
+/// One sample of pixel (x, y) in progressive pass `pass`, with `ctx` built from
+/// [`pass_settings`] (once per batch of pixels: it holds the light table and the filter's
+/// tables). Non-finite samples count as black and are added to `non_finite` (native
+/// rendering drops them the same way).
+pub fn pass_sample(ctx: &RenderContext, pass: u32, x: u32, y: u32, non_finite: &mut u64) -> Vec3 {
     let s = ctx.sample(x, y, pass, &mut NoObserver::default());
     if s.radiance.is_finite() {
         s.radiance
@@ -272,9 +275,13 @@ impl Renderer {
     /// `self.passes`) into the running sum.
     pub fn render_rows(&mut self, y0: u32, y1: u32) {
         let (w, h) = (self.width(), self.height());
+        let settings = pass_settings(&self.sf, self.seed, self.passes);
+        let Ok(ctx) = RenderContext::new(&self.sf.scene, &self.sf.camera, &settings) else {
+            return;
+        };
         for y in y0.min(h)..y1.min(h) {
             for x in 0..w {
-                let c = pass_sample(&self.sf, self.seed, self.passes, x, y, &mut self.non_finite);
+                let c = pass_sample(&ctx, self.passes, x, y, &mut self.non_finite);
                 let i = 3 * (y as usize * w as usize + x as usize);
                 self.sum[i] += c.x;
                 self.sum[i + 1] += c.y;
