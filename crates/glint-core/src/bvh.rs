@@ -200,8 +200,8 @@ impl TraversalCounter for TraversalStats {
 #[derive(Clone, Default, PartialEq)]
 pub struct Bvh {
     nodes: Vec<BvhNode>,
-    /// The same tree collapsed to 4-wide nodes: what rays traverse.
-    wide: crate::bvh4::Bvh4,
+    /// The same tree collapsed to 8-wide nodes: what rays traverse.
+    wide: crate::bvh8::Bvh8,
     /// The root node (its box), kept when the binary nodes are dropped.
     root: Option<BvhNode>,
     /// Reordered primitive positions -> the caller's box index.
@@ -611,7 +611,7 @@ impl Bvh {
         let nodes = compact(&slots);
         let indices: Vec<u32> = prims.iter().map(|p| p.index).collect();
         let stats = compute_stats(&nodes, indices.len());
-        let wide = crate::bvh4::Bvh4::from_binary(&nodes);
+        let wide = crate::bvh8::Bvh8::from_binary(&nodes);
         let root = nodes.first().copied();
         Bvh {
             nodes,
@@ -638,28 +638,28 @@ impl Bvh {
         std::mem::take(&mut self.indices)
     }
 
-    /// Heap memory of the tree: binary and 4-wide nodes and the index map.
+    /// Heap memory of the tree: binary and 8-wide nodes and the index map.
     pub fn bytes(&self) -> usize {
         self.nodes.capacity() * std::mem::size_of::<BvhNode>() + self.wide.bytes() + self.indices.capacity() * 4
     }
 
     /// Drops the binary nodes, which only tests and statistics look at (computed already):
-    /// rays traverse the 4-wide tree. Saves 32 bytes per binary node.
+    /// rays traverse the 8-wide tree. Saves 32 bytes per binary node.
     pub fn drop_binary_nodes(&mut self) {
         self.nodes = Vec::new();
     }
 
-    /// The 4-wide tree that rays traverse.
-    pub fn wide(&self) -> &crate::bvh4::Bvh4 {
+    /// The 8-wide tree that rays traverse.
+    pub fn wide(&self) -> &crate::bvh8::Bvh8 {
         &self.wide
     }
 
-    /// The 4-wide tree, to remap its leaves ([`crate::bvh4::Bvh4::remap_leaves`]).
-    pub fn wide_mut(&mut self) -> &mut crate::bvh4::Bvh4 {
+    /// The 8-wide tree, to remap its leaves ([`crate::bvh8::Bvh8::remap_leaves`]).
+    pub fn wide_mut(&mut self) -> &mut crate::bvh8::Bvh8 {
         &mut self.wide
     }
 
-    /// Ordered traversal leaf by leaf (see [`crate::bvh4::Bvh4::traverse_leaves`]), after
+    /// Ordered traversal leaf by leaf (see [`crate::bvh8::Bvh8::traverse_leaves`]), after
     /// testing the root box.
     #[inline]
     pub fn traverse_leaves<C: TraversalCounter>(

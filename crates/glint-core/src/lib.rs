@@ -9,7 +9,7 @@
 
 pub mod bsdf;
 pub mod bvh;
-pub mod bvh4;
+pub mod bvh8;
 pub mod camera;
 pub mod distribution;
 pub mod envmap;

@@ -15,7 +15,7 @@ use crate::bvh::{Bvh, NoCount, TraversalCounter};
 use crate::light::Light;
 use crate::material::Material;
 use crate::ray::Ray;
-use crate::shape::{PrimHit, Shape, Sphere, SurfaceHit};
+use crate::shape::{PrimHit, Shape, Sphere, Sphere4, SurfaceHit};
 use crate::sky::Sky;
 use glam::Vec3;
 use std::sync::Arc;
@@ -82,21 +82,32 @@ impl std::fmt::Debug for AccelCache {
     }
 }
 
-/// What the tree's leaves test, in the tree's order: spheres inline (20 bytes, the common
-/// case of scenes with very many objects, so that a leaf's spheres share cache lines),
-/// anything else through its object.
+/// Four spheres of one leaf, tested at once, with their object ids (16 + 4 bytes a sphere,
+/// so that a leaf's spheres share cache lines: in a scene of a million spheres the object
+/// list is a cache miss per access).
 #[derive(Clone, Copy)]
-enum TreePrim {
-    Sphere(Sphere),
-    Object,
+struct SphereBlock {
+    spheres: Sphere4,
+    ids: [ObjectId; 4],
 }
 
-/// A [`Bvh`] over the bounded objects, with copies of their spheres in the tree's order.
+/// A leaf of the scene's tree: its spheres, in 4-wide blocks, and its other objects.
+#[derive(Clone, Copy)]
+struct SceneLeaf {
+    first_block: u32,
+    blocks: u32,
+    first_other: u32,
+    others: u32,
+}
+
+/// A [`Bvh`] over the bounded objects, its leaves pointing at their spheres' blocks and
+/// other objects.
 struct SceneBvh {
     bvh: Bvh,
-    /// Primitives and object ids in the tree's primitive order.
-    shapes: Vec<TreePrim>,
-    ids: Vec<ObjectId>,
+    leaves: Vec<SceneLeaf>,
+    blocks: Vec<SphereBlock>,
+    /// Objects other than spheres, leaf by leaf.
+    others: Vec<ObjectId>,
     /// Objects without (finite) bounds, planes: tested for every ray.
     unbounded: Vec<ObjectId>,
     /// `objects.len()` when built: a tree for fewer objects is never used.
@@ -134,27 +145,75 @@ impl SceneBvh {
         // leaves of 4 (`glint bench scaling`), so 4 it is.
         let mut bvh = Bvh::build_with(&boxes, crate::bvh::PARALLEL_THRESHOLD, crate::bvh::MIN_SPLIT_PRIMS);
         bvh.drop_binary_nodes();
-        let order = bvh.indices();
-        let shapes = order
-            .iter()
-            .map(|&k| match objects[ids[k as usize] as usize].shape {
-                Shape::Sphere(s) => TreePrim::Sphere(s),
-                _ => TreePrim::Object,
-            })
-            .collect();
-        let ids: Vec<ObjectId> = order.iter().map(|&k| ids[k as usize]).collect();
+        let order = bvh.take_indices();
+        let (mut leaves, mut blocks, mut others) = (Vec::new(), Vec::new(), Vec::new());
+        // Each leaf becomes (its index in `leaves`, its primitive count).
+        bvh.wide_mut().remap_leaves(|first, count| {
+            let mut leaf = SceneLeaf {
+                first_block: blocks.len() as u32,
+                blocks: 0,
+                first_other: others.len() as u32,
+                others: 0,
+            };
+            let mut block = SphereBlock {
+                spheres: Sphere4::EMPTY,
+                ids: [ObjectId::MAX; 4],
+            };
+            let mut lane = 0;
+            for pos in first..first + count {
+                let id = ids[order[pos as usize] as usize];
+                match objects[id as usize].shape {
+                    Shape::Sphere(s) => {
+                        block.spheres.set(lane, s);
+                        block.ids[lane] = id;
+                        lane += 1;
+                        if lane == 4 {
+                            blocks.push(block);
+                            block.spheres = Sphere4::EMPTY;
+                            block.ids = [ObjectId::MAX; 4];
+                            lane = 0;
+                        }
+                    }
+                    _ => others.push(id),
+                }
+            }
+            if lane > 0 {
+                blocks.push(block);
+            }
+            leaf.blocks = blocks.len() as u32 - leaf.first_block;
+            leaf.others = others.len() as u32 - leaf.first_other;
+            leaves.push(leaf);
+            (leaves.len() as u32 - 1, count)
+        });
         let stats = BvhStats {
             unbounded: unbounded.len(),
             ..bvh.stats()
         };
         SceneBvh {
             bvh,
-            shapes,
-            ids,
+            leaves,
+            blocks,
+            others,
             unbounded,
             object_count: objects.len(),
             stats,
         }
+    }
+
+    fn bytes(&self) -> usize {
+        self.bvh.bytes()
+            + self.leaves.capacity() * std::mem::size_of::<SceneLeaf>()
+            + self.blocks.capacity() * std::mem::size_of::<SphereBlock>()
+            + (self.others.capacity() + self.unbounded.capacity()) * 4
+    }
+
+    /// The leaf's blocks of spheres and its other objects.
+    #[inline(always)]
+    fn leaf(&self, leaf: u32) -> (&[SphereBlock], &[ObjectId]) {
+        let l = self.leaves[leaf as usize];
+        let blocks = &self.blocks[l.first_block as usize..(l.first_block + l.blocks) as usize];
+        let others = &self.others[l.first_other as usize..(l.first_other + l.others) as usize];
+        (blocks, others)
     }
 }
 
@@ -369,12 +428,7 @@ impl Scene {
         let objects = self.objects.capacity() * std::mem::size_of::<Object>()
             + self.objects.iter().map(|o| o.name.capacity()).sum::<usize>()
             + instances;
-        let accel = self.bvh().map_or(0, |a| {
-            a.bvh.bytes()
-                + a.shapes.capacity() * std::mem::size_of::<TreePrim>()
-                + a.ids.capacity() * 4
-                + a.unbounded.capacity() * 4
-        });
+        let accel = self.bvh().map_or(0, SceneBvh::bytes);
         SceneMemory {
             objects,
             meshes,
@@ -419,22 +473,41 @@ impl Scene {
                 }
             }
         }
-        accel.bvh.closest(ray, t_min, t_best, counter, |i, t_max| {
-            let object = accel.ids[i];
-            let (h, winner) = match &accel.shapes[i] {
-                TreePrim::Sphere(s) => (PrimHit::at(s.intersect_t(ray, t_min, t_max)?), Winner::Sphere(*s)),
-                TreePrim::Object => {
-                    let shape = &self.objects[object as usize].shape;
-                    (shape.intersect_t(ray, t_min, t_max)?, Winner::Shape(shape))
+        accel
+            .bvh
+            .traverse_leaves(ray, t_min, t_best, counter, |leaf, _, t_best, counter| {
+                let (blocks, others) = accel.leaf(leaf);
+                for b in blocks {
+                    let (mut mask, t) = b.spheres.intersect_t(ray, t_min, *t_best);
+                    for &id in &b.ids {
+                        if id != ObjectId::MAX {
+                            counter.prim();
+                        }
+                    }
+                    while mask != 0 {
+                        let lane = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        // Tested lane by lane against the closest hit so far, as one
+                        // sphere at a time would be.
+                        if t[lane] <= *t_best && replaces(t[lane], b.ids[lane], &best) {
+                            *t_best = t[lane];
+                            let sphere = b.spheres.sphere(lane);
+                            best = Some((b.ids[lane], PrimHit::at(t[lane]), Winner::Sphere(sphere)));
+                        }
+                    }
                 }
-            };
-            if replaces(h.t, object, &best) {
-                best = Some((object, h, winner));
-                Some(h.t)
-            } else {
-                None
-            }
-        });
+                for &object in others {
+                    counter.prim();
+                    let shape = &self.objects[object as usize].shape;
+                    if let Some(h) = shape.intersect_t(ray, t_min, *t_best) {
+                        if replaces(h.t, object, &best) {
+                            *t_best = h.t;
+                            best = Some((object, h, Winner::Shape(shape)));
+                        }
+                    }
+                }
+                false
+            });
         best.map(|(object, h, winner)| Hit {
             object,
             surface: match winner {
@@ -511,20 +584,35 @@ impl Scene {
             return Some(id);
         }
         let mut blocker = None;
-        // The counter is borrowed by the traversal; primitive tests are counted by it.
-        accel.bvh.any(ray, t_min, t_max, counter, |i| {
-            let id = accel.ids[i];
-            let blocks = match &accel.shapes[i] {
-                TreePrim::Sphere(s) => s.intersect_t(ray, t_min, t_max).is_some(),
-                TreePrim::Object => self.objects[id as usize].shape.occluded(ray, t_min, t_max),
-            };
-            if Some(id) != ignore && blocks {
-                blocker = Some(id);
-                true
-            } else {
+        accel
+            .bvh
+            .traverse_leaves(ray, t_min, t_max, counter, |leaf, _, _, counter| {
+                let (blocks, others) = accel.leaf(leaf);
+                for b in blocks {
+                    for &id in &b.ids {
+                        if id != ObjectId::MAX {
+                            counter.prim();
+                        }
+                    }
+                    let (mut mask, _) = b.spheres.intersect_t(ray, t_min, t_max);
+                    while mask != 0 {
+                        let lane = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        if Some(b.ids[lane]) != ignore {
+                            blocker = Some(b.ids[lane]);
+                            return true;
+                        }
+                    }
+                }
+                for &id in others {
+                    counter.prim();
+                    if Some(id) != ignore && self.objects[id as usize].shape.occluded(ray, t_min, t_max) {
+                        blocker = Some(id);
+                        return true;
+                    }
+                }
                 false
-            }
-        });
+            });
         blocker
     }
 

@@ -171,6 +171,80 @@ impl Sphere {
     }
 }
 
+/// Up to four spheres side by side (structure of arrays), tested against one ray at once
+/// with 4-lane SIMD: the leaves of the scene's tree keep their spheres this way. Unused
+/// lanes have a NaN radius, which fails every comparison and so never hits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+pub struct Sphere4 {
+    pub cx: [f32; 4],
+    pub cy: [f32; 4],
+    pub cz: [f32; 4],
+    pub r: [f32; 4],
+}
+
+impl Sphere4 {
+    pub const EMPTY: Sphere4 = Sphere4 {
+        cx: [0.0; 4],
+        cy: [0.0; 4],
+        cz: [0.0; 4],
+        r: [f32::NAN; 4],
+    };
+
+    pub fn set(&mut self, lane: usize, s: Sphere) {
+        self.cx[lane] = s.center.x;
+        self.cy[lane] = s.center.y;
+        self.cz[lane] = s.center.z;
+        self.r[lane] = s.radius;
+    }
+
+    pub fn sphere(&self, lane: usize) -> Sphere {
+        Sphere::new(
+            Vec3::new(self.cx[lane], self.cy[lane], self.cz[lane]),
+            self.radius(lane),
+        )
+    }
+
+    fn radius(&self, lane: usize) -> f32 {
+        self.r[lane]
+    }
+
+    /// [`Sphere::intersect_t`] on the four lanes at once, with the same operations in the
+    /// same order lane by lane (so the same roots): the hit distance per lane, NaN where
+    /// a lane misses or is unused. Bit `i` of the returned mask is set when lane `i` hits.
+    #[inline]
+    pub fn intersect_t(&self, ray: &Ray, t_min: f32, t_max: f32) -> (u32, [f32; 4]) {
+        use glam::Vec4;
+        let s = Vec4::splat;
+        let (dx, dy, dz) = (s(ray.dir.x), s(ray.dir.y), s(ray.dir.z));
+        let mx = s(ray.origin.x) - Vec4::from(self.cx);
+        let my = s(ray.origin.y) - Vec4::from(self.cy);
+        let mz = s(ray.origin.z) - Vec4::from(self.cz);
+        let r = Vec4::from(self.r);
+        let a = ray.dir.dot(ray.dir);
+        let half_b = dx * mx + dy * my + dz * mz;
+        let c = (mx * mx + my * my + mz * mz) - r * r;
+        let k = half_b / s(a);
+        let (lx, ly, lz) = (mx - k * dx, my - k * dy, mz - k * dz);
+        let quarter_disc = s(a) * (r * r - (lx * lx + ly * ly + lz * lz));
+        let real = quarter_disc.cmpge(Vec4::ZERO) & s(a).cmpgt(Vec4::ZERO);
+        if real.bitmask() == 0 {
+            return (0, [f32::NAN; 4]);
+        }
+        let root = Vec4::from(quarter_disc.to_array().map(f32::sqrt));
+        let q = -(half_b + root.copysign(half_b));
+        let q_zero = q.cmpeq(Vec4::ZERO);
+        let (r0, r1) = (c / q, q / s(a));
+        // As the scalar test: sorted roots, both 0 where q = 0.
+        let t0 = Vec4::select(q_zero, Vec4::ZERO, r0.min(r1));
+        let t1 = Vec4::select(q_zero, Vec4::ZERO, r0.max(r1));
+        let in_range = |t: Vec4| t.cmpge(s(t_min)) & t.cmple(s(t_max));
+        let (near_ok, far_ok) = (in_range(t0) & real, in_range(t1) & real);
+        let t = Vec4::select(near_ok, t0, Vec4::select(far_ok, t1, s(f32::NAN)));
+        ((near_ok | far_ok).bitmask(), t.to_array())
+    }
+}
+
 /// A parallelogram: corner `corner`, edges `u` and `v`. Its normal is u x v, normalised.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Quad {
@@ -601,6 +675,42 @@ mod tests {
         let t0 = (-b - disc.sqrt()) / (2.0 * a);
         let t1 = (-b + disc.sqrt()) / (2.0 * a);
         [t0, t1].into_iter().find(|&t| t >= 0.0)
+    }
+
+    /// The 4-wide sphere test gives the scalar test's answer, bit for bit, lane by lane
+    /// (including empty lanes, rays from inside and ranges that cut off a root).
+    #[test]
+    fn sphere4_matches_scalar_bit_for_bit() {
+        let mut rng = crate::sampling::Rng::new(11, 3);
+        let mut f = || rng.next_f32();
+        for k in 0..20000 {
+            let mut block = Sphere4::EMPTY;
+            let mut spheres = Vec::new();
+            for lane in 0..(1 + k % 4) {
+                let s = Sphere::new(
+                    Vec3::new(f() * 8.0 - 4.0, f() * 8.0 - 4.0, f() * 8.0 - 4.0),
+                    f() * 2.0 + 1e-3,
+                );
+                block.set(lane, s);
+                spheres.push(s);
+            }
+            let d = Vec3::new(f() - 0.5, f() - 0.5, f() - 0.5) * if k % 3 == 0 { 1e-3 } else { 10.0 };
+            let ray = Ray::new(Vec3::new(f() * 8.0 - 4.0, f() * 8.0 - 4.0, f() * 8.0 - 4.0), d);
+            let (t_min, t_max) = if k % 5 == 0 {
+                (0.0, f() * 3.0)
+            } else {
+                (1e-4 * f(), f32::INFINITY)
+            };
+            let (mask, t) = block.intersect_t(&ray, t_min, t_max);
+            for lane in 0..4 {
+                let scalar = spheres.get(lane).and_then(|s| s.intersect_t(&ray, t_min, t_max));
+                assert_eq!(mask & (1 << lane) != 0, scalar.is_some(), "case {k} lane {lane}");
+                if let Some(ts) = scalar {
+                    assert_eq!(ts.to_bits(), t[lane].to_bits(), "case {k} lane {lane}");
+                    assert_eq!(block.sphere(lane), spheres[lane]);
+                }
+            }
+        }
     }
 
     proptest! {

@@ -1,0 +1,606 @@
+//! An 8-wide BVH for traversal, collapsed from the binary tree that [`crate::bvh`] builds.
+//!
+//! Each node holds the boxes of up to eight children side by side (structure of arrays), so
+//! one ray is tested against all eight at once: with one set of 8-lane AVX2 instructions
+//! where the processor has them (detected at run time), else with two 4-lane halves
+//! (glam's `Vec4`: SSE2 on x86-64, SIMD128 or scalar elsewhere, wasm32 included). Both
+//! paths do the same IEEE operations in the same order, so they find the same hits, bit for
+//! bit: a render does not depend on the machine's instruction set. Eight children per node
+//! make the tree about a third as deep as the binary one, and a ray's time goes mostly into
+//! waiting for nodes to arrive from memory: fewer levels, fewer waits.
+//!
+//! Node: 256 bytes, four cache lines, aligned: 6 x 8 box coordinates, then per child either
+//! an interior node index (count 0) or a leaf's first primitive position and count; unused
+//! slots have an empty box (min = +inf, max = -inf) that no ray can hit, and count
+//! [`EMPTY`].
+//!
+//! Collapse: the children of a binary node are replaced, largest surface area first, by
+//! their own children until there are eight or only leaves remain (the standard greedy
+//! collapse; Wald et al. 2008, "Getting rid of packets").
+
+use crate::bvh::{BvhNode, TraversalCounter};
+use crate::ray::Ray;
+use glam::{Vec3, Vec4};
+
+/// Children per node.
+pub const WIDTH: usize = 8;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct Node8 {
+    pub min_x: [f32; WIDTH],
+    pub min_y: [f32; WIDTH],
+    pub min_z: [f32; WIDTH],
+    pub max_x: [f32; WIDTH],
+    pub max_y: [f32; WIDTH],
+    pub max_z: [f32; WIDTH],
+    /// Interior child: node index. Leaf child: first position of its primitives.
+    pub child: [u32; WIDTH],
+    /// 0: interior child; n > 0: a leaf of n primitives; [`EMPTY`]: unused slot.
+    pub count: [u32; WIDTH],
+}
+
+const _: () = assert!(std::mem::size_of::<Node8>() == 256);
+
+/// Count of an unused child slot.
+pub const EMPTY: u32 = u32::MAX;
+
+/// The deepest an 8-wide stack can get: seven entries pushed per level of a tree whose
+/// binary depth is at most [`crate::bvh::MAX_DEPTH`].
+const STACK: usize = (WIDTH - 1) * crate::bvh::MAX_DEPTH + WIDTH;
+
+/// Relative slack of the slab test (2 gamma(3), as in the binary traversal).
+const SLAB_SLACK: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+
+/// Offsets in f32 of each coordinate array within a [`Node8`].
+const MIN_X: usize = 0;
+const MAX_X: usize = 3 * WIDTH;
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Bvh8 {
+    nodes: Vec<Node8>,
+    /// The root as a child reference: a single leaf when the whole tree is one leaf.
+    root: (u32, u32),
+}
+
+fn area(n: &BvhNode) -> f32 {
+    let d = Vec3::from(n.max) - Vec3::from(n.min);
+    d.x * d.y + d.y * d.z + d.z * d.x
+}
+
+/// What the box test needs of a ray, computed once per ray.
+#[derive(Clone, Copy)]
+struct RayLanes {
+    origin: [f32; 3],
+    inv: [f32; 3],
+    /// For each axis, the offset (in f32) of the near and far planes' array in a node:
+    /// the min array for a positive direction, the max array for a negative one.
+    near: [usize; 3],
+    far: [usize; 3],
+    t_min: f32,
+}
+
+impl RayLanes {
+    #[inline(always)]
+    fn new(ray: &Ray, t_min: f32) -> RayLanes {
+        let inv = Vec3::ONE / ray.dir;
+        let mut near = [0; 3];
+        let mut far = [0; 3];
+        for a in 0..3 {
+            let neg = ray.dir[a].is_sign_negative();
+            near[a] = if neg { MAX_X } else { MIN_X } + a * WIDTH;
+            far[a] = if neg { MIN_X } else { MAX_X } + a * WIDTH;
+        }
+        RayLanes {
+            origin: ray.origin.to_array(),
+            inv: inv.to_array(),
+            near,
+            far,
+            t_min,
+        }
+    }
+}
+
+/// The coordinates of a node as one flat array, to pick the near or far planes by offset.
+#[inline(always)]
+fn coords(n: &Node8) -> &[f32; 6 * WIDTH] {
+    // SAFETY: Node8 is repr(C) and starts with six [f32; WIDTH] arrays, no padding between.
+    unsafe { &*(n as *const Node8 as *const [f32; 6 * WIDTH]) }
+}
+
+/// The slab test of one node on two 4-lane halves: bit i of the mask is set when the ray
+/// enters child i's box within [t_min, t_best]; `entry` holds the entry distances.
+#[inline(always)]
+fn node_hits_portable(n: &Node8, r: &RayLanes, t_best: f32, entry: &mut [f32; WIDTH]) -> u32 {
+    let c = coords(n);
+    let mut mask = 0;
+    for half in 0..2 {
+        let lane = |offset: usize| Vec4::from_slice(&c[offset + 4 * half..offset + 4 * half + 4]);
+        let slab = |offset: usize, a: usize| (lane(offset) - Vec4::splat(r.origin[a])) * Vec4::splat(r.inv[a]);
+        // `a.max(acc)` keeps acc when a is NaN (0 * inf: the ray lies in a slab plane), on
+        // SSE (maxps returns its second operand) and in scalar code; AVX's vmaxps alike.
+        let t0 = slab(r.near[2], 2).max(slab(r.near[1], 1).max(slab(r.near[0], 0).max(Vec4::splat(r.t_min))));
+        let t_hi = Vec4::splat(t_best);
+        let t1 = slab(r.far[2], 2).min(slab(r.far[1], 1).min(slab(r.far[0], 0).min(t_hi + t_hi.abs() * SLAB_SLACK)));
+        let t0 = t0 - t0.abs() * SLAB_SLACK;
+        let t1 = t1 + t1.abs() * SLAB_SLACK;
+        mask |= t0.cmple(t1).bitmask() << (4 * half);
+        entry[4 * half..4 * half + 4].copy_from_slice(&t0.to_array());
+    }
+    mask
+}
+
+/// [`node_hits_portable`] on one 8-lane AVX register: the same operations in the same
+/// order, so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn node_hits_avx2(n: &Node8, r: &RayLanes, t_best: f32, entry: &mut [f32; WIDTH]) -> u32 {
+    use std::arch::x86_64::*;
+    let c = coords(n).as_ptr();
+    let sign = _mm256_set1_ps(-0.0);
+    let abs = |x: __m256| _mm256_andnot_ps(sign, x);
+    let slack = _mm256_set1_ps(SLAB_SLACK);
+    let slab = |offset: usize, a: usize| {
+        // SAFETY: offset + 8 <= 48 floats of the node, which is 64-byte aligned, and
+        // every array starts at a multiple of 32 bytes.
+        let planes = unsafe { _mm256_load_ps(c.add(offset)) };
+        _mm256_mul_ps(
+            _mm256_sub_ps(planes, _mm256_set1_ps(r.origin[a])),
+            _mm256_set1_ps(r.inv[a]),
+        )
+    };
+    let t_lo = _mm256_set1_ps(r.t_min);
+    let t0 = _mm256_max_ps(
+        slab(r.near[2], 2),
+        _mm256_max_ps(slab(r.near[1], 1), _mm256_max_ps(slab(r.near[0], 0), t_lo)),
+    );
+    let t_hi = _mm256_set1_ps(t_best);
+    let t_hi = _mm256_add_ps(t_hi, _mm256_mul_ps(abs(t_hi), slack));
+    let t1 = _mm256_min_ps(
+        slab(r.far[2], 2),
+        _mm256_min_ps(slab(r.far[1], 1), _mm256_min_ps(slab(r.far[0], 0), t_hi)),
+    );
+    let t0 = _mm256_sub_ps(t0, _mm256_mul_ps(abs(t0), slack));
+    let t1 = _mm256_add_ps(t1, _mm256_mul_ps(abs(t1), slack));
+    _mm256_storeu_ps(entry.as_mut_ptr(), t0);
+    _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1)) as u32
+}
+
+/// Asks for the cache line holding `p` (a hint; nothing on other targets).
+#[inline(always)]
+fn prefetch<T>(p: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: prefetching is a hint that never faults; SSE is part of x86-64.
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>(p as *const T as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
+/// Whether this processor runs the AVX2 traversal (checked once, then cached by std).
+#[inline(always)]
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+impl Bvh8 {
+    pub fn from_binary(binary: &[BvhNode]) -> Bvh8 {
+        let Some(root) = binary.first() else {
+            return Bvh8::default();
+        };
+        if root.is_leaf() {
+            return Bvh8 {
+                nodes: Vec::new(),
+                root: (root.left_first, root.count),
+            };
+        }
+        let mut out = Bvh8 {
+            nodes: Vec::with_capacity(binary.len() / 4 + 1),
+            root: (0, 0),
+        };
+        out.collapse(binary, 0);
+        out.nodes.shrink_to_fit();
+        out
+    }
+
+    /// Emits the 8-wide node for binary interior node `b`; returns its index.
+    fn collapse(&mut self, binary: &[BvhNode], b: usize) -> u32 {
+        let first = binary[b].left_first as usize;
+        let mut kids = [0usize; WIDTH];
+        kids[..2].copy_from_slice(&[first, first + 1]);
+        let mut k = 2;
+        while k < WIDTH {
+            // Open the interior child with the largest surface area.
+            let Some((i, _)) = kids[..k]
+                .iter()
+                .enumerate()
+                .filter(|(_, &c)| !binary[c].is_leaf())
+                .max_by(|a, b| area(&binary[*a.1]).total_cmp(&area(&binary[*b.1])))
+            else {
+                break;
+            };
+            let f = binary[kids[i]].left_first as usize;
+            kids[i] = f;
+            kids[k] = f + 1;
+            k += 1;
+        }
+        let index = self.nodes.len();
+        self.nodes.push(Node8 {
+            min_x: [f32::INFINITY; WIDTH],
+            min_y: [f32::INFINITY; WIDTH],
+            min_z: [f32::INFINITY; WIDTH],
+            max_x: [f32::NEG_INFINITY; WIDTH],
+            max_y: [f32::NEG_INFINITY; WIDTH],
+            max_z: [f32::NEG_INFINITY; WIDTH],
+            child: [0; WIDTH],
+            count: [EMPTY; WIDTH],
+        });
+        for (slot, &c) in kids[..k].iter().enumerate() {
+            let n = binary[c];
+            let (child, count) = if n.is_leaf() {
+                (n.left_first, n.count)
+            } else {
+                (self.collapse(binary, c), 0)
+            };
+            let node = &mut self.nodes[index];
+            node.min_x[slot] = n.min[0];
+            node.min_y[slot] = n.min[1];
+            node.min_z[slot] = n.min[2];
+            node.max_x[slot] = n.max[0];
+            node.max_y[slot] = n.max[1];
+            node.max_z[slot] = n.max[2];
+            node.child[slot] = child;
+            node.count[slot] = count;
+        }
+        index as u32
+    }
+
+    pub fn nodes(&self) -> &[Node8] {
+        &self.nodes
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.nodes.capacity() * std::mem::size_of::<Node8>()
+    }
+
+    /// Ordered traversal: `leaf(position, &mut t_best)` may lower t_best and returns true
+    /// to stop. Returns whether it was stopped.
+    #[inline]
+    pub fn traverse<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        mut leaf: impl FnMut(usize, &mut f32) -> bool,
+    ) -> bool {
+        self.traverse_leaves(ray, t_min, t_max, counter, |first, count, t_best, counter| {
+            for i in first as usize..(first + count) as usize {
+                counter.prim();
+                if leaf(i, t_best) {
+                    return true;
+                }
+            }
+            false
+        })
+    }
+
+    /// Rewrites every leaf's (first, count), e.g. to point at blocks of primitives packed
+    /// for SIMD tests; [`Bvh8::traverse_leaves`] then hands the new values to its callback.
+    pub fn remap_leaves(&mut self, mut f: impl FnMut(u32, u32) -> (u32, u32)) {
+        if self.root.1 > 0 {
+            self.root = f(self.root.0, self.root.1);
+        }
+        for n in &mut self.nodes {
+            for s in 0..WIDTH {
+                if n.count[s] != 0 && n.count[s] != EMPTY {
+                    (n.child[s], n.count[s]) = f(n.child[s], n.count[s]);
+                }
+            }
+        }
+    }
+
+    /// Ordered traversal calling `leaf(first, count, &mut t_best, counter)` once per leaf
+    /// whose box the ray enters before the closest hit so far; it returns true to stop.
+    /// Runs the AVX2 box test where the processor has it, else the portable one: the same
+    /// leaves in the same order either way.
+    #[inline]
+    pub fn traverse_leaves<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+    ) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: the processor has AVX2 (checked just above).
+            return unsafe { self.traverse_avx2(ray, t_min, t_max, counter, leaf) };
+        }
+        self.traverse_portable(ray, t_min, t_max, counter, leaf)
+    }
+
+    /// The traversal with the two-half box test, whatever the processor (for tests, and the
+    /// path of processors without AVX2).
+    #[inline]
+    pub fn traverse_portable<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+    ) -> bool {
+        self.traverse_with(ray, t_min, t_max, counter, leaf, node_hits_portable)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn traverse_avx2<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+    ) -> bool {
+        // SAFETY: this function only runs where AVX2 is present.
+        self.traverse_with(ray, t_min, t_max, counter, leaf, |n, r, t, e| unsafe {
+            node_hits_avx2(n, r, t, e)
+        })
+    }
+
+    /// The traversal loop, generic over the node test (inlined into each caller so that
+    /// the AVX2 caller compiles it, and the leaf callback, with AVX2 enabled).
+    #[inline(always)]
+    fn traverse_with<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        mut leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+        node_hits: impl Fn(&Node8, &RayLanes, f32, &mut [f32; WIDTH]) -> u32,
+    ) -> bool {
+        let mut t_best = t_max;
+        let (root_child, root_count) = self.root;
+        if root_count > 0 {
+            // The whole tree is one leaf (the caller tested its box).
+            counter.node();
+            return leaf(root_child, root_count, &mut t_best, counter);
+        }
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let r = RayLanes::new(ray, t_min);
+        // Stack of (child, count, entry distance). Left uninitialised: zeroing its 5 kB
+        // cost more than a short ray's whole traversal (a memset per ray).
+        let mut stack = [std::mem::MaybeUninit::<(u32, u32, f32)>::uninit(); STACK];
+        let mut sp = 0usize;
+        let mut cur = (0u32, 0u32, t_min);
+        let mut entry = [0.0f32; WIDTH];
+        loop {
+            let (child, count, t_entry) = cur;
+            if t_entry <= t_best + t_best.abs() * SLAB_SLACK {
+                counter.node();
+                if count > 0 {
+                    if leaf(child, count, &mut t_best, counter) {
+                        return true;
+                    }
+                } else {
+                    let n = &self.nodes[child as usize];
+                    // The child references sit on the node's last cache line, which the box
+                    // test does not touch: ask for it now, so that its miss overlaps the
+                    // boxes' instead of following them.
+                    prefetch(&n.child);
+                    let mut mask = node_hits(n, &r, t_best, &mut entry);
+                    for _ in 0..WIDTH {
+                        counter.box_test();
+                    }
+                    // Push the hit children, then sort what was pushed, farthest first, and
+                    // take the nearest off the top.
+                    let base = sp;
+                    while mask != 0 {
+                        let lane = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        // No check for unused slots: their empty box (min +inf, max -inf)
+                        // gives t0 = +inf - inf * slack = NaN, and NaN <= t1 is false.
+                        let e = (n.child[lane], n.count[lane], entry[lane]);
+                        let mut j = sp;
+                        // SAFETY: entries below sp were written.
+                        while j > base && unsafe { stack[j - 1].assume_init() }.2 < e.2 {
+                            stack[j] = stack[j - 1];
+                            j -= 1;
+                        }
+                        stack[j].write(e);
+                        sp += 1;
+                    }
+                    if sp > base {
+                        sp -= 1;
+                        // SAFETY: written just above.
+                        cur = unsafe { stack[sp].assume_init() };
+                        continue;
+                    }
+                }
+            }
+            if sp == 0 {
+                return false;
+            }
+            sp -= 1;
+            // SAFETY: entries below sp were written.
+            cur = unsafe { stack[sp].assume_init() };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bvh::Bvh;
+    use crate::sampling::Rng;
+
+    fn random_boxes(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
+        let mut r = Rng::new(seed, 0);
+        (0..n)
+            .map(|_| {
+                let c = Vec3::new(r.next_f32(), r.next_f32(), r.next_f32()) * 20.0;
+                let h = Vec3::new(r.next_f32(), r.next_f32(), r.next_f32()) * 0.8 + Vec3::splat(0.01);
+                (c - h, c + h)
+            })
+            .collect()
+    }
+
+    /// Every primitive range of the binary tree's leaves appears exactly once in the 8-wide
+    /// tree, and every interior slot's box contains its node's boxes.
+    #[test]
+    fn collapse_keeps_every_leaf_and_nests_boxes() {
+        let boxes = random_boxes(3000, 1);
+        let bvh = Bvh::build(&boxes);
+        let wide = Bvh8::from_binary(bvh.nodes());
+        let mut seen = vec![0u32; boxes.len()];
+        for n in wide.nodes() {
+            for s in 0..WIDTH {
+                match n.count[s] {
+                    EMPTY => assert!(n.min_x[s] > n.max_x[s], "empty slots never hit"),
+                    0 => {
+                        let c = &wide.nodes()[n.child[s] as usize];
+                        for t in 0..WIDTH {
+                            if c.count[t] != EMPTY {
+                                assert!(c.min_x[t] >= n.min_x[s] && c.max_x[t] <= n.max_x[s]);
+                                assert!(c.min_y[t] >= n.min_y[s] && c.max_y[t] <= n.max_y[s]);
+                                assert!(c.min_z[t] >= n.min_z[s] && c.max_z[t] <= n.max_z[s]);
+                            }
+                        }
+                    }
+                    k => {
+                        for p in n.child[s]..n.child[s] + k {
+                            seen[p as usize] += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(seen.iter().all(|&c| c == 1));
+        assert!(wide.nodes().len() * 4 < bvh.nodes().len(), "8-wide has far fewer nodes");
+    }
+
+    fn random_ray(r: &mut Rng, k: usize) -> Ray {
+        let o = Vec3::new(r.next_f32(), r.next_f32(), r.next_f32()) * 30.0 - Vec3::splat(5.0);
+        let mut d = crate::sampling::sample_sphere(r.next_2d());
+        let sign = [1.0f32, -1.0][k & 1];
+        if k % 5 < 1 {
+            d = Vec3::new(0.0, 0.0, sign);
+        }
+        if k % 7 < 1 {
+            d.x = 0.0 * sign;
+        }
+        Ray::new(o, d)
+    }
+
+    /// The 8-wide traversal finds the same nearest box hit as brute force.
+    #[test]
+    fn traversal_matches_brute_force() {
+        let boxes = random_boxes(500, 2);
+        let bvh = Bvh::build(&boxes);
+        let order = bvh.indices().to_vec();
+        let wide = Bvh8::from_binary(bvh.nodes());
+        let mut r = Rng::new(9, 9);
+        let entry = |b: &(Vec3, Vec3), ray: &Ray| -> Option<f32> {
+            let inv = Vec3::ONE / ray.dir;
+            let t0 = (b.0 - ray.origin) * inv;
+            let t1 = (b.1 - ray.origin) * inv;
+            let tn = t0.min(t1).max_element().max(0.0);
+            let tf = t0.max(t1).min_element();
+            (tn <= tf).then_some(tn)
+        };
+        for k in 0..2000 {
+            let ray = random_ray(&mut r, k);
+            if k % 7 < 1 {
+                continue; // zero components: brute force's min/max of NaN differ
+            }
+            let brute = boxes
+                .iter()
+                .filter_map(|b| entry(b, &ray))
+                .fold(f32::INFINITY, f32::min);
+            let mut best = f32::INFINITY;
+            wide.traverse(&ray, 0.0, f32::INFINITY, &mut crate::bvh::NoCount, |pos, t_best| {
+                if let Some(t) = entry(&boxes[order[pos] as usize], &ray) {
+                    if t < *t_best {
+                        *t_best = t;
+                        best = best.min(t);
+                    }
+                }
+                false
+            });
+            assert_eq!(best, brute, "ray {k}");
+        }
+    }
+
+    /// The AVX2 and the portable traversal visit the same leaves in the same order with the
+    /// same culling distances, so every render is the same on every processor.
+    #[test]
+    fn avx2_and_portable_paths_agree_exactly() {
+        let boxes = random_boxes(4000, 4);
+        let bvh = Bvh::build(&boxes);
+        let wide = Bvh8::from_binary(bvh.nodes());
+        let mut r = Rng::new(5, 5);
+        for k in 0..3000 {
+            let ray = random_ray(&mut r, k);
+            let run = |portable: bool| {
+                let mut visits = Vec::new();
+                let mut leaf = |first: u32, count: u32, t_best: &mut f32, _: &mut crate::bvh::NoCount| {
+                    visits.push((first, count, t_best.to_bits()));
+                    // Shrink t_best as a closest-hit search would, deterministically.
+                    *t_best = (*t_best).min(10.0 + (first % 17) as f32);
+                    false
+                };
+                if portable {
+                    wide.traverse_portable(&ray, 0.0, f32::INFINITY, &mut crate::bvh::NoCount, &mut leaf);
+                } else {
+                    wide.traverse_leaves(&ray, 0.0, f32::INFINITY, &mut crate::bvh::NoCount, &mut leaf);
+                }
+                visits
+            };
+            assert_eq!(run(true), run(false), "ray {k}");
+        }
+    }
+
+    #[test]
+    fn single_leaf_and_empty_trees() {
+        let boxes = random_boxes(3, 3);
+        let bvh = Bvh::build(&boxes);
+        let wide = Bvh8::from_binary(bvh.nodes());
+        assert!(wide.nodes().is_empty());
+        let mut visited = 0;
+        wide.traverse(
+            &Ray::new(Vec3::ZERO, Vec3::X),
+            0.0,
+            f32::INFINITY,
+            &mut crate::bvh::NoCount,
+            |_, _| {
+                visited += 1;
+                false
+            },
+        );
+        assert_eq!(visited, 3);
+        let empty = Bvh8::from_binary(&[]);
+        assert!(!empty.traverse(
+            &Ray::new(Vec3::ZERO, Vec3::X),
+            0.0,
+            1.0,
+            &mut crate::bvh::NoCount,
+            |_, _| true
+        ));
+    }
+}
