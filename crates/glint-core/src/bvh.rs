@@ -37,7 +37,7 @@
 //! robust bounds test), so rounding in the test never culls a box the ray touches.
 
 use crate::ray::Ray;
-use glam::{DVec3, Vec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A, Vec4};
 
 /// Number of centroid bins per split.
 pub const BINS: usize = 16;
@@ -250,18 +250,55 @@ impl Aabb {
         let d: DVec3 = self.max.as_dvec3() - self.min.as_dvec3();
         d.x * d.y + d.y * d.z + d.z * d.x
     }
-
-    /// Computed as min/2 + max/2 so that it cannot overflow.
-    #[inline]
-    fn centroid(&self) -> Vec3A {
-        self.min * 0.5 + self.max * 0.5
-    }
 }
 
+/// A primitive's box during the build, 32 bytes: the caller's index rides in the unused
+/// fourth lane of `min` as raw bits, with bit 30 set. The lane takes part in no decision,
+/// but it goes through the same SIMD arithmetic as the others, and bit 30 makes its
+/// exponent non-zero: a small index's bits alone would be a subnormal float, and every
+/// operation on a subnormal costs a microcode assist (it made the build 2.5x slower).
 #[derive(Clone, Copy)]
 struct BuildPrim {
-    bounds: Aabb,
-    index: u32,
+    min: Vec4,
+    max: Vec4,
+}
+
+/// The bit that keeps [`BuildPrim`]'s index lane a normal float.
+const INDEX_TAG: u32 = 1 << 30;
+
+impl BuildPrim {
+    fn new(min: Vec3, max: Vec3, index: u32, alone: bool) -> BuildPrim {
+        debug_assert!(index < INDEX_TAG);
+        BuildPrim {
+            min: min.extend(f32::from_bits(index | INDEX_TAG)),
+            max: max.extend(if alone { 1.0 } else { 0.0 }),
+        }
+    }
+
+    /// Whether this primitive must be a leaf of its own (the fourth lane of `max`).
+    #[inline(always)]
+    fn alone(&self) -> bool {
+        self.max.w != 0.0
+    }
+
+    #[inline(always)]
+    fn index(&self) -> u32 {
+        self.min.w.to_bits() & !INDEX_TAG
+    }
+
+    #[inline(always)]
+    fn bounds(&self) -> Aabb {
+        Aabb {
+            min: Vec3A::from_vec4(self.min),
+            max: Vec3A::from_vec4(self.max),
+        }
+    }
+
+    /// Computed as min/2 + max/2 so that it cannot overflow.
+    #[inline(always)]
+    fn centroid(&self) -> Vec3A {
+        Vec3A::from_vec4(self.min * 0.5 + self.max * 0.5)
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -278,10 +315,18 @@ impl Bin {
         count: 0,
     };
 
+    #[inline(always)]
     fn merge(&mut self, o: &Bin) {
         self.bounds.grow(&o.bounds);
         self.centroids.grow(&o.centroids);
         self.count += o.count;
+    }
+
+    #[inline(always)]
+    fn add(&mut self, p: &BuildPrim, centroid: Vec3A) {
+        self.bounds.grow(&p.bounds());
+        self.centroids.grow_point(centroid);
+        self.count += 1;
     }
 }
 
@@ -300,6 +345,143 @@ fn partition<T>(v: &mut [T], mut left: impl FnMut(&T) -> bool) -> usize {
     i
 }
 
+/// What the builder may do, fixed for one build.
+#[derive(Clone, Copy)]
+struct Params {
+    /// Subtrees of at least this many primitives build their halves in parallel.
+    parallel_threshold: usize,
+    /// Nodes of at most this many primitives are leaves without asking the SAH.
+    min_split: usize,
+    /// Whether some primitives are marked to be leaves of their own: nodes that hold one
+    /// split even where the SAH or `min_split` would make them leaves.
+    any_alone: bool,
+}
+
+/// A split of a node's primitives between centroid bins: bins `..bin` go left.
+struct Split {
+    axis: usize,
+    lo: f32,
+    scale: f32,
+    bin: usize,
+    left: Bin,
+    right: Bin,
+    /// SAH cost of the split relative to a leaf's (below 1: the split pays).
+    relative_cost: f32,
+}
+
+impl Split {
+    /// The bin of a primitive: the same expression for binning and for partitioning, so
+    /// both agree on every primitive. NaN (0 * inf for a subnormal extent) casts to 0 and
+    /// overflow saturates, so every centroid lands in a valid bin.
+    #[inline(always)]
+    fn bin_of(axis: usize, lo: f32, scale: f32, centroid: Vec3A) -> usize {
+        (((centroid[axis] - lo) * scale) as usize).min(BINS - 1)
+    }
+}
+
+/// Half the surface area of `b` after scaling by `s`; 0 when empty. The halves of min and
+/// max are subtracted so that no finite box overflows.
+#[inline(always)]
+fn scaled_half_area(b: &Aabb, s: f32) -> f32 {
+    if b.min.x > b.max.x {
+        return 0.0;
+    }
+    let d = (b.max * 0.5 - b.min * 0.5) * (2.0 * s);
+    d.x * d.y + d.y * d.z + d.z * d.x
+}
+
+/// Bins the centroids along the longest axis of their bounds and sweeps the bins for the
+/// split of least SAH cost. `None` when the centroids coincide (nothing to bin) or no
+/// split separates them.
+fn find_split(prims: &[BuildPrim], bounds: &Aabb, centroids: &Aabb) -> Option<Split> {
+    let n = prims.len();
+    let ext = centroids.max - centroids.min;
+    let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    let lo = centroids.min[axis];
+    let extent = centroids.max[axis] as f64 - lo as f64;
+    if extent <= 0.0 {
+        return None;
+    }
+    let scale = (BINS as f64 / extent) as f32;
+    // Two sets of bins, alternating: consecutive primitives are often neighbours in space,
+    // and one set would make each update wait for the previous one to the same bin.
+    let mut bins = [[Bin::EMPTY; BINS]; 2];
+    let mut pairs = prims.chunks_exact(2);
+    for pair in &mut pairs {
+        for (set, p) in pair.iter().enumerate() {
+            let c = p.centroid();
+            bins[set][Split::bin_of(axis, lo, scale, c)].add(p, c);
+        }
+    }
+    for p in pairs.remainder() {
+        let c = p.centroid();
+        bins[0][Split::bin_of(axis, lo, scale, c)].add(p, c);
+    }
+    let [mut bins, odd] = bins;
+    for (b, o) in bins.iter_mut().zip(&odd) {
+        b.merge(o);
+    }
+    // Areas relative to the node's size (at most 3), so that f32 neither overflows nor
+    // loses the comparison at any scene scale.
+    let size = (bounds.max.as_dvec3() - bounds.min.as_dvec3()).max_element();
+    let s = if size > 0.0 { (1.0 / size) as f32 } else { 1.0 };
+    // Sweep from the right: cost terms of the right side of every split plane.
+    let mut right_cost = [0.0f32; BINS];
+    let mut acc = Bin::EMPTY;
+    for i in (1..BINS).rev() {
+        acc.merge(&bins[i]);
+        right_cost[i] = scaled_half_area(&acc.bounds, s) * acc.count as f32;
+    }
+    // Sweep from the left; split i puts bins[..i] on the left.
+    let mut best = (f32::INFINITY, 0usize);
+    let mut acc = Bin::EMPTY;
+    for i in 1..BINS {
+        acc.merge(&bins[i - 1]);
+        let n_left = acc.count as usize;
+        if n_left == 0 || n_left == n {
+            continue;
+        }
+        let cost = scaled_half_area(&acc.bounds, s) * n_left as f32 + right_cost[i];
+        if cost < best.0 {
+            best = (cost, i);
+        }
+    }
+    let bin = best.1;
+    if bin == 0 {
+        return None;
+    }
+    let mut left = Bin::EMPTY;
+    let mut right = Bin::EMPTY;
+    for b in &bins[..bin] {
+        left.merge(b);
+    }
+    for b in &bins[bin..] {
+        right.merge(b);
+    }
+    let area = scaled_half_area(bounds, s) as f64;
+    let leaf_cost = COST_INTERSECT * n as f64 * area;
+    let split_cost = COST_TRAVERSAL * area + COST_INTERSECT * best.0 as f64;
+    Some(Split {
+        axis,
+        lo,
+        scale,
+        bin,
+        left,
+        right,
+        relative_cost: if leaf_cost > 0.0 {
+            (split_cost / leaf_cost) as f32
+        } else {
+            1.0
+        },
+    })
+}
+
 /// Builds the subtree of `prims` (at `first` in the global primitive array) into `node`,
 /// with `below` (2 n - 2 slots, the first at global index `below_base`) for its
 /// descendants: a split into n_l + n_r takes two slots for the children, then 2 n_l - 2 for
@@ -307,8 +489,7 @@ fn partition<T>(v: &mut [T], mut left: impl FnMut(&T) -> bool) -> usize {
 /// unused and are squeezed out afterwards.
 #[allow(clippy::too_many_arguments)]
 fn build_rec(
-    parallel_threshold: usize,
-    min_split: usize,
+    params: Params,
     prims: &mut [BuildPrim],
     first: u32,
     bounds: Aabb,
@@ -325,79 +506,27 @@ fn build_rec(
         max: bounds.max.to_array(),
         count: n as u32,
     };
-    if n <= min_split || depth >= MAX_DEPTH {
+    if n == 1 || depth >= MAX_DEPTH {
         return;
     }
-    let ext = centroids.max - centroids.min;
-    let axis = if ext.x >= ext.y && ext.x >= ext.z {
-        0
-    } else if ext.y >= ext.z {
-        1
-    } else {
-        2
+    // Greedy top-down SAH cannot see that an 8-wide node tests eight boxes at once: a node of
+    // a few large, overlapping objects (the walls of a room) looks cheaper as one leaf, and
+    // then every ray tests every object. Objects marked `alone` are split off regardless.
+    let must_split = params.any_alone && prims.iter().any(BuildPrim::alone);
+    if n <= params.min_split && !must_split {
+        return;
+    }
+    // All centroids coincide: binning cannot separate them, and no split of boxes around
+    // one point can shrink them much; a leaf is the safe answer.
+    let Some(split) = find_split(prims, &bounds, &centroids) else {
+        return;
     };
-    let lo = centroids.min[axis];
-    let extent = centroids.max[axis] as f64 - lo as f64;
-    if extent <= 0.0 {
-        // All centroids coincide: binning cannot separate them, and no split of boxes
-        // around one point can shrink them much; a leaf is the safe answer.
+    if split.relative_cost >= 1.0 && !must_split {
         return;
     }
-    let scale = (BINS as f64 / extent) as f32;
-    // NaN (0 * inf for a subnormal extent) casts to 0 and overflow saturates, so every
-    // centroid lands in a valid bin; the same expression is used to partition below.
-    let bin_of = |p: &BuildPrim| (((p.bounds.centroid()[axis] - lo) * scale) as usize).min(BINS - 1);
-
-    let mut bins = [Bin::EMPTY; BINS];
-    for p in prims.iter() {
-        let b = &mut bins[bin_of(p)];
-        b.bounds.grow(&p.bounds);
-        b.centroids.grow_point(p.bounds.centroid());
-        b.count += 1;
-    }
-    // Sweep from the right: cost terms of the right side of every split plane.
-    let mut right_area_count = [0.0f64; BINS];
-    let mut acc = Bin::EMPTY;
-    for i in (1..BINS).rev() {
-        acc.merge(&bins[i]);
-        right_area_count[i] = acc.bounds.half_area() * acc.count as f64;
-    }
-    // Sweep from the left; split i puts bins[..i] on the left.
-    let mut best = (f64::INFINITY, 0usize);
-    let mut acc = Bin::EMPTY;
-    for i in 1..BINS {
-        acc.merge(&bins[i - 1]);
-        let n_left = acc.count as usize;
-        if n_left == 0 || n_left == n {
-            continue;
-        }
-        let cost = acc.bounds.half_area() * n_left as f64 + right_area_count[i];
-        if cost < best.0 {
-            best = (cost, i);
-        }
-    }
-    let split = best.1;
-    if split == 0 {
-        return;
-    }
-    let area = bounds.half_area();
-    let leaf_cost = COST_INTERSECT * n as f64 * area;
-    let split_cost = COST_TRAVERSAL * area + COST_INTERSECT * best.0;
-    // Both are finite: areas of finite f32 boxes are at most ~1e78 in f64.
-    if split_cost >= leaf_cost {
-        return;
-    }
-
-    let mut left = Bin::EMPTY;
-    let mut right = Bin::EMPTY;
-    for b in &bins[..split] {
-        left.merge(b);
-    }
-    for b in &bins[split..] {
-        right.merge(b);
-    }
-    let mid = partition(prims, |p| bin_of(p) < split);
-    debug_assert_eq!(mid, left.count as usize);
+    let Split { axis, lo, scale, .. } = split;
+    let mid = partition(prims, |p| Split::bin_of(axis, lo, scale, p.centroid()) < split.bin);
+    debug_assert_eq!(mid, split.left.count as usize);
 
     node.left_first = below_base;
     node.count = 0;
@@ -405,10 +534,10 @@ fn build_rec(
     let (left_below, right_below) = rest.split_at_mut(2 * mid - 2);
     let (left_node, right_node) = children.split_at_mut(1);
     let (left_prims, right_prims) = prims.split_at_mut(mid);
+    let (left, right) = (split.left, split.right);
     let mut build_left = || {
         build_rec(
-            parallel_threshold,
-            min_split,
+            params,
             left_prims,
             first,
             left.bounds,
@@ -421,8 +550,7 @@ fn build_rec(
     };
     let mut build_right = || {
         build_rec(
-            parallel_threshold,
-            min_split,
+            params,
             right_prims,
             first + mid as u32,
             right.bounds,
@@ -433,7 +561,7 @@ fn build_rec(
             depth + 1,
         )
     };
-    if n >= parallel_threshold {
+    if n >= params.parallel_threshold {
         rayon::join(build_left, build_right);
     } else {
         build_left();
@@ -560,56 +688,47 @@ impl Bvh {
     /// [`Bvh::build`] with the subtree size above which halves are built in parallel
     /// (`usize::MAX`: never). The tree is the same whatever the threshold.
     pub fn build_with_threshold(boxes: &[(Vec3, Vec3)], parallel_threshold: usize) -> Bvh {
-        Bvh::build_with(boxes, parallel_threshold, MIN_SPLIT_PRIMS)
+        Bvh::build_with(boxes, parallel_threshold, MIN_SPLIT_PRIMS, &[])
     }
 
     /// Builds with explicit parameters: subtrees of `parallel_threshold` or more primitives
     /// build their halves in parallel; nodes of at most `min_split` primitives become
-    /// leaves without asking the SAH (at least 1).
-    pub fn build_with(boxes: &[(Vec3, Vec3)], parallel_threshold: usize, min_split: usize) -> Bvh {
+    /// leaves without asking the SAH (at least 1); primitives `i` with `alone[i]` (an empty
+    /// slice: none) are split off into leaves of their own wherever their centroids differ
+    /// from their neighbours'.
+    pub fn build_with(boxes: &[(Vec3, Vec3)], parallel_threshold: usize, min_split: usize, alone: &[bool]) -> Bvh {
         assert!(
             boxes
                 .iter()
                 .all(|(lo, hi)| lo.is_finite() && hi.is_finite() && lo.cmple(*hi).all()),
             "Bvh::build needs finite boxes with min <= max"
         );
-        assert!(boxes.len() < u32::MAX as usize / 2, "too many primitives for a Bvh");
+        assert!(
+            boxes.len() < INDEX_TAG as usize,
+            "too many primitives for a Bvh (at most 2^30)"
+        );
         if boxes.is_empty() {
             return Bvh::default();
         }
-        let mut prims: Vec<BuildPrim> = boxes
-            .iter()
-            .enumerate()
-            .map(|(i, &(min, max))| BuildPrim {
-                bounds: Aabb {
-                    min: min.into(),
-                    max: max.into(),
-                },
-                index: i as u32,
-            })
-            .collect();
+        let mut prims: Vec<BuildPrim> = Vec::with_capacity(boxes.len());
         let mut bounds = Aabb::EMPTY;
         let mut centroids = Aabb::EMPTY;
-        for p in &prims {
-            bounds.grow(&p.bounds);
-            centroids.grow_point(p.bounds.centroid());
+        for (i, &(min, max)) in boxes.iter().enumerate() {
+            let p = BuildPrim::new(min, max, i as u32, alone.get(i).copied().unwrap_or(false));
+            bounds.grow(&p.bounds());
+            centroids.grow_point(p.centroid());
+            prims.push(p);
         }
         let mut slots = vec![BvhNode::ZERO; 2 * prims.len() - 1];
         let (root, below) = slots.split_first_mut().expect("at least one slot");
-        build_rec(
-            parallel_threshold.max(2),
-            min_split.max(1),
-            &mut prims,
-            0,
-            bounds,
-            centroids,
-            root,
-            below,
-            1,
-            0,
-        );
+        let params = Params {
+            parallel_threshold: parallel_threshold.max(2),
+            min_split: min_split.max(1),
+            any_alone: alone.contains(&true),
+        };
+        build_rec(params, &mut prims, 0, bounds, centroids, root, below, 1, 0);
         let nodes = compact(&slots);
-        let indices: Vec<u32> = prims.iter().map(|p| p.index).collect();
+        let indices: Vec<u32> = prims.iter().map(BuildPrim::index).collect();
         let stats = compute_stats(&nodes, indices.len());
         let wide = crate::bvh8::Bvh8::from_binary(&nodes);
         let root = nodes.first().copied();

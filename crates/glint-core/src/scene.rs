@@ -139,11 +139,19 @@ impl SceneBvh {
                 _ => unbounded.push(i as ObjectId),
             }
         }
-        // Leaves of up to 4 objects. Splitting down to single objects (min_split 1) saves
-        // ~5 % of instructions per ray at 1,000 spheres (callgrind), but at 1,000,000 the
-        // deeper, larger tree measured 729-1043 ns per primary ray against 623 ns with
-        // leaves of 4 (`glint bench scaling`), so 4 it is.
-        let mut bvh = Bvh::build_with(&boxes, crate::bvh::PARALLEL_THRESHOLD, crate::bvh::MIN_SPLIT_PRIMS);
+        // Spheres are tested four at once, so nodes of up to 4 become leaves (one block).
+        // Any other object (a mesh, an instance, a quad) costs a call and often a tree of its
+        // own: each gets a leaf of its own.
+        let alone: Vec<bool> = ids
+            .iter()
+            .map(|&i| !matches!(objects[i as usize].shape, Shape::Sphere(_)))
+            .collect();
+        let mut bvh = Bvh::build_with(
+            &boxes,
+            crate::bvh::PARALLEL_THRESHOLD,
+            crate::bvh::MIN_SPLIT_PRIMS,
+            &alone,
+        );
         bvh.drop_binary_nodes();
         let order = bvh.take_indices();
         let (mut leaves, mut blocks, mut others) = (Vec::new(), Vec::new(), Vec::new());
