@@ -203,6 +203,38 @@ pub fn radiance<S: Sampler, O: Observer>(
     obs: &mut O,
     first: &mut FirstHit,
 ) -> Vec3 {
+    radiance_mis::<S, O, { mis_bug::NONE }>(scene, lights, ray, settings, sampler, obs, first)
+}
+
+/// Deliberate bugs for [`radiance_mis`]: the missing-MIS-weight renders that the Mitsuba
+/// guard test (`glint-io/tests/peers_guard.rs`) must reject. Nothing else uses them.
+#[doc(hidden)]
+pub mod mis_bug {
+    /// No bug: [`super::radiance`].
+    pub const NONE: u8 = 0;
+    /// The light sample of next-event estimation counts with weight 1 instead of its MIS
+    /// weight, while emission found by BSDF sampling keeps its weight: the light that both
+    /// techniques find is counted up to twice.
+    pub const NO_LIGHT_SAMPLE_WEIGHT: u8 = 1;
+    /// Emission found by BSDF sampling (a lamp hit, the sky on a miss) counts with weight 1,
+    /// while light samples keep their MIS weight: the same double counting from the other
+    /// side.
+    pub const NO_BSDF_SAMPLE_WEIGHT: u8 = 2;
+}
+
+/// [`radiance`] with `BUG` = [`mis_bug::NONE`]; the other values of [`mis_bug`] drop one of
+/// the two MIS weights. Hidden: only the Mitsuba guard test calls it with a bug, as a negative
+/// control its statistic must reject. `BUG` is a constant, so `radiance` pays nothing for it.
+#[doc(hidden)]
+pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
+    scene: &Scene,
+    lights: &LightTable,
+    ray: &Ray,
+    settings: &TraceSettings,
+    sampler: &mut S,
+    obs: &mut O,
+    first: &mut FirstHit,
+) -> Vec3 {
     let eps = settings.ray_epsilon;
     let mut ray = Ray::new(ray.origin, ray.dir.normalize());
     let mut beta = Vec3::ONE;
@@ -234,6 +266,7 @@ pub fn radiance<S: Sampler, O: Observer>(
         let Some(hit) = scene.intersect(&ray, t_min, f32::INFINITY) else {
             let le = scene.sky.radiance(ray.dir);
             let w = match prev {
+                _ if BUG == mis_bug::NO_BSDF_SAMPLE_WEIGHT => 1.0,
                 Some((_, pdf_bsdf)) if lights.sky_pmf > 0.0 => {
                     power_heuristic(pdf_bsdf, lights.sky_pmf * scene.sky.pdf(ray.dir))
                 }
@@ -262,6 +295,7 @@ pub fn radiance<S: Sampler, O: Observer>(
             let le = light.emitted(ng, wo_world);
             if le != Vec3::ZERO {
                 let w = match prev {
+                    _ if BUG == mis_bug::NO_BSDF_SAMPLE_WEIGHT => 1.0,
                     None => 1.0,
                     Some((p, pdf_bsdf)) => power_heuristic(pdf_bsdf, lights.light_pmf(id) * light.pdf(p, s.point, ng)),
                 };
@@ -365,7 +399,7 @@ pub fn radiance<S: Sampler, O: Observer>(
                         };
                         obs.count_rays(1);
                         let blocked = scene.occluded(&shadow, secondary_t_min(eps), t_max, ignore);
-                        let w = if pdf_light.is_infinite() {
+                        let w = if pdf_light.is_infinite() || BUG == mis_bug::NO_LIGHT_SAMPLE_WEIGHT {
                             1.0
                         } else {
                             power_heuristic(pmf * pdf_light, bsdf.pdf(wo, wi_local))
