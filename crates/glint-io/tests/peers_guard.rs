@@ -92,9 +92,9 @@
 //!
 //! How the missing-MIS-weight renders are made: `glint_core::path::radiance` is
 //! `radiance_mis::<{ mis_bug::NONE }>`, and the hidden `radiance_mis::<BUG>` with
-//! `mis_bug::NO_LIGHT_SAMPLE_WEIGHT` (next-event estimation's sample counts with weight 1)
-//! or `mis_bug::NO_BSDF_SAMPLE_WEIGHT` (emission found by BSDF sampling counts with weight
-//! 1) is the same integrator with that one weight set to 1; `BUG` is a const generic, so
+//! `mis_bug::NO_LIGHT_SAMPLE_WEIGHT` (next-event estimation's sample counts with weight
+//! one) or `mis_bug::NO_BSDF_SAMPLE_WEIGHT` (emission found by BSDF sampling counts with
+//! weight one) is the same integrator with that one weight set to 1; `BUG` is a const generic, so
 //! the real integrator pays nothing for it. `render()` cannot reach the bugged versions, so
 //! [`render_mis`] repeats its sample loop; [`control_loop_renders_as_render_does`] checks
 //! that with no bug it gives `render()`'s pixels exactly. The suite runs the two controls
