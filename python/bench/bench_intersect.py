@@ -3,7 +3,7 @@
 
     python python/bench/bench_intersect.py [--rays 1000000] [--repeat 3] [--mesh PATH.ply|sphere]
 
-The mesh is the Stanford bunny from /work/shared/scenes/stanford-bunny (or --mesh PATH, a
+The mesh is the Stanford bunny from ../shared/scenes/stanford-bunny beside the repository (or --mesh PATH, a
 PLY file) when present, else a UV sphere of about 100k triangles. Rays start on a sphere
 around the mesh and aim at random points of its bounding box (most hit, some miss).
 Prints a markdown table: build time, rays/s, and agreement with embreex (same hit/miss,
@@ -100,7 +100,9 @@ def read_ply(path: str):
 def find_mesh(arg: str | None):
     if arg == "sphere":
         return uv_sphere()
-    candidates = [arg] if arg else sorted(glob.glob("/work/shared/scenes/stanford-bunny/**/*.ply", recursive=True))
+    shared = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "..", "shared")
+    pattern = os.path.join(shared, "scenes", "stanford-bunny", "**", "*.ply")
+    candidates = [arg] if arg else sorted(glob.glob(pattern, recursive=True))
     for path in candidates:
         if path and os.path.exists(path):
             v, f = read_ply(path)

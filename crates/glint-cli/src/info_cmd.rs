@@ -24,6 +24,7 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
     times.sort_by(f64::total_cmp);
     let build_seconds = times[1];
     let scene = &sf.scene;
+    let meshes = mesh_builds(scene);
     let triangles: usize = scene.objects.iter().map(|o| o.shape.triangle_count()).sum();
     let mem = scene.memory();
     let stats = scene.accel_stats();
@@ -52,6 +53,10 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
             "bytes_accel": mem.accel,
             "bytes_per_triangle": per_triangle,
             "build_seconds": build_seconds,
+            "mesh_build_seconds": meshes.map(|m| m.seconds),
+            "mesh_build_triangles": meshes.map(|m| m.triangles),
+            "mesh_build_triangles_per_second": meshes.map(|m| m.rate()),
+            "mesh_bvh_sah_cost": meshes.map(|m| m.largest_sah_cost),
             "bvh": stats.map(|s| json!({
                 "primitives": s.primitives, "unbounded": s.unbounded, "nodes": s.nodes, "leaves": s.leaves,
                 "max_depth": s.max_depth, "max_leaf_size": s.max_leaf_size, "sah_cost": s.sah_cost,
@@ -94,10 +99,20 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
             s.primitives, s.unbounded, s.nodes, s.leaves, s.max_depth, s.max_leaf_size, s.sah_cost
         );
     }
-    println!(
-        "build       {:.4} s (median of 3, top level; meshes build their own BVH when loaded)",
-        build_seconds
-    );
+    println!("build       {build_seconds:.4} s (top-level BVH, median of 3)");
+    if let Some(m) = meshes {
+        println!(
+            "mesh BVHs   {:.4} s for {} triangles in {} meshes, {:.2} M triangles/s on {} thread(s) \
+             (Mesh::new: validation, binned SAH build, 8-wide collapse, triangle blocks; median of 3); \
+             SAH cost of the largest {:.2}",
+            m.seconds,
+            m.triangles,
+            m.meshes,
+            m.rate() / 1e6,
+            rayon::current_num_threads(),
+            m.largest_sah_cost
+        );
+    }
     println!(
         "image       {}x{}, {} spp, {}",
         sf.camera.width,
@@ -106,4 +121,78 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
         sf.render.integrator.name()
     );
     Ok(())
+}
+
+/// How long the scene's meshes take to build (each shared mesh once).
+#[derive(Clone, Copy)]
+struct MeshBuilds {
+    meshes: usize,
+    triangles: usize,
+    seconds: f64,
+    largest_sah_cost: f64,
+}
+
+impl MeshBuilds {
+    fn rate(&self) -> f64 {
+        self.triangles as f64 / self.seconds.max(1e-12)
+    }
+}
+
+/// Rebuilds every unique mesh of the scene from its triangles (`Mesh::new`, as a loader
+/// does), three times, and takes the median of the total; `None` without meshes. The core
+/// cannot time its own builds (it runs in WebAssembly, where there is no clock), so the
+/// loaders' builds are repeated here.
+fn mesh_builds(scene: &glint_core::scene::Scene) -> Option<MeshBuilds> {
+    use glint_core::shape::Shape;
+    let mut unique: Vec<&std::sync::Arc<glint_core::mesh::Mesh>> = Vec::new();
+    for o in &scene.objects {
+        let mesh = match &o.shape {
+            Shape::Mesh(m) => Some(m),
+            Shape::Instance(i) => match &i.shape {
+                Shape::Mesh(m) => Some(m),
+                _ => None,
+            },
+            _ => None,
+        };
+        if let Some(m) = mesh {
+            if !unique.iter().any(|u| std::sync::Arc::ptr_eq(u, m)) {
+                unique.push(m);
+            }
+        }
+    }
+    if unique.is_empty() {
+        return None;
+    }
+    let inputs: Vec<(Vec<glam::Vec3>, Vec<[u32; 3]>)> = unique
+        .iter()
+        .map(|m| {
+            let (positions, _, _) = m.corners();
+            let tris = (0..positions.len() as u32 / 3)
+                .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
+                .collect();
+            (positions, tris)
+        })
+        .collect();
+    let mut times: Vec<f64> = (0..3)
+        .map(|_| {
+            // Copies made and meshes dropped outside the timed part.
+            let copies = inputs.clone();
+            let t0 = std::time::Instant::now();
+            let built: Vec<_> = copies
+                .into_iter()
+                .map(|(p, t)| glint_core::mesh::Mesh::new(p, t, None, None))
+                .collect();
+            let seconds = t0.elapsed().as_secs_f64();
+            drop(std::hint::black_box(built));
+            seconds
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let largest = unique.iter().max_by_key(|m| m.triangle_count())?;
+    Some(MeshBuilds {
+        meshes: unique.len(),
+        triangles: unique.iter().map(|m| m.triangle_count()).sum(),
+        seconds: times[1],
+        largest_sah_cost: largest.bvh().stats().sah_cost,
+    })
 }

@@ -13,10 +13,15 @@
 //! binned into [`BINS`] equal bins along the longest axis of their bounds, and the split
 //! between two bins with the lowest surface area heuristic cost is taken when it is cheaper
 //! than a leaf, with the costs [`COST_TRAVERSAL`] and [`COST_INTERSECT`]. A node becomes a
-//! leaf when it has at most [`MAX_LEAF_PRIMS`] primitives, when the SAH says splitting does
-//! not pay, when all its centroids coincide (nothing to bin), or at depth [`MAX_DEPTH`]
-//! (which bounds the traversal stack). Areas and costs are computed in f64, so boxes of
-//! 1e30 and more do not overflow into infinite or NaN costs. Above [`PARALLEL_THRESHOLD`]
+//! leaf when it has at most `min_split` primitives ([`MIN_SPLIT_PRIMS`] by default), when
+//! the SAH says splitting does not pay, when all its centroids coincide (nothing to bin),
+//! or at depth [`MAX_DEPTH`] (which bounds the traversal stack); primitives the caller
+//! marks `alone` (the scene's meshes, quads and instances) are split off into leaves of
+//! their own regardless. The SAH sweep works in f32 on areas relative to the node's own
+//! size (at most 3), so boxes of 1e30 and more neither overflow into infinite or NaN costs
+//! nor lose the comparison. Build primitives are 32 bytes (the caller's index rides in a
+//! spare SIMD lane) and two interleaved sets of bins break the dependency between
+//! consecutive updates of one bin. Above [`PARALLEL_THRESHOLD`]
 //! primitives the two halves are built in parallel (`rayon::join`), into preassigned node
 //! slots, so the tree does not depend on the number of threads.
 //!
@@ -638,7 +643,7 @@ impl RayBox {
         let d = ray.dir;
         RayBox {
             origin: ray.origin.to_array(),
-            inv_dir: [1.0 / d.x, 1.0 / d.y, 1.0 / d.z],
+            inv_dir: crate::ray::inverse_dir(d),
             negative: [d.x.is_sign_negative(), d.y.is_sign_negative(), d.z.is_sign_negative()],
         }
     }

@@ -49,8 +49,16 @@ pub const EMPTY: u32 = u32::MAX;
 /// binary depth is at most [`crate::bvh::MAX_DEPTH`].
 const STACK: usize = (WIDTH - 1) * crate::bvh::MAX_DEPTH + WIDTH;
 
-/// Relative slack of the slab test (2 gamma(3), as in the binary traversal).
+/// Relative slack of the slab test (2 gamma(3), as in the binary traversal): how far the
+/// closest hit so far is pushed out before boxes beyond it are culled.
 const SLAB_SLACK: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+
+/// The far planes' distances are computed with 1/D scaled by this (pbrt's robust bounds
+/// test, section 6.1.2 of the 4th edition: widen t_far by 1 + 2 gamma(3)), plus four unit
+/// roundoffs for the rounding of the scaled inverse itself and of the product. Computed far
+/// distances then never fall below the exact ones, so no box the ray touches is culled,
+/// and the per-node test needs no slack arithmetic of its own.
+const FAR_SCALE: f32 = 1.0 + SLAB_SLACK + 4.0 * f32::EPSILON * 0.5;
 
 /// Offsets in f32 of each coordinate array within a [`Node8`].
 const MIN_X: usize = 0;
@@ -73,6 +81,8 @@ fn area(n: &BvhNode) -> f32 {
 struct RayLanes {
     origin: [f32; 3],
     inv: [f32; 3],
+    /// `inv` times [`FAR_SCALE`], for the far planes.
+    inv_far: [f32; 3],
     /// For each axis, the offset (in f32) of the near and far planes' array in a node:
     /// the min array for a positive direction, the max array for a negative one.
     near: [usize; 3],
@@ -83,7 +93,7 @@ struct RayLanes {
 impl RayLanes {
     #[inline(always)]
     fn new(ray: &Ray, t_min: f32) -> RayLanes {
-        let inv = Vec3::ONE / ray.dir;
+        let inv = crate::ray::inverse_dir(ray.dir);
         let mut near = [0; 3];
         let mut far = [0; 3];
         for a in 0..3 {
@@ -93,7 +103,8 @@ impl RayLanes {
         }
         RayLanes {
             origin: ray.origin.to_array(),
-            inv: inv.to_array(),
+            inv,
+            inv_far: inv.map(|i| i * FAR_SCALE),
             near,
             far,
             t_min,
@@ -109,62 +120,77 @@ fn coords(n: &Node8) -> &[f32; 6 * WIDTH] {
 }
 
 /// The slab test of one node on two 4-lane halves: bit i of the mask is set when the ray
-/// enters child i's box within [t_min, t_best]; `entry` holds the entry distances.
+/// enters child i's box within [t_min, t_cut] (t_cut: the closest hit so far, widened);
+/// `entry` holds the entry distances.
 #[inline(always)]
-fn node_hits_portable(n: &Node8, r: &RayLanes, t_best: f32, entry: &mut [f32; WIDTH]) -> u32 {
+fn node_hits_portable(n: &Node8, r: &RayLanes, t_cut: f32, entry: &mut [f32; WIDTH]) -> u32 {
     let c = coords(n);
     let mut mask = 0;
     for half in 0..2 {
         let lane = |offset: usize| Vec4::from_slice(&c[offset + 4 * half..offset + 4 * half + 4]);
-        let slab = |offset: usize, a: usize| (lane(offset) - Vec4::splat(r.origin[a])) * Vec4::splat(r.inv[a]);
+        let near = |a: usize| (lane(r.near[a]) - Vec4::splat(r.origin[a])) * Vec4::splat(r.inv[a]);
+        let far = |a: usize| (lane(r.far[a]) - Vec4::splat(r.origin[a])) * Vec4::splat(r.inv_far[a]);
         // `a.max(acc)` keeps acc when a is NaN (0 * inf: the ray lies in a slab plane), on
         // SSE (maxps returns its second operand) and in scalar code; AVX's vmaxps alike.
-        let t0 = slab(r.near[2], 2).max(slab(r.near[1], 1).max(slab(r.near[0], 0).max(Vec4::splat(r.t_min))));
-        let t_hi = Vec4::splat(t_best);
-        let t1 = slab(r.far[2], 2).min(slab(r.far[1], 1).min(slab(r.far[0], 0).min(t_hi + t_hi.abs() * SLAB_SLACK)));
-        let t0 = t0 - t0.abs() * SLAB_SLACK;
-        let t1 = t1 + t1.abs() * SLAB_SLACK;
+        let t0 = near(2).max(near(1).max(near(0).max(Vec4::splat(r.t_min))));
+        let t1 = far(2).min(far(1).min(far(0).min(Vec4::splat(t_cut))));
         mask |= t0.cmple(t1).bitmask() << (4 * half);
         entry[4 * half..4 * half + 4].copy_from_slice(&t0.to_array());
     }
     mask
 }
 
-/// [`node_hits_portable`] on one 8-lane AVX register: the same operations in the same
-/// order, so the same bits.
+/// The ray of [`RayLanes`] broadcast to 8-lane AVX registers once per ray.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn node_hits_avx2(n: &Node8, r: &RayLanes, t_best: f32, entry: &mut [f32; WIDTH]) -> u32 {
-    use std::arch::x86_64::*;
-    let c = coords(n).as_ptr();
-    let sign = _mm256_set1_ps(-0.0);
-    let abs = |x: __m256| _mm256_andnot_ps(sign, x);
-    let slack = _mm256_set1_ps(SLAB_SLACK);
-    let slab = |offset: usize, a: usize| {
-        // SAFETY: offset + 8 <= 48 floats of the node, which is 64-byte aligned, and
-        // every array starts at a multiple of 32 bytes.
-        let planes = unsafe { _mm256_load_ps(c.add(offset)) };
-        _mm256_mul_ps(
-            _mm256_sub_ps(planes, _mm256_set1_ps(r.origin[a])),
-            _mm256_set1_ps(r.inv[a]),
-        )
-    };
-    let t_lo = _mm256_set1_ps(r.t_min);
-    let t0 = _mm256_max_ps(
-        slab(r.near[2], 2),
-        _mm256_max_ps(slab(r.near[1], 1), _mm256_max_ps(slab(r.near[0], 0), t_lo)),
-    );
-    let t_hi = _mm256_set1_ps(t_best);
-    let t_hi = _mm256_add_ps(t_hi, _mm256_mul_ps(abs(t_hi), slack));
-    let t1 = _mm256_min_ps(
-        slab(r.far[2], 2),
-        _mm256_min_ps(slab(r.far[1], 1), _mm256_min_ps(slab(r.far[0], 0), t_hi)),
-    );
-    let t0 = _mm256_sub_ps(t0, _mm256_mul_ps(abs(t0), slack));
-    let t1 = _mm256_add_ps(t1, _mm256_mul_ps(abs(t1), slack));
-    _mm256_storeu_ps(entry.as_mut_ptr(), t0);
-    _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1)) as u32
+#[derive(Clone, Copy)]
+struct Avx2Ray {
+    origin: [std::arch::x86_64::__m256; 3],
+    inv: [std::arch::x86_64::__m256; 3],
+    inv_far: [std::arch::x86_64::__m256; 3],
+    t_lo: std::arch::x86_64::__m256,
+    near: [usize; 3],
+    far: [usize; 3],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Avx2Ray {
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn new(r: &RayLanes) -> Avx2Ray {
+        use std::arch::x86_64::_mm256_set1_ps;
+        Avx2Ray {
+            origin: r.origin.map(|o| _mm256_set1_ps(o)),
+            inv: r.inv.map(|i| _mm256_set1_ps(i)),
+            inv_far: r.inv_far.map(|i| _mm256_set1_ps(i)),
+            t_lo: _mm256_set1_ps(r.t_min),
+            near: r.near,
+            far: r.far,
+        }
+    }
+
+    /// [`node_hits_portable`] on one 8-lane AVX register: the same operations in the same
+    /// order, so the same bits.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn node_hits(&self, n: &Node8, t_cut: f32, entry: &mut [f32; WIDTH]) -> u32 {
+        use std::arch::x86_64::*;
+        let c = coords(n).as_ptr();
+        let slab = |offset: usize, a: usize, inv: &[__m256; 3]| {
+            // SAFETY: offset + 8 <= 48 floats of the node, which is 64-byte aligned, and
+            // every array starts at a multiple of 32 bytes.
+            let planes = unsafe { _mm256_load_ps(c.add(offset)) };
+            _mm256_mul_ps(_mm256_sub_ps(planes, self.origin[a]), inv[a])
+        };
+        let near = |a: usize| slab(self.near[a], a, &self.inv);
+        let far = |a: usize| slab(self.far[a], a, &self.inv_far);
+        let t0 = _mm256_max_ps(near(2), _mm256_max_ps(near(1), _mm256_max_ps(near(0), self.t_lo)));
+        let t1 = _mm256_min_ps(
+            far(2),
+            _mm256_min_ps(far(1), _mm256_min_ps(far(0), _mm256_set1_ps(t_cut))),
+        );
+        _mm256_storeu_ps(entry.as_mut_ptr(), t0);
+        _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1)) as u32
+    }
 }
 
 /// Asks for the cache line holding `p` (a hint; nothing on other targets).
@@ -342,7 +368,8 @@ impl Bvh8 {
         counter: &mut C,
         leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
     ) -> bool {
-        self.traverse_with(ray, t_min, t_max, counter, leaf, node_hits_portable)
+        let r = RayLanes::new(ray, t_min);
+        self.traverse_with(t_min, t_max, counter, leaf, |n, t, e| node_hits_portable(n, &r, t, e))
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -356,9 +383,8 @@ impl Bvh8 {
         leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
     ) -> bool {
         // SAFETY: this function only runs where AVX2 is present.
-        self.traverse_with(ray, t_min, t_max, counter, leaf, |n, r, t, e| unsafe {
-            node_hits_avx2(n, r, t, e)
-        })
+        let r = unsafe { Avx2Ray::new(&RayLanes::new(ray, t_min)) };
+        self.traverse_with(t_min, t_max, counter, leaf, |n, t, e| unsafe { r.node_hits(n, t, e) })
     }
 
     /// The traversal loop, generic over the node test (inlined into each caller so that
@@ -366,14 +392,15 @@ impl Bvh8 {
     #[inline(always)]
     fn traverse_with<C: TraversalCounter>(
         &self,
-        ray: &Ray,
         t_min: f32,
         t_max: f32,
         counter: &mut C,
         mut leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
-        node_hits: impl Fn(&Node8, &RayLanes, f32, &mut [f32; WIDTH]) -> u32,
+        node_hits: impl Fn(&Node8, f32, &mut [f32; WIDTH]) -> u32,
     ) -> bool {
         let mut t_best = t_max;
+        // Boxes that start beyond the closest hit so far, widened for rounding, are culled.
+        let mut t_cut = t_best + t_best.abs() * SLAB_SLACK;
         let (root_child, root_count) = self.root;
         if root_count > 0 {
             // The whole tree is one leaf (the caller tested its box).
@@ -383,7 +410,6 @@ impl Bvh8 {
         if self.nodes.is_empty() {
             return false;
         }
-        let r = RayLanes::new(ray, t_min);
         // Stack of (child, count, entry distance). Left uninitialised: zeroing its 5 kB
         // cost more than a short ray's whole traversal (a memset per ray).
         let mut stack = [std::mem::MaybeUninit::<(u32, u32, f32)>::uninit(); STACK];
@@ -392,21 +418,40 @@ impl Bvh8 {
         let mut entry = [0.0f32; WIDTH];
         loop {
             let (child, count, t_entry) = cur;
-            if t_entry <= t_best + t_best.abs() * SLAB_SLACK {
+            if t_entry <= t_cut {
                 counter.node();
                 if count > 0 {
                     if leaf(child, count, &mut t_best, counter) {
                         return true;
                     }
+                    t_cut = t_best + t_best.abs() * SLAB_SLACK;
                 } else {
                     let n = &self.nodes[child as usize];
                     // The child references sit on the node's last cache line, which the box
                     // test does not touch: ask for it now, so that its miss overlaps the
                     // boxes' instead of following them.
                     prefetch(&n.child);
-                    let mut mask = node_hits(n, &r, t_best, &mut entry);
+                    let mut mask = node_hits(n, t_cut, &mut entry);
                     for _ in 0..WIDTH {
                         counter.box_test();
+                    }
+                    let rest = mask & mask.wrapping_sub(1);
+                    if rest == 0 {
+                        // One child hit (or none): no order to choose.
+                        if mask != 0 {
+                            let lane = mask.trailing_zeros() as usize;
+                            cur = (n.child[lane], n.count[lane], entry[lane]);
+                            continue;
+                        }
+                    } else if rest & rest.wrapping_sub(1) == 0 {
+                        // Two: visit the nearer, push the other (the same order as the sort
+                        // below: on a tie the higher lane goes first).
+                        let (a, b) = (mask.trailing_zeros() as usize, rest.trailing_zeros() as usize);
+                        let (near, far) = if entry[a] < entry[b] { (a, b) } else { (b, a) };
+                        stack[sp].write((n.child[far], n.count[far], entry[far]));
+                        sp += 1;
+                        cur = (n.child[near], n.count[near], entry[near]);
+                        continue;
                     }
                     // Push the hit children, then sort what was pushed, farthest first, and
                     // take the nearest off the top.

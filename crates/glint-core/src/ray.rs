@@ -22,6 +22,15 @@ impl Ray {
     }
 }
 
+/// 1/D per component, for the slab tests of the BVHs, in one SIMD division (the same
+/// correctly rounded quotients as three scalar ones, at a third of the cost: a ray crosses
+/// two trees, the scene's and a mesh's, and each needs them).
+#[inline(always)]
+pub fn inverse_dir(d: Vec3) -> [f32; 3] {
+    let q = glam::Vec4::ONE / glam::Vec4::new(d.x, d.y, d.z, 1.0);
+    [q.x, q.y, q.z]
+}
+
 /// Where a secondary ray may start so that it cannot re-hit the surface it leaves
 /// ("shadow acne"). The offset is along the geometric normal `n` (pointing to the side the
 /// ray leaves towards) and scales with the magnitude of the point's coordinates and the size
@@ -62,6 +71,20 @@ pub fn secondary_t_min(epsilon: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn inverse_dir_is_the_scalar_reciprocal_bit_for_bit() {
+        let values = [1.0f32, -3.0, 0.0, -0.0, 1e-30, -7e-39, 3.4e38, 0.1, f32::MIN_POSITIVE];
+        for &x in &values {
+            for &y in &values {
+                let d = Vec3::new(x, y, 0.37);
+                let inv = inverse_dir(d);
+                for a in 0..3 {
+                    assert_eq!(inv[a].to_bits(), (1.0 / d[a]).to_bits(), "{d:?} axis {a}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn point_at_t() {
