@@ -207,16 +207,10 @@ fn prefetch<T>(p: &T) {
 }
 
 /// Whether this processor runs the AVX2 traversal (checked once, then cached by std).
+#[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn has_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    std::arch::is_x86_feature_detected!("avx2")
 }
 
 impl Bvh8 {
