@@ -7,7 +7,7 @@
 
 with run_peers.py:
 
-    ./run_peers.sh --extra-cmd 'glint=python3 /work/main/tools/peers/glint_adapter.py {scene} \
+    ./run_peers.sh --extra-cmd 'glint=python3 "$REPO"/tools/peers/glint_adapter.py {scene} \
         --spp {spp} --threads {threads} --seed {seed} --out {out} --timing {timing}'
 
 Standard library only (Python 3.11). The scene is written as Mitsuba 3 XML, exactly as the
