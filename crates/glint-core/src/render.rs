@@ -249,8 +249,12 @@ impl<'a> RenderContext<'a> {
         obs: &mut O,
         non_finite: &mut u64,
     ) {
+        let pixel = y as u64 * self.camera.width as u64 + x as u64;
+        let mut sampler = PixelSampler::new(self.settings.sampler, self.settings.seed, pixel, state.samples);
         while state.samples < until {
-            let s = self.sample(x, y, state.samples, obs);
+            // One sampler for the pixel's samples: it keeps the pixel's scramble seeds.
+            sampler.restart(state.samples);
+            let s = self.sample_with(x, y, &mut sampler, obs);
             state.samples += 1;
             let ok = s.radiance.is_finite()
                 && s.weight.is_finite()

@@ -68,13 +68,15 @@ impl SamplerKind {
 #[derive(Clone, Debug)]
 pub struct PixelSampler {
     inner: Inner,
+    /// Hash of (seed, pixel).
+    pixel_hash: u64,
+    /// Sobol only: the pixel's scramble seeds.
+    seeds: SeedCache,
 }
 
 #[derive(Clone, Debug)]
 enum Inner {
     Sobol {
-        /// Hash of (seed, pixel).
-        pixel_hash: u64,
         sample_index: u32,
         /// The next dimension index.
         dimension: u64,
@@ -82,18 +84,72 @@ enum Inner {
     Independent(Rng),
 }
 
+/// Dimensions whose scramble seeds a sampler keeps (paths of a few bounces use fewer).
+const CACHED_DIMENSIONS: usize = 32;
+
+/// The scramble seeds of a pixel's first dimensions, filled as the first sample asks for them
+/// and reused by the pixel's later samples ([`PixelSampler::restart`]): they depend on the
+/// seed and the pixel, not on the sample, and each costs two 64-bit hashes.
+#[derive(Clone, Debug)]
+struct SeedCache {
+    filled: usize,
+    seeds: [(u32, u32, u32); CACHED_DIMENSIONS],
+}
+
+impl SeedCache {
+    const EMPTY: SeedCache = SeedCache {
+        filled: 0,
+        seeds: [(0, 0, 0); CACHED_DIMENSIONS],
+    };
+
+    /// [`dimension_seeds`], from the cache where it holds them. Dimensions are asked for in
+    /// order, so the cache fills from 0 up.
+    #[inline]
+    fn get(&mut self, pixel_hash: u64, dimension: u64) -> (u32, u32, u32) {
+        let d = dimension as usize;
+        if d < self.filled {
+            return self.seeds[d];
+        }
+        let s = dimension_seeds(pixel_hash, dimension);
+        if d == self.filled && d < CACHED_DIMENSIONS {
+            self.seeds[d] = s;
+            self.filled += 1;
+        }
+        s
+    }
+}
+
 impl PixelSampler {
     pub fn new(kind: SamplerKind, seed: u64, pixel_index: u64, sample_index: u32) -> PixelSampler {
         let pixel_hash = mix64(seed ^ mix64(pixel_index ^ 0x5851_f42d_4c95_7f2d));
         let inner = match kind {
             SamplerKind::Sobol => Inner::Sobol {
-                pixel_hash,
                 sample_index,
                 dimension: 0,
             },
             SamplerKind::Independent => Inner::Independent(Rng::new(pixel_hash, sample_index as u64)),
         };
-        PixelSampler { inner }
+        PixelSampler {
+            inner,
+            pixel_hash,
+            seeds: SeedCache::EMPTY,
+        }
+    }
+
+    /// Starts sample `sample_index` of the same pixel: the same numbers as a new sampler for
+    /// it, reusing the scramble seeds already computed.
+    pub fn restart(&mut self, sample_index: u32) {
+        match &mut self.inner {
+            Inner::Sobol {
+                sample_index: index,
+                dimension,
+                ..
+            } => {
+                *index = sample_index;
+                *dimension = 0;
+            }
+            Inner::Independent(rng) => *rng = Rng::new(self.pixel_hash, sample_index as u64),
+        }
     }
 
     /// The next dimension, uniform in [0, 1) (never 1.0; 24 bits).
@@ -101,11 +157,10 @@ impl PixelSampler {
     pub fn next_1d(&mut self) -> f32 {
         match &mut self.inner {
             Inner::Sobol {
-                pixel_hash,
                 sample_index,
                 dimension,
             } => {
-                let (shuffle, sx, _) = dimension_seeds(*pixel_hash, *dimension);
+                let (shuffle, sx, _) = self.seeds.get(self.pixel_hash, *dimension);
                 *dimension += 1;
                 // owen_scramble(v, s) = rev(nested(rev(v), s)): the reversals that cancel
                 // are left out (same values, fewer instructions).
@@ -121,11 +176,10 @@ impl PixelSampler {
     pub fn next_2d(&mut self) -> [f32; 2] {
         match &mut self.inner {
             Inner::Sobol {
-                pixel_hash,
                 sample_index,
                 dimension,
             } => {
-                let (shuffle, sx, sy) = dimension_seeds(*pixel_hash, *dimension);
+                let (shuffle, sx, sy) = self.seeds.get(self.pixel_hash, *dimension);
                 *dimension += 1;
                 let i = nested(sample_index.reverse_bits(), shuffle).reverse_bits();
                 [
@@ -312,6 +366,28 @@ mod tests {
         // The first points of the unscrambled sequence (Joe & Kuo's dimension 2).
         let first: Vec<u32> = (0..8).map(|i| sobol_dim1(i) >> 29).collect();
         assert_eq!(first, [0, 4, 6, 2, 5, 1, 3, 7]);
+    }
+
+    /// A restarted sampler (with its cached seeds) gives exactly a new sampler's numbers, for
+    /// paths longer than the cache too, and for both kinds.
+    #[test]
+    fn restart_equals_a_new_sampler() {
+        for kind in [SamplerKind::Sobol, SamplerKind::Independent] {
+            let mut reused = PixelSampler::new(kind, 7, 1234, 0);
+            for index in [0u32, 1, 2, 5, 100, 3] {
+                reused.restart(index);
+                let mut fresh = PixelSampler::new(kind, 7, 1234, index);
+                // Uneven lengths: later samples read past what earlier ones cached.
+                for d in 0..(20 + 7 * index as usize % 40) {
+                    let (a, b) = if d % 3 == 0 {
+                        (vec![reused.next_1d()], vec![fresh.next_1d()])
+                    } else {
+                        (reused.next_2d().to_vec(), fresh.next_2d().to_vec())
+                    };
+                    assert_eq!(a, b, "{kind:?} sample {index} dimension {d}");
+                }
+            }
+        }
     }
 
     #[test]
