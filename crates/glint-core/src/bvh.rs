@@ -263,6 +263,7 @@ impl Aabb {
 /// exponent non-zero: a small index's bits alone would be a subnormal float, and every
 /// operation on a subnormal costs a microcode assist (it made the build 2.5x slower).
 #[derive(Clone, Copy)]
+#[repr(C)]
 struct BuildPrim {
     min: Vec4,
     max: Vec4,
@@ -297,6 +298,15 @@ impl BuildPrim {
             min: Vec3A::from_vec4(self.min),
             max: Vec3A::from_vec4(self.max),
         }
+    }
+
+    /// The centroid's coordinate on one axis: the same value as `centroid()[axis]` (the
+    /// same two products and sum), read straight from the two boxes' floats.
+    #[inline(always)]
+    fn centroid_on(&self, axis: usize) -> f32 {
+        // SAFETY: BuildPrim is repr(C), two Vec4 of four f32 each, no padding.
+        let f = unsafe { &*(self as *const BuildPrim as *const [f32; 8]) };
+        f[axis] * 0.5 + f[4 + axis] * 0.5
     }
 
     /// Computed as min/2 + max/2 so that it cannot overflow.
@@ -379,8 +389,14 @@ impl Split {
     /// both agree on every primitive. NaN (0 * inf for a subnormal extent) casts to 0 and
     /// overflow saturates, so every centroid lands in a valid bin.
     #[inline(always)]
-    fn bin_of(axis: usize, lo: f32, scale: f32, centroid: Vec3A) -> usize {
-        (((centroid[axis] - lo) * scale) as usize).min(BINS - 1)
+    fn bin_of(axis: usize, lo: f32, scale: f32, p: &BuildPrim) -> usize {
+        let x = (p.centroid_on(axis) - lo) * scale;
+        // Written so that each line is one maxss / minss: NaN becomes 0, and the result
+        // lies in [0, BINS - 1], where truncation is exact.
+        let x = if x > 0.0 { x } else { 0.0 };
+        let x = if x < (BINS - 1) as f32 { x } else { (BINS - 1) as f32 };
+        // SAFETY: x is finite and in [0, BINS - 1].
+        unsafe { x.to_int_unchecked::<u32>() as usize }
     }
 }
 
@@ -414,23 +430,28 @@ fn find_split(prims: &[BuildPrim], bounds: &Aabb, centroids: &Aabb) -> Option<Sp
         return None;
     }
     let scale = (BINS as f64 / extent) as f32;
-    // Two sets of bins, alternating: consecutive primitives are often neighbours in space,
-    // and one set would make each update wait for the previous one to the same bin.
-    let mut bins = [[Bin::EMPTY; BINS]; 2];
-    let mut pairs = prims.chunks_exact(2);
-    for pair in &mut pairs {
-        for (set, p) in pair.iter().enumerate() {
-            let c = p.centroid();
-            bins[set][Split::bin_of(axis, lo, scale, c)].add(p, c);
+    let mut bins = [Bin::EMPTY; BINS];
+    if n < 1024 {
+        for p in prims {
+            bins[Split::bin_of(axis, lo, scale, p)].add(p, p.centroid());
         }
-    }
-    for p in pairs.remainder() {
-        let c = p.centroid();
-        bins[0][Split::bin_of(axis, lo, scale, c)].add(p, c);
-    }
-    let [mut bins, odd] = bins;
-    for (b, o) in bins.iter_mut().zip(&odd) {
-        b.merge(o);
+    } else {
+        // Two sets of bins, alternating: consecutive primitives are often neighbours in
+        // space, and one set would make each update wait for the previous one to the same
+        // bin. (Small nodes, most of them, skip it: clearing and merging a second set would
+        // cost more than it saves.)
+        let mut odd = [Bin::EMPTY; BINS];
+        let mut pairs = prims.chunks_exact(2);
+        for pair in &mut pairs {
+            bins[Split::bin_of(axis, lo, scale, &pair[0])].add(&pair[0], pair[0].centroid());
+            odd[Split::bin_of(axis, lo, scale, &pair[1])].add(&pair[1], pair[1].centroid());
+        }
+        for p in pairs.remainder() {
+            bins[Split::bin_of(axis, lo, scale, p)].add(p, p.centroid());
+        }
+        for (b, o) in bins.iter_mut().zip(&odd) {
+            b.merge(o);
+        }
     }
     // Areas relative to the node's size (at most 3), so that f32 neither overflows nor
     // loses the comparison at any scene scale.
@@ -530,7 +551,7 @@ fn build_rec(
         return;
     }
     let Split { axis, lo, scale, .. } = split;
-    let mid = partition(prims, |p| Split::bin_of(axis, lo, scale, p.centroid()) < split.bin);
+    let mid = partition(prims, |p| Split::bin_of(axis, lo, scale, p) < split.bin);
     debug_assert_eq!(mid, split.left.count as usize);
 
     node.left_first = below_base;

@@ -138,14 +138,11 @@ impl Mesh {
         let mut kept = Vec::with_capacity(triangles.len());
         let mut boxes = Vec::with_capacity(triangles.len());
         for (i, tri) in triangles.iter().enumerate() {
-            let Some(v) = tri
-                .map(|k| positions.get(k as usize).copied())
-                .into_iter()
-                .collect::<Option<Vec<Vec3>>>()
-            else {
+            let [Some(a), Some(b), Some(c)] = tri.map(|k| positions.get(k as usize).copied()) else {
                 report.bad_index += 1;
                 continue;
             };
+            let v = [a, b, c];
             if !v.iter().all(|p| p.is_finite()) {
                 report.non_finite += 1;
                 continue;
