@@ -821,9 +821,14 @@ impl Bvh {
         if t_min.is_nan() || t_max.is_nan() || t_min > t_max {
             return false;
         }
-        counter.box_test();
-        if RayBox::new(ray).hit(root, t_min, widen(t_max)).is_none() {
-            return false;
+        // The root box is tested only when the whole tree is one leaf: otherwise the 8-wide
+        // root node tests its children's boxes at once, and a ray that misses them all costs
+        // one node test, about what the scalar root test would.
+        if self.wide.nodes().is_empty() {
+            counter.box_test();
+            if RayBox::new(ray).hit(root, t_min, widen(t_max)).is_none() {
+                return false;
+            }
         }
         self.wide.traverse_leaves(ray, t_min, t_max, counter, leaf)
     }
@@ -882,10 +887,12 @@ impl Bvh {
         if t_min.is_nan() || t_max.is_nan() || t_min > t_max {
             return false;
         }
-        let rb = RayBox::new(ray);
-        counter.box_test();
-        if rb.hit(root, t_min, widen(t_max)).is_none() {
-            return false;
+        // As in `traverse_leaves`: the root box only guards a tree of one leaf.
+        if self.wide.nodes().is_empty() {
+            counter.box_test();
+            if RayBox::new(ray).hit(root, t_min, widen(t_max)).is_none() {
+                return false;
+            }
         }
         self.wide.traverse(ray, t_min, t_max, counter, leaf)
     }
