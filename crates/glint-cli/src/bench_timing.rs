@@ -227,13 +227,16 @@ pub fn box_tests_per_inner_node() -> Option<f64> {
         bvh.closest(&ray, 0.0, f32::INFINITY, &mut w, |_, _| None);
         w.end_ray();
     }
-    (w.inner > 0).then(|| w.box_tests.saturating_sub(w.rays) as f64 / w.inner as f64)
+    // The probe tree has inner nodes, so no ray tests its root box on its own (only a tree
+    // of a single leaf does): every box test belongs to an inner node.
+    (w.inner > 0).then(|| w.box_tests as f64 / w.inner as f64)
 }
 
 /// Work per ray in the scene's own traversal ([`Scene::intersect_counted`] /
 /// [`Scene::occluded_counted`]), counted on every `stride`-th ray (one thread), as
 /// `bvh_stats` samples. The scene's counters do not tell inner nodes from leaves; the
-/// split is derived as (box tests - one root test per ray) / [`box_tests_per_inner_node`].
+/// split is derived as box tests / [`box_tests_per_inner_node`], less one root test per
+/// ray for a tree that is a single leaf (the only kind whose root box is tested alone).
 pub fn count_work(scene: &Scene, kernel: Kernel, rays: &[BenchRay], stride: usize) -> Work {
     let mut stats = TraversalStats::default();
     for r in rays.iter().step_by(stride.max(1)) {
@@ -248,7 +251,8 @@ pub fn count_work(scene: &Scene, kernel: Kernel, rays: &[BenchRay], stride: usiz
     }
     let inner = match (scene.accel_stats(), box_tests_per_inner_node()) {
         (Some(s), Some(per)) if s.unbounded == 0 && stats.box_tests > 0 => {
-            Some(stats.box_tests.saturating_sub(stats.rays) as f64 / per)
+            let root_tests = if s.leaves <= 1 { stats.rays } else { 0 };
+            Some(stats.box_tests.saturating_sub(root_tests) as f64 / per)
         }
         _ => None,
     };
