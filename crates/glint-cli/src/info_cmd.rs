@@ -101,11 +101,17 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
     }
     println!("build       {build_seconds:.4} s (top-level BVH, median of 3)");
     if let Some(m) = meshes {
+        // Small meshes build in microseconds: milliseconds with three decimals then.
+        let time = if m.seconds >= 0.1 {
+            format!("{:.3} s", m.seconds)
+        } else {
+            format!("{:.3} ms", m.seconds * 1e3)
+        };
         println!(
-            "mesh BVHs   {:.4} s for {} triangles in {} meshes, {:.2} M triangles/s on {} thread(s) \
+            "mesh BVHs   {} for {} triangles in {} meshes, {:.2} M triangles/s on {} thread(s) \
              (Mesh::new: validation, binned SAH build, 8-wide collapse, triangle blocks; median of 3); \
              SAH cost of the largest {:.2}",
-            m.seconds,
+            time,
             m.triangles,
             m.meshes,
             m.rate() / 1e6,
