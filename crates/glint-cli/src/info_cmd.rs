@@ -149,23 +149,7 @@ impl MeshBuilds {
 /// cannot time its own builds (it runs in WebAssembly, where there is no clock), so the
 /// loaders' builds are repeated here.
 fn mesh_builds(scene: &glint_core::scene::Scene) -> Option<MeshBuilds> {
-    use glint_core::shape::Shape;
-    let mut unique: Vec<&std::sync::Arc<glint_core::mesh::Mesh>> = Vec::new();
-    for o in &scene.objects {
-        let mesh = match &o.shape {
-            Shape::Mesh(m) => Some(m),
-            Shape::Instance(i) => match &i.shape {
-                Shape::Mesh(m) => Some(m),
-                _ => None,
-            },
-            _ => None,
-        };
-        if let Some(m) = mesh {
-            if !unique.iter().any(|u| std::sync::Arc::ptr_eq(u, m)) {
-                unique.push(m);
-            }
-        }
-    }
+    let unique = scene.unique_meshes();
     if unique.is_empty() {
         return None;
     }

@@ -25,13 +25,13 @@
 //! primitives the two halves are built in parallel (`rayon::join`), into preassigned node
 //! slots, so the tree does not depend on the number of threads.
 //!
-//! **Traversal.** Iterative, with a fixed-size stack of (node, entry distance) on the
-//! program stack: no allocation per ray. At an interior node both children are tested with
-//! the slab test and the nearer one is visited first; the farther one is pushed with its
-//! entry distance and skipped when popped if it now starts beyond the closest hit.
-//! [`Bvh::any`] stops at the first primitive the caller accepts (shadow rays).
+//! **Traversal.** Rays traverse the tree collapsed to 8-wide nodes ([`crate::bvh8`]):
+//! iterative, with a fixed-size stack of (node, entry distance) on the program stack, no
+//! allocation per ray, nearest child first; a pushed child is skipped when popped if it now
+//! starts beyond the closest hit. [`Bvh::any`] stops at the first primitive the caller
+//! accepts (shadow rays). Only a tree that is a single leaf tests its root box on its own.
 //!
-//! **The slab test** uses the inverse direction precomputed per ray. For each axis it takes
+//! **The slab test** (the root box here; [`crate::bvh8`] does the same per lane) uses the inverse direction precomputed per ray. For each axis it takes
 //! the near and far slab planes by the sign bit of the direction (so -0.0 counts as
 //! negative, consistent with 1/-0 = -inf) and combines them with `f32::max`/`f32::min`,
 //! which ignore a NaN operand. A zero direction component gives an infinite inverse; then
@@ -804,8 +804,8 @@ impl Bvh {
         &mut self.wide
     }
 
-    /// Ordered traversal leaf by leaf (see [`crate::bvh8::Bvh8::traverse_leaves`]), after
-    /// testing the root box.
+    /// Ordered traversal leaf by leaf (see [`crate::bvh8::Bvh8::traverse_leaves`]); the root
+    /// box is tested first only when the whole tree is one leaf.
     #[inline]
     pub fn traverse_leaves<C: TraversalCounter>(
         &self,

@@ -403,11 +403,9 @@ impl Scene {
         self.bvh().map(|a| a.stats)
     }
 
-    /// Memory the scene holds, in bytes, counting each shared mesh once.
-    pub fn memory(&self) -> SceneMemory {
-        let mut seen: Vec<*const crate::mesh::Mesh> = Vec::new();
-        let mut meshes = 0;
-        let mut triangles = 0;
+    /// The scene's meshes, placed directly or by instances, each shared mesh once.
+    pub fn unique_meshes(&self) -> Vec<&Arc<crate::mesh::Mesh>> {
+        let mut unique: Vec<&Arc<crate::mesh::Mesh>> = Vec::new();
         for o in &self.objects {
             let mesh = match &o.shape {
                 Shape::Mesh(m) => Some(m),
@@ -418,13 +416,19 @@ impl Scene {
                 _ => None,
             };
             if let Some(m) = mesh {
-                if !seen.contains(&Arc::as_ptr(m)) {
-                    seen.push(Arc::as_ptr(m));
-                    meshes += m.bytes();
-                    triangles += m.triangle_count();
+                if !unique.iter().any(|u| Arc::ptr_eq(u, m)) {
+                    unique.push(m);
                 }
             }
         }
+        unique
+    }
+
+    /// Memory the scene holds, in bytes, counting each shared mesh once.
+    pub fn memory(&self) -> SceneMemory {
+        let unique = self.unique_meshes();
+        let meshes = unique.iter().map(|m| m.bytes()).sum();
+        let triangles = unique.iter().map(|m| m.triangle_count()).sum();
         let instances = self
             .objects
             .iter()
