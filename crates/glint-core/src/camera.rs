@@ -1,7 +1,7 @@
 //! A camera: eye, look-at point, up vector and vertical field of view; a pinhole by default,
 //! a thin lens (depth of field) with an aperture radius and a focus distance.
 
-use crate::ray::Ray;
+use crate::geometry::ray::Ray;
 use glam::Vec3;
 
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -34,7 +34,7 @@
 //! finite everywhere, poles included (no `1 / sin(theta)`), and exactly `1 / (4 pi)` for a
 //! constant map.
 
-use crate::distribution::Distribution2D;
+use crate::sampling::distribution::Distribution2D;
 use glam::Vec3;
 use std::f64::consts::PI;
 

@@ -12,9 +12,9 @@
 use crate::camera::Camera;
 use crate::film::{Accumulator, Film, PixelState};
 use crate::filter::{Filter, FilterSampler};
+use crate::integrator::path::{FirstHit, LightTable};
 use crate::integrator::{Integrator, NoObserver, Observer, TraceSettings};
-use crate::path::{FirstHit, LightTable};
-use crate::sampler::{PixelSampler, SamplerKind};
+use crate::sampling::sampler::{PixelSampler, SamplerKind};
 use crate::sampling::{mix64, Sampler};
 use crate::scene::Scene;
 use glam::Vec3;
@@ -216,7 +216,7 @@ impl<'a> RenderContext<'a> {
             .ray_lens(x as f32 + 0.5 + offset[0], y as f32 + 0.5 + offset[1], u_lens);
         let mut first = FirstHit::default();
         let radiance = match self.settings.integrator {
-            Integrator::Path => crate::path::radiance(
+            Integrator::Path => crate::integrator::path::radiance(
                 self.scene,
                 &self.lights,
                 &ray,
@@ -440,9 +440,9 @@ fn passes(ctx: &RenderContext, acc: &mut Accumulator, control: &RenderControl) -
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::shape::{Plane, Shape, Sphere};
     use crate::light::Light;
     use crate::material::Material;
-    use crate::shape::{Plane, Shape, Sphere};
     use crate::texture::Texture;
 
     fn small_scene() -> (Scene, Camera) {

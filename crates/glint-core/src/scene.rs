@@ -2,7 +2,7 @@
 //!
 //! Ray queries ([`Scene::intersect`], [`Scene::occluded`]) test every object (the naive
 //! loop, O(objects) per ray) until [`Scene::build_accel`] builds a bounding volume
-//! hierarchy ([`crate::bvh`]) over the bounded objects; planes stay in a short list that is
+//! hierarchy ([`crate::accel`]) over the bounded objects; planes stay in a short list that is
 //! tested for every ray. The caller builds it once the scene is complete: adding an object
 //! or a light drops it (back to the naive loop), so a query never sees a stale tree.
 //!
@@ -10,12 +10,14 @@
 //! with the highest id wins, as in the naive loop. `occluded` reports *a* blocker, which
 //! may be a different one with and without the tree.
 
-pub use crate::bvh::{Accel, BvhStats, TraversalStats};
-use crate::bvh::{Bvh, NoCount, TraversalCounter};
+pub use crate::accel::{Accel, BvhStats, TraversalStats};
+use crate::accel::{Bvh, NoCount, TraversalCounter};
+pub use crate::geometry::hit::Hit;
+use crate::geometry::hit::PrimHit;
+use crate::geometry::ray::Ray;
+use crate::geometry::shape::{Shape, Sphere, Sphere4};
 use crate::light::Light;
 use crate::material::Material;
-use crate::ray::Ray;
-use crate::shape::{PrimHit, Shape, Sphere, Sphere4, SurfaceHit};
 use crate::sky::Sky;
 use glam::Vec3;
 use std::sync::Arc;
@@ -148,8 +150,8 @@ impl SceneBvh {
             .collect();
         let mut bvh = Bvh::build_with(
             &boxes,
-            crate::bvh::PARALLEL_THRESHOLD,
-            crate::bvh::MIN_SPLIT_PRIMS,
+            crate::accel::PARALLEL_THRESHOLD,
+            crate::accel::MIN_SPLIT_PRIMS,
             &alone,
         );
         bvh.drop_binary_nodes();
@@ -262,13 +264,6 @@ impl SceneMemory {
     pub fn total(&self) -> usize {
         self.objects + self.meshes + self.accel
     }
-}
-
-/// A hit on an object of the scene.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Hit {
-    pub object: ObjectId,
-    pub surface: SurfaceHit,
 }
 
 impl Scene {
@@ -404,8 +399,8 @@ impl Scene {
     }
 
     /// The scene's meshes, placed directly or by instances, each shared mesh once.
-    pub fn unique_meshes(&self) -> Vec<&Arc<crate::mesh::Mesh>> {
-        let mut unique: Vec<&Arc<crate::mesh::Mesh>> = Vec::new();
+    pub fn unique_meshes(&self) -> Vec<&Arc<crate::geometry::mesh::Mesh>> {
+        let mut unique: Vec<&Arc<crate::geometry::mesh::Mesh>> = Vec::new();
         for o in &self.objects {
             let mesh = match &o.shape {
                 Shape::Mesh(m) => Some(m),
@@ -433,7 +428,7 @@ impl Scene {
             .objects
             .iter()
             .map(|o| match &o.shape {
-                Shape::Instance(_) => std::mem::size_of::<crate::shape::Instance>(),
+                Shape::Instance(_) => std::mem::size_of::<crate::geometry::shape::Instance>(),
                 _ => 0,
             })
             .sum::<usize>();

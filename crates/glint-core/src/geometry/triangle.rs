@@ -6,7 +6,7 @@
 //! a shared edge gives exactly opposite edge functions in both triangles, a ray through an
 //! edge or a vertex cannot slip between two triangles that share it ("watertight").
 
-use crate::ray::Ray;
+use crate::geometry::ray::Ray;
 use glam::{DVec3, Vec3};
 
 /// The per-ray part of the test, computed once per ray and reused for every triangle.

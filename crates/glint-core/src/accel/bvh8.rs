@@ -1,4 +1,4 @@
-//! An 8-wide BVH for traversal, collapsed from the binary tree that [`crate::bvh`] builds.
+//! An 8-wide BVH for traversal, collapsed from the binary tree that [`crate::accel`] builds.
 //!
 //! Each node holds the boxes of up to eight children side by side (structure of arrays), so
 //! one ray is tested against all eight at once: with one set of 8-lane AVX2 instructions
@@ -18,8 +18,8 @@
 //! their own children until there are eight or only leaves remain (the standard greedy
 //! collapse; Wald et al. 2008, "Getting rid of packets").
 
-use crate::bvh::{BvhNode, TraversalCounter};
-use crate::ray::Ray;
+use crate::accel::{BvhNode, TraversalCounter};
+use crate::geometry::ray::Ray;
 use glam::{Vec3, Vec4};
 
 /// Children per node.
@@ -46,8 +46,8 @@ const _: () = assert!(std::mem::size_of::<Node8>() == 256);
 pub const EMPTY: u32 = u32::MAX;
 
 /// The deepest an 8-wide stack can get: seven entries pushed per level of a tree whose
-/// binary depth is at most [`crate::bvh::MAX_DEPTH`].
-const STACK: usize = (WIDTH - 1) * crate::bvh::MAX_DEPTH + WIDTH;
+/// binary depth is at most [`crate::accel::MAX_DEPTH`].
+const STACK: usize = (WIDTH - 1) * crate::accel::MAX_DEPTH + WIDTH;
 
 /// Relative slack of the slab test (2 gamma(3), as in the binary traversal): how far the
 /// closest hit so far is pushed out before boxes beyond it are culled.
@@ -93,7 +93,7 @@ struct RayLanes {
 impl RayLanes {
     #[inline(always)]
     fn new(ray: &Ray, t_min: f32) -> RayLanes {
-        let inv = crate::ray::inverse_dir(ray.dir);
+        let inv = crate::geometry::ray::inverse_dir(ray.dir);
         let mut near = [0; 3];
         let mut far = [0; 3];
         for a in 0..3 {
@@ -486,7 +486,7 @@ impl Bvh8 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bvh::Bvh;
+    use crate::accel::Bvh;
     use crate::sampling::Rng;
 
     fn random_boxes(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
@@ -573,7 +573,7 @@ mod tests {
                 .filter_map(|b| entry(b, &ray))
                 .fold(f32::INFINITY, f32::min);
             let mut best = f32::INFINITY;
-            wide.traverse(&ray, 0.0, f32::INFINITY, &mut crate::bvh::NoCount, |pos, t_best| {
+            wide.traverse(&ray, 0.0, f32::INFINITY, &mut crate::accel::NoCount, |pos, t_best| {
                 if let Some(t) = entry(&boxes[order[pos] as usize], &ray) {
                     if t < *t_best {
                         *t_best = t;
@@ -598,16 +598,16 @@ mod tests {
             let ray = random_ray(&mut r, k);
             let run = |portable: bool| {
                 let mut visits = Vec::new();
-                let mut leaf = |first: u32, count: u32, t_best: &mut f32, _: &mut crate::bvh::NoCount| {
+                let mut leaf = |first: u32, count: u32, t_best: &mut f32, _: &mut crate::accel::NoCount| {
                     visits.push((first, count, t_best.to_bits()));
                     // Shrink t_best as a closest-hit search would, deterministically.
                     *t_best = (*t_best).min(10.0 + (first % 17) as f32);
                     false
                 };
                 if portable {
-                    wide.traverse_portable(&ray, 0.0, f32::INFINITY, &mut crate::bvh::NoCount, &mut leaf);
+                    wide.traverse_portable(&ray, 0.0, f32::INFINITY, &mut crate::accel::NoCount, &mut leaf);
                 } else {
-                    wide.traverse_leaves(&ray, 0.0, f32::INFINITY, &mut crate::bvh::NoCount, &mut leaf);
+                    wide.traverse_leaves(&ray, 0.0, f32::INFINITY, &mut crate::accel::NoCount, &mut leaf);
                 }
                 visits
             };
@@ -626,7 +626,7 @@ mod tests {
             &Ray::new(Vec3::ZERO, Vec3::X),
             0.0,
             f32::INFINITY,
-            &mut crate::bvh::NoCount,
+            &mut crate::accel::NoCount,
             |_, _| {
                 visited += 1;
                 false
@@ -638,7 +638,7 @@ mod tests {
             &Ray::new(Vec3::ZERO, Vec3::X),
             0.0,
             1.0,
-            &mut crate::bvh::NoCount,
+            &mut crate::accel::NoCount,
             |_, _| true
         ));
     }

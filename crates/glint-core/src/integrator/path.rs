@@ -10,11 +10,11 @@
 //! converge fast, and the sum stays unbiased. The sky is one more light in the table.
 
 use crate::bsdf::{Bsdf, ConductorFresnel, Frame};
-use crate::distribution::AliasTable;
+use crate::geometry::ray::{secondary_t_min, spawn_origin, Ray};
 use crate::integrator::{Observer, SegmentKind, ShadowRay, TraceSettings};
 use crate::light::Light;
 use crate::material::Material;
-use crate::ray::{secondary_t_min, spawn_origin, Ray};
+use crate::sampling::distribution::AliasTable;
 use crate::sampling::Sampler;
 use crate::scene::{LightId, Scene};
 use glam::{Vec2, Vec3};

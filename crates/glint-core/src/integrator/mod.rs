@@ -9,10 +9,12 @@
 //! whose empty methods compile away, so the hot path pays nothing and allocates nothing;
 //! `glint trace --pixel` uses [`Recorder`] to explain a pixel bounce by bounce.
 
+pub mod path;
+
+use crate::geometry::ray::{secondary_t_min, spawn_origin, Ray};
 use crate::light::Light;
 use crate::material::{fresnel_dielectric, refract, Material};
 use crate::math::reflect;
-use crate::ray::{secondary_t_min, spawn_origin, Ray};
 #[cfg(test)]
 use crate::sampling::Rng;
 use crate::sampling::Sampler;
@@ -25,7 +27,7 @@ pub enum Integrator {
     #[default]
     Whitted,
     /// Unidirectional path tracing with next-event estimation and multiple importance
-    /// sampling ([`crate::path`]): the physically based one.
+    /// sampling ([`crate::integrator::path`]): the physically based one.
     Path,
     /// Outward geometric normal mapped to colour: (n + 1) / 2. Black on a miss.
     Normals,
@@ -61,7 +63,7 @@ impl Integrator {
 pub struct TraceSettings {
     /// Maximum number of path segments, counting the primary ray (1 = no reflections).
     pub max_depth: u32,
-    /// Relative offset of secondary ray origins (see [`crate::ray::offset_origin`]); 0 shows acne.
+    /// Relative offset of secondary ray origins (see [`crate::geometry::ray::offset_origin`]); 0 shows acne.
     pub ray_epsilon: f32,
     /// Shadow rays per area light at each diffuse hit.
     pub light_samples: u32,
@@ -230,8 +232,8 @@ pub fn radiance<S: Sampler, O: Observer>(
     match integrator {
         // The renderer builds the light table once per image; a lone ray builds its own.
         Integrator::Path => {
-            let lights = crate::path::LightTable::new(scene);
-            crate::path::radiance(scene, &lights, ray, settings, rng, obs, &mut Default::default())
+            let lights = crate::integrator::path::LightTable::new(scene);
+            crate::integrator::path::radiance(scene, &lights, ray, settings, rng, obs, &mut Default::default())
         }
         Integrator::Whitted => whitted(scene, ray, None, SegmentKind::Primary, 1, Vec3::ONE, settings, rng, obs),
         Integrator::Normals | Integrator::Depth => {
@@ -548,7 +550,7 @@ fn direct_light<S: Sampler, O: Observer>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::shape::{Plane, Shape, Sphere};
+    use crate::geometry::shape::{Plane, Shape, Sphere};
     use crate::texture::Texture;
 
     fn lit_floor(ambient: Vec3) -> Scene {
@@ -699,7 +701,7 @@ mod tests {
             },
         );
         // A wall facing +z (u x v = x cross y), seen and lit from -z: its back.
-        let q = crate::shape::Quad::new(Vec3::new(-1.0, -1.0, 0.0), Vec3::X * 2.0, Vec3::Y * 2.0).unwrap();
+        let q = crate::geometry::shape::Quad::new(Vec3::new(-1.0, -1.0, 0.0), Vec3::X * 2.0, Vec3::Y * 2.0).unwrap();
         let id = s.add_object("wall", Shape::Quad(q), white);
         s.add_light(
             "sun",

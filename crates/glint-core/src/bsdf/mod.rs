@@ -23,7 +23,9 @@
 //! (`fresnel_diffuse_reflectance`), the glTF 2.0 specification Appendix B and
 //! KHR_materials_transmission.
 
-use crate::microfacet::{gauss_legendre, Ggx};
+pub mod microfacet;
+
+use crate::bsdf::microfacet::{gauss_legendre, Ggx};
 use glam::Vec3;
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -1034,7 +1036,7 @@ impl Bsdf {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::microfacet::gauss_legendre;
+    use crate::bsdf::microfacet::gauss_legendre;
     use crate::sampling::{sample_sphere, Rng};
 
     // ---- Statistics helpers -------------------------------------------------------------------

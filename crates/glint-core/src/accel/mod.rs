@@ -41,7 +41,9 @@
 //! false hits nor false misses. The interval is widened by 2 gamma(3) relative (pbrt's
 //! robust bounds test), so rounding in the test never culls a box the ray touches.
 
-use crate::ray::Ray;
+pub mod bvh8;
+
+use crate::geometry::ray::Ray;
 use glam::{DVec3, Vec3, Vec3A, Vec4};
 
 /// Number of centroid bins per split.
@@ -206,7 +208,7 @@ impl TraversalCounter for TraversalStats {
 pub struct Bvh {
     nodes: Vec<BvhNode>,
     /// The same tree collapsed to 8-wide nodes: what rays traverse.
-    wide: crate::bvh8::Bvh8,
+    wide: crate::accel::bvh8::Bvh8,
     /// The root node (its box), kept when the binary nodes are dropped.
     root: Option<BvhNode>,
     /// Reordered primitive positions -> the caller's box index.
@@ -664,7 +666,7 @@ impl RayBox {
         let d = ray.dir;
         RayBox {
             origin: ray.origin.to_array(),
-            inv_dir: crate::ray::inverse_dir(d),
+            inv_dir: crate::geometry::ray::inverse_dir(d),
             negative: [d.x.is_sign_negative(), d.y.is_sign_negative(), d.z.is_sign_negative()],
         }
     }
@@ -756,7 +758,7 @@ impl Bvh {
         let nodes = compact(&slots);
         let indices: Vec<u32> = prims.iter().map(BuildPrim::index).collect();
         let stats = compute_stats(&nodes, indices.len());
-        let wide = crate::bvh8::Bvh8::from_binary(&nodes);
+        let wide = crate::accel::bvh8::Bvh8::from_binary(&nodes);
         let root = nodes.first().copied();
         Bvh {
             nodes,
@@ -795,16 +797,16 @@ impl Bvh {
     }
 
     /// The 8-wide tree that rays traverse.
-    pub fn wide(&self) -> &crate::bvh8::Bvh8 {
+    pub fn wide(&self) -> &crate::accel::bvh8::Bvh8 {
         &self.wide
     }
 
-    /// The 8-wide tree, to remap its leaves ([`crate::bvh8::Bvh8::remap_leaves`]).
-    pub fn wide_mut(&mut self) -> &mut crate::bvh8::Bvh8 {
+    /// The 8-wide tree, to remap its leaves ([`crate::accel::bvh8::Bvh8::remap_leaves`]).
+    pub fn wide_mut(&mut self) -> &mut crate::accel::bvh8::Bvh8 {
         &mut self.wide
     }
 
-    /// Ordered traversal leaf by leaf (see [`crate::bvh8::Bvh8::traverse_leaves`]); the root
+    /// Ordered traversal leaf by leaf (see [`crate::accel::bvh8::Bvh8::traverse_leaves`]); the root
     /// box is tested first only when the whole tree is one leaf.
     #[inline]
     pub fn traverse_leaves<C: TraversalCounter>(

@@ -2,77 +2,11 @@
 //! and infinite planes. Every routine takes a ray with any non-zero direction and accepts
 //! a hit only for t in [t_min, t_max].
 
-use crate::mesh::Mesh;
-use crate::ray::Ray;
+pub use crate::geometry::hit::{PrimHit, SurfaceHit};
+use crate::geometry::mesh::Mesh;
+use crate::geometry::ray::Ray;
 use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
 use std::sync::Arc;
-
-/// The geometry of a hit, before any material is looked at.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SurfaceHit {
-    pub t: f32,
-    /// The hit point, re-projected onto the surface to remove most of the error of O + tD.
-    pub point: Vec3,
-    /// Unit outward (geometric) normal of the surface: the true orientation of the surface,
-    /// used for offsets and to tell front from back.
-    pub normal: Vec3,
-    /// Unit shading normal: the interpolated vertex normal of smooth meshes, else `normal`.
-    pub shading_normal: Vec3,
-    /// Surface coordinates (world units for analytic shapes; the mesh's uvs, or barycentrics).
-    pub uv: Vec2,
-    /// Which primitive of the shape was hit: the triangle's index in the mesh's input, else 0.
-    pub prim: u32,
-    /// Where secondary rays start from (before the offset): `point`, except on smooth
-    /// meshes, where it is lifted onto the curved surface that the vertex normals describe
-    /// (Hanika 2021, "Hacking the shadow terminator"), so that flat facets do not shadow
-    /// themselves where the shading says the surface faces the light.
-    pub shading_point: Vec3,
-    /// How the point moves with the uv coordinates (dP/du, dP/dv; not normalised): the
-    /// tangent frame of normal maps. Zero where the shape has no such parameterisation
-    /// (analytic shapes, meshes without uvs).
-    pub dpdu: Vec3,
-    pub dpdv: Vec3,
-}
-
-impl SurfaceHit {
-    /// A hit on a surface whose shading normal is its geometric normal.
-    pub fn flat(t: f32, point: Vec3, normal: Vec3, uv: Vec2) -> SurfaceHit {
-        SurfaceHit {
-            t,
-            point,
-            normal,
-            shading_normal: normal,
-            uv,
-            prim: 0,
-            shading_point: point,
-            dpdu: Vec3::ZERO,
-            dpdv: Vec3::ZERO,
-        }
-    }
-}
-
-/// The cheap part of a hit: the distance, the primitive and two surface parameters
-/// (barycentrics for triangles, edge coordinates for quads). [`Shape::surface`] turns it
-/// into a [`SurfaceHit`] once the nearest hit over all objects is known.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PrimHit {
-    pub t: f32,
-    pub prim: u32,
-    pub b1: f32,
-    pub b2: f32,
-}
-
-impl PrimHit {
-    #[inline]
-    pub fn at(t: f32) -> PrimHit {
-        PrimHit {
-            t,
-            prim: 0,
-            b1: 0.0,
-            b2: 0.0,
-        }
-    }
-}
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sphere {
@@ -477,7 +411,7 @@ impl Shape {
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool {
         match self {
-            Shape::Mesh(m) => m.occluded(ray, t_min, t_max, &mut crate::bvh::NoCount),
+            Shape::Mesh(m) => m.occluded(ray, t_min, t_max, &mut crate::accel::NoCount),
             Shape::Instance(i) => i.shape.occluded(&i.local_ray(ray), t_min, t_max),
             _ => self.intersect_t(ray, t_min, t_max).is_some(),
         }
@@ -500,7 +434,7 @@ impl Shape {
     }
 
     /// A length that bounds the rounding error of points on the shape together with the
-    /// point's own coordinates (see [`crate::ray::offset_origin`]). Triangles are small
+    /// point's own coordinates (see [`crate::geometry::ray::offset_origin`]). Triangles are small
     /// next to their coordinates, whose error the offset already covers: 0.
     pub fn extent(&self) -> f32 {
         match self {

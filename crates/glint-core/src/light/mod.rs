@@ -7,8 +7,8 @@
 //! direction found another way (a BSDF sample that hit the light): multiple importance
 //! sampling needs both.
 
+use crate::geometry::shape::{Quad, Shape, Sphere};
 use crate::sampling::{sample_cone, sample_sphere};
-use crate::shape::{Quad, Shape, Sphere};
 use glam::{Affine3A, Vec3};
 use std::sync::Arc;
 
@@ -271,7 +271,7 @@ impl Light {
                 let one_minus_cos_max = sin2_max / (1.0 + cos_max);
                 let (wi, _) = sample_cone(axis, one_minus_cos_max, u);
                 let pdf = 1.0 / (2.0 * std::f32::consts::PI * one_minus_cos_max);
-                let ray = crate::ray::Ray::new(p, wi);
+                let ray = crate::geometry::ray::Ray::new(p, wi);
                 // The sampled direction may graze the rim and miss by rounding: use the
                 // tangent distance then.
                 let distance = sphere

@@ -3,6 +3,9 @@
 //! Determinism: every pixel gets its own generator, seeded from (seed, pixel index) by a
 //! hash, so the image does not depend on how pixels are spread over threads.
 
+pub mod distribution;
+pub mod sampler;
+
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -77,7 +80,7 @@ pub fn sample_cone(axis: Vec3, one_minus_cos_max: f32, u: [f32; 2]) -> (Vec3, f3
 
 /// A source of the random numbers one sample (one camera path) consumes, dimension by
 /// dimension: a plain generator ([`Rng`]) or a low-discrepancy sequence
-/// ([`crate::sampler::PixelSampler`]).
+/// ([`crate::sampling::sampler::PixelSampler`]).
 pub trait Sampler {
     fn next_1d(&mut self) -> f32;
     fn next_2d(&mut self) -> [f32; 2];
@@ -94,14 +97,14 @@ impl Sampler for Rng {
     }
 }
 
-impl Sampler for crate::sampler::PixelSampler {
+impl Sampler for crate::sampling::sampler::PixelSampler {
     #[inline]
     fn next_1d(&mut self) -> f32 {
-        crate::sampler::PixelSampler::next_1d(self)
+        crate::sampling::sampler::PixelSampler::next_1d(self)
     }
     #[inline]
     fn next_2d(&mut self) -> [f32; 2] {
-        crate::sampler::PixelSampler::next_2d(self)
+        crate::sampling::sampler::PixelSampler::next_2d(self)
     }
 }
 

@@ -1,10 +1,10 @@
 //! Indexed triangle meshes with their own BVH (the bottom level of the two-level tree:
-//! a mesh placed many times by [`crate::shape::Instance`] shares one copy of this).
+//! a mesh placed many times by [`crate::geometry::shape::Instance`] shares one copy of this).
 
-use crate::bvh::{Bvh, NoCount, TraversalCounter};
-use crate::ray::Ray;
-use crate::shape::{PrimHit, SurfaceHit};
-use crate::triangle::{intersect_tri4, ShearedRay, Tri4};
+use crate::accel::{Bvh, NoCount, TraversalCounter};
+use crate::geometry::ray::Ray;
+use crate::geometry::shape::{PrimHit, SurfaceHit};
+use crate::geometry::triangle::{intersect_tri4, ShearedRay, Tri4};
 use glam::{Vec2, Vec3};
 
 /// What [`Mesh::new`] kept and skipped.
