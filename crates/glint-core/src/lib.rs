@@ -42,6 +42,8 @@ pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod sky;
+#[cfg(test)]
+pub(crate) mod testing;
 pub mod texture;
 
 pub use accel as bvh;

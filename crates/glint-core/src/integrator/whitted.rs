@@ -1,0 +1,468 @@
+//! The classic recursive ray tracer (Whitted 1980): direct light with shadow rays at diffuse
+//! surfaces, recursion for perfect mirrors and for glass (reflection and refraction weighted
+//! by the exact Fresnel term).
+
+use super::{Observer, SegmentKind, ShadowRay, TraceSettings};
+use crate::geometry::ray::{secondary_t_min, spawn_origin, Ray};
+use crate::light::Light;
+use crate::material::{fresnel_dielectric, refract, Material};
+use crate::math::reflect;
+use crate::sampling::Sampler;
+use crate::scene::{LightId, ObjectId, Scene};
+use glam::Vec3;
+use std::f32::consts::FRAC_1_PI;
+
+/// Branches whose weight falls below this contribute too little to trace (mainly the
+/// ever-dimmer internal reflections inside glass).
+const MIN_WEIGHT: f32 = 1e-4;
+
+#[allow(clippy::too_many_arguments)]
+pub(super) fn whitted<S: Sampler, O: Observer>(
+    scene: &Scene,
+    ray: &Ray,
+    parent: Option<u32>,
+    kind: SegmentKind,
+    depth: u32,
+    weight: Vec3,
+    settings: &TraceSettings,
+    rng: &mut S,
+    obs: &mut O,
+) -> Vec3 {
+    let seg = obs.begin_segment(parent, kind, depth, ray, weight);
+    obs.count_rays(1);
+    let t_min = if parent.is_some() {
+        secondary_t_min(settings.ray_epsilon)
+    } else {
+        0.0
+    };
+    let Some(hit) = scene.intersect(ray, t_min, f32::INFINITY) else {
+        let sky = scene.sky.radiance(ray.dir);
+        obs.miss(seg, sky);
+        obs.end_segment(seg, sky);
+        return sky;
+    };
+    obs.hit(seg, &hit);
+    let object = &scene.objects[hit.object as usize];
+    let s = hit.surface;
+    let dir = ray.dir.normalize();
+    let front_face = s.normal.dot(dir) < 0.0;
+    // The normal on the side the ray arrived from.
+    let n = if front_face { s.normal } else { -s.normal };
+    // The shading normal (smooth meshes) on the same side. Offsets and the side tests use
+    // the geometric normal `n`, shading uses `ns`: so interpolated normals never send a
+    // ray into the surface.
+    let ns = if s.shading_normal.dot(n) < 0.0 {
+        -s.shading_normal
+    } else {
+        s.shading_normal
+    };
+    let extent = object.shape.extent();
+    let raw = ray.at(s.t);
+    let eps = settings.ray_epsilon;
+    let can_recurse = depth < settings.max_depth;
+
+    let material = whitted_material(&scene.materials[object.material as usize], s.uv);
+    let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, Whitted::Glass { .. });
+    // A lamp whose surface also reflects (an object made an emitter by `add_emitter`, as
+    // scene loaders do) shows its light on top of its material.
+    let lamp = match (material, object.light) {
+        (Whitted::Emissive { .. }, _) | (_, None) => Vec3::ZERO,
+        (_, Some(id)) => scene.lights[id as usize].light.emitted(s.normal, -dir),
+    };
+    if lamp != Vec3::ZERO {
+        obs.emitted(seg, lamp);
+    }
+    let result = lamp
+        + match material {
+            _ if back_of_one_sided => Vec3::ZERO,
+            Whitted::Emissive { radiance } => {
+                let e = if front_face { radiance } else { Vec3::ZERO };
+                obs.emitted(seg, e);
+                e
+            }
+            Whitted::Diffuse { albedo } => {
+                let origin = spawn_origin(raw, s.shading_point, n, eps, extent);
+                let mut irradiance = Vec3::ZERO;
+                for (li, light) in scene.lights.iter().enumerate() {
+                    let samples = if light.light.is_area() {
+                        settings.light_samples.max(1)
+                    } else {
+                        1
+                    };
+                    let mut sum = Vec3::ZERO;
+                    // What one shadow ray adds to this surface's radiance, for the observer.
+                    let shade = albedo * (FRAC_1_PI / samples as f32);
+                    for _ in 0..samples {
+                        sum += direct_light(
+                            scene,
+                            li as LightId,
+                            &light.light,
+                            light.object,
+                            origin,
+                            ns,
+                            secondary_t_min(eps),
+                            shade,
+                            rng,
+                            seg,
+                            obs,
+                        );
+                    }
+                    irradiance += sum / samples as f32;
+                }
+                albedo * (irradiance * FRAC_1_PI + scene.ambient)
+            }
+            Whitted::Mirror { tint } => {
+                let w = weight * tint;
+                if can_recurse && w.max_element() > MIN_WEIGHT {
+                    let r = Ray::new(
+                        spawn_origin(raw, s.shading_point, n, eps, extent),
+                        reflect_above(dir, ns, n),
+                    );
+                    tint * whitted(
+                        scene,
+                        &r,
+                        Some(seg),
+                        SegmentKind::Reflection,
+                        depth + 1,
+                        w,
+                        settings,
+                        rng,
+                        obs,
+                    )
+                } else {
+                    Vec3::ZERO
+                }
+            }
+            Whitted::Glass { ior, tint } => {
+                let eta = if front_face { ior } else { 1.0 / ior };
+                let (f, cos_t) = fresnel_dielectric(-dir.dot(ns), eta);
+                let tir = f >= 1.0;
+                obs.fresnel(seg, f, tir);
+                let mut l = Vec3::ZERO;
+                if can_recurse {
+                    let wr = weight * tint * f;
+                    if wr.max_element() > MIN_WEIGHT {
+                        let r = Ray::new(
+                            spawn_origin(raw, s.shading_point, n, eps, extent),
+                            reflect_above(dir, ns, n),
+                        );
+                        l += f * whitted(
+                            scene,
+                            &r,
+                            Some(seg),
+                            SegmentKind::Reflection,
+                            depth + 1,
+                            wr,
+                            settings,
+                            rng,
+                            obs,
+                        );
+                    }
+                    let wt = weight * tint * (1.0 - f);
+                    if !tir && wt.max_element() > MIN_WEIGHT {
+                        let t = Ray::new(
+                            spawn_origin(raw, s.shading_point, -n, eps, extent),
+                            refract_below(dir, ns, n, eta, cos_t),
+                        );
+                        l += (1.0 - f)
+                            * whitted(
+                                scene,
+                                &t,
+                                Some(seg),
+                                SegmentKind::Refraction,
+                                depth + 1,
+                                wt,
+                                settings,
+                                rng,
+                                obs,
+                            );
+                    }
+                }
+                tint * l
+            }
+        };
+    obs.end_segment(seg, result);
+    result
+}
+
+/// A material as the Whitted model sees it at one point: textures looked up, and every
+/// material mapped to its closest smooth equivalent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Whitted {
+    Diffuse { albedo: Vec3 },
+    Mirror { tint: Vec3 },
+    Glass { ior: f32, tint: Vec3 },
+    Emissive { radiance: Vec3 },
+}
+
+/// Rough glass is traced as smooth glass, metals as mirrors tinted by their normal-incidence
+/// reflectance, plastic as its diffuse base, glTF materials by their dominant lobe.
+fn whitted_material(m: &Material, uv: glam::Vec2) -> Whitted {
+    match m {
+        Material::Diffuse { albedo } => Whitted::Diffuse {
+            albedo: albedo.eval(uv),
+        },
+        Material::Mirror { tint } => Whitted::Mirror { tint: *tint },
+        Material::Glass { ior, tint } | Material::RoughGlass { ior, tint, .. } => {
+            Whitted::Glass { ior: *ior, tint: *tint }
+        }
+        Material::Emissive { radiance } => Whitted::Emissive { radiance: *radiance },
+        Material::Conductor { eta, k, tint, .. } => {
+            let (eta, k) = (*eta, *k);
+            let r0 = ((eta - Vec3::ONE) * (eta - Vec3::ONE) + k * k) / ((eta + Vec3::ONE) * (eta + Vec3::ONE) + k * k);
+            Whitted::Mirror { tint: *tint * r0 }
+        }
+        Material::Plastic { diffuse, .. } => Whitted::Diffuse {
+            albedo: diffuse.eval(uv),
+        },
+        Material::MetalRough {
+            base_color,
+            metallic,
+            transmission,
+            ior,
+            ..
+        } => {
+            let base = base_color.eval(uv);
+            if *transmission > 0.5 {
+                Whitted::Glass { ior: *ior, tint: base }
+            } else if metallic.eval(uv).x > 0.5 {
+                Whitted::Mirror { tint: base }
+            } else {
+                Whitted::Diffuse { albedo: base }
+            }
+        }
+    }
+}
+
+/// Mirror reflection about the shading normal `ns`, or about the geometric normal `n` when
+/// that would leave through the surface.
+#[inline]
+fn reflect_above(dir: Vec3, ns: Vec3, n: Vec3) -> Vec3 {
+    let r = reflect(dir, ns);
+    if r.dot(n) > 0.0 {
+        r
+    } else {
+        reflect(dir, n)
+    }
+}
+
+/// Refraction about the shading normal, or the geometric one when that would not enter.
+#[inline]
+fn refract_below(dir: Vec3, ns: Vec3, n: Vec3, eta: f32, cos_t: f32) -> Vec3 {
+    let t = refract(dir, ns, eta, cos_t);
+    if t.dot(n) < 0.0 {
+        t
+    } else {
+        let (_, cos_t) = fresnel_dielectric(-dir.dot(n), eta);
+        refract(dir, n, eta, cos_t)
+    }
+}
+
+/// Irradiance at a diffuse point from one sample of one light, after its shadow ray.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn direct_light<S: Sampler, O: Observer>(
+    scene: &Scene,
+    id: LightId,
+    light: &Light,
+    light_object: Option<ObjectId>,
+    origin: Vec3,
+    ns: Vec3,
+    t_min: f32,
+    shade: Vec3,
+    rng: &mut S,
+    seg: u32,
+    obs: &mut O,
+) -> Vec3 {
+    let u = rng.next_2d();
+    let Some(sample) = light.sample(origin, u) else {
+        return Vec3::ZERO;
+    };
+    let cos_theta = sample.wi.dot(ns);
+    if cos_theta <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let shadow_ray = Ray::new(origin, sample.wi);
+    obs.count_rays(1);
+    let blocked_by = scene.occluded(&shadow_ray, t_min, sample.distance, light_object);
+    let contribution = if blocked_by.is_some() {
+        Vec3::ZERO
+    } else {
+        sample.incident * cos_theta
+    };
+    obs.shadow(
+        seg,
+        &ShadowRay {
+            light: id,
+            ray: shadow_ray,
+            distance: sample.distance,
+            cos_theta,
+            blocked_by,
+            contribution: contribution * shade,
+        },
+    );
+    contribution
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::lit_floor;
+    use super::*;
+    use crate::geometry::shape::{Plane, Shape, Sphere};
+    use crate::integrator::{radiance, Integrator, NoObserver, Recorder};
+    use crate::sampling::Rng;
+    use crate::texture::Texture;
+
+    #[test]
+    fn diffuse_under_sun_is_albedo_times_irradiance_over_pi() {
+        let s = lit_floor(Vec3::ZERO);
+        let ray = Ray::new(Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.3, -1.0, 0.2));
+        let l = radiance(
+            Integrator::Whitted,
+            &s,
+            &ray,
+            &TraceSettings::default(),
+            &mut Rng::new(0, 0),
+            &mut NoObserver::default(),
+        );
+        assert!((l - Vec3::splat(0.5)).abs().max_element() < 1e-5, "{l}");
+    }
+
+    #[test]
+    fn ambient_adds_albedo_times_ambient() {
+        let s = lit_floor(Vec3::splat(0.2));
+        let ray = Ray::new(Vec3::new(0.0, 1.0, 0.0), -Vec3::Y);
+        let l = radiance(
+            Integrator::Whitted,
+            &s,
+            &ray,
+            &TraceSettings::default(),
+            &mut Rng::new(0, 0),
+            &mut NoObserver::default(),
+        );
+        assert!((l.x - 0.6).abs() < 1e-5, "{l}");
+    }
+
+    #[test]
+    fn mirror_sees_sky_and_respects_depth() {
+        let mut s = Scene::new();
+        s.sky = crate::sky::Sky::Constant(Vec3::new(0.2, 0.4, 0.8));
+        let m = s.add_material("mirror", Material::Mirror { tint: Vec3::splat(0.5) });
+        s.add_object("m", Shape::Plane(Plane::new(Vec3::ZERO, Vec3::Y).unwrap()), m);
+        let ray = Ray::new(Vec3::Y, Vec3::new(1.0, -1.0, 0.0));
+        let mut rec = Recorder::default();
+        let l = radiance(
+            Integrator::Whitted,
+            &s,
+            &ray,
+            &TraceSettings::default(),
+            &mut Rng::new(0, 0),
+            &mut rec,
+        );
+        assert!((l - Vec3::new(0.1, 0.2, 0.4)).abs().max_element() < 1e-6);
+        assert_eq!(rec.segments.len(), 2);
+        assert_eq!(rec.segments[1].kind, SegmentKind::Reflection);
+        assert!(rec.segments[1].ray.dir.y > 0.0);
+        let shallow = TraceSettings {
+            max_depth: 1,
+            ..TraceSettings::default()
+        };
+        let l1 = radiance(
+            Integrator::Whitted,
+            &s,
+            &ray,
+            &shallow,
+            &mut Rng::new(0, 0),
+            &mut NoObserver::default(),
+        );
+        assert_eq!(l1, Vec3::ZERO);
+    }
+
+    #[test]
+    fn glass_sphere_against_uniform_sky_conserves_energy() {
+        // A clear, lossless glass sphere under a uniform sky looks exactly like the sky
+        // (the white-furnace test): everything that enters leaves again.
+        let mut s = Scene::new();
+        s.sky = crate::sky::Sky::Constant(Vec3::ONE);
+        let g = s.add_material(
+            "glass",
+            Material::Glass {
+                ior: 1.5,
+                tint: Vec3::ONE,
+            },
+        );
+        s.add_object("ball", Shape::Sphere(Sphere::new(Vec3::ZERO, 1.0)), g);
+        let settings = TraceSettings {
+            max_depth: 64,
+            ..TraceSettings::default()
+        };
+        for y in [0.0f32, 0.3, 0.7, 0.95] {
+            let ray = Ray::new(Vec3::new(0.0, y, 5.0), -Vec3::Z);
+            let l = radiance(
+                Integrator::Whitted,
+                &s,
+                &ray,
+                &settings,
+                &mut Rng::new(0, 0),
+                &mut NoObserver::default(),
+            );
+            assert!((l.x - 1.0).abs() < 2e-3, "offset {y}: {l}");
+        }
+    }
+
+    #[test]
+    fn shadow_ray_is_blocked_and_recorded() {
+        let mut s = lit_floor(Vec3::ZERO);
+        let m = s.material_id("white").unwrap();
+        s.add_sphere("blocker", Vec3::new(0.0, 2.0, 0.0), 0.5, m);
+        let ray = Ray::new(Vec3::new(0.0, 0.5, 3.0), Vec3::new(0.0, -0.5, -3.0));
+        let mut rec = Recorder::default();
+        let l = radiance(
+            Integrator::Whitted,
+            &s,
+            &ray,
+            &TraceSettings::default(),
+            &mut Rng::new(0, 0),
+            &mut rec,
+        );
+        assert_eq!(l, Vec3::ZERO);
+        let shadow = rec.segments[0].shadows[0];
+        assert_eq!(shadow.blocked_by, Some(1));
+        assert_eq!(shadow.contribution, Vec3::ZERO);
+    }
+
+    #[test]
+    fn one_sided_back_is_black_two_sided_back_is_lit() {
+        let mut s = Scene::new();
+        let white = s.add_material(
+            "white",
+            Material::Diffuse {
+                albedo: Texture::Constant(Vec3::ONE),
+            },
+        );
+        // A wall facing +z (u x v = x cross y), seen and lit from -z: its back.
+        let q = crate::geometry::shape::Quad::new(Vec3::new(-1.0, -1.0, 0.0), Vec3::X * 2.0, Vec3::Y * 2.0).unwrap();
+        let id = s.add_object("wall", Shape::Quad(q), white);
+        s.add_light(
+            "sun",
+            Light::Directional {
+                direction: Vec3::Z,
+                irradiance: Vec3::splat(std::f32::consts::PI),
+            },
+        );
+        let ray = Ray::new(Vec3::new(0.0, 0.0, -3.0), Vec3::Z);
+        let shade = |s: &Scene| {
+            radiance(
+                Integrator::Whitted,
+                s,
+                &ray,
+                &TraceSettings::default(),
+                &mut Rng::new(0, 0),
+                &mut NoObserver::default(),
+            )
+        };
+        assert!((shade(&s).x - 1.0).abs() < 1e-5);
+        s.objects[id as usize].two_sided = false;
+        assert_eq!(shade(&s), Vec3::ZERO);
+    }
+}
