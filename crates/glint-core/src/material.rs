@@ -1,14 +1,17 @@
-//! Materials: what a surface is made of, as a scene describes it (with textures). The path
-//! tracer turns a material into a [`crate::bsdf::Bsdf`] at each hit by looking its textures
-//! up; the Whitted integrator understands the smooth ones (diffuse, mirror, glass) and treats
-//! the others by their closest smooth equivalent.
+//! Materials: what a surface is made of, as a scene describes it (with textures), and what it
+//! is at one surface point. The material layer turns a material into what an integrator
+//! shades with, textures looked up: [`Material::bsdf`] for the path tracer,
+//! [`Material::smooth`] (diffuse, mirror or glass: the closest smooth equivalent) for the
+//! Whitted integrator, and [`Material::shading_normal`] (normal maps) for both.
 //!
 //! Roughness is the GGX `alpha` everywhere (Mitsuba's convention: 0 = perfectly smooth),
 //! except in [`Material::MetalRough`], which keeps glTF's perceptual roughness (alpha =
 //! roughness^2). Scalar textures (roughness, metallic) use the texture's first channel.
 
+use crate::bsdf::{Bsdf, ConductorFresnel};
+use crate::geometry::hit::SurfaceHit;
 use crate::texture::Texture;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Material {
@@ -77,6 +80,139 @@ impl NormalMap {
 }
 
 impl Material {
+    /// The BSDF at surface coordinates `uv`, textures looked up: what the path tracer
+    /// scatters with. Emitters do not reflect ([`Bsdf::Black`]).
+    pub fn bsdf(&self, uv: Vec2) -> Bsdf {
+        match self {
+            Material::Diffuse { albedo } => Bsdf::Diffuse {
+                albedo: albedo.eval(uv).clamp(Vec3::ZERO, Vec3::ONE),
+            },
+            Material::Mirror { tint } => Bsdf::Conductor {
+                fresnel: ConductorFresnel::One,
+                tint: *tint,
+                alpha: 0.0,
+            },
+            Material::Glass { ior, tint } => Bsdf::Dielectric {
+                eta: *ior,
+                tint: *tint,
+                alpha: 0.0,
+            },
+            Material::RoughGlass { ior, tint, roughness } => Bsdf::Dielectric {
+                eta: *ior,
+                tint: *tint,
+                alpha: *roughness,
+            },
+            Material::Conductor {
+                eta,
+                k,
+                tint,
+                roughness,
+            } => Bsdf::Conductor {
+                fresnel: ConductorFresnel::Complex { eta: *eta, k: *k },
+                tint: *tint,
+                alpha: roughness.eval(uv).x.max(0.0),
+            },
+            Material::Plastic {
+                diffuse,
+                ior,
+                roughness,
+            } => Bsdf::Plastic {
+                diffuse: diffuse.eval(uv).clamp(Vec3::ZERO, Vec3::ONE),
+                eta: *ior,
+                alpha: *roughness,
+            },
+            Material::MetalRough {
+                base_color,
+                metallic,
+                roughness,
+                transmission,
+                ior,
+                ..
+            } => {
+                let r = roughness.eval(uv).x.clamp(0.0, 1.0);
+                Bsdf::Principled {
+                    base_color: base_color.eval(uv).clamp(Vec3::ZERO, Vec3::ONE),
+                    metallic: metallic.eval(uv).x.clamp(0.0, 1.0),
+                    alpha: r * r,
+                    transmission: transmission.clamp(0.0, 1.0),
+                    eta: *ior,
+                }
+            }
+            Material::Emissive { .. } => Bsdf::Black,
+        }
+    }
+
+    /// The tangent-space normal map, for the materials that have one.
+    pub fn normal_map(&self) -> Option<&NormalMap> {
+        match self {
+            Material::MetalRough { normal_map, .. } => normal_map.as_ref(),
+            _ => None,
+        }
+    }
+
+    /// The shading normal at hit `s`, turned to the side of the unit normal `n` (the
+    /// geometric normal, or its reverse on the side a ray arrived from), with the normal map
+    /// applied where the material has one. A mapped normal that would dip below the true
+    /// surface (within 1e-3 of it) is ignored: it would let light through the surface.
+    pub fn shading_normal(&self, s: &SurfaceHit, n: Vec3) -> Vec3 {
+        let ns = if s.shading_normal.dot(n) < 0.0 {
+            -s.shading_normal
+        } else {
+            s.shading_normal
+        };
+        match self.normal_map() {
+            Some(map) => {
+                let mapped = map.perturb(s.uv, ns, s.dpdu, s.dpdv);
+                if mapped.dot(n) > 1e-3 {
+                    mapped
+                } else {
+                    ns
+                }
+            }
+            None => ns,
+        }
+    }
+
+    /// Rough glass is traced as smooth glass, metals as mirrors tinted by their normal-incidence
+    /// reflectance, plastic as its diffuse base, glTF materials by their dominant lobe.
+    pub fn smooth(&self, uv: Vec2) -> SmoothMaterial {
+        match self {
+            Material::Diffuse { albedo } => SmoothMaterial::Diffuse {
+                albedo: albedo.eval(uv),
+            },
+            Material::Mirror { tint } => SmoothMaterial::Mirror { tint: *tint },
+            Material::Glass { ior, tint } | Material::RoughGlass { ior, tint, .. } => {
+                SmoothMaterial::Glass { ior: *ior, tint: *tint }
+            }
+            Material::Emissive { radiance } => SmoothMaterial::Emissive { radiance: *radiance },
+            Material::Conductor { eta, k, tint, .. } => {
+                let (eta, k) = (*eta, *k);
+                let r0 =
+                    ((eta - Vec3::ONE) * (eta - Vec3::ONE) + k * k) / ((eta + Vec3::ONE) * (eta + Vec3::ONE) + k * k);
+                SmoothMaterial::Mirror { tint: *tint * r0 }
+            }
+            Material::Plastic { diffuse, .. } => SmoothMaterial::Diffuse {
+                albedo: diffuse.eval(uv),
+            },
+            Material::MetalRough {
+                base_color,
+                metallic,
+                transmission,
+                ior,
+                ..
+            } => {
+                let base = base_color.eval(uv);
+                if *transmission > 0.5 {
+                    SmoothMaterial::Glass { ior: *ior, tint: base }
+                } else if metallic.eval(uv).x > 0.5 {
+                    SmoothMaterial::Mirror { tint: base }
+                } else {
+                    SmoothMaterial::Diffuse { albedo: base }
+                }
+            }
+        }
+    }
+
     /// True for materials that let light through (their backs are never black).
     pub fn transmits(&self) -> bool {
         match self {
@@ -98,6 +234,16 @@ impl Material {
             Material::Emissive { .. } => "emissive",
         }
     }
+}
+
+/// A material as the Whitted model sees it at one point: textures looked up, and every
+/// material mapped to its closest smooth equivalent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SmoothMaterial {
+    Diffuse { albedo: Vec3 },
+    Mirror { tint: Vec3 },
+    Glass { ior: f32, tint: Vec3 },
+    Emissive { radiance: Vec3 },
 }
 
 /// Unpolarised Fresnel reflectance of a smooth dielectric interface.

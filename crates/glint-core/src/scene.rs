@@ -50,6 +50,18 @@ pub struct NamedLight {
     pub object: Option<ObjectId>,
 }
 
+impl NamedLight {
+    /// The object a shadow ray towards this light skips: the light's own surface when it
+    /// cannot shadow itself ([`Light::shadows_itself`]), else none.
+    pub fn shadow_ignore(&self) -> Option<ObjectId> {
+        if self.light.shadows_itself() {
+            None
+        } else {
+            self.object
+        }
+    }
+}
+
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Scene {
     pub objects: Vec<Object>,

@@ -5,7 +5,7 @@
 use super::{Observer, SegmentKind, ShadowRay, TraceSettings};
 use crate::geometry::ray::{secondary_t_min, spawn_origin, Ray};
 use crate::light::Light;
-use crate::material::{fresnel_dielectric, refract, Material};
+use crate::material::{fresnel_dielectric, refract, SmoothMaterial};
 use crate::math::reflect;
 use crate::sampling::Sampler;
 use crate::scene::{LightId, ObjectId, Scene};
@@ -48,25 +48,22 @@ pub(super) fn whitted<S: Sampler, O: Observer>(
     let front_face = s.normal.dot(dir) < 0.0;
     // The normal on the side the ray arrived from.
     let n = if front_face { s.normal } else { -s.normal };
-    // The shading normal (smooth meshes) on the same side. Offsets and the side tests use
-    // the geometric normal `n`, shading uses `ns`: so interpolated normals never send a
-    // ray into the surface.
-    let ns = if s.shading_normal.dot(n) < 0.0 {
-        -s.shading_normal
-    } else {
-        s.shading_normal
-    };
+    // The shading normal (smooth meshes, normal maps) on the same side. Offsets and the side
+    // tests use the geometric normal `n`, shading uses `ns`: so interpolated normals never
+    // send a ray into the surface.
+    let surface_material = &scene.materials[object.material as usize];
+    let ns = surface_material.shading_normal(&s, n);
     let extent = object.shape.extent();
     let raw = ray.at(s.t);
     let eps = settings.ray_epsilon;
     let can_recurse = depth < settings.max_depth;
 
-    let material = whitted_material(&scene.materials[object.material as usize], s.uv);
-    let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, Whitted::Glass { .. });
+    let material = surface_material.smooth(s.uv);
+    let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, SmoothMaterial::Glass { .. });
     // A lamp whose surface also reflects (an object made an emitter by `add_emitter`, as
     // scene loaders do) shows its light on top of its material.
     let lamp = match (material, object.light) {
-        (Whitted::Emissive { .. }, _) | (_, None) => Vec3::ZERO,
+        (SmoothMaterial::Emissive { .. }, _) | (_, None) => Vec3::ZERO,
         (_, Some(id)) => scene.lights[id as usize].light.emitted(s.normal, -dir),
     };
     if lamp != Vec3::ZERO {
@@ -75,12 +72,12 @@ pub(super) fn whitted<S: Sampler, O: Observer>(
     let result = lamp
         + match material {
             _ if back_of_one_sided => Vec3::ZERO,
-            Whitted::Emissive { radiance } => {
+            SmoothMaterial::Emissive { radiance } => {
                 let e = if front_face { radiance } else { Vec3::ZERO };
                 obs.emitted(seg, e);
                 e
             }
-            Whitted::Diffuse { albedo } => {
+            SmoothMaterial::Diffuse { albedo } => {
                 let origin = spawn_origin(raw, s.shading_point, n, eps, extent);
                 let mut irradiance = Vec3::ZERO;
                 for (li, light) in scene.lights.iter().enumerate() {
@@ -111,7 +108,7 @@ pub(super) fn whitted<S: Sampler, O: Observer>(
                 }
                 albedo * (irradiance * FRAC_1_PI + scene.ambient)
             }
-            Whitted::Mirror { tint } => {
+            SmoothMaterial::Mirror { tint } => {
                 let w = weight * tint;
                 if can_recurse && w.max_element() > MIN_WEIGHT {
                     let r = Ray::new(
@@ -133,7 +130,7 @@ pub(super) fn whitted<S: Sampler, O: Observer>(
                     Vec3::ZERO
                 }
             }
-            Whitted::Glass { ior, tint } => {
+            SmoothMaterial::Glass { ior, tint } => {
                 let eta = if front_face { ior } else { 1.0 / ior };
                 let (f, cos_t) = fresnel_dielectric(-dir.dot(ns), eta);
                 let tir = f >= 1.0;
@@ -183,55 +180,6 @@ pub(super) fn whitted<S: Sampler, O: Observer>(
         };
     obs.end_segment(seg, result);
     result
-}
-
-/// A material as the Whitted model sees it at one point: textures looked up, and every
-/// material mapped to its closest smooth equivalent.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Whitted {
-    Diffuse { albedo: Vec3 },
-    Mirror { tint: Vec3 },
-    Glass { ior: f32, tint: Vec3 },
-    Emissive { radiance: Vec3 },
-}
-
-/// Rough glass is traced as smooth glass, metals as mirrors tinted by their normal-incidence
-/// reflectance, plastic as its diffuse base, glTF materials by their dominant lobe.
-fn whitted_material(m: &Material, uv: glam::Vec2) -> Whitted {
-    match m {
-        Material::Diffuse { albedo } => Whitted::Diffuse {
-            albedo: albedo.eval(uv),
-        },
-        Material::Mirror { tint } => Whitted::Mirror { tint: *tint },
-        Material::Glass { ior, tint } | Material::RoughGlass { ior, tint, .. } => {
-            Whitted::Glass { ior: *ior, tint: *tint }
-        }
-        Material::Emissive { radiance } => Whitted::Emissive { radiance: *radiance },
-        Material::Conductor { eta, k, tint, .. } => {
-            let (eta, k) = (*eta, *k);
-            let r0 = ((eta - Vec3::ONE) * (eta - Vec3::ONE) + k * k) / ((eta + Vec3::ONE) * (eta + Vec3::ONE) + k * k);
-            Whitted::Mirror { tint: *tint * r0 }
-        }
-        Material::Plastic { diffuse, .. } => Whitted::Diffuse {
-            albedo: diffuse.eval(uv),
-        },
-        Material::MetalRough {
-            base_color,
-            metallic,
-            transmission,
-            ior,
-            ..
-        } => {
-            let base = base_color.eval(uv);
-            if *transmission > 0.5 {
-                Whitted::Glass { ior: *ior, tint: base }
-            } else if metallic.eval(uv).x > 0.5 {
-                Whitted::Mirror { tint: base }
-            } else {
-                Whitted::Diffuse { albedo: base }
-            }
-        }
-    }
 }
 
 /// Mirror reflection about the shading normal `ns`, or about the geometric normal `n` when
@@ -310,6 +258,7 @@ mod tests {
     use super::*;
     use crate::geometry::shape::{Plane, Shape, Sphere};
     use crate::integrator::{radiance, Integrator, NoObserver, Recorder};
+    use crate::material::Material;
     use crate::sampling::Rng;
     use crate::texture::Texture;
 

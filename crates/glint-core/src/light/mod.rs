@@ -7,6 +7,10 @@
 //! direction found another way (a BSDF sample that hit the light): multiple importance
 //! sampling needs both.
 
+mod table;
+
+pub use table::{LightDraw, LightTable};
+
 use crate::geometry::shape::{Quad, Shape, Sphere};
 use crate::sampling::{sample_cone, sample_sphere};
 use glam::{Affine3A, Vec3};
@@ -359,6 +363,14 @@ impl Light {
             Light::Quad { radiance, quad } => one_sided(radiance, quad.normal(), w, false),
             Light::Mesh(ref m) => one_sided(m.radiance, n, w, m.two_sided),
         }
+    }
+
+    /// Whether the light's own surface may block a shadow ray towards a point sampled on it.
+    /// Convex emitters (spheres, quads) cannot shadow themselves: shadow rays towards them
+    /// skip their object, so that rounding at the sampled point cannot block the ray. A mesh
+    /// can (a lamp with a shade), and so is tested like any other object.
+    pub fn shadows_itself(&self) -> bool {
+        !matches!(self, Light::Sphere { .. } | Light::Quad { .. })
     }
 
     /// True for lights no ray can hit (point, spot, directional).

@@ -1,0 +1,145 @@
+//! The light sampler of next-event estimation: lights (and the sky) picked by power from an
+//! alias table, then sampled as seen from the shading point.
+
+use crate::light::Light;
+use crate::sampling::distribution::AliasTable;
+use crate::scene::{LightId, ObjectId, Scene};
+use glam::Vec3;
+
+/// What a light pick refers to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Pick {
+    Light(LightId),
+    Sky,
+}
+
+/// Lights picked by power: a discrete distribution over the scene's lights and the sky.
+#[derive(Clone, Debug)]
+pub struct LightTable {
+    table: Option<AliasTable>,
+    picks: Vec<Pick>,
+    /// Probability of picking each of `scene.lights`, and the sky.
+    light_pmf: Vec<f32>,
+    sky_pmf: f32,
+}
+
+impl LightTable {
+    /// Weights each light by its power (luminance). Lights at infinity (directional, the
+    /// sky) get their power through the disc of the scene's bounding sphere.
+    pub fn new(scene: &Scene) -> LightTable {
+        let radius = scene
+            .bounds()
+            .map_or(1.0, |(lo, hi)| (0.5 * (hi - lo).length()).max(1e-3));
+        let cross_section = std::f32::consts::PI * radius * radius;
+        let lum = |c: Vec3| (0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z).max(0.0);
+        let mut weights = Vec::new();
+        let mut picks = Vec::new();
+        for (i, l) in scene.lights.iter().enumerate() {
+            let p = match l.light {
+                Light::Directional { irradiance, .. } => lum(irradiance) * cross_section,
+                ref other => lum(other.power()),
+            };
+            if p.is_finite() && p > 0.0 {
+                weights.push(p);
+                picks.push(Pick::Light(i as LightId));
+            }
+        }
+        let sky = scene.sky.mean_radiance();
+        let sky_power = lum(sky) * std::f32::consts::PI * cross_section * 4.0;
+        if sky_power.is_finite() && sky_power > 0.0 {
+            weights.push(sky_power);
+            picks.push(Pick::Sky);
+        }
+        let mut light_pmf = vec![0.0; scene.lights.len()];
+        let mut sky_pmf = 0.0;
+        let table = if weights.is_empty() {
+            None
+        } else {
+            let t = AliasTable::new(&weights);
+            for (k, pick) in picks.iter().enumerate() {
+                match *pick {
+                    Pick::Light(i) => light_pmf[i as usize] = t.pmf(k),
+                    Pick::Sky => sky_pmf = t.pmf(k),
+                }
+            }
+            Some(t)
+        };
+        LightTable {
+            table,
+            picks,
+            light_pmf,
+            sky_pmf,
+        }
+    }
+
+    fn pick(&self, u: f32) -> Option<(Pick, f32)> {
+        let t = self.table.as_ref()?;
+        let (k, pmf) = t.sample(u);
+        Some((self.picks[k], pmf))
+    }
+
+    /// Probability of picking light `id`.
+    pub fn light_pmf(&self, id: LightId) -> f32 {
+        self.light_pmf.get(id as usize).copied().unwrap_or(0.0)
+    }
+
+    /// Probability of picking the sky.
+    pub fn sky_pmf(&self) -> f32 {
+        self.sky_pmf
+    }
+}
+
+/// One light sample for next-event estimation: a light picked by power, then a direction
+/// towards it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightDraw {
+    /// Unit direction from the shading point towards the light.
+    pub wi: Vec3,
+    /// Distance to the sampled point on the light; infinite for the sky and directional lights.
+    pub distance: f32,
+    /// Incident radiance divided by the solid-angle density (see [`crate::light::LightSample`]).
+    pub incident: Vec3,
+    /// Solid-angle density of `wi` given the pick; infinite for delta lights.
+    pub pdf: f32,
+    /// Probability of the pick.
+    pub pmf: f32,
+    /// The object the shadow ray must skip (see [`crate::scene::NamedLight::shadow_ignore`]).
+    pub ignore: Option<ObjectId>,
+    /// The light picked; `None` for the sky.
+    pub light: Option<LightId>,
+}
+
+impl LightTable {
+    /// Picks a light (or the sky) by power with `u_pick` and samples a direction towards it
+    /// from `p` with `u`. `None` when there is no light or the pick cannot reach `p`.
+    #[inline]
+    pub fn sample(&self, scene: &Scene, p: Vec3, u_pick: f32, u: [f32; 2]) -> Option<LightDraw> {
+        let (pick, pmf) = self.pick(u_pick)?;
+        match pick {
+            Pick::Light(id) => {
+                let nl = &scene.lights[id as usize];
+                nl.light.sample(p, u).map(|ls| LightDraw {
+                    wi: ls.wi,
+                    distance: ls.distance,
+                    incident: ls.incident,
+                    pdf: ls.pdf,
+                    pmf,
+                    ignore: nl.shadow_ignore(),
+                    light: Some(id),
+                })
+            }
+            Pick::Sky => {
+                let (wi, le, pdf) = scene.sky.sample(u);
+                (pdf > 0.0).then(|| LightDraw {
+                    wi,
+                    distance: f32::INFINITY,
+                    incident: le / pdf,
+                    pdf,
+                    pmf,
+                    ignore: None,
+                    light: None,
+                })
+            }
+        }
+    }
+}
