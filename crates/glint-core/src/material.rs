@@ -301,6 +301,91 @@ mod tests {
         assert_eq!(map.perturb(glam::Vec2::ZERO, Vec3::Z, Vec3::ZERO, Vec3::ZERO), Vec3::Z);
     }
 
+    /// A 1x1 normal map whose texel is the unit vector `v` of tangent space.
+    fn flat_map(v: Vec3) -> NormalMap {
+        use crate::image_texture::{ImageTexture, Wrap};
+        let e = v * 0.5 + Vec3::splat(0.5);
+        let img = ImageTexture::new(1, 1, vec![[e.x, e.y, e.z, 1.0]], Wrap::Repeat).unwrap();
+        NormalMap {
+            image: std::sync::Arc::new(img),
+            scale: 1.0,
+        }
+    }
+
+    fn metal_rough(roughness: f32, normal_map: Option<NormalMap>) -> Material {
+        Material::MetalRough {
+            base_color: Texture::Constant(Vec3::new(0.8, 0.4, 0.2)),
+            metallic: Texture::Constant(Vec3::ONE),
+            roughness: Texture::Constant(Vec3::splat(roughness)),
+            transmission: 0.0,
+            ior: 1.5,
+            normal_map,
+        }
+    }
+
+    #[test]
+    fn bsdf_looks_textures_up_and_maps_parameters() {
+        let uv = Vec2::new(0.3, 0.7);
+        let diffuse = Material::Diffuse {
+            albedo: Texture::Constant(Vec3::new(1.5, 0.5, -0.1)),
+        };
+        // Albedo is clamped to [0, 1]: no BSDF may create energy.
+        assert_eq!(
+            diffuse.bsdf(uv),
+            Bsdf::Diffuse {
+                albedo: Vec3::new(1.0, 0.5, 0.0)
+            }
+        );
+        // glTF's perceptual roughness 0.5 is GGX alpha 0.25.
+        match metal_rough(0.5, None).bsdf(uv) {
+            Bsdf::Principled { alpha, metallic, .. } => assert!(alpha == 0.25 && metallic == 1.0),
+            other => panic!("{other:?}"),
+        }
+        let mirror = Material::Mirror { tint: Vec3::splat(0.9) };
+        assert_eq!(
+            mirror.bsdf(uv),
+            Bsdf::Conductor {
+                fresnel: ConductorFresnel::One,
+                tint: Vec3::splat(0.9),
+                alpha: 0.0
+            }
+        );
+        let lamp = Material::Emissive { radiance: Vec3::ONE };
+        assert_eq!(lamp.bsdf(uv), Bsdf::Black);
+        assert_eq!(lamp.smooth(uv), SmoothMaterial::Emissive { radiance: Vec3::ONE });
+        // Whitted sees a metal as a mirror tinted by its normal-incidence reflectance.
+        let gold = Material::Conductor {
+            eta: Vec3::splat(0.5),
+            k: Vec3::splat(2.0),
+            tint: Vec3::ONE,
+            roughness: Texture::Constant(Vec3::ZERO),
+        };
+        let r0 = (0.25 + 4.0) / (2.25 + 4.0);
+        match gold.smooth(uv) {
+            SmoothMaterial::Mirror { tint } => assert!((tint - Vec3::splat(r0)).abs().max_element() < 1e-6),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn shading_normal_faces_n_and_follows_the_normal_map() {
+        let mut s = SurfaceHit::flat(1.0, Vec3::ZERO, Vec3::Z, Vec2::ZERO);
+        s.dpdu = Vec3::X;
+        s.dpdv = Vec3::Y;
+        let plain = metal_rough(0.5, None);
+        assert_eq!(plain.shading_normal(&s, Vec3::Z), Vec3::Z);
+        // Seen from below, the normal is turned to the side the ray came from.
+        assert_eq!(plain.shading_normal(&s, -Vec3::Z), -Vec3::Z);
+        let tilt = Vec3::new(0.6, 0.0, 0.8);
+        let mapped = metal_rough(0.5, Some(flat_map(tilt))).shading_normal(&s, Vec3::Z);
+        assert!((mapped - tilt).length() < 1e-2, "{mapped}");
+        // A mapped normal lying in the surface would let light through it: ignored.
+        let flat = metal_rough(0.5, Some(flat_map(Vec3::X))).shading_normal(&s, Vec3::Z);
+        assert_eq!(flat, Vec3::Z);
+        assert!(plain.normal_map().is_none());
+        assert!(Material::Mirror { tint: Vec3::ONE }.normal_map().is_none());
+    }
+
     #[test]
     fn fresnel_normal_incidence() {
         // ((n1 - n2) / (n1 + n2))^2 = (0.5 / 2.5)^2 = 0.04 for glass.

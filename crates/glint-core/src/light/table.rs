@@ -143,3 +143,67 @@ impl LightTable {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::shape::{Shape, Sphere};
+    use crate::material::Material;
+    use crate::sky::Sky;
+    use crate::texture::Texture;
+
+    /// Two point lights, one three times as bright, and a black sky.
+    fn two_lamps() -> Scene {
+        let mut s = Scene::new();
+        let white = s.add_material(
+            "white",
+            Material::Diffuse {
+                albedo: Texture::Constant(Vec3::ONE),
+            },
+        );
+        s.add_object("ball", Shape::Sphere(Sphere::new(Vec3::ZERO, 1.0)), white);
+        for (name, power) in [("dim", 1.0), ("bright", 3.0)] {
+            s.add_light(
+                name,
+                Light::Point {
+                    position: Vec3::new(0.0, 5.0, 0.0),
+                    intensity: Vec3::splat(power),
+                },
+            );
+        }
+        s.sky = Sky::Constant(Vec3::ZERO);
+        s
+    }
+
+    #[test]
+    fn lights_are_picked_by_power() {
+        let scene = two_lamps();
+        let table = LightTable::new(&scene);
+        assert!((table.light_pmf(0) - 0.25).abs() < 1e-6 && (table.light_pmf(1) - 0.75).abs() < 1e-6);
+        assert_eq!(table.sky_pmf(), 0.0);
+        let p = Vec3::new(0.0, 2.0, 0.0);
+        let picks: Vec<LightDraw> = (0..1000)
+            .filter_map(|i| table.sample(&scene, p, (i as f32 + 0.5) / 1000.0, [0.5, 0.5]))
+            .collect();
+        assert_eq!(picks.len(), 1000);
+        let bright = picks.iter().filter(|d| d.light == Some(1)).count();
+        assert!((bright as f32 / 1000.0 - 0.75).abs() < 0.01, "{bright}");
+        let d = picks[0];
+        assert_eq!(d.wi, Vec3::Y);
+        assert!((d.distance - 3.0).abs() < 1e-6 && d.pdf.is_infinite());
+        assert_eq!(d.ignore, None, "a point light has no surface to skip");
+    }
+
+    #[test]
+    fn convex_emitters_skip_their_own_object() {
+        let mut scene = two_lamps();
+        let ball = scene.add_sphere("lamp", Vec3::new(3.0, 0.0, 0.0), 0.5, 0);
+        let id = scene.add_emitter(ball, Vec3::ONE, false).unwrap();
+        let lamp = &scene.lights[id as usize];
+        assert!(!lamp.light.shadows_itself());
+        assert_eq!(lamp.shadow_ignore(), Some(ball));
+        // A mesh can shadow itself (a lamp with a shade): its shadow rays test it too.
+        let tri = crate::light::MeshEmitter::new(vec![[Vec3::ZERO, Vec3::X, Vec3::Y]], Vec3::ONE, false).unwrap();
+        assert!(Light::Mesh(std::sync::Arc::new(tri)).shadows_itself());
+    }
+}
