@@ -315,24 +315,9 @@ fn build_rec(
         max: bounds.max.to_array(),
         count: n as u32,
     };
-    if n == 1 || depth >= MAX_DEPTH {
-        return;
-    }
-    // Greedy top-down SAH cannot see that an 8-wide node tests eight boxes at once: a node of
-    // a few large, overlapping objects (the walls of a room) looks cheaper as one leaf, and
-    // then every ray tests every object. Objects marked `alone` are split off regardless.
-    let must_split = params.any_alone && prims.iter().any(BuildPrim::alone);
-    if n <= params.min_split && !must_split {
-        return;
-    }
-    // All centroids coincide: binning cannot separate them, and no split of boxes around
-    // one point can shrink them much; a leaf is the safe answer.
-    let Some(split) = find_split(prims, &bounds, &centroids) else {
+    let Some(split) = choose_split(params, prims, &bounds, &centroids, depth) else {
         return;
     };
-    if split.relative_cost >= 1.0 && !must_split {
-        return;
-    }
     let Split { axis, lo, scale, .. } = split;
     let mid = partition(prims, |p| Split::bin_of(axis, lo, scale, p) < split.bin);
     debug_assert_eq!(mid, split.left.count as usize);
@@ -376,6 +361,29 @@ fn build_rec(
         build_left();
         build_right();
     }
+}
+
+/// The split of a node over `prims`, or `None` when the node stays a leaf.
+#[inline]
+fn choose_split(params: Params, prims: &[BuildPrim], bounds: &Aabb, centroids: &Aabb, depth: usize) -> Option<Split> {
+    let n = prims.len();
+    if n == 1 || depth >= MAX_DEPTH {
+        return None;
+    }
+    // Greedy top-down SAH cannot see that an 8-wide node tests eight boxes at once: a node of
+    // a few large, overlapping objects (the walls of a room) looks cheaper as one leaf, and
+    // then every ray tests every object. Objects marked `alone` are split off regardless.
+    let must_split = params.any_alone && prims.iter().any(BuildPrim::alone);
+    if n <= params.min_split && !must_split {
+        return None;
+    }
+    // All centroids coincide: binning cannot separate them, and no split of boxes around
+    // one point can shrink them much; a leaf is the safe answer.
+    let split = find_split(prims, bounds, centroids)?;
+    if split.relative_cost >= 1.0 && !must_split {
+        return None;
+    }
+    Some(split)
 }
 
 /// Copies the used slots into depth-first order, siblings adjacent.

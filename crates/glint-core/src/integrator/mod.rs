@@ -94,9 +94,7 @@ pub fn radiance<S: Sampler, O: Observer>(
             let lights = path::LightTable::new(scene);
             path::radiance(scene, &lights, ray, settings, rng, obs, &mut Default::default())
         }
-        Integrator::Whitted => {
-            whitted::whitted(scene, ray, None, SegmentKind::Primary, 1, Vec3::ONE, settings, rng, obs)
-        }
+        Integrator::Whitted => whitted::whitted(scene, ray, settings, rng, obs),
         Integrator::Normals => debug::normals(scene, ray, obs),
         Integrator::Depth => debug::depth(scene, ray, obs),
     }

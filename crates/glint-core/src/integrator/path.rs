@@ -16,8 +16,9 @@ use crate::geometry::hit::SurfaceHit;
 use crate::geometry::ray::{secondary_t_min, spawn_origin, Ray};
 use crate::integrator::{Observer, SegmentKind, ShadowRay, TraceSettings};
 use crate::light::LightDraw;
+use crate::material::Material;
 use crate::sampling::Sampler;
-use crate::scene::{LightId, Scene};
+use crate::scene::{LightId, Object, Scene};
 use glam::Vec3;
 
 /// Segments after which Russian roulette may end a path (Mitsuba's rr_depth).
@@ -111,10 +112,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
         obs.count_rays(1);
         let t_min = if depth == 1 { 0.0 } else { secondary_t_min(eps) };
         let Some(hit) = scene.intersect(&ray, t_min, f32::INFINITY) else {
-            let le = scene.sky.radiance(ray.dir);
-            let w = bsdf_sample_weight::<BUG>(prev, |_| {
-                (lights.sky_pmf() > 0.0).then(|| lights.sky_pmf() * scene.sky.pdf(ray.dir))
-            });
+            let (le, w) = sky_emission::<BUG>(scene, lights, ray.dir, prev);
             obs.miss(seg, le);
             l += beta * le * w;
             history.note::<O>(seg, beta, l);
@@ -140,12 +138,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
             history.note::<O>(seg, beta, l);
             break;
         }
-        let front = s.normal.dot(wo_world) > 0.0;
-        let bsdf = if !front && !object.two_sided && !material.transmits() {
-            Bsdf::Black
-        } else {
-            material.bsdf(s.uv)
-        };
+        let bsdf = surface_bsdf(object, material, &s, wo_world);
         if depth == 1 {
             first.albedo = bsdf.albedo();
         }
@@ -268,6 +261,33 @@ fn bsdf_sample_weight<const BUG: u8>(
     match prev {
         Some((p, pdf_bsdf)) => light_density(p).map_or(1.0, |pdf_light| power_heuristic(pdf_bsdf, pdf_light)),
         None => 1.0,
+    }
+}
+
+/// The sky's radiance along the escaping direction `dir` and its MIS weight.
+#[inline]
+fn sky_emission<const BUG: u8>(
+    scene: &Scene,
+    lights: &LightTable,
+    dir: Vec3,
+    prev: Option<(Vec3, f32)>,
+) -> (Vec3, f32) {
+    let le = scene.sky.radiance(dir);
+    let w = bsdf_sample_weight::<BUG>(prev, |_| {
+        (lights.sky_pmf() > 0.0).then(|| lights.sky_pmf() * scene.sky.pdf(dir))
+    });
+    (le, w)
+}
+
+/// The BSDF a path scatters with at hit `s`, seen from `wo` (unit, away from the surface):
+/// black on the back of a one-sided object that does not transmit (as Mitsuba).
+#[inline]
+fn surface_bsdf(object: &Object, material: &Material, s: &SurfaceHit, wo: Vec3) -> Bsdf {
+    let front = s.normal.dot(wo) > 0.0;
+    if !front && !object.two_sided && !material.transmits() {
+        Bsdf::Black
+    } else {
+        material.bsdf(s.uv)
     }
 }
 

@@ -16,170 +16,194 @@ use std::f32::consts::FRAC_1_PI;
 /// ever-dimmer internal reflections inside glass).
 const MIN_WEIGHT: f32 = 1e-4;
 
-#[allow(clippy::too_many_arguments)]
+/// The radiance arriving at the camera along the primary ray `ray`.
 pub(super) fn whitted<S: Sampler, O: Observer>(
     scene: &Scene,
     ray: &Ray,
-    parent: Option<u32>,
-    kind: SegmentKind,
-    depth: u32,
-    weight: Vec3,
     settings: &TraceSettings,
     rng: &mut S,
     obs: &mut O,
 ) -> Vec3 {
-    let seg = obs.begin_segment(parent, kind, depth, ray, weight);
-    obs.count_rays(1);
-    let t_min = if parent.is_some() {
-        secondary_t_min(settings.ray_epsilon)
-    } else {
-        0.0
+    let mut tracer = Tracer {
+        scene,
+        settings,
+        rng,
+        obs,
     };
-    let Some(hit) = scene.intersect(ray, t_min, f32::INFINITY) else {
-        let sky = scene.sky.radiance(ray.dir);
-        obs.miss(seg, sky);
-        obs.end_segment(seg, sky);
-        return sky;
-    };
-    obs.hit(seg, &hit);
-    let object = &scene.objects[hit.object as usize];
-    let s = hit.surface;
-    let dir = ray.dir.normalize();
-    let front_face = s.normal.dot(dir) < 0.0;
-    // The normal on the side the ray arrived from.
-    let n = if front_face { s.normal } else { -s.normal };
-    // The shading normal (smooth meshes, normal maps) on the same side. Offsets and the side
-    // tests use the geometric normal `n`, shading uses `ns`: so interpolated normals never
-    // send a ray into the surface.
-    let surface_material = &scene.materials[object.material as usize];
-    let ns = surface_material.shading_normal(&s, n);
-    let extent = object.shape.extent();
-    let raw = ray.at(s.t);
-    let eps = settings.ray_epsilon;
-    let can_recurse = depth < settings.max_depth;
+    tracer.trace(ray, None, SegmentKind::Primary, 1, Vec3::ONE)
+}
 
-    let material = surface_material.smooth(s.uv);
-    let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, SmoothMaterial::Glass { .. });
-    // A lamp whose surface also reflects (an object made an emitter by `add_emitter`, as
-    // scene loaders do) shows its light on top of its material.
-    let lamp = match (material, object.light) {
-        (SmoothMaterial::Emissive { .. }, _) | (_, None) => Vec3::ZERO,
-        (_, Some(id)) => scene.lights[id as usize].light.emitted(s.normal, -dir),
-    };
-    if lamp != Vec3::ZERO {
-        obs.emitted(seg, lamp);
+/// What every segment of one Whitted tree of rays shares.
+struct Tracer<'a, S, O> {
+    scene: &'a Scene,
+    settings: &'a TraceSettings,
+    rng: &'a mut S,
+    obs: &'a mut O,
+}
+
+/// A hit as the shading of one segment sees it.
+struct Vertex {
+    seg: u32,
+    depth: u32,
+    /// How much of this segment's radiance reaches the pixel.
+    weight: Vec3,
+    /// The unit direction of the ray that arrived.
+    dir: Vec3,
+    front_face: bool,
+    /// The geometric normal on the side the ray arrived from.
+    n: Vec3,
+    /// The shading normal (smooth meshes, normal maps) on the same side. Offsets and the side
+    /// tests use the geometric normal `n`, shading uses `ns`: so interpolated normals never
+    /// send a ray into the surface.
+    ns: Vec3,
+    /// The unrefined hit point O + tD.
+    raw: Vec3,
+    shading_point: Vec3,
+    extent: f32,
+}
+
+impl Vertex {
+    /// Where a ray leaving towards the side of `side` (n or -n) starts.
+    #[inline]
+    fn origin(&self, side: Vec3, eps: f32) -> Vec3 {
+        spawn_origin(self.raw, self.shading_point, side, eps, self.extent)
     }
-    let result = lamp
-        + match material {
-            _ if back_of_one_sided => Vec3::ZERO,
-            SmoothMaterial::Emissive { radiance } => {
-                let e = if front_face { radiance } else { Vec3::ZERO };
-                obs.emitted(seg, e);
-                e
-            }
-            SmoothMaterial::Diffuse { albedo } => {
-                let origin = spawn_origin(raw, s.shading_point, n, eps, extent);
-                let mut irradiance = Vec3::ZERO;
-                for (li, light) in scene.lights.iter().enumerate() {
-                    let samples = if light.light.is_area() {
-                        settings.light_samples.max(1)
-                    } else {
-                        1
-                    };
-                    let mut sum = Vec3::ZERO;
-                    // What one shadow ray adds to this surface's radiance, for the observer.
-                    let shade = albedo * (FRAC_1_PI / samples as f32);
-                    for _ in 0..samples {
-                        sum += direct_light(
-                            scene,
-                            li as LightId,
-                            &light.light,
-                            light.object,
-                            origin,
-                            ns,
-                            secondary_t_min(eps),
-                            shade,
-                            rng,
-                            seg,
-                            obs,
-                        );
-                    }
-                    irradiance += sum / samples as f32;
-                }
-                albedo * (irradiance * FRAC_1_PI + scene.ambient)
-            }
-            SmoothMaterial::Mirror { tint } => {
-                let w = weight * tint;
-                if can_recurse && w.max_element() > MIN_WEIGHT {
-                    let r = Ray::new(
-                        spawn_origin(raw, s.shading_point, n, eps, extent),
-                        reflect_above(dir, ns, n),
-                    );
-                    tint * whitted(
-                        scene,
-                        &r,
-                        Some(seg),
-                        SegmentKind::Reflection,
-                        depth + 1,
-                        w,
-                        settings,
-                        rng,
-                        obs,
-                    )
-                } else {
-                    Vec3::ZERO
-                }
-            }
-            SmoothMaterial::Glass { ior, tint } => {
-                let eta = if front_face { ior } else { 1.0 / ior };
-                let (f, cos_t) = fresnel_dielectric(-dir.dot(ns), eta);
-                let tir = f >= 1.0;
-                obs.fresnel(seg, f, tir);
-                let mut l = Vec3::ZERO;
-                if can_recurse {
-                    let wr = weight * tint * f;
-                    if wr.max_element() > MIN_WEIGHT {
-                        let r = Ray::new(
-                            spawn_origin(raw, s.shading_point, n, eps, extent),
-                            reflect_above(dir, ns, n),
-                        );
-                        l += f * whitted(
-                            scene,
-                            &r,
-                            Some(seg),
-                            SegmentKind::Reflection,
-                            depth + 1,
-                            wr,
-                            settings,
-                            rng,
-                            obs,
-                        );
-                    }
-                    let wt = weight * tint * (1.0 - f);
-                    if !tir && wt.max_element() > MIN_WEIGHT {
-                        let t = Ray::new(
-                            spawn_origin(raw, s.shading_point, -n, eps, extent),
-                            refract_below(dir, ns, n, eta, cos_t),
-                        );
-                        l += (1.0 - f)
-                            * whitted(
-                                scene,
-                                &t,
-                                Some(seg),
-                                SegmentKind::Refraction,
-                                depth + 1,
-                                wt,
-                                settings,
-                                rng,
-                                obs,
-                            );
-                    }
-                }
-                tint * l
-            }
+}
+
+impl<S: Sampler, O: Observer> Tracer<'_, S, O> {
+    /// The radiance arriving along `ray`, a segment of depth `depth` whose radiance reaches
+    /// the pixel with `weight`.
+    fn trace(&mut self, ray: &Ray, parent: Option<u32>, kind: SegmentKind, depth: u32, weight: Vec3) -> Vec3 {
+        let scene = self.scene;
+        let seg = self.obs.begin_segment(parent, kind, depth, ray, weight);
+        self.obs.count_rays(1);
+        let t_min = if parent.is_some() {
+            secondary_t_min(self.settings.ray_epsilon)
+        } else {
+            0.0
         };
-    obs.end_segment(seg, result);
-    result
+        let Some(hit) = scene.intersect(ray, t_min, f32::INFINITY) else {
+            let sky = scene.sky.radiance(ray.dir);
+            self.obs.miss(seg, sky);
+            self.obs.end_segment(seg, sky);
+            return sky;
+        };
+        self.obs.hit(seg, &hit);
+        let object = &scene.objects[hit.object as usize];
+        let s = hit.surface;
+        let dir = ray.dir.normalize();
+        let front_face = s.normal.dot(dir) < 0.0;
+        let n = if front_face { s.normal } else { -s.normal };
+        let surface_material = &scene.materials[object.material as usize];
+        let v = Vertex {
+            seg,
+            depth,
+            weight,
+            dir,
+            front_face,
+            n,
+            ns: surface_material.shading_normal(&s, n),
+            raw: ray.at(s.t),
+            shading_point: s.shading_point,
+            extent: object.shape.extent(),
+        };
+        let material = surface_material.smooth(s.uv);
+        let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, SmoothMaterial::Glass { .. });
+        // A lamp whose surface also reflects (an object made an emitter by `add_emitter`, as
+        // scene loaders do) shows its light on top of its material.
+        let lamp = match (material, object.light) {
+            (SmoothMaterial::Emissive { .. }, _) | (_, None) => Vec3::ZERO,
+            (_, Some(id)) => scene.lights[id as usize].light.emitted(s.normal, -dir),
+        };
+        if lamp != Vec3::ZERO {
+            self.obs.emitted(seg, lamp);
+        }
+        let result = lamp
+            + match material {
+                _ if back_of_one_sided => Vec3::ZERO,
+                SmoothMaterial::Emissive { radiance } => {
+                    let e = if front_face { radiance } else { Vec3::ZERO };
+                    self.obs.emitted(seg, e);
+                    e
+                }
+                SmoothMaterial::Diffuse { albedo } => self.diffuse(&v, albedo),
+                SmoothMaterial::Mirror { tint } => self.mirror(&v, tint),
+                SmoothMaterial::Glass { ior, tint } => self.glass(&v, ior, tint),
+            };
+        self.obs.end_segment(seg, result);
+        result
+    }
+
+    /// Direct light at a diffuse point: shadow rays to every light (several to area lights),
+    /// plus the scene's ambient term.
+    fn diffuse(&mut self, v: &Vertex, albedo: Vec3) -> Vec3 {
+        let scene = self.scene;
+        let eps = self.settings.ray_epsilon;
+        let origin = v.origin(v.n, eps);
+        let mut irradiance = Vec3::ZERO;
+        for (li, light) in scene.lights.iter().enumerate() {
+            let samples = if light.light.is_area() {
+                self.settings.light_samples.max(1)
+            } else {
+                1
+            };
+            let mut sum = Vec3::ZERO;
+            // What one shadow ray adds to this surface's radiance, for the observer.
+            let shade = albedo * (FRAC_1_PI / samples as f32);
+            for _ in 0..samples {
+                sum += direct_light(
+                    scene,
+                    li as LightId,
+                    &light.light,
+                    light.object,
+                    origin,
+                    v.ns,
+                    secondary_t_min(eps),
+                    shade,
+                    self.rng,
+                    v.seg,
+                    self.obs,
+                );
+            }
+            irradiance += sum / samples as f32;
+        }
+        albedo * (irradiance * FRAC_1_PI + scene.ambient)
+    }
+
+    /// A perfect mirror: one reflected ray, tinted.
+    fn mirror(&mut self, v: &Vertex, tint: Vec3) -> Vec3 {
+        let w = v.weight * tint;
+        if v.depth < self.settings.max_depth && w.max_element() > MIN_WEIGHT {
+            let origin = v.origin(v.n, self.settings.ray_epsilon);
+            let r = Ray::new(origin, reflect_above(v.dir, v.ns, v.n));
+            tint * self.trace(&r, Some(v.seg), SegmentKind::Reflection, v.depth + 1, w)
+        } else {
+            Vec3::ZERO
+        }
+    }
+
+    /// Smooth glass: the reflected and the refracted ray, weighted by the exact Fresnel term.
+    fn glass(&mut self, v: &Vertex, ior: f32, tint: Vec3) -> Vec3 {
+        let eps = self.settings.ray_epsilon;
+        let eta = if v.front_face { ior } else { 1.0 / ior };
+        let (f, cos_t) = fresnel_dielectric(-v.dir.dot(v.ns), eta);
+        let tir = f >= 1.0;
+        self.obs.fresnel(v.seg, f, tir);
+        let mut l = Vec3::ZERO;
+        if v.depth < self.settings.max_depth {
+            let wr = v.weight * tint * f;
+            if wr.max_element() > MIN_WEIGHT {
+                let r = Ray::new(v.origin(v.n, eps), reflect_above(v.dir, v.ns, v.n));
+                l += f * self.trace(&r, Some(v.seg), SegmentKind::Reflection, v.depth + 1, wr);
+            }
+            let wt = v.weight * tint * (1.0 - f);
+            if !tir && wt.max_element() > MIN_WEIGHT {
+                let t = Ray::new(v.origin(-v.n, eps), refract_below(v.dir, v.ns, v.n, eta, cos_t));
+                l += (1.0 - f) * self.trace(&t, Some(v.seg), SegmentKind::Refraction, v.depth + 1, wt);
+            }
+        }
+        tint * l
+    }
 }
 
 /// Mirror reflection about the shading normal `ns`, or about the geometric normal `n` when

@@ -133,6 +133,28 @@ impl MeshEmitter {
         let n = (b - a).cross(c - a).normalize_or_zero();
         (p, n)
     }
+
+    /// Samples a point by area and converts to solid angle as seen from `p`.
+    #[inline]
+    fn sample(&self, p: Vec3, u: [f32; 2]) -> Option<LightSample> {
+        let (q, n) = self.sample_point(u);
+        let (wi, distance, d2) = towards(p, q)?;
+        let le = one_sided(self.radiance, n, -wi, self.two_sided);
+        let cos_light = n.dot(wi).abs();
+        if le == Vec3::ZERO || cos_light <= 0.0 {
+            return None;
+        }
+        let pdf = d2 / (self.area * cos_light);
+        if !pdf.is_finite() {
+            return None;
+        }
+        Some(LightSample {
+            wi,
+            distance,
+            incident: le / pdf,
+            pdf,
+        })
+    }
 }
 
 fn collect_triangles(shape: &Shape, m: Affine3A, out: &mut Vec<[Vec3; 3]>) {
@@ -170,6 +192,37 @@ fn towards(p: Vec3, q: Vec3) -> Option<(Vec3, f32, f32)> {
     }
     let distance = d2.sqrt();
     Some((d / distance, distance, d2))
+}
+
+/// Samples the cone a sphere subtends from `p`: uniform in solid angle. `None` inside it.
+#[inline]
+fn sample_sphere_light(sphere: &Sphere, radiance: Vec3, p: Vec3, u: [f32; 2]) -> Option<LightSample> {
+    let to_c = sphere.center - p;
+    let dc2 = to_c.length_squared();
+    let r2 = sphere.radius * sphere.radius;
+    if dc2 <= r2 {
+        return None;
+    }
+    let dc = dc2.sqrt();
+    let axis = to_c / dc;
+    // Sample the cone the sphere subtends: uniform in solid angle.
+    let sin2_max = r2 / dc2;
+    let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+    let one_minus_cos_max = sin2_max / (1.0 + cos_max);
+    let (wi, _) = sample_cone(axis, one_minus_cos_max, u);
+    let pdf = 1.0 / (2.0 * std::f32::consts::PI * one_minus_cos_max);
+    let ray = crate::geometry::ray::Ray::new(p, wi);
+    // The sampled direction may graze the rim and miss by rounding: use the
+    // tangent distance then.
+    let distance = sphere
+        .intersect_t(&ray, 0.0, f32::INFINITY)
+        .unwrap_or((dc2 - r2).sqrt());
+    Some(LightSample {
+        wi,
+        distance,
+        incident: radiance / pdf,
+        pdf,
+    })
 }
 
 /// pbrt-v4's spot falloff: smoothstep in cos(theta) between the cutoff and the falloff start.
@@ -235,59 +288,14 @@ impl Light {
                     pdf: f32::INFINITY,
                 })
             }
-            Light::Mesh(ref m) => {
-                let (q, n) = m.sample_point(u);
-                let (wi, distance, d2) = towards(p, q)?;
-                let le = one_sided(m.radiance, n, -wi, m.two_sided);
-                let cos_light = n.dot(wi).abs();
-                if le == Vec3::ZERO || cos_light <= 0.0 {
-                    return None;
-                }
-                let pdf = d2 / (m.area * cos_light);
-                if !pdf.is_finite() {
-                    return None;
-                }
-                Some(LightSample {
-                    wi,
-                    distance,
-                    incident: le / pdf,
-                    pdf,
-                })
-            }
+            Light::Mesh(ref m) => m.sample(p, u),
             Light::Directional { direction, irradiance } => Some(LightSample {
                 wi: -direction,
                 distance: f32::INFINITY,
                 incident: irradiance,
                 pdf: f32::INFINITY,
             }),
-            Light::Sphere { sphere, radiance } => {
-                let to_c = sphere.center - p;
-                let dc2 = to_c.length_squared();
-                let r2 = sphere.radius * sphere.radius;
-                if dc2 <= r2 {
-                    return None;
-                }
-                let dc = dc2.sqrt();
-                let axis = to_c / dc;
-                // Sample the cone the sphere subtends: uniform in solid angle.
-                let sin2_max = r2 / dc2;
-                let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
-                let one_minus_cos_max = sin2_max / (1.0 + cos_max);
-                let (wi, _) = sample_cone(axis, one_minus_cos_max, u);
-                let pdf = 1.0 / (2.0 * std::f32::consts::PI * one_minus_cos_max);
-                let ray = crate::geometry::ray::Ray::new(p, wi);
-                // The sampled direction may graze the rim and miss by rounding: use the
-                // tangent distance then.
-                let distance = sphere
-                    .intersect_t(&ray, 0.0, f32::INFINITY)
-                    .unwrap_or((dc2 - r2).sqrt());
-                Some(LightSample {
-                    wi,
-                    distance,
-                    incident: radiance / pdf,
-                    pdf,
-                })
-            }
+            Light::Sphere { sphere, radiance } => sample_sphere_light(&sphere, radiance, p, u),
             Light::Quad { quad, radiance } => {
                 let q = quad.corner + u[0] * quad.u + u[1] * quad.v;
                 let (wi, distance, d2) = towards(p, q)?;
