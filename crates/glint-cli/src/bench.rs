@@ -40,7 +40,7 @@ pub enum BenchWhat {
 
 #[derive(Args, Debug)]
 pub struct PrimaryArgs {
-    /// Scene file; without one (and without --spheres) the built-in showcase.
+    #[arg(help = crate::render_cmd::scene_help("the file to time", "(and without --spheres) the built-in showcase"))]
     pub scene: Option<PathBuf>,
     /// Instead of a scene, a generated field of this many random spheres.
     #[arg(long, conflicts_with = "scene")]

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct InfoArgs {
-    /// Scene file; without one, the built-in showcase.
+    #[arg(help = crate::render_cmd::scene_help("the file to describe", "describes the built-in showcase"))]
     pub scene: Option<PathBuf>,
     /// One JSON object (keys: objects, triangles, unique_triangles, lights, bounds, bytes, ...).
     #[arg(long)]

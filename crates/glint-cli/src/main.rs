@@ -42,7 +42,7 @@ enum Command {
     Info(info_cmd::InfoArgs),
     /// Measure speed (not a test): rays per second on a scene.
     Bench(bench::BenchArgs),
-    /// Convert any scene glint reads (.toml, .pbrt, .xml, .gltf, .glb, .ply, .obj) to glint's TOML format.
+    #[command(about = "Convert any scene glint reads to one it writes (--help lists the formats)", long_about = glint_io::formats::convert_help())]
     Convert(ConvertArgs),
 }
 
@@ -50,16 +50,15 @@ enum Command {
 struct ConvertArgs {
     /// The scene to read.
     input: std::path::PathBuf,
-    /// The glint scene to write (.toml); meshes and images go to a NAME_data/ folder beside it.
+    /// The scene to write (a glint .toml); meshes and images go to a NAME_data/ folder beside it.
     output: std::path::PathBuf,
 }
 
 fn convert(a: ConvertArgs) -> Result<(), String> {
-    if a.output.extension().and_then(|e| e.to_str()) != Some("toml") {
-        return Err(format!("{}: the output must be a .toml file", a.output.display()));
-    }
+    // Refused before the (maybe long) load when the output's format cannot be written.
+    let write = glint_io::formats::writer(&a.output).map_err(|e| e.to_string())?;
     let sf = render_cmd::load(Some(&a.input))?;
-    let notes = glint_io::convert::write_glint_scene(&sf, &a.output).map_err(|e| e.to_string())?;
+    let notes = write(&sf, &a.output).map_err(|e| e.to_string())?;
     for n in notes {
         eprintln!("note: {n}");
     }

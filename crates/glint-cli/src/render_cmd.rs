@@ -10,7 +10,6 @@ use glint_core::render::{RenderControl, StopReason};
 use glint_core::sampler::SamplerKind;
 use glint_core::scene::Accel;
 use glint_io::image_out::{write_image, ImageFormat, ToneMap};
-use glint_io::mesh_file::load_any;
 use glint_io::scene_file::{showcase, SceneFile};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -196,7 +195,7 @@ impl SceneOverrides {
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// Scene file (glint TOML, see docs/scene-format.md). Without one, renders the built-in showcase.
+    #[arg(help = scene_help("the file to render", "renders the built-in showcase"))]
     pub scene: Option<PathBuf>,
     /// Output image: .png (tone-mapped, sRGB), .exr or .pfm (linear float).
     /// Default: showcase.png, or the scene file's name with .png, in the current folder.
@@ -231,11 +230,20 @@ pub struct RenderArgs {
     pub quiet: bool,
 }
 
+/// The help of a command's scene argument: what it is for, the formats glint reads (from
+/// the format registry) and what the command does without one.
+pub fn scene_help(what: &str, without: &str) -> String {
+    let formats = glint_io::formats::describe(|_| true);
+    format!(
+        "Scene file: {what}; one of {formats} (the TOML format is in docs/scene-format.md). Without one, {without}."
+    )
+}
+
 /// Loads the scene named on the command line, or the showcase, and prints its warnings
 /// (what the file says that glint skipped) to stderr.
 pub fn load(scene: Option<&Path>) -> Result<SceneFile, String> {
     let sf = match scene {
-        Some(path) => load_any(path).map_err(|e| e.to_string())?,
+        Some(path) => glint_io::formats::load(path).map_err(|e| e.to_string())?,
         None => showcase(),
     };
     for w in &sf.warnings {

@@ -21,7 +21,7 @@ use std::path::PathBuf;
     glint trace --origin 0,0,0 --direction 1,2,0 --sphere 3,0,0,1 --json\n  \
     glint trace scenes/showcase.toml --pixel 400,300")]
 pub struct TraceArgs {
-    /// Scene file whose pixel to follow (with --pixel). Without one, --pixel uses the showcase.
+    #[arg(help = crate::render_cmd::scene_help("the file whose pixel to follow (with --pixel)", "--pixel uses the showcase"))]
     pub scene: Option<PathBuf>,
     /// Pixel to follow, as X,Y (0,0 is the top-left corner).
     #[arg(long, value_parser = parse_pixel, conflicts_with_all = ["origin", "direction", "sphere"])]

@@ -7,7 +7,7 @@
 //! (the format names filters only), a time limit belongs to the command line.
 
 use crate::image_out::{write_image, ToneMap};
-use crate::scene_file::SceneFile;
+use crate::scene::SceneFile;
 use glam::{Affine3A, Vec2, Vec3};
 use glint_core::filter::Filter;
 use glint_core::image_texture::ImageTexture;

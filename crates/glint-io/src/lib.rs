@@ -2,6 +2,7 @@
 //! everything that touches the file system lives here.
 
 pub mod convert;
+pub mod formats;
 pub mod gltf_scene;
 pub mod image_in;
 pub mod image_out;
@@ -10,5 +11,6 @@ pub mod mitsuba;
 pub mod obj;
 pub mod pbrt;
 pub mod ply;
+pub mod scene;
 pub mod scene_file;
 pub mod trace_json;

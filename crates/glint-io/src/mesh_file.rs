@@ -1,10 +1,9 @@
-//! Bare mesh files (.ply, .obj) as scenes (and [`load_any`], which also reads .toml, .pbrt, Mitsuba .xml and glTF
-//! .gltf/.glb scenes), "as a viewer would show them": the mesh in
+//! Bare mesh files (.ply, .obj) as scenes, "as a viewer would show them": the mesh in
 //! light grey, a camera framing its bounds from the +z side and a bit above, a gradient
 //! sky, a directional key light from above the front and a little ambient light.
 
 use crate::image_out::ToneMap;
-use crate::scene_file::{load_scene, SceneError, SceneFile, DEFAULT_FOV, DEFAULT_HEIGHT, DEFAULT_WIDTH};
+use crate::scene::{SceneError, SceneFile, DEFAULT_FOV, DEFAULT_HEIGHT, DEFAULT_WIDTH};
 use crate::{obj, ply};
 use glam::Vec3;
 use glint_core::camera::Camera;
@@ -19,74 +18,51 @@ use glint_core::texture::Texture;
 use std::path::Path;
 use std::sync::Arc;
 
-/// The extensions [`load_any`] reads.
-pub const SUPPORTED: [&str; 7] = ["toml", "ply", "obj", "pbrt", "xml", "gltf", "glb"];
+/// Loads any scene or mesh file glint reads; [`crate::formats::load`] under its old name.
+pub use crate::formats::load as load_any;
+/// The extensions [`crate::formats::load`] reads; kept under this name for callers that
+/// predate the registry.
+pub use crate::formats::EXTENSIONS as SUPPORTED;
 
 const MESH_GREY: f32 = 0.75;
 
-/// Loads a scene file (.toml; a pbrt-v4 .pbrt; a Mitsuba 3 .xml; a glTF 2.0 .gltf or .glb) or a bare mesh (.ply, .obj),
-/// by the file's extension.
-pub fn load_any(path: &Path) -> Result<SceneFile, SceneError> {
+/// A bare PLY mesh as a viewer would show it.
+pub fn load_ply(path: &Path) -> Result<SceneFile, SceneError> {
     let file = path.display().to_string();
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    match ext.as_deref() {
-        Some("toml") => load_scene(path),
-        Some("pbrt") => crate::pbrt::load_pbrt(path),
-        Some("xml") => crate::mitsuba::load_mitsuba(path),
-        Some("gltf" | "glb") => crate::gltf_scene::load_gltf(path),
-        Some("ply") => {
-            let data = ply::read_ply(path)?;
-            let (mesh, report) =
-                Mesh::new(data.positions, data.triangles, data.normals, data.uvs).map_err(|e| SceneError {
-                    file: file.clone(),
-                    line: 0,
-                    column: 0,
-                    field: String::new(),
-                    message: e.to_string(),
-                })?;
-            let mut warnings = Vec::new();
-            if report.skipped() > 0 {
-                warnings.push(format!("{file}: {report}"));
-            }
-            let name = path
-                .file_stem()
-                .map_or("mesh".into(), |s| s.to_string_lossy().into_owned());
-            viewer_scene(
-                &file,
-                vec![ViewerMesh {
-                    name,
-                    mesh,
-                    material: None,
-                    emission: None,
-                }],
-                warnings,
-            )
-        }
-        Some("obj") => {
-            let mut warnings = Vec::new();
-            let models = obj::read_obj(path, &mut warnings)?;
-            let meshes = models
-                .into_iter()
-                .map(|m| ViewerMesh {
-                    name: m.name,
-                    mesh: m.mesh,
-                    material: m.material,
-                    emission: m.emission,
-                })
-                .collect();
-            viewer_scene(&file, meshes, warnings)
-        }
-        _ => Err(SceneError {
-            file,
-            line: 0,
-            column: 0,
-            field: String::new(),
-            message: format!(
-                "unknown file type: expected one of {} (a glint scene, a PLY or an OBJ mesh, a pbrt-v4, Mitsuba 3 or glTF 2.0 scene)",
-                SUPPORTED.map(|e| format!(".{e}")).join(", ")
-            ),
-        }),
+    let data = ply::read_ply(path)?;
+    let (mesh, report) = Mesh::new(data.positions, data.triangles, data.normals, data.uvs)
+        .map_err(|e| SceneError::whole_file(&file, e.to_string()))?;
+    let mut warnings = Vec::new();
+    if report.skipped() > 0 {
+        warnings.push(format!("{file}: {report}"));
     }
+    let name = path
+        .file_stem()
+        .map_or("mesh".into(), |s| s.to_string_lossy().into_owned());
+    let mesh = ViewerMesh {
+        name,
+        mesh,
+        material: None,
+        emission: None,
+    };
+    viewer_scene(&file, vec![mesh], warnings)
+}
+
+/// A bare OBJ file (with its .mtl materials and lamps) as a viewer would show it.
+pub fn load_obj(path: &Path) -> Result<SceneFile, SceneError> {
+    let file = path.display().to_string();
+    let mut warnings = Vec::new();
+    let models = obj::read_obj(path, &mut warnings)?;
+    let meshes = models
+        .into_iter()
+        .map(|m| ViewerMesh {
+            name: m.name,
+            mesh: m.mesh,
+            material: m.material,
+            emission: m.emission,
+        })
+        .collect();
+    viewer_scene(&file, meshes, warnings)
 }
 
 /// A scene of the given meshes (name, mesh, diffuse albedo or the default grey).
@@ -99,13 +75,7 @@ pub struct ViewerMesh {
 }
 
 pub fn viewer_scene(file: &str, meshes: Vec<ViewerMesh>, warnings: Vec<String>) -> Result<SceneFile, SceneError> {
-    let error = |message: String| SceneError {
-        file: file.to_string(),
-        line: 0,
-        column: 0,
-        field: String::new(),
-        message,
-    };
+    let error = |message: String| SceneError::whole_file(file, message);
     let mut scene = Scene::new();
     let grey = scene.add_material(
         "default",

@@ -2,7 +2,7 @@
 //! (so normals and uvs line up), one mesh per model, its MTL material mapped to glint's
 //! materials (see [`mtl_material`]) and its `Ke` to an area light.
 
-use crate::scene_file::SceneError;
+use crate::scene::SceneError;
 use glam::{Vec2, Vec3};
 use glint_core::material::Material;
 use glint_core::mesh::Mesh;
@@ -24,13 +24,7 @@ pub struct ObjModel {
 /// `warnings`.
 pub fn read_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<ObjModel>, SceneError> {
     let file = path.display().to_string();
-    let error = |message: String| SceneError {
-        file: file.clone(),
-        line: 0,
-        column: 0,
-        field: String::new(),
-        message,
-    };
+    let error = |message: String| SceneError::whole_file(&file, message);
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,

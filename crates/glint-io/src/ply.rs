@@ -8,7 +8,7 @@
 //! what was expected. Nothing here panics, and no header count is trusted before it is
 //! checked against the bytes that are left in the file.
 
-use crate::scene_file::SceneError;
+use crate::scene::SceneError;
 use glam::{Vec2, Vec3};
 use std::path::Path;
 

@@ -22,70 +22,14 @@ use glint_core::render::RenderSettings;
 use glint_core::sampler::SamplerKind;
 use glint_core::scene::Scene;
 use glint_core::sky::{Environment, Sky};
-use std::fmt;
 use std::path::Path;
 
-/// A loaded scene file: everything needed to render it.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SceneFile {
-    pub scene: Scene,
-    /// Built with the `[render]` width and height.
-    pub camera: Camera,
-    /// spp, seed, integrator and trace settings from `[render]`; `threads` is 0 (all cores).
-    pub render: RenderSettings,
-    pub tonemap: ToneMap,
-    /// Exposure in stops: the image is multiplied by 2^exposure before tone mapping.
-    pub exposure: f32,
-    /// What loaded but is probably not what was meant (triangles skipped because they have
-    /// zero area, a mesh without triangles, zero normals), each as
-    /// `file:line:column: field: message` like an error. Empty for a clean file.
-    pub warnings: Vec<String>,
-}
-
-/// Why a scene file could not be loaded, and where.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SceneError {
-    pub file: String,
-    /// 1-based; 0 when the error is not about a place in the file (it could not be read).
-    pub line: usize,
-    /// 1-based, in characters; 0 with line 0.
-    pub column: usize,
-    /// The field path, like `shapes[2].radius` or `materials.glass.ior`; empty for syntax
-    /// and I/O errors.
-    pub field: String,
-    pub message: String,
-}
-
-impl fmt::Display for SceneError {
-    /// `file:line:column: field: message`; the field part is left out when empty, and the
-    /// position when the line is 0.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.file)?;
-        if self.line > 0 {
-            write!(f, ":{}:{}", self.line, self.column)?;
-        }
-        if !self.field.is_empty() {
-            write!(f, ": {}", self.field)?;
-        }
-        write!(f, ": {}", self.message)
-    }
-}
-
-impl std::error::Error for SceneError {}
-
-/// The largest image side, in pixels.
-pub const MAX_IMAGE_SIDE: i64 = 65536;
-/// The largest image, in pixels (width x height): 16384 x 16384.
-pub const MAX_PIXELS: i64 = 1 << 28;
-pub const MAX_SPP: i64 = 1_000_000;
-pub const MAX_DEPTH: i64 = 1024;
-pub const MAX_LIGHT_SAMPLES: i64 = 4096;
-/// Exposure is limited to +-this many stops.
-pub const MAX_EXPOSURE: f64 = 64.0;
-
-pub const DEFAULT_WIDTH: u32 = 640;
-pub const DEFAULT_HEIGHT: u32 = 360;
-pub const DEFAULT_FOV: f32 = 40.0;
+// The types every loader returns live in `crate::scene`; they are re-exported here, where
+// they were first defined, so that `glint_io::scene_file::SceneFile` keeps working.
+pub use crate::scene::{
+    SceneError, SceneFile, DEFAULT_FOV, DEFAULT_HEIGHT, DEFAULT_WIDTH, MAX_DEPTH, MAX_EXPOSURE, MAX_IMAGE_SIDE,
+    MAX_LIGHT_SAMPLES, MAX_PIXELS, MAX_SPP,
+};
 
 /// The built-in showcase scene, rendered by `glint render` with no scene file.
 pub const SHOWCASE_TOML: &str = include_str!("../../../scenes/showcase.toml");
@@ -101,13 +45,7 @@ pub fn load_scene(path: &Path) -> Result<SceneFile, SceneError> {
     let file = path.display().to_string();
     match std::fs::read_to_string(path) {
         Ok(source) => parse_scene(&source, &file),
-        Err(e) => Err(SceneError {
-            file,
-            line: 0,
-            column: 0,
-            field: String::new(),
-            message: format!("cannot read the scene file: {e}"),
-        }),
+        Err(e) => Err(SceneError::whole_file(file, format!("cannot read the scene file: {e}"))),
     }
 }
 

@@ -109,7 +109,7 @@ proptest! {
         std::fs::write(dir.path().join("box.mtl"), apply(b"newmtl red\nKd 1 0 0\nKe 0 0 0\n".to_vec(), &e)).unwrap();
         let p = dir.path().join("m.obj");
         std::fs::write(&p, apply(base, &e)).unwrap();
-        let _ = glint_io::mesh_file::load_any(&p);
+        let _ = glint_io::formats::load(&p);
     }
 }
 
@@ -133,7 +133,7 @@ fn mutated_real_assets_never_panic() {
             .run(&edits(), |e| {
                 let p = dir.path().join("c.obj");
                 std::fs::write(&p, apply(obj.clone(), &e)).unwrap();
-                let _ = glint_io::mesh_file::load_any(&p);
+                let _ = glint_io::formats::load(&p);
                 Ok(())
             })
             .unwrap();

@@ -1,6 +1,6 @@
-//! PLY and OBJ loading, and `load_any` on bare meshes.
+//! PLY and OBJ loading, and `formats::load` on bare meshes.
 
-use glint_io::mesh_file::load_any;
+use glint_io::formats::load;
 use glint_io::ply::{parse_ply, MeshData};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -228,10 +228,10 @@ fn temp_file(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
 }
 
 #[test]
-fn load_any_reads_ply_and_frames_it() {
+fn load_reads_ply_and_frames_it() {
     let dir = tempfile::tempdir().unwrap();
     let p = temp_file(dir.path(), "cube.ply", &cube_binary(true, true));
-    let sf = load_any(&p).unwrap();
+    let sf = load(&p).unwrap();
     assert_eq!(sf.scene.objects.len(), 1);
     assert_eq!(sf.scene.objects[0].shape.triangle_count(), 12);
     let (lo, hi) = sf.scene.bounds().unwrap();
@@ -243,17 +243,18 @@ fn load_any_reads_ply_and_frames_it() {
 }
 
 #[test]
-fn load_any_warns_about_skipped_triangles_and_rejects_unknown_types() {
+fn load_warns_about_skipped_triangles_and_rejects_unknown_types() {
     let dir = tempfile::tempdir().unwrap();
     let src = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 3\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 0 1\n3 0 1 9\n";
-    let sf = load_any(&temp_file(dir.path(), "t.ply", src.as_bytes())).unwrap();
+    let sf = load(&temp_file(dir.path(), "t.ply", src.as_bytes())).unwrap();
     assert_eq!(sf.scene.objects[0].shape.triangle_count(), 1);
     assert_eq!(sf.warnings.len(), 1);
     assert!(sf.warnings[0].contains("1 of 3 triangles kept"), "{:?}", sf.warnings);
-    let e = load_any(&temp_file(dir.path(), "x.stl", b"solid"))
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("x.stl") && e.contains(".toml, .ply, .obj"), "{e}");
+    let e = load(&temp_file(dir.path(), "x.stl", b"solid")).unwrap_err().to_string();
+    assert!(
+        e.contains("x.stl") && e.contains(".toml (glint scene)") && e.contains(".ply (PLY mesh)"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -261,7 +262,7 @@ fn obj_quad_triangulates_and_reads_mtl() {
     let dir = tempfile::tempdir().unwrap();
     temp_file(dir.path(), "q.mtl", b"newmtl red\nKd 0.8 0.1 0.1\n");
     let obj = b"mtllib q.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nusemtl red\nf 1 2 3 4\n";
-    let sf = load_any(&temp_file(dir.path(), "q.obj", obj)).unwrap();
+    let sf = load(&temp_file(dir.path(), "q.obj", obj)).unwrap();
     assert_eq!(sf.scene.objects.len(), 1);
     assert_eq!(sf.scene.objects[0].shape.triangle_count(), 2);
     let m = &sf.scene.materials[sf.scene.objects[0].material as usize];
@@ -276,10 +277,10 @@ fn obj_quad_triangulates_and_reads_mtl() {
     );
     // Without the .mtl: grey and a warning.
     let obj = b"mtllib missing.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nusemtl red\nf 1 2 3 4\n";
-    let sf = load_any(&temp_file(dir.path(), "m.obj", obj)).unwrap();
+    let sf = load(&temp_file(dir.path(), "m.obj", obj)).unwrap();
     assert_eq!(sf.scene.objects[0].shape.triangle_count(), 2);
     assert!(sf.warnings.iter().any(|w| w.contains("grey")), "{:?}", sf.warnings);
-    let e = load_any(&temp_file(dir.path(), "e.obj", b"v 0 0 0\n"))
+    let e = load(&temp_file(dir.path(), "e.obj", b"v 0 0 0\n"))
         .unwrap_err()
         .to_string();
     assert!(e.contains("no faces"), "{e}");
@@ -293,7 +294,7 @@ fn stanford_bunny_loads() {
         eprintln!("SKIPPED stanford_bunny_loads: {} is absent", path.display());
         return;
     }
-    let sf = load_any(&path).unwrap();
+    let sf = load(&path).unwrap();
     assert_eq!(sf.scene.objects[0].shape.triangle_count(), 69_451);
     let (lo, hi) = sf.scene.bounds().unwrap();
     let size = hi - lo;

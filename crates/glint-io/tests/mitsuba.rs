@@ -10,7 +10,7 @@ use glint_core::material::Material;
 use glint_core::shape::Shape;
 use glint_core::sky::Sky;
 use glint_core::texture::Texture;
-use glint_io::mesh_file::load_any;
+use glint_io::formats::load;
 use glint_io::mitsuba::{load_mitsuba, parse_mitsuba, vfov_from, FovAxis, INFINITE_DEPTH};
 use glint_io::scene_file::{SceneError, SceneFile};
 use proptest::prelude::*;
@@ -147,7 +147,7 @@ fn measured_cornell_box_fragments_load_through_includes() {
         let Some(path) = shared(&format!("cornell-box-mitsuba3-measured/{file}")) else {
             return;
         };
-        let s = load_any(&path).unwrap();
+        let s = load(&path).unwrap();
         assert_eq!(s.scene.objects.len(), 8, "{file}");
         assert_eq!(triangles(&s), 38, "{file}");
         assert_eq!(s.scene.lights.len(), 1, "{file}");
@@ -233,7 +233,7 @@ fn simple_teapot_with_point_lights_direct_integrator_and_z_up_camera() {
     let Some(path) = shared("mitsuba3-cbox-spheres/simple.xml") else {
         return;
     };
-    let s = load_any(&path).unwrap();
+    let s = load(&path).unwrap();
     assert_eq!(s.scene.objects.len(), 1);
     assert_eq!(triangles(&s), 2256);
     let Shape::Mesh(teapot) = &s.scene.objects[0].shape else {
@@ -1174,7 +1174,7 @@ fn render_for_comparison() {
         println!("set GLINT_MITSUBA_RENDER and GLINT_MITSUBA_OUT");
         return;
     };
-    let mut s = load_any(Path::new(&scene)).unwrap();
+    let mut s = load(Path::new(&scene)).unwrap();
     for w in &s.warnings {
         println!("warning: {w}");
     }

@@ -170,12 +170,12 @@ fn pbrt_veach_bidir_loads() {
 }
 
 #[test]
-fn pbrt_load_any_dispatches() {
-    assert!(glint_io::mesh_file::SUPPORTED.contains(&"pbrt"));
+fn pbrt_load_dispatches() {
+    assert!(glint_io::formats::EXTENSIONS.contains(&"pbrt"));
     let Some(path) = shared("pbrt-v4-cornell-box/scene-v4.pbrt") else {
         return;
     };
-    assert_eq!(glint_io::mesh_file::load_any(&path).unwrap().scene.objects.len(), 8);
+    assert_eq!(glint_io::formats::load(&path).unwrap().scene.objects.len(), 8);
 }
 
 #[test]

@@ -11,8 +11,8 @@
 
 use glint_core::render::{render, RenderSettings};
 use glint_core::scene::Accel;
+use glint_io::formats::load;
 use glint_io::image_out::{read_image, write_image, ToneMap};
-use glint_io::mesh_file::load_any;
 use std::path::{Path, PathBuf};
 
 fn shared() -> Option<PathBuf> {
@@ -86,7 +86,7 @@ fn every_shared_asset_loads_and_renders_as_expected() {
             failures.push(format!("{file}: not found"));
             continue;
         }
-        let mut sf = load_any(&path).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let mut sf = load(&path).unwrap_or_else(|e| panic!("{file}: {e}"));
         let tris: usize = sf.scene.objects.iter().map(|o| o.shape.triangle_count()).sum();
         assert!(
             sf.scene.objects.len() >= objects,

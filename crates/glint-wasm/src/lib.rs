@@ -29,7 +29,7 @@ use glint_core::render::{RenderContext, RenderSettings};
 use glint_core::scene::Accel;
 use glint_core::shape::Sphere;
 use glint_io::image_out::{linear_to_srgb, tonemap};
-use glint_io::scene_file::{parse_scene, SceneFile};
+use glint_io::scene_file::SceneFile;
 use serde_json::{json, Value};
 
 #[cfg(target_arch = "wasm32")]
@@ -211,7 +211,8 @@ pub struct Renderer {
 }
 
 impl Renderer {
-    /// Parses `source` (a glint TOML scene; `file_name` is used in errors), sets the size as
+    /// Parses `source` (a scene in any text format of the registry, picked by `file_name`'s
+    /// extension; the name is used in errors), sets the size as
     /// `glint render --width --height` would and the seed (None: the scene's), and builds
     /// the BVH as the native renderer does.
     pub fn new(
@@ -221,7 +222,7 @@ impl Renderer {
         height: Option<u32>,
         seed: Option<u64>,
     ) -> Result<Renderer, String> {
-        let mut sf = parse_scene(source, file_name).map_err(|e| e.to_string())?;
+        let mut sf = glint_io::formats::load_str(source, file_name).map_err(|e| e.to_string())?;
         let (w, h) = resolve_size(sf.camera.width, sf.camera.height, width, height);
         if w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE {
             return Err(format!(
@@ -448,7 +449,7 @@ mod tests {
         assert_eq!((r.width(), r.height()), (32, 18));
         r.render_pass();
         // The native renderer's one-sample image, with the same settings.
-        let mut sf = parse_scene(SHOWCASE_TOML, "showcase.toml").unwrap();
+        let mut sf = glint_io::scene_file::parse_scene(SHOWCASE_TOML, "showcase.toml").unwrap();
         sf.camera = sf.camera.with_size(32, 18).unwrap();
         sf.render.spp = 1;
         sf.render.seed = 7;
@@ -493,10 +494,19 @@ mod tests {
     }
 
     #[test]
+    fn text_formats_other_than_toml_load_by_their_name() {
+        let pbrt = "Film \"rgb\" \"integer xresolution\" 8 \"integer yresolution\" 4\nWorldBegin\nShape \"sphere\"\n";
+        let r = Renderer::new(pbrt, "ball.pbrt", None, None, None).unwrap();
+        assert_eq!((r.width(), r.height(), r.sf.scene.objects.len()), (8, 4, 1));
+    }
+
+    #[test]
     fn bad_scenes_and_sizes_are_errors() {
         let e = Renderer::new("[camera\n", "bad.toml", None, None, None).err().unwrap();
         assert!(e.starts_with("bad.toml:"), "{e}");
         assert!(Renderer::new(SHOWCASE_TOML, "s.toml", Some(0), Some(5), None).is_err());
+        let e = Renderer::new("ply\n", "m.ply", None, None, None).err().unwrap();
+        assert!(e.contains(".toml (glint scene)"), "{e}");
         assert!(Renderer::new(SHOWCASE_TOML, "s.toml", Some(MAX_SIDE + 1), Some(5), None).is_err());
     }
 }

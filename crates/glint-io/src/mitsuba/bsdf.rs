@@ -3,7 +3,7 @@
 use super::spectrum::{conductor_preset, named_ior, ColorUse, CONDUCTOR_NAMES, IOR_TABLE};
 use super::xml::{self, Node};
 use super::{Builder, Props};
-use crate::scene_file::SceneError;
+use crate::scene::SceneError;
 use glam::Vec3;
 use glint_core::image_texture::Wrap;
 use glint_core::material::Material;

@@ -20,7 +20,7 @@ mod xml;
 use crate::image_in::{load_env_map, load_texture};
 use crate::image_out::ToneMap;
 use crate::ply;
-use crate::scene_file::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
+use crate::scene::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
 use glam::{Affine3A, DMat4, DVec3, Vec2, Vec3};
 use glint_core::camera::Camera;
 use glint_core::filter::Filter;

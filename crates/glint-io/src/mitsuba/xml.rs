@@ -4,7 +4,7 @@
 //! reading of property elements (`<float>`, `<rgb>`, `<transform>`...).
 
 use super::spectrum::{spectrum_to_rgb, uniform_to_rgb, ColorUse};
-use crate::scene_file::SceneError;
+use crate::scene::SceneError;
 use glam::{DMat3, DMat4, DVec3, DVec4, Vec3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

@@ -21,7 +21,7 @@ mod spectrum;
 
 use crate::image_in::load_texture;
 use crate::image_out::ToneMap;
-use crate::scene_file::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
+use crate::scene::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
 use glam::{Affine3A, DMat3, DMat4, DVec3, Vec2, Vec3};
 use glint_core::camera::Camera;
 use glint_core::envmap::{luminance, EnvMap};
@@ -57,13 +57,8 @@ const WARN_REPEAT: usize = 10;
 /// resolved against the file's directory.
 pub fn load_pbrt(path: &Path) -> Result<SceneFile, SceneError> {
     let file = path.display().to_string();
-    let source = std::fs::read_to_string(path).map_err(|e| SceneError {
-        file: file.clone(),
-        line: 0,
-        column: 0,
-        field: String::new(),
-        message: format!("cannot read the pbrt file: {e}"),
-    })?;
+    let source = std::fs::read_to_string(path)
+        .map_err(|e| SceneError::whole_file(&file, format!("cannot read the pbrt file: {e}")))?;
     let dir = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
     let mut loader = Loader::new(dir.clone());
     loader

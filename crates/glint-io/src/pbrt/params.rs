@@ -2,7 +2,7 @@
 //! Each parameter keeps where it was declared and whether the directive used it, so that
 //! the ones it did not are reported.
 
-use crate::scene_file::SceneError;
+use crate::scene::SceneError;
 use std::cell::Cell;
 
 /// A place in a file, for messages.

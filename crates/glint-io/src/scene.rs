@@ -1,0 +1,108 @@
+//! What every scene loader returns, whatever the file format: a [`SceneFile`] (the scene,
+//! its camera and the render settings stored in the file, with the warnings of the load)
+//! or a [`SceneError`] naming the file, line, column and field. The limits the loaders
+//! check values against, and the defaults they fill in, are here too, so that a setting
+//! means the same in every format.
+
+use crate::image_out::ToneMap;
+use glint_core::camera::Camera;
+use glint_core::render::RenderSettings;
+use glint_core::scene::Scene;
+use std::fmt;
+
+/// A loaded scene file: everything needed to render it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneFile {
+    pub scene: Scene,
+    /// Built with the file's image width and height.
+    pub camera: Camera,
+    /// spp, seed, integrator and trace settings from the file; `threads` is 0 (all cores).
+    pub render: RenderSettings,
+    pub tonemap: ToneMap,
+    /// Exposure in stops: the image is multiplied by 2^exposure before tone mapping.
+    pub exposure: f32,
+    /// What loaded but is probably not what was meant (triangles skipped because they have
+    /// zero area, a mesh without triangles, zero normals), each as
+    /// `file:line:column: field: message` like an error. Empty for a clean file.
+    pub warnings: Vec<String>,
+}
+
+/// Why a scene file could not be loaded, and where.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneError {
+    pub file: String,
+    /// 1-based; 0 when the error is not about a place in the file (it could not be read).
+    pub line: usize,
+    /// 1-based, in characters; 0 with line 0.
+    pub column: usize,
+    /// The field path, like `shapes[2].radius` or `materials.glass.ior`; empty for syntax
+    /// and I/O errors.
+    pub field: String,
+    pub message: String,
+}
+
+impl SceneError {
+    /// An error about the whole file (it cannot be read, it is of an unknown type), not
+    /// about a place in it.
+    pub fn whole_file(file: impl Into<String>, message: impl Into<String>) -> SceneError {
+        SceneError {
+            file: file.into(),
+            line: 0,
+            column: 0,
+            field: String::new(),
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for SceneError {
+    /// `file:line:column: field: message`; the field part is left out when empty, and the
+    /// position when the line is 0.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file)?;
+        if self.line > 0 {
+            write!(f, ":{}:{}", self.line, self.column)?;
+        }
+        if !self.field.is_empty() {
+            write!(f, ": {}", self.field)?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// The largest image side, in pixels.
+pub const MAX_IMAGE_SIDE: i64 = 65536;
+/// The largest image, in pixels (width x height): 16384 x 16384.
+pub const MAX_PIXELS: i64 = 1 << 28;
+pub const MAX_SPP: i64 = 1_000_000;
+pub const MAX_DEPTH: i64 = 1024;
+pub const MAX_LIGHT_SAMPLES: i64 = 4096;
+/// Exposure is limited to +-this many stops.
+pub const MAX_EXPOSURE: f64 = 64.0;
+
+pub const DEFAULT_WIDTH: u32 = 640;
+pub const DEFAULT_HEIGHT: u32 = 360;
+pub const DEFAULT_FOV: f32 = 40.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errors_show_the_place_only_when_there_is_one() {
+        let e = SceneError::whole_file("a.toml", "cannot read the scene file");
+        assert_eq!(e.to_string(), "a.toml: cannot read the scene file");
+        let e = SceneError {
+            line: 3,
+            column: 7,
+            field: "shapes[0].radius".into(),
+            ..e
+        };
+        assert_eq!(
+            e.to_string(),
+            "a.toml:3:7: shapes[0].radius: cannot read the scene file"
+        );
+    }
+}
