@@ -480,7 +480,11 @@ fn convert_writes_a_glint_scene_that_renders_the_same() {
     // Meshes went to a data folder.
     assert!(dir.path().join("inst_data").read_dir().unwrap().count() >= 1);
     let o = glint(&["convert", &scene("showcase.toml"), "out.png"], dir.path());
-    assert!(!o.status.success() && stderr(&o).contains("must be a .toml"));
+    assert!(
+        !o.status.success() && stderr(&o).contains("glint writes .toml (glint scene)"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
