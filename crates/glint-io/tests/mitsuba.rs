@@ -1434,3 +1434,62 @@ fn shared_hdri_as_a_mitsuba_envmap() {
     // The sun is near the zenith (row < 40 of 512): high above the horizon, +Y up.
     assert!(brightest_direction(&s.scene.sky).y > 0.9);
 }
+
+#[test]
+fn unknown_plugin_types_are_errors_even_when_nothing_references_them() {
+    // A declaration at the top level that no shape uses: Mitsuba 3 instantiates it anyway
+    // and stops ("Plugin not found"), and so does glint.
+    let e = parse_err(&scene(
+        r#"    <bsdf type="difuse" id="unused"><rgb name="reflectance" value="0.5"/></bsdf>
+    <shape type="sphere"/>"#,
+    ));
+    assert_eq!((e.file.as_str(), e.line, e.column), ("inline.xml", 8, 11), "{e}");
+    assert_eq!(e.field, "<bsdf type=\"difuse\" id=\"unused\">");
+    assert!(e.message.starts_with("unknown bsdf plugin \"difuse\""), "{e}");
+    assert!(
+        e.message.contains("roughplastic") && e.message.contains("did you mean \"diffuse\"?"),
+        "{e}"
+    );
+
+    let e = parse_err(&scene(
+        r#"    <shape type="sphere"/>
+    <emitter type="sunlight"/>"#,
+    ));
+    assert_eq!((e.line, e.column), (9, 14), "{e}");
+    assert!(
+        e.message.starts_with("unknown emitter plugin \"sunlight\"") && e.message.contains("envmap"),
+        "{e}"
+    );
+
+    // Nested, inside a shape.
+    let e = parse_err(&scene(r#"    <shape type="sphere"><emitter type="areaa"/></shape>"#));
+    assert!(e.message.contains("did you mean \"area\"?"), "{e}");
+    let e = parse_err(&scene(r#"    <shape type="teapot"/>"#));
+    assert!(
+        e.message.starts_with("unknown shape plugin \"teapot\"") && e.message.contains("rectangle"),
+        "{e}"
+    );
+}
+
+#[test]
+fn plugins_mitsuba_knows_but_glint_does_not_render_are_warnings() {
+    let s = parse(&scene(
+        r#"    <shape type="sphere"><bsdf type="hair"/></shape>
+    <emitter type="projector"/>"#,
+    ));
+    assert_eq!(s.scene.objects.len(), 1);
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("BSDF type \"hair\" is not supported")),
+        "{:?}",
+        s.warnings
+    );
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("emitter type \"projector\" is not supported")),
+        "{:?}",
+        s.warnings
+    );
+}

@@ -692,7 +692,7 @@ fn pbrt_warnings_name_the_place() {
             "t.pbrt:3:1: Directive \"Shape\": partial spheres (zmin, zmax, phimax) are not supported; glint renders the whole sphere",
             "t.pbrt:3:33: Directive \"Shape\": parameter \"float foo\" is not supported; ignored",
             "t.pbrt:4:1: Directive \"Shape\": shape \"disk\" is not supported; it is left out",
-            "t.pbrt:5:1: Directive \"AttributeEnd\": no matching Begin; ignored",
+            "t.pbrt:5:1: Directive \"AttributeEnd\": no matching AttributeBegin; ignored",
         ]
     );
     // Repeats are summarised.
@@ -1124,4 +1124,57 @@ fn pbrt_shared_hdri_is_z_up() {
     assert_eq!((env.map.width, env.map.height), (1024, 512));
     // The sun is near the top rows of the image: pbrt's zenith is +Z.
     assert!(brightest_direction(&sf.scene.sky).z > 0.9);
+}
+
+#[test]
+fn an_unclosed_attribute_block_is_an_error_at_its_begin() {
+    // As pbrt-v4: "Missing end to AttributeBegin" stops the load.
+    let e = err("WorldBegin\nAttributeBegin\n  Shape \"sphere\"\nAttributeBegin\nAttributeEnd\n");
+    assert_eq!((e.file.as_str(), e.line, e.column), ("t.pbrt", 2, 1), "{e}");
+    assert_eq!(e.field, "Directive \"AttributeBegin\"");
+    assert_eq!(
+        e.message,
+        "the AttributeBegin at line 2 is never closed: expected a matching AttributeEnd before the end of the file"
+    );
+    // The innermost open block is named, in the file that opened it.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("inner.pbrt"),
+        "AttributeBegin\nAttributeBegin\nAttributeEnd\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("main.pbrt"),
+        "WorldBegin\nAttributeBegin\nInclude \"inner.pbrt\"\n",
+    )
+    .unwrap();
+    let e = glint_io::pbrt::load_pbrt(&dir.path().join("main.pbrt")).unwrap_err();
+    assert!(e.file.ends_with("inner.pbrt") && e.line == 1, "{e}");
+    assert!(e.message.ends_with("(and 1 block around it)"), "{e}");
+    let e = err("WorldBegin\nObjectBegin \"o\"\nShape \"sphere\"\n");
+    assert!(
+        e.line == 2 && e.message.contains("expected a matching ObjectEnd"),
+        "{e}"
+    );
+    // TransformBegin is deprecated in pbrt-v4, which does not check it.
+    assert!(parse("WorldBegin\nTransformBegin\n").is_ok());
+}
+
+#[test]
+fn a_stray_attribute_end_is_reported_at_its_line_and_ignored() {
+    // pbrt-v4: "Unmatched AttributeEnd encountered. Ignoring it.", and the load goes on.
+    let sf = ok("WorldBegin\nShape \"sphere\"\nAttributeEnd\nShape \"sphere\"\n");
+    assert_eq!(sf.scene.objects.len(), 2);
+    assert_eq!(
+        sf.warnings,
+        ["t.pbrt:3:1: Directive \"AttributeEnd\": no matching AttributeBegin; ignored"]
+    );
+    // An end of another kind of block names the block that is open.
+    let e = err("WorldBegin\nAttributeBegin\nTransformEnd\n");
+    assert_eq!(e.line, 2, "{e}");
+    let sf = ok("WorldBegin\nAttributeBegin\nTransformEnd\nAttributeEnd\n");
+    assert_eq!(
+        sf.warnings,
+        ["t.pbrt:3:1: Directive \"TransformEnd\": no matching TransformBegin (the innermost open block is the AttributeBegin at t.pbrt:2); ignored"]
+    );
 }

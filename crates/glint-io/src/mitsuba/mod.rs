@@ -14,6 +14,7 @@
 //! panics, whatever the input.
 
 mod bsdf;
+mod plugins;
 mod spectrum;
 mod xml;
 
@@ -76,6 +77,7 @@ fn build(loader: Loader, root: &Node) -> Result<SceneFile, SceneError> {
         env_map: None,
         images: HashMap::new(),
     };
+    plugins::check(&files, root)?;
     b.version(root);
     b.collect_ids(root)?;
     b.scene_children(root)

@@ -106,6 +106,25 @@ enum Block {
     Object,
 }
 
+impl Block {
+    /// The directive that opens the block.
+    fn begin(self) -> &'static str {
+        match self {
+            Block::Attribute => "AttributeBegin",
+            Block::Transform => "TransformBegin",
+            Block::Object => "ObjectBegin",
+        }
+    }
+
+    fn end(self) -> &'static str {
+        match self {
+            Block::Attribute => "AttributeEnd",
+            Block::Transform => "TransformEnd",
+            Block::Object => "ObjectEnd",
+        }
+    }
+}
+
 struct CameraDef {
     camera_to_world: DMat4,
     fov: f64,
@@ -241,7 +260,33 @@ impl Loader {
         }
     }
 
+    /// At the end of the files every AttributeBegin and ObjectBegin must be closed: pbrt-v4
+    /// stops there ("Missing end to AttributeBegin"). The innermost open one is named (the
+    /// block that most likely lacks its end). pbrt-v4 does not check TransformBegin, which
+    /// it deprecates, and neither does glint.
+    fn check_blocks_closed(&self) -> Result<(), SceneError> {
+        let open: Vec<_> = self.stack.iter().filter(|(_, b, _)| *b != Block::Transform).collect();
+        let Some((_, block, at)) = open.last() else {
+            return Ok(());
+        };
+        let others = match open.len() - 1 {
+            0 => String::new(),
+            1 => " (and 1 block around it)".to_string(),
+            n => format!(" (and {n} blocks around it)"),
+        };
+        Err(at.error(
+            &format!("Directive \"{}\"", block.begin()),
+            format!(
+                "the {} at line {} is never closed: expected a matching {} before the end of the file{others}",
+                block.begin(),
+                at.line,
+                block.end()
+            ),
+        ))
+    }
+
     fn finish(mut self) -> Result<SceneFile, SceneError> {
+        self.check_blocks_closed()?;
         for key in std::mem::take(&mut self.warn_order) {
             let n = self.warn_counts[&key];
             if n > WARN_REPEAT {
@@ -252,11 +297,6 @@ impl Loader {
         if self.world.is_none() {
             // A file without WorldBegin: still build the camera from its options.
             self.world = Some(self.world_reflection());
-        }
-        if let Some((name, _)) = &self.current_object {
-            self.warnings.push(format!(
-                "ObjectBegin \"{name}\" has no ObjectEnd; the object is discarded"
-            ));
         }
         if let Some(env) = self.env_map.take() {
             self.scene.sky = Sky::Map(env);
@@ -479,7 +519,19 @@ impl Loader {
                             self.gs.ctm = gs.ctm;
                         }
                     }
-                    _ => self.warn(&loc, name, "no matching Begin; ignored"),
+                    // pbrt-v4 reports a stray end ("Unmatched AttributeEnd encountered.
+                    // Ignoring it.") and goes on.
+                    open => {
+                        let inner = open.map_or(String::new(), |(_, b, at)| {
+                            format!(
+                                " (the innermost open block is the {} at {}:{})",
+                                b.begin(),
+                                at.file,
+                                at.line
+                            )
+                        });
+                        self.warn(&loc, name, &format!("no matching {}{inner}; ignored", want.begin()));
+                    }
                 }
             }
             "Attribute" => {
