@@ -6,12 +6,34 @@
 #                               virtual environment (./.venv-py), then runs pytest
 #   3. web/test.sh              the web page in headless Chromium (installs chromium and
 #                               playwright-core if missing; no browser download)
+# Tests that need ../shared (public assets beside the repository) skip without it; the
+# summary at the end lists every skip, so that a green run says what it did not check.
 set -euo pipefail
 cd "$(dirname "$0")"
+
+# The Rust tests append one line per skip to this file (crates/*/tests/common/mod.rs).
+export GLINT_SKIP_LOG
+GLINT_SKIP_LOG="$(mktemp -t glint-skips.XXXXXX)"
+pytest_log="$(mktemp -t glint-pytest.XXXXXX)"
+trap 'rm -f "$GLINT_SKIP_LOG" "$pytest_log"' EXIT
+
 echo "== cargo test --workspace"
 cargo test --workspace
 echo "== python/test.sh"
-bash python/test.sh
+# -rs: pytest lists its skipped tests with their reasons (kept for the summary).
+bash python/test.sh -rs | tee "$pytest_log"
 echo "== web/test.sh"
 web/test.sh
-echo "test.sh: all tests passed"
+
+# One line per skipped test (a test that needs several files logs one line per file).
+rust_skips="$(sed 's/: .*//' "$GLINT_SKIP_LOG" | sort -u)"
+skips="$(printf '%s' "$rust_skips" | grep -c . || true)"
+py_skips="$(grep -c '^SKIPPED' "$pytest_log" || true)"
+if [ "$((skips + py_skips))" -gt 0 ]; then
+    echo "test.sh: skipped: $((skips + py_skips)) tests need ../shared (or something else absent here):"
+    printf '%s\n' "$rust_skips" | grep . | sed 's/^/  /' || true
+    grep '^SKIPPED' "$pytest_log" | sed 's/^/  python: /' || true
+    echo "test.sh: all tests that ran passed; the skipped ones above did not run"
+else
+    echo "test.sh: all tests passed, none skipped"
+fi

@@ -5,7 +5,6 @@
 
 use glint_io::ply::parse_ply;
 use proptest::prelude::*;
-use std::path::Path;
 
 const ASCII_PLY: &str =
     "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n\
@@ -28,17 +27,12 @@ property float z\nelement face 1\nproperty list uchar uint vertex_indices\nend_h
     b
 }
 
+mod common;
+
+/// The bytes of a file under ../shared/scenes (None, recorded as a skip, without ../shared).
 fn shared(rel: &str) -> Option<Vec<u8>> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/scenes")
-        .join(rel);
-    match std::fs::read(&p) {
-        Ok(b) => Some(b),
-        Err(_) => {
-            eprintln!("skipping {rel}: ../shared/scenes is not here");
-            None
-        }
-    }
+    let p = common::shared_scene(rel)?;
+    Some(std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display())))
 }
 
 #[derive(Debug, Clone)]

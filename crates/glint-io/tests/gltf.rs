@@ -16,20 +16,10 @@ use glint_io::scene_file::{SceneError, SceneFile, DEFAULT_FOV, DEFAULT_HEIGHT, D
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
-const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/scenes");
+mod common;
+use common::shared_scene as shared;
 
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(SHARED).join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        println!(
-            "skipped: {} is absent (the shared scenes are not checked out here)",
-            p.display()
-        );
-        None
-    }
-}
+const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/scenes");
 
 fn load(p: &Path) -> SceneFile {
     match load_any(p) {

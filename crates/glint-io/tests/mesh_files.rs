@@ -5,6 +5,8 @@ use glint_io::ply::{parse_ply, MeshData};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+mod common;
+
 /// A unit cube: 8 vertices, 6 quads (12 triangles).
 const CUBE_V: [[f32; 3]; 8] = [
     [0.0, 0.0, 0.0],
@@ -288,12 +290,9 @@ fn obj_quad_triangulates_and_reads_mtl() {
 
 #[test]
 fn stanford_bunny_loads() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/scenes/stanford-bunny");
-    let path = dir.join("bun_zipper.ply");
-    if !path.exists() {
-        eprintln!("SKIPPED stanford_bunny_loads: {} is absent", path.display());
+    let Some(path) = common::shared_scene("stanford-bunny/bun_zipper.ply") else {
         return;
-    }
+    };
     let sf = load(&path).unwrap();
     assert_eq!(sf.scene.objects[0].shape.triangle_count(), 69_451);
     let (lo, hi) = sf.scene.bounds().unwrap();

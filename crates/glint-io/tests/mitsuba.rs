@@ -16,20 +16,8 @@ use glint_io::scene_file::{SceneError, SceneFile};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
-const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/scenes");
-
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(SHARED).join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        println!(
-            "skipped: {} is absent (the shared scenes are not checked out here)",
-            p.display()
-        );
-        None
-    }
-}
+mod common;
+use common::shared_scene as shared;
 
 fn close(a: Vec3, b: Vec3, tol: f32) -> bool {
     (a - b).abs().max_element() <= tol * b.abs().max_element().max(1.0)

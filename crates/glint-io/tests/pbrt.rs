@@ -13,17 +13,8 @@ use glint_io::scene_file::{SceneError, SceneFile};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
-const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/scenes");
-
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(SHARED).join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        println!("skipped: {} is absent", p.display());
-        None
-    }
-}
+mod common;
+use common::shared_scene as shared;
 
 /// A camera whose transform flips handedness (as Bitterli's exports do), so that glint
 /// needs no world reflection and the geometry stays where the snippets put it.

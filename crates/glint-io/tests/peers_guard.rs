@@ -128,14 +128,11 @@ const Q_MAX: f64 = 1.3;
 /// ...and every channel's mean difference is within this many standard errors.
 const Z_MAX: f64 = 4.5;
 
+mod common;
+
+/// ../shared/peers: the Mitsuba guard's scenes and references.
 fn peers() -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/peers");
-    if p.is_dir() {
-        Some(p)
-    } else {
-        eprintln!("skipping: ../shared/peers is not here (the Mitsuba guard needs its scenes and references)");
-        None
-    }
+    common::shared("peers")
 }
 
 /// A file under ../shared/peers, which is there: missing means a broken checkout, a failure.

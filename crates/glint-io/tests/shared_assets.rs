@@ -15,14 +15,10 @@ use glint_io::formats::load;
 use glint_io::image_out::{read_image, write_image, ToneMap};
 use std::path::{Path, PathBuf};
 
+mod common;
+
 fn shared() -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/scenes");
-    if p.is_dir() {
-        Some(p)
-    } else {
-        eprintln!("skipping: ../shared/scenes is not here");
-        None
-    }
+    common::shared("scenes")
 }
 
 fn map(v: f32) -> f64 {
