@@ -16,10 +16,12 @@ use crate::image_out::{read_image, srgb_to_linear};
 use glam::Vec3;
 use glint_core::envmap::EnvMap;
 use glint_core::image_texture::{ImageTexture, Wrap};
+use std::collections::HashMap;
 use std::fmt;
 use std::fs;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Failure to load an image for lighting or shading: which file, and what went wrong.
 ///
@@ -247,6 +249,105 @@ pub fn load_texture_from_memory(bytes: &[u8], srgb: bool, wrap: Wrap, what: &str
     }
     let d = decode_with_image_crate(bytes, kind, srgb).map_err(|m| ImageError::new(path, m))?;
     into_texture(d, wrap, path)
+}
+
+/// How a texture's stored values become linear: sRGB or linear (see [`load_texture`]), or
+/// a power `gamma` (pbrt-v4's `"gamma G"` encoding), applied to 8- and 16-bit images only,
+/// as pbrt-v4 does: float images (HDR, EXR, PFM) are linear whatever the encoding says.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Encoding {
+    Linear,
+    Srgb,
+    Gamma(f32),
+}
+
+impl Encoding {
+    /// Hashable: the gamma by its bits.
+    fn key(self) -> (u8, u32) {
+        match self {
+            Encoding::Linear => (0, 0),
+            Encoding::Srgb => (1, 0),
+            Encoding::Gamma(g) => (2, g.to_bits()),
+        }
+    }
+}
+
+/// Loads a texture with an [`Encoding`].
+pub fn load_texture_encoded(path: &Path, encoding: Encoding, wrap: Wrap) -> Result<ImageTexture, ImageError> {
+    let mut t = load_texture(path, encoding == Encoding::Srgb, wrap)?;
+    if let Encoding::Gamma(gamma) = encoding {
+        if matches!(kind_from_path(path)?, Kind::Png | Kind::Jpeg) {
+            for texel in &mut t.texels {
+                for c in &mut texel[..3] {
+                    *c = c.max(0.0).powf(gamma);
+                }
+            }
+        }
+    }
+    Ok(t)
+}
+
+/// The images of one scene load, each decoded once however many times the scene names it:
+/// textures by (file, encoding), with one [`ImageTexture`] per wrap mode asked for (sharing
+/// nothing but the decode), and environment maps by (file, scale). Files are told apart by
+/// their canonical path, so `a/../tex.png` and `tex.png` are one image. A loader makes one
+/// cache per load, so that a file changed between loads is read again.
+#[derive(Default)]
+pub struct ImageCache {
+    textures: HashMap<(PathBuf, (u8, u32)), Vec<Arc<ImageTexture>>>,
+    env_maps: HashMap<(PathBuf, u32), Arc<EnvMap>>,
+}
+
+fn canonical(path: &Path) -> PathBuf {
+    path.canonicalize().unwrap_or_else(|_| path.to_path_buf())
+}
+
+impl ImageCache {
+    pub fn new() -> ImageCache {
+        ImageCache::default()
+    }
+
+    /// [`load_texture`], through the cache.
+    pub fn texture(&mut self, path: &Path, srgb: bool, wrap: Wrap) -> Result<Arc<ImageTexture>, ImageError> {
+        let encoding = if srgb { Encoding::Srgb } else { Encoding::Linear };
+        self.texture_encoded(path, encoding, wrap)
+    }
+
+    /// [`load_texture_encoded`], through the cache.
+    pub fn texture_encoded(
+        &mut self,
+        path: &Path,
+        encoding: Encoding,
+        wrap: Wrap,
+    ) -> Result<Arc<ImageTexture>, ImageError> {
+        let key = (canonical(path), encoding.key());
+        if let Some(list) = self.textures.get_mut(&key) {
+            if let Some(t) = list.iter().find(|t| t.wrap == wrap) {
+                return Ok(t.clone());
+            }
+            // Decoded already, for another wrap mode: the same texels.
+            let t = Arc::new(ImageTexture {
+                wrap,
+                ..(*list[0]).clone()
+            });
+            list.push(t.clone());
+            return Ok(t);
+        }
+        let t = Arc::new(load_texture_encoded(path, encoding, wrap)?);
+        self.textures.insert(key, vec![t.clone()]);
+        Ok(t)
+    }
+
+    /// [`load_env_map`], through the cache.
+    pub fn env_map(&mut self, path: &Path, scale: f32) -> Result<Arc<EnvMap>, ImageError> {
+        let key = (canonical(path), scale.to_bits());
+        if let Some(m) = self.env_maps.get(&key) {
+            return Ok(m.clone());
+        }
+        let m = Arc::new(load_env_map(path, scale)?);
+        self.env_maps.insert(key, m.clone());
+        Ok(m)
+    }
 }
 
 #[cfg(test)]
@@ -629,5 +730,42 @@ mod tests {
             "m",
             &["not supported"],
         );
+    }
+
+    #[test]
+    fn the_cache_decodes_each_file_once_per_encoding() {
+        let dir = tempfile::tempdir().unwrap();
+        let grey = image::GrayImage::from_raw(2, 2, vec![64, 200, 0, 255]).unwrap();
+        let p = dir.path().join("t.png");
+        fs::write(&p, encode_png(grey.into())).unwrap();
+        std::fs::create_dir(dir.path().join("sub")).unwrap();
+        let mut cache = ImageCache::new();
+        let a = cache.texture(&p, true, Wrap::Repeat).unwrap();
+        // The same file by another path: one Arc.
+        let b = cache
+            .texture(&dir.path().join("sub/../t.png"), true, Wrap::Repeat)
+            .unwrap();
+        assert!(Arc::ptr_eq(&a, &b));
+        // Another wrap: the same texels in another texture; another encoding: decoded again.
+        let c = cache.texture(&p, true, Wrap::Clamp).unwrap();
+        assert!(!Arc::ptr_eq(&a, &c) && c.texels == a.texels && c.wrap == Wrap::Clamp);
+        assert!(Arc::ptr_eq(&c, &cache.texture(&p, true, Wrap::Clamp).unwrap()));
+        let lin = cache.texture(&p, false, Wrap::Repeat).unwrap();
+        assert_eq!(lin.texels[0][0], 64.0 / 255.0);
+        let g = cache.texture_encoded(&p, Encoding::Gamma(2.0), Wrap::Repeat).unwrap();
+        assert!((g.texels[0][0] - (64.0f32 / 255.0).powi(2)).abs() < 1e-6);
+        assert!(Arc::ptr_eq(
+            &g,
+            &cache.texture_encoded(&p, Encoding::Gamma(2.0), Wrap::Repeat).unwrap()
+        ));
+        // Environment maps by (file, scale).
+        let e1 = cache.env_map(&p, 1.0).unwrap();
+        assert!(Arc::ptr_eq(&e1, &cache.env_map(&p, 1.0).unwrap()));
+        assert!(!Arc::ptr_eq(&e1, &cache.env_map(&p, 2.0).unwrap()));
+        // Errors are not cached: a file written after a failed load is read.
+        let late = dir.path().join("late.png");
+        assert!(cache.texture(&late, true, Wrap::Repeat).is_err());
+        fs::copy(&p, &late).unwrap();
+        assert!(cache.texture(&late, true, Wrap::Repeat).is_ok());
     }
 }

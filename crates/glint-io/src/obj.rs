@@ -2,13 +2,13 @@
 //! (so normals and uvs line up), one mesh per model, its MTL material mapped to glint's
 //! materials (see [`mtl_material`]) and its `Ke` to an area light.
 
+use crate::image_in::ImageCache;
 use crate::scene::SceneError;
 use glam::{Vec2, Vec3};
 use glint_core::material::Material;
 use glint_core::mesh::Mesh;
 use glint_core::texture::Texture;
 use std::path::Path;
-use std::sync::Arc;
 
 /// One model of an OBJ file.
 pub struct ObjModel {
@@ -69,6 +69,8 @@ pub fn read_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<ObjModel>
         }
     };
     let mut out = Vec::new();
+    // Models that share a material share its images.
+    let mut images = ImageCache::new();
     for (i, model) in models.into_iter().enumerate() {
         let m = model.mesh;
         let positions: Vec<Vec3> = m
@@ -96,7 +98,7 @@ pub fn read_obj(path: &Path, warnings: &mut Vec<String>) -> Result<Vec<ObjModel>
             warnings.push(format!("{file}: model {name:?}: {report}"));
         }
         let mtl = m.material_id.and_then(|id| materials.get(id));
-        let material = mtl.map(|mat| mtl_material(mat, &dir, &file, warnings));
+        let material = mtl.map(|mat| mtl_material(mat, &dir, &file, &mut images, warnings));
         let emission = mtl
             .and_then(|mat| mat.emissive)
             .map(Vec3::from_array)
@@ -137,14 +139,20 @@ fn check_mtl(text: &str) -> Option<(usize, String)> {
 /// whose roughness follows the Phong exponent `Ns` (alpha = sqrt(2 / (Ns + 2)), the usual
 /// Phong-to-microfacet match); otherwise Lambertian `Kd`, or the `map_Kd` image. What is not
 /// mapped (bump and other maps) is a warning.
-pub fn mtl_material(mat: &tobj::Material, dir: &Path, file: &str, warnings: &mut Vec<String>) -> Material {
+pub fn mtl_material(
+    mat: &tobj::Material,
+    dir: &Path,
+    file: &str,
+    images: &mut ImageCache,
+    warnings: &mut Vec<String>,
+) -> Material {
     let rgb = |c: Option<[f32; 3]>, d: f32| c.map_or(Vec3::splat(d), Vec3::from_array).clamp(Vec3::ZERO, Vec3::ONE);
     let kd = rgb(mat.diffuse, 0.8);
     let ks = rgb(mat.specular, 0.0);
     let albedo = match &mat.diffuse_texture {
-        Some(t) => match crate::image_in::load_texture(&dir.join(t.replace('\\', "/")), true, Default::default()) {
-            Ok(img) => Texture::Image {
-                image: Arc::new(img),
+        Some(t) => match images.texture(&dir.join(t.replace('\\', "/")), true, Default::default()) {
+            Ok(image) => Texture::Image {
+                image,
                 factor: mat.diffuse.map_or(Vec3::ONE, Vec3::from_array),
                 channel: None,
             },

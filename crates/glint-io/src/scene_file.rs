@@ -62,10 +62,7 @@ const TOP_FIELDS: [&str; 8] = [
 
 /// Parses a scene from TOML source; `file_name` is used in error messages.
 pub fn parse_scene(source: &str, file_name: &str) -> Result<SceneFile, SceneError> {
-    let ctx = Ctx {
-        src: source,
-        file: file_name,
-    };
+    let ctx = Ctx::new(source, file_name);
     let document = toml_edit::ImDocument::parse(source).map_err(|e| syntax_error(&ctx, &e))?;
     let root = Obj::root(document.as_table());
     root.check_fields(&ctx, &TOP_FIELDS)?;
@@ -261,7 +258,10 @@ fn read_sky(ctx: &Ctx, root: &Obj) -> Result<Sky, SceneError> {
             let f = t.require(ctx, "file", "the path of an equirectangular image (.hdr, .exr or .pfm)")?;
             let path = ctx.resolve(f.string(ctx)?);
             let scale = t.f32_or(ctx, "scale", 1.0, "a non-negative multiplier", |x| x >= 0.0)?;
-            let map = crate::image_in::load_env_map(&path, scale)
+            let map = ctx
+                .images
+                .borrow_mut()
+                .env_map(&path, scale)
                 .map_err(|e| ctx.error(f.pos, &f.path, format!("cannot load the environment map: {e}")))?;
             let turn = t.f32_or(ctx, "rotate_y", 0.0, "an angle in degrees", |x| x.is_finite())?;
             let matrix = match t.get("matrix") {
@@ -269,7 +269,7 @@ fn read_sky(ctx: &Ctx, root: &Obj) -> Result<Sky, SceneError> {
                 None => glam::Mat3::IDENTITY,
             };
             Ok(Sky::Map(Environment::new(
-                std::sync::Arc::new(map),
+                map,
                 matrix * glam::Mat3::from_rotation_y(turn.to_radians()),
             )))
         }

@@ -202,3 +202,30 @@ fn mistakes_in_physically_based_parts_are_reported_where_they_are() {
     let e = err("[materials.m]\ntype = \"glass\"\nroughness = 2\n");
     assert_eq!(e.field, "materials.m.roughness");
 }
+
+#[test]
+fn an_image_named_twice_is_decoded_once() {
+    let dir = tempfile::tempdir().unwrap();
+    write_image(
+        &dir.path().join("rg.png"),
+        2,
+        1,
+        &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        ToneMap::Clamp,
+        0.0,
+    )
+    .unwrap();
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    let src = format!(
+        "{CAMERA}\n[materials.a]\ntype = \"diffuse\"\nalbedo = \"rg.png\"\n\
+         [materials.b]\ntype = \"diffuse\"\nalbedo = \"sub/../rg.png\"\n"
+    );
+    let sf = load_scene(&write(dir.path(), "s.toml", &src)).unwrap();
+    let image = |name: &str| match &sf.scene.materials[sf.scene.material_id(name).unwrap() as usize] {
+        Material::Diffuse {
+            albedo: Texture::Image { image, .. },
+        } => image.clone(),
+        other => panic!("{other:?}"),
+    };
+    assert!(std::sync::Arc::ptr_eq(&image("a"), &image("b")));
+}

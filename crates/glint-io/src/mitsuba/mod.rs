@@ -18,7 +18,7 @@ mod plugins;
 mod spectrum;
 mod xml;
 
-use crate::image_in::{load_env_map, load_texture};
+use crate::image_in::ImageCache;
 use crate::image_out::ToneMap;
 use crate::ply;
 use crate::scene::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
@@ -37,7 +37,7 @@ use glint_core::sky::{Environment, Sky};
 use glint_core::texture::Texture;
 use spectrum::ColorUse;
 use std::collections::{HashMap, HashSet};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use xml::{At, Files, Loader, Node};
 
@@ -75,7 +75,7 @@ fn build(loader: Loader, root: &Node) -> Result<SceneFile, SceneError> {
         sky: Vec3::ZERO,
         sky_set: false,
         env_map: None,
-        images: HashMap::new(),
+        images: ImageCache::new(),
     };
     plugins::check(&files, root)?;
     b.version(root);
@@ -269,9 +269,9 @@ struct Builder<'a> {
     sky_set: bool,
     /// The first `envmap` emitter's map, placed in the world.
     env_map: Option<Environment>,
-    /// Decoded texture images by (file, sRGB decoding), one per wrap mode asked for: each file
-    /// is decoded once, however many textures name it.
-    images: HashMap<(PathBuf, bool), Vec<Arc<ImageTexture>>>,
+    /// Texture images and environment maps, each file decoded once however many elements
+    /// name it.
+    images: ImageCache,
 }
 
 struct Settings {
@@ -289,29 +289,14 @@ impl<'a> Builder<'a> {
         self.files.error(node.at, &node.describe(), message)
     }
 
-    /// A texture image, from the cache when this file was decoded before. `fnode` is the
+    /// A texture image, decoded once per file however many textures name it. `fnode` is the
     /// `<string name="filename">` that names it (errors point at its value).
     fn image(&mut self, fnode: &Node, filename: &str, srgb: bool, wrap: Wrap) -> Result<Arc<ImageTexture>, SceneError> {
         let path = self.files.resolve(fnode.at.file, filename);
-        let key = (path.canonicalize().unwrap_or_else(|_| path.clone()), srgb);
-        if let Some(list) = self.images.get_mut(&key) {
-            if let Some(t) = list.iter().find(|t| t.wrap == wrap) {
-                return Ok(t.clone());
-            }
-            // Decoded already, for another wrap mode: the same texels.
-            let t = Arc::new(ImageTexture {
-                wrap,
-                ..(*list[0]).clone()
-            });
-            list.push(t.clone());
-            return Ok(t);
-        }
-        let t = Arc::new(load_texture(&path, srgb, wrap).map_err(|e| {
+        self.images.texture(&path, srgb, wrap).map_err(|e| {
             self.files
                 .error(fnode.at_attr("value"), &fnode.describe(), format!("texture: {e}"))
-        })?);
-        self.images.insert(key, vec![t.clone()]);
-        Ok(t)
+        })
     }
 
     fn version(&mut self, root: &Node) {
@@ -1034,7 +1019,7 @@ impl<'a> Builder<'a> {
                 // Sampling only: no difference to the expected image.
                 p.ignore(&["mis_compensation"]);
                 let path = self.files.resolve(fnode.at.file, &file);
-                let map = load_env_map(&path, scale as f32).map_err(|e| {
+                let map = self.images.env_map(&path, scale as f32).map_err(|e| {
                     self.files.error(
                         fnode.at_attr("value"),
                         &fnode.describe(),
@@ -1065,7 +1050,7 @@ impl<'a> Builder<'a> {
                     // The map's frame is Mitsuba's envmap frame exactly (see glint_core::envmap):
                     // to_world's linear part places it (Environment keeps only its rotation).
                     let m = glam::DMat3::from_mat4(to_world).as_mat3();
-                    self.env_map = Some(Environment::new(Arc::new(map), m));
+                    self.env_map = Some(Environment::new(map, m));
                 }
                 self.sky_set = true;
             }

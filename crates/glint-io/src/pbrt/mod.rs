@@ -19,7 +19,7 @@ mod lexer;
 mod params;
 mod spectrum;
 
-use crate::image_in::load_texture;
+use crate::image_in::{Encoding, ImageCache};
 use crate::image_out::ToneMap;
 use crate::scene::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
 use glam::{Affine3A, DMat3, DMat4, DVec3, Vec2, Vec3};
@@ -131,14 +131,6 @@ struct CameraDef {
     loc: Loc,
 }
 
-/// How an image texture's 8-bit values become linear (pbrt-v4's "encoding").
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Encoding {
-    Srgb,
-    Linear,
-    Gamma(f32),
-}
-
 #[derive(Clone, Copy, PartialEq)]
 enum Kind {
     Illuminant,
@@ -167,9 +159,8 @@ struct Loader {
     color_textures: HashMap<String, Texture>,
     /// Float textures: constants, or images read through their first channel.
     float_textures: HashMap<String, Texture>,
-    /// Decoded texture images by (file, encoding), one per wrap mode asked for: each file is
-    /// decoded once, however many textures name it.
-    images: HashMap<(PathBuf, String), Vec<Arc<ImageTexture>>>,
+    /// Texture images and light maps, each file decoded once however many directives name it.
+    images: ImageCache,
     /// Roughness images with pbrt's remapping (alpha = sqrt(roughness)) applied, by the
     /// address of the image they come from (kept alive in `images`).
     sqrt_images: HashMap<usize, Arc<ImageTexture>>,
@@ -237,7 +228,7 @@ impl Loader {
             named_materials: HashMap::new(),
             color_textures: HashMap::new(),
             float_textures: HashMap::new(),
-            images: HashMap::new(),
+            images: ImageCache::new(),
             sqrt_images: HashMap::new(),
             env_map: None,
             objects: HashMap::new(),
@@ -1791,8 +1782,9 @@ impl Loader {
         })
     }
 
-    /// A texture image, decoded once per (file, encoding). A missing or unreadable file is an
-    /// error at `loc` (the "filename" parameter).
+    /// A texture image, decoded once per (file, encoding) ("encoding" is pbrt-v4's name for
+    /// how 8-bit values become linear). A missing or unreadable file is an error at `loc`
+    /// (the "filename" parameter).
     fn image(
         &mut self,
         path: &Path,
@@ -1800,39 +1792,9 @@ impl Loader {
         wrap: Wrap,
         loc: &Loc,
     ) -> Result<Arc<ImageTexture>, SceneError> {
-        let canon = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
-        let key = (canon, format!("{encoding:?}"));
-        if let Some(list) = self.images.get_mut(&key) {
-            if let Some(t) = list.iter().find(|t| t.wrap == wrap) {
-                return Ok(t.clone());
-            }
-            // Decoded already, for another wrap mode: the same texels.
-            let t = Arc::new(ImageTexture {
-                wrap,
-                ..(*list[0]).clone()
-            });
-            list.push(t.clone());
-            return Ok(t);
-        }
-        let mut t = load_texture(path, encoding == Encoding::Srgb, wrap)
-            .map_err(|e| loc.error("Directive \"Texture\"", format!("image texture: {e}")))?;
-        if let Encoding::Gamma(gamma) = encoding {
-            // pbrt applies the encoding to 8- and 16-bit images; float images are linear.
-            let integer = path.extension().is_some_and(|e| {
-                let e = e.to_ascii_lowercase();
-                e == "png" || e == "jpg" || e == "jpeg"
-            });
-            if integer {
-                for texel in &mut t.texels {
-                    for c in &mut texel[..3] {
-                        *c = c.max(0.0).powf(gamma);
-                    }
-                }
-            }
-        }
-        let t = Arc::new(t);
-        self.images.insert(key, vec![t.clone()]);
-        Ok(t)
+        self.images
+            .texture_encoded(path, encoding, wrap)
+            .map_err(|e| loc.error("Directive \"Texture\"", format!("image texture: {e}")))
     }
 
     /// The radiometric scale of a light: "scale", with "power" (or "illuminance") turned
@@ -1987,8 +1949,10 @@ impl Loader {
         let illuminance = p.float("illuminance", -1.0)?;
         let path = self.resolve(file, &self.base_dir.clone());
         // Decoded as pbrt reads a light's image: PNG and JPEG from sRGB, float formats linear.
-        let image =
-            load_texture(&path, true, Wrap::Repeat).map_err(|e| floc.error(field, format!("environment map: {e}")))?;
+        let image = self
+            .images
+            .texture(&path, true, Wrap::Repeat)
+            .map_err(|e| floc.error(field, format!("environment map: {e}")))?;
         let (w, h) = (image.width as usize, image.height as usize);
         let texels: Vec<Vec3> = image.texels.iter().map(|&[r, g, b, _]| Vec3::new(r, g, b)).collect();
         if w == h {

@@ -7,16 +7,28 @@
 //! says what was expected and what was found.
 
 use super::SceneError;
+use crate::image_in::ImageCache;
 use glam::Vec3;
+use std::cell::RefCell;
 use toml_edit::{Array, InlineTable, Item, Table, Value};
 
-/// The source being read, for turning byte offsets into positions.
+/// The source being read, for turning byte offsets into positions, and the images it
+/// names (each file decoded once however many fields name it).
 pub(crate) struct Ctx<'s> {
     pub src: &'s str,
     pub file: &'s str,
+    pub images: RefCell<ImageCache>,
 }
 
-impl Ctx<'_> {
+impl<'s> Ctx<'s> {
+    pub fn new(src: &'s str, file: &'s str) -> Ctx<'s> {
+        Ctx {
+            src,
+            file,
+            images: RefCell::new(ImageCache::new()),
+        }
+    }
+
     /// A path named in the file, relative to the file's folder unless absolute.
     pub fn resolve(&self, path: &str) -> std::path::PathBuf {
         let p = std::path::Path::new(path);
@@ -631,10 +643,7 @@ mod tests {
 
     #[test]
     fn positions_are_one_based_in_characters() {
-        let ctx = Ctx {
-            src: "ab\ncé = 1\n",
-            file: "f",
-        };
+        let ctx = Ctx::new("ab\ncé = 1\n", "f");
         assert_eq!(ctx.line_col(0), (1, 1));
         assert_eq!(ctx.line_col(1), (1, 2));
         assert_eq!(ctx.line_col(3), (2, 1));

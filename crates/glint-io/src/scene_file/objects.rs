@@ -53,10 +53,11 @@ fn read_texture(ctx: &Ctx, t: &Obj, key: &str, default: Vec3, colour: bool) -> R
     }
     if let Ok(path) = f.string(ctx) {
         let full = ctx.resolve(path);
-        let image = crate::image_in::load_texture(&full, colour, Default::default())
+        let image = (ctx.images.borrow_mut())
+            .texture(&full, colour, Default::default())
             .map_err(|e| ctx.error(f.pos, &f.path, format!("cannot load the texture: {e}")))?;
         return Ok(Texture::Image {
-            image: Arc::new(image),
+            image,
             factor: Vec3::ONE,
             channel: (!colour).then_some(0),
         });
@@ -132,10 +133,11 @@ fn read_material(ctx: &Ctx, mut t: Obj) -> Result<Material, SceneError> {
                 None => None,
                 Some(f) => {
                     let path = ctx.resolve(f.string(ctx)?);
-                    let image = crate::image_in::load_texture(&path, false, Default::default())
+                    let image = (ctx.images.borrow_mut())
+                        .texture(&path, false, Default::default())
                         .map_err(|e| ctx.error(f.pos, &f.path, format!("cannot load the normal map: {e}")))?;
                     Some(glint_core::material::NormalMap {
-                        image: Arc::new(image),
+                        image,
                         scale: t.f32_or(ctx, "normal_scale", 1.0, "a number", |x| x.is_finite())?,
                     })
                 }
