@@ -13,4 +13,5 @@ pub mod pbrt;
 pub mod ply;
 pub mod scene;
 pub mod scene_file;
+pub mod suggest;
 pub mod trace_json;

@@ -13,7 +13,8 @@ mod geometry;
 mod objects;
 
 use crate::image_out::ToneMap;
-use doc::{suggest, Ctx, Obj};
+use crate::suggest::suggest;
+use doc::{Ctx, Obj};
 use glam::Vec3;
 use glint_core::camera::{Camera, CameraError};
 use glint_core::filter::Filter;

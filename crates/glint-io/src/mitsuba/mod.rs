@@ -22,6 +22,7 @@ use crate::image_in::ImageCache;
 use crate::image_out::ToneMap;
 use crate::ply;
 use crate::scene::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
+use crate::suggest::suggest;
 use glam::{Affine3A, DMat4, DVec3, Vec2, Vec3};
 use glint_core::camera::Camera;
 use glint_core::filter::Filter;
@@ -1267,29 +1268,4 @@ fn disk(n: u32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     }
     let triangles = (0..n).map(|i| [0, 1 + i, 1 + (i + 1) % n]).collect();
     (positions, triangles)
-}
-
-/// The known name closest to `found` (at most a third of its letters different).
-fn suggest<'n>(found: &str, names: &[&'n str]) -> Option<&'n str> {
-    let distance = |a: &str, b: &str| {
-        let b: Vec<char> = b.chars().collect();
-        let mut row: Vec<usize> = (0..=b.len()).collect();
-        for (i, ca) in a.chars().enumerate() {
-            let mut prev = row[0];
-            row[0] = i + 1;
-            for (j, cb) in b.iter().enumerate() {
-                let cur = row[j + 1];
-                row[j + 1] = (prev + usize::from(ca != *cb)).min(row[j] + 1).min(cur + 1);
-                prev = cur;
-            }
-        }
-        row[b.len()]
-    };
-    names
-        .iter()
-        .filter(|n| n.len() < 256 && found.len() < 256)
-        .map(|n| (distance(found, n), *n))
-        .filter(|(d, _)| *d <= found.chars().count().max(3) / 3)
-        .min()
-        .map(|(_, n)| n)
 }

@@ -4,9 +4,9 @@
 //! anything. A type Mitsuba knows but glint does not render is not an error: the builder
 //! warns about it and says what glint does instead.
 
-use super::suggest;
 use super::xml::{Files, Node};
 use crate::scene::SceneError;
+use crate::suggest::suggest;
 
 /// Mitsuba 3's BSDF plugins (`src/bsdfs/`).
 pub(super) const BSDFS: [&str; 23] = [

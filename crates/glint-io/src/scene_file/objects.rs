@@ -1,8 +1,9 @@
 //! The `[materials.NAME]` tables, the `[[shapes]]` and the `[[lights]]`.
 
-use super::doc::{join, list, suggest, Ctx, Field, Obj};
+use super::doc::{join, list, Ctx, Field, Obj};
 use super::geometry::{self, Meshes, MESH_DATA};
 use super::SceneError;
+use crate::suggest::suggest;
 use glam::Vec3;
 use glint_core::light::Light;
 use glint_core::material::Material;
