@@ -287,6 +287,9 @@ pub fn load_texture_encoded(path: &Path, encoding: Encoding, wrap: Wrap) -> Resu
     Ok(t)
 }
 
+/// A texture file (canonical path) and its [`Encoding::key`].
+type TextureKey = (PathBuf, (u8, u32));
+
 /// The images of one scene load, each decoded once however many times the scene names it:
 /// textures by (file, encoding), with one [`ImageTexture`] per wrap mode asked for (sharing
 /// nothing but the decode), and environment maps by (file, scale). Files are told apart by
@@ -294,7 +297,7 @@ pub fn load_texture_encoded(path: &Path, encoding: Encoding, wrap: Wrap) -> Resu
 /// cache per load, so that a file changed between loads is read again.
 #[derive(Default)]
 pub struct ImageCache {
-    textures: HashMap<(PathBuf, (u8, u32)), Vec<Arc<ImageTexture>>>,
+    textures: HashMap<TextureKey, Vec<Arc<ImageTexture>>>,
     env_maps: HashMap<(PathBuf, u32), Arc<EnvMap>>,
 }
 

@@ -391,27 +391,45 @@ impl Loader {
         Ok(())
     }
 
+    /// One directive, by what it is about: the transformation matrix, blocks of state, the
+    /// rendering options, or what is in the scene.
     fn directive(&mut self, name: &str, loc: Loc, c: &mut Cursor, dir: &Path) -> Result<(), SceneError> {
+        let handled = self.transform_directive(name, &loc, c)?
+            || self.block_directive(name, &loc, c)?
+            || self.option_directive(name, &loc, c)?
+            || self.scene_directive(name, &loc, c, dir)?;
+        if handled {
+            return Ok(());
+        }
+        Err(loc.error(
+            "",
+            format!("unknown directive `{name}`: expected a pbrt-v4 directive (Shape, Material, LightSource, ...)"),
+        ))
+    }
+
+    /// Identity, Translate, Rotate, LookAt, CoordinateSystem, ...: the current transformation
+    /// matrix (CTM) and orientation. Returns false for another directive.
+    fn transform_directive(&mut self, name: &str, loc: &Loc, c: &mut Cursor) -> Result<bool, SceneError> {
         match name {
             "Identity" => self.gs.ctm = DMat4::IDENTITY,
             "Translate" => {
-                let v = c.nums(3, name, &loc)?;
+                let v = c.nums(3, name, loc)?;
                 self.gs.ctm *= DMat4::from_translation(DVec3::new(v[0], v[1], v[2]));
             }
             "Scale" => {
-                let v = c.nums(3, name, &loc)?;
+                let v = c.nums(3, name, loc)?;
                 self.gs.ctm *= DMat4::from_scale(DVec3::new(v[0], v[1], v[2]));
             }
             "Rotate" => {
-                let v = c.nums(4, name, &loc)?;
+                let v = c.nums(4, name, loc)?;
                 let axis = DVec3::new(v[1], v[2], v[3]);
                 match axis.try_normalize() {
                     Some(a) => self.gs.ctm *= DMat4::from_axis_angle(a, v[0].to_radians()),
-                    None => self.warn(&loc, name, "the rotation axis is zero; the rotation is ignored"),
+                    None => self.warn(loc, name, "the rotation axis is zero; the rotation is ignored"),
                 }
             }
             "LookAt" => {
-                let v = c.nums(9, name, &loc)?;
+                let v = c.nums(9, name, loc)?;
                 match look_at(
                     dvec([v[0], v[1], v[2]]),
                     dvec([v[3], v[4], v[5]]),
@@ -419,14 +437,14 @@ impl Loader {
                 ) {
                     Some(m) => self.gs.ctm *= m,
                     None => self.warn(
-                        &loc,
+                        loc,
                         name,
                         "the eye equals the look-at point or the up vector is parallel to the view; ignored",
                     ),
                 }
             }
             "Transform" | "ConcatTransform" => {
-                let v = c.nums(16, name, &loc)?;
+                let v = c.nums(16, name, loc)?;
                 let mut a = [0.0; 16];
                 a.copy_from_slice(&v);
                 // pbrt lists the matrix column by column (the transpose of its rows).
@@ -438,42 +456,47 @@ impl Loader {
                 }
             }
             "CoordinateSystem" => {
-                let n = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
                 self.named_coords.insert(n, self.gs.ctm);
             }
             "CoordSysTransform" => {
-                let n = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
                 match self.named_coords.get(&n) {
                     Some(m) => self.gs.ctm = *m,
                     None => self.warn(
-                        &loc,
+                        loc,
                         name,
                         &format!("no coordinate system named \"{n}\"; the transform is unchanged"),
                     ),
                 }
             }
             "TransformTimes" => {
-                c.nums(2, name, &loc)?;
-                self.warn(&loc, name, "motion blur is not supported; ignored");
+                c.nums(2, name, loc)?;
+                self.warn(loc, name, "motion blur is not supported; ignored");
             }
             "ActiveTransform" => {
-                let w = c.word(name, &loc)?;
+                let w = c.word(name, loc)?;
                 if !matches!(w.as_str(), "StartTime" | "EndTime" | "All") {
                     return Err(loc.error(
                         &format!("Directive \"{name}\""),
                         format!("expected StartTime, EndTime or All, found `{w}`"),
                     ));
                 }
-                self.warn(
-                    &loc,
-                    name,
-                    "motion blur is not supported; transforms apply at all times",
-                );
+                self.warn(loc, name, "motion blur is not supported; transforms apply at all times");
             }
             "ReverseOrientation" => self.gs.reverse = !self.gs.reverse,
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+
+    /// WorldBegin and the blocks that save and restore the graphics state (AttributeBegin,
+    /// TransformBegin, ObjectBegin and their ends). Returns false for another directive.
+    fn block_directive(&mut self, name: &str, loc: &Loc, c: &mut Cursor) -> Result<bool, SceneError> {
+        match name {
             "WorldBegin" => {
                 if self.world.is_some() {
-                    self.warn(&loc, name, "a second WorldBegin; ignored");
+                    self.warn(loc, name, "a second WorldBegin; ignored");
                 } else {
                     self.world = Some(self.world_reflection());
                 }
@@ -493,7 +516,7 @@ impl Loader {
                 } else {
                     Block::Transform
                 };
-                self.stack.push((self.gs.clone(), block, loc));
+                self.stack.push((self.gs.clone(), block, loc.clone()));
             }
             "AttributeEnd" | "TransformEnd" => {
                 let want = if name == "AttributeEnd" {
@@ -521,26 +544,20 @@ impl Loader {
                                 at.line
                             )
                         });
-                        self.warn(&loc, name, &format!("no matching {}{inner}; ignored", want.begin()));
+                        self.warn(loc, name, &format!("no matching {}{inner}; ignored", want.begin()));
                     }
                 }
             }
-            "Attribute" => {
-                c.string(name, &loc)?;
-                let p = c.params(name)?;
-                p.list.iter().for_each(|q| q.used.set(true));
-                self.warn(&loc, name, "shared attributes are not supported; ignored");
-            }
             "ObjectBegin" => {
-                let n = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
                 if self.current_object.is_some() {
                     return Err(loc.error(
                         &format!("Directive \"{name}\""),
                         "ObjectBegin inside another ObjectBegin: expected ObjectEnd first",
                     ));
                 }
-                self.require_world(name, &loc)?;
-                self.stack.push((self.gs.clone(), Block::Object, loc));
+                self.require_world(name, loc)?;
+                self.stack.push((self.gs.clone(), Block::Object, loc.clone()));
                 self.current_object = Some((n, Vec::new()));
             }
             "ObjectEnd" => match self.stack.last() {
@@ -551,97 +568,62 @@ impl Loader {
                         self.objects.insert(n, shapes);
                     }
                 }
-                _ => self.warn(&loc, name, "no matching ObjectBegin; ignored"),
+                _ => self.warn(loc, name, "no matching ObjectBegin; ignored"),
             },
-            "ObjectInstance" => {
-                let n = c.string(name, &loc)?;
-                self.object_instance(&n, &loc)?;
-            }
-            "Include" | "Import" => {
-                let n = c.string(name, &loc)?;
-                self.include(&n, &loc, dir, name)?;
-            }
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+
+    /// Camera, Film, Sampler, Integrator, PixelFilter and the options glint reads and ignores.
+    /// Returns false for another directive.
+    fn option_directive(&mut self, name: &str, loc: &Loc, c: &mut Cursor) -> Result<bool, SceneError> {
+        match name {
             "Camera" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
                 self.camera_directive(&ty, &p, loc.clone())?;
-                self.unused(&p, &loc);
+                self.unused(&p, loc);
             }
             "Film" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.film(&ty, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.film(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
             "Sampler" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.sampler(&ty, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.sampler(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
             "Integrator" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.integrator(&ty, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.integrator(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
             "PixelFilter" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                let radius = |default: f64| -> Result<f32, SceneError> {
-                    let x = p.float("xradius", default)?;
-                    let y = p.float("yradius", default)?;
-                    Ok(x.max(y) as f32)
-                };
-                let filter = match ty.as_str() {
-                    "box" => Some(Filter::Box { radius: radius(0.5)? }),
-                    "gaussian" => Some(Filter::Gaussian {
-                        radius: radius(1.5)?,
-                        sigma: p.float("sigma", 0.5)? as f32,
-                    }),
-                    "mitchell" => Some(Filter::Mitchell {
-                        radius: radius(2.0)?,
-                        b: p.float("B", 1.0 / 3.0)? as f32,
-                        c: p.float("C", 1.0 / 3.0)? as f32,
-                    }),
-                    "triangle" => Some(Filter::Triangle { radius: radius(2.0)? }),
-                    _ => None,
-                };
-                match filter.filter(|f| f.validate().is_ok()) {
-                    Some(f) => {
-                        if p.float("xradius", 0.0)? != p.float("yradius", 0.0)? {
-                            self.warn(&loc, name, "different x and y radii: glint uses the larger for both");
-                        }
-                        self.render.filter = f;
-                    }
-                    None => {
-                        p.list.iter().for_each(|q| q.used.set(true));
-                        self.warn(
-                            &loc,
-                            name,
-                            &format!(
-                                "\"{ty}\" is not supported (or its parameters are invalid): glint uses a box filter"
-                            ),
-                        );
-                    }
-                }
-                self.unused(&p, &loc);
+                self.pixel_filter(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
             "Accelerator" | "MakeNamedMedium" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
                 p.list.iter().for_each(|q| q.used.set(true));
                 let what = match name {
                     "Accelerator" => "glint always builds its own BVH",
                     _ => "participating media are not supported; the medium is ignored",
                 };
-                self.warn(&loc, name, &format!("\"{ty}\" is not supported: {what}"));
+                self.warn(loc, name, &format!("\"{ty}\" is not supported: {what}"));
             }
             "ColorSpace" => {
-                let n = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
                 if n != "srgb" {
                     self.warn(
-                        &loc,
+                        loc,
                         name,
                         &format!("colour space \"{n}\" is not supported; glint uses linear sRGB"),
                     );
@@ -659,39 +641,93 @@ impl Loader {
                 }
             }
             "MediumInterface" => {
-                c.string(name, &loc)?;
+                c.string(name, loc)?;
                 if matches!(c.peek().map(|t| &t.tok), Some(Tok::Str(_))) {
-                    c.string(name, &loc)?;
+                    c.string(name, loc)?;
                 }
-                self.warn(&loc, name, "participating media are not supported; ignored");
+                self.warn(loc, name, "participating media are not supported; ignored");
             }
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+
+    /// PixelFilter: box, gaussian, mitchell and triangle; any other (or invalid parameters)
+    /// warns and keeps the box filter.
+    fn pixel_filter(&mut self, ty: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        let radius = |default: f64| -> Result<f32, SceneError> {
+            let x = p.float("xradius", default)?;
+            let y = p.float("yradius", default)?;
+            Ok(x.max(y) as f32)
+        };
+        let filter = match ty {
+            "box" => Some(Filter::Box { radius: radius(0.5)? }),
+            "gaussian" => Some(Filter::Gaussian {
+                radius: radius(1.5)?,
+                sigma: p.float("sigma", 0.5)? as f32,
+            }),
+            "mitchell" => Some(Filter::Mitchell {
+                radius: radius(2.0)?,
+                b: p.float("B", 1.0 / 3.0)? as f32,
+                c: p.float("C", 1.0 / 3.0)? as f32,
+            }),
+            "triangle" => Some(Filter::Triangle { radius: radius(2.0)? }),
+            _ => None,
+        };
+        match filter.filter(|f| f.validate().is_ok()) {
+            Some(f) => {
+                if p.float("xradius", 0.0)? != p.float("yradius", 0.0)? {
+                    self.warn(
+                        loc,
+                        "PixelFilter",
+                        "different x and y radii: glint uses the larger for both",
+                    );
+                }
+                self.render.filter = f;
+            }
+            None => {
+                p.list.iter().for_each(|q| q.used.set(true));
+                self.warn(
+                    loc,
+                    "PixelFilter",
+                    &format!("\"{ty}\" is not supported (or its parameters are invalid): glint uses a box filter"),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Shapes, materials, textures, lights, object instances and included files: what the
+    /// scene holds. Returns false for another directive.
+    fn scene_directive(&mut self, name: &str, loc: &Loc, c: &mut Cursor, dir: &Path) -> Result<bool, SceneError> {
+        match name {
             "Shape" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.require_world(name, &loc)?;
-                self.shape(&ty, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.require_world(name, loc)?;
+                self.shape(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
             "Material" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                let m = self.material(&ty, &p, &loc, name, &format!("{ty} material at line {}", loc.line))?;
+                let m = self.material(&ty, &p, loc, name, &format!("{ty} material at line {}", loc.line))?;
                 self.gs.material = m;
-                self.unused(&p, &loc);
+                self.unused(&p, loc);
             }
             "MakeNamedMaterial" => {
-                let n = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
                 let p = c.params(name)?;
                 let field = format!("Directive \"{name}\"");
                 let ty = p
                     .string("type")?
                     .ok_or_else(|| loc.error(&field, format!("material \"{n}\" has no \"string type\" parameter")))?;
-                let m = self.material(&ty, &p, &loc, name, &n)?;
+                let m = self.material(&ty, &p, loc, name, &n)?;
                 self.named_materials.insert(n, m);
-                self.unused(&p, &loc);
+                self.unused(&p, loc);
             }
             "NamedMaterial" => {
-                let n = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
                 match self.named_materials.get(&n) {
                     Some(m) => self.gs.material = *m,
                     None => {
@@ -705,36 +741,43 @@ impl Loader {
                 }
             }
             "Texture" => {
-                let n = c.string(name, &loc)?;
-                let ty = c.string(name, &loc)?;
-                let class = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
+                let ty = c.string(name, loc)?;
+                let class = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.texture(&n, &ty, &class, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.texture(&n, &ty, &class, &p, loc)?;
+                self.unused(&p, loc);
             }
             "LightSource" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.require_world(name, &loc)?;
-                self.light(&ty, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.require_world(name, loc)?;
+                self.light(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
             "AreaLightSource" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.area_light(&ty, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.area_light(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
-            _ => {
-                return Err(loc.error(
-                    "",
-                    format!(
-                        "unknown directive `{name}`: expected a pbrt-v4 directive (Shape, Material, LightSource, ...)"
-                    ),
-                ))
+            "Attribute" => {
+                c.string(name, loc)?;
+                let p = c.params(name)?;
+                p.list.iter().for_each(|q| q.used.set(true));
+                self.warn(loc, name, "shared attributes are not supported; ignored");
             }
+            "ObjectInstance" => {
+                let n = c.string(name, loc)?;
+                self.object_instance(&n, loc)?;
+            }
+            "Include" | "Import" => {
+                let n = c.string(name, loc)?;
+                self.include(&n, loc, dir, name)?;
+            }
+            _ => return Ok(false),
         }
-        Ok(())
+        Ok(true)
     }
 
     fn require_world(&self, name: &str, loc: &Loc) -> Result<(), SceneError> {
