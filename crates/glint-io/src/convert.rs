@@ -155,6 +155,18 @@ impl Writer {
 
     fn scene(&mut self, sf: &SceneFile) -> Result<String, ConvertError> {
         let mut s = String::new();
+        self.camera_and_render(&mut s, sf);
+        self.sky(&mut s, &sf.scene.sky)?;
+        let names = self.materials(&mut s, sf)?;
+        let light_objects = light_objects(sf);
+        self.shapes(&mut s, sf, &names, &light_objects)?;
+        lights(&mut s, sf, &light_objects);
+        self.mesh_tables(&mut s);
+        Ok(s)
+    }
+
+    /// The header, `[camera]` and `[render]`; a note when the filter's parameters are lost.
+    fn camera_and_render(&mut self, s: &mut String, sf: &SceneFile) {
         let c = &sf.camera;
         let r = &sf.render;
         let _ = writeln!(
@@ -211,7 +223,11 @@ impl Writer {
                 r.filter
             ));
         }
-        match &sf.scene.sky {
+    }
+
+    /// `[sky]`, with an environment map written as PFM.
+    fn sky(&mut self, s: &mut String, sky: &Sky) -> Result<(), ConvertError> {
+        match sky {
             Sky::Constant(c) if *c == Vec3::ZERO => {}
             Sky::Constant(c) => {
                 let _ = writeln!(s, "\n[sky]\ntype = \"constant\"\ncolor = {}", v3(*c));
@@ -267,7 +283,11 @@ impl Writer {
                 );
             }
         }
+        Ok(())
+    }
 
+    /// `[materials.NAME]` tables; returns the names, by material index.
+    fn materials(&mut self, s: &mut String, sf: &SceneFile) -> Result<Vec<String>, ConvertError> {
         // Materials, by index (names made unique).
         let mut names = Vec::new();
         for (i, m) in sf.scene.materials.iter().enumerate() {
@@ -342,22 +362,17 @@ impl Writer {
             };
             let _ = writeln!(s, "{body}");
         }
+        Ok(names)
+    }
 
-        // Shapes. Sphere and quad lights made by `add_light` own an emissive object: they
-        // are written as [[lights]] and their objects skipped.
-        let light_objects: Vec<u32> = sf
-            .scene
-            .lights
-            .iter()
-            .filter(|l| matches!(l.light, Light::Sphere { .. } | Light::Quad { .. }))
-            .filter_map(|l| l.object)
-            .filter(|&o| {
-                matches!(
-                    sf.scene.materials.get(sf.scene.objects[o as usize].material as usize),
-                    Some(Material::Emissive { .. })
-                )
-            })
-            .collect();
+    /// `[[shapes]]`, but for the objects of `light_objects` (written as `[[lights]]`).
+    fn shapes(
+        &mut self,
+        s: &mut String,
+        sf: &SceneFile,
+        names: &[String],
+        light_objects: &[u32],
+    ) -> Result<(), ConvertError> {
         for (i, o) in sf.scene.objects.iter().enumerate() {
             if light_objects.contains(&(i as u32)) {
                 continue;
@@ -430,58 +445,11 @@ impl Writer {
                 }
             }
         }
+        Ok(())
+    }
 
-        for l in &sf.scene.lights {
-            let body = match &l.light {
-                Light::Point { position, intensity } => {
-                    format!(
-                        "type = \"point\"\nposition = {}\nintensity = {}",
-                        v3(*position),
-                        v3(*intensity)
-                    )
-                }
-                Light::Directional { direction, irradiance } => format!(
-                    "type = \"directional\"\ndirection = {}\nirradiance = {}",
-                    v3(*direction),
-                    v3(*irradiance)
-                ),
-                Light::Spot {
-                    position,
-                    direction,
-                    intensity,
-                    cos_falloff_start,
-                    cos_cutoff,
-                } => {
-                    let cone = cos_cutoff.clamp(-1.0, 1.0).acos().to_degrees();
-                    let start = cos_falloff_start.clamp(-1.0, 1.0).acos().to_degrees();
-                    format!(
-                        "type = \"spot\"\nposition = {}\nlook_at = {}\nintensity = {}\ncone_angle = {}\nfalloff_angle = {}",
-                        v3(*position),
-                        v3(*position + *direction),
-                        v3(*intensity),
-                        f(cone.clamp(1e-3, 90.0)),
-                        f((cone - start).clamp(0.0, 90.0))
-                    )
-                }
-                Light::Sphere { sphere, radiance } if l.object.is_none_or(|o| light_objects.contains(&o)) => format!(
-                    "type = \"sphere\"\ncenter = {}\nradius = {}\nradiance = {}",
-                    v3(sphere.center),
-                    f(sphere.radius),
-                    v3(*radiance)
-                ),
-                Light::Quad { quad, radiance } if l.object.is_none_or(|o| light_objects.contains(&o)) => format!(
-                    "type = \"quad\"\ncorner = {}\nu = {}\nv = {}\nradiance = {}",
-                    v3(quad.corner),
-                    v3(quad.u),
-                    v3(quad.v),
-                    v3(*radiance)
-                ),
-                // Emitting shapes: written with their shape above.
-                _ => continue,
-            };
-            let _ = writeln!(s, "\n[[lights]]\nname = {}\n{body}", q(&l.name));
-        }
-
+    /// `[meshes.NAME]` tables for every mesh the shapes named.
+    fn mesh_tables(&self, s: &mut String) {
         let mut meshes: Vec<(&*const Mesh, &String)> = self.meshes.iter().collect();
         meshes.sort_by(|a, b| a.1.cmp(b.1));
         for (ptr, file) in meshes {
@@ -492,7 +460,77 @@ impl Writer {
                 q(file)
             );
         }
-        Ok(s)
+    }
+}
+
+/// Sphere and quad lights made by `add_light` own an emissive object: they are written as
+/// `[[lights]]` and their objects are not written as shapes.
+fn light_objects(sf: &SceneFile) -> Vec<u32> {
+    sf.scene
+        .lights
+        .iter()
+        .filter(|l| matches!(l.light, Light::Sphere { .. } | Light::Quad { .. }))
+        .filter_map(|l| l.object)
+        .filter(|&o| {
+            matches!(
+                sf.scene.materials.get(sf.scene.objects[o as usize].material as usize),
+                Some(Material::Emissive { .. })
+            )
+        })
+        .collect()
+}
+
+/// `[[lights]]`, but for emitting shapes (written with their shape).
+fn lights(s: &mut String, sf: &SceneFile, light_objects: &[u32]) {
+    for l in &sf.scene.lights {
+        let body = match &l.light {
+            Light::Point { position, intensity } => {
+                format!(
+                    "type = \"point\"\nposition = {}\nintensity = {}",
+                    v3(*position),
+                    v3(*intensity)
+                )
+            }
+            Light::Directional { direction, irradiance } => format!(
+                "type = \"directional\"\ndirection = {}\nirradiance = {}",
+                v3(*direction),
+                v3(*irradiance)
+            ),
+            Light::Spot {
+                position,
+                direction,
+                intensity,
+                cos_falloff_start,
+                cos_cutoff,
+            } => {
+                let cone = cos_cutoff.clamp(-1.0, 1.0).acos().to_degrees();
+                let start = cos_falloff_start.clamp(-1.0, 1.0).acos().to_degrees();
+                format!(
+                    "type = \"spot\"\nposition = {}\nlook_at = {}\nintensity = {}\ncone_angle = {}\nfalloff_angle = {}",
+                    v3(*position),
+                    v3(*position + *direction),
+                    v3(*intensity),
+                    f(cone.clamp(1e-3, 90.0)),
+                    f((cone - start).clamp(0.0, 90.0))
+                )
+            }
+            Light::Sphere { sphere, radiance } if l.object.is_none_or(|o| light_objects.contains(&o)) => format!(
+                "type = \"sphere\"\ncenter = {}\nradius = {}\nradiance = {}",
+                v3(sphere.center),
+                f(sphere.radius),
+                v3(*radiance)
+            ),
+            Light::Quad { quad, radiance } if l.object.is_none_or(|o| light_objects.contains(&o)) => format!(
+                "type = \"quad\"\ncorner = {}\nu = {}\nv = {}\nradiance = {}",
+                v3(quad.corner),
+                v3(quad.u),
+                v3(quad.v),
+                v3(*radiance)
+            ),
+            // Emitting shapes: written with their shape above.
+            _ => continue,
+        };
+        let _ = writeln!(s, "\n[[lights]]\nname = {}\n{body}", q(&l.name));
     }
 }
 
