@@ -173,6 +173,63 @@ struct Loader {
     shape_count: usize,
 }
 
+/// A mesh's "integer indices", checked: a multiple of `per` (3 or 4), each naming one of the
+/// `vertices` vertices. Without indices, a mesh of exactly one polygon is that polygon.
+fn mesh_indices(ty: &str, per: usize, vertices: usize, p: &Params, loc: &Loc) -> Result<Vec<u32>, SceneError> {
+    let field = "Directive \"Shape\"";
+    let idx_loc = p.get("indices").map_or(loc.clone(), |q| q.loc.clone());
+    let indices = match p.ints("indices")? {
+        Some(v) => v,
+        None if vertices == per => (0..per).map(|i| i as f64).collect(),
+        None => {
+            return Err(loc.error(
+                field,
+                format!("a {ty} with {vertices} vertices needs \"integer indices\""),
+            ))
+        }
+    };
+    if indices.len() % per != 0 {
+        return Err(idx_loc.error(
+            field,
+            format!(
+                "\"integer indices\" has {} values: expected a multiple of {per}",
+                indices.len()
+            ),
+        ));
+    }
+    if let Some(bad) = indices.iter().find(|&&i| i < 0.0 || i >= vertices as f64) {
+        return Err(idx_loc.error(
+            field,
+            format!(
+                "index {bad} is out of range: expected 0 to {} (there are {vertices} vertices)",
+                vertices as i64 - 1
+            ),
+        ));
+    }
+    Ok(indices.iter().map(|&i| i as u32).collect())
+}
+
+/// An error at parameter `name` unless its `count` values (when given) are one per vertex.
+fn one_per_vertex(
+    p: &Params,
+    loc: &Loc,
+    name: &str,
+    what: &str,
+    count: Option<usize>,
+    vertices: usize,
+) -> Result<(), SceneError> {
+    match count {
+        Some(n) if n != vertices => {
+            let l = p.get(name).map_or(loc.clone(), |q| q.loc.clone());
+            Err(l.error(
+                "Directive \"Shape\"",
+                format!("{n} {what} for {vertices} vertices: expected one per vertex"),
+            ))
+        }
+        _ => Ok(()),
+    }
+}
+
 fn det3(m: &DMat4) -> f64 {
     DMat3::from_mat4(*m).determinant()
 }
@@ -982,7 +1039,6 @@ impl Loader {
     }
 
     fn shape(&mut self, ty: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
-        let field = "Directive \"Shape\"";
         for unsupported in ["alpha", "emissionfilename"] {
             if let Some(q) = p.get(unsupported) {
                 let l = q.loc.clone();
@@ -991,14 +1047,6 @@ impl Loader {
                     "Shape",
                     &format!("\"{unsupported}\" is not supported; the shape is opaque"),
                 );
-            }
-        }
-        if ty == "plymesh" {
-            for unsupported in ["displacement", "edgelength"] {
-                if let Some(q) = p.get(unsupported) {
-                    let l = q.loc.clone();
-                    self.warn(&l, "Shape", &format!("\"{unsupported}\" is not supported; ignored"));
-                }
             }
         }
         let mat = match self.gs.material {
@@ -1014,154 +1062,9 @@ impl Loader {
             Mat::Id(id) => id,
         };
         match ty {
-            "sphere" => {
-                let r = p.float("radius", 1.0)?;
-                let zmin = p.float("zmin", -r)?;
-                let zmax = p.float("zmax", r)?;
-                let phimax = p.float("phimax", 360.0)?;
-                if zmin > -r || zmax < r || phimax < 360.0 {
-                    self.warn(
-                        loc,
-                        "Shape",
-                        "partial spheres (zmin, zmax, phimax) are not supported; glint renders the whole sphere",
-                    );
-                }
-                if !(r > 0.0 && r.is_finite()) {
-                    self.warn(
-                        loc,
-                        "Shape",
-                        &format!("sphere radius {r} is not positive; the sphere is left out"),
-                    );
-                    return Ok(());
-                }
-                if self.gs.reverse && self.gs.area.is_some() {
-                    self.warn(
-                        loc,
-                        "Shape",
-                        "an inward-emitting sphere (ReverseOrientation) is not supported; it emits outwards",
-                    );
-                }
-                let m = self.world_from_object();
-                let Some(shape) = sphere_shape(&m, r) else {
-                    self.warn(
-                        loc,
-                        "Shape",
-                        "the transform is not invertible or not affine; the sphere is left out",
-                    );
-                    return Ok(());
-                };
-                let area = match &shape {
-                    Shape::Sphere(s) => 4.0 * std::f64::consts::PI * (s.radius as f64).powi(2),
-                    _ => {
-                        let s = DMat3::from_mat4(m).determinant().abs().cbrt();
-                        4.0 * std::f64::consts::PI * (r * s).powi(2)
-                    }
-                };
-                self.place(shape, mat, area, loc, "sphere");
-            }
-            "trianglemesh" | "bilinearmesh" | "loopsubdiv" => {
-                let per = if ty == "bilinearmesh" { 4 } else { 3 };
-                let pos = p
-                    .triples("P", &["point3", "point"])?
-                    .ok_or_else(|| loc.error(field, format!("a {ty} needs \"point3 P\"")))?;
-                let idx_loc = p.get("indices").map_or(loc.clone(), |q| q.loc.clone());
-                let indices = match p.ints("indices")? {
-                    Some(v) => v,
-                    None if pos.len() == per => (0..per).map(|i| i as f64).collect(),
-                    None => {
-                        return Err(loc.error(
-                            field,
-                            format!("a {ty} with {} vertices needs \"integer indices\"", pos.len()),
-                        ))
-                    }
-                };
-                if indices.len() % per != 0 {
-                    return Err(idx_loc.error(
-                        field,
-                        format!(
-                            "\"integer indices\" has {} values: expected a multiple of {per}",
-                            indices.len()
-                        ),
-                    ));
-                }
-                if let Some(bad) = indices.iter().find(|&&i| i < 0.0 || i >= pos.len() as f64) {
-                    return Err(idx_loc.error(
-                        field,
-                        format!(
-                            "index {bad} is out of range: expected 0 to {} (there are {} vertices)",
-                            pos.len() as i64 - 1,
-                            pos.len()
-                        ),
-                    ));
-                }
-                let idx: Vec<u32> = indices.iter().map(|&i| i as u32).collect();
-                let (normals, uvs) = if ty == "loopsubdiv" {
-                    p.ignore("levels");
-                    self.warn(
-                        loc,
-                        "Shape",
-                        "loop subdivision is not supported; glint renders the control mesh",
-                    );
-                    (None, None)
-                } else {
-                    let n = p.triples("N", &["normal", "normal3"])?;
-                    let uv = p.pairs("uv", &["point2", "float"])?;
-                    if let Some(n) = &n {
-                        if n.len() != pos.len() {
-                            let l = p.get("N").map_or(loc.clone(), |q| q.loc.clone());
-                            return Err(l.error(
-                                field,
-                                format!(
-                                    "{} normals for {} vertices: expected one per vertex",
-                                    n.len(),
-                                    pos.len()
-                                ),
-                            ));
-                        }
-                    }
-                    if let Some(uv) = &uv {
-                        if uv.len() != pos.len() {
-                            let l = p.get("uv").map_or(loc.clone(), |q| q.loc.clone());
-                            return Err(l.error(
-                                field,
-                                format!("{} uvs for {} vertices: expected one per vertex", uv.len(), pos.len()),
-                            ));
-                        }
-                    }
-                    (n, uv)
-                };
-                for unsupported in ["S", "faceIndices"] {
-                    p.ignore(unsupported);
-                }
-                let tris: Vec<[u32; 3]> = if per == 4 {
-                    idx.chunks_exact(4)
-                        .flat_map(|q| [[q[0], q[1], q[3]], [q[0], q[3], q[2]]])
-                        .collect()
-                } else {
-                    idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
-                };
-                let pos: Vec<DVec3> = pos.into_iter().map(dvec).collect();
-                let normals = normals.map(|n| n.into_iter().map(dvec).collect());
-                let uvs = uvs.map(|v| v.into_iter().map(|[u, v]| Vec2::new(u as f32, v as f32)).collect());
-                self.mesh(pos, tris, normals, uvs, loc, ty)?;
-            }
-            "plymesh" => {
-                let name = p
-                    .string("filename")?
-                    .ok_or_else(|| loc.error(field, "a plymesh needs \"string filename\""))?;
-                let path = self.resolve(&name, &self.base_dir.clone());
-                if !path.is_file() {
-                    let l = p.get("filename").map_or(loc.clone(), |q| q.loc.clone());
-                    return Err(l.error(
-                        field,
-                        format!("cannot read the PLY file \"{}\": no such file", path.display()),
-                    ));
-                }
-                let data = crate::ply::read_ply(&path)?;
-                let pos = data.positions.iter().map(|v| v.as_dvec3()).collect();
-                let normals = data.normals.map(|n| n.iter().map(|v| v.as_dvec3()).collect());
-                self.mesh(pos, data.triangles, normals, data.uvs, loc, "plymesh")?;
-            }
+            "sphere" => self.sphere(p, loc, mat),
+            "trianglemesh" | "bilinearmesh" | "loopsubdiv" => self.triangle_mesh(ty, p, loc),
+            "plymesh" => self.ply_mesh(p, loc),
             _ => {
                 p.list.iter().for_each(|q| q.used.set(true));
                 self.warn(
@@ -1169,9 +1072,124 @@ impl Loader {
                     "Shape",
                     &format!("shape \"{ty}\" is not supported; it is left out"),
                 );
+                Ok(())
             }
         }
+    }
+
+    /// A whole sphere of "radius" (partial spheres warn), an instance when the transform
+    /// does not keep it round.
+    fn sphere(&mut self, p: &Params, loc: &Loc, mat: MaterialId) -> Result<(), SceneError> {
+        let r = p.float("radius", 1.0)?;
+        let zmin = p.float("zmin", -r)?;
+        let zmax = p.float("zmax", r)?;
+        let phimax = p.float("phimax", 360.0)?;
+        if zmin > -r || zmax < r || phimax < 360.0 {
+            self.warn(
+                loc,
+                "Shape",
+                "partial spheres (zmin, zmax, phimax) are not supported; glint renders the whole sphere",
+            );
+        }
+        if !(r > 0.0 && r.is_finite()) {
+            self.warn(
+                loc,
+                "Shape",
+                &format!("sphere radius {r} is not positive; the sphere is left out"),
+            );
+            return Ok(());
+        }
+        if self.gs.reverse && self.gs.area.is_some() {
+            self.warn(
+                loc,
+                "Shape",
+                "an inward-emitting sphere (ReverseOrientation) is not supported; it emits outwards",
+            );
+        }
+        let m = self.world_from_object();
+        let Some(shape) = sphere_shape(&m, r) else {
+            self.warn(
+                loc,
+                "Shape",
+                "the transform is not invertible or not affine; the sphere is left out",
+            );
+            return Ok(());
+        };
+        let area = match &shape {
+            Shape::Sphere(s) => 4.0 * std::f64::consts::PI * (s.radius as f64).powi(2),
+            _ => {
+                let s = DMat3::from_mat4(m).determinant().abs().cbrt();
+                4.0 * std::f64::consts::PI * (r * s).powi(2)
+            }
+        };
+        self.place(shape, mat, area, loc, "sphere");
         Ok(())
+    }
+
+    /// trianglemesh, bilinearmesh (each quad as two triangles) and loopsubdiv (its control
+    /// mesh), from "P", "indices" and the optional per-vertex "N" and "uv".
+    fn triangle_mesh(&mut self, ty: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        let field = "Directive \"Shape\"";
+        let per = if ty == "bilinearmesh" { 4 } else { 3 };
+        let pos = p
+            .triples("P", &["point3", "point"])?
+            .ok_or_else(|| loc.error(field, format!("a {ty} needs \"point3 P\"")))?;
+        let idx = mesh_indices(ty, per, pos.len(), p, loc)?;
+        let (normals, uvs) = if ty == "loopsubdiv" {
+            p.ignore("levels");
+            self.warn(
+                loc,
+                "Shape",
+                "loop subdivision is not supported; glint renders the control mesh",
+            );
+            (None, None)
+        } else {
+            let n = p.triples("N", &["normal", "normal3"])?;
+            let uv = p.pairs("uv", &["point2", "float"])?;
+            one_per_vertex(p, loc, "N", "normals", n.as_ref().map(Vec::len), pos.len())?;
+            one_per_vertex(p, loc, "uv", "uvs", uv.as_ref().map(Vec::len), pos.len())?;
+            (n, uv)
+        };
+        for unsupported in ["S", "faceIndices"] {
+            p.ignore(unsupported);
+        }
+        let tris: Vec<[u32; 3]> = if per == 4 {
+            idx.chunks_exact(4)
+                .flat_map(|q| [[q[0], q[1], q[3]], [q[0], q[3], q[2]]])
+                .collect()
+        } else {
+            idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
+        };
+        let pos: Vec<DVec3> = pos.into_iter().map(dvec).collect();
+        let normals = normals.map(|n| n.into_iter().map(dvec).collect());
+        let uvs = uvs.map(|v| v.into_iter().map(|[u, v]| Vec2::new(u as f32, v as f32)).collect());
+        self.mesh(pos, tris, normals, uvs, loc, ty)
+    }
+
+    /// A plymesh: the PLY file "filename", relative to the main file's folder.
+    fn ply_mesh(&mut self, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        let field = "Directive \"Shape\"";
+        for unsupported in ["displacement", "edgelength"] {
+            if let Some(q) = p.get(unsupported) {
+                let l = q.loc.clone();
+                self.warn(&l, "Shape", &format!("\"{unsupported}\" is not supported; ignored"));
+            }
+        }
+        let name = p
+            .string("filename")?
+            .ok_or_else(|| loc.error(field, "a plymesh needs \"string filename\""))?;
+        let path = self.resolve(&name, &self.base_dir.clone());
+        if !path.is_file() {
+            let l = p.get("filename").map_or(loc.clone(), |q| q.loc.clone());
+            return Err(l.error(
+                field,
+                format!("cannot read the PLY file \"{}\": no such file", path.display()),
+            ));
+        }
+        let data = crate::ply::read_ply(&path)?;
+        let pos = data.positions.iter().map(|v| v.as_dvec3()).collect();
+        let normals = data.normals.map(|n| n.iter().map(|v| v.as_dvec3()).collect());
+        self.mesh(pos, data.triangles, normals, data.uvs, loc, "plymesh")
     }
 
     /// Places a triangle mesh given in object space (see the module notes on winding).
