@@ -10,26 +10,14 @@ use glint_core::material::Material;
 use glint_core::shape::Shape;
 use glint_core::sky::Sky;
 use glint_core::texture::Texture;
-use glint_io::mesh_file::load_any;
+use glint_io::formats::load;
 use glint_io::mitsuba::{load_mitsuba, parse_mitsuba, vfov_from, FovAxis, INFINITE_DEPTH};
 use glint_io::scene_file::{SceneError, SceneFile};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
-const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/scenes");
-
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(SHARED).join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        println!(
-            "skipped: {} is absent (the shared scenes are not checked out here)",
-            p.display()
-        );
-        None
-    }
-}
+mod common;
+use common::shared_scene as shared;
 
 fn close(a: Vec3, b: Vec3, tol: f32) -> bool {
     (a - b).abs().max_element() <= tol * b.abs().max_element().max(1.0)
@@ -147,7 +135,7 @@ fn measured_cornell_box_fragments_load_through_includes() {
         let Some(path) = shared(&format!("cornell-box-mitsuba3-measured/{file}")) else {
             return;
         };
-        let s = load_any(&path).unwrap();
+        let s = load(&path).unwrap();
         assert_eq!(s.scene.objects.len(), 8, "{file}");
         assert_eq!(triangles(&s), 38, "{file}");
         assert_eq!(s.scene.lights.len(), 1, "{file}");
@@ -233,7 +221,7 @@ fn simple_teapot_with_point_lights_direct_integrator_and_z_up_camera() {
     let Some(path) = shared("mitsuba3-cbox-spheres/simple.xml") else {
         return;
     };
-    let s = load_any(&path).unwrap();
+    let s = load(&path).unwrap();
     assert_eq!(s.scene.objects.len(), 1);
     assert_eq!(triangles(&s), 2256);
     let Shape::Mesh(teapot) = &s.scene.objects[0].shape else {
@@ -1174,7 +1162,7 @@ fn render_for_comparison() {
         println!("set GLINT_MITSUBA_RENDER and GLINT_MITSUBA_OUT");
         return;
     };
-    let mut s = load_any(Path::new(&scene)).unwrap();
+    let mut s = load(Path::new(&scene)).unwrap();
     for w in &s.warnings {
         println!("warning: {w}");
     }
@@ -1433,4 +1421,63 @@ fn shared_hdri_as_a_mitsuba_envmap() {
     assert_eq!((env.map.width, env.map.height), (1024, 512));
     // The sun is near the zenith (row < 40 of 512): high above the horizon, +Y up.
     assert!(brightest_direction(&s.scene.sky).y > 0.9);
+}
+
+#[test]
+fn unknown_plugin_types_are_errors_even_when_nothing_references_them() {
+    // A declaration at the top level that no shape uses: Mitsuba 3 instantiates it anyway
+    // and stops ("Plugin not found"), and so does glint.
+    let e = parse_err(&scene(
+        r#"    <bsdf type="difuse" id="unused"><rgb name="reflectance" value="0.5"/></bsdf>
+    <shape type="sphere"/>"#,
+    ));
+    assert_eq!((e.file.as_str(), e.line, e.column), ("inline.xml", 8, 11), "{e}");
+    assert_eq!(e.field, "<bsdf type=\"difuse\" id=\"unused\">");
+    assert!(e.message.starts_with("unknown bsdf plugin \"difuse\""), "{e}");
+    assert!(
+        e.message.contains("roughplastic") && e.message.contains("did you mean \"diffuse\"?"),
+        "{e}"
+    );
+
+    let e = parse_err(&scene(
+        r#"    <shape type="sphere"/>
+    <emitter type="sunlight"/>"#,
+    ));
+    assert_eq!((e.line, e.column), (9, 14), "{e}");
+    assert!(
+        e.message.starts_with("unknown emitter plugin \"sunlight\"") && e.message.contains("envmap"),
+        "{e}"
+    );
+
+    // Nested, inside a shape.
+    let e = parse_err(&scene(r#"    <shape type="sphere"><emitter type="areaa"/></shape>"#));
+    assert!(e.message.contains("did you mean \"area\"?"), "{e}");
+    let e = parse_err(&scene(r#"    <shape type="teapot"/>"#));
+    assert!(
+        e.message.starts_with("unknown shape plugin \"teapot\"") && e.message.contains("rectangle"),
+        "{e}"
+    );
+}
+
+#[test]
+fn plugins_mitsuba_knows_but_glint_does_not_render_are_warnings() {
+    let s = parse(&scene(
+        r#"    <shape type="sphere"><bsdf type="hair"/></shape>
+    <emitter type="projector"/>"#,
+    ));
+    assert_eq!(s.scene.objects.len(), 1);
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("BSDF type \"hair\" is not supported")),
+        "{:?}",
+        s.warnings
+    );
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("emitter type \"projector\" is not supported")),
+        "{:?}",
+        s.warnings
+    );
 }

@@ -11,18 +11,14 @@
 
 use glint_core::render::{render, RenderSettings};
 use glint_core::scene::Accel;
+use glint_io::formats::load;
 use glint_io::image_out::{read_image, write_image, ToneMap};
-use glint_io::mesh_file::load_any;
 use std::path::{Path, PathBuf};
 
+mod common;
+
 fn shared() -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/scenes");
-    if p.is_dir() {
-        Some(p)
-    } else {
-        eprintln!("skipping: ../shared/scenes is not here");
-        None
-    }
+    common::shared("scenes")
 }
 
 fn map(v: f32) -> f64 {
@@ -86,7 +82,7 @@ fn every_shared_asset_loads_and_renders_as_expected() {
             failures.push(format!("{file}: not found"));
             continue;
         }
-        let mut sf = load_any(&path).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let mut sf = load(&path).unwrap_or_else(|e| panic!("{file}: {e}"));
         let tris: usize = sf.scene.objects.iter().map(|o| o.shape.triangle_count()).sum();
         assert!(
             sf.scene.objects.len() >= objects,

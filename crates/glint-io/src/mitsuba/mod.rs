@@ -14,13 +14,15 @@
 //! panics, whatever the input.
 
 mod bsdf;
+mod plugins;
 mod spectrum;
 mod xml;
 
-use crate::image_in::{load_env_map, load_texture};
+use crate::image_in::ImageCache;
 use crate::image_out::ToneMap;
 use crate::ply;
-use crate::scene_file::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
+use crate::scene::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
+use crate::suggest::suggest;
 use glam::{Affine3A, DMat4, DVec3, Vec2, Vec3};
 use glint_core::camera::Camera;
 use glint_core::filter::Filter;
@@ -36,7 +38,7 @@ use glint_core::sky::{Environment, Sky};
 use glint_core::texture::Texture;
 use spectrum::ColorUse;
 use std::collections::{HashMap, HashSet};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use xml::{At, Files, Loader, Node};
 
@@ -74,8 +76,9 @@ fn build(loader: Loader, root: &Node) -> Result<SceneFile, SceneError> {
         sky: Vec3::ZERO,
         sky_set: false,
         env_map: None,
-        images: HashMap::new(),
+        images: ImageCache::new(),
     };
+    plugins::check(&files, root)?;
     b.version(root);
     b.collect_ids(root)?;
     b.scene_children(root)
@@ -267,9 +270,9 @@ struct Builder<'a> {
     sky_set: bool,
     /// The first `envmap` emitter's map, placed in the world.
     env_map: Option<Environment>,
-    /// Decoded texture images by (file, sRGB decoding), one per wrap mode asked for: each file
-    /// is decoded once, however many textures name it.
-    images: HashMap<(PathBuf, bool), Vec<Arc<ImageTexture>>>,
+    /// Texture images and environment maps, each file decoded once however many elements
+    /// name it.
+    images: ImageCache,
 }
 
 struct Settings {
@@ -287,29 +290,14 @@ impl<'a> Builder<'a> {
         self.files.error(node.at, &node.describe(), message)
     }
 
-    /// A texture image, from the cache when this file was decoded before. `fnode` is the
+    /// A texture image, decoded once per file however many textures name it. `fnode` is the
     /// `<string name="filename">` that names it (errors point at its value).
     fn image(&mut self, fnode: &Node, filename: &str, srgb: bool, wrap: Wrap) -> Result<Arc<ImageTexture>, SceneError> {
         let path = self.files.resolve(fnode.at.file, filename);
-        let key = (path.canonicalize().unwrap_or_else(|_| path.clone()), srgb);
-        if let Some(list) = self.images.get_mut(&key) {
-            if let Some(t) = list.iter().find(|t| t.wrap == wrap) {
-                return Ok(t.clone());
-            }
-            // Decoded already, for another wrap mode: the same texels.
-            let t = Arc::new(ImageTexture {
-                wrap,
-                ..(*list[0]).clone()
-            });
-            list.push(t.clone());
-            return Ok(t);
-        }
-        let t = Arc::new(load_texture(&path, srgb, wrap).map_err(|e| {
+        self.images.texture(&path, srgb, wrap).map_err(|e| {
             self.files
                 .error(fnode.at_attr("value"), &fnode.describe(), format!("texture: {e}"))
-        })?);
-        self.images.insert(key, vec![t.clone()]);
-        Ok(t)
+        })
     }
 
     fn version(&mut self, root: &Node) {
@@ -1032,7 +1020,7 @@ impl<'a> Builder<'a> {
                 // Sampling only: no difference to the expected image.
                 p.ignore(&["mis_compensation"]);
                 let path = self.files.resolve(fnode.at.file, &file);
-                let map = load_env_map(&path, scale as f32).map_err(|e| {
+                let map = self.images.env_map(&path, scale as f32).map_err(|e| {
                     self.files.error(
                         fnode.at_attr("value"),
                         &fnode.describe(),
@@ -1063,7 +1051,7 @@ impl<'a> Builder<'a> {
                     // The map's frame is Mitsuba's envmap frame exactly (see glint_core::envmap):
                     // to_world's linear part places it (Environment keeps only its rotation).
                     let m = glam::DMat3::from_mat4(to_world).as_mat3();
-                    self.env_map = Some(Environment::new(Arc::new(map), m));
+                    self.env_map = Some(Environment::new(map, m));
                 }
                 self.sky_set = true;
             }
@@ -1280,29 +1268,4 @@ fn disk(n: u32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     }
     let triangles = (0..n).map(|i| [0, 1 + i, 1 + (i + 1) % n]).collect();
     (positions, triangles)
-}
-
-/// The known name closest to `found` (at most a third of its letters different).
-fn suggest<'n>(found: &str, names: &[&'n str]) -> Option<&'n str> {
-    let distance = |a: &str, b: &str| {
-        let b: Vec<char> = b.chars().collect();
-        let mut row: Vec<usize> = (0..=b.len()).collect();
-        for (i, ca) in a.chars().enumerate() {
-            let mut prev = row[0];
-            row[0] = i + 1;
-            for (j, cb) in b.iter().enumerate() {
-                let cur = row[j + 1];
-                row[j + 1] = (prev + usize::from(ca != *cb)).min(row[j] + 1).min(cur + 1);
-                prev = cur;
-            }
-        }
-        row[b.len()]
-    };
-    names
-        .iter()
-        .filter(|n| n.len() < 256 && found.len() < 256)
-        .map(|n| (distance(found, n), *n))
-        .filter(|(d, _)| *d <= found.chars().count().max(3) / 3)
-        .min()
-        .map(|(_, n)| n)
 }

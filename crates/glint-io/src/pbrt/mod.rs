@@ -19,9 +19,9 @@ mod lexer;
 mod params;
 mod spectrum;
 
-use crate::image_in::load_texture;
+use crate::image_in::{Encoding, ImageCache};
 use crate::image_out::ToneMap;
-use crate::scene_file::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
+use crate::scene::{SceneError, SceneFile, MAX_DEPTH, MAX_IMAGE_SIDE, MAX_PIXELS, MAX_SPP};
 use glam::{Affine3A, DMat3, DMat4, DVec3, Vec2, Vec3};
 use glint_core::camera::Camera;
 use glint_core::envmap::{luminance, EnvMap};
@@ -57,13 +57,8 @@ const WARN_REPEAT: usize = 10;
 /// resolved against the file's directory.
 pub fn load_pbrt(path: &Path) -> Result<SceneFile, SceneError> {
     let file = path.display().to_string();
-    let source = std::fs::read_to_string(path).map_err(|e| SceneError {
-        file: file.clone(),
-        line: 0,
-        column: 0,
-        field: String::new(),
-        message: format!("cannot read the pbrt file: {e}"),
-    })?;
+    let source = std::fs::read_to_string(path)
+        .map_err(|e| SceneError::whole_file(&file, format!("cannot read the pbrt file: {e}")))?;
     let dir = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
     let mut loader = Loader::new(dir.clone());
     loader
@@ -111,18 +106,29 @@ enum Block {
     Object,
 }
 
+impl Block {
+    /// The directive that opens the block.
+    fn begin(self) -> &'static str {
+        match self {
+            Block::Attribute => "AttributeBegin",
+            Block::Transform => "TransformBegin",
+            Block::Object => "ObjectBegin",
+        }
+    }
+
+    fn end(self) -> &'static str {
+        match self {
+            Block::Attribute => "AttributeEnd",
+            Block::Transform => "TransformEnd",
+            Block::Object => "ObjectEnd",
+        }
+    }
+}
+
 struct CameraDef {
     camera_to_world: DMat4,
     fov: f64,
     loc: Loc,
-}
-
-/// How an image texture's 8-bit values become linear (pbrt-v4's "encoding").
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Encoding {
-    Srgb,
-    Linear,
-    Gamma(f32),
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -153,9 +159,8 @@ struct Loader {
     color_textures: HashMap<String, Texture>,
     /// Float textures: constants, or images read through their first channel.
     float_textures: HashMap<String, Texture>,
-    /// Decoded texture images by (file, encoding), one per wrap mode asked for: each file is
-    /// decoded once, however many textures name it.
-    images: HashMap<(PathBuf, String), Vec<Arc<ImageTexture>>>,
+    /// Texture images and light maps, each file decoded once however many directives name it.
+    images: ImageCache,
     /// Roughness images with pbrt's remapping (alpha = sqrt(roughness)) applied, by the
     /// address of the image they come from (kept alive in `images`).
     sqrt_images: HashMap<usize, Arc<ImageTexture>>,
@@ -166,6 +171,63 @@ struct Loader {
     sky: Option<Vec3>,
     coated_warned: bool,
     shape_count: usize,
+}
+
+/// A mesh's "integer indices", checked: a multiple of `per` (3 or 4), each naming one of the
+/// `vertices` vertices. Without indices, a mesh of exactly one polygon is that polygon.
+fn mesh_indices(ty: &str, per: usize, vertices: usize, p: &Params, loc: &Loc) -> Result<Vec<u32>, SceneError> {
+    let field = "Directive \"Shape\"";
+    let idx_loc = p.get("indices").map_or(loc.clone(), |q| q.loc.clone());
+    let indices = match p.ints("indices")? {
+        Some(v) => v,
+        None if vertices == per => (0..per).map(|i| i as f64).collect(),
+        None => {
+            return Err(loc.error(
+                field,
+                format!("a {ty} with {vertices} vertices needs \"integer indices\""),
+            ))
+        }
+    };
+    if indices.len() % per != 0 {
+        return Err(idx_loc.error(
+            field,
+            format!(
+                "\"integer indices\" has {} values: expected a multiple of {per}",
+                indices.len()
+            ),
+        ));
+    }
+    if let Some(bad) = indices.iter().find(|&&i| i < 0.0 || i >= vertices as f64) {
+        return Err(idx_loc.error(
+            field,
+            format!(
+                "index {bad} is out of range: expected 0 to {} (there are {vertices} vertices)",
+                vertices as i64 - 1
+            ),
+        ));
+    }
+    Ok(indices.iter().map(|&i| i as u32).collect())
+}
+
+/// An error at parameter `name` unless its `count` values (when given) are one per vertex.
+fn one_per_vertex(
+    p: &Params,
+    loc: &Loc,
+    name: &str,
+    what: &str,
+    count: Option<usize>,
+    vertices: usize,
+) -> Result<(), SceneError> {
+    match count {
+        Some(n) if n != vertices => {
+            let l = p.get(name).map_or(loc.clone(), |q| q.loc.clone());
+            Err(l.error(
+                "Directive \"Shape\"",
+                format!("{n} {what} for {vertices} vertices: expected one per vertex"),
+            ))
+        }
+        _ => Ok(()),
+    }
 }
 
 fn det3(m: &DMat4) -> f64 {
@@ -223,7 +285,7 @@ impl Loader {
             named_materials: HashMap::new(),
             color_textures: HashMap::new(),
             float_textures: HashMap::new(),
-            images: HashMap::new(),
+            images: ImageCache::new(),
             sqrt_images: HashMap::new(),
             env_map: None,
             objects: HashMap::new(),
@@ -246,7 +308,33 @@ impl Loader {
         }
     }
 
+    /// At the end of the files every AttributeBegin and ObjectBegin must be closed: pbrt-v4
+    /// stops there ("Missing end to AttributeBegin"). The innermost open one is named (the
+    /// block that most likely lacks its end). pbrt-v4 does not check TransformBegin, which
+    /// it deprecates, and neither does glint.
+    fn check_blocks_closed(&self) -> Result<(), SceneError> {
+        let open: Vec<_> = self.stack.iter().filter(|(_, b, _)| *b != Block::Transform).collect();
+        let Some((_, block, at)) = open.last() else {
+            return Ok(());
+        };
+        let others = match open.len() - 1 {
+            0 => String::new(),
+            1 => " (and 1 block around it)".to_string(),
+            n => format!(" (and {n} blocks around it)"),
+        };
+        Err(at.error(
+            &format!("Directive \"{}\"", block.begin()),
+            format!(
+                "the {} at line {} is never closed: expected a matching {} before the end of the file{others}",
+                block.begin(),
+                at.line,
+                block.end()
+            ),
+        ))
+    }
+
     fn finish(mut self) -> Result<SceneFile, SceneError> {
+        self.check_blocks_closed()?;
         for key in std::mem::take(&mut self.warn_order) {
             let n = self.warn_counts[&key];
             if n > WARN_REPEAT {
@@ -257,11 +345,6 @@ impl Loader {
         if self.world.is_none() {
             // A file without WorldBegin: still build the camera from its options.
             self.world = Some(self.world_reflection());
-        }
-        if let Some((name, _)) = &self.current_object {
-            self.warnings.push(format!(
-                "ObjectBegin \"{name}\" has no ObjectEnd; the object is discarded"
-            ));
         }
         if let Some(env) = self.env_map.take() {
             self.scene.sky = Sky::Map(env);
@@ -365,27 +448,45 @@ impl Loader {
         Ok(())
     }
 
+    /// One directive, by what it is about: the transformation matrix, blocks of state, the
+    /// rendering options, or what is in the scene.
     fn directive(&mut self, name: &str, loc: Loc, c: &mut Cursor, dir: &Path) -> Result<(), SceneError> {
+        let handled = self.transform_directive(name, &loc, c)?
+            || self.block_directive(name, &loc, c)?
+            || self.option_directive(name, &loc, c)?
+            || self.scene_directive(name, &loc, c, dir)?;
+        if handled {
+            return Ok(());
+        }
+        Err(loc.error(
+            "",
+            format!("unknown directive `{name}`: expected a pbrt-v4 directive (Shape, Material, LightSource, ...)"),
+        ))
+    }
+
+    /// Identity, Translate, Rotate, LookAt, CoordinateSystem, ...: the current transformation
+    /// matrix (CTM) and orientation. Returns false for another directive.
+    fn transform_directive(&mut self, name: &str, loc: &Loc, c: &mut Cursor) -> Result<bool, SceneError> {
         match name {
             "Identity" => self.gs.ctm = DMat4::IDENTITY,
             "Translate" => {
-                let v = c.nums(3, name, &loc)?;
+                let v = c.nums(3, name, loc)?;
                 self.gs.ctm *= DMat4::from_translation(DVec3::new(v[0], v[1], v[2]));
             }
             "Scale" => {
-                let v = c.nums(3, name, &loc)?;
+                let v = c.nums(3, name, loc)?;
                 self.gs.ctm *= DMat4::from_scale(DVec3::new(v[0], v[1], v[2]));
             }
             "Rotate" => {
-                let v = c.nums(4, name, &loc)?;
+                let v = c.nums(4, name, loc)?;
                 let axis = DVec3::new(v[1], v[2], v[3]);
                 match axis.try_normalize() {
                     Some(a) => self.gs.ctm *= DMat4::from_axis_angle(a, v[0].to_radians()),
-                    None => self.warn(&loc, name, "the rotation axis is zero; the rotation is ignored"),
+                    None => self.warn(loc, name, "the rotation axis is zero; the rotation is ignored"),
                 }
             }
             "LookAt" => {
-                let v = c.nums(9, name, &loc)?;
+                let v = c.nums(9, name, loc)?;
                 match look_at(
                     dvec([v[0], v[1], v[2]]),
                     dvec([v[3], v[4], v[5]]),
@@ -393,14 +494,14 @@ impl Loader {
                 ) {
                     Some(m) => self.gs.ctm *= m,
                     None => self.warn(
-                        &loc,
+                        loc,
                         name,
                         "the eye equals the look-at point or the up vector is parallel to the view; ignored",
                     ),
                 }
             }
             "Transform" | "ConcatTransform" => {
-                let v = c.nums(16, name, &loc)?;
+                let v = c.nums(16, name, loc)?;
                 let mut a = [0.0; 16];
                 a.copy_from_slice(&v);
                 // pbrt lists the matrix column by column (the transpose of its rows).
@@ -412,42 +513,47 @@ impl Loader {
                 }
             }
             "CoordinateSystem" => {
-                let n = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
                 self.named_coords.insert(n, self.gs.ctm);
             }
             "CoordSysTransform" => {
-                let n = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
                 match self.named_coords.get(&n) {
                     Some(m) => self.gs.ctm = *m,
                     None => self.warn(
-                        &loc,
+                        loc,
                         name,
                         &format!("no coordinate system named \"{n}\"; the transform is unchanged"),
                     ),
                 }
             }
             "TransformTimes" => {
-                c.nums(2, name, &loc)?;
-                self.warn(&loc, name, "motion blur is not supported; ignored");
+                c.nums(2, name, loc)?;
+                self.warn(loc, name, "motion blur is not supported; ignored");
             }
             "ActiveTransform" => {
-                let w = c.word(name, &loc)?;
+                let w = c.word(name, loc)?;
                 if !matches!(w.as_str(), "StartTime" | "EndTime" | "All") {
                     return Err(loc.error(
                         &format!("Directive \"{name}\""),
                         format!("expected StartTime, EndTime or All, found `{w}`"),
                     ));
                 }
-                self.warn(
-                    &loc,
-                    name,
-                    "motion blur is not supported; transforms apply at all times",
-                );
+                self.warn(loc, name, "motion blur is not supported; transforms apply at all times");
             }
             "ReverseOrientation" => self.gs.reverse = !self.gs.reverse,
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+
+    /// WorldBegin and the blocks that save and restore the graphics state (AttributeBegin,
+    /// TransformBegin, ObjectBegin and their ends). Returns false for another directive.
+    fn block_directive(&mut self, name: &str, loc: &Loc, c: &mut Cursor) -> Result<bool, SceneError> {
+        match name {
             "WorldBegin" => {
                 if self.world.is_some() {
-                    self.warn(&loc, name, "a second WorldBegin; ignored");
+                    self.warn(loc, name, "a second WorldBegin; ignored");
                 } else {
                     self.world = Some(self.world_reflection());
                 }
@@ -467,7 +573,7 @@ impl Loader {
                 } else {
                     Block::Transform
                 };
-                self.stack.push((self.gs.clone(), block, loc));
+                self.stack.push((self.gs.clone(), block, loc.clone()));
             }
             "AttributeEnd" | "TransformEnd" => {
                 let want = if name == "AttributeEnd" {
@@ -484,25 +590,31 @@ impl Loader {
                             self.gs.ctm = gs.ctm;
                         }
                     }
-                    _ => self.warn(&loc, name, "no matching Begin; ignored"),
+                    // pbrt-v4 reports a stray end ("Unmatched AttributeEnd encountered.
+                    // Ignoring it.") and goes on.
+                    open => {
+                        let inner = open.map_or(String::new(), |(_, b, at)| {
+                            format!(
+                                " (the innermost open block is the {} at {}:{})",
+                                b.begin(),
+                                at.file,
+                                at.line
+                            )
+                        });
+                        self.warn(loc, name, &format!("no matching {}{inner}; ignored", want.begin()));
+                    }
                 }
             }
-            "Attribute" => {
-                c.string(name, &loc)?;
-                let p = c.params(name)?;
-                p.list.iter().for_each(|q| q.used.set(true));
-                self.warn(&loc, name, "shared attributes are not supported; ignored");
-            }
             "ObjectBegin" => {
-                let n = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
                 if self.current_object.is_some() {
                     return Err(loc.error(
                         &format!("Directive \"{name}\""),
                         "ObjectBegin inside another ObjectBegin: expected ObjectEnd first",
                     ));
                 }
-                self.require_world(name, &loc)?;
-                self.stack.push((self.gs.clone(), Block::Object, loc));
+                self.require_world(name, loc)?;
+                self.stack.push((self.gs.clone(), Block::Object, loc.clone()));
                 self.current_object = Some((n, Vec::new()));
             }
             "ObjectEnd" => match self.stack.last() {
@@ -513,97 +625,62 @@ impl Loader {
                         self.objects.insert(n, shapes);
                     }
                 }
-                _ => self.warn(&loc, name, "no matching ObjectBegin; ignored"),
+                _ => self.warn(loc, name, "no matching ObjectBegin; ignored"),
             },
-            "ObjectInstance" => {
-                let n = c.string(name, &loc)?;
-                self.object_instance(&n, &loc)?;
-            }
-            "Include" | "Import" => {
-                let n = c.string(name, &loc)?;
-                self.include(&n, &loc, dir, name)?;
-            }
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+
+    /// Camera, Film, Sampler, Integrator, PixelFilter and the options glint reads and ignores.
+    /// Returns false for another directive.
+    fn option_directive(&mut self, name: &str, loc: &Loc, c: &mut Cursor) -> Result<bool, SceneError> {
+        match name {
             "Camera" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
                 self.camera_directive(&ty, &p, loc.clone())?;
-                self.unused(&p, &loc);
+                self.unused(&p, loc);
             }
             "Film" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.film(&ty, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.film(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
             "Sampler" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.sampler(&ty, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.sampler(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
             "Integrator" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.integrator(&ty, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.integrator(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
             "PixelFilter" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                let radius = |default: f64| -> Result<f32, SceneError> {
-                    let x = p.float("xradius", default)?;
-                    let y = p.float("yradius", default)?;
-                    Ok(x.max(y) as f32)
-                };
-                let filter = match ty.as_str() {
-                    "box" => Some(Filter::Box { radius: radius(0.5)? }),
-                    "gaussian" => Some(Filter::Gaussian {
-                        radius: radius(1.5)?,
-                        sigma: p.float("sigma", 0.5)? as f32,
-                    }),
-                    "mitchell" => Some(Filter::Mitchell {
-                        radius: radius(2.0)?,
-                        b: p.float("B", 1.0 / 3.0)? as f32,
-                        c: p.float("C", 1.0 / 3.0)? as f32,
-                    }),
-                    "triangle" => Some(Filter::Triangle { radius: radius(2.0)? }),
-                    _ => None,
-                };
-                match filter.filter(|f| f.validate().is_ok()) {
-                    Some(f) => {
-                        if p.float("xradius", 0.0)? != p.float("yradius", 0.0)? {
-                            self.warn(&loc, name, "different x and y radii: glint uses the larger for both");
-                        }
-                        self.render.filter = f;
-                    }
-                    None => {
-                        p.list.iter().for_each(|q| q.used.set(true));
-                        self.warn(
-                            &loc,
-                            name,
-                            &format!(
-                                "\"{ty}\" is not supported (or its parameters are invalid): glint uses a box filter"
-                            ),
-                        );
-                    }
-                }
-                self.unused(&p, &loc);
+                self.pixel_filter(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
             "Accelerator" | "MakeNamedMedium" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
                 p.list.iter().for_each(|q| q.used.set(true));
                 let what = match name {
                     "Accelerator" => "glint always builds its own BVH",
                     _ => "participating media are not supported; the medium is ignored",
                 };
-                self.warn(&loc, name, &format!("\"{ty}\" is not supported: {what}"));
+                self.warn(loc, name, &format!("\"{ty}\" is not supported: {what}"));
             }
             "ColorSpace" => {
-                let n = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
                 if n != "srgb" {
                     self.warn(
-                        &loc,
+                        loc,
                         name,
                         &format!("colour space \"{n}\" is not supported; glint uses linear sRGB"),
                     );
@@ -621,39 +698,93 @@ impl Loader {
                 }
             }
             "MediumInterface" => {
-                c.string(name, &loc)?;
+                c.string(name, loc)?;
                 if matches!(c.peek().map(|t| &t.tok), Some(Tok::Str(_))) {
-                    c.string(name, &loc)?;
+                    c.string(name, loc)?;
                 }
-                self.warn(&loc, name, "participating media are not supported; ignored");
+                self.warn(loc, name, "participating media are not supported; ignored");
             }
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+
+    /// PixelFilter: box, gaussian, mitchell and triangle; any other (or invalid parameters)
+    /// warns and keeps the box filter.
+    fn pixel_filter(&mut self, ty: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        let radius = |default: f64| -> Result<f32, SceneError> {
+            let x = p.float("xradius", default)?;
+            let y = p.float("yradius", default)?;
+            Ok(x.max(y) as f32)
+        };
+        let filter = match ty {
+            "box" => Some(Filter::Box { radius: radius(0.5)? }),
+            "gaussian" => Some(Filter::Gaussian {
+                radius: radius(1.5)?,
+                sigma: p.float("sigma", 0.5)? as f32,
+            }),
+            "mitchell" => Some(Filter::Mitchell {
+                radius: radius(2.0)?,
+                b: p.float("B", 1.0 / 3.0)? as f32,
+                c: p.float("C", 1.0 / 3.0)? as f32,
+            }),
+            "triangle" => Some(Filter::Triangle { radius: radius(2.0)? }),
+            _ => None,
+        };
+        match filter.filter(|f| f.validate().is_ok()) {
+            Some(f) => {
+                if p.float("xradius", 0.0)? != p.float("yradius", 0.0)? {
+                    self.warn(
+                        loc,
+                        "PixelFilter",
+                        "different x and y radii: glint uses the larger for both",
+                    );
+                }
+                self.render.filter = f;
+            }
+            None => {
+                p.list.iter().for_each(|q| q.used.set(true));
+                self.warn(
+                    loc,
+                    "PixelFilter",
+                    &format!("\"{ty}\" is not supported (or its parameters are invalid): glint uses a box filter"),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Shapes, materials, textures, lights, object instances and included files: what the
+    /// scene holds. Returns false for another directive.
+    fn scene_directive(&mut self, name: &str, loc: &Loc, c: &mut Cursor, dir: &Path) -> Result<bool, SceneError> {
+        match name {
             "Shape" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.require_world(name, &loc)?;
-                self.shape(&ty, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.require_world(name, loc)?;
+                self.shape(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
             "Material" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                let m = self.material(&ty, &p, &loc, name, &format!("{ty} material at line {}", loc.line))?;
+                let m = self.material(&ty, &p, loc, name, &format!("{ty} material at line {}", loc.line))?;
                 self.gs.material = m;
-                self.unused(&p, &loc);
+                self.unused(&p, loc);
             }
             "MakeNamedMaterial" => {
-                let n = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
                 let p = c.params(name)?;
                 let field = format!("Directive \"{name}\"");
                 let ty = p
                     .string("type")?
                     .ok_or_else(|| loc.error(&field, format!("material \"{n}\" has no \"string type\" parameter")))?;
-                let m = self.material(&ty, &p, &loc, name, &n)?;
+                let m = self.material(&ty, &p, loc, name, &n)?;
                 self.named_materials.insert(n, m);
-                self.unused(&p, &loc);
+                self.unused(&p, loc);
             }
             "NamedMaterial" => {
-                let n = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
                 match self.named_materials.get(&n) {
                     Some(m) => self.gs.material = *m,
                     None => {
@@ -667,36 +798,43 @@ impl Loader {
                 }
             }
             "Texture" => {
-                let n = c.string(name, &loc)?;
-                let ty = c.string(name, &loc)?;
-                let class = c.string(name, &loc)?;
+                let n = c.string(name, loc)?;
+                let ty = c.string(name, loc)?;
+                let class = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.texture(&n, &ty, &class, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.texture(&n, &ty, &class, &p, loc)?;
+                self.unused(&p, loc);
             }
             "LightSource" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.require_world(name, &loc)?;
-                self.light(&ty, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.require_world(name, loc)?;
+                self.light(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
             "AreaLightSource" => {
-                let ty = c.string(name, &loc)?;
+                let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
-                self.area_light(&ty, &p, &loc)?;
-                self.unused(&p, &loc);
+                self.area_light(&ty, &p, loc)?;
+                self.unused(&p, loc);
             }
-            _ => {
-                return Err(loc.error(
-                    "",
-                    format!(
-                        "unknown directive `{name}`: expected a pbrt-v4 directive (Shape, Material, LightSource, ...)"
-                    ),
-                ))
+            "Attribute" => {
+                c.string(name, loc)?;
+                let p = c.params(name)?;
+                p.list.iter().for_each(|q| q.used.set(true));
+                self.warn(loc, name, "shared attributes are not supported; ignored");
             }
+            "ObjectInstance" => {
+                let n = c.string(name, loc)?;
+                self.object_instance(&n, loc)?;
+            }
+            "Include" | "Import" => {
+                let n = c.string(name, loc)?;
+                self.include(&n, loc, dir, name)?;
+            }
+            _ => return Ok(false),
         }
-        Ok(())
+        Ok(true)
     }
 
     fn require_world(&self, name: &str, loc: &Loc) -> Result<(), SceneError> {
@@ -901,7 +1039,6 @@ impl Loader {
     }
 
     fn shape(&mut self, ty: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
-        let field = "Directive \"Shape\"";
         for unsupported in ["alpha", "emissionfilename"] {
             if let Some(q) = p.get(unsupported) {
                 let l = q.loc.clone();
@@ -910,14 +1047,6 @@ impl Loader {
                     "Shape",
                     &format!("\"{unsupported}\" is not supported; the shape is opaque"),
                 );
-            }
-        }
-        if ty == "plymesh" {
-            for unsupported in ["displacement", "edgelength"] {
-                if let Some(q) = p.get(unsupported) {
-                    let l = q.loc.clone();
-                    self.warn(&l, "Shape", &format!("\"{unsupported}\" is not supported; ignored"));
-                }
             }
         }
         let mat = match self.gs.material {
@@ -933,154 +1062,9 @@ impl Loader {
             Mat::Id(id) => id,
         };
         match ty {
-            "sphere" => {
-                let r = p.float("radius", 1.0)?;
-                let zmin = p.float("zmin", -r)?;
-                let zmax = p.float("zmax", r)?;
-                let phimax = p.float("phimax", 360.0)?;
-                if zmin > -r || zmax < r || phimax < 360.0 {
-                    self.warn(
-                        loc,
-                        "Shape",
-                        "partial spheres (zmin, zmax, phimax) are not supported; glint renders the whole sphere",
-                    );
-                }
-                if !(r > 0.0 && r.is_finite()) {
-                    self.warn(
-                        loc,
-                        "Shape",
-                        &format!("sphere radius {r} is not positive; the sphere is left out"),
-                    );
-                    return Ok(());
-                }
-                if self.gs.reverse && self.gs.area.is_some() {
-                    self.warn(
-                        loc,
-                        "Shape",
-                        "an inward-emitting sphere (ReverseOrientation) is not supported; it emits outwards",
-                    );
-                }
-                let m = self.world_from_object();
-                let Some(shape) = sphere_shape(&m, r) else {
-                    self.warn(
-                        loc,
-                        "Shape",
-                        "the transform is not invertible or not affine; the sphere is left out",
-                    );
-                    return Ok(());
-                };
-                let area = match &shape {
-                    Shape::Sphere(s) => 4.0 * std::f64::consts::PI * (s.radius as f64).powi(2),
-                    _ => {
-                        let s = DMat3::from_mat4(m).determinant().abs().cbrt();
-                        4.0 * std::f64::consts::PI * (r * s).powi(2)
-                    }
-                };
-                self.place(shape, mat, area, loc, "sphere");
-            }
-            "trianglemesh" | "bilinearmesh" | "loopsubdiv" => {
-                let per = if ty == "bilinearmesh" { 4 } else { 3 };
-                let pos = p
-                    .triples("P", &["point3", "point"])?
-                    .ok_or_else(|| loc.error(field, format!("a {ty} needs \"point3 P\"")))?;
-                let idx_loc = p.get("indices").map_or(loc.clone(), |q| q.loc.clone());
-                let indices = match p.ints("indices")? {
-                    Some(v) => v,
-                    None if pos.len() == per => (0..per).map(|i| i as f64).collect(),
-                    None => {
-                        return Err(loc.error(
-                            field,
-                            format!("a {ty} with {} vertices needs \"integer indices\"", pos.len()),
-                        ))
-                    }
-                };
-                if indices.len() % per != 0 {
-                    return Err(idx_loc.error(
-                        field,
-                        format!(
-                            "\"integer indices\" has {} values: expected a multiple of {per}",
-                            indices.len()
-                        ),
-                    ));
-                }
-                if let Some(bad) = indices.iter().find(|&&i| i < 0.0 || i >= pos.len() as f64) {
-                    return Err(idx_loc.error(
-                        field,
-                        format!(
-                            "index {bad} is out of range: expected 0 to {} (there are {} vertices)",
-                            pos.len() as i64 - 1,
-                            pos.len()
-                        ),
-                    ));
-                }
-                let idx: Vec<u32> = indices.iter().map(|&i| i as u32).collect();
-                let (normals, uvs) = if ty == "loopsubdiv" {
-                    p.ignore("levels");
-                    self.warn(
-                        loc,
-                        "Shape",
-                        "loop subdivision is not supported; glint renders the control mesh",
-                    );
-                    (None, None)
-                } else {
-                    let n = p.triples("N", &["normal", "normal3"])?;
-                    let uv = p.pairs("uv", &["point2", "float"])?;
-                    if let Some(n) = &n {
-                        if n.len() != pos.len() {
-                            let l = p.get("N").map_or(loc.clone(), |q| q.loc.clone());
-                            return Err(l.error(
-                                field,
-                                format!(
-                                    "{} normals for {} vertices: expected one per vertex",
-                                    n.len(),
-                                    pos.len()
-                                ),
-                            ));
-                        }
-                    }
-                    if let Some(uv) = &uv {
-                        if uv.len() != pos.len() {
-                            let l = p.get("uv").map_or(loc.clone(), |q| q.loc.clone());
-                            return Err(l.error(
-                                field,
-                                format!("{} uvs for {} vertices: expected one per vertex", uv.len(), pos.len()),
-                            ));
-                        }
-                    }
-                    (n, uv)
-                };
-                for unsupported in ["S", "faceIndices"] {
-                    p.ignore(unsupported);
-                }
-                let tris: Vec<[u32; 3]> = if per == 4 {
-                    idx.chunks_exact(4)
-                        .flat_map(|q| [[q[0], q[1], q[3]], [q[0], q[3], q[2]]])
-                        .collect()
-                } else {
-                    idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
-                };
-                let pos: Vec<DVec3> = pos.into_iter().map(dvec).collect();
-                let normals = normals.map(|n| n.into_iter().map(dvec).collect());
-                let uvs = uvs.map(|v| v.into_iter().map(|[u, v]| Vec2::new(u as f32, v as f32)).collect());
-                self.mesh(pos, tris, normals, uvs, loc, ty)?;
-            }
-            "plymesh" => {
-                let name = p
-                    .string("filename")?
-                    .ok_or_else(|| loc.error(field, "a plymesh needs \"string filename\""))?;
-                let path = self.resolve(&name, &self.base_dir.clone());
-                if !path.is_file() {
-                    let l = p.get("filename").map_or(loc.clone(), |q| q.loc.clone());
-                    return Err(l.error(
-                        field,
-                        format!("cannot read the PLY file \"{}\": no such file", path.display()),
-                    ));
-                }
-                let data = crate::ply::read_ply(&path)?;
-                let pos = data.positions.iter().map(|v| v.as_dvec3()).collect();
-                let normals = data.normals.map(|n| n.iter().map(|v| v.as_dvec3()).collect());
-                self.mesh(pos, data.triangles, normals, data.uvs, loc, "plymesh")?;
-            }
+            "sphere" => self.sphere(p, loc, mat),
+            "trianglemesh" | "bilinearmesh" | "loopsubdiv" => self.triangle_mesh(ty, p, loc),
+            "plymesh" => self.ply_mesh(p, loc),
             _ => {
                 p.list.iter().for_each(|q| q.used.set(true));
                 self.warn(
@@ -1088,9 +1072,124 @@ impl Loader {
                     "Shape",
                     &format!("shape \"{ty}\" is not supported; it is left out"),
                 );
+                Ok(())
             }
         }
+    }
+
+    /// A whole sphere of "radius" (partial spheres warn), an instance when the transform
+    /// does not keep it round.
+    fn sphere(&mut self, p: &Params, loc: &Loc, mat: MaterialId) -> Result<(), SceneError> {
+        let r = p.float("radius", 1.0)?;
+        let zmin = p.float("zmin", -r)?;
+        let zmax = p.float("zmax", r)?;
+        let phimax = p.float("phimax", 360.0)?;
+        if zmin > -r || zmax < r || phimax < 360.0 {
+            self.warn(
+                loc,
+                "Shape",
+                "partial spheres (zmin, zmax, phimax) are not supported; glint renders the whole sphere",
+            );
+        }
+        if !(r > 0.0 && r.is_finite()) {
+            self.warn(
+                loc,
+                "Shape",
+                &format!("sphere radius {r} is not positive; the sphere is left out"),
+            );
+            return Ok(());
+        }
+        if self.gs.reverse && self.gs.area.is_some() {
+            self.warn(
+                loc,
+                "Shape",
+                "an inward-emitting sphere (ReverseOrientation) is not supported; it emits outwards",
+            );
+        }
+        let m = self.world_from_object();
+        let Some(shape) = sphere_shape(&m, r) else {
+            self.warn(
+                loc,
+                "Shape",
+                "the transform is not invertible or not affine; the sphere is left out",
+            );
+            return Ok(());
+        };
+        let area = match &shape {
+            Shape::Sphere(s) => 4.0 * std::f64::consts::PI * (s.radius as f64).powi(2),
+            _ => {
+                let s = DMat3::from_mat4(m).determinant().abs().cbrt();
+                4.0 * std::f64::consts::PI * (r * s).powi(2)
+            }
+        };
+        self.place(shape, mat, area, loc, "sphere");
         Ok(())
+    }
+
+    /// trianglemesh, bilinearmesh (each quad as two triangles) and loopsubdiv (its control
+    /// mesh), from "P", "indices" and the optional per-vertex "N" and "uv".
+    fn triangle_mesh(&mut self, ty: &str, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        let field = "Directive \"Shape\"";
+        let per = if ty == "bilinearmesh" { 4 } else { 3 };
+        let pos = p
+            .triples("P", &["point3", "point"])?
+            .ok_or_else(|| loc.error(field, format!("a {ty} needs \"point3 P\"")))?;
+        let idx = mesh_indices(ty, per, pos.len(), p, loc)?;
+        let (normals, uvs) = if ty == "loopsubdiv" {
+            p.ignore("levels");
+            self.warn(
+                loc,
+                "Shape",
+                "loop subdivision is not supported; glint renders the control mesh",
+            );
+            (None, None)
+        } else {
+            let n = p.triples("N", &["normal", "normal3"])?;
+            let uv = p.pairs("uv", &["point2", "float"])?;
+            one_per_vertex(p, loc, "N", "normals", n.as_ref().map(Vec::len), pos.len())?;
+            one_per_vertex(p, loc, "uv", "uvs", uv.as_ref().map(Vec::len), pos.len())?;
+            (n, uv)
+        };
+        for unsupported in ["S", "faceIndices"] {
+            p.ignore(unsupported);
+        }
+        let tris: Vec<[u32; 3]> = if per == 4 {
+            idx.chunks_exact(4)
+                .flat_map(|q| [[q[0], q[1], q[3]], [q[0], q[3], q[2]]])
+                .collect()
+        } else {
+            idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
+        };
+        let pos: Vec<DVec3> = pos.into_iter().map(dvec).collect();
+        let normals = normals.map(|n| n.into_iter().map(dvec).collect());
+        let uvs = uvs.map(|v| v.into_iter().map(|[u, v]| Vec2::new(u as f32, v as f32)).collect());
+        self.mesh(pos, tris, normals, uvs, loc, ty)
+    }
+
+    /// A plymesh: the PLY file "filename", relative to the main file's folder.
+    fn ply_mesh(&mut self, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        let field = "Directive \"Shape\"";
+        for unsupported in ["displacement", "edgelength"] {
+            if let Some(q) = p.get(unsupported) {
+                let l = q.loc.clone();
+                self.warn(&l, "Shape", &format!("\"{unsupported}\" is not supported; ignored"));
+            }
+        }
+        let name = p
+            .string("filename")?
+            .ok_or_else(|| loc.error(field, "a plymesh needs \"string filename\""))?;
+        let path = self.resolve(&name, &self.base_dir.clone());
+        if !path.is_file() {
+            let l = p.get("filename").map_or(loc.clone(), |q| q.loc.clone());
+            return Err(l.error(
+                field,
+                format!("cannot read the PLY file \"{}\": no such file", path.display()),
+            ));
+        }
+        let data = crate::ply::read_ply(&path)?;
+        let pos = data.positions.iter().map(|v| v.as_dvec3()).collect();
+        let normals = data.normals.map(|n| n.iter().map(|v| v.as_dvec3()).collect());
+        self.mesh(pos, data.triangles, normals, data.uvs, loc, "plymesh")
     }
 
     /// Places a triangle mesh given in object space (see the module notes on winding).
@@ -1744,8 +1843,9 @@ impl Loader {
         })
     }
 
-    /// A texture image, decoded once per (file, encoding). A missing or unreadable file is an
-    /// error at `loc` (the "filename" parameter).
+    /// A texture image, decoded once per (file, encoding) ("encoding" is pbrt-v4's name for
+    /// how 8-bit values become linear). A missing or unreadable file is an error at `loc`
+    /// (the "filename" parameter).
     fn image(
         &mut self,
         path: &Path,
@@ -1753,39 +1853,9 @@ impl Loader {
         wrap: Wrap,
         loc: &Loc,
     ) -> Result<Arc<ImageTexture>, SceneError> {
-        let canon = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
-        let key = (canon, format!("{encoding:?}"));
-        if let Some(list) = self.images.get_mut(&key) {
-            if let Some(t) = list.iter().find(|t| t.wrap == wrap) {
-                return Ok(t.clone());
-            }
-            // Decoded already, for another wrap mode: the same texels.
-            let t = Arc::new(ImageTexture {
-                wrap,
-                ..(*list[0]).clone()
-            });
-            list.push(t.clone());
-            return Ok(t);
-        }
-        let mut t = load_texture(path, encoding == Encoding::Srgb, wrap)
-            .map_err(|e| loc.error("Directive \"Texture\"", format!("image texture: {e}")))?;
-        if let Encoding::Gamma(gamma) = encoding {
-            // pbrt applies the encoding to 8- and 16-bit images; float images are linear.
-            let integer = path.extension().is_some_and(|e| {
-                let e = e.to_ascii_lowercase();
-                e == "png" || e == "jpg" || e == "jpeg"
-            });
-            if integer {
-                for texel in &mut t.texels {
-                    for c in &mut texel[..3] {
-                        *c = c.max(0.0).powf(gamma);
-                    }
-                }
-            }
-        }
-        let t = Arc::new(t);
-        self.images.insert(key, vec![t.clone()]);
-        Ok(t)
+        self.images
+            .texture_encoded(path, encoding, wrap)
+            .map_err(|e| loc.error("Directive \"Texture\"", format!("image texture: {e}")))
     }
 
     /// The radiometric scale of a light: "scale", with "power" (or "illuminance") turned
@@ -1940,8 +2010,10 @@ impl Loader {
         let illuminance = p.float("illuminance", -1.0)?;
         let path = self.resolve(file, &self.base_dir.clone());
         // Decoded as pbrt reads a light's image: PNG and JPEG from sRGB, float formats linear.
-        let image =
-            load_texture(&path, true, Wrap::Repeat).map_err(|e| floc.error(field, format!("environment map: {e}")))?;
+        let image = self
+            .images
+            .texture(&path, true, Wrap::Repeat)
+            .map_err(|e| floc.error(field, format!("environment map: {e}")))?;
         let (w, h) = (image.width as usize, image.height as usize);
         let texels: Vec<Vec3> = image.texels.iter().map(|&[r, g, b, _]| Vec3::new(r, g, b)).collect();
         if w == h {
