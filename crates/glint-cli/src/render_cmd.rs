@@ -6,18 +6,21 @@ use clap::Args;
 use glint_core::film::{Accumulator, Film};
 use glint_core::filter::Filter;
 use glint_core::integrator::Integrator;
-use glint_core::render::{RenderControl, StopReason};
+use glint_core::render::StopReason;
 use glint_core::sampler::SamplerKind;
 use glint_core::scene::Accel;
 use glint_io::image_out::{write_image, ImageFormat, ToneMap};
-use glint_io::mesh_file::load_any;
+use glint_io::render_settings::{
+    aux_path, fingerprint, parse_accel, parse_filter, parse_integrator, parse_sampler, render_with, Checkpoints, Hooks,
+    Outcome, Overrides, SceneSource,
+};
 use glint_io::scene_file::{showcase, SceneFile};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-/// Settings that override what the scene file says.
+/// Settings that override what the scene file says (as glint_io's [`Overrides`], which
+/// applies them for every front end).
 #[derive(Args, Debug, Clone)]
 pub struct SceneOverrides {
     /// Image width in pixels (keeps the scene's aspect ratio when --height is not given).
@@ -62,21 +65,15 @@ pub struct SceneOverrides {
     /// Adaptive sampling: pixels stop once the relative error of their mean falls below this (e.g. 0.01).
     #[arg(long)]
     pub noise_threshold: Option<f32>,
+    /// Adaptive sampling: samples every pixel takes before it may stop.
+    #[arg(long)]
+    pub min_spp: Option<u32>,
     /// Clamp each sample's radiance to this value per channel (removes fireflies, adds bias). Off by default.
     #[arg(long)]
     pub clamp: Option<f32>,
     /// Acceleration structure: bvh (default), or none (test every object: for comparison).
     #[arg(long, value_parser = parse_accel, default_value = "bvh")]
     pub accel: Accel,
-}
-
-fn parse_accel(s: &str) -> Result<Accel, String> {
-    Accel::from_name(s).ok_or_else(|| {
-        format!(
-            "unknown acceleration structure '{s}'; expected one of {}",
-            Accel::NAMES.join(", ")
-        )
-    })
 }
 
 /// Builds the scene's acceleration structure; returns the seconds it took.
@@ -86,112 +83,40 @@ pub fn build_accel(sf: &mut SceneFile, accel: Accel) -> f64 {
     start.elapsed().as_secs_f64()
 }
 
-fn parse_sampler(s: &str) -> Result<SamplerKind, String> {
-    SamplerKind::from_name(s).ok_or_else(|| {
-        format!(
-            "unknown sampler '{s}'; expected one of {}",
-            SamplerKind::NAMES.join(", ")
-        )
-    })
-}
-
-fn parse_filter(s: &str) -> Result<Filter, String> {
-    Filter::from_name(s).ok_or_else(|| format!("unknown filter '{s}'; expected one of {}", Filter::NAMES.join(", ")))
-}
-
-fn parse_integrator(s: &str) -> Result<Integrator, String> {
-    Integrator::from_name(s).ok_or_else(|| {
-        format!(
-            "unknown integrator '{s}'; expected one of {}",
-            Integrator::NAMES.join(", ")
-        )
-    })
-}
-
 impl SceneOverrides {
-    pub fn apply(&self, sf: &mut SceneFile) -> Result<(), String> {
-        let (w0, h0) = (sf.camera.width, sf.camera.height);
-        let (w, h) = match (self.width, self.height) {
-            (None, None) => (w0, h0),
-            (Some(w), Some(h)) => (w, h),
-            (Some(w), None) => (w, ((w as f64 * h0 as f64 / w0 as f64).round() as u32).max(1)),
-            (None, Some(h)) => (((h as f64 * w0 as f64 / h0 as f64).round() as u32).max(1), h),
-        };
-        const MAX_SIZE: u32 = 65536;
-        if w == 0 || h == 0 || w > MAX_SIZE || h > MAX_SIZE {
-            return Err(format!(
-                "image size {w}x{h}: width and height must be between 1 and {MAX_SIZE}"
-            ));
+    /// The overrides as the shared settings layer takes them.
+    pub fn shared(&self, threads: Option<usize>) -> Overrides {
+        Overrides {
+            width: self.width,
+            height: self.height,
+            spp: self.spp,
+            seed: self.seed,
+            integrator: self.integrator,
+            max_depth: self.max_depth,
+            ray_epsilon: self.ray_epsilon,
+            light_samples: self.light_samples,
+            sampler: self.sampler,
+            filter: self.filter,
+            aperture: self.aperture,
+            focus_distance: self.focus_distance,
+            time_limit: self.time_limit,
+            noise_threshold: self.noise_threshold,
+            min_spp: self.min_spp,
+            clamp: self.clamp,
+            threads,
         }
-        sf.camera = sf.camera.with_size(w, h).map_err(|e| e.to_string())?;
-        let r = &mut sf.render;
-        if let Some(spp) = self.spp {
-            if spp == 0 {
-                return Err("--spp must be at least 1".into());
-            }
-            r.spp = spp;
-        }
-        if let Some(seed) = self.seed {
-            r.seed = seed;
-        }
-        if let Some(i) = self.integrator {
-            r.integrator = i;
-        }
-        if let Some(d) = self.max_depth {
-            if d == 0 {
-                return Err("--max-depth must be at least 1 (the camera ray itself)".into());
-            }
-            r.trace.max_depth = d;
-        }
-        if let Some(e) = self.ray_epsilon {
-            if !(e.is_finite() && e >= 0.0) {
-                return Err(format!("--ray-epsilon {e}: expected a finite number >= 0"));
-            }
-            r.trace.ray_epsilon = e;
-        }
-        if let Some(k) = self.sampler {
-            r.sampler = k;
-        }
-        if let Some(f) = self.filter {
-            r.filter = f;
-        }
-        if let Some(t) = self.time_limit {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(format!("--time-limit {t}: expected a positive number of seconds"));
-            }
-            r.time_limit = Some(t);
-        }
-        if let Some(t) = self.noise_threshold {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(format!(
-                    "--noise-threshold {t}: expected a positive relative error such as 0.01"
-                ));
-            }
-            r.noise_threshold = Some(t);
-        }
-        if let Some(c) = self.clamp {
-            if c.is_nan() || c <= 0.0 {
-                return Err(format!("--clamp {c}: expected a positive radiance"));
-            }
-            r.clamp = Some(c);
-        }
-        if self.aperture.is_some() || self.focus_distance.is_some() {
-            let a = self.aperture.unwrap_or(sf.camera.aperture_radius);
-            let d = self.focus_distance.unwrap_or(sf.camera.focus_distance);
-            sf.camera = sf
-                .camera
-                .with_lens(a, d)
-                .map_err(|e| format!("--aperture/--focus-distance: {e}"))?;
-        }
-        let r = &mut sf.render;
-        if let Some(n) = self.light_samples {
-            if n == 0 {
-                return Err("--light-samples must be at least 1".into());
-            }
-            r.trace.light_samples = n;
-        }
-        Ok(())
     }
+
+    /// Applies the overrides to a loaded scene; errors name the flag (`--max-depth`).
+    pub fn apply(&self, sf: &mut SceneFile) -> Result<(), String> {
+        apply_shared(&self.shared(None), sf)
+    }
+}
+
+/// Applies shared overrides to a scene file; errors name the command-line flag.
+pub fn apply_shared(o: &Overrides, sf: &mut SceneFile) -> Result<(), String> {
+    o.apply(&mut sf.camera, &mut sf.render)
+        .map_err(|e| format!("--{}: {}", e.setting.replace('_', "-"), e.message))
 }
 
 #[derive(Args, Debug)]
@@ -235,7 +160,7 @@ pub struct RenderArgs {
 /// (what the file says that glint skipped) to stderr.
 pub fn load(scene: Option<&Path>) -> Result<SceneFile, String> {
     let sf = match scene {
-        Some(path) => load_any(path).map_err(|e| e.to_string())?,
+        Some(path) => glint_io::render_settings::load(path).map_err(|e| e.to_string())?,
         None => showcase(),
     };
     for w in &sf.warnings {
@@ -246,10 +171,7 @@ pub fn load(scene: Option<&Path>) -> Result<SceneFile, String> {
 
 pub fn run(args: RenderArgs) -> Result<(), String> {
     let mut sf = load(args.scene.as_deref())?;
-    args.overrides.apply(&mut sf)?;
-    if let Some(t) = args.threads {
-        sf.render.threads = t;
-    }
+    apply_shared(&args.overrides.shared(args.threads), &mut sf)?;
     let tonemap = args.tonemap.unwrap_or(sf.tonemap);
     let exposure = args.exposure.unwrap_or(sf.exposure);
     if !exposure.is_finite() {
@@ -263,157 +185,117 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
     let format = ImageFormat::from_path(&output).map_err(|e| e.to_string())?;
 
     let build_seconds = build_accel(&mut sf, args.overrides.accel);
+    let source = match args.scene.as_deref() {
+        Some(p) => SceneSource::File(p),
+        None => SceneSource::Showcase,
+    };
+    let fingerprint = fingerprint(source, &sf.camera, &sf.render);
+    let checkpoints = Checkpoints {
+        save: args.checkpoint.clone(),
+        interval: Duration::from_secs_f32(args.checkpoint_interval.max(0.0)),
+        resume: args.resume.clone(),
+    };
     let (w, h) = (sf.camera.width, sf.camera.height);
-    let fingerprint = scene_fingerprint(args.scene.as_deref(), &sf);
-    let mut acc = match &args.resume {
-        Some(path) => {
-            let bytes =
-                std::fs::read(path).map_err(|e| format!("{}: cannot read the checkpoint: {e}", path.display()))?;
-            Accumulator::from_bytes(&bytes, fingerprint, w, h).map_err(|e| format!("{}: {e}", path.display()))?
-        }
-        None => Accumulator::new(w, h),
-    };
     let progress = RenderProgress::new(sf.render.spp as u64 * w as u64 * h as u64, args.quiet);
-    let cancel = signal_flag();
-    let save_checkpoint = |acc: &Accumulator| {
-        if let Some(path) = &args.checkpoint {
-            if let Err(e) = write_atomic(path, &acc.to_bytes(fingerprint)) {
-                eprintln!("warning: {}: could not write the checkpoint: {e}", path.display());
-            }
-        }
-    };
-    let control = RenderControl {
+    let hooks = Hooks {
         progress: &|p| progress.update(p),
-        cancel: Some(cancel),
-        checkpoint: args.checkpoint.as_ref().map(|_| {
-            (
-                Duration::from_secs_f32(args.checkpoint_interval.max(0.0)),
-                &save_checkpoint as &(dyn Fn(&Accumulator) + Sync),
-            )
-        }),
+        cancel: Some(signal_flag()),
+        warn: &|w| eprintln!("warning: {w}"),
     };
-    let start = Instant::now();
-    let (stats, reason) = glint_core::render::render_progressive(&sf.scene, &sf.camera, &sf.render, &mut acc, &control)
-        .map_err(|e| e.to_string())?;
-    let seconds = start.elapsed().as_secs_f64();
+    let out = render_with(&sf.scene, &sf.camera, &sf.render, fingerprint, &checkpoints, &hooks)?;
     progress.finish();
-    if args.checkpoint.is_some() {
-        save_checkpoint(&acc);
-    }
-    let film = acc.film();
-
-    // A depth image is in scene units; scale it to [0, 1] so a PNG shows something.
-    let for_format = |film: Film, depth: bool| {
-        if depth && format == ImageFormat::Png {
-            film.normalized()
-        } else {
-            film
-        }
-    };
-    let film = for_format(film, sf.render.integrator == Integrator::Depth);
-    write_image(&output, film.width, film.height, &film.pixels, tonemap, exposure).map_err(|e| e.to_string())?;
-    if args.aux {
-        let (albedo, normal, depth) = acc.aux_films();
-        // Normals in [-1, 1] are shown as (n + 1) / 2 in a PNG; floats keep them as they are.
-        let normal = if format == ImageFormat::Png {
-            Film {
-                pixels: normal.pixels.iter().map(|n| n.map(|v| 0.5 * (v + 1.0))).collect(),
-                ..normal
-            }
-        } else {
-            normal
-        };
-        for (name, img) in [
-            ("albedo", albedo),
-            ("normal", normal),
-            ("depth", for_format(depth, true)),
-        ] {
-            let path = aux_path(&output, name);
-            let tone = if format == ImageFormat::Png {
-                ToneMap::Clamp
-            } else {
-                tonemap
-            };
-            write_image(&path, img.width, img.height, &img.pixels, tone, 0.0).map_err(|e| e.to_string())?;
-        }
-    }
+    let film = write_outputs(&args, &sf, &out.acc, &output, format, tonemap, exposure)?;
     if !args.quiet {
-        let how = match reason {
-            StopReason::Finished => String::new(),
-            StopReason::TimeLimit => " (time limit reached)".into(),
-            StopReason::Cancelled => " (interrupted: partial image)".into(),
-        };
-        let spp_mean = acc.total_samples() as f64 / (w as f64 * h as f64);
-        eprintln!(
-            "wrote {}{how} ({}x{}, {:.1} spp mean of {}, {}, {} built in {:.3} s) in {:.2} s: {} rays, {:.2} Mrays/s",
-            output.display(),
-            film.width,
-            film.height,
-            spp_mean,
-            sf.render.spp,
-            sf.render.integrator.name(),
-            sf.scene.accel().name(),
-            build_seconds,
-            seconds,
-            stats.rays,
-            stats.rays as f64 / seconds.max(1e-9) / 1e6
-        );
-        if sf.render.noise_threshold.is_some() {
-            eprintln!(
-                "adaptive sampling: {} of {} pixels converged",
-                acc.converged_pixels(),
-                w as u64 * h as u64
-            );
-        }
-        if stats.non_finite_samples > 0 {
-            eprintln!(
-                "warning: {} samples were NaN or infinite and were dropped",
-                stats.non_finite_samples
-            );
-        }
+        summary(&sf, &out, &output, &film, build_seconds);
     }
-    if reason == StopReason::Cancelled {
+    if out.reason == StopReason::Cancelled {
         return Err("interrupted: the image holds the samples rendered so far".into());
     }
     Ok(())
 }
 
-/// `out.png` -> `out.albedo.png`.
-fn aux_path(output: &Path, name: &str) -> PathBuf {
-    let stem = output
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = output
-        .extension()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    output.with_file_name(format!("{stem}.{name}.{ext}"))
-}
-
-/// What a checkpoint must match to be resumed: the scene file's bytes, the settings that
-/// decide the samples, and the image size (the camera).
-fn scene_fingerprint(scene: Option<&Path>, sf: &SceneFile) -> u64 {
-    let mut h = sf.render.fingerprint();
-    let mut add = |bytes: &[u8]| {
-        for chunk in bytes.chunks(8) {
-            let mut b = [0u8; 8];
-            b[..chunk.len()].copy_from_slice(chunk);
-            h = glint_core::sampling::mix64(h ^ u64::from_le_bytes(b));
-        }
-    };
-    match scene {
-        Some(p) => add(&std::fs::read(p).unwrap_or_default()),
-        None => add(b"showcase"),
+/// A depth image is in scene units; scaled to [0, 1] in a PNG so that it shows something.
+fn for_format(film: Film, depth: bool, format: ImageFormat) -> Film {
+    if depth && format == ImageFormat::Png {
+        film.normalized()
+    } else {
+        film
     }
-    add(format!("{:?}", sf.camera).as_bytes());
-    h
 }
 
-fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path)
+/// Writes the image (and with --aux the auxiliary images); returns the image's film.
+fn write_outputs(
+    args: &RenderArgs,
+    sf: &SceneFile,
+    acc: &Accumulator,
+    output: &Path,
+    format: ImageFormat,
+    tonemap: ToneMap,
+    exposure: f32,
+) -> Result<Film, String> {
+    let film = for_format(acc.film(), sf.render.integrator == Integrator::Depth, format);
+    write_image(output, film.width, film.height, &film.pixels, tonemap, exposure).map_err(|e| e.to_string())?;
+    if !args.aux {
+        return Ok(film);
+    }
+    let (albedo, normal, depth) = acc.aux_films();
+    let png = format == ImageFormat::Png;
+    // Normals in [-1, 1] are shown as (n + 1) / 2 in a PNG; floats keep them as they are.
+    let normal = if png {
+        Film {
+            pixels: normal.pixels.iter().map(|n| n.map(|v| 0.5 * (v + 1.0))).collect(),
+            ..normal
+        }
+    } else {
+        normal
+    };
+    let tone = if png { ToneMap::Clamp } else { tonemap };
+    for (name, img) in [
+        ("albedo", albedo),
+        ("normal", normal),
+        ("depth", for_format(depth, true, format)),
+    ] {
+        let path = aux_path(output, name);
+        write_image(&path, img.width, img.height, &img.pixels, tone, 0.0).map_err(|e| e.to_string())?;
+    }
+    Ok(film)
+}
+
+/// What was written, how long it took, and what went wrong along the way.
+fn summary(sf: &SceneFile, out: &Outcome, output: &Path, film: &Film, build_seconds: f64) {
+    let how = match out.reason {
+        StopReason::Finished => "",
+        StopReason::TimeLimit => " (time limit reached)",
+        StopReason::Cancelled => " (interrupted: partial image)",
+    };
+    let pixels = film.width as u64 * film.height as u64;
+    let (stats, seconds) = (&out.stats, out.seconds);
+    eprintln!(
+        "wrote {}{how} ({}x{}, {:.1} spp mean of {}, {}, {} built in {:.3} s) in {:.2} s: {} rays, {:.2} Mrays/s",
+        output.display(),
+        film.width,
+        film.height,
+        out.acc.total_samples() as f64 / pixels as f64,
+        sf.render.spp,
+        sf.render.integrator.name(),
+        sf.scene.accel().name(),
+        build_seconds,
+        seconds,
+        stats.rays,
+        stats.rays as f64 / seconds.max(1e-9) / 1e6
+    );
+    if sf.render.noise_threshold.is_some() {
+        eprintln!(
+            "adaptive sampling: {} of {pixels} pixels converged",
+            out.acc.converged_pixels()
+        );
+    }
+    if stats.non_finite_samples > 0 {
+        eprintln!(
+            "warning: {} samples were NaN or infinite and were dropped",
+            stats.non_finite_samples
+        );
+    }
 }
 
 /// A flag that Ctrl-C (SIGINT) or SIGTERM sets, so the render stops at the next row and

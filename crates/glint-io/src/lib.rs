@@ -10,5 +10,6 @@ pub mod mitsuba;
 pub mod obj;
 pub mod pbrt;
 pub mod ply;
+pub mod render_settings;
 pub mod scene_file;
 pub mod trace_json;

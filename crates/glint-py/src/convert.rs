@@ -208,3 +208,67 @@ pub fn per_ray(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str, n: usize) -> 
     }
     Ok(PerRay::Array(v))
 }
+
+/// (N, 3) rows read in place: a C-contiguous float32 or float64 array is used through a
+/// numpy view, without a copy; anything else is converted to float32 first.
+pub enum Rows<'py> {
+    F32(numpy::PyReadonlyArray2<'py, f32>),
+    F64(numpy::PyReadonlyArray2<'py, f64>),
+}
+
+/// The rows' numbers, borrowed (Send: usable with the GIL released).
+#[derive(Clone, Copy)]
+pub enum RowSlice<'a> {
+    F32(&'a [f32]),
+    F64(&'a [f64]),
+}
+
+impl RowSlice<'_> {
+    pub fn len(&self) -> usize {
+        match self {
+            RowSlice::F32(s) => s.len() / 3,
+            RowSlice::F64(s) => s.len() / 3,
+        }
+    }
+
+    #[inline]
+    pub fn row(&self, i: usize) -> Vec3 {
+        match self {
+            RowSlice::F32(s) => Vec3::from_slice(&s[3 * i..3 * i + 3]),
+            RowSlice::F64(s) => Vec3::new(s[3 * i] as f32, s[3 * i + 1] as f32, s[3 * i + 2] as f32),
+        }
+    }
+}
+
+impl Rows<'_> {
+    pub fn rows(&self) -> usize {
+        use numpy::PyUntypedArrayMethods;
+        match self {
+            Rows::F32(a) => a.shape()[0],
+            Rows::F64(a) => a.shape()[0],
+        }
+    }
+
+    pub fn slice(&self) -> PyResult<RowSlice<'_>> {
+        Ok(match self {
+            Rows::F32(a) => RowSlice::F32(a.as_slice()?),
+            Rows::F64(a) => RowSlice::F64(a.as_slice()?),
+        })
+    }
+}
+
+/// An (N, 3) array of ray origins or directions, without a copy where the layout allows.
+pub fn ray_rows<'py>(py: Python<'py>, obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Rows<'py>> {
+    use numpy::PyUntypedArrayMethods;
+    if let Ok(a) = obj.downcast::<PyArray2<f32>>() {
+        if a.is_c_contiguous() && a.shape()[1] == 3 {
+            return Ok(Rows::F32(a.readonly()));
+        }
+    }
+    if let Ok(a) = obj.downcast::<PyArray2<f64>>() {
+        if a.is_c_contiguous() && a.shape()[1] == 3 {
+            return Ok(Rows::F64(a.readonly()));
+        }
+    }
+    Ok(Rows::F32(float_rows(py, obj, name, 3)?.readonly()))
+}

@@ -13,29 +13,29 @@
 #![allow(clippy::useless_conversion)]
 
 mod convert;
+mod dict_scene;
+mod render;
 
-use convert::{color, float_rows, index_rows, per_ray, vec3, PerRay};
+use convert::{color, float_rows, index_rows, per_ray, ray_rows, vec3, PerRay, Rows};
 use glam::Vec3;
 use glint_core::camera::Camera;
-use glint_core::integrator::Integrator;
 use glint_core::light::Light;
 use glint_core::material::Material;
 use glint_core::mesh::Mesh;
 use glint_core::ray::Ray;
-use glint_core::render::{render, RenderSettings};
+use glint_core::render::RenderSettings;
 use glint_core::scene::{Accel, MaterialId, Scene};
 use glint_core::shape::{Plane, Quad, Shape, Sphere};
 use glint_core::sky::Sky;
 use glint_core::texture::Texture;
 use glint_io::image_out::{encode_srgb8, write_image, ToneMap};
-use glint_io::scene_file::{load_scene, DEFAULT_FOV, DEFAULT_HEIGHT, DEFAULT_WIDTH};
-use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyUntypedArrayMethods};
+use glint_io::scene_file::{DEFAULT_FOV, DEFAULT_HEIGHT, DEFAULT_WIDTH};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyUserWarning, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use rayon::prelude::*;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -142,6 +142,14 @@ fn glass(ior: f32, tint: Option<&Bound<'_, PyAny>>) -> PyResult<PyMaterial> {
     })
 }
 
+/// Any material of the scene format, from its table as JSON text (`glint.material`).
+#[pyfunction]
+fn _material_json(py: Python<'_>, json: &str) -> PyResult<PyMaterial> {
+    dict_scene::material(json)
+        .map(|inner| PyMaterial { inner })
+        .map_err(|e| scene_error(py, e))
+}
+
 /// An emitter of `radiance` (it does not reflect light).
 #[pyfunction]
 fn emissive(radiance: &Bound<'_, PyAny>) -> PyResult<PyMaterial> {
@@ -168,7 +176,43 @@ struct Hits {
     point: Py<PyArray2<f32>>,
     #[pyo3(get)]
     normal: Py<PyArray2<f32>>,
+    /// Unit shading normal (interpolated vertex normals on smooth meshes), NaN on a miss.
+    #[pyo3(get)]
+    shading_normal: Py<PyArray2<f32>>,
+    /// (N, 2) surface coordinates: a mesh's texture uv where it has them, else the
+    /// barycentrics, else the shape's own parameterisation; NaN on a miss.
+    #[pyo3(get)]
+    uv: Py<PyArray2<f32>>,
+    /// (N,) barycentric coordinates of triangle hits: the hit is (1 - u - v) A + u B + v C
+    /// for the triangle (A, B, C) of `prim_id`; 0 on analytic shapes, NaN on a miss.
+    #[pyo3(get)]
+    u: Py<PyArray1<f32>>,
+    #[pyo3(get)]
+    v: Py<PyArray1<f32>>,
     len: usize,
+}
+
+impl Hits {
+    fn new(py: Python<'_>, results: &[RayResult]) -> PyResult<Hits> {
+        let n = results.len();
+        let col = |f: &dyn Fn(&RayResult) -> &[f32]| -> PyResult<Py<PyArray2<f32>>> {
+            let flat: Vec<f32> = results.iter().flat_map(|r| f(r).iter().copied()).collect();
+            let cols = flat.len() / n.max(1);
+            Ok(PyArray1::from_vec_bound(py, flat).reshape([n, cols.max(1)])?.unbind())
+        };
+        Ok(Hits {
+            t: PyArray1::from_vec_bound(py, results.iter().map(|r| r.t).collect()).unbind(),
+            prim_id: PyArray1::from_vec_bound(py, results.iter().map(|r| r.prim).collect()).unbind(),
+            instance_id: PyArray1::from_vec_bound(py, results.iter().map(|r| r.object).collect()).unbind(),
+            point: col(&|r| &r.point)?,
+            normal: col(&|r| &r.normal)?,
+            shading_normal: col(&|r| &r.shading_normal)?,
+            uv: col(&|r| &r.uv)?,
+            u: PyArray1::from_vec_bound(py, results.iter().map(|r| r.bary[0]).collect()).unbind(),
+            v: PyArray1::from_vec_bound(py, results.iter().map(|r| r.bary[1]).collect()).unbind(),
+            len: n,
+        })
+    }
 }
 
 #[pymethods]
@@ -198,8 +242,8 @@ impl Hits {
     }
 }
 
-/// Origins, directions (both (N, 3) float32) and t_max.
-type RayArgs<'py> = (Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>, PerRay);
+/// Origins, directions (both (N, 3), read in place) and t_max.
+type RayArgs<'py> = (Rows<'py>, Rows<'py>, PerRay);
 
 #[derive(Clone, Copy)]
 struct RayResult {
@@ -208,6 +252,31 @@ struct RayResult {
     object: i64,
     point: [f32; 3],
     normal: [f32; 3],
+    shading_normal: [f32; 3],
+    uv: [f32; 2],
+    bary: [f32; 2],
+}
+
+impl RayResult {
+    /// The hit's record; the barycentrics come from intersecting the hit object alone
+    /// again (the scene's hit record keeps texture coordinates in their place).
+    fn of(scene: &Scene, ray: &Ray, t_min: f32, h: &glint_core::scene::Hit) -> RayResult {
+        let s = &h.surface;
+        let shape = &scene.objects[h.object as usize].shape;
+        let bary = shape
+            .intersect_t(ray, t_min, s.t * (1.0 + 1e-6) + f32::MIN_POSITIVE)
+            .map_or([f32::NAN; 2], |p| [p.b1, p.b2]);
+        RayResult {
+            t: s.t,
+            prim: s.prim as i64,
+            object: h.object as i64,
+            point: s.point.to_array(),
+            normal: s.normal.to_array(),
+            shading_normal: s.shading_normal.to_array(),
+            uv: s.uv.to_array(),
+            bary,
+        }
+    }
 }
 
 const MISS: RayResult = RayResult {
@@ -216,6 +285,9 @@ const MISS: RayResult = RayResult {
     object: -1,
     point: [f32::NAN; 3],
     normal: [f32::NAN; 3],
+    shading_normal: [f32::NAN; 3],
+    uv: [f32::NAN; 2],
+    bary: [f32::NAN; 2],
 };
 
 // ---------------------------------------------------------------------------------------
@@ -231,6 +303,8 @@ struct PyScene {
     exposure: f32,
     /// Whether `scene`'s BVH is up to date.
     accel_ready: bool,
+    /// The file the scene was loaded from, while it is unchanged (checkpoints name it).
+    file: Option<std::path::PathBuf>,
 }
 
 /// Reads a `[f32; 3]`-ish Python value or None as an optional Vec3.
@@ -248,9 +322,34 @@ fn positive(v: f32, name: &str) -> PyResult<f32> {
     }
 }
 
+/// A loader's error as a `glint.SceneError` with its parts as attributes.
+fn scene_error(py: Python<'_>, e: glint_io::scene_file::SceneError) -> PyErr {
+    let err = SceneError::new_err(e.to_string());
+    let v = err.value_bound(py);
+    let _ = v.setattr("file", e.file.clone());
+    let _ = v.setattr("line", e.line);
+    let _ = v.setattr("column", e.column);
+    let _ = v.setattr("field", e.field.clone());
+    let _ = v.setattr("message", e.message.clone());
+    err
+}
+
 impl PyScene {
+    /// Takes a loaded scene's contents; returns its warnings.
+    fn replace(&mut self, file: glint_io::scene_file::SceneFile) -> Vec<String> {
+        self.scene = Arc::new(file.scene);
+        self.camera = Some(file.camera);
+        self.settings = file.render;
+        self.tonemap = file.tonemap;
+        self.exposure = file.exposure;
+        self.accel_ready = false;
+        self.file = None;
+        file.warnings
+    }
+
     fn scene_mut(&mut self) -> &mut Scene {
         self.accel_ready = false;
+        self.file = None;
         Arc::make_mut(&mut self.scene)
     }
 
@@ -339,14 +438,14 @@ impl PyScene {
         directions: &Bound<'py, PyAny>,
         t_max: &Bound<'py, PyAny>,
     ) -> PyResult<RayArgs<'py>> {
-        let o = float_rows(py, origins, "origins", 3)?;
-        let d = float_rows(py, directions, "directions", 3)?;
-        let n = o.shape()[0];
-        if d.shape()[0] != n {
+        let o = ray_rows(py, origins, "origins")?;
+        let d = ray_rows(py, directions, "directions")?;
+        let n = o.rows();
+        if d.rows() != n {
             return Err(PyValueError::new_err(format!(
                 "origins and directions must have the same number of rows, got {} and {}",
                 n,
-                d.shape()[0]
+                d.rows()
             )));
         }
         let t = per_ray(py, t_max, "t_max", n)?;
@@ -365,29 +464,42 @@ impl PyScene {
             tonemap: ToneMap::Clamp,
             exposure: 0.0,
             accel_ready: false,
+            file: None,
         }
     }
 
-    /// Replaces this scene with the glint TOML scene file at `path`; returns the loader's
-    /// warnings (use `glint.load`, which turns them into Python warnings).
+    /// Replaces this scene with the scene file at `path` (any format glint reads); returns
+    /// the loader's warnings (use `glint.load`, which turns them into Python warnings).
     fn _load(&mut self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<Vec<String>> {
-        let file = py.allow_threads(|| load_scene(&path)).map_err(|e| {
-            let err = SceneError::new_err(e.to_string());
-            let v = err.value_bound(py);
-            let _ = v.setattr("file", e.file.clone());
-            let _ = v.setattr("line", e.line);
-            let _ = v.setattr("column", e.column);
-            let _ = v.setattr("field", e.field.clone());
-            let _ = v.setattr("message", e.message.clone());
-            err
-        })?;
-        self.scene = Arc::new(file.scene);
-        self.camera = Some(file.camera);
-        self.settings = file.render;
-        self.tonemap = file.tonemap;
-        self.exposure = file.exposure;
-        self.accel_ready = false;
-        Ok(file.warnings)
+        let file = py
+            .allow_threads(|| glint_io::render_settings::load(&path))
+            .map_err(|e| scene_error(py, e))?;
+        let warnings = self.replace(file);
+        self.file = Some(path);
+        Ok(warnings)
+    }
+
+    /// Replaces this scene with one given as JSON text in the TOML format's structure
+    /// (`glint.load_dict`). Errors name the key path (`shapes[0].radius`).
+    fn _load_json(&mut self, py: Python<'_>, json: &str) -> PyResult<Vec<String>> {
+        let file = dict_scene::parse(json).map_err(|e| scene_error(py, e))?;
+        Ok(self.replace(file))
+    }
+
+    /// Adds the materials, meshes, shapes and lights of a scene fragment given as JSON in
+    /// the TOML format's structure (`Scene.add`); returns the new objects' ids.
+    fn _add_json(&mut self, py: Python<'_>, json: &str) -> PyResult<(Vec<i64>, Vec<String>)> {
+        let file = dict_scene::parse(json).map_err(|e| scene_error(py, e))?;
+        let (sky, ambient) = dict_scene::has_sky_or_ambient(json);
+        let target = self.scene_mut();
+        if sky {
+            target.sky = file.scene.sky.clone();
+        }
+        if ambient {
+            target.ambient = file.scene.ambient;
+        }
+        let ids = dict_scene::merge(target, file.scene);
+        Ok((ids.into_iter().map(|i| i as i64).collect(), file.warnings))
     }
 
     /// Adds a sphere; returns its object id.
@@ -655,9 +767,13 @@ impl PyScene {
         Ok(())
     }
 
-    /// Sets the pinhole camera. `fov` is the vertical field of view in degrees; width and
-    /// height default to the current camera's (640 x 360 for a new scene).
-    #[pyo3(signature = (eye, look_at, up = None, fov = None, width = None, height = None))]
+    /// Sets the camera. `fov` is the vertical field of view in degrees; width and height
+    /// default to the current camera's (640 x 360 for a new scene). `aperture` > 0 makes
+    /// it a thin lens (the aperture's radius), sharp at `focus_distance` (default: the
+    /// distance to `look_at`).
+    #[pyo3(signature = (eye, look_at, up = None, fov = None, width = None, height = None,
+                        aperture = 0.0, focus_distance = None))]
+    #[allow(clippy::too_many_arguments)]
     fn set_camera(
         &mut self,
         eye: &Bound<'_, PyAny>,
@@ -666,6 +782,8 @@ impl PyScene {
         fov: Option<f32>,
         width: Option<u32>,
         height: Option<u32>,
+        aperture: f32,
+        focus_distance: Option<f32>,
     ) -> PyResult<()> {
         let (w0, h0) = self
             .camera
@@ -679,6 +797,10 @@ impl PyScene {
             height.unwrap_or(h0),
         )
         .map_err(|e| PyValueError::new_err(format!("set_camera: {e}")))?;
+        let focus = focus_distance.unwrap_or(cam.focus_distance);
+        let cam = cam
+            .with_lens(aperture, focus)
+            .map_err(|e| PyValueError::new_err(format!("set_camera: {e}")))?;
         self.camera = Some(cam);
         Ok(())
     }
@@ -694,6 +816,8 @@ impl PyScene {
         d.set_item("fov", c.vfov_degrees)?;
         d.set_item("width", c.width)?;
         d.set_item("height", c.height)?;
+        d.set_item("aperture", c.aperture_radius)?;
+        d.set_item("focus_distance", c.focus_distance)?;
         Ok(Some(d))
     }
 
@@ -707,6 +831,12 @@ impl PyScene {
         d.set_item("integrator", self.settings.integrator.name())?;
         d.set_item("max_depth", self.settings.trace.max_depth)?;
         d.set_item("light_samples", self.settings.trace.light_samples)?;
+        d.set_item("sampler", self.settings.sampler.name())?;
+        d.set_item("filter", self.settings.filter.name())?;
+        d.set_item("time_limit", self.settings.time_limit)?;
+        d.set_item("noise_threshold", self.settings.noise_threshold)?;
+        d.set_item("min_spp", self.settings.min_spp)?;
+        d.set_item("clamp", self.settings.clamp)?;
         d.set_item("tonemap", self.tonemap.to_string())?;
         d.set_item("exposure", self.exposure)?;
         Ok(d)
@@ -770,49 +900,23 @@ impl PyScene {
         let none = py.None().into_bound(py);
         let (o, d, t) = PyScene::rays(py, origins, directions, t_max.unwrap_or(&none))?;
         let scene = PyScene::shared(slf)?;
-        let (o, d) = (o.readonly(), d.readonly());
-        let (os, ds) = (o.as_slice()?, d.as_slice()?);
+        let (os, ds) = (o.slice()?, d.slice()?);
         let tmax = &t;
-        let n = os.len() / 3;
+        let n = os.len();
         let results: Vec<RayResult> = py.allow_threads(|| {
             let mut out = vec![MISS; n];
             out.par_chunks_mut(RAY_CHUNK).enumerate().for_each(|(c, chunk)| {
                 for (k, r) in chunk.iter_mut().enumerate() {
                     let i = c * RAY_CHUNK + k;
-                    let ray = Ray::new(Vec3::from_slice(&os[3 * i..]), Vec3::from_slice(&ds[3 * i..]));
+                    let ray = Ray::new(os.row(i), ds.row(i));
                     if let Some(h) = scene.intersect(&ray, t_min, tmax.get(i)) {
-                        *r = RayResult {
-                            t: h.surface.t,
-                            prim: h.surface.prim as i64,
-                            object: h.object as i64,
-                            point: h.surface.point.to_array(),
-                            normal: h.surface.normal.to_array(),
-                        };
+                        *r = RayResult::of(&scene, &ray, t_min, &h);
                     }
                 }
             });
             out
         });
-        let mut t = Vec::with_capacity(n);
-        let mut prim = Vec::with_capacity(n);
-        let mut obj = Vec::with_capacity(n);
-        let mut point = Vec::with_capacity(3 * n);
-        let mut normal = Vec::with_capacity(3 * n);
-        for r in &results {
-            t.push(r.t);
-            prim.push(r.prim);
-            obj.push(r.object);
-            point.extend_from_slice(&r.point);
-            normal.extend_from_slice(&r.normal);
-        }
-        Ok(Hits {
-            t: PyArray1::from_vec_bound(py, t).unbind(),
-            prim_id: PyArray1::from_vec_bound(py, prim).unbind(),
-            instance_id: PyArray1::from_vec_bound(py, obj).unbind(),
-            point: PyArray1::from_vec_bound(py, point).reshape([n, 3])?.unbind(),
-            normal: PyArray1::from_vec_bound(py, normal).reshape([n, 3])?.unbind(),
-            len: n,
-        })
+        Hits::new(py, &results)
     }
 
     /// Whether each of N rays is blocked in [t_min, t_max]: an (N,) bool array.
@@ -828,16 +932,15 @@ impl PyScene {
         let none = py.None().into_bound(py);
         let (o, d, t) = PyScene::rays(py, origins, directions, t_max.unwrap_or(&none))?;
         let scene = PyScene::shared(slf)?;
-        let (o, d) = (o.readonly(), d.readonly());
-        let (os, ds) = (o.as_slice()?, d.as_slice()?);
+        let (os, ds) = (o.slice()?, d.slice()?);
         let tmax = &t;
-        let n = os.len() / 3;
+        let n = os.len();
         let blocked: Vec<bool> = py.allow_threads(|| {
             let mut out = vec![false; n];
             out.par_chunks_mut(RAY_CHUNK).enumerate().for_each(|(c, chunk)| {
                 for (k, b) in chunk.iter_mut().enumerate() {
                     let i = c * RAY_CHUNK + k;
-                    let ray = Ray::new(Vec3::from_slice(&os[3 * i..]), Vec3::from_slice(&ds[3 * i..]));
+                    let ray = Ray::new(os.row(i), ds.row(i));
                     *b = scene.occluded(&ray, t_min, tmax.get(i), None).is_some();
                 }
             });
@@ -846,120 +949,43 @@ impl PyScene {
         Ok(PyArray1::from_vec_bound(py, blocked))
     }
 
-    /// Renders the scene into an (H, W, 3) float32 array of linear RGB (see `glint.render`).
-    #[pyo3(signature = (spp = None, integrator = None, threads = 0, seed = None, width = None,
-                        height = None, max_depth = None, progress = None))]
+    /// Renders through the shared settings path of `glint render` (see `glint.render`):
+    /// returns (a dict with the image, aux images and stats; checkpoint warnings; the
+    /// exception a signal handler raised, which stopped the render, or None).
+    #[pyo3(signature = (settings, aux = false, checkpoint = None, checkpoint_interval = 60.0,
+                        resume = None, progress = None))]
     #[allow(clippy::too_many_arguments)]
     fn _render<'py>(
         slf: &Bound<'_, Self>,
         py: Python<'py>,
-        spp: Option<u32>,
-        integrator: Option<String>,
-        threads: usize,
-        seed: Option<u64>,
-        width: Option<u32>,
-        height: Option<u32>,
-        max_depth: Option<u32>,
+        settings: render::RenderArgs,
+        aux: bool,
+        checkpoint: Option<std::path::PathBuf>,
+        checkpoint_interval: f32,
+        resume: Option<std::path::PathBuf>,
         progress: Option<PyObject>,
-    ) -> PyResult<Bound<'py, PyArray3<f32>>> {
-        let (camera, mut settings) = {
+    ) -> PyResult<(Bound<'py, PyDict>, Vec<String>, Option<PyObject>)> {
+        let (camera, base, file) = {
             let s = slf.try_borrow()?;
-            (s.camera, s.settings)
+            (s.camera, s.settings, s.file.clone())
         };
-        let mut cam =
+        let camera =
             camera.ok_or_else(|| PyValueError::new_err("the scene has no camera: call scene.set_camera(...) first"))?;
-        if width.is_some() || height.is_some() {
-            let (w, h) = match (width, height) {
-                (Some(w), Some(h)) => (w, h),
-                (Some(w), None) => (
-                    w,
-                    ((w as f64 * cam.height as f64 / cam.width as f64).round() as u32).max(1),
-                ),
-                (None, Some(h)) => (
-                    ((h as f64 * cam.width as f64 / cam.height as f64).round() as u32).max(1),
-                    h,
-                ),
-                (None, None) => unreachable!(),
-            };
-            cam = cam
-                .with_size(w, h)
-                .map_err(|e| PyValueError::new_err(format!("render: {e}")))?;
+        let (camera, settings) = settings.apply(camera, base)?;
+        if !(checkpoint_interval.is_finite() && checkpoint_interval >= 0.0) {
+            return Err(PyValueError::new_err(
+                "checkpoint_interval must be a number of seconds >= 0",
+            ));
         }
-        settings.threads = threads;
-        if let Some(spp) = spp {
-            if spp == 0 {
-                return Err(PyValueError::new_err("spp must be at least 1"));
-            }
-            settings.spp = spp;
-        }
-        if let Some(seed) = seed {
-            settings.seed = seed;
-        }
-        if let Some(name) = integrator {
-            settings.integrator = Integrator::from_name(&name).ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "unknown integrator '{name}'; expected one of: {}",
-                    Integrator::NAMES.join(", ")
-                ))
-            })?;
-        }
-        if let Some(d) = max_depth {
-            if d == 0 {
-                return Err(PyValueError::new_err("max_depth must be at least 1"));
-            }
-            settings.trace.max_depth = d;
-        }
+        let ckpt = glint_io::render_settings::Checkpoints {
+            save: checkpoint,
+            interval: Duration::from_secs_f32(checkpoint_interval),
+            resume,
+        };
         let scene = PyScene::shared(slf)?;
-        let samples_done = AtomicU64::new(0);
-        let total = settings.spp as u64 * cam.width as u64 * cam.height as u64;
-        let run = || {
-            render(&scene, &cam, &settings, &|p| {
-                samples_done.fetch_max(p.samples_done, Ordering::Relaxed);
-            })
-        };
-        let finished = AtomicBool::new(false);
-        let result = match progress {
-            None => py.allow_threads(run),
-            Some(cb) => std::thread::scope(|s| -> PyResult<_> {
-                let finished = &finished;
-                let handle = s.spawn(|| {
-                    let r = run();
-                    finished.store(true, Ordering::Release);
-                    r
-                });
-                let mut callback_error = None;
-                loop {
-                    py.allow_threads(|| {
-                        for _ in 0..20 {
-                            if finished.load(Ordering::Acquire) {
-                                break;
-                            }
-                            std::thread::sleep(Duration::from_millis(5));
-                        }
-                    });
-                    let done = finished.load(Ordering::Acquire);
-                    if callback_error.is_none() {
-                        if let Err(e) = cb.call1(py, (samples_done.load(Ordering::Relaxed), total)) {
-                            callback_error = Some(e);
-                        }
-                    }
-                    if done {
-                        break;
-                    }
-                }
-                let r = py
-                    .allow_threads(|| handle.join())
-                    .map_err(|_| PyRuntimeError::new_err("the render thread panicked"))?;
-                match callback_error {
-                    Some(e) => Err(e),
-                    None => Ok(r),
-                }
-            })?,
-        };
-        let (film, _stats) = result.map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-        let (w, h) = (film.width as usize, film.height as usize);
-        let flat: Vec<f32> = film.pixels.into_iter().flatten().collect();
-        PyArray1::from_vec_bound(py, flat).reshape([h, w, 3])
+        let (out, warnings, interrupt) = render::run(py, &scene, &camera, &settings, file.as_ref(), &ckpt, progress)?;
+        let result = render::result(py, out, aux, settings.spp)?;
+        Ok((result, warnings, interrupt.map(|e| e.into_value(py).into_any())))
     }
 
     fn __repr__(&self) -> String {
@@ -1032,6 +1058,25 @@ fn _encode_png<'py>(
     Ok(PyBytes::new_bound(py, &out))
 }
 
+/// Converts any scene glint reads to glint's TOML format (as `glint convert`); returns the
+/// loader's warnings and the converter's notes.
+#[pyfunction]
+fn _convert(py: Python<'_>, src: std::path::PathBuf, dst: std::path::PathBuf) -> PyResult<(Vec<String>, Vec<String>)> {
+    if dst.extension().and_then(|e| e.to_str()) != Some("toml") {
+        return Err(PyValueError::new_err(format!(
+            "{}: the output must be a .toml file",
+            dst.display()
+        )));
+    }
+    let sf = py
+        .allow_threads(|| glint_io::render_settings::load(&src))
+        .map_err(|e| scene_error(py, e))?;
+    let notes = py
+        .allow_threads(|| glint_io::convert::write_glint_scene(&sf, &dst))
+        .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?;
+    Ok((sf.warnings, notes))
+}
+
 /// The native part of the `glint` package.
 #[pymodule]
 fn _glint(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -1044,6 +1089,8 @@ fn _glint(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mirror, m)?)?;
     m.add_function(wrap_pyfunction!(glass, m)?)?;
     m.add_function(wrap_pyfunction!(emissive, m)?)?;
+    m.add_function(wrap_pyfunction!(_material_json, m)?)?;
+    m.add_function(wrap_pyfunction!(_convert, m)?)?;
     m.add_function(wrap_pyfunction!(_write_image, m)?)?;
     m.add_function(wrap_pyfunction!(_encode_png, m)?)?;
     Ok(())

@@ -1,0 +1,110 @@
+//! Scenes as Python data (`glint.load_dict`, `Scene.add`): the dictionary is the TOML
+//! format's structure, so it goes through the TOML loader itself (as JSON from Python,
+//! then TOML text). One format, one loader: the dictionary form can do exactly what a
+//! file can. Errors name the key path (`shapes[0].radius`), not a line of the TOML text
+//! made on the way.
+
+use glint_core::scene::{ObjectId, Scene};
+use glint_io::scene_file::{parse_scene, SceneError, SceneFile};
+
+/// What errors call the dictionary in place of a file name.
+pub const DICT: &str = "<dict>";
+
+fn error(field: String, message: String) -> SceneError {
+    SceneError {
+        file: DICT.into(),
+        line: 0,
+        column: 0,
+        field,
+        message,
+    }
+}
+
+/// JSON as TOML; `null` has no TOML form and is an error at its key path.
+fn to_toml(v: serde_json::Value, path: &str) -> Result<toml::Value, SceneError> {
+    use serde_json::Value as J;
+    let at = |k: &str| {
+        if path.is_empty() {
+            k.to_string()
+        } else {
+            format!("{path}.{k}")
+        }
+    };
+    Ok(match v {
+        J::Null => return Err(error(path.into(), "None has no meaning here: leave the key out".into())),
+        J::Bool(b) => toml::Value::Boolean(b),
+        J::Number(n) => match n.as_i64() {
+            Some(i) => toml::Value::Integer(i),
+            None => toml::Value::Float(n.as_f64().unwrap_or(f64::NAN)),
+        },
+        J::String(s) => toml::Value::String(s),
+        J::Array(a) => toml::Value::Array(
+            a.into_iter()
+                .enumerate()
+                .map(|(i, x)| to_toml(x, &format!("{path}[{i}]")))
+                .collect::<Result<_, _>>()?,
+        ),
+        J::Object(m) => toml::Value::Table(
+            m.into_iter()
+                .map(|(k, x)| to_toml(x, &at(&k)).map(|t| (k, t)))
+                .collect::<Result<_, _>>()?,
+        ),
+    })
+}
+
+/// Parses a scene given as JSON text in the TOML format's structure.
+pub fn parse(json: &str) -> Result<SceneFile, SceneError> {
+    let value: serde_json::Value =
+        serde_json::from_str(json).map_err(|e| error(String::new(), format!("not a scene dictionary: {e}")))?;
+    if !value.is_object() {
+        return Err(error(String::new(), "a scene must be a dict".into()));
+    }
+    let text = toml::to_string(&to_toml(value, "")?).map_err(|e| error(String::new(), e.to_string()))?;
+    parse_scene(&text, DICT).map_err(|e| SceneError {
+        line: 0,
+        column: 0,
+        ..e
+    })
+}
+
+/// Appends `other`'s materials, objects and lights to `scene` (ids renumbered); returns
+/// the ids the objects got.
+pub fn merge(scene: &mut Scene, other: Scene) -> Vec<ObjectId> {
+    let materials = scene.materials.len() as u32;
+    let objects = scene.objects.len() as u32;
+    let lights = scene.lights.len() as u32;
+    for (m, name) in other.materials.into_iter().zip(other.material_names) {
+        scene.add_material(name, m);
+    }
+    let mut ids = Vec::new();
+    for o in other.objects {
+        let id = scene.add_object(o.name, o.shape, o.material + materials);
+        let added = &mut scene.objects[id as usize];
+        added.light = o.light.map(|l| l + lights);
+        added.two_sided = o.two_sided;
+        ids.push(id);
+    }
+    for mut l in other.lights {
+        l.object = l.object.map(|o| o + objects);
+        scene.lights.push(l);
+    }
+    ids
+}
+
+/// Whether a fragment's JSON sets the sky or the ambient light (`Scene.add` takes them
+/// only then: the loader's defaults would otherwise replace the scene's).
+pub fn has_sky_or_ambient(json: &str) -> (bool, bool) {
+    let v: serde_json::Value = serde_json::from_str(json).unwrap_or_default();
+    (v.get("sky").is_some(), v.get("ambient").is_some())
+}
+
+/// One material, from its table as JSON text: errors name `materials.m.FIELD`.
+pub fn material(json: &str) -> Result<glint_core::material::Material, SceneError> {
+    let file = parse(&format!("{{\"materials\": {{\"m\": {json}}}}}"))?;
+    let id = file.scene.material_id("m").unwrap_or(0) as usize;
+    file.scene
+        .materials
+        .into_iter()
+        .nth(id)
+        .ok_or_else(|| error("materials.m".into(), "no material was made".into()))
+}

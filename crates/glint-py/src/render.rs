@@ -1,0 +1,197 @@
+//! `Scene._render`: Python's arguments become glint-io's shared `Overrides`, and the render
+//! runs through the same `render_with` as `glint render`, so that the floats are the
+//! CLI's. The render runs on a worker thread; the calling thread wakes every few
+//! milliseconds to report progress and to check for Ctrl-C (KeyboardInterrupt), which
+//! stops the render at the next row and returns what it has.
+
+use glint_core::camera::Camera;
+use glint_core::film::Film;
+use glint_core::render::{RenderSettings, StopReason};
+use glint_core::scene::Scene;
+use glint_io::render_settings::{
+    fingerprint, parse_filter, parse_integrator, parse_sampler, render_with, Checkpoints, Hooks, Outcome, Overrides,
+    SceneSource,
+};
+use numpy::{PyArray1, PyArray3, PyArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Mutex;
+use std::time::Duration;
+
+/// The render settings as Python passes them: names where the CLI takes names.
+#[derive(FromPyObject, Default)]
+pub struct RenderArgs {
+    pub width: Option<u32>,
+    pub height: Option<u32>,
+    pub spp: Option<u32>,
+    pub seed: Option<u64>,
+    pub integrator: Option<String>,
+    pub max_depth: Option<u32>,
+    pub ray_epsilon: Option<f32>,
+    pub light_samples: Option<u32>,
+    pub sampler: Option<String>,
+    pub filter: Option<String>,
+    pub aperture: Option<f32>,
+    pub focus_distance: Option<f32>,
+    pub time_limit: Option<f32>,
+    pub noise_threshold: Option<f32>,
+    pub min_spp: Option<u32>,
+    pub clamp: Option<f32>,
+    pub threads: Option<usize>,
+}
+
+fn named<T>(v: &Option<String>, parse: fn(&str) -> Result<T, String>) -> PyResult<Option<T>> {
+    v.as_deref().map(parse).transpose().map_err(PyValueError::new_err)
+}
+
+impl RenderArgs {
+    fn overrides(&self) -> PyResult<Overrides> {
+        Ok(Overrides {
+            width: self.width,
+            height: self.height,
+            spp: self.spp,
+            seed: self.seed,
+            integrator: named(&self.integrator, parse_integrator)?,
+            max_depth: self.max_depth,
+            ray_epsilon: self.ray_epsilon,
+            light_samples: self.light_samples,
+            sampler: named(&self.sampler, parse_sampler)?,
+            filter: named(&self.filter, parse_filter)?,
+            aperture: self.aperture,
+            focus_distance: self.focus_distance,
+            time_limit: self.time_limit,
+            noise_threshold: self.noise_threshold,
+            min_spp: self.min_spp,
+            clamp: self.clamp,
+            threads: self.threads,
+        })
+    }
+
+    /// The camera and settings of the render: the scene's, overridden.
+    pub fn apply(&self, camera: Camera, settings: RenderSettings) -> PyResult<(Camera, RenderSettings)> {
+        let (mut camera, mut settings) = (camera, settings);
+        self.overrides()?
+            .apply(&mut camera, &mut settings)
+            .map_err(|e| PyValueError::new_err(format!("{}: {}", e.setting, e.message)))?;
+        Ok((camera, settings))
+    }
+}
+
+/// What the scene is, for checkpoints: its file while unchanged, else its contents.
+pub fn source<'a>(scene: &'a Scene, file: Option<&'a PathBuf>) -> SceneSource<'a> {
+    match file {
+        Some(p) => SceneSource::File(p),
+        None => SceneSource::Built(scene),
+    }
+}
+
+/// Renders on a worker thread while this thread reports progress and checks for signals.
+/// Returns the outcome, the checkpoint warnings and the exception a signal handler raised.
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    py: Python<'_>,
+    scene: &Scene,
+    camera: &Camera,
+    settings: &RenderSettings,
+    file: Option<&PathBuf>,
+    ckpt: &Checkpoints,
+    progress: Option<PyObject>,
+) -> PyResult<(Outcome, Vec<String>, Option<PyErr>)> {
+    let fp = fingerprint(source(scene, file), camera, settings);
+    let done = AtomicU64::new(0);
+    let cancel = AtomicBool::new(false);
+    let finished = AtomicBool::new(false);
+    let warnings = Mutex::new(Vec::new());
+    let total = settings.spp as u64 * camera.width as u64 * camera.height as u64;
+    let hooks = Hooks {
+        progress: &|p| {
+            done.fetch_max(p.samples_done, Ordering::Relaxed);
+        },
+        cancel: Some(&cancel),
+        warn: &|w| warnings.lock().map(|mut v| v.push(w)).unwrap_or(()),
+    };
+    let mut interrupt = None;
+    let mut callback_error = None;
+    let result = std::thread::scope(|s| {
+        let handle = s.spawn(|| {
+            let r = render_with(scene, camera, settings, fp, ckpt, &hooks);
+            finished.store(true, Ordering::Release);
+            r
+        });
+        loop {
+            py.allow_threads(|| wait(&finished, Duration::from_millis(50)));
+            let over = finished.load(Ordering::Acquire);
+            if let (Some(cb), None) = (&progress, &callback_error) {
+                if let Err(e) = cb.call1(py, (done.load(Ordering::Relaxed).min(total), total)) {
+                    callback_error = Some(e);
+                    cancel.store(true, Ordering::Relaxed);
+                }
+            }
+            if interrupt.is_none() {
+                if let Err(e) = py.check_signals() {
+                    interrupt = Some(e);
+                    cancel.store(true, Ordering::Relaxed);
+                }
+            }
+            if over {
+                break;
+            }
+        }
+        py.allow_threads(|| handle.join())
+    });
+    let outcome = result
+        .map_err(|_| PyRuntimeError::new_err("the render thread panicked"))?
+        .map_err(PyRuntimeError::new_err)?;
+    if let Some(e) = callback_error {
+        return Err(e);
+    }
+    let warnings = warnings.into_inner().unwrap_or_default();
+    Ok((outcome, warnings, interrupt))
+}
+
+/// Sleeps until `flag` is set or `most` has passed.
+fn wait(flag: &AtomicBool, most: Duration) {
+    let step = Duration::from_millis(2);
+    let mut slept = Duration::ZERO;
+    while !flag.load(Ordering::Acquire) && slept < most {
+        std::thread::sleep(step);
+        slept += step;
+    }
+}
+
+pub fn image<'py>(py: Python<'py>, film: Film) -> PyResult<Bound<'py, PyArray3<f32>>> {
+    let (w, h) = (film.width as usize, film.height as usize);
+    let flat: Vec<f32> = film.pixels.into_iter().flatten().collect();
+    PyArray1::from_vec_bound(py, flat).reshape([h, w, 3])
+}
+
+/// The outcome as Python sees it: a dict with the image, optionally the auxiliary images,
+/// and how the render went.
+pub fn result<'py>(py: Python<'py>, out: Outcome, aux: bool, spp: u32) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new_bound(py);
+    let pixels = out.acc.pixels.len().max(1) as f64;
+    if aux {
+        let (albedo, normal, depth) = out.acc.aux_films();
+        d.set_item("albedo", image(py, albedo)?)?;
+        d.set_item("normal", image(py, normal)?)?;
+        let depth = image(py, depth)?;
+        d.set_item("depth", depth.call_method1("__getitem__", ((py.Ellipsis(), 0),))?)?;
+    }
+    let reason = match out.reason {
+        StopReason::Finished => "finished",
+        StopReason::TimeLimit => "time_limit",
+        StopReason::Cancelled => "cancelled",
+    };
+    d.set_item("reason", reason)?;
+    d.set_item("spp", spp)?;
+    d.set_item("spp_mean", out.acc.total_samples() as f64 / pixels)?;
+    d.set_item("converged_pixels", out.acc.converged_pixels())?;
+    d.set_item("rays", out.stats.rays)?;
+    d.set_item("non_finite_samples", out.stats.non_finite_samples)?;
+    d.set_item("seconds", out.seconds)?;
+    d.set_item("image", image(py, out.acc.film())?)?;
+    Ok(d)
+}
