@@ -47,6 +47,9 @@ node --version
 export PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1
 (cd web && npm ci --no-audit --no-fund)
 
+echo "== the pixel comparison's negative controls (NaN, short buffers)"
+node web/tests/compare.test.mjs
+
 echo "== browser tests"
 node web/tests/run.mjs
 echo "web/test.sh: passed in $(($(date +%s) - start)) s"

@@ -15,15 +15,18 @@ warnings, progress bars and rich display in Jupyter. See ``python/README.md``.
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import sys
+import tempfile
 import warnings as _warnings
-from typing import Any, Callable, Optional, Union
+from typing import Any, Callable, Dict, List, Optional, Union
 
 import numpy as np
 
 from . import _glint
-from ._glint import Hits, Material, SceneError, __version__, diffuse, emissive, glass, mirror
+from ._glint import Hits, Material, SceneError, __version__, diffuse, emissive, glass, mirror, read_image
 
 __all__ = [
     "Scene",
@@ -32,11 +35,17 @@ __all__ = [
     "Image",
     "SceneError",
     "SceneWarning",
+    "RenderResult",
+    "RenderInterrupted",
     "load",
+    "load_dict",
+    "convert",
+    "material",
     "render",
     "write_png",
     "write_exr",
     "write_image",
+    "read_image",
     "diffuse",
     "mirror",
     "glass",
@@ -49,6 +58,41 @@ PathLike = Union[str, "os.PathLike[str]"]
 
 class SceneWarning(UserWarning):
     """A scene file loaded, but something in it is probably not what was meant."""
+
+
+class RenderInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a render: ``.result`` holds what was rendered so far (the image, or a
+    :class:`RenderResult` with ``aux=True``). A ``KeyboardInterrupt``, so that code that
+    stops on Ctrl-C still stops."""
+
+    def __init__(self, result: Any) -> None:
+        super().__init__("render interrupted: .result holds the samples rendered so far")
+        self.result = result
+
+
+class RenderResult:
+    """A render with its auxiliary images (``glint.render(..., aux=True)``).
+
+    ``image`` (H, W, 3) linear RGB; ``albedo`` (H, W, 3) and ``normal`` (H, W, 3, unit
+    vectors, world space) of the first surface each pixel sees, and ``depth`` (H, W), its
+    distance along the ray: the inputs of denoisers, as ``glint render --aux`` writes them.
+    ``stats``: spp, spp_mean, reason ("finished", "time_limit", "cancelled"), rays,
+    converged_pixels, non_finite_samples, seconds.
+    """
+
+    def __init__(self, d: Dict[str, Any]) -> None:
+        self.image: np.ndarray = d.pop("image")
+        self.albedo: Optional[np.ndarray] = d.pop("albedo", None)
+        self.normal: Optional[np.ndarray] = d.pop("normal", None)
+        self.depth: Optional[np.ndarray] = d.pop("depth", None)
+        self.stats: Dict[str, Any] = d
+
+    def __iter__(self):
+        return iter((self.image, self.albedo, self.normal, self.depth))
+
+    def __repr__(self) -> str:
+        h, w, _ = self.image.shape
+        return f"<glint.RenderResult {w}x{h}, {self.stats.get('spp_mean', 0):.1f} spp, {self.stats.get('reason')}>"
 
 
 class Scene(_glint.Scene):
@@ -90,9 +134,24 @@ class Scene(_glint.Scene):
         origins, directions = _ray_args(origins, directions, ray_origins, ray_directions)
         return super().occluded(origins, directions, t_max, t_min)
 
-    def render(self, **kwargs: Any) -> np.ndarray:
+    def render(self, **kwargs: Any) -> Any:
         """Same as ``glint.render(self, **kwargs)``."""
         return render(self, **kwargs)
+
+    def add(self, fragment: Dict[str, Any]) -> List[int]:
+        """Adds materials, meshes, shapes and lights given in the scene format's structure.
+
+        ``fragment`` is a dict like a scene file's tables: ``materials`` (every material
+        type, textures as file paths or numpy arrays), ``meshes`` (files or inline arrays),
+        ``shapes`` (with ``transform`` and mesh instances), ``lights`` (point, spot,
+        directional, sphere, quad), and optionally ``sky`` (gradient, sun, envmap) and
+        ``ambient``. Returns the ids of the objects added (area lights' emitters included).
+        Errors raise :class:`SceneError` naming the key path (``shapes[0].radius``).
+        """
+        with _TextureFiles() as files:
+            ids, warnings = self._add_json(_to_json(fragment, files))
+        _warn_all(warnings, 2)
+        return ids
 
     def _repr_png_(self) -> Optional[bytes]:
         """A quick preview (at most 320 pixels wide, 4 samples per pixel) for Jupyter."""
@@ -119,17 +178,105 @@ def _ray_args(origins: Any, directions: Any, ray_origins: Any, ray_directions: A
     return origins, directions
 
 
+def _warn_all(messages: List[str], stacklevel: int) -> None:
+    for message in messages:
+        _warnings.warn(message, SceneWarning, stacklevel=stacklevel + 1)
+
+
 def load(path: PathLike) -> Scene:
-    """Loads a glint TOML scene file (camera, render settings, materials, shapes, lights).
+    """Loads any scene file the command line reads: glint TOML, pbrt-v4 (.pbrt), Mitsuba 3
+    XML (.xml), glTF 2.0 (.gltf, .glb), or a bare mesh (.obj, .ply, shown as a viewer would).
 
     Raises :class:`glint.SceneError` (a ``ValueError``) with the message
     ``file:line:column: field: message`` if the file is invalid or unreadable. The loader's
     warnings are issued as :class:`glint.SceneWarning` with :func:`warnings.warn`.
     """
     scene = Scene()
-    for message in scene._load(os.fspath(path)):
-        _warnings.warn(message, SceneWarning, stacklevel=2)
+    _warn_all(scene._load(os.fspath(path)), 2)
     return scene
+
+
+class _TextureFiles:
+    """numpy textures in a scene dict become temporary EXR files, read by the loader and
+    removed after it."""
+
+    def __enter__(self) -> "_TextureFiles":
+        self.dir: Optional[tempfile.TemporaryDirectory] = None
+        self.count = 0
+        return self
+
+    def path_of(self, array: np.ndarray) -> str:
+        a = np.asarray(array, dtype=np.float32)
+        if a.ndim == 2:
+            a = np.repeat(a[:, :, None], 3, axis=2)
+        if a.ndim != 3 or a.shape[2] not in (3, 4) or min(a.shape[:2]) < 1:
+            raise ValueError(f"a texture array must have shape (H, W), (H, W, 3) or (H, W, 4), got {a.shape}")
+        if self.dir is None:
+            self.dir = tempfile.TemporaryDirectory(prefix="glint-textures-")
+        self.count += 1
+        path = os.path.join(self.dir.name, f"texture{self.count}.exr")
+        write_image(path, a[:, :, :3])
+        return path
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.dir is not None:
+            self.dir.cleanup()
+
+
+def _to_json(d: Any, files: _TextureFiles) -> str:
+    """The dict as JSON: numpy arrays of 1 or 2 axes become lists, images texture files."""
+
+    def plain(v: Any) -> Any:
+        if isinstance(v, dict):
+            return {str(k): plain(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        if isinstance(v, np.ndarray) and v.ndim == 3:
+            return files.path_of(v)
+        if isinstance(v, np.ndarray):
+            return v.tolist()
+        if isinstance(v, np.generic):
+            return v.item()
+        if isinstance(v, os.PathLike):
+            return os.fspath(v)
+        return v
+
+    if not isinstance(d, dict):
+        raise TypeError(f"a scene must be a dict, got {type(d).__name__}")
+    return json.dumps(plain(d), allow_nan=False)
+
+
+def load_dict(d: Dict[str, Any]) -> Scene:
+    """A scene from Python data in the TOML format's structure (docs/scene-format.md):
+    ``{"camera": {...}, "render": {...}, "materials": {...}, "shapes": [...], ...}``.
+
+    It goes through the TOML loader, so it takes exactly what a scene file takes. numpy
+    arrays are accepted for vectors, mesh data and (as (H, W, 3) images) textures.
+    Errors raise :class:`SceneError` naming the key path (``shapes[0].radius``).
+    """
+    scene = Scene()
+    with _TextureFiles() as files:
+        _warn_all(scene._load_json(_to_json(d, files)), 2)
+    return scene
+
+
+def material(spec: Optional[Dict[str, Any]] = None, **fields: Any) -> Material:
+    """Any material of the scene format, from its fields: ``glint.material(type="conductor",
+    metal="gold", roughness=0.2)``, ``glint.material({"type": "plastic", ...})``. Image
+    fields take a file path or a numpy (H, W, 3) array."""
+    table = dict(spec or {}, **fields)
+    with _TextureFiles() as files:
+        return _glint._material_json(_to_json(table, files))
+
+
+def convert(src: PathLike, dst: PathLike) -> List[str]:
+    """Converts any scene glint reads to glint's TOML format, like ``glint convert``:
+    meshes and images go to a ``NAME_data/`` folder beside ``dst`` (a .toml path). The
+    loader's warnings are issued as :class:`SceneWarning`; returns the converter's notes
+    (what the TOML format cannot say)."""
+    warnings, notes = _glint._convert(os.fspath(src), os.fspath(dst))
+    _warn_all(warnings, 2)
+    return notes
 
 
 ProgressArg = Union[None, bool, Callable[[int, int], Any]]
@@ -144,7 +291,7 @@ def _progress_callback(progress: ProgressArg, total_hint: str) -> tuple:
     try:
         from tqdm.auto import tqdm  # optional dependency
     except ImportError:
-        return None, lambda: None
+        return _text_bar(total_hint)
     bar = None
 
     def update(done: int, total: int) -> None:
@@ -160,30 +307,100 @@ def _progress_callback(progress: ProgressArg, total_hint: str) -> tuple:
     return update, close
 
 
+def _text_bar(desc: str) -> tuple:
+    """A one-line progress bar on stderr when it is a terminal (without tqdm)."""
+    if not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty()):
+        return None, lambda: None
+    shown = [False]
+
+    def update(done: int, total: int) -> None:
+        width = 30
+        filled = width * done // max(total, 1)
+        sys.stderr.write(f"\r{desc} [{'#' * filled}{'.' * (width - filled)}] {100 * done // max(total, 1):3d}%")
+        sys.stderr.flush()
+        shown[0] = True
+
+    def close() -> None:
+        if shown[0]:
+            sys.stderr.write("\r" + " " * 60 + "\r")
+            sys.stderr.flush()
+
+    return update, close
+
+
+_SETTINGS = (
+    "width", "height", "spp", "seed", "integrator", "max_depth", "ray_epsilon", "light_samples",
+    "sampler", "filter", "aperture", "focus_distance", "time_limit", "noise_threshold",
+    "min_spp", "clamp", "threads",
+)
+
+
 def render(
     scene: Scene,
     spp: Optional[int] = None,
     integrator: Optional[str] = None,
-    threads: int = 0,
+    threads: Optional[int] = None,
     seed: Optional[int] = None,
     width: Optional[int] = None,
     height: Optional[int] = None,
     max_depth: Optional[int] = None,
     progress: ProgressArg = None,
-) -> np.ndarray:
+    *,
+    time_limit: Optional[float] = None,
+    noise_threshold: Optional[float] = None,
+    min_spp: Optional[int] = None,
+    sampler: Optional[str] = None,
+    filter: Optional[str] = None,
+    clamp: Optional[float] = None,
+    ray_epsilon: Optional[float] = None,
+    light_samples: Optional[int] = None,
+    aperture: Optional[float] = None,
+    focus_distance: Optional[float] = None,
+    aux: bool = False,
+    checkpoint: Optional[PathLike] = None,
+    checkpoint_interval: float = 60.0,
+    resume: Optional[PathLike] = None,
+) -> Any:
     """Renders ``scene`` through its camera into an (H, W, 3) float32 array of linear RGB.
 
-    ``None`` arguments take the scene's settings (its file's ``[render]`` table, else
-    spp=16, integrator="whitted", seed=0, max_depth=8; integrator may be "path"). The result is identical for a given
-    seed whatever ``threads`` is (0 = all cores). ``progress``: None shows a tqdm bar if tqdm
-    is installed, False shows nothing, a callable gets ``(samples_done, samples_total)``.
-    The GIL is released while rendering.
+    Every setting of ``glint render`` (same names, snake_case), through the same code:
+    for the same scene and settings the floats equal those ``glint render -o x.exr``
+    writes. ``None`` takes the scene's setting (its file's ``[render]`` table, else spp=16,
+    integrator="whitted", seed=0, max_depth=8). ``integrator``: "path", "whitted",
+    "normals" or "depth"; ``sampler``: "sobol" or "independent"; ``filter``: "box",
+    "gaussian", "mitchell" or "triangle". ``time_limit`` (seconds) and ``noise_threshold``
+    (adaptive sampling after ``min_spp`` samples) stop early. Identical for a seed whatever
+    ``threads`` is (None or 0 = all cores).
+
+    ``aux=True`` returns a :class:`RenderResult` (image, albedo, normal, depth, stats).
+    ``checkpoint`` saves the render's state to that file every ``checkpoint_interval``
+    seconds and at the end; ``resume`` continues from one (same scene and settings; spp may
+    grow). Ctrl-C stops within a fraction of a second and raises
+    :class:`RenderInterrupted` (a ``KeyboardInterrupt``) whose ``.result`` is the partial
+    render. ``progress``: None shows a bar (tqdm in terminals and notebooks if installed,
+    else a text bar on a terminal), False nothing, a callable gets
+    ``(samples_done, samples_total)``. The GIL is released while rendering.
     """
+    values = locals()
+    settings = {k: values[k] for k in _SETTINGS}
+    for k in ("checkpoint", "resume"):
+        if values[k] is not None:
+            values[k] = os.fspath(values[k])
     callback, close = _progress_callback(progress, "glint render")
     try:
-        return scene._render(spp, integrator, threads, seed, width, height, max_depth, callback)
+        out, warnings, interrupt = scene._render(
+            settings, aux, values["checkpoint"], float(checkpoint_interval), values["resume"], callback
+        )
     finally:
         close()
+    for w in warnings:
+        _warnings.warn(w, RuntimeWarning, stacklevel=2)
+    result = RenderResult(out) if aux else out["image"]
+    if interrupt is not None:
+        if isinstance(interrupt, KeyboardInterrupt):
+            raise RenderInterrupted(result) from interrupt
+        raise interrupt
+    return result
 
 
 def write_image(path: PathLike, image: Any, tonemap: str = "clamp", exposure: float = 0.0) -> None:

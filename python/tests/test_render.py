@@ -38,7 +38,7 @@ def test_integrators(small_scene):
     assert depth.max() > 1  # distances in scene units
     with pytest.raises(ValueError, match="unknown integrator 'nope'"):
         glint.render(small_scene, integrator="nope")
-    with pytest.raises(ValueError, match="spp must be at least 1"):
+    with pytest.raises(ValueError, match="spp: 0: expected at least 1"):
         glint.render(small_scene, spp=0)
 
 

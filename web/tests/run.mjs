@@ -12,6 +12,7 @@ import { fileURLToPath } from 'node:url';
 import { join, resolve } from 'node:path';
 import assert from 'node:assert/strict';
 import { startServer } from '../server.mjs';
+import { compareImages } from './compare.mjs';
 
 const WEB = resolve(fileURLToPath(new URL('..', import.meta.url)));
 const REPO = resolve(WEB, '..');
@@ -243,35 +244,11 @@ try {
       const f = window.__glint.firstPass;
       return { width: f.width, height: f.height, exposure: window.__glint.info.exposure, data: Array.from(f.linear) };
     });
-    assert.equal(web.width, native.width);
-    assert.equal(web.height, native.height);
     // PFM holds linear values times 2^exposure (0 for the showcase).
-    const scale = 2 ** web.exposure;
-    let maxDiff = 0;
-    let differing = 0;
-    let worst = -1;
-    for (let i = 0; i < native.data.length; i++) {
-      const d = Math.abs(native.data[i] - web.data[i] * scale);
-      if (d > 0) differing++;
-      if (d > maxDiff) {
-        maxDiff = d;
-        worst = i;
-      }
-    }
-    const px = Math.floor(worst / 3);
-    const summary = {
-      width: W,
-      height: H,
-      seed: SEED,
-      max_abs_diff: maxDiff,
-      differing_values: differing,
-      values: native.data.length,
-      worst_pixel: worst >= 0 ? [px % W, Math.floor(px / W)] : null,
-      tolerance: TOLERANCE,
-    };
+    const summary = { seed: SEED, ...compareImages(native, web, 2 ** web.exposure, TOLERANCE) };
     writeFileSync(join(ARTIFACTS, 'native-vs-wasm.json'), JSON.stringify(summary, null, 2) + '\n');
     console.log(`     native vs wasm: ${JSON.stringify(summary)}`);
-    assert.ok(maxDiff < TOLERANCE, `max abs diff ${maxDiff}`);
+    assert.ok(summary.ok, summary.problem);
     assert.deepEqual(problems, []);
     await context.close();
   });

@@ -1077,6 +1077,16 @@ fn _convert(py: Python<'_>, src: std::path::PathBuf, dst: std::path::PathBuf) ->
     Ok((sf.warnings, notes))
 }
 
+/// Reads an image as an (H, W, 3) float32 array: EXR and PFM as stored, PNG decoded from
+/// sRGB to linear.
+#[pyfunction]
+fn read_image(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Bound<'_, numpy::PyArray3<f32>>> {
+    let (width, height, pixels) = py
+        .allow_threads(|| glint_io::image_out::read_image(&path))
+        .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?;
+    render::image(py, glint_core::film::Film { width, height, pixels })
+}
+
 /// The native part of the `glint` package.
 #[pymodule]
 fn _glint(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -1091,6 +1101,7 @@ fn _glint(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(emissive, m)?)?;
     m.add_function(wrap_pyfunction!(_material_json, m)?)?;
     m.add_function(wrap_pyfunction!(_convert, m)?)?;
+    m.add_function(wrap_pyfunction!(read_image, m)?)?;
     m.add_function(wrap_pyfunction!(_write_image, m)?)?;
     m.add_function(wrap_pyfunction!(_encode_png, m)?)?;
     Ok(())
