@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the glint Python package from source (maturin, via pip) into a virtual
 # environment and runs its pytest suite. Run from anywhere; needs python3 (>= 3.8) and a
-# Rust toolchain. The venv is $GLINT_VENV, else ./.venv-py (relative to the current
+# Rust toolchain. Also builds the glint CLI (debug), which the parity tests compare with. The venv is $GLINT_VENV, else ./.venv-py (relative to the current
 # directory); it is created if missing and reused afterwards (pip then rebuilds the wheel,
 # incrementally, in the workspace's target/).
 set -euo pipefail
@@ -22,6 +22,11 @@ venv="$(cd "$venv" && pwd)"
 # pytest and numpy first, then the package (pip fetches maturin as its build backend).
 "$venv/bin/python" -m pip install --quiet pytest numpy
 "$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$repo/python"
+
+# The CLI, for the Python-versus-CLI pixel comparisons (tests/test_cli_parity.py): the debug
+# build that `cargo test --workspace` makes too.
+cargo build --quiet -p glint-cli --manifest-path "$repo/Cargo.toml"
+export GLINT_BIN="${GLINT_BIN:-${CARGO_TARGET_DIR:-$repo/target}/debug/glint}"
 
 # Run from the repo root, so that the source tree's python/glint (without the native
 # module) does not shadow the installed package.

@@ -41,11 +41,13 @@ class SceneError(ValueError):
     """What was expected and found."""
 
 class Material:
-    """A material. Create with :func:`diffuse`, :func:`mirror`, :func:`glass`, :func:`emissive`."""
+    """A material. Create with :func:`diffuse`, :func:`mirror`, :func:`glass`,
+    :func:`emissive`, or any type of the scene format with ``glint.material(...)``."""
 
     @property
     def kind(self) -> str:
-        """``"diffuse"``, ``"mirror"``, ``"glass"`` or ``"emissive"``."""
+        """The material's type: ``"diffuse"``, ``"mirror"``, ``"glass"``, ``"emissive"``,
+        ``"conductor"``, ``"plastic"``, ... (as the core names it)."""
 
 def diffuse(color: Optional[ColorLike] = None) -> Material:
     """A Lambertian material with albedo ``color`` (RGB triple or one grey; default 0.8 grey)."""
@@ -75,6 +77,17 @@ class Hits:
     """(N, 3) hit points (NaN on a miss)."""
     normal: npt.NDArray[np.float32]
     """(N, 3) unit geometric normals, outward (not flipped towards the ray); NaN on a miss."""
+    shading_normal: npt.NDArray[np.float32]
+    """(N, 3) unit shading normals: interpolated vertex normals on smooth meshes, else
+    ``normal``; NaN on a miss."""
+    u: npt.NDArray[np.float32]
+    """(N,) barycentric u of triangle hits: the hit is (1 - u - v) A + u B + v C for the
+    triangle (A, B, C) of ``prim_id``; 0 on analytic shapes, NaN on a miss."""
+    v: npt.NDArray[np.float32]
+    """(N,) barycentric v (see ``u``)."""
+    uv: npt.NDArray[np.float32]
+    """(N, 2) surface (texture) coordinates: a mesh's uvs where it has them, else the
+    barycentrics, else the shape's own parameterisation; NaN on a miss."""
     @property
     def hit(self) -> npt.NDArray[np.bool_]:
         """(N,) True where the ray hit something."""
@@ -89,7 +102,11 @@ class Scene:
     def __init__(self) -> None:
         """An empty scene: no objects, black sky, no camera."""
     def _load(self, path: Union[str, PathLike[str]]) -> List[str]:
-        """Replaces this scene with a scene file's; returns its warnings (use ``glint.load``)."""
+        """Replaces this scene with a scene file's (any format); returns its warnings (use ``glint.load``)."""
+    def _load_json(self, json: str) -> List[str]:
+        """Replaces this scene with one given as JSON in the TOML's structure (use ``glint.load_dict``)."""
+    def _add_json(self, json: str) -> Tuple[List[int], List[str]]:
+        """Adds a scene fragment given as JSON (use ``glint.Scene.add``): (object ids, warnings)."""
     def add_sphere(
         self, center: Vec3Like, radius: float, material: Union[Material, str, None] = None, *, name: Optional[str] = None
     ) -> int:
@@ -167,16 +184,22 @@ class Scene:
         fov: Optional[float] = None,
         width: Optional[int] = None,
         height: Optional[int] = None,
+        aperture: float = 0.0,
+        focus_distance: Optional[float] = None,
     ) -> None:
-        """Sets the pinhole camera; ``up`` defaults to (0, 1, 0), ``fov`` (vertical, degrees)
-        to 40, width/height to the current camera's (640 x 360 for a new scene)."""
+        """Sets the camera; ``up`` defaults to (0, 1, 0), ``fov`` (vertical, degrees) to 40,
+        width/height to the current camera's (640 x 360 for a new scene). ``aperture`` > 0
+        (the lens radius) makes a thin lens, sharp at ``focus_distance`` (default: the
+        distance to ``look_at``)."""
     @property
     def camera(self) -> Optional[Dict[str, Any]]:
-        """The camera (eye, look_at, up, fov, width, height), or None if not set."""
+        """The camera (eye, look_at, up, fov, width, height, aperture, focus_distance), or
+        None if not set."""
     @property
     def render_settings(self) -> Dict[str, Any]:
-        """Render defaults: spp, seed, integrator, max_depth, light_samples, tonemap, exposure
-        (from the scene file's ``[render]`` table, else glint's defaults)."""
+        """Render defaults: spp, seed, integrator, max_depth, light_samples, sampler, filter,
+        time_limit, noise_threshold, min_spp, clamp, tonemap, exposure (from the scene
+        file's ``[render]`` table, else glint's defaults)."""
     @property
     def object_count(self) -> int:
         """The number of objects."""
@@ -220,16 +243,25 @@ class Scene:
         Stops at the first blocker found (faster than ``intersect``)."""
     def _render(
         self,
-        spp: Optional[int] = None,
-        integrator: Optional[str] = None,
-        threads: int = 0,
-        seed: Optional[int] = None,
-        width: Optional[int] = None,
-        height: Optional[int] = None,
-        max_depth: Optional[int] = None,
+        settings: Dict[str, Any],
+        aux: bool = False,
+        checkpoint: Optional[str] = None,
+        checkpoint_interval: float = 60.0,
+        resume: Optional[str] = None,
         progress: Optional[Callable[[int, int], Any]] = None,
-    ) -> npt.NDArray[np.float32]:
-        """The native render (use ``glint.render``)."""
+    ) -> Tuple[Dict[str, Any], List[str], Optional[BaseException]]:
+        """The native render (use ``glint.render``): (image, aux images and stats; checkpoint
+        warnings; the exception a signal handler raised, which stopped the render)."""
+
+def _material_json(json: str) -> Material:
+    """A material from its scene-format table as JSON (use ``glint.material``)."""
+
+def _convert(src: Union[str, PathLike[str]], dst: Union[str, PathLike[str]]) -> Tuple[List[str], List[str]]:
+    """Converts a scene to glint TOML (use ``glint.convert``): (loader warnings, notes)."""
+
+def read_image(path: Union[str, PathLike[str]]) -> npt.NDArray[np.float32]:
+    """Reads an image as an (H, W, 3) float32 array: EXR and PFM as stored (bit for bit),
+    PNG decoded from sRGB to linear. Raises OSError."""
 
 def _write_image(path: Union[str, PathLike[str]], image: npt.ArrayLike, tonemap: str = "clamp", exposure: float = 0.0) -> None:
     """Writes an (H, W, 3) image; format by extension (.png, .exr, .pfm). Raises OSError."""

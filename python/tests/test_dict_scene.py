@@ -51,20 +51,19 @@ def test_dict_errors_name_the_key_path():
 
 
 @pytest.mark.parametrize(
-    "material",
+    "material, kind",
     [
-        {"type": "conductor", "metal": "gold", "roughness": 0.2},
-        {"type": "conductor", "eta": [0.2, 0.9, 1.1], "k": [3.9, 2.4, 2.2]},
-        {"type": "glass", "ior": 1.5, "roughness": 0.3},
-        {"type": "plastic", "albedo": [0.7, 0.1, 0.1], "roughness": 0.1},
-        {"type": "metal-rough", "base_color": [0.9, 0.6, 0.2], "metallic": 1.0, "roughness": 0.4},
-        {"type": "diffuse", "checker": {"a": 0.9, "b": 0.1, "scale": 0.5}},
+        ({"type": "conductor", "metal": "gold", "roughness": 0.2}, "conductor"),
+        ({"type": "conductor", "eta": [0.2, 0.9, 1.1], "k": [3.9, 2.4, 2.2], "roughness": 0.3}, "conductor"),
+        ({"type": "glass", "ior": 1.5, "roughness": 0.3}, "rough-glass"),
+        ({"type": "plastic", "albedo": [0.7, 0.1, 0.1], "roughness": 0.1}, "plastic"),
+        ({"type": "metal-rough", "base_color": [0.9, 0.6, 0.2], "metallic": 1.0, "roughness": 0.4}, "metal-rough"),
+        ({"type": "diffuse", "checker": {"a": 0.9, "b": 0.1, "scale": 0.5}}, "diffuse"),
     ],
 )
-def test_every_material_from_code(material):
+def test_every_material_from_code(material, kind):
     m = glint.material(material)
-    assert m.kind in ("conductor", "glass", "rough_glass", "rough-glass", "plastic", "metal-rough",
-                      "metal_rough", "diffuse") or m.kind
+    assert m.kind == kind
     s = glint.Scene()
     s.add_quad((-3, -2, -1), (6, 0, 0), (0, 6, 0), m)
     s.add_point_light((0, 1, 4), 20)

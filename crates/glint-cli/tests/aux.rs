@@ -70,7 +70,11 @@ fn aux_images_hold_albedo_normals_and_depth() {
         for x in 0..w {
             let i = (y * w + x) as usize;
             for c in 0..3 {
-                assert!((albedo[i][c] - ALBEDO[c]).abs() < 1e-6, "albedo at {x},{y}: {:?}", albedo[i]);
+                assert!(
+                    (albedo[i][c] - ALBEDO[c]).abs() < 1e-6,
+                    "albedo at {x},{y}: {:?}",
+                    albedo[i]
+                );
             }
             let n = normal[i];
             let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();

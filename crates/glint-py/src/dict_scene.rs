@@ -54,11 +54,30 @@ fn to_toml(v: serde_json::Value, path: &str) -> Result<toml::Value, SceneError> 
 
 /// Parses a scene given as JSON text in the TOML format's structure.
 pub fn parse(json: &str) -> Result<SceneFile, SceneError> {
+    parse_value(value_of(json)?)
+}
+
+/// Parses a part of a scene (materials, shapes, lights): the camera it needs to be a
+/// scene file is made up, and not used.
+pub fn parse_fragment(json: &str) -> Result<SceneFile, SceneError> {
+    let mut value = value_of(json)?;
+    if let Some(m) = value.as_object_mut() {
+        m.entry("camera")
+            .or_insert_with(|| serde_json::json!({"eye": [0, 0, 1], "look_at": [0, 0, 0]}));
+    }
+    parse_value(value)
+}
+
+fn value_of(json: &str) -> Result<serde_json::Value, SceneError> {
     let value: serde_json::Value =
         serde_json::from_str(json).map_err(|e| error(String::new(), format!("not a scene dictionary: {e}")))?;
     if !value.is_object() {
         return Err(error(String::new(), "a scene must be a dict".into()));
     }
+    Ok(value)
+}
+
+fn parse_value(value: serde_json::Value) -> Result<SceneFile, SceneError> {
     let text = toml::to_string(&to_toml(value, "")?).map_err(|e| error(String::new(), e.to_string()))?;
     parse_scene(&text, DICT).map_err(|e| SceneError {
         line: 0,
@@ -100,7 +119,7 @@ pub fn has_sky_or_ambient(json: &str) -> (bool, bool) {
 
 /// One material, from its table as JSON text: errors name `materials.m.FIELD`.
 pub fn material(json: &str) -> Result<glint_core::material::Material, SceneError> {
-    let file = parse(&format!("{{\"materials\": {{\"m\": {json}}}}}"))?;
+    let file = parse_fragment(&format!("{{\"materials\": {{\"m\": {json}}}}}"))?;
     let id = file.scene.material_id("m").unwrap_or(0) as usize;
     file.scene
         .materials

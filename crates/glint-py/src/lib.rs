@@ -195,19 +195,18 @@ struct Hits {
 impl Hits {
     fn new(py: Python<'_>, results: &[RayResult]) -> PyResult<Hits> {
         let n = results.len();
-        let col = |f: &dyn Fn(&RayResult) -> &[f32]| -> PyResult<Py<PyArray2<f32>>> {
+        let col = |cols: usize, f: &dyn Fn(&RayResult) -> &[f32]| -> PyResult<Py<PyArray2<f32>>> {
             let flat: Vec<f32> = results.iter().flat_map(|r| f(r).iter().copied()).collect();
-            let cols = flat.len() / n.max(1);
-            Ok(PyArray1::from_vec_bound(py, flat).reshape([n, cols.max(1)])?.unbind())
+            Ok(PyArray1::from_vec_bound(py, flat).reshape([n, cols])?.unbind())
         };
         Ok(Hits {
             t: PyArray1::from_vec_bound(py, results.iter().map(|r| r.t).collect()).unbind(),
             prim_id: PyArray1::from_vec_bound(py, results.iter().map(|r| r.prim).collect()).unbind(),
             instance_id: PyArray1::from_vec_bound(py, results.iter().map(|r| r.object).collect()).unbind(),
-            point: col(&|r| &r.point)?,
-            normal: col(&|r| &r.normal)?,
-            shading_normal: col(&|r| &r.shading_normal)?,
-            uv: col(&|r| &r.uv)?,
+            point: col(3, &|r| &r.point)?,
+            normal: col(3, &|r| &r.normal)?,
+            shading_normal: col(3, &|r| &r.shading_normal)?,
+            uv: col(2, &|r| &r.uv)?,
             u: PyArray1::from_vec_bound(py, results.iter().map(|r| r.bary[0]).collect()).unbind(),
             v: PyArray1::from_vec_bound(py, results.iter().map(|r| r.bary[1]).collect()).unbind(),
             len: n,
@@ -489,7 +488,7 @@ impl PyScene {
     /// Adds the materials, meshes, shapes and lights of a scene fragment given as JSON in
     /// the TOML format's structure (`Scene.add`); returns the new objects' ids.
     fn _add_json(&mut self, py: Python<'_>, json: &str) -> PyResult<(Vec<i64>, Vec<String>)> {
-        let file = dict_scene::parse(json).map_err(|e| scene_error(py, e))?;
+        let file = dict_scene::parse_fragment(json).map_err(|e| scene_error(py, e))?;
         let (sky, ambient) = dict_scene::has_sky_or_ambient(json);
         let target = self.scene_mut();
         if sky {

@@ -23,6 +23,7 @@ use std::time::Duration;
 
 /// The render settings as Python passes them: names where the CLI takes names.
 #[derive(FromPyObject, Default)]
+#[pyo3(from_item_all)]
 pub struct RenderArgs {
     pub width: Option<u32>,
     pub height: Option<u32>,
