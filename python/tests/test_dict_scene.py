@@ -115,3 +115,22 @@ def test_environment_map_from_code(repo):
     s.add_sphere((0, 0, 0), 1.0, glint.material(type="conductor", metal="silver"))
     s.set_camera((0, 0, 4), (0, 0, 0), width=16, height=16)
     assert glint.render(s, integrator="path", spp=2, progress=False).mean() > 0
+
+
+def test_emission_on_a_mesh_lights_the_floor():
+    s = glint.Scene()
+    floor = s.add_plane((0, 0, 0), (0, 1, 0), glint.diffuse(0.8))
+    ids = s.add({
+        "meshes": {"panel": {"positions": [[-1, 2, -1], [1, 2, -1], [1, 2, 1], [-1, 2, 1]],
+                             "triangles": [[0, 1, 2], [0, 2, 3]]}},  # facing down
+        "materials": {"lamp": {"type": "diffuse", "albedo": 0.5}},
+        "shapes": [{"type": "mesh", "mesh": "panel", "material": "lamp", "emission": 5.0}],
+    })
+    assert s.light_count == 1 and ids == [floor + 1]
+    s.set_camera((0, 1, 5), (0, 0, 0), width=24, height=16)
+    img = glint.render(s, integrator="path", spp=4, progress=False)
+    assert img[12, 12].mean() > 0.1  # the floor under the panel is lit
+    s2 = glint.Scene()
+    s2.add_plane((0, 0, 0), (0, 1, 0), glint.diffuse(0.8))
+    s2.set_camera((0, 1, 5), (0, 0, 0), width=24, height=16)
+    assert glint.render(s2, integrator="path", spp=4, progress=False)[12, 12].max() == 0
