@@ -1,264 +1,23 @@
-//! Integrators: how the colour of a ray is computed.
-//!
-//! [`Integrator::Whitted`] is the classic recursive ray tracer (Whitted 1980): direct light
-//! with shadow rays at diffuse surfaces, recursion for perfect mirrors and for glass
-//! (reflection and refraction weighted by the exact Fresnel term). `Normals` and `Depth` are
-//! debug views.
-//!
-//! Every integrator reports what it does to an [`Observer`]. Rendering uses [`NoObserver`],
-//! whose empty methods compile away, so the hot path pays nothing and allocates nothing;
-//! `glint trace --pixel` uses [`Recorder`] to explain a pixel bounce by bounce.
+//! The classic recursive ray tracer (Whitted 1980): direct light with shadow rays at diffuse
+//! surfaces, recursion for perfect mirrors and for glass (reflection and refraction weighted
+//! by the exact Fresnel term).
 
+use super::{Observer, SegmentKind, ShadowRay, TraceSettings};
+use crate::geometry::ray::{secondary_t_min, spawn_origin, Ray};
 use crate::light::Light;
 use crate::material::{fresnel_dielectric, refract, Material};
 use crate::math::reflect;
-use crate::ray::{secondary_t_min, spawn_origin, Ray};
-#[cfg(test)]
-use crate::sampling::Rng;
 use crate::sampling::Sampler;
-use crate::scene::{Hit, LightId, ObjectId, Scene};
+use crate::scene::{LightId, ObjectId, Scene};
 use glam::Vec3;
 use std::f32::consts::FRAC_1_PI;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum Integrator {
-    #[default]
-    Whitted,
-    /// Unidirectional path tracing with next-event estimation and multiple importance
-    /// sampling ([`crate::path`]): the physically based one.
-    Path,
-    /// Outward geometric normal mapped to colour: (n + 1) / 2. Black on a miss.
-    Normals,
-    /// Distance from the eye to the first hit, in scene units. Zero on a miss.
-    Depth,
-}
-
-impl Integrator {
-    pub const NAMES: [&'static str; 4] = ["whitted", "path", "normals", "depth"];
-
-    pub fn name(&self) -> &'static str {
-        match self {
-            Integrator::Whitted => "whitted",
-            Integrator::Path => "path",
-            Integrator::Normals => "normals",
-            Integrator::Depth => "depth",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<Integrator> {
-        match name.to_ascii_lowercase().as_str() {
-            "whitted" => Some(Integrator::Whitted),
-            "path" => Some(Integrator::Path),
-            "normals" => Some(Integrator::Normals),
-            "depth" => Some(Integrator::Depth),
-            _ => None,
-        }
-    }
-}
-
-/// The settings an integrator needs per ray.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TraceSettings {
-    /// Maximum number of path segments, counting the primary ray (1 = no reflections).
-    pub max_depth: u32,
-    /// Relative offset of secondary ray origins (see [`crate::ray::offset_origin`]); 0 shows acne.
-    pub ray_epsilon: f32,
-    /// Shadow rays per area light at each diffuse hit.
-    pub light_samples: u32,
-}
-
-impl Default for TraceSettings {
-    fn default() -> TraceSettings {
-        TraceSettings {
-            max_depth: 8,
-            ray_epsilon: 1e-6,
-            light_samples: 1,
-        }
-    }
-}
 
 /// Branches whose weight falls below this contribute too little to trace (mainly the
 /// ever-dimmer internal reflections inside glass).
 const MIN_WEIGHT: f32 = 1e-4;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SegmentKind {
-    Primary,
-    Reflection,
-    Refraction,
-}
-
-impl SegmentKind {
-    pub fn name(&self) -> &'static str {
-        match self {
-            SegmentKind::Primary => "primary",
-            SegmentKind::Reflection => "reflection",
-            SegmentKind::Refraction => "refraction",
-        }
-    }
-}
-
-/// One shadow ray towards a light, as the integrator saw it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ShadowRay {
-    pub light: LightId,
-    pub ray: Ray,
-    pub distance: f32,
-    /// cos(theta) between the surface normal and the direction to the light.
-    pub cos_theta: f32,
-    pub blocked_by: Option<ObjectId>,
-    /// Radiance this shadow ray adds to the surface's outgoing radiance (albedo / pi x
-    /// incident x cos, divided by the number of samples), before the segment's weight.
-    pub contribution: Vec3,
-}
-
-/// Receives what an integrator does. Segment ids are the order of `begin_segment` calls.
-pub trait Observer {
-    /// Whether this observer keeps what it is told (the path tracer then keeps the little
-    /// extra bookkeeping that `end_segment` needs; rendering skips it).
-    const RECORDS: bool = false;
-    fn begin_segment(
-        &mut self,
-        _parent: Option<u32>,
-        _kind: SegmentKind,
-        _depth: u32,
-        _ray: &Ray,
-        _weight: Vec3,
-    ) -> u32 {
-        0
-    }
-    fn hit(&mut self, _segment: u32, _hit: &Hit) {}
-    fn miss(&mut self, _segment: u32, _sky: Vec3) {}
-    fn shadow(&mut self, _segment: u32, _shadow: &ShadowRay) {}
-    fn emitted(&mut self, _segment: u32, _radiance: Vec3) {}
-    fn fresnel(&mut self, _segment: u32, _reflectance: f32, _total_internal_reflection: bool) {}
-    fn end_segment(&mut self, _segment: u32, _radiance: Vec3) {}
-    /// Counts rays for statistics.
-    fn count_rays(&mut self, _n: u64) {}
-}
-
-/// The observer for rendering: counts rays, records nothing.
-#[derive(Default)]
-pub struct NoObserver {
-    pub rays: u64,
-}
-
-impl Observer for NoObserver {
-    #[inline(always)]
-    fn count_rays(&mut self, n: u64) {
-        self.rays += n;
-    }
-}
-
-/// A traced path segment, for explanation.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Segment {
-    pub parent: Option<u32>,
-    pub kind: SegmentKind,
-    pub depth: u32,
-    pub ray: Ray,
-    /// How much of this segment's radiance reaches the pixel (product of the tints and
-    /// Fresnel factors on the way).
-    pub weight: Vec3,
-    pub hit: Option<Hit>,
-    pub sky: Option<Vec3>,
-    pub shadows: Vec<ShadowRay>,
-    pub emitted: Vec3,
-    pub fresnel: Option<(f32, bool)>,
-    /// Radiance arriving along this segment (its own light plus everything after it).
-    pub radiance: Vec3,
-}
-
-/// Records every segment and shadow ray (allocates; for `trace --pixel`, not for rendering).
-#[derive(Default, Debug)]
-pub struct Recorder {
-    pub segments: Vec<Segment>,
-    pub rays: u64,
-}
-
-impl Observer for Recorder {
-    const RECORDS: bool = true;
-    fn begin_segment(&mut self, parent: Option<u32>, kind: SegmentKind, depth: u32, ray: &Ray, weight: Vec3) -> u32 {
-        self.segments.push(Segment {
-            parent,
-            kind,
-            depth,
-            ray: *ray,
-            weight,
-            hit: None,
-            sky: None,
-            shadows: Vec::new(),
-            emitted: Vec3::ZERO,
-            fresnel: None,
-            radiance: Vec3::ZERO,
-        });
-        (self.segments.len() - 1) as u32
-    }
-    fn hit(&mut self, s: u32, hit: &Hit) {
-        self.segments[s as usize].hit = Some(*hit);
-    }
-    fn miss(&mut self, s: u32, sky: Vec3) {
-        self.segments[s as usize].sky = Some(sky);
-    }
-    fn shadow(&mut self, s: u32, shadow: &ShadowRay) {
-        self.segments[s as usize].shadows.push(*shadow);
-    }
-    fn emitted(&mut self, s: u32, radiance: Vec3) {
-        self.segments[s as usize].emitted = radiance;
-    }
-    fn fresnel(&mut self, s: u32, reflectance: f32, tir: bool) {
-        self.segments[s as usize].fresnel = Some((reflectance, tir));
-    }
-    fn end_segment(&mut self, s: u32, radiance: Vec3) {
-        self.segments[s as usize].radiance = radiance;
-    }
-    fn count_rays(&mut self, n: u64) {
-        self.rays += n;
-    }
-}
-
-/// The radiance arriving at the camera along a primary ray.
-#[inline]
-pub fn radiance<S: Sampler, O: Observer>(
-    integrator: Integrator,
-    scene: &Scene,
-    ray: &Ray,
-    settings: &TraceSettings,
-    rng: &mut S,
-    obs: &mut O,
-) -> Vec3 {
-    match integrator {
-        // The renderer builds the light table once per image; a lone ray builds its own.
-        Integrator::Path => {
-            let lights = crate::path::LightTable::new(scene);
-            crate::path::radiance(scene, &lights, ray, settings, rng, obs, &mut Default::default())
-        }
-        Integrator::Whitted => whitted(scene, ray, None, SegmentKind::Primary, 1, Vec3::ONE, settings, rng, obs),
-        Integrator::Normals | Integrator::Depth => {
-            let seg = obs.begin_segment(None, SegmentKind::Primary, 1, ray, Vec3::ONE);
-            obs.count_rays(1);
-            let value = match scene.intersect(ray, 0.0, f32::INFINITY) {
-                Some(hit) => {
-                    obs.hit(seg, &hit);
-                    if integrator == Integrator::Normals {
-                        (hit.surface.shading_normal + Vec3::ONE) * 0.5
-                    } else {
-                        Vec3::splat(hit.surface.t * ray.dir.length())
-                    }
-                }
-                None => {
-                    obs.miss(seg, Vec3::ZERO);
-                    Vec3::ZERO
-                }
-            };
-            obs.end_segment(seg, value);
-            value
-        }
-    }
-}
-
 #[allow(clippy::too_many_arguments)]
-fn whitted<S: Sampler, O: Observer>(
+pub(super) fn whitted<S: Sampler, O: Observer>(
     scene: &Scene,
     ray: &Ray,
     parent: Option<u32>,
@@ -547,29 +306,12 @@ fn direct_light<S: Sampler, O: Observer>(
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::lit_floor;
     use super::*;
-    use crate::shape::{Plane, Shape, Sphere};
+    use crate::geometry::shape::{Plane, Shape, Sphere};
+    use crate::integrator::{radiance, Integrator, NoObserver, Recorder};
+    use crate::sampling::Rng;
     use crate::texture::Texture;
-
-    fn lit_floor(ambient: Vec3) -> Scene {
-        let mut s = Scene::new();
-        let white = s.add_material(
-            "white",
-            Material::Diffuse {
-                albedo: Texture::Constant(Vec3::splat(0.5)),
-            },
-        );
-        s.add_object("floor", Shape::Plane(Plane::new(Vec3::ZERO, Vec3::Y).unwrap()), white);
-        s.add_light(
-            "sun",
-            Light::Directional {
-                direction: -Vec3::Y,
-                irradiance: Vec3::splat(std::f32::consts::PI),
-            },
-        );
-        s.ambient = ambient;
-        s
-    }
 
     #[test]
     fn diffuse_under_sun_is_albedo_times_irradiance_over_pi() {
@@ -699,7 +441,7 @@ mod tests {
             },
         );
         // A wall facing +z (u x v = x cross y), seen and lit from -z: its back.
-        let q = crate::shape::Quad::new(Vec3::new(-1.0, -1.0, 0.0), Vec3::X * 2.0, Vec3::Y * 2.0).unwrap();
+        let q = crate::geometry::shape::Quad::new(Vec3::new(-1.0, -1.0, 0.0), Vec3::X * 2.0, Vec3::Y * 2.0).unwrap();
         let id = s.add_object("wall", Shape::Quad(q), white);
         s.add_light(
             "sun",
@@ -722,44 +464,5 @@ mod tests {
         assert!((shade(&s).x - 1.0).abs() < 1e-5);
         s.objects[id as usize].two_sided = false;
         assert_eq!(shade(&s), Vec3::ZERO);
-    }
-
-    #[test]
-    fn debug_integrators() {
-        let s = lit_floor(Vec3::ZERO);
-        let ray = Ray::new(Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.0, -2.0, 0.0));
-        let n = radiance(
-            Integrator::Normals,
-            &s,
-            &ray,
-            &TraceSettings::default(),
-            &mut Rng::new(0, 0),
-            &mut NoObserver::default(),
-        );
-        assert_eq!(n, Vec3::new(0.5, 1.0, 0.5));
-        let d = radiance(
-            Integrator::Depth,
-            &s,
-            &ray,
-            &TraceSettings::default(),
-            &mut Rng::new(0, 0),
-            &mut NoObserver::default(),
-        );
-        assert!((d.x - 2.0).abs() < 1e-6);
-        let up = Ray::new(Vec3::Y, Vec3::Y);
-        assert_eq!(
-            radiance(
-                Integrator::Depth,
-                &s,
-                &up,
-                &TraceSettings::default(),
-                &mut Rng::new(0, 0),
-                &mut NoObserver::default()
-            ),
-            Vec3::ZERO
-        );
-        assert_eq!(Integrator::from_name("NORMALS"), Some(Integrator::Normals));
-        assert_eq!(Integrator::from_name("path"), Some(Integrator::Path));
-        assert_eq!(Integrator::from_name("bidir"), None);
     }
 }
