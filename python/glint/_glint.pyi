@@ -82,7 +82,8 @@ class Hits:
     ``normal``; NaN on a miss."""
     u: npt.NDArray[np.float32]
     """(N,) barycentric u of triangle hits: the hit is (1 - u - v) A + u B + v C for the
-    triangle (A, B, C) of ``prim_id``; 0 on analytic shapes, NaN on a miss."""
+    triangle (A, B, C) of ``prim_id``; on a quad the edge coordinates (the hit is
+    ``corner + u U + v V``); 0 on spheres and planes, NaN on a miss."""
     v: npt.NDArray[np.float32]
     """(N,) barycentric v (see ``u``)."""
     uv: npt.NDArray[np.float32]

@@ -58,3 +58,12 @@ def test_ray_arrays_are_not_copied(dtype):
     assert peak < n * 6, f"{peak} bytes allocated through numpy: the rays were copied"
     h = s.intersect(o, d)
     assert np.allclose(h.t, 4.0)
+
+
+def test_quad_hits_give_edge_coordinates():
+    s = glint.Scene()
+    corner, u, v = np.float32([-1, -1, 0]), np.float32([4, 0, 0]), np.float32([0, 2, 0])
+    s.add_quad(corner, u, v)
+    h = s.intersect([[0.0, 0.5, 3.0]], [[0, 0, -1]])
+    np.testing.assert_allclose(corner + h.u[0] * u + h.v[0] * v, h.point[0], atol=1e-6)
+    np.testing.assert_allclose([h.u[0], h.v[0]], [0.25, 0.75], atol=1e-6)

@@ -121,7 +121,8 @@ pub fn apply_shared(o: &Overrides, sf: &mut SceneFile) -> Result<(), String> {
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// Scene file (glint TOML, see docs/scene-format.md). Without one, renders the built-in showcase.
+    /// Scene file: glint TOML (docs/scene-format.md), pbrt-v4, Mitsuba 3 XML, glTF, OBJ or PLY.
+    /// Without one, renders the built-in showcase.
     pub scene: Option<PathBuf>,
     /// Output image: .png (tone-mapped, sRGB), .exr or .pfm (linear float).
     /// Default: showcase.png, or the scene file's name with .png, in the current folder.

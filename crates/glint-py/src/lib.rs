@@ -184,7 +184,8 @@ struct Hits {
     #[pyo3(get)]
     uv: Py<PyArray2<f32>>,
     /// (N,) barycentric coordinates of triangle hits: the hit is (1 - u - v) A + u B + v C
-    /// for the triangle (A, B, C) of `prim_id`; 0 on analytic shapes, NaN on a miss.
+    /// for the triangle (A, B, C) of `prim_id`; on a quad the edge coordinates (the hit is
+    /// corner + u U + v V); 0 on spheres and planes, NaN on a miss.
     #[pyo3(get)]
     u: Py<PyArray1<f32>>,
     #[pyo3(get)]
