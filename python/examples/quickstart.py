@@ -50,4 +50,10 @@ showcase = glint.load(repo / "scenes" / "showcase.toml")
 small = glint.render(showcase, spp=4, width=320)
 st = showcase.render_settings
 glint.write_png(out / "showcase.png", small, tonemap=st["tonemap"], exposure=st["exposure"])
-print("wrote", out / "quickstart.png", out / "quickstart.exr", out / "showcase.png")
+
+# 5. Any format the command line reads, path-traced, with denoiser inputs.
+cbox = glint.load(repo / "scenes" / "cbox-spheres.xml")
+result = glint.render(cbox, integrator="path", spp=16, width=160, noise_threshold=0.05, aux=True)
+glint.write_png(out / "cbox.png", result.image, tonemap="aces")
+print(f"cbox: {result.stats['spp_mean']:.1f} spp mean, {result.stats['converged_pixels']} pixels converged")
+print("wrote", out / "quickstart.png", out / "quickstart.exr", out / "showcase.png", out / "cbox.png")

@@ -20,3 +20,14 @@ def test_readme_block_runs(index, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     code = BLOCKS[index].replace("spp=64", "spp=4")
     exec(compile(code, f"README.md block {index + 1}", "exec"), {"__name__": "readme"})
+
+
+def test_quickstart_example_runs(tmp_path):
+    import subprocess
+    import sys
+
+    script = REPO / "python" / "examples" / "quickstart.py"
+    r = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    for name in ("quickstart.png", "quickstart.exr", "showcase.png", "cbox.png"):
+        assert (tmp_path / name).stat().st_size > 0, name
