@@ -252,7 +252,8 @@ def load_dict(d: Dict[str, Any]) -> Scene:
     ``{"camera": {...}, "render": {...}, "materials": {...}, "shapes": [...], ...}``.
 
     It goes through the TOML loader, so it takes exactly what a scene file takes. numpy
-    arrays are accepted for vectors, mesh data and (as (H, W, 3) images) textures.
+    arrays are accepted for vectors, mesh data and (as (H, W, 3) images) textures; file
+    paths (meshes, images, environment maps) are relative to the current directory.
     Errors raise :class:`SceneError` naming the key path (``shapes[0].radius``).
     """
     scene = Scene()

@@ -114,7 +114,7 @@ impl SceneOverrides {
 }
 
 /// Applies shared overrides to a scene file; errors name the command-line flag.
-pub fn apply_shared(o: &Overrides, sf: &mut SceneFile) -> Result<(), String> {
+fn apply_shared(o: &Overrides, sf: &mut SceneFile) -> Result<(), String> {
     o.apply(&mut sf.camera, &mut sf.render)
         .map_err(|e| format!("--{}: {}", e.setting.replace('_', "-"), e.message))
 }
