@@ -120,3 +120,13 @@ def test_bad_settings_name_the_argument():
                      ({"filter": "lanczos"}, "unknown filter 'lanczos'"), ({"width": 0}, "size")]:
         with pytest.raises(ValueError, match=text):
             glint.render(scene, progress=False, **kw)
+
+
+def test_checkpoints_of_scenes_built_in_code(small_scene, tmp_path):
+    ck = tmp_path / "built.ckpt"
+    glint.render(small_scene, integrator="path", spp=2, checkpoint=ck, progress=False)
+    resumed = glint.render(small_scene, integrator="path", spp=4, resume=ck, progress=False)
+    np.testing.assert_array_equal(resumed, glint.render(small_scene, integrator="path", spp=4, progress=False))
+    small_scene.add_sphere((0, 3, 0), 0.2)  # another scene now: the checkpoint does not fit
+    with pytest.raises(RuntimeError, match="built.ckpt"):
+        glint.render(small_scene, integrator="path", spp=4, resume=ck, progress=False)
