@@ -145,8 +145,8 @@ class Scene(_glint.Scene):
         type, textures as file paths or numpy arrays), ``meshes`` (files or inline arrays),
         ``shapes`` (with ``transform`` and mesh instances), ``lights`` (point, spot,
         directional, sphere, quad), and optionally ``sky`` (gradient, sun, envmap) and
-        ``ambient``. The fragment's shapes name materials defined in the fragment itself.
-        Returns the ids of the objects added (area lights' emitters included).
+        ``ambient``. Shapes name materials of the fragment or of the scene (a loaded file's,
+        or ``scene.material_names``). Returns the ids of the objects added (area lights' emitters included).
         Errors raise :class:`SceneError` naming the key path (``shapes[0].radius``).
         """
         with _TextureFiles() as files:

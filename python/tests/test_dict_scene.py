@@ -134,3 +134,14 @@ def test_emission_on_a_mesh_lights_the_floor():
     s2.add_plane((0, 0, 0), (0, 1, 0), glint.diffuse(0.8))
     s2.set_camera((0, 1, 5), (0, 0, 0), width=24, height=16)
     assert glint.render(s2, integrator="path", spp=4, progress=False)[12, 12].max() == 0
+
+
+def test_fragments_may_use_the_scenes_materials(repo):
+    s = glint.load(repo / "scenes" / "cornell.toml")
+    name = s.material_names[0]
+    before = len(s.material_names)
+    (ball,) = s.add({"shapes": [{"type": "sphere", "center": [0, 0, 0], "radius": 0.1, "material": name}]})
+    assert len(s.material_names) == before  # the scene's material, not a copy
+    with pytest.raises(glint.SceneError, match="nosuch"):
+        s.add({"shapes": [{"type": "sphere", "center": [0, 0, 0], "radius": 0.1, "material": "nosuch"}]})
+    assert s.object_names[ball] and s.object_count == ball + 1

@@ -61,11 +61,80 @@ pub fn parse(json: &str) -> Result<SceneFile, SceneError> {
 /// scene file is made up, and not used.
 pub fn parse_fragment(json: &str) -> Result<SceneFile, SceneError> {
     let mut value = value_of(json)?;
+    with_camera(&mut value);
+    parse_value(value)
+}
+
+fn with_camera(value: &mut serde_json::Value) {
     if let Some(m) = value.as_object_mut() {
         m.entry("camera")
             .or_insert_with(|| serde_json::json!({"eye": [0, 0, 1], "look_at": [0, 0, 0]}));
     }
-    parse_value(value)
+}
+
+/// A part of a scene, parsed, to be added to a scene with [`add`].
+pub struct Fragment {
+    file: SceneFile,
+    sets_sky: bool,
+    sets_ambient: bool,
+    /// Materials the fragment's shapes name but do not define: the scene's own.
+    borrowed: Vec<String>,
+}
+
+/// Parses a fragment whose shapes may also name materials of the scene (`existing`).
+pub fn fragment(json: &str, existing: &[String]) -> Result<Fragment, SceneError> {
+    let mut value = value_of(json)?;
+    with_camera(&mut value);
+    let borrowed = borrow_materials(&mut value, existing);
+    let (sets_sky, sets_ambient) = (value.get("sky").is_some(), value.get("ambient").is_some());
+    Ok(Fragment {
+        file: parse_value(value)?,
+        sets_sky,
+        sets_ambient,
+        borrowed,
+    })
+}
+
+/// Defines a stand-in for each material the shapes name that only the scene has; returns
+/// their names (the stand-ins are replaced by the scene's materials in [`add`]).
+fn borrow_materials(value: &mut serde_json::Value, existing: &[String]) -> Vec<String> {
+    let named: Vec<String> = value
+        .get("shapes")
+        .and_then(|s| s.as_array())
+        .map(|shapes| {
+            shapes
+                .iter()
+                .filter_map(|s| s.get("material")?.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default();
+    let Some(root) = value.as_object_mut() else {
+        return Vec::new();
+    };
+    let materials = root.entry("materials").or_insert_with(|| serde_json::json!({}));
+    let Some(defined) = materials.as_object_mut() else {
+        return Vec::new();
+    };
+    let mut borrowed = Vec::new();
+    for name in named {
+        if !defined.contains_key(&name) && existing.contains(&name) {
+            defined.insert(name.clone(), serde_json::json!({"type": "diffuse"}));
+            borrowed.push(name);
+        }
+    }
+    borrowed
+}
+
+/// Adds a fragment to `scene`: its sky and ambient light if it sets them, then its
+/// materials, objects and lights; returns the new objects' ids and the loader's warnings.
+pub fn add(scene: &mut Scene, f: Fragment) -> (Vec<ObjectId>, Vec<String>) {
+    if f.sets_sky {
+        scene.sky = f.file.scene.sky.clone();
+    }
+    if f.sets_ambient {
+        scene.ambient = f.file.scene.ambient;
+    }
+    (merge(scene, f.file.scene, &f.borrowed), f.file.warnings)
 }
 
 fn value_of(json: &str) -> Result<serde_json::Value, SceneError> {
@@ -86,18 +155,24 @@ fn parse_value(value: serde_json::Value) -> Result<SceneFile, SceneError> {
     })
 }
 
-/// Appends `other`'s materials, objects and lights to `scene` (ids renumbered); returns
-/// the ids the objects got.
-pub fn merge(scene: &mut Scene, other: Scene) -> Vec<ObjectId> {
-    let materials = scene.materials.len() as u32;
+/// Appends `other`'s materials, objects and lights to `scene` (ids renumbered); the
+/// materials named in `borrowed` are the scene's own (already there). Returns the ids the
+/// objects got.
+fn merge(scene: &mut Scene, other: Scene, borrowed: &[String]) -> Vec<ObjectId> {
     let objects = scene.objects.len() as u32;
     let lights = scene.lights.len() as u32;
-    for (m, name) in other.materials.into_iter().zip(other.material_names) {
-        scene.add_material(name, m);
-    }
+    let material_ids: Vec<u32> = other
+        .materials
+        .into_iter()
+        .zip(other.material_names)
+        .map(|(m, name)| match scene.material_id(&name) {
+            Some(id) if borrowed.contains(&name) => id,
+            _ => scene.add_material(name, m),
+        })
+        .collect();
     let mut ids = Vec::new();
     for o in other.objects {
-        let id = scene.add_object(o.name, o.shape, o.material + materials);
+        let id = scene.add_object(o.name, o.shape, material_ids[o.material as usize]);
         let added = &mut scene.objects[id as usize];
         added.light = o.light.map(|l| l + lights);
         added.two_sided = o.two_sided;
@@ -108,13 +183,6 @@ pub fn merge(scene: &mut Scene, other: Scene) -> Vec<ObjectId> {
         scene.lights.push(l);
     }
     ids
-}
-
-/// Whether a fragment's JSON sets the sky or the ambient light (`Scene.add` takes them
-/// only then: the loader's defaults would otherwise replace the scene's).
-pub fn has_sky_or_ambient(json: &str) -> (bool, bool) {
-    let v: serde_json::Value = serde_json::from_str(json).unwrap_or_default();
-    (v.get("sky").is_some(), v.get("ambient").is_some())
 }
 
 /// One material, from its table as JSON text: errors name `materials.m.FIELD`.

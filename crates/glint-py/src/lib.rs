@@ -487,19 +487,12 @@ impl PyScene {
     }
 
     /// Adds the materials, meshes, shapes and lights of a scene fragment given as JSON in
-    /// the TOML format's structure (`Scene.add`); returns the new objects' ids.
+    /// the TOML format's structure (`Scene.add`); its shapes may name the scene's own
+    /// materials. Returns the new objects' ids and the loader's warnings.
     fn _add_json(&mut self, py: Python<'_>, json: &str) -> PyResult<(Vec<i64>, Vec<String>)> {
-        let file = dict_scene::parse_fragment(json).map_err(|e| scene_error(py, e))?;
-        let (sky, ambient) = dict_scene::has_sky_or_ambient(json);
-        let target = self.scene_mut();
-        if sky {
-            target.sky = file.scene.sky.clone();
-        }
-        if ambient {
-            target.ambient = file.scene.ambient;
-        }
-        let ids = dict_scene::merge(target, file.scene);
-        Ok((ids.into_iter().map(|i| i as i64).collect(), file.warnings))
+        let fragment = dict_scene::fragment(json, &self.scene.material_names).map_err(|e| scene_error(py, e))?;
+        let (ids, warnings) = dict_scene::add(self.scene_mut(), fragment);
+        Ok((ids.into_iter().map(|i| i as i64).collect(), warnings))
     }
 
     /// Adds a sphere; returns its object id.
