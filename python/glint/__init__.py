@@ -138,6 +138,30 @@ class Scene(_glint.Scene):
         """Same as ``glint.render(self, **kwargs)``."""
         return render(self, **kwargs)
 
+    def add_spot_light(
+        self,
+        position: Any,
+        look_at: Any,
+        intensity: Any,
+        cone_angle: float = 30.0,
+        falloff_angle: float = 5.0,
+        *,
+        name: Optional[str] = None,
+    ) -> int:
+        """Adds a spot light of ``intensity`` (W/sr) inside the cone (degrees) towards
+        ``look_at``, fading over the last ``falloff_angle`` degrees; returns its light id."""
+        light = {"type": "spot", "position": position, "look_at": look_at, "intensity": intensity,
+                 "cone_angle": cone_angle, "falloff_angle": falloff_angle}
+        if name is not None:
+            light["name"] = name
+        self.add({"lights": [light]})
+        return self.light_count - 1
+
+    def set_environment(self, file: PathLike, scale: float = 1.0, rotate_y: float = 0.0) -> None:
+        """Lights the scene with a latitude-longitude environment map (.hdr, .exr, .pfm),
+        importance-sampled by the path tracer; ``rotate_y`` turns it (degrees)."""
+        self.add({"sky": {"type": "envmap", "file": os.fspath(file), "scale": scale, "rotate_y": rotate_y}})
+
     def add(self, fragment: Dict[str, Any]) -> List[int]:
         """Adds materials, meshes, shapes and lights given in the scene format's structure.
 

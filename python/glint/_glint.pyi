@@ -139,6 +139,17 @@ class Scene:
         """Adds a triangle mesh: ``vertices`` (N, 3) floats, ``indices`` (M, 3) integers in
         [0, N), optional per-vertex ``normals`` (N, 3) for smooth shading. Returns its object
         id. Zero-area triangles are skipped with a warning (they can never be hit)."""
+    def add_instance(
+        self,
+        object_id: int,
+        matrix: npt.ArrayLike,
+        material: Union[Material, str, None] = None,
+        *,
+        name: Optional[str] = None,
+    ) -> int:
+        """Adds another copy of object ``object_id``'s shape placed by ``matrix`` (4x4 or 3x4,
+        world from local, rows first), sharing a mesh's triangles and BVH; ``material``
+        defaults to the object's. Returns the new object id."""
     def add_point_light(self, position: Vec3Like, intensity: ColorLike, *, name: Optional[str] = None) -> int:
         """Adds a point light of radiant intensity ``intensity`` (W/sr); returns its light id."""
     def add_directional_light(

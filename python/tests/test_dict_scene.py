@@ -145,3 +145,26 @@ def test_fragments_may_use_the_scenes_materials(repo):
     with pytest.raises(glint.SceneError, match="nosuch"):
         s.add({"shapes": [{"type": "sphere", "center": [0, 0, 0], "radius": 0.1, "material": "nosuch"}]})
     assert s.object_names[ball] and s.object_count == ball + 1
+
+
+def test_instances_spot_lights_and_environment_maps_from_code(repo):
+    from conftest import uv_sphere
+
+    s = glint.Scene()
+    v, f = uv_sphere(rings=8, segments=16)
+    ball = s.add_mesh(v, f, glint.diffuse(0.5))
+    m = np.eye(4)
+    m[:3, :3] *= 0.5
+    m[:3, 3] = (3, 0, 0)
+    copy = s.add_instance(ball, m)
+    h = s.intersect([[3, 0, 5], [3, 0.7, 5]], [[0, 0, -1], [0, 0, -1]])
+    assert h.instance_id[0] == copy and not h.hit[1]  # half the size, three to the right
+    assert h.t[0] == pytest.approx(4.5, abs=0.02)
+    with pytest.raises(ValueError, match="last row"):
+        s.add_instance(ball, np.ones((4, 4)))
+    spot = s.add_spot_light((0, 3, 0), (0, 0, 0), 20, cone_angle=20, name="spot")
+    assert spot == s.light_count - 1
+    s.set_environment(repo / "scenes" / "assets" / "esplanade-64x32.pfm", scale=2)
+    assert s.sky[0] == "envmap"
+    s.set_camera((1.5, 0, 8), (1.5, 0, 0), width=24, height=12)
+    assert glint.render(s, integrator="path", spp=2, progress=False).mean() > 0

@@ -272,3 +272,40 @@ pub fn ray_rows<'py>(py: Python<'py>, obj: &Bound<'py, PyAny>, name: &str) -> Py
     }
     Ok(Rows::F32(float_rows(py, obj, name, 3)?.readonly()))
 }
+
+/// A 4x4 (last row 0, 0, 0, 1) or 3x4 affine transform, rows first.
+pub fn affine(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<glam::Affine3A> {
+    let (arr, kind, shape) = as_array(py, obj, name)?;
+    require_real(&arr, &kind, name, "(4, 4) or (3, 4)")?;
+    if !(shape == [4, 4] || shape == [3, 4]) {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape (4, 4) or (3, 4), got shape {}",
+            shape_str(&shape)
+        )));
+    }
+    let rows: Vec<Vec<f64>> = arr.call_method0("tolist")?.extract()?;
+    if rows.len() == 4 && rows[3] != [0.0, 0.0, 0.0, 1.0] {
+        return Err(PyValueError::new_err(format!(
+            "{name}: the last row must be (0, 0, 0, 1) (an affine transform)"
+        )));
+    }
+    let r = |i: usize, j: usize| rows[i][j] as f32;
+    let m = glam::Affine3A::from_cols_array(&[
+        r(0, 0),
+        r(1, 0),
+        r(2, 0),
+        r(0, 1),
+        r(1, 1),
+        r(2, 1),
+        r(0, 2),
+        r(1, 2),
+        r(2, 2),
+        r(0, 3),
+        r(1, 3),
+        r(2, 3),
+    ]);
+    if !m.is_finite() {
+        return Err(PyValueError::new_err(format!("{name} must be finite")));
+    }
+    Ok(m)
+}

@@ -590,6 +590,36 @@ impl PyScene {
         self.add_shape("mesh", name, Shape::Mesh(Arc::new(mesh)), material)
     }
 
+    /// Adds another copy of object `object_id`'s shape placed by `matrix` (a 4x4 or 3x4
+    /// world-from-local transform, rows first): an instance, sharing a mesh's triangles and
+    /// BVH. `material` defaults to the object's. Returns the new object's id.
+    #[pyo3(signature = (object_id, matrix, material = None, *, name = None))]
+    fn add_instance(
+        &mut self,
+        py: Python<'_>,
+        object_id: usize,
+        matrix: &Bound<'_, PyAny>,
+        material: Option<&Bound<'_, PyAny>>,
+        name: Option<String>,
+    ) -> PyResult<i64> {
+        let source = self
+            .scene
+            .objects
+            .get(object_id)
+            .ok_or_else(|| PyValueError::new_err(format!("no object with id {object_id}")))?;
+        let (shape, own_material) = (source.shape.clone(), source.material);
+        let affine = convert::affine(py, matrix, "matrix")?;
+        let instance = glint_core::shape::Instance::new(shape, affine)
+            .ok_or_else(|| PyValueError::new_err("matrix: the transform must be invertible"))?;
+        let m = match material {
+            Some(_) => self.material_arg(material)?,
+            None => own_material,
+        };
+        let scene = self.scene_mut();
+        let name = name.unwrap_or_else(|| format!("instance{}", scene.objects.len()));
+        Ok(scene.add_object(name, Shape::Instance(Arc::new(instance)), m) as i64)
+    }
+
     /// Adds a point light with radiant intensity `intensity` (W/sr); returns its light id.
     #[pyo3(signature = (position, intensity, *, name = None))]
     fn add_point_light(
