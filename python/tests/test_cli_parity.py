@@ -130,3 +130,15 @@ def test_checkpoints_of_scenes_built_in_code(small_scene, tmp_path):
     small_scene.add_sphere((0, 3, 0), 0.2)  # another scene now: the checkpoint does not fit
     with pytest.raises(RuntimeError, match="built.ckpt"):
         glint.render(small_scene, integrator="path", spp=4, resume=ck, progress=False)
+
+
+def test_the_comparison_has_teeth(tmp_path):
+    # A negative control: another seed, or one more bounce, changes the floats.
+    path = SCENES / "cornell.toml"
+    cli = cli_render(path, tmp_path / "cli.exr", "--integrator", "path", "--spp", "2", "--width", "24")
+    scene = glint.load(path)
+    same = glint.render(scene, integrator="path", spp=2, width=24, progress=False) * exposure_of(scene)
+    np.testing.assert_array_equal(same, cli)
+    for other in ({"seed": 1}, {"max_depth": 2}):
+        img = glint.render(scene, integrator="path", spp=2, width=24, progress=False, **other) * exposure_of(scene)
+        assert not np.array_equal(img, cli), other
