@@ -11,6 +11,7 @@ pub mod mitsuba;
 pub mod obj;
 pub mod pbrt;
 pub mod ply;
+pub mod render_settings;
 pub mod scene;
 pub mod scene_file;
 pub mod suggest;
