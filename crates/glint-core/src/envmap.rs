@@ -38,11 +38,7 @@ use crate::sampling::distribution::Distribution2D;
 use glam::Vec3;
 use std::f64::consts::PI;
 
-/// Rec. 709 luminance of linear RGB (the weights Mitsuba's `luminance()` uses).
-#[inline]
-pub fn luminance(c: Vec3) -> f32 {
-    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
-}
+pub use crate::math::luminance;
 
 /// An equirectangular (latitude-longitude) environment, radiance in linear RGB, with
 /// importance sampling proportional to luminance * sin(theta).
@@ -131,6 +127,7 @@ impl EnvMap {
                 sum[0] += cell.x;
                 sum[1] += cell.y;
                 sum[2] += cell.z;
+                // math::luminance in f64, the precision of the cell integral.
                 let lum = 0.2126 * cell.x + 0.7152 * cell.y + 0.0722 * cell.z;
                 // Keep every non-black cell sampleable after rounding to f32.
                 weights[j * w + i] = if lum > 0.0 {

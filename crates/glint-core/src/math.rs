@@ -27,6 +27,23 @@ pub fn orthonormal_basis(n: Vec3) -> (Vec3, Vec3) {
     )
 }
 
+/// Relative luminance of linear sRGB (Rec. 709 weights, as Mitsuba's `luminance()`): the
+/// one brightness of a colour the renderer uses (light power, environment-map sampling,
+/// adaptive sampling).
+#[inline]
+pub fn luminance(c: Vec3) -> f32 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+/// Snell's law: the refracted direction of unit `d` through a surface with unit normal `n`
+/// facing against `d` (n.d < 0), with `eta` = n_transmitted / n_incident and `cos_t` the
+/// transmitted cosine (from [`crate::bsdf::fresnel::fresnel_dielectric_outside`]).
+#[inline]
+pub fn refract(d: Vec3, n: Vec3, eta: f32, cos_t: f32) -> Vec3 {
+    let cos_i = -d.dot(n);
+    (d / eta + n * (cos_i / eta - cos_t)).normalize()
+}
+
 /// True when every component is finite.
 #[inline]
 pub fn is_finite(v: Vec3) -> bool {

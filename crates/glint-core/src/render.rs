@@ -269,7 +269,7 @@ impl<'a> RenderContext<'a> {
                 state.sum[c] += w * s.radiance[c] as f64;
             }
             state.weight += w;
-            let lum = (0.2126 * s.radiance.x + 0.7152 * s.radiance.y + 0.0722 * s.radiance.z) as f64;
+            let lum = crate::math::luminance(s.radiance) as f64;
             state.lum_sum += lum;
             state.lum_sq += lum * lum;
             for c in 0..3 {

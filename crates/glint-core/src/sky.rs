@@ -112,7 +112,7 @@ fn gradient(dir: Vec3, horizon: Vec3, zenith: Vec3, ground: Vec3) -> Vec3 {
 }
 
 fn lum(c: Vec3) -> f32 {
-    (0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z).max(0.0)
+    crate::math::luminance(c).max(0.0)
 }
 
 impl Default for Sky {

@@ -78,6 +78,17 @@ pub(crate) fn chi2_p_value(chi2: f64, dof: f64) -> f64 {
     gamma_q(0.5 * dof, 0.5 * chi2)
 }
 
+/// Pearson's statistic: the sum over cells of (observed - expected)^2 / expected, no cell
+/// pooled (for cells that all expect many samples).
+pub(crate) fn pearson(observed: impl IntoIterator<Item = f64>, expected: impl IntoIterator<Item = f64>) -> f64 {
+    observed.into_iter().zip(expected).map(|(o, e)| term(o, e)).sum()
+}
+
+#[inline]
+fn term(o: f64, e: f64) -> f64 {
+    (o - e) * (o - e) / e
+}
+
 /// Pearson chi-square of observed vs expected counts, cells with expected < 5 pooled (as Mitsuba's chi2).
 /// Returns (p-value, dof) or an error string.
 pub(crate) fn chi2_test(observed: &[f64], expected: &[f64]) -> Result<(f64, usize), String> {
@@ -93,13 +104,13 @@ pub(crate) fn chi2_test(observed: &[f64], expected: &[f64]) -> Result<(f64, usiz
             pool_o += o;
             pool_e += e;
             if pool_e >= 5.0 {
-                chi2 += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
+                chi2 += term(pool_o, pool_e);
                 cells += 1;
                 pool_o = 0.0;
                 pool_e = 0.0;
             }
         } else {
-            chi2 += (o - e) * (o - e) / e;
+            chi2 += term(o, e);
             cells += 1;
         }
     }

@@ -302,22 +302,28 @@ impl Bvh {
         counter: &mut C,
         leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
     ) -> bool {
+        self.may_hit(ray, t_min, t_max, counter) && self.wide.traverse_leaves(ray, t_min, t_max, counter, leaf)
+    }
+
+    /// Whether a ray with this interval can hit anything: not when the tree is empty or the
+    /// interval is (NaN or reversed). The root box is tested only when the whole tree is one
+    /// leaf: otherwise the 8-wide root node tests its children's boxes at once, and a ray that
+    /// misses them all costs one node test, about what the scalar root test would.
+    #[inline]
+    fn may_hit<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> bool {
         let Some(root) = &self.root else {
             return false;
         };
         if t_min.is_nan() || t_max.is_nan() || t_min > t_max {
             return false;
         }
-        // The root box is tested only when the whole tree is one leaf: otherwise the 8-wide
-        // root node tests its children's boxes at once, and a ray that misses them all costs
-        // one node test, about what the scalar root test would.
         if self.wide.nodes().is_empty() {
             counter.box_test();
             if RayBox::new(ray).hit(root, t_min, widen(t_max)).is_none() {
                 return false;
             }
         }
-        self.wide.traverse_leaves(ray, t_min, t_max, counter, leaf)
+        true
     }
 
     pub fn stats(&self) -> BvhStats {
@@ -368,20 +374,7 @@ impl Bvh {
         counter: &mut C,
         leaf: impl FnMut(usize, &mut f32) -> bool,
     ) -> bool {
-        let Some(root) = &self.root else {
-            return false;
-        };
-        if t_min.is_nan() || t_max.is_nan() || t_min > t_max {
-            return false;
-        }
-        // As in `traverse_leaves`: the root box only guards a tree of one leaf.
-        if self.wide.nodes().is_empty() {
-            counter.box_test();
-            if RayBox::new(ray).hit(root, t_min, widen(t_max)).is_none() {
-                return false;
-            }
-        }
-        self.wide.traverse(ray, t_min, t_max, counter, leaf)
+        self.may_hit(ray, t_min, t_max, counter) && self.wide.traverse(ray, t_min, t_max, counter, leaf)
     }
 }
 

@@ -3,7 +3,8 @@
 //! the dispatcher in `bsdf/mod.rs` mirrors two-sided lobes into wo's hemisphere.
 
 use super::microfacet::Ggx;
-use super::{reflect, BsdfSample, ConductorFresnel, COS_EPS, SMOOTH_ALPHA};
+use super::{BsdfSample, ConductorFresnel, COS_EPS, SMOOTH_ALPHA};
+use crate::math::reflect;
 use glam::Vec3;
 
 /// (f |cos_i|, pdf) of the conductor, tint applied; zero for the smooth (delta) lobe.
@@ -61,7 +62,7 @@ pub(super) fn conductor_sample(fresnel: &ConductorFresnel, g: Ggx, wo: Vec3, u: 
         return None;
     }
     let wm = g.sample_visible(wo, u);
-    let wi = reflect(wo, wm);
+    let wi = reflect(-wo, wm);
     if wi.z <= COS_EPS {
         return None;
     }

@@ -4,7 +4,8 @@
 
 use super::fresnel::fresnel_dielectric;
 use super::microfacet::Ggx;
-use super::{reflect, refract, BsdfSample, COS_EPS, SMOOTH_ALPHA};
+use super::{refract, BsdfSample, COS_EPS, SMOOTH_ALPHA};
+use crate::math::reflect;
 use glam::Vec3;
 
 /// (f |cos_i|, pdf) of the dielectric, tint applied; zero for the smooth (delta) lobes.
@@ -116,7 +117,7 @@ pub(super) fn rough_dielectric_sample(
     let t = 1.0 - r;
     let pvis = g.pdf_visible(wo, wm);
     if u1 < r {
-        let wi = reflect(wo, wm);
+        let wi = reflect(-wo, wm);
         if wi.z * wo.z <= 0.0 || wi.z.abs() < COS_EPS {
             return None;
         }

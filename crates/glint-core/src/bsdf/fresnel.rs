@@ -14,10 +14,28 @@ use glam::Vec3;
 #[inline]
 pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> (f32, f32) {
     if cos_i < 0.0 {
-        crate::material::fresnel_dielectric(-cos_i, 1.0 / eta)
+        fresnel_dielectric_outside(-cos_i, 1.0 / eta)
     } else {
-        crate::material::fresnel_dielectric(cos_i, eta)
+        fresnel_dielectric_outside(cos_i, eta)
     }
+}
+
+/// Unpolarised Fresnel reflectance of a smooth dielectric interface, from the side the
+/// light comes from (the core of [`fresnel_dielectric`], which takes signed cosines).
+/// `cos_i` is the cosine between the incident direction (reversed) and the normal on the
+/// side the light comes from; `eta` is n_transmitted / n_incident.
+/// Returns (reflectance, cos_t), with reflectance 1 under total internal reflection.
+#[inline]
+pub fn fresnel_dielectric_outside(cos_i: f32, eta: f32) -> (f32, f32) {
+    let cos_i = cos_i.clamp(0.0, 1.0);
+    let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    if sin2_t >= 1.0 {
+        return (1.0, 0.0);
+    }
+    let cos_t = (1.0 - sin2_t).sqrt();
+    let r_parl = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    (0.5 * (r_parl * r_parl + r_perp * r_perp), cos_t)
 }
 
 /// Exact unpolarised Fresnel reflectance of a conductor with complex relative IOR eta + i k per
@@ -193,6 +211,7 @@ pub fn conductor_preset(name: &str) -> Option<(Vec3, Vec3)> {
 mod tests {
     use super::*;
     use crate::bsdf::microfacet::gauss_legendre;
+    use crate::math::refract;
 
     #[test]
     fn fresnel_worked_values() {
@@ -268,5 +287,55 @@ mod tests {
         assert_eq!(conductor_preset("GOLD"), conductor_preset("au"));
         assert_eq!(conductor_preset("aluminum"), conductor_preset("Aluminium"));
         assert!(conductor_preset("unobtainium").is_none());
+    }
+
+    #[test]
+    fn fresnel_normal_incidence() {
+        // ((n1 - n2) / (n1 + n2))^2 = (0.5 / 2.5)^2 = 0.04 for glass.
+        let (f, cos_t) = fresnel_dielectric_outside(1.0, 1.5);
+        assert!((f - 0.04).abs() < 1e-6, "{f}");
+        assert!((cos_t - 1.0).abs() < 1e-6);
+        // The same from inside.
+        assert!((fresnel_dielectric_outside(1.0, 1.0 / 1.5).0 - 0.04).abs() < 1e-6);
+    }
+
+    #[test]
+    fn fresnel_grazing_and_matched() {
+        assert!(fresnel_dielectric_outside(1e-4, 1.5).0 > 0.99);
+        assert!(
+            fresnel_dielectric_outside(0.7, 1.0).0 < 1e-12,
+            "no interface, no reflection"
+        );
+    }
+
+    #[test]
+    fn brewster_angle_kills_parallel_polarisation() {
+        // At Brewster's angle, tan(theta) = eta, only the perpendicular term remains.
+        let eta: f32 = 1.5;
+        let theta = eta.atan();
+        let (f, cos_t) = fresnel_dielectric_outside(theta.cos(), eta);
+        let cos_i = theta.cos();
+        let r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+        assert!((f - 0.5 * r_perp * r_perp).abs() < 1e-6);
+    }
+
+    #[test]
+    fn total_internal_reflection_past_critical_angle() {
+        let eta = 1.0 / 1.5;
+        let critical = (1.0f32 / 1.5).asin();
+        assert_eq!(fresnel_dielectric_outside((critical + 0.01).cos(), eta).0, 1.0);
+        assert!(fresnel_dielectric_outside((critical - 0.01).cos(), eta).0 < 1.0);
+    }
+
+    #[test]
+    fn snell_law_holds() {
+        let eta: f32 = 1.5;
+        let theta_i: f32 = 0.6;
+        let d = Vec3::new(theta_i.sin(), -theta_i.cos(), 0.0);
+        let (_, cos_t) = fresnel_dielectric_outside(theta_i.cos(), eta);
+        let t = refract(d, Vec3::Y, eta, cos_t);
+        let sin_t = t.x;
+        assert!((theta_i.sin() - eta * sin_t).abs() < 1e-6, "n1 sin i = n2 sin t");
+        assert!(t.y < 0.0 && (t.length() - 1.0).abs() < 1e-6);
     }
 }

@@ -35,12 +35,12 @@ mod principled;
 #[cfg(test)]
 mod tests;
 
+pub(crate) use crate::sampling::warps::sample_cosine_hemisphere;
 pub use fresnel::{
     conductor_preset, fresnel_conductor, fresnel_dielectric, fresnel_diffuse_reflectance, fresnel_schlick,
     fresnel_schlick_f32, ConductorFresnel, CONDUCTOR_PRESETS,
 };
 use glam::Vec3;
-use std::f32::consts::PI;
 
 /// alpha below this is treated as perfectly smooth (a delta lobe). GGX with smaller alpha is too
 /// peaked for f32 (D ~ 1 / (pi alpha^2)).
@@ -63,11 +63,7 @@ impl Frame {
     /// the branchless construction of Duff et al. 2017, "Building an Orthonormal Basis, Revisited".
     #[inline]
     pub fn from_normal(n: Vec3) -> Frame {
-        let sign = 1.0f32.copysign(n.z);
-        let a = -1.0 / (sign + n.z);
-        let b = n.x * n.y * a;
-        let s = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
-        let t = Vec3::new(b, sign + n.y * n.y * a, -n.y);
+        let (s, t) = crate::math::orthonormal_basis(n);
         Frame { s, t, n }
     }
 
@@ -157,12 +153,6 @@ pub(super) fn mirror_z(v: Vec3) -> Vec3 {
     Vec3::new(v.x, v.y, -v.z)
 }
 
-/// Specular reflection of `w` about the normal `m`.
-#[inline]
-pub(super) fn reflect(w: Vec3, m: Vec3) -> Vec3 {
-    -w + m * (2.0 * w.dot(m))
-}
-
 /// Refraction of `w` (pointing away from the surface) through the microfacet normal `m` of an
 /// interface with relative IOR `eta` (n on the side m points to is 1, the other side eta).
 /// Returns (wt, etap) with etap = n(wt's side) / n(w's side), or None under total internal reflection.
@@ -181,26 +171,7 @@ pub(super) fn refract(w: Vec3, m: Vec3, eta: f32) -> Option<(Vec3, f32)> {
         return None;
     }
     let cos_t = (1.0 - sin2_t).max(0.0).sqrt();
-    let wt = -w / eta + n * (cos_i / eta - cos_t);
-    Some((wt.normalize_or_zero(), eta))
-}
-
-/// Cosine-weighted hemisphere (concentric disk mapping, Shirley & Chiu); pdf = z / pi.
-#[inline]
-pub(super) fn sample_cosine_hemisphere(u: [f32; 2]) -> Vec3 {
-    let a = 2.0 * u[0] - 1.0;
-    let b = 2.0 * u[1] - 1.0;
-    let (r, phi) = if a == 0.0 && b == 0.0 {
-        (0.0, 0.0)
-    } else if a.abs() > b.abs() {
-        (a, PI / 4.0 * (b / a))
-    } else {
-        (b, PI / 2.0 - PI / 4.0 * (a / b))
-    };
-    let x = r * phi.cos();
-    let y = r * phi.sin();
-    let z = (1.0 - x * x - y * y).max(0.0).sqrt();
-    Vec3::new(x, y, z)
+    Some((crate::math::refract(-w, n, eta, cos_t), eta))
 }
 
 #[inline]

@@ -4,7 +4,8 @@
 
 use super::fresnel::{fresnel_dielectric, fresnel_diffuse_reflectance};
 use super::microfacet::{gauss_legendre, Ggx};
-use super::{mean, reflect, refract, sample_cosine_hemisphere, BsdfSample, COS_EPS, SMOOTH_ALPHA};
+use super::{mean, refract, sample_cosine_hemisphere, BsdfSample, COS_EPS, SMOOTH_ALPHA};
+use crate::math::reflect;
 use glam::Vec3;
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -34,7 +35,7 @@ pub(super) fn sample(diffuse: Vec3, eta: f32, alpha: f32, wo: Vec3, u1: f32, u2:
     } else {
         let t_i = plastic_table(eta, alpha).transmittance(wo.z);
         if u1 < plastic_spec_prob(1.0 - t_i, sw) {
-            reflect(wo, Ggx::new(alpha).sample_visible(wo, u2))
+            reflect(-wo, Ggx::new(alpha).sample_visible(wo, u2))
         } else {
             sample_cosine_hemisphere(u2)
         }
@@ -110,7 +111,7 @@ fn rough_transmittance(g: Ggx, wi: Vec3, eta: f32) -> f32 {
 /// Energy reflected by a rough dielectric interface at wi (Mitsuba `eval_reflectance`).
 fn rough_reflectance(g: Ggx, wi: Vec3, eta: f32) -> f32 {
     vndf_quadrature(g, wi, eta, |wi, m, eta| {
-        let wr = reflect(wi, m);
+        let wr = reflect(-wi, m);
         if wr.z <= 0.0 || wi.z <= 0.0 {
             return 0.0;
         }

@@ -6,8 +6,9 @@ use super::conductor::conductor_eval_pdf;
 use super::dielectric::{rough_dielectric_eval_pdf, rough_dielectric_sample};
 use super::fresnel::fresnel_schlick_f32;
 use super::microfacet::Ggx;
-use super::{mean, mirror_z, reflect, sample_cosine_hemisphere, to_upper, Bsdf, BsdfSample, ConductorFresnel};
+use super::{mean, mirror_z, sample_cosine_hemisphere, to_upper, Bsdf, BsdfSample, ConductorFresnel};
 use super::{COS_EPS, PRINCIPLED_MIN_ALPHA};
+use crate::math::reflect;
 use glam::Vec3;
 use std::f32::consts::FRAC_1_PI;
 
@@ -94,7 +95,7 @@ impl Bsdf {
         // invalid (reflected below the horizon) yields None: its pdf has no mass there, so returning the
         // direction anyway would break the mixture density.
         let reflect_upper = |u2: [f32; 2]| {
-            let wi = reflect(up, g.sample_visible(up, u2));
+            let wi = reflect(-up, g.sample_visible(up, u2));
             (wi.z > COS_EPS).then(|| unflip(wi))
         };
         let wi = if u1 < w[0] {

@@ -109,6 +109,18 @@ mod tests {
     use crate::sampling::Rng;
     use crate::texture::Texture;
 
+    /// The radiance `integrator` finds along `ray` with the default settings and seed.
+    pub(super) fn shade<O: Observer>(integrator: Integrator, scene: &Scene, ray: &Ray, obs: &mut O) -> Vec3 {
+        radiance(
+            integrator,
+            scene,
+            ray,
+            &TraceSettings::default(),
+            &mut Rng::new(0, 0),
+            obs,
+        )
+    }
+
     pub(super) fn lit_floor(ambient: Vec3) -> Scene {
         let mut s = Scene::new();
         let white = s.add_material(
@@ -133,34 +145,13 @@ mod tests {
     fn debug_integrators() {
         let s = lit_floor(Vec3::ZERO);
         let ray = Ray::new(Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.0, -2.0, 0.0));
-        let n = radiance(
-            Integrator::Normals,
-            &s,
-            &ray,
-            &TraceSettings::default(),
-            &mut Rng::new(0, 0),
-            &mut NoObserver::default(),
-        );
+        let n = shade(Integrator::Normals, &s, &ray, &mut NoObserver::default());
         assert_eq!(n, Vec3::new(0.5, 1.0, 0.5));
-        let d = radiance(
-            Integrator::Depth,
-            &s,
-            &ray,
-            &TraceSettings::default(),
-            &mut Rng::new(0, 0),
-            &mut NoObserver::default(),
-        );
+        let d = shade(Integrator::Depth, &s, &ray, &mut NoObserver::default());
         assert!((d.x - 2.0).abs() < 1e-6);
         let up = Ray::new(Vec3::Y, Vec3::Y);
         assert_eq!(
-            radiance(
-                Integrator::Depth,
-                &s,
-                &up,
-                &TraceSettings::default(),
-                &mut Rng::new(0, 0),
-                &mut NoObserver::default()
-            ),
+            shade(Integrator::Depth, &s, &up, &mut NoObserver::default()),
             Vec3::ZERO
         );
         assert_eq!(Integrator::from_name("NORMALS"), Some(Integrator::Normals));

@@ -3,10 +3,11 @@
 //! by the exact Fresnel term).
 
 use super::{Observer, SegmentKind, ShadowRay, TraceSettings};
+use crate::bsdf::fresnel::fresnel_dielectric_outside as fresnel_dielectric;
 use crate::geometry::ray::{secondary_t_min, spawn_origin, Ray};
 use crate::light::Light;
-use crate::material::{fresnel_dielectric, refract, SmoothMaterial};
-use crate::math::reflect;
+use crate::material::SmoothMaterial;
+use crate::math::{reflect, refract};
 use crate::sampling::Sampler;
 use crate::scene::{LightId, ObjectId, Scene};
 use glam::Vec3;
@@ -278,7 +279,7 @@ fn direct_light<S: Sampler, O: Observer>(
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::lit_floor;
+    use super::super::tests::{lit_floor, shade};
     use super::*;
     use crate::geometry::shape::{Plane, Shape, Sphere};
     use crate::integrator::{radiance, Integrator, NoObserver, Recorder};
@@ -290,14 +291,7 @@ mod tests {
     fn diffuse_under_sun_is_albedo_times_irradiance_over_pi() {
         let s = lit_floor(Vec3::ZERO);
         let ray = Ray::new(Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.3, -1.0, 0.2));
-        let l = radiance(
-            Integrator::Whitted,
-            &s,
-            &ray,
-            &TraceSettings::default(),
-            &mut Rng::new(0, 0),
-            &mut NoObserver::default(),
-        );
+        let l = shade(Integrator::Whitted, &s, &ray, &mut NoObserver::default());
         assert!((l - Vec3::splat(0.5)).abs().max_element() < 1e-5, "{l}");
     }
 
@@ -305,14 +299,7 @@ mod tests {
     fn ambient_adds_albedo_times_ambient() {
         let s = lit_floor(Vec3::splat(0.2));
         let ray = Ray::new(Vec3::new(0.0, 1.0, 0.0), -Vec3::Y);
-        let l = radiance(
-            Integrator::Whitted,
-            &s,
-            &ray,
-            &TraceSettings::default(),
-            &mut Rng::new(0, 0),
-            &mut NoObserver::default(),
-        );
+        let l = shade(Integrator::Whitted, &s, &ray, &mut NoObserver::default());
         assert!((l.x - 0.6).abs() < 1e-5, "{l}");
     }
 
@@ -324,14 +311,7 @@ mod tests {
         s.add_object("m", Shape::Plane(Plane::new(Vec3::ZERO, Vec3::Y).unwrap()), m);
         let ray = Ray::new(Vec3::Y, Vec3::new(1.0, -1.0, 0.0));
         let mut rec = Recorder::default();
-        let l = radiance(
-            Integrator::Whitted,
-            &s,
-            &ray,
-            &TraceSettings::default(),
-            &mut Rng::new(0, 0),
-            &mut rec,
-        );
+        let l = shade(Integrator::Whitted, &s, &ray, &mut rec);
         assert!((l - Vec3::new(0.1, 0.2, 0.4)).abs().max_element() < 1e-6);
         assert_eq!(rec.segments.len(), 2);
         assert_eq!(rec.segments[1].kind, SegmentKind::Reflection);
@@ -390,14 +370,7 @@ mod tests {
         s.add_sphere("blocker", Vec3::new(0.0, 2.0, 0.0), 0.5, m);
         let ray = Ray::new(Vec3::new(0.0, 0.5, 3.0), Vec3::new(0.0, -0.5, -3.0));
         let mut rec = Recorder::default();
-        let l = radiance(
-            Integrator::Whitted,
-            &s,
-            &ray,
-            &TraceSettings::default(),
-            &mut Rng::new(0, 0),
-            &mut rec,
-        );
+        let l = shade(Integrator::Whitted, &s, &ray, &mut rec);
         assert_eq!(l, Vec3::ZERO);
         let shadow = rec.segments[0].shadows[0];
         assert_eq!(shadow.blocked_by, Some(1));

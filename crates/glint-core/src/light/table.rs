@@ -2,6 +2,7 @@
 //! alias table, then sampled as seen from the shading point.
 
 use crate::light::Light;
+use crate::math::luminance;
 use crate::sampling::distribution::AliasTable;
 use crate::scene::{LightId, ObjectId, Scene};
 use glam::Vec3;
@@ -31,7 +32,7 @@ impl LightTable {
             .bounds()
             .map_or(1.0, |(lo, hi)| (0.5 * (hi - lo).length()).max(1e-3));
         let cross_section = std::f32::consts::PI * radius * radius;
-        let lum = |c: Vec3| (0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z).max(0.0);
+        let lum = |c: Vec3| luminance(c).max(0.0);
         let mut weights = Vec::new();
         let mut picks = Vec::new();
         for (i, l) in scene.lights.iter().enumerate() {

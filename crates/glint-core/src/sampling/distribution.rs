@@ -411,42 +411,17 @@ impl AliasTable {
 mod tests {
     use super::*;
     use crate::sampling::Rng;
+    use crate::testing::chi2_test;
 
-    /// Pearson's chi-square statistic over bins with expected count >= 5 (the rest pooled),
-    /// and its degrees of freedom.
-    fn chi_square(observed: &[u64], probs: &[f64], n: u64) -> (f64, usize) {
-        let mut chi2 = 0.0;
-        let mut dof = 0usize;
-        let (mut pooled_obs, mut pooled_exp) = (0.0, 0.0);
-        for (&o, &p) in observed.iter().zip(probs) {
-            let e = p * n as f64;
-            if e < 5.0 {
-                pooled_obs += o as f64;
-                pooled_exp += e;
-            } else {
-                chi2 += (o as f64 - e).powi(2) / e;
-                dof += 1;
-            }
+    /// Asserts that `counts` of `n` samples follow the probabilities `probs` (Pearson's
+    /// chi-square test at 1e-4 significance; a sample in a zero-probability bin fails).
+    fn assert_follows(counts: &[u64], probs: &[f64], n: u64) {
+        let observed: Vec<f64> = counts.iter().map(|&c| c as f64).collect();
+        let expected: Vec<f64> = probs.iter().map(|&p| p * n as f64).collect();
+        match chi2_test(&observed, &expected) {
+            Ok((p, dof)) => assert!(p > 1e-4, "chi-square p = {p} with {dof} dof"),
+            Err(e) => panic!("{e}"),
         }
-        if pooled_exp >= 5.0 {
-            chi2 += (pooled_obs - pooled_exp).powi(2) / pooled_exp;
-            dof += 1;
-        } else {
-            // Pooled tail too small to test on its own: it must at least be (nearly) empty.
-            assert!(
-                pooled_obs <= pooled_exp + 5.0,
-                "too many samples in rare bins: {pooled_obs}"
-            );
-        }
-        (chi2, dof.saturating_sub(1))
-    }
-
-    /// Upper critical value of chi-square with `dof` degrees of freedom at about 1e-4
-    /// significance (Wilson-Hilferty approximation, z = 3.72).
-    fn chi2_critical(dof: usize) -> f64 {
-        let k = dof.max(1) as f64;
-        let z = 3.719;
-        k * (1.0 - 2.0 / (9.0 * k) + z * (2.0 / (9.0 * k)).sqrt()).powi(3)
     }
 
     fn test_weights() -> Vec<f32> {
@@ -494,8 +469,7 @@ mod tests {
             counts[i] += 1;
         }
         let probs: Vec<f64> = (0..d.len()).map(|i| d.pmf(i) as f64).collect();
-        let (chi2, dof) = chi_square(&counts, &probs, n);
-        assert!(chi2 < chi2_critical(dof), "chi2 {chi2} with {dof} dof");
+        assert_follows(&counts, &probs, n);
     }
 
     #[test]
@@ -642,8 +616,7 @@ mod tests {
             assert!((d.pdf(p) - pdf).abs() <= 1e-6 * pdf);
             counts[r * w + c] += 1;
         }
-        let (chi2, dof) = chi_square(&counts, &probs, n);
-        assert!(chi2 < chi2_critical(dof), "chi2 {chi2} with {dof} dof");
+        assert_follows(&counts, &probs, n);
 
         // pdf integrates to 1 over the square (midpoint rule, exact for a step function
         // whose steps align with the grid).
@@ -700,8 +673,7 @@ mod tests {
             counts[i] += 1;
         }
         let probs: Vec<f64> = (0..a.len()).map(|i| a.pmf(i) as f64).collect();
-        let (chi2, dof) = chi_square(&counts, &probs, n);
-        assert!(chi2 < chi2_critical(dof), "chi2 {chi2} with {dof} dof");
+        assert_follows(&counts, &probs, n);
     }
 
     #[test]

@@ -8,7 +8,7 @@ pub mod sampler;
 pub mod warps;
 
 pub use rng::{mix64, Rng};
-pub use warps::{concentric_disk, sample_cone, sample_sphere};
+pub use warps::{concentric_disk, sample_cone, sample_cosine_hemisphere, sample_sphere};
 
 /// A source of the random numbers one sample (one camera path) consumes, dimension by
 /// dimension: a plain generator ([`Rng`]) or a low-discrepancy sequence

@@ -292,6 +292,7 @@ const SOBOL_DIM1_REV_BYTES: [[u32; 256]; 4] = {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::pearson;
 
     const PIXELS: [u64; 5] = [0, 1, 7, 12_345, 0xdead_beef_cafe];
 
@@ -338,7 +339,7 @@ mod tests {
     }
 
     fn chi_square(counts: &[u32], expected: f64) -> f64 {
-        counts.iter().map(|&c| (c as f64 - expected).powi(2) / expected).sum()
+        pearson(counts.iter().map(|&c| c as f64), std::iter::repeat(expected))
     }
 
     #[test]

@@ -35,6 +35,15 @@ pub fn concentric_disk(u: [f32; 2]) -> (f32, f32) {
     (r * phi.cos(), r * phi.sin())
 }
 
+/// Cosine-weighted direction on the hemisphere around +Z (Malley's method: the concentric
+/// disc lifted onto the hemisphere); pdf = z / pi.
+#[inline]
+pub fn sample_cosine_hemisphere(u: [f32; 2]) -> Vec3 {
+    let (x, y) = concentric_disk(u);
+    let z = (1.0 - x * x - y * y).max(0.0).sqrt();
+    Vec3::new(x, y, z)
+}
+
 /// Uniform point on the unit sphere.
 #[inline]
 pub fn sample_sphere(u: [f32; 2]) -> Vec3 {
