@@ -14,7 +14,8 @@
 //! - [`scene`] (objects, lights, sky and the acceleration structure over them), [`camera`];
 //! - [`integrator`]: path tracing, Whitted ray tracing, debug views and the observer that
 //!   explains a pixel;
-//! - [`film`], [`filter`] and [`render`] (the parallel, progressive render loop).
+//! - [`film`], [`filter`] and [`render`] (the parallel, progressive render loop);
+//! - [`math`]: reflect, refract, orthonormal basis and luminance, one implementation each.
 //!
 //! This crate knows nothing of files or terminals: loaders and front ends sit at the edge
 //! (`glint-io`, `glint-cli`) and talk to it through plain values and callbacks.
