@@ -7,7 +7,6 @@
 //! Checkpoints live here too (they are files): [`render_with`] resumes from one and saves
 //! them while it renders.
 
-use crate::scene_file::{SceneError, SceneFile};
 use glint_core::camera::Camera;
 use glint_core::film::Accumulator;
 use glint_core::filter::Filter;
@@ -22,7 +21,6 @@ use std::time::{Duration, Instant};
 
 /// The largest image side the overrides accept, in pixels.
 pub const MAX_SIDE: u32 = 65536;
-
 
 /// A setting that cannot be applied: `setting` is its snake_case name (`max_depth`), which
 /// each front end spells its own way (`--max-depth`, `max_depth=`).
