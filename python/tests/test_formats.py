@@ -42,11 +42,16 @@ def triangle_gltf(tmp_path):
 
 
 @pytest.mark.parametrize("make", [quad_obj, triangle_gltf])
-def test_obj_and_gltf_load_and_render(tmp_path, make):
-    s = glint.load(make(tmp_path))
+def test_obj_and_gltf_load_and_render_as_the_cli_does(tmp_path, make):
+    from test_cli_parity import cli_render
+
+    path = make(tmp_path)
+    s = glint.load(path)
     assert s.object_count >= 1 and s.camera is not None
     img = glint.render(s, integrator="path", spp=1, width=24, progress=False)
     assert np.isfinite(img).all() and img.max() > 0
+    cli = cli_render(path, tmp_path / "cli.exr", "--integrator", "path", "--spp", "1", "--width", "24")
+    np.testing.assert_array_equal(img * 2.0 ** s.render_settings["exposure"], cli)
     hits = s.intersect([[0, -0.5, 5]], [[0, 0, -1]])
     assert hits.hit[0]
 
