@@ -15,6 +15,7 @@ use glint_core::integrator::Integrator;
 use glint_core::render::{render_progressive, Progress, RenderControl, RenderSettings, RenderStats, StopReason};
 use glint_core::sampler::SamplerKind;
 use glint_core::scene::{Accel, Scene};
+use glint_core::shape::Shape;
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -221,14 +222,33 @@ pub fn fingerprint(source: SceneSource, camera: &Camera, settings: &RenderSettin
         SceneSource::File(p) => add(&std::fs::read(p).unwrap_or_default()),
         SceneSource::Showcase => add(b"showcase"),
         // The fields one by one: the acceleration structure (a cache) stays out.
-        SceneSource::Built(s) => add(format!(
-            "{:?}{:?}{:?}{:?}{:?}{:?}",
-            s.objects, s.materials, s.material_names, s.lights, s.sky, s.ambient
-        )
-        .as_bytes()),
+        SceneSource::Built(s) => {
+            add(format!(
+                "{:?}{:?}{:?}{:?}{:?}{:?}",
+                s.objects, s.materials, s.material_names, s.lights, s.sky, s.ambient
+            )
+            .as_bytes());
+            // A mesh prints as its counts: its vertices identify it.
+            for o in &s.objects {
+                add(&mesh_bytes(&o.shape));
+            }
+        }
     }
     add(format!("{camera:?}").as_bytes());
     h
+}
+
+/// The vertex coordinates of a mesh (or an instance of one), as bytes; empty for others.
+fn mesh_bytes(shape: &Shape) -> Vec<u8> {
+    match shape {
+        Shape::Mesh(m) => m
+            .triangles()
+            .flat_map(|t| t.into_iter().flat_map(|v| v.to_array()))
+            .flat_map(f32::to_le_bytes)
+            .collect(),
+        Shape::Instance(i) => mesh_bytes(&i.shape),
+        _ => Vec::new(),
+    }
 }
 
 /// Saving and resuming a render's state.
@@ -328,7 +348,7 @@ mod tests {
     use super::*;
     use glam::Vec3;
     use glint_core::render::render;
-    use glint_core::shape::{Shape, Sphere};
+    use glint_core::shape::Sphere;
 
     fn camera() -> Camera {
         Camera::new(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y, 40.0, 40, 20).unwrap()
@@ -491,6 +511,27 @@ mod tests {
         let fp_other = fingerprint(SceneSource::Built(&s), &cam, &other);
         let e = render_with(&s, &cam, &other, fp_other, &resume, &hooks).err().unwrap();
         assert!(e.contains("ck.bin"), "{e}");
+    }
+
+    #[test]
+    fn built_scenes_are_told_apart_by_their_meshes() {
+        let (cam, settings) = (camera(), RenderSettings::default());
+        let with_mesh = |x: f32| {
+            let mut s = Scene::new();
+            let tri = vec![Vec3::ZERO, Vec3::X, Vec3::new(0.0, x, 0.0)];
+            let mesh = glint_core::mesh::Mesh::new(tri, vec![[0, 1, 2]], None, None).unwrap().0;
+            s.add_object("m", Shape::Mesh(std::sync::Arc::new(mesh)), 0);
+            s
+        };
+        let (a, b) = (with_mesh(1.0), with_mesh(2.0));
+        let fp = |s: &Scene| fingerprint(SceneSource::Built(s), &cam, &settings);
+        assert_eq!(
+            format!("{:?}", a.objects),
+            format!("{:?}", b.objects),
+            "meshes print as counts"
+        );
+        assert_ne!(fp(&a), fp(&b));
+        assert_eq!(fp(&a), fp(&with_mesh(1.0)));
     }
 
     #[test]
