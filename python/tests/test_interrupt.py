@@ -32,3 +32,30 @@ def test_text_progress_bar_only_on_a_terminal(small_scene, capsys):
     callback, close = glint._text_bar("x")
     assert callback is None  # pytest's stderr is not a terminal
     close()
+
+
+def test_default_progress_uses_tqdm_auto(small_scene, monkeypatch):
+    # tqdm.auto picks the notebook widget in Jupyter and a text bar in a terminal.
+    import sys
+    import types
+
+    bars = []
+
+    class FakeBar:
+        def __init__(self, total, **kw):
+            self.total, self.n, self.closed = total, 0, False
+            bars.append(self)
+
+        def update(self, k):
+            self.n += k
+
+        def close(self):
+            self.closed = True
+
+    auto = types.ModuleType("tqdm.auto")
+    auto.tqdm = FakeBar
+    monkeypatch.setitem(sys.modules, "tqdm", types.ModuleType("tqdm"))
+    monkeypatch.setitem(sys.modules, "tqdm.auto", auto)
+    glint.render(small_scene, spp=2)
+    assert len(bars) == 1 and bars[0].total == 40 * 24 * 2
+    assert bars[0].n == bars[0].total and bars[0].closed
