@@ -28,19 +28,12 @@ property float z\nelement face 1\nproperty list uchar uint vertex_indices\nend_h
 }
 
 mod common;
+use common::fuzz::{apply, Edit};
 
 /// The bytes of a file under ../shared/scenes (None, recorded as a skip, without ../shared).
 fn shared(rel: &str) -> Option<Vec<u8>> {
     let p = common::shared_scene(rel)?;
     Some(std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display())))
-}
-
-#[derive(Debug, Clone)]
-enum Edit {
-    Flip(usize, u8),
-    Truncate(usize),
-    Insert(usize, Vec<u8>),
-    Delete(usize, usize),
 }
 
 fn edits() -> impl Strategy<Value = Vec<Edit>> {
@@ -58,32 +51,6 @@ fn edits() -> impl Strategy<Value = Vec<Edit>> {
         (any::<usize>(), 1usize..64).prop_map(|(i, n)| Edit::Delete(i, n)),
     ];
     prop::collection::vec(one, 1..5)
-}
-
-fn apply(mut b: Vec<u8>, edits: &[Edit]) -> Vec<u8> {
-    for e in edits {
-        let n = b.len().max(1);
-        match e {
-            Edit::Flip(i, x) => {
-                if !b.is_empty() {
-                    b[i % n] ^= x | 1;
-                }
-            }
-            Edit::Truncate(i) => b.truncate(i % n),
-            Edit::Insert(i, v) => {
-                let at = i % (b.len() + 1);
-                b.splice(at..at, v.iter().copied());
-            }
-            Edit::Delete(i, k) => {
-                if !b.is_empty() {
-                    let at = i % n;
-                    let end = (at + k).min(b.len());
-                    b.drain(at..end);
-                }
-            }
-        }
-    }
-    b
 }
 
 proptest! {

@@ -8,20 +8,12 @@ use glint_core::scene::{Accel, Object};
 use glint_core::shape::Shape;
 use glint_core::sky::Sky;
 use glint_core::Vec3;
-use glint_io::scene_file::{load_scene, parse_scene, SceneError, SceneFile};
+use glint_io::scene_file::{load_scene, parse_scene, SceneFile};
 use std::path::Path;
 use std::sync::Arc;
 
-fn parse(src: &str) -> SceneFile {
-    parse_scene(src, "test.toml").unwrap_or_else(|e| panic!("should parse: {e}\n{src}"))
-}
-
-fn err(src: &str) -> SceneError {
-    match parse_scene(src, "test.toml") {
-        Ok(_) => panic!("should fail:\n{src}"),
-        Err(e) => e,
-    }
-}
+mod common;
+use common::toml::{assert_err_at as assert_err, parse};
 
 /// 1-based line and column (in characters) of the first occurrence of `needle` in `src`
 /// after the common [`CAMERA`] prefix.
@@ -35,24 +27,6 @@ fn at(src: &str, needle: &str) -> (usize, usize) {
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().unwrap().chars().count() + 1;
     (line, column)
-}
-
-/// Asserts the error's line, column, field and a piece of its message.
-#[track_caller]
-fn assert_err(src: &str, (line, column): (usize, usize), field: &str, message: &str) {
-    let e = err(src);
-    assert_eq!(
-        (e.line, e.column, e.field.as_str()),
-        (line, column, field),
-        "wrong place for: {e}"
-    );
-    assert!(
-        e.message.contains(message),
-        "message {:?} should contain {:?}",
-        e.message,
-        message
-    );
-    assert_eq!(e.file, "test.toml");
 }
 
 const CAMERA: &str = "[camera]\neye = [0, 1, 5]\nlook_at = [0, 0, 0]\n[materials.w]\ntype = \"diffuse\"\n";

@@ -17,6 +17,7 @@ use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
 mod common;
+use common::fuzz::Edit;
 use common::shared_scene as shared;
 
 fn close(a: Vec3, b: Vec3, tol: f32) -> bool {
@@ -1010,10 +1011,7 @@ fn real_files() -> Vec<(PathBuf, String)> {
 
 #[derive(Debug, Clone)]
 enum Mutation {
-    Flip(usize, u8),
-    Truncate(usize),
-    Insert(usize, String),
-    Delete(usize, usize),
+    Edit(Edit),
     /// The content of the n-th attribute value replaced.
     Value(usize, String),
 }
@@ -1088,28 +1086,18 @@ fn mutation() -> impl Strategy<Value = Mutation> {
     .prop_map(str::to_string);
     prop_oneof![
         3 => (any::<usize>(), values).prop_map(|(i, v)| Mutation::Value(i, v)),
-        1 => (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Mutation::Flip(i, b)),
-        1 => any::<usize>().prop_map(Mutation::Truncate),
-        2 => (any::<usize>(), snippets).prop_map(|(i, s)| Mutation::Insert(i, s)),
-        1 => (any::<usize>(), 1usize..64).prop_map(|(i, n)| Mutation::Delete(i, n)),
+        1 => (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Mutation::Edit(Edit::Flip(i, b))),
+        1 => any::<usize>().prop_map(|i| Mutation::Edit(Edit::Truncate(i))),
+        2 => (any::<usize>(), snippets).prop_map(|(i, s)| Mutation::Edit(Edit::Insert(i, s.into_bytes()))),
+        1 => (any::<usize>(), 1usize..64).prop_map(|(i, n)| Mutation::Edit(Edit::Delete(i, n))),
     ]
 }
 
 fn apply(text: &str, ms: &[Mutation]) -> String {
     let mut bytes = text.as_bytes().to_vec();
     for m in ms {
-        let len = bytes.len().max(1);
         match m {
-            Mutation::Flip(i, b) => {
-                if !bytes.is_empty() {
-                    bytes[i % len] ^= b | 1;
-                }
-            }
-            Mutation::Truncate(i) => bytes.truncate(i % len),
-            Mutation::Insert(i, s) => {
-                let at = i % (bytes.len() + 1);
-                bytes.splice(at..at, s.bytes());
-            }
+            Mutation::Edit(e) => bytes = common::fuzz::apply(bytes, std::slice::from_ref(e)),
             Mutation::Value(i, v) => {
                 let text = String::from_utf8_lossy(&bytes).into_owned();
                 let starts: Vec<usize> = text.match_indices("=\"").map(|(k, _)| k + 2).collect();
@@ -1117,13 +1105,6 @@ fn apply(text: &str, ms: &[Mutation]) -> String {
                     let start = starts[i % starts.len()];
                     let end = text[start..].find('"').map_or(text.len(), |e| start + e);
                     bytes = format!("{}{v}{}", &text[..start], &text[end..]).into_bytes();
-                }
-            }
-            Mutation::Delete(i, n) => {
-                let at = i % len;
-                let end = (at + n).min(bytes.len());
-                if at < end {
-                    bytes.drain(at..end);
                 }
             }
         }

@@ -14,6 +14,7 @@ use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
 mod common;
+use common::fuzz::{apply_text, Edit};
 use common::shared_scene as shared;
 
 /// A camera whose transform flips handedness (as Bitterli's exports do), so that glint
@@ -725,15 +726,7 @@ fn real_files() -> Vec<(PathBuf, String)> {
         .collect()
 }
 
-#[derive(Clone, Debug)]
-enum Mutation {
-    Flip(usize, u8),
-    Truncate(usize),
-    Insert(usize, String),
-    Delete(usize, usize),
-}
-
-fn mutation() -> impl Strategy<Value = Mutation> {
+fn mutation() -> impl Strategy<Value = Edit> {
     let tokens = prop::sample::select(vec![
         "[",
         "]",
@@ -757,38 +750,11 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         " ObjectInstance \"o\" ",
     ]);
     prop_oneof![
-        (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Mutation::Flip(i, b)),
-        any::<usize>().prop_map(Mutation::Truncate),
-        (any::<usize>(), tokens).prop_map(|(i, t)| Mutation::Insert(i, t.to_string())),
-        (any::<usize>(), 0usize..64).prop_map(|(i, n)| Mutation::Delete(i, n)),
+        (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Edit::Flip(i, b)),
+        any::<usize>().prop_map(Edit::Truncate),
+        (any::<usize>(), tokens).prop_map(|(i, t)| Edit::Insert(i, t.as_bytes().to_vec())),
+        (any::<usize>(), 0usize..64).prop_map(|(i, n)| Edit::Delete(i, n)),
     ]
-}
-
-fn apply(src: &str, muts: &[Mutation]) -> String {
-    let mut b = src.as_bytes().to_vec();
-    for m in muts {
-        let n = b.len().max(1);
-        match m {
-            Mutation::Flip(i, x) => {
-                if !b.is_empty() {
-                    b[i % n] ^= x | 1;
-                }
-            }
-            Mutation::Truncate(i) => b.truncate(i % n),
-            Mutation::Insert(i, t) => {
-                let at = i % (b.len() + 1);
-                b.splice(at..at, t.bytes());
-            }
-            Mutation::Delete(i, k) => {
-                let at = i % n;
-                let end = (at + k).min(b.len());
-                if at < b.len() {
-                    b.drain(at..end);
-                }
-            }
-        }
-    }
-    String::from_utf8_lossy(&b).into_owned()
 }
 
 proptest! {
@@ -798,7 +764,7 @@ proptest! {
     fn pbrt_mutated_files_never_panic(muts in prop::collection::vec(mutation(), 1..6), which in 0usize..2) {
         let files = real_files();
         if let Some((path, src)) = files.get(which % files.len().max(1)) {
-            let mangled = apply(src, &muts);
+            let mangled = apply_text(src, &muts);
             let _ = parse_pbrt(&mangled, "m.pbrt", path.parent().unwrap());
         }
     }

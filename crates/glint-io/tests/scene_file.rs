@@ -9,7 +9,7 @@ use glint_core::sky::Sky;
 use glint_core::texture::Texture;
 use glint_core::Vec3;
 use glint_io::image_out::ToneMap;
-use glint_io::scene_file::{load_scene, parse_scene, showcase, SceneError, SceneFile, SHOWCASE_TOML};
+use glint_io::scene_file::{load_scene, parse_scene, showcase, SHOWCASE_TOML};
 use std::path::{Path, PathBuf};
 
 fn scenes_dir() -> PathBuf {
@@ -26,33 +26,13 @@ fn example_scenes() -> Vec<PathBuf> {
     paths
 }
 
-fn parse(src: &str) -> SceneFile {
-    parse_scene(src, "test.toml").unwrap_or_else(|e| panic!("should parse: {e}"))
-}
+mod common;
+use common::toml::{err, parse};
 
-fn err(src: &str) -> SceneError {
-    match parse_scene(src, "test.toml") {
-        Ok(_) => panic!("should fail:\n{src}"),
-        Err(e) => e,
-    }
-}
-
-/// Asserts the error's line, column, field and a piece of its message.
+/// [`common::toml::assert_err_at`] with the line and column apart.
 #[track_caller]
 fn assert_err(src: &str, line: usize, column: usize, field: &str, message: &str) {
-    let e = err(src);
-    assert_eq!(
-        (e.line, e.column, e.field.as_str()),
-        (line, column, field),
-        "wrong place for: {e}"
-    );
-    assert!(
-        e.message.contains(message),
-        "message {:?} should contain {:?}",
-        e.message,
-        message
-    );
-    assert_eq!(e.file, "test.toml");
+    common::toml::assert_err_at(src, (line, column), field, message);
 }
 
 const CAMERA: &str = "[camera]\neye = [0, 1, 5]\nlook_at = [0, 0, 0]\n";

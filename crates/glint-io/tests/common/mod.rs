@@ -9,6 +9,9 @@
 // Every test file includes this module but none uses all of it.
 #![allow(dead_code)]
 
+pub mod fuzz;
+pub mod toml;
+
 use std::collections::BTreeSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
