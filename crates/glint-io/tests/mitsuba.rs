@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 
 mod common;
 use common::fuzz::Edit;
+use common::images::{brightest_direction, srgb_to_linear, write_hdr};
 use common::shared_scene as shared;
 
 fn close(a: Vec3, b: Vec3, tol: f32) -> bool {
@@ -1180,26 +1181,6 @@ fn parameter_substitution_cannot_blow_up() {
 // Image textures and environment maps, from files written in a temporary directory.
 // ---------------------------------------------------------------------------------------
 
-fn srgb_to_linear(v: u8) -> f32 {
-    let x = f32::from(v) / 255.0;
-    if x <= 0.04045 {
-        x / 12.92
-    } else {
-        ((x + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-/// A W x H Radiance HDR file, black but for one texel (column, row from the top).
-fn write_hdr_with_one_bright_texel(path: &Path, w: usize, h: usize, column: usize, row: usize, value: f32) {
-    let mut px = vec![image::Rgb([0.0f32; 3]); w * h];
-    px[row * w + column] = image::Rgb([value; 3]);
-    let mut bytes = Vec::new();
-    image::codecs::hdr::HdrEncoder::new(&mut bytes)
-        .encode(&px, w, h)
-        .unwrap();
-    std::fs::write(path, bytes).unwrap();
-}
-
 fn write_textures(dir: &Path) {
     // 2 x 2 sRGB colour: the top-left texel is (128, 64, 255).
     image::RgbImage::from_raw(2, 2, vec![128, 64, 255, 0, 0, 0, 10, 20, 30, 255, 255, 255])
@@ -1325,30 +1306,12 @@ fn missing_texture_and_map_files_name_the_file_and_place() {
     assert!(e.message.contains("nosky.hdr"), "{e}");
 }
 
-/// The direction, among many spread over the sphere, in which the sky is brightest.
-fn brightest_direction(sky: &Sky) -> Vec3 {
-    let n = 200_000;
-    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
-    let mut best = (0.0f32, Vec3::ZERO);
-    for i in 0..n {
-        let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
-        let r = (1.0 - z * z).max(0.0).sqrt();
-        let phi = golden * i as f32;
-        let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
-        let l = sky.radiance(d).max_element();
-        if l > best.0 {
-            best = (l, d);
-        }
-    }
-    best.1
-}
-
 #[test]
 fn envmap_emitter_places_the_map_by_to_world() {
     let dir = tempfile::tempdir().unwrap();
     // 16 x 8: texel (3, 2) is at phi = 2 pi 3.5 / 16 = 78.75 degrees, theta = pi 2 / 7
     // (Mitsuba's rows run pole to pole): (sin phi sin theta, cos theta, -cos phi sin theta).
-    write_hdr_with_one_bright_texel(&dir.path().join("env.hdr"), 16, 8, 3, 2, 100.0);
+    write_hdr(&dir.path().join("env.hdr"), 16, 8, 0.0, Some((3, 2, 100.0)));
     let (phi, theta) = (78.75f32.to_radians(), std::f32::consts::PI * 2.0 / 7.0);
     let local = Vec3::new(phi.sin() * theta.sin(), theta.cos(), -phi.cos() * theta.sin());
     for (to_world, world_from_local) in [

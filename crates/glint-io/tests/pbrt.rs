@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 
 mod common;
 use common::fuzz::{apply_text, Edit};
+use common::images::{brightest_direction, srgb_to_linear, write_hdr};
 use common::shared_scene as shared;
 
 /// A camera whose transform flips handedness (as Bitterli's exports do), so that glint
@@ -787,28 +788,6 @@ proptest! {
 // Image textures and environment maps, from files written in a temporary directory.
 // ---------------------------------------------------------------------------------------
 
-fn srgb_to_linear(v: u8) -> f32 {
-    let x = f32::from(v) / 255.0;
-    if x <= 0.04045 {
-        x / 12.92
-    } else {
-        ((x + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-/// A W x H Radiance HDR file, `base` everywhere but for one texel (column, row from the top).
-fn write_hdr(path: &Path, w: usize, h: usize, base: f32, bright: Option<(usize, usize, f32)>) {
-    let mut px = vec![image::Rgb([base; 3]); w * h];
-    if let Some((c, r, v)) = bright {
-        px[r * w + c] = image::Rgb([v; 3]);
-    }
-    let mut bytes = Vec::new();
-    image::codecs::hdr::HdrEncoder::new(&mut bytes)
-        .encode(&px, w, h)
-        .unwrap();
-    std::fs::write(path, bytes).unwrap();
-}
-
 fn load_in(dir: &Path, src: &str) -> Result<SceneFile, SceneError> {
     let path = dir.join("scene.pbrt");
     std::fs::write(&path, src).unwrap();
@@ -933,24 +912,6 @@ Shape "sphere"
     assert_eq!((e.line, e.column), (3, 35), "{e}");
     assert!(e.message.contains("nope.png"), "{e}");
     assert!(e.to_string().contains("scene.pbrt:3:35:"), "{e}");
-}
-
-/// The direction, among many spread over the sphere, in which the sky is brightest.
-fn brightest_direction(sky: &Sky) -> Vec3 {
-    let n = 200_000;
-    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
-    let mut best = (0.0f32, Vec3::ZERO);
-    for i in 0..n {
-        let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
-        let r = (1.0 - z * z).max(0.0).sqrt();
-        let phi = golden * i as f32;
-        let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
-        let l = sky.radiance(d).max_element();
-        if l > best.0 {
-            best = (l, d);
-        }
-    }
-    best.1
 }
 
 /// Where pbrt shows texel (c, r) of a W x H latitude-longitude map, in light space (+Z up):

@@ -10,6 +10,7 @@
 #![allow(dead_code)]
 
 pub mod fuzz;
+pub mod images;
 pub mod toml;
 
 use std::collections::BTreeSet;
