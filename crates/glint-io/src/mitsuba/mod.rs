@@ -942,34 +942,7 @@ impl<'a> Builder<'a> {
                     },
                 );
             }
-            "spot" => {
-                let intensity = p.color(self, "intensity", ColorUse::Emission)?.unwrap_or(Vec3::ONE);
-                let cutoff = p.float(self, "cutoff_angle", 20.0)?;
-                let beam = p.float(self, "beam_width", cutoff * 0.75)?;
-                let m = p.transform(self, "to_world")?.unwrap_or(DMat4::IDENTITY);
-                let position = m.transform_point3(DVec3::ZERO);
-                let direction = m
-                    .transform_vector3(DVec3::Z)
-                    .try_normalize()
-                    .ok_or_else(|| self.error(node, "the spot light's transform has no direction"))?;
-                if !(cutoff > 0.0 && cutoff <= 180.0) {
-                    return Err(self.error(node, format!("cutoff_angle {cutoff}: expected degrees in (0, 180]")));
-                }
-                self.warn(
-                    node,
-                    "the falloff from beam_width to cutoff_angle is glint's (smooth in the cosine), not Mitsuba's (linear in the angle)",
-                );
-                self.scene.add_light(
-                    name,
-                    Light::Spot {
-                        position: position.as_vec3(),
-                        direction: direction.as_vec3(),
-                        intensity,
-                        cos_falloff_start: (beam.min(cutoff).to_radians().cos()) as f32,
-                        cos_cutoff: cutoff.to_radians().cos() as f32,
-                    },
-                );
-            }
+            "spot" => self.spot(node, &mut p, name)?,
             "directional" => {
                 let irradiance = p.color(self, "irradiance", ColorUse::Emission)?.unwrap_or(Vec3::ONE);
                 let m = p.transform(self, "to_world")?;
@@ -1003,64 +976,100 @@ impl<'a> Builder<'a> {
                     self.sky_set = true;
                 }
             }
-            "envmap" => {
-                let (file, fnode) = p
-                    .string(self, "filename")?
-                    .ok_or_else(|| self.error(node, "expected a <string name=\"filename\"> (the environment map)"))?;
-                let scale = p.float(self, "scale", 1.0)?;
-                let to_world = p.transform(self, "to_world")?.unwrap_or(DMat4::IDENTITY);
-                if let Some((filter, f)) = p.string(self, "filter_type")? {
-                    if filter != "bilinear" {
-                        self.warn(
-                            f,
-                            format!("filter_type {filter:?} is not supported: glint interpolates the map bilinearly"),
-                        );
-                    }
-                }
-                // Sampling only: no difference to the expected image.
-                p.ignore(&["mis_compensation"]);
-                let path = self.files.resolve(fnode.at.file, &file);
-                let map = self.images.env_map(&path, scale as f32).map_err(|e| {
-                    self.files.error(
-                        fnode.at_attr("value"),
-                        &fnode.describe(),
-                        format!("environment map: {e}"),
-                    )
-                })?;
-                if map.bad_texels() > 0 {
-                    self.warn(
-                        fnode,
-                        format!(
-                            "{} texels of {file:?} are negative, infinite or NaN: glint reads them as black",
-                            map.bad_texels()
-                        ),
-                    );
-                }
-                if self.env_map.is_some() {
-                    self.warn(
-                        node,
-                        "a second environment map: glint uses the first, this one is ignored",
-                    );
-                } else {
-                    if self.sky_set && self.sky != Vec3::ZERO {
-                        self.warn(
-                            node,
-                            format!("an environment map besides a constant emitter: glint's sky is the map alone, the constant radiance {} is ignored", self.sky),
-                        );
-                    }
-                    // The map's frame is Mitsuba's envmap frame exactly (see glint_core::envmap):
-                    // to_world's linear part places it (Environment keeps only its rotation).
-                    let m = glam::DMat3::from_mat4(to_world).as_mat3();
-                    self.env_map = Some(Environment::new(map, m));
-                }
-                self.sky_set = true;
-            }
+            "envmap" => self.envmap(node, &mut p)?,
             _ => {
                 self.warn(node, format!("emitter type {kind:?} is not supported: ignored"));
                 return Ok(());
             }
         }
         p.finish(self);
+        Ok(())
+    }
+
+    /// A spot light: Mitsuba's cone along +z of `to_world`, `cutoff_angle` and `beam_width`.
+    fn spot(&mut self, node: &'a Node, p: &mut Props<'a>, name: String) -> Result<(), SceneError> {
+        let intensity = p.color(self, "intensity", ColorUse::Emission)?.unwrap_or(Vec3::ONE);
+        let cutoff = p.float(self, "cutoff_angle", 20.0)?;
+        let beam = p.float(self, "beam_width", cutoff * 0.75)?;
+        let m = p.transform(self, "to_world")?.unwrap_or(DMat4::IDENTITY);
+        let position = m.transform_point3(DVec3::ZERO);
+        let direction = m
+            .transform_vector3(DVec3::Z)
+            .try_normalize()
+            .ok_or_else(|| self.error(node, "the spot light's transform has no direction"))?;
+        if !(cutoff > 0.0 && cutoff <= 180.0) {
+            return Err(self.error(node, format!("cutoff_angle {cutoff}: expected degrees in (0, 180]")));
+        }
+        self.warn(
+            node,
+            "the falloff from beam_width to cutoff_angle is glint's (smooth in the cosine), not Mitsuba's (linear in the angle)",
+        );
+        self.scene.add_light(
+            name,
+            Light::Spot {
+                position: position.as_vec3(),
+                direction: direction.as_vec3(),
+                intensity,
+                cos_falloff_start: (beam.min(cutoff).to_radians().cos()) as f32,
+                cos_cutoff: cutoff.to_radians().cos() as f32,
+            },
+        );
+        Ok(())
+    }
+
+    /// An `envmap` emitter: the first becomes the sky (a `constant` emitter's radiance is
+    /// then dropped, with a warning); later ones warn.
+    fn envmap(&mut self, node: &'a Node, p: &mut Props<'a>) -> Result<(), SceneError> {
+        let (file, fnode) = p
+            .string(self, "filename")?
+            .ok_or_else(|| self.error(node, "expected a <string name=\"filename\"> (the environment map)"))?;
+        let scale = p.float(self, "scale", 1.0)?;
+        let to_world = p.transform(self, "to_world")?.unwrap_or(DMat4::IDENTITY);
+        if let Some((filter, f)) = p.string(self, "filter_type")? {
+            if filter != "bilinear" {
+                self.warn(
+                    f,
+                    format!("filter_type {filter:?} is not supported: glint interpolates the map bilinearly"),
+                );
+            }
+        }
+        // Sampling only: no difference to the expected image.
+        p.ignore(&["mis_compensation"]);
+        let path = self.files.resolve(fnode.at.file, &file);
+        let map = self.images.env_map(&path, scale as f32).map_err(|e| {
+            self.files.error(
+                fnode.at_attr("value"),
+                &fnode.describe(),
+                format!("environment map: {e}"),
+            )
+        })?;
+        if map.bad_texels() > 0 {
+            self.warn(
+                fnode,
+                format!(
+                    "{} texels of {file:?} are negative, infinite or NaN: glint reads them as black",
+                    map.bad_texels()
+                ),
+            );
+        }
+        if self.env_map.is_some() {
+            self.warn(
+                node,
+                "a second environment map: glint uses the first, this one is ignored",
+            );
+        } else {
+            if self.sky_set && self.sky != Vec3::ZERO {
+                self.warn(
+                    node,
+                    format!("an environment map besides a constant emitter: glint's sky is the map alone, the constant radiance {} is ignored", self.sky),
+                );
+            }
+            // The map's frame is Mitsuba's envmap frame exactly (see glint_core::envmap):
+            // to_world's linear part places it (Environment keeps only its rotation).
+            let m = glam::DMat3::from_mat4(to_world).as_mat3();
+            self.env_map = Some(Environment::new(map, m));
+        }
+        self.sky_set = true;
         Ok(())
     }
 }
