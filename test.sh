@@ -25,8 +25,9 @@ bash python/test.sh -rs | tee "$pytest_log"
 echo "== web/test.sh"
 web/test.sh
 
-# One line per skipped test (a test that needs several files logs one line per file).
-rust_skips="$(sed 's/: .*//' "$GLINT_SKIP_LOG" | sort -u)"
+# One line per skipped test, with its first reason (a test that needs several files logs one
+# line per file).
+rust_skips="$(sort "$GLINT_SKIP_LOG" | awk -F': ' '!seen[$1]++')"
 skips="$(printf '%s' "$rust_skips" | grep -c . || true)"
 py_skips="$(grep -c '^SKIPPED' "$pytest_log" || true)"
 if [ "$((skips + py_skips))" -gt 0 ]; then
