@@ -19,21 +19,19 @@ fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
     p
 }
 
+/// rg.png: a 2x1 texture, red then green.
+fn write_rg_png(dir: &Path) {
+    let rg = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+    write_image(&dir.join("rg.png"), 2, 1, &rg, ToneMap::Clamp, 0.0).unwrap();
+}
+
 const CAMERA: &str = "[camera]\neye = [0, 1, 5]\nlook_at = [0, 0, 0]\naperture = 0.1\nfocus_distance = 4\n";
 
 #[test]
 fn physically_based_scene_loads_every_part() {
     let dir = tempfile::tempdir().unwrap();
     // A 2x1 texture (red, green) and a 4x2 environment map bright in one texel.
-    write_image(
-        &dir.path().join("rg.png"),
-        2,
-        1,
-        &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
-        ToneMap::Clamp,
-        0.0,
-    )
-    .unwrap();
+    write_rg_png(dir.path());
     let mut env = vec![[0.1f32; 3]; 8];
     env[1] = [50.0, 50.0, 50.0];
     write_image(&dir.path().join("sky.pfm"), 4, 2, &env, ToneMap::Clamp, 0.0).unwrap();
@@ -206,15 +204,7 @@ fn mistakes_in_physically_based_parts_are_reported_where_they_are() {
 #[test]
 fn an_image_named_twice_is_decoded_once() {
     let dir = tempfile::tempdir().unwrap();
-    write_image(
-        &dir.path().join("rg.png"),
-        2,
-        1,
-        &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
-        ToneMap::Clamp,
-        0.0,
-    )
-    .unwrap();
+    write_rg_png(dir.path());
     std::fs::create_dir(dir.path().join("sub")).unwrap();
     let src = format!(
         "{CAMERA}\n[materials.a]\ntype = \"diffuse\"\nalbedo = \"rg.png\"\n\
