@@ -17,6 +17,8 @@ use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
 mod common;
+use common::fuzz::Edit;
+use common::images::{brightest_direction, srgb_to_linear, write_hdr};
 use common::shared_scene as shared;
 
 fn close(a: Vec3, b: Vec3, tol: f32) -> bool {
@@ -1010,10 +1012,7 @@ fn real_files() -> Vec<(PathBuf, String)> {
 
 #[derive(Debug, Clone)]
 enum Mutation {
-    Flip(usize, u8),
-    Truncate(usize),
-    Insert(usize, String),
-    Delete(usize, usize),
+    Edit(Edit),
     /// The content of the n-th attribute value replaced.
     Value(usize, String),
 }
@@ -1088,28 +1087,18 @@ fn mutation() -> impl Strategy<Value = Mutation> {
     .prop_map(str::to_string);
     prop_oneof![
         3 => (any::<usize>(), values).prop_map(|(i, v)| Mutation::Value(i, v)),
-        1 => (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Mutation::Flip(i, b)),
-        1 => any::<usize>().prop_map(Mutation::Truncate),
-        2 => (any::<usize>(), snippets).prop_map(|(i, s)| Mutation::Insert(i, s)),
-        1 => (any::<usize>(), 1usize..64).prop_map(|(i, n)| Mutation::Delete(i, n)),
+        1 => (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Mutation::Edit(Edit::Flip(i, b))),
+        1 => any::<usize>().prop_map(|i| Mutation::Edit(Edit::Truncate(i))),
+        2 => (any::<usize>(), snippets).prop_map(|(i, s)| Mutation::Edit(Edit::Insert(i, s.into_bytes()))),
+        1 => (any::<usize>(), 1usize..64).prop_map(|(i, n)| Mutation::Edit(Edit::Delete(i, n))),
     ]
 }
 
 fn apply(text: &str, ms: &[Mutation]) -> String {
     let mut bytes = text.as_bytes().to_vec();
     for m in ms {
-        let len = bytes.len().max(1);
         match m {
-            Mutation::Flip(i, b) => {
-                if !bytes.is_empty() {
-                    bytes[i % len] ^= b | 1;
-                }
-            }
-            Mutation::Truncate(i) => bytes.truncate(i % len),
-            Mutation::Insert(i, s) => {
-                let at = i % (bytes.len() + 1);
-                bytes.splice(at..at, s.bytes());
-            }
+            Mutation::Edit(e) => bytes = common::fuzz::apply(bytes, std::slice::from_ref(e)),
             Mutation::Value(i, v) => {
                 let text = String::from_utf8_lossy(&bytes).into_owned();
                 let starts: Vec<usize> = text.match_indices("=\"").map(|(k, _)| k + 2).collect();
@@ -1117,13 +1106,6 @@ fn apply(text: &str, ms: &[Mutation]) -> String {
                     let start = starts[i % starts.len()];
                     let end = text[start..].find('"').map_or(text.len(), |e| start + e);
                     bytes = format!("{}{v}{}", &text[..start], &text[end..]).into_bytes();
-                }
-            }
-            Mutation::Delete(i, n) => {
-                let at = i % len;
-                let end = (at + n).min(bytes.len());
-                if at < end {
-                    bytes.drain(at..end);
                 }
             }
         }
@@ -1198,26 +1180,6 @@ fn parameter_substitution_cannot_blow_up() {
 // ---------------------------------------------------------------------------------------
 // Image textures and environment maps, from files written in a temporary directory.
 // ---------------------------------------------------------------------------------------
-
-fn srgb_to_linear(v: u8) -> f32 {
-    let x = f32::from(v) / 255.0;
-    if x <= 0.04045 {
-        x / 12.92
-    } else {
-        ((x + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-/// A W x H Radiance HDR file, black but for one texel (column, row from the top).
-fn write_hdr_with_one_bright_texel(path: &Path, w: usize, h: usize, column: usize, row: usize, value: f32) {
-    let mut px = vec![image::Rgb([0.0f32; 3]); w * h];
-    px[row * w + column] = image::Rgb([value; 3]);
-    let mut bytes = Vec::new();
-    image::codecs::hdr::HdrEncoder::new(&mut bytes)
-        .encode(&px, w, h)
-        .unwrap();
-    std::fs::write(path, bytes).unwrap();
-}
 
 fn write_textures(dir: &Path) {
     // 2 x 2 sRGB colour: the top-left texel is (128, 64, 255).
@@ -1344,30 +1306,12 @@ fn missing_texture_and_map_files_name_the_file_and_place() {
     assert!(e.message.contains("nosky.hdr"), "{e}");
 }
 
-/// The direction, among many spread over the sphere, in which the sky is brightest.
-fn brightest_direction(sky: &Sky) -> Vec3 {
-    let n = 200_000;
-    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
-    let mut best = (0.0f32, Vec3::ZERO);
-    for i in 0..n {
-        let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
-        let r = (1.0 - z * z).max(0.0).sqrt();
-        let phi = golden * i as f32;
-        let d = Vec3::new(r * phi.cos(), r * phi.sin(), z);
-        let l = sky.radiance(d).max_element();
-        if l > best.0 {
-            best = (l, d);
-        }
-    }
-    best.1
-}
-
 #[test]
 fn envmap_emitter_places_the_map_by_to_world() {
     let dir = tempfile::tempdir().unwrap();
     // 16 x 8: texel (3, 2) is at phi = 2 pi 3.5 / 16 = 78.75 degrees, theta = pi 2 / 7
     // (Mitsuba's rows run pole to pole): (sin phi sin theta, cos theta, -cos phi sin theta).
-    write_hdr_with_one_bright_texel(&dir.path().join("env.hdr"), 16, 8, 3, 2, 100.0);
+    write_hdr(&dir.path().join("env.hdr"), 16, 8, 0.0, Some((3, 2, 100.0)));
     let (phi, theta) = (78.75f32.to_radians(), std::f32::consts::PI * 2.0 / 7.0);
     let local = Vec3::new(phi.sin() * theta.sin(), theta.cos(), -phi.cos() * theta.sin());
     for (to_world, world_from_local) in [

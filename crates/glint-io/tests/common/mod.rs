@@ -9,6 +9,10 @@
 // Every test file includes this module but none uses all of it.
 #![allow(dead_code)]
 
+pub mod fuzz;
+pub mod images;
+pub mod toml;
+
 use std::collections::BTreeSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
