@@ -9,7 +9,7 @@
 use glam::{Vec2, Vec4};
 
 /// What a lookup outside `[0, 1]` (and bilinear filtering at the border) sees.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Hash)]
 pub enum Wrap {
     /// Tile the image.
     #[default]
@@ -49,7 +49,10 @@ pub struct ImageTexture {
     pub height: u32,
     /// Row-major, row 0 = TOP of the image as stored in the file.
     pub texels: Vec<[f32; 4]>,
+    /// Wrap along `u` (columns), and along `v` too unless [`ImageTexture::wrap_v`] differs.
     pub wrap: Wrap,
+    /// Wrap along `v` (rows): glTF samplers set `wrapS` and `wrapT` separately.
+    pub wrap_v: Wrap,
 }
 
 impl ImageTexture {
@@ -80,14 +83,21 @@ impl ImageTexture {
             height,
             texels,
             wrap,
+            wrap_v: wrap,
         })
     }
 
-    /// The texel at column `x`, row `y` (row 0 = top), indices wrapped by `self.wrap`.
+    /// The same image with `wrap_v` along `v` (rows) instead.
+    pub fn with_wrap_v(self, wrap_v: Wrap) -> ImageTexture {
+        ImageTexture { wrap_v, ..self }
+    }
+
+    /// The texel at column `x`, row `y` (row 0 = top), indices wrapped by `self.wrap` and
+    /// `self.wrap_v`.
     #[inline]
     fn texel(&self, x: i64, y: i64) -> Vec4 {
         let (w, h) = (self.width as usize, self.height as usize);
-        let (c, r) = (self.wrap.index(x, w), self.wrap.index(y, h));
+        let (c, r) = (self.wrap.index(x, w), self.wrap_v.index(y, h));
         Vec4::from_array(self.texels[r * w + c])
     }
 
@@ -224,6 +234,23 @@ mod tests {
                 assert!(t.eval(uv).is_finite());
             }
         }
+    }
+
+    #[test]
+    fn wrap_per_axis() {
+        // Clamp along u, repeat along v, and the other way round.
+        let uv = centre(&grid(Wrap::Clamp), 1, 1) + Vec2::new(1.0, 1.0);
+        let clamp_u = grid(Wrap::Clamp).with_wrap_v(Wrap::Repeat);
+        assert_eq!((clamp_u.wrap, clamp_u.wrap_v), (Wrap::Clamp, Wrap::Repeat));
+        assert!(close(clamp_u.eval(uv), clamp_u.eval(centre(&clamp_u, 3, 1))));
+        let clamp_v = grid(Wrap::Repeat).with_wrap_v(Wrap::Clamp);
+        assert!(close(clamp_v.eval(uv), clamp_v.eval(centre(&clamp_v, 1, 0))));
+        // Mirror along v: one row past the top edge reflects to row 0, then row 1.
+        let mirror_v = grid(Wrap::Repeat).with_wrap_v(Wrap::Mirror);
+        let up = |r: f32| Vec2::new(centre(&mirror_v, 2, 0).x, 1.0 + (r + 0.5) / 3.0);
+        assert!(close(mirror_v.eval(up(0.0)), mirror_v.eval(centre(&mirror_v, 2, 0))));
+        assert!(close(mirror_v.eval(up(1.0)), mirror_v.eval(centre(&mirror_v, 2, 1))));
+        assert_eq!(grid(Wrap::Mirror).wrap_v, Wrap::Mirror, "new() wraps both axes alike");
     }
 
     #[test]

@@ -4,7 +4,7 @@
 use crate::bvh::{Bvh, NoCount, TraversalCounter};
 use crate::ray::Ray;
 use crate::shape::{PrimHit, SurfaceHit};
-use crate::triangle::{intersect_tri4, ShearedRay, Tri4};
+use crate::triangle::{intersect_tri4_sided, ShearedRay, Tri4};
 use glam::{Vec2, Vec3};
 
 /// What [`Mesh::new`] kept and skipped.
@@ -88,6 +88,8 @@ pub struct Mesh {
     bvh: Bvh,
     bounds: Option<(Vec3, Vec3)>,
     report: MeshReport,
+    /// Rays pass through the back of every triangle (glTF's single-sided materials).
+    cull_back_faces: bool,
 }
 
 impl std::fmt::Debug for Mesh {
@@ -186,6 +188,7 @@ impl Mesh {
             bvh,
             bounds,
             report,
+            cull_back_faces: false,
         };
         Ok((mesh, report))
     }
@@ -225,6 +228,17 @@ impl Mesh {
         &self.bvh
     }
 
+    /// Makes the back of every triangle invisible to every ray (closest hits and shadow
+    /// rays alike): the front is the side from which the vertices run counter-clockwise,
+    /// the side the normal `(v1 - v0) x (v2 - v0)` points to, as in glTF.
+    pub fn set_cull_back_faces(&mut self, cull: bool) {
+        self.cull_back_faces = cull;
+    }
+
+    pub fn culls_back_faces(&self) -> bool {
+        self.cull_back_faces
+    }
+
     /// The nearest triangle hit in [t_min, t_max], in the mesh's own space.
     #[inline]
     pub fn intersect_t(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<PrimHit> {
@@ -233,6 +247,22 @@ impl Mesh {
 
     #[inline]
     pub fn intersect_counted<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+    ) -> Option<PrimHit> {
+        // One test per ray and mesh: the traversal itself is compiled for each case.
+        if self.cull_back_faces {
+            self.closest::<true, C>(ray, t_min, t_max, counter)
+        } else {
+            self.closest::<false, C>(ray, t_min, t_max, counter)
+        }
+    }
+
+    #[inline]
+    fn closest<const CULL_BACK: bool, C: TraversalCounter>(
         &self,
         ray: &Ray,
         t_min: f32,
@@ -250,7 +280,7 @@ impl Mesh {
                             counter.prim();
                         }
                     }
-                    if let Some((lane, h)) = intersect_tri4(&sheared, block, t_min, *t_best) {
+                    if let Some((lane, h)) = intersect_tri4_sided::<CULL_BACK>(&sheared, block, t_min, *t_best) {
                         *t_best = h.t;
                         best = Some(PrimHit {
                             t: h.t,
@@ -268,12 +298,27 @@ impl Mesh {
     /// Whether any triangle is hit in [t_min, t_max].
     #[inline]
     pub fn occluded<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> bool {
+        if self.cull_back_faces {
+            self.any_hit::<true, C>(ray, t_min, t_max, counter)
+        } else {
+            self.any_hit::<false, C>(ray, t_min, t_max, counter)
+        }
+    }
+
+    #[inline]
+    fn any_hit<const CULL_BACK: bool, C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+    ) -> bool {
         let sheared = ShearedRay::new(ray);
         self.bvh
             .traverse_leaves(ray, t_min, t_max, counter, |first, count, _, counter| {
                 (first..first + count).any(|b| {
                     counter.prim();
-                    intersect_tri4(&sheared, &self.blocks[b as usize], t_min, t_max).is_some()
+                    intersect_tri4_sided::<CULL_BACK>(&sheared, &self.blocks[b as usize], t_min, t_max).is_some()
                 })
             })
     }
@@ -423,6 +468,26 @@ mod tests {
             .is_none());
         assert!(m.occluded(&ray, 0.0, 2.0, &mut NoCount));
         assert!(!m.occluded(&ray, 0.0, 0.5, &mut NoCount));
+    }
+
+    #[test]
+    fn culled_back_faces_let_every_ray_through() {
+        // Two parallel unit squares facing +z, at z = 0 and z = -1.
+        let mut p: Vec<Vec3> = vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
+        p.extend(p.clone().iter().map(|v| *v - Vec3::Z));
+        let tris = vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]];
+        let (mut m, _) = Mesh::new(p, tris, None, None).unwrap();
+        let down = Ray::new(Vec3::new(0.3, 0.6, 1.0), -Vec3::Z);
+        let up = Ray::new(Vec3::new(0.3, 0.6, -2.0), Vec3::Z);
+        assert!(!m.culls_back_faces());
+        assert_eq!(m.intersect_t(&up, 0.0, f32::INFINITY).map(|h| h.t), Some(1.0));
+        m.set_cull_back_faces(true);
+        // From the front, the first square as before; from behind, nothing at all.
+        assert_eq!(m.intersect_t(&down, 0.0, f32::INFINITY).map(|h| h.t), Some(1.0));
+        assert_eq!(m.intersect_t(&down, 1.5, f32::INFINITY).map(|h| h.t), Some(2.0));
+        assert!(m.intersect_t(&up, 0.0, f32::INFINITY).is_none());
+        assert!(!m.occluded(&up, 0.0, f32::INFINITY, &mut NoCount));
+        assert!(m.occluded(&down, 0.0, f32::INFINITY, &mut NoCount));
     }
 
     #[test]

@@ -146,6 +146,20 @@ impl Tri4 {
 /// arithmetic lane by lane (so the same answers). Returns the nearest hit's lane.
 #[inline]
 pub fn intersect_tri4(r: &ShearedRay, tris: &Tri4, t_min: f32, t_max: f32) -> Option<(usize, TriangleHit)> {
+    intersect_tri4_sided::<false>(r, tris, t_min, t_max)
+}
+
+/// [`intersect_tri4`], and with `CULL_BACK` the back faces are not hit: a triangle whose
+/// vertices run clockwise as the ray sees them (its normal `(v1 - v0) x (v2 - v0)` faces
+/// away from the ray) is transparent, as glTF's single-sided materials are. A compile-time
+/// flag so that double-sided meshes pay nothing for it.
+#[inline]
+pub fn intersect_tri4_sided<const CULL_BACK: bool>(
+    r: &ShearedRay,
+    tris: &Tri4,
+    t_min: f32,
+    t_max: f32,
+) -> Option<(usize, TriangleHit)> {
     use glam::Vec4;
     let (kx, ky, kz) = (r.kx, r.ky, r.kz);
     let o = r.origin;
@@ -199,6 +213,9 @@ pub fn intersect_tri4(r: &ShearedRay, tris: &Tri4, t_min: f32, t_max: f32) -> Op
     let t = t_scaled * inv;
     let valid =
         !outside & det.cmpne(zero) & t.cmpge(Vec4::splat(t_min)) & t.cmple(Vec4::splat(t_max)) & det.is_finite_mask();
+    // The sheared frame keeps the winding, and a front face (counter-clockwise seen from
+    // the ray's origin) gives det > 0 there.
+    let valid = if CULL_BACK { valid & det.cmpgt(zero) } else { valid };
     let mut mask = valid.bitmask();
     if mask == 0 {
         return None;
@@ -353,6 +370,46 @@ mod tests {
                 }
                 (g, b) => prop_assert!(false, "tri4 {:?} vs scalar {:?}", g, b),
             }
+        }
+    }
+
+    #[test]
+    fn culling_hides_back_faces_only() {
+        // Counter-clockwise seen from +z: the front faces +z.
+        let v = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let mut block = Tri4::EMPTY;
+        block.set(0, v, 0);
+        // Lane 1: the same triangle, clockwise from +z, a little farther from the +z origin.
+        block.set(1, [Vec3::ZERO, Vec3::Y, Vec3::X].map(|p| p - Vec3::Z), 1);
+        let test = |o: Vec3, d: Vec3, cull: bool| {
+            let r = ShearedRay::new(&Ray::new(o, d));
+            let got = if cull {
+                intersect_tri4_sided::<true>(&r, &block, 0.0, f32::INFINITY)
+            } else {
+                intersect_tri4(&r, &block, 0.0, f32::INFINITY)
+            };
+            got.map(|(lane, h)| (lane, h.t))
+        };
+        let (above, below) = (Vec3::new(0.2, 0.3, 2.0), Vec3::new(0.2, 0.3, -3.0));
+        assert_eq!(test(above, -Vec3::Z, false), Some((0, 2.0)));
+        assert_eq!(test(above, -Vec3::Z, true), Some((0, 2.0)), "lane 0's front");
+        // From below, lane 1 is nearer and faces the ray, lane 0 shows its back.
+        assert_eq!(test(below, Vec3::Z, true), Some((1, 2.0)));
+        // Lane 1 is hidden behind lane 0 from above without culling, and its back is culled.
+        let r = ShearedRay::new(&Ray::new(above, -Vec3::Z));
+        assert!(intersect_tri4_sided::<true>(&r, &block, 2.5, f32::INFINITY).is_none());
+        assert!(intersect_tri4(&r, &block, 2.5, f32::INFINITY).is_some());
+        // Every ray direction: culled exactly when the normal faces along the ray.
+        let mut rng = Rng::new(7, 1);
+        for _ in 0..2000 {
+            let d = crate::sampling::sample_sphere(rng.next_2d());
+            let target = Vec3::new(0.1 + 0.3 * rng.next_f32(), 0.1 + 0.3 * rng.next_f32(), 0.0);
+            let r = ShearedRay::new(&Ray::new(target - d * 2.0, d));
+            let mut one = Tri4::EMPTY;
+            one.set(0, v, 0);
+            let culled = intersect_tri4_sided::<true>(&r, &one, 0.0, f32::INFINITY).is_none();
+            assert!(intersect_tri4(&r, &one, 0.0, f32::INFINITY).is_some());
+            assert_eq!(culled, d.z > 0.0, "direction {d}");
         }
     }
 

@@ -828,3 +828,233 @@ proptest! {
         }
     }
 }
+
+// ---- Khronos TextureSettingsTest: a self-checking conformance model ----
+
+/// The rows of TextureSettingsTest, top to bottom, with each row's extent along world y
+/// (from its mesh); its "Test" boxes span x in [0.005, 0.905], "Sample pass" x in [2.151, 3.051].
+const SETTINGS_ROWS: [(&str, f32, f32); 8] = [
+    ("single-sided", 2.095, 2.995),
+    ("double-sided", 1.07, 1.97),
+    ("texture clamp s", 0.017, 0.917),
+    ("texture clamp t", -1.02, -0.12),
+    ("texture repeat s", -2.054, -1.154),
+    ("texture repeat t", -3.091, -2.191),
+    ("texture mirror s", -4.128, -3.228),
+    ("texture mirror t", -5.165, -4.265),
+];
+
+/// Renders the two columns seen straight on (a narrow field of view from far away, so a
+/// world rectangle in the board's plane z = 0 maps to a pixel rectangle) and returns, per
+/// row, the mean colour of the middle 60% of its (Test, Sample pass) boxes in the image and
+/// in the first-hit albedo (the path tracer's; zero for Whitted).
+type BoxPair = (Vec3, Vec3);
+fn settings_boxes(s: &SceneFile, integrator: Integrator) -> Vec<(BoxPair, BoxPair)> {
+    use glint_core::camera::Camera;
+    use glint_core::film::{Accumulator, Film};
+    use glint_core::render::{render_progressive, RenderControl, RenderSettings};
+    let (cx, cy, half, dist) = (1.528f32, -1.085f32, 4.3f32, 20.0f32);
+    let (w, h) = (64u32, 160u32);
+    let vfov = 2.0 * (half / dist).atan().to_degrees();
+    let camera = Camera::new(Vec3::new(cx, cy, dist), Vec3::new(cx, cy, 0.0), Vec3::Y, vfov, w, h).unwrap();
+    let settings = RenderSettings {
+        integrator,
+        spp: 32,
+        ..s.render
+    };
+    let mut scene = s.scene.clone();
+    scene.build_accel(glint_core::scene::Accel::default());
+    let mut acc = Accumulator::new(w, h);
+    render_progressive(&scene, &camera, &settings, &mut acc, &RenderControl::new(&|_| {})).unwrap();
+    let (film, albedo) = (acc.film(), acc.aux_films().0);
+    let px_per_unit = h as f32 / 2.0 / half;
+    let mean = |f: &Film, x0: f32, x1: f32, (y0, y1): (f32, f32)| {
+        let inset = |a: f32, b: f32| (a + 0.2 * (b - a), b - 0.2 * (b - a));
+        let ((x0, x1), (y0, y1)) = (inset(x0, x1), inset(y0, y1));
+        let col = |x: f32| w as f32 / 2.0 + (x - cx) * px_per_unit;
+        let row = |y: f32| h as f32 / 2.0 - (y - cy) * px_per_unit;
+        let (mut sum, mut n) = (Vec3::ZERO, 0);
+        for py in row(y1).ceil() as u32..row(y0).floor() as u32 {
+            for px in col(x0).ceil() as u32..col(x1).floor() as u32 {
+                sum += f.get(px, py);
+                n += 1;
+            }
+        }
+        assert!(n >= 25, "only {n} pixels in a box");
+        sum / n as f32
+    };
+    let pair = |f: &Film, rows: (f32, f32)| (mean(f, 0.005, 0.905, rows), mean(f, 2.151, 3.051, rows));
+    SETTINGS_ROWS
+        .iter()
+        .map(|&(_, y0, y1)| (pair(&film, (y0, y1)), pair(&albedo, (y0, y1))))
+        .collect()
+}
+
+fn chromaticity(c: Vec3) -> Vec3 {
+    c / (c.x + c.y + c.z).max(1e-6)
+}
+
+/// Each Test box looks like its Sample pass neighbour, in both integrators. Tolerances: the
+/// boxes of a row show the same texels under the same light, so they differ by noise and
+/// by where the texels fall on the pixels: measured at most 0.05 (relative colour,
+/// chromaticity) and 0.03 (albedo). Each failure mode (culling off, wrapS used for t: a red
+/// X, a solid red box, or black) measured at least 0.4 on the same scales. The bounds sit
+/// between: 0.15 relative, 0.12 chromaticity, 0.1 albedo. The single-sided row is the
+/// exception in brightness: the wrong-way polygon is invisible from the camera but its front
+/// faces the check, so it shades it from the lights (as in any renderer that casts shadows;
+/// the Khronos screenshot is unlit). There its colour (chromaticity) is compared, and in the
+/// path tracer its first-hit albedo, which the conformance test is about.
+#[test]
+fn texture_settings_test_boxes_match_their_sample_pass() {
+    let Some(p) = shared("gltf-TextureSettingsTest/glTF/TextureSettingsTest.gltf") else {
+        return;
+    };
+    let s = load(&p);
+    assert!(!s.warnings.iter().any(|w| w.contains("wrapS")), "{:?}", s.warnings);
+    for integrator in [Integrator::Path, Integrator::Whitted] {
+        let boxes = settings_boxes(&s, integrator);
+        for ((name, _, _), ((test, sample), (test_albedo, sample_albedo))) in SETTINGS_ROWS.iter().zip(boxes) {
+            let what = format!("{integrator:?}, row '{name}': Test {test} vs Sample pass {sample}");
+            println!("{what}; albedo {test_albedo} vs {sample_albedo}");
+            if *name == "single-sided" {
+                let d = (chromaticity(test) - chromaticity(sample)).abs().max_element();
+                assert!(d <= 0.12, "{what}: chromaticity differs by {d}");
+                assert!(test.y >= 0.1 * sample.y, "{what}: black");
+            } else {
+                let d = ((test - sample).abs() / sample.max(Vec3::splat(0.02))).max_element();
+                assert!(d <= 0.15, "{what}: differs by {d} relative");
+            }
+            assert_close(test_albedo, sample_albedo, 0.1);
+        }
+    }
+}
+
+// ---- single-sided materials, sampler wrap per axis ----
+
+/// TRI (counter-clockwise seen from +z: its front faces +z) with `material`, on a node
+/// with `node` properties.
+fn culling_doc(materials: &str, node: &str) -> SceneFile {
+    parse(&doc(
+        &geometry(&TRI, None),
+        r#""attributes": {"POSITION": 0}, "material": 0"#,
+        &format!(
+            r#""scene": 0, "scenes": [{{"nodes": [0]}}], "nodes": [{{"mesh": 0 {node}}}], "materials": [{materials}]"#
+        ),
+    ))
+}
+
+#[test]
+fn single_sided_triangles_are_invisible_from_behind_for_every_ray() {
+    let front = Ray::new(Vec3::new(0.2, 0.2, 1.0), Vec3::NEG_Z);
+    let back = Ray::new(Vec3::new(0.2, 0.2, -1.0), Vec3::Z);
+    let mut s = culling_doc("{}", "");
+    for accel in [glint_core::scene::Accel::None, glint_core::scene::Accel::Bvh] {
+        s.scene.build_accel(accel);
+        assert!(s.scene.intersect(&front, 0.0, 10.0).is_some(), "{accel:?}");
+        assert!(s.scene.occluded(&front, 0.0, 10.0, None).is_some());
+        assert!(
+            s.scene.intersect(&back, 0.0, 10.0).is_none(),
+            "{accel:?}: the back is seen"
+        );
+        assert!(
+            s.scene.occluded(&back, 0.0, 10.0, None).is_none(),
+            "{accel:?}: the back shadows"
+        );
+    }
+    // Double-sided: both sides are hit.
+    let s = culling_doc(r#"{"doubleSided": true}"#, "");
+    assert!(s.scene.intersect(&back, 0.0, 10.0).is_some());
+    assert!(s.scene.occluded(&back, 0.0, 10.0, None).is_some());
+    // A mirroring node (negative determinant) flips the winding in world space; glTF
+    // defines the front by it, so the front still faces +z.
+    let s = culling_doc("{}", r#", "scale": [-1, 1, 1]"#);
+    let (front, back) = (
+        Ray::new(Vec3::new(-0.2, 0.2, 1.0), Vec3::NEG_Z),
+        Ray::new(Vec3::new(-0.2, 0.2, -1.0), Vec3::Z),
+    );
+    assert!(s.scene.intersect(&front, 0.0, 10.0).is_some());
+    assert!(s.scene.intersect(&back, 0.0, 10.0).is_none());
+    // No material: glTF's default material is single-sided too.
+    let s = parse(&doc(
+        &geometry(&TRI, None),
+        r#""attributes": {"POSITION": 0}"#,
+        ONE_NODE,
+    ));
+    assert!(s.scene.intersect(&back, 0.0, 10.0).is_none());
+}
+
+/// Writes a 2x2 PNG (top row red, green; bottom row blue, white) into `dir`.
+fn write_png(dir: &Path) {
+    let texels = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 1.0, 1.0]];
+    let tone = glint_io::image_out::ToneMap::Clamp;
+    glint_io::image_out::write_image(&dir.join("t.png"), 2, 2, &texels, tone, 0.0).unwrap();
+}
+
+/// A unit square (corners in glTF uv (0, 0) to (`u`, `v`)) with the base colour texture t.png
+/// under `samplers[0]`, in a temp dir.
+fn textured_square(dir: &Path, sampler: &str, (u, v): (f32, f32), extra: &str) -> SceneFile {
+    write_png(dir);
+    let positions = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+    // glTF's v grows downwards: the square's top edge (y = 1) has v = 0.
+    let uvs = [[0.0f32, v], [u, v], [u, 0.0], [0.0, 0.0]];
+    let mut bytes: Vec<u8> = positions.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+    bytes.extend(uvs.iter().flatten().flat_map(|f| f.to_le_bytes()));
+    bytes.extend([0u16, 1, 2, 0, 2, 3].iter().flat_map(|i| i.to_le_bytes()));
+    let json = format!(
+        r#"{{"asset": {{"version": "2.0"}},
+        "buffers": [{{"byteLength": {}, "uri": "data:application/octet-stream;base64,{}"}}],
+        "bufferViews": [{{"buffer": 0, "byteLength": 48}}, {{"buffer": 0, "byteOffset": 48, "byteLength": 32}},
+            {{"buffer": 0, "byteOffset": 80, "byteLength": 12}}],
+        "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3"}},
+            {{"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"}},
+            {{"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"}}],
+        "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1 {extra}}}, "indices": 2, "material": 0}}]}}],
+        "materials": [{{"pbrMetallicRoughness": {{"baseColorTexture": {{"index": 0}}}}}}],
+        "samplers": [{sampler}], "textures": [{{"source": 0, "sampler": 0}}], "images": [{{"uri": "t.png"}}],
+        {ONE_NODE}}}"#,
+        bytes.len(),
+        base64(&bytes)
+    );
+    let p = dir.join("square.gltf");
+    std::fs::write(&p, json).unwrap();
+    load_gltf(&p).unwrap()
+}
+
+/// The base colour where a ray straight down hits the square at (x, y).
+fn base_colour_at(s: &SceneFile, x: f32, y: f32) -> Vec3 {
+    let hit = s
+        .scene
+        .intersect(&Ray::new(Vec3::new(x, y, 1.0), Vec3::NEG_Z), 0.0, 10.0)
+        .expect("the square");
+    metal_rough(s, hit.object as usize).0.eval(hit.surface.uv)
+}
+
+#[test]
+fn sampler_wrap_s_and_t_apply_per_axis() {
+    use glint_core::image_texture::Wrap;
+    let dir = tempfile::tempdir().unwrap();
+    // uv (0, 0) to (2, 2): the texture's 2x2 texels tile across the square, 4x4 texels.
+    // Clamp in s (columns), mirror in t (rows).
+    let s = textured_square(dir.path(), r#"{"wrapS": 33071, "wrapT": 33648}"#, (2.0, 2.0), "");
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let Texture::Image { image, .. } = metal_rough(&s, 0).0 else {
+        panic!("an image texture")
+    };
+    assert_eq!((image.wrap, image.wrap_v), (Wrap::Clamp, Wrap::Mirror));
+    // Texel centres at x, y = 1/8, 3/8, 5/8, 7/8. The top-left quarter is the image itself.
+    let at = |x: f32, y: f32| base_colour_at(&s, x, y);
+    assert_close(at(0.125, 0.875), Vec3::X, 1e-3);
+    assert_close(at(0.375, 0.875), Vec3::Y, 1e-3);
+    // Beyond u = 1 the right column repeats (clamp): green on top, white below.
+    assert_close(at(0.875, 0.875), Vec3::Y, 1e-3);
+    assert_close(at(0.875, 0.625), Vec3::ONE, 1e-3);
+    // Beyond v = 1 the rows come back mirrored: the bottom row first (blue), then red.
+    assert_close(at(0.125, 0.375), Vec3::Z, 1e-3);
+    assert_close(at(0.125, 0.125), Vec3::X, 1e-3);
+    // The other way round: repeat in s, clamp in t.
+    let s = textured_square(dir.path(), r#"{"wrapS": 10497, "wrapT": 33071}"#, (2.0, 2.0), "");
+    let at = |x: f32, y: f32| base_colour_at(&s, x, y);
+    assert_close(at(0.625, 0.875), Vec3::X, 1e-3);
+    assert_close(at(0.625, 0.125), Vec3::Z, 1e-3);
+    assert_close(at(0.875, 0.125), Vec3::ONE, 1e-3);
+}

@@ -201,7 +201,8 @@ struct Loader<'a> {
     buffers: Buffers<'a>,
     scene: Scene,
     warnings: Vec<String>,
-    textures: HashMap<(usize, bool, u8), Arc<ImageTexture>>,
+    /// By image, sRGB decoding, and wrap along s and t.
+    textures: HashMap<(usize, bool, Wrap, Wrap), Arc<ImageTexture>>,
     materials: HashMap<Option<usize>, MatInfo>,
     meshes: HashMap<(usize, usize), Option<Arc<Mesh>>>,
     camera: Option<Camera>,
@@ -603,8 +604,11 @@ impl Loader<'_> {
                 triangles_lenient(&indices)
             }
         };
-        let (mesh, report) =
+        let (mut mesh, report) =
             Mesh::new(positions, triangles, normals, uvs).map_err(|e| Fail::at(&field, e.to_string()))?;
+        // glTF culls the back faces of single-sided materials (the default one included).
+        let material = prim.material.and_then(|m| root.materials.get(m.value()));
+        mesh.set_cull_back_faces(!material.is_some_and(|m| m.double_sided));
         if report.skipped() > 0 {
             self.warn(&field, report.to_string());
         }
@@ -625,26 +629,18 @@ impl Loader<'_> {
             .textures
             .get(ti)
             .ok_or_else(|| Fail::at(field, format!("texture {ti} does not exist")))?;
-        let mut wrap = Wrap::Repeat;
-        if let Some(si) = tex.sampler {
-            if let Some(s) = root.samplers.get(si.value()) {
-                let to_wrap = |w: Checked<json::texture::WrappingMode>| match w {
-                    Checked::Valid(json::texture::WrappingMode::ClampToEdge) => Wrap::Clamp,
-                    Checked::Valid(json::texture::WrappingMode::MirroredRepeat) => Wrap::Mirror,
-                    _ => Wrap::Repeat,
-                };
-                let (ws, wt) = (to_wrap(s.wrap_s), to_wrap(s.wrap_t));
-                if ws != wt {
-                    self.warn(
-                        format!("samplers[{}]", si.value()),
-                        "different wrapS and wrapT are not supported; glint uses wrapS for both",
-                    );
-                }
-                wrap = ws;
-            }
-        }
+        let to_wrap = |w: Checked<json::texture::WrappingMode>| match w {
+            Checked::Valid(json::texture::WrappingMode::ClampToEdge) => Wrap::Clamp,
+            Checked::Valid(json::texture::WrappingMode::MirroredRepeat) => Wrap::Mirror,
+            _ => Wrap::Repeat,
+        };
+        // s runs along u, t along v (flipped at load, which wraps the same).
+        let (wrap, wrap_t) = tex
+            .sampler
+            .and_then(|si| root.samplers.get(si.value()))
+            .map_or((Wrap::Repeat, Wrap::Repeat), |s| (to_wrap(s.wrap_s), to_wrap(s.wrap_t)));
         let ii = tex.source.value();
-        let key = (ii, srgb, wrap as u8);
+        let key = (ii, srgb, wrap, wrap_t);
         if let Some(t) = self.textures.get(&key) {
             return Ok(t.clone());
         }
@@ -665,7 +661,11 @@ impl Loader<'_> {
         } else {
             return Err(Fail::at(&ifield, "the image has neither a uri nor a bufferView"));
         };
-        let t = Arc::new(loaded.map_err(|e| Fail::at(&ifield, e.to_string()))?);
+        let t = Arc::new(
+            loaded
+                .map_err(|e| Fail::at(&ifield, e.to_string()))?
+                .with_wrap_v(wrap_t),
+        );
         self.textures.insert(key, t.clone());
         Ok(t)
     }

@@ -299,6 +299,7 @@ impl<'a> Builder<'a> {
             // Decoded already, for another wrap mode: the same texels.
             let t = Arc::new(ImageTexture {
                 wrap,
+                wrap_v: wrap,
                 ..(*list[0]).clone()
             });
             list.push(t.clone());

@@ -1762,6 +1762,7 @@ impl Loader {
             // Decoded already, for another wrap mode: the same texels.
             let t = Arc::new(ImageTexture {
                 wrap,
+                wrap_v: wrap,
                 ..(*list[0]).clone()
             });
             list.push(t.clone());
