@@ -11,8 +11,9 @@ use glint_core::integrator::{Integrator, Segment};
 use glint_core::math::reflect;
 use glint_core::ray::Ray;
 use glint_core::scene::Scene;
-use glint_core::shape::Sphere;
-use serde_json::{json, Value};
+use glint_core::shape::{Sphere, SphereQuadratic};
+use glint_io::trace_json::sphere_quadratic;
+use serde_json::json;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -67,30 +68,16 @@ fn ray_sphere(origin: Vec3, direction: Vec3, s: [f32; 4], json_out: bool) -> Res
     if s[3] <= 0.0 {
         return Err(format!("--sphere radius {} must be positive", num(s[3])));
     }
-    let sphere = Sphere::new(Vec3::new(s[0], s[1], s[2]), s[3]);
+    let center = Vec3::new(s[0], s[1], s[2]);
+    if json_out {
+        println!("{}", sphere_quadratic(origin, direction, center, s[3]));
+        return Ok(());
+    }
+    let sphere = Sphere::new(center, s[3]);
     let ray = Ray::new(origin, direction);
     let q = sphere.quadratic(&ray);
     let hit = sphere.intersect(&ray, 0.0, f32::INFINITY);
     let reflected = hit.map(|h| reflect(direction, h.normal));
-    if json_out {
-        let v3 = |v: Option<Vec3>| v.map(|v| json!([v.x, v.y, v.z])).unwrap_or(Value::Null);
-        let out = json!({
-            "origin": [origin.x, origin.y, origin.z],
-            "direction": [direction.x, direction.y, direction.z],
-            "center": [s[0], s[1], s[2]],
-            "radius": s[3],
-            "a": q.a, "b": q.b, "c": q.c,
-            "discriminant": q.discriminant,
-            "hit": hit.is_some(),
-            "roots": q.roots.map(|(t0, t1)| vec![t0, t1]).unwrap_or_default(),
-            "t": hit.map(|h| json!(h.t)).unwrap_or(Value::Null),
-            "point": v3(hit.map(|h| h.point)),
-            "normal": v3(hit.map(|h| h.normal)),
-            "reflected": v3(reflected),
-        });
-        println!("{out}");
-        return Ok(());
-    }
     let m = origin - sphere.center;
     println!(
         "The ray     P(t) = O + tD  with  O = {}  and  D = {}",
@@ -110,7 +97,10 @@ fn ray_sphere(origin: Vec3, direction: Vec3, s: [f32; 4], json_out: bool) -> Res
     println!("  a = D.D           = {}", num(q.a));
     println!("  b = 2 D.m         = {}", num(q.b));
     println!("  c = m.m - r^2     = {}", num(q.c));
-    println!("  discriminant b^2 - 4ac = {}", num(q.discriminant));
+    println!("  discriminant b^2 - 4ac = {}", textbook_discriminant(&q));
+    if let Some(note) = robust_note(&q) {
+        println!("{note}");
+    }
     println!();
     match q.roots {
         None => {
@@ -146,6 +136,29 @@ fn ray_sphere(origin: Vec3, direction: Vec3, s: [f32; 4], json_out: bool) -> Res
     Ok(())
 }
 
+/// b^2 - 4ac from the printed coefficients, in double precision (so a = 5, b = -6, c = 8
+/// give -124, not the -124.00001 of single precision).
+fn textbook_discriminant(q: &SphereQuadratic) -> String {
+    let d = q.textbook_discriminant();
+    if d == 0.0 {
+        "0".to_string()
+    } else {
+        format!("{d}")
+    }
+}
+
+/// Where the robust discriminant that decides the hit rounds to another number than the
+/// textbook's, a line that says so (and which one decides).
+fn robust_note(q: &SphereQuadratic) -> Option<String> {
+    (f64::from(q.discriminant) != q.textbook_discriminant()).then(|| {
+        format!(
+            "  (note: the verdict and the roots use its robust form 4a(r^2 - |l|^2), l = m - (D.m / a) D,\n   \
+             which avoids cancellation for small or distant spheres; in single precision it is {})",
+            num(q.discriminant)
+        )
+    })
+}
+
 /// One pixel of a scene, bounce by bounce.
 fn pixel(
     scene_path: Option<PathBuf>,
@@ -170,7 +183,7 @@ fn pixel(
         let out = json!({
             "pixel": [x, y],
             "integrator": sf.render.integrator.name(),
-            "color": [colour.x, colour.y, colour.z],
+            "color": glint_io::trace_json::v3(colour),
             "rays": rec.rays,
             "segments": rec.segments.iter().map(|s| glint_io::trace_json::segment(&sf.scene, s)).collect::<Vec<_>>(),
         });

@@ -28,106 +28,94 @@ fn scene(name: &str) -> String {
     repo().join("scenes").join(name).display().to_string()
 }
 
+fn trace(direction: &str, json: bool) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let mut args = vec![
+        "trace",
+        "--origin",
+        "0,0,0",
+        "--direction",
+        direction,
+        "--sphere",
+        "3,0,0,1",
+    ];
+    if json {
+        args.push("--json");
+    }
+    let o = glint(&args, dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    stdout(&o)
+}
+
+/// README.md's example, word for word: the numbers a student computes by hand.
 #[test]
 fn trace_worked_example_in_words() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = glint(
-        &[
-            "trace",
-            "--origin",
-            "0,0,0",
-            "--direction",
-            "1,0,0",
-            "--sphere",
-            "3,0,0,1",
-        ],
-        dir.path(),
+    assert_eq!(
+        trace("1,0,0", false),
+        "\
+The ray     P(t) = O + tD  with  O = (0, 0, 0)  and  D = (1, 0, 0)
+The sphere  |P - C| = r    with  C = (3, 0, 0)  and  r = 1
+
+Substituting the ray into the sphere gives a quadratic in t:  a t^2 + b t + c = 0,  with m = O - C = (-3, 0, 0)
+  a = D.D           = 1
+  b = 2 D.m         = -6
+  c = m.m - r^2     = 8
+  discriminant b^2 - 4ac = 4
+
+Verdict: the discriminant is not negative, so the line meets the sphere.
+  roots t = (-b -+ sqrt(discriminant)) / 2a:  t1 = 2  and  t2 = 4
+
+Nearest hit:  t = 2  (the smallest root with t >= 0)
+  hit point   P = O + tD          = (2, 0, 0)
+  normal      N = (P - C) / r     = (-1, 0, 0)
+  reflected   R = D - 2(D.N)N     = (-1, 0, 0)
+"
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let s = stdout(&o);
-    for needle in [
-        "a = D.D           = 1",
-        "b = 2 D.m         = -6",
-        "c = m.m - r^2     = 8",
-        "discriminant b^2 - 4ac = 4",
-        "t1 = 2  and  t2 = 4",
-        "t = 2",
-        "P = O + tD          = (2, 0, 0)",
-        "N = (P - C) / r     = (-1, 0, 0)",
-        "R = D - 2(D.N)N     = (-1, 0, 0)",
-    ] {
-        assert!(s.contains(needle), "missing '{needle}' in:\n{s}");
-    }
 }
 
+/// The miss: b^2 - 4ac of the printed a = 5, b = -6, c = 8 is exactly -124; the robust
+/// form that decides rounds to -124.00001 in f32, and a note says so.
+#[test]
+fn trace_miss_in_words_shows_the_textbook_discriminant() {
+    let s = trace("1,2,0", false);
+    let want = "  a = D.D           = 5
+  b = 2 D.m         = -6
+  c = m.m - r^2     = 8
+  discriminant b^2 - 4ac = -124
+  (note: the verdict and the roots use its robust form 4a(r^2 - |l|^2), l = m - (D.m / a) D,
+   which avoids cancellation for small or distant spheres; in single precision it is -124.00001)
+
+Verdict: the discriminant is negative, so the quadratic has no real roots:
+the ray misses the sphere.
+";
+    assert!(s.ends_with(want), "{s}");
+    assert!(
+        !trace("1,0,0", false).contains("note"),
+        "no note where both forms agree"
+    );
+}
+
+/// JSON numbers are the shortest decimals that read back as the same f32.
 #[test]
 fn trace_worked_example_json() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = glint(
-        &[
-            "trace",
-            "--origin",
-            "0,0,0",
-            "--direction",
-            "1,0,0",
-            "--sphere",
-            "3,0,0,1",
-            "--json",
-        ],
-        dir.path(),
+    assert_eq!(
+        trace("1,0,0", true),
+        r#"{"a":1,"b":-6,"c":8,"center":[3,0,0],"direction":[1,0,0],"discriminant":4,"hit":true,"normal":[-1,0,0],"origin":[0,0,0],"point":[2,0,0],"radius":1,"reflected":[-1,0,0],"robust_discriminant":4,"roots":[2,4],"t":2}"#
+            .to_string()
+            + "\n"
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: Value = serde_json::from_str(&stdout(&o)).expect("one JSON object");
-    assert_eq!(v["a"], 1.0);
-    assert_eq!(v["b"], -6.0);
-    assert_eq!(v["c"], 8.0);
-    assert_eq!(v["discriminant"], 4.0);
-    assert_eq!(v["hit"], true);
-    assert_eq!(v["roots"], serde_json::json!([2.0, 4.0]));
-    assert_eq!(v["t"], 2.0);
-    assert_eq!(v["point"], serde_json::json!([2.0, 0.0, 0.0]));
-    assert_eq!(v["normal"], serde_json::json!([-1.0, 0.0, 0.0]));
-    assert_eq!(v["reflected"], serde_json::json!([-1.0, 0.0, 0.0]));
-}
-
-#[test]
-fn trace_miss_json_and_words() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = glint(
-        &[
-            "trace",
-            "--origin",
-            "0,0,0",
-            "--direction",
-            "1,2,0",
-            "--sphere",
-            "3,0,0,1",
-            "--json",
-        ],
-        dir.path(),
+    assert_eq!(
+        trace("1,2,0", true),
+        r#"{"a":5,"b":-6,"c":8,"center":[3,0,0],"direction":[1,2,0],"discriminant":-124,"hit":false,"normal":null,"origin":[0,0,0],"point":null,"radius":1,"reflected":null,"robust_discriminant":-124.00001,"roots":[],"t":null}"#
+            .to_string()
+            + "\n"
     );
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
-    assert_eq!(v["a"], 5.0);
-    assert_eq!(v["b"], -6.0);
-    assert_eq!(v["c"], 8.0);
-    assert!((v["discriminant"].as_f64().unwrap() + 124.0).abs() < 1e-3);
-    assert_eq!(v["hit"], false);
-    assert_eq!(v["roots"], serde_json::json!([]));
-    assert!(v["t"].is_null() && v["point"].is_null());
-    let o = glint(
-        &[
-            "trace",
-            "--origin",
-            "0,0,0",
-            "--direction",
-            "1,2,0",
-            "--sphere",
-            "3,0,0,1",
-        ],
-        dir.path(),
+    // An f32 that is not a short decimal in f64 (0.1) prints as its own shortest form.
+    let v = trace("0.1,0,0", true);
+    assert!(
+        v.contains(r#""direction":[0.1,0,0]"#) && v.contains(r#""a":0.010000001,"#),
+        "{v}"
     );
-    assert!(stdout(&o).contains("misses"), "{}", stdout(&o));
 }
 
 #[test]
@@ -237,7 +225,7 @@ fn trace_pixel_reports_blocked_shadow_ray() {
                     .find(|s| s["blocked"] == true)
                     .unwrap();
                 assert!(s["blocked_by"].is_string());
-                assert_eq!(s["contribution"], serde_json::json!([0.0, 0.0, 0.0]));
+                assert_eq!(s["contribution"], serde_json::json!([0, 0, 0]));
                 found = true;
                 break;
             }

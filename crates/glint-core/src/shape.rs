@@ -91,6 +91,16 @@ pub struct SphereQuadratic {
     pub roots: Option<(f32, f32)>,
 }
 
+impl SphereQuadratic {
+    /// b^2 - 4ac as the textbook writes it, in double precision from these (single
+    /// precision) coefficients: what a reader gets from the printed a, b and c. The hit
+    /// decision and the roots use the robust [`SphereQuadratic::discriminant`] instead.
+    pub fn textbook_discriminant(&self) -> f64 {
+        let (a, b, c) = (f64::from(self.a), f64::from(self.b), f64::from(self.c));
+        b * b - 4.0 * a * c
+    }
+}
+
 impl Sphere {
     pub fn new(center: Vec3, radius: f32) -> Sphere {
         Sphere { center, radius }
@@ -564,6 +574,7 @@ mod tests {
         let ray = Ray::new(Vec3::ZERO, Vec3::X);
         let q = unit_sphere_at_3().quadratic(&ray);
         assert_eq!((q.a, q.b, q.c, q.discriminant), (1.0, -6.0, 8.0, 4.0));
+        assert_eq!(q.textbook_discriminant(), 4.0);
         assert_eq!(q.roots, Some((2.0, 4.0)));
         let hit = unit_sphere_at_3().intersect(&ray, 0.0, f32::INFINITY).unwrap();
         assert_eq!(hit.t, 2.0);
@@ -578,6 +589,9 @@ mod tests {
         let q = unit_sphere_at_3().quadratic(&ray);
         assert_eq!((q.a, q.b, q.c), (5.0, -6.0, 8.0));
         assert!((q.discriminant - -124.0).abs() < 1e-4, "{}", q.discriminant);
+        // The robust form rounds differently; the textbook's from the coefficients is exact.
+        assert_ne!(q.discriminant, -124.0);
+        assert_eq!(q.textbook_discriminant(), -124.0);
         assert_eq!(q.roots, None);
         assert!(unit_sphere_at_3().intersect(&ray, 0.0, f32::INFINITY).is_none());
     }

@@ -30,6 +30,7 @@ use glint_core::scene::Accel;
 use glint_core::shape::Sphere;
 use glint_io::image_out::{linear_to_srgb, tonemap};
 use glint_io::scene_file::{parse_scene, SceneFile};
+use glint_io::trace_json::{num, sphere_quadratic};
 use serde_json::{json, Value};
 
 #[cfg(target_arch = "wasm32")]
@@ -40,44 +41,20 @@ pub const MAX_SIDE: u32 = 4096;
 
 use glint_io::trace_json::v3;
 
-/// A finite number as JSON, else null (JSON has no infinity or NaN).
-fn num(x: f32) -> Value {
-    if x.is_finite() {
-        json!(x)
-    } else {
-        Value::Null
-    }
-}
-
-/// Everything [`Sphere::quadratic`] says about one ray and one sphere, plus the nearest hit
-/// with t >= 0 (the same answer and field names as `glint trace --origin --direction
-/// --sphere --json`).
+/// The worked example as [`sphere_quadratic`] gives it (the same answer and field names as
+/// `glint trace --origin --direction --sphere --json`), with a one-line verdict.
 pub fn quadratic_json(origin: Vec3, direction: Vec3, center: Vec3, radius: f32) -> Value {
     let sphere = Sphere::new(center, radius);
     let ray = Ray::new(origin, direction);
-    let q = sphere.quadratic(&ray);
-    let hit = sphere.intersect(&ray, 0.0, f32::INFINITY);
-    let verdict = match (q.roots, hit) {
+    let verdict = match (sphere.quadratic(&ray).roots, sphere.intersect(&ray, 0.0, f32::INFINITY)) {
         (None, _) => "miss: the discriminant is negative, no real roots",
         (Some(_), None) => "miss: both roots are negative, the sphere is behind the ray",
         (Some((t0, _)), Some(_)) if t0 < 0.0 => "hit: the origin is inside, the far root is the hit",
         (Some(_), Some(_)) => "hit: the nearest root with t >= 0",
     };
-    json!({
-        "origin": v3(origin),
-        "direction": v3(direction),
-        "center": v3(center),
-        "radius": radius,
-        "a": num(q.a), "b": num(q.b), "c": num(q.c),
-        "discriminant": num(q.discriminant),
-        "hit": hit.is_some(),
-        "roots": q.roots.map(|(t0, t1)| vec![num(t0), num(t1)]).unwrap_or_default(),
-        "t": hit.map(|h| num(h.t)).unwrap_or(Value::Null),
-        "point": hit.map(|h| v3(h.point)).unwrap_or(Value::Null),
-        "normal": hit.map(|h| v3(h.normal)).unwrap_or(Value::Null),
-        "reflected": hit.map(|h| v3(reflect(direction, h.normal))).unwrap_or(Value::Null),
-        "verdict": verdict,
-    })
+    let mut out = sphere_quadratic(origin, direction, center, radius);
+    out["verdict"] = json!(verdict);
+    out
 }
 
 /// The explainer: a ray from `origin` along `direction` (2D, in the z = 0 plane) among
@@ -415,12 +392,12 @@ mod tests {
             (q["a"].as_f64(), q["b"].as_f64(), q["c"].as_f64()),
             (Some(1.0), Some(-6.0), Some(8.0))
         );
-        assert_eq!(q["discriminant"], json!(4.0));
-        assert_eq!(q["t"], json!(2.0));
-        assert_eq!(q["roots"], json!([2.0, 4.0]));
+        assert_eq!(q["discriminant"], json!(4));
+        assert_eq!(q["t"], json!(2));
+        assert_eq!(q["roots"], json!([2, 4]));
         let miss = quadratic_json(Vec3::ZERO, Vec3::new(1.0, 2.0, 0.0), Vec3::new(3.0, 0.0, 0.0), 1.0);
         assert_eq!(miss["hit"], json!(false));
-        assert!((miss["discriminant"].as_f64().unwrap() + 124.0).abs() < 1e-3);
+        assert_eq!(miss["discriminant"], json!(-124));
         assert!(miss["verdict"].as_str().unwrap().starts_with("miss"));
     }
 
@@ -430,8 +407,8 @@ mod tests {
         let out = explain([0.0, 0.0], [1.0, 0.0], &[[3.0, 0.0, 1.0], [-3.0, 0.0, 1.0]], 8);
         let segs = out["segments"].as_array().unwrap();
         assert_eq!(segs[0]["hit"]["sphere"], json!(0));
-        assert_eq!(segs[0]["hit"]["t"], json!(2.0));
-        assert_eq!(segs[0]["hit"]["reflected"], json!([-1.0, 0.0, 0.0]));
+        assert_eq!(segs[0]["hit"]["t"], json!(2));
+        assert_eq!(segs[0]["hit"]["reflected"], json!([-1, 0, 0]));
         assert_eq!(segs[1]["hit"]["sphere"], json!(1));
         // Then back and forth until the segment limit.
         assert_eq!(segs.len(), 8);
