@@ -5,6 +5,7 @@ use crate::render_cmd::{build_accel, load};
 use crate::vec_arg::vec;
 use clap::Args;
 use glint_core::scene::Accel;
+use glint_io::trace_json::{num, v3};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -15,10 +16,16 @@ pub struct InfoArgs {
     /// One JSON object (keys: objects, triangles, unique_triangles, lights, bounds, bytes, ...).
     #[arg(long)]
     pub json: bool,
+    /// Which of the file's cameras the image size is given for, by name or index.
+    #[arg(long)]
+    pub camera: Option<String>,
 }
 
 pub fn run(args: InfoArgs) -> Result<(), String> {
     let mut sf = load(args.scene.as_deref())?;
+    if let Some(c) = &args.camera {
+        sf.select_camera(c)?;
+    }
     // Median of three builds: the first one also pays for page faults.
     let mut times: Vec<f64> = (0..3).map(|_| build_accel(&mut sf, Accel::Bvh)).collect();
     times.sort_by(f64::total_cmp);
@@ -62,6 +69,11 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
                 "max_depth": s.max_depth, "max_leaf_size": s.max_leaf_size, "sah_cost": s.sah_cost,
             })),
             "image": [sf.camera.width, sf.camera.height],
+            "cameras": sf.cameras.iter().map(|c| json!({
+                "name": c.name, "eye": v3(c.camera.eye), "look_at": v3(c.camera.look_at),
+                "vfov": num(c.camera.vfov_degrees), "image": [c.camera.width, c.camera.height],
+                "selected": c.camera == sf.camera,
+            })).collect::<Vec<_>>(),
             "spp": sf.render.spp,
             "warnings": sf.warnings,
         });
@@ -126,6 +138,19 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
         sf.render.spp,
         sf.render.integrator.name()
     );
+    for (i, c) in sf.cameras.iter().enumerate() {
+        let mark = if c.camera == sf.camera { " (used)" } else { "" };
+        let head = if i == 0 { "cameras" } else { "" };
+        println!(
+            "{head:<11} {i} '{}': eye {}, looking at {}, {} degrees vertical, {}x{}{mark}",
+            c.name,
+            vec(c.camera.eye),
+            vec(c.camera.look_at),
+            crate::vec_arg::num(c.camera.vfov_degrees),
+            c.camera.width,
+            c.camera.height
+        );
+    }
     Ok(())
 }
 

@@ -20,6 +20,9 @@ use std::time::Instant;
 /// Settings that override what the scene file says.
 #[derive(Args, Debug, Clone)]
 pub struct SceneOverrides {
+    /// Which of the file's cameras to use, by name or index (0 = the first; `glint info` lists them).
+    #[arg(long)]
+    pub camera: Option<String>,
     /// Image width in pixels (keeps the scene's aspect ratio when --height is not given).
     #[arg(long)]
     pub width: Option<u32>,
@@ -110,6 +113,9 @@ fn parse_integrator(s: &str) -> Result<Integrator, String> {
 
 impl SceneOverrides {
     pub fn apply(&self, sf: &mut SceneFile) -> Result<(), String> {
+        if let Some(c) = &self.camera {
+            sf.select_camera(c)?;
+        }
         let (w0, h0) = (sf.camera.width, sf.camera.height);
         let (w, h) = match (self.width, self.height) {
             (None, None) => (w0, h0),

@@ -547,3 +547,66 @@ fn path_tracer_render_with_time_limit_aux_and_checkpoint() {
         stderr(&o)
     );
 }
+
+/// A Mitsuba scene with two sensors: the default one and 'top'.
+fn two_sensor_scene(dir: &Path) -> String {
+    let xml = r#"<scene version="3.0.0"><integrator type="direct"/>
+    <sensor type="perspective"><float name="fov" value="40"/>
+        <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="8"/></film></sensor>
+    <sensor type="perspective" id="top"><float name="fov" value="40"/>
+        <transform name="to_world"><lookat origin="0, 5, 0" target="0, 0, 0" up="0, 0, 1"/></transform>
+        <film type="hdrfilm"><integer name="width" value="12"/><integer name="height" value="12"/></film></sensor>
+    <shape type="sphere"><bsdf type="diffuse"/></shape>
+    <emitter type="constant"/></scene>"#;
+    let p = dir.join("two.xml");
+    std::fs::write(&p, xml).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn camera_flag_picks_one_of_the_files_cameras() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = two_sensor_scene(dir.path());
+    let o = glint(&["info", &scene], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = stdout(&o);
+    assert!(s.contains("cameras     0 'sensor 0': eye (0, 0, 5)"), "{s}");
+    assert!(s.contains("16x8 (used)") && s.contains("1 'top': eye (0, 5, 0)"), "{s}");
+    let o = glint(&["info", &scene, "--camera", "top", "--json"], dir.path());
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["image"], serde_json::json!([12, 12]));
+    assert_eq!(v["cameras"][1]["name"], "top");
+    assert_eq!(v["cameras"][1]["selected"], true);
+    // Render and trace through the chosen camera: its film size and its view.
+    for which in ["top", "1"] {
+        let o = glint(
+            &["render", &scene, "--camera", which, "-o", "top.png", "-q"],
+            dir.path(),
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        let png = std::fs::read(dir.path().join("top.png")).unwrap();
+        assert_eq!(&png[16..24], &[0, 0, 0, 12, 0, 0, 0, 12], "a 12x12 PNG");
+    }
+    let o = glint(
+        &["trace", &scene, "--camera", "top", "--pixel", "6,6", "--json"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["segments"][0]["origin"], serde_json::json!([0, 5, 0]));
+    // Unknown: an error that lists the cameras, from every command.
+    for cmd in ["render", "trace", "info"] {
+        let mut args = vec![cmd, scene.as_str(), "--camera", "side"];
+        if cmd == "trace" {
+            args.extend(["--pixel", "0,0"]);
+        }
+        let o = glint(&args, dir.path());
+        assert!(!o.status.success(), "{cmd}");
+        assert!(
+            stderr(&o).contains("no camera 'side' in the scene; give a name or an index: 0 'sensor 0', 1 'top'"),
+            "{cmd}: {}",
+            stderr(&o)
+        );
+    }
+}

@@ -1,6 +1,7 @@
 //! glint's edge: scene files in, image files out. The core crate knows nothing of files;
 //! everything that touches the file system lives here.
 
+pub mod cameras;
 pub mod convert;
 pub mod gltf_scene;
 pub mod image_in;

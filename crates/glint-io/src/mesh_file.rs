@@ -144,6 +144,7 @@ pub fn viewer_scene(file: &str, meshes: Vec<ViewerMesh>, warnings: Vec<String>) 
     Ok(SceneFile {
         scene,
         camera,
+        cameras: vec![crate::cameras::NamedCamera::new("default", camera)],
         render,
         tonemap: ToneMap::default(),
         exposure: 0.0,

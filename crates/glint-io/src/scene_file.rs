@@ -31,6 +31,10 @@ pub struct SceneFile {
     pub scene: Scene,
     /// Built with the `[render]` width and height.
     pub camera: Camera,
+    /// Every camera the file defines, in file order, the first being `camera` as loaded
+    /// (a camera glint makes for a file without one is listed as `default`); see
+    /// [`SceneFile::select_camera`].
+    pub cameras: Vec<crate::cameras::NamedCamera>,
     /// spp, seed, integrator and trace settings from `[render]`; `threads` is 0 (all cores).
     pub render: RenderSettings,
     pub tonemap: ToneMap,
@@ -145,6 +149,7 @@ pub fn parse_scene(source: &str, file_name: &str) -> Result<SceneFile, SceneErro
     Ok(SceneFile {
         scene,
         camera,
+        cameras: vec![crate::cameras::NamedCamera::new("camera", camera)],
         render: render.settings,
         tonemap: render.tonemap,
         exposure: render.exposure,

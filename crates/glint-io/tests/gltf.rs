@@ -1058,3 +1058,36 @@ fn sampler_wrap_s_and_t_apply_per_axis() {
     assert_close(at(0.625, 0.125), Vec3::Z, 1e-3);
     assert_close(at(0.875, 0.125), Vec3::ONE, 1e-3);
 }
+
+// ---- cameras ----
+
+#[test]
+fn every_camera_node_is_listed_and_selectable_by_name_or_index() {
+    let rest = r#""cameras": [{"type": "perspective", "perspective": {"yfov": 0.5, "aspectRatio": 2.0, "znear": 0.1}},
+            {"name": "wide", "type": "perspective", "perspective": {"yfov": 1.0, "znear": 0.1}}],
+        "scene": 0, "scenes": [{"nodes": [0, 1, 2, 3]}],
+        "nodes": [{"mesh": 0}, {"name": "front", "translation": [0, 0, 5], "camera": 0},
+            {"translation": [0, 0, 9], "camera": 1}, {"translation": [0, 0, 7], "camera": 0}]"#;
+    let mut s = parse(&doc(&geometry(&TRI, None), r#""attributes": {"POSITION": 0}"#, rest));
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let names: Vec<&str> = s.cameras.iter().map(|c| c.name.as_str()).collect();
+    // The node's name, else the camera's, else where the node is.
+    assert_eq!(names, ["front", "wide", "nodes[3]"]);
+    assert_eq!(s.camera, s.cameras[0].camera, "the first camera met is the default");
+    s.select_camera("wide").unwrap();
+    assert_close(s.camera.eye, Vec3::new(0.0, 0.0, 9.0), 1e-6);
+    assert!((s.camera.vfov_degrees - 1f32.to_degrees()).abs() < 1e-4);
+    s.select_camera("2").unwrap();
+    assert_close(s.camera.eye, Vec3::new(0.0, 0.0, 7.0), 1e-6);
+    assert_eq!((s.camera.width, s.camera.height), (640, 320), "camera 0's aspect ratio");
+    let e = s.select_camera("back").unwrap_err();
+    assert!(e.contains("0 'front', 1 'wide', 2 'nodes[3]'"), "{e}");
+    // No camera: the framing camera, listed as the one camera.
+    let s = parse(&doc(
+        &geometry(&TRI, None),
+        r#""attributes": {"POSITION": 0}"#,
+        ONE_NODE,
+    ));
+    assert_eq!(s.cameras.len(), 1);
+    assert_eq!((s.cameras[0].name.as_str(), s.cameras[0].camera), ("default", s.camera));
+}

@@ -1434,3 +1434,33 @@ fn shared_hdri_as_a_mitsuba_envmap() {
     // The sun is near the zenith (row < 40 of 512): high above the horizon, +Y up.
     assert!(brightest_direction(&s.scene.sky).y > 0.9);
 }
+
+#[test]
+fn every_sensor_is_a_camera_to_choose() {
+    let xml = r#"<scene version="3.0.0"><integrator type="path"/>
+    <sensor type="perspective"><float name="fov" value="40"/>
+        <film type="hdrfilm"><integer name="width" value="100"/><integer name="height" value="50"/></film>
+        <sampler type="independent"><integer name="sample_count" value="8"/></sampler></sensor>
+    <sensor type="perspective" id="top"><float name="fov" value="60"/>
+        <transform name="to_world"><lookat origin="0, 10, 0" target="0, 0, 0" up="0, 0, 1"/></transform>
+        <film type="hdrfilm"><integer name="width" value="30"/><integer name="height" value="30"/></film>
+        <sampler type="independent"><integer name="sample_count" value="64"/></sampler></sensor>
+    <sensor type="orthographic" id="flat"/>
+    <shape type="sphere"/></scene>"#;
+    let mut s = parse(xml);
+    let names: Vec<&str> = s.cameras.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["sensor 0", "top"], "the orthographic sensor is left out");
+    assert!(
+        s.warnings
+            .iter()
+            .any(|w| w.contains("orthographic") && w.contains("leaves this sensor out")),
+        "{:?}",
+        s.warnings
+    );
+    assert_eq!((s.camera.width, s.camera.height, s.render.spp), (100, 50, 8));
+    s.select_camera("top").unwrap();
+    assert_eq!(s.camera.eye, Vec3::new(0.0, 10.0, 0.0));
+    assert_eq!((s.camera.width, s.camera.height), (30, 30), "the sensor's own film");
+    assert_eq!(s.render.spp, 8, "the first sensor's sampler sets the render");
+    assert!(s.select_camera("flat").unwrap_err().contains("0 'sensor 0', 1 'top'"));
+}

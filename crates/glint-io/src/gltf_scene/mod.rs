@@ -11,6 +11,7 @@
 
 mod data;
 
+use crate::cameras::NamedCamera;
 use crate::image_in::{load_texture, load_texture_from_memory};
 use crate::image_out::ToneMap;
 use crate::mesh_file::{add_viewer_lights, frame};
@@ -178,8 +179,7 @@ fn parse(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, Fail> {
         textures: HashMap::new(),
         materials: HashMap::new(),
         meshes: HashMap::new(),
-        camera: None,
-        cameras: 0,
+        cameras: Vec::new(),
         lights: 0,
     };
     loader.run()?;
@@ -205,8 +205,8 @@ struct Loader<'a> {
     textures: HashMap<(usize, bool, Wrap, Wrap), Arc<ImageTexture>>,
     materials: HashMap<Option<usize>, MatInfo>,
     meshes: HashMap<(usize, usize), Option<Arc<Mesh>>>,
-    camera: Option<Camera>,
-    cameras: usize,
+    /// The camera nodes met, in traversal order (the first is the one rendered).
+    cameras: Vec<NamedCamera>,
     lights: usize,
 }
 
@@ -283,7 +283,7 @@ impl Loader<'_> {
             );
         }
         let mut visited = vec![false; root.nodes.len()];
-        // Depth first, in document order (the first camera met is the one used).
+        // Depth first, in document order (the first camera met is the one rendered).
         let mut stack: Vec<(usize, Mat4, usize)> = roots.iter().rev().map(|&n| (n, Mat4::IDENTITY, 0)).collect();
         while let Some((n, parent, depth)) = stack.pop() {
             let Some(node) = root.nodes.get(n) else { continue };
@@ -325,7 +325,14 @@ impl Loader<'_> {
             );
         }
         if let Some(c) = node.camera {
-            self.camera_node(&field, c.value(), affine, finite);
+            if let Some(camera) = self.camera_node(c.value(), affine, finite) {
+                let name = node
+                    .name
+                    .clone()
+                    .or_else(|| self.root.cameras.get(c.value()).and_then(|c| c.name.clone()))
+                    .unwrap_or(field.clone());
+                self.cameras.push(NamedCamera::new(name, camera));
+            }
         }
         if let Some(l) = node.extensions.as_ref().and_then(|e| e.khr_lights_punctual.as_ref()) {
             self.light_node(&field, l.light.value(), affine, finite, node.name.as_deref());
@@ -379,15 +386,10 @@ impl Loader<'_> {
         Ok(())
     }
 
-    fn camera_node(&mut self, field: &str, ci: usize, world: Affine3A, finite: bool) {
-        self.cameras += 1;
-        if self.cameras > 1 {
-            if self.cameras == 2 {
-                self.warn(field, "a second camera; glint renders from the first one it met");
-            }
-            return;
-        }
-        let Some(cam) = self.root.cameras.get(ci) else { return };
+    /// The camera `ci` placed by its node's `world` transform; `None` (warned) where it
+    /// cannot be placed.
+    fn camera_node(&mut self, ci: usize, world: Affine3A, finite: bool) -> Option<Camera> {
+        let cam = self.root.cameras.get(ci)?;
         let cfield = format!("cameras[{ci}]");
         let (vfov, aspect) = match (cam.type_, &cam.perspective, &cam.orthographic) {
             (Checked::Valid(json::camera::Type::Perspective), Some(p), _) => (p.yfov.to_degrees(), p.aspect_ratio),
@@ -401,8 +403,11 @@ impl Loader<'_> {
                 (DEFAULT_FOV, Some(o.xmag / o.ymag))
             }
             _ => {
-                self.warn(&cfield, "the camera has no projection; glint frames the scene instead");
-                return;
+                self.warn(
+                    &cfield,
+                    "the camera has no projection; glint leaves it out (a file without cameras is framed)",
+                );
+                return None;
             }
         };
         let (width, height) = match aspect {
@@ -421,11 +426,14 @@ impl Loader<'_> {
             Err("its node's transform is degenerate".to_string())
         };
         match camera {
-            Ok(c) => self.camera = Some(c),
-            Err(e) => self.warn(
-                &cfield,
-                format!("cannot place the camera ({e}); glint frames the scene instead"),
-            ),
+            Ok(c) => Some(c),
+            Err(e) => {
+                self.warn(
+                    &cfield,
+                    format!("cannot place the camera ({e}); glint leaves it out (a file without cameras is framed)"),
+                );
+                None
+            }
         }
     }
 
@@ -859,14 +867,15 @@ impl Loader<'_> {
             // alone rarely light an asset).
             add_viewer_lights(&mut self.scene);
         }
-        let camera = match self.camera.take() {
-            Some(c) => c,
-            None => frame(lo, hi, DEFAULT_FOV, DEFAULT_WIDTH, DEFAULT_HEIGHT)
-                .ok_or_else(|| Fail::at("", "cannot frame the scene: its bounds are not finite"))?,
-        };
+        if self.cameras.is_empty() {
+            let framing = frame(lo, hi, DEFAULT_FOV, DEFAULT_WIDTH, DEFAULT_HEIGHT)
+                .ok_or_else(|| Fail::at("", "cannot frame the scene: its bounds are not finite"))?;
+            self.cameras.push(NamedCamera::new("default", framing));
+        }
         Ok(SceneFile {
             scene: self.scene,
-            camera,
+            camera: self.cameras[0].camera,
+            cameras: self.cameras,
             render: RenderSettings {
                 integrator: Integrator::Path,
                 ..RenderSettings::default()

@@ -386,7 +386,7 @@ impl<'a> Builder<'a> {
             },
         };
         let mut integrator_seen = false;
-        let mut sensor_seen = false;
+        let mut cameras = Vec::new();
         let mut shape_index = 0;
         for c in &root.children {
             match c.tag.as_str() {
@@ -399,12 +399,31 @@ impl<'a> Builder<'a> {
                     self.integrator(c, &mut settings.render)?;
                 }
                 "sensor" => {
-                    if sensor_seen {
-                        self.warn(c, "a second sensor: ignored (glint renders the first)");
-                        continue;
+                    // The first sensor's film and sampler set the render; a later one
+                    // (for --camera) brings its camera and image size alone; one glint cannot
+                    // read is a warning, not an error, and is left out of the list.
+                    let mut later = Settings {
+                        camera: None,
+                        render: settings.render,
+                    };
+                    let camera = if cameras.is_empty() {
+                        self.sensor(c, &mut settings)?;
+                        settings.camera
+                    } else {
+                        match self.sensor(c, &mut later) {
+                            Ok(()) => later.camera,
+                            Err(e) => {
+                                self.warn(c, format!("{}; glint leaves this sensor out of the cameras", e.message));
+                                None
+                            }
+                        }
+                    };
+                    if let Some(camera) = camera {
+                        let name = c
+                            .get("id")
+                            .map_or_else(|| format!("sensor {}", cameras.len()), String::from);
+                        cameras.push(crate::cameras::NamedCamera::new(name, camera));
                     }
-                    sensor_seen = true;
-                    self.sensor(c, &mut settings)?;
                 }
                 "shape" => {
                     shape_index += 1;
@@ -458,9 +477,13 @@ impl<'a> Builder<'a> {
         } else if self.sky_set {
             self.scene.sky = Sky::Constant(self.sky);
         }
+        if cameras.is_empty() {
+            cameras.push(crate::cameras::NamedCamera::new("default", camera));
+        }
         Ok(SceneFile {
             scene: self.scene,
             camera,
+            cameras,
             render: settings.render,
             tonemap: ToneMap::default(),
             exposure: 0.0,

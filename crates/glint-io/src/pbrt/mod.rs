@@ -272,6 +272,7 @@ impl Loader {
         Ok(SceneFile {
             scene: self.scene,
             camera,
+            cameras: vec![crate::cameras::NamedCamera::new("camera", camera)],
             render: self.render,
             tonemap: ToneMap::default(),
             exposure: 0.0,
