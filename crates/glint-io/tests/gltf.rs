@@ -1091,3 +1091,79 @@ fn every_camera_node_is_listed_and_selectable_by_name_or_index() {
     assert_eq!(s.cameras.len(), 1);
     assert_eq!((s.cameras[0].name.as_str(), s.cameras[0].camera), ("default", s.camera));
 }
+
+// ---- vertex colours ----
+
+/// TRI with COLOR_0 from `color_bytes` (accessor 1: `accessor` JSON, after the positions).
+fn coloured_triangle(color_bytes: &[u8], accessor: &str, material: &str) -> String {
+    let mut bytes: Vec<u8> = TRI.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+    bytes.extend(color_bytes);
+    format!(
+        r#"{{"asset": {{"version": "2.0"}},
+        "buffers": [{{"byteLength": {}, "uri": "data:application/octet-stream;base64,{}"}}],
+        "bufferViews": [{{"buffer": 0, "byteLength": 36}}, {{"buffer": 0, "byteOffset": 36, "byteLength": {}}}],
+        "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}}, {{"bufferView": 1, "count": 3, {accessor}}}],
+        "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "COLOR_0": 1}}, "material": 0}}]}}],
+        "materials": [{material}], {ONE_NODE}}}"#,
+        bytes.len(),
+        base64(&bytes),
+        color_bytes.len()
+    )
+}
+
+#[test]
+fn vertex_colours_multiply_the_base_colour() {
+    // Float RGB: red, green, blue corners.
+    let rgb: Vec<u8> = [1.0f32, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+        .iter()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
+    let base = r#"{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 1, 1, 1], "metallicFactor": 0}}"#;
+    let s = parse(&coloured_triangle(
+        &rgb,
+        r#""componentType": 5126, "type": "VEC3""#,
+        base,
+    ));
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let at = |s: &SceneFile, x: f32, y: f32| {
+        let ray = Ray::new(Vec3::new(x, y, 1.0), Vec3::NEG_Z);
+        s.scene.intersect(&ray, 0.0, 10.0).unwrap().surface.color
+    };
+    // At (0.25, 0.5) the barycentrics of the corners (0, 0), (1, 0), (0, 1) are 0.25, 0.25, 0.5.
+    assert_close(at(&s, 0.25, 0.5), Vec3::new(0.25, 0.25, 0.5), 1e-5);
+    // Normalized unsigned bytes, RGBA (alpha unused): 255 is 1, 51 is 0.2.
+    let rgba = [255u8, 51, 0, 7, 255, 51, 0, 7, 255, 51, 0, 7];
+    let acc = r#""componentType": 5121, "normalized": true, "type": "VEC4""#;
+    let s = parse(&coloured_triangle(&rgba, acc, base));
+    assert_close(at(&s, 0.3, 0.3), Vec3::new(1.0, 0.2, 0.0), 1e-6);
+    // Both integrators see base colour x vertex colour, (0.5, 0.2, 0): green 0.4 of red and
+    // no blue in Whitted's diffuse; the path tracer's principled BSDF adds its white
+    // specular layer (a few %).
+    for integrator in [Integrator::Whitted, Integrator::Path] {
+        let mut scene = s.scene.clone();
+        scene.build_accel(glint_core::scene::Accel::default());
+        let camera =
+            glint_core::camera::Camera::new(Vec3::new(0.3, 0.3, 2.0), Vec3::new(0.3, 0.3, 0.0), Vec3::Y, 5.0, 4, 4)
+                .unwrap();
+        let settings = glint_core::render::RenderSettings {
+            integrator,
+            spp: 4,
+            ..s.render
+        };
+        let (film, _) = glint_core::render::render(&scene, &camera, &settings, &|_| {}).unwrap();
+        let c = film.mean();
+        let tol = if integrator == Integrator::Whitted { 1e-4 } else { 0.1 };
+        assert!(
+            c.x > 0.0 && c.z <= tol * c.x && (c.y / c.x - 0.4).abs() <= tol,
+            "{integrator:?}: {c}"
+        );
+    }
+    // Unnormalized bytes are not colours glTF allows.
+    let e = parse_err(&coloured_triangle(
+        &rgba,
+        r#""componentType": 5121, "type": "VEC4""#,
+        base,
+    ));
+    assert_eq!(e.field, "meshes[0].primitives[0].attributes[\"COLOR_0\"]");
+    assert!(e.message.contains("normalized"), "{e}");
+}

@@ -30,6 +30,9 @@ pub struct SurfaceHit {
     /// (analytic shapes, meshes without uvs).
     pub dpdu: Vec3,
     pub dpdv: Vec3,
+    /// The mesh's per-vertex colour interpolated (glTF's `COLOR_0`), which multiplies the
+    /// material's base colour; white where the shape has none.
+    pub color: Vec3,
 }
 
 impl SurfaceHit {
@@ -45,6 +48,7 @@ impl SurfaceHit {
             shading_point: point,
             dpdu: Vec3::ZERO,
             dpdv: Vec3::ZERO,
+            color: Vec3::ONE,
         }
     }
 }

@@ -81,7 +81,9 @@ pub struct Mesh {
     blocks: Vec<Tri4>,
     normals: Vec<Vec3>,
     uvs: Vec<Vec2>,
-    /// Input triangles (vertex indices, input order), when normals or uvs need them.
+    /// Per-vertex colours (multiplying the base colour), or empty.
+    colors: Vec<Vec3>,
+    /// Input triangles (vertex indices, input order), when normals, uvs or colours need them.
     triangles: Vec<[u32; 3]>,
     vertex_count: usize,
     triangle_count: usize,
@@ -119,12 +121,29 @@ impl Mesh {
         normals: Option<Vec<Vec3>>,
         uvs: Option<Vec<Vec2>>,
     ) -> Result<(Mesh, MeshReport), MeshError> {
+        Mesh::with_colors(positions, triangles, normals, uvs, None)
+    }
+
+    /// [`Mesh::new`] with per-vertex colours too (one per vertex), interpolated into
+    /// [`SurfaceHit::color`].
+    pub fn with_colors(
+        positions: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+        normals: Option<Vec<Vec3>>,
+        uvs: Option<Vec<Vec2>>,
+        colors: Option<Vec<Vec3>>,
+    ) -> Result<(Mesh, MeshReport), MeshError> {
         if positions.len() >= u32::MAX as usize || triangles.len() >= u32::MAX as usize {
             return Err(MeshError::TooLarge);
         }
         let normals = normals.unwrap_or_default();
         let uvs = uvs.unwrap_or_default();
-        for (attribute, got) in [("normals", normals.len()), ("uvs", uvs.len())] {
+        let colors = colors.unwrap_or_default();
+        for (attribute, got) in [
+            ("normals", normals.len()),
+            ("uvs", uvs.len()),
+            ("colours", colors.len()),
+        ] {
             if got != 0 && got != positions.len() {
                 return Err(MeshError::AttributeCount {
                     attribute,
@@ -177,12 +196,13 @@ impl Mesh {
         });
         blocks.shrink_to_fit();
         let bounds = boxes.iter().copied().reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)));
-        let smooth_or_uv = !normals.is_empty() || !uvs.is_empty();
+        let per_vertex = !normals.is_empty() || !uvs.is_empty() || !colors.is_empty();
         let mesh = Mesh {
             blocks,
             normals,
             uvs,
-            triangles: if smooth_or_uv { triangles } else { Vec::new() },
+            colors,
+            triangles: if per_vertex { triangles } else { Vec::new() },
             vertex_count: positions.len(),
             triangle_count: kept.len(),
             bvh,
@@ -210,6 +230,10 @@ impl Mesh {
         !self.normals.is_empty()
     }
 
+    pub fn has_colors(&self) -> bool {
+        !self.colors.is_empty()
+    }
+
     /// Bounds of the kept triangles; `None` for an empty mesh.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         self.bounds
@@ -220,6 +244,7 @@ impl Mesh {
         self.blocks.capacity() * std::mem::size_of::<Tri4>()
             + self.normals.capacity() * 12
             + self.uvs.capacity() * 8
+            + self.colors.capacity() * 12
             + self.triangles.capacity() * 12
             + self.bvh.bytes()
     }
@@ -403,6 +428,16 @@ impl Mesh {
             };
             (b0 * ta + hit.b1 * tb + hit.b2 * tc, dpdu, dpdv)
         };
+        let color = if self.colors.is_empty() {
+            Vec3::ONE
+        } else {
+            let (ca, cb, cc) = (
+                self.colors[a as usize],
+                self.colors[b as usize],
+                self.colors[c as usize],
+            );
+            b0 * ca + hit.b1 * cb + hit.b2 * cc
+        };
         SurfaceHit {
             t: hit.t,
             point,
@@ -413,6 +448,7 @@ impl Mesh {
             shading_point,
             dpdu,
             dpdv,
+            color,
         }
     }
 }
@@ -488,6 +524,22 @@ mod tests {
         assert!(m.intersect_t(&up, 0.0, f32::INFINITY).is_none());
         assert!(!m.occluded(&up, 0.0, f32::INFINITY, &mut NoCount));
         assert!(m.occluded(&down, 0.0, f32::INFINITY, &mut NoCount));
+    }
+
+    #[test]
+    fn vertex_colours_are_interpolated() {
+        let p = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
+        let c = vec![Vec3::X, Vec3::Y, Vec3::Z];
+        let (m, _) = Mesh::with_colors(p.clone(), vec![[0, 1, 2]], None, None, Some(c)).unwrap();
+        assert!(m.has_colors());
+        let h = m
+            .intersect_t(&Ray::new(Vec3::new(0.5, 0.25, 1.0), -Vec3::Z), 0.0, f32::INFINITY)
+            .unwrap();
+        assert!((m.surface(&h).color - Vec3::new(0.25, 0.5, 0.25)).length() < 1e-6);
+        let (plain, _) = Mesh::new(p.clone(), vec![[0, 1, 2]], None, None).unwrap();
+        assert_eq!(plain.surface(&h).color, Vec3::ONE);
+        let e = Mesh::with_colors(p, vec![[0, 1, 2]], None, None, Some(vec![Vec3::ONE])).unwrap_err();
+        assert!(e.to_string().contains("3 vertices but 1 colours"), "{e}");
     }
 
     #[test]

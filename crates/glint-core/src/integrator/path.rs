@@ -122,11 +122,12 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
     }
 }
 
-/// The BSDF of `material` at surface coordinates `uv`, textures looked up.
-pub fn bsdf_at(material: &Material, uv: Vec2) -> Bsdf {
+/// The BSDF of `material` at surface coordinates `uv`, textures looked up; `color` (a
+/// mesh's vertex colour, white elsewhere) multiplies the base colour.
+pub fn bsdf_at(material: &Material, uv: Vec2, color: Vec3) -> Bsdf {
     match material {
         Material::Diffuse { albedo } => Bsdf::Diffuse {
-            albedo: albedo.eval(uv).clamp(Vec3::ZERO, Vec3::ONE),
+            albedo: (albedo.eval(uv) * color).clamp(Vec3::ZERO, Vec3::ONE),
         },
         Material::Mirror { tint } => Bsdf::Conductor {
             fresnel: ConductorFresnel::One,
@@ -172,7 +173,7 @@ pub fn bsdf_at(material: &Material, uv: Vec2) -> Bsdf {
         } => {
             let r = roughness.eval(uv).x.clamp(0.0, 1.0);
             Bsdf::Principled {
-                base_color: base_color.eval(uv).clamp(Vec3::ZERO, Vec3::ONE),
+                base_color: (base_color.eval(uv) * color).clamp(Vec3::ZERO, Vec3::ONE),
                 metallic: metallic.eval(uv).x.clamp(0.0, 1.0),
                 alpha: r * r,
                 transmission: transmission.clamp(0.0, 1.0),
@@ -311,7 +312,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
         let bsdf = if !front && !object.two_sided && !material.transmits() {
             Bsdf::Black
         } else {
-            bsdf_at(material, s.uv)
+            bsdf_at(material, s.uv, s.color)
         };
         if depth == 1 {
             first.albedo = bsdf.albedo();

@@ -61,7 +61,7 @@ pub(super) fn whitted<S: Sampler, O: Observer>(
     let eps = settings.ray_epsilon;
     let can_recurse = depth < settings.max_depth;
 
-    let material = whitted_material(&scene.materials[object.material as usize], s.uv);
+    let material = whitted_material(&scene.materials[object.material as usize], s.uv, s.color);
     let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, Whitted::Glass { .. });
     // A lamp whose surface also reflects (an object made an emitter by `add_emitter`, as
     // scene loaders do) shows its light on top of its material.
@@ -196,11 +196,12 @@ enum Whitted {
 }
 
 /// Rough glass is traced as smooth glass, metals as mirrors tinted by their normal-incidence
-/// reflectance, plastic as its diffuse base, glTF materials by their dominant lobe.
-fn whitted_material(m: &Material, uv: glam::Vec2) -> Whitted {
+/// reflectance, plastic as its diffuse base, glTF materials by their dominant lobe. `color`
+/// (a mesh's vertex colour, white elsewhere) multiplies the base colour.
+fn whitted_material(m: &Material, uv: glam::Vec2, color: Vec3) -> Whitted {
     match m {
         Material::Diffuse { albedo } => Whitted::Diffuse {
-            albedo: albedo.eval(uv),
+            albedo: albedo.eval(uv) * color,
         },
         Material::Mirror { tint } => Whitted::Mirror { tint: *tint },
         Material::Glass { ior, tint } | Material::RoughGlass { ior, tint, .. } => {
@@ -222,7 +223,7 @@ fn whitted_material(m: &Material, uv: glam::Vec2) -> Whitted {
             ior,
             ..
         } => {
-            let base = base_color.eval(uv);
+            let base = base_color.eval(uv) * color;
             if *transmission > 0.5 {
                 Whitted::Glass { ior: *ior, tint: base }
             } else if metallic.eval(uv).x > 0.5 {

@@ -545,12 +545,6 @@ impl Loader<'_> {
             self.warn(&field, "the primitive has no POSITION; glint skips it");
             return Ok(None);
         };
-        if attr(Semantic::Colors(0)).is_some() {
-            self.warn(
-                format!("{field}.attributes[\"COLOR_0\"]"),
-                "vertex colours are not supported; glint uses the material's base colour alone",
-            );
-        }
         let pfield = format!("{field}.attributes[\"POSITION\"]");
         let (p, _) = read_accessor(root, &self.buffers, pos, &pfield, &[Type::Vec3], |x| x as f32)?;
         let positions: Vec<Vec3> = p.chunks_exact(3).map(Vec3::from_slice).collect();
@@ -578,6 +572,10 @@ impl Loader<'_> {
                 }
                 Some(v)
             }
+            None => None,
+        };
+        let colors = match attr(Semantic::Colors(0)) {
+            Some(a) => Some(self.vertex_colors(a, &format!("{field}.attributes[\"COLOR_0\"]"), n)?),
             None => None,
         };
         let indices: Vec<u32> = match prim.indices {
@@ -612,8 +610,8 @@ impl Loader<'_> {
                 triangles_lenient(&indices)
             }
         };
-        let (mut mesh, report) =
-            Mesh::new(positions, triangles, normals, uvs).map_err(|e| Fail::at(&field, e.to_string()))?;
+        let (mut mesh, report) = Mesh::with_colors(positions, triangles, normals, uvs, colors)
+            .map_err(|e| Fail::at(&field, e.to_string()))?;
         // glTF culls the back faces of single-sided materials (the default one included).
         let material = prim.material.and_then(|m| root.materials.get(m.value()));
         mesh.set_cull_back_faces(!material.is_some_and(|m| m.double_sided));
@@ -628,6 +626,34 @@ impl Loader<'_> {
             return Ok(None);
         }
         Ok(Some(mesh))
+    }
+
+    /// COLOR_0 (accessor `a`) for `n` vertices: RGB or RGBA (alpha unused, as glint renders
+    /// opaque), float or normalized unsigned byte / short (the accessor reader maps those to
+    /// [0, 1]); linear, multiplying the base colour.
+    fn vertex_colors(&self, a: usize, field: &str, n: usize) -> Result<Vec<Vec3>, Fail> {
+        let normalized = self.root.accessors.get(a).is_some_and(|acc| acc.normalized);
+        match data::component_type(self.root, a) {
+            Some(ComponentType::F32) => {}
+            Some(ComponentType::U8 | ComponentType::U16) if normalized => {}
+            _ => {
+                return Err(Fail::at(
+                    field,
+                    "COLOR_0 must be FLOAT, or UNSIGNED_BYTE or UNSIGNED_SHORT with normalized: true",
+                ))
+            }
+        }
+        let (v, per) = read_accessor(self.root, &self.buffers, a, field, &[Type::Vec3, Type::Vec4], |x| {
+            x as f32
+        })?;
+        let colors: Vec<Vec3> = v
+            .chunks_exact(per)
+            .map(|c| Vec3::new(c[0], c[1], c[2]).max(Vec3::ZERO))
+            .collect();
+        if colors.len() != n {
+            return Err(Fail::at(field, format!("{} colours for {n} positions", colors.len())));
+        }
+        Ok(colors)
     }
 
     /// The image of texture `ti` (decoded from sRGB when `srgb`), with its sampler's wrap.
