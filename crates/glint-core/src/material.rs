@@ -1,14 +1,17 @@
-//! Materials: what a surface is made of, as a scene describes it (with textures). The path
-//! tracer turns a material into a [`crate::bsdf::Bsdf`] at each hit by looking its textures
-//! up; the Whitted integrator understands the smooth ones (diffuse, mirror, glass) and treats
-//! the others by their closest smooth equivalent.
+//! Materials: what a surface is made of, as a scene describes it (with textures), and what it
+//! is at one surface point. The material layer turns a material into what an integrator
+//! shades with, textures looked up: [`Material::bsdf`] for the path tracer,
+//! [`Material::smooth`] (diffuse, mirror or glass: the closest smooth equivalent) for the
+//! Whitted integrator, and [`Material::shading_normal`] (normal maps) for both.
 //!
 //! Roughness is the GGX `alpha` everywhere (Mitsuba's convention: 0 = perfectly smooth),
 //! except in [`Material::MetalRough`], which keeps glTF's perceptual roughness (alpha =
 //! roughness^2). Scalar textures (roughness, metallic) use the texture's first channel.
 
+use crate::bsdf::{Bsdf, ConductorFresnel};
+use crate::geometry::hit::SurfaceHit;
 use crate::texture::Texture;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Material {
@@ -77,6 +80,141 @@ impl NormalMap {
 }
 
 impl Material {
+    /// The BSDF at surface coordinates `uv`, textures looked up: what the path tracer
+    /// scatters with. `color` (a mesh's vertex colour, [`SurfaceHit::color`]; white
+    /// elsewhere) multiplies the base colour. Emitters do not reflect ([`Bsdf::Black`]).
+    pub fn bsdf(&self, uv: Vec2, color: Vec3) -> Bsdf {
+        match self {
+            Material::Diffuse { albedo } => Bsdf::Diffuse {
+                albedo: (albedo.eval(uv) * color).clamp(Vec3::ZERO, Vec3::ONE),
+            },
+            Material::Mirror { tint } => Bsdf::Conductor {
+                fresnel: ConductorFresnel::One,
+                tint: *tint,
+                alpha: 0.0,
+            },
+            Material::Glass { ior, tint } => Bsdf::Dielectric {
+                eta: *ior,
+                tint: *tint,
+                alpha: 0.0,
+            },
+            Material::RoughGlass { ior, tint, roughness } => Bsdf::Dielectric {
+                eta: *ior,
+                tint: *tint,
+                alpha: *roughness,
+            },
+            Material::Conductor {
+                eta,
+                k,
+                tint,
+                roughness,
+            } => Bsdf::Conductor {
+                fresnel: ConductorFresnel::Complex { eta: *eta, k: *k },
+                tint: *tint,
+                alpha: roughness.eval(uv).x.max(0.0),
+            },
+            Material::Plastic {
+                diffuse,
+                ior,
+                roughness,
+            } => Bsdf::Plastic {
+                diffuse: diffuse.eval(uv).clamp(Vec3::ZERO, Vec3::ONE),
+                eta: *ior,
+                alpha: *roughness,
+            },
+            Material::MetalRough {
+                base_color,
+                metallic,
+                roughness,
+                transmission,
+                ior,
+                ..
+            } => {
+                let r = roughness.eval(uv).x.clamp(0.0, 1.0);
+                Bsdf::Principled {
+                    base_color: (base_color.eval(uv) * color).clamp(Vec3::ZERO, Vec3::ONE),
+                    metallic: metallic.eval(uv).x.clamp(0.0, 1.0),
+                    alpha: r * r,
+                    transmission: transmission.clamp(0.0, 1.0),
+                    eta: *ior,
+                }
+            }
+            Material::Emissive { .. } => Bsdf::Black,
+        }
+    }
+
+    /// The tangent-space normal map, for the materials that have one.
+    pub fn normal_map(&self) -> Option<&NormalMap> {
+        match self {
+            Material::MetalRough { normal_map, .. } => normal_map.as_ref(),
+            _ => None,
+        }
+    }
+
+    /// The shading normal at hit `s`, turned to the side of the unit normal `n` (the
+    /// geometric normal, or its reverse on the side a ray arrived from), with the normal map
+    /// applied where the material has one. A mapped normal that would dip below the true
+    /// surface (within 1e-3 of it) is ignored: it would let light through the surface.
+    pub fn shading_normal(&self, s: &SurfaceHit, n: Vec3) -> Vec3 {
+        let ns = if s.shading_normal.dot(n) < 0.0 {
+            -s.shading_normal
+        } else {
+            s.shading_normal
+        };
+        match self.normal_map() {
+            Some(map) => {
+                let mapped = map.perturb(s.uv, ns, s.dpdu, s.dpdv);
+                if mapped.dot(n) > 1e-3 {
+                    mapped
+                } else {
+                    ns
+                }
+            }
+            None => ns,
+        }
+    }
+
+    /// Rough glass is traced as smooth glass, metals as mirrors tinted by their normal-incidence
+    /// reflectance, plastic as its diffuse base, glTF materials by their dominant lobe.
+    /// `color` multiplies the base colour, as in [`Material::bsdf`].
+    pub fn smooth(&self, uv: Vec2, color: Vec3) -> SmoothMaterial {
+        match self {
+            Material::Diffuse { albedo } => SmoothMaterial::Diffuse {
+                albedo: albedo.eval(uv) * color,
+            },
+            Material::Mirror { tint } => SmoothMaterial::Mirror { tint: *tint },
+            Material::Glass { ior, tint } | Material::RoughGlass { ior, tint, .. } => {
+                SmoothMaterial::Glass { ior: *ior, tint: *tint }
+            }
+            Material::Emissive { radiance } => SmoothMaterial::Emissive { radiance: *radiance },
+            Material::Conductor { eta, k, tint, .. } => {
+                let (eta, k) = (*eta, *k);
+                let r0 =
+                    ((eta - Vec3::ONE) * (eta - Vec3::ONE) + k * k) / ((eta + Vec3::ONE) * (eta + Vec3::ONE) + k * k);
+                SmoothMaterial::Mirror { tint: *tint * r0 }
+            }
+            Material::Plastic { diffuse, .. } => SmoothMaterial::Diffuse {
+                albedo: diffuse.eval(uv),
+            },
+            Material::MetalRough {
+                base_color,
+                metallic,
+                transmission,
+                ior,
+                ..
+            } => {
+                let base = base_color.eval(uv) * color;
+                if *transmission > 0.5 {
+                    SmoothMaterial::Glass { ior: *ior, tint: base }
+                } else if metallic.eval(uv).x > 0.5 {
+                    SmoothMaterial::Mirror { tint: base }
+                } else {
+                    SmoothMaterial::Diffuse { albedo: base }
+                }
+            }
+        }
+    }
+
     /// True for materials that let light through (their backs are never black).
     pub fn transmits(&self) -> bool {
         match self {
@@ -100,30 +238,14 @@ impl Material {
     }
 }
 
-/// Unpolarised Fresnel reflectance of a smooth dielectric interface.
-/// `cos_i` is the cosine between the incident direction (reversed) and the normal on the
-/// side the light comes from; `eta` is n_transmitted / n_incident.
-/// Returns (reflectance, cos_t), with reflectance 1 under total internal reflection.
-#[inline]
-pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> (f32, f32) {
-    let cos_i = cos_i.clamp(0.0, 1.0);
-    let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
-    if sin2_t >= 1.0 {
-        return (1.0, 0.0);
-    }
-    let cos_t = (1.0 - sin2_t).sqrt();
-    let r_parl = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
-    let r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-    (0.5 * (r_parl * r_parl + r_perp * r_perp), cos_t)
-}
-
-/// Snell's law: the refracted direction of unit `d` through a surface with unit normal `n`
-/// facing against `d` (n.d < 0), with `eta` = n_transmitted / n_incident and the
-/// transmitted cosine from [`fresnel_dielectric`].
-#[inline]
-pub fn refract(d: Vec3, n: Vec3, eta: f32, cos_t: f32) -> Vec3 {
-    let cos_i = -d.dot(n);
-    (d / eta + n * (cos_i / eta - cos_t)).normalize()
+/// A material as the Whitted model sees it at one point: textures looked up, and every
+/// material mapped to its closest smooth equivalent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SmoothMaterial {
+    Diffuse { albedo: Vec3 },
+    Mirror { tint: Vec3 },
+    Glass { ior: f32, tint: Vec3 },
+    Emissive { radiance: Vec3 },
 }
 
 #[cfg(test)]
@@ -155,50 +277,91 @@ mod tests {
         assert_eq!(map.perturb(glam::Vec2::ZERO, Vec3::Z, Vec3::ZERO, Vec3::ZERO), Vec3::Z);
     }
 
-    #[test]
-    fn fresnel_normal_incidence() {
-        // ((n1 - n2) / (n1 + n2))^2 = (0.5 / 2.5)^2 = 0.04 for glass.
-        let (f, cos_t) = fresnel_dielectric(1.0, 1.5);
-        assert!((f - 0.04).abs() < 1e-6, "{f}");
-        assert!((cos_t - 1.0).abs() < 1e-6);
-        // The same from inside.
-        assert!((fresnel_dielectric(1.0, 1.0 / 1.5).0 - 0.04).abs() < 1e-6);
+    /// A 1x1 normal map whose texel is the unit vector `v` of tangent space.
+    fn flat_map(v: Vec3) -> NormalMap {
+        use crate::image_texture::{ImageTexture, Wrap};
+        let e = v * 0.5 + Vec3::splat(0.5);
+        let img = ImageTexture::new(1, 1, vec![[e.x, e.y, e.z, 1.0]], Wrap::Repeat).unwrap();
+        NormalMap {
+            image: std::sync::Arc::new(img),
+            scale: 1.0,
+        }
+    }
+
+    fn metal_rough(roughness: f32, normal_map: Option<NormalMap>) -> Material {
+        Material::MetalRough {
+            base_color: Texture::Constant(Vec3::new(0.8, 0.4, 0.2)),
+            metallic: Texture::Constant(Vec3::ONE),
+            roughness: Texture::Constant(Vec3::splat(roughness)),
+            transmission: 0.0,
+            ior: 1.5,
+            normal_map,
+        }
     }
 
     #[test]
-    fn fresnel_grazing_and_matched() {
-        assert!(fresnel_dielectric(1e-4, 1.5).0 > 0.99);
-        assert!(fresnel_dielectric(0.7, 1.0).0 < 1e-12, "no interface, no reflection");
+    fn bsdf_looks_textures_up_and_maps_parameters() {
+        let uv = Vec2::new(0.3, 0.7);
+        let diffuse = Material::Diffuse {
+            albedo: Texture::Constant(Vec3::new(1.5, 0.5, -0.1)),
+        };
+        // Albedo is clamped to [0, 1]: no BSDF may create energy.
+        assert_eq!(
+            diffuse.bsdf(uv, Vec3::ONE),
+            Bsdf::Diffuse {
+                albedo: Vec3::new(1.0, 0.5, 0.0)
+            }
+        );
+        // glTF's perceptual roughness 0.5 is GGX alpha 0.25.
+        match metal_rough(0.5, None).bsdf(uv, Vec3::ONE) {
+            Bsdf::Principled { alpha, metallic, .. } => assert!(alpha == 0.25 && metallic == 1.0),
+            other => panic!("{other:?}"),
+        }
+        let mirror = Material::Mirror { tint: Vec3::splat(0.9) };
+        assert_eq!(
+            mirror.bsdf(uv, Vec3::ONE),
+            Bsdf::Conductor {
+                fresnel: ConductorFresnel::One,
+                tint: Vec3::splat(0.9),
+                alpha: 0.0
+            }
+        );
+        let lamp = Material::Emissive { radiance: Vec3::ONE };
+        assert_eq!(lamp.bsdf(uv, Vec3::ONE), Bsdf::Black);
+        assert_eq!(
+            lamp.smooth(uv, Vec3::ONE),
+            SmoothMaterial::Emissive { radiance: Vec3::ONE }
+        );
+        // Whitted sees a metal as a mirror tinted by its normal-incidence reflectance.
+        let gold = Material::Conductor {
+            eta: Vec3::splat(0.5),
+            k: Vec3::splat(2.0),
+            tint: Vec3::ONE,
+            roughness: Texture::Constant(Vec3::ZERO),
+        };
+        let r0 = (0.25 + 4.0) / (2.25 + 4.0);
+        match gold.smooth(uv, Vec3::ONE) {
+            SmoothMaterial::Mirror { tint } => assert!((tint - Vec3::splat(r0)).abs().max_element() < 1e-6),
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]
-    fn brewster_angle_kills_parallel_polarisation() {
-        // At Brewster's angle, tan(theta) = eta, only the perpendicular term remains.
-        let eta: f32 = 1.5;
-        let theta = eta.atan();
-        let (f, cos_t) = fresnel_dielectric(theta.cos(), eta);
-        let cos_i = theta.cos();
-        let r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-        assert!((f - 0.5 * r_perp * r_perp).abs() < 1e-6);
-    }
-
-    #[test]
-    fn total_internal_reflection_past_critical_angle() {
-        let eta = 1.0 / 1.5;
-        let critical = (1.0f32 / 1.5).asin();
-        assert_eq!(fresnel_dielectric((critical + 0.01).cos(), eta).0, 1.0);
-        assert!(fresnel_dielectric((critical - 0.01).cos(), eta).0 < 1.0);
-    }
-
-    #[test]
-    fn snell_law_holds() {
-        let eta: f32 = 1.5;
-        let theta_i: f32 = 0.6;
-        let d = Vec3::new(theta_i.sin(), -theta_i.cos(), 0.0);
-        let (_, cos_t) = fresnel_dielectric(theta_i.cos(), eta);
-        let t = refract(d, Vec3::Y, eta, cos_t);
-        let sin_t = t.x;
-        assert!((theta_i.sin() - eta * sin_t).abs() < 1e-6, "n1 sin i = n2 sin t");
-        assert!(t.y < 0.0 && (t.length() - 1.0).abs() < 1e-6);
+    fn shading_normal_faces_n_and_follows_the_normal_map() {
+        let mut s = SurfaceHit::flat(1.0, Vec3::ZERO, Vec3::Z, Vec2::ZERO);
+        s.dpdu = Vec3::X;
+        s.dpdv = Vec3::Y;
+        let plain = metal_rough(0.5, None);
+        assert_eq!(plain.shading_normal(&s, Vec3::Z), Vec3::Z);
+        // Seen from below, the normal is turned to the side the ray came from.
+        assert_eq!(plain.shading_normal(&s, -Vec3::Z), -Vec3::Z);
+        let tilt = Vec3::new(0.6, 0.0, 0.8);
+        let mapped = metal_rough(0.5, Some(flat_map(tilt))).shading_normal(&s, Vec3::Z);
+        assert!((mapped - tilt).length() < 1e-2, "{mapped}");
+        // A mapped normal lying in the surface would let light through it: ignored.
+        let flat = metal_rough(0.5, Some(flat_map(Vec3::X))).shading_normal(&s, Vec3::Z);
+        assert_eq!(flat, Vec3::Z);
+        assert!(plain.normal_map().is_none());
+        assert!(Material::Mirror { tint: Vec3::ONE }.normal_map().is_none());
     }
 }

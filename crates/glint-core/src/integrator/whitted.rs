@@ -3,10 +3,11 @@
 //! by the exact Fresnel term).
 
 use super::{Observer, SegmentKind, ShadowRay, TraceSettings};
+use crate::bsdf::fresnel::fresnel_dielectric_outside as fresnel_dielectric;
 use crate::geometry::ray::{secondary_t_min, spawn_origin, Ray};
 use crate::light::Light;
-use crate::material::{fresnel_dielectric, refract, Material};
-use crate::math::reflect;
+use crate::material::SmoothMaterial;
+use crate::math::{reflect, refract};
 use crate::sampling::Sampler;
 use crate::scene::{LightId, ObjectId, Scene};
 use glam::Vec3;
@@ -16,222 +17,193 @@ use std::f32::consts::FRAC_1_PI;
 /// ever-dimmer internal reflections inside glass).
 const MIN_WEIGHT: f32 = 1e-4;
 
-#[allow(clippy::too_many_arguments)]
+/// The radiance arriving at the camera along the primary ray `ray`.
 pub(super) fn whitted<S: Sampler, O: Observer>(
     scene: &Scene,
     ray: &Ray,
-    parent: Option<u32>,
-    kind: SegmentKind,
-    depth: u32,
-    weight: Vec3,
     settings: &TraceSettings,
     rng: &mut S,
     obs: &mut O,
 ) -> Vec3 {
-    let seg = obs.begin_segment(parent, kind, depth, ray, weight);
-    obs.count_rays(1);
-    let t_min = if parent.is_some() {
-        secondary_t_min(settings.ray_epsilon)
-    } else {
-        0.0
+    let mut tracer = Tracer {
+        scene,
+        settings,
+        rng,
+        obs,
     };
-    let Some(hit) = scene.intersect(ray, t_min, f32::INFINITY) else {
-        let sky = scene.sky.radiance(ray.dir);
-        obs.miss(seg, sky);
-        obs.end_segment(seg, sky);
-        return sky;
-    };
-    obs.hit(seg, &hit);
-    let object = &scene.objects[hit.object as usize];
-    let s = hit.surface;
-    let dir = ray.dir.normalize();
-    let front_face = s.normal.dot(dir) < 0.0;
-    // The normal on the side the ray arrived from.
-    let n = if front_face { s.normal } else { -s.normal };
-    // The shading normal (smooth meshes) on the same side. Offsets and the side tests use
-    // the geometric normal `n`, shading uses `ns`: so interpolated normals never send a
-    // ray into the surface.
-    let ns = if s.shading_normal.dot(n) < 0.0 {
-        -s.shading_normal
-    } else {
-        s.shading_normal
-    };
-    let extent = object.shape.extent();
-    let raw = ray.at(s.t);
-    let eps = settings.ray_epsilon;
-    let can_recurse = depth < settings.max_depth;
+    tracer.trace(ray, None, SegmentKind::Primary, 1, Vec3::ONE)
+}
 
-    let material = whitted_material(&scene.materials[object.material as usize], s.uv, s.color);
-    let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, Whitted::Glass { .. });
-    // A lamp whose surface also reflects (an object made an emitter by `add_emitter`, as
-    // scene loaders do) shows its light on top of its material.
-    let lamp = match (material, object.light) {
-        (Whitted::Emissive { .. }, _) | (_, None) => Vec3::ZERO,
-        (_, Some(id)) => scene.lights[id as usize].light.emitted(s.normal, -dir),
-    };
-    if lamp != Vec3::ZERO {
-        obs.emitted(seg, lamp);
+/// What every segment of one Whitted tree of rays shares.
+struct Tracer<'a, S, O> {
+    scene: &'a Scene,
+    settings: &'a TraceSettings,
+    rng: &'a mut S,
+    obs: &'a mut O,
+}
+
+/// A hit as the shading of one segment sees it.
+struct Vertex {
+    seg: u32,
+    depth: u32,
+    /// How much of this segment's radiance reaches the pixel.
+    weight: Vec3,
+    /// The unit direction of the ray that arrived.
+    dir: Vec3,
+    front_face: bool,
+    /// The geometric normal on the side the ray arrived from.
+    n: Vec3,
+    /// The shading normal (smooth meshes, normal maps) on the same side. Offsets and the side
+    /// tests use the geometric normal `n`, shading uses `ns`: so interpolated normals never
+    /// send a ray into the surface.
+    ns: Vec3,
+    /// The unrefined hit point O + tD.
+    raw: Vec3,
+    shading_point: Vec3,
+    extent: f32,
+}
+
+impl Vertex {
+    /// Where a ray leaving towards the side of `side` (n or -n) starts.
+    #[inline]
+    fn origin(&self, side: Vec3, eps: f32) -> Vec3 {
+        spawn_origin(self.raw, self.shading_point, side, eps, self.extent)
     }
-    let result = lamp
-        + match material {
-            _ if back_of_one_sided => Vec3::ZERO,
-            Whitted::Emissive { radiance } => {
-                let e = if front_face { radiance } else { Vec3::ZERO };
-                obs.emitted(seg, e);
-                e
-            }
-            Whitted::Diffuse { albedo } => {
-                let origin = spawn_origin(raw, s.shading_point, n, eps, extent);
-                let mut irradiance = Vec3::ZERO;
-                for (li, light) in scene.lights.iter().enumerate() {
-                    let samples = if light.light.is_area() {
-                        settings.light_samples.max(1)
-                    } else {
-                        1
-                    };
-                    let mut sum = Vec3::ZERO;
-                    // What one shadow ray adds to this surface's radiance, for the observer.
-                    let shade = albedo * (FRAC_1_PI / samples as f32);
-                    for _ in 0..samples {
-                        sum += direct_light(
-                            scene,
-                            li as LightId,
-                            &light.light,
-                            light.object,
-                            origin,
-                            ns,
-                            secondary_t_min(eps),
-                            shade,
-                            rng,
-                            seg,
-                            obs,
-                        );
-                    }
-                    irradiance += sum / samples as f32;
-                }
-                albedo * (irradiance * FRAC_1_PI + scene.ambient)
-            }
-            Whitted::Mirror { tint } => {
-                let w = weight * tint;
-                if can_recurse && w.max_element() > MIN_WEIGHT {
-                    let r = Ray::new(
-                        spawn_origin(raw, s.shading_point, n, eps, extent),
-                        reflect_above(dir, ns, n),
-                    );
-                    tint * whitted(
-                        scene,
-                        &r,
-                        Some(seg),
-                        SegmentKind::Reflection,
-                        depth + 1,
-                        w,
-                        settings,
-                        rng,
-                        obs,
-                    )
-                } else {
-                    Vec3::ZERO
-                }
-            }
-            Whitted::Glass { ior, tint } => {
-                let eta = if front_face { ior } else { 1.0 / ior };
-                let (f, cos_t) = fresnel_dielectric(-dir.dot(ns), eta);
-                let tir = f >= 1.0;
-                obs.fresnel(seg, f, tir);
-                let mut l = Vec3::ZERO;
-                if can_recurse {
-                    let wr = weight * tint * f;
-                    if wr.max_element() > MIN_WEIGHT {
-                        let r = Ray::new(
-                            spawn_origin(raw, s.shading_point, n, eps, extent),
-                            reflect_above(dir, ns, n),
-                        );
-                        l += f * whitted(
-                            scene,
-                            &r,
-                            Some(seg),
-                            SegmentKind::Reflection,
-                            depth + 1,
-                            wr,
-                            settings,
-                            rng,
-                            obs,
-                        );
-                    }
-                    let wt = weight * tint * (1.0 - f);
-                    if !tir && wt.max_element() > MIN_WEIGHT {
-                        let t = Ray::new(
-                            spawn_origin(raw, s.shading_point, -n, eps, extent),
-                            refract_below(dir, ns, n, eta, cos_t),
-                        );
-                        l += (1.0 - f)
-                            * whitted(
-                                scene,
-                                &t,
-                                Some(seg),
-                                SegmentKind::Refraction,
-                                depth + 1,
-                                wt,
-                                settings,
-                                rng,
-                                obs,
-                            );
-                    }
-                }
-                tint * l
-            }
+}
+
+impl<S: Sampler, O: Observer> Tracer<'_, S, O> {
+    /// The radiance arriving along `ray`, a segment of depth `depth` whose radiance reaches
+    /// the pixel with `weight`.
+    fn trace(&mut self, ray: &Ray, parent: Option<u32>, kind: SegmentKind, depth: u32, weight: Vec3) -> Vec3 {
+        let scene = self.scene;
+        let seg = self.obs.begin_segment(parent, kind, depth, ray, weight);
+        self.obs.count_rays(1);
+        let t_min = if parent.is_some() {
+            secondary_t_min(self.settings.ray_epsilon)
+        } else {
+            0.0
         };
-    obs.end_segment(seg, result);
-    result
-}
-
-/// A material as the Whitted model sees it at one point: textures looked up, and every
-/// material mapped to its closest smooth equivalent.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Whitted {
-    Diffuse { albedo: Vec3 },
-    Mirror { tint: Vec3 },
-    Glass { ior: f32, tint: Vec3 },
-    Emissive { radiance: Vec3 },
-}
-
-/// Rough glass is traced as smooth glass, metals as mirrors tinted by their normal-incidence
-/// reflectance, plastic as its diffuse base, glTF materials by their dominant lobe. `color`
-/// (a mesh's vertex colour, white elsewhere) multiplies the base colour.
-fn whitted_material(m: &Material, uv: glam::Vec2, color: Vec3) -> Whitted {
-    match m {
-        Material::Diffuse { albedo } => Whitted::Diffuse {
-            albedo: albedo.eval(uv) * color,
-        },
-        Material::Mirror { tint } => Whitted::Mirror { tint: *tint },
-        Material::Glass { ior, tint } | Material::RoughGlass { ior, tint, .. } => {
-            Whitted::Glass { ior: *ior, tint: *tint }
+        let Some(hit) = scene.intersect(ray, t_min, f32::INFINITY) else {
+            let sky = scene.sky.radiance(ray.dir);
+            self.obs.miss(seg, sky);
+            self.obs.end_segment(seg, sky);
+            return sky;
+        };
+        self.obs.hit(seg, &hit);
+        let object = &scene.objects[hit.object as usize];
+        let s = hit.surface;
+        let dir = ray.dir.normalize();
+        let front_face = s.normal.dot(dir) < 0.0;
+        let n = if front_face { s.normal } else { -s.normal };
+        let surface_material = &scene.materials[object.material as usize];
+        let v = Vertex {
+            seg,
+            depth,
+            weight,
+            dir,
+            front_face,
+            n,
+            ns: surface_material.shading_normal(&s, n),
+            raw: ray.at(s.t),
+            shading_point: s.shading_point,
+            extent: object.shape.extent(),
+        };
+        let material = surface_material.smooth(s.uv, s.color);
+        let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, SmoothMaterial::Glass { .. });
+        // A lamp whose surface also reflects (an object made an emitter by `add_emitter`, as
+        // scene loaders do) shows its light on top of its material.
+        let lamp = match (material, object.light) {
+            (SmoothMaterial::Emissive { .. }, _) | (_, None) => Vec3::ZERO,
+            (_, Some(id)) => scene.lights[id as usize].light.emitted(s.normal, -dir),
+        };
+        if lamp != Vec3::ZERO {
+            self.obs.emitted(seg, lamp);
         }
-        Material::Emissive { radiance } => Whitted::Emissive { radiance: *radiance },
-        Material::Conductor { eta, k, tint, .. } => {
-            let (eta, k) = (*eta, *k);
-            let r0 = ((eta - Vec3::ONE) * (eta - Vec3::ONE) + k * k) / ((eta + Vec3::ONE) * (eta + Vec3::ONE) + k * k);
-            Whitted::Mirror { tint: *tint * r0 }
-        }
-        Material::Plastic { diffuse, .. } => Whitted::Diffuse {
-            albedo: diffuse.eval(uv),
-        },
-        Material::MetalRough {
-            base_color,
-            metallic,
-            transmission,
-            ior,
-            ..
-        } => {
-            let base = base_color.eval(uv) * color;
-            if *transmission > 0.5 {
-                Whitted::Glass { ior: *ior, tint: base }
-            } else if metallic.eval(uv).x > 0.5 {
-                Whitted::Mirror { tint: base }
+        let result = lamp
+            + match material {
+                _ if back_of_one_sided => Vec3::ZERO,
+                SmoothMaterial::Emissive { radiance } => {
+                    let e = if front_face { radiance } else { Vec3::ZERO };
+                    self.obs.emitted(seg, e);
+                    e
+                }
+                SmoothMaterial::Diffuse { albedo } => self.diffuse(&v, albedo),
+                SmoothMaterial::Mirror { tint } => self.mirror(&v, tint),
+                SmoothMaterial::Glass { ior, tint } => self.glass(&v, ior, tint),
+            };
+        self.obs.end_segment(seg, result);
+        result
+    }
+
+    /// Direct light at a diffuse point: shadow rays to every light (several to area lights),
+    /// plus the scene's ambient term.
+    fn diffuse(&mut self, v: &Vertex, albedo: Vec3) -> Vec3 {
+        let scene = self.scene;
+        let eps = self.settings.ray_epsilon;
+        let origin = v.origin(v.n, eps);
+        let mut irradiance = Vec3::ZERO;
+        for (li, light) in scene.lights.iter().enumerate() {
+            let samples = if light.light.is_area() {
+                self.settings.light_samples.max(1)
             } else {
-                Whitted::Diffuse { albedo: base }
+                1
+            };
+            let mut sum = Vec3::ZERO;
+            // What one shadow ray adds to this surface's radiance, for the observer.
+            let shade = albedo * (FRAC_1_PI / samples as f32);
+            for _ in 0..samples {
+                sum += direct_light(
+                    scene,
+                    li as LightId,
+                    &light.light,
+                    light.object,
+                    origin,
+                    v.ns,
+                    secondary_t_min(eps),
+                    shade,
+                    self.rng,
+                    v.seg,
+                    self.obs,
+                );
+            }
+            irradiance += sum / samples as f32;
+        }
+        albedo * (irradiance * FRAC_1_PI + scene.ambient)
+    }
+
+    /// A perfect mirror: one reflected ray, tinted.
+    fn mirror(&mut self, v: &Vertex, tint: Vec3) -> Vec3 {
+        let w = v.weight * tint;
+        if v.depth < self.settings.max_depth && w.max_element() > MIN_WEIGHT {
+            let origin = v.origin(v.n, self.settings.ray_epsilon);
+            let r = Ray::new(origin, reflect_above(v.dir, v.ns, v.n));
+            tint * self.trace(&r, Some(v.seg), SegmentKind::Reflection, v.depth + 1, w)
+        } else {
+            Vec3::ZERO
+        }
+    }
+
+    /// Smooth glass: the reflected and the refracted ray, weighted by the exact Fresnel term.
+    fn glass(&mut self, v: &Vertex, ior: f32, tint: Vec3) -> Vec3 {
+        let eps = self.settings.ray_epsilon;
+        let eta = if v.front_face { ior } else { 1.0 / ior };
+        let (f, cos_t) = fresnel_dielectric(-v.dir.dot(v.ns), eta);
+        let tir = f >= 1.0;
+        self.obs.fresnel(v.seg, f, tir);
+        let mut l = Vec3::ZERO;
+        if v.depth < self.settings.max_depth {
+            let wr = v.weight * tint * f;
+            if wr.max_element() > MIN_WEIGHT {
+                let r = Ray::new(v.origin(v.n, eps), reflect_above(v.dir, v.ns, v.n));
+                l += f * self.trace(&r, Some(v.seg), SegmentKind::Reflection, v.depth + 1, wr);
+            }
+            let wt = v.weight * tint * (1.0 - f);
+            if !tir && wt.max_element() > MIN_WEIGHT {
+                let t = Ray::new(v.origin(-v.n, eps), refract_below(v.dir, v.ns, v.n, eta, cos_t));
+                l += (1.0 - f) * self.trace(&t, Some(v.seg), SegmentKind::Refraction, v.depth + 1, wt);
             }
         }
+        tint * l
     }
 }
 
@@ -307,10 +279,11 @@ fn direct_light<S: Sampler, O: Observer>(
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::lit_floor;
+    use super::super::tests::{lit_floor, shade};
     use super::*;
     use crate::geometry::shape::{Plane, Shape, Sphere};
     use crate::integrator::{radiance, Integrator, NoObserver, Recorder};
+    use crate::material::Material;
     use crate::sampling::Rng;
     use crate::texture::Texture;
 
@@ -318,14 +291,7 @@ mod tests {
     fn diffuse_under_sun_is_albedo_times_irradiance_over_pi() {
         let s = lit_floor(Vec3::ZERO);
         let ray = Ray::new(Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.3, -1.0, 0.2));
-        let l = radiance(
-            Integrator::Whitted,
-            &s,
-            &ray,
-            &TraceSettings::default(),
-            &mut Rng::new(0, 0),
-            &mut NoObserver::default(),
-        );
+        let l = shade(Integrator::Whitted, &s, &ray, &mut NoObserver::default());
         assert!((l - Vec3::splat(0.5)).abs().max_element() < 1e-5, "{l}");
     }
 
@@ -333,14 +299,7 @@ mod tests {
     fn ambient_adds_albedo_times_ambient() {
         let s = lit_floor(Vec3::splat(0.2));
         let ray = Ray::new(Vec3::new(0.0, 1.0, 0.0), -Vec3::Y);
-        let l = radiance(
-            Integrator::Whitted,
-            &s,
-            &ray,
-            &TraceSettings::default(),
-            &mut Rng::new(0, 0),
-            &mut NoObserver::default(),
-        );
+        let l = shade(Integrator::Whitted, &s, &ray, &mut NoObserver::default());
         assert!((l.x - 0.6).abs() < 1e-5, "{l}");
     }
 
@@ -352,14 +311,7 @@ mod tests {
         s.add_object("m", Shape::Plane(Plane::new(Vec3::ZERO, Vec3::Y).unwrap()), m);
         let ray = Ray::new(Vec3::Y, Vec3::new(1.0, -1.0, 0.0));
         let mut rec = Recorder::default();
-        let l = radiance(
-            Integrator::Whitted,
-            &s,
-            &ray,
-            &TraceSettings::default(),
-            &mut Rng::new(0, 0),
-            &mut rec,
-        );
+        let l = shade(Integrator::Whitted, &s, &ray, &mut rec);
         assert!((l - Vec3::new(0.1, 0.2, 0.4)).abs().max_element() < 1e-6);
         assert_eq!(rec.segments.len(), 2);
         assert_eq!(rec.segments[1].kind, SegmentKind::Reflection);
@@ -418,14 +370,7 @@ mod tests {
         s.add_sphere("blocker", Vec3::new(0.0, 2.0, 0.0), 0.5, m);
         let ray = Ray::new(Vec3::new(0.0, 0.5, 3.0), Vec3::new(0.0, -0.5, -3.0));
         let mut rec = Recorder::default();
-        let l = radiance(
-            Integrator::Whitted,
-            &s,
-            &ray,
-            &TraceSettings::default(),
-            &mut Rng::new(0, 0),
-            &mut rec,
-        );
+        let l = shade(Integrator::Whitted, &s, &ray, &mut rec);
         assert_eq!(l, Vec3::ZERO);
         let shadow = rec.segments[0].shadows[0];
         assert_eq!(shadow.blocked_by, Some(1));
