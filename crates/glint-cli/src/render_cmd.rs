@@ -23,6 +23,9 @@ use std::time::{Duration, Instant};
 /// applies them for every front end).
 #[derive(Args, Debug, Clone)]
 pub struct SceneOverrides {
+    /// Which of the file's cameras to use, by name or index (0 = the first; `glint info` lists them).
+    #[arg(long)]
+    pub camera: Option<String>,
     /// Image width in pixels (keeps the scene's aspect ratio when --height is not given).
     #[arg(long)]
     pub width: Option<u32>,
@@ -109,12 +112,16 @@ impl SceneOverrides {
 
     /// Applies the overrides to a loaded scene; errors name the flag (`--max-depth`).
     pub fn apply(&self, sf: &mut SceneFile) -> Result<(), String> {
-        apply_shared(&self.shared(None), sf)
+        apply_shared(self.camera.as_deref(), &self.shared(None), sf)
     }
 }
 
-/// Applies shared overrides to a scene file; errors name the command-line flag.
-fn apply_shared(o: &Overrides, sf: &mut SceneFile) -> Result<(), String> {
+/// Picks the `--camera` (if given), then applies shared overrides to a scene file; errors
+/// name the command-line flag.
+fn apply_shared(camera: Option<&str>, o: &Overrides, sf: &mut SceneFile) -> Result<(), String> {
+    if let Some(c) = camera {
+        sf.select_camera(c).map_err(|e| format!("--camera: {e}"))?;
+    }
     o.apply(&mut sf.camera, &mut sf.render)
         .map_err(|e| format!("--{}: {}", e.setting.replace('_', "-"), e.message))
 }
@@ -180,7 +187,11 @@ pub fn load(scene: Option<&Path>) -> Result<SceneFile, String> {
 
 pub fn run(args: RenderArgs) -> Result<(), String> {
     let mut sf = load(args.scene.as_deref())?;
-    apply_shared(&args.overrides.shared(args.threads), &mut sf)?;
+    apply_shared(
+        args.overrides.camera.as_deref(),
+        &args.overrides.shared(args.threads),
+        &mut sf,
+    )?;
     let tonemap = args.tonemap.unwrap_or(sf.tonemap);
     let exposure = args.exposure.unwrap_or(sf.exposure);
     if !exposure.is_finite() {

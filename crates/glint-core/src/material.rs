@@ -81,11 +81,12 @@ impl NormalMap {
 
 impl Material {
     /// The BSDF at surface coordinates `uv`, textures looked up: what the path tracer
-    /// scatters with. Emitters do not reflect ([`Bsdf::Black`]).
-    pub fn bsdf(&self, uv: Vec2) -> Bsdf {
+    /// scatters with. `color` (a mesh's vertex colour, [`SurfaceHit::color`]; white
+    /// elsewhere) multiplies the base colour. Emitters do not reflect ([`Bsdf::Black`]).
+    pub fn bsdf(&self, uv: Vec2, color: Vec3) -> Bsdf {
         match self {
             Material::Diffuse { albedo } => Bsdf::Diffuse {
-                albedo: albedo.eval(uv).clamp(Vec3::ZERO, Vec3::ONE),
+                albedo: (albedo.eval(uv) * color).clamp(Vec3::ZERO, Vec3::ONE),
             },
             Material::Mirror { tint } => Bsdf::Conductor {
                 fresnel: ConductorFresnel::One,
@@ -131,7 +132,7 @@ impl Material {
             } => {
                 let r = roughness.eval(uv).x.clamp(0.0, 1.0);
                 Bsdf::Principled {
-                    base_color: base_color.eval(uv).clamp(Vec3::ZERO, Vec3::ONE),
+                    base_color: (base_color.eval(uv) * color).clamp(Vec3::ZERO, Vec3::ONE),
                     metallic: metallic.eval(uv).x.clamp(0.0, 1.0),
                     alpha: r * r,
                     transmission: transmission.clamp(0.0, 1.0),
@@ -175,10 +176,11 @@ impl Material {
 
     /// Rough glass is traced as smooth glass, metals as mirrors tinted by their normal-incidence
     /// reflectance, plastic as its diffuse base, glTF materials by their dominant lobe.
-    pub fn smooth(&self, uv: Vec2) -> SmoothMaterial {
+    /// `color` multiplies the base colour, as in [`Material::bsdf`].
+    pub fn smooth(&self, uv: Vec2, color: Vec3) -> SmoothMaterial {
         match self {
             Material::Diffuse { albedo } => SmoothMaterial::Diffuse {
-                albedo: albedo.eval(uv),
+                albedo: albedo.eval(uv) * color,
             },
             Material::Mirror { tint } => SmoothMaterial::Mirror { tint: *tint },
             Material::Glass { ior, tint } | Material::RoughGlass { ior, tint, .. } => {
@@ -201,7 +203,7 @@ impl Material {
                 ior,
                 ..
             } => {
-                let base = base_color.eval(uv);
+                let base = base_color.eval(uv) * color;
                 if *transmission > 0.5 {
                     SmoothMaterial::Glass { ior: *ior, tint: base }
                 } else if metallic.eval(uv).x > 0.5 {
@@ -305,19 +307,19 @@ mod tests {
         };
         // Albedo is clamped to [0, 1]: no BSDF may create energy.
         assert_eq!(
-            diffuse.bsdf(uv),
+            diffuse.bsdf(uv, Vec3::ONE),
             Bsdf::Diffuse {
                 albedo: Vec3::new(1.0, 0.5, 0.0)
             }
         );
         // glTF's perceptual roughness 0.5 is GGX alpha 0.25.
-        match metal_rough(0.5, None).bsdf(uv) {
+        match metal_rough(0.5, None).bsdf(uv, Vec3::ONE) {
             Bsdf::Principled { alpha, metallic, .. } => assert!(alpha == 0.25 && metallic == 1.0),
             other => panic!("{other:?}"),
         }
         let mirror = Material::Mirror { tint: Vec3::splat(0.9) };
         assert_eq!(
-            mirror.bsdf(uv),
+            mirror.bsdf(uv, Vec3::ONE),
             Bsdf::Conductor {
                 fresnel: ConductorFresnel::One,
                 tint: Vec3::splat(0.9),
@@ -325,8 +327,11 @@ mod tests {
             }
         );
         let lamp = Material::Emissive { radiance: Vec3::ONE };
-        assert_eq!(lamp.bsdf(uv), Bsdf::Black);
-        assert_eq!(lamp.smooth(uv), SmoothMaterial::Emissive { radiance: Vec3::ONE });
+        assert_eq!(lamp.bsdf(uv, Vec3::ONE), Bsdf::Black);
+        assert_eq!(
+            lamp.smooth(uv, Vec3::ONE),
+            SmoothMaterial::Emissive { radiance: Vec3::ONE }
+        );
         // Whitted sees a metal as a mirror tinted by its normal-incidence reflectance.
         let gold = Material::Conductor {
             eta: Vec3::splat(0.5),
@@ -335,7 +340,7 @@ mod tests {
             roughness: Texture::Constant(Vec3::ZERO),
         };
         let r0 = (0.25 + 4.0) / (2.25 + 4.0);
-        match gold.smooth(uv) {
+        match gold.smooth(uv, Vec3::ONE) {
             SmoothMaterial::Mirror { tint } => assert!((tint - Vec3::splat(r0)).abs().max_element() < 1e-6),
             other => panic!("{other:?}"),
         }

@@ -325,12 +325,13 @@ impl ImageCache {
     ) -> Result<Arc<ImageTexture>, ImageError> {
         let key = (canonical(path), encoding.key());
         if let Some(list) = self.textures.get_mut(&key) {
-            if let Some(t) = list.iter().find(|t| t.wrap == wrap) {
+            if let Some(t) = list.iter().find(|t| t.wrap == wrap && t.wrap_v == wrap) {
                 return Ok(t.clone());
             }
             // Decoded already, for another wrap mode: the same texels.
             let t = Arc::new(ImageTexture {
                 wrap,
+                wrap_v: wrap,
                 ..(*list[0]).clone()
             });
             list.push(t.clone());

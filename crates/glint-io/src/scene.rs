@@ -16,6 +16,10 @@ pub struct SceneFile {
     pub scene: Scene,
     /// Built with the file's image width and height.
     pub camera: Camera,
+    /// Every camera the file defines, in file order, the first being `camera` as loaded
+    /// (a camera glint makes for a file without one is listed as `default`); see
+    /// [`SceneFile::select_camera`].
+    pub cameras: Vec<crate::cameras::NamedCamera>,
     /// spp, seed, integrator and trace settings from the file; `threads` is 0 (all cores).
     pub render: RenderSettings,
     pub tonemap: ToneMap,

@@ -81,6 +81,7 @@ pub fn parse_scene(source: &str, file_name: &str) -> Result<SceneFile, SceneErro
     Ok(SceneFile {
         scene,
         camera,
+        cameras: vec![crate::cameras::NamedCamera::new("camera", camera)],
         render: render.settings,
         tonemap: render.tonemap,
         exposure: render.exposure,

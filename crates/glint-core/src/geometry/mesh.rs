@@ -4,7 +4,7 @@
 use crate::accel::{Bvh, NoCount, TraversalCounter};
 use crate::geometry::ray::Ray;
 use crate::geometry::shape::{PrimHit, SurfaceHit};
-use crate::geometry::triangle::{intersect_tri4, ShearedRay, Tri4};
+use crate::geometry::triangle::{intersect_tri4_sided, ShearedRay, Tri4};
 use glam::{Vec2, Vec3};
 
 /// What [`Mesh::new`] kept and skipped.
@@ -81,13 +81,17 @@ pub struct Mesh {
     blocks: Vec<Tri4>,
     normals: Vec<Vec3>,
     uvs: Vec<Vec2>,
-    /// Input triangles (vertex indices, input order), when normals or uvs need them.
+    /// Per-vertex colours (multiplying the base colour), or empty.
+    colors: Vec<Vec3>,
+    /// Input triangles (vertex indices, input order), when normals, uvs or colours need them.
     triangles: Vec<[u32; 3]>,
     vertex_count: usize,
     triangle_count: usize,
     bvh: Bvh,
     bounds: Option<(Vec3, Vec3)>,
     report: MeshReport,
+    /// Rays pass through the back of every triangle (glTF's single-sided materials).
+    cull_back_faces: bool,
 }
 
 impl std::fmt::Debug for Mesh {
@@ -117,12 +121,29 @@ impl Mesh {
         normals: Option<Vec<Vec3>>,
         uvs: Option<Vec<Vec2>>,
     ) -> Result<(Mesh, MeshReport), MeshError> {
+        Mesh::with_colors(positions, triangles, normals, uvs, None)
+    }
+
+    /// [`Mesh::new`] with per-vertex colours too (one per vertex), interpolated into
+    /// [`SurfaceHit::color`].
+    pub fn with_colors(
+        positions: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+        normals: Option<Vec<Vec3>>,
+        uvs: Option<Vec<Vec2>>,
+        colors: Option<Vec<Vec3>>,
+    ) -> Result<(Mesh, MeshReport), MeshError> {
         if positions.len() >= u32::MAX as usize || triangles.len() >= u32::MAX as usize {
             return Err(MeshError::TooLarge);
         }
         let normals = normals.unwrap_or_default();
         let uvs = uvs.unwrap_or_default();
-        for (attribute, got) in [("normals", normals.len()), ("uvs", uvs.len())] {
+        let colors = colors.unwrap_or_default();
+        for (attribute, got) in [
+            ("normals", normals.len()),
+            ("uvs", uvs.len()),
+            ("colours", colors.len()),
+        ] {
             if got != 0 && got != positions.len() {
                 return Err(MeshError::AttributeCount {
                     attribute,
@@ -175,17 +196,19 @@ impl Mesh {
         });
         blocks.shrink_to_fit();
         let bounds = boxes.iter().copied().reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)));
-        let smooth_or_uv = !normals.is_empty() || !uvs.is_empty();
+        let per_vertex = !normals.is_empty() || !uvs.is_empty() || !colors.is_empty();
         let mesh = Mesh {
             blocks,
             normals,
             uvs,
-            triangles: if smooth_or_uv { triangles } else { Vec::new() },
+            colors,
+            triangles: if per_vertex { triangles } else { Vec::new() },
             vertex_count: positions.len(),
             triangle_count: kept.len(),
             bvh,
             bounds,
             report,
+            cull_back_faces: false,
         };
         Ok((mesh, report))
     }
@@ -207,6 +230,10 @@ impl Mesh {
         !self.normals.is_empty()
     }
 
+    pub fn has_colors(&self) -> bool {
+        !self.colors.is_empty()
+    }
+
     /// Bounds of the kept triangles; `None` for an empty mesh.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         self.bounds
@@ -217,12 +244,24 @@ impl Mesh {
         self.blocks.capacity() * std::mem::size_of::<Tri4>()
             + self.normals.capacity() * 12
             + self.uvs.capacity() * 8
+            + self.colors.capacity() * 12
             + self.triangles.capacity() * 12
             + self.bvh.bytes()
     }
 
     pub fn bvh(&self) -> &Bvh {
         &self.bvh
+    }
+
+    /// Makes the back of every triangle invisible to every ray (closest hits and shadow
+    /// rays alike): the front is the side from which the vertices run counter-clockwise,
+    /// the side the normal `(v1 - v0) x (v2 - v0)` points to, as in glTF.
+    pub fn set_cull_back_faces(&mut self, cull: bool) {
+        self.cull_back_faces = cull;
+    }
+
+    pub fn culls_back_faces(&self) -> bool {
+        self.cull_back_faces
     }
 
     /// The nearest triangle hit in [t_min, t_max], in the mesh's own space.
@@ -233,6 +272,22 @@ impl Mesh {
 
     #[inline]
     pub fn intersect_counted<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+    ) -> Option<PrimHit> {
+        // One test per ray and mesh: the traversal itself is compiled for each case.
+        if self.cull_back_faces {
+            self.closest::<true, C>(ray, t_min, t_max, counter)
+        } else {
+            self.closest::<false, C>(ray, t_min, t_max, counter)
+        }
+    }
+
+    #[inline]
+    fn closest<const CULL_BACK: bool, C: TraversalCounter>(
         &self,
         ray: &Ray,
         t_min: f32,
@@ -250,7 +305,7 @@ impl Mesh {
                             counter.prim();
                         }
                     }
-                    if let Some((lane, h)) = intersect_tri4(&sheared, block, t_min, *t_best) {
+                    if let Some((lane, h)) = intersect_tri4_sided::<CULL_BACK>(&sheared, block, t_min, *t_best) {
                         *t_best = h.t;
                         best = Some(PrimHit {
                             t: h.t,
@@ -268,12 +323,27 @@ impl Mesh {
     /// Whether any triangle is hit in [t_min, t_max].
     #[inline]
     pub fn occluded<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> bool {
+        if self.cull_back_faces {
+            self.any_hit::<true, C>(ray, t_min, t_max, counter)
+        } else {
+            self.any_hit::<false, C>(ray, t_min, t_max, counter)
+        }
+    }
+
+    #[inline]
+    fn any_hit<const CULL_BACK: bool, C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+    ) -> bool {
         let sheared = ShearedRay::new(ray);
         self.bvh
             .traverse_leaves(ray, t_min, t_max, counter, |first, count, _, counter| {
                 (first..first + count).any(|b| {
                     counter.prim();
-                    intersect_tri4(&sheared, &self.blocks[b as usize], t_min, t_max).is_some()
+                    intersect_tri4_sided::<CULL_BACK>(&sheared, &self.blocks[b as usize], t_min, t_max).is_some()
                 })
             })
     }
@@ -358,6 +428,16 @@ impl Mesh {
             };
             (b0 * ta + hit.b1 * tb + hit.b2 * tc, dpdu, dpdv)
         };
+        let color = if self.colors.is_empty() {
+            Vec3::ONE
+        } else {
+            let (ca, cb, cc) = (
+                self.colors[a as usize],
+                self.colors[b as usize],
+                self.colors[c as usize],
+            );
+            b0 * ca + hit.b1 * cb + hit.b2 * cc
+        };
         SurfaceHit {
             t: hit.t,
             point,
@@ -368,6 +448,7 @@ impl Mesh {
             shading_point,
             dpdu,
             dpdv,
+            color,
         }
     }
 }
@@ -423,6 +504,42 @@ mod tests {
             .is_none());
         assert!(m.occluded(&ray, 0.0, 2.0, &mut NoCount));
         assert!(!m.occluded(&ray, 0.0, 0.5, &mut NoCount));
+    }
+
+    #[test]
+    fn culled_back_faces_let_every_ray_through() {
+        // Two parallel unit squares facing +z, at z = 0 and z = -1.
+        let mut p: Vec<Vec3> = vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
+        p.extend(p.clone().iter().map(|v| *v - Vec3::Z));
+        let tris = vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]];
+        let (mut m, _) = Mesh::new(p, tris, None, None).unwrap();
+        let down = Ray::new(Vec3::new(0.3, 0.6, 1.0), -Vec3::Z);
+        let up = Ray::new(Vec3::new(0.3, 0.6, -2.0), Vec3::Z);
+        assert!(!m.culls_back_faces());
+        assert_eq!(m.intersect_t(&up, 0.0, f32::INFINITY).map(|h| h.t), Some(1.0));
+        m.set_cull_back_faces(true);
+        // From the front, the first square as before; from behind, nothing at all.
+        assert_eq!(m.intersect_t(&down, 0.0, f32::INFINITY).map(|h| h.t), Some(1.0));
+        assert_eq!(m.intersect_t(&down, 1.5, f32::INFINITY).map(|h| h.t), Some(2.0));
+        assert!(m.intersect_t(&up, 0.0, f32::INFINITY).is_none());
+        assert!(!m.occluded(&up, 0.0, f32::INFINITY, &mut NoCount));
+        assert!(m.occluded(&down, 0.0, f32::INFINITY, &mut NoCount));
+    }
+
+    #[test]
+    fn vertex_colours_are_interpolated() {
+        let p = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
+        let c = vec![Vec3::X, Vec3::Y, Vec3::Z];
+        let (m, _) = Mesh::with_colors(p.clone(), vec![[0, 1, 2]], None, None, Some(c)).unwrap();
+        assert!(m.has_colors());
+        let h = m
+            .intersect_t(&Ray::new(Vec3::new(0.5, 0.25, 1.0), -Vec3::Z), 0.0, f32::INFINITY)
+            .unwrap();
+        assert!((m.surface(&h).color - Vec3::new(0.25, 0.5, 0.25)).length() < 1e-6);
+        let (plain, _) = Mesh::new(p.clone(), vec![[0, 1, 2]], None, None).unwrap();
+        assert_eq!(plain.surface(&h).color, Vec3::ONE);
+        let e = Mesh::with_colors(p, vec![[0, 1, 2]], None, None, Some(vec![Vec3::ONE])).unwrap_err();
+        assert!(e.to_string().contains("3 vertices but 1 colours"), "{e}");
     }
 
     #[test]

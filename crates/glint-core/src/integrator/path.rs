@@ -287,7 +287,7 @@ fn surface_bsdf(object: &Object, material: &Material, s: &SurfaceHit, wo: Vec3) 
     if !front && !object.two_sided && !material.transmits() {
         Bsdf::Black
     } else {
-        material.bsdf(s.uv)
+        material.bsdf(s.uv, s.color)
     }
 }
 

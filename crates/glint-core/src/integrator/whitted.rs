@@ -108,7 +108,7 @@ impl<S: Sampler, O: Observer> Tracer<'_, S, O> {
             shading_point: s.shading_point,
             extent: object.shape.extent(),
         };
-        let material = surface_material.smooth(s.uv);
+        let material = surface_material.smooth(s.uv, s.color);
         let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, SmoothMaterial::Glass { .. });
         // A lamp whose surface also reflects (an object made an emitter by `add_emitter`, as
         // scene loaders do) shows its light on top of its material.

@@ -11,6 +11,7 @@
 
 mod data;
 
+use crate::cameras::NamedCamera;
 use crate::image_in::{load_texture, load_texture_from_memory};
 use crate::image_out::ToneMap;
 use crate::mesh_file::{add_viewer_lights, frame};
@@ -178,8 +179,7 @@ fn parse(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, Fail> {
         textures: HashMap::new(),
         materials: HashMap::new(),
         meshes: HashMap::new(),
-        camera: None,
-        cameras: 0,
+        cameras: Vec::new(),
         lights: 0,
     };
     loader.run()?;
@@ -201,11 +201,12 @@ struct Loader<'a> {
     buffers: Buffers<'a>,
     scene: Scene,
     warnings: Vec<String>,
-    textures: HashMap<(usize, bool, u8), Arc<ImageTexture>>,
+    /// By image, sRGB decoding, and wrap along s and t.
+    textures: HashMap<(usize, bool, Wrap, Wrap), Arc<ImageTexture>>,
     materials: HashMap<Option<usize>, MatInfo>,
     meshes: HashMap<(usize, usize), Option<Arc<Mesh>>>,
-    camera: Option<Camera>,
-    cameras: usize,
+    /// The camera nodes met, in traversal order (the first is the one rendered).
+    cameras: Vec<NamedCamera>,
     lights: usize,
 }
 
@@ -282,7 +283,7 @@ impl Loader<'_> {
             );
         }
         let mut visited = vec![false; root.nodes.len()];
-        // Depth first, in document order (the first camera met is the one used).
+        // Depth first, in document order (the first camera met is the one rendered).
         let mut stack: Vec<(usize, Mat4, usize)> = roots.iter().rev().map(|&n| (n, Mat4::IDENTITY, 0)).collect();
         while let Some((n, parent, depth)) = stack.pop() {
             let Some(node) = root.nodes.get(n) else { continue };
@@ -324,7 +325,14 @@ impl Loader<'_> {
             );
         }
         if let Some(c) = node.camera {
-            self.camera_node(&field, c.value(), affine, finite);
+            if let Some(camera) = self.camera_node(c.value(), affine, finite) {
+                let name = node
+                    .name
+                    .clone()
+                    .or_else(|| self.root.cameras.get(c.value()).and_then(|c| c.name.clone()))
+                    .unwrap_or(field.clone());
+                self.cameras.push(NamedCamera::new(name, camera));
+            }
         }
         if let Some(l) = node.extensions.as_ref().and_then(|e| e.khr_lights_punctual.as_ref()) {
             self.light_node(&field, l.light.value(), affine, finite, node.name.as_deref());
@@ -378,15 +386,10 @@ impl Loader<'_> {
         Ok(())
     }
 
-    fn camera_node(&mut self, field: &str, ci: usize, world: Affine3A, finite: bool) {
-        self.cameras += 1;
-        if self.cameras > 1 {
-            if self.cameras == 2 {
-                self.warn(field, "a second camera; glint renders from the first one it met");
-            }
-            return;
-        }
-        let Some(cam) = self.root.cameras.get(ci) else { return };
+    /// The camera `ci` placed by its node's `world` transform; `None` (warned) where it
+    /// cannot be placed.
+    fn camera_node(&mut self, ci: usize, world: Affine3A, finite: bool) -> Option<Camera> {
+        let cam = self.root.cameras.get(ci)?;
         let cfield = format!("cameras[{ci}]");
         let (vfov, aspect) = match (cam.type_, &cam.perspective, &cam.orthographic) {
             (Checked::Valid(json::camera::Type::Perspective), Some(p), _) => (p.yfov.to_degrees(), p.aspect_ratio),
@@ -400,8 +403,11 @@ impl Loader<'_> {
                 (DEFAULT_FOV, Some(o.xmag / o.ymag))
             }
             _ => {
-                self.warn(&cfield, "the camera has no projection; glint frames the scene instead");
-                return;
+                self.warn(
+                    &cfield,
+                    "the camera has no projection; glint leaves it out (a file without cameras is framed)",
+                );
+                return None;
             }
         };
         let (width, height) = match aspect {
@@ -420,11 +426,14 @@ impl Loader<'_> {
             Err("its node's transform is degenerate".to_string())
         };
         match camera {
-            Ok(c) => self.camera = Some(c),
-            Err(e) => self.warn(
-                &cfield,
-                format!("cannot place the camera ({e}); glint frames the scene instead"),
-            ),
+            Ok(c) => Some(c),
+            Err(e) => {
+                self.warn(
+                    &cfield,
+                    format!("cannot place the camera ({e}); glint leaves it out (a file without cameras is framed)"),
+                );
+                None
+            }
         }
     }
 
@@ -536,12 +545,6 @@ impl Loader<'_> {
             self.warn(&field, "the primitive has no POSITION; glint skips it");
             return Ok(None);
         };
-        if attr(Semantic::Colors(0)).is_some() {
-            self.warn(
-                format!("{field}.attributes[\"COLOR_0\"]"),
-                "vertex colours are not supported; glint uses the material's base colour alone",
-            );
-        }
         let pfield = format!("{field}.attributes[\"POSITION\"]");
         let (p, _) = read_accessor(root, &self.buffers, pos, &pfield, &[Type::Vec3], |x| x as f32)?;
         let positions: Vec<Vec3> = p.chunks_exact(3).map(Vec3::from_slice).collect();
@@ -569,6 +572,10 @@ impl Loader<'_> {
                 }
                 Some(v)
             }
+            None => None,
+        };
+        let colors = match attr(Semantic::Colors(0)) {
+            Some(a) => Some(self.vertex_colors(a, &format!("{field}.attributes[\"COLOR_0\"]"), n)?),
             None => None,
         };
         let indices: Vec<u32> = match prim.indices {
@@ -603,8 +610,11 @@ impl Loader<'_> {
                 triangles_lenient(&indices)
             }
         };
-        let (mesh, report) =
-            Mesh::new(positions, triangles, normals, uvs).map_err(|e| Fail::at(&field, e.to_string()))?;
+        let (mut mesh, report) = Mesh::with_colors(positions, triangles, normals, uvs, colors)
+            .map_err(|e| Fail::at(&field, e.to_string()))?;
+        // glTF culls the back faces of single-sided materials (the default one included).
+        let material = prim.material.and_then(|m| root.materials.get(m.value()));
+        mesh.set_cull_back_faces(!material.is_some_and(|m| m.double_sided));
         if report.skipped() > 0 {
             self.warn(&field, report.to_string());
         }
@@ -618,6 +628,34 @@ impl Loader<'_> {
         Ok(Some(mesh))
     }
 
+    /// COLOR_0 (accessor `a`) for `n` vertices: RGB or RGBA (alpha unused, as glint renders
+    /// opaque), float or normalized unsigned byte / short (the accessor reader maps those to
+    /// [0, 1]); linear, multiplying the base colour.
+    fn vertex_colors(&self, a: usize, field: &str, n: usize) -> Result<Vec<Vec3>, Fail> {
+        let normalized = self.root.accessors.get(a).is_some_and(|acc| acc.normalized);
+        match data::component_type(self.root, a) {
+            Some(ComponentType::F32) => {}
+            Some(ComponentType::U8 | ComponentType::U16) if normalized => {}
+            _ => {
+                return Err(Fail::at(
+                    field,
+                    "COLOR_0 must be FLOAT, or UNSIGNED_BYTE or UNSIGNED_SHORT with normalized: true",
+                ))
+            }
+        }
+        let (v, per) = read_accessor(self.root, &self.buffers, a, field, &[Type::Vec3, Type::Vec4], |x| {
+            x as f32
+        })?;
+        let colors: Vec<Vec3> = v
+            .chunks_exact(per)
+            .map(|c| Vec3::new(c[0], c[1], c[2]).max(Vec3::ZERO))
+            .collect();
+        if colors.len() != n {
+            return Err(Fail::at(field, format!("{} colours for {n} positions", colors.len())));
+        }
+        Ok(colors)
+    }
+
     /// The image of texture `ti` (decoded from sRGB when `srgb`), with its sampler's wrap.
     fn texture(&mut self, ti: usize, srgb: bool, field: &str) -> Result<Arc<ImageTexture>, Fail> {
         let root = self.root;
@@ -625,26 +663,18 @@ impl Loader<'_> {
             .textures
             .get(ti)
             .ok_or_else(|| Fail::at(field, format!("texture {ti} does not exist")))?;
-        let mut wrap = Wrap::Repeat;
-        if let Some(si) = tex.sampler {
-            if let Some(s) = root.samplers.get(si.value()) {
-                let to_wrap = |w: Checked<json::texture::WrappingMode>| match w {
-                    Checked::Valid(json::texture::WrappingMode::ClampToEdge) => Wrap::Clamp,
-                    Checked::Valid(json::texture::WrappingMode::MirroredRepeat) => Wrap::Mirror,
-                    _ => Wrap::Repeat,
-                };
-                let (ws, wt) = (to_wrap(s.wrap_s), to_wrap(s.wrap_t));
-                if ws != wt {
-                    self.warn(
-                        format!("samplers[{}]", si.value()),
-                        "different wrapS and wrapT are not supported; glint uses wrapS for both",
-                    );
-                }
-                wrap = ws;
-            }
-        }
+        let to_wrap = |w: Checked<json::texture::WrappingMode>| match w {
+            Checked::Valid(json::texture::WrappingMode::ClampToEdge) => Wrap::Clamp,
+            Checked::Valid(json::texture::WrappingMode::MirroredRepeat) => Wrap::Mirror,
+            _ => Wrap::Repeat,
+        };
+        // s runs along u, t along v (flipped at load, which wraps the same).
+        let (wrap, wrap_t) = tex
+            .sampler
+            .and_then(|si| root.samplers.get(si.value()))
+            .map_or((Wrap::Repeat, Wrap::Repeat), |s| (to_wrap(s.wrap_s), to_wrap(s.wrap_t)));
         let ii = tex.source.value();
-        let key = (ii, srgb, wrap as u8);
+        let key = (ii, srgb, wrap, wrap_t);
         if let Some(t) = self.textures.get(&key) {
             return Ok(t.clone());
         }
@@ -665,7 +695,11 @@ impl Loader<'_> {
         } else {
             return Err(Fail::at(&ifield, "the image has neither a uri nor a bufferView"));
         };
-        let t = Arc::new(loaded.map_err(|e| Fail::at(&ifield, e.to_string()))?);
+        let t = Arc::new(
+            loaded
+                .map_err(|e| Fail::at(&ifield, e.to_string()))?
+                .with_wrap_v(wrap_t),
+        );
         self.textures.insert(key, t.clone());
         Ok(t)
     }
@@ -859,14 +893,15 @@ impl Loader<'_> {
             // alone rarely light an asset).
             add_viewer_lights(&mut self.scene);
         }
-        let camera = match self.camera.take() {
-            Some(c) => c,
-            None => frame(lo, hi, DEFAULT_FOV, DEFAULT_WIDTH, DEFAULT_HEIGHT)
-                .ok_or_else(|| Fail::at("", "cannot frame the scene: its bounds are not finite"))?,
-        };
+        if self.cameras.is_empty() {
+            let framing = frame(lo, hi, DEFAULT_FOV, DEFAULT_WIDTH, DEFAULT_HEIGHT)
+                .ok_or_else(|| Fail::at("", "cannot frame the scene: its bounds are not finite"))?;
+            self.cameras.push(NamedCamera::new("default", framing));
+        }
         Ok(SceneFile {
             scene: self.scene,
-            camera,
+            camera: self.cameras[0].camera,
+            cameras: self.cameras,
             render: RenderSettings {
                 integrator: Integrator::Path,
                 ..RenderSettings::default()
