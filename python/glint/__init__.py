@@ -386,6 +386,7 @@ def render(
     checkpoint: Optional[PathLike] = None,
     checkpoint_interval: float = 60.0,
     resume: Optional[PathLike] = None,
+    window: Optional[tuple] = None,
 ) -> Any:
     """Renders ``scene`` through its camera into an (H, W, 3) float32 array of linear RGB.
 
@@ -406,6 +407,10 @@ def render(
     render. ``progress``: None shows a bar (tqdm in terminals and notebooks if installed,
     else a text bar on a terminal), False nothing, a callable gets
     ``(samples_done, samples_total)``. The GIL is released while rendering.
+
+    ``window=(x0, y0, x1, y1)`` renders only the pixels [x0, x1) x [y0, y1) of the image,
+    each exactly as the whole render makes it (adaptive sampling included): a
+    (y1 - y0, x1 - x0, 3) tile. Tiles assemble into the whole image (:mod:`glint.farm`).
     """
     values = locals()
     settings = {k: values[k] for k in _SETTINGS}
@@ -415,7 +420,8 @@ def render(
     callback, close = _progress_callback(progress, "glint render")
     try:
         out, warnings, interrupt = scene._render(
-            settings, aux, values["checkpoint"], float(checkpoint_interval), values["resume"], callback
+            settings, aux, values["checkpoint"], float(checkpoint_interval), values["resume"], callback,
+            window=None if window is None else tuple(int(v) for v in window),
         )
     finally:
         close()

@@ -261,6 +261,7 @@ class Scene:
         checkpoint_interval: float = 60.0,
         resume: Optional[str] = None,
         progress: Optional[Callable[[int, int], Any]] = None,
+        window: Optional[Tuple[int, int, int, int]] = None,
     ) -> Tuple[Dict[str, Any], List[str], Optional[BaseException]]:
         """The native render (use ``glint.render``): (image, aux images and stats; checkpoint
         warnings; the exception a signal handler raised, which stopped the render)."""

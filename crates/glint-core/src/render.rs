@@ -121,6 +121,8 @@ pub enum RenderError {
     ThreadPool(String),
     ZeroSpp,
     BadFilter(String),
+    /// A tile outside the image (or empty).
+    BadWindow(String),
 }
 
 impl std::fmt::Display for RenderError {
@@ -129,6 +131,7 @@ impl std::fmt::Display for RenderError {
             RenderError::ThreadPool(e) => write!(f, "could not start the render threads: {e}"),
             RenderError::ZeroSpp => write!(f, "samples per pixel must be at least 1"),
             RenderError::BadFilter(e) => write!(f, "pixel filter: {e}"),
+            RenderError::BadWindow(e) => f.write_str(e),
         }
     }
 }
@@ -340,14 +343,74 @@ pub fn render_progressive(
     acc: &mut Accumulator,
     control: &RenderControl,
 ) -> Result<(RenderStats, StopReason), RenderError> {
+    let full = Window::full(camera);
+    render_window_progressive(scene, camera, settings, full, acc, control)
+}
+
+/// The pixels [x0, x1) x [y0, y1) of a camera's image: a tile.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Window {
+    pub x0: u32,
+    pub y0: u32,
+    pub x1: u32,
+    pub y1: u32,
+}
+
+impl Window {
+    /// The whole image.
+    pub fn full(camera: &Camera) -> Window {
+        Window {
+            x0: 0,
+            y0: 0,
+            x1: camera.width,
+            y1: camera.height,
+        }
+    }
+
+    pub fn width(&self) -> u32 {
+        self.x1.saturating_sub(self.x0)
+    }
+
+    pub fn height(&self) -> u32 {
+        self.y1.saturating_sub(self.y0)
+    }
+
+    /// An error unless the window is non-empty and inside a `width` x `height` image.
+    pub fn check(&self, width: u32, height: u32) -> Result<(), String> {
+        if self.x0 < self.x1 && self.y0 < self.y1 && self.x1 <= width && self.y1 <= height {
+            Ok(())
+        } else {
+            Err(format!(
+                "window (x0={}, y0={}, x1={}, y1={}) must be non-empty and inside the {width}x{height} image",
+                self.x0, self.y0, self.x1, self.y1
+            ))
+        }
+    }
+}
+
+/// [`render_progressive`] for the pixels of `window` only: `acc` is the window's size and
+/// its pixel (x, y) is the image's (window.x0 + x, window.y0 + y), with exactly the samples
+/// the whole render gives that pixel (adaptive sampling included: each pixel's decisions
+/// look at its own samples only). Tiles rendered anywhere assemble into the whole image.
+pub fn render_window_progressive(
+    scene: &Scene,
+    camera: &Camera,
+    settings: &RenderSettings,
+    window: Window,
+    acc: &mut Accumulator,
+    control: &RenderControl,
+) -> Result<(RenderStats, StopReason), RenderError> {
     if settings.spp == 0 {
         return Err(RenderError::ZeroSpp);
     }
-    if (acc.width, acc.height) != (camera.width, camera.height) {
-        *acc = Accumulator::new(camera.width, camera.height);
+    window
+        .check(camera.width, camera.height)
+        .map_err(RenderError::BadWindow)?;
+    if (acc.width, acc.height) != (window.width(), window.height()) {
+        *acc = Accumulator::new(window.width(), window.height());
     }
     let ctx = RenderContext::new(scene, camera, settings)?;
-    let mut work = move || passes(&ctx, acc, control);
+    let mut work = move || passes(&ctx, acc, control, (window.x0, window.y0));
     if settings.threads == 0 {
         Ok(work())
     } else {
@@ -359,10 +422,16 @@ pub fn render_progressive(
     }
 }
 
-fn passes(ctx: &RenderContext, acc: &mut Accumulator, control: &RenderControl) -> (RenderStats, StopReason) {
+/// The passes over `acc`, whose pixel (x, y) is the image's (origin.0 + x, origin.1 + y).
+fn passes(
+    ctx: &RenderContext,
+    acc: &mut Accumulator,
+    control: &RenderControl,
+    origin: (u32, u32),
+) -> (RenderStats, StopReason) {
     let settings = ctx.settings;
     let spp = settings.spp;
-    let width = ctx.camera.width as usize;
+    let width = acc.width as usize;
     let start = Instant::now();
     let deadline = settings
         .time_limit
@@ -397,7 +466,8 @@ fn passes(ctx: &RenderContext, acc: &mut Accumulator, control: &RenderControl) -
                 }
                 let n0 = px.samples;
                 let until = round_end(n0, spp);
-                ctx.add_samples(x as u32, y as u32, px, until, &mut obs, &mut bad);
+                let (px_x, px_y) = (origin.0 + x as u32, origin.1 + y as u32);
+                ctx.add_samples(px_x, px_y, px, until, &mut obs, &mut bad);
                 added += (until - n0) as u64;
                 if let Some(threshold) = settings.noise_threshold {
                     if px.samples >= settings.min_spp.max(2) && px.relative_error(1e-3) < threshold as f64 {
@@ -624,6 +694,65 @@ mod tests {
         for p in acc.pixels.iter().filter(|p| p.converged) {
             assert!(p.relative_error(1e-3) < 0.05);
         }
+    }
+
+    /// The pixels of `acc` (the window's) written into the whole image `out`.
+    fn paste(out: &mut Accumulator, tile: &Accumulator, w: Window) {
+        for y in 0..w.height() {
+            for x in 0..w.width() {
+                let to = ((w.y0 + y) * out.width + w.x0 + x) as usize;
+                out.pixels[to] = tile.pixels[(y * tile.width + x) as usize];
+            }
+        }
+    }
+
+    #[test]
+    fn tiles_assemble_into_the_whole_image_bit_for_bit() {
+        let (scene, cam) = small_scene();
+        let fixed = path_settings(6);
+        let adaptive = RenderSettings {
+            noise_threshold: Some(0.05),
+            min_spp: 4,
+            ..path_settings(64)
+        };
+        for settings in [fixed, adaptive] {
+            let mut whole = Accumulator::new(cam.width, cam.height);
+            render_progressive(&scene, &cam, &settings, &mut whole, &RenderControl::new(&|_| {})).unwrap();
+            let mut assembled = Accumulator::new(cam.width, cam.height);
+            // Uneven tiles, clipped at the right and bottom edges.
+            for y0 in (0..cam.height).step_by(7) {
+                for x0 in (0..cam.width).step_by(10) {
+                    let w = Window {
+                        x0,
+                        y0,
+                        x1: (x0 + 10).min(cam.width),
+                        y1: (y0 + 7).min(cam.height),
+                    };
+                    let mut tile = Accumulator::new(0, 0);
+                    let one = RenderSettings { threads: 1, ..settings };
+                    render_window_progressive(&scene, &cam, &one, w, &mut tile, &RenderControl::new(&|_| {})).unwrap();
+                    assert_eq!((tile.width, tile.height), (w.width(), w.height()));
+                    paste(&mut assembled, &tile, w);
+                }
+            }
+            assert_eq!(assembled, whole, "every pixel's state, bit for bit");
+        }
+        assert!(matches!(
+            render_window_progressive(
+                &scene,
+                &cam,
+                &fixed,
+                Window {
+                    x0: 20,
+                    y0: 0,
+                    x1: 30,
+                    y1: 4
+                },
+                &mut Accumulator::new(0, 0),
+                &RenderControl::new(&|_| {})
+            ),
+            Err(RenderError::BadWindow(_))
+        ));
     }
 
     #[test]

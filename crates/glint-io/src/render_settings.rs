@@ -11,7 +11,9 @@ use glint_core::camera::Camera;
 use glint_core::film::Accumulator;
 use glint_core::filter::Filter;
 use glint_core::integrator::Integrator;
-use glint_core::render::{render_progressive, Progress, RenderControl, RenderSettings, RenderStats, StopReason};
+use glint_core::render::{
+    render_window_progressive, Progress, RenderControl, RenderSettings, RenderStats, StopReason, Window,
+};
 use glint_core::sampler::SamplerKind;
 use glint_core::scene::{Accel, Scene};
 use std::fmt;
@@ -264,7 +266,38 @@ pub fn render_with(
     ckpt: &Checkpoints,
     hooks: &Hooks,
 ) -> Result<Outcome, String> {
-    let (w, h) = (camera.width, camera.height);
+    render_window_with(scene, camera, settings, None, fingerprint, ckpt, hooks)
+}
+
+/// [`render_with`] for the pixels of `window` only (`None`: the whole image): the outcome's
+/// image is the window's, each pixel exactly as the whole render makes it, so tiles
+/// rendered anywhere assemble into the whole image (the render farm's work unit).
+/// A checkpoint belongs to its window.
+pub fn render_window_with(
+    scene: &Scene,
+    camera: &Camera,
+    settings: &RenderSettings,
+    window: Option<Window>,
+    fingerprint: u64,
+    ckpt: &Checkpoints,
+    hooks: &Hooks,
+) -> Result<Outcome, String> {
+    let window = match window {
+        Some(win) => {
+            win.check(camera.width, camera.height)?;
+            win
+        }
+        None => Window::full(camera),
+    };
+    let fingerprint = if window == Window::full(camera) {
+        fingerprint
+    } else {
+        let corners = [window.x0, window.y0, window.x1, window.y1];
+        corners
+            .iter()
+            .fold(fingerprint, |h, &c| glint_core::sampling::mix64(h ^ c as u64))
+    };
+    let (w, h) = (window.width(), window.height());
     let mut acc = match &ckpt.resume {
         Some(path) => read_checkpoint(path, fingerprint, w, h)?,
         None => Accumulator::new(w, h),
@@ -285,7 +318,8 @@ pub fn render_with(
             .map(|_| (ckpt.interval, &save as &(dyn Fn(&Accumulator) + Sync))),
     };
     let start = Instant::now();
-    let (stats, reason) = render_progressive(scene, camera, settings, &mut acc, &control).map_err(|e| e.to_string())?;
+    let (stats, reason) =
+        render_window_progressive(scene, camera, settings, window, &mut acc, &control).map_err(|e| e.to_string())?;
     let seconds = start.elapsed().as_secs_f64();
     save(&acc);
     Ok(Outcome {
@@ -484,6 +518,52 @@ mod tests {
         let fp_other = fingerprint(SceneSource::Built(&s), &cam, &other);
         let e = render_with(&s, &cam, &other, fp_other, &resume, &hooks).err().unwrap();
         assert!(e.contains("ck.bin"), "{e}");
+    }
+
+    #[test]
+    fn windows_assemble_into_render_with() {
+        let (s, cam) = (scene(), camera());
+        let settings = RenderSettings {
+            spp: 3,
+            integrator: Integrator::Path,
+            ..RenderSettings::default()
+        };
+        let hooks = Hooks {
+            progress: &|_| {},
+            cancel: None,
+            warn: &|w| panic!("{w}"),
+        };
+        let fp = fingerprint(SceneSource::Built(&s), &cam, &settings);
+        let none = Checkpoints::default();
+        let whole = render_with(&s, &cam, &settings, fp, &none, &hooks).unwrap().acc.film();
+        let mut assembled = vec![[0.0f32; 3]; whole.pixels.len()];
+        for (x0, x1) in [(0, 16), (16, 40)] {
+            for (y0, y1) in [(0, 9), (9, 20)] {
+                let win = Window { x0, y0, x1, y1 };
+                let tile = render_window_with(&s, &cam, &settings, Some(win), fp, &none, &hooks)
+                    .unwrap()
+                    .acc
+                    .film();
+                assert_eq!((tile.width, tile.height), (x1 - x0, y1 - y0));
+                for y in y0..y1 {
+                    for x in x0..x1 {
+                        assembled[(y * cam.width + x) as usize] =
+                            tile.pixels[((y - y0) * tile.width + x - x0) as usize];
+                    }
+                }
+            }
+        }
+        assert_eq!(assembled, whole.pixels);
+        let outside = Window {
+            x0: 0,
+            y0: 0,
+            x1: 41,
+            y1: 1,
+        };
+        let e = render_window_with(&s, &cam, &settings, Some(outside), fp, &none, &hooks)
+            .err()
+            .unwrap();
+        assert!(e.contains("inside the 40x20 image"), "{e}");
     }
 
     #[test]

@@ -976,7 +976,7 @@ impl PyScene {
     /// returns (a dict with the image, aux images and stats; checkpoint warnings; the
     /// exception a signal handler raised, which stopped the render, or None).
     #[pyo3(signature = (settings, aux = false, checkpoint = None, checkpoint_interval = 60.0,
-                        resume = None, progress = None))]
+                        resume = None, progress = None, window = None))]
     #[allow(clippy::too_many_arguments)]
     fn _render<'py>(
         slf: &Bound<'_, Self>,
@@ -987,6 +987,7 @@ impl PyScene {
         checkpoint_interval: f32,
         resume: Option<std::path::PathBuf>,
         progress: Option<PyObject>,
+        window: Option<(u32, u32, u32, u32)>,
     ) -> PyResult<(Bound<'py, PyDict>, Vec<String>, Option<PyObject>)> {
         let (camera, base, file) = {
             let s = slf.try_borrow()?;
@@ -1005,8 +1006,14 @@ impl PyScene {
             interval: Duration::from_secs_f32(checkpoint_interval),
             resume,
         };
+        // The tile (x0, y0, x1, y1) only, each pixel as in the whole image (glint.farm).
+        let window = window.map(|(x0, y0, x1, y1)| glint_core::render::Window { x0, y0, x1, y1 });
+        if let Some(w) = window {
+            w.check(camera.width, camera.height).map_err(PyValueError::new_err)?;
+        }
         let scene = PyScene::shared(slf)?;
-        let (out, warnings, interrupt) = render::run(py, &scene, &camera, &settings, file.as_ref(), &ckpt, progress)?;
+        let (out, warnings, interrupt) =
+            render::run(py, &scene, &camera, &settings, file.as_ref(), &ckpt, progress, window)?;
         let result = render::result(py, out, aux, settings.spp)?;
         Ok((result, warnings, interrupt.map(|e| e.into_value(py).into_any())))
     }

@@ -6,11 +6,11 @@
 
 use glint_core::camera::Camera;
 use glint_core::film::Film;
-use glint_core::render::{RenderSettings, StopReason};
+use glint_core::render::{RenderSettings, StopReason, Window};
 use glint_core::scene::Scene;
 use glint_io::render_settings::{
-    fingerprint, parse_filter, parse_integrator, parse_sampler, render_with, Checkpoints, Hooks, Outcome, Overrides,
-    SceneSource,
+    fingerprint, parse_filter, parse_integrator, parse_sampler, render_window_with, Checkpoints, Hooks, Outcome,
+    Overrides, SceneSource,
 };
 use numpy::{PyArray1, PyArray3, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -100,13 +100,15 @@ pub fn run(
     file: Option<&PathBuf>,
     ckpt: &Checkpoints,
     progress: Option<PyObject>,
+    window: Option<Window>,
 ) -> PyResult<(Outcome, Vec<String>, Option<PyErr>)> {
     let fp = fingerprint(source(scene, file), camera, settings);
+    let (tw, th) = window.map_or((camera.width, camera.height), |w| (w.width(), w.height()));
     let done = AtomicU64::new(0);
     let cancel = AtomicBool::new(false);
     let finished = AtomicBool::new(false);
     let warnings = Mutex::new(Vec::new());
-    let total = settings.spp as u64 * camera.width as u64 * camera.height as u64;
+    let total = settings.spp as u64 * tw as u64 * th as u64;
     let hooks = Hooks {
         progress: &|p| {
             done.fetch_max(p.samples_done, Ordering::Relaxed);
@@ -118,7 +120,7 @@ pub fn run(
     let mut callback_error = None;
     let result = std::thread::scope(|s| {
         let handle = s.spawn(|| {
-            let r = render_with(scene, camera, settings, fp, ckpt, &hooks);
+            let r = render_window_with(scene, camera, settings, window, fp, ckpt, &hooks);
             finished.store(true, Ordering::Release);
             r
         });
