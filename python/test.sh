@@ -20,7 +20,8 @@ venv="$(cd "$venv" && pwd)"
 [ -e "$venv/.gitignore" ] || echo '*' >"$venv/.gitignore"
 
 # pytest and numpy first, then the package (pip fetches maturin as its build backend).
-"$venv/bin/python" -m pip install --quiet pytest numpy
+# distributed (Dask) and pytest-timeout for glint.farm and its tests (tests/test_farm.py).
+"$venv/bin/python" -m pip install --quiet pytest numpy "distributed==2026.11.*" "pytest-timeout==2.*"
 "$venv/bin/python" -m pip install --quiet --force-reinstall --no-deps "$repo/python"
 
 # The CLI, for the Python-versus-CLI pixel comparisons (tests/test_cli_parity.py): the debug

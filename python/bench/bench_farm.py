@@ -1,0 +1,79 @@
+#!/usr/bin/env python3
+"""Benchmark (not a test): glint.farm's speed-up from 1 to 2 worker processes and its
+overhead per tile against tile size.
+
+    python python/bench/bench_farm.py [--scene scenes/envmap-mesh.toml] [--width 240] [--spp 32]
+
+Local clusters are started once per worker count (their start-up is reported apart) and
+reused for every run. For each run: the farm's wall time and whether the image equals
+glint.render's bit for bit. The overhead per tile is (farm wall time with one worker of
+one render thread - glint.render with one thread) / tiles: scheduling, sending the tile
+back, saving it to the job directory, assembling. Prints markdown tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import shutil
+import tempfile
+import time
+
+import numpy as np
+
+import glint
+from glint import farm
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--scene", default=str(REPO / "scenes" / "envmap-mesh.toml"))
+    ap.add_argument("--width", type=int, default=240)
+    ap.add_argument("--spp", type=int, default=32)
+    ap.add_argument("--tiles", default="8,16,32,64,128")
+    args = ap.parse_args()
+    from distributed import Client, LocalCluster
+
+    s = dict(width=args.width, spp=args.spp, seed=1)
+    scene = glint.load(args.scene)
+    t0 = time.perf_counter()
+    ref1 = glint.render(scene, progress=False, threads=1, **s)
+    single1 = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    glint.render(scene, progress=False, threads=2, **s)
+    single2 = time.perf_counter() - t0
+    h, w, _ = ref1.shape
+    print(f"scene {os.path.basename(args.scene)}, {w}x{h}, spp {args.spp}, {os.cpu_count()} cores")
+    print(f"glint.render: 1 thread {single1:.2f} s, 2 threads {single2:.2f} s\n")
+    tmp = tempfile.mkdtemp()
+    rows = []
+    try:
+        for n in (1, 2):
+            t0 = time.perf_counter()
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, dashboard_address=None, silence_logs=40)
+            client = Client(cluster)
+            startup = time.perf_counter() - t0
+            for tile in [int(t) for t in args.tiles.split(",")]:
+                t0 = time.perf_counter()
+                r = farm.render_job(args.scene, os.path.join(tmp, f"o{n}-{tile}.pfm"), client=client, tile=tile,
+                                    progress=False, threads=1, **s)
+                wall = time.perf_counter() - t0
+                ntiles = len(farm.tiles(w, h, tile))
+                rows.append((n, tile, ntiles, wall, startup, np.array_equal(r.image, ref1)))
+            client.close()
+            cluster.close()
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print("| workers | tile | tiles | farm wall s | speed-up vs 1 thread | overhead ms/tile (1 worker) | identical |")
+    print("|---|---|---|---|---|---|---|")
+    for n, tile, ntiles, wall, startup, same in rows:
+        over = (wall - single1) / ntiles * 1e3 if n == 1 else float("nan")
+        print(f"| {n} | {tile} | {ntiles} | {wall:.2f} | {single1 / wall:.2f} | {over:.1f} | {same} |")
+    print("\ncluster start-up (s):", ", ".join(f"{n} workers {st:.1f}" for n, _, _, _, st, _ in rows[:: len(rows) // 2]))
+
+
+if __name__ == "__main__":
+    main()
