@@ -6,9 +6,11 @@ overhead per tile against tile size.
 
 Local clusters are started once per worker count (their start-up is reported apart) and
 reused for every run. For each run: the farm's wall time and whether the image equals
-glint.render's bit for bit. The overhead per tile is (farm wall time with one worker of
-one render thread - glint.render with one thread) / tiles: scheduling, sending the tile
-back, saving it to the job directory, assembling. Prints markdown tables.
+glint.render's bit for bit (the fastest of --repeat runs counts). The overhead per tile is
+(farm wall time x workers - the time the workers spent inside glint.render) / tiles:
+everything but rendering (loading and packing the scene on the driver, broadcasting it,
+scheduling, sending the tile back, saving it to the job directory, assembling, and for
+two workers the idle tail). Every render uses one thread per worker. Prints a markdown table.
 """
 
 from __future__ import annotations
@@ -34,17 +36,23 @@ def main() -> None:
     ap.add_argument("--width", type=int, default=240)
     ap.add_argument("--spp", type=int, default=32)
     ap.add_argument("--tiles", default="8,16,32,64,128")
+    ap.add_argument("--repeat", type=int, default=2, help="runs per configuration; the fastest counts")
     args = ap.parse_args()
     from distributed import Client, LocalCluster
 
     s = dict(width=args.width, spp=args.spp, seed=1)
     scene = glint.load(args.scene)
-    t0 = time.perf_counter()
-    ref1 = glint.render(scene, progress=False, threads=1, **s)
-    single1 = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    glint.render(scene, progress=False, threads=2, **s)
-    single2 = time.perf_counter() - t0
+    def timed(threads: int):
+        best = None
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            img = glint.render(scene, progress=False, threads=threads, **s)
+            dt = time.perf_counter() - t0
+            best = dt if best is None else min(best, dt)
+        return img, best
+
+    ref1, single1 = timed(1)
+    _, single2 = timed(2)
     h, w, _ = ref1.shape
     print(f"scene {os.path.basename(args.scene)}, {w}x{h}, spp {args.spp}, {os.cpu_count()} cores")
     print(f"glint.render: 1 thread {single1:.2f} s, 2 threads {single2:.2f} s\n")
@@ -57,22 +65,29 @@ def main() -> None:
             client = Client(cluster)
             startup = time.perf_counter() - t0
             for tile in [int(t) for t in args.tiles.split(",")]:
-                t0 = time.perf_counter()
-                r = farm.render_job(args.scene, os.path.join(tmp, f"o{n}-{tile}.pfm"), client=client, tile=tile,
-                                    progress=False, threads=1, **s)
-                wall = time.perf_counter() - t0
+                best = None
+                for _ in range(args.repeat):
+                    t0 = time.perf_counter()
+                    r = farm.render_job(args.scene, os.path.join(tmp, f"o{n}-{tile}.pfm"), client=client,
+                                        tile=tile, progress=False, threads=1, **s)
+                    wall = time.perf_counter() - t0
+                    if best is None or wall < best[0]:
+                        best = (wall, r)
+                wall, r = best
                 ntiles = len(farm.tiles(w, h, tile))
-                rows.append((n, tile, ntiles, wall, startup, np.array_equal(r.image, ref1)))
+                busy = sum(x["seconds"] for x in r.workers.values())
+                rows.append((n, tile, ntiles, wall, busy, startup, np.array_equal(r.image, ref1)))
             client.close()
             cluster.close()
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    print("| workers | tile | tiles | farm wall s | speed-up vs 1 thread | overhead ms/tile (1 worker) | identical |")
+    print("| workers | tile | tiles | farm wall s | speed-up vs glint.render 1 thread | overhead ms/tile | identical |")
     print("|---|---|---|---|---|---|---|")
-    for n, tile, ntiles, wall, startup, same in rows:
-        over = (wall - single1) / ntiles * 1e3 if n == 1 else float("nan")
+    for n, tile, ntiles, wall, busy, startup, same in rows:
+        over = (wall * n - busy) / ntiles * 1e3
         print(f"| {n} | {tile} | {ntiles} | {wall:.2f} | {single1 / wall:.2f} | {over:.1f} | {same} |")
-    print("\ncluster start-up (s):", ", ".join(f"{n} workers {st:.1f}" for n, _, _, _, st, _ in rows[:: len(rows) // 2]))
+    starts = {n: st for n, _, _, _, _, st, _ in rows}
+    print("\ncluster start-up (s):", ", ".join(f"{n} workers {st:.1f}" for n, st in starts.items()))
 
 
 if __name__ == "__main__":

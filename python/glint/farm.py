@@ -286,6 +286,13 @@ def _save_tile(path: str, image: np.ndarray) -> None:
     _write_atomic(path, buf.getvalue())
 
 
+def _per_second(rate: float) -> str:
+    for scale, prefix in ((1e9, "G"), (1e6, "M"), (1e3, "k")):
+        if rate >= scale:
+            return f"{rate / scale:.2f} {prefix}samples/s"
+    return f"{rate:.0f} samples/s"
+
+
 class _Bar:
     """One bar for the job: tiles done, samples/s, ETA. tqdm if installed, else a text line;
     nothing when stderr is not a terminal (unless forced); a callable gets (done, total)."""
@@ -311,7 +318,7 @@ class _Bar:
         self.samples += pixels * self.samples_per_tile
         rate = self.samples / max(1e-9, time.perf_counter() - self.start)
         if self.tqdm is not None:
-            self.tqdm.set_postfix_str(f"{rate / 1e6:.2f} Msamples/s", refresh=False)
+            self.tqdm.set_postfix_str(_per_second(rate), refresh=False)
             self.tqdm.update(1)
         self._show(rate)
 
@@ -322,8 +329,7 @@ class _Bar:
             el = time.perf_counter() - self.start
             new = self.done - self.initial
             eta = el / new * (self.total - self.done) if new > 0 else float("nan")
-            sys.stderr.write(f"\rglint farm: {self.done}/{self.total} tiles, {rate / 1e6:.2f} Msamples/s, "
-                             f"ETA {eta:.0f} s ")
+            sys.stderr.write(f"\rglint farm: {self.done}/{self.total} tiles, {_per_second(rate)}, ETA {eta:.0f} s ")
             sys.stderr.flush()
 
     def close(self) -> None:
@@ -422,6 +428,7 @@ def _render_tiles(units: List[Window], todo: List[int], done: Dict[int, np.ndarr
             else:
                 client = Client(address, timeout=30)
         packed = client.scatter(data, broadcast=True, hash=False)
+        bar.start = time.perf_counter()  # the rate and ETA count from here, not from the cluster's start
         token = hashlib.sha256(json.dumps([digest, settings], sort_keys=True).encode()).hexdigest()[:12]
         futures = {}
         for i in todo:
