@@ -6,11 +6,13 @@ overhead per tile against tile size.
 
 Local clusters are started once per worker count (their start-up is reported apart) and
 reused for every run. For each run: the farm's wall time and whether the image equals
-glint.render's bit for bit (the fastest of --repeat runs counts). The overhead per tile is
-(farm wall time x workers - the time the workers spent inside glint.render) / tiles:
-everything but rendering (loading and packing the scene on the driver, broadcasting it,
-scheduling, sending the tile back, saving it to the job directory, assembling, and for
-two workers the idle tail). Every render uses one thread per worker. Prints a markdown table.
+glint.render's bit for bit (the fastest of --repeat runs counts). The overhead per tile,
+all of it, is (farm wall time x workers - glint.render of the whole image on one thread) /
+tiles; the part outside glint.render is (farm wall time x workers - the time the workers
+spent inside glint.render) / tiles: loading and packing the scene on the driver,
+broadcasting it, scheduling, sending the tile back, saving it to the job directory,
+assembling, and for two workers the idle tail. The rest is glint.render's own cost per
+call (its thread pool, its progress thread). Every render uses one thread per worker. Prints a markdown table.
 """
 
 from __future__ import annotations
@@ -81,11 +83,13 @@ def main() -> None:
             cluster.close()
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    print("| workers | tile | tiles | farm wall s | speed-up vs glint.render 1 thread | overhead ms/tile | identical |")
-    print("|---|---|---|---|---|---|---|")
+    print("| workers | tile | tiles | farm wall s | speed-up vs glint.render 1 thread | overhead ms/tile, all "
+          "| of it outside glint.render | identical |")
+    print("|---|---|---|---|---|---|---|---|")
     for n, tile, ntiles, wall, busy, startup, same in rows:
-        over = (wall * n - busy) / ntiles * 1e3
-        print(f"| {n} | {tile} | {ntiles} | {wall:.2f} | {single1 / wall:.2f} | {over:.1f} | {same} |")
+        total = (wall * n - single1) / ntiles * 1e3
+        outside = (wall * n - busy) / ntiles * 1e3
+        print(f"| {n} | {tile} | {ntiles} | {wall:.2f} | {single1 / wall:.2f} | {total:.1f} | {outside:.1f} | {same} |")
     starts = {n: st for n, _, _, _, _, st, _ in rows}
     print("\ncluster start-up (s):", ", ".join(f"{n} workers {st:.1f}" for n, st in starts.items()))
 
