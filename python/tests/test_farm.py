@@ -201,7 +201,9 @@ def test_a_worker_killed_mid_render_loses_only_its_tiles(scene_file, tmp_path):
         t.start()
         wait_for_tiles(tmp_path / "out.exr.farm", 4, lambda: not t.is_alive())
         victim = c.workers[1]
+        running = t.is_alive()
         os.kill(victim.pid, signal.SIGKILL)
+        assert running, "the worker was killed mid-render"
         t.join(TIMEOUT)
         assert not t.is_alive(), "the render did not finish"
         assert "error" not in box, box.get("error")
