@@ -1,6 +1,7 @@
 """Ctrl-C stops a render within a second and hands back the partial image."""
 
 import _thread
+import signal
 import threading
 import time
 
@@ -9,7 +10,16 @@ import pytest
 import glint
 
 
-def test_keyboard_interrupt_returns_the_partial_render(repo):
+@pytest.fixture
+def default_sigint():
+    # Ctrl-C must reach glint as Python's KeyboardInterrupt: an earlier test (a Dask cluster in
+    # this process) may have installed another SIGINT handler, which interrupt_main() would call.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_keyboard_interrupt_returns_the_partial_render(repo, default_sigint):
     scene = glint.load(repo / "scenes" / "cornell.toml")
     sent = []
 
