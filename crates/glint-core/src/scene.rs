@@ -338,7 +338,46 @@ impl Scene {
     /// other shape by area. `None` when the shape has no area to emit from (a plane, or a
     /// degenerate mesh) or is a non-uniformly scaled sphere.
     pub fn add_emitter(&mut self, object: ObjectId, radiance: Vec3, two_sided: bool) -> Option<LightId> {
+        self.add_emitter_with(object, radiance, None, two_sided)
+    }
+
+    /// [`Scene::add_emitter`] with radiance `radiance` x `image` at the surface's uv (the
+    /// uvs its hits report, as textures see them). Any shape but a sphere is sampled by area
+    /// with the radiance at the sampled point; a sphere emits `radiance` x the image's mean.
+    pub fn add_textured_emitter(
+        &mut self,
+        object: ObjectId,
+        radiance: Vec3,
+        image: Arc<crate::image_texture::ImageTexture>,
+        two_sided: bool,
+    ) -> Option<LightId> {
+        self.add_emitter_with(object, radiance, Some(image), two_sided)
+    }
+
+    fn add_emitter_with(
+        &mut self,
+        object: ObjectId,
+        radiance: Vec3,
+        image: Option<Arc<crate::image_texture::ImageTexture>>,
+        two_sided: bool,
+    ) -> Option<LightId> {
         let o = self.objects.get(object as usize)?;
+        let sphere_like = matches!(o.shape, Shape::Sphere(_))
+            || matches!(&o.shape, Shape::Instance(inst) if matches!(inst.shape, Shape::Sphere(_)));
+        let (radiance, image) = match image {
+            Some(img) if sphere_like => (radiance * img.mean().truncate(), None),
+            other => (radiance, other),
+        };
+        if let Some(image) = image {
+            let light = Light::Mesh(Arc::new(crate::light::MeshEmitter::from_shape_textured(
+                &o.shape,
+                glam::Affine3A::IDENTITY,
+                radiance,
+                image,
+                two_sided,
+            )?));
+            return Some(self.push_emitter(object, light));
+        }
         let light = match &o.shape {
             Shape::Sphere(sphere) => Light::Sphere {
                 sphere: *sphere,
@@ -369,8 +408,13 @@ impl Scene {
                 two_sided,
             )?)),
         };
+        Some(self.push_emitter(object, light))
+    }
+
+    /// Adds `light` as the emitter of (existing) `object`.
+    fn push_emitter(&mut self, object: ObjectId, light: Light) -> LightId {
         let id = self.lights.len() as LightId;
-        let name = o.name.clone();
+        let name = self.objects[object as usize].name.clone();
         self.lights.push(NamedLight {
             name,
             light,
@@ -378,7 +422,7 @@ impl Scene {
         });
         self.objects[object as usize].light = Some(id);
         self.accel = AccelCache::default();
-        Some(id)
+        id
     }
 
     /// Convenience for code and tests: a sphere with a material.

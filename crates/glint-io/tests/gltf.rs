@@ -180,20 +180,16 @@ fn damaged_helmet_has_textures_a_normal_map_and_an_emitter() {
     assert_eq!((*mc, *rc), (Some(2), Some(1)), "metallic in B, roughness in G");
     assert_eq!((mi.width, mi.height), (2048, 2048));
     assert!(normal, "normalTexture becomes the normal map");
-    // The emissive texture makes the helmet an area light of constant radiance (warned).
+    // The emissive texture makes the helmet an area light whose radiance follows it.
     let emitter = s.scene.objects[0].light.expect("the helmet is an emitter");
     let Light::Mesh(m) = &s.scene.lights[emitter as usize].light else {
         panic!("expected a mesh light")
     };
+    assert!(m.is_textured());
+    let mean = m.mean_radiance();
+    assert!(mean.max_element() > 0.0 && mean.max_element() < 1.0, "{mean}");
     assert!(
-        m.radiance.max_element() > 0.0 && m.radiance.max_element() < 1.0,
-        "{}",
-        m.radiance
-    );
-    assert!(
-        s.warnings
-            .iter()
-            .any(|w| w.contains("emissiveTexture") && w.contains("Material_MR")),
+        !s.warnings.iter().any(|w| w.contains("emissiveTexture")),
         "{:?}",
         s.warnings
     );
@@ -1156,4 +1152,190 @@ fn vertex_colours_multiply_the_base_colour() {
     ));
     assert_eq!(e.field, "meshes[0].primitives[0].attributes[\"COLOR_0\"]");
     assert!(e.message.contains("normalized"), "{e}");
+}
+
+/// Writes an 8x1 PNG `name` (left half `left`, right half `right`, sRGB) into `dir`: the
+/// bilinear lookup blends the halves only for u in [7/16, 9/16].
+fn write_two_texel_png(dir: &Path, name: &str, left: f32, right: f32) {
+    let texels: Vec<[f32; 3]> = (0..8).map(|i| [if i < 4 { left } else { right }; 3]).collect();
+    let tone = glint_io::image_out::ToneMap::Clamp;
+    glint_io::image_out::write_image(&dir.join(name), 8, 1, &texels, tone, 0.0).unwrap();
+}
+
+/// A scene of two unit squares: an emitter at z = 1 facing down (-z) over x, y in [0, 1],
+/// glTF uv u = x, with `emission` (material JSON members) and a diffuse grey floor at z = 0
+/// facing up, twice as large (x, y in [-0.5, 1.5]). No other lights.
+fn emitter_over_floor(dir: &Path, emission: &str) -> SceneFile {
+    // Emitter: corners (0,0,1) (0,1,1) (1,1,1) (1,0,1), wound to face -z.
+    let e = [[0.0f32, 0.0, 1.0], [0.0, 1.0, 1.0], [1.0, 1.0, 1.0], [1.0, 0.0, 1.0]];
+    let f = [
+        [-0.5f32, -0.5, 0.0],
+        [1.5, -0.5, 0.0],
+        [1.5, 1.5, 0.0],
+        [-0.5, 1.5, 0.0],
+    ];
+    let uvs = [[0.0f32, 1.0], [0.0, 0.0], [1.0, 0.0], [1.0, 1.0]];
+    let mut bytes: Vec<u8> = e.iter().chain(&f).flatten().flat_map(|x| x.to_le_bytes()).collect();
+    bytes.extend(uvs.iter().flatten().flat_map(|x| x.to_le_bytes()));
+    bytes.extend([0u16, 1, 2, 0, 2, 3].iter().flat_map(|i| i.to_le_bytes()));
+    let json = format!(
+        r#"{{"asset": {{"version": "2.0"}}, "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": {{"KHR_lights_punctual": {{"lights": [{{"type": "point", "intensity": 0}}]}}}},
+        "buffers": [{{"byteLength": {}, "uri": "data:application/octet-stream;base64,{}"}}],
+        "bufferViews": [{{"buffer": 0, "byteLength": 48}}, {{"buffer": 0, "byteOffset": 48, "byteLength": 48}},
+            {{"buffer": 0, "byteOffset": 96, "byteLength": 32}}, {{"buffer": 0, "byteOffset": 128, "byteLength": 12}}],
+        "accessors": [{{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3"}},
+            {{"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC3"}},
+            {{"bufferView": 2, "componentType": 5126, "count": 4, "type": "VEC2"}},
+            {{"bufferView": 3, "componentType": 5123, "count": 6, "type": "SCALAR"}}],
+        "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 2}}, "indices": 3, "material": 0}}]}},
+            {{"primitives": [{{"attributes": {{"POSITION": 1}}, "indices": 3, "material": 1}}]}}],
+        "materials": [{{"pbrMetallicRoughness": {{"baseColorFactor": [0, 0, 0, 1], "metallicFactor": 0}}, {emission}}},
+            {{"pbrMetallicRoughness": {{"baseColorFactor": [0.5, 0.5, 0.5, 1], "metallicFactor": 0, "roughnessFactor": 1}}}}],
+        "samplers": [{{"magFilter": 9728, "wrapS": 33071, "wrapT": 33071}}],
+        "textures": [{{"source": 0, "sampler": 0}}, {{"source": 1, "sampler": 0}}],
+        "images": [{{"uri": "half.png"}}, {{"uri": "flat.png"}}],
+        "scene": 0, "scenes": [{{"nodes": [0, 1, 2]}}], "nodes": [{{"mesh": 0}}, {{"mesh": 1}},
+            {{"extensions": {{"KHR_lights_punctual": {{"light": 0}}}}, "translation": [0, 0, -5]}}]}}"#,
+        bytes.len(),
+        base64(&bytes)
+    );
+    let p = dir.join("emitter.gltf");
+    std::fs::write(&p, json).unwrap();
+    load_gltf(&p).unwrap()
+}
+
+/// Renders `s` with the path tracer (NEE and MIS) through a camera at `eye` looking at
+/// `at`, 32 x 32 pixels, `spp` samples.
+fn render_view(
+    s: &SceneFile,
+    eye: Vec3,
+    at: Vec3,
+    up: Vec3,
+    spp: u32,
+    integrator: Integrator,
+) -> glint_core::film::Film {
+    use glint_core::camera::Camera;
+    use glint_core::film::Accumulator;
+    use glint_core::render::{render_progressive, RenderControl, RenderSettings};
+    let camera = Camera::new(eye, at, up, 40.0, 32, 32).unwrap();
+    let settings = RenderSettings {
+        integrator,
+        spp,
+        ..s.render
+    };
+    let mut scene = s.scene.clone();
+    scene.sky = Sky::default();
+    scene.build_accel(glint_core::scene::Accel::default());
+    let mut acc = Accumulator::new(32, 32);
+    render_progressive(&scene, &camera, &settings, &mut acc, &RenderControl::new(&|_| {})).unwrap();
+    acc.film()
+}
+
+/// Mean of the film's pixels in columns `x0..x1`, rows `y0..y1`.
+fn film_mean(f: &glint_core::film::Film, (x0, x1): (u32, u32), (y0, y1): (u32, u32)) -> Vec3 {
+    let mut sum = Vec3::ZERO;
+    for y in y0..y1 {
+        for x in x0..x1 {
+            sum += f.get(x, y);
+        }
+    }
+    sum / ((x1 - x0) * (y1 - y0)) as f32
+}
+
+const HALF_EMISSION: &str = r#""emissiveFactor": [1, 0.5, 0.25], "emissiveTexture": {"index": 0},
+    "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 2}}"#;
+
+#[test]
+fn emissive_textures_vary_the_emitted_radiance() {
+    let dir = tempfile::tempdir().unwrap();
+    write_two_texel_png(dir.path(), "half.png", 0.0, 1.0);
+    write_two_texel_png(dir.path(), "flat.png", 1.0, 1.0);
+    let s = emitter_over_floor(dir.path(), HALF_EMISSION);
+    assert!(!s.warnings.iter().any(|w| w.contains("emissive")), "{:?}", s.warnings);
+    let light = s.scene.objects[0].light.expect("an emitter");
+    let Light::Mesh(m) = &s.scene.lights[light as usize].light else {
+        panic!("expected a mesh light")
+    };
+    assert!(m.is_textured());
+    let factor = Vec3::new(2.0, 1.0, 0.5);
+    let mut up_right_is_white = false;
+    // The camera below the emitter looking up (+z), x to the right: the image's left half
+    // sees the black texel, the right half factor x white.
+    for integrator in [Integrator::Path, Integrator::Whitted] {
+        let f = render_view(
+            &s,
+            Vec3::new(0.5, 0.5, 0.2),
+            Vec3::new(0.5, 0.5, 1.0),
+            Vec3::Y,
+            4,
+            integrator,
+        );
+        // 40 degrees at distance 0.8 spans about 0.58 units: the whole view is the emitter.
+        // Columns 2..10 and 22..30 see u in about [0.25, 0.39] and [0.61, 0.75].
+        let (left, right) = (film_mean(&f, (2, 10), (4, 28)), film_mean(&f, (22, 30), (4, 28)));
+        let (dark, bright) = if left.max_element() < right.max_element() {
+            (left, right)
+        } else {
+            (right, left)
+        };
+        assert!(dark.max_element() < 0.02, "{integrator:?}: {dark}");
+        assert!(
+            (bright - factor).abs().max_element() < 0.02,
+            "{integrator:?}: {bright} vs {factor}"
+        );
+        if integrator == Integrator::Path {
+            up_right_is_white = right.max_element() > left.max_element();
+        }
+    }
+    // The floor seen from above (the emitter's back is culled), lit only through NEE and
+    // MIS: brighter below the white half (x > 0.5; about 1.5 times at this height). Looking down instead of up with the same
+    // up vector mirrors the image's x axis.
+    let f = render_view(
+        &s,
+        Vec3::new(0.5, 0.5, 3.0),
+        Vec3::new(0.5, 0.5, 0.0),
+        Vec3::Y,
+        64,
+        Integrator::Path,
+    );
+    // Columns 10..14 and 18..22 see x in about [0.09, 0.36] and [0.64, 0.91].
+    let (left, right) = (film_mean(&f, (10, 14), (10, 22)).x, film_mean(&f, (18, 22), (10, 22)).x);
+    let (below_black, below_white) = if up_right_is_white {
+        (right, left)
+    } else {
+        (left, right)
+    };
+    assert!(
+        below_white > 1.25 * below_black && below_white > 0.05,
+        "{below_white} vs {below_black}"
+    );
+}
+
+#[test]
+fn a_constant_emissive_texture_is_the_untextured_emitter() {
+    let dir = tempfile::tempdir().unwrap();
+    write_two_texel_png(dir.path(), "half.png", 1.0, 1.0);
+    write_two_texel_png(dir.path(), "flat.png", 1.0, 1.0);
+    let textured = emitter_over_floor(dir.path(), HALF_EMISSION);
+    let plain = emitter_over_floor(
+        dir.path(),
+        r#""emissiveFactor": [1, 0.5, 0.25], "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 2}}"#,
+    );
+    let view = |s: &SceneFile| {
+        render_view(
+            s,
+            Vec3::new(0.5, -1.0, 1.5),
+            Vec3::new(0.5, 0.5, 0.5),
+            Vec3::Z,
+            4,
+            Integrator::Path,
+        )
+    };
+    let (a, b) = (view(&textured), view(&plain));
+    for y in 0..32 {
+        for x in 0..32 {
+            assert_eq!(a.get(x, y), b.get(x, y), "pixel ({x}, {y})");
+        }
+    }
 }

@@ -384,6 +384,20 @@ impl Mesh {
             .flat_map(|b| (0..4).filter(|&l| b.id[l] != u32::MAX).map(move |l| b.vertices(l)))
     }
 
+    /// Every kept triangle's corner uvs, in the order of [`Mesh::triangles`]: the hit's uv
+    /// at barycentrics (b1, b2) is `(1 - b1 - b2) * t[0] + b1 * t[1] + b2 * t[2]` (without
+    /// per-vertex uvs, the barycentrics themselves, as [`Mesh::surface`] reports).
+    pub fn triangle_uvs(&self) -> impl Iterator<Item = [Vec2; 3]> + '_ {
+        self.blocks.iter().flat_map(move |b| {
+            (0..4)
+                .filter(|&l| b.id[l] != u32::MAX)
+                .map(move |l| match self.triangles.get(b.id[l] as usize) {
+                    Some(t) if !self.uvs.is_empty() => t.map(|i| self.uvs[i as usize]),
+                    _ => [Vec2::ZERO, Vec2::X, Vec2::Y],
+                })
+        })
+    }
+
     pub fn surface(&self, hit: &PrimHit) -> SurfaceHit {
         let block = &self.blocks[(hit.prim / 4) as usize];
         let lane = (hit.prim % 4) as usize;

@@ -303,7 +303,7 @@ fn emission<const BUG: u8>(
     prev: Option<(Vec3, f32)>,
 ) -> Option<(Vec3, f32)> {
     let light = &scene.lights[id as usize].light;
-    let le = light.emitted(s.normal, wo);
+    let le = light.emitted(s.normal, wo, s.uv);
     if le == Vec3::ZERO {
         return None;
     }

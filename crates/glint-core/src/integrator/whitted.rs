@@ -114,7 +114,7 @@ impl<S: Sampler, O: Observer> Tracer<'_, S, O> {
         // scene loaders do) shows its light on top of its material.
         let lamp = match (material, object.light) {
             (SmoothMaterial::Emissive { .. }, _) | (_, None) => Vec3::ZERO,
-            (_, Some(id)) => scene.lights[id as usize].light.emitted(s.normal, -dir),
+            (_, Some(id)) => scene.lights[id as usize].light.emitted(s.normal, -dir, s.uv),
         };
         if lamp != Vec3::ZERO {
             self.obs.emitted(seg, lamp);

@@ -12,8 +12,9 @@ mod table;
 pub use table::{LightDraw, LightTable};
 
 use crate::geometry::shape::{Quad, Shape, Sphere};
+use crate::image_texture::ImageTexture;
 use crate::sampling::{sample_cone, sample_sphere};
-use glam::{Affine3A, Vec3};
+use glam::{Affine3A, Vec2, Vec3};
 use std::sync::Arc;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -65,9 +66,22 @@ pub struct MeshEmitter {
     /// Running sum of the triangle areas, normalised to end at 1.
     cdf: Vec<f32>,
     area: f32,
+    /// The emitted radiance; with `texture`, the factor its texels are multiplied by.
     pub radiance: Vec3,
     /// Emits from both sides; otherwise only from the front (counter-clockwise winding).
     pub two_sided: bool,
+    /// Radiance that varies over the surface: `radiance` x the image's colour at the
+    /// point's uv. `None` (no cost) for constant emitters.
+    texture: Option<EmissionTexture>,
+}
+
+/// An emitter's image and its triangles' corner uvs (in the order of its triangles).
+#[derive(Clone, Debug, PartialEq)]
+struct EmissionTexture {
+    image: Arc<ImageTexture>,
+    uvs: Vec<[Vec2; 3]>,
+    /// The image's mean colour (for the light's power).
+    mean: Vec3,
 }
 
 impl MeshEmitter {
@@ -90,7 +104,27 @@ impl MeshEmitter {
             area: sum as f32,
             radiance,
             two_sided,
+            texture: None,
         })
+    }
+
+    /// An emitter whose radiance is `radiance` x `image` at the surface's uv: `uvs` holds
+    /// each triangle's corner uvs, in the order of `triangles`. `None` when the shape has no
+    /// area or the uvs do not match the triangles.
+    pub fn textured(
+        triangles: Vec<[Vec3; 3]>,
+        uvs: Vec<[Vec2; 3]>,
+        radiance: Vec3,
+        image: Arc<ImageTexture>,
+        two_sided: bool,
+    ) -> Option<MeshEmitter> {
+        if uvs.len() != triangles.len() {
+            return None;
+        }
+        let mut e = MeshEmitter::new(triangles, radiance, two_sided)?;
+        let mean = image.mean().truncate();
+        e.texture = Some(EmissionTexture { image, uvs, mean });
+        Some(e)
     }
 
     /// The emitter of a shape placed in the world by `world_from_local` (meshes and
@@ -106,6 +140,43 @@ impl MeshEmitter {
         MeshEmitter::new(tris, radiance, two_sided)
     }
 
+    /// [`MeshEmitter::from_shape`] with radiance `radiance` x `image` at the surface's uv
+    /// (the uvs the shape's hits report).
+    pub fn from_shape_textured(
+        shape: &Shape,
+        world_from_local: Affine3A,
+        radiance: Vec3,
+        image: Arc<ImageTexture>,
+        two_sided: bool,
+    ) -> Option<MeshEmitter> {
+        let (mut tris, mut uvs) = (Vec::new(), Vec::new());
+        collect_triangles(shape, world_from_local, &mut tris);
+        collect_uvs(shape, &mut uvs);
+        MeshEmitter::textured(tris, uvs, radiance, image, two_sided)
+    }
+
+    /// Whether the radiance varies over the surface (a texture).
+    pub fn is_textured(&self) -> bool {
+        self.texture.is_some()
+    }
+
+    /// The radiance at surface coordinates `uv` (before the one-sided test).
+    #[inline]
+    pub fn radiance_at(&self, uv: Vec2) -> Vec3 {
+        match self.texture {
+            None => self.radiance,
+            Some(ref t) => (self.radiance * t.image.eval(uv).truncate()).max(Vec3::ZERO),
+        }
+    }
+
+    /// The mean radiance over the surface's texture (the radiance when untextured).
+    pub fn mean_radiance(&self) -> Vec3 {
+        match self.texture {
+            None => self.radiance,
+            Some(ref t) => (self.radiance * t.mean).max(Vec3::ZERO),
+        }
+    }
+
     pub fn area(&self) -> f32 {
         self.area
     }
@@ -114,8 +185,9 @@ impl MeshEmitter {
         self.triangles.len()
     }
 
-    /// A point on the surface, uniform by area: (point, unit geometric normal).
-    fn sample_point(&self, u: [f32; 2]) -> (Vec3, Vec3) {
+    /// A point on the surface, uniform by area: (point, unit geometric normal, triangle,
+    /// barycentrics (b1, b2)).
+    fn sample_point(&self, u: [f32; 2]) -> (Vec3, Vec3, usize, f32, f32) {
         let i = self.cdf.partition_point(|&c| c <= u[0]).min(self.triangles.len() - 1);
         // Reuse u[0] within the chosen triangle's share of [0, 1).
         let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
@@ -131,15 +203,22 @@ impl MeshEmitter {
         let (b1, b2) = (1.0 - s, u[1] * s);
         let p = a * (1.0 - b1 - b2) + b * b1 + c * b2;
         let n = (b - a).cross(c - a).normalize_or_zero();
-        (p, n)
+        (p, n, i, b1, b2)
     }
 
     /// Samples a point by area and converts to solid angle as seen from `p`.
     #[inline]
     fn sample(&self, p: Vec3, u: [f32; 2]) -> Option<LightSample> {
-        let (q, n) = self.sample_point(u);
+        let (q, n, i, b1, b2) = self.sample_point(u);
         let (wi, distance, d2) = towards(p, q)?;
-        let le = one_sided(self.radiance, n, -wi, self.two_sided);
+        let radiance = match self.texture {
+            None => self.radiance,
+            Some(ref t) => {
+                let [ta, tb, tc] = t.uvs[i];
+                self.radiance_at(ta * (1.0 - b1 - b2) + tb * b1 + tc * b2)
+            }
+        };
+        let le = one_sided(radiance, n, -wi, self.two_sided);
         let cos_light = n.dot(wi).abs();
         if le == Vec3::ZERO || cos_light <= 0.0 {
             return None;
@@ -163,6 +242,21 @@ fn collect_triangles(shape: &Shape, m: Affine3A, out: &mut Vec<[Vec3; 3]>) {
         Shape::Instance(inst) => collect_triangles(&inst.shape, m * inst.world_from_local(), out),
         Shape::Quad(q) => {
             let c = [q.corner, q.corner + q.u, q.corner + q.u + q.v, q.corner + q.v].map(|v| m.transform_point3(v));
+            out.push([c[0], c[1], c[2]]);
+            out.push([c[0], c[2], c[3]]);
+        }
+        Shape::Sphere(_) | Shape::Plane(_) => {}
+    }
+}
+
+/// The corner uvs of the triangles [`collect_triangles`] finds, in its order.
+fn collect_uvs(shape: &Shape, out: &mut Vec<[Vec2; 3]>) {
+    match shape {
+        Shape::Mesh(mesh) => out.extend(mesh.triangle_uvs()),
+        Shape::Instance(inst) => collect_uvs(&inst.shape, out),
+        Shape::Quad(q) => {
+            let (a, b) = (q.u.length(), q.v.length());
+            let c = [Vec2::ZERO, Vec2::new(a, 0.0), Vec2::new(a, b), Vec2::new(0.0, b)];
             out.push([c[0], c[1], c[2]]);
             out.push([c[0], c[2], c[3]]);
         }
@@ -362,14 +456,21 @@ impl Light {
         }
     }
 
-    /// Radiance the light's surface sends from a point with unit geometric normal `n`
-    /// towards `w` (unit, pointing away from the surface). Zero for delta lights.
-    pub fn emitted(&self, n: Vec3, w: Vec3) -> Vec3 {
+    /// Radiance the light's surface sends from a point with unit geometric normal `n` and
+    /// surface coordinates `uv` towards `w` (unit, pointing away from the surface). Zero for
+    /// delta lights.
+    pub fn emitted(&self, n: Vec3, w: Vec3, uv: Vec2) -> Vec3 {
         match *self {
             Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => Vec3::ZERO,
             Light::Sphere { radiance, .. } => one_sided(radiance, n, w, false),
             Light::Quad { radiance, quad } => one_sided(radiance, quad.normal(), w, false),
-            Light::Mesh(ref m) => one_sided(m.radiance, n, w, m.two_sided),
+            Light::Mesh(ref m) => {
+                if m.texture.is_none() {
+                    one_sided(m.radiance, n, w, m.two_sided)
+                } else {
+                    one_sided(m.radiance_at(uv), n, w, m.two_sided)
+                }
+            }
         }
     }
 
@@ -402,7 +503,7 @@ impl Light {
                 cos_cutoff,
                 ..
             } => 2.0 * PI * intensity * (1.0 - 0.5 * (cos_falloff_start + cos_cutoff)),
-            Light::Mesh(ref m) => m.radiance * (PI * m.area * if m.two_sided { 2.0 } else { 1.0 }),
+            Light::Mesh(ref m) => m.mean_radiance() * (PI * m.area * if m.two_sided { 2.0 } else { 1.0 }),
             Light::Directional { irradiance, .. } => irradiance, // per unit area; no finite power
             Light::Sphere { sphere, radiance } => radiance * (4.0 * PI * PI * sphere.radius * sphere.radius),
             Light::Quad { quad, radiance } => radiance * (PI * quad.area()),
@@ -507,5 +608,73 @@ mod tests {
             radiance: Vec3::ONE,
         };
         assert!(l.sample(Vec3::new(0.1, 0.0, 0.0), [0.2, 0.3]).is_none());
+    }
+
+    /// A downward-facing unit square at height 1 (x, z in [0, 1]) whose uv is (x, z),
+    /// textured black for x < 0.5 and white for x > 0.5 (2x1 texels, clamped).
+    fn half_black_square(image: Arc<ImageTexture>) -> Light {
+        let (a, b, c, d) = (
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(1.0, 1.0, 1.0),
+            Vec3::new(0.0, 1.0, 1.0),
+        );
+        // Winding so that the normal points down (-y).
+        let tris = vec![[a, b, c], [a, c, d]];
+        let uv = |p: Vec3| Vec2::new(p.x, p.z);
+        let uvs = vec![[uv(a), uv(b), uv(c)], [uv(a), uv(c), uv(d)]];
+        let m = MeshEmitter::textured(tris, uvs, Vec3::splat(2.0), image, false).unwrap();
+        Light::Mesh(Arc::new(m))
+    }
+
+    #[test]
+    fn textured_mesh_emitter_varies_over_its_surface() {
+        use crate::image_texture::Wrap;
+        let img = ImageTexture::new(2, 1, vec![[0.0, 0.0, 0.0, 1.0], [1.0, 1.0, 1.0, 1.0]], Wrap::Clamp).unwrap();
+        let l = half_black_square(Arc::new(img));
+        // Seen directly: factor x texel, black where the texture is.
+        assert_eq!(l.emitted(Vec3::NEG_Y, Vec3::NEG_Y, Vec2::new(0.1, 0.5)), Vec3::ZERO);
+        assert_eq!(
+            l.emitted(Vec3::NEG_Y, Vec3::NEG_Y, Vec2::new(0.9, 0.5)),
+            Vec3::splat(2.0)
+        );
+        assert_eq!(
+            l.emitted(Vec3::NEG_Y, Vec3::Y, Vec2::new(0.9, 0.5)),
+            Vec3::ZERO,
+            "one-sided"
+        );
+        // Power from the mean (radiance 1 over area 1, one side).
+        assert!((l.power().x - PI).abs() < 1e-5, "{}", l.power());
+        // Light sampling: below the white half is brighter than below the black half, and
+        // a sample on the black half sends nothing.
+        let dark = estimate_irradiance(&l, Vec3::new(0.0, 0.9, 0.5), Vec3::Y, 20_000);
+        let bright = estimate_irradiance(&l, Vec3::new(1.0, 0.9, 0.5), Vec3::Y, 20_000);
+        assert!(bright > 5.0 * dark && bright > 0.5, "{bright} vs {dark}");
+        let mut rng = Rng::new(3, 0);
+        for _ in 0..1000 {
+            let u = rng.next_2d();
+            if let Some(ls) = l.sample(Vec3::new(0.5, 0.0, 0.5), u) {
+                let q = Vec3::new(0.5, 0.0, 0.5) + ls.wi * ls.distance;
+                assert!(q.x > 0.25, "a sample at {q} on the black half contributed");
+            }
+        }
+    }
+
+    #[test]
+    fn constant_texture_emitter_matches_the_constant_emitter() {
+        use crate::image_texture::Wrap;
+        let img = ImageTexture::new(2, 2, vec![[0.5, 0.25, 1.0, 1.0]; 4], Wrap::Repeat).unwrap();
+        let textured = half_black_square(Arc::new(img));
+        let Light::Mesh(ref tm) = textured else { unreachable!() };
+        let plain = Light::Mesh(Arc::new(
+            MeshEmitter::new(tm.triangles.clone(), Vec3::new(1.0, 0.5, 2.0), false).unwrap(),
+        ));
+        assert_eq!(textured.power(), plain.power());
+        let p = Vec3::new(0.3, 0.2, 0.6);
+        for u in [[0.1, 0.2], [0.7, 0.9], [0.45, 0.05]] {
+            let (a, b) = (textured.sample(p, u).unwrap(), plain.sample(p, u).unwrap());
+            assert_eq!((a.wi, a.pdf), (b.wi, b.pdf));
+            assert!((a.incident - b.incident).abs().max_element() <= 1e-6 * b.incident.max_element());
+        }
     }
 }

@@ -187,10 +187,12 @@ fn parse(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, Fail> {
 }
 
 /// What a loaded material adds to the objects that use it.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 struct MatInfo {
     id: MaterialId,
     emission: Option<Vec3>,
+    /// The emission's texture (sRGB decoded, TEXCOORD_0): radiance = `emission` x texel.
+    emission_texture: Option<Arc<ImageTexture>>,
     double_sided: bool,
 }
 
@@ -375,7 +377,11 @@ impl Loader<'_> {
             let obj = self.scene.add_object(name, shape, mat.id);
             self.scene.objects[obj as usize].two_sided = mat.double_sided;
             if let Some(radiance) = mat.emission {
-                if self.scene.add_emitter(obj, radiance, mat.double_sided).is_none() {
+                let light = match mat.emission_texture.clone() {
+                    Some(image) => self.scene.add_textured_emitter(obj, radiance, image, mat.double_sided),
+                    None => self.scene.add_emitter(obj, radiance, mat.double_sided),
+                };
+                if light.is_none() {
                     self.warn(
                         format!("{field} (meshes[{mi}].primitives[{pi}])"),
                         "the emissive primitive has no area; glint cannot make it a light",
@@ -731,7 +737,7 @@ impl Loader<'_> {
 
     fn material(&mut self, index: Option<usize>) -> Result<MatInfo, Fail> {
         if let Some(m) = self.materials.get(&index) {
-            return Ok(*m);
+            return Ok(m.clone());
         }
         let info = match index.and_then(|i| self.root.materials.get(i).map(|m| (i, m))) {
             Some((i, m)) => self.build_material(i, m)?,
@@ -751,20 +757,17 @@ impl Loader<'_> {
                 MatInfo {
                     id,
                     emission: None,
+                    emission_texture: None,
                     double_sided: false,
                 }
             }
         };
-        self.materials.insert(index, info);
+        self.materials.insert(index, info.clone());
         Ok(info)
     }
 
     fn build_material(&mut self, i: usize, m: &json::Material) -> Result<MatInfo, Fail> {
         let field = format!("materials[{i}]");
-        let named = match &m.name {
-            Some(n) => format!("{field} ('{n}')"),
-            None => field.clone(),
-        };
         let pbr = &m.pbr_metallic_roughness;
         let pfield = format!("{field}.pbrMetallicRoughness");
         let [r, g, b, _alpha] = pbr.base_color_factor.0;
@@ -850,19 +853,17 @@ impl Loader<'_> {
             _ => {}
         }
         let mut emission = Vec3::from(m.emissive_factor.0) * strength;
+        let mut emission_texture = None;
         if let Some(t) = m.emissive_texture.as_ref().filter(|_| emission.max_element() > 0.0) {
             let efield = format!("{field}.emissiveTexture");
             let image = self.info(t, true, &efield)?;
-            let mean = image.mean();
-            let mean = Vec3::new(mean.x, mean.y, mean.z);
-            emission *= mean;
-            self.warn(
-                &efield,
-                format!(
-                    "{named}: emissive textures are not supported (glint's area lights have constant radiance); the emitter uses emissiveFactor x the texture's mean colour ({:.3}, {:.3}, {:.3})",
-                    mean.x, mean.y, mean.z
-                ),
-            );
+            // A texture of one colour is that colour: the emitter stays constant (no cost).
+            let first = image.texels.first().map(|t| [t[0], t[1], t[2]]);
+            if image.texels.iter().all(|t| Some([t[0], t[1], t[2]]) == first) {
+                emission *= image.mean().truncate();
+            } else {
+                emission_texture = Some(image);
+            }
         }
         let emission = (emission.is_finite() && emission.max_element() > 0.0).then_some(emission.max(Vec3::ZERO));
         let name = m.name.clone().unwrap_or(field);
@@ -880,6 +881,7 @@ impl Loader<'_> {
         Ok(MatInfo {
             id,
             emission,
+            emission_texture,
             double_sided: m.double_sided,
         })
     }
