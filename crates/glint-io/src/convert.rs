@@ -434,9 +434,15 @@ impl Writer {
                 let l = &sf.scene.lights[id as usize].light;
                 let (radiance, both) = match l {
                     Light::Sphere { radiance, .. } | Light::Quad { radiance, .. } => (*radiance, false),
-                    Light::Mesh(me) => (me.radiance, me.two_sided),
+                    Light::Mesh(me) => (me.mean_radiance(), me.two_sided),
                     _ => (Vec3::ZERO, false),
                 };
+                if matches!(l, Light::Mesh(me) if me.is_textured()) {
+                    self.notes.push(format!(
+                        "{}: emission textures are not expressible; the converted scene emits the texture's mean",
+                        o.name
+                    ));
+                }
                 if radiance != Vec3::ZERO {
                     let _ = writeln!(s, "emission = {}", v3(radiance));
                     if both {
