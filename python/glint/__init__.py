@@ -208,16 +208,21 @@ def _warn_all(messages: List[str], stacklevel: int) -> None:
         _warnings.warn(message, SceneWarning, stacklevel=stacklevel + 1)
 
 
-def load(path: PathLike) -> Scene:
+def load(path: PathLike, camera: Union[str, int, None] = None) -> Scene:
     """Loads any scene file the command line reads: glint TOML, pbrt-v4 (.pbrt), Mitsuba 3
     XML (.xml), glTF 2.0 (.gltf, .glb), or a bare mesh (.obj, .ply, shown as a viewer would).
+
+    ``camera`` picks one of the file's cameras (``glint render --camera``): a name in
+    ``scene.cameras`` (a glTF camera node's name, a Mitsuba sensor's ``id``), else an index
+    into it; None is the first. An unknown one raises :class:`glint.SceneError` listing them.
 
     Raises :class:`glint.SceneError` (a ``ValueError``) with the message
     ``file:line:column: field: message`` if the file is invalid or unreadable. The loader's
     warnings are issued as :class:`glint.SceneWarning` with :func:`warnings.warn`.
     """
     scene = Scene()
-    _warn_all(scene._load(os.fspath(path)), 2)
+    which = None if camera is None else str(camera)
+    _warn_all(scene._load(os.fspath(path), which), 2)
     return scene
 
 

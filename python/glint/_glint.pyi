@@ -102,8 +102,15 @@ class Scene:
 
     def __init__(self) -> None:
         """An empty scene: no objects, black sky, no camera."""
-    def _load(self, path: Union[str, PathLike[str]]) -> List[str]:
-        """Replaces this scene with a scene file's (any format); returns its warnings (use ``glint.load``)."""
+    def _load(self, path: Union[str, PathLike[str]], camera: Optional[str] = None) -> List[str]:
+        """Replaces this scene with a scene file's (any format), through camera ``camera`` (a name or index)
+        if given; returns its warnings (use ``glint.load``)."""
+    @property
+    def cameras(self) -> List[str]:
+        """The names of the loaded file's cameras, in order (empty for a scene built in code)."""
+    def select_camera(self, which: Union[str, int]) -> None:
+        """Makes one of the file's cameras (a name in ``cameras``, else an index) the scene's camera;
+        raises :class:`SceneError` listing them otherwise."""
     def _load_json(self, json: str) -> List[str]:
         """Replaces this scene with one given as JSON in the TOML's structure (use ``glint.load_dict``)."""
     def _add_json(self, json: str) -> Tuple[List[int], List[str]]:

@@ -24,37 +24,45 @@ impl NamedCamera {
     }
 }
 
+/// The index of camera `which` in `cameras`: a name (names win over indices), else an index
+/// (0 is the first). Anything else is an error that lists the cameras.
+pub fn pick(cameras: &[NamedCamera], which: &str) -> Result<usize, String> {
+    let by_name = cameras.iter().position(|c| c.name == which);
+    let by_index = || which.trim().parse::<usize>().ok().filter(|&i| i < cameras.len());
+    by_name.or_else(by_index).ok_or_else(|| {
+        format!(
+            "no camera '{which}' in the scene; give a name or an index: {}",
+            list(cameras)
+        )
+    })
+}
+
+/// The cameras as "0 'front', 1 'top'" (for messages).
+pub fn list(cameras: &[NamedCamera]) -> String {
+    if cameras.is_empty() {
+        return "the scene lists no cameras".to_string();
+    }
+    let names: Vec<String> = cameras
+        .iter()
+        .enumerate()
+        .map(|(i, c)| format!("{i} '{}'", c.name))
+        .collect();
+    names.join(", ")
+}
+
 impl SceneFile {
     /// Makes camera `which` the one rendered: a name in [`SceneFile::cameras`] (names win
     /// over indices), else an index into it (0 is the first, the one a file loads with).
     /// Anything else is an error that lists the cameras.
     pub fn select_camera(&mut self, which: &str) -> Result<(), String> {
-        let by_name = self.cameras.iter().position(|c| c.name == which);
-        let by_index = || which.trim().parse::<usize>().ok().filter(|&i| i < self.cameras.len());
-        match by_name.or_else(by_index) {
-            Some(i) => {
-                self.camera = self.cameras[i].camera;
-                Ok(())
-            }
-            None => Err(format!(
-                "no camera '{which}' in the scene; give a name or an index: {}",
-                self.camera_list()
-            )),
-        }
+        let i = pick(&self.cameras, which)?;
+        self.camera = self.cameras[i].camera;
+        Ok(())
     }
 
     /// The cameras as "0 'front', 1 'top'" (for messages).
     pub fn camera_list(&self) -> String {
-        if self.cameras.is_empty() {
-            return "the scene lists no cameras".to_string();
-        }
-        let names: Vec<String> = self
-            .cameras
-            .iter()
-            .enumerate()
-            .map(|(i, c)| format!("{i} '{}'", c.name))
-            .collect();
-        names.join(", ")
+        list(&self.cameras)
     }
 }
 

@@ -305,6 +305,9 @@ struct PyScene {
     accel_ready: bool,
     /// The file the scene was loaded from, while it is unchanged (checkpoints name it).
     file: Option<std::path::PathBuf>,
+    /// The loaded file's cameras (`scene.cameras`, `scene.select_camera`); empty for a
+    /// scene built in code.
+    cameras: Vec<glint_io::cameras::NamedCamera>,
 }
 
 /// Reads a `[f32; 3]`-ish Python value or None as an optional Vec3.
@@ -334,11 +337,29 @@ fn scene_error(py: Python<'_>, e: glint_io::scene_file::SceneError) -> PyErr {
     err
 }
 
+/// A camera choice that names no camera of the file, as a `glint.SceneError`.
+fn camera_error(py: Python<'_>, file: &str, message: String) -> PyErr {
+    let text = if file.is_empty() {
+        message.clone()
+    } else {
+        format!("{file}: {message}")
+    };
+    let err = SceneError::new_err(text);
+    let v = err.value_bound(py);
+    let _ = v.setattr("file", file);
+    let _ = v.setattr("line", 0);
+    let _ = v.setattr("column", 0);
+    let _ = v.setattr("field", "camera");
+    let _ = v.setattr("message", message);
+    err
+}
+
 impl PyScene {
     /// Takes a loaded scene's contents; returns its warnings.
     fn replace(&mut self, file: glint_io::scene_file::SceneFile) -> Vec<String> {
         self.scene = Arc::new(file.scene);
         self.camera = Some(file.camera);
+        self.cameras = file.cameras;
         self.settings = file.render;
         self.tonemap = file.tonemap;
         self.exposure = file.exposure;
@@ -465,18 +486,51 @@ impl PyScene {
             exposure: 0.0,
             accel_ready: false,
             file: None,
+            cameras: Vec::new(),
         }
     }
 
     /// Replaces this scene with the scene file at `path` (any format glint reads); returns
     /// the loader's warnings (use `glint.load`, which turns them into Python warnings).
-    fn _load(&mut self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<Vec<String>> {
-        let file = py
+    /// `camera` (a name or an index) picks one of the file's cameras instead of the first.
+    #[pyo3(signature = (path, camera = None))]
+    fn _load(&mut self, py: Python<'_>, path: std::path::PathBuf, camera: Option<String>) -> PyResult<Vec<String>> {
+        let mut file = py
             .allow_threads(|| glint_io::formats::load(&path))
             .map_err(|e| scene_error(py, e))?;
+        if let Some(which) = camera {
+            file.select_camera(&which)
+                .map_err(|e| camera_error(py, &path.to_string_lossy(), e))?;
+        }
         let warnings = self.replace(file);
         self.file = Some(path);
         Ok(warnings)
+    }
+
+    /// The names of the loaded file's cameras, in the file's order (an index into this list
+    /// also selects one); empty for a scene built in code.
+    #[getter]
+    fn cameras(&self) -> Vec<String> {
+        self.cameras.iter().map(|c| c.name.clone()).collect()
+    }
+
+    /// Makes one of the loaded file's cameras (a name in `cameras`, else an index into it)
+    /// the scene's camera; raises `glint.SceneError` listing the cameras otherwise.
+    fn select_camera(&mut self, py: Python<'_>, which: &Bound<'_, PyAny>) -> PyResult<()> {
+        let which = match which.extract::<String>() {
+            Ok(s) => s,
+            Err(_) => which.extract::<i64>()?.to_string(),
+        };
+        let i = glint_io::cameras::pick(&self.cameras, &which).map_err(|e| {
+            let file = self
+                .file
+                .as_ref()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            camera_error(py, &file, e)
+        })?;
+        self.camera = Some(self.cameras[i].camera);
+        Ok(())
     }
 
     /// Replaces this scene with one given as JSON text in the TOML format's structure
