@@ -2,8 +2,10 @@
 """glint adapter for the peers harness (../shared/peers): neutral scene JSON -> Mitsuba 3 XML
 -> `glint render` -> STEM.exr and a timing JSON.
 
-    python3 tools/peers/glint_adapter.py /tmp/peers/scenes/cornell.json --spp 64 --threads 2 \
-        --seed 0 --out /tmp/peers/out/x --timing /tmp/peers/out/x.json
+    python3 tools/peers/glint_adapter.py "$PEERS"/scenes/cornell.json --spp 64 --threads 2 \
+        --seed 0 --out "$PEERS"/out/x --timing "$PEERS"/out/x.json
+
+where $PEERS is the peers harness folder (../shared/peers from the repository root).
 
 with run_peers.py:
 
