@@ -18,12 +18,6 @@ use glint_core::texture::Texture;
 use std::path::Path;
 use std::sync::Arc;
 
-/// Loads any scene or mesh file glint reads; [`crate::formats::load`] under its old name.
-pub use crate::formats::load as load_any;
-/// The extensions [`crate::formats::load`] reads; kept under this name for callers that
-/// predate the registry.
-pub use crate::formats::EXTENSIONS as SUPPORTED;
-
 const MESH_GREY: f32 = 0.75;
 
 /// A bare PLY mesh as a viewer would show it.

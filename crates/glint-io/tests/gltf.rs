@@ -10,8 +10,9 @@ use glint_core::ray::Ray;
 use glint_core::shape::Shape;
 use glint_core::sky::Sky;
 use glint_core::texture::Texture;
+use glint_io::formats;
 use glint_io::gltf_scene::{load_gltf, parse_gltf};
-use glint_io::mesh_file::{frame, load_any, SUPPORTED};
+use glint_io::mesh_file::frame;
 use glint_io::scene_file::{SceneError, SceneFile, DEFAULT_FOV, DEFAULT_HEIGHT, DEFAULT_WIDTH};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
@@ -22,7 +23,7 @@ use common::shared_scene as shared;
 const SHARED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/scenes");
 
 fn load(p: &Path) -> SceneFile {
-    match load_any(p) {
+    match formats::load(p) {
         Ok(s) => s,
         Err(e) => panic!("{e}"),
     }
@@ -69,8 +70,8 @@ fn assert_viewer_defaults(s: &SceneFile) {
 }
 
 #[test]
-fn load_any_knows_gltf_and_glb() {
-    assert!(SUPPORTED.contains(&"gltf") && SUPPORTED.contains(&"glb"));
+fn the_registry_knows_gltf_and_glb() {
+    assert!(formats::EXTENSIONS.contains(&"gltf") && formats::EXTENSIONS.contains(&"glb"));
 }
 
 #[test]
