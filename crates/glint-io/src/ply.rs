@@ -169,57 +169,8 @@ fn parse_header(bytes: &[u8], file: &str) -> Result<(Format, Vec<Element>, usize
         let Some(&keyword) = words.first() else { continue };
         match keyword {
             "comment" | "obj_info" => {}
-            "format" => {
-                if words.len() != 3 {
-                    return Err(err(
-                        file,
-                        line_no,
-                        "expected `format ascii|binary_little_endian|binary_big_endian 1.0`".into(),
-                    ));
-                }
-                format = Some(match words[1] {
-                    "ascii" => Format::Ascii,
-                    "binary_little_endian" => Format::Little,
-                    "binary_big_endian" => Format::Big,
-                    other => {
-                        return Err(err(
-                            file,
-                            line_no,
-                            format!(
-                                "unknown format {other:?}: expected ascii, binary_little_endian or binary_big_endian"
-                            ),
-                        ))
-                    }
-                });
-                if words[2] != "1.0" {
-                    return Err(err(
-                        file,
-                        line_no,
-                        format!("unsupported PLY version {:?}: expected 1.0", words[2]),
-                    ));
-                }
-            }
-            "element" => {
-                if words.len() != 3 {
-                    return Err(err(file, line_no, "expected `element NAME COUNT`".into()));
-                }
-                let count = words[2].parse::<u64>().map_err(|_| {
-                    err(
-                        file,
-                        line_no,
-                        format!(
-                            "element {}: expected a non-negative integer count, found {:?}",
-                            words[1], words[2]
-                        ),
-                    )
-                })?;
-                elements.push(Element {
-                    name: words[1].to_string(),
-                    count,
-                    props: Vec::new(),
-                    line: line_no,
-                });
-            }
+            "format" => format = Some(format_line(&words, file, line_no)?),
+            "element" => elements.push(element_line(&words, file, line_no)?),
             "property" => {
                 let Some(element) = elements.last_mut() else {
                     return Err(err(
@@ -228,46 +179,7 @@ fn parse_header(bytes: &[u8], file: &str) -> Result<(Format, Vec<Element>, usize
                         "a property before any `element` line: expected `element NAME COUNT` first".into(),
                     ));
                 };
-                let ty = |s: &str| {
-                    Ty::parse(s).ok_or_else(|| {
-                        err(
-                            file,
-                            line_no,
-                            format!("unknown property type {s:?}: expected one of {TYPES}"),
-                        )
-                    })
-                };
-                let prop = if words.get(1) == Some(&"list") {
-                    if words.len() != 5 {
-                        return Err(err(
-                            file,
-                            line_no,
-                            "expected `property list COUNT_TYPE ITEM_TYPE NAME`".into(),
-                        ));
-                    }
-                    let count = ty(words[2])?;
-                    if !count.is_int() {
-                        return Err(err(
-                            file,
-                            line_no,
-                            format!("a list count type must be an integer type, found {:?}", words[2]),
-                        ));
-                    }
-                    Prop::List {
-                        name: words[4].to_string(),
-                        count,
-                        item: ty(words[3])?,
-                    }
-                } else {
-                    if words.len() != 3 {
-                        return Err(err(file, line_no, "expected `property TYPE NAME`".into()));
-                    }
-                    Prop::Scalar {
-                        name: words[2].to_string(),
-                        ty: ty(words[1])?,
-                    }
-                };
-                element.props.push(prop);
+                element.props.push(property_line(&words, file, line_no)?);
             }
             "end_header" => break,
             other => {
@@ -285,6 +197,104 @@ fn parse_header(bytes: &[u8], file: &str) -> Result<(Format, Vec<Element>, usize
         return Err(err(file, line_no, "the header has no `format` line".into()));
     };
     Ok((format, elements, pos))
+}
+
+/// A header's `format ascii|binary_little_endian|binary_big_endian 1.0` line.
+fn format_line(words: &[&str], file: &str, line_no: usize) -> Result<Format, SceneError> {
+    if words.len() != 3 {
+        return Err(err(
+            file,
+            line_no,
+            "expected `format ascii|binary_little_endian|binary_big_endian 1.0`".into(),
+        ));
+    }
+    let format = match words[1] {
+        "ascii" => Format::Ascii,
+        "binary_little_endian" => Format::Little,
+        "binary_big_endian" => Format::Big,
+        other => {
+            return Err(err(
+                file,
+                line_no,
+                format!("unknown format {other:?}: expected ascii, binary_little_endian or binary_big_endian"),
+            ))
+        }
+    };
+    if words[2] != "1.0" {
+        return Err(err(
+            file,
+            line_no,
+            format!("unsupported PLY version {:?}: expected 1.0", words[2]),
+        ));
+    }
+    Ok(format)
+}
+
+/// A header's `element NAME COUNT` line.
+fn element_line(words: &[&str], file: &str, line_no: usize) -> Result<Element, SceneError> {
+    if words.len() != 3 {
+        return Err(err(file, line_no, "expected `element NAME COUNT`".into()));
+    }
+    let count = words[2].parse::<u64>().map_err(|_| {
+        err(
+            file,
+            line_no,
+            format!(
+                "element {}: expected a non-negative integer count, found {:?}",
+                words[1], words[2]
+            ),
+        )
+    })?;
+    Ok(Element {
+        name: words[1].to_string(),
+        count,
+        props: Vec::new(),
+        line: line_no,
+    })
+}
+
+/// A header's `property TYPE NAME` or `property list COUNT_TYPE ITEM_TYPE NAME` line.
+fn property_line(words: &[&str], file: &str, line_no: usize) -> Result<Prop, SceneError> {
+    let ty = |s: &str| {
+        Ty::parse(s).ok_or_else(|| {
+            err(
+                file,
+                line_no,
+                format!("unknown property type {s:?}: expected one of {TYPES}"),
+            )
+        })
+    };
+    let prop = if words.get(1) == Some(&"list") {
+        if words.len() != 5 {
+            return Err(err(
+                file,
+                line_no,
+                "expected `property list COUNT_TYPE ITEM_TYPE NAME`".into(),
+            ));
+        }
+        let count = ty(words[2])?;
+        if !count.is_int() {
+            return Err(err(
+                file,
+                line_no,
+                format!("a list count type must be an integer type, found {:?}", words[2]),
+            ));
+        }
+        Prop::List {
+            name: words[4].to_string(),
+            count,
+            item: ty(words[3])?,
+        }
+    } else {
+        if words.len() != 3 {
+            return Err(err(file, line_no, "expected `property TYPE NAME`".into()));
+        }
+        Prop::Scalar {
+            name: words[2].to_string(),
+            ty: ty(words[1])?,
+        }
+    };
+    Ok(prop)
 }
 
 /// Where each vertex attribute is among an element's properties.
@@ -389,6 +399,99 @@ impl Body<'_> {
     }
 }
 
+/// The least bytes element `e` can take, checked against the `remaining` bytes of the body:
+/// no count is trusted beyond the file's size.
+fn min_size(e: &Element, format: Format, remaining: usize, file: &str) -> Result<usize, SceneError> {
+    let min_size: usize = e
+        .props
+        .iter()
+        .map(|p| match (format, p) {
+            (Format::Ascii, _) => 1,
+            (_, Prop::Scalar { ty, .. }) => ty.size(),
+            (_, Prop::List { count, .. }) => count.size(),
+        })
+        .sum();
+    let need = (e.count as u128) * (min_size as u128);
+    if need > remaining as u128 {
+        return Err(err(
+            file,
+            e.line,
+            format!(
+                "element {} declares {} entries, which need at least {need} bytes, but only {} bytes are left in the file",
+                e.name, e.count, remaining
+            ),
+        ));
+    }
+    Ok(min_size)
+}
+
+/// Where the vertex element's positions (required), normals and uvs are.
+fn vertex_slots(e: &Element, file: &str) -> Result<VertexSlots, SceneError> {
+    let mut slots = VertexSlots::default();
+    for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+        slots.pos[i] = find(&e.props, &[axis]);
+        if slots.pos[i].is_none() {
+            return Err(err(
+                file,
+                e.line,
+                format!("element vertex has no scalar property `{axis}`: expected x, y and z"),
+            ));
+        }
+    }
+    for (i, axis) in ["nx", "ny", "nz"].iter().enumerate() {
+        slots.normal[i] = find(&e.props, &[axis]);
+    }
+    slots.uv[0] = find(&e.props, &["u", "s", "texture_u", "texture_s"]);
+    slots.uv[1] = find(&e.props, &["v", "t", "texture_v", "texture_t"]);
+    Ok(slots)
+}
+
+/// Which of the face element's properties is its list of vertex indices.
+fn face_indices(e: &Element, file: &str) -> Result<usize, SceneError> {
+    e.props
+        .iter()
+        .position(|p| matches!(p, Prop::List { .. }) && matches!(p.name(), "vertex_indices" | "vertex_index"))
+        .ok_or_else(|| {
+            err(
+                file,
+                e.line,
+                "element face has no `property list <count type> <index type> vertex_indices`".into(),
+            )
+        })
+}
+
+/// Reads one entry of element `e`: its scalars into `row` (a list counts as 0.0 there), the
+/// list at `index_prop` into `poly`.
+fn read_row(
+    body: &mut Body<'_>,
+    e: &Element,
+    index_prop: Option<usize>,
+    row: &mut Vec<f64>,
+    poly: &mut Vec<f64>,
+) -> Result<(), String> {
+    row.clear();
+    for (pi, p) in e.props.iter().enumerate() {
+        match p {
+            Prop::Scalar { ty, .. } => row.push(body.value(*ty)?),
+            Prop::List { count, item, .. } => {
+                let n = body.list_len(*count, *item)?;
+                row.push(0.0);
+                let keep = index_prop == Some(pi);
+                if keep {
+                    poly.clear();
+                }
+                for _ in 0..n {
+                    let v = body.value(*item)?;
+                    if keep {
+                        poly.push(v);
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 fn read_body(
     data: &[u8],
     base: usize,
@@ -410,30 +513,7 @@ fn read_body(
     let mut row = Vec::new();
     let mut poly: Vec<f64> = Vec::new();
     for e in elements {
-        // The least bytes one element can take: no count is trusted beyond the file's size.
-        let min_size: usize = e
-            .props
-            .iter()
-            .map(|p| match (format, p) {
-                (Format::Ascii, _) => 1,
-                (_, Prop::Scalar { ty, .. }) => ty.size(),
-                (_, Prop::List { count, .. }) => count.size(),
-            })
-            .sum();
-        let need = (e.count as u128) * (min_size as u128);
-        if need > body.remaining() as u128 {
-            return Err(err(
-                file,
-                e.line,
-                format!(
-                    "element {} declares {} entries, which need at least {need} bytes, but only {} bytes are left in the file",
-                    e.name,
-                    e.count,
-                    body.remaining()
-                ),
-            ));
-        }
-        if min_size == 0 {
+        if min_size(e, format, body.remaining(), file)? == 0 {
             continue; // nothing to read
         }
         let count = e.count as usize;
@@ -446,21 +526,7 @@ fn read_body(
                 return Err(err(file, e.line, "a second `element vertex`: expected one".into()));
             }
             have_vertex = true;
-            for (i, axis) in ["x", "y", "z"].iter().enumerate() {
-                slots.pos[i] = find(&e.props, &[axis]);
-                if slots.pos[i].is_none() {
-                    return Err(err(
-                        file,
-                        e.line,
-                        format!("element vertex has no scalar property `{axis}`: expected x, y and z"),
-                    ));
-                }
-            }
-            for (i, axis) in ["nx", "ny", "nz"].iter().enumerate() {
-                slots.normal[i] = find(&e.props, &[axis]);
-            }
-            slots.uv[0] = find(&e.props, &["u", "s", "texture_u", "texture_s"]);
-            slots.uv[1] = find(&e.props, &["v", "t", "texture_v", "texture_t"]);
+            slots = vertex_slots(e, file)?;
             out.positions = Vec::with_capacity(count);
             if slots.normal.iter().all(Option::is_some) {
                 normals = Vec::with_capacity(count);
@@ -473,41 +539,12 @@ fn read_body(
                 return Err(err(file, e.line, "a second `element face`: expected one".into()));
             }
             have_face = true;
-            index_prop = e
-                .props
-                .iter()
-                .position(|p| matches!(p, Prop::List { .. }) && matches!(p.name(), "vertex_indices" | "vertex_index"));
-            if index_prop.is_none() {
-                return Err(err(
-                    file,
-                    e.line,
-                    "element face has no `property list <count type> <index type> vertex_indices`".into(),
-                ));
-            }
+            index_prop = Some(face_indices(e, file)?);
             out.triangles = Vec::with_capacity(count.min(body.remaining() / 4));
         }
         for k in 0..count {
-            let at = |m: String| err(file, 0, format!("element {} {k}: {m}", e.name));
-            row.clear();
-            for (pi, p) in e.props.iter().enumerate() {
-                match p {
-                    Prop::Scalar { ty, .. } => row.push(body.value(*ty).map_err(at)?),
-                    Prop::List { count, item, .. } => {
-                        let n = body.list_len(*count, *item).map_err(at)?;
-                        row.push(0.0);
-                        let keep = index_prop == Some(pi);
-                        if keep {
-                            poly.clear();
-                        }
-                        for _ in 0..n {
-                            let v = body.value(*item).map_err(at)?;
-                            if keep {
-                                poly.push(v);
-                            }
-                        }
-                    }
-                }
-            }
+            read_row(&mut body, e, index_prop, &mut row, &mut poly)
+                .map_err(|m| err(file, 0, format!("element {} {k}: {m}", e.name)))?;
             if is_vertex {
                 let get = |s: Option<usize>| s.map_or(0.0, |i| row[i]) as f32;
                 out.positions

@@ -36,64 +36,8 @@ pub(super) fn bsdf<'a>(b: &mut Builder<'a>, node: &'a Node, depth: usize) -> Res
             (Material::Diffuse { albedo }, false)
         }
         "conductor" | "roughconductor" => (conductor(b, &mut p, kind == "roughconductor")?, false),
-        "dielectric" | "thindielectric" | "roughdielectric" => {
-            let eta = eta(b, &mut p, DEFAULT_INT_IOR)?;
-            let tint = dielectric_tint(b, &mut p)?;
-            if kind == "thindielectric" {
-                b.warn(
-                    node,
-                    "thin dielectrics are not supported: glint renders a smooth dielectric (glass) of the same index, which refracts",
-                );
-            }
-            let alpha = if kind == "roughdielectric" {
-                let a = alpha(b, &mut p, 0.1, "beckmann")?;
-                scalar_or_mean(b, node, &a, "alpha", "glint's rough dielectric")
-            } else {
-                0.0
-            };
-            if alpha > 0.0 {
-                (
-                    Material::RoughGlass {
-                        ior: eta,
-                        tint,
-                        roughness: alpha,
-                    },
-                    true,
-                )
-            } else {
-                (Material::Glass { ior: eta, tint }, true)
-            }
-        }
-        "plastic" | "roughplastic" => {
-            let diffuse = texture_prop(b, &mut p, "diffuse_reflectance", 0.5)?;
-            let eta = eta(b, &mut p, POLYPROPYLENE)?;
-            if let Some(s) = p.color(b, "specular_reflectance", ColorUse::Reflectance)? {
-                if s != Vec3::ONE {
-                    b.warn(
-                        node,
-                        format!("specular_reflectance {s}: not supported, glint's coat reflects by Fresnel alone"),
-                    );
-                }
-            }
-            if p.boolean(b, "nonlinear", false)? {
-                b.warn(node, "nonlinear = true is not supported: glint's plastic is linear");
-            }
-            p.ignore(&["specular_sampling_weight"]);
-            let roughness = if kind == "roughplastic" {
-                let a = alpha(b, &mut p, 0.1, "beckmann")?;
-                scalar_or_mean(b, node, &a, "alpha", "glint's rough plastic")
-            } else {
-                0.0
-            };
-            (
-                Material::Plastic {
-                    diffuse,
-                    ior: eta,
-                    roughness,
-                },
-                false,
-            )
-        }
+        "dielectric" | "thindielectric" | "roughdielectric" => (dielectric(b, &mut p, kind)?, true),
+        "plastic" | "roughplastic" => (plastic(b, &mut p, kind)?, false),
         "twosided" => {
             let front = p
                 .take_object(b, &["bsdf"])?
@@ -141,6 +85,65 @@ pub(super) fn bsdf<'a>(b: &mut Builder<'a>, node: &'a Node, depth: usize) -> Res
     };
     p.finish(b);
     Ok(result)
+}
+
+/// A `dielectric`, `thindielectric` (rendered as a smooth dielectric, with a warning) or
+/// `roughdielectric`.
+fn dielectric<'a>(b: &mut Builder<'a>, p: &mut Props<'a>, kind: &str) -> Result<Material, SceneError> {
+    let node = p.node;
+    let eta = eta(b, p, DEFAULT_INT_IOR)?;
+    let tint = dielectric_tint(b, p)?;
+    if kind == "thindielectric" {
+        b.warn(
+            node,
+            "thin dielectrics are not supported: glint renders a smooth dielectric (glass) of the same index, which refracts",
+        );
+    }
+    let alpha = if kind == "roughdielectric" {
+        let a = alpha(b, p, 0.1, "beckmann")?;
+        scalar_or_mean(b, node, &a, "alpha", "glint's rough dielectric")
+    } else {
+        0.0
+    };
+    if alpha > 0.0 {
+        Ok(Material::RoughGlass {
+            ior: eta,
+            tint,
+            roughness: alpha,
+        })
+    } else {
+        Ok(Material::Glass { ior: eta, tint })
+    }
+}
+
+/// A `plastic` or `roughplastic`.
+fn plastic<'a>(b: &mut Builder<'a>, p: &mut Props<'a>, kind: &str) -> Result<Material, SceneError> {
+    let node = p.node;
+    let diffuse = texture_prop(b, p, "diffuse_reflectance", 0.5)?;
+    let eta = eta(b, p, POLYPROPYLENE)?;
+    if let Some(s) = p.color(b, "specular_reflectance", ColorUse::Reflectance)? {
+        if s != Vec3::ONE {
+            b.warn(
+                node,
+                format!("specular_reflectance {s}: not supported, glint's coat reflects by Fresnel alone"),
+            );
+        }
+    }
+    if p.boolean(b, "nonlinear", false)? {
+        b.warn(node, "nonlinear = true is not supported: glint's plastic is linear");
+    }
+    p.ignore(&["specular_sampling_weight"]);
+    let roughness = if kind == "roughplastic" {
+        let a = alpha(b, p, 0.1, "beckmann")?;
+        scalar_or_mean(b, node, &a, "alpha", "glint's rough plastic")
+    } else {
+        0.0
+    };
+    Ok(Material::Plastic {
+        diffuse,
+        ior: eta,
+        roughness,
+    })
 }
 
 fn conductor<'a>(b: &mut Builder<'a>, p: &mut Props<'a>, rough: bool) -> Result<Material, SceneError> {

@@ -572,7 +572,38 @@ impl<'a> Builder<'a> {
         } else {
             settings.render.spp = 4;
         }
-        let aspect = width as f64 / height as f64;
+        let vfov = self.sensor_vfov(node, &mut p, width as f64 / height as f64)?;
+        // Clipping planes, focus distance, shutter: no part of a pinhole's still image.
+        p.ignore(&[
+            "near_clip",
+            "far_clip",
+            "focus_distance",
+            "shutter_open",
+            "shutter_close",
+        ]);
+        for name in ["principal_point_offset_x", "principal_point_offset_y"] {
+            if let Some(off) = p.float_opt(self, name)? {
+                if off != 0.0 {
+                    self.warn(node, format!("{name} {off}: not supported, glint centres the image"));
+                }
+            }
+        }
+        let to_world = p.transform(self, "to_world")?.unwrap_or(DMat4::IDENTITY);
+        p.finish(self);
+        settings.camera = Some(camera_from(
+            to_world,
+            vfov,
+            width,
+            height,
+            &mut self.warnings,
+            self.files,
+            node,
+        )?);
+        Ok(())
+    }
+
+    /// A sensor's vertical field of view, from `fov` and `fov_axis` or else `focal_length`.
+    fn sensor_vfov(&mut self, node: &'a Node, p: &mut Props<'a>, aspect: f64) -> Result<f64, SceneError> {
         let axis_name = p.string(self, "fov_axis")?;
         let axis = match &axis_name {
             None => FovAxis::X,
@@ -619,34 +650,7 @@ impl<'a> Builder<'a> {
         if !(fov > 0.0 && fov < 180.0) {
             return Err(self.error(node, format!("fov {fov}: expected degrees between 0 and 180")));
         }
-        let vfov = vfov_from(axis, fov, aspect);
-        // Clipping planes, focus distance, shutter: no part of a pinhole's still image.
-        p.ignore(&[
-            "near_clip",
-            "far_clip",
-            "focus_distance",
-            "shutter_open",
-            "shutter_close",
-        ]);
-        for name in ["principal_point_offset_x", "principal_point_offset_y"] {
-            if let Some(off) = p.float_opt(self, name)? {
-                if off != 0.0 {
-                    self.warn(node, format!("{name} {off}: not supported, glint centres the image"));
-                }
-            }
-        }
-        let to_world = p.transform(self, "to_world")?.unwrap_or(DMat4::IDENTITY);
-        p.finish(self);
-        settings.camera = Some(camera_from(
-            to_world,
-            vfov,
-            width,
-            height,
-            &mut self.warnings,
-            self.files,
-            node,
-        )?);
-        Ok(())
+        Ok(vfov_from(axis, fov, aspect))
     }
 
     fn film(&mut self, node: &'a Node, render: &mut RenderSettings) -> Result<(u32, u32), SceneError> {
@@ -785,31 +789,7 @@ impl<'a> Builder<'a> {
         let flip = p.boolean(self, "flip_normals", false)?;
         let name = node.get("id").map_or_else(|| format!("{kind} {index}"), str::to_string);
         let shape = match kind {
-            "obj" | "ply" => {
-                let (filename, fnode) = p
-                    .string(self, "filename")?
-                    .ok_or_else(|| self.error(node, "expected a <string name=\"filename\">"))?;
-                let face_normals = p.boolean(self, "face_normals", false)?;
-                let path = self.files.resolve(node.at.file, &filename);
-                let data = if kind == "obj" {
-                    let flip_v = p.boolean(self, "flip_tex_coords", true)?;
-                    read_obj_merged(&path, flip_v).map_err(|m| self.error(fnode, m))?
-                } else {
-                    let d = ply::read_ply(&path)
-                        .map_err(|e| self.files.error(fnode.at, &fnode.describe(), format!("{}", e)))?;
-                    let uvs = d.uvs.map(|uvs| uvs.into_iter().map(glint_uv).collect());
-                    (d.positions, d.triangles, d.normals, uvs)
-                };
-                let (pos, tris, normals, uvs) = data;
-                // Without normals in the file, Mitsuba smooths the mesh (angle-weighted vertex
-                // normals) unless face_normals is set.
-                let normals = match (face_normals, normals) {
-                    (true, _) => None,
-                    (false, Some(n)) => Some(n),
-                    (false, None) => Some(vertex_normals(&pos, &tris)),
-                };
-                self.mesh(node, pos, tris, normals, uvs, to_world, flip)?
-            }
+            "obj" | "ply" => self.mesh_file(node, &mut p, kind, to_world, flip)?,
             "sphere" => {
                 let center = p.point(self, "center")?.unwrap_or(DVec3::ZERO);
                 let radius = p.float(self, "radius", 1.0)?;
@@ -879,6 +859,40 @@ impl<'a> Builder<'a> {
             }
         }
         Ok(())
+    }
+
+    /// An `obj` or `ply` shape: its mesh file, smoothed as Mitsuba does without normals.
+    fn mesh_file(
+        &mut self,
+        node: &'a Node,
+        p: &mut Props<'a>,
+        kind: &str,
+        to_world: DMat4,
+        flip: bool,
+    ) -> Result<Option<Shape>, SceneError> {
+        let (filename, fnode) = p
+            .string(self, "filename")?
+            .ok_or_else(|| self.error(node, "expected a <string name=\"filename\">"))?;
+        let face_normals = p.boolean(self, "face_normals", false)?;
+        let path = self.files.resolve(node.at.file, &filename);
+        let data = if kind == "obj" {
+            let flip_v = p.boolean(self, "flip_tex_coords", true)?;
+            read_obj_merged(&path, flip_v).map_err(|m| self.error(fnode, m))?
+        } else {
+            let d =
+                ply::read_ply(&path).map_err(|e| self.files.error(fnode.at, &fnode.describe(), format!("{}", e)))?;
+            let uvs = d.uvs.map(|uvs| uvs.into_iter().map(glint_uv).collect());
+            (d.positions, d.triangles, d.normals, uvs)
+        };
+        let (pos, tris, normals, uvs) = data;
+        // Without normals in the file, Mitsuba smooths the mesh (angle-weighted vertex
+        // normals) unless face_normals is set.
+        let normals = match (face_normals, normals) {
+            (true, _) => None,
+            (false, Some(n)) => Some(n),
+            (false, None) => Some(vertex_normals(&pos, &tris)),
+        };
+        self.mesh(node, pos, tris, normals, uvs, to_world, flip)
     }
 
     /// The radiance of an area emitter attached to a shape.

@@ -38,128 +38,130 @@ pub type LexError = (usize, usize, String);
 /// The longest string or word token, in bytes.
 const MAX_TOKEN: usize = 1 << 16;
 
+/// The characters still to read, with the line and column of the next one.
+struct Cursor<'a> {
+    chars: std::iter::Peekable<std::str::Chars<'a>>,
+    line: usize,
+    col: usize,
+}
+
+impl Cursor<'_> {
+    fn peek(&mut self) -> Option<char> {
+        self.chars.peek().copied()
+    }
+
+    fn bump(&mut self) -> Option<char> {
+        let c = self.chars.next();
+        if c == Some('\n') {
+            self.line += 1;
+            self.col = 1;
+        } else if c.is_some() {
+            self.col += 1;
+        }
+        c
+    }
+
+    /// The characters while `keep` holds them, at most [`MAX_TOKEN`] bytes (else `too_long`).
+    fn take_while(
+        &mut self,
+        keep: impl Fn(char) -> bool,
+        too_long: &str,
+        at: (usize, usize),
+    ) -> Result<String, LexError> {
+        let mut s = String::new();
+        while let Some(c) = self.peek() {
+            if !keep(c) {
+                break;
+            }
+            s.push(c);
+            self.bump();
+            if s.len() > MAX_TOKEN {
+                return Err((at.0, at.1, too_long.into()));
+            }
+        }
+        Ok(s)
+    }
+
+    /// A quoted string, the opening `"` already read; `(tl, tc)` is where it began.
+    fn string(&mut self, tl: usize, tc: usize) -> Result<String, LexError> {
+        let mut s = String::new();
+        loop {
+            match self.bump() {
+                None | Some('\n') => {
+                    return Err((
+                        tl,
+                        tc,
+                        "unterminated string: expected a closing `\"` on the same line".into(),
+                    ))
+                }
+                Some('"') => return Ok(s),
+                Some('\\') => match self.bump() {
+                    Some('n') => s.push('\n'),
+                    Some('t') => s.push('\t'),
+                    Some('b') => s.push('\u{8}'),
+                    Some('f') => s.push('\u{c}'),
+                    Some('r') => s.push('\r'),
+                    Some(c @ ('\\' | '"' | '\'')) => s.push(c),
+                    Some(c) => s.push(c),
+                    None => {
+                        return Err((tl, tc, "unterminated string: expected a closing `\"`".into()));
+                    }
+                },
+                Some(c) => s.push(c),
+            }
+            if s.len() > MAX_TOKEN {
+                return Err((tl, tc, format!("string longer than {MAX_TOKEN} bytes")));
+            }
+        }
+    }
+}
+
 /// Splits `src` into tokens.
 pub fn tokenize(src: &str) -> Result<Vec<Token>, LexError> {
     let mut out = Vec::new();
-    let mut chars = src.chars().peekable();
-    let (mut line, mut col) = (1usize, 1usize);
-    while let Some(&c) = chars.peek() {
-        let (tl, tc) = (line, col);
-        let mut bump = |chars: &mut std::iter::Peekable<std::str::Chars>| {
-            let c = chars.next();
-            if c == Some('\n') {
-                line += 1;
-                col = 1;
-            } else if c.is_some() {
-                col += 1;
-            }
-            c
-        };
-        match c {
+    let mut cur = Cursor {
+        chars: src.chars().peekable(),
+        line: 1,
+        col: 1,
+    };
+    while let Some(c) = cur.peek() {
+        let (tl, tc) = (cur.line, cur.col);
+        let tok = match c {
             c if c.is_whitespace() => {
-                bump(&mut chars);
+                cur.bump();
+                continue;
             }
             '#' => {
-                while let Some(&c) = chars.peek() {
-                    if c == '\n' {
-                        break;
-                    }
-                    bump(&mut chars);
+                while cur.peek().is_some_and(|c| c != '\n') {
+                    cur.bump();
                 }
+                continue;
             }
             '[' => {
-                bump(&mut chars);
-                out.push(Token {
-                    tok: Tok::Open,
-                    line: tl,
-                    col: tc,
-                });
+                cur.bump();
+                Tok::Open
             }
             ']' => {
-                bump(&mut chars);
-                out.push(Token {
-                    tok: Tok::Close,
-                    line: tl,
-                    col: tc,
-                });
+                cur.bump();
+                Tok::Close
             }
             '"' => {
-                bump(&mut chars);
-                let mut s = String::new();
-                loop {
-                    match bump(&mut chars) {
-                        None | Some('\n') => {
-                            return Err((
-                                tl,
-                                tc,
-                                "unterminated string: expected a closing `\"` on the same line".into(),
-                            ))
-                        }
-                        Some('"') => break,
-                        Some('\\') => match bump(&mut chars) {
-                            Some('n') => s.push('\n'),
-                            Some('t') => s.push('\t'),
-                            Some('b') => s.push('\u{8}'),
-                            Some('f') => s.push('\u{c}'),
-                            Some('r') => s.push('\r'),
-                            Some(c @ ('\\' | '"' | '\'')) => s.push(c),
-                            Some(c) => s.push(c),
-                            None => {
-                                return Err((tl, tc, "unterminated string: expected a closing `\"`".into()));
-                            }
-                        },
-                        Some(c) => s.push(c),
-                    }
-                    if s.len() > MAX_TOKEN {
-                        return Err((tl, tc, format!("string longer than {MAX_TOKEN} bytes")));
-                    }
-                }
-                out.push(Token {
-                    tok: Tok::Str(s),
-                    line: tl,
-                    col: tc,
-                });
+                cur.bump();
+                Tok::Str(cur.string(tl, tc)?)
             }
             c if c.is_ascii_digit() || c == '-' || c == '+' || c == '.' => {
-                let mut s = String::new();
-                while let Some(&c) = chars.peek() {
-                    if c.is_ascii_alphanumeric() || matches!(c, '-' | '+' | '.') {
-                        s.push(c);
-                        bump(&mut chars);
-                        if s.len() > MAX_TOKEN {
-                            return Err((tl, tc, "number too long".into()));
-                        }
-                    } else {
-                        break;
-                    }
-                }
+                let s = cur.take_while(
+                    |c| c.is_ascii_alphanumeric() || matches!(c, '-' | '+' | '.'),
+                    "number too long",
+                    (tl, tc),
+                )?;
                 match s.parse::<f64>() {
-                    Ok(x) if x.is_finite() => out.push(Token {
-                        tok: Tok::Num(x),
-                        line: tl,
-                        col: tc,
-                    }),
+                    Ok(x) if x.is_finite() => Tok::Num(x),
                     _ => return Err((tl, tc, format!("bad number `{s}`: expected a finite decimal number"))),
                 }
             }
             c if c.is_alphabetic() || c == '_' => {
-                let mut s = String::new();
-                while let Some(&c) = chars.peek() {
-                    if c.is_alphanumeric() || c == '_' {
-                        s.push(c);
-                        bump(&mut chars);
-                        if s.len() > MAX_TOKEN {
-                            return Err((tl, tc, "word too long".into()));
-                        }
-                    } else {
-                        break;
-                    }
-                }
-                out.push(Token {
-                    tok: Tok::Word(s),
-                    line: tl,
-                    col: tc,
-                });
+                Tok::Word(cur.take_while(|c| c.is_alphanumeric() || c == '_', "word too long", (tl, tc))?)
             }
             c => {
                 return Err((
@@ -168,7 +170,8 @@ pub fn tokenize(src: &str) -> Result<Vec<Token>, LexError> {
                     format!("unexpected character {c:?}: expected a directive, a string, a number, `[` or `]`"),
                 ))
             }
-        }
+        };
+        out.push(Token { tok, line: tl, col: tc });
     }
     Ok(out)
 }

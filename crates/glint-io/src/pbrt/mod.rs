@@ -1520,30 +1520,7 @@ impl Loader {
             "diffuse" => Material::Diffuse {
                 albedo: self.color(p, "reflectance", Kind::Reflectance)?.unwrap_or(grey(0.5)),
             },
-            "conductor" => {
-                let roughness = self.roughness_texture(p, loc, directive)?;
-                let (eta, k) = if let Some(r) = self.color_const(p, "reflectance", Kind::Reflectance)? {
-                    // pbrt-v4's reflectance mode: eta 1 and the k that gives this
-                    // reflectance at normal incidence.
-                    let r = r.clamp(Vec3::ZERO, Vec3::splat(0.9999));
-                    let k = 2.0 * r.powf(0.5) / (Vec3::ONE - r).powf(0.5);
-                    p.ignore("eta");
-                    p.ignore("k");
-                    (Vec3::ONE, k)
-                } else {
-                    let eta = self.color_const(p, "eta", Kind::Unbounded)?;
-                    let k = self.color_const(p, "k", Kind::Unbounded)?;
-                    // pbrt-v4's defaults are copper's measured eta and k.
-                    let (cu_eta, cu_k) = spectrum::conductor("Cu").expect("copper is a core preset");
-                    (eta.unwrap_or(cu_eta), k.unwrap_or(cu_k))
-                };
-                Material::Conductor {
-                    eta,
-                    k,
-                    tint: Vec3::ONE,
-                    roughness,
-                }
-            }
+            "conductor" => self.conductor_material(p, loc, directive)?,
             "dielectric" | "thindielectric" => {
                 if ty == "thindielectric" {
                     self.warn(
@@ -1567,27 +1544,7 @@ impl Loader {
                     }
                 }
             }
-            "coateddiffuse" => {
-                if !self.coated_warned {
-                    self.coated_warned = true;
-                    self.warn(
-                        loc,
-                        directive,
-                        "\"coateddiffuse\" is approximated by glint's plastic (a diffuse base under a dielectric coat, without pbrt's layer simulation: thickness, albedo, g, maxdepth, nsamples)",
-                    );
-                }
-                for ignored in ["thickness", "albedo", "g", "maxdepth", "nsamples"] {
-                    p.ignore(ignored);
-                }
-                let diffuse = self.color(p, "reflectance", Kind::Reflectance)?.unwrap_or(grey(0.5));
-                let ior = self.eta(p, directive)?;
-                let roughness = self.roughness(p, loc, directive)?;
-                Material::Plastic {
-                    diffuse,
-                    ior,
-                    roughness,
-                }
-            }
+            "coateddiffuse" => self.coated_diffuse(p, loc, directive)?,
             "mix" => {
                 p.ignore("amount");
                 let names = p.strings("materials")?.unwrap_or_default();
@@ -1629,6 +1586,57 @@ impl Loader {
             }
         };
         Ok(Mat::Id(self.scene.add_material(name, m)))
+    }
+
+    /// A `conductor`: its `reflectance`, else `eta` and `k` (copper's by default).
+    fn conductor_material(&mut self, p: &Params, loc: &Loc, directive: &str) -> Result<Material, SceneError> {
+        let roughness = self.roughness_texture(p, loc, directive)?;
+        let (eta, k) = if let Some(r) = self.color_const(p, "reflectance", Kind::Reflectance)? {
+            // pbrt-v4's reflectance mode: eta 1 and the k that gives this
+            // reflectance at normal incidence.
+            let r = r.clamp(Vec3::ZERO, Vec3::splat(0.9999));
+            let k = 2.0 * r.powf(0.5) / (Vec3::ONE - r).powf(0.5);
+            p.ignore("eta");
+            p.ignore("k");
+            (Vec3::ONE, k)
+        } else {
+            let eta = self.color_const(p, "eta", Kind::Unbounded)?;
+            let k = self.color_const(p, "k", Kind::Unbounded)?;
+            // pbrt-v4's defaults are copper's measured eta and k.
+            let (cu_eta, cu_k) = spectrum::conductor("Cu").expect("copper is a core preset");
+            (eta.unwrap_or(cu_eta), k.unwrap_or(cu_k))
+        };
+        Ok(Material::Conductor {
+            eta,
+            k,
+            tint: Vec3::ONE,
+            roughness,
+        })
+    }
+
+    /// A `coateddiffuse`, approximated by glint's plastic (warned once).
+    fn coated_diffuse(&mut self, p: &Params, loc: &Loc, directive: &str) -> Result<Material, SceneError> {
+        if !self.coated_warned {
+            self.coated_warned = true;
+            self.warn(
+                loc,
+                directive,
+                "\"coateddiffuse\" is approximated by glint's plastic (a diffuse base under a dielectric coat, without pbrt's layer simulation: thickness, albedo, g, maxdepth, nsamples)",
+            );
+        }
+        for ignored in ["thickness", "albedo", "g", "maxdepth", "nsamples"] {
+            p.ignore(ignored);
+        }
+        let diffuse = self
+            .color(p, "reflectance", Kind::Reflectance)?
+            .unwrap_or(Texture::Constant(Vec3::splat(0.5)));
+        let ior = self.eta(p, directive)?;
+        let roughness = self.roughness(p, loc, directive)?;
+        Ok(Material::Plastic {
+            diffuse,
+            ior,
+            roughness,
+        })
     }
 
     fn eta(&mut self, p: &Params, directive: &str) -> Result<f32, SceneError> {
@@ -1897,35 +1905,7 @@ impl Loader {
                     },
                 );
             }
-            "spot" => {
-                let i = self.color_const(p, "I", Kind::Illuminant)?.unwrap_or(Vec3::ONE);
-                let cone = p.float("coneangle", 30.0)?;
-                let delta = p.float("conedelta", 5.0)?;
-                let cos_end = cone.to_radians().cos();
-                let cos_start = (cone - delta).to_radians().cos();
-                let k_e = 2.0 * pi * ((1.0 - cos_start) + (cos_start - cos_end) / 2.0);
-                let s = self.light_scale(p, loc, "power", k_e)?;
-                let from = dvec(p.point3("from", [0.0; 3])?);
-                let to = dvec(p.point3("to", [0.0, 0.0, 1.0])?);
-                let Some(dir) = m.transform_vector3(to - from).try_normalize() else {
-                    self.warn(
-                        loc,
-                        "LightSource",
-                        "the spot light's from and to are the same point; it is left out",
-                    );
-                    return Ok(());
-                };
-                self.scene.add_light(
-                    name,
-                    Light::Spot {
-                        position: to_vec3(m.transform_point3(from)),
-                        direction: to_vec3(dir),
-                        intensity: i * s,
-                        cos_falloff_start: cos_start as f32,
-                        cos_cutoff: cos_end as f32,
-                    },
-                );
-            }
+            "spot" => self.spot_light(p, loc, &m, name)?,
             "distant" => {
                 let l = self.color_const(p, "L", Kind::Illuminant)?.unwrap_or(Vec3::ONE);
                 let s = self.light_scale(p, loc, "illuminance", 1.0)?;
@@ -1955,26 +1935,7 @@ impl Loader {
                     let l = q.loc.clone();
                     self.warn(&l, "LightSource", "portals are not supported; ignored");
                 }
-                let l = self.color_const(p, "L", Kind::Illuminant)?.unwrap_or(Vec3::ONE);
-                // A uniform sky of radiance L gives illuminance pi L on a surface.
-                let s = self.light_scale(p, loc, "illuminance", pi)?;
-                let add = l * s;
-                if self.env_map.is_some() {
-                    self.warn(
-                        loc,
-                        "LightSource",
-                        "a constant infinite light besides an environment map: glint's sky is the map alone, this light is ignored",
-                    );
-                    return Ok(());
-                }
-                if self.sky.is_some() {
-                    self.warn(
-                        loc,
-                        "LightSource",
-                        "several infinite lights: glint adds their constant radiances",
-                    );
-                }
-                self.sky = Some(self.sky.unwrap_or(Vec3::ZERO) + add);
+                self.constant_infinite_light(p, loc)?;
             }
             _ => {
                 p.list.iter().for_each(|q| q.used.set(true));
@@ -1985,6 +1946,64 @@ impl Loader {
                 );
             }
         }
+        Ok(())
+    }
+
+    /// A `spot` light (left out, with a warning, when its from and to are the same point).
+    fn spot_light(&mut self, p: &Params, loc: &Loc, m: &DMat4, name: String) -> Result<(), SceneError> {
+        let i = self.color_const(p, "I", Kind::Illuminant)?.unwrap_or(Vec3::ONE);
+        let cone = p.float("coneangle", 30.0)?;
+        let delta = p.float("conedelta", 5.0)?;
+        let cos_end = cone.to_radians().cos();
+        let cos_start = (cone - delta).to_radians().cos();
+        let k_e = 2.0 * std::f64::consts::PI * ((1.0 - cos_start) + (cos_start - cos_end) / 2.0);
+        let s = self.light_scale(p, loc, "power", k_e)?;
+        let from = dvec(p.point3("from", [0.0; 3])?);
+        let to = dvec(p.point3("to", [0.0, 0.0, 1.0])?);
+        let Some(dir) = m.transform_vector3(to - from).try_normalize() else {
+            self.warn(
+                loc,
+                "LightSource",
+                "the spot light's from and to are the same point; it is left out",
+            );
+            return Ok(());
+        };
+        self.scene.add_light(
+            name,
+            Light::Spot {
+                position: to_vec3(m.transform_point3(from)),
+                direction: to_vec3(dir),
+                intensity: i * s,
+                cos_falloff_start: cos_start as f32,
+                cos_cutoff: cos_end as f32,
+            },
+        );
+        Ok(())
+    }
+
+    /// An `infinite` light without an image: a constant sky (added to an earlier one; ignored
+    /// besides an environment map).
+    fn constant_infinite_light(&mut self, p: &Params, loc: &Loc) -> Result<(), SceneError> {
+        let l = self.color_const(p, "L", Kind::Illuminant)?.unwrap_or(Vec3::ONE);
+        // A uniform sky of radiance L gives illuminance pi L on a surface.
+        let s = self.light_scale(p, loc, "illuminance", std::f64::consts::PI)?;
+        let add = l * s;
+        if self.env_map.is_some() {
+            self.warn(
+                loc,
+                "LightSource",
+                "a constant infinite light besides an environment map: glint's sky is the map alone, this light is ignored",
+            );
+            return Ok(());
+        }
+        if self.sky.is_some() {
+            self.warn(
+                loc,
+                "LightSource",
+                "several infinite lights: glint adds their constant radiances",
+            );
+        }
+        self.sky = Some(self.sky.unwrap_or(Vec3::ZERO) + add);
         Ok(())
     }
 

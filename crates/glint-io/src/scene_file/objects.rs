@@ -82,30 +82,7 @@ fn read_material(ctx: &Ctx, mut t: Obj) -> Result<Material, SceneError> {
         })
     };
     Ok(match kind {
-        "conductor" => {
-            t.check_fields(ctx, &["type", "metal", "eta", "k", "tint", "roughness"])?;
-            let (eta, k) = match t.get("metal") {
-                Some(f) => {
-                    let name = f.string(ctx)?;
-                    glint_core::bsdf::conductor_preset(name).ok_or_else(|| {
-                        let names = glint_core::bsdf::CONDUCTOR_PRESETS;
-                        let hint = suggest(name, names).map_or(String::new(), |s| format!("did you mean `{s}`? "));
-                        ctx.error(
-                            f.pos,
-                            &f.path,
-                            format!("unknown metal {name:?}: {hint}the known metals are {}", list(names)),
-                        )
-                    })?
-                }
-                None => (t.req_color(ctx, "eta")?, t.req_color(ctx, "k")?),
-            };
-            Material::Conductor {
-                eta,
-                k,
-                tint: t.color_or(ctx, "tint", Vec3::ONE)?,
-                roughness: read_texture(ctx, &t, "roughness", Vec3::ZERO, false)?,
-            }
-        }
+        "conductor" => read_conductor(ctx, &t)?,
         "plastic" => {
             t.check_fields(ctx, &["type", "albedo", "ior", "roughness"])?;
             Material::Plastic {
@@ -116,44 +93,7 @@ fn read_material(ctx: &Ctx, mut t: Obj) -> Result<Material, SceneError> {
                 roughness: roughness(&t)?,
             }
         }
-        "metal-rough" => {
-            t.check_fields(
-                ctx,
-                &[
-                    "type",
-                    "base_color",
-                    "metallic",
-                    "roughness",
-                    "transmission",
-                    "ior",
-                    "normal_map",
-                    "normal_scale",
-                ],
-            )?;
-            let normal_map = match t.get("normal_map") {
-                None => None,
-                Some(f) => {
-                    let path = ctx.resolve(f.string(ctx)?);
-                    let image = (ctx.images.borrow_mut())
-                        .texture(&path, false, Default::default())
-                        .map_err(|e| ctx.error(f.pos, &f.path, format!("cannot load the normal map: {e}")))?;
-                    Some(glint_core::material::NormalMap {
-                        image,
-                        scale: t.f32_or(ctx, "normal_scale", 1.0, "a number", |x| x.is_finite())?,
-                    })
-                }
-            };
-            Material::MetalRough {
-                base_color: read_texture(ctx, &t, "base_color", Vec3::splat(DEFAULT_ALBEDO), true)?,
-                metallic: read_texture(ctx, &t, "metallic", Vec3::ZERO, false)?,
-                roughness: read_texture(ctx, &t, "roughness", Vec3::splat(0.5), false)?,
-                transmission: t.f32_or(ctx, "transmission", 0.0, "a number from 0 to 1", |x| {
-                    (0.0..=1.0).contains(&x)
-                })?,
-                ior: t.f32_or(ctx, "ior", DEFAULT_IOR, "a positive index of refraction", |x| x > 0.0)?,
-                normal_map,
-            }
-        }
+        "metal-rough" => read_metal_rough(ctx, &t)?,
         "diffuse" => {
             t.check_fields(ctx, &["type", "albedo", "checker"])?;
             let albedo = match (t.get("albedo"), t.get("checker")) {
@@ -194,6 +134,72 @@ fn read_material(ctx: &Ctx, mut t: Obj) -> Result<Material, SceneError> {
                 radiance: t.req_color(ctx, "radiance")?,
             }
         }
+    })
+}
+
+/// A `conductor`: a named `metal` or its `eta` and `k`.
+fn read_conductor(ctx: &Ctx, t: &Obj) -> Result<Material, SceneError> {
+    t.check_fields(ctx, &["type", "metal", "eta", "k", "tint", "roughness"])?;
+    let (eta, k) = match t.get("metal") {
+        Some(f) => {
+            let name = f.string(ctx)?;
+            glint_core::bsdf::conductor_preset(name).ok_or_else(|| {
+                let names = glint_core::bsdf::CONDUCTOR_PRESETS;
+                let hint = suggest(name, names).map_or(String::new(), |s| format!("did you mean `{s}`? "));
+                ctx.error(
+                    f.pos,
+                    &f.path,
+                    format!("unknown metal {name:?}: {hint}the known metals are {}", list(names)),
+                )
+            })?
+        }
+        None => (t.req_color(ctx, "eta")?, t.req_color(ctx, "k")?),
+    };
+    Ok(Material::Conductor {
+        eta,
+        k,
+        tint: t.color_or(ctx, "tint", Vec3::ONE)?,
+        roughness: read_texture(ctx, t, "roughness", Vec3::ZERO, false)?,
+    })
+}
+
+/// A `metal-rough` material (glTF's), with its optional normal map.
+fn read_metal_rough(ctx: &Ctx, t: &Obj) -> Result<Material, SceneError> {
+    t.check_fields(
+        ctx,
+        &[
+            "type",
+            "base_color",
+            "metallic",
+            "roughness",
+            "transmission",
+            "ior",
+            "normal_map",
+            "normal_scale",
+        ],
+    )?;
+    let normal_map = match t.get("normal_map") {
+        None => None,
+        Some(f) => {
+            let path = ctx.resolve(f.string(ctx)?);
+            let image = (ctx.images.borrow_mut())
+                .texture(&path, false, Default::default())
+                .map_err(|e| ctx.error(f.pos, &f.path, format!("cannot load the normal map: {e}")))?;
+            Some(glint_core::material::NormalMap {
+                image,
+                scale: t.f32_or(ctx, "normal_scale", 1.0, "a number", |x| x.is_finite())?,
+            })
+        }
+    };
+    Ok(Material::MetalRough {
+        base_color: read_texture(ctx, t, "base_color", Vec3::splat(DEFAULT_ALBEDO), true)?,
+        metallic: read_texture(ctx, t, "metallic", Vec3::ZERO, false)?,
+        roughness: read_texture(ctx, t, "roughness", Vec3::splat(0.5), false)?,
+        transmission: t.f32_or(ctx, "transmission", 0.0, "a number from 0 to 1", |x| {
+            (0.0..=1.0).contains(&x)
+        })?,
+        ior: t.f32_or(ctx, "ior", DEFAULT_IOR, "a positive index of refraction", |x| x > 0.0)?,
+        normal_map,
     })
 }
 
