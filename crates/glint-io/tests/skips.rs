@@ -9,9 +9,15 @@ use std::path::Path;
 #[test]
 fn an_absent_shared_folder_skips_and_a_present_one_must_hold_the_file() {
     let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("skips.log");
     assert_eq!(
-        common::shared_in(&dir.path().join("no-such-folder"), "scenes/a.ply"),
+        common::shared_logged(&dir.path().join("no-such-folder"), "scenes/a.ply", Some(&log)),
         None
+    );
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        text.ends_with(": ../shared is absent (needs ../shared/scenes/a.ply)\n"),
+        "{text}"
     );
     std::fs::create_dir(dir.path().join("scenes")).unwrap();
     std::fs::write(dir.path().join("scenes/a.ply"), "ply").unwrap();

@@ -38,8 +38,15 @@ pub fn shared(rel: &str) -> Option<PathBuf> {
 /// [`shared`] with ../shared at `root`.
 #[track_caller]
 pub fn shared_in(root: &Path, rel: &str) -> Option<PathBuf> {
+    shared_logged(root, rel, skip_log().as_deref())
+}
+
+/// [`shared_in`] recording a skip in `log` rather than in `GLINT_SKIP_LOG` (so the tests of
+/// this helper do not list themselves as skipped in the suite's summary).
+#[track_caller]
+pub fn shared_logged(root: &Path, rel: &str, log: Option<&Path>) -> Option<PathBuf> {
     if !root.is_dir() {
-        skip(&format!("../shared is absent (needs ../shared/{rel})"));
+        skip_to(log, &format!("../shared is absent (needs ../shared/{rel})"));
         return None;
     }
     let p = root.join(rel);
@@ -59,8 +66,12 @@ pub fn shared_scene(rel: &str) -> Option<PathBuf> {
 /// Records that the running test skips, and why: a line on stderr, and one appended to the
 /// file named by `GLINT_SKIP_LOG` when it is set.
 pub fn skip(why: &str) {
-    let log = std::env::var_os("GLINT_SKIP_LOG").map(PathBuf::from);
-    skip_to(log.as_deref(), why);
+    skip_to(skip_log().as_deref(), why);
+}
+
+/// The file `GLINT_SKIP_LOG` names, if it is set.
+fn skip_log() -> Option<PathBuf> {
+    std::env::var_os("GLINT_SKIP_LOG").map(PathBuf::from)
 }
 
 /// [`skip`] with the log file given. Each line once per test binary (a property test asks
