@@ -77,11 +77,37 @@ pub struct PixelSampler {
 #[derive(Clone, Debug)]
 enum Inner {
     Sobol {
-        sample_index: u32,
+        /// The sample index with its bits reversed: every dimension's index shuffle starts
+        /// from it, so it is reversed once per sample, not once per dimension.
+        reversed_index: u32,
         /// The next dimension index.
         dimension: u64,
+        /// The values of dimensions `batch_start .. batch_start + BATCH`, computed together.
+        batch: Batch,
     },
     Independent(Rng),
+}
+
+/// Dimensions computed at once. Each value is a chain of about twenty dependent integer
+/// operations; computing eight independent chains side by side (SIMD lanes where the
+/// processor has AVX2) costs little more than one, and a path's next draws are the next
+/// dimensions. The values are the same as one at a time (integer arithmetic is exact).
+const BATCH: usize = 8;
+
+#[derive(Clone, Debug)]
+struct Batch {
+    start: u64,
+    /// False until the first draw of a sample fills it.
+    filled: bool,
+    points: [[f32; 2]; BATCH],
+}
+
+impl Batch {
+    const EMPTY: Batch = Batch {
+        start: 0,
+        filled: false,
+        points: [[0.0; 2]; BATCH],
+    };
 }
 
 /// Dimensions whose scramble seeds a sampler keeps (paths of a few bounces use fewer).
@@ -124,8 +150,9 @@ impl PixelSampler {
         let pixel_hash = mix64(seed ^ mix64(pixel_index ^ 0x5851_f42d_4c95_7f2d));
         let inner = match kind {
             SamplerKind::Sobol => Inner::Sobol {
-                sample_index,
+                reversed_index: sample_index.reverse_bits(),
                 dimension: 0,
+                batch: Batch::EMPTY,
             },
             SamplerKind::Independent => Inner::Independent(Rng::new(pixel_hash, sample_index as u64)),
         };
@@ -141,32 +168,24 @@ impl PixelSampler {
     pub fn restart(&mut self, sample_index: u32) {
         match &mut self.inner {
             Inner::Sobol {
-                sample_index: index,
+                reversed_index,
                 dimension,
-                ..
+                batch,
             } => {
-                *index = sample_index;
+                *reversed_index = sample_index.reverse_bits();
                 *dimension = 0;
+                batch.filled = false;
             }
             Inner::Independent(rng) => *rng = Rng::new(self.pixel_hash, sample_index as u64),
         }
     }
 
-    /// The next dimension, uniform in [0, 1) (never 1.0; 24 bits).
+    /// The next dimension, uniform in [0, 1) (never 1.0; 24 bits): for Sobol, the first
+    /// coordinate of the dimension's point.
     #[inline]
     pub fn next_1d(&mut self) -> f32 {
         match &mut self.inner {
-            Inner::Sobol {
-                sample_index,
-                dimension,
-            } => {
-                let (shuffle, sx, _) = self.seeds.get(self.pixel_hash, *dimension);
-                *dimension += 1;
-                // owen_scramble(v, s) = rev(nested(rev(v), s)): the reversals that cancel
-                // are left out (same values, fewer instructions).
-                let i = nested(sample_index.reverse_bits(), shuffle).reverse_bits();
-                to_unit(nested(i, sx).reverse_bits())
-            }
+            Inner::Sobol { .. } => self.next_sobol()[0],
             Inner::Independent(rng) => rng.next_f32(),
         }
     }
@@ -175,21 +194,73 @@ impl PixelSampler {
     #[inline]
     pub fn next_2d(&mut self) -> [f32; 2] {
         match &mut self.inner {
-            Inner::Sobol {
-                sample_index,
-                dimension,
-            } => {
-                let (shuffle, sx, sy) = self.seeds.get(self.pixel_hash, *dimension);
-                *dimension += 1;
-                let i = nested(sample_index.reverse_bits(), shuffle).reverse_bits();
-                [
-                    to_unit(nested(i, sx).reverse_bits()),
-                    to_unit(nested(sobol_dim1_reversed(i), sy).reverse_bits()),
-                ]
-            }
+            Inner::Sobol { .. } => self.next_sobol(),
             Inner::Independent(rng) => rng.next_2d(),
         }
     }
+
+    /// The point of the next Sobol dimension, from the batch (refilled when used up).
+    #[inline(always)]
+    fn next_sobol(&mut self) -> [f32; 2] {
+        let Inner::Sobol {
+            reversed_index,
+            dimension,
+            batch,
+        } = &mut self.inner
+        else {
+            unreachable!("only called for the Sobol sampler")
+        };
+        let d = *dimension;
+        *dimension += 1;
+        if !batch.filled || d >= batch.start + BATCH as u64 {
+            let mut seeds = [[0u32; BATCH]; 3];
+            for k in 0..BATCH {
+                let (shuffle, sx, sy) = self.seeds.get(self.pixel_hash, d + k as u64);
+                (seeds[0][k], seeds[1][k], seeds[2][k]) = (shuffle, sx, sy);
+            }
+            batch.points = sobol_points(*reversed_index, &seeds);
+            batch.start = d;
+            batch.filled = true;
+        }
+        batch.points[(d - batch.start) as usize]
+    }
+}
+
+/// The scrambled Sobol points of [`BATCH`] dimensions of one sample, from the reversed
+/// sample index and each dimension's (shuffle, x, y) seeds: AVX2 lanes where the processor
+/// has them, else whatever the compiler makes of the portable loop (the same integers).
+#[inline]
+fn sobol_points(reversed_index: u32, seeds: &[[u32; BATCH]; 3]) -> [[f32; 2]; BATCH] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2 (checked just above).
+        return unsafe { sobol_points_avx2(reversed_index, seeds) };
+    }
+    sobol_points_portable(reversed_index, seeds)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sobol_points_avx2(reversed_index: u32, seeds: &[[u32; BATCH]; 3]) -> [[f32; 2]; BATCH] {
+    sobol_points_portable(reversed_index, seeds)
+}
+
+/// One dimension's point per lane: owen_scramble(v, s) = rev(nested(rev(v), s)), with the
+/// reversals that cancel left out (the same values, fewer instructions).
+#[inline(always)]
+fn sobol_points_portable(reversed_index: u32, seeds: &[[u32; BATCH]; 3]) -> [[f32; 2]; BATCH] {
+    let mut x = [0u32; BATCH];
+    let mut y = [0u32; BATCH];
+    for k in 0..BATCH {
+        let i = nested(reversed_index, seeds[0][k]).reverse_bits();
+        x[k] = nested(i, seeds[1][k]).reverse_bits();
+        y[k] = nested(sobol_dim1_reversed(i), seeds[2][k]).reverse_bits();
+    }
+    let mut out = [[0.0f32; 2]; BATCH];
+    for k in 0..BATCH {
+        out[k] = [to_unit(x[k]), to_unit(y[k])];
+    }
+    out
 }
 
 /// Seeds for the index shuffle and the two coordinate scrambles of one dimension index.
@@ -255,18 +326,24 @@ fn nested(mut x: u32, seed: u32) -> u32 {
     x
 }
 
-/// `sobol_dim1(index).reverse_bits()`, by byte tables: the generator matrix is linear over
-/// GF(2), so the result is the xor of one table entry per byte of the index (the scrambled
-/// indices have random high bits, which made the bit-by-bit loop slow).
-#[inline]
+/// `sobol_dim1(index).reverse_bits()` in five shift-and-xor steps. Bit (31 - i) of column
+/// v_j is set exactly when i is a submask of j (Lucas's theorem, checked by a test below),
+/// so bit i of the reversed result is the xor of the index bits j that are supermasks of i:
+/// the "sum over supersets" of the index's bits, one step per bit of the bit position.
+/// No table lookups, so the batch of [`sobol_points_portable`] runs in SIMD lanes.
+#[inline(always)]
 fn sobol_dim1_reversed(index: u32) -> u32 {
-    let b = index.to_le_bytes();
-    SOBOL_DIM1_REV_BYTES[0][b[0] as usize]
-        ^ SOBOL_DIM1_REV_BYTES[1][b[1] as usize]
-        ^ SOBOL_DIM1_REV_BYTES[2][b[2] as usize]
-        ^ SOBOL_DIM1_REV_BYTES[3][b[3] as usize]
+    let mut x = index;
+    x ^= (x >> 1) & 0x5555_5555;
+    x ^= (x >> 2) & 0x3333_3333;
+    x ^= (x >> 4) & 0x0f0f_0f0f;
+    x ^= (x >> 8) & 0x00ff_00ff;
+    x ^= x >> 16;
+    x
 }
 
+/// The former byte tables of [`sobol_dim1_reversed`], kept as a second reference.
+#[cfg(test)]
 const SOBOL_DIM1_REV_BYTES: [[u32; 256]; 4] = {
     let mut t = [[0u32; 256]; 4];
     let mut byte = 0;
@@ -392,10 +469,53 @@ mod tests {
     }
 
     #[test]
-    fn byte_tables_equal_the_bit_loop() {
+    fn superset_sums_equal_the_bit_loop_and_the_byte_tables() {
         let mut rng = Rng::new(5, 6);
-        for i in (0..4096).chain((0..4096).map(|_| rng.next_u32())) {
+        for i in (0..4096)
+            .chain((0..4096).map(|_| rng.next_u32()))
+            .chain([u32::MAX, 1 << 31])
+        {
             assert_eq!(sobol_dim1_reversed(i), sobol_dim1(i).reverse_bits(), "{i}");
+            let b = i.to_le_bytes();
+            let tables = (0..4).fold(0, |x, k| x ^ SOBOL_DIM1_REV_BYTES[k][b[k] as usize]);
+            assert_eq!(sobol_dim1_reversed(i), tables, "{i}");
+        }
+    }
+
+    /// The batched points equal the one-dimension-at-a-time construction (the sampler before
+    /// batching), on both code paths, for every lane and for dimensions past the seed cache.
+    #[test]
+    fn batches_equal_one_dimension_at_a_time() {
+        let one = |pixel_hash: u64, index: u32, d: u64| -> [f32; 2] {
+            let (shuffle, sx, sy) = dimension_seeds(pixel_hash, d);
+            let i = nested(index.reverse_bits(), shuffle).reverse_bits();
+            [
+                to_unit(owen_scramble(i.reverse_bits(), sx)),
+                to_unit(owen_scramble(sobol_dim1(i), sy)),
+            ]
+        };
+        let mut rng = Rng::new(11, 12);
+        for _ in 0..200 {
+            let (seed, pixel, index) = (rng.next_u32() as u64, rng.next_u32() as u64 % 4096, rng.next_u32());
+            let mut s = PixelSampler::new(SamplerKind::Sobol, seed, pixel, index);
+            let pixel_hash = s.pixel_hash;
+            for d in 0..45u64 {
+                let got = if d % 3 == 1 {
+                    [s.next_1d(), one(pixel_hash, index, d)[1]]
+                } else {
+                    s.next_2d()
+                };
+                assert_eq!(got, one(pixel_hash, index, d), "dimension {d}");
+            }
+            let mut seeds = [[0u32; BATCH]; 3];
+            for k in 0..BATCH {
+                let (a, b, c) = dimension_seeds(pixel_hash, k as u64);
+                (seeds[0][k], seeds[1][k], seeds[2][k]) = (a, b, c);
+            }
+            assert_eq!(
+                sobol_points(index.reverse_bits(), &seeds),
+                sobol_points_portable(index.reverse_bits(), &seeds)
+            );
         }
     }
 
