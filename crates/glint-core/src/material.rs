@@ -80,6 +80,28 @@ impl NormalMap {
 }
 
 impl Material {
+    /// Whether shading this material reads the surface coordinates (a texture or a normal
+    /// map): where it does not, the integrators skip computing them (a sphere's cost an
+    /// atan2 and an acos per hit).
+    pub fn reads_uv(&self) -> bool {
+        match self {
+            Material::Diffuse { albedo } => albedo.reads_uv(),
+            Material::Conductor { roughness, .. } => roughness.reads_uv(),
+            Material::Plastic { diffuse, .. } => diffuse.reads_uv(),
+            Material::MetalRough {
+                base_color,
+                metallic,
+                roughness,
+                normal_map,
+                ..
+            } => base_color.reads_uv() || metallic.reads_uv() || roughness.reads_uv() || normal_map.is_some(),
+            Material::Mirror { .. }
+            | Material::Glass { .. }
+            | Material::RoughGlass { .. }
+            | Material::Emissive { .. } => false,
+        }
+    }
+
     /// The BSDF at surface coordinates `uv`, textures looked up: what the path tracer
     /// scatters with. `color` (a mesh's vertex colour, [`SurfaceHit::color`]; white
     /// elsewhere) multiplies the base colour. Emitters do not reflect ([`Bsdf::Black`]).

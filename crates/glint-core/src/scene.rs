@@ -509,17 +509,41 @@ impl Scene {
     /// The nearest hit with t in [t_min, t_max] over all objects.
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<Hit> {
-        self.intersect_with(ray, t_min, t_max, &mut NoCount)
+        self.intersect_with::<_, true>(ray, t_min, t_max, &mut NoCount)
+    }
+
+    /// [`Scene::intersect`] for shading: the same hit, but the surface coordinates (uv) are
+    /// computed only where the object's material or emitter reads them, and are zero
+    /// elsewhere. The integrators use it; a sphere's uv costs an atan2 and an acos.
+    #[inline]
+    pub fn intersect_shading(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<Hit> {
+        self.intersect_with::<_, false>(ray, t_min, t_max, &mut NoCount)
+    }
+
+    /// Whether shading object `id` reads its surface coordinates.
+    #[inline]
+    fn reads_uv(&self, id: ObjectId) -> bool {
+        let o = &self.objects[id as usize];
+        self.materials.get(o.material as usize).is_none_or(Material::reads_uv)
+            || o.light
+                .is_some_and(|l| self.lights.get(l as usize).is_none_or(|nl| nl.light.reads_uv()))
     }
 
     /// [`Scene::intersect`], counting the work into `stats`.
     pub fn intersect_counted(&self, ray: &Ray, t_min: f32, t_max: f32, stats: &mut TraversalStats) -> Option<Hit> {
         stats.rays += 1;
-        self.intersect_with(ray, t_min, t_max, stats)
+        self.intersect_with::<_, true>(ray, t_min, t_max, stats)
     }
 
+    /// The nearest hit; `ALL_UV` false skips the uv of spheres whose shading does not read it.
     #[inline]
-    fn intersect_with<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> Option<Hit> {
+    fn intersect_with<C: TraversalCounter, const ALL_UV: bool>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+    ) -> Option<Hit> {
         let Some(accel) = self.bvh() else {
             return self.intersect_naive(ray, t_min, t_max, counter);
         };
@@ -574,7 +598,8 @@ impl Scene {
         best.map(|(object, h, winner)| Hit {
             object,
             surface: match winner {
-                Winner::Sphere(s) => s.intersect_surface(ray, h.t),
+                Winner::Sphere(s) if ALL_UV || self.reads_uv(object) => s.intersect_surface(ray, h.t),
+                Winner::Sphere(s) => s.intersect_surface_without_uv(ray, h.t),
                 Winner::Shape(shape) => shape.surface(ray, &h),
             },
         })
@@ -691,7 +716,9 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::hit::SurfaceHit;
     use crate::texture::Texture;
+    use glam::Vec2;
 
     fn two_spheres() -> Scene {
         let mut s = Scene::new();
@@ -704,6 +731,41 @@ mod tests {
         s.add_sphere("far", Vec3::new(10.0, 0.0, 0.0), 1.0, m);
         s.add_sphere("near", Vec3::new(3.0, 0.0, 0.0), 1.0, m);
         s
+    }
+
+    /// The shading query finds the same hit as `intersect`, leaving out uv only where no
+    /// texture reads it: a checkered sphere keeps its uv, a plain one gets zero.
+    #[test]
+    fn shading_hits_skip_only_unread_uvs() {
+        let mut s = two_spheres();
+        let checker = s.add_material(
+            "checker",
+            Material::Diffuse {
+                albedo: Texture::Checker {
+                    a: Vec3::ONE,
+                    b: Vec3::ZERO,
+                    scale: 0.5,
+                },
+            },
+        );
+        s.add_sphere("textured", Vec3::new(0.0, 4.0, 0.0), 1.0, checker);
+        s.build_accel(Accel::Bvh);
+        for (dir, textured) in [(Vec3::new(1.0, 0.1, 0.05), false), (Vec3::new(0.05, 1.0, 0.1), true)] {
+            let ray = Ray::new(Vec3::ZERO, dir.normalize());
+            let full = s.intersect(&ray, 0.0, f32::INFINITY).unwrap();
+            let lean = s.intersect_shading(&ray, 0.0, f32::INFINITY).unwrap();
+            assert_eq!(lean.object, full.object);
+            assert_ne!(full.surface.uv, Vec2::ZERO);
+            let expected_uv = if textured { full.surface.uv } else { Vec2::ZERO };
+            assert_eq!(lean.surface.uv, expected_uv);
+            assert_eq!(
+                SurfaceHit {
+                    uv: full.surface.uv,
+                    ..lean.surface
+                },
+                full.surface
+            );
+        }
     }
 
     #[test]

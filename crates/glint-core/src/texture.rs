@@ -75,6 +75,13 @@ impl Texture {
     }
 }
 
+impl Texture {
+    /// Whether the texture's value depends on the surface coordinates (all but constants).
+    pub fn reads_uv(&self) -> bool {
+        !matches!(self, Texture::Constant(_))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -104,14 +104,26 @@ impl Sphere {
     }
 
     fn surface_at(&self, p: Vec3, t: f32) -> SurfaceHit {
+        let mut s = self.surface_at_without_uv(p, t);
+        let phi = s.normal.z.atan2(s.normal.x) + std::f32::consts::PI;
+        let theta = s.normal.y.clamp(-1.0, 1.0).acos();
+        s.uv = Vec2::new(phi * self.radius, theta * self.radius);
+        s
+    }
+
+    /// [`Sphere::intersect_surface`] with uv left zero: for surfaces whose shading does not
+    /// read it, the atan2 and acos are most of a sphere hit's cost.
+    pub fn intersect_surface_without_uv(&self, ray: &Ray, t: f32) -> SurfaceHit {
+        self.surface_at_without_uv(ray.at(t), t)
+    }
+
+    fn surface_at_without_uv(&self, p: Vec3, t: f32) -> SurfaceHit {
         let dir = p - self.center;
         let len = dir.length();
         let normal = if len > 0.0 { dir / len } else { Vec3::Y };
         // Re-project onto the sphere: the error is then relative to |C| + r, not to |O| + |tD|.
         let point = self.center + normal * self.radius;
-        let phi = normal.z.atan2(normal.x) + std::f32::consts::PI;
-        let theta = normal.y.clamp(-1.0, 1.0).acos();
-        SurfaceHit::flat(t, point, normal, Vec2::new(phi * self.radius, theta * self.radius))
+        SurfaceHit::flat(t, point, normal, Vec2::ZERO)
     }
 }
 

@@ -111,7 +111,14 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
         let seg = obs.begin_segment(parent, kind, depth, &ray, beta);
         obs.count_rays(1);
         let t_min = if depth == 1 { 0.0 } else { secondary_t_min(eps) };
-        let Some(hit) = scene.intersect(&ray, t_min, f32::INFINITY) else {
+        // A recording observer (glint trace) reports every hit's uv; rendering skips what
+        // shading does not read.
+        let found = if O::RECORDS {
+            scene.intersect(&ray, t_min, f32::INFINITY)
+        } else {
+            scene.intersect_shading(&ray, t_min, f32::INFINITY)
+        };
+        let Some(hit) = found else {
             let (le, w) = sky_emission::<BUG>(scene, lights, ray.dir, prev);
             obs.miss(seg, le);
             l += beta * le * w;

@@ -474,6 +474,11 @@ impl Light {
         }
     }
 
+    /// Whether the light's emission depends on the surface coordinates (a textured emitter).
+    pub fn reads_uv(&self) -> bool {
+        matches!(self, Light::Mesh(m) if m.texture.is_some())
+    }
+
     /// Whether the light's own surface may block a shadow ray towards a point sampled on it.
     /// Convex emitters (spheres, quads) cannot shadow themselves: shadow rays towards them
     /// skip their object, so that rounding at the sampled point cannot block the ray. A mesh

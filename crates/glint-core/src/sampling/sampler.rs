@@ -279,6 +279,8 @@ fn to_unit(x: u32) -> f32 {
 
 /// Generator matrix of Sobol dimension 1 (primitive polynomial x + 1, all initial direction
 /// numbers 1): column j is `v_j`, with `v_0 = 1 << 31` and `v_{j+1} = v_j ^ (v_j >> 1)`.
+/// The reference of the tests; the sampler computes the product by [`sobol_dim1_reversed`].
+#[cfg(test)]
 const SOBOL_DIM1: [u32; 32] = {
     let mut m = [0u32; 32];
     let mut v = 1u32 << 31;
