@@ -206,6 +206,13 @@ fn prefetch<T>(p: &T) {
     let _ = p;
 }
 
+/// The lowest set lane of a non-zero child mask, known to the compiler to be below
+/// [`WIDTH`] (so the lane's loads need no bounds check).
+#[inline(always)]
+fn lane_of(mask: u32) -> usize {
+    mask.trailing_zeros() as usize & (WIDTH - 1)
+}
+
 /// Whether this processor runs the AVX2 traversal (checked once, then cached by std).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
@@ -341,8 +348,15 @@ impl Bvh8 {
         t_min: f32,
         t_max: f32,
         counter: &mut C,
-        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+        mut leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
     ) -> bool {
+        let (root_child, root_count) = self.root;
+        if root_count > 0 {
+            // The whole tree is one leaf (the caller tested its box): no ray set-up.
+            counter.node();
+            let mut t_best = t_max;
+            return leaf(root_child, root_count, &mut t_best, counter);
+        }
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the processor has AVX2 (checked just above).
@@ -420,7 +434,10 @@ impl Bvh8 {
                     }
                     t_cut = t_best + t_best.abs() * SLAB_SLACK;
                 } else {
-                    let n = &self.nodes[child as usize];
+                    debug_assert!((child as usize) < self.nodes.len());
+                    // SAFETY: interior children are node indices written by `collapse`
+                    // (remap_leaves rewrites leaves only), so always in bounds.
+                    let n = unsafe { self.nodes.get_unchecked(child as usize) };
                     // The child references sit on the node's last cache line, which the box
                     // test does not touch: ask for it now, so that its miss overlaps the
                     // boxes' instead of following them.
@@ -433,16 +450,19 @@ impl Bvh8 {
                     if rest == 0 {
                         // One child hit (or none): no order to choose.
                         if mask != 0 {
-                            let lane = mask.trailing_zeros() as usize;
+                            let lane = lane_of(mask);
                             cur = (n.child[lane], n.count[lane], entry[lane]);
                             continue;
                         }
                     } else if rest & rest.wrapping_sub(1) == 0 {
                         // Two: visit the nearer, push the other (the same order as the sort
                         // below: on a tie the higher lane goes first).
-                        let (a, b) = (mask.trailing_zeros() as usize, rest.trailing_zeros() as usize);
+                        let (a, b) = (lane_of(mask), lane_of(rest));
                         let (near, far) = if entry[a] < entry[b] { (a, b) } else { (b, a) };
-                        stack[sp].write((n.child[far], n.count[far], entry[far]));
+                        debug_assert!(sp < STACK);
+                        // SAFETY: sp < STACK: a node pushes at most WIDTH - 1 entries more
+                        // than it pops, and the tree is at most MAX_DEPTH deep (see STACK).
+                        unsafe { stack.get_unchecked_mut(sp) }.write((n.child[far], n.count[far], entry[far]));
                         sp += 1;
                         cur = (n.child[near], n.count[near], entry[near]);
                         continue;
@@ -451,24 +471,28 @@ impl Bvh8 {
                     // take the nearest off the top.
                     let base = sp;
                     while mask != 0 {
-                        let lane = mask.trailing_zeros() as usize;
+                        let lane = lane_of(mask);
                         mask &= mask - 1;
                         // No check for unused slots: their empty box (min +inf, max -inf)
                         // gives t0 = +inf - inf * slack = NaN, and NaN <= t1 is false.
                         let e = (n.child[lane], n.count[lane], entry[lane]);
                         let mut j = sp;
-                        // SAFETY: entries below sp were written.
-                        while j > base && unsafe { stack[j - 1].assume_init() }.2 < e.2 {
-                            stack[j] = stack[j - 1];
-                            j -= 1;
+                        debug_assert!(sp < STACK);
+                        // SAFETY: base <= j <= sp < STACK (as above), and entries below sp
+                        // were written.
+                        unsafe {
+                            while j > base && stack.get_unchecked(j - 1).assume_init().2 < e.2 {
+                                *stack.get_unchecked_mut(j) = *stack.get_unchecked(j - 1);
+                                j -= 1;
+                            }
+                            stack.get_unchecked_mut(j).write(e);
                         }
-                        stack[j].write(e);
                         sp += 1;
                     }
                     if sp > base {
                         sp -= 1;
                         // SAFETY: written just above.
-                        cur = unsafe { stack[sp].assume_init() };
+                        cur = unsafe { stack.get_unchecked(sp).assume_init() };
                         continue;
                     }
                 }
@@ -478,7 +502,7 @@ impl Bvh8 {
             }
             sp -= 1;
             // SAFETY: entries below sp were written.
-            cur = unsafe { stack[sp].assume_init() };
+            cur = unsafe { stack.get_unchecked(sp).assume_init() };
         }
     }
 }
