@@ -335,7 +335,9 @@ fn next_event<S: Sampler, O: Observer, const BUG: u8>(
     let u_light = sampler.next_2d();
     let d = lights.sample(scene, v.shading_point, u_pick, u_light)?;
     let wi_local = v.frame.to_local(d.wi);
-    let f = bsdf.eval(v.wo, wi_local);
+    // One evaluation for both: the value and the density share their Fresnel and
+    // microfacet terms.
+    let (f, bsdf_pdf) = bsdf.eval_pdf(v.wo, wi_local);
     if f == Vec3::ZERO || !v.consistent(d.wi, wi_local) || !d.incident.is_finite() {
         return None;
     }
@@ -345,7 +347,7 @@ fn next_event<S: Sampler, O: Observer, const BUG: u8>(
     let w = if d.pdf.is_infinite() || BUG == mis_bug::NO_LIGHT_SAMPLE_WEIGHT {
         1.0
     } else {
-        power_heuristic(d.pmf * d.pdf, bsdf.pdf(v.wo, wi_local))
+        power_heuristic(d.pmf * d.pdf, bsdf_pdf)
     };
     let contribution = if blocked.is_none() {
         f * d.incident * (w / d.pmf)
