@@ -5,15 +5,15 @@ use crate::bench_timing::{BenchRay, Kernel, Work, WorkCounter};
 use glam::Vec3;
 use glint_core::material::Material;
 use glint_core::mesh::{Mesh, MeshReport};
-use glint_core::scene::{BvhStats, Hit, Scene};
+use glint_core::scene::{BvhStats, CastHit, Scene};
 use glint_core::shape::Shape;
 use glint_core::texture::Texture;
 use std::sync::Arc;
 
 /// The primitive id of a hit on a mesh: the triangle's index in the input order.
 #[inline(always)]
-pub fn surface_prim(h: &Hit) -> u32 {
-    h.surface.prim
+pub fn surface_prim(h: &CastHit) -> u32 {
+    h.prim
 }
 
 /// What building the mesh said about it.

@@ -10,7 +10,7 @@ use crate::bench_files::{HitRecord, Query};
 use glam::Vec3;
 use glint_core::bvh::{Bvh, TraversalCounter};
 use glint_core::ray::Ray;
-use glint_core::scene::{Hit, Scene, TraversalStats};
+use glint_core::scene::{CastHit, Scene, TraversalStats};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -47,12 +47,9 @@ impl Kernel {
 }
 
 #[inline(always)]
-fn closest_record(hit: Option<Hit>, prim: impl Fn(&Hit) -> u32) -> HitRecord {
+fn closest_record(hit: Option<CastHit>, prim: impl Fn(&CastHit) -> u32) -> HitRecord {
     match hit {
-        Some(h) => HitRecord {
-            t: h.surface.t,
-            prim: prim(&h),
-        },
+        Some(h) => HitRecord { t: h.t, prim: prim(&h) },
         None => HitRecord::MISS,
     }
 }
@@ -63,12 +60,13 @@ pub fn trace_block(scene: &Scene, kernel: Kernel, rays: &[BenchRay], out: &mut [
     match kernel {
         Kernel::ClosestObject => {
             for (r, o) in rays.iter().zip(out) {
-                *o = closest_record(scene.intersect(&r.ray, r.tmin, r.tmax), |h| h.object);
+                // The cast, not the full surface: what rtcIntersect1 is timed doing.
+                *o = closest_record(scene.cast(&r.ray, r.tmin, r.tmax), |h| h.object);
             }
         }
         Kernel::ClosestSurface => {
             for (r, o) in rays.iter().zip(out) {
-                *o = closest_record(scene.intersect(&r.ray, r.tmin, r.tmax), crate::bench_mesh::surface_prim);
+                *o = closest_record(scene.cast(&r.ray, r.tmin, r.tmax), crate::bench_mesh::surface_prim);
             }
         }
         Kernel::Occlusion => {

@@ -12,8 +12,8 @@
 
 pub use crate::accel::{Accel, BvhStats, TraversalStats};
 use crate::accel::{Bvh, NoCount, TraversalCounter};
-pub use crate::geometry::hit::Hit;
 use crate::geometry::hit::PrimHit;
+pub use crate::geometry::hit::{CastHit, Hit};
 use crate::geometry::ray::Ray;
 use crate::geometry::shape::{Shape, Sphere, Sphere4};
 use crate::light::Light;
@@ -535,6 +535,21 @@ impl Scene {
         self.intersect_with::<_, true>(ray, t_min, t_max, stats)
     }
 
+    /// The nearest hit without its surface (object, primitive, distance): the ray cast of
+    /// benchmarks and of callers that need no normals or uv, as Embree's `rtcIntersect1`.
+    #[inline]
+    pub fn cast(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<CastHit> {
+        self.nearest(ray, t_min, t_max, &mut NoCount)
+            .map(|(object, h, winner)| CastHit {
+                object,
+                prim: match winner {
+                    Winner::Sphere(_) => 0,
+                    Winner::Shape(shape) => shape.prim_index(&h),
+                },
+                t: h.t,
+            })
+    }
+
     /// The nearest hit; `ALL_UV` false skips the uv of spheres whose shading does not read it.
     #[inline]
     fn intersect_with<C: TraversalCounter, const ALL_UV: bool>(
@@ -544,8 +559,28 @@ impl Scene {
         t_max: f32,
         counter: &mut C,
     ) -> Option<Hit> {
+        self.nearest(ray, t_min, t_max, counter).map(|(object, h, winner)| Hit {
+            object,
+            surface: match winner {
+                Winner::Sphere(s) if ALL_UV || self.reads_uv(object) => s.intersect_surface(ray, h.t),
+                Winner::Sphere(s) => s.intersect_surface_without_uv(ray, h.t),
+                Winner::Shape(shape) => shape.surface(ray, &h),
+            },
+        })
+    }
+
+    /// The search of the nearest hit: its object, the shape's cheap hit record and where
+    /// its surface is computed from.
+    #[inline]
+    fn nearest<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+    ) -> Option<(ObjectId, PrimHit, Winner<'_>)> {
         let Some(accel) = self.bvh() else {
-            return self.intersect_naive(ray, t_min, t_max, counter);
+            return self.nearest_naive(ray, t_min, t_max, counter);
         };
         // Only distances are computed during the search; the surface of the winner once.
         let mut best: Option<(ObjectId, PrimHit, Winner)> = None;
@@ -595,18 +630,18 @@ impl Scene {
                 }
                 false
             });
-        best.map(|(object, h, winner)| Hit {
-            object,
-            surface: match winner {
-                Winner::Sphere(s) if ALL_UV || self.reads_uv(object) => s.intersect_surface(ray, h.t),
-                Winner::Sphere(s) => s.intersect_surface_without_uv(ray, h.t),
-                Winner::Shape(shape) => shape.surface(ray, &h),
-            },
-        })
+        best
     }
 
+    /// [`Scene::nearest`] by the naive loop over every object (`--accel none`).
     #[inline]
-    fn intersect_naive<C: TraversalCounter>(&self, ray: &Ray, t_min: f32, t_max: f32, counter: &mut C) -> Option<Hit> {
+    fn nearest_naive<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+    ) -> Option<(ObjectId, PrimHit, Winner<'_>)> {
         let mut best: Option<(usize, PrimHit)> = None;
         let mut t_best = t_max;
         for (i, obj) in self.objects.iter().enumerate() {
@@ -616,10 +651,7 @@ impl Scene {
                 best = Some((i, h));
             }
         }
-        best.map(|(i, h)| Hit {
-            object: i as ObjectId,
-            surface: self.objects[i].shape.surface(ray, &h),
-        })
+        best.map(|(i, h)| (i as ObjectId, h, Winner::Shape(&self.objects[i].shape)))
     }
 
     /// Any hit with t in [t_min, t_max], skipping object `ignore` (the light being sampled):

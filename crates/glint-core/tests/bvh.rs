@@ -46,6 +46,20 @@ fn check_ray(naive: &Scene, bvh: &Scene, ray: &Ray, t_min: f32, t_max: f32, igno
             b.map(|h| (h.object, h.surface.t))
         ));
     }
+    // The lean queries find the same hit: the cast (object, primitive, t) and the shading
+    // hit (uv left out where unread), on both paths.
+    for (scene, full) in [(naive, a), (bvh, b)] {
+        let cast = scene.cast(ray, t_min, t_max);
+        let shading = scene.intersect_shading(ray, t_min, t_max);
+        let from_full = full.map(|h| (h.object, h.surface.prim, h.surface.t.to_bits()));
+        if cast.map(|c| (c.object, c.prim, c.t.to_bits())) != from_full
+            || shading.map(|h| (h.object, h.surface.prim, h.surface.t.to_bits())) != from_full
+        {
+            return Err(format!(
+                "cast {cast:?} or shading hit {shading:?} differ from {full:?} for {ray:?}"
+            ));
+        }
+    }
     let a = naive.occluded(ray, t_min, t_max, ignore);
     let b = bvh.occluded(ray, t_min, t_max, ignore);
     if a.is_some() != b.is_some() {

@@ -120,6 +120,9 @@ proptest! {
                 }
             }
             let got = shape.intersect(&Ray::new(o, d), 0.0, f32::INFINITY);
+            // The cheap record names the same input triangle as the full surface.
+            let prim = shape.intersect_t(&Ray::new(o, d), 0.0, f32::INFINITY).map(|h| shape.prim_index(&h));
+            prop_assert_eq!(prim, got.map(|h| h.prim));
             match (got, reference) {
                 (Some(h), Some(t)) => {
                     if !near_edge {

@@ -76,6 +76,17 @@ impl PrimHit {
     }
 }
 
+/// The nearest hit as a ray cast reports it, without the surface: which object, which of
+/// its primitives (as [`SurfaceHit::prim`] numbers them) and where along the ray. What
+/// Embree's `rtcIntersect1` gives; [`crate::scene::Scene::cast`] finds it without building
+/// the surface (normals, uv) that shading needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CastHit {
+    pub object: ObjectId,
+    pub prim: u32,
+    pub t: f32,
+}
+
 /// A hit on an object of the scene.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {

@@ -398,6 +398,13 @@ impl Mesh {
         })
     }
 
+    /// The input triangle index of a hit found by [`Mesh::intersect_t`] (what
+    /// [`Mesh::surface`] reports as `prim`).
+    #[inline]
+    pub fn prim_index(&self, hit: &PrimHit) -> u32 {
+        self.blocks[(hit.prim / 4) as usize].id[(hit.prim % 4) as usize]
+    }
+
     pub fn surface(&self, hit: &PrimHit) -> SurfaceHit {
         let block = &self.blocks[(hit.prim / 4) as usize];
         let lane = (hit.prim % 4) as usize;

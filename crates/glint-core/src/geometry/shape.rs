@@ -455,6 +455,17 @@ impl Shape {
         self.intersect_t(ray, t_min, t_max).map(|h| self.surface(ray, &h))
     }
 
+    /// The primitive of hit `h` as [`Shape::surface`] reports it in [`SurfaceHit::prim`]
+    /// (a mesh's input triangle index, else 0), without computing the surface.
+    #[inline]
+    pub fn prim_index(&self, h: &PrimHit) -> u32 {
+        match self {
+            Shape::Mesh(m) => m.prim_index(h),
+            Shape::Instance(i) => i.shape.prim_index(h),
+            Shape::Sphere(_) | Shape::Quad(_) | Shape::Plane(_) => 0,
+        }
+    }
+
     /// A length that bounds the rounding error of points on the shape together with the
     /// point's own coordinates (see [`crate::geometry::ray::offset_origin`]). Triangles are small
     /// next to their coordinates, whose error the offset already covers: 0.
