@@ -16,6 +16,9 @@ pub struct ShearedRay {
     kx: usize,
     ky: usize,
     kz: usize,
+    /// The origin's coordinates on axes kx, ky and kz: picked once per ray, because
+    /// indexing a vector by a run-time axis costs a branch per use.
+    o_k: [f32; 3],
     sx: f32,
     sy: f32,
     sz: f32,
@@ -49,6 +52,7 @@ impl ShearedRay {
             kx,
             ky,
             kz,
+            o_k: [ray.origin[kx], ray.origin[ky], ray.origin[kz]],
             sx: d[kx] * sz,
             sy: d[ky] * sz,
             sz,
@@ -161,17 +165,22 @@ pub fn intersect_tri4_sided<const CULL_BACK: bool>(
     t_max: f32,
 ) -> Option<(usize, TriangleHit)> {
     use glam::Vec4;
-    let (kx, ky, kz) = (r.kx, r.ky, r.kz);
-    let o = r.origin;
-    let rel = |k: usize, axis: usize| Vec4::from(tris.v[k][axis]) - Vec4::splat(o[axis]);
+    let axes = [r.kx, r.ky, r.kz];
+    // Vertex k's coordinates on axis slot j (0: kx, 1: ky, 2: kz) minus the origin's.
+    let rel = |k: usize, j: usize| {
+        debug_assert!(axes[j] < 3);
+        // SAFETY: kx, ky and kz are axis numbers 0..3, set only by ShearedRay::new.
+        let lanes = unsafe { tris.v[k].get_unchecked(axes[j]) };
+        Vec4::from(*lanes) - Vec4::splat(r.o_k[j])
+    };
     let (sx, sy) = (Vec4::splat(r.sx), Vec4::splat(r.sy));
-    let (az, bz, cz) = (rel(0, kz), rel(1, kz), rel(2, kz));
-    let ax = rel(0, kx) - sx * az;
-    let ay = rel(0, ky) - sy * az;
-    let bx = rel(1, kx) - sx * bz;
-    let by = rel(1, ky) - sy * bz;
-    let cx = rel(2, kx) - sx * cz;
-    let cy = rel(2, ky) - sy * cz;
+    let (az, bz, cz) = (rel(0, 2), rel(1, 2), rel(2, 2));
+    let ax = rel(0, 0) - sx * az;
+    let ay = rel(0, 1) - sy * az;
+    let bx = rel(1, 0) - sx * bz;
+    let by = rel(1, 1) - sy * bz;
+    let cx = rel(2, 0) - sx * cz;
+    let cy = rel(2, 1) - sy * cz;
     let mut u = cx * by - cy * bx;
     let mut v = ax * cy - ay * cx;
     let mut w = bx * ay - by * ax;
