@@ -25,34 +25,29 @@ pub struct ShearedRay {
 }
 
 impl ShearedRay {
+    /// Written without branches on the direction (array lookups and selects): the axes of
+    /// diffuse rays are random, and every mispredicted branch cost more than the lookups.
     #[inline]
     pub fn new(ray: &Ray) -> ShearedRay {
-        let d = ray.dir;
-        let ad = d.abs();
-        let kz = if ad.x > ad.y {
-            if ad.x > ad.z {
-                0
-            } else {
-                2
-            }
-        } else if ad.y > ad.z {
-            1
-        } else {
-            2
-        };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        // Keep the winding: swap when the dominant axis points backwards.
-        if d[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let d = ray.dir.to_array();
+        let o = ray.origin.to_array();
+        let ad = ray.dir.abs();
+        // The dominant axis: x over y on x > y, then it over z on > (ties go to the later axis).
+        let x_over_y = ad.x > ad.y;
+        let (first, first_abs) = if x_over_y { (0, ad.x) } else { (1, ad.y) };
+        let kz = if first_abs > ad.z { first } else { 2 };
+        // Keep the winding: swap kx and ky when the dominant axis points backwards.
+        const NEXT: [[usize; 2]; 3] = [[1, 2], [2, 0], [0, 1]];
+        let [a, b] = NEXT[kz];
+        let back = d[kz] < 0.0;
+        let (kx, ky) = if back { (b, a) } else { (a, b) };
         let sz = 1.0 / d[kz];
         ShearedRay {
             origin: ray.origin,
             kx,
             ky,
             kz,
-            o_k: [ray.origin[kx], ray.origin[ky], ray.origin[kz]],
+            o_k: [o[kx], o[ky], o[kz]],
             sx: d[kx] * sz,
             sy: d[ky] * sz,
             sz,
@@ -285,6 +280,47 @@ mod tests {
 
     fn hit(o: Vec3, d: Vec3, v: [Vec3; 3]) -> Option<TriangleHit> {
         intersect_triangle(&ShearedRay::new(&Ray::new(o, d)), v[0], v[1], v[2], 0.0, f32::INFINITY)
+    }
+
+    /// The branch-free axis choice equals the textbook one (nested comparisons), on random
+    /// directions and on ties and zeros.
+    #[test]
+    fn shear_axes_match_the_nested_comparisons() {
+        let textbook = |d: Vec3| {
+            let ad = d.abs();
+            let kz = if ad.x > ad.y {
+                if ad.x > ad.z {
+                    0
+                } else {
+                    2
+                }
+            } else if ad.y > ad.z {
+                1
+            } else {
+                2
+            };
+            let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
+            if d[kz] < 0.0 {
+                std::mem::swap(&mut kx, &mut ky);
+            }
+            (kx, ky, kz)
+        };
+        let mut rng = Rng::new(3, 4);
+        let mut dirs: Vec<Vec3> = (0..2000)
+            .map(|_| Vec3::new(rng.next_f32() - 0.5, rng.next_f32() - 0.5, rng.next_f32() - 0.5))
+            .collect();
+        for a in [-1.0f32, 0.0, 1.0] {
+            for b in [-1.0f32, 0.0, 1.0] {
+                for c in [-1.0f32, 0.0, 1.0, -0.0] {
+                    dirs.push(Vec3::new(a, b, c));
+                }
+            }
+        }
+        for d in dirs {
+            let r = ShearedRay::new(&Ray::new(Vec3::new(1.0, 2.0, 3.0), d));
+            assert_eq!((r.kx, r.ky, r.kz), textbook(d), "{d}");
+            assert_eq!(r.o_k, [r.kx, r.ky, r.kz].map(|k| [1.0, 2.0, 3.0][k]));
+        }
     }
 
     #[test]
