@@ -201,6 +201,8 @@ impl PixelSampler {
 
     /// The point of the next Sobol dimension, from the batch (refilled when used up).
     #[inline(always)]
+    // Lane loops fill several arrays in lockstep: an index reads best (and vectorises).
+    #[allow(clippy::needless_range_loop)]
     fn next_sobol(&mut self) -> [f32; 2] {
         let Inner::Sobol {
             reversed_index,
@@ -248,6 +250,7 @@ unsafe fn sobol_points_avx2(reversed_index: u32, seeds: &[[u32; BATCH]; 3]) -> [
 /// One dimension's point per lane: owen_scramble(v, s) = rev(nested(rev(v), s)), with the
 /// reversals that cancel left out (the same values, fewer instructions).
 #[inline(always)]
+#[allow(clippy::needless_range_loop)]
 fn sobol_points_portable(reversed_index: u32, seeds: &[[u32; BATCH]; 3]) -> [[f32; 2]; BATCH] {
     let mut x = [0u32; BATCH];
     let mut y = [0u32; BATCH];
@@ -487,6 +490,7 @@ mod tests {
     /// The batched points equal the one-dimension-at-a-time construction (the sampler before
     /// batching), on both code paths, for every lane and for dimensions past the seed cache.
     #[test]
+    #[allow(clippy::needless_range_loop)]
     fn batches_equal_one_dimension_at_a_time() {
         let one = |pixel_hash: u64, index: u32, d: u64| -> [f32; 2] {
             let (shuffle, sx, sy) = dimension_seeds(pixel_hash, d);
