@@ -210,6 +210,8 @@ pub struct Quad {
     normal: Vec3,
     /// u x v / |u x v|^2, turns a point in the plane into (alpha, beta) edge coordinates.
     w: Vec3,
+    /// |u x v|, kept: light sampling asks for it twice per sample.
+    area: f32,
 }
 
 impl Quad {
@@ -226,6 +228,7 @@ impl Quad {
             v,
             normal: n / nn.sqrt(),
             w: n / nn,
+            area: n.length(),
         })
     }
 
@@ -234,7 +237,7 @@ impl Quad {
     }
 
     pub fn area(&self) -> f32 {
-        self.u.cross(self.v).length()
+        self.area
     }
 
     /// The hit distance, with the edge coordinates (alpha, beta) in `b1`, `b2`.
