@@ -102,37 +102,20 @@ class Scene(_glint.Scene):
     :func:`glint.load`. In Jupyter a scene with a camera displays as a small preview render.
     """
 
-    def intersect(
-        self,
-        origins: Any = None,
-        directions: Any = None,
-        t_max: Any = math.inf,
-        t_min: float = 0.0,
-        *,
-        ray_origins: Any = None,
-        ray_directions: Any = None,
-    ) -> Hits:
+    def intersect(self, origins: Any = None, directions: Any = None, t_max: Any = math.inf, t_min: float = 0.0,
+                  **aliases: Any) -> Hits:
         """Nearest hits of N rays (see the stub for the full description).
 
         ``ray_origins``/``ray_directions`` are accepted as aliases of ``origins`` and
         ``directions`` (trimesh's names).
         """
-        origins, directions = _ray_args(origins, directions, ray_origins, ray_directions)
-        return super().intersect(origins, directions, t_max, t_min)
+        return super().intersect(*_ray_args(origins, directions, **aliases), t_max, t_min)
 
-    def occluded(
-        self,
-        origins: Any = None,
-        directions: Any = None,
-        t_max: Any = math.inf,
-        t_min: float = 0.0,
-        *,
-        ray_origins: Any = None,
-        ray_directions: Any = None,
-    ) -> np.ndarray:
-        """Whether each of N rays is blocked between t_min and t_max: an (N,) bool array."""
-        origins, directions = _ray_args(origins, directions, ray_origins, ray_directions)
-        return super().occluded(origins, directions, t_max, t_min)
+    def occluded(self, origins: Any = None, directions: Any = None, t_max: Any = math.inf, t_min: float = 0.0,
+                 **aliases: Any) -> np.ndarray:
+        """Whether each of N rays is blocked between t_min and t_max: an (N,) bool array
+        (``ray_origins``/``ray_directions`` as in :meth:`intersect`)."""
+        return super().occluded(*_ray_args(origins, directions, **aliases), t_max, t_min)
 
     def render(self, **kwargs: Any) -> Any:
         """Same as ``glint.render(self, **kwargs)``."""
@@ -189,7 +172,8 @@ class Scene(_glint.Scene):
         return _glint._encode_png(image, settings["tonemap"], settings["exposure"])
 
 
-def _ray_args(origins: Any, directions: Any, ray_origins: Any, ray_directions: Any) -> tuple:
+def _ray_args(origins: Any, directions: Any, *, ray_origins: Any = None, ray_directions: Any = None) -> tuple:
+    """(origins, directions) of a ray query, given by either name."""
     if ray_origins is not None:
         if origins is not None:
             raise TypeError("give origins or ray_origins, not both")
@@ -359,11 +343,9 @@ def _text_bar(desc: str) -> tuple:
     return update, close
 
 
-_SETTINGS = (
-    "width", "height", "spp", "seed", "integrator", "max_depth", "ray_epsilon", "light_samples",
-    "sampler", "filter", "aperture", "focus_distance", "time_limit", "noise_threshold",
-    "min_spp", "clamp", "threads",
-)
+# Every setting the shared settings layer takes (glint-io's Overrides::NAMES); each is a
+# parameter of render below.
+_SETTINGS = tuple(_glint._SETTINGS)
 
 
 def render(
@@ -392,8 +374,13 @@ def render(
     checkpoint_interval: float = 60.0,
     resume: Optional[PathLike] = None,
     window: Optional[tuple] = None,
+    camera: Union[str, int, None] = None,
 ) -> Any:
     """Renders ``scene`` through its camera into an (H, W, 3) float32 array of linear RGB.
+
+    ``camera`` renders one of a loaded file's cameras instead, as ``glint render --camera``
+    does: a name in ``scene.cameras``, else an index into it (the scene's own camera is
+    left as it is). An unknown one raises :class:`glint.SceneError` listing them.
 
     Every setting of ``glint render`` (same names, snake_case), through the same code:
     for the same scene and settings the floats equal those ``glint render -o x.exr``
@@ -426,7 +413,7 @@ def render(
     try:
         out, warnings, interrupt = scene._render(
             settings, aux, values["checkpoint"], float(checkpoint_interval), values["resume"], callback,
-            window=None if window is None else tuple(int(v) for v in window),
+            window=None if window is None else tuple(int(v) for v in window), camera=camera,
         )
     finally:
         close()

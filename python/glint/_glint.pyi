@@ -18,6 +18,9 @@ import numpy.typing as npt
 __version__: str
 """The glint version this module was built from."""
 
+_SETTINGS: List[str]
+"""The render settings ``glint.render`` passes on by name (glint-io's ``Overrides::NAMES``)."""
+
 Vec3Like = Union[Sequence[float], npt.NDArray[Any]]
 ColorLike = Union[float, Sequence[float], npt.NDArray[Any]]
 Triple = Tuple[float, float, float]
@@ -269,9 +272,12 @@ class Scene:
         resume: Optional[str] = None,
         progress: Optional[Callable[[int, int], Any]] = None,
         window: Optional[Tuple[int, int, int, int]] = None,
+        camera: Union[str, int, None] = None,
     ) -> Tuple[Dict[str, Any], List[str], Optional[BaseException]]:
         """The native render (use ``glint.render``): (image, aux images and stats; checkpoint
-        warnings; the exception a signal handler raised, which stopped the render)."""
+        warnings; the exception a signal handler raised, which stopped the render).
+        ``camera`` renders one of the file's cameras (as ``select_camera`` picks it)
+        without changing the scene's own."""
 
 def _material_json(json: str) -> Material:
     """A material from its scene-format table as JSON (use ``glint.material``)."""

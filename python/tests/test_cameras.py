@@ -1,4 +1,5 @@
-"""glint.load(path, camera=...) picks one of a file's cameras; scene.cameras lists them."""
+"""glint.load(path, camera=...) and glint.render(scene, camera=...) pick one of a file's cameras;
+scene.cameras lists them."""
 
 import pytest
 
@@ -55,3 +56,25 @@ def test_select_camera_switches_a_loaded_scene(two_sensors):
     assert tuple(scene.camera["eye"]) == pytest.approx((0, 0, 5))
     with pytest.raises(glint.SceneError, match="the scene lists no cameras"):
         glint.Scene().select_camera(0)
+
+
+@pytest.mark.parametrize("which", ["top", 1])
+def test_render_picks_a_camera_and_leaves_the_scenes_own(two_sensors, which):
+    scene = glint.load(two_sensors)
+    top = glint.render(scene, spp=1, seed=3, progress=False, camera=which)
+    assert top.shape == (30, 30, 3), "the top sensor's own film"
+    assert tuple(scene.camera["eye"]) == pytest.approx((0, 0, 5)), "the scene keeps its camera"
+    # The same floats as a scene loaded with that camera (and as `glint render --camera`).
+    loaded = glint.render(glint.load(two_sensors, camera="top"), spp=1, seed=3, progress=False)
+    assert (top == loaded).all()
+    assert glint.render(scene, spp=1, progress=False).shape == (20, 40, 3)
+
+
+def test_render_with_an_unknown_camera_raises_with_the_list(two_sensors):
+    scene = glint.load(two_sensors)
+    with pytest.raises(glint.SceneError, match="no camera 'side' in the scene; give a name or an index: 0 'front', 1 'top'"):
+        glint.render(scene, spp=1, progress=False, camera="side")
+    with pytest.raises(glint.SceneError, match="the scene lists no cameras"):
+        built = glint.Scene()
+        built.set_camera((0, 0, 5), (0, 0, 0))
+        glint.render(built, spp=1, progress=False, camera=0)

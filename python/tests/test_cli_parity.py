@@ -122,6 +122,27 @@ def test_bad_settings_name_the_argument():
             glint.render(scene, progress=False, **kw)
 
 
+def test_settings_of_the_wrong_type_name_the_argument():
+    scene = glint.load(SCENES / "cornell.toml")
+    for kw, text in [({"spp": 1.5}, "spp: 1.5: expected a whole number"), ({"spp": -1}, "spp: -1: out of range"),
+                     ({"integrator": 3}, "integrator: 3: expected a name"), ({"clamp": "x"}, "clamp: 'x': expected a number")]:
+        with pytest.raises(ValueError, match=text):
+            glint.render(scene, progress=False, **kw)
+    # numpy's whole numbers are whole numbers.
+    assert glint.render(scene, spp=np.int64(1), width=np.int32(8), progress=False).shape[1] == 8
+
+
+def test_camera_matches_the_clis(tmp_path):
+    from test_cameras import TWO_SENSORS
+
+    path = tmp_path / "two.xml"
+    path.write_text(TWO_SENSORS)
+    cli = cli_render(path, tmp_path / "top.exr", "--camera", "top", "--spp", "2")
+    scene = glint.load(path)
+    py = glint.render(scene, camera="top", spp=2, progress=False) * exposure_of(scene)
+    np.testing.assert_array_equal(py, cli)
+
+
 def test_checkpoints_of_scenes_built_in_code(small_scene, tmp_path):
     ck = tmp_path / "built.ckpt"
     glint.render(small_scene, integrator="path", spp=2, checkpoint=ck, progress=False)

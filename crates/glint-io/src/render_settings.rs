@@ -190,6 +190,110 @@ impl Overrides {
     }
 }
 
+/// A setting's value as a front end that passes settings by name gives it (Python's
+/// keyword arguments); [`Overrides::set`] checks it against the setting's own type, so
+/// that such a front end needs no list of fields of its own.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SettingValue {
+    Int(i64),
+    Float(f64),
+    Text(String),
+}
+
+impl fmt::Display for SettingValue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SettingValue::Int(n) => write!(f, "{n}"),
+            SettingValue::Float(x) => write!(f, "{x}"),
+            SettingValue::Text(s) => write!(f, "'{s}'"),
+        }
+    }
+}
+
+impl SettingValue {
+    fn whole<T: TryFrom<i64>>(&self, setting: &'static str) -> Result<T, SettingError> {
+        match self {
+            SettingValue::Int(n) => T::try_from(*n).map_err(|_| bad(setting, format!("{n}: out of range"))),
+            other => Err(bad(setting, format!("{other}: expected a whole number"))),
+        }
+    }
+
+    fn number(&self, setting: &'static str) -> Result<f32, SettingError> {
+        match self {
+            SettingValue::Int(n) => Ok(*n as f32),
+            SettingValue::Float(x) => Ok(*x as f32),
+            other => Err(bad(setting, format!("{other}: expected a number"))),
+        }
+    }
+
+    fn named<T>(&self, setting: &'static str, parse: fn(&str) -> Result<T, String>) -> Result<T, SettingError> {
+        match self {
+            SettingValue::Text(s) => parse(s).map_err(|e| bad(setting, e)),
+            other => Err(bad(setting, format!("{other}: expected a name"))),
+        }
+    }
+}
+
+impl Overrides {
+    /// The settings [`Overrides::set`] takes, by their snake_case names.
+    pub const NAMES: [&'static str; 17] = [
+        "width",
+        "height",
+        "spp",
+        "seed",
+        "integrator",
+        "max_depth",
+        "ray_epsilon",
+        "light_samples",
+        "sampler",
+        "filter",
+        "aperture",
+        "focus_distance",
+        "time_limit",
+        "noise_threshold",
+        "min_spp",
+        "clamp",
+        "threads",
+    ];
+
+    /// Sets one setting by name; the value is checked for type here and for range by
+    /// [`Overrides::apply`].
+    pub fn set(&mut self, setting: &str, value: &SettingValue) -> Result<(), SettingError> {
+        let Some(&name) = Self::NAMES.iter().find(|n| **n == setting) else {
+            return Err(bad(
+                "settings",
+                format!(
+                    "unknown setting '{setting}'; expected one of {}",
+                    Self::NAMES.join(", ")
+                ),
+            ));
+        };
+        let v = value;
+        match name {
+            "width" => self.width = Some(v.whole(name)?),
+            "height" => self.height = Some(v.whole(name)?),
+            "spp" => self.spp = Some(v.whole(name)?),
+            "seed" => self.seed = Some(v.whole(name)?),
+            "integrator" => self.integrator = Some(v.named(name, parse_integrator)?),
+            "max_depth" => self.max_depth = Some(v.whole(name)?),
+            "ray_epsilon" => self.ray_epsilon = Some(v.number(name)?),
+            "light_samples" => self.light_samples = Some(v.whole(name)?),
+            "sampler" => self.sampler = Some(v.named(name, parse_sampler)?),
+            "filter" => self.filter = Some(v.named(name, parse_filter)?),
+            "aperture" => self.aperture = Some(v.number(name)?),
+            "focus_distance" => self.focus_distance = Some(v.number(name)?),
+            "time_limit" => self.time_limit = Some(v.number(name)?),
+            "noise_threshold" => self.noise_threshold = Some(v.number(name)?),
+            "min_spp" => self.min_spp = Some(v.whole(name)?),
+            "clamp" => self.clamp = Some(v.number(name)?),
+            "threads" => self.threads = Some(v.whole(name)?),
+            // NAMES and this match list the same settings; the test below checks it.
+            _ => unreachable!("setting '{name}' is in NAMES but has no arm in Overrides::set"),
+        }
+        Ok(())
+    }
+}
+
 /// Where a scene came from, for the checkpoint's fingerprint: a checkpoint resumes only
 /// into the same scene.
 #[derive(Clone, Copy, Debug)]
@@ -410,6 +514,45 @@ mod tests {
         };
         o.apply(&mut cam, &mut r).unwrap();
         assert_eq!((cam.width, cam.height), (10, 5));
+    }
+
+    #[test]
+    fn every_named_setting_sets_its_field() {
+        for name in Overrides::NAMES {
+            let value = match name {
+                "integrator" => SettingValue::Text("path".into()),
+                "sampler" => SettingValue::Text("independent".into()),
+                "filter" => SettingValue::Text("gaussian".into()),
+                _ => SettingValue::Int(3),
+            };
+            let mut o = Overrides::default();
+            o.set(name, &value).unwrap();
+            assert_ne!(o, Overrides::default(), "{name} set nothing");
+        }
+        let mut o = Overrides::default();
+        o.set("ray_epsilon", &SettingValue::Float(0.25)).unwrap();
+        o.set("spp", &SettingValue::Int(7)).unwrap();
+        assert_eq!((o.ray_epsilon, o.spp), (Some(0.25), Some(7)));
+    }
+
+    #[test]
+    fn named_settings_of_the_wrong_type_name_the_setting() {
+        let cases = [
+            ("spp", SettingValue::Float(1.5), "spp: 1.5: expected a whole number"),
+            ("spp", SettingValue::Int(-1), "spp: -1: out of range"),
+            ("clamp", SettingValue::Text("x".into()), "clamp: 'x': expected a number"),
+            ("integrator", SettingValue::Int(1), "integrator: 1: expected a name"),
+            (
+                "integrator",
+                SettingValue::Text("nope".into()),
+                "unknown integrator 'nope'",
+            ),
+            ("sppp", SettingValue::Int(1), "unknown setting 'sppp'"),
+        ];
+        for (name, value, message) in cases {
+            let e = Overrides::default().set(name, &value).unwrap_err();
+            assert!(e.to_string().contains(message), "{name}: {e}");
+        }
     }
 
     #[test]

@@ -164,33 +164,24 @@ fn emissive(radiance: &Bound<'_, PyAny>) -> PyResult<PyMaterial> {
 // Hits
 
 /// The result of `Scene.intersect`: one entry per ray, as numpy arrays.
-#[pyclass(module = "glint._glint", name = "Hits", frozen)]
+/// Every field is a read-only attribute (`get_all`).
+#[pyclass(module = "glint._glint", name = "Hits", frozen, get_all)]
 struct Hits {
-    #[pyo3(get)]
     t: Py<PyArray1<f32>>,
-    #[pyo3(get)]
     prim_id: Py<PyArray1<i64>>,
-    #[pyo3(get)]
     instance_id: Py<PyArray1<i64>>,
-    #[pyo3(get)]
     point: Py<PyArray2<f32>>,
-    #[pyo3(get)]
     normal: Py<PyArray2<f32>>,
     /// Unit shading normal (interpolated vertex normals on smooth meshes), NaN on a miss.
-    #[pyo3(get)]
     shading_normal: Py<PyArray2<f32>>,
     /// (N, 2) surface coordinates: a mesh's texture uv where it has them, else the
     /// barycentrics, else the shape's own parameterisation; NaN on a miss.
-    #[pyo3(get)]
     uv: Py<PyArray2<f32>>,
     /// (N,) barycentric coordinates of triangle hits: the hit is (1 - u - v) A + u B + v C
     /// for the triangle (A, B, C) of `prim_id`; on a quad the edge coordinates (the hit is
     /// corner + u U + v V); 0 on spheres and planes, NaN on a miss.
-    #[pyo3(get)]
     u: Py<PyArray1<f32>>,
-    #[pyo3(get)]
     v: Py<PyArray1<f32>>,
-    len: usize,
 }
 
 impl Hits {
@@ -210,7 +201,6 @@ impl Hits {
             uv: col(2, &|r| &r.uv)?,
             u: PyArray1::from_vec_bound(py, results.iter().map(|r| r.bary[0]).collect()).unbind(),
             v: PyArray1::from_vec_bound(py, results.iter().map(|r| r.bary[1]).collect()).unbind(),
-            len: n,
         })
     }
 }
@@ -228,8 +218,8 @@ impl Hits {
         PyArray1::from_vec_bound(py, mask)
     }
 
-    fn __len__(&self) -> usize {
-        self.len
+    fn __len__(&self, py: Python<'_>) -> usize {
+        self.t.bind(py).len()
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
@@ -238,7 +228,7 @@ impl Hits {
             .as_slice()
             .map(|s| s.iter().filter(|&&i| i >= 0).count())
             .unwrap_or(0);
-        format!("<glint.Hits: {} rays, {} hits>", self.len, hits)
+        format!("<glint.Hits: {} rays, {} hits>", self.t.bind(py).len(), hits)
     }
 }
 
@@ -355,6 +345,53 @@ fn camera_error(py: Python<'_>, file: &str, message: String) -> PyErr {
 }
 
 impl PyScene {
+    /// `per_ray(scene, ray, t_max)` for each of the N rays of a query, in parallel chunks
+    /// with the GIL released; `miss` fills the output first.
+    fn cast<'py, T: Clone + Send>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+        origins: &Bound<'py, PyAny>,
+        directions: &Bound<'py, PyAny>,
+        t_max: Option<&Bound<'py, PyAny>>,
+        miss: T,
+        per_ray: impl Fn(&Scene, &Ray, f32) -> T + Sync,
+    ) -> PyResult<Vec<T>> {
+        let none = py.None().into_bound(py);
+        let (o, d, t) = PyScene::rays(py, origins, directions, t_max.unwrap_or(&none))?;
+        let scene = PyScene::shared(slf)?;
+        let (os, ds) = (o.slice()?, d.slice()?);
+        let tmax = &t;
+        let n = os.len();
+        Ok(py.allow_threads(|| {
+            let mut out = vec![miss; n];
+            out.par_chunks_mut(RAY_CHUNK).enumerate().for_each(|(c, chunk)| {
+                for (k, r) in chunk.iter_mut().enumerate() {
+                    let i = c * RAY_CHUNK + k;
+                    *r = per_ray(&scene, &Ray::new(os.row(i), ds.row(i)), tmax.get(i));
+                }
+            });
+            out
+        }))
+    }
+
+    /// The loaded file's camera `which` (a name in `cameras`, else an index into it), as
+    /// `glint render --camera` picks it; a `glint.SceneError` listing the cameras otherwise.
+    fn file_camera(&self, py: Python<'_>, which: &Bound<'_, PyAny>) -> PyResult<Camera> {
+        let which = match which.extract::<String>() {
+            Ok(s) => s,
+            Err(_) => which.extract::<i64>()?.to_string(),
+        };
+        let i = glint_io::cameras::pick(&self.cameras, &which).map_err(|e| {
+            let file = self
+                .file
+                .as_ref()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            camera_error(py, &file, e)
+        })?;
+        Ok(self.cameras[i].camera)
+    }
+
     /// Takes a loaded scene's contents; returns its warnings.
     fn replace(&mut self, file: glint_io::scene_file::SceneFile) -> Vec<String> {
         self.scene = Arc::new(file.scene);
@@ -517,19 +554,7 @@ impl PyScene {
     /// Makes one of the loaded file's cameras (a name in `cameras`, else an index into it)
     /// the scene's camera; raises `glint.SceneError` listing the cameras otherwise.
     fn select_camera(&mut self, py: Python<'_>, which: &Bound<'_, PyAny>) -> PyResult<()> {
-        let which = match which.extract::<String>() {
-            Ok(s) => s,
-            Err(_) => which.extract::<i64>()?.to_string(),
-        };
-        let i = glint_io::cameras::pick(&self.cameras, &which).map_err(|e| {
-            let file = self
-                .file
-                .as_ref()
-                .map(|f| f.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            camera_error(py, &file, e)
-        })?;
-        self.camera = Some(self.cameras[i].camera);
+        self.camera = Some(self.file_camera(py, which)?);
         Ok(())
     }
 
@@ -974,25 +999,11 @@ impl PyScene {
         t_max: Option<&Bound<'_, PyAny>>,
         t_min: f32,
     ) -> PyResult<Hits> {
-        let none = py.None().into_bound(py);
-        let (o, d, t) = PyScene::rays(py, origins, directions, t_max.unwrap_or(&none))?;
-        let scene = PyScene::shared(slf)?;
-        let (os, ds) = (o.slice()?, d.slice()?);
-        let tmax = &t;
-        let n = os.len();
-        let results: Vec<RayResult> = py.allow_threads(|| {
-            let mut out = vec![MISS; n];
-            out.par_chunks_mut(RAY_CHUNK).enumerate().for_each(|(c, chunk)| {
-                for (k, r) in chunk.iter_mut().enumerate() {
-                    let i = c * RAY_CHUNK + k;
-                    let ray = Ray::new(os.row(i), ds.row(i));
-                    if let Some(h) = scene.intersect(&ray, t_min, tmax.get(i)) {
-                        *r = RayResult::of(&scene, &ray, t_min, &h);
-                    }
-                }
-            });
-            out
-        });
+        let results = PyScene::cast(slf, py, origins, directions, t_max, MISS, |scene, ray, t_max| {
+            scene
+                .intersect(ray, t_min, t_max)
+                .map_or(MISS, |h| RayResult::of(scene, ray, t_min, &h))
+        })?;
         Hits::new(py, &results)
     }
 
@@ -1006,50 +1017,40 @@ impl PyScene {
         t_max: Option<&Bound<'py, PyAny>>,
         t_min: f32,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
-        let none = py.None().into_bound(py);
-        let (o, d, t) = PyScene::rays(py, origins, directions, t_max.unwrap_or(&none))?;
-        let scene = PyScene::shared(slf)?;
-        let (os, ds) = (o.slice()?, d.slice()?);
-        let tmax = &t;
-        let n = os.len();
-        let blocked: Vec<bool> = py.allow_threads(|| {
-            let mut out = vec![false; n];
-            out.par_chunks_mut(RAY_CHUNK).enumerate().for_each(|(c, chunk)| {
-                for (k, b) in chunk.iter_mut().enumerate() {
-                    let i = c * RAY_CHUNK + k;
-                    let ray = Ray::new(os.row(i), ds.row(i));
-                    *b = scene.occluded(&ray, t_min, tmax.get(i), None).is_some();
-                }
-            });
-            out
-        });
+        let blocked = PyScene::cast(slf, py, origins, directions, t_max, false, |scene, ray, t_max| {
+            scene.occluded(ray, t_min, t_max, None).is_some()
+        })?;
         Ok(PyArray1::from_vec_bound(py, blocked))
     }
 
     /// Renders through the shared settings path of `glint render` (see `glint.render`):
     /// returns (a dict with the image, aux images and stats; checkpoint warnings; the
     /// exception a signal handler raised, which stopped the render, or None).
+    /// `camera` renders one of the loaded file's cameras (as `select_camera` picks it)
+    /// without changing the scene's.
     #[pyo3(signature = (settings, aux = false, checkpoint = None, checkpoint_interval = 60.0,
-                        resume = None, progress = None, window = None))]
+                        resume = None, progress = None, window = None, camera = None))]
     #[allow(clippy::too_many_arguments)]
     fn _render<'py>(
         slf: &Bound<'_, Self>,
         py: Python<'py>,
-        settings: render::RenderArgs,
+        settings: &Bound<'_, PyDict>,
         aux: bool,
         checkpoint: Option<std::path::PathBuf>,
         checkpoint_interval: f32,
         resume: Option<std::path::PathBuf>,
         progress: Option<PyObject>,
         window: Option<(u32, u32, u32, u32)>,
+        camera: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<(Bound<'py, PyDict>, Vec<String>, Option<PyObject>)> {
         let (camera, base, file) = {
             let s = slf.try_borrow()?;
-            (s.camera, s.settings, s.file.clone())
+            let chosen = camera.map(|which| s.file_camera(py, which)).transpose()?;
+            (chosen.or(s.camera), s.settings, s.file.clone())
         };
         let camera =
             camera.ok_or_else(|| PyValueError::new_err("the scene has no camera: call scene.set_camera(...) first"))?;
-        let (camera, settings) = settings.apply(camera, base)?;
+        let (camera, settings) = render::apply(&render::overrides(settings)?, camera, base)?;
         if !(checkpoint_interval.is_finite() && checkpoint_interval >= 0.0) {
             return Err(PyValueError::new_err(
                 "checkpoint_interval must be a number of seconds >= 0",
@@ -1176,6 +1177,8 @@ fn read_image(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Bound<'_, nu
 fn _glint(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("SceneError", m.py().get_type_bound::<SceneError>())?;
+    // The names `glint.render` passes on to the shared settings layer.
+    m.add("_SETTINGS", glint_io::render_settings::Overrides::NAMES.to_vec())?;
     m.add_class::<PyScene>()?;
     m.add_class::<PyMaterial>()?;
     m.add_class::<Hits>()?;

@@ -9,76 +9,65 @@ use glint_core::film::Film;
 use glint_core::render::{RenderSettings, StopReason, Window};
 use glint_core::scene::Scene;
 use glint_io::render_settings::{
-    fingerprint, parse_filter, parse_integrator, parse_sampler, render_window_with, Checkpoints, Hooks, Outcome,
-    Overrides, SceneSource,
+    fingerprint, render_window_with, Checkpoints, Hooks, Outcome, Overrides, SceneSource, SettingError, SettingValue,
 };
 use numpy::{PyArray1, PyArray3, PyArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyFloat, PyString};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Mutex;
 use std::time::Duration;
 
-/// The render settings as Python passes them: names where the CLI takes names.
-#[derive(FromPyObject, Default)]
-#[pyo3(from_item_all)]
-pub struct RenderArgs {
-    pub width: Option<u32>,
-    pub height: Option<u32>,
-    pub spp: Option<u32>,
-    pub seed: Option<u64>,
-    pub integrator: Option<String>,
-    pub max_depth: Option<u32>,
-    pub ray_epsilon: Option<f32>,
-    pub light_samples: Option<u32>,
-    pub sampler: Option<String>,
-    pub filter: Option<String>,
-    pub aperture: Option<f32>,
-    pub focus_distance: Option<f32>,
-    pub time_limit: Option<f32>,
-    pub noise_threshold: Option<f32>,
-    pub min_spp: Option<u32>,
-    pub clamp: Option<f32>,
-    pub threads: Option<usize>,
+/// The render settings as Python passes them, `{name: value}` (None keeps the scene's):
+/// each goes to glint-io's `Overrides::set` by its name, so the settings and their
+/// checks live in one place for both front ends.
+pub fn overrides(settings: &Bound<'_, PyDict>) -> PyResult<Overrides> {
+    let mut o = Overrides::default();
+    for (key, value) in settings.iter() {
+        if value.is_none() {
+            continue;
+        }
+        let name: String = key.extract()?;
+        o.set(&name, &setting_value(&name, &value)?).map_err(setting_error)?;
+    }
+    Ok(o)
 }
 
-fn named<T>(v: &Option<String>, parse: fn(&str) -> Result<T, String>) -> PyResult<Option<T>> {
-    v.as_deref().map(parse).transpose().map_err(PyValueError::new_err)
+/// A Python value as a setting: text, a whole number (numpy's too), or a real number.
+fn setting_value(name: &str, v: &Bound<'_, PyAny>) -> PyResult<SettingValue> {
+    if let Ok(s) = v.downcast::<PyString>() {
+        return Ok(SettingValue::Text(s.to_cow()?.into_owned()));
+    }
+    // A float is tried last: `extract::<i64>` would refuse 1.5, but a whole number must
+    // stay whole so that `spp=1.5` is an error rather than 1.
+    if !v.is_instance_of::<PyFloat>() {
+        if let Ok(n) = v.extract::<i64>() {
+            return Ok(SettingValue::Int(n));
+        }
+    }
+    v.extract::<f64>()
+        .map(SettingValue::Float)
+        .map_err(|_| PyTypeError::new_err(format!("{name} must be a number or a name, got {}", type_name(v))))
 }
 
-impl RenderArgs {
-    fn overrides(&self) -> PyResult<Overrides> {
-        Ok(Overrides {
-            width: self.width,
-            height: self.height,
-            spp: self.spp,
-            seed: self.seed,
-            integrator: named(&self.integrator, parse_integrator)?,
-            max_depth: self.max_depth,
-            ray_epsilon: self.ray_epsilon,
-            light_samples: self.light_samples,
-            sampler: named(&self.sampler, parse_sampler)?,
-            filter: named(&self.filter, parse_filter)?,
-            aperture: self.aperture,
-            focus_distance: self.focus_distance,
-            time_limit: self.time_limit,
-            noise_threshold: self.noise_threshold,
-            min_spp: self.min_spp,
-            clamp: self.clamp,
-            threads: self.threads,
-        })
-    }
+fn type_name(v: &Bound<'_, PyAny>) -> String {
+    v.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into())
+}
 
-    /// The camera and settings of the render: the scene's, overridden.
-    pub fn apply(&self, camera: Camera, settings: RenderSettings) -> PyResult<(Camera, RenderSettings)> {
-        let (mut camera, mut settings) = (camera, settings);
-        self.overrides()?
-            .apply(&mut camera, &mut settings)
-            .map_err(|e| PyValueError::new_err(format!("{}: {}", e.setting, e.message)))?;
-        Ok((camera, settings))
-    }
+fn setting_error(e: SettingError) -> PyErr {
+    PyValueError::new_err(format!("{}: {}", e.setting, e.message))
+}
+
+/// The camera and settings of the render: the scene's, overridden.
+pub fn apply(o: &Overrides, camera: Camera, settings: RenderSettings) -> PyResult<(Camera, RenderSettings)> {
+    let (mut camera, mut settings) = (camera, settings);
+    o.apply(&mut camera, &mut settings).map_err(setting_error)?;
+    Ok((camera, settings))
 }
 
 /// What the scene is, for checkpoints: its file while unchanged, else its contents.
