@@ -156,7 +156,7 @@ impl<S: Sampler, O: Observer> Tracer<'_, S, O> {
                     scene,
                     li as LightId,
                     &light.light,
-                    light.object,
+                    light.shadow_ignore(),
                     origin,
                     v.ns,
                     secondary_t_min(eps),
@@ -231,14 +231,17 @@ fn refract_below(dir: Vec3, ns: Vec3, n: Vec3, eta: f32, cos_t: f32) -> Vec3 {
     }
 }
 
-/// Irradiance at a diffuse point from one sample of one light, after its shadow ray.
+/// Irradiance at a diffuse point from one sample of one light, after its shadow ray, which
+/// skips `ignore`: the light's own object when it cannot shadow itself, by the same rule as
+/// the path tracer ([`crate::scene::NamedLight::shadow_ignore`]), so that a mesh lamp with
+/// a shade is shaded alike by both integrators.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn direct_light<S: Sampler, O: Observer>(
     scene: &Scene,
     id: LightId,
     light: &Light,
-    light_object: Option<ObjectId>,
+    ignore: Option<ObjectId>,
     origin: Vec3,
     ns: Vec3,
     t_min: f32,
@@ -257,7 +260,15 @@ fn direct_light<S: Sampler, O: Observer>(
     }
     let shadow_ray = Ray::new(origin, sample.wi);
     obs.count_rays(1);
-    let blocked_by = scene.occluded(&shadow_ray, t_min, sample.distance, light_object);
+    // A lamp that can shadow itself is tested whole, so the ray stops just short of the
+    // sampled point, which would otherwise block itself by rounding (as the path tracer's
+    // shadow rays do). Lights without a surface keep the exact distance.
+    let t_max = if ignore.is_none() && light.is_area() {
+        sample.distance * (1.0 - 1e-4)
+    } else {
+        sample.distance
+    };
+    let blocked_by = scene.occluded(&shadow_ray, t_min, t_max, ignore);
     let contribution = if blocked_by.is_some() {
         Vec3::ZERO
     } else {
@@ -375,6 +386,62 @@ mod tests {
         let shadow = rec.segments[0].shadows[0];
         assert_eq!(shadow.blocked_by, Some(1));
         assert_eq!(shadow.contribution, Vec3::ZERO);
+    }
+
+    /// A white floor under a mesh lamp of two stacked horizontal squares, both emitting
+    /// downwards: the upper square is hidden from the floor's centre by the lower one.
+    /// `upper` false leaves the upper square out.
+    fn lamp_with_a_shade(upper: bool) -> (Scene, ObjectId) {
+        let mut s = Scene::new();
+        let white = s.add_material(
+            "white",
+            Material::Diffuse {
+                albedo: Texture::Constant(Vec3::ONE),
+            },
+        );
+        s.add_object("floor", Shape::Plane(Plane::new(Vec3::ZERO, Vec3::Y).unwrap()), white);
+        let mut p = Vec::new();
+        let mut tris = Vec::new();
+        for h in if upper { vec![1.0, 2.0] } else { vec![1.0] } {
+            let i = p.len() as u32;
+            // Wound so that the normal (b - a) x (c - a) points down, towards the floor.
+            p.extend([[-0.5, h, -0.5], [0.5, h, -0.5], [0.5, h, 0.5], [-0.5, h, 0.5]].map(Vec3::from));
+            tris.extend([[i, i + 1, i + 2], [i, i + 2, i + 3]]);
+        }
+        let (mesh, _) = crate::geometry::mesh::Mesh::new(p, tris, None, None).unwrap();
+        let lamp = s.add_object("lamp", Shape::Mesh(std::sync::Arc::new(mesh)), white);
+        s.add_emitter(lamp, Vec3::ONE, false).unwrap();
+        (s, lamp)
+    }
+
+    #[test]
+    fn a_mesh_lamp_shadows_itself_as_in_the_path_tracer() {
+        // Whitted skips a light's own object exactly where the path tracer does
+        // (NamedLight::shadow_ignore): a convex emitter's, never a mesh's. Here the rules
+        // differ: skipping the mesh would let the hidden upper square light the floor.
+        let settings = TraceSettings {
+            light_samples: 4096,
+            ..TraceSettings::default()
+        };
+        let ray = Ray::new(Vec3::new(2.0, 0.5, 0.0), Vec3::new(-2.0, -0.5, 0.0));
+        let floor = |upper: bool, obs: &mut Recorder| {
+            let (s, lamp) = lamp_with_a_shade(upper);
+            let l = radiance(Integrator::Whitted, &s, &ray, &settings, &mut Rng::new(0, 0), obs);
+            (l, lamp)
+        };
+        let mut rec = Recorder::default();
+        let (both, lamp) = floor(true, &mut rec);
+        let shadows = &rec.segments[0].shadows;
+        let own = shadows.iter().filter(|r| r.blocked_by == Some(lamp)).count();
+        // Half the lamp's area is hidden: about half its samples are blocked by itself.
+        assert!(
+            (own as f32 / shadows.len() as f32 - 0.5).abs() < 0.05,
+            "{own} of {}",
+            shadows.len()
+        );
+        let (lower, _) = floor(false, &mut Recorder::default());
+        // Only the lower square lights the floor; skipping the lamp would add ~25%.
+        assert!((both.x / lower.x - 1.0).abs() < 0.06, "{both} vs {lower}");
     }
 
     #[test]
