@@ -137,30 +137,7 @@ impl Plot {
         let notes_h = 20 * self.notes.len() as i64;
         let (left, right, top, bottom) = (80i64, w - 30, 60i64, h - 70 - notes_h);
 
-        let pts = || {
-            self.series
-                .iter()
-                .flat_map(|s| s.points.iter())
-                .filter(|p| p.0 > 0.0 && p.1 > 0.0)
-        };
-        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-        for p in pts() {
-            x0 = x0.min(p.0.log10());
-            x1 = x1.max(p.0.log10());
-            y0 = y0.min(p.1.log10());
-            y1 = y1.max(p.1.log10());
-        }
-        if !x0.is_finite() {
-            (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
-        }
-        let (kx0, mut kx1) = (x0.floor() as i32, x1.ceil() as i32);
-        let (ky0, mut ky1) = (y0.floor() as i32, y1.ceil() as i32);
-        if kx1 == kx0 {
-            kx1 += 1;
-        }
-        if ky1 == ky0 {
-            ky1 += 1;
-        }
+        let (kx0, kx1, ky0, ky1) = self.decades();
         let sx = |lx: f64| left as f64 + (lx - kx0 as f64) / (kx1 - kx0) as f64 * (right - left) as f64;
         let sy = |ly: f64| bottom as f64 - (ly - ky0 as f64) / (ky1 - ky0) as f64 * (bottom - top) as f64;
 
@@ -213,7 +190,45 @@ impl Plot {
         cv.text(left, top - 20, &self.y_label, 2, TEXT);
         let xl = &self.x_label;
         cv.text((left + right) / 2 - text_width(xl, 2) / 2, bottom + 36, xl, 2, TEXT);
-        let (lx, mut ly) = (left + 16, top + 14);
+        self.legend(&mut cv, left + 16, top + 14);
+        for (i, n) in self.notes.iter().enumerate() {
+            cv.text(left, bottom + 64 + 20 * i as i64, n, 2, TEXT);
+        }
+        cv.img
+    }
+
+    /// The decades the axes span, (x from, x to, y from, y to) as powers of ten: the
+    /// bounding box of the points' logarithms, widened to whole decades (at least one).
+    fn decades(&self) -> (i32, i32, i32, i32) {
+        let pts = || {
+            self.series
+                .iter()
+                .flat_map(|s| s.points.iter())
+                .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+        };
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for p in pts() {
+            x0 = x0.min(p.0.log10());
+            x1 = x1.max(p.0.log10());
+            y0 = y0.min(p.1.log10());
+            y1 = y1.max(p.1.log10());
+        }
+        if !x0.is_finite() {
+            (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+        }
+        let (kx0, mut kx1) = (x0.floor() as i32, x1.ceil() as i32);
+        let (ky0, mut ky1) = (y0.floor() as i32, y1.ceil() as i32);
+        if kx1 == kx0 {
+            kx1 += 1;
+        }
+        if ky1 == ky0 {
+            ky1 += 1;
+        }
+        (kx0, kx1, ky0, ky1)
+    }
+
+    /// The legend box with its top-left entry at (lx, ly): a line and a marker per series.
+    fn legend(&self, cv: &mut Canvas, lx: i64, mut ly: i64) {
         let legend_w = self.series.iter().map(|s| text_width(&s.label, 2)).max().unwrap_or(0) + 60;
         cv.rect(
             lx - 8,
@@ -235,10 +250,6 @@ impl Plot {
             cv.text(lx + 46, ly, &s.label, 2, TEXT);
             ly += 22;
         }
-        for (i, n) in self.notes.iter().enumerate() {
-            cv.text(left, bottom + 64 + 20 * i as i64, n, 2, TEXT);
-        }
-        cv.img
     }
 }
 

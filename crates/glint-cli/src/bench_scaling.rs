@@ -106,7 +106,6 @@ pub fn run(a: ScalingArgs) -> Result<(), String> {
     }
     let naive_max = a.naive_max.max(1);
     let pool = bench_timing::pool(a.threads)?;
-    let kernel = Kernel::ClosestObject;
     let mut rows = Vec::new();
     if !a.json {
         println!(
@@ -124,70 +123,7 @@ pub fn run(a: ScalingArgs) -> Result<(), String> {
         );
     }
     for &n in &counts {
-        let (mut scene, cam) = sphere_field_with(n, a.width, a.height, false)?;
-        let all_rays = camera_rays(&cam, a.width, 0..a.height);
-        let row_stride = if n <= naive_max {
-            1
-        } else {
-            n.div_ceil(naive_max).min(a.height as usize)
-        };
-        let naive_rays = camera_rays(&cam, a.width, (0..a.height).step_by(row_stride));
-
-        // Naive loop.
-        scene.build_accel(Accel::None);
-        let mut naive_out = vec![HitRecord::MISS; naive_rays.len()];
-        let naive = measure(naive_rays.len(), a.threads, a.reps, a.min_rep_time, || {
-            trace_pass(&scene, kernel, &naive_rays, &mut naive_out, a.threads)
-        });
-
-        // BVH: build (median of 3), then trace the whole image.
-        let mut builds = Vec::new();
-        for _ in 0..3 {
-            scene.build_accel(Accel::None);
-            let t0 = Instant::now();
-            pool.install(|| scene.build_accel(Accel::Bvh));
-            builds.push(t0.elapsed().as_secs_f64());
-        }
-        let build_s = bench_timing::median(&builds);
-        let mut out = vec![HitRecord::MISS; all_rays.len()];
-        let bvh = measure(all_rays.len(), a.threads, a.reps, a.min_rep_time, || {
-            trace_pass(&scene, kernel, &all_rays, &mut out, a.threads)
-        });
-        let hit_fraction = out.iter().filter(|h| h.is_hit()).count() as f64 / out.len().max(1) as f64;
-        // Same answers? The core promises bit-identical closest hits on both paths.
-        let mut check = vec![HitRecord::MISS; naive_rays.len()];
-        trace_pass(&scene, kernel, &naive_rays, &mut check, a.threads);
-        let mismatches = check
-            .iter()
-            .zip(&naive_out)
-            .filter(|(x, y)| x.t.to_bits() != y.t.to_bits() || x.prim != y.prim)
-            .count();
-        let stride = all_rays.len().div_ceil(100_000).max(1);
-        let w = count_work(&scene, kernel, &all_rays, stride);
-        let row = Row {
-            n,
-            naive_rays: naive_rays.len(),
-            row_stride,
-            naive,
-            bvh,
-            build_s,
-            nodes_per_ray: w.nodes as f64 / w.rays.max(1) as f64,
-            prims_per_ray: w.prims as f64 / w.rays.max(1) as f64,
-            hit_fraction,
-            mismatches,
-        };
-        if !a.json {
-            eprintln!(
-                "  N = {n}: naive {} Mrays/s on {} rays, BVH {:.3} Mrays/s (cpu-util {} / {})",
-                significant(row.naive.median_mrays, 4),
-                row.naive_rays,
-                row.bvh.median_mrays,
-                util(&row.naive),
-                util(&row.bvh)
-            );
-        }
-        rows.push(row);
-        drop(scene);
+        rows.push(measure_field(&a, n, naive_max, &pool)?);
     }
 
     let reference = rows
@@ -196,6 +132,83 @@ pub fn run(a: ScalingArgs) -> Result<(), String> {
         .or(rows.first())
         .map(|r| (r.n, r.bvh.ns_per_ray()))
         .unwrap_or((1, 1.0));
+    print_rows(&a, &rows, naive_max, reference);
+    if let Some(path) = &a.plot {
+        write_plot(&a, &rows, naive_max, path)?;
+    }
+    Ok(())
+}
+
+/// One row of the table: N spheres, traced by the naive loop and by the BVH.
+fn measure_field(a: &ScalingArgs, n: usize, naive_max: usize, pool: &rayon::ThreadPool) -> Result<Row, String> {
+    let kernel = Kernel::ClosestObject;
+    let (mut scene, cam) = sphere_field_with(n, a.width, a.height, false)?;
+    let all_rays = camera_rays(&cam, a.width, 0..a.height);
+    let row_stride = if n <= naive_max {
+        1
+    } else {
+        n.div_ceil(naive_max).min(a.height as usize)
+    };
+    let naive_rays = camera_rays(&cam, a.width, (0..a.height).step_by(row_stride));
+
+    // Naive loop.
+    scene.build_accel(Accel::None);
+    let mut naive_out = vec![HitRecord::MISS; naive_rays.len()];
+    let naive = measure(naive_rays.len(), a.threads, a.reps, a.min_rep_time, || {
+        trace_pass(&scene, kernel, &naive_rays, &mut naive_out, a.threads)
+    });
+
+    // BVH: build (median of 3), then trace the whole image.
+    let mut builds = Vec::new();
+    for _ in 0..3 {
+        scene.build_accel(Accel::None);
+        let t0 = Instant::now();
+        pool.install(|| scene.build_accel(Accel::Bvh));
+        builds.push(t0.elapsed().as_secs_f64());
+    }
+    let build_s = bench_timing::median(&builds);
+    let mut out = vec![HitRecord::MISS; all_rays.len()];
+    let bvh = measure(all_rays.len(), a.threads, a.reps, a.min_rep_time, || {
+        trace_pass(&scene, kernel, &all_rays, &mut out, a.threads)
+    });
+    let hit_fraction = out.iter().filter(|h| h.is_hit()).count() as f64 / out.len().max(1) as f64;
+    // Same answers? The core promises bit-identical closest hits on both paths.
+    let mut check = vec![HitRecord::MISS; naive_rays.len()];
+    trace_pass(&scene, kernel, &naive_rays, &mut check, a.threads);
+    let mismatches = check
+        .iter()
+        .zip(&naive_out)
+        .filter(|(x, y)| x.t.to_bits() != y.t.to_bits() || x.prim != y.prim)
+        .count();
+    let stride = all_rays.len().div_ceil(100_000).max(1);
+    let w = count_work(&scene, kernel, &all_rays, stride);
+    let row = Row {
+        n,
+        naive_rays: naive_rays.len(),
+        row_stride,
+        naive,
+        bvh,
+        build_s,
+        nodes_per_ray: w.nodes as f64 / w.rays.max(1) as f64,
+        prims_per_ray: w.prims as f64 / w.rays.max(1) as f64,
+        hit_fraction,
+        mismatches,
+    };
+    if !a.json {
+        eprintln!(
+            "  N = {n}: naive {} Mrays/s on {} rays, BVH {:.3} Mrays/s (cpu-util {} / {})",
+            significant(row.naive.median_mrays, 4),
+            row.naive_rays,
+            row.bvh.median_mrays,
+            util(&row.naive),
+            util(&row.bvh)
+        );
+    }
+    Ok(row)
+}
+
+/// The rows as JSON, or as a Markdown table; times relative to N = `reference.0`.
+fn print_rows(a: &ScalingArgs, rows: &[Row], naive_max: usize, reference: (usize, f64)) {
     if a.json {
         let v = json!({
             "width": a.width, "height": a.height, "threads": a.threads, "reps": a.reps.max(1),
@@ -221,7 +234,7 @@ pub fn run(a: ScalingArgs) -> Result<(), String> {
             reference.0
         );
         println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|");
-        for r in &rows {
+        for r in rows {
             println!(
                 "| {} | {} ({}) | {} | {:.0} | {:.3} | {:.3} | {:.0} | {:.2} | {:.1}x | {:.1} | {:.1} | {:.1} | {} | {}/{} |",
                 r.n,
@@ -248,51 +261,52 @@ pub fn run(a: ScalingArgs) -> Result<(), String> {
             );
         }
     }
+}
 
-    if let Some(path) = &a.plot {
-        let plot = Plot {
-            title: format!(
-                "glint: time per primary ray, {}x{}, {} thread{}",
-                a.width,
-                a.height,
-                a.threads,
-                if a.threads == 1 { "" } else { "s" }
-            ),
-            x_label: "spheres N (log scale)".into(),
-            y_label: "ns per ray (log scale)".into(),
-            series: vec![
-                Series {
-                    label: "naive loop".into(),
-                    color: [205, 45, 40],
-                    marker: Marker::Circle,
-                    points: rows
-                        .iter()
-                        .map(|r| (r.n as f64, r.naive.ns_per_ray(), r.row_stride == 1))
-                        .collect(),
-                },
-                Series {
-                    label: "BVH".into(),
-                    color: [30, 90, 200],
-                    marker: Marker::Square,
-                    points: rows.iter().map(|r| (r.n as f64, r.bvh.ns_per_ray(), true)).collect(),
-                },
-            ],
-            notes: if rows.iter().any(|r| r.row_stride > 1) {
-                vec![format!("hollow markers: naive loop on sampled rows (N > {naive_max})")]
-            } else {
-                Vec::new()
+/// The plot of ns per ray against N, as a PNG at `path`.
+fn write_plot(a: &ScalingArgs, rows: &[Row], naive_max: usize, path: &std::path::Path) -> Result<(), String> {
+    let plot = Plot {
+        title: format!(
+            "glint: time per primary ray, {}x{}, {} thread{}",
+            a.width,
+            a.height,
+            a.threads,
+            if a.threads == 1 { "" } else { "s" }
+        ),
+        x_label: "spheres N (log scale)".into(),
+        y_label: "ns per ray (log scale)".into(),
+        series: vec![
+            Series {
+                label: "naive loop".into(),
+                color: [205, 45, 40],
+                marker: Marker::Circle,
+                points: rows
+                    .iter()
+                    .map(|r| (r.n as f64, r.naive.ns_per_ray(), r.row_stride == 1))
+                    .collect(),
             },
-            width: 900,
-            height: 560,
-        };
-        let png = crate::bench_plot::encode_png(&plot.render())?;
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the folder: {e}", dir.display()))?;
-        }
-        crate::bench_files::write_atomically(path, &png)?;
-        if !a.json {
-            println!("wrote {}", path.display());
-        }
+            Series {
+                label: "BVH".into(),
+                color: [30, 90, 200],
+                marker: Marker::Square,
+                points: rows.iter().map(|r| (r.n as f64, r.bvh.ns_per_ray(), true)).collect(),
+            },
+        ],
+        notes: if rows.iter().any(|r| r.row_stride > 1) {
+            vec![format!("hollow markers: naive loop on sampled rows (N > {naive_max})")]
+        } else {
+            Vec::new()
+        },
+        width: 900,
+        height: 560,
+    };
+    let png = crate::bench_plot::encode_png(&plot.render())?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the folder: {e}", dir.display()))?;
+    }
+    crate::bench_files::write_atomically(path, &png)?;
+    if !a.json {
+        println!("wrote {}", path.display());
     }
     Ok(())
 }

@@ -4,7 +4,8 @@
 use crate::render_cmd::{build_accel, load};
 use crate::vec_arg::vec;
 use clap::Args;
-use glint_core::scene::Accel;
+use glint_core::scene::{Accel, BvhStats, Scene, SceneMemory};
+use glint_io::scene_file::SceneFile;
 use glint_io::trace_json::{num, v3};
 use serde_json::json;
 use std::path::PathBuf;
@@ -30,61 +31,107 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
     let mut times: Vec<f64> = (0..3).map(|_| build_accel(&mut sf, Accel::Bvh)).collect();
     times.sort_by(f64::total_cmp);
     let build_seconds = times[1];
-    let scene = &sf.scene;
-    let meshes = mesh_builds(scene);
-    let triangles: usize = scene.objects.iter().map(|o| o.shape.triangle_count()).sum();
-    let mem = scene.memory();
-    let stats = scene.accel_stats();
-    let bounds = scene.bounds();
-    let per_triangle =
-        (mem.unique_triangles > 0).then(|| (mem.meshes + mem.accel) as f64 / mem.unique_triangles as f64);
-    let mut kinds: Vec<(&str, usize)> = Vec::new();
-    for o in &scene.objects {
-        match kinds.iter_mut().find(|(k, _)| *k == o.shape.kind()) {
-            Some((_, n)) => *n += 1,
-            None => kinds.push((o.shape.kind(), 1)),
+    let facts = Facts::of(&sf.scene, build_seconds);
+    if args.json {
+        print_json(&sf, &facts);
+    } else {
+        let name = args
+            .scene
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|| "built-in showcase".into());
+        print_text(&sf, &facts, &name);
+    }
+    Ok(())
+}
+
+/// What `glint info` reports of a scene whose BVH is built.
+struct Facts<'a> {
+    kinds: Vec<(&'a str, usize)>,
+    triangles: usize,
+    mem: SceneMemory,
+    stats: Option<BvhStats>,
+    bounds: Option<(glam::Vec3, glam::Vec3)>,
+    per_triangle: Option<f64>,
+    build_seconds: f64,
+    meshes: Option<MeshBuilds>,
+}
+
+impl<'a> Facts<'a> {
+    fn of(scene: &'a Scene, build_seconds: f64) -> Facts<'a> {
+        let mem = scene.memory();
+        let per_triangle =
+            (mem.unique_triangles > 0).then(|| (mem.meshes + mem.accel) as f64 / mem.unique_triangles as f64);
+        let mut kinds: Vec<(&str, usize)> = Vec::new();
+        for o in &scene.objects {
+            match kinds.iter_mut().find(|(k, _)| *k == o.shape.kind()) {
+                Some((_, n)) => *n += 1,
+                None => kinds.push((o.shape.kind(), 1)),
+            }
+        }
+        Facts {
+            kinds,
+            triangles: scene.objects.iter().map(|o| o.shape.triangle_count()).sum(),
+            mem,
+            stats: scene.accel_stats(),
+            bounds: scene.bounds(),
+            per_triangle,
+            build_seconds,
+            meshes: mesh_builds(scene),
         }
     }
-    if args.json {
-        let out = json!({
-            "objects": scene.objects.len(),
-            "object_kinds": kinds.iter().map(|(k, n)| (k.to_string(), json!(n))).collect::<serde_json::Map<_, _>>(),
-            "triangles": triangles,
-            "unique_triangles": mem.unique_triangles,
-            "lights": scene.lights.len(),
-            "materials": scene.materials.len(),
-            "bounds": bounds.map(|(lo, hi)| json!({"min": [lo.x, lo.y, lo.z], "max": [hi.x, hi.y, hi.z]})),
-            "bytes": mem.total(),
-            "bytes_objects": mem.objects,
-            "bytes_meshes": mem.meshes,
-            "bytes_accel": mem.accel,
-            "bytes_per_triangle": per_triangle,
-            "build_seconds": build_seconds,
-            "mesh_build_seconds": meshes.map(|m| m.seconds),
-            "mesh_build_triangles": meshes.map(|m| m.triangles),
-            "mesh_build_triangles_per_second": meshes.map(|m| m.rate()),
-            "mesh_bvh_sah_cost": meshes.map(|m| m.largest_sah_cost),
-            "bvh": stats.map(|s| json!({
-                "primitives": s.primitives, "unbounded": s.unbounded, "nodes": s.nodes, "leaves": s.leaves,
-                "max_depth": s.max_depth, "max_leaf_size": s.max_leaf_size, "sah_cost": s.sah_cost,
-            })),
-            "image": [sf.camera.width, sf.camera.height],
-            "cameras": sf.cameras.iter().map(|c| json!({
-                "name": c.name, "eye": v3(c.camera.eye), "look_at": v3(c.camera.look_at),
-                "vfov": num(c.camera.vfov_degrees), "image": [c.camera.width, c.camera.height],
-                "selected": c.camera == sf.camera,
-            })).collect::<Vec<_>>(),
-            "spp": sf.render.spp,
-            "warnings": sf.warnings,
-        });
-        println!("{out}");
-        return Ok(());
-    }
-    let name = args
-        .scene
-        .as_ref()
-        .map(|p| p.display().to_string())
-        .unwrap_or_else(|| "built-in showcase".into());
+}
+
+/// `--json`: one object.
+fn print_json(sf: &SceneFile, f: &Facts) {
+    let (scene, mem, meshes) = (&sf.scene, &f.mem, f.meshes);
+    let out = json!({
+        "objects": scene.objects.len(),
+        "object_kinds": f.kinds.iter().map(|(k, n)| (k.to_string(), json!(n))).collect::<serde_json::Map<_, _>>(),
+        "triangles": f.triangles,
+        "unique_triangles": mem.unique_triangles,
+        "lights": scene.lights.len(),
+        "materials": scene.materials.len(),
+        "bounds": f.bounds.map(|(lo, hi)| json!({"min": [lo.x, lo.y, lo.z], "max": [hi.x, hi.y, hi.z]})),
+        "bytes": mem.total(),
+        "bytes_objects": mem.objects,
+        "bytes_meshes": mem.meshes,
+        "bytes_accel": mem.accel,
+        "bytes_per_triangle": f.per_triangle,
+        "build_seconds": f.build_seconds,
+        "mesh_build_seconds": meshes.map(|m| m.seconds),
+        "mesh_build_triangles": meshes.map(|m| m.triangles),
+        "mesh_build_triangles_per_second": meshes.map(|m| m.rate()),
+        "mesh_bvh_sah_cost": meshes.map(|m| m.largest_sah_cost),
+        "bvh": f.stats.map(|s| json!({
+            "primitives": s.primitives, "unbounded": s.unbounded, "nodes": s.nodes, "leaves": s.leaves,
+            "max_depth": s.max_depth, "max_leaf_size": s.max_leaf_size, "sah_cost": s.sah_cost,
+        })),
+        "image": [sf.camera.width, sf.camera.height],
+        "cameras": sf.cameras.iter().map(|c| json!({
+            "name": c.name, "eye": v3(c.camera.eye), "look_at": v3(c.camera.look_at),
+            "vfov": num(c.camera.vfov_degrees), "image": [c.camera.width, c.camera.height],
+            "selected": c.camera == sf.camera,
+        })).collect::<Vec<_>>(),
+        "spp": sf.render.spp,
+        "warnings": sf.warnings,
+    });
+    println!("{out}");
+}
+
+/// The table for people.
+fn print_text(sf: &SceneFile, f: &Facts, name: &str) {
+    let Facts {
+        kinds,
+        triangles,
+        mem,
+        stats,
+        bounds,
+        per_triangle,
+        build_seconds,
+        meshes,
+    } = f;
+    let scene = &sf.scene;
     println!("scene       {name}");
     let kinds_text: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
     println!("objects     {} ({})", scene.objects.len(), kinds_text.join(", "));
@@ -92,7 +139,7 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
     println!("lights      {}", scene.lights.len());
     println!("materials   {}", scene.materials.len());
     match bounds {
-        Some((lo, hi)) => println!("bounds      {} to {}", vec(lo), vec(hi)),
+        Some((lo, hi)) => println!("bounds      {} to {}", vec(*lo), vec(*hi)),
         None => println!("bounds      none (only unbounded shapes)"),
     }
     println!(
@@ -151,7 +198,6 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
             c.camera.height
         );
     }
-    Ok(())
 }
 
 /// How long the scene's meshes take to build (each shared mesh once).

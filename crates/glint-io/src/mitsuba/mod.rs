@@ -385,33 +385,7 @@ impl<'a> Builder<'a> {
                     integrator_seen = true;
                     self.integrator(c, &mut settings.render)?;
                 }
-                "sensor" => {
-                    // The first sensor's film and sampler set the render; a later one
-                    // (for --camera) brings its camera and image size alone; one glint cannot
-                    // read is a warning, not an error, and is left out of the list.
-                    let mut later = Settings {
-                        camera: None,
-                        render: settings.render,
-                    };
-                    let camera = if cameras.is_empty() {
-                        self.sensor(c, &mut settings)?;
-                        settings.camera
-                    } else {
-                        match self.sensor(c, &mut later) {
-                            Ok(()) => later.camera,
-                            Err(e) => {
-                                self.warn(c, format!("{}; glint leaves this sensor out of the cameras", e.message));
-                                None
-                            }
-                        }
-                    };
-                    if let Some(camera) = camera {
-                        let name = c
-                            .get("id")
-                            .map_or_else(|| format!("sensor {}", cameras.len()), String::from);
-                        cameras.push(crate::cameras::NamedCamera::new(name, camera));
-                    }
-                }
+                "sensor" => self.sensor_child(c, &mut settings, &mut cameras)?,
                 "shape" => {
                     shape_index += 1;
                     self.shape(c, shape_index)?;
@@ -429,6 +403,52 @@ impl<'a> Builder<'a> {
                 _ => self.warn(c, "unknown element: ignored"),
             }
         }
+        self.finish(root, settings, cameras, integrator_seen)
+    }
+
+    /// A top-level `<sensor>`: the first sensor's film and sampler set the render; a later
+    /// one (for --camera) brings its camera and image size alone; one glint cannot read is a
+    /// warning, not an error, and is left out of the list.
+    fn sensor_child(
+        &mut self,
+        c: &'a Node,
+        settings: &mut Settings,
+        cameras: &mut Vec<crate::cameras::NamedCamera>,
+    ) -> Result<(), SceneError> {
+        let mut later = Settings {
+            camera: None,
+            render: settings.render,
+        };
+        let camera = if cameras.is_empty() {
+            self.sensor(c, settings)?;
+            settings.camera
+        } else {
+            match self.sensor(c, &mut later) {
+                Ok(()) => later.camera,
+                Err(e) => {
+                    self.warn(c, format!("{}; glint leaves this sensor out of the cameras", e.message));
+                    None
+                }
+            }
+        };
+        if let Some(camera) = camera {
+            let name = c
+                .get("id")
+                .map_or_else(|| format!("sensor {}", cameras.len()), String::from);
+            cameras.push(crate::cameras::NamedCamera::new(name, camera));
+        }
+        Ok(())
+    }
+
+    /// After the scene's children: Mitsuba's defaults for what the file left out, warnings
+    /// for what it declared but never used, and the loaded scene.
+    fn finish(
+        mut self,
+        root: &'a Node,
+        mut settings: Settings,
+        mut cameras: Vec<crate::cameras::NamedCamera>,
+        integrator_seen: bool,
+    ) -> Result<SceneFile, SceneError> {
         if !integrator_seen {
             // Mitsuba's default integrator is a path tracer without a depth limit.
             settings.render.trace.max_depth = INFINITE_DEPTH;

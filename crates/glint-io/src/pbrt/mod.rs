@@ -636,37 +636,24 @@ impl Loader {
     /// Camera, Film, Sampler, Integrator, PixelFilter and the options glint reads and ignores.
     /// Returns false for another directive.
     fn option_directive(&mut self, name: &str, loc: &Loc, c: &mut Cursor) -> Result<bool, SceneError> {
+        // The directives of one type and a parameter list that glint reads.
+        type Read = fn(&mut Loader, &str, &Params, &Loc) -> Result<(), SceneError>;
+        let read: Option<Read> = match name {
+            "Camera" => Some(|b, ty, p, loc| b.camera_directive(ty, p, loc.clone())),
+            "Film" => Some(Self::film),
+            "Sampler" => Some(Self::sampler),
+            "Integrator" => Some(Self::integrator),
+            "PixelFilter" => Some(Self::pixel_filter),
+            _ => None,
+        };
+        if let Some(read) = read {
+            let ty = c.string(name, loc)?;
+            let p = c.params(name)?;
+            read(self, &ty, &p, loc)?;
+            self.unused(&p, loc);
+            return Ok(true);
+        }
         match name {
-            "Camera" => {
-                let ty = c.string(name, loc)?;
-                let p = c.params(name)?;
-                self.camera_directive(&ty, &p, loc.clone())?;
-                self.unused(&p, loc);
-            }
-            "Film" => {
-                let ty = c.string(name, loc)?;
-                let p = c.params(name)?;
-                self.film(&ty, &p, loc)?;
-                self.unused(&p, loc);
-            }
-            "Sampler" => {
-                let ty = c.string(name, loc)?;
-                let p = c.params(name)?;
-                self.sampler(&ty, &p, loc)?;
-                self.unused(&p, loc);
-            }
-            "Integrator" => {
-                let ty = c.string(name, loc)?;
-                let p = c.params(name)?;
-                self.integrator(&ty, &p, loc)?;
-                self.unused(&p, loc);
-            }
-            "PixelFilter" => {
-                let ty = c.string(name, loc)?;
-                let p = c.params(name)?;
-                self.pixel_filter(&ty, &p, loc)?;
-                self.unused(&p, loc);
-            }
             "Accelerator" | "MakeNamedMedium" => {
                 let ty = c.string(name, loc)?;
                 let p = c.params(name)?;
@@ -2399,70 +2386,7 @@ impl<'a> Cursor<'a> {
                     ),
                 ));
             }
-            let is_bool = ty == "bool";
-            let value = |t: &Token| -> Option<Value> {
-                match &t.tok {
-                    Tok::Num(x) => Some(Value::Num(*x)),
-                    Tok::Str(s) if is_bool && (s == "true" || s == "false") => Some(Value::Bool(s == "true")),
-                    Tok::Str(s) => Some(Value::Str(s.clone())),
-                    Tok::Word(w) if w == "true" || w == "false" => Some(Value::Bool(w == "true")),
-                    _ => None,
-                }
-            };
-            let mut values = Vec::new();
-            match self.peek() {
-                Some(open @ Token { tok: Tok::Open, .. }) => {
-                    let open_loc = self.loc_of(open);
-                    self.i += 1;
-                    loop {
-                        match self.peek() {
-                            Some(Token { tok: Tok::Close, .. }) => {
-                                self.i += 1;
-                                break;
-                            }
-                            Some(t) => match value(t) {
-                                Some(v) => {
-                                    values.push(v);
-                                    self.i += 1;
-                                }
-                                None => {
-                                    return Err(self.loc_of(t).error(
-                                        &field,
-                                        format!("parameter {decl:?}: expected a value or `]`, found {}", t.tok),
-                                    ))
-                                }
-                            },
-                            None => {
-                                return Err(open_loc.error(
-                                    &field,
-                                    format!("parameter {decl:?}: `[` is never closed (expected `]`)"),
-                                ))
-                            }
-                        }
-                    }
-                }
-                Some(t) => {
-                    let takes_string = matches!(ty, "string" | "texture" | "spectrum" | "bool");
-                    match value(t) {
-                        Some(v) if takes_string || !matches!(v, Value::Str(_)) => {
-                            values.push(v);
-                            self.i += 1;
-                        }
-                        _ => {
-                            return Err(self.loc_of(t).error(
-                                &field,
-                                format!("parameter {decl:?}: expected a value or `[`, found {}", t.tok),
-                            ))
-                        }
-                    }
-                }
-                None => {
-                    return Err(loc.error(
-                        &field,
-                        format!("parameter {decl:?}: expected a value, found the end of the file"),
-                    ))
-                }
-            }
+            let values = self.param_values(&field, decl, ty, &loc)?;
             let p = Param {
                 ty: ty.to_string(),
                 name: name.to_string(),
@@ -2474,5 +2398,67 @@ impl<'a> Cursor<'a> {
             out.list.push(p);
         }
         Ok(out)
+    }
+
+    /// The value of parameter `decl` (of type `ty`, declared at `loc`): one value, or a
+    /// bracketed list.
+    fn param_values(&mut self, field: &str, decl: &str, ty: &str, loc: &Loc) -> Result<Vec<Value>, SceneError> {
+        let is_bool = ty == "bool";
+        let Some(first) = self.peek() else {
+            return Err(loc.error(
+                field,
+                format!("parameter {decl:?}: expected a value, found the end of the file"),
+            ));
+        };
+        let unexpected = |this: &Self, t: &Token, expected: &str| {
+            this.loc_of(t).error(
+                field,
+                format!("parameter {decl:?}: expected {expected}, found {}", t.tok),
+            )
+        };
+        if !matches!(first.tok, Tok::Open) {
+            // A bare value: numbers only where the type takes no strings.
+            let takes_string = matches!(ty, "string" | "texture" | "spectrum" | "bool");
+            return match token_value(first, is_bool) {
+                Some(v) if takes_string || !matches!(v, Value::Str(_)) => {
+                    self.i += 1;
+                    Ok(vec![v])
+                }
+                _ => Err(unexpected(self, first, "a value or `[`")),
+            };
+        }
+        let open_loc = self.loc_of(first);
+        self.i += 1;
+        let mut values = Vec::new();
+        loop {
+            match self.peek() {
+                Some(Token { tok: Tok::Close, .. }) => {
+                    self.i += 1;
+                    return Ok(values);
+                }
+                Some(t) => {
+                    let Some(v) = token_value(t, is_bool) else {
+                        return Err(unexpected(self, t, "a value or `]`"));
+                    };
+                    values.push(v);
+                    self.i += 1;
+                }
+                None => {
+                    return Err(open_loc.error(field, format!("parameter {decl:?}: `[` is never closed (expected `]`)")))
+                }
+            }
+        }
+    }
+}
+
+/// A token as a parameter value; `true`/`false` in quotes are booleans only in a `bool`
+/// parameter (elsewhere they are strings).
+fn token_value(t: &Token, is_bool: bool) -> Option<Value> {
+    match &t.tok {
+        Tok::Num(x) => Some(Value::Num(*x)),
+        Tok::Str(s) if is_bool && (s == "true" || s == "false") => Some(Value::Bool(s == "true")),
+        Tok::Str(s) => Some(Value::Str(s.clone())),
+        Tok::Word(w) if w == "true" || w == "false" => Some(Value::Bool(w == "true")),
+        _ => None,
     }
 }
