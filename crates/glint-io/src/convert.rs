@@ -10,6 +10,7 @@ use crate::image_out::{write_image, ToneMap};
 use crate::scene::SceneFile;
 use glam::{Affine3A, Vec2, Vec3};
 use glint_core::filter::Filter;
+use glint_core::geometry::hit::PrimHit;
 use glint_core::image_texture::ImageTexture;
 use glint_core::light::Light;
 use glint_core::material::Material;
@@ -49,7 +50,9 @@ struct Writer {
     data_dir: PathBuf,
     /// The folder's name as the TOML refers to it.
     data_ref: String,
-    meshes: HashMap<*const Mesh, String>,
+    /// Each mesh's file, and whether it has vertex colours (written to the PLY, and used
+    /// by `vertex_colors = true`).
+    meshes: HashMap<*const Mesh, (String, bool)>,
     images: HashMap<(*const ImageTexture, Option<u8>, [u32; 3]), String>,
     files: usize,
     notes: Vec<String>,
@@ -144,12 +147,12 @@ impl Writer {
     }
 
     fn mesh(&mut self, m: &Arc<Mesh>) -> Result<String, ConvertError> {
-        if let Some(r) = self.meshes.get(&Arc::as_ptr(m)) {
+        if let Some((r, _)) = self.meshes.get(&Arc::as_ptr(m)) {
             return Ok(r.clone());
         }
         let (path, r) = self.data_file("mesh.ply")?;
         write_ply(&path, m).map_err(|e| ConvertError(format!("{}: cannot write: {e}", path.display())))?;
-        self.meshes.insert(Arc::as_ptr(m), r.clone());
+        self.meshes.insert(Arc::as_ptr(m), (r.clone(), m.has_colors()));
         Ok(r)
     }
 
@@ -406,11 +409,10 @@ impl Writer {
                     );
                 }
                 Shape::Mesh(mesh) => {
-                    let r = self.mesh(mesh)?;
+                    // [meshes] tables are collected below (mesh_tables): this one is among them.
+                    self.mesh(mesh)?;
                     let key = format!("mesh{}", Arc::as_ptr(mesh) as usize);
                     let _ = writeln!(s, "type = \"mesh\"\nmesh = {}", q(&key));
-                    // [meshes] tables are collected below; remember this one.
-                    self.meshes.insert(Arc::as_ptr(mesh), r);
                 }
                 Shape::Instance(_) => unreachable!("flatten removes instances"),
             }
@@ -431,40 +433,47 @@ impl Writer {
                 );
             }
             if let Some(id) = o.light {
-                let l = &sf.scene.lights[id as usize].light;
-                let (radiance, both) = match l {
-                    Light::Sphere { radiance, .. } | Light::Quad { radiance, .. } => (*radiance, false),
-                    Light::Mesh(me) => (me.mean_radiance(), me.two_sided),
-                    _ => (Vec3::ZERO, false),
-                };
-                if matches!(l, Light::Mesh(me) if me.is_textured()) {
-                    self.notes.push(format!(
-                        "{}: emission textures are not expressible; the converted scene emits the texture's mean",
-                        o.name
-                    ));
-                }
-                if radiance != Vec3::ZERO {
-                    let _ = writeln!(s, "emission = {}", v3(radiance));
-                    if both {
-                        let _ = writeln!(s, "emission_two_sided = true");
-                    }
-                }
+                self.emission(s, &sf.scene.lights[id as usize].light)?;
             }
+        }
+        Ok(())
+    }
+
+    /// A shape's `emission`: a colour, or a textured emitter's image with its radiance
+    /// baked in (the shape's uvs, written with it, map it as before).
+    fn emission(&mut self, s: &mut String, light: &Light) -> Result<(), ConvertError> {
+        let (value, both) = match light {
+            Light::Sphere { radiance, .. } | Light::Quad { radiance, .. } if *radiance != Vec3::ZERO => {
+                (v3(*radiance), false)
+            }
+            Light::Mesh(me) => match me.texture_image() {
+                Some(image) => (q(&self.image(image, me.radiance, None)?), me.two_sided),
+                None if me.radiance != Vec3::ZERO => (v3(me.radiance), me.two_sided),
+                None => return Ok(()),
+            },
+            _ => return Ok(()),
+        };
+        let _ = writeln!(s, "emission = {value}");
+        if both {
+            let _ = writeln!(s, "emission_two_sided = true");
         }
         Ok(())
     }
 
     /// `[meshes.NAME]` tables for every mesh the shapes named.
     fn mesh_tables(&self, s: &mut String) {
-        let mut meshes: Vec<(&*const Mesh, &String)> = self.meshes.iter().collect();
+        let mut meshes: Vec<(&*const Mesh, &(String, bool))> = self.meshes.iter().collect();
         meshes.sort_by(|a, b| a.1.cmp(b.1));
-        for (ptr, file) in meshes {
+        for (ptr, (file, coloured)) in meshes {
             let _ = writeln!(
                 s,
                 "\n[meshes.{}]\nfile = {}",
                 q(&format!("mesh{}", *ptr as usize)),
                 q(file)
             );
+            if *coloured {
+                let _ = writeln!(s, "vertex_colors = true");
+            }
         }
     }
 }
@@ -553,9 +562,42 @@ fn flatten(shape: &Shape) -> (&Shape, Option<Affine3A>) {
     (s, m)
 }
 
-/// A binary little-endian PLY of the mesh's triangles (unindexed: three vertices each).
+/// Each triangle's corner colours, in the order of [`Mesh::corners`], where the mesh has
+/// vertex colours. The core's mesh hands them out only through its surface at a hit, which
+/// at a triangle's corner (barycentrics (0, 0), (1, 0), (0, 1)) is that corner's colour.
+fn corner_colors(mesh: &Mesh) -> Option<Vec<Vec3>> {
+    if !mesh.has_colors() {
+        return None;
+    }
+    let mut by_id: Vec<(u32, [Vec3; 3])> = Vec::with_capacity(mesh.triangle_count());
+    // Primitives are numbered four to a block, empty lanes (id u32::MAX) included; every
+    // kept triangle is in some lane and every block holds one, so the loop ends inside the
+    // last block (the bound only guards that promise).
+    let count = mesh.triangle_count();
+    let mut prim = 0u32;
+    while by_id.len() < count {
+        if prim as usize >= 4 * count {
+            return None;
+        }
+        let corner = |b1: f32, b2: f32| mesh.surface(&PrimHit { t: 0.0, prim, b1, b2 });
+        let id = corner(0.0, 0.0).prim;
+        if id != u32::MAX {
+            by_id.push((
+                id,
+                [corner(0.0, 0.0), corner(1.0, 0.0), corner(0.0, 1.0)].map(|s| s.color),
+            ));
+        }
+        prim += 1;
+    }
+    by_id.sort_by_key(|t| t.0);
+    Some(by_id.into_iter().flat_map(|t| t.1).collect())
+}
+
+/// A binary little-endian PLY of the mesh's triangles (unindexed: three vertices each), with
+/// float `red green blue` where the mesh has vertex colours.
 fn write_ply(path: &Path, mesh: &Mesh) -> std::io::Result<()> {
     let (p, n, uv) = mesh.corners();
+    let colors = corner_colors(mesh);
     let mut out = Vec::with_capacity(p.len() * 32 + 256);
     let mut header = format!(
         "ply\nformat binary_little_endian 1.0\ncomment written by glint convert\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\n",
@@ -566,6 +608,9 @@ fn write_ply(path: &Path, mesh: &Mesh) -> std::io::Result<()> {
     }
     if uv.is_some() {
         header += "property float u\nproperty float v\n";
+    }
+    if colors.is_some() {
+        header += "property float red\nproperty float green\nproperty float blue\n";
     }
     let _ = write!(
         header,
@@ -587,6 +632,11 @@ fn write_ply(path: &Path, mesh: &Mesh) -> std::io::Result<()> {
             out.extend_from_slice(&t.x.to_le_bytes());
             out.extend_from_slice(&t.y.to_le_bytes());
         }
+        if let Some(c) = &colors {
+            for x in c[i].to_array() {
+                out.extend_from_slice(&x.to_le_bytes());
+            }
+        }
     }
     for t in 0..(p.len() / 3) as i32 {
         out.push(3);
@@ -597,4 +647,84 @@ fn write_ply(path: &Path, mesh: &Mesh) -> std::io::Result<()> {
     let tmp = path.with_extension("ply.tmp");
     std::fs::write(&tmp, out)?;
     std::fs::rename(&tmp, path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glint_core::ray::Ray;
+
+    /// A scene with a vertex-coloured triangle and a square lamp whose emission is a 2x1
+    /// image (black left, (4, 2, 1) right).
+    fn coloured_scene(dir: &Path) -> PathBuf {
+        let lamp = [[0.0; 3], [4.0, 2.0, 1.0]];
+        write_image(&dir.join("lamp.pfm"), 2, 1, &lamp, ToneMap::Clamp, 0.0).unwrap();
+        let src = dir.join("in.toml");
+        let toml = r#"
+[camera]
+eye = [0, 0, 5]
+look_at = [0, 0, 0]
+
+[materials.white]
+type = "diffuse"
+albedo = 1
+
+[[shapes]]
+name = "tri"
+type = "mesh"
+material = "white"
+positions = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+triangles = [[0, 1, 2]]
+colors = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
+
+[[shapes]]
+name = "lamp"
+type = "mesh"
+material = "white"
+positions = [[2, 0, 0], [3, 0, 0], [3, 1, 0], [2, 1, 0]]
+triangles = [[0, 1, 2], [0, 2, 3]]
+uvs = [[0, 0], [1, 0], [1, 1], [0, 1]]
+emission = "lamp.pfm"
+"#;
+        std::fs::write(&src, toml).unwrap();
+        src
+    }
+
+    /// The triangle's colour at (0.25, 0.5), and the lamp's radiance at u = 0.25 and 0.75.
+    fn colours(sf: &SceneFile) -> (Vec3, Vec3, Vec3) {
+        let ray = Ray::new(Vec3::new(0.25, 0.5, 1.0), Vec3::NEG_Z);
+        let hit = sf.scene.intersect(&ray, 0.0, 10.0).expect("the triangle");
+        let lamp = sf.scene.lights.iter().find_map(|l| match &l.light {
+            Light::Mesh(m) => Some(m.clone()),
+            _ => None,
+        });
+        let lamp = lamp.expect("the lamp is a mesh light");
+        assert!(lamp.is_textured(), "the lamp emits its image, not a constant");
+        let at = |u: f32| lamp.radiance_at(Vec2::new(u, 0.5));
+        (hit.surface.color, at(0.25), at(0.75))
+    }
+
+    #[test]
+    fn vertex_colours_and_emission_images_survive_conversion() {
+        let dir = tempfile::tempdir().unwrap();
+        let original = crate::formats::load(&coloured_scene(dir.path())).unwrap();
+        let (color, dark, bright) = colours(&original);
+        // Barycentrics at (0.25, 0.5) are 0.25, 0.25, 0.5 for red, green, blue.
+        assert!(
+            (color - Vec3::new(0.25, 0.25, 0.5)).abs().max_element() < 1e-5,
+            "{color}"
+        );
+        assert!(dark.max_element() < 1e-6 && (bright - Vec3::new(4.0, 2.0, 1.0)).length() < 1e-5);
+        let out = dir.path().join("out.toml");
+        let notes = write_glint_scene(&original, &out).unwrap();
+        assert!(notes.is_empty(), "nothing is lost: {notes:?}");
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert!(text.contains("vertex_colors = true"), "{text}");
+        let converted = crate::formats::load(&out).unwrap();
+        assert!(converted.warnings.is_empty(), "{:?}", converted.warnings);
+        let (c2, d2, b2) = colours(&converted);
+        assert!((c2 - color).abs().max_element() < 1e-6, "{c2} vs {color}");
+        assert!((d2 - dark).abs().max_element() < 1e-6, "{d2} vs {dark}");
+        assert!((b2 - bright).abs().max_element() < 1e-5, "{b2} vs {bright}");
+    }
 }

@@ -1,6 +1,7 @@
 //! A PLY reader (Stanford triangle format), written by hand: ascii, binary_little_endian
 //! and binary_big_endian bodies; `element vertex` with `x y z` of any numeric type and
-//! optional `nx ny nz` and `u v` (or `s t`, `texture_u texture_v`); `element face` with a
+//! optional `nx ny nz`, `u v` (or `s t`, `texture_u texture_v`) and `red green blue`
+//! (integer colours scaled to 0..1 by their type's maximum); `element face` with a
 //! `vertex_indices` (or `vertex_index`) list, polygons fan-triangulated. Other elements and
 //! properties are skipped by their declared types.
 //!
@@ -19,6 +20,10 @@ pub struct MeshData {
     pub triangles: Vec<[u32; 3]>,
     pub normals: Option<Vec<Vec3>>,
     pub uvs: Option<Vec<Vec2>>,
+    /// Linear RGB per vertex, where the file has `red green blue`. The loaders of bare PLY,
+    /// pbrt and Mitsuba leave them unused (as those renderers do); a glint scene's mesh
+    /// uses them with `vertex_colors = true`.
+    pub colors: Option<Vec<Vec3>>,
 }
 
 /// The longest header read, in bytes.
@@ -69,6 +74,19 @@ impl Ty {
 
     fn is_int(self) -> bool {
         !matches!(self, Ty::F32 | Ty::F64)
+    }
+
+    /// What a colour of this type is divided by to be 0..1: an integer type's maximum.
+    fn colour_scale(self) -> f64 {
+        match self {
+            Ty::I8 => i8::MAX as f64,
+            Ty::U8 => u8::MAX as f64,
+            Ty::I16 => i16::MAX as f64,
+            Ty::U16 => u16::MAX as f64,
+            Ty::I32 => i32::MAX as f64,
+            Ty::U32 => u32::MAX as f64,
+            Ty::F32 | Ty::F64 => 1.0,
+        }
     }
 }
 
@@ -303,6 +321,9 @@ struct VertexSlots {
     pos: [Option<usize>; 3],
     normal: [Option<usize>; 3],
     uv: [Option<usize>; 2],
+    color: [Option<usize>; 3],
+    /// What each colour channel is divided by (see [`Ty::colour_scale`]).
+    color_scale: [f64; 3],
 }
 
 fn find(props: &[Prop], names: &[&str]) -> Option<usize> {
@@ -443,6 +464,13 @@ fn vertex_slots(e: &Element, file: &str) -> Result<VertexSlots, SceneError> {
     }
     slots.uv[0] = find(&e.props, &["u", "s", "texture_u", "texture_s"]);
     slots.uv[1] = find(&e.props, &["v", "t", "texture_v", "texture_t"]);
+    for (i, channel) in ["red", "green", "blue"].iter().enumerate() {
+        slots.color[i] = find(&e.props, &[channel, &format!("diffuse_{channel}")]);
+        slots.color_scale[i] = match slots.color[i].map(|k| &e.props[k]) {
+            Some(Prop::Scalar { ty, .. }) => ty.colour_scale(),
+            _ => 1.0,
+        };
+    }
     Ok(slots)
 }
 
@@ -492,6 +520,60 @@ fn read_row(
     Ok(())
 }
 
+/// The vertex element's attributes as they are read, each kept only where the file has
+/// all of its properties.
+#[derive(Default)]
+struct Vertices {
+    positions: Vec<Vec3>,
+    normals: Option<Vec<Vec3>>,
+    uvs: Option<Vec<Vec2>>,
+    colors: Option<Vec<Vec3>>,
+}
+
+impl Vertices {
+    fn new(slots: &VertexSlots, count: usize) -> Vertices {
+        let all = |s: &[Option<usize>]| s.iter().all(Option::is_some);
+        Vertices {
+            positions: Vec::with_capacity(count),
+            normals: all(&slots.normal).then(|| Vec::with_capacity(count)),
+            uvs: all(&slots.uv).then(|| Vec::with_capacity(count)),
+            colors: all(&slots.color).then(|| Vec::with_capacity(count)),
+        }
+    }
+
+    /// Adds the vertex whose scalars are `row`.
+    fn push(&mut self, slots: &VertexSlots, row: &[f64]) {
+        let get = |s: Option<usize>| s.map_or(0.0, |i| row[i]) as f32;
+        let vec3 = |s: &[Option<usize>; 3]| Vec3::new(get(s[0]), get(s[1]), get(s[2]));
+        self.positions.push(vec3(&slots.pos));
+        if let Some(n) = &mut self.normals {
+            n.push(vec3(&slots.normal));
+        }
+        if let Some(uv) = &mut self.uvs {
+            uv.push(Vec2::new(get(slots.uv[0]), get(slots.uv[1])));
+        }
+        if let Some(c) = &mut self.colors {
+            let scale = Vec3::from(slots.color_scale.map(|x| x as f32));
+            c.push(vec3(&slots.color) / scale);
+        }
+    }
+}
+
+/// Fan-triangulates the polygon of vertex indices `poly` onto `triangles`. Out-of-range and
+/// negative indices become u32::MAX: Mesh::new counts and skips those triangles.
+fn push_polygon(triangles: &mut Vec<[u32; 3]>, poly: &[f64]) {
+    let idx = |v: f64| {
+        if v >= 0.0 && v < u32::MAX as f64 && v.fract() == 0.0 {
+            v as u32
+        } else {
+            u32::MAX
+        }
+    };
+    for j in 2..poly.len() {
+        triangles.push([idx(poly[0]), idx(poly[j - 1]), idx(poly[j])]);
+    }
+}
+
 fn read_body(
     data: &[u8],
     base: usize,
@@ -499,11 +581,8 @@ fn read_body(
     elements: &[Element],
     file: &str,
 ) -> Result<MeshData, SceneError> {
-    let mut out = MeshData::default();
-    let mut normals = Vec::new();
-    let mut uvs = Vec::new();
-    let mut have_vertex = false;
-    let mut have_face = false;
+    let mut vertices: Option<Vertices> = None;
+    let mut triangles: Option<Vec<[u32; 3]>> = None;
     let mut body = Body {
         data,
         pos: 0,
@@ -517,80 +596,87 @@ fn read_body(
             continue; // nothing to read
         }
         let count = e.count as usize;
-        let is_vertex = e.name == "vertex";
-        let is_face = e.name == "face";
         let mut slots = VertexSlots::default();
         let mut index_prop = None;
-        if is_vertex {
-            if have_vertex {
+        if e.name == "vertex" {
+            if vertices.is_some() {
                 return Err(err(file, e.line, "a second `element vertex`: expected one".into()));
             }
-            have_vertex = true;
             slots = vertex_slots(e, file)?;
-            out.positions = Vec::with_capacity(count);
-            if slots.normal.iter().all(Option::is_some) {
-                normals = Vec::with_capacity(count);
-            }
-            if slots.uv.iter().all(Option::is_some) {
-                uvs = Vec::with_capacity(count);
-            }
-        } else if is_face {
-            if have_face {
+            vertices = Some(Vertices::new(&slots, count));
+        } else if e.name == "face" {
+            if triangles.is_some() {
                 return Err(err(file, e.line, "a second `element face`: expected one".into()));
             }
-            have_face = true;
             index_prop = Some(face_indices(e, file)?);
-            out.triangles = Vec::with_capacity(count.min(body.remaining() / 4));
+            triangles = Some(Vec::with_capacity(count.min(body.remaining() / 4)));
         }
         for k in 0..count {
             read_row(&mut body, e, index_prop, &mut row, &mut poly)
                 .map_err(|m| err(file, 0, format!("element {} {k}: {m}", e.name)))?;
-            if is_vertex {
-                let get = |s: Option<usize>| s.map_or(0.0, |i| row[i]) as f32;
-                out.positions
-                    .push(Vec3::new(get(slots.pos[0]), get(slots.pos[1]), get(slots.pos[2])));
-                if slots.normal.iter().all(Option::is_some) {
-                    normals.push(Vec3::new(
-                        get(slots.normal[0]),
-                        get(slots.normal[1]),
-                        get(slots.normal[2]),
-                    ));
-                }
-                if slots.uv.iter().all(Option::is_some) {
-                    uvs.push(Vec2::new(get(slots.uv[0]), get(slots.uv[1])));
-                }
-            } else if is_face {
-                // Out-of-range and negative indices become u32::MAX: Mesh::new counts
-                // and skips those triangles.
-                let idx = |v: f64| {
-                    if v >= 0.0 && v < u32::MAX as f64 && v.fract() == 0.0 {
-                        v as u32
-                    } else {
-                        u32::MAX
-                    }
-                };
-                for j in 2..poly.len() {
-                    out.triangles.push([idx(poly[0]), idx(poly[j - 1]), idx(poly[j])]);
-                }
+            if let (Some(v), true) = (&mut vertices, e.name == "vertex") {
+                v.push(&slots, &row);
+            } else if let (Some(t), true) = (&mut triangles, e.name == "face") {
+                push_polygon(t, &poly);
             }
         }
     }
-    if !have_vertex {
+    let Some(v) = vertices else {
         return Err(err(file, 0, "the header declares no `element vertex`".into()));
-    }
-    if !have_face {
+    };
+    let Some(triangles) = triangles else {
         return Err(err(
             file,
             0,
             "the header declares no `element face`: expected triangles or polygons (a point cloud cannot be rendered)"
                 .into(),
         ));
+    };
+    // An element of count 0 is skipped above, so its attributes are never empty here.
+    Ok(MeshData {
+        positions: v.positions,
+        triangles,
+        normals: v.normals.filter(|n| !n.is_empty()),
+        uvs: v.uvs.filter(|u| !u.is_empty()),
+        colors: v.colors.filter(|c| !c.is_empty()),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ascii(vertex_props: &str, rows: &str) -> String {
+        format!(
+            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n{vertex_props}element face 1\nproperty list uchar int vertex_indices\nend_header\n{rows}3 0 1 2\n"
+        )
     }
-    if !normals.is_empty() {
-        out.normals = Some(normals);
+
+    #[test]
+    fn vertex_colours_are_read_and_integers_scaled_to_one() {
+        let props = "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar alpha\n";
+        let d = parse_ply(
+            ascii(props, "0 0 0 255 0 51 9\n1 0 0 0 255 0 9\n0 1 0 0 0 255 9\n").as_bytes(),
+            "c.ply",
+        )
+        .unwrap();
+        let c = d.colors.expect("colours");
+        assert_eq!(c[0], Vec3::new(1.0, 0.0, 0.2));
+        assert_eq!(c[2], Vec3::Z);
+        let floats = "property float red\nproperty float green\nproperty float blue\n";
+        let d = parse_ply(
+            ascii(floats, "0 0 0 0.5 2 0\n1 0 0 0 0 0\n0 1 0 0 0 0\n").as_bytes(),
+            "c.ply",
+        )
+        .unwrap();
+        assert_eq!(
+            d.colors.unwrap()[0],
+            Vec3::new(0.5, 2.0, 0.0),
+            "float colours as they are"
+        );
+        // Two of three channels are no colour.
+        let partial = "property uchar red\nproperty uchar green\n";
+        let d = parse_ply(ascii(partial, "0 0 0 1 1\n1 0 0 1 1\n0 1 0 1 1\n").as_bytes(), "c.ply").unwrap();
+        assert_eq!((d.colors, d.positions.len(), d.triangles.len()), (None, 3, 1));
     }
-    if !uvs.is_empty() {
-        out.uvs = Some(uvs);
-    }
-    Ok(out)
 }

@@ -160,6 +160,12 @@ impl MeshEmitter {
         self.texture.is_some()
     }
 
+    /// A textured emitter's image: its colour at the surface's uv times `radiance` is the
+    /// radiance (`glint convert` writes it out as a texture).
+    pub fn texture_image(&self) -> Option<&Arc<ImageTexture>> {
+        self.texture.as_ref().map(|t| &t.image)
+    }
+
     /// The radiance at surface coordinates `uv` (before the one-sided test).
     #[inline]
     pub fn radiance_at(&self, uv: Vec2) -> Vec3 {

@@ -19,7 +19,7 @@ use toml_edit::{Item, Value};
 pub(super) type Meshes = Vec<(String, Arc<Mesh>)>;
 
 /// The fields that hold a mesh's data, in a `[meshes.NAME]` table or inline on a shape.
-pub(super) const MESH_DATA: [&str; 4] = ["positions", "triangles", "normals", "uvs"];
+pub(super) const MESH_DATA: [&str; 5] = ["positions", "triangles", "normals", "uvs", "colors"];
 
 const VEC3: &str = "an array of 3 numbers [x, y, z]";
 
@@ -33,11 +33,11 @@ pub(super) fn read_meshes(ctx: &Ctx, root: &Obj, warnings: &mut Vec<String>) -> 
         let Some(f) = table.get(name) else { continue };
         let t = f.table(ctx, format!("mesh `{name}`"))?;
         let mut fields = MESH_DATA.to_vec();
-        fields.push("file");
+        fields.extend(["file", "vertex_colors"]);
         t.check_fields(ctx, &fields)?;
         let mesh =
             match t.get("file") {
-                Some(f) if t.get("positions").is_none() => read_mesh_file(ctx, &f, warnings)?,
+                Some(f) if t.get("positions").is_none() => read_mesh_file(ctx, &t, &f, warnings)?,
                 Some(f) => return Err(ctx.error(
                     f.pos,
                     &f.path,
@@ -50,15 +50,32 @@ pub(super) fn read_meshes(ctx: &Ctx, root: &Obj, warnings: &mut Vec<String>) -> 
     Ok(out)
 }
 
-/// A `[meshes.NAME] file = "..."` mesh: a PLY, or all of an OBJ's groups as one mesh.
-fn read_mesh_file(ctx: &Ctx, f: &super::doc::Field, warnings: &mut Vec<String>) -> Result<Mesh, SceneError> {
+/// A `[meshes.NAME] file = "..."` mesh (the table `t`): a PLY, or all of an OBJ's groups as
+/// one mesh. `vertex_colors = true` uses a PLY's `red green blue` as the mesh's colours.
+fn read_mesh_file(ctx: &Ctx, t: &Obj, f: &super::doc::Field, warnings: &mut Vec<String>) -> Result<Mesh, SceneError> {
     let path = ctx.resolve(f.string(ctx)?);
+    let colors_field = t.get("vertex_colors");
+    let use_colors = match &colors_field {
+        Some(c) => c.boolean(ctx)?,
+        None => false,
+    };
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     let at = |e: SceneError| ctx.error(f.pos, &f.path, format!("cannot load the mesh: {e}"));
     let (mesh, report) = match ext.as_deref() {
         Some("ply") => {
             let d = crate::ply::read_ply(&path).map_err(at)?;
-            Mesh::new(d.positions, d.triangles, d.normals, d.uvs)
+            let colors = if use_colors { d.colors } else { None };
+            if let (true, None, Some(c)) = (use_colors, &colors, &colors_field) {
+                warnings.push(
+                    ctx.error(
+                        c.pos,
+                        &c.path,
+                        "the PLY file has no `red green blue` vertex colours: none are used",
+                    )
+                    .to_string(),
+                );
+            }
+            Mesh::with_colors(d.positions, d.triangles, d.normals, d.uvs, colors)
         }
         Some("obj") => {
             let models = crate::obj::read_obj(&path, warnings).map_err(at)?;
@@ -95,6 +112,7 @@ const POSITIONS: &str = "an array of vertex positions [[x, y, z], ...]";
 const TRIANGLES: &str = "an array of triangles [[a, b, c], ...], each 3 indices into `positions`";
 const NORMALS: &str = "an array of vertex normals [[x, y, z], ...]";
 const UVS: &str = "an array of texture coordinates [[u, v], ...]";
+const COLORS: &str = "an array of linear RGB vertex colours [[r, g, b], ...]";
 
 /// The mesh in the `positions`, `triangles`, `normals` and `uvs` fields of `t` (a
 /// `[meshes.NAME]` table or a mesh shape). Warnings (skipped triangles) point at `t`.
@@ -124,27 +142,22 @@ pub(super) fn read_mesh(ctx: &Ctx, t: &Obj, warnings: &mut Vec<String>) -> Resul
         None => None,
         Some(f) => {
             count_per_vertex(ctx, &f, UVS, "uv", positions.len())?;
-            let a = f.array(ctx, UVS)?;
-            let mut uvs = Vec::with_capacity(a.len());
-            for (index, v) in a.iter().enumerate() {
-                let e = Elem {
-                    v,
-                    parent: &f.path,
-                    index,
-                    fallback: f.pos,
-                };
-                uvs.push(Vec2::from(
-                    e.numbers::<2>(ctx, "texture coordinates: an array of 2 numbers [u, v]")?,
-                ));
-            }
-            Some(uvs)
+            let uvs = number_list::<2>(ctx, &f, UVS, "texture coordinates: an array of 2 numbers [u, v]")?;
+            Some(uvs.into_iter().map(Vec2::from).collect())
+        }
+    };
+    let colors = match t.get("colors") {
+        None => None,
+        Some(f) => {
+            count_per_vertex(ctx, &f, COLORS, "colour", positions.len())?;
+            Some(vec3_list(ctx, &f, COLORS, "a vertex colour")?)
         }
     };
     let no_triangles = triangles.is_empty();
     // The counts and indices are checked above; what is left is the mesh being too large
     // to index with 32 bits.
-    let (mesh, report) =
-        Mesh::new(positions, triangles, normals, uvs).map_err(|e| ctx.error(t.pos, &t.path, e.to_string()))?;
+    let (mesh, report) = Mesh::with_colors(positions, triangles, normals, uvs, colors)
+        .map_err(|e| ctx.error(t.pos, &t.path, e.to_string()))?;
     if no_triangles {
         warnings.push(
             ctx.error(tf.pos, &tf.path, "the mesh has no triangles: it is invisible")
@@ -182,8 +195,18 @@ fn skipped(r: &MeshReport) -> String {
 
 /// An array of `[x, y, z]`; `what` names one element ("a vertex position").
 fn vec3_list(ctx: &Ctx, f: &Field, expect: &str, what: &str) -> Result<Vec<Vec3>, SceneError> {
+    let list = number_list::<3>(ctx, f, expect, &format!("{what}: {VEC3}"))?;
+    Ok(list.into_iter().map(Vec3::from).collect())
+}
+
+/// An array of arrays of `N` numbers; `elem_expect` says what one element must be.
+fn number_list<const N: usize>(
+    ctx: &Ctx,
+    f: &Field,
+    expect: &str,
+    elem_expect: &str,
+) -> Result<Vec<[f32; N]>, SceneError> {
     let a = f.array(ctx, expect)?;
-    let elem_expect = format!("{what}: {VEC3}");
     let mut out = Vec::with_capacity(a.len());
     for (index, v) in a.iter().enumerate() {
         let e = Elem {
@@ -192,7 +215,7 @@ fn vec3_list(ctx: &Ctx, f: &Field, expect: &str, what: &str) -> Result<Vec<Vec3>
             index,
             fallback: f.pos,
         };
-        out.push(Vec3::from(e.numbers::<3>(ctx, &elem_expect)?));
+        out.push(e.numbers::<N>(ctx, elem_expect)?);
     }
     Ok(out)
 }

@@ -5,6 +5,7 @@ use super::geometry::{self, Meshes, MESH_DATA};
 use super::SceneError;
 use crate::suggest::suggest;
 use glam::Vec3;
+use glint_core::image_texture::ImageTexture;
 use glint_core::light::Light;
 use glint_core::material::Material;
 use glint_core::scene::{MaterialId, Scene};
@@ -280,12 +281,16 @@ pub(super) fn read_shapes(
         let id = scene.add_object(name, shape, material);
         scene.objects[id as usize].two_sided = two_sided;
         if let Some(f) = t.get("emission") {
-            let radiance = f.color(ctx)?;
             let both = match t.get("emission_two_sided") {
                 Some(b) => b.boolean(ctx)?,
                 None => false,
             };
-            if radiance != Vec3::ZERO && scene.add_emitter(id, radiance, both).is_none() {
+            let emits = match read_emission(ctx, &t, &f)? {
+                (radiance, None) if radiance == Vec3::ZERO => true,
+                (radiance, None) => scene.add_emitter(id, radiance, both).is_some(),
+                (radiance, Some(image)) => scene.add_textured_emitter(id, radiance, image, both).is_some(),
+            };
+            if !emits {
                 return Err(ctx.error(
                     f.pos,
                     &f.path,
@@ -295,6 +300,20 @@ pub(super) fn read_shapes(
         }
     }
     Ok(())
+}
+
+/// A shape's `emission`: a colour, or the path of an image (its texels at the surface's uv
+/// are the radiance; sRGB-decoded where the file is 8-bit, as colour textures are).
+fn read_emission(ctx: &Ctx, t: &Obj, f: &Field) -> Result<(Vec3, Option<Arc<ImageTexture>>), SceneError> {
+    match read_texture(ctx, t, "emission", Vec3::ZERO, true)? {
+        Texture::Constant(c) => Ok((c, None)),
+        Texture::Image { image, factor, .. } => Ok((factor, Some(image))),
+        Texture::Checker { .. } => Err(ctx.error(
+            f.pos,
+            &f.path,
+            "expected a colour [r, g, b] or the path of an image, found a table",
+        )),
+    }
 }
 
 /// A mesh shape: `mesh = "NAME"` places a mesh from `[meshes]` (shared, not copied);
