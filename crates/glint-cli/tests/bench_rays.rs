@@ -20,6 +20,14 @@ fn put(buf: &mut [u8], off: usize, bytes: &[u8]) {
     buf[off..off + bytes.len()].copy_from_slice(bytes);
 }
 
+/// A temporary folder holding `two.scn`, the scene of [`scene_file`], and its path.
+fn two_spheres() -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("two.scn");
+    std::fs::write(&scene, scene_file()).unwrap();
+    (dir, scene)
+}
+
 /// Two spheres: 0 at (0,0,5) radius 1, 1 at (3,0,10) radius 2.
 fn scene_file() -> Vec<u8> {
     let mut h = vec![0u8; 128];
@@ -120,9 +128,7 @@ fn run_and_read(dir: &Path, scene: &Path, rays: &Path, extra: &[&str]) -> (Vec<u
 
 #[test]
 fn hits_of_a_hand_made_scene() {
-    let dir = tempfile::tempdir().unwrap();
-    let scene = dir.path().join("two.scn");
-    std::fs::write(&scene, scene_file()).unwrap();
+    let (dir, scene) = two_spheres();
 
     // Closest hit.
     let rays = dir.path().join("two.primary.ray");
@@ -200,9 +206,7 @@ fn json_has_the_headline_fields() {
 
 #[test]
 fn truncated_and_mismatched_files_give_clear_errors() {
-    let dir = tempfile::tempdir().unwrap();
-    let scene = dir.path().join("two.scn");
-    std::fs::write(&scene, scene_file()).unwrap();
+    let (dir, scene) = two_spheres();
     let out = dir.path().join("never.hit");
 
     // A ray file cut short in its payload.

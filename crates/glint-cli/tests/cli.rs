@@ -4,6 +4,19 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// The words of a command line whose arguments have no spaces.
+fn words(line: &str) -> Vec<&str> {
+    line.split_whitespace().collect()
+}
+
+/// `glint render` of scenes/`name` with the words of `rest`.
+fn glint_render(name: &str, rest: &str, dir: &Path) -> Output {
+    let path = scene(name);
+    let mut args = vec!["render", path.as_str()];
+    args.extend(words(rest));
+    glint(&args, dir)
+}
+
 fn glint(args: &[&str], dir: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_glint"))
         .args(args)
@@ -122,15 +135,7 @@ fn trace_worked_example_json() {
 fn trace_bad_arguments_are_clear_errors() {
     let dir = tempfile::tempdir().unwrap();
     let o = glint(
-        &[
-            "trace",
-            "--origin",
-            "0,0",
-            "--direction",
-            "1,0,0",
-            "--sphere",
-            "3,0,0,1",
-        ],
+        &words("trace --origin 0,0 --direction 1,0,0 --sphere 3,0,0,1"),
         dir.path(),
     );
     assert!(!o.status.success());
@@ -140,15 +145,7 @@ fn trace_bad_arguments_are_clear_errors() {
         stderr(&o)
     );
     let o = glint(
-        &[
-            "trace",
-            "--origin",
-            "0,0,0",
-            "--direction",
-            "0,0,0",
-            "--sphere",
-            "3,0,0,1",
-        ],
+        &words("trace --origin 0,0,0 --direction 0,0,0 --sphere 3,0,0,1"),
         dir.path(),
     );
     assert!(!o.status.success());
@@ -345,19 +342,7 @@ fn every_command_has_help() {
 fn bench_primary_reports_json() {
     let dir = tempfile::tempdir().unwrap();
     let o = glint(
-        &[
-            "bench",
-            "primary",
-            "--spheres",
-            "50",
-            "--width",
-            "32",
-            "--height",
-            "18",
-            "--runs",
-            "1",
-            "--json",
-        ],
+        &words("bench primary --spheres 50 --width 32 --height 18 --runs 1 --json"),
         dir.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -478,22 +463,9 @@ fn convert_writes_a_glint_scene_that_renders_the_same() {
 #[test]
 fn path_tracer_render_with_time_limit_aux_and_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
-    let o = glint(
-        &[
-            "render",
-            &scene("cornell.toml"),
-            "--integrator",
-            "path",
-            "--width",
-            "32",
-            "--spp",
-            "64",
-            "--aux",
-            "--checkpoint",
-            "ck.bin",
-            "-o",
-            "c.pfm",
-        ],
+    let o = glint_render(
+        "cornell.toml",
+        "--integrator path --width 32 --spp 64 --aux --checkpoint ck.bin -o c.pfm",
         dir.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -501,39 +473,15 @@ fn path_tracer_render_with_time_limit_aux_and_checkpoint() {
         assert!(dir.path().join(f).exists(), "{f} missing");
     }
     // Resuming the finished checkpoint with more samples continues it; other settings are refused.
-    let o = glint(
-        &[
-            "render",
-            &scene("cornell.toml"),
-            "--integrator",
-            "path",
-            "--width",
-            "32",
-            "--spp",
-            "80",
-            "--resume",
-            "ck.bin",
-            "-o",
-            "d.pfm",
-        ],
+    let o = glint_render(
+        "cornell.toml",
+        "--integrator path --width 32 --spp 80 --resume ck.bin -o d.pfm",
         dir.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
-    let o = glint(
-        &[
-            "render",
-            &scene("cornell.toml"),
-            "--integrator",
-            "path",
-            "--width",
-            "32",
-            "--seed",
-            "9",
-            "--resume",
-            "ck.bin",
-            "-o",
-            "e.pfm",
-        ],
+    let o = glint_render(
+        "cornell.toml",
+        "--integrator path --width 32 --seed 9 --resume ck.bin -o e.pfm",
         dir.path(),
     );
     assert!(

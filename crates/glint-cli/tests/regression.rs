@@ -62,40 +62,23 @@ fn check(scene: &str, size: (u32, u32), spp: u32, tol: Tolerance) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out.pfm");
     let scene_path = repo().join("scenes").join(scene);
-    let status = Command::new(env!("CARGO_BIN_EXE_glint"))
-        .args(["render", scene_path.to_str().unwrap(), "--quiet", "--seed", &seed])
-        .args([
-            "--width",
-            &size.0.to_string(),
-            "--height",
-            &size.1.to_string(),
-            "--spp",
-            &spp.to_string(),
-        ])
-        .arg("-o")
-        .arg(&out)
-        .status()
-        .unwrap();
-    assert!(status.success());
+    // The render at this size and spp, with `seed`, to `to`.
+    let render = |seed: &str, to: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_glint"))
+            .args(["render", scene_path.to_str().unwrap(), "--quiet", "--seed", seed])
+            .args(["--width", &size.0.to_string(), "--height", &size.1.to_string()])
+            .args(["--spp", &spp.to_string(), "-o"])
+            .arg(to)
+            .status()
+    };
+    assert!(render(&seed, &out).unwrap().success());
     let reference = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/reference")
         .join(scene.replace(".toml", ".pfm"));
     if std::env::var_os("GLINT_BLESS").is_some() {
         std::fs::copy(&out, &reference).unwrap();
         let png = reference.with_extension("png");
-        let _ = Command::new(env!("CARGO_BIN_EXE_glint"))
-            .args(["render", scene_path.to_str().unwrap(), "--quiet", "--seed", "1"])
-            .args([
-                "--width",
-                &size.0.to_string(),
-                "--height",
-                &size.1.to_string(),
-                "--spp",
-                &spp.to_string(),
-            ])
-            .arg("-o")
-            .arg(&png)
-            .status();
+        let _ = render("1", &png);
         return;
     }
     let (w, h, got) = read_image(&out).unwrap();

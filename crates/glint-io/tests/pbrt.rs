@@ -45,20 +45,34 @@ fn close(a: Vec3, b: Vec3, eps: f32) -> bool {
     (a - b).abs().max_element() <= eps
 }
 
+/// The centres of the scene's objects, every one a sphere.
+fn sphere_centres(sf: &SceneFile) -> Vec<Vec3> {
+    let centre = |o: &glint_core::scene::Object| match &o.shape {
+        Shape::Sphere(s) => s.center,
+        other => panic!("expected a sphere, found {other:?}"),
+    };
+    sf.scene.objects.iter().map(centre).collect()
+}
+
 fn triangles(sf: &SceneFile) -> usize {
     sf.scene.objects.iter().map(|o| o.shape.triangle_count()).sum()
 }
 
+/// The scene `rel` of ../shared, loaded and checked to hold (objects, triangles, lights);
+/// None (the test skips, as `shared` records) without ../shared.
+fn shared_scene(rel: &str, counts: (usize, usize, usize)) -> Option<SceneFile> {
+    let sf = load_pbrt(&shared(rel)?).unwrap_or_else(|e| panic!("{e}"));
+    let got = (sf.scene.objects.len(), triangles(&sf), sf.scene.lights.len());
+    assert_eq!(got, counts, "{rel}: objects, triangles, lights");
+    Some(sf)
+}
+
 #[test]
 fn pbrt_cornell_box_loads() {
-    let Some(path) = shared("pbrt-v4-cornell-box/scene-v4.pbrt") else {
+    // 8 trianglemesh shapes, 36 triangles, one area light (the quad at y = 1.98).
+    let Some(sf) = shared_scene("pbrt-v4-cornell-box/scene-v4.pbrt", (8, 36, 1)) else {
         return;
     };
-    let sf = load_pbrt(&path).unwrap_or_else(|e| panic!("{e}"));
-    // 8 trianglemesh shapes, 36 triangles, one area light (the quad at y = 1.98).
-    assert_eq!(sf.scene.objects.len(), 8);
-    assert_eq!(triangles(&sf), 36);
-    assert_eq!(sf.scene.lights.len(), 1);
     let light = &sf.scene.lights[0];
     let Light::Mesh(m) = &light.light else {
         panic!("{:?}", light.light)
@@ -98,14 +112,10 @@ fn pbrt_cornell_box_loads() {
 
 #[test]
 fn pbrt_veach_bidir_loads() {
-    let Some(path) = shared("pbrt-v4-veach-bidir/scene-v4.pbrt") else {
+    // 12 plymesh + 2 light quads; 11,540 PLY triangles + 4.
+    let Some(sf) = shared_scene("pbrt-v4-veach-bidir/scene-v4.pbrt", (14, 11_544, 2)) else {
         return;
     };
-    let sf = load_pbrt(&path).unwrap_or_else(|e| panic!("{e}"));
-    // 12 plymesh + 2 light quads; 11,540 PLY triangles + 4.
-    assert_eq!(sf.scene.objects.len(), 14);
-    assert_eq!(triangles(&sf), 11_544);
-    assert_eq!(sf.scene.lights.len(), 2);
     let radiances: Vec<Vec3> = sf
         .scene
         .lights
@@ -246,29 +256,13 @@ fn pbrt_transforms_apply_in_pbrt_order() {
     assert!(close(s.center, Vec3::new(0.0, 1.0, 0.0), 1e-6), "{}", s.center);
     // Transform is column by column; ConcatTransform multiplies; Identity resets.
     let sf = world("Transform [1 0 0 0  0 1 0 0  0 0 1 0  5 6 7 1]\nShape \"sphere\"\nConcatTransform [2 0 0 0 0 2 0 0 0 0 2 0 1 0 0 1]\nShape \"sphere\"\nIdentity\nShape \"sphere\"\n");
-    let c: Vec<Vec3> = sf
-        .scene
-        .objects
-        .iter()
-        .map(|o| match &o.shape {
-            Shape::Sphere(s) => s.center,
-            _ => panic!(),
-        })
-        .collect();
+    let c = sphere_centres(&sf);
     assert!(close(c[0], Vec3::new(5.0, 6.0, 7.0), 1e-6));
     assert!(close(c[1], Vec3::new(6.0, 6.0, 7.0), 1e-6));
     assert!(close(c[2], Vec3::ZERO, 1e-6));
     // AttributeBegin/End and TransformBegin/End restore; CoordinateSystem names.
     let sf = world("AttributeBegin\nTranslate 1 0 0\nCoordinateSystem \"a\"\nAttributeEnd\nTransformBegin\nTranslate 0 1 0\nTransformEnd\nShape \"sphere\"\nCoordSysTransform \"a\"\nShape \"sphere\"\n");
-    let c: Vec<Vec3> = sf
-        .scene
-        .objects
-        .iter()
-        .map(|o| match &o.shape {
-            Shape::Sphere(s) => s.center,
-            _ => panic!(),
-        })
-        .collect();
+    let c = sphere_centres(&sf);
     assert!(close(c[0], Vec3::ZERO, 1e-6) && close(c[1], Vec3::X, 1e-6));
     // A non-uniform scale makes an instance.
     let sf = world("Scale 1 2 1\nShape \"sphere\"\n");
