@@ -252,57 +252,7 @@ fn scene_xml(sc: &Value, base: &Path) -> String {
     .unwrap();
     for s in sc["shapes"].as_array().expect("shapes") {
         let mat = &sc["materials"][s["material"].as_str().expect("material")];
-        match s["type"].as_str().unwrap_or("") {
-            "sphere" => write!(
-                w,
-                "<shape type=\"sphere\">{}<float name=\"radius\" value=\"{}\"/>",
-                point("center", v3(&s["center"])),
-                f(&s["radius"])
-            )
-            .unwrap(),
-            "quad" => {
-                let (c, u, v) = (v3(&s["corner"]), v3(&s["edge_u"]), v3(&s["edge_v"]));
-                let n = [
-                    u[1] * v[2] - u[2] * v[1],
-                    u[2] * v[0] - u[0] * v[2],
-                    u[0] * v[1] - u[1] * v[0],
-                ];
-                let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-                let mut m = [[0.0, 0.0, 0.0, 1.0]; 4];
-                for k in 0..3 {
-                    m[k] = [u[k] / 2.0, v[k] / 2.0, n[k] / len, c[k] + 0.5 * (u[k] + v[k])];
-                }
-                write!(w, "<shape type=\"rectangle\">{}", matrix(&m)).unwrap();
-            }
-            "mesh" => {
-                let path = base.join(s["path"].as_str().expect("path"));
-                assert_eq!(
-                    path.extension().and_then(|e| e.to_str()),
-                    Some("ply"),
-                    "{}",
-                    path.display()
-                );
-                let rows: Vec<[f64; 4]> = s["to_world"]
-                    .as_array()
-                    .expect("to_world")
-                    .iter()
-                    .map(|r| {
-                        let r = r.as_array().expect("row");
-                        [f(&r[0]), f(&r[1]), f(&r[2]), f(&r[3])]
-                    })
-                    .collect();
-                let flat = s.get("shading").and_then(Value::as_str).unwrap_or("flat") == "flat";
-                write!(
-                    w,
-                    "<shape type=\"ply\"><string name=\"filename\" value=\"{}\"/>\
-                     <boolean name=\"face_normals\" value=\"{flat}\"/>{}",
-                    path.display(),
-                    matrix(&rows)
-                )
-                .unwrap();
-            }
-            other => panic!("unsupported shape type {other:?}"),
-        }
+        shape_xml(w, s, base);
         w.push_str(&bsdf_xml(mat));
         if mat["type"] == "emitter" {
             write!(
@@ -335,6 +285,62 @@ fn scene_xml(sc: &Value, base: &Path) -> String {
     }
     out.push_str("</scene>\n");
     out
+}
+
+/// The opening `<shape>` of peers shape `s` with its geometry (the caller adds the BSDF,
+/// the emitter and `</shape>`); mesh paths are relative to `base`.
+fn shape_xml(w: &mut String, s: &Value, base: &Path) {
+    match s["type"].as_str().unwrap_or("") {
+        "sphere" => write!(
+            w,
+            "<shape type=\"sphere\">{}<float name=\"radius\" value=\"{}\"/>",
+            point("center", v3(&s["center"])),
+            f(&s["radius"])
+        )
+        .unwrap(),
+        "quad" => {
+            let (c, u, v) = (v3(&s["corner"]), v3(&s["edge_u"]), v3(&s["edge_v"]));
+            let n = [
+                u[1] * v[2] - u[2] * v[1],
+                u[2] * v[0] - u[0] * v[2],
+                u[0] * v[1] - u[1] * v[0],
+            ];
+            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            let mut m = [[0.0, 0.0, 0.0, 1.0]; 4];
+            for k in 0..3 {
+                m[k] = [u[k] / 2.0, v[k] / 2.0, n[k] / len, c[k] + 0.5 * (u[k] + v[k])];
+            }
+            write!(w, "<shape type=\"rectangle\">{}", matrix(&m)).unwrap();
+        }
+        "mesh" => {
+            let path = base.join(s["path"].as_str().expect("path"));
+            assert_eq!(
+                path.extension().and_then(|e| e.to_str()),
+                Some("ply"),
+                "{}",
+                path.display()
+            );
+            let rows: Vec<[f64; 4]> = s["to_world"]
+                .as_array()
+                .expect("to_world")
+                .iter()
+                .map(|r| {
+                    let r = r.as_array().expect("row");
+                    [f(&r[0]), f(&r[1]), f(&r[2]), f(&r[3])]
+                })
+                .collect();
+            let flat = s.get("shading").and_then(Value::as_str).unwrap_or("flat") == "flat";
+            write!(
+                w,
+                "<shape type=\"ply\"><string name=\"filename\" value=\"{}\"/>\
+                 <boolean name=\"face_normals\" value=\"{flat}\"/>{}",
+                path.display(),
+                matrix(&rows)
+            )
+            .unwrap();
+        }
+        other => panic!("unsupported shape type {other:?}"),
+    }
 }
 
 /// A peers scene, loaded by glint's Mitsuba loader, and its Mitsuba reference image.

@@ -344,15 +344,20 @@ fn camera_error(py: Python<'_>, file: &str, message: String) -> PyErr {
     err
 }
 
+/// The arrays of a ray query as Python gives them: origins, directions and t_max.
+type RayQuery<'a, 'py> = (
+    &'a Bound<'py, PyAny>,
+    &'a Bound<'py, PyAny>,
+    Option<&'a Bound<'py, PyAny>>,
+);
+
 impl PyScene {
     /// `per_ray(scene, ray, t_max)` for each of the N rays of a query, in parallel chunks
     /// with the GIL released; `miss` fills the output first.
     fn cast<'py, T: Clone + Send>(
         slf: &Bound<'py, Self>,
         py: Python<'py>,
-        origins: &Bound<'py, PyAny>,
-        directions: &Bound<'py, PyAny>,
-        t_max: Option<&Bound<'py, PyAny>>,
+        (origins, directions, t_max): RayQuery<'_, 'py>,
         miss: T,
         per_ray: impl Fn(&Scene, &Ray, f32) -> T + Sync,
     ) -> PyResult<Vec<T>> {
@@ -999,7 +1004,7 @@ impl PyScene {
         t_max: Option<&Bound<'_, PyAny>>,
         t_min: f32,
     ) -> PyResult<Hits> {
-        let results = PyScene::cast(slf, py, origins, directions, t_max, MISS, |scene, ray, t_max| {
+        let results = PyScene::cast(slf, py, (origins, directions, t_max), MISS, |scene, ray, t_max| {
             scene
                 .intersect(ray, t_min, t_max)
                 .map_or(MISS, |h| RayResult::of(scene, ray, t_min, &h))
@@ -1017,7 +1022,7 @@ impl PyScene {
         t_max: Option<&Bound<'py, PyAny>>,
         t_min: f32,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
-        let blocked = PyScene::cast(slf, py, origins, directions, t_max, false, |scene, ray, t_max| {
+        let blocked = PyScene::cast(slf, py, (origins, directions, t_max), false, |scene, ray, t_max| {
             scene.occluded(ray, t_min, t_max, None).is_some()
         })?;
         Ok(PyArray1::from_vec_bound(py, blocked))
