@@ -15,6 +15,7 @@
 //! - [`integrator`]: path tracing, Whitted ray tracing, debug views and the observer that
 //!   explains a pixel;
 //! - [`film`], [`filter`] and [`render`] (the parallel, progressive render loop);
+//! - [`animation`]: keyframe tracks and animated transforms, evaluated at a time t;
 //! - [`math`]: reflect, refract, orthonormal basis and luminance, one implementation each.
 //!
 //! This crate knows nothing of files or terminals: loaders and front ends sit at the edge
@@ -28,6 +29,7 @@
 //! so front ends need not follow the internal layout.
 
 pub mod accel;
+pub mod animation;
 pub mod bsdf;
 pub mod camera;
 pub mod envmap;
