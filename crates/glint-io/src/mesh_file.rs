@@ -113,6 +113,7 @@ pub fn viewer_scene(file: &str, meshes: Vec<ViewerMesh>, warnings: Vec<String>) 
         tonemap: ToneMap::default(),
         exposure: 0.0,
         warnings,
+        animation: None,
     })
 }
 

@@ -29,6 +29,75 @@ pub struct SceneFile {
     /// zero area, a mesh without triangles, zero normals), each as
     /// `file:line:column: field: message` like an error. Empty for a clean file.
     pub warnings: Vec<String>,
+    /// The file's keyframe animation, `None` for a still scene; this `SceneFile` is the
+    /// scene at [`Animation::time`], [`SceneFile::at_time`] gives it at any other time.
+    pub animation: Option<Animation>,
+}
+
+/// What a scene's animation spans, and what is needed to build the scene at any time.
+///
+/// A scene at time t is built anew (loaded again and evaluated at t, its BVH rebuilt): a
+/// frame sequence pays one scene load and BVH build per frame, small beside the render.
+/// Motion blur will plug in at the same point: a shutter [open, close] samples the tracks at
+/// a time per camera ray instead of once per frame (the core's `animation` module evaluates
+/// any time).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Animation {
+    /// The first and last key times over every animated thing, in seconds.
+    pub start: f32,
+    pub end: f32,
+    /// The file's frame rate (frames per second), where it gives one.
+    pub fps: Option<f32>,
+    /// How many things (shapes, lights, cameras, glTF nodes, ...) are animated.
+    pub animated: usize,
+    /// The time the scene was evaluated at.
+    pub time: f32,
+    pub(crate) source: AnimSource,
+}
+
+/// Where an animated scene is read again from.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum AnimSource {
+    /// glint TOML source held in memory.
+    Toml { source: std::sync::Arc<str>, file: String },
+}
+
+/// The frame rate frames are numbered by when neither the file nor the user gives one.
+pub const DEFAULT_FPS: f32 = 24.0;
+
+impl Animation {
+    /// The frame rate of the file, else [`DEFAULT_FPS`].
+    pub fn fps_or_default(&self) -> f32 {
+        self.fps.unwrap_or(DEFAULT_FPS)
+    }
+}
+
+impl SceneFile {
+    /// The scene as it is at `time` seconds, with the same cameras list and settings as the
+    /// file gives (overrides are the caller's to apply again). A still scene is the same at
+    /// every time.
+    pub fn at_time(&self, time: f32) -> Result<SceneFile, SceneError> {
+        let Some(anim) = &self.animation else {
+            return Ok(self.clone());
+        };
+        if !time.is_finite() {
+            return Err(SceneError::whole_file(
+                anim.file_name(),
+                format!("the time {time} is not a finite number of seconds"),
+            ));
+        }
+        match &anim.source {
+            AnimSource::Toml { source, file } => crate::scene_file::parse_scene_at(source, file, time),
+        }
+    }
+}
+
+impl Animation {
+    fn file_name(&self) -> &str {
+        match &self.source {
+            AnimSource::Toml { file, .. } => file,
+        }
+    }
 }
 
 /// Why a scene file could not be loaded, and where.

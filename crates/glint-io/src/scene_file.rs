@@ -8,12 +8,14 @@
 //! fields are errors, with a "did you mean" suggestion. Nothing in here panics on any
 //! input.
 
+mod animation;
 mod doc;
 mod geometry;
 mod objects;
 
 use crate::image_out::ToneMap;
 use crate::suggest::suggest;
+use animation::{Animate, FieldKind};
 use doc::{Ctx, Obj};
 use glam::Vec3;
 use glint_core::camera::{Camera, CameraError};
@@ -50,8 +52,9 @@ pub fn load_scene(path: &Path) -> Result<SceneFile, SceneError> {
     }
 }
 
-const TOP_FIELDS: [&str; 8] = [
+const TOP_FIELDS: [&str; 9] = [
     "ambient",
+    "animation",
     "camera",
     "render",
     "sky",
@@ -61,9 +64,18 @@ const TOP_FIELDS: [&str; 8] = [
     "lights",
 ];
 
-/// Parses a scene from TOML source; `file_name` is used in error messages.
+/// Parses a scene from TOML source; `file_name` is used in error messages. An animated
+/// scene is read at time 0 (see [`parse_scene_at`]).
 pub fn parse_scene(source: &str, file_name: &str) -> Result<SceneFile, SceneError> {
-    let ctx = Ctx::new(source, file_name);
+    parse_scene_at(source, file_name, 0.0)
+}
+
+/// Parses a scene from TOML source as it is at `time` seconds: every `animate` table is
+/// sampled at that time. The result's [`SceneFile::animation`] keeps the source, so that
+/// [`SceneFile::at_time`] can read it again at another time.
+pub fn parse_scene_at(source: &str, file_name: &str, time: f32) -> Result<SceneFile, SceneError> {
+    let mut ctx = Ctx::new(source, file_name);
+    ctx.time = time;
     let document = toml_edit::ImDocument::parse(source).map_err(|e| syntax_error(&ctx, &e))?;
     let root = Obj::root(document.as_table());
     root.check_fields(&ctx, &TOP_FIELDS)?;
@@ -78,6 +90,19 @@ pub fn parse_scene(source: &str, file_name: &str) -> Result<SceneFile, SceneErro
     objects::read_shapes(&ctx, &root, &mut scene, &materials, &meshes, &mut warnings)?;
     objects::read_lights(&ctx, &root, &mut scene)?;
     let camera = read_camera(&ctx, &root, render.width, render.height)?;
+    let fps = animation::read_fps(&ctx, &root)?;
+    let info = *ctx.anim.borrow();
+    let animation = info.range.map(|(start, end)| crate::scene::Animation {
+        start,
+        end,
+        fps,
+        animated: info.count,
+        time,
+        source: crate::scene::AnimSource::Toml {
+            source: source.into(),
+            file: file_name.to_string(),
+        },
+    });
     Ok(SceneFile {
         scene,
         camera,
@@ -86,6 +111,7 @@ pub fn parse_scene(source: &str, file_name: &str) -> Result<SceneFile, SceneErro
         tonemap: render.tonemap,
         exposure: render.exposure,
         warnings,
+        animation,
     })
 }
 
@@ -293,14 +319,42 @@ fn read_sky(ctx: &Ctx, root: &Obj) -> Result<Sky, SceneError> {
     }
 }
 
+/// The camera's fields an `animate` table may key.
+const CAMERA_ANIMATED: [(&str, FieldKind); 6] = [
+    ("eye", FieldKind::Vec3),
+    ("look_at", FieldKind::Vec3),
+    ("up", FieldKind::Vec3),
+    (
+        "fov",
+        FieldKind::Number(
+            "a vertical field of view in degrees, greater than 0 and less than 180",
+            |x| x > 0.0 && x < 180.0,
+        ),
+    ),
+    (
+        "aperture",
+        FieldKind::Number("a lens radius of at least 0 (0 = pinhole)", |x| x >= 0.0),
+    ),
+    ("focus_distance", FieldKind::Number("a positive distance", |x| x > 0.0)),
+];
+
 fn read_camera(ctx: &Ctx, root: &Obj, width: u32, height: u32) -> Result<Camera, SceneError> {
     let t = root
         .require(ctx, "camera", "a [camera] table with at least `eye` and `look_at`")?
         .table(ctx, "the [camera] table".to_string())?;
-    t.check_fields(ctx, &["eye", "look_at", "up", "fov", "aperture", "focus_distance"])?;
+    t.check_fields(
+        ctx,
+        &["eye", "look_at", "up", "fov", "aperture", "focus_distance", "animate"],
+    )?;
+    let anim = Animate::read(ctx, &t, &CAMERA_ANIMATED, false)?;
     let (eye, _) = t.req_vec3(ctx, "eye")?;
     let (look_at, look_field) = t.req_vec3(ctx, "look_at")?;
     let up = t.vec3_or(ctx, "up", Vec3::Y)?;
+    let (eye, look_at, up) = (
+        anim.vec3("eye", eye),
+        anim.vec3("look_at", look_at),
+        anim.vec3("up", up),
+    );
     let fov = t.f32_or(
         ctx,
         "fov",
@@ -315,6 +369,11 @@ fn read_camera(ctx: &Ctx, root: &Obj, width: u32, height: u32) -> Result<Camera,
         Some(f) => Some(f.f32_where(ctx, "a positive distance", |x| x > 0.0 && x.is_finite())?),
         None => None,
     };
+    let fov = anim.number("fov", fov);
+    let aperture = anim.number("aperture", aperture);
+    let focus = focus
+        .map(|d| anim.number("focus_distance", d))
+        .or_else(|| anim.has("focus_distance").then(|| anim.number("focus_distance", 1.0)));
     Camera::new(eye, look_at, up, fov, width, height)
         .and_then(|c| {
             let d = focus.unwrap_or(c.focus_distance);

@@ -911,6 +911,7 @@ impl Loader<'_> {
             tonemap: ToneMap::default(),
             exposure: 0.0,
             warnings: self.warnings,
+            animation: None,
         })
     }
 }

@@ -475,6 +475,7 @@ impl<'a> Builder<'a> {
             tonemap: ToneMap::default(),
             exposure: 0.0,
             warnings: self.warnings,
+            animation: None,
         })
     }
 

@@ -360,6 +360,7 @@ impl Loader {
             tonemap: ToneMap::default(),
             exposure: 0.0,
             warnings: self.warnings,
+            animation: None,
         })
     }
 

@@ -19,6 +19,10 @@ pub(crate) struct Ctx<'s> {
     pub src: &'s str,
     pub file: &'s str,
     pub images: RefCell<ImageCache>,
+    /// The time (seconds) at which animated values are read.
+    pub time: f32,
+    /// What the animated values seen so far add up to.
+    pub anim: RefCell<super::animation::AnimInfo>,
 }
 
 impl<'s> Ctx<'s> {
@@ -27,6 +31,8 @@ impl<'s> Ctx<'s> {
             src,
             file,
             images: RefCell::new(ImageCache::new()),
+            time: 0.0,
+            anim: RefCell::default(),
         }
     }
 
@@ -419,6 +425,21 @@ impl<'a> Field<'a> {
         }
     }
 
+    /// The elements of an inline array, each a field of its own (`path[i]`) that is read
+    /// like any field (the key values of an animation); `expect` describes the array.
+    pub fn elements(&self, ctx: &Ctx, expect: &str) -> Result<Vec<Element>, SceneError> {
+        let a = self.array(ctx, expect)?;
+        Ok(a.iter()
+            .enumerate()
+            .map(|(i, v)| Element {
+                // A copy keeps the span: errors still point into the file.
+                item: Item::Value(v.clone()),
+                path: format!("{}[{i}]", self.path),
+                pos: value_pos(v, self.pos),
+            })
+            .collect())
+    }
+
     /// Whether the value is a `[header]` or `{ inline }` table.
     pub fn is_table(&self) -> bool {
         matches!(self.item, Item::Table(_) | Item::Value(Value::InlineTable(_)))
@@ -478,6 +499,23 @@ impl<'a> Field<'a> {
                 })
                 .collect(),
             _ => Err(self.wrong(ctx, expect)),
+        }
+    }
+}
+
+/// An element of an array, held as a field (see [`Field::elements`]).
+pub(crate) struct Element {
+    item: Item,
+    pub path: String,
+    pub pos: usize,
+}
+
+impl Element {
+    pub fn field(&self) -> Field<'_> {
+        Field {
+            item: &self.item,
+            path: self.path.clone(),
+            pos: self.pos,
         }
     }
 }

@@ -287,21 +287,27 @@ fn nums(v: Vec3) -> String {
     format!("[{}, {}, {}]", num(v.x), num(v.y), num(v.z))
 }
 
-/// `shape` placed by the `transform` field of `t`, if it has one: an [`Instance`]; the
-/// shape itself without a transform, or where the transform is exactly the identity.
-pub(super) fn transformed(ctx: &Ctx, t: &Obj, shape: Shape) -> Result<Shape, SceneError> {
-    let Some(f) = t.get("transform") else {
-        return Ok(shape);
+/// `shape` placed by the `transform` field of `t` and then moved by `motion` (the
+/// animated transform at the time being loaded), if it has either: an [`Instance`]; the
+/// shape itself without them, or where they make exactly the identity.
+pub(super) fn transformed(ctx: &Ctx, t: &Obj, shape: Shape, motion: Option<Affine3A>) -> Result<Shape, SceneError> {
+    let (world, f) = match t.get("transform") {
+        Some(f) => (read_transform(ctx, &f)?, Some(f)),
+        None => (Affine3A::IDENTITY, None),
     };
-    let world = read_transform(ctx, &f)?;
+    let world = motion.map_or(world, |m| m * world);
     if world == Affine3A::IDENTITY {
         return Ok(shape);
     }
+    let (pos, path) = match (&motion, f) {
+        (None, Some(f)) => (f.pos, f.path),
+        _ => t.get("animate").map_or((t.pos, t.path.clone()), |a| (a.pos, a.path)),
+    };
     match Instance::new(shape, world) {
         Some(instance) => Ok(Shape::Instance(Arc::new(instance))),
         None => Err(ctx.error(
-            f.pos,
-            &f.path,
+            pos,
+            &path,
             format!(
                 "the transform is not invertible in 32-bit floats: its parts multiply to a matrix with determinant {} and translation {}",
                 num(world.matrix3.determinant()),
@@ -372,7 +378,7 @@ fn read_rotations(ctx: &Ctx, f: &Field) -> Result<DAffine3, SceneError> {
     Ok(out)
 }
 
-fn read_rotation(ctx: &Ctx, t: Obj) -> Result<DAffine3, SceneError> {
+pub(super) fn read_rotation(ctx: &Ctx, t: Obj) -> Result<DAffine3, SceneError> {
     t.check_fields(ctx, &["axis", "angle"])?;
     let (axis, af) = t.req_vec3(ctx, "axis")?;
     // Every non-zero f32 vector has a finite, non-zero length in f64.
@@ -390,7 +396,7 @@ fn read_rotation(ctx: &Ctx, t: Obj) -> Result<DAffine3, SceneError> {
     Ok(DAffine3::from_mat3(DMat3::from_quat(q)))
 }
 
-fn read_scale(ctx: &Ctx, f: &Field) -> Result<DAffine3, SceneError> {
+pub(super) fn read_scale(ctx: &Ctx, f: &Field) -> Result<DAffine3, SceneError> {
     let s = match f.item.as_value() {
         Some(Value::Integer(_) | Value::Float(_)) => DVec3::splat(f.f32_where(
             ctx,

@@ -1,5 +1,6 @@
 //! The `[materials.NAME]` tables, the `[[shapes]]` and the `[[lights]]`.
 
+use super::animation::{Animate, FieldKind};
 use super::doc::{join, list, Ctx, Field, Obj};
 use super::geometry::{self, Meshes, MESH_DATA};
 use super::SceneError;
@@ -215,11 +216,12 @@ fn read_checker(ctx: &Ctx, field: &Field) -> Result<Texture, SceneError> {
 const SHAPE_TYPES: [&str; 4] = ["sphere", "quad", "plane", "mesh"];
 
 /// The fields every shape takes.
-const SHAPE_COMMON: [&str; 7] = [
+const SHAPE_COMMON: [&str; 8] = [
     "type",
     "material",
     "name",
     "transform",
+    "animate",
     "two_sided",
     "emission",
     "emission_two_sided",
@@ -270,7 +272,8 @@ pub(super) fn read_shapes(
                 read_mesh_shape(ctx, &t, meshes, warnings)?
             }
         };
-        let shape = geometry::transformed(ctx, &t, shape)?;
+        let motion = Animate::read(ctx, &t, &[], true)?.motion;
+        let shape = geometry::transformed(ctx, &t, shape, motion)?;
         let material = material_ref(ctx, &t, materials)?;
         let name = t.name_or(ctx, || format!("{kind} #{i}"))?;
         let two_sided = match t.get("two_sided") {
@@ -389,6 +392,10 @@ fn unknown_name(what: &str, table: &str, name: &str, names: &[&str]) -> String {
     }
 }
 
+const POSITION: (&str, FieldKind) = ("position", FieldKind::Vec3);
+const INTENSITY: (&str, FieldKind) = ("intensity", FieldKind::Color);
+const RADIANCE: (&str, FieldKind) = ("radiance", FieldKind::Color);
+
 const LIGHT_TYPES: [&str; 5] = ["point", "spot", "directional", "sphere", "quad"];
 
 pub(super) fn read_lights(ctx: &Ctx, root: &Obj, scene: &mut Scene) -> Result<(), SceneError> {
@@ -400,11 +407,12 @@ pub(super) fn read_lights(ctx: &Ctx, root: &Obj, scene: &mut Scene) -> Result<()
         t.what = format!("a {kind} light ({})", t.path);
         let light = match kind {
             "point" => {
-                t.check_fields(ctx, &["type", "position", "intensity", "name"])?;
+                t.check_fields(ctx, &["type", "position", "intensity", "name", "animate"])?;
+                let anim = Animate::read(ctx, &t, &[POSITION, INTENSITY], false)?;
                 let (position, _) = t.req_vec3(ctx, "position")?;
                 Light::Point {
-                    position,
-                    intensity: t.req_color(ctx, "intensity")?,
+                    position: anim.vec3("position", position),
+                    intensity: anim.vec3("intensity", t.req_color(ctx, "intensity")?),
                 }
             }
             "spot" => {
@@ -418,10 +426,13 @@ pub(super) fn read_lights(ctx: &Ctx, root: &Obj, scene: &mut Scene) -> Result<()
                         "cone_angle",
                         "falloff_angle",
                         "name",
+                        "animate",
                     ],
                 )?;
+                let anim = Animate::read(ctx, &t, &[POSITION, ("look_at", FieldKind::Vec3), INTENSITY], false)?;
                 let (position, _) = t.req_vec3(ctx, "position")?;
                 let (target, tf) = t.req_vec3(ctx, "look_at")?;
+                let (position, target) = (anim.vec3("position", position), anim.vec3("look_at", target));
                 let direction = (target - position)
                     .try_normalize()
                     .ok_or_else(|| ctx.error(tf.pos, &tf.path, "expected a point different from `position`"))?;
@@ -442,37 +453,49 @@ pub(super) fn read_lights(ctx: &Ctx, root: &Obj, scene: &mut Scene) -> Result<()
                 Light::Spot {
                     position,
                     direction,
-                    intensity: t.req_color(ctx, "intensity")?,
+                    intensity: anim.vec3("intensity", t.req_color(ctx, "intensity")?),
                     cos_falloff_start: (cone - falloff).max(0.0).to_radians().cos(),
                     cos_cutoff: cone.to_radians().cos(),
                 }
             }
             "directional" => {
-                t.check_fields(ctx, &["type", "direction", "irradiance", "name"])?;
+                t.check_fields(ctx, &["type", "direction", "irradiance", "name", "animate"])?;
+                let anim = Animate::read(
+                    ctx,
+                    &t,
+                    &[("direction", FieldKind::Vec3), ("irradiance", FieldKind::Color)],
+                    false,
+                )?;
                 let (direction, df) = t.req_vec3(ctx, "direction")?;
+                let direction = anim.vec3("direction", direction);
                 let direction = direction
                     .try_normalize()
                     .ok_or_else(|| zero_vector(ctx, &df, direction))?;
                 Light::Directional {
                     direction,
-                    irradiance: t.req_color(ctx, "irradiance")?,
+                    irradiance: anim.vec3("irradiance", t.req_color(ctx, "irradiance")?),
                 }
             }
             "sphere" => {
-                t.check_fields(ctx, &["type", "center", "radius", "radiance", "name"])?;
+                t.check_fields(ctx, &["type", "center", "radius", "radiance", "name", "animate"])?;
+                let radius = ("radius", FieldKind::Number("a positive number", |x| x > 0.0));
+                let anim = Animate::read(ctx, &t, &[("center", FieldKind::Vec3), radius, RADIANCE], false)?;
                 let (center, _) = t.req_vec3(ctx, "center")?;
-                let sphere = Sphere::new(center, t.req_positive(ctx, "radius")?);
+                let radius = anim.number("radius", t.req_positive(ctx, "radius")?);
                 Light::Sphere {
-                    sphere,
-                    radiance: t.req_color(ctx, "radiance")?,
+                    sphere: Sphere::new(anim.vec3("center", center), radius),
+                    radiance: anim.vec3("radiance", t.req_color(ctx, "radiance")?),
                 }
             }
             _ => {
-                t.check_fields(ctx, &["type", "corner", "u", "v", "radiance", "name"])?;
+                t.check_fields(ctx, &["type", "corner", "u", "v", "radiance", "name", "animate"])?;
+                let anim = Animate::read(ctx, &t, &[("corner", FieldKind::Vec3), RADIANCE], false)?;
                 let quad = read_quad(ctx, &t)?;
+                // Moving the corner moves the quad: its edges stay as they are.
+                let quad = Quad::new(anim.vec3("corner", quad.corner), quad.u, quad.v).unwrap_or(quad);
                 Light::Quad {
                     quad,
-                    radiance: t.req_color(ctx, "radiance")?,
+                    radiance: anim.vec3("radiance", t.req_color(ctx, "radiance")?),
                 }
             }
         };

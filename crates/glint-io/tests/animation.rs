@@ -1,0 +1,171 @@
+//! Keyframe animation in glint's TOML: the scene at a time, its range and frame rate, and
+//! an error for each bad animation.
+
+use glam::Vec3;
+use glint_core::light::Light;
+use glint_core::shape::Shape;
+use glint_io::scene_file::{parse_scene, parse_scene_at, SceneFile};
+
+const BASE: &str = r#"
+[camera]
+eye = [0, 1, 5]
+look_at = [0, 0, 0]
+animate = { times = [0, 2], eye = [[0, 1, 5], [4, 1, 5]], fov = [40, 60] }
+
+[animation]
+fps = 12
+
+[materials.red]
+type = "diffuse"
+
+[[shapes]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = "red"
+transform = { translate = [0, 1, 0] }
+[shapes.animate]
+times = [1, 3]
+translate = [[0, 0, 0], [10, 0, 0]]
+rotate = [{ axis = [0, 0, 1], angle = 0 }, { axis = [0, 0, 1], angle = 90 }]
+
+[[lights]]
+type = "point"
+position = [0, 5, 0]
+intensity = 1
+animate = { times = [0, 1], interpolation = "step", position = [[0, 5, 0], [0, 9, 0]], intensity = [1, [2, 3, 4]] }
+"#;
+
+fn sphere_centre(sf: &SceneFile) -> Vec3 {
+    match &sf.scene.objects[0].shape {
+        Shape::Instance(i) => i.world_from_local().transform_point3(Vec3::ZERO),
+        Shape::Sphere(s) => s.center,
+        other => panic!("unexpected shape {other:?}"),
+    }
+}
+
+fn point_light(sf: &SceneFile) -> (Vec3, Vec3) {
+    match sf.scene.lights[0].light {
+        Light::Point { position, intensity } => (position, intensity),
+        ref other => panic!("unexpected light {other:?}"),
+    }
+}
+
+#[test]
+fn the_scene_is_read_at_the_time_asked_for() {
+    let sf = parse_scene(BASE, "anim.toml").unwrap();
+    let a = sf.animation.as_ref().expect("the file is animated");
+    assert_eq!(
+        (a.start, a.end, a.fps, a.animated, a.time),
+        (0.0, 3.0, Some(12.0), 3, 0.0)
+    );
+    // Before the shape's first key (1 s): its first key, over the static transform.
+    assert!(sphere_centre(&sf).abs_diff_eq(Vec3::new(0.0, 1.0, 0.0), 1e-5));
+    assert_eq!(sf.camera.eye, Vec3::new(0.0, 1.0, 5.0));
+
+    let sf = sf.at_time(2.0).unwrap();
+    // Halfway between the keys: moved by 5 and turned 45 degrees about Z, applied after the
+    // static translate: (0, 1, 0) turned by 45 degrees is (-0.707, 0.707, 0).
+    let h = 0.5f32.sqrt();
+    assert!(
+        sphere_centre(&sf).abs_diff_eq(Vec3::new(5.0 - h, h, 0.0), 1e-5),
+        "{}",
+        sphere_centre(&sf)
+    );
+    // The camera at its last key, the light holding its second key.
+    assert_eq!(sf.camera.eye, Vec3::new(4.0, 1.0, 5.0));
+    assert_eq!(sf.camera.vfov_degrees, 60.0);
+    assert_eq!(point_light(&sf), (Vec3::new(0.0, 9.0, 0.0), Vec3::new(2.0, 3.0, 4.0)));
+
+    let sf = parse_scene_at(BASE, "anim.toml", 0.5).unwrap();
+    // Step holds the first key until 1 s; the camera is a quarter of the way.
+    assert_eq!(point_light(&sf).0, Vec3::new(0.0, 5.0, 0.0));
+    assert_eq!(sf.camera.eye, Vec3::new(1.0, 1.0, 5.0));
+    assert_eq!(sf.animation.as_ref().map(|a| a.time), Some(0.5));
+}
+
+#[test]
+fn a_still_scene_has_no_animation_and_is_the_same_at_every_time() {
+    let still = BASE.split("animate").next().unwrap().to_string() + "\n";
+    let src = format!("{still}[materials.red]\ntype = \"diffuse\"\n");
+    let sf = parse_scene(&src, "still.toml").unwrap();
+    assert!(sf.animation.is_none());
+    assert_eq!(sf.at_time(5.0).unwrap(), sf);
+}
+
+/// The error of `BASE` with `from` replaced by `to`.
+fn error(from: &str, to: &str) -> String {
+    assert!(BASE.contains(from), "{from}");
+    let src = BASE.replacen(from, to, 1);
+    parse_scene(&src, "anim.toml").expect_err("an error").to_string()
+}
+
+#[test]
+fn bad_animations_name_the_place_and_the_fix() {
+    let e = error("times = [1, 3]", "times = [1, 1]");
+    assert!(e.starts_with("anim.toml:20:13:"), "{e}");
+    assert!(e.contains("shapes[0].animate.times[1]: key times must increase"), "{e}");
+
+    let e = error("translate = [[0, 0, 0], [10, 0, 0]]", "translate = [[0, 0, 0]]");
+    assert!(
+        e.contains("shapes[0].animate.translate: 1 key values for 2 key times"),
+        "{e}"
+    );
+
+    let e = error("[10, 0, 0]]", "[10, 0]]");
+    assert!(
+        e.contains("shapes[0].animate.translate[1]: expected an array of 3 numbers"),
+        "{e}"
+    );
+
+    let e = error("\"step\"", "\"stpe\"");
+    assert!(
+        e.contains("lights[0].animate.interpolation: unknown interpolation \"stpe\": did you mean \"step\"?"),
+        "{e}"
+    );
+
+    let e = error("intensity = [1, [2, 3, 4]]", "intensty = [1, 2]");
+    assert!(
+        e.contains("lights[0].animate.intensty: unknown field `intensty`"),
+        "{e}"
+    );
+    assert!(e.contains("did you mean `intensity`?"), "{e}");
+
+    let e = error("fov = [40, 60]", "fov = [40, 200]");
+    assert!(
+        e.contains("camera.animate.fov[1]: expected a vertical field of view"),
+        "{e}"
+    );
+
+    let e = error("times = [0, 2], ", "");
+    assert!(
+        e.contains("camera.animate.times: missing required field `times`"),
+        "{e}"
+    );
+
+    let e = error("[animation]\nfps = 12", "[animation]\nfps = 0");
+    assert!(e.contains("animation.fps: expected frames per second"), "{e}");
+
+    let e = error("times = [1, 3]\ntranslate = [[0, 0, 0], [10, 0, 0]]\nrotate = [{ axis = [0, 0, 1], angle = 0 }, { axis = [0, 0, 1], angle = 90 }]", "times = [1, 3]");
+    assert!(e.contains("the animation animates nothing"), "{e}");
+
+    let e = error("angle = 90 }", "angle = 90, axes = 1 }");
+    assert!(e.contains("unknown field `axes`"), "{e}");
+}
+
+#[test]
+fn the_documented_example_loads() {
+    let doc = include_str!("../../../docs/scene-format.md");
+    let section = &doc[doc.find("## Animation").expect("the section")..];
+    let start = section.find("```toml\n").expect("an example") + 8;
+    let example = &section[start..start + section[start..].find("```").expect("its end")];
+    // The example names a mesh and a material defined elsewhere.
+    let src = format!(
+        "{example}\n[materials.red]\ntype = \"diffuse\"\n[meshes.gem]\npositions = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]\ntriangles = [[0, 1, 2]]\n"
+    );
+    let sf = parse_scene(&src, "doc.toml").unwrap();
+    let a = sf.animation.as_ref().unwrap();
+    assert_eq!((a.start, a.end, a.fps, a.animated), (0.0, 4.0, Some(24.0), 3));
+    let later = sf.at_time(1.0).unwrap();
+    assert_ne!(later.scene.objects, sf.scene.objects);
+}
