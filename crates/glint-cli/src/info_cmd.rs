@@ -75,6 +75,10 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
                 "selected": c.camera == sf.camera,
             })).collect::<Vec<_>>(),
             "spp": sf.render.spp,
+            "animation": sf.animation.as_ref().map(|a| json!({
+                "start": a.start, "end": a.end, "fps": a.fps_or_default(), "fps_from_file": a.fps.is_some(),
+                "animated": a.animated,
+            })),
             "warnings": sf.warnings,
         });
         println!("{out}");
@@ -91,6 +95,18 @@ pub fn run(args: InfoArgs) -> Result<(), String> {
     println!("triangles   {triangles} placed, {} stored", mem.unique_triangles);
     println!("lights      {}", scene.lights.len());
     println!("materials   {}", scene.materials.len());
+    if let Some(a) = &sf.animation {
+        let fps = a.fps_or_default();
+        let whence = if a.fps.is_some() { "" } else { " (default)" };
+        println!(
+            "animation   {} s to {} s at {fps} fps{whence}: frames {} to {}, {} animated",
+            a.start,
+            a.end,
+            (a.start * fps).floor(),
+            (a.end * fps).ceil(),
+            a.animated
+        );
+    }
     match bounds {
         Some((lo, hi)) => println!("bounds      {} to {}", vec(lo), vec(hi)),
         None => println!("bounds      none (only unbounded shapes)"),

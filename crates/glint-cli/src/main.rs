@@ -8,6 +8,7 @@ mod bench_plot;
 mod bench_rays;
 mod bench_scaling;
 mod bench_timing;
+mod frames;
 mod info_cmd;
 mod progress;
 mod render_cmd;

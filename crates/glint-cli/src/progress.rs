@@ -11,7 +11,8 @@ pub struct RenderProgress {
 }
 
 impl RenderProgress {
-    pub fn new(samples: u64, quiet: bool) -> RenderProgress {
+    /// A bar that starts with `label` (such as "frame 12 (3 of 48)"; empty for none).
+    pub fn with_label(samples: u64, quiet: bool, label: &str) -> RenderProgress {
         let bar = ProgressBar::with_draw_target(
             Some(samples),
             if quiet || !std::io::stderr().is_terminal() {
@@ -20,9 +21,12 @@ impl RenderProgress {
                 ProgressDrawTarget::stderr()
             },
         );
-        if let Ok(style) = ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {wide_bar} {percent}% of samples  {msg}  ETA {eta}",
-        ) {
+        // Braces in the label are the template's: doubled, they print as themselves.
+        let label = label.replace('{', "{{").replace('}', "}}");
+        let sep = if label.is_empty() { "" } else { " " };
+        if let Ok(style) = ProgressStyle::with_template(&format!(
+            "{label}{sep}{{spinner}} [{{elapsed_precise}}] {{wide_bar}} {{percent}}% of samples  {{msg}}  ETA {{eta}}"
+        )) {
             bar.set_style(style);
         }
         RenderProgress {

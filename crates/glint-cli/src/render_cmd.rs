@@ -161,6 +161,18 @@ pub struct RenderArgs {
     /// No progress bar and no summary.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Render an animated scene at this time, in seconds (default 0).
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "frames")]
+    pub time: Option<f32>,
+    /// Render the frames A to B of an animated scene (frame n at time n / fps), one image
+    /// each: -o names them with a run of # for the zero-padded frame number
+    /// (out/frame_####.exr). Frames already written are skipped; an interrupted frame
+    /// resumes from its checkpoint (the output's name with .ckpt).
+    #[arg(long, value_parser = crate::frames::parse_frames)]
+    pub frames: Option<(u32, u32)>,
+    /// Frames per second for --frames (default: the scene file's, else 24).
+    #[arg(long, requires = "frames")]
+    pub fps: Option<f32>,
 }
 
 /// The help of a command's scene argument: what it is for, the formats glint reads (from
@@ -186,7 +198,25 @@ pub fn load(scene: Option<&Path>) -> Result<SceneFile, String> {
 }
 
 pub fn run(args: RenderArgs) -> Result<(), String> {
-    let mut sf = load(args.scene.as_deref())?;
+    let loaded = load(args.scene.as_deref())?;
+    if args.frames.is_some() {
+        return crate::frames::run(&args, &loaded);
+    }
+    let sf = crate::frames::at_time(&loaded, args.time.unwrap_or(0.0))?;
+    render_scene(&args, sf, None)
+}
+
+/// One frame of a sequence: where it goes, its checkpoint, and how progress names it.
+pub struct FrameJob {
+    pub label: String,
+    pub output: PathBuf,
+    pub checkpoint: PathBuf,
+}
+
+/// Renders a loaded scene (at its time) and writes it to `-o`, or to `frame`'s output.
+/// An interrupted frame of a sequence writes no image (its checkpoint keeps the samples),
+/// so that a partial image is never taken for a finished frame.
+pub fn render_scene(args: &RenderArgs, mut sf: SceneFile, frame: Option<&FrameJob>) -> Result<(), String> {
     apply_shared(
         args.overrides.camera.as_deref(),
         &args.overrides.shared(args.threads),
@@ -197,10 +227,10 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
     if !exposure.is_finite() {
         return Err("--exposure must be a finite number of stops".into());
     }
-    let output = args.output.clone().unwrap_or_else(|| match &args.scene {
-        None => PathBuf::from("showcase.png"),
-        Some(p) => PathBuf::from(p.file_stem().unwrap_or_default()).with_extension("png"),
-    });
+    let output = match frame {
+        Some(f) => f.output.clone(),
+        None => default_output(args),
+    };
     // Fail on a bad output name before spending time on the render.
     let format = ImageFormat::from_path(&output).map_err(|e| e.to_string())?;
 
@@ -209,14 +239,20 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
         Some(p) => SceneSource::File(p),
         None => SceneSource::Showcase,
     };
-    let fingerprint = fingerprint(source, &sf.camera, &sf.render);
-    let checkpoints = Checkpoints {
+    let fingerprint = crate::frames::fingerprint_at(fingerprint(source, &sf.camera, &sf.render), &sf);
+    let mut checkpoints = Checkpoints {
         save: args.checkpoint.clone(),
         interval: Duration::from_secs_f32(args.checkpoint_interval.max(0.0)),
         resume: args.resume.clone(),
     };
+    if let Some(f) = frame {
+        checkpoints.save = Some(f.checkpoint.clone());
+        checkpoints.resume = f.checkpoint.exists().then(|| f.checkpoint.clone());
+    }
     let (w, h) = (sf.camera.width, sf.camera.height);
-    let progress = RenderProgress::new(sf.render.spp as u64 * w as u64 * h as u64, args.quiet);
+    let samples = sf.render.spp as u64 * w as u64 * h as u64;
+    let label = frame.map_or("", |f| f.label.as_str());
+    let progress = RenderProgress::with_label(samples, args.quiet, label);
     let hooks = Hooks {
         progress: &|p| progress.update(p),
         cancel: Some(signal_flag()),
@@ -224,7 +260,13 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
     };
     let out = render_with(&sf.scene, &sf.camera, &sf.render, fingerprint, &checkpoints, &hooks)?;
     progress.finish();
-    let film = write_outputs(&args, &sf, &out.acc, &output, format, tonemap, exposure)?;
+    if out.reason == StopReason::Cancelled && frame.is_some() {
+        return Err(format!(
+            "interrupted: {} keeps the samples of {label}; run the same command again to resume",
+            checkpoints.save.as_deref().unwrap_or(&output).display()
+        ));
+    }
+    let film = write_outputs(args, &sf, &out.acc, &output, format, tonemap, exposure)?;
     if !args.quiet {
         summary(&sf, &out, &output, &film, build_seconds);
     }
@@ -232,6 +274,14 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
         return Err("interrupted: the image holds the samples rendered so far".into());
     }
     Ok(())
+}
+
+/// `-o`, or showcase.png, or the scene file's name with .png, in the current folder.
+pub fn default_output(args: &RenderArgs) -> PathBuf {
+    args.output.clone().unwrap_or_else(|| match &args.scene {
+        None => PathBuf::from("showcase.png"),
+        Some(p) => PathBuf::from(p.file_stem().unwrap_or_default()).with_extension("png"),
+    })
 }
 
 /// A depth image is in scene units; scaled to [0, 1] in a PNG so that it shows something.
