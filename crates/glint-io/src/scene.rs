@@ -60,6 +60,14 @@ pub struct Animation {
 pub(crate) enum AnimSource {
     /// glint TOML source held in memory.
     Toml { source: std::sync::Arc<str>, file: String },
+    /// A glTF file's bytes, its name and the folder its URIs resolve against.
+    Gltf {
+        bytes: std::sync::Arc<[u8]>,
+        file: String,
+        dir: std::path::PathBuf,
+    },
+    /// Not known yet (while a loader is still building the file).
+    Still,
 }
 
 /// The frame rate frames are numbered by when neither the file nor the user gives one.
@@ -88,6 +96,17 @@ impl SceneFile {
         }
         match &anim.source {
             AnimSource::Toml { source, file } => crate::scene_file::parse_scene_at(source, file, time),
+            AnimSource::Gltf { bytes, file, dir } => {
+                let mut sf = crate::gltf_scene::parse_gltf_at(bytes, file, dir, time)?;
+                // A camera glint framed the scene with stays where it was framed at load:
+                // it must not follow the moving bounds from frame to frame.
+                if self.cameras.first().is_some_and(|c| c.name == "default") {
+                    sf.cameras = self.cameras.clone();
+                    sf.camera = self.camera;
+                }
+                Ok(sf)
+            }
+            AnimSource::Still => Ok(self.clone()),
         }
     }
 }
@@ -95,7 +114,8 @@ impl SceneFile {
 impl Animation {
     fn file_name(&self) -> &str {
         match &self.source {
-            AnimSource::Toml { file, .. } => file,
+            AnimSource::Toml { file, .. } | AnimSource::Gltf { file, .. } => file,
+            AnimSource::Still => "",
         }
     }
 }

@@ -1,6 +1,8 @@
 //! Keyframe animation in glint's TOML: the scene at a time, its range and frame rate, and
 //! an error for each bad animation.
 
+mod common;
+
 use glam::Vec3;
 use glint_core::light::Light;
 use glint_core::shape::Shape;
@@ -168,4 +170,68 @@ fn the_documented_example_loads() {
     assert_eq!((a.start, a.end, a.fps, a.animated), (0.0, 4.0, Some(24.0), 3));
     let later = sf.at_time(1.0).unwrap();
     assert_ne!(later.scene.objects, sf.scene.objects);
+}
+
+/// Accessor `i` of a glTF file with one external buffer, as f32s, read straight from the
+/// JSON and the .bin (not through glint's reader).
+fn accessor_f32(gltf: &serde_json::Value, bin: &[u8], i: usize) -> Vec<f32> {
+    let a = &gltf["accessors"][i];
+    let view = &gltf["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
+    let start = (view["byteOffset"].as_u64().unwrap_or(0) + a["byteOffset"].as_u64().unwrap_or(0)) as usize;
+    let per = match a["type"].as_str().unwrap() {
+        "SCALAR" => 1,
+        "VEC3" => 3,
+        _ => 4,
+    };
+    let n = per * a["count"].as_u64().unwrap() as usize;
+    bin[start..start + 4 * n]
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
+}
+
+#[test]
+fn box_animated_moves_its_inner_box_as_its_accessors_say() {
+    let Some(path) = common::shared("scenes/gltf-BoxAnimated/glTF/BoxAnimated.gltf") else {
+        return;
+    };
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let bin = std::fs::read(path.with_file_name("BoxAnimated0.bin")).unwrap();
+    // Channel 1: node 0's translation, sampler 1 (LINEAR), keys in accessors 8 and 9.
+    assert_eq!(json["animations"][0]["channels"][1]["target"]["node"], 0);
+    let (times, values) = (accessor_f32(&json, &bin, 8), accessor_f32(&json, &bin, 9));
+    let expected = |t: f32| -> Vec3 {
+        let i = times.iter().rposition(|&k| k <= t).unwrap().min(times.len() - 2);
+        let s = ((t - times[i]) / (times[i + 1] - times[i])).clamp(0.0, 1.0);
+        let (a, b) = (
+            Vec3::from_slice(&values[3 * i..]),
+            Vec3::from_slice(&values[3 * i + 3..]),
+        );
+        a + (b - a) * s
+    };
+    let sf = glint_io::formats::load(&path).unwrap();
+    let a = sf.animation.as_ref().expect("BoxAnimated is animated");
+    assert_eq!((a.start, a.end, a.animated), (0.0, times[3], 2));
+    assert!(sf.warnings.is_empty(), "{:?}", sf.warnings);
+    for t in [0.0, 0.625, 1.875, 3.1, 10.0] {
+        let at = sf.at_time(t).unwrap();
+        let inner = at.scene.objects.iter().find(|o| o.name == "inner_box").unwrap();
+        let world = match &inner.shape {
+            Shape::Instance(i) => i.world_from_local(),
+            _ => glam::Affine3A::IDENTITY,
+        };
+        let p = world.transform_point3(Vec3::ZERO);
+        assert!(p.abs_diff_eq(expected(t), 1e-5), "t = {t}: {p} against {}", expected(t));
+        if t == 1.875 {
+            // Halfway between node 2's rotation keys, identity and 180 degrees about x:
+            // 90 degrees about x, so +y turns onto the z axis and x stays.
+            let y = world.transform_vector3(Vec3::Y);
+            assert!(
+                y.z.abs() > 0.9999 && world.transform_vector3(Vec3::X).abs_diff_eq(Vec3::X, 1e-5),
+                "{y}"
+            );
+        }
+    }
+    // A camera glint framed the scene with stays put from frame to frame.
+    assert_eq!(sf.at_time(1.0).unwrap().camera, sf.camera);
 }

@@ -9,6 +9,7 @@
 //! that reads bytes ([`data`]) checks offsets, strides and counts against the data before
 //! reading or allocating. Nothing here panics on any input.
 
+mod animation;
 mod data;
 
 use crate::cameras::NamedCamera;
@@ -93,10 +94,24 @@ pub fn load_gltf(path: &Path) -> Result<SceneFile, SceneError> {
 /// Parses a glTF document (.gltf JSON or .glb bytes). `file` names it in errors and
 /// warnings; `dir` is the folder relative URIs resolve against.
 pub fn parse_gltf(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, SceneError> {
-    parse(bytes, file, dir).map_err(|f| f.into_error(file))
+    parse_gltf_at(bytes, file, dir, 0.0)
 }
 
-fn parse(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, Fail> {
+/// [`parse_gltf`] with the nodes' animations evaluated at `time` seconds. An animated
+/// file's [`SceneFile::animation`] keeps the bytes, to evaluate it at other times.
+pub fn parse_gltf_at(bytes: &[u8], file: &str, dir: &Path, time: f32) -> Result<SceneFile, SceneError> {
+    let mut sf = parse(bytes, file, dir, time).map_err(|f| f.into_error(file))?;
+    if let Some(a) = &mut sf.animation {
+        a.source = crate::scene::AnimSource::Gltf {
+            bytes: bytes.into(),
+            file: file.to_string(),
+            dir: dir.to_path_buf(),
+        };
+    }
+    Ok(sf)
+}
+
+fn parse(bytes: &[u8], file: &str, dir: &Path, time: f32) -> Result<SceneFile, Fail> {
     let (json_bytes, bin) = if bytes.starts_with(b"glTF") {
         let glb = data::split_glb(bytes).map_err(|m| Fail::at("", m))?;
         (glb.json, glb.bin)
@@ -169,13 +184,19 @@ fn parse(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, Fail> {
         return Err(Fail::at(path.to_string(), format!("{what}{more}")));
     }
     let buffers = Buffers::load(&root, bin, dir)?;
+    let mut warnings = Vec::new();
+    let anims = animation::read(&root, &buffers, &mut |path, message| {
+        warnings.push(format!("{file}: {path}: {message}"))
+    })?;
     let mut loader = Loader {
         file,
         dir,
         root: &root,
         buffers,
         scene: Scene::new(),
-        warnings: Vec::new(),
+        warnings,
+        anims,
+        time,
         textures: HashMap::new(),
         materials: HashMap::new(),
         meshes: HashMap::new(),
@@ -203,6 +224,9 @@ struct Loader<'a> {
     buffers: Buffers<'a>,
     scene: Scene,
     warnings: Vec<String>,
+    /// The nodes' animations, evaluated at `time` (seconds).
+    anims: animation::NodeAnimations,
+    time: f32,
     /// By image, sRGB decoding, and wrap along s and t.
     textures: HashMap<(usize, bool, Wrap, Wrap), Arc<ImageTexture>>,
     materials: HashMap<Option<usize>, MatInfo>,
@@ -229,6 +253,29 @@ fn local_transform(node: &json::Node) -> Mat4 {
 }
 
 impl Loader<'_> {
+    /// The node's transform at the loader's time: its animated parts sampled, the others
+    /// as the node gives them. glTF forbids animating a node given by a matrix.
+    fn local_transform(&mut self, n: usize, node: &json::Node) -> Mat4 {
+        let Some(anim) = self.anims.by_node.get(&n) else {
+            return local_transform(node);
+        };
+        if node.matrix.is_some() {
+            self.warn(
+                format!("nodes[{n}].matrix"),
+                "an animated node must not have a matrix (glTF 2.0, 5.25); glint ignores its animation",
+            );
+            return local_transform(node);
+        }
+        let rest = glint_core::animation::Trs {
+            translation: node.translation.map_or(Vec3::ZERO, Vec3::from),
+            rotation: node
+                .rotation
+                .map_or(Quat::IDENTITY, |q| Quat::from_array(q.0).normalize()),
+            scale: node.scale.map_or(Vec3::ONE, Vec3::from),
+        };
+        Mat4::from(anim.at(self.time, rest).matrix())
+    }
+
     fn warn(&mut self, path: impl AsRef<str>, message: impl AsRef<str>) {
         self.warnings
             .push(format!("{}: {}: {}", self.file, path.as_ref(), message.as_ref()));
@@ -243,15 +290,6 @@ impl Loader<'_> {
                     format!("the extension {e} is not supported; glint ignores it"),
                 );
             }
-        }
-        if !root.animations.is_empty() {
-            self.warn(
-                "animations",
-                format!(
-                    "{} animations are not supported; glint renders the nodes' static transforms",
-                    root.animations.len()
-                ),
-            );
         }
         let roots: Vec<usize> = match root.scene {
             Some(s) => root
@@ -305,7 +343,7 @@ impl Loader<'_> {
                 );
                 continue;
             }
-            let world = parent * local_transform(node);
+            let world = parent * self.local_transform(n, node);
             self.node(n, node, world)?;
             if let Some(children) = &node.children {
                 for c in children.iter().rev() {
@@ -911,7 +949,15 @@ impl Loader<'_> {
             tonemap: ToneMap::default(),
             exposure: 0.0,
             warnings: self.warnings,
-            animation: None,
+            animation: self.anims.range.map(|(start, end)| crate::scene::Animation {
+                start,
+                end,
+                fps: None,
+                animated: self.anims.by_node.len(),
+                time: self.time,
+                // Filled in by `parse_gltf_at`, which holds the bytes.
+                source: crate::scene::AnimSource::Still,
+            }),
         })
     }
 }
