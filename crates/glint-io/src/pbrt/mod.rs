@@ -94,6 +94,9 @@ struct AreaLight {
 #[derive(Clone, Debug, PartialEq)]
 struct GState {
     ctm: DMat4,
+    /// `ActiveTransform EndTime`: transforms change the end CTM only (part of the graphics
+    /// state in pbrt-v4, so AttributeEnd restores it).
+    end_only: bool,
     reverse: bool,
     material: Mat,
     area: Option<AreaLight>,
@@ -276,6 +279,7 @@ impl Loader {
             world: None,
             gs: GState {
                 ctm: DMat4::IDENTITY,
+                end_only: false,
                 reverse: false,
                 material: Mat::Id(default),
                 area: None,
@@ -469,6 +473,17 @@ impl Loader {
     /// Identity, Translate, Rotate, LookAt, CoordinateSystem, ...: the current transformation
     /// matrix (CTM) and orientation. Returns false for another directive.
     fn transform_directive(&mut self, name: &str, loc: &Loc, c: &mut Cursor) -> Result<bool, SceneError> {
+        // Under `ActiveTransform EndTime` a transform changes the end CTM only, which glint
+        // does not keep: it is read, and the start CTM restored.
+        let start_ctm = self.gs.ctm;
+        let handled = self.transform_op(name, loc, c)?;
+        if self.gs.end_only {
+            self.gs.ctm = start_ctm;
+        }
+        Ok(handled)
+    }
+
+    fn transform_op(&mut self, name: &str, loc: &Loc, c: &mut Cursor) -> Result<bool, SceneError> {
         match name {
             "Identity" => self.gs.ctm = DMat4::IDENTITY,
             "Translate" => {
@@ -530,18 +545,34 @@ impl Loader {
                 }
             }
             "TransformTimes" => {
-                c.nums(2, name, loc)?;
-                self.warn(loc, name, "motion blur is not supported; ignored");
+                let v = c.nums(2, name, loc)?;
+                let message = format!(
+                    "motion blur is not supported yet: glint renders the transforms of the start time {} (those StartTime sets)",
+                    v[0]
+                );
+                self.warn(loc, name, &message);
             }
             "ActiveTransform" => {
                 let w = c.word(name, loc)?;
-                if !matches!(w.as_str(), "StartTime" | "EndTime" | "All") {
-                    return Err(loc.error(
-                        &format!("Directive \"{name}\""),
-                        format!("expected StartTime, EndTime or All, found `{w}`"),
-                    ));
+                // pbrt-v4 keeps a start and an end CTM and applies transforms to the active
+                // ones; glint renders the start time, so it keeps the start CTM only.
+                self.gs.end_only = match w.as_str() {
+                    "StartTime" | "All" => false,
+                    "EndTime" => true,
+                    _ => {
+                        return Err(loc.error(
+                            &format!("Directive \"{name}\""),
+                            format!("expected StartTime, EndTime or All, found `{w}`"),
+                        ))
+                    }
+                };
+                if self.gs.end_only {
+                    self.warn(
+                        loc,
+                        name,
+                        "motion blur is not supported yet: glint renders the start time, so transforms given for the EndTime only are ignored",
+                    );
                 }
-                self.warn(loc, name, "motion blur is not supported; transforms apply at all times");
             }
             "ReverseOrientation" => self.gs.reverse = !self.gs.reverse,
             _ => return Ok(false),
@@ -944,6 +975,13 @@ impl Loader {
             );
         }
         p.ignore("focaldistance");
+        let (open, close) = (p.float("shutteropen", 0.0)?, p.float("shutterclose", 1.0)?);
+        if p.get("shutteropen").is_some() || p.get("shutterclose").is_some() {
+            let message = format!(
+                "the shutter [{open}, {close}] is not used yet (no motion blur): glint renders the start-time transforms"
+            );
+            self.warn(&loc, "Camera", &message);
+        }
         let camera_from_world = self.gs.ctm;
         let camera_to_world = camera_from_world.inverse();
         if !camera_to_world.is_finite() || det3(&camera_from_world) == 0.0 {
