@@ -38,6 +38,7 @@ intensity = 1
 animate = { times = [0, 1], interpolation = "step", position = [[0, 5, 0], [0, 9, 0]], intensity = [1, [2, 3, 4]] }
 "#;
 
+/// The centre of the first object, a sphere maybe placed by an instance.
 fn sphere_centre(sf: &SceneFile) -> Vec3 {
     match &sf.scene.objects[0].shape {
         Shape::Instance(i) => i.world_from_local().transform_point3(Vec3::ZERO),
@@ -236,15 +237,6 @@ fn box_animated_moves_its_inner_box_as_its_accessors_say() {
     assert_eq!(sf.at_time(1.0).unwrap().camera, sf.camera);
 }
 
-/// The centre of the first object of a pbrt scene (a sphere, maybe placed by an instance).
-fn first_centre(sf: &SceneFile) -> Vec3 {
-    match &sf.scene.objects[0].shape {
-        Shape::Instance(i) => i.world_from_local().transform_point3(Vec3::ZERO),
-        Shape::Sphere(s) => s.center,
-        other => panic!("unexpected shape {other:?}"),
-    }
-}
-
 #[test]
 fn pbrt_is_rendered_at_its_start_time_with_a_warning() {
     let parse = |body: &str| {
@@ -258,7 +250,11 @@ fn pbrt_is_rendered_at_its_start_time_with_a_warning() {
         "Translate 1 0 0\nActiveTransform EndTime\nTranslate 5 0 0\nActiveTransform All\nShape \"sphere\" \"float radius\" 1\n",
     );
     // (glint's world is pbrt's mirrored in x without a `Scale -1 1 1`: compare |x|.)
-    assert!(first_centre(&sf).abs().abs_diff_eq(Vec3::X, 1e-6), "{}", first_centre(&sf));
+    assert!(
+        sphere_centre(&sf).abs().abs_diff_eq(Vec3::X, 1e-6),
+        "{}",
+        sphere_centre(&sf)
+    );
     let all = sf.warnings.join("\n");
     assert!(all.contains("EndTime only are ignored"), "{all}");
     assert!(all.contains("the shutter [0, 0.5] is not used yet"), "{all}");
@@ -266,7 +262,7 @@ fn pbrt_is_rendered_at_its_start_time_with_a_warning() {
     let sf = parse(
         "AttributeBegin\nActiveTransform EndTime\nAttributeEnd\nActiveTransform StartTime\nTranslate 0 2 0\nShape \"sphere\" \"float radius\" 1\n",
     );
-    assert!(first_centre(&sf).abs_diff_eq(Vec3::new(0.0, 2.0, 0.0), 1e-6));
+    assert!(sphere_centre(&sf).abs_diff_eq(Vec3::new(0.0, 2.0, 0.0), 1e-6));
     let sf = parse("TransformTimes 0 1\nShape \"sphere\" \"float radius\" 1\n");
     assert!(sf.warnings.join("\n").contains("the start time 0"));
 }
