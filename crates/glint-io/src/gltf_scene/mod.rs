@@ -594,56 +594,30 @@ impl Loader<'_> {
         let positions: Vec<Vec3> = p.chunks_exact(3).map(Vec3::from_slice).collect();
         let n = positions.len();
         let normals = match attr(Semantic::Normals) {
-            Some(a) => {
-                let f = format!("{field}.attributes[\"NORMAL\"]");
-                let (v, _) = read_accessor(root, &self.buffers, a, &f, &[Type::Vec3], |x| x as f32)?;
-                let v: Vec<Vec3> = v.chunks_exact(3).map(Vec3::from_slice).collect();
-                if v.len() != n {
-                    return Err(Fail::at(f, format!("{} normals for {n} positions", v.len())));
-                }
-                Some(v)
-            }
+            Some(a) => Some(self.per_vertex(
+                a,
+                &format!("{field}.attributes[\"NORMAL\"]"),
+                "normals",
+                n,
+                3,
+                Vec3::from_slice,
+            )?),
             None => None,
         };
+        // glTF's uv origin is the image's top-left; glint's is the bottom-left.
         let uvs = match attr(Semantic::TexCoords(0)) {
-            Some(a) => {
-                let f = format!("{field}.attributes[\"TEXCOORD_0\"]");
-                let (v, _) = read_accessor(root, &self.buffers, a, &f, &[Type::Vec2], |x| x as f32)?;
-                // glTF's uv origin is the image's top-left; glint's is the bottom-left.
-                let v: Vec<Vec2> = v.chunks_exact(2).map(|c| Vec2::new(c[0], 1.0 - c[1])).collect();
-                if v.len() != n {
-                    return Err(Fail::at(f, format!("{} uvs for {n} positions", v.len())));
-                }
-                Some(v)
-            }
+            Some(a) => Some(
+                self.per_vertex(a, &format!("{field}.attributes[\"TEXCOORD_0\"]"), "uvs", n, 2, |c| {
+                    Vec2::new(c[0], 1.0 - c[1])
+                })?,
+            ),
             None => None,
         };
         let colors = match attr(Semantic::Colors(0)) {
             Some(a) => Some(self.vertex_colors(a, &format!("{field}.attributes[\"COLOR_0\"]"), n)?),
             None => None,
         };
-        let indices: Vec<u32> = match prim.indices {
-            Some(a) => {
-                let f = format!("{field}.indices");
-                let a = a.value();
-                match data::component_type(root, a) {
-                    Some(ComponentType::U8 | ComponentType::U16 | ComponentType::U32) => {}
-                    _ => {
-                        return Err(Fail::at(
-                            f,
-                            "indices must be UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT",
-                        ))
-                    }
-                }
-                read_accessor(root, &self.buffers, a, &f, &[Type::Scalar], |x| x as u32)?.0
-            }
-            None => {
-                if n >= u32::MAX as usize {
-                    return Err(Fail::at(pfield, "more than 2^32 - 2 vertices"));
-                }
-                (0..n as u32).collect()
-            }
-        };
+        let indices = self.indices(prim, &field, &pfield, n)?;
         let triangles = match triangles(mode, &indices) {
             Ok(t) => t,
             Err(left) => {
@@ -670,6 +644,48 @@ impl Loader<'_> {
             return Ok(None);
         }
         Ok(Some(mesh))
+    }
+
+    /// A per-vertex attribute (accessor `a`) of `width` floats per vertex (VEC2 or VEC3),
+    /// each turned into a value by `make`; there must be one per position.
+    fn per_vertex<T>(
+        &self,
+        a: usize,
+        field: &str,
+        what: &str,
+        n: usize,
+        width: usize,
+        make: impl Fn(&[f32]) -> T,
+    ) -> Result<Vec<T>, Fail> {
+        let ty = if width == 2 { Type::Vec2 } else { Type::Vec3 };
+        let (v, _) = read_accessor(self.root, &self.buffers, a, field, &[ty], |x| x as f32)?;
+        let v: Vec<T> = v.chunks_exact(width).map(make).collect();
+        if v.len() != n {
+            return Err(Fail::at(field, format!("{} {what} for {n} positions", v.len())));
+        }
+        Ok(v)
+    }
+
+    /// The primitive's vertex indices (unsigned integers), or 0..n without an index accessor.
+    fn indices(&self, prim: &json::mesh::Primitive, field: &str, pfield: &str, n: usize) -> Result<Vec<u32>, Fail> {
+        let Some(a) = prim.indices else {
+            if n >= u32::MAX as usize {
+                return Err(Fail::at(pfield, "more than 2^32 - 2 vertices"));
+            }
+            return Ok((0..n as u32).collect());
+        };
+        let f = format!("{field}.indices");
+        let a = a.value();
+        match data::component_type(self.root, a) {
+            Some(ComponentType::U8 | ComponentType::U16 | ComponentType::U32) => {}
+            _ => {
+                return Err(Fail::at(
+                    f,
+                    "indices must be UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT",
+                ))
+            }
+        }
+        Ok(read_accessor(self.root, &self.buffers, a, &f, &[Type::Scalar], |x| x as u32)?.0)
     }
 
     /// COLOR_0 (accessor `a`) for `n` vertices: RGB or RGBA (alpha unused, as glint renders
@@ -806,7 +822,48 @@ impl Loader<'_> {
 
     fn build_material(&mut self, i: usize, m: &json::Material) -> Result<MatInfo, Fail> {
         let field = format!("materials[{i}]");
-        let pbr = &m.pbr_metallic_roughness;
+        let (base_color, metallic, roughness) = self.metal_rough_textures(&m.pbr_metallic_roughness, &field)?;
+        let normal_map = self.normal_map(m, &field)?;
+        // occlusionTexture: ignored, a path tracer computes occlusion itself.
+        let (transmission, ior, strength) = self.material_extensions(m, &field);
+        match m.alpha_mode {
+            Checked::Valid(json::material::AlphaMode::Mask) => self.warn(
+                format!("{field}.alphaMode"),
+                "alphaMode MASK is not supported; glint renders the material opaque",
+            ),
+            Checked::Valid(json::material::AlphaMode::Blend) => self.warn(
+                format!("{field}.alphaMode"),
+                "alphaMode BLEND is not supported; glint renders the material opaque",
+            ),
+            _ => {}
+        }
+        let (emission, emission_texture) = self.emission(m, &field, strength)?;
+        let name = m.name.clone().unwrap_or(field);
+        let id = self.scene.add_material(
+            name,
+            Material::MetalRough {
+                base_color,
+                metallic,
+                roughness,
+                transmission,
+                ior,
+                normal_map,
+            },
+        );
+        Ok(MatInfo {
+            id,
+            emission,
+            emission_texture,
+            double_sided: m.double_sided,
+        })
+    }
+
+    /// pbrMetallicRoughness: base colour, metallic and roughness (textures times factors).
+    fn metal_rough_textures(
+        &mut self,
+        pbr: &json::material::PbrMetallicRoughness,
+        field: &str,
+    ) -> Result<(Texture, Texture, Texture), Fail> {
         let pfield = format!("{field}.pbrMetallicRoughness");
         let [r, g, b, _alpha] = pbr.base_color_factor.0;
         let base = Vec3::new(r, g, b);
@@ -837,7 +894,12 @@ impl Loader<'_> {
             }
             None => (Texture::Constant(Vec3::splat(mf)), Texture::Constant(Vec3::splat(rf))),
         };
-        let normal_map = match &m.normal_texture {
+        Ok((base_color, metallic, roughness))
+    }
+
+    /// normalTexture, with its scale.
+    fn normal_map(&mut self, m: &json::Material, field: &str) -> Result<Option<NormalMap>, Fail> {
+        Ok(match &m.normal_texture {
             Some(n) => {
                 let nfield = format!("{field}.normalTexture");
                 let transform = n
@@ -851,8 +913,12 @@ impl Loader<'_> {
                 })
             }
             None => None,
-        };
-        // occlusionTexture: ignored, a path tracer computes occlusion itself.
+        })
+    }
+
+    /// KHR_materials_transmission, _ior and _emissive_strength: (transmission, ior,
+    /// emissive strength), out-of-range values replaced by the defaults.
+    fn material_extensions(&mut self, m: &json::Material, field: &str) -> (f32, f32, f32) {
         let ext = m.extensions.as_ref();
         let (transmission, ior, strength) = match ext {
             Some(e) => {
@@ -879,17 +945,17 @@ impl Loader<'_> {
         } else {
             0.0
         };
-        match m.alpha_mode {
-            Checked::Valid(json::material::AlphaMode::Mask) => self.warn(
-                format!("{field}.alphaMode"),
-                "alphaMode MASK is not supported; glint renders the material opaque",
-            ),
-            Checked::Valid(json::material::AlphaMode::Blend) => self.warn(
-                format!("{field}.alphaMode"),
-                "alphaMode BLEND is not supported; glint renders the material opaque",
-            ),
-            _ => {}
-        }
+        (transmission, ior, strength)
+    }
+
+    /// The emission (factor x strength x texture) and its texture where it varies; `None`
+    /// for a material that does not glow.
+    fn emission(
+        &mut self,
+        m: &json::Material,
+        field: &str,
+        strength: f32,
+    ) -> Result<(Option<Vec3>, Option<Arc<ImageTexture>>), Fail> {
         let mut emission = Vec3::from(m.emissive_factor.0) * strength;
         let mut emission_texture = None;
         if let Some(t) = m.emissive_texture.as_ref().filter(|_| emission.max_element() > 0.0) {
@@ -904,24 +970,7 @@ impl Loader<'_> {
             }
         }
         let emission = (emission.is_finite() && emission.max_element() > 0.0).then_some(emission.max(Vec3::ZERO));
-        let name = m.name.clone().unwrap_or(field);
-        let id = self.scene.add_material(
-            name,
-            Material::MetalRough {
-                base_color,
-                metallic,
-                roughness,
-                transmission,
-                ior,
-                normal_map,
-            },
-        );
-        Ok(MatInfo {
-            id,
-            emission,
-            emission_texture,
-            double_sided: m.double_sided,
-        })
+        Ok((emission, emission_texture))
     }
 
     fn finish(mut self) -> Result<SceneFile, Fail> {
