@@ -9,6 +9,7 @@
 //! that reads bytes ([`data`]) checks offsets, strides and counts against the data before
 //! reading or allocating. Nothing here panics on any input.
 
+mod animation;
 mod data;
 
 use crate::cameras::NamedCamera;
@@ -93,10 +94,24 @@ pub fn load_gltf(path: &Path) -> Result<SceneFile, SceneError> {
 /// Parses a glTF document (.gltf JSON or .glb bytes). `file` names it in errors and
 /// warnings; `dir` is the folder relative URIs resolve against.
 pub fn parse_gltf(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, SceneError> {
-    parse(bytes, file, dir).map_err(|f| f.into_error(file))
+    parse_gltf_at(bytes, file, dir, 0.0)
 }
 
-fn parse(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, Fail> {
+/// [`parse_gltf`] with the nodes' animations evaluated at `time` seconds. An animated
+/// file's [`SceneFile::animation`] keeps the bytes, to evaluate it at other times.
+pub fn parse_gltf_at(bytes: &[u8], file: &str, dir: &Path, time: f32) -> Result<SceneFile, SceneError> {
+    let mut sf = parse(bytes, file, dir, time).map_err(|f| f.into_error(file))?;
+    if let Some(a) = &mut sf.animation {
+        a.source = crate::scene::AnimSource::Gltf {
+            bytes: bytes.into(),
+            file: file.to_string(),
+            dir: dir.to_path_buf(),
+        };
+    }
+    Ok(sf)
+}
+
+fn parse(bytes: &[u8], file: &str, dir: &Path, time: f32) -> Result<SceneFile, Fail> {
     let (json_bytes, bin) = if bytes.starts_with(b"glTF") {
         let glb = data::split_glb(bytes).map_err(|m| Fail::at("", m))?;
         (glb.json, glb.bin)
@@ -169,13 +184,19 @@ fn parse(bytes: &[u8], file: &str, dir: &Path) -> Result<SceneFile, Fail> {
         return Err(Fail::at(path.to_string(), format!("{what}{more}")));
     }
     let buffers = Buffers::load(&root, bin, dir)?;
+    let mut warnings = Vec::new();
+    let anims = animation::read(&root, &buffers, &mut |path, message| {
+        warnings.push(format!("{file}: {path}: {message}"))
+    })?;
     let mut loader = Loader {
         file,
         dir,
         root: &root,
         buffers,
         scene: Scene::new(),
-        warnings: Vec::new(),
+        warnings,
+        anims,
+        time,
         textures: HashMap::new(),
         materials: HashMap::new(),
         meshes: HashMap::new(),
@@ -203,6 +224,9 @@ struct Loader<'a> {
     buffers: Buffers<'a>,
     scene: Scene,
     warnings: Vec<String>,
+    /// The nodes' animations, evaluated at `time` (seconds).
+    anims: animation::NodeAnimations,
+    time: f32,
     /// By image, sRGB decoding, and wrap along s and t.
     textures: HashMap<(usize, bool, Wrap, Wrap), Arc<ImageTexture>>,
     materials: HashMap<Option<usize>, MatInfo>,
@@ -229,6 +253,29 @@ fn local_transform(node: &json::Node) -> Mat4 {
 }
 
 impl Loader<'_> {
+    /// The node's transform at the loader's time: its animated parts sampled, the others
+    /// as the node gives them. glTF forbids animating a node given by a matrix.
+    fn local_transform(&mut self, n: usize, node: &json::Node) -> Mat4 {
+        let Some(anim) = self.anims.by_node.get(&n) else {
+            return local_transform(node);
+        };
+        if node.matrix.is_some() {
+            self.warn(
+                format!("nodes[{n}].matrix"),
+                "an animated node must not have a matrix (glTF 2.0, 5.25); glint ignores its animation",
+            );
+            return local_transform(node);
+        }
+        let rest = glint_core::animation::Trs {
+            translation: node.translation.map_or(Vec3::ZERO, Vec3::from),
+            rotation: node
+                .rotation
+                .map_or(Quat::IDENTITY, |q| Quat::from_array(q.0).normalize()),
+            scale: node.scale.map_or(Vec3::ONE, Vec3::from),
+        };
+        Mat4::from(anim.at(self.time, rest).matrix())
+    }
+
     fn warn(&mut self, path: impl AsRef<str>, message: impl AsRef<str>) {
         self.warnings
             .push(format!("{}: {}: {}", self.file, path.as_ref(), message.as_ref()));
@@ -243,15 +290,6 @@ impl Loader<'_> {
                     format!("the extension {e} is not supported; glint ignores it"),
                 );
             }
-        }
-        if !root.animations.is_empty() {
-            self.warn(
-                "animations",
-                format!(
-                    "{} animations are not supported; glint renders the nodes' static transforms",
-                    root.animations.len()
-                ),
-            );
         }
         let roots: Vec<usize> = match root.scene {
             Some(s) => root
@@ -305,7 +343,7 @@ impl Loader<'_> {
                 );
                 continue;
             }
-            let world = parent * local_transform(node);
+            let world = parent * self.local_transform(n, node);
             self.node(n, node, world)?;
             if let Some(children) = &node.children {
                 for c in children.iter().rev() {
@@ -556,56 +594,30 @@ impl Loader<'_> {
         let positions: Vec<Vec3> = p.chunks_exact(3).map(Vec3::from_slice).collect();
         let n = positions.len();
         let normals = match attr(Semantic::Normals) {
-            Some(a) => {
-                let f = format!("{field}.attributes[\"NORMAL\"]");
-                let (v, _) = read_accessor(root, &self.buffers, a, &f, &[Type::Vec3], |x| x as f32)?;
-                let v: Vec<Vec3> = v.chunks_exact(3).map(Vec3::from_slice).collect();
-                if v.len() != n {
-                    return Err(Fail::at(f, format!("{} normals for {n} positions", v.len())));
-                }
-                Some(v)
-            }
+            Some(a) => Some(self.per_vertex(
+                a,
+                &format!("{field}.attributes[\"NORMAL\"]"),
+                "normals",
+                n,
+                3,
+                Vec3::from_slice,
+            )?),
             None => None,
         };
+        // glTF's uv origin is the image's top-left; glint's is the bottom-left.
         let uvs = match attr(Semantic::TexCoords(0)) {
-            Some(a) => {
-                let f = format!("{field}.attributes[\"TEXCOORD_0\"]");
-                let (v, _) = read_accessor(root, &self.buffers, a, &f, &[Type::Vec2], |x| x as f32)?;
-                // glTF's uv origin is the image's top-left; glint's is the bottom-left.
-                let v: Vec<Vec2> = v.chunks_exact(2).map(|c| Vec2::new(c[0], 1.0 - c[1])).collect();
-                if v.len() != n {
-                    return Err(Fail::at(f, format!("{} uvs for {n} positions", v.len())));
-                }
-                Some(v)
-            }
+            Some(a) => Some(
+                self.per_vertex(a, &format!("{field}.attributes[\"TEXCOORD_0\"]"), "uvs", n, 2, |c| {
+                    Vec2::new(c[0], 1.0 - c[1])
+                })?,
+            ),
             None => None,
         };
         let colors = match attr(Semantic::Colors(0)) {
             Some(a) => Some(self.vertex_colors(a, &format!("{field}.attributes[\"COLOR_0\"]"), n)?),
             None => None,
         };
-        let indices: Vec<u32> = match prim.indices {
-            Some(a) => {
-                let f = format!("{field}.indices");
-                let a = a.value();
-                match data::component_type(root, a) {
-                    Some(ComponentType::U8 | ComponentType::U16 | ComponentType::U32) => {}
-                    _ => {
-                        return Err(Fail::at(
-                            f,
-                            "indices must be UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT",
-                        ))
-                    }
-                }
-                read_accessor(root, &self.buffers, a, &f, &[Type::Scalar], |x| x as u32)?.0
-            }
-            None => {
-                if n >= u32::MAX as usize {
-                    return Err(Fail::at(pfield, "more than 2^32 - 2 vertices"));
-                }
-                (0..n as u32).collect()
-            }
-        };
+        let indices = self.indices(prim, &field, &pfield, n)?;
         let triangles = match triangles(mode, &indices) {
             Ok(t) => t,
             Err(left) => {
@@ -632,6 +644,48 @@ impl Loader<'_> {
             return Ok(None);
         }
         Ok(Some(mesh))
+    }
+
+    /// A per-vertex attribute (accessor `a`) of `width` floats per vertex (VEC2 or VEC3),
+    /// each turned into a value by `make`; there must be one per position.
+    fn per_vertex<T>(
+        &self,
+        a: usize,
+        field: &str,
+        what: &str,
+        n: usize,
+        width: usize,
+        make: impl Fn(&[f32]) -> T,
+    ) -> Result<Vec<T>, Fail> {
+        let ty = if width == 2 { Type::Vec2 } else { Type::Vec3 };
+        let (v, _) = read_accessor(self.root, &self.buffers, a, field, &[ty], |x| x as f32)?;
+        let v: Vec<T> = v.chunks_exact(width).map(make).collect();
+        if v.len() != n {
+            return Err(Fail::at(field, format!("{} {what} for {n} positions", v.len())));
+        }
+        Ok(v)
+    }
+
+    /// The primitive's vertex indices (unsigned integers), or 0..n without an index accessor.
+    fn indices(&self, prim: &json::mesh::Primitive, field: &str, pfield: &str, n: usize) -> Result<Vec<u32>, Fail> {
+        let Some(a) = prim.indices else {
+            if n >= u32::MAX as usize {
+                return Err(Fail::at(pfield, "more than 2^32 - 2 vertices"));
+            }
+            return Ok((0..n as u32).collect());
+        };
+        let f = format!("{field}.indices");
+        let a = a.value();
+        match data::component_type(self.root, a) {
+            Some(ComponentType::U8 | ComponentType::U16 | ComponentType::U32) => {}
+            _ => {
+                return Err(Fail::at(
+                    f,
+                    "indices must be UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT",
+                ))
+            }
+        }
+        Ok(read_accessor(self.root, &self.buffers, a, &f, &[Type::Scalar], |x| x as u32)?.0)
     }
 
     /// COLOR_0 (accessor `a`) for `n` vertices: RGB or RGBA (alpha unused, as glint renders
@@ -768,7 +822,48 @@ impl Loader<'_> {
 
     fn build_material(&mut self, i: usize, m: &json::Material) -> Result<MatInfo, Fail> {
         let field = format!("materials[{i}]");
-        let pbr = &m.pbr_metallic_roughness;
+        let (base_color, metallic, roughness) = self.metal_rough_textures(&m.pbr_metallic_roughness, &field)?;
+        let normal_map = self.normal_map(m, &field)?;
+        // occlusionTexture: ignored, a path tracer computes occlusion itself.
+        let (transmission, ior, strength) = self.material_extensions(m, &field);
+        match m.alpha_mode {
+            Checked::Valid(json::material::AlphaMode::Mask) => self.warn(
+                format!("{field}.alphaMode"),
+                "alphaMode MASK is not supported; glint renders the material opaque",
+            ),
+            Checked::Valid(json::material::AlphaMode::Blend) => self.warn(
+                format!("{field}.alphaMode"),
+                "alphaMode BLEND is not supported; glint renders the material opaque",
+            ),
+            _ => {}
+        }
+        let (emission, emission_texture) = self.emission(m, &field, strength)?;
+        let name = m.name.clone().unwrap_or(field);
+        let id = self.scene.add_material(
+            name,
+            Material::MetalRough {
+                base_color,
+                metallic,
+                roughness,
+                transmission,
+                ior,
+                normal_map,
+            },
+        );
+        Ok(MatInfo {
+            id,
+            emission,
+            emission_texture,
+            double_sided: m.double_sided,
+        })
+    }
+
+    /// pbrMetallicRoughness: base colour, metallic and roughness (textures times factors).
+    fn metal_rough_textures(
+        &mut self,
+        pbr: &json::material::PbrMetallicRoughness,
+        field: &str,
+    ) -> Result<(Texture, Texture, Texture), Fail> {
         let pfield = format!("{field}.pbrMetallicRoughness");
         let [r, g, b, _alpha] = pbr.base_color_factor.0;
         let base = Vec3::new(r, g, b);
@@ -799,7 +894,12 @@ impl Loader<'_> {
             }
             None => (Texture::Constant(Vec3::splat(mf)), Texture::Constant(Vec3::splat(rf))),
         };
-        let normal_map = match &m.normal_texture {
+        Ok((base_color, metallic, roughness))
+    }
+
+    /// normalTexture, with its scale.
+    fn normal_map(&mut self, m: &json::Material, field: &str) -> Result<Option<NormalMap>, Fail> {
+        Ok(match &m.normal_texture {
             Some(n) => {
                 let nfield = format!("{field}.normalTexture");
                 let transform = n
@@ -813,8 +913,12 @@ impl Loader<'_> {
                 })
             }
             None => None,
-        };
-        // occlusionTexture: ignored, a path tracer computes occlusion itself.
+        })
+    }
+
+    /// KHR_materials_transmission, _ior and _emissive_strength: (transmission, ior,
+    /// emissive strength), out-of-range values replaced by the defaults.
+    fn material_extensions(&mut self, m: &json::Material, field: &str) -> (f32, f32, f32) {
         let ext = m.extensions.as_ref();
         let (transmission, ior, strength) = match ext {
             Some(e) => {
@@ -841,17 +945,17 @@ impl Loader<'_> {
         } else {
             0.0
         };
-        match m.alpha_mode {
-            Checked::Valid(json::material::AlphaMode::Mask) => self.warn(
-                format!("{field}.alphaMode"),
-                "alphaMode MASK is not supported; glint renders the material opaque",
-            ),
-            Checked::Valid(json::material::AlphaMode::Blend) => self.warn(
-                format!("{field}.alphaMode"),
-                "alphaMode BLEND is not supported; glint renders the material opaque",
-            ),
-            _ => {}
-        }
+        (transmission, ior, strength)
+    }
+
+    /// The emission (factor x strength x texture) and its texture where it varies; `None`
+    /// for a material that does not glow.
+    fn emission(
+        &mut self,
+        m: &json::Material,
+        field: &str,
+        strength: f32,
+    ) -> Result<(Option<Vec3>, Option<Arc<ImageTexture>>), Fail> {
         let mut emission = Vec3::from(m.emissive_factor.0) * strength;
         let mut emission_texture = None;
         if let Some(t) = m.emissive_texture.as_ref().filter(|_| emission.max_element() > 0.0) {
@@ -866,24 +970,7 @@ impl Loader<'_> {
             }
         }
         let emission = (emission.is_finite() && emission.max_element() > 0.0).then_some(emission.max(Vec3::ZERO));
-        let name = m.name.clone().unwrap_or(field);
-        let id = self.scene.add_material(
-            name,
-            Material::MetalRough {
-                base_color,
-                metallic,
-                roughness,
-                transmission,
-                ior,
-                normal_map,
-            },
-        );
-        Ok(MatInfo {
-            id,
-            emission,
-            emission_texture,
-            double_sided: m.double_sided,
-        })
+        Ok((emission, emission_texture))
     }
 
     fn finish(mut self) -> Result<SceneFile, Fail> {
@@ -911,6 +998,15 @@ impl Loader<'_> {
             tonemap: ToneMap::default(),
             exposure: 0.0,
             warnings: self.warnings,
+            animation: self.anims.range.map(|(start, end)| crate::scene::Animation {
+                start,
+                end,
+                fps: None,
+                animated: self.anims.by_node.len(),
+                time: self.time,
+                // Filled in by `parse_gltf_at`, which holds the bytes.
+                source: crate::scene::AnimSource::Still,
+            }),
         })
     }
 }
