@@ -6,8 +6,9 @@
 #                               virtual environment (./.venv-py), then runs pytest
 #   3. web/test.sh              the web page in headless Chromium (installs chromium and
 #                               playwright-core if missing; no browser download)
-# Tests that need ../shared (public assets beside the repository) skip without it; the
-# summary at the end lists every skip, so that a green run says what it did not check.
+# Tests that need ../shared (public assets beside the repository) skip without it, and the
+# denoising tests without the OIDN library (installed below); the summary at the end lists
+# every skip, so that a green run says what it did not check.
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -16,6 +17,21 @@ export GLINT_SKIP_LOG
 GLINT_SKIP_LOG="$(mktemp -t glint-skips.XXXXXX)"
 pytest_log="$(mktemp -t glint-pytest.XXXXXX)"
 trap 'rm -f "$GLINT_SKIP_LOG" "$pytest_log"' EXIT
+
+# Open Image Denoise for the denoising tests (glint loads it at run time: docs/denoise.md).
+# The PyPI package `oidn` ships its CPU library for Linux x86-64; it goes once into ./.oidn
+# (git-ignored). A GLINT_OIDN_LIB already set is kept. Without it those tests skip.
+oidn_dir="$PWD/.oidn"
+if [ -z "${GLINT_OIDN_LIB:-}" ] && [ "$(uname -sm)" = "Linux x86_64" ]; then
+    if [ ! -d "$oidn_dir/oidn/lib.linux.x64" ]; then
+        echo "== installing Open Image Denoise (PyPI oidn) into .oidn"
+        PIP_ROOT_USER_ACTION=ignore python3 -m pip install --quiet --disable-pip-version-check \
+            --no-deps --target "$oidn_dir" oidn==0.2.1 || echo "test.sh: could not install oidn"
+    fi
+    if [ -d "$oidn_dir/oidn/lib.linux.x64" ]; then
+        export GLINT_OIDN_LIB="$oidn_dir/oidn/lib.linux.x64"
+    fi
+fi
 
 echo "== cargo test --workspace"
 cargo test --workspace

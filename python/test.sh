@@ -28,6 +28,10 @@ venv="$(cd "$venv" && pwd)"
 # build that `cargo test --workspace` makes too.
 cargo build --quiet -p glint-cli --manifest-path "$repo/Cargo.toml"
 export GLINT_BIN="${GLINT_BIN:-${CARGO_TARGET_DIR:-$repo/target}/debug/glint}"
+# The OIDN library ./test.sh installs, for the denoising tests (tests/test_denoise.py).
+if [ -z "${GLINT_OIDN_LIB:-}" ] && [ -d "$repo/.oidn/oidn/lib.linux.x64" ]; then
+    export GLINT_OIDN_LIB="$repo/.oidn/oidn/lib.linux.x64"
+fi
 
 # Run from the repo root, so that the source tree's python/glint (without the native
 # module) does not shadow the installed package.

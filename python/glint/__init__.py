@@ -42,6 +42,7 @@ __all__ = [
     "convert",
     "material",
     "render",
+    "denoise",
     "write_png",
     "write_exr",
     "write_image",
@@ -75,7 +76,10 @@ class RenderResult:
 
     ``image`` (H, W, 3) linear RGB; ``albedo`` (H, W, 3) and ``normal`` (H, W, 3, unit
     vectors, world space) of the first surface each pixel sees, and ``depth`` (H, W), its
-    distance along the ray: the inputs of denoisers, as ``glint render --aux`` writes them.
+    distance along the ray: the inputs of denoisers, as ``glint render --aux`` writes them
+    (albedo and normal are those of the first non-specular surface: seen through mirrors
+    and smooth glass, as Open Image Denoise expects). With ``denoise=True``, ``image`` is
+    denoised and ``noisy`` is the render as it is (else None).
     ``stats``: spp, spp_mean, reason ("finished", "time_limit", "cancelled"), rays,
     converged_pixels, non_finite_samples, seconds.
     """
@@ -85,6 +89,7 @@ class RenderResult:
         self.albedo: Optional[np.ndarray] = d.pop("albedo", None)
         self.normal: Optional[np.ndarray] = d.pop("normal", None)
         self.depth: Optional[np.ndarray] = d.pop("depth", None)
+        self.noisy: Optional[np.ndarray] = d.pop("noisy", None)
         self.stats: Dict[str, Any] = d
 
     def __iter__(self):
@@ -392,6 +397,7 @@ def render(
     checkpoint_interval: float = 60.0,
     resume: Optional[PathLike] = None,
     window: Optional[tuple] = None,
+    denoise: Optional[bool] = None,
 ) -> Any:
     """Renders ``scene`` through its camera into an (H, W, 3) float32 array of linear RGB.
 
@@ -416,6 +422,11 @@ def render(
     ``window=(x0, y0, x1, y1)`` renders only the pixels [x0, x1) x [y0, y1) of the image,
     each exactly as the whole render makes it (adaptive sampling included): a
     (y1 - y0, x1 - x0, 3) tile. Tiles assemble into the whole image (:mod:`glint.farm`).
+
+    ``denoise=True`` (``glint render --denoise``; None takes the scene file's ``[render]
+    denoise``) returns the image denoised by Intel Open Image Denoise, guided by the path
+    tracer's albedo and normals: the floats ``glint render --denoise`` writes. It needs the
+    OIDN library (see :func:`denoise`); a window is never denoised on its own.
     """
     values = locals()
     settings = {k: values[k] for k in _SETTINGS}
@@ -426,7 +437,7 @@ def render(
     try:
         out, warnings, interrupt = scene._render(
             settings, aux, values["checkpoint"], float(checkpoint_interval), values["resume"], callback,
-            window=None if window is None else tuple(int(v) for v in window),
+            window=None if window is None else tuple(int(v) for v in window), denoise=denoise,
         )
     finally:
         close()
@@ -438,6 +449,21 @@ def render(
             raise RenderInterrupted(result) from interrupt
         raise interrupt
     return result
+
+
+def denoise(color: Any, albedo: Any = None, normal: Any = None, threads: Optional[int] = None) -> np.ndarray:
+    """Denoises an (H, W, 3) linear RGB image with Intel Open Image Denoise (its "RT" filter,
+    HDR), guided by an albedo image (each channel in [0, 1]) and a normal image (components
+    in [-1, 1]; only beside an albedo) of the same size, as ``glint.render(..., aux=True)``
+    returns them. Returns a new float32 array; the same floats as ``glint render --denoise``
+    for the same inputs. ``threads``: None or 0 = all cores. The GIL is released meanwhile.
+
+    OIDN's CPU library is loaded at the first call: from ``GLINT_OIDN_LIB`` (the library file
+    or its folder), else the system's ``libOpenImageDenoise.so.1``. ``pip install oidn``
+    provides it (folder ``SITE-PACKAGES/oidn/lib.linux.x64``); a RuntimeError says how when
+    it is missing. Bad arrays raise ValueError.
+    """
+    return _glint._denoise(color, albedo, normal, int(threads or 0))
 
 
 def write_image(path: PathLike, image: Any, tonemap: str = "clamp", exposure: float = 0.0) -> None:

@@ -269,9 +269,11 @@ class Scene:
         resume: Optional[str] = None,
         progress: Optional[Callable[[int, int], Any]] = None,
         window: Optional[Tuple[int, int, int, int]] = None,
+        denoise: Optional[bool] = None,
     ) -> Tuple[Dict[str, Any], List[str], Optional[BaseException]]:
         """The native render (use ``glint.render``): (image, aux images and stats; checkpoint
-        warnings; the exception a signal handler raised, which stopped the render)."""
+        warnings; the exception a signal handler raised, which stopped the render). With
+        ``denoise`` (None: the scene file's), "image" is denoised and "noisy" is the render."""
 
 def _material_json(json: str) -> Material:
     """A material from its scene-format table as JSON (use ``glint.material``)."""
@@ -288,3 +290,13 @@ def _write_image(path: Union[str, PathLike[str]], image: npt.ArrayLike, tonemap:
 
 def _encode_png(image: npt.ArrayLike, tonemap: str = "clamp", exposure: float = 0.0) -> bytes:
     """PNG bytes of an (H, W, 3) linear image (scaled by 2**exposure, tone-mapped, sRGB)."""
+
+def _denoise(
+    color: npt.ArrayLike,
+    albedo: Optional[npt.ArrayLike] = None,
+    normal: Optional[npt.ArrayLike] = None,
+    threads: int = 0,
+) -> npt.NDArray[np.float32]:
+    """Denoises an (H, W, 3) image with Open Image Denoise (use ``glint.denoise``): guided by
+    albedo and normal images of the same size. Raises ValueError for bad arrays and
+    RuntimeError when the OIDN library is missing (saying how to get it) or fails."""

@@ -181,6 +181,8 @@ def main():
     ap.add_argument("--sampler", default=None, help="glint --sampler (default: glint's own, sobol)")
     ap.add_argument("--time-limit", type=float, default=None, help="glint --time-limit in seconds")
     ap.add_argument("--ray-epsilon", type=float, default=None, help="glint --ray-epsilon (default: glint's own)")
+    ap.add_argument("--denoise", action="store_true",
+                    help="glint --denoise --keep-noisy: STEM.exr is denoised, STEM.noisy.exr the render as it is")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
@@ -216,6 +218,8 @@ def main():
         cmd += ["--time-limit", str(args.time_limit)]
     if args.ray_epsilon is not None:
         cmd += ["--ray-epsilon", repr(args.ray_epsilon)]
+    if args.denoise:
+        cmd += ["--denoise", "--keep-noisy"]
     t2 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True)
     t3 = time.perf_counter()

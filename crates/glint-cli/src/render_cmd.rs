@@ -149,6 +149,17 @@ pub struct RenderArgs {
     /// NAME.normal.EXT, NAME.depth.EXT (first hit; linear, best as .exr or .pfm).
     #[arg(long)]
     pub aux: bool,
+    /// Denoise the image with Intel Open Image Denoise (guided by the path tracer's albedo and
+    /// normals) and write the denoised image to --output. Needs the OIDN library: see
+    /// docs/denoise.md. The scene's [render] table can ask for it too (denoise = true).
+    #[arg(long)]
+    pub denoise: bool,
+    /// Do not denoise, even if the scene's [render] table says denoise = true.
+    #[arg(long, conflicts_with = "denoise")]
+    pub no_denoise: bool,
+    /// With denoising: also write the image as rendered, before denoising, as NAME.noisy.EXT.
+    #[arg(long)]
+    pub keep_noisy: bool,
     /// Save the render's state to this file now and then (and when stopped), to --resume later.
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
@@ -201,8 +212,9 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
         None => PathBuf::from("showcase.png"),
         Some(p) => PathBuf::from(p.file_stem().unwrap_or_default()).with_extension("png"),
     });
-    // Fail on a bad output name before spending time on the render.
+    // Fail on a bad output name, or a denoiser that is not there, before spending time on the render.
     let format = ImageFormat::from_path(&output).map_err(|e| e.to_string())?;
+    let denoise = denoise_wanted(&args, &sf)?;
 
     let build_seconds = build_accel(&mut sf, args.overrides.accel);
     let source = match args.scene.as_deref() {
@@ -224,7 +236,12 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
     };
     let out = render_with(&sf.scene, &sf.camera, &sf.render, fingerprint, &checkpoints, &hooks)?;
     progress.finish();
-    let film = write_outputs(&args, &sf, &out.acc, &output, format, tonemap, exposure)?;
+    let look = Look {
+        format,
+        tonemap,
+        exposure,
+    };
+    let film = write_outputs(&args, &sf, &out.acc, &output, look, denoise)?;
     if !args.quiet {
         summary(&sf, &out, &output, &film, build_seconds);
     }
@@ -243,21 +260,92 @@ fn for_format(film: Film, depth: bool, format: ImageFormat) -> Film {
     }
 }
 
-/// Writes the image (and with --aux the auxiliary images); returns the image's film.
+/// How images are written: the output's format and, for PNG, the tone mapping.
+#[derive(Clone, Copy)]
+struct Look {
+    format: ImageFormat,
+    tonemap: ToneMap,
+    exposure: f32,
+}
+
+impl Look {
+    fn write(&self, path: &Path, film: &Film) -> Result<(), String> {
+        write_image(path, film.width, film.height, &film.pixels, self.tonemap, self.exposure).map_err(|e| e.to_string())
+    }
+}
+
+/// Whether to denoise (--denoise, or the scene's `denoise = true` unless --no-denoise),
+/// checking that the OIDN library loads; --keep-noisy alone is an error.
+fn denoise_wanted(args: &RenderArgs, sf: &SceneFile) -> Result<bool, String> {
+    let denoise = (args.denoise || sf.denoise) && !args.no_denoise;
+    if args.keep_noisy && !denoise {
+        return Err("--keep-noisy keeps the image before denoising: it needs --denoise \
+                    (or denoise = true in the scene's [render] table)"
+            .into());
+    }
+    if denoise {
+        glint_denoise::available().map_err(|e| format!("--denoise: {e}"))?;
+        if !glint_denoise::guided(sf.render.integrator) {
+            eprintln!(
+                "warning: --denoise: the {} integrator makes no albedo or normal images; the image is denoised alone \
+                 (--integrator path gives the denoiser its guides)",
+                sf.render.integrator.name()
+            );
+        }
+    }
+    Ok(denoise)
+}
+
+/// The image to write to --output: the render, denoised when asked. With --keep-noisy,
+/// or when the denoiser fails, the render as it is goes to NAME.noisy.EXT first, so that a
+/// failed denoise loses no render time and --output never holds an image it does not name.
+fn final_image(
+    args: &RenderArgs,
+    sf: &SceneFile,
+    acc: &Accumulator,
+    output: &Path,
+    look: Look,
+    denoise: bool,
+) -> Result<Film, String> {
+    let depth = sf.render.integrator == Integrator::Depth;
+    if !denoise {
+        return Ok(for_format(acc.film(), depth, look.format));
+    }
+    let noisy_path = aux_path(output, "noisy");
+    if args.keep_noisy {
+        look.write(&noisy_path, &for_format(acc.film(), depth, look.format))?;
+    }
+    match glint_denoise::denoise_render(acc, sf.render.integrator, sf.render.threads) {
+        Ok(film) => Ok(for_format(film, depth, look.format)),
+        Err(e) => {
+            if !args.keep_noisy {
+                look.write(&noisy_path, &for_format(acc.film(), depth, look.format))?;
+            }
+            Err(format!(
+                "--denoise: {e}\nnothing was written to {}; the image before denoising is in {}",
+                output.display(),
+                noisy_path.display()
+            ))
+        }
+    }
+}
+
+/// Writes the image (denoised when asked; with --aux the auxiliary images too); returns the
+/// image's film.
 fn write_outputs(
     args: &RenderArgs,
     sf: &SceneFile,
     acc: &Accumulator,
     output: &Path,
-    format: ImageFormat,
-    tonemap: ToneMap,
-    exposure: f32,
+    look: Look,
+    denoise: bool,
 ) -> Result<Film, String> {
-    let film = for_format(acc.film(), sf.render.integrator == Integrator::Depth, format);
-    write_image(output, film.width, film.height, &film.pixels, tonemap, exposure).map_err(|e| e.to_string())?;
+    let film = final_image(args, sf, acc, output, look, denoise)?;
+    look.write(output, &film)?;
     if !args.aux {
         return Ok(film);
     }
+    let (format, tonemap) = (look.format, look.tonemap);
     let (albedo, normal, depth) = acc.aux_films();
     let png = format == ImageFormat::Png;
     // Normals in [-1, 1] are shown as (n + 1) / 2 in a PNG; floats keep them as they are.

@@ -39,9 +39,57 @@ position = [0, 0, 4]
 intensity = 10
 "#;
 
+/// The camera of [`SCENE`] looks at a mirror (tint 0.5) in the plane z = 0 that reflects
+/// every ray straight back, past the camera, onto a diffuse wall behind it (z = 10, facing
+/// -z): the albedo and normal the denoiser needs are the wall's, seen in the mirror.
+const MIRROR_SCENE: &str = r#"
+[camera]
+eye = [0, 0, 5]
+look_at = [0, 0, 0]
+fov = 40
+
+[render]
+width = 24
+height = 16
+spp = 4
+integrator = "path"
+
+[materials.mirror]
+type = "mirror"
+tint = [0.5, 0.5, 0.5]
+
+[materials.wall]
+type = "diffuse"
+albedo = [0.2, 0.4, 0.6]
+
+[[shapes]]
+type = "quad"
+corner = [-20, -20, 0]
+u = [40, 0, 0]
+v = [0, 40, 0]
+material = "mirror"
+
+[[shapes]]
+type = "quad"
+corner = [-50, -50, 10]
+u = [0, 100, 0]
+v = [100, 0, 0]
+material = "wall"
+
+[[lights]]
+type = "point"
+position = [0, 0, 4]
+intensity = 10
+"#;
+
 /// Renders the wall scene with --aux into `dir`; returns the (albedo, normal, depth) images.
 fn render_aux(dir: &Path) -> [(u32, u32, Vec<[f32; 3]>); 3] {
-    std::fs::write(dir.join("wall.toml"), SCENE).unwrap();
+    render_aux_of(dir, SCENE)
+}
+
+/// Renders scene source `scene` with --aux into `dir`; returns the (albedo, normal, depth) images.
+fn render_aux_of(dir: &Path, scene: &str) -> [(u32, u32, Vec<[f32; 3]>); 3] {
+    std::fs::write(dir.join("wall.toml"), scene).unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_glint"))
         .args(["render", "wall.toml", "-o", "out.pfm", "--aux", "--quiet"])
         .current_dir(dir)
@@ -87,5 +135,24 @@ fn aux_images_hold_albedo_normals_and_depth() {
                 depth[i][0]
             );
         }
+    }
+}
+
+#[test]
+fn aux_albedo_and_normal_are_the_first_non_specular_surface_seen_in_a_mirror() {
+    let dir = tempfile::tempdir().unwrap();
+    let [(w, h, albedo), (_, _, normal), (_, _, depth)] = render_aux_of(dir.path(), MIRROR_SCENE);
+    for i in 0..(w * h) as usize {
+        // The wall's albedo times the mirror's tint, as OIDN asks for specular surfaces.
+        for (c, want) in [0.1, 0.2, 0.3].into_iter().enumerate() {
+            assert!((albedo[i][c] - want).abs() < 1e-6, "albedo at {i}: {:?}", albedo[i]);
+        }
+        assert!(
+            normal[i][2] < -0.999,
+            "normal at {i} is not the wall's (-z): {:?}",
+            normal[i]
+        );
+        // The distance stays the first hit's: the mirror, 5 to about 5.4 away.
+        assert!((5.0..5.5).contains(&depth[i][0]), "depth at {i}: {}", depth[i][0]);
     }
 }

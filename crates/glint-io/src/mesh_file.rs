@@ -112,6 +112,7 @@ pub fn viewer_scene(file: &str, meshes: Vec<ViewerMesh>, warnings: Vec<String>) 
         render,
         tonemap: ToneMap::default(),
         exposure: 0.0,
+        denoise: false,
         warnings,
     })
 }

@@ -25,6 +25,8 @@ pub struct SceneFile {
     pub tonemap: ToneMap,
     /// Exposure in stops: the image is multiplied by 2^exposure before tone mapping.
     pub exposure: f32,
+    /// Denoise the finished image (glint TOML's `[render] denoise`; false in other formats).
+    pub denoise: bool,
     /// What loaded but is probably not what was meant (triangles skipped because they have
     /// zero area, a mesh without triangles, zero normals), each as
     /// `file:line:column: field: message` like an error. Empty for a clean file.

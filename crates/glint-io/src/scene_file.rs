@@ -85,6 +85,7 @@ pub fn parse_scene(source: &str, file_name: &str) -> Result<SceneFile, SceneErro
         render: render.settings,
         tonemap: render.tonemap,
         exposure: render.exposure,
+        denoise: render.denoise,
         warnings,
     })
 }
@@ -108,9 +109,10 @@ struct RenderPart {
     height: u32,
     tonemap: ToneMap,
     exposure: f32,
+    denoise: bool,
 }
 
-const RENDER_FIELDS: [&str; 16] = [
+const RENDER_FIELDS: [&str; 17] = [
     "width",
     "height",
     "spp",
@@ -127,6 +129,7 @@ const RENDER_FIELDS: [&str; 16] = [
     "min_spp",
     "time_limit",
     "clamp",
+    "denoise",
 ];
 
 fn read_render(ctx: &Ctx, root: &Obj) -> Result<RenderPart, SceneError> {
@@ -136,6 +139,7 @@ fn read_render(ctx: &Ctx, root: &Obj) -> Result<RenderPart, SceneError> {
         height: DEFAULT_HEIGHT,
         tonemap: ToneMap::default(),
         exposure: 0.0,
+        denoise: false,
     };
     let Some(field) = root.get("render") else {
         return Ok(part);
@@ -205,6 +209,9 @@ fn read_render(ctx: &Ctx, root: &Obj) -> Result<RenderPart, SceneError> {
     part.exposure = t.f32_or(ctx, "exposure", 0.0, "a number of stops from -64 to 64", |x| {
         x.abs() <= MAX_EXPOSURE
     })?;
+    if let Some(f) = t.get("denoise") {
+        part.denoise = f.boolean(ctx)?;
+    }
     Ok(part)
 }
 

@@ -13,6 +13,7 @@
 #![allow(clippy::useless_conversion)]
 
 mod convert;
+mod denoise;
 mod dict_scene;
 mod render;
 
@@ -301,6 +302,8 @@ struct PyScene {
     settings: RenderSettings,
     tonemap: ToneMap,
     exposure: f32,
+    /// The file's `[render] denoise` (what `glint.render(denoise=None)` does).
+    denoise: bool,
     /// Whether `scene`'s BVH is up to date.
     accel_ready: bool,
     /// The file the scene was loaded from, while it is unchanged (checkpoints name it).
@@ -363,6 +366,7 @@ impl PyScene {
         self.settings = file.render;
         self.tonemap = file.tonemap;
         self.exposure = file.exposure;
+        self.denoise = file.denoise;
         self.accel_ready = false;
         self.file = None;
         file.warnings
@@ -484,6 +488,7 @@ impl PyScene {
             settings: RenderSettings::default(),
             tonemap: ToneMap::Clamp,
             exposure: 0.0,
+            denoise: false,
             accel_ready: false,
             file: None,
             cameras: Vec::new(),
@@ -1030,7 +1035,7 @@ impl PyScene {
     /// returns (a dict with the image, aux images and stats; checkpoint warnings; the
     /// exception a signal handler raised, which stopped the render, or None).
     #[pyo3(signature = (settings, aux = false, checkpoint = None, checkpoint_interval = 60.0,
-                        resume = None, progress = None, window = None))]
+                        resume = None, progress = None, window = None, denoise = None))]
     #[allow(clippy::too_many_arguments)]
     fn _render<'py>(
         slf: &Bound<'_, Self>,
@@ -1042,11 +1047,16 @@ impl PyScene {
         resume: Option<std::path::PathBuf>,
         progress: Option<PyObject>,
         window: Option<(u32, u32, u32, u32)>,
+        denoise: Option<bool>,
     ) -> PyResult<(Bound<'py, PyDict>, Vec<String>, Option<PyObject>)> {
-        let (camera, base, file) = {
+        let (camera, base, file, scene_denoise) = {
             let s = slf.try_borrow()?;
-            (s.camera, s.settings, s.file.clone())
+            (s.camera, s.settings, s.file.clone(), s.denoise)
         };
+        let denoise = denoise::choice(denoise, scene_denoise, window.is_some())?;
+        if denoise {
+            denoise::check_available()?;
+        }
         let camera =
             camera.ok_or_else(|| PyValueError::new_err("the scene has no camera: call scene.set_camera(...) first"))?;
         let (camera, settings) = settings.apply(camera, base)?;
@@ -1068,7 +1078,12 @@ impl PyScene {
         let scene = PyScene::shared(slf)?;
         let (out, warnings, interrupt) =
             render::run(py, &scene, &camera, &settings, file.as_ref(), &ckpt, progress, window)?;
-        let result = render::result(py, out, aux, settings.spp)?;
+        let denoised = if denoise {
+            Some(denoise::render(py, &out.acc, settings.integrator, settings.threads)?)
+        } else {
+            None
+        };
+        let result = render::result(py, out, aux, settings.spp, denoised)?;
         Ok((result, warnings, interrupt.map(|e| e.into_value(py).into_any())))
     }
 
@@ -1188,5 +1203,6 @@ fn _glint(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_image, m)?)?;
     m.add_function(wrap_pyfunction!(_write_image, m)?)?;
     m.add_function(wrap_pyfunction!(_encode_png, m)?)?;
+    m.add_function(wrap_pyfunction!(denoise::_denoise, m)?)?;
     Ok(())
 }

@@ -171,9 +171,16 @@ pub fn image<'py>(py: Python<'py>, film: Film) -> PyResult<Bound<'py, PyArray3<f
     PyArray1::from_vec_bound(py, flat).reshape([h, w, 3])
 }
 
-/// The outcome as Python sees it: a dict with the image, optionally the auxiliary images,
-/// and how the render went.
-pub fn result<'py>(py: Python<'py>, out: Outcome, aux: bool, spp: u32) -> PyResult<Bound<'py, PyDict>> {
+/// The outcome as Python sees it: a dict with the image (the `denoised` one when given,
+/// then the render as it is under "noisy"), optionally the auxiliary images, and how the
+/// render went.
+pub fn result<'py>(
+    py: Python<'py>,
+    out: Outcome,
+    aux: bool,
+    spp: u32,
+    denoised: Option<Film>,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new_bound(py);
     let pixels = out.acc.pixels.len().max(1) as f64;
     if aux {
@@ -195,6 +202,12 @@ pub fn result<'py>(py: Python<'py>, out: Outcome, aux: bool, spp: u32) -> PyResu
     d.set_item("rays", out.stats.rays)?;
     d.set_item("non_finite_samples", out.stats.non_finite_samples)?;
     d.set_item("seconds", out.seconds)?;
-    d.set_item("image", image(py, out.acc.film())?)?;
+    match denoised {
+        Some(film) => {
+            d.set_item("image", image(py, film)?)?;
+            d.set_item("noisy", image(py, out.acc.film())?)?;
+        }
+        None => d.set_item("image", image(py, out.acc.film())?)?,
+    }
     Ok(d)
 }

@@ -41,8 +41,11 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
     }
 }
 
-/// What the first surface a camera ray meets looks like: the auxiliary images denoisers
-/// take (albedo, shading normal, distance).
+/// What a camera ray sees, for the auxiliary images denoisers take. As Open Image Denoise
+/// expects, albedo and normal are those of the first non-specular surface: a path is
+/// followed through mirrors and smooth glass, and the albedo there is weighted by what
+/// they pass on (the mean over samples is the Fresnel blend of what glass reflects and
+/// transmits). `depth` is the distance to the first surface itself. All zero on a miss.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FirstHit {
     pub albedo: Vec3,
@@ -51,7 +54,7 @@ pub struct FirstHit {
 }
 
 /// The radiance arriving at the camera along `ray`, by path tracing. `first` receives the
-/// first hit's albedo, normal and distance (zero on a miss).
+/// auxiliary albedo, normal and distance ([`FirstHit`]).
 pub fn radiance<S: Sampler, O: Observer>(
     scene: &Scene,
     lights: &LightTable,
@@ -107,6 +110,8 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
     let mut parent = None;
     let mut kind = SegmentKind::Primary;
     let mut history = History::default();
+    // The auxiliary albedo and normal wait for the first non-specular surface.
+    let mut aux_pending = true;
     loop {
         let seg = obs.begin_segment(parent, kind, depth, &ray, beta);
         obs.count_rays(1);
@@ -124,6 +129,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
         let wo_world = -ray.dir;
         let material = &scene.materials[object.material as usize];
         if depth == 1 {
+            // Kept if the path ends before a non-specular surface (max_depth 1).
             first.normal = s.shading_normal;
             first.depth = s.t;
         }
@@ -139,8 +145,11 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
             break;
         }
         let bsdf = surface_bsdf(object, material, &s, wo_world);
-        if depth == 1 {
-            first.albedo = bsdf.albedo();
+        if aux_pending && !bsdf.is_delta() {
+            // Clamped: refraction's 1/eta^2 can lift a throughput inside glass above 1.
+            first.albedo = (beta * bsdf.albedo()).clamp(Vec3::ZERO, Vec3::ONE);
+            first.normal = s.shading_normal;
+            aux_pending = false;
         }
         if bsdf == Bsdf::Black {
             history.note::<O>(seg, beta, l);

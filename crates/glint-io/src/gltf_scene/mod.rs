@@ -910,6 +910,7 @@ impl Loader<'_> {
             },
             tonemap: ToneMap::default(),
             exposure: 0.0,
+            denoise: false,
             warnings: self.warnings,
         })
     }

@@ -474,6 +474,7 @@ impl<'a> Builder<'a> {
             render: settings.render,
             tonemap: ToneMap::default(),
             exposure: 0.0,
+            denoise: false,
             warnings: self.warnings,
         })
     }

@@ -359,6 +359,7 @@ impl Loader {
             render: self.render,
             tonemap: ToneMap::default(),
             exposure: 0.0,
+            denoise: false,
             warnings: self.warnings,
         })
     }

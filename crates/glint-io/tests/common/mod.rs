@@ -11,12 +11,12 @@
 
 pub mod fuzz;
 pub mod images;
+pub mod skip;
 pub mod toml;
 
-use std::collections::BTreeSet;
-use std::io::Write;
+pub use skip::{skip, skip_log, skip_to};
+
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 
 /// ../shared beside the repository, or the folder `GLINT_SHARED` names (to check what the
 /// suite does without it: `GLINT_SHARED=/nonexistent ./test.sh`).
@@ -61,45 +61,4 @@ pub fn shared_logged(root: &Path, rel: &str, log: Option<&Path>) -> Option<PathB
 #[track_caller]
 pub fn shared_scene(rel: &str) -> Option<PathBuf> {
     shared(&format!("scenes/{rel}"))
-}
-
-/// Records that the running test skips, and why: a line on stderr, and one appended to the
-/// file named by `GLINT_SKIP_LOG` when it is set.
-pub fn skip(why: &str) {
-    skip_to(skip_log().as_deref(), why);
-}
-
-/// The file `GLINT_SKIP_LOG` names, if it is set.
-fn skip_log() -> Option<PathBuf> {
-    std::env::var_os("GLINT_SKIP_LOG").map(PathBuf::from)
-}
-
-/// [`skip`] with the log file given. Each line once per test binary (a property test asks
-/// at each of its cases).
-pub fn skip_to(log: Option<&Path>, why: &str) {
-    static SEEN: Mutex<BTreeSet<String>> = Mutex::new(BTreeSet::new());
-    let thread = std::thread::current();
-    let test = thread.name().unwrap_or("?");
-    let line = format!(
-        "{}/{}::{test}: {why}\n",
-        env!("CARGO_PKG_NAME"),
-        env!("CARGO_CRATE_NAME")
-    );
-    let new = SEEN.lock().map_or(true, |mut seen| seen.insert(line.clone()));
-    if !new {
-        return;
-    }
-    eprint!("skipped: {line}");
-    if let Some(log) = log {
-        // One write of one short line to a file opened for appending: lines from tests
-        // running at the same time do not interleave.
-        let written = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(log)
-            .and_then(|mut f| f.write_all(line.as_bytes()));
-        if let Err(e) = written {
-            panic!("cannot record the skip in GLINT_SKIP_LOG={}: {e}", log.display());
-        }
-    }
 }
