@@ -152,7 +152,8 @@ fn aux_albedo_and_normal_are_the_first_non_specular_surface_seen_in_a_mirror() {
             "normal at {i} is not the wall's (-z): {:?}",
             normal[i]
         );
-        // The distance stays the first hit's: the mirror, 5 to about 5.4 away.
-        assert!((5.0..5.5).contains(&depth[i][0]), "depth at {i}: {}", depth[i][0]);
+        // The distance stays the first hit's: the mirror, 5 (centre) to 6 (corners) away;
+        // the wall is 15 or more.
+        assert!((5.0..6.0).contains(&depth[i][0]), "depth at {i}: {}", depth[i][0]);
     }
 }
