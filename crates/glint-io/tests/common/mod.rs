@@ -14,6 +14,8 @@ pub mod images;
 pub mod skip;
 pub mod toml;
 
+// Each test file uses some of them.
+#[allow(unused_imports)]
 pub use skip::{skip, skip_log, skip_to};
 
 use std::path::{Path, PathBuf};
