@@ -43,8 +43,11 @@ pub fn render(py: Python<'_>, acc: &Accumulator, integrator: Integrator, threads
         .map_err(error)
 }
 
-/// An optional guide image (albedo or normal) as (W, H, pixels).
-fn guide<'py>(py: Python<'py>, image: Option<&Bound<'py, PyAny>>) -> PyResult<Option<(u32, u32, Vec<[f32; 3]>)>> {
+/// An image as (W, H, pixels), as `crate::image_rows` reads it.
+type Rows = (u32, u32, Vec<[f32; 3]>);
+
+/// An optional guide image (albedo or normal).
+fn guide<'py>(py: Python<'py>, image: Option<&Bound<'py, PyAny>>) -> PyResult<Option<Rows>> {
     image.map(|a| crate::image_rows(py, a)).transpose()
 }
 
