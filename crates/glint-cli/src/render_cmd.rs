@@ -146,7 +146,8 @@ pub struct RenderArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub exposure: Option<f32>,
     /// Also write auxiliary images for denoisers, beside the output: NAME.albedo.EXT,
-    /// NAME.normal.EXT, NAME.depth.EXT (first hit; linear, best as .exr or .pfm).
+    /// NAME.normal.EXT (the first non-specular surface, seen through mirrors and glass),
+    /// NAME.depth.EXT (the first hit's distance); linear, best as .exr or .pfm.
     #[arg(long)]
     pub aux: bool,
     /// Denoise the image with Intel Open Image Denoise (guided by the path tracer's albedo and

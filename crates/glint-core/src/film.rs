@@ -64,7 +64,7 @@ pub struct PixelState {
     pub samples: u32,
     /// Adaptive sampling has judged this pixel converged: it takes no more samples.
     pub converged: bool,
-    /// Sums of the first hit's albedo, normal and depth (auxiliary images).
+    /// Sums of the auxiliary albedo, normal and depth (see `integrator::path::FirstHit`).
     pub albedo: [f32; 3],
     pub normal: [f32; 3],
     pub depth: f32,
