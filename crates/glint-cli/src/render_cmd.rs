@@ -237,12 +237,14 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
     };
     let out = render_with(&sf.scene, &sf.camera, &sf.render, fingerprint, &checkpoints, &hooks)?;
     progress.finish();
-    let look = Look {
+    let target = Target {
+        path: &output,
         format,
         tonemap,
         exposure,
+        denoise,
     };
-    let film = write_outputs(&args, &sf, &out.acc, &output, look, denoise)?;
+    let film = write_outputs(&args, &sf, &out.acc, &target)?;
     if !args.quiet {
         summary(&sf, &out, &output, &film, build_seconds);
     }
@@ -261,15 +263,17 @@ fn for_format(film: Film, depth: bool, format: ImageFormat) -> Film {
     }
 }
 
-/// How images are written: the output's format and, for PNG, the tone mapping.
-#[derive(Clone, Copy)]
-struct Look {
+/// Where and how the image goes: the output, its format, for PNG the tone mapping, and
+/// whether it is denoised first.
+struct Target<'a> {
+    path: &'a Path,
     format: ImageFormat,
     tonemap: ToneMap,
     exposure: f32,
+    denoise: bool,
 }
 
-impl Look {
+impl Target<'_> {
     fn write(&self, path: &Path, film: &Film) -> Result<(), String> {
         write_image(path, film.width, film.height, &film.pixels, self.tonemap, self.exposure).map_err(|e| e.to_string())
     }
@@ -300,31 +304,24 @@ fn denoise_wanted(args: &RenderArgs, sf: &SceneFile) -> Result<bool, String> {
 /// The image to write to --output: the render, denoised when asked. With --keep-noisy,
 /// or when the denoiser fails, the render as it is goes to NAME.noisy.EXT first, so that a
 /// failed denoise loses no render time and --output never holds an image it does not name.
-fn final_image(
-    args: &RenderArgs,
-    sf: &SceneFile,
-    acc: &Accumulator,
-    output: &Path,
-    look: Look,
-    denoise: bool,
-) -> Result<Film, String> {
+fn final_image(args: &RenderArgs, sf: &SceneFile, acc: &Accumulator, target: &Target) -> Result<Film, String> {
     let depth = sf.render.integrator == Integrator::Depth;
-    if !denoise {
-        return Ok(for_format(acc.film(), depth, look.format));
+    if !target.denoise {
+        return Ok(for_format(acc.film(), depth, target.format));
     }
-    let noisy_path = aux_path(output, "noisy");
+    let noisy_path = aux_path(target.path, "noisy");
     if args.keep_noisy {
-        look.write(&noisy_path, &for_format(acc.film(), depth, look.format))?;
+        target.write(&noisy_path, &for_format(acc.film(), depth, target.format))?;
     }
     match glint_denoise::denoise_render(acc, sf.render.integrator, sf.render.threads) {
-        Ok(film) => Ok(for_format(film, depth, look.format)),
+        Ok(film) => Ok(for_format(film, depth, target.format)),
         Err(e) => {
             if !args.keep_noisy {
-                look.write(&noisy_path, &for_format(acc.film(), depth, look.format))?;
+                target.write(&noisy_path, &for_format(acc.film(), depth, target.format))?;
             }
             Err(format!(
                 "--denoise: {e}\nnothing was written to {}; the image before denoising is in {}",
-                output.display(),
+                target.path.display(),
                 noisy_path.display()
             ))
         }
@@ -333,20 +330,14 @@ fn final_image(
 
 /// Writes the image (denoised when asked; with --aux the auxiliary images too); returns the
 /// image's film.
-fn write_outputs(
-    args: &RenderArgs,
-    sf: &SceneFile,
-    acc: &Accumulator,
-    output: &Path,
-    look: Look,
-    denoise: bool,
-) -> Result<Film, String> {
-    let film = final_image(args, sf, acc, output, look, denoise)?;
-    look.write(output, &film)?;
+fn write_outputs(args: &RenderArgs, sf: &SceneFile, acc: &Accumulator, target: &Target) -> Result<Film, String> {
+    let film = final_image(args, sf, acc, target)?;
+    target.write(target.path, &film)?;
+    let output = target.path;
     if !args.aux {
         return Ok(film);
     }
-    let (format, tonemap) = (look.format, look.tonemap);
+    let (format, tonemap) = (target.format, target.tonemap);
     let (albedo, normal, depth) = acc.aux_films();
     let png = format == ImageFormat::Png;
     // Normals in [-1, 1] are shown as (n + 1) / 2 in a PNG; floats keep them as they are.

@@ -39,35 +39,14 @@ position = [0, 0, 4]
 intensity = 10
 "#;
 
-/// The camera of [`SCENE`] looks at a mirror (tint 0.5) in the plane z = 0 that reflects
-/// every ray straight back, past the camera, onto a diffuse wall behind it (z = 10, facing
-/// -z): the albedo and normal the denoiser needs are the wall's, seen in the mirror.
-const MIRROR_SCENE: &str = r#"
-[camera]
-eye = [0, 0, 5]
-look_at = [0, 0, 0]
-fov = 40
-
-[render]
-width = 24
-height = 16
-spp = 4
-integrator = "path"
-
+/// [`SCENE`] with its wall turned into a mirror (tint 0.5), which reflects every ray
+/// straight back, past the camera, onto a diffuse wall behind it (z = 10, facing -z): the
+/// albedo and normal the denoiser needs are that wall's, seen in the mirror.
+fn mirror_scene() -> String {
+    let behind = r#"
 [materials.mirror]
 type = "mirror"
 tint = [0.5, 0.5, 0.5]
-
-[materials.wall]
-type = "diffuse"
-albedo = [0.2, 0.4, 0.6]
-
-[[shapes]]
-type = "quad"
-corner = [-20, -20, 0]
-u = [40, 0, 0]
-v = [0, 40, 0]
-material = "mirror"
 
 [[shapes]]
 type = "quad"
@@ -75,12 +54,9 @@ corner = [-50, -50, 10]
 u = [0, 100, 0]
 v = [100, 0, 0]
 material = "wall"
-
-[[lights]]
-type = "point"
-position = [0, 0, 4]
-intensity = 10
 "#;
+    SCENE.replacen("material = \"wall\"", "material = \"mirror\"", 1) + behind
+}
 
 /// Renders the wall scene with --aux into `dir`; returns the (albedo, normal, depth) images.
 fn render_aux(dir: &Path) -> [(u32, u32, Vec<[f32; 3]>); 3] {
@@ -141,7 +117,7 @@ fn aux_images_hold_albedo_normals_and_depth() {
 #[test]
 fn aux_albedo_and_normal_are_the_first_non_specular_surface_seen_in_a_mirror() {
     let dir = tempfile::tempdir().unwrap();
-    let [(w, h, albedo), (_, _, normal), (_, _, depth)] = render_aux_of(dir.path(), MIRROR_SCENE);
+    let [(w, h, albedo), (_, _, normal), (_, _, depth)] = render_aux_of(dir.path(), &mirror_scene());
     for i in 0..(w * h) as usize {
         // The wall's albedo times the mirror's tint, as OIDN asks for specular surfaces.
         for (c, want) in [0.1, 0.2, 0.3].into_iter().enumerate() {
