@@ -73,7 +73,18 @@ pub fn available() -> Result<(), DenoiseError> {
 pub fn denoise(inputs: &Inputs, threads: usize) -> Result<Vec<[f32; 3]>, DenoiseError> {
     check(inputs)?;
     let api = ffi::library()?;
-    let out = api.run_rt_filter(inputs, threads)?;
+    let (color, albedo, normal) = (
+        clamped(inputs.color, 0.0, f32::MAX),
+        inputs.albedo.map(|a| clamped(a, 0.0, 1.0)),
+        inputs.normal.map(|n| clamped(n, -1.0, 1.0)),
+    );
+    let ranged = Inputs {
+        color: &color,
+        albedo: albedo.as_deref(),
+        normal: normal.as_deref(),
+        ..*inputs
+    };
+    let out = api.run_rt_filter(&ranged, threads)?;
     if let Some(i) = out.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
         return Err(DenoiseError::Oidn(format!(
             "the denoised image has a NaN or infinite value at pixel {}",
@@ -119,6 +130,13 @@ fn check(inputs: &Inputs) -> Result<(), DenoiseError> {
         ));
     }
     Ok(())
+}
+
+/// `img` with every value in [lo, hi]: OIDN takes radiance >= 0 (a Mitchell filter's
+/// negative lobes can make a pixel slightly negative), albedo in [0, 1] and normals in
+/// [-1, 1].
+fn clamped(img: &[[f32; 3]], lo: f32, hi: f32) -> Vec<[f32; 3]> {
+    img.iter().map(|p| p.map(|v| v.clamp(lo, hi))).collect()
 }
 
 /// The relative mean squared error of `image` against `reference`, over all pixels and
@@ -190,6 +208,11 @@ mod tests {
         let c = [[0.5; 3]; 4];
         let e = check(&inputs(&c, None, Some(&c))).unwrap_err();
         assert!(e.to_string().contains("needs the albedo image too"), "{e}");
+    }
+
+    #[test]
+    fn values_are_clamped_to_what_oidn_takes() {
+        assert_eq!(clamped(&[[-0.5, 0.5, 7.0]], 0.0, 1.0), [[0.0, 0.5, 1.0]]);
     }
 
     #[test]
