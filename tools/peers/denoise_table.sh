@@ -16,10 +16,10 @@ HERE=$(cd "$(dirname "$0")" && pwd)
 PY=$PEERS/.venv/bin/python
 SCENES=${SCENES:-"cornell seed-spheres many-spheres"}
 LOW=${LOW:-"4 16 64"}
-HIGH=${HIGH:-1024}
+HIGH=${HIGH-1024}
 mkdir -p "$OUT"
 rel() { "$PY" "$PEERS/compare.py" --json --no-flip "$1" "$PEERS/refs/$2_mitsuba_ref.exr" |
-    python3 -c "import json,sys; print('%.5f' % json.load(sys.stdin)['relmse'])"; }
+    python3 -c "import json,sys; print('%.3g' % json.load(sys.stdin)['relmse'])"; }
 render() {  # scene spp [--denoise]
   python3 "$HERE/glint_adapter.py" "$PEERS/scenes/$1.json" --spp "$2" --threads 2 --seed 0 \
       --out "$OUT/$1_$2" --timing "$OUT/$1_$2.json" "${@:3}" >/dev/null
@@ -31,7 +31,9 @@ for s in $SCENES; do
     render "$s" "$n" --denoise
     echo "| $s | $n | $(rel "$OUT/${s}_$n.noisy.exr" "$s") | $(rel "$OUT/${s}_$n.exr" "$s") |"
   done
-  render "$s" "$HIGH"
-  echo "| $s | $HIGH | $(rel "$OUT/${s}_$HIGH.exr" "$s") | |"
+  if [ -n "$HIGH" ]; then  # HIGH= (empty) skips the long render
+    render "$s" "$HIGH"
+    echo "| $s | $HIGH | $(rel "$OUT/${s}_$HIGH.exr" "$s") | |"
+  fi
 done
 "$PY" "$HERE/denoise_pictures.py" "$PEERS" "$OUT" $SCENES

@@ -45,7 +45,8 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
 /// expects, albedo and normal are those of the first non-specular surface: a path is
 /// followed through mirrors and smooth glass, and the albedo there is weighted by what
 /// they pass on (the mean over samples is the Fresnel blend of what glass reflects and
-/// transmits). `depth` is the distance to the first surface itself. All zero on a miss.
+/// transmits); the sky seen through them counts as a white surface. `depth` is the
+/// distance to the first surface itself. All zero when the camera ray itself escapes.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FirstHit {
     pub albedo: Vec3,
@@ -121,6 +122,11 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
             obs.miss(seg, le);
             l += beta * le * w;
             history.note::<O>(seg, beta, l);
+            if aux_pending && depth > 1 {
+                // The sky behind a mirror or glass counts as white: a black albedo there
+                // would speckle the guide wherever glass shows both sky and surfaces.
+                first.albedo = beta.clamp(Vec3::ZERO, Vec3::ONE);
+            }
             break;
         };
         obs.hit(seg, &hit);
