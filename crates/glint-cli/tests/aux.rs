@@ -41,8 +41,9 @@ intensity = 10
 
 /// [`SCENE`] with its wall turned into a mirror (tint 0.5), which reflects every ray
 /// straight back, past the camera, onto a diffuse wall behind it (z = 10, facing -z): the
-/// albedo and normal the denoiser needs are that wall's, seen in the mirror.
-fn mirror_scene() -> String {
+/// albedo and normal the denoiser needs are that wall's, seen in the mirror. Without the
+/// wall the mirror shows the sky, which counts as white.
+fn mirror_scene(wall_behind: bool) -> String {
     let behind = r#"
 [materials.mirror]
 type = "mirror"
@@ -55,7 +56,15 @@ u = [0, 100, 0]
 v = [100, 0, 0]
 material = "wall"
 "#;
-    SCENE.replacen("material = \"wall\"", "material = \"mirror\"", 1) + behind
+    let mirror = SCENE.replacen("material = \"wall\"", "material = \"mirror\"", 1);
+    if wall_behind {
+        mirror + behind
+    } else {
+        mirror.replace(
+            "[materials.wall]",
+            "[materials.mirror]\ntype = \"mirror\"\ntint = 0.5\n\n[materials.wall]",
+        )
+    }
 }
 
 /// Renders the wall scene with --aux into `dir`; returns the (albedo, normal, depth) images.
@@ -117,7 +126,7 @@ fn aux_images_hold_albedo_normals_and_depth() {
 #[test]
 fn aux_albedo_and_normal_are_the_first_non_specular_surface_seen_in_a_mirror() {
     let dir = tempfile::tempdir().unwrap();
-    let [(w, h, albedo), (_, _, normal), (_, _, depth)] = render_aux_of(dir.path(), &mirror_scene());
+    let [(w, h, albedo), (_, _, normal), (_, _, depth)] = render_aux_of(dir.path(), &mirror_scene(true));
     for i in 0..(w * h) as usize {
         // The wall's albedo times the mirror's tint, as OIDN asks for specular surfaces.
         for (c, want) in [0.1, 0.2, 0.3].into_iter().enumerate() {
@@ -131,5 +140,18 @@ fn aux_albedo_and_normal_are_the_first_non_specular_surface_seen_in_a_mirror() {
         // The distance stays the first hit's: the mirror, 5 (centre) to 6 (corners) away;
         // the wall is 15 or more.
         assert!((5.0..6.0).contains(&depth[i][0]), "depth at {i}: {}", depth[i][0]);
+    }
+}
+
+#[test]
+fn the_sky_seen_in_a_mirror_counts_as_white_in_the_aux_albedo() {
+    let dir = tempfile::tempdir().unwrap();
+    let [(w, h, albedo), ..] = render_aux_of(dir.path(), &mirror_scene(false));
+    for i in 0..(w * h) as usize {
+        assert!(
+            albedo[i].iter().all(|&a| (a - 0.5).abs() < 1e-6),
+            "albedo at {i}: {:?}",
+            albedo[i]
+        );
     }
 }
