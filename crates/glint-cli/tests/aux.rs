@@ -147,11 +147,8 @@ fn aux_albedo_and_normal_are_the_first_non_specular_surface_seen_in_a_mirror() {
 fn the_sky_seen_in_a_mirror_counts_as_white_in_the_aux_albedo() {
     let dir = tempfile::tempdir().unwrap();
     let [(w, h, albedo), ..] = render_aux_of(dir.path(), &mirror_scene(false));
-    for i in 0..(w * h) as usize {
-        assert!(
-            albedo[i].iter().all(|&a| (a - 0.5).abs() < 1e-6),
-            "albedo at {i}: {:?}",
-            albedo[i]
-        );
+    assert_eq!(albedo.len(), (w * h) as usize);
+    for (i, a) in albedo.iter().enumerate() {
+        assert!(a.iter().all(|&c| (c - 0.5).abs() < 1e-6), "albedo at {i}: {a:?}");
     }
 }
