@@ -146,9 +146,21 @@ pub struct RenderArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub exposure: Option<f32>,
     /// Also write auxiliary images for denoisers, beside the output: NAME.albedo.EXT,
-    /// NAME.normal.EXT, NAME.depth.EXT (first hit; linear, best as .exr or .pfm).
+    /// NAME.normal.EXT (the first non-specular surface, seen through mirrors and glass),
+    /// NAME.depth.EXT (the first hit's distance); linear, best as .exr or .pfm.
     #[arg(long)]
     pub aux: bool,
+    /// Denoise the image with Intel Open Image Denoise (guided by the path tracer's albedo and
+    /// normals) and write the denoised image to --output. Needs the OIDN library: see
+    /// docs/denoise.md. The scene's [render] table can ask for it too (denoise = true).
+    #[arg(long)]
+    pub denoise: bool,
+    /// Do not denoise, even if the scene's [render] table says denoise = true.
+    #[arg(long, conflicts_with = "denoise")]
+    pub no_denoise: bool,
+    /// With denoising: also write the image as rendered, before denoising, as NAME.noisy.EXT.
+    #[arg(long)]
+    pub keep_noisy: bool,
     /// Save the render's state to this file now and then (and when stopped), to --resume later.
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
@@ -231,8 +243,9 @@ pub fn render_scene(args: &RenderArgs, mut sf: SceneFile, frame: Option<&FrameJo
         Some(f) => f.output.clone(),
         None => default_output(args),
     };
-    // Fail on a bad output name before spending time on the render.
+    // Fail on a bad output name, or a denoiser that is not there, before spending time on the render.
     let format = ImageFormat::from_path(&output).map_err(|e| e.to_string())?;
+    let denoise = denoise_wanted(args, &sf)?;
 
     let build_seconds = build_accel(&mut sf, args.overrides.accel);
     let source = match args.scene.as_deref() {
@@ -266,7 +279,14 @@ pub fn render_scene(args: &RenderArgs, mut sf: SceneFile, frame: Option<&FrameJo
             checkpoints.save.as_deref().unwrap_or(&output).display()
         ));
     }
-    let film = write_outputs(args, &sf, &out.acc, &output, format, tonemap, exposure)?;
+    let target = Target {
+        path: &output,
+        format,
+        tonemap,
+        exposure,
+        denoise,
+    };
+    let film = write_outputs(args, &sf, &out.acc, &target)?;
     if !args.quiet {
         summary(&sf, &out, &output, &film, build_seconds);
     }
@@ -293,21 +313,81 @@ fn for_format(film: Film, depth: bool, format: ImageFormat) -> Film {
     }
 }
 
-/// Writes the image (and with --aux the auxiliary images); returns the image's film.
-fn write_outputs(
-    args: &RenderArgs,
-    sf: &SceneFile,
-    acc: &Accumulator,
-    output: &Path,
+/// Where and how the image goes: the output, its format, for PNG the tone mapping, and
+/// whether it is denoised first.
+struct Target<'a> {
+    path: &'a Path,
     format: ImageFormat,
     tonemap: ToneMap,
     exposure: f32,
-) -> Result<Film, String> {
-    let film = for_format(acc.film(), sf.render.integrator == Integrator::Depth, format);
-    write_image(output, film.width, film.height, &film.pixels, tonemap, exposure).map_err(|e| e.to_string())?;
+    denoise: bool,
+}
+
+impl Target<'_> {
+    fn write(&self, path: &Path, film: &Film) -> Result<(), String> {
+        write_image(path, film.width, film.height, &film.pixels, self.tonemap, self.exposure).map_err(|e| e.to_string())
+    }
+}
+
+/// Whether to denoise (--denoise, or the scene's `denoise = true` unless --no-denoise),
+/// checking that the OIDN library loads; --keep-noisy alone is an error.
+fn denoise_wanted(args: &RenderArgs, sf: &SceneFile) -> Result<bool, String> {
+    let denoise = (args.denoise || sf.denoise) && !args.no_denoise;
+    if args.keep_noisy && !denoise {
+        return Err("--keep-noisy keeps the image before denoising: it needs --denoise \
+                    (or denoise = true in the scene's [render] table)"
+            .into());
+    }
+    if denoise {
+        glint_denoise::available().map_err(|e| format!("--denoise: {e}"))?;
+        if !glint_denoise::guided(sf.render.integrator) {
+            eprintln!(
+                "warning: --denoise: the {} integrator makes no albedo or normal images; the image is denoised alone \
+                 (--integrator path gives the denoiser its guides)",
+                sf.render.integrator.name()
+            );
+        }
+    }
+    Ok(denoise)
+}
+
+/// The image to write to --output: the render, denoised when asked. With --keep-noisy,
+/// or when the denoiser fails, the render as it is goes to NAME.noisy.EXT first, so that a
+/// failed denoise loses no render time and --output never holds an image it does not name.
+fn final_image(args: &RenderArgs, sf: &SceneFile, acc: &Accumulator, target: &Target) -> Result<Film, String> {
+    let depth = sf.render.integrator == Integrator::Depth;
+    if !target.denoise {
+        return Ok(for_format(acc.film(), depth, target.format));
+    }
+    let noisy_path = aux_path(target.path, "noisy");
+    if args.keep_noisy {
+        target.write(&noisy_path, &for_format(acc.film(), depth, target.format))?;
+    }
+    match glint_denoise::denoise_render(acc, sf.render.integrator, sf.render.threads) {
+        Ok(film) => Ok(for_format(film, depth, target.format)),
+        Err(e) => {
+            if !args.keep_noisy {
+                target.write(&noisy_path, &for_format(acc.film(), depth, target.format))?;
+            }
+            Err(format!(
+                "--denoise: {e}\nnothing was written to {}; the image before denoising is in {}",
+                target.path.display(),
+                noisy_path.display()
+            ))
+        }
+    }
+}
+
+/// Writes the image (denoised when asked; with --aux the auxiliary images too); returns the
+/// image's film.
+fn write_outputs(args: &RenderArgs, sf: &SceneFile, acc: &Accumulator, target: &Target) -> Result<Film, String> {
+    let film = final_image(args, sf, acc, target)?;
+    target.write(target.path, &film)?;
+    let output = target.path;
     if !args.aux {
         return Ok(film);
     }
+    let (format, tonemap) = (target.format, target.tonemap);
     let (albedo, normal, depth) = acc.aux_films();
     let png = format == ImageFormat::Png;
     // Normals in [-1, 1] are shown as (n + 1) / 2 in a PNG; floats keep them as they are.

@@ -39,9 +39,42 @@ position = [0, 0, 4]
 intensity = 10
 "#;
 
+/// [`SCENE`] with its wall turned into a mirror (tint 0.5), which reflects every ray
+/// straight back, past the camera, onto a diffuse wall behind it (z = 10, facing -z): the
+/// albedo and normal the denoiser needs are that wall's, seen in the mirror. Without the
+/// wall the mirror shows the sky, which counts as white.
+fn mirror_scene(wall_behind: bool) -> String {
+    let behind = r#"
+[materials.mirror]
+type = "mirror"
+tint = [0.5, 0.5, 0.5]
+
+[[shapes]]
+type = "quad"
+corner = [-50, -50, 10]
+u = [0, 100, 0]
+v = [100, 0, 0]
+material = "wall"
+"#;
+    let mirror = SCENE.replacen("material = \"wall\"", "material = \"mirror\"", 1);
+    if wall_behind {
+        mirror + behind
+    } else {
+        mirror.replace(
+            "[materials.wall]",
+            "[materials.mirror]\ntype = \"mirror\"\ntint = 0.5\n\n[materials.wall]",
+        )
+    }
+}
+
 /// Renders the wall scene with --aux into `dir`; returns the (albedo, normal, depth) images.
 fn render_aux(dir: &Path) -> [(u32, u32, Vec<[f32; 3]>); 3] {
-    std::fs::write(dir.join("wall.toml"), SCENE).unwrap();
+    render_aux_of(dir, SCENE)
+}
+
+/// Renders scene source `scene` with --aux into `dir`; returns the (albedo, normal, depth) images.
+fn render_aux_of(dir: &Path, scene: &str) -> [(u32, u32, Vec<[f32; 3]>); 3] {
+    std::fs::write(dir.join("wall.toml"), scene).unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_glint"))
         .args(["render", "wall.toml", "-o", "out.pfm", "--aux", "--quiet"])
         .current_dir(dir)
@@ -87,5 +120,35 @@ fn aux_images_hold_albedo_normals_and_depth() {
                 depth[i][0]
             );
         }
+    }
+}
+
+#[test]
+fn aux_albedo_and_normal_are_the_first_non_specular_surface_seen_in_a_mirror() {
+    let dir = tempfile::tempdir().unwrap();
+    let [(w, h, albedo), (_, _, normal), (_, _, depth)] = render_aux_of(dir.path(), &mirror_scene(true));
+    for i in 0..(w * h) as usize {
+        // The wall's albedo times the mirror's tint, as OIDN asks for specular surfaces.
+        for (c, want) in [0.1, 0.2, 0.3].into_iter().enumerate() {
+            assert!((albedo[i][c] - want).abs() < 1e-6, "albedo at {i}: {:?}", albedo[i]);
+        }
+        assert!(
+            normal[i][2] < -0.999,
+            "normal at {i} is not the wall's (-z): {:?}",
+            normal[i]
+        );
+        // The distance stays the first hit's: the mirror, 5 (centre) to 6 (corners) away;
+        // the wall is 15 or more.
+        assert!((5.0..6.0).contains(&depth[i][0]), "depth at {i}: {}", depth[i][0]);
+    }
+}
+
+#[test]
+fn the_sky_seen_in_a_mirror_counts_as_white_in_the_aux_albedo() {
+    let dir = tempfile::tempdir().unwrap();
+    let [(w, h, albedo), ..] = render_aux_of(dir.path(), &mirror_scene(false));
+    assert_eq!(albedo.len(), (w * h) as usize);
+    for (i, a) in albedo.iter().enumerate() {
+        assert!(a.iter().all(|&c| (c - 0.5).abs() < 1e-6), "albedo at {i}: {a:?}");
     }
 }

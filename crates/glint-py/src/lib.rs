@@ -13,6 +13,7 @@
 #![allow(clippy::useless_conversion)]
 
 mod convert;
+mod denoise;
 mod dict_scene;
 mod render;
 
@@ -291,6 +292,8 @@ struct PyScene {
     settings: RenderSettings,
     tonemap: ToneMap,
     exposure: f32,
+    /// The file's `[render] denoise` (what `glint.render(denoise=None)` does).
+    denoise: bool,
     /// Whether `scene`'s BVH is up to date.
     accel_ready: bool,
     /// The file the scene was loaded from, while it is unchanged (checkpoints name it).
@@ -405,6 +408,7 @@ impl PyScene {
         self.settings = file.render;
         self.tonemap = file.tonemap;
         self.exposure = file.exposure;
+        self.denoise = file.denoise;
         self.accel_ready = false;
         self.file = None;
         file.warnings
@@ -526,6 +530,7 @@ impl PyScene {
             settings: RenderSettings::default(),
             tonemap: ToneMap::Clamp,
             exposure: 0.0,
+            denoise: false,
             accel_ready: false,
             file: None,
             cameras: Vec::new(),
@@ -1034,7 +1039,7 @@ impl PyScene {
     /// `camera` renders one of the loaded file's cameras (as `select_camera` picks it)
     /// without changing the scene's.
     #[pyo3(signature = (settings, aux = false, checkpoint = None, checkpoint_interval = 60.0,
-                        resume = None, progress = None, window = None, camera = None))]
+                        resume = None, progress = None, window = None, camera = None, denoise = None))]
     #[allow(clippy::too_many_arguments)]
     fn _render<'py>(
         slf: &Bound<'_, Self>,
@@ -1047,12 +1052,17 @@ impl PyScene {
         progress: Option<PyObject>,
         window: Option<(u32, u32, u32, u32)>,
         camera: Option<&Bound<'_, PyAny>>,
+        denoise: Option<bool>,
     ) -> PyResult<(Bound<'py, PyDict>, Vec<String>, Option<PyObject>)> {
-        let (camera, base, file) = {
+        let (camera, base, file, scene_denoise) = {
             let s = slf.try_borrow()?;
             let chosen = camera.map(|which| s.file_camera(py, which)).transpose()?;
-            (chosen.or(s.camera), s.settings, s.file.clone())
+            (chosen.or(s.camera), s.settings, s.file.clone(), s.denoise)
         };
+        let denoise = denoise::choice(denoise, scene_denoise, window.is_some())?;
+        if denoise {
+            denoise::check_available()?;
+        }
         let camera =
             camera.ok_or_else(|| PyValueError::new_err("the scene has no camera: call scene.set_camera(...) first"))?;
         let (camera, settings) = render::apply(&render::overrides(settings)?, camera, base)?;
@@ -1074,7 +1084,12 @@ impl PyScene {
         let scene = PyScene::shared(slf)?;
         let (out, warnings, interrupt) =
             render::run(py, &scene, &camera, &settings, file.as_ref(), &ckpt, progress, window)?;
-        let result = render::result(py, out, aux, settings.spp)?;
+        let denoised = if denoise {
+            Some(denoise::render(py, &out.acc, settings.integrator, settings.threads)?)
+        } else {
+            None
+        };
+        let result = render::result(py, out, aux, settings.spp, denoised)?;
         Ok((result, warnings, interrupt.map(|e| e.into_value(py).into_any())))
     }
 
@@ -1196,5 +1211,6 @@ fn _glint(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_image, m)?)?;
     m.add_function(wrap_pyfunction!(_write_image, m)?)?;
     m.add_function(wrap_pyfunction!(_encode_png, m)?)?;
+    m.add_function(wrap_pyfunction!(denoise::_denoise, m)?)?;
     Ok(())
 }

@@ -41,8 +41,12 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
     }
 }
 
-/// What the first surface a camera ray meets looks like: the auxiliary images denoisers
-/// take (albedo, shading normal, distance).
+/// What a camera ray sees, for the auxiliary images denoisers take. As Open Image Denoise
+/// expects, albedo and normal are those of the first non-specular surface: a path is
+/// followed through mirrors and smooth glass, and the albedo there is weighted by what
+/// they pass on (the mean over samples is the Fresnel blend of what glass reflects and
+/// transmits); the sky seen through them counts as a white surface. `depth` is the
+/// distance to the first surface itself. All zero when the camera ray itself escapes.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FirstHit {
     pub albedo: Vec3,
@@ -51,7 +55,7 @@ pub struct FirstHit {
 }
 
 /// The radiance arriving at the camera along `ray`, by path tracing. `first` receives the
-/// first hit's albedo, normal and distance (zero on a miss).
+/// auxiliary albedo, normal and distance ([`FirstHit`]).
 pub fn radiance<S: Sampler, O: Observer>(
     scene: &Scene,
     lights: &LightTable,
@@ -107,6 +111,8 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
     let mut parent = None;
     let mut kind = SegmentKind::Primary;
     let mut history = History::default();
+    // The auxiliary albedo and normal wait for the first non-specular surface.
+    let mut aux_pending = true;
     loop {
         let seg = obs.begin_segment(parent, kind, depth, &ray, beta);
         obs.count_rays(1);
@@ -123,6 +129,11 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
             obs.miss(seg, le);
             l += beta * le * w;
             history.note::<O>(seg, beta, l);
+            if aux_pending && depth > 1 {
+                // The sky behind a mirror or glass counts as white: a black albedo there
+                // would speckle the guide wherever glass shows both sky and surfaces.
+                first.albedo = beta.clamp(Vec3::ZERO, Vec3::ONE);
+            }
             break;
         };
         obs.hit(seg, &hit);
@@ -131,6 +142,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
         let wo_world = -ray.dir;
         let material = &scene.materials[object.material as usize];
         if depth == 1 {
+            // Kept if the path ends before a non-specular surface (max_depth 1).
             first.normal = s.shading_normal;
             first.depth = s.t;
         }
@@ -146,8 +158,11 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
             break;
         }
         let bsdf = surface_bsdf(object, material, &s, wo_world);
-        if depth == 1 {
-            first.albedo = bsdf.albedo();
+        if aux_pending && !bsdf.is_delta() {
+            // Clamped: refraction's 1/eta^2 can lift a throughput inside glass above 1.
+            first.albedo = (beta * bsdf.albedo()).clamp(Vec3::ZERO, Vec3::ONE);
+            first.normal = s.shading_normal;
+            aux_pending = false;
         }
         if bsdf == Bsdf::Black {
             history.note::<O>(seg, beta, l);

@@ -997,6 +997,7 @@ impl Loader<'_> {
             },
             tonemap: ToneMap::default(),
             exposure: 0.0,
+            denoise: false,
             warnings: self.warnings,
             animation: self.anims.range.map(|(start, end)| crate::scene::Animation {
                 start,
