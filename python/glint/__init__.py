@@ -438,19 +438,20 @@ def render(
     return result
 
 
-def denoise(color: Any, albedo: Any = None, normal: Any = None, threads: Optional[int] = None) -> np.ndarray:
+def denoise(color: Any, albedo: Any = None, normal: Any = None) -> np.ndarray:
     """Denoises an (H, W, 3) linear RGB image with Intel Open Image Denoise (its "RT" filter,
     HDR), guided by an albedo image (each channel in [0, 1]) and a normal image (components
     in [-1, 1]; only beside an albedo) of the same size, as ``glint.render(..., aux=True)``
     returns them. Returns a new float32 array; the same floats as ``glint render --denoise``
-    for the same inputs. ``threads``: None or 0 = all cores. The GIL is released meanwhile.
+    for the same inputs. OIDN runs on one thread: with more, its output varies in the last
+    bits from run to run, and glint's results are deterministic. The GIL is released meanwhile.
 
     OIDN's CPU library is loaded at the first call: from ``GLINT_OIDN_LIB`` (the library file
     or its folder), else the system's ``libOpenImageDenoise.so.1``. ``pip install oidn``
     provides it (folder ``SITE-PACKAGES/oidn/lib.linux.x64``); a RuntimeError says how when
     it is missing. Bad arrays raise ValueError.
     """
-    return _glint._denoise(color, albedo, normal, int(threads or 0))
+    return _glint._denoise(color, albedo, normal)
 
 
 def write_image(path: PathLike, image: Any, tonemap: str = "clamp", exposure: float = 0.0) -> None:

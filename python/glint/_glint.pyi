@@ -301,7 +301,6 @@ def _denoise(
     color: npt.ArrayLike,
     albedo: Optional[npt.ArrayLike] = None,
     normal: Optional[npt.ArrayLike] = None,
-    threads: int = 0,
 ) -> npt.NDArray[np.float32]:
     """Denoises an (H, W, 3) image with Open Image Denoise (use ``glint.denoise``): guided by
     albedo and normal images of the same size. Raises ValueError for bad arrays and

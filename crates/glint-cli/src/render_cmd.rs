@@ -363,7 +363,7 @@ fn final_image(args: &RenderArgs, sf: &SceneFile, acc: &Accumulator, target: &Ta
     if args.keep_noisy {
         target.write(&noisy_path, &for_format(acc.film(), depth, target.format))?;
     }
-    match glint_denoise::denoise_render(acc, sf.render.integrator, sf.render.threads) {
+    match glint_denoise::denoise_render(acc, sf.render.integrator) {
         Ok(film) => Ok(for_format(film, depth, target.format)),
         Err(e) => {
             if !args.keep_noisy {

@@ -80,8 +80,8 @@ impl Api {
     }
 
     /// Runs the "RT" filter on `inputs` (already checked: sizes match, values finite).
-    pub fn run_rt_filter(&self, inputs: &Inputs, threads: usize) -> Result<Vec<[f32; 3]>, DenoiseError> {
-        let device = DeviceGuard::new(self, threads)?;
+    pub fn run_rt_filter(&self, inputs: &Inputs) -> Result<Vec<[f32; 3]>, DenoiseError> {
+        let device = DeviceGuard::new(self)?;
         let filter = FilterGuard::new(&device)?;
         let mut out = vec![[0.0f32; 3]; inputs.color.len()];
         let images = [
@@ -114,18 +114,18 @@ struct DeviceGuard<'a> {
 }
 
 impl<'a> DeviceGuard<'a> {
-    fn new(api: &'a Api, threads: usize) -> Result<DeviceGuard<'a>, DenoiseError> {
+    /// A CPU device on one thread: with more, OIDN 1.4.3's output varies in its last bits
+    /// from run to run (measured: 3 of 5 two-thread runs of one input differed), and glint's
+    /// images are the same for a seed whatever runs them.
+    fn new(api: &'a Api) -> Result<DeviceGuard<'a>, DenoiseError> {
         // SAFETY: plain constructor call; a null handle is checked.
         let handle = unsafe { (api.new_device)(DEVICE_TYPE_CPU) };
         if handle.is_null() {
             return Err(DenoiseError::Oidn("could not create a CPU device".into()));
         }
         let device = DeviceGuard { api, handle };
-        if threads > 0 {
-            let n = c_int::try_from(threads).unwrap_or(c_int::MAX);
-            // SAFETY: a live device and a NUL-terminated parameter name.
-            unsafe { (api.set_device_1i)(handle, c"numThreads".as_ptr(), n) };
-        }
+        // SAFETY: a live device and a NUL-terminated parameter name.
+        unsafe { (api.set_device_1i)(handle, c"numThreads".as_ptr(), 1 as c_int) };
         unsafe { (api.commit_device)(handle) };
         device.check("starting the CPU device")?;
         Ok(device)

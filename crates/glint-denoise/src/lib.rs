@@ -68,9 +68,9 @@ pub fn available() -> Result<(), DenoiseError> {
 }
 
 /// Denoises `inputs.color` with OIDN's ray-tracing filter ("RT", HDR), guided by the albedo
-/// and normal images when given; `threads` = 0 lets OIDN use every core. Returns the
-/// denoised image, the same size.
-pub fn denoise(inputs: &Inputs, threads: usize) -> Result<Vec<[f32; 3]>, DenoiseError> {
+/// and normal images when given. Returns the denoised image, the same size. OIDN runs on
+/// one thread, so that the result is the same bit for bit on every run.
+pub fn denoise(inputs: &Inputs) -> Result<Vec<[f32; 3]>, DenoiseError> {
     check(inputs)?;
     let api = ffi::library()?;
     let (color, albedo, normal) = (
@@ -84,7 +84,7 @@ pub fn denoise(inputs: &Inputs, threads: usize) -> Result<Vec<[f32; 3]>, Denoise
         normal: normal.as_deref(),
         ..*inputs
     };
-    let out = api.run_rt_filter(&ranged, threads)?;
+    let out = api.run_rt_filter(&ranged)?;
     if let Some(i) = out.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
         return Err(DenoiseError::Oidn(format!(
             "the denoised image has a NaN or infinite value at pixel {}",

@@ -7,8 +7,8 @@ use glint_core::integrator::Integrator;
 
 /// The render in `acc`, denoised. The path tracer's albedo and normal images (the first
 /// non-specular surface's) guide the denoiser; the other integrators make none, so their
-/// image is denoised alone. `threads` = 0 uses every core.
-pub fn denoise_render(acc: &Accumulator, integrator: Integrator, threads: usize) -> Result<Film, DenoiseError> {
+/// image is denoised alone.
+pub fn denoise_render(acc: &Accumulator, integrator: Integrator) -> Result<Film, DenoiseError> {
     let noisy = acc.film();
     let (albedo, normal, _) = acc.aux_films();
     let guided = guided(integrator);
@@ -19,7 +19,7 @@ pub fn denoise_render(acc: &Accumulator, integrator: Integrator, threads: usize)
         albedo: guided.then_some(&albedo.pixels[..]),
         normal: guided.then_some(&normal.pixels[..]),
     };
-    let pixels = denoise(&inputs, threads)?;
+    let pixels = denoise(&inputs)?;
     Ok(Film { pixels, ..noisy })
 }
 

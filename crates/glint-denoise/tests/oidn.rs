@@ -66,7 +66,7 @@ fn denoising_brings_a_noisy_image_much_closer_to_the_clean_one() {
             ..guided
         },
     ] {
-        let out = denoise(&inputs, 1).expect("OIDN denoises");
+        let out = denoise(&inputs).expect("OIDN denoises");
         assert_eq!(out.len(), truth.len());
         assert!(
             out.iter().flatten().all(|v| v.is_finite()),
@@ -90,7 +90,33 @@ fn a_clean_image_stays_close_to_itself() {
         albedo: Some(&albedo),
         normal: None,
     };
-    let out = denoise(&inputs, 0).expect("OIDN denoises");
+    let out = denoise(&inputs).expect("OIDN denoises");
     let err = rel_mse(&out, &truth);
     assert!(err < 1e-3, "relMSE {err}: the denoiser changed a noise-free image");
+}
+
+/// The same input gives the same floats on every run (OIDN on one thread: with two, its
+/// output varied in the last bits from run to run).
+#[test]
+fn denoising_is_deterministic() {
+    if !common::oidn_loads() {
+        return;
+    }
+    let (truth, albedo) = clean();
+    let noisy: Vec<[f32; 3]> = truth
+        .iter()
+        .enumerate()
+        .map(|(i, p)| p.map(|v| v * (0.5 + ((i * 7919) % 101) as f32 / 100.0)))
+        .collect();
+    let inputs = Inputs {
+        width: W,
+        height: H,
+        color: &noisy,
+        albedo: Some(&albedo),
+        normal: None,
+    };
+    let first = denoise(&inputs).expect("OIDN denoises");
+    for _ in 0..4 {
+        assert_eq!(denoise(&inputs).expect("OIDN denoises"), first);
+    }
 }

@@ -38,8 +38,8 @@ pub fn check_available() -> PyResult<()> {
 }
 
 /// The render in `acc`, denoised (see `glint_denoise::denoise_render`), without the GIL.
-pub fn render(py: Python<'_>, acc: &Accumulator, integrator: Integrator, threads: usize) -> PyResult<Film> {
-    py.allow_threads(|| glint_denoise::denoise_render(acc, integrator, threads))
+pub fn render(py: Python<'_>, acc: &Accumulator, integrator: Integrator) -> PyResult<Film> {
+    py.allow_threads(|| glint_denoise::denoise_render(acc, integrator))
         .map_err(error)
 }
 
@@ -54,13 +54,12 @@ fn guide<'py>(py: Python<'py>, image: Option<&Bound<'py, PyAny>>) -> PyResult<Op
 /// Denoises an (H, W, 3) linear RGB image with OIDN, guided by albedo and normal images of
 /// the same size when given (`glint.denoise`).
 #[pyfunction]
-#[pyo3(signature = (color, albedo = None, normal = None, threads = 0))]
+#[pyo3(signature = (color, albedo = None, normal = None))]
 pub fn _denoise<'py>(
     py: Python<'py>,
     color: &Bound<'py, PyAny>,
     albedo: Option<&Bound<'py, PyAny>>,
     normal: Option<&Bound<'py, PyAny>>,
-    threads: usize,
 ) -> PyResult<Bound<'py, PyArray3<f32>>> {
     let (width, height, color) = crate::image_rows(py, color)?;
     let (albedo, normal) = (guide(py, albedo)?, guide(py, normal)?);
@@ -80,8 +79,6 @@ pub fn _denoise<'py>(
         albedo: albedo.as_ref().map(|g| &g.2[..]),
         normal: normal.as_ref().map(|g| &g.2[..]),
     };
-    let pixels = py
-        .allow_threads(|| glint_denoise::denoise(&inputs, threads))
-        .map_err(error)?;
+    let pixels = py.allow_threads(|| glint_denoise::denoise(&inputs)).map_err(error)?;
     crate::render::image(py, Film { width, height, pixels })
 }

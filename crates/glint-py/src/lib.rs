@@ -1085,7 +1085,7 @@ impl PyScene {
         let (out, warnings, interrupt) =
             render::run(py, &scene, &camera, &settings, file.as_ref(), &ckpt, progress, window)?;
         let denoised = if denoise {
-            Some(denoise::render(py, &out.acc, settings.integrator, settings.threads)?)
+            Some(denoise::render(py, &out.acc, settings.integrator)?)
         } else {
             None
         };
