@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import json
 import math
+import operator
 import os
 import sys
 import tempfile
 import warnings as _warnings
-from typing import Any, Callable, Dict, List, Optional, Union
+from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Tuple, Union
 
 import numpy as np
 
@@ -42,6 +43,7 @@ __all__ = [
     "convert",
     "material",
     "render",
+    "frames",
     "write_png",
     "write_exr",
     "write_image",
@@ -375,8 +377,19 @@ def render(
     resume: Optional[PathLike] = None,
     window: Optional[tuple] = None,
     camera: Union[str, int, None] = None,
+    time: Optional[float] = None,
 ) -> Any:
     """Renders ``scene`` through its camera into an (H, W, 3) float32 array of linear RGB.
+
+    ``time`` (seconds) renders an animated scene file (``scene.animation`` is not None) at
+    that time, as ``glint render --time`` does, bit for bit: the file is evaluated at that
+    time by the same glint-io function, its cameras included (the scene's camera, if it is
+    one of the file's, is taken at that time; one given by ``set_camera`` stays where it
+    is). None is the time the file was loaded at (0). A still scene (built in code, or a
+    file without animation) is the same at every time: ``time`` is accepted and changes
+    nothing. A time that is not a finite number raises ``ValueError``, and so does another
+    time on an animated scene changed in code after loading (the file it is evaluated from
+    again does not have those changes).
 
     ``camera`` renders one of a loaded file's cameras instead, as ``glint render --camera``
     does: a name in ``scene.cameras``, else an index into it (the scene's own camera is
@@ -414,6 +427,7 @@ def render(
         out, warnings, interrupt = scene._render(
             settings, aux, values["checkpoint"], float(checkpoint_interval), values["resume"], callback,
             window=None if window is None else tuple(int(v) for v in window), camera=camera,
+            time=None if time is None else _real(time, "time: expected a number of seconds"),
         )
     finally:
         close()
@@ -425,6 +439,56 @@ def render(
             raise RenderInterrupted(result) from interrupt
         raise interrupt
     return result
+
+
+def _real(value: Any, expected: str) -> float:
+    """``value`` as a float; a bool or a non-number is a ValueError: ``expected, found value``.
+    (The range is checked on the Rust side, by glint-io's checks that the CLI uses.)"""
+    if not isinstance(value, bool):
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            pass
+    raise ValueError(f"{expected}, found {value!r}")
+
+
+def frames(scene: Scene, numbers: Iterable[int], fps: Optional[float] = None,
+           **settings: Any) -> Iterator[Tuple[int, Any]]:
+    """Renders frames of an animated scene, one at a time: yields ``(n, image)`` for each
+    frame number ``n`` of ``numbers`` (such as ``range(0, 48)``), as
+    ``glint render --frames A-B --fps F`` numbers them.
+
+    Frame ``n`` is ``glint.render(scene, time=n / fps, **settings)``, bit for bit, and the
+    CLI's frame ``n``: ``fps`` is the argument, else the file's ``[animation] fps`` (or glTF
+    rate), else 24, taken as a 32-bit float as the CLI parses ``--fps``. ``settings`` are
+    ``glint.render``'s (spp, width, integrator, aux, progress, ...; not ``time``). Every
+    frame has the same seed, as on the command line. A still scene gives the same image
+    for every frame. Frame numbers are whole numbers from 0; a negative one, or an ``fps``
+    that is not a positive finite number, raises ``ValueError`` before any frame renders.
+
+    Files are not written here: ``glint.write_image(f"out/frame_{n:04d}.exr", image)`` in
+    the loop, or ``glint render --frames`` (which skips frames already written and resumes
+    interrupted ones), writes a sequence.
+    """
+    if "time" in settings:
+        raise TypeError("frames() takes frame numbers and fps, not time: frame n is at time n / fps")
+    if fps is not None:
+        fps = _real(fps, "fps: expected a positive number of frames per second")
+    numbers = [_frame_number(n) for n in numbers]
+    # Times from the Rust side: the CLI's fps rule and n / fps arithmetic, checked now.
+    times = scene._frame_times(numbers, fps)
+    # A generator of its own, so that the checks above raise at the call, not at the first frame.
+    return ((n, render(scene, time=t, **settings)) for n, t in zip(numbers, times))
+
+
+def _frame_number(n: Any) -> int:
+    """A frame number as an int (numpy's included); a fraction or a bool is a ValueError."""
+    if not isinstance(n, bool):
+        try:
+            return operator.index(n)
+        except TypeError:
+            pass
+    raise ValueError(f"frames: frame numbers are whole numbers from 0, found {n!r}")
 
 
 def write_image(path: PathLike, image: Any, tonemap: str = "clamp", exposure: float = 0.0) -> None:

@@ -223,6 +223,15 @@ class Scene:
         time_limit, noise_threshold, min_spp, clamp, tonemap, exposure (from the scene
         file's ``[render]`` table, else glint's defaults)."""
     @property
+    def animation(self) -> Optional[Dict[str, Any]]:
+        """What a loaded file's animation spans, as ``glint info --json`` gives it: start and
+        end (seconds: the first and last key times), fps (the file's frame rate, else 24),
+        fps_from_file (bool) and animated (how many things move); None for a still scene."""
+    def _frame_times(self, numbers: List[int], fps: Optional[float] = None) -> List[float]:
+        """The times of frames ``numbers`` (use ``glint.frames``): n / fps, with fps the
+        argument, else the file's, else 24, as ``glint render --frames --fps``. Raises
+        ValueError for an fps that is not positive and finite or a negative frame number."""
+    @property
     def object_count(self) -> int:
         """The number of objects."""
     @property
@@ -273,11 +282,13 @@ class Scene:
         progress: Optional[Callable[[int, int], Any]] = None,
         window: Optional[Tuple[int, int, int, int]] = None,
         camera: Union[str, int, None] = None,
+        time: Optional[float] = None,
     ) -> Tuple[Dict[str, Any], List[str], Optional[BaseException]]:
         """The native render (use ``glint.render``): (image, aux images and stats; checkpoint
         warnings; the exception a signal handler raised, which stopped the render).
         ``camera`` renders one of the file's cameras (as ``select_camera`` picks it)
-        without changing the scene's own."""
+        without changing the scene's own; ``time`` renders an animated file at that time
+        (``glint render --time``; a still scene is the same at every time)."""
 
 def _material_json(json: str) -> Material:
     """A material from its scene-format table as JSON (use ``glint.material``)."""

@@ -5,6 +5,7 @@
 //! written).
 
 use crate::render_cmd::{default_output, render_scene, FrameJob, RenderArgs};
+use glint_io::scene::{check_time, frame_rate, frame_time, time_fingerprint};
 use glint_io::scene_file::SceneFile;
 use std::path::{Path, PathBuf};
 
@@ -38,30 +39,15 @@ pub fn frame_path(pattern: &Path, n: u32) -> Option<PathBuf> {
     Some(pattern.with_file_name(named))
 }
 
-/// The time of frame `n` at `fps` frames per second, computed in f64 so that frame n is
-/// exactly `--time` n / fps as the shell would write it.
-pub fn frame_time(n: u32, fps: f32) -> f32 {
-    (n as f64 / fps as f64) as f32
-}
-
-/// The scene at `time`: the loaded file itself at the time it was loaded at.
+/// The scene at `time` (glint-io's, which Python's `glint.render(time=)` uses too).
 pub fn at_time(sf: &SceneFile, time: f32) -> Result<SceneFile, String> {
-    if !time.is_finite() {
-        return Err(format!("--time: expected a finite number of seconds, found {time}"));
-    }
-    match &sf.animation {
-        Some(a) if a.time != time => sf.at_time(time).map_err(|e| e.to_string()),
-        _ => Ok(sf.clone()),
-    }
+    let time = check_time(time).map_err(|e| format!("--time: {e}"))?;
+    sf.at_time(time).map_err(|e| e.to_string())
 }
 
-/// A checkpoint must not resume into another instant of the same file: an animated
-/// scene's time joins the fingerprint (still scenes keep theirs, so old checkpoints resume).
+/// A checkpoint must not resume into another instant of the same file.
 pub fn fingerprint_at(fingerprint: u64, sf: &SceneFile) -> u64 {
-    match &sf.animation {
-        Some(a) => glint_core::sampling::mix64(fingerprint ^ u64::from(a.time.to_bits())),
-        None => fingerprint,
-    }
+    time_fingerprint(fingerprint, sf.animation.as_ref())
 }
 
 /// `glint render --frames A-B`.
@@ -69,18 +55,7 @@ pub fn run(args: &RenderArgs, loaded: &SceneFile) -> Result<(), String> {
     let Some((first, last)) = args.frames else {
         return Err("--frames: no frames given".into());
     };
-    let fps = match args.fps {
-        Some(f) if f > 0.0 && f.is_finite() => f,
-        Some(f) => {
-            return Err(format!(
-                "--fps: expected a positive number of frames per second, found {f}"
-            ))
-        }
-        None => loaded
-            .animation
-            .as_ref()
-            .map_or(glint_io::scene::DEFAULT_FPS, |a| a.fps_or_default()),
-    };
+    let fps = frame_rate(args.fps, loaded.animation.as_ref()).map_err(|e| format!("--fps: {e}"))?;
     if loaded.animation.is_none() && !args.quiet {
         eprintln!("warning: the scene is not animated: every frame is the same image");
     }
@@ -161,12 +136,5 @@ mod tests {
             checkpoint_path(Path::new("o/f_01.exr")),
             PathBuf::from("o/f_01.exr.ckpt")
         );
-    }
-
-    #[test]
-    fn frame_n_is_at_n_over_fps() {
-        assert_eq!(frame_time(0, 24.0), 0.0);
-        assert_eq!(frame_time(12, 24.0), 0.5);
-        assert_eq!(frame_time(1, 3.0), (1.0f64 / 3.0) as f32);
     }
 }

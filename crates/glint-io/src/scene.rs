@@ -80,12 +80,53 @@ impl Animation {
     }
 }
 
+// The checks and numbering of times and frames, shared by `glint render --time/--frames`
+// and Python's `glint.render(time=)` / `glint.frames`, so that both front ends render frame
+// n at the very same f32 time. Messages leave out the option's name, which each front end
+// spells its own way (`--fps`, `fps`).
+
+/// A time given by a user, in seconds: any finite number (before the first key a scene is
+/// as at its first key, after the last as at its last).
+pub fn check_time(time: f32) -> Result<f32, String> {
+    if time.is_finite() {
+        Ok(time)
+    } else {
+        Err(format!("expected a finite number of seconds, found {time}"))
+    }
+}
+
+/// The frame rate of a sequence: `given` (a positive finite number), else the file's,
+/// else [`DEFAULT_FPS`] (a still scene included: its frames are all the same image).
+pub fn frame_rate(given: Option<f32>, animation: Option<&Animation>) -> Result<f32, String> {
+    match given {
+        Some(f) if f > 0.0 && f.is_finite() => Ok(f),
+        Some(f) => Err(format!("expected a positive number of frames per second, found {f}")),
+        None => Ok(animation.map_or(DEFAULT_FPS, Animation::fps_or_default)),
+    }
+}
+
+/// The time of frame `n` at `fps` frames per second, computed in f64 so that frame n is
+/// exactly the time n / fps as the shell (or Python, with an f32 fps) writes it.
+pub fn frame_time(n: u32, fps: f32) -> f32 {
+    (n as f64 / fps as f64) as f32
+}
+
+/// A checkpoint must not resume into another instant of the same file: an animated
+/// scene's time joins the fingerprint (still scenes keep theirs, so old checkpoints resume).
+pub fn time_fingerprint(fingerprint: u64, animation: Option<&Animation>) -> u64 {
+    match animation {
+        Some(a) => glint_core::sampling::mix64(fingerprint ^ u64::from(a.time.to_bits())),
+        None => fingerprint,
+    }
+}
+
 impl SceneFile {
     /// The scene as it is at `time` seconds, with the same cameras list and settings as the
     /// file gives (overrides are the caller's to apply again). A still scene is the same at
     /// every time.
+    /// The scene at the time it was evaluated at is itself (not loaded again).
     pub fn at_time(&self, time: f32) -> Result<SceneFile, SceneError> {
-        let Some(anim) = &self.animation else {
+        let Some(anim) = self.animation.as_ref().filter(|a| a.time != time) else {
             return Ok(self.clone());
         };
         if !time.is_finite() {
@@ -182,6 +223,26 @@ pub const DEFAULT_FOV: f32 = 40.0;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn frame_n_is_at_n_over_fps() {
+        assert_eq!(frame_time(0, 24.0), 0.0);
+        assert_eq!(frame_time(12, 24.0), 0.5);
+        assert_eq!(frame_time(1, 3.0), (1.0f64 / 3.0) as f32);
+    }
+
+    #[test]
+    fn frame_rates_and_times_are_checked() {
+        assert_eq!(frame_rate(None, None), Ok(DEFAULT_FPS));
+        assert_eq!(frame_rate(Some(30.0), None), Ok(30.0));
+        for bad in [0.0, -24.0, f32::NAN, f32::INFINITY] {
+            assert!(frame_rate(Some(bad), None)
+                .unwrap_err()
+                .contains("positive number of frames per second"));
+        }
+        assert_eq!(check_time(-1.5), Ok(-1.5));
+        assert!(check_time(f32::NAN).unwrap_err().contains("finite number of seconds"));
+    }
 
     #[test]
     fn errors_show_the_place_only_when_there_is_one() {

@@ -29,6 +29,7 @@ use glint_core::shape::{Plane, Quad, Shape, Sphere};
 use glint_core::sky::Sky;
 use glint_core::texture::Texture;
 use glint_io::image_out::{encode_srgb8, write_image, ToneMap};
+use glint_io::render_settings::fingerprint;
 use glint_io::scene_file::{DEFAULT_FOV, DEFAULT_HEIGHT, DEFAULT_WIDTH};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyUserWarning, PyValueError};
@@ -298,6 +299,27 @@ struct PyScene {
     /// The loaded file's cameras (`scene.cameras`, `scene.select_camera`); empty for a
     /// scene built in code.
     cameras: Vec<glint_io::cameras::NamedCamera>,
+    /// Which of `cameras` the scene's camera is, so that a render at another time takes
+    /// that camera at that time; None once `set_camera` gave one of its own.
+    camera_pick: Option<usize>,
+    /// What an animated file needs to be built at another time; None when still.
+    animated: Option<Animated>,
+}
+
+/// A loaded animated file, kept to be evaluated at other times by glint-io's
+/// `SceneFile::at_time`, the function `glint render --time` uses.
+struct Animated {
+    /// The file as loaded, but with an empty scene: `at_time` reads the file again and
+    /// takes only the cameras from here, so the objects need not be held twice.
+    file: glint_io::scene_file::SceneFile,
+    /// Whether the scene was changed in code since: a file read again would lose that.
+    edited: bool,
+}
+
+impl Animated {
+    fn animation(&self) -> Option<&glint_io::scene::Animation> {
+        self.file.animation.as_ref()
+    }
 }
 
 /// Reads a `[f32; 3]`-ish Python value or None as an optional Vec3.
@@ -381,39 +403,76 @@ impl PyScene {
 
     /// The loaded file's camera `which` (a name in `cameras`, else an index into it), as
     /// `glint render --camera` picks it; a `glint.SceneError` listing the cameras otherwise.
-    fn file_camera(&self, py: Python<'_>, which: &Bound<'_, PyAny>) -> PyResult<Camera> {
+    /// Its index in `cameras`.
+    fn file_camera(&self, py: Python<'_>, which: &Bound<'_, PyAny>) -> PyResult<usize> {
         let which = match which.extract::<String>() {
             Ok(s) => s,
             Err(_) => which.extract::<i64>()?.to_string(),
         };
-        let i = glint_io::cameras::pick(&self.cameras, &which).map_err(|e| {
+        glint_io::cameras::pick(&self.cameras, &which).map_err(|e| {
             let file = self
                 .file
                 .as_ref()
                 .map(|f| f.to_string_lossy().into_owned())
                 .unwrap_or_default();
             camera_error(py, &file, e)
-        })?;
-        Ok(self.cameras[i].camera)
+        })
     }
 
     /// Takes a loaded scene's contents; returns its warnings.
-    fn replace(&mut self, file: glint_io::scene_file::SceneFile) -> Vec<String> {
-        self.scene = Arc::new(file.scene);
+    fn replace(&mut self, mut file: glint_io::scene_file::SceneFile) -> Vec<String> {
+        let scene = std::mem::replace(&mut file.scene, Scene::new());
+        self.scene = Arc::new(scene);
         self.camera = Some(file.camera);
-        self.cameras = file.cameras;
+        // The loaded camera is the first of the file's (glint-io's SceneFile::cameras).
+        self.camera_pick = (!file.cameras.is_empty()).then_some(0);
+        self.cameras = file.cameras.clone();
         self.settings = file.render;
         self.tonemap = file.tonemap;
         self.exposure = file.exposure;
         self.accel_ready = false;
         self.file = None;
-        file.warnings
+        let warnings = std::mem::take(&mut file.warnings);
+        self.animated = file.animation.is_some().then_some(Animated { file, edited: false });
+        warnings
     }
 
     fn scene_mut(&mut self) -> &mut Scene {
         self.accel_ready = false;
         self.file = None;
+        if let Some(a) = &mut self.animated {
+            a.edited = true;
+        }
         Arc::make_mut(&mut self.scene)
+    }
+
+    /// The file's scene at `time`, its BVH built, for a render; None where the scene as it
+    /// is now is the scene at that time: no time given, a still scene (the same at every
+    /// time), or the time the file was evaluated at.
+    fn scene_at(&self, py: Python<'_>, time: Option<f32>) -> PyResult<Option<glint_io::scene_file::SceneFile>> {
+        let Some(time) = time else { return Ok(None) };
+        let time = glint_io::scene::check_time(time).map_err(|e| PyValueError::new_err(format!("time: {e}")))?;
+        let Some(a) = &self.animated else { return Ok(None) };
+        if a.animation().is_some_and(|anim| anim.time == time) {
+            return Ok(None);
+        }
+        if a.edited {
+            return Err(PyValueError::new_err(
+                "time: this animated scene was changed in code after it was loaded, and a render at another \
+                 time builds the scene from its file again, without those changes: render the times you need \
+                 before changing the scene, or make the changes in the file (or in the dict given to glint.load_dict)",
+            ));
+        }
+        let file = &a.file;
+        let mut sf = py
+            .allow_threads(|| {
+                let mut sf = file.at_time(time)?;
+                sf.scene.build_accel(Accel::Bvh);
+                Ok(sf)
+            })
+            .map_err(|e| scene_error(py, e))?;
+        sf.warnings.clear();
+        Ok(Some(sf))
     }
 
     /// The scene with an up-to-date BVH, shared: cheap to clone, used without the GIL and
@@ -529,6 +588,8 @@ impl PyScene {
             accel_ready: false,
             file: None,
             cameras: Vec::new(),
+            camera_pick: None,
+            animated: None,
         }
     }
 
@@ -537,15 +598,19 @@ impl PyScene {
     /// `camera` (a name or an index) picks one of the file's cameras instead of the first.
     #[pyo3(signature = (path, camera = None))]
     fn _load(&mut self, py: Python<'_>, path: std::path::PathBuf, camera: Option<String>) -> PyResult<Vec<String>> {
-        let mut file = py
+        let file = py
             .allow_threads(|| glint_io::formats::load(&path))
             .map_err(|e| scene_error(py, e))?;
-        if let Some(which) = camera {
-            file.select_camera(&which)
-                .map_err(|e| camera_error(py, &path.to_string_lossy(), e))?;
-        }
+        let pick = camera
+            .map(|which| glint_io::cameras::pick(&file.cameras, &which))
+            .transpose()
+            .map_err(|e| camera_error(py, &path.to_string_lossy(), e))?;
         let warnings = self.replace(file);
         self.file = Some(path);
+        if let Some(i) = pick {
+            self.camera = Some(self.cameras[i].camera);
+            self.camera_pick = Some(i);
+        }
         Ok(warnings)
     }
 
@@ -559,7 +624,9 @@ impl PyScene {
     /// Makes one of the loaded file's cameras (a name in `cameras`, else an index into it)
     /// the scene's camera; raises `glint.SceneError` listing the cameras otherwise.
     fn select_camera(&mut self, py: Python<'_>, which: &Bound<'_, PyAny>) -> PyResult<()> {
-        self.camera = Some(self.file_camera(py, which)?);
+        let i = self.file_camera(py, which)?;
+        self.camera = Some(self.cameras[i].camera);
+        self.camera_pick = Some(i);
         Ok(())
     }
 
@@ -909,6 +976,8 @@ impl PyScene {
             .with_lens(aperture, focus)
             .map_err(|e| PyValueError::new_err(format!("set_camera: {e}")))?;
         self.camera = Some(cam);
+        // The user's camera, at every time.
+        self.camera_pick = None;
         Ok(())
     }
 
@@ -947,6 +1016,42 @@ impl PyScene {
         d.set_item("tonemap", self.tonemap.to_string())?;
         d.set_item("exposure", self.exposure)?;
         Ok(d)
+    }
+
+    /// What the loaded file's animation spans, as `glint info --json` gives it: a dict
+    /// with start and end (seconds), fps (the file's, else 24), fps_from_file and animated
+    /// (how many things move); None for a still scene.
+    #[getter]
+    fn animation<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(a) = self.animated.as_ref().and_then(Animated::animation) else {
+            return Ok(None);
+        };
+        let d = PyDict::new_bound(py);
+        d.set_item("start", a.start)?;
+        d.set_item("end", a.end)?;
+        d.set_item("fps", a.fps_or_default())?;
+        d.set_item("fps_from_file", a.fps.is_some())?;
+        d.set_item("animated", a.animated)?;
+        Ok(Some(d))
+    }
+
+    /// The frame rate of `glint.frames`: `fps`, else the file's, else 24, exactly as
+    /// `glint render --frames --fps` picks it; and the time of each frame number, n / fps
+    /// computed as the CLI does, so that Python's frame n is the CLI's.
+    #[pyo3(signature = (numbers, fps = None))]
+    fn _frame_times(&self, numbers: Vec<i64>, fps: Option<f32>) -> PyResult<Vec<f32>> {
+        let animation = self.animated.as_ref().and_then(Animated::animation);
+        let fps =
+            glint_io::scene::frame_rate(fps, animation).map_err(|e| PyValueError::new_err(format!("fps: {e}")))?;
+        numbers
+            .into_iter()
+            .map(|n| {
+                let n = u32::try_from(n).map_err(|_| {
+                    PyValueError::new_err(format!("frames: frame numbers run from 0 to {}, found {n}", u32::MAX))
+                })?;
+                Ok(glint_io::scene::frame_time(n, fps))
+            })
+            .collect()
     }
 
     /// Number of objects (ids run from 0 to object_count - 1).
@@ -1034,7 +1139,7 @@ impl PyScene {
     /// `camera` renders one of the loaded file's cameras (as `select_camera` picks it)
     /// without changing the scene's.
     #[pyo3(signature = (settings, aux = false, checkpoint = None, checkpoint_interval = 60.0,
-                        resume = None, progress = None, window = None, camera = None))]
+                        resume = None, progress = None, window = None, camera = None, time = None))]
     #[allow(clippy::too_many_arguments)]
     fn _render<'py>(
         slf: &Bound<'_, Self>,
@@ -1047,11 +1152,21 @@ impl PyScene {
         progress: Option<PyObject>,
         window: Option<(u32, u32, u32, u32)>,
         camera: Option<&Bound<'_, PyAny>>,
+        time: Option<f32>,
     ) -> PyResult<(Bound<'py, PyDict>, Vec<String>, Option<PyObject>)> {
-        let (camera, base, file) = {
+        let (camera, base, file, at, loaded_animation) = {
             let s = slf.try_borrow()?;
             let chosen = camera.map(|which| s.file_camera(py, which)).transpose()?;
-            (chosen.or(s.camera), s.settings, s.file.clone())
+            let at = s.scene_at(py, time)?;
+            // At another time the file's cameras have moved: take the chosen one, else the
+            // scene's own if it is one of the file's, from the file at that time.
+            let (cameras, pick) = match &at {
+                Some(sf) => (&sf.cameras, chosen.or(s.camera_pick)),
+                None => (&s.cameras, chosen),
+            };
+            let camera = pick.and_then(|i| cameras.get(i)).map(|c| c.camera).or(s.camera);
+            let loaded_animation = s.animated.as_ref().and_then(Animated::animation).cloned();
+            (camera, s.settings, s.file.clone(), at, loaded_animation)
         };
         let camera =
             camera.ok_or_else(|| PyValueError::new_err("the scene has no camera: call scene.set_camera(...) first"))?;
@@ -1071,9 +1186,17 @@ impl PyScene {
         if let Some(w) = window {
             w.check(camera.width, camera.height).map_err(PyValueError::new_err)?;
         }
-        let scene = PyScene::shared(slf)?;
-        let (out, warnings, interrupt) =
-            render::run(py, &scene, &camera, &settings, file.as_ref(), &ckpt, progress, window)?;
+        // The fingerprint of checkpoints, as the CLI's: the file (or the contents) and the
+        // time an animated scene is at.
+        let (scene, animation) = match at {
+            Some(sf) => (Arc::new(sf.scene), sf.animation),
+            None => (PyScene::shared(slf)?, loaded_animation),
+        };
+        let fp = glint_io::scene::time_fingerprint(
+            fingerprint(render::source(&scene, file.as_ref()), &camera, &settings),
+            animation.as_ref(),
+        );
+        let (out, warnings, interrupt) = render::run(py, &scene, &camera, &settings, fp, &ckpt, progress, window)?;
         let result = render::result(py, out, aux, settings.spp)?;
         Ok((result, warnings, interrupt.map(|e| e.into_value(py).into_any())))
     }

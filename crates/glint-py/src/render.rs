@@ -9,7 +9,7 @@ use glint_core::film::Film;
 use glint_core::render::{RenderSettings, StopReason, Window};
 use glint_core::scene::Scene;
 use glint_io::render_settings::{
-    fingerprint, render_window_with, Checkpoints, Hooks, Outcome, Overrides, SceneSource, SettingError, SettingValue,
+    render_window_with, Checkpoints, Hooks, Outcome, Overrides, SceneSource, SettingError, SettingValue,
 };
 use numpy::{PyArray1, PyArray3, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
@@ -78,7 +78,8 @@ pub fn source<'a>(scene: &'a Scene, file: Option<&'a PathBuf>) -> SceneSource<'a
     }
 }
 
-/// Renders on a worker thread while this thread reports progress and checks for signals.
+/// Renders on a worker thread while this thread reports progress and checks for signals;
+/// `fp` is the checkpoints' fingerprint of the scene.
 /// Returns the outcome, the checkpoint warnings and the exception a signal handler raised.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
@@ -86,12 +87,11 @@ pub fn run(
     scene: &Scene,
     camera: &Camera,
     settings: &RenderSettings,
-    file: Option<&PathBuf>,
+    fp: u64,
     ckpt: &Checkpoints,
     progress: Option<PyObject>,
     window: Option<Window>,
 ) -> PyResult<(Outcome, Vec<String>, Option<PyErr>)> {
-    let fp = fingerprint(source(scene, file), camera, settings);
     let (tw, th) = window.map_or((camera.width, camera.height), |w| (w.width(), w.height()));
     let done = AtomicU64::new(0);
     let cancel = AtomicBool::new(false);
