@@ -111,8 +111,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
     let mut parent = None;
     let mut kind = SegmentKind::Primary;
     let mut history = History::default();
-    // The auxiliary albedo and normal wait for the first non-specular surface.
-    let mut aux_pending = true;
+    let mut aux = AuxGuide { first, pending: true };
     loop {
         let seg = obs.begin_segment(parent, kind, depth, &ray, beta);
         obs.count_rays(1);
@@ -129,11 +128,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
             obs.miss(seg, le);
             l += beta * le * w;
             history.note::<O>(seg, beta, l);
-            if aux_pending && depth > 1 {
-                // The sky behind a mirror or glass counts as white: a black albedo there
-                // would speckle the guide wherever glass shows both sky and surfaces.
-                first.albedo = beta.clamp(Vec3::ZERO, Vec3::ONE);
-            }
+            aux.miss(depth, beta);
             break;
         };
         obs.hit(seg, &hit);
@@ -141,11 +136,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
         let s = hit.surface;
         let wo_world = -ray.dir;
         let material = &scene.materials[object.material as usize];
-        if depth == 1 {
-            // Kept if the path ends before a non-specular surface (max_depth 1).
-            first.normal = s.shading_normal;
-            first.depth = s.t;
-        }
+        aux.hit(depth, &s);
         if let Some((le, w)) = object
             .light
             .and_then(|id| emission::<BUG>(scene, lights, id, &s, wo_world, prev))
@@ -158,12 +149,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
             break;
         }
         let bsdf = surface_bsdf(object, material, &s, wo_world);
-        if aux_pending && !bsdf.is_delta() {
-            // Clamped: refraction's 1/eta^2 can lift a throughput inside glass above 1.
-            first.albedo = (beta * bsdf.albedo()).clamp(Vec3::ZERO, Vec3::ONE);
-            first.normal = s.shading_normal;
-            aux_pending = false;
-        }
+        aux.surface(beta, &bsdf, &s);
         if bsdf == Bsdf::Black {
             history.note::<O>(seg, beta, l);
             break;
@@ -182,30 +168,14 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
             }
         }
         // Continue the path by sampling the BSDF.
-        let beta_here = beta;
-        let Some((bs, wi)) = sample_bsdf(&bsdf, &v, sampler) else {
-            history.note::<O>(seg, beta_here, l);
+        history.note::<O>(seg, beta, l);
+        let Some(b) = bounce(&bsdf, &v, s.point, (beta, eta_scale), depth, sampler) else {
             break;
         };
-        let transmitted = (bs.wi.z > 0.0) != (v.wo.z > 0.0);
-        beta *= bs.weight;
-        if transmitted {
-            eta_scale *= bs.eta * bs.eta;
-        }
-        prev = if bs.delta { None } else { Some((s.point, bs.pdf)) };
-        history.note::<O>(seg, beta_here, l);
-        if beta == Vec3::ZERO {
-            break;
-        }
-        if depth >= RR_DEPTH {
-            let Some(b) = roulette(beta, eta_scale, sampler) else {
-                break;
-            };
-            beta = b;
-        }
-        ray = Ray::new(v.origin_towards(wi), wi);
+        (beta, eta_scale, prev) = (b.beta, b.eta_scale, b.prev);
+        ray = Ray::new(v.origin_towards(b.wi), b.wi);
         parent = Some(seg);
-        kind = if transmitted {
+        kind = if b.transmitted {
             SegmentKind::Refraction
         } else {
             SegmentKind::Reflection
@@ -412,6 +382,94 @@ fn sample_bsdf<S: Sampler>(bsdf: &Bsdf, v: &Vertex, sampler: &mut S) -> Option<(
     let bs = bsdf.sample(v.wo, u1, u2)?;
     let wi = v.frame.to_world(bs.wi);
     (v.consistent(wi, bs.wi) && bs.weight.is_finite()).then_some((bs, wi))
+}
+
+/// Where a path goes from a vertex: the direction, the throughput and eta^2 product after
+/// the bounce (Russian roulette applied), and the previous-vertex record of MIS.
+struct Bounce {
+    wi: Vec3,
+    beta: Vec3,
+    eta_scale: f32,
+    prev: Option<(Vec3, f32)>,
+    transmitted: bool,
+}
+
+/// Samples the BSDF at vertex `v` (at point `p`) to continue a path of throughput and eta^2
+/// product `(beta, eta_scale)` after `depth` segments; `None` when the path ends here
+/// (absorbed, zero throughput, or stopped by Russian roulette).
+#[inline]
+fn bounce<S: Sampler>(
+    bsdf: &Bsdf,
+    v: &Vertex,
+    p: Vec3,
+    (beta, eta_scale): (Vec3, f32),
+    depth: u32,
+    sampler: &mut S,
+) -> Option<Bounce> {
+    let (bs, wi) = sample_bsdf(bsdf, v, sampler)?;
+    let transmitted = (bs.wi.z > 0.0) != (v.wo.z > 0.0);
+    let beta = beta * bs.weight;
+    let eta_scale = if transmitted {
+        eta_scale * (bs.eta * bs.eta)
+    } else {
+        eta_scale
+    };
+    if beta == Vec3::ZERO {
+        return None;
+    }
+    let beta = if depth >= RR_DEPTH {
+        roulette(beta, eta_scale, sampler)?
+    } else {
+        beta
+    };
+    Some(Bounce {
+        wi,
+        beta,
+        eta_scale,
+        prev: if bs.delta { None } else { Some((p, bs.pdf)) },
+        transmitted,
+    })
+}
+
+/// Fills the auxiliary images' [`FirstHit`] as a camera path goes: the distance (and a
+/// normal, in case the path ends first) at the first hit; albedo and normal at the first
+/// non-specular surface, as Open Image Denoise expects.
+struct AuxGuide<'a> {
+    first: &'a mut FirstHit,
+    /// Still waiting for the first non-specular surface.
+    pending: bool,
+}
+
+impl AuxGuide<'_> {
+    /// The path escaped after `depth` segments with throughput `beta`.
+    #[inline]
+    fn miss(&mut self, depth: u32, beta: Vec3) {
+        if self.pending && depth > 1 {
+            // The sky behind a mirror or glass counts as white: a black albedo there
+            // would speckle the guide wherever glass shows both sky and surfaces.
+            self.first.albedo = beta.clamp(Vec3::ZERO, Vec3::ONE);
+        }
+    }
+
+    #[inline]
+    fn hit(&mut self, depth: u32, s: &SurfaceHit) {
+        if depth == 1 {
+            // Kept if the path ends before a non-specular surface (max_depth 1).
+            self.first.normal = s.shading_normal;
+            self.first.depth = s.t;
+        }
+    }
+
+    /// The path reached a surface of BSDF `bsdf` with throughput `beta`.
+    #[inline]
+    fn surface(&mut self, beta: Vec3, bsdf: &Bsdf, s: &SurfaceHit) {
+        if self.pending && !bsdf.is_delta() {
+            // Clamped: refraction's 1/eta^2 can lift a throughput inside glass above 1.
+            self.first.albedo = (beta * bsdf.albedo()).clamp(Vec3::ZERO, Vec3::ONE);
+            self.first.normal = s.shading_normal;
+            self.pending = false;
+        }
+    }
 }
 
 /// Russian roulette: the throughput of a surviving path (divided by the survival
