@@ -124,7 +124,16 @@ class Scene(_glint.Scene):
         (``ray_origins``/``ray_directions`` as in :meth:`intersect`)."""
         return super().occluded(*_ray_args(origins, directions, **aliases), t_max, t_min)
 
-    def render(self, **kwargs: Any) -> Any:
+    def _shutter(value: Any) -> Tuple[float, float]:
+    """``(open, close)`` as two floats, or a ValueError naming the setting."""
+    try:
+        open_, close = value
+    except (TypeError, ValueError):
+        raise ValueError(f"shutter: expected (open, close) in seconds, found {value!r}") from None
+    return (_real(open_, "shutter: expected (open, close) in seconds"), _real(close, "shutter: expected (open, close) in seconds"))
+
+
+def render(self, **kwargs: Any) -> Any:
         """Same as ``glint.render(self, **kwargs)``."""
         return render(self, **kwargs)
 
@@ -384,6 +393,7 @@ def render(
     camera: Union[str, int, None] = None,
     denoise: Optional[bool] = None,
     time: Optional[float] = None,
+    shutter: Optional[tuple] = None,
 ) -> Any:
     """Renders ``scene`` through its camera into an (H, W, 3) float32 array of linear RGB.
 
@@ -396,6 +406,11 @@ def render(
     nothing. A time that is not a finite number raises ``ValueError``, and so does another
     time on an animated scene changed in code after loading (the file it is evaluated from
     again does not have those changes).
+
+    ``shutter=(open, close)`` (seconds after ``time``) renders motion blur, as ``glint render
+    --shutter OPEN,CLOSE`` does, bit for bit: every camera ray samples its own time in the
+    interval, and what moves is blurred (None takes the file's ``[camera] shutter``, else an
+    instant; ``(t, t)`` is the instant ``time + t`` exactly). open > close raises ``ValueError``.
 
     ``camera`` renders one of a loaded file's cameras instead, as ``glint render --camera``
     does: a name in ``scene.cameras``, else an index into it (the scene's own camera is
@@ -439,6 +454,7 @@ def render(
             settings, aux, values["checkpoint"], float(checkpoint_interval), values["resume"], callback,
             window=None if window is None else tuple(int(v) for v in window), camera=camera, denoise=denoise,
             time=None if time is None else _real(time, "time: expected a number of seconds"),
+            shutter=None if shutter is None else _shutter(shutter),
         )
     finally:
         close()

@@ -284,13 +284,16 @@ class Scene:
         camera: Union[str, int, None] = None,
         denoise: Optional[bool] = None,
         time: Optional[float] = None,
+        shutter: Optional[Tuple[float, float]] = None,
     ) -> Tuple[Dict[str, Any], List[str], Optional[BaseException]]:
         """The native render (use ``glint.render``): (image, aux images and stats; checkpoint
         warnings; the exception a signal handler raised, which stopped the render).
         ``camera`` renders one of the file's cameras (as ``select_camera`` picks it)
         without changing the scene's own. With ``denoise`` (None: the scene file's), "image"
         is denoised and "noisy" is the render; ``time`` renders an animated file at that time
-        (``glint render --time``; a still scene is the same at every time)."""
+        (``glint render --time``; a still scene is the same at every time); ``shutter``
+        (open, close) renders motion blur over that interval after ``time``
+        (``glint render --shutter``; None: the file's shutter)."""
 
 def _material_json(json: str) -> Material:
     """A material from its scene-format table as JSON (use ``glint.material``)."""

@@ -5,7 +5,7 @@
 //! written).
 
 use crate::render_cmd::{default_output, render_scene, FrameJob, RenderArgs};
-use glint_io::scene::{check_time, frame_rate, frame_time, time_fingerprint};
+use glint_io::scene::{check_shutter, check_time, frame_rate, frame_time, time_fingerprint};
 use glint_io::scene_file::SceneFile;
 use std::path::{Path, PathBuf};
 
@@ -39,15 +39,22 @@ pub fn frame_path(pattern: &Path, n: u32) -> Option<PathBuf> {
     Some(pattern.with_file_name(named))
 }
 
-/// The scene at `time` (glint-io's, which Python's `glint.render(time=)` uses too).
-pub fn at_time(sf: &SceneFile, time: f32) -> Result<SceneFile, String> {
-    let time = check_time(time).map_err(|e| format!("--time: {e}"))?;
-    sf.at_time(time).map_err(|e| e.to_string())
+/// `OPEN,CLOSE` seconds after the frame's time, OPEN <= CLOSE.
+pub fn parse_shutter(s: &str) -> Result<(f32, f32), String> {
+    let [open, close] = crate::vec_arg::parse_numbers::<2>(s)?;
+    check_shutter(open, close)
 }
 
-/// A checkpoint must not resume into another instant of the same file.
+/// The scene at `time`, moving over the shutter when there is one (glint-io's
+/// `SceneFile::for_render`, which Python's `glint.render(time=, shutter=)` uses too).
+pub fn at_time(sf: &SceneFile, time: f32, shutter: Option<(f32, f32)>) -> Result<SceneFile, String> {
+    let time = check_time(time).map_err(|e| format!("--time: {e}"))?;
+    sf.for_render(time, shutter).map_err(|e| e.to_string())
+}
+
+/// A checkpoint must not resume into another instant, or another shutter, of the same file.
 pub fn fingerprint_at(fingerprint: u64, sf: &SceneFile) -> u64 {
-    time_fingerprint(fingerprint, sf.animation.as_ref())
+    time_fingerprint(fingerprint, sf.animation.as_ref(), sf.scene.motion.as_deref())
 }
 
 /// `glint render --frames A-B`.
@@ -85,7 +92,7 @@ pub fn run(args: &RenderArgs, loaded: &SceneFile) -> Result<(), String> {
             }
             continue;
         }
-        let sf = at_time(loaded, frame_time(n, fps))?;
+        let sf = at_time(loaded, frame_time(n, fps), args.shutter)?;
         let job = FrameJob {
             label,
             output,

@@ -185,6 +185,11 @@ pub struct RenderArgs {
     /// Frames per second for --frames (default: the scene file's, else 24).
     #[arg(long, requires = "frames")]
     pub fps: Option<f32>,
+    /// Motion blur: the shutter is open from OPEN to CLOSE seconds after the frame's time
+    /// (--time, or n / fps for frame n), and every camera ray samples its own time in it
+    /// (default: the scene file's `[camera] shutter`, else an instant). 0,0 is an instant.
+    #[arg(long, value_name = "OPEN,CLOSE", allow_hyphen_values = true, value_parser = crate::frames::parse_shutter)]
+    pub shutter: Option<(f32, f32)>,
 }
 
 /// The help of a command's scene argument: what it is for, the formats glint reads (from
@@ -214,7 +219,7 @@ pub fn run(args: RenderArgs) -> Result<(), String> {
     if args.frames.is_some() {
         return crate::frames::run(&args, &loaded);
     }
-    let sf = crate::frames::at_time(&loaded, args.time.unwrap_or(0.0))?;
+    let sf = crate::frames::at_time(&loaded, args.time.unwrap_or(0.0), args.shutter)?;
     render_scene(&args, sf, None)
 }
 

@@ -214,9 +214,17 @@ impl<'a> RenderContext<'a> {
         } else {
             self.filter.sample(u_film)
         };
-        let ray = self
-            .camera
-            .ray_lens(x as f32 + 0.5 + offset[0], y as f32 + 0.5 + offset[1], u_lens);
+        let (px, py) = (x as f32 + 0.5 + offset[0], y as f32 + 0.5 + offset[1]);
+        // Motion blur: the ray's time has its own dimension, drawn only when something moves,
+        // so that still scenes keep their samples (and images) exactly.
+        let ray = match &self.scene.motion {
+            None => self.camera.ray_lens(px, py, u_lens),
+            Some(m) => {
+                let time = m.time(sampler.next_1d());
+                let ray = m.camera_at(time, self.camera).ray_lens(px, py, u_lens);
+                crate::geometry::ray::Ray { time, ..ray }
+            }
+        };
         let mut first = FirstHit::default();
         let radiance = match self.settings.integrator {
             Integrator::Path => crate::integrator::path::radiance(

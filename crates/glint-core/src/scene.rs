@@ -72,6 +72,9 @@ pub struct Scene {
     /// Constant ambient light added to diffuse surfaces (Whitted's ambient term); zero by
     /// default, because it is not physical.
     pub ambient: Vec3,
+    /// What moves while the shutter is open (motion blur), made by [`crate::motion::combine`];
+    /// `None` for a scene at one instant.
+    pub motion: Option<Arc<crate::motion::SceneMotion>>,
     /// The acceleration structure, if built (see [`Scene::build_accel`]).
     accel: AccelCache,
 }
@@ -423,6 +426,20 @@ impl Scene {
         self.objects[object as usize].light = Some(id);
         self.accel = AccelCache::default();
         id
+    }
+
+    /// Drops the acceleration structure after objects were changed in place.
+    pub(crate) fn invalidate_accel(&mut self) {
+        self.accel = AccelCache::default();
+    }
+
+    /// Light `id` as it is at `time`: itself unless it moves under motion blur.
+    #[inline]
+    pub fn light_at(&self, id: LightId, time: f32) -> std::borrow::Cow<'_, Light> {
+        if let Some(light) = self.motion.as_ref().and_then(|m| m.light_at(id, time)) {
+            return std::borrow::Cow::Owned(light);
+        }
+        std::borrow::Cow::Borrowed(&self.lights[id as usize].light)
     }
 
     /// Convenience for code and tests: a sphere with a material.

@@ -415,6 +415,13 @@ impl Writer {
                     let _ = writeln!(s, "type = \"mesh\"\nmesh = {}", q(&key));
                 }
                 Shape::Instance(_) => unreachable!("flatten removes instances"),
+                // Loaders never make moving shapes: motion blur builds them for a render.
+                Shape::Moving(_) => {
+                    return Err(ConvertError(format!(
+                        "object '{}' is a shape in motion (motion blur): convert the scene file itself, not a scene built over a shutter",
+                        o.name
+                    )))
+                }
             }
             let _ = writeln!(s, "material = {}", q(&names[o.material as usize]));
             if !o.two_sided {

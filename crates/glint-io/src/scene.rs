@@ -40,9 +40,9 @@ pub struct SceneFile {
 ///
 /// A scene at time t is built anew (loaded again and evaluated at t, its BVH rebuilt): a
 /// frame sequence pays one scene load and BVH build per frame, small beside the render.
-/// Motion blur will plug in at the same point: a shutter [open, close] samples the tracks at
-/// a time per camera ray instead of once per frame (the core's `animation` module evaluates
-/// any time).
+/// Motion blur builds on the same point: [`SceneFile::for_render`] with a shutter
+/// [open, close] builds the scene at [`SHUTTER_SEGMENTS`] + 1 key times across it, and the
+/// core's `motion::combine` makes one scene of them in which each camera ray has its time.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Animation {
     /// The first and last key times over every animated thing, in seconds.
@@ -54,6 +54,9 @@ pub struct Animation {
     pub animated: usize,
     /// The time the scene was evaluated at.
     pub time: f32,
+    /// The camera's shutter the file gives (glint TOML's `[camera] shutter`), in seconds after
+    /// the frame's time; `None`: a frame is an instant.
+    pub shutter: Option<(f32, f32)>,
     pub(crate) source: AnimSource,
 }
 
@@ -115,14 +118,99 @@ pub fn frame_time(n: u32, fps: f32) -> f32 {
 
 /// A checkpoint must not resume into another instant of the same file: an animated
 /// scene's time joins the fingerprint (still scenes keep theirs, so old checkpoints resume).
-pub fn time_fingerprint(fingerprint: u64, animation: Option<&Animation>) -> u64 {
-    match animation {
+/// Under motion blur the shutter's times join it too.
+pub fn time_fingerprint(
+    fingerprint: u64,
+    animation: Option<&Animation>,
+    motion: Option<&glint_core::motion::SceneMotion>,
+) -> u64 {
+    let f = match animation {
         Some(a) => glint_core::sampling::mix64(fingerprint ^ u64::from(a.time.to_bits())),
         None => fingerprint,
+    };
+    match motion {
+        Some(m) => glint_core::sampling::mix64(f ^ (u64::from(m.open.to_bits()) << 32 | u64::from(m.close.to_bits()))),
+        None => f,
     }
 }
 
+/// How many segments motion blur splits the shutter into: the scene is built at this many
+/// + 1 key times, and moving things are interpolated between neighbouring keys (transforms
+/// decomposed, with slerp; vertices and light parameters linearly).
+pub const SHUTTER_SEGMENTS: u32 = 8;
+
+/// A shutter interval given by a user, [open, close] in seconds after the frame's time:
+/// finite, open <= close (equal: an instant).
+pub fn check_shutter(open: f32, close: f32) -> Result<(f32, f32), String> {
+    if !(open.is_finite() && close.is_finite()) {
+        return Err(format!("expected finite times in seconds, found [{open}, {close}]"));
+    }
+    if open > close {
+        return Err(format!(
+            "the shutter opens at {open} s, after it closes at {close} s: give [open, close] with open <= close"
+        ));
+    }
+    Ok((open, close))
+}
+
 impl SceneFile {
+    /// The scene to render for a frame at `time`: with a shutter (`shutter`, else the file's),
+    /// the scene moving over [time + open, time + close] for motion blur, else the scene at
+    /// the instant `time`. A shutter of zero length is that instant exactly, and a scene
+    /// in which nothing moves during the shutter is its still scene at the opening time.
+    /// Frontends (`glint render --time --shutter`, Python's `glint.render(time=, shutter=)`)
+    /// all come here.
+    pub fn for_render(&self, time: f32, shutter: Option<(f32, f32)>) -> Result<SceneFile, SceneError> {
+        let shutter = shutter.or(self.animation.as_ref().and_then(|a| a.shutter));
+        match shutter {
+            Some((open, close)) if open < close && self.animation.is_some() => {
+                self.over_shutter(time + open, time + close)
+            }
+            Some((open, _)) => self.at_time(time + open),
+            None => self.at_time(time),
+        }
+    }
+
+    /// The scene moving from `open` to `close` (see [`SceneFile::for_render`]).
+    fn over_shutter(&self, open: f32, close: f32) -> Result<SceneFile, SceneError> {
+        let n = SHUTTER_SEGMENTS;
+        // Key times in f64, so that the last is `close` itself; equal neighbours (a shutter
+        // too short for f32 to split) are dropped.
+        let mut times: Vec<f32> = (0..=n)
+            .map(|k| (open as f64 + (close as f64 - open as f64) * k as f64 / n as f64) as f32)
+            .collect();
+        times.dedup();
+        if times.len() < 2 {
+            return self.at_time(open);
+        }
+        let keys = times.iter().map(|&t| self.at_time(t)).collect::<Result<Vec<_>, _>>()?;
+        let key_refs: Vec<glint_core::motion::Key> = keys
+            .iter()
+            .zip(&times)
+            .map(|(k, &time)| glint_core::motion::Key {
+                time,
+                scene: &k.scene,
+                camera: k.camera,
+            })
+            .collect();
+        let scene = glint_core::motion::combine(&key_refs)
+            .map_err(|e| SceneError::whole_file(self.file_label(), format!("motion blur: {e}")))?;
+        let mut first = keys.into_iter().next().unwrap_or_else(|| self.clone());
+        let moves = scene
+            .motion
+            .as_ref()
+            .is_some_and(|m| m.moving_objects > 0 || m.moving_lights() > 0 || m.camera_moves());
+        if moves {
+            first.scene = scene;
+        }
+        Ok(first)
+    }
+
+    /// The file's name for messages.
+    fn file_label(&self) -> String {
+        self.animation.as_ref().map_or_else(String::new, |a| a.file_name().to_string())
+    }
+
     /// The scene as it is at `time` seconds, with the same cameras list and settings as the
     /// file gives (overrides are the caller's to apply again). A still scene is the same at
     /// every time.

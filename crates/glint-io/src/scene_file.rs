@@ -90,6 +90,7 @@ pub fn parse_scene_at(source: &str, file_name: &str, time: f32) -> Result<SceneF
     objects::read_shapes(&ctx, &root, &mut scene, &materials, &meshes, &mut warnings)?;
     objects::read_lights(&ctx, &root, &mut scene)?;
     let camera = read_camera(&ctx, &root, render.width, render.height)?;
+    let shutter = read_shutter(&ctx, &root)?;
     let fps = animation::read_fps(&ctx, &root)?;
     let info = *ctx.anim.borrow();
     let animation = info.range.map(|(start, end)| crate::scene::Animation {
@@ -98,6 +99,7 @@ pub fn parse_scene_at(source: &str, file_name: &str, time: f32) -> Result<SceneF
         fps,
         animated: info.count,
         time,
+        shutter,
         source: crate::scene::AnimSource::Toml {
             source: source.into(),
             file: file_name.to_string(),
@@ -351,7 +353,7 @@ fn read_camera(ctx: &Ctx, root: &Obj, width: u32, height: u32) -> Result<Camera,
         .table(ctx, "the [camera] table".to_string())?;
     t.check_fields(
         ctx,
-        &["eye", "look_at", "up", "fov", "aperture", "focus_distance", "animate"],
+        &["eye", "look_at", "up", "fov", "aperture", "focus_distance", "shutter", "animate"],
     )?;
     let anim = Animate::read(ctx, &t, &CAMERA_ANIMATED, false)?;
     let (eye, _) = t.req_vec3(ctx, "eye")?;
@@ -401,6 +403,26 @@ fn read_camera(ctx: &Ctx, root: &Obj, width: u32, height: u32) -> Result<Camera,
         };
         ctx.error(pos, &path, message)
     })
+}
+
+/// `[camera] shutter = [open, close]`: seconds after the frame's time (motion blur).
+fn read_shutter(ctx: &Ctx, root: &Obj) -> Result<Option<(f32, f32)>, SceneError> {
+    const EXPECT: &str = "a shutter interval [open, close] in seconds after the frame's time, open <= close";
+    let Some(camera) = root.get("camera").filter(|c| c.is_table()) else {
+        return Ok(None);
+    };
+    let Some(f) = camera.table(ctx, "the [camera] table".to_string())?.get("shutter") else {
+        return Ok(None);
+    };
+    let elements = f.elements(ctx, EXPECT)?;
+    let [open, close] = elements.as_slice() else {
+        return Err(f.wrong(ctx, EXPECT));
+    };
+    let open = open.field().f32_where(ctx, "a finite time in seconds", f64::is_finite)?;
+    let close = close.field().f32_where(ctx, "a finite time in seconds", f64::is_finite)?;
+    crate::scene::check_shutter(open, close)
+        .map(Some)
+        .map_err(|message| ctx.error(f.pos, &f.path, message))
 }
 
 /// `[1, 2, 3]` for messages.

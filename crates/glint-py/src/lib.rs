@@ -450,14 +450,28 @@ impl PyScene {
         Arc::make_mut(&mut self.scene)
     }
 
-    /// The file's scene at `time`, its BVH built, for a render; None where the scene as it
-    /// is now is the scene at that time: no time given, a still scene (the same at every
-    /// time), or the time the file was evaluated at.
-    fn scene_at(&self, py: Python<'_>, time: Option<f32>) -> PyResult<Option<glint_io::scene_file::SceneFile>> {
-        let Some(time) = time else { return Ok(None) };
-        let time = glint_io::scene::check_time(time).map_err(|e| PyValueError::new_err(format!("time: {e}")))?;
+    /// The file's scene at `time` (None: the time it was evaluated at), moving over the
+    /// shutter (`shutter`, else the file's) when there is one, its BVH built, for a render;
+    /// None where the scene as it is now is that scene: a still scene (the same at every
+    /// time), or the instant the file was evaluated at.
+    fn scene_at(
+        &self,
+        py: Python<'_>,
+        time: Option<f32>,
+        shutter: Option<(f32, f32)>,
+    ) -> PyResult<Option<glint_io::scene_file::SceneFile>> {
+        let time = time
+            .map(|t| glint_io::scene::check_time(t).map_err(|e| PyValueError::new_err(format!("time: {e}"))))
+            .transpose()?;
+        let shutter = shutter
+            .map(|(o, c)| glint_io::scene::check_shutter(o, c).map_err(|e| PyValueError::new_err(format!("shutter: {e}"))))
+            .transpose()?;
         let Some(a) = &self.animated else { return Ok(None) };
-        if a.animation().is_some_and(|anim| anim.time == time) {
+        let loaded_at = a.animation().map_or(0.0, |anim| anim.time);
+        let time = time.unwrap_or(loaded_at);
+        let blur = shutter.or(a.animation().and_then(|anim| anim.shutter));
+        let instant = blur.filter(|(o, c)| o == c).map_or(time, |(o, _)| time + o);
+        if instant == loaded_at && !blur.is_some_and(|(o, c)| o < c) {
             return Ok(None);
         }
         if a.edited {
@@ -470,7 +484,7 @@ impl PyScene {
         let file = &a.file;
         let mut sf = py
             .allow_threads(|| {
-                let mut sf = file.at_time(time)?;
+                let mut sf = file.for_render(time, shutter)?;
                 sf.scene.build_accel(Accel::Bvh);
                 Ok(sf)
             })
@@ -1145,7 +1159,7 @@ impl PyScene {
     /// without changing the scene's.
     #[pyo3(signature = (settings, aux = false, checkpoint = None, checkpoint_interval = 60.0,
                         resume = None, progress = None, window = None, camera = None, denoise = None,
-                        time = None))]
+                        time = None, shutter = None))]
     #[allow(clippy::too_many_arguments)]
     fn _render<'py>(
         slf: &Bound<'_, Self>,
@@ -1160,11 +1174,12 @@ impl PyScene {
         camera: Option<&Bound<'_, PyAny>>,
         denoise: Option<bool>,
         time: Option<f32>,
+        shutter: Option<(f32, f32)>,
     ) -> PyResult<(Bound<'py, PyDict>, Vec<String>, Option<PyObject>)> {
         let (camera, base, file, at, loaded_animation, scene_denoise) = {
             let s = slf.try_borrow()?;
             let chosen = camera.map(|which| s.file_camera(py, which)).transpose()?;
-            let at = s.scene_at(py, time)?;
+            let at = s.scene_at(py, time, shutter)?;
             // At another time the file's cameras have moved: take the chosen one, else the
             // scene's own if it is one of the file's, from the file at that time.
             let (cameras, pick) = match &at {
@@ -1206,6 +1221,7 @@ impl PyScene {
         let fp = glint_io::scene::time_fingerprint(
             fingerprint(render::source(&scene, file.as_ref()), &camera, &settings),
             animation.as_ref(),
+            scene.motion.as_deref(),
         );
         let (out, warnings, interrupt) = render::run(py, &scene, &camera, &settings, fp, &ckpt, progress, window)?;
         let denoised = if denoise {

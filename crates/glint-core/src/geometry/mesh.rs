@@ -408,22 +408,74 @@ impl Mesh {
     pub fn surface(&self, hit: &PrimHit) -> SurfaceHit {
         let block = &self.blocks[(hit.prim / 4) as usize];
         let lane = (hit.prim % 4) as usize;
-        let [v0, v1, v2] = block.vertices(lane);
-        let id = block.id[lane];
+        self.triangle(block.vertices(lane), block.id[lane]).surface(hit)
+    }
+
+    /// Triangle `id` (vertices `v`) with its per-vertex attributes.
+    fn triangle(&self, v: [Vec3; 3], id: u32) -> TriangleData {
+        let [a, b, c] = self.triangles.get(id as usize).copied().unwrap_or([0; 3]);
+        let (a, b, c) = (a as usize, b as usize, c as usize);
+        let pick = |d: &[Vec3]| (!d.is_empty()).then(|| [d[a], d[b], d[c]]);
+        TriangleData {
+            id,
+            v,
+            n: pick(&self.normals),
+            uv: (!self.uvs.is_empty()).then(|| [self.uvs[a], self.uvs[b], self.uvs[c]]),
+            color: pick(&self.colors),
+        }
+    }
+
+    /// Whether `other` holds the same triangles, attributes and flags (a mesh loaded twice
+    /// from one file is; what [`PartialEq`], by identity, does not see).
+    pub fn same_geometry(&self, other: &Mesh) -> bool {
+        self.triangle_count == other.triangle_count
+            && self.cull_back_faces == other.cull_back_faces
+            && self.blocks == other.blocks
+            && self.normals == other.normals
+            && self.uvs == other.uvs
+            && self.colors == other.colors
+            && self.triangles == other.triangles
+    }
+
+    /// Every kept triangle with its attributes, by input index (what a deforming mesh
+    /// interpolates between keys: [`crate::geometry::motion`]).
+    pub fn triangle_data(&self) -> Vec<TriangleData> {
+        let mut out: Vec<TriangleData> = Vec::with_capacity(self.triangle_count);
+        for b in &self.blocks {
+            for l in 0..4 {
+                if b.id[l] != u32::MAX {
+                    out.push(self.triangle(b.vertices(l), b.id[l]));
+                }
+            }
+        }
+        out.sort_by_key(|t| t.id);
+        out
+    }
+}
+
+/// One triangle and its per-vertex attributes (normals, uvs, colours where the mesh has
+/// them): what a hit on it is shaded from.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TriangleData {
+    /// The input triangle index.
+    pub id: u32,
+    pub v: [Vec3; 3],
+    pub n: Option<[Vec3; 3]>,
+    pub uv: Option<[Vec2; 3]>,
+    pub color: Option<[Vec3; 3]>,
+}
+
+impl TriangleData {
+    /// The surface at the hit's barycentrics.
+    pub fn surface(&self, hit: &PrimHit) -> SurfaceHit {
+        let [v0, v1, v2] = self.v;
+        let id = self.id;
         let b0 = 1.0 - hit.b1 - hit.b2;
         // The point from barycentrics lies on the triangle up to rounding of the vertices,
         // whatever the ray's origin: the same re-projection the other shapes do.
         let point = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
         let normal = (v1 - v0).cross(v2 - v0).normalize();
-        let [a, b, c] = self.triangles.get(id as usize).copied().unwrap_or([0; 3]);
-        let (shading_normal, shading_point) = if self.normals.is_empty() {
-            (normal, point)
-        } else {
-            let (na, nb, nc) = (
-                self.normals[a as usize],
-                self.normals[b as usize],
-                self.normals[c as usize],
-            );
+        let (shading_normal, shading_point) = if let Some([na, nb, nc]) = self.n {
             let n = b0 * na + hit.b1 * nb + hit.b2 * nc;
             // Lift the point onto the vertices' tangent planes where it lies below them,
             // blended by the barycentrics (Hanika 2021).
@@ -434,11 +486,10 @@ impl Mesh {
             let lifted = point + b0 * lift(v0, na) + hit.b1 * lift(v1, nb) + hit.b2 * lift(v2, nc);
             let lifted = if lifted.is_finite() { lifted } else { point };
             (n.try_normalize().filter(|n| n.is_finite()).unwrap_or(normal), lifted)
-        };
-        let (uv, dpdu, dpdv) = if self.uvs.is_empty() {
-            (Vec2::new(hit.b1, hit.b2), Vec3::ZERO, Vec3::ZERO)
         } else {
-            let (ta, tb, tc) = (self.uvs[a as usize], self.uvs[b as usize], self.uvs[c as usize]);
+            (normal, point)
+        };
+        let (uv, dpdu, dpdv) = if let Some([ta, tb, tc]) = self.uv {
             // Solve [e1 e2] = [dpdu dpdv] [duv1 duv2] for the triangle's uv gradient.
             let (e1, e2, d1, d2) = (v1 - v0, v2 - v0, tb - ta, tc - ta);
             let det = d1.x * d2.y - d1.y * d2.x;
@@ -448,16 +499,12 @@ impl Mesh {
                 (Vec3::ZERO, Vec3::ZERO)
             };
             (b0 * ta + hit.b1 * tb + hit.b2 * tc, dpdu, dpdv)
-        };
-        let color = if self.colors.is_empty() {
-            Vec3::ONE
         } else {
-            let (ca, cb, cc) = (
-                self.colors[a as usize],
-                self.colors[b as usize],
-                self.colors[c as usize],
-            );
-            b0 * ca + hit.b1 * cb + hit.b2 * cc
+            (Vec2::new(hit.b1, hit.b2), Vec3::ZERO, Vec3::ZERO)
+        };
+        let color = match self.color {
+            Some([ca, cb, cc]) => b0 * ca + hit.b1 * cb + hit.b2 * cc,
+            None => Vec3::ONE,
         };
         SurfaceHit {
             t: hit.t,

@@ -3,6 +3,7 @@
 
 pub mod hit;
 pub mod mesh;
+pub mod motion;
 pub mod ray;
 pub mod shape;
 pub mod triangle;

@@ -7,12 +7,34 @@ use glam::Vec3;
 pub struct Ray {
     pub origin: Vec3,
     pub dir: Vec3,
+    /// The instant the ray samples, in seconds: what moving objects and lights are
+    /// evaluated at under motion blur (see [`crate::motion`]). Rays of a still scene carry
+    /// 0 and nothing reads it.
+    pub time: f32,
 }
 
 impl Ray {
+    /// A ray at time 0.
     #[inline]
     pub fn new(origin: Vec3, dir: Vec3) -> Ray {
-        Ray { origin, dir }
+        Ray { origin, dir, time: 0.0 }
+    }
+
+    /// A ray at `time`.
+    #[inline]
+    pub fn at_time(origin: Vec3, dir: Vec3, time: f32) -> Ray {
+        Ray { origin, dir, time }
+    }
+
+    /// A new ray of the same path: same instant, new origin and direction. Every secondary
+    /// ray (bounce, shadow) is spawned this way, so that a path sees one scene.
+    #[inline]
+    pub fn spawn(&self, origin: Vec3, dir: Vec3) -> Ray {
+        Ray {
+            origin,
+            dir,
+            time: self.time,
+        }
     }
 
     /// The point at parameter t.

@@ -4,6 +4,7 @@
 
 pub use crate::geometry::hit::{PrimHit, SurfaceHit};
 use crate::geometry::mesh::Mesh;
+pub use crate::geometry::motion::Moving;
 use crate::geometry::ray::Ray;
 use glam::{Affine3A, Mat3A, Vec2, Vec3, Vec3A};
 use std::sync::Arc;
@@ -386,7 +387,7 @@ impl Instance {
     /// The ray in local space. The direction is not renormalised, so t is the same in both.
     #[inline]
     fn local_ray(&self, ray: &Ray) -> Ray {
-        Ray::new(
+        ray.spawn(
             self.local_from_world.transform_point3(ray.origin),
             self.local_from_world.transform_vector3(ray.dir),
         )
@@ -394,16 +395,23 @@ impl Instance {
 
     fn surface(&self, ray: &Ray, h: &PrimHit) -> SurfaceHit {
         let local = self.shape.surface(&self.local_ray(ray), h);
-        let to_world = |n: Vec3| (self.normal_matrix * Vec3A::from(n)).normalize_or_zero().into();
-        SurfaceHit {
-            point: self.world_from_local.transform_point3(local.point),
-            shading_point: self.world_from_local.transform_point3(local.shading_point),
-            normal: to_world(local.normal),
-            shading_normal: to_world(local.shading_normal),
-            dpdu: self.world_from_local.transform_vector3(local.dpdu),
-            dpdv: self.world_from_local.transform_vector3(local.dpdv),
-            ..local
-        }
+        surface_to_world(local, &self.world_from_local, &self.normal_matrix)
+    }
+}
+
+/// A surface found in a shape's own space, carried into the world: points and tangents by
+/// `world_from_local`, normals by `normal_matrix` (the inverse transpose of its linear part).
+#[inline]
+pub(crate) fn surface_to_world(local: SurfaceHit, world_from_local: &Affine3A, normal_matrix: &Mat3A) -> SurfaceHit {
+    let to_world = |n: Vec3| (*normal_matrix * Vec3A::from(n)).normalize_or_zero().into();
+    SurfaceHit {
+        point: world_from_local.transform_point3(local.point),
+        shading_point: world_from_local.transform_point3(local.shading_point),
+        normal: to_world(local.normal),
+        shading_normal: to_world(local.shading_normal),
+        dpdu: world_from_local.transform_vector3(local.dpdu),
+        dpdv: world_from_local.transform_vector3(local.dpdv),
+        ..local
     }
 }
 
@@ -416,6 +424,8 @@ pub enum Shape {
     Plane(Plane),
     Mesh(Arc<Mesh>),
     Instance(Arc<Instance>),
+    /// A shape that moves while the shutter is open (motion blur).
+    Moving(Arc<Moving>),
 }
 
 impl Shape {
@@ -429,6 +439,7 @@ impl Shape {
             Shape::Plane(p) => p.intersect_t(ray, t_min, t_max).map(PrimHit::at),
             Shape::Mesh(m) => m.intersect_t(ray, t_min, t_max),
             Shape::Instance(i) => i.shape.intersect_t(&i.local_ray(ray), t_min, t_max),
+            Shape::Moving(m) => m.intersect_t(ray, t_min, t_max),
         }
     }
 
@@ -438,6 +449,7 @@ impl Shape {
         match self {
             Shape::Mesh(m) => m.occluded(ray, t_min, t_max, &mut crate::accel::NoCount),
             Shape::Instance(i) => i.shape.occluded(&i.local_ray(ray), t_min, t_max),
+            Shape::Moving(m) => m.occluded(ray, t_min, t_max),
             _ => self.intersect_t(ray, t_min, t_max).is_some(),
         }
     }
@@ -450,6 +462,7 @@ impl Shape {
             Shape::Plane(p) => p.surface(ray, h.t),
             Shape::Mesh(m) => m.surface(h),
             Shape::Instance(i) => i.surface(ray, h),
+            Shape::Moving(m) => m.surface(ray, h),
         }
     }
 
@@ -465,6 +478,7 @@ impl Shape {
         match self {
             Shape::Mesh(m) => m.prim_index(h),
             Shape::Instance(i) => i.shape.prim_index(h),
+            Shape::Moving(m) => m.prim_index(h),
             Shape::Sphere(_) | Shape::Quad(_) | Shape::Plane(_) => 0,
         }
     }
@@ -478,6 +492,7 @@ impl Shape {
             Shape::Quad(q) => q.u.abs().max_element() + q.v.abs().max_element(),
             Shape::Plane(_) | Shape::Mesh(_) => 0.0,
             Shape::Instance(i) => i.shape.extent() * i.scale,
+            Shape::Moving(m) => m.extent(),
         }
     }
 
@@ -491,6 +506,7 @@ impl Shape {
                 Shape::Mesh(_) => "mesh instance",
                 _ => "transformed shape",
             },
+            Shape::Moving(m) => m.kind_name(),
         }
     }
 
@@ -507,6 +523,7 @@ impl Shape {
             Shape::Plane(_) => None,
             Shape::Mesh(m) => m.bounds(),
             Shape::Instance(i) => i.bounds,
+            Shape::Moving(m) => m.bounds(),
         }
     }
 
@@ -515,6 +532,7 @@ impl Shape {
         match self {
             Shape::Mesh(m) => m.triangle_count(),
             Shape::Instance(i) => i.shape.triangle_count(),
+            Shape::Moving(m) => m.triangle_count(),
             _ => 0,
         }
     }

@@ -98,7 +98,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
     first: &mut FirstHit,
 ) -> Vec3 {
     let eps = settings.ray_epsilon;
-    let mut ray = Ray::new(ray.origin, ray.dir.normalize());
+    let mut ray = ray.spawn(ray.origin, ray.dir.normalize());
     let mut beta = Vec3::ONE;
     let mut l = Vec3::ZERO;
     // The previous vertex and its BSDF density for the direction taken; `None` after the
@@ -139,7 +139,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
         aux.hit(depth, &s);
         if let Some((le, w)) = object
             .light
-            .and_then(|id| emission::<BUG>(scene, lights, id, &s, wo_world, prev))
+            .and_then(|id| emission::<BUG>(scene, lights, id, &s, &ray, prev))
         {
             obs.emitted(seg, le * w);
             l += beta * le * w;
@@ -154,14 +154,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
             history.note::<O>(seg, beta, l);
             break;
         }
-        let v = Vertex::new(
-            &s,
-            material.shading_normal(&s, s.normal),
-            ray.at(s.t),
-            object.shape.extent(),
-            eps,
-            wo_world,
-        );
+        let v = Vertex::new(&s, material.shading_normal(&s, s.normal), &ray, object.shape.extent(), eps);
         if bsdf.has_non_delta() {
             if let Some(c) = next_event::<S, O, BUG>(scene, lights, &bsdf, &v, sampler, obs, seg) {
                 l += beta * c;
@@ -173,7 +166,7 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
             break;
         };
         (beta, eta_scale, prev) = (b.beta, b.eta_scale, b.prev);
-        ray = Ray::new(v.origin_towards(b.wi), b.wi);
+        ray = ray.spawn(v.origin_towards(b.wi), b.wi);
         parent = Some(seg);
         kind = if b.transmitted {
             SegmentKind::Refraction
@@ -201,11 +194,15 @@ struct Vertex {
     frame: Frame,
     /// The direction towards the previous vertex, in the local frame.
     wo: Vec3,
+    /// The instant the path samples (motion blur): every ray it spawns keeps it.
+    time: f32,
 }
 
 impl Vertex {
     #[inline]
-    fn new(s: &SurfaceHit, ns: Vec3, raw: Vec3, extent: f32, eps: f32, wo_world: Vec3) -> Vertex {
+    fn new(s: &SurfaceHit, ns: Vec3, ray: &Ray, extent: f32, eps: f32) -> Vertex {
+        let raw = ray.at(s.t);
+        let wo_world = -ray.dir;
         let frame = Frame::from_normal(ns);
         Vertex {
             point: s.point,
@@ -216,6 +213,7 @@ impl Vertex {
             eps,
             frame,
             wo: frame.to_local(wo_world),
+            time: ray.time,
         }
     }
 
@@ -291,11 +289,11 @@ fn emission<const BUG: u8>(
     lights: &LightTable,
     id: LightId,
     s: &SurfaceHit,
-    wo: Vec3,
+    ray: &Ray,
     prev: Option<(Vec3, f32)>,
 ) -> Option<(Vec3, f32)> {
-    let light = &scene.lights[id as usize].light;
-    let le = light.emitted(s.normal, wo, s.uv);
+    let light = scene.light_at(id, ray.time);
+    let le = light.emitted(s.normal, -ray.dir, s.uv);
     if le == Vec3::ZERO {
         return None;
     }
@@ -318,7 +316,7 @@ fn next_event<S: Sampler, O: Observer, const BUG: u8>(
 ) -> Option<Vec3> {
     let u_pick = sampler.next_1d();
     let u_light = sampler.next_2d();
-    let d = lights.sample(scene, v.shading_point, u_pick, u_light)?;
+    let d = lights.sample(scene, v.shading_point, v.time, u_pick, u_light)?;
     let wi_local = v.frame.to_local(d.wi);
     // One evaluation for both: the value and the density share their Fresnel and
     // microfacet terms.
@@ -326,7 +324,7 @@ fn next_event<S: Sampler, O: Observer, const BUG: u8>(
     if f == Vec3::ZERO || !v.consistent(d.wi, wi_local) || !d.incident.is_finite() {
         return None;
     }
-    let (shadow, t_max) = shadow_ray(v.origin_towards(d.wi), v.shading_point, &d);
+    let (shadow, t_max) = shadow_ray(v.origin_towards(d.wi), v.shading_point, &d, v.time);
     obs.count_rays(1);
     let blocked = scene.occluded(&shadow, secondary_t_min(v.eps), t_max, d.ignore);
     let w = if d.pdf.is_infinite() || BUG == mis_bug::NO_LIGHT_SAMPLE_WEIGHT {
@@ -360,16 +358,16 @@ fn next_event<S: Sampler, O: Observer, const BUG: u8>(
 /// on lights that can shadow themselves (meshes): measured from the unshifted point, the
 /// offset could carry it into the lamp, which then blocks itself.
 #[inline]
-fn shadow_ray(origin: Vec3, p: Vec3, d: &LightDraw) -> (Ray, f32) {
+fn shadow_ray(origin: Vec3, p: Vec3, d: &LightDraw, time: f32) -> (Ray, f32) {
     if !d.distance.is_finite() {
-        return (Ray::new(origin, d.wi), d.distance);
+        return (Ray::at_time(origin, d.wi, time), d.distance);
     }
     let to = p + d.wi * d.distance - origin;
     let len = to.length();
     let t = if d.ignore.is_none() { len * (1.0 - 1e-4) } else { len };
     match (to / len).try_normalize() {
-        Some(dir) if len > 0.0 => (Ray::new(origin, dir), t),
-        _ => (Ray::new(origin, d.wi), 0.0),
+        Some(dir) if len > 0.0 => (Ray::at_time(origin, dir, time), t),
+        _ => (Ray::at_time(origin, d.wi, time), 0.0),
     }
 }
 

@@ -61,6 +61,8 @@ struct Vertex {
     raw: Vec3,
     shading_point: Vec3,
     extent: f32,
+    /// The instant the path samples (motion blur): every ray it spawns keeps it.
+    time: f32,
 }
 
 impl Vertex {
@@ -107,6 +109,7 @@ impl<S: Sampler, O: Observer> Tracer<'_, S, O> {
             raw: ray.at(s.t),
             shading_point: s.shading_point,
             extent: object.shape.extent(),
+            time: ray.time,
         };
         let material = surface_material.smooth(s.uv, s.color);
         let back_of_one_sided = !front_face && !object.two_sided && !matches!(material, SmoothMaterial::Glass { .. });
@@ -114,7 +117,7 @@ impl<S: Sampler, O: Observer> Tracer<'_, S, O> {
         // scene loaders do) shows its light on top of its material.
         let lamp = match (material, object.light) {
             (SmoothMaterial::Emissive { .. }, _) | (_, None) => Vec3::ZERO,
-            (_, Some(id)) => scene.lights[id as usize].light.emitted(s.normal, -dir, s.uv),
+            (_, Some(id)) => scene.light_at(id, ray.time).emitted(s.normal, -dir, s.uv),
         };
         if lamp != Vec3::ZERO {
             self.obs.emitted(seg, lamp);
@@ -155,10 +158,11 @@ impl<S: Sampler, O: Observer> Tracer<'_, S, O> {
                 sum += direct_light(
                     scene,
                     li as LightId,
-                    &light.light,
+                    &scene.light_at(li as LightId, v.time),
                     light.shadow_ignore(),
                     origin,
                     v.ns,
+                    v.time,
                     secondary_t_min(eps),
                     shade,
                     self.rng,
@@ -176,7 +180,7 @@ impl<S: Sampler, O: Observer> Tracer<'_, S, O> {
         let w = v.weight * tint;
         if v.depth < self.settings.max_depth && w.max_element() > MIN_WEIGHT {
             let origin = v.origin(v.n, self.settings.ray_epsilon);
-            let r = Ray::new(origin, reflect_above(v.dir, v.ns, v.n));
+            let r = Ray::at_time(origin, reflect_above(v.dir, v.ns, v.n), v.time);
             tint * self.trace(&r, Some(v.seg), SegmentKind::Reflection, v.depth + 1, w)
         } else {
             Vec3::ZERO
@@ -194,12 +198,12 @@ impl<S: Sampler, O: Observer> Tracer<'_, S, O> {
         if v.depth < self.settings.max_depth {
             let wr = v.weight * tint * f;
             if wr.max_element() > MIN_WEIGHT {
-                let r = Ray::new(v.origin(v.n, eps), reflect_above(v.dir, v.ns, v.n));
+                let r = Ray::at_time(v.origin(v.n, eps), reflect_above(v.dir, v.ns, v.n), v.time);
                 l += f * self.trace(&r, Some(v.seg), SegmentKind::Reflection, v.depth + 1, wr);
             }
             let wt = v.weight * tint * (1.0 - f);
             if !tir && wt.max_element() > MIN_WEIGHT {
-                let t = Ray::new(v.origin(-v.n, eps), refract_below(v.dir, v.ns, v.n, eta, cos_t));
+                let t = Ray::at_time(v.origin(-v.n, eps), refract_below(v.dir, v.ns, v.n, eta, cos_t), v.time);
                 l += (1.0 - f) * self.trace(&t, Some(v.seg), SegmentKind::Refraction, v.depth + 1, wt);
             }
         }
@@ -244,6 +248,7 @@ fn direct_light<S: Sampler, O: Observer>(
     ignore: Option<ObjectId>,
     origin: Vec3,
     ns: Vec3,
+    time: f32,
     t_min: f32,
     shade: Vec3,
     rng: &mut S,
@@ -258,7 +263,7 @@ fn direct_light<S: Sampler, O: Observer>(
     if cos_theta <= 0.0 {
         return Vec3::ZERO;
     }
-    let shadow_ray = Ray::new(origin, sample.wi);
+    let shadow_ray = Ray::at_time(origin, sample.wi, time);
     obs.count_rays(1);
     // A lamp that can shadow itself is tested whole, so the ray stops just short of the
     // sampled point, which would otherwise block itself by rounding (as the path tracer's

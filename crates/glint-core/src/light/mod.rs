@@ -251,7 +251,7 @@ fn collect_triangles(shape: &Shape, m: Affine3A, out: &mut Vec<[Vec3; 3]>) {
             out.push([c[0], c[1], c[2]]);
             out.push([c[0], c[2], c[3]]);
         }
-        Shape::Sphere(_) | Shape::Plane(_) => {}
+        Shape::Sphere(_) | Shape::Plane(_) | Shape::Moving(_) => {}
     }
 }
 
@@ -266,7 +266,7 @@ fn collect_uvs(shape: &Shape, out: &mut Vec<[Vec2; 3]>) {
             out.push([c[0], c[1], c[2]]);
             out.push([c[0], c[2], c[3]]);
         }
-        Shape::Sphere(_) | Shape::Plane(_) => {}
+        Shape::Sphere(_) | Shape::Plane(_) | Shape::Moving(_) => {}
     }
 }
 

@@ -112,14 +112,15 @@ pub struct LightDraw {
 
 impl LightTable {
     /// Picks a light (or the sky) by power with `u_pick` and samples a direction towards it
-    /// from `p` with `u`. `None` when there is no light or the pick cannot reach `p`.
+    /// from `p` with `u`, the lights as they are at `time`. `None` when there is no light or
+    /// the pick cannot reach `p`.
     #[inline]
-    pub fn sample(&self, scene: &Scene, p: Vec3, u_pick: f32, u: [f32; 2]) -> Option<LightDraw> {
+    pub fn sample(&self, scene: &Scene, p: Vec3, time: f32, u_pick: f32, u: [f32; 2]) -> Option<LightDraw> {
         let (pick, pmf) = self.pick(u_pick)?;
         match pick {
             Pick::Light(id) => {
                 let nl = &scene.lights[id as usize];
-                nl.light.sample(p, u).map(|ls| LightDraw {
+                scene.light_at(id, time).sample(p, u).map(|ls| LightDraw {
                     wi: ls.wi,
                     distance: ls.distance,
                     incident: ls.incident,
@@ -184,7 +185,7 @@ mod tests {
         assert_eq!(table.sky_pmf(), 0.0);
         let p = Vec3::new(0.0, 2.0, 0.0);
         let picks: Vec<LightDraw> = (0..1000)
-            .filter_map(|i| table.sample(&scene, p, (i as f32 + 0.5) / 1000.0, [0.5, 0.5]))
+            .filter_map(|i| table.sample(&scene, p, 0.0, (i as f32 + 0.5) / 1000.0, [0.5, 0.5]))
             .collect();
         assert_eq!(picks.len(), 1000);
         let bright = picks.iter().filter(|d| d.light == Some(1)).count();

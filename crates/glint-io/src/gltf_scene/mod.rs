@@ -1005,6 +1005,7 @@ impl Loader<'_> {
                 fps: None,
                 animated: self.anims.by_node.len(),
                 time: self.time,
+                shutter: None,
                 // Filled in by `parse_gltf_at`, which holds the bytes.
                 source: crate::scene::AnimSource::Still,
             }),

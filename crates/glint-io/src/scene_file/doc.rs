@@ -330,7 +330,7 @@ impl<'a> Field<'a> {
         self.item.as_value()
     }
 
-    fn wrong(&self, ctx: &Ctx, expected: &str) -> SceneError {
+    pub fn wrong(&self, ctx: &Ctx, expected: &str) -> SceneError {
         ctx.error(
             self.pos,
             &self.path,
