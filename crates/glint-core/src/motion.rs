@@ -69,7 +69,12 @@ impl SceneMotion {
             base.width,
             base.height,
         )
-        .and_then(|c| c.with_lens(lerp(a.aperture_radius, b.aperture_radius), lerp(a.focus_distance, b.focus_distance)))
+        .and_then(|c| {
+            c.with_lens(
+                lerp(a.aperture_radius, b.aperture_radius),
+                lerp(a.focus_distance, b.focus_distance),
+            )
+        })
         // A key pair that passes through a degenerate camera (eye on the look-at point)
         // takes the nearer key there.
         .or_else(|_| (if f < 0.5 { a } else { b }).with_size(base.width, base.height))
@@ -133,7 +138,13 @@ fn lerp_light(a: &Light, b: &Light, f: f32) -> Light {
             direction: dir(*direction, *d2),
             irradiance: v(*irradiance, *i2),
         },
-        (Light::Sphere { sphere, radiance }, Light::Sphere { sphere: s2, radiance: r2 }) => Light::Sphere {
+        (
+            Light::Sphere { sphere, radiance },
+            Light::Sphere {
+                sphere: s2,
+                radiance: r2,
+            },
+        ) => Light::Sphere {
             sphere: Sphere::new(v(sphere.center, s2.center), s(sphere.radius, s2.radius)),
             radiance: v(*radiance, *r2),
         },
@@ -281,7 +292,9 @@ fn moving_shape(times: &KeyTimes, shapes: &[&Shape]) -> Result<Moving, String> {
         let transforms: Vec<Affine3A> = parts
             .iter()
             .map(|(l, m)| match l {
-                Shape::Sphere(s) => *m * Affine3A::from_translation(s.center) * Affine3A::from_scale(Vec3::splat(s.radius)),
+                Shape::Sphere(s) => {
+                    *m * Affine3A::from_translation(s.center) * Affine3A::from_scale(Vec3::splat(s.radius))
+                }
                 _ => *m,
             })
             .collect();

@@ -208,7 +208,9 @@ impl SceneFile {
 
     /// The file's name for messages.
     fn file_label(&self) -> String {
-        self.animation.as_ref().map_or_else(String::new, |a| a.file_name().to_string())
+        self.animation
+            .as_ref()
+            .map_or_else(String::new, |a| a.file_name().to_string())
     }
 
     /// The scene as it is at `time` seconds, with the same cameras list and settings as the

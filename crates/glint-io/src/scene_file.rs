@@ -353,7 +353,16 @@ fn read_camera(ctx: &Ctx, root: &Obj, width: u32, height: u32) -> Result<Camera,
         .table(ctx, "the [camera] table".to_string())?;
     t.check_fields(
         ctx,
-        &["eye", "look_at", "up", "fov", "aperture", "focus_distance", "shutter", "animate"],
+        &[
+            "eye",
+            "look_at",
+            "up",
+            "fov",
+            "aperture",
+            "focus_distance",
+            "shutter",
+            "animate",
+        ],
     )?;
     let anim = Animate::read(ctx, &t, &CAMERA_ANIMATED, false)?;
     let (eye, _) = t.req_vec3(ctx, "eye")?;
@@ -418,8 +427,12 @@ fn read_shutter(ctx: &Ctx, root: &Obj) -> Result<Option<(f32, f32)>, SceneError>
     let [open, close] = elements.as_slice() else {
         return Err(f.wrong(ctx, EXPECT));
     };
-    let open = open.field().f32_where(ctx, "a finite time in seconds", f64::is_finite)?;
-    let close = close.field().f32_where(ctx, "a finite time in seconds", f64::is_finite)?;
+    let open = open
+        .field()
+        .f32_where(ctx, "a finite time in seconds", f64::is_finite)?;
+    let close = close
+        .field()
+        .f32_where(ctx, "a finite time in seconds", f64::is_finite)?;
     crate::scene::check_shutter(open, close)
         .map(Some)
         .map_err(|message| ctx.error(f.pos, &f.path, message))

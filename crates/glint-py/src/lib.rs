@@ -464,7 +464,9 @@ impl PyScene {
             .map(|t| glint_io::scene::check_time(t).map_err(|e| PyValueError::new_err(format!("time: {e}"))))
             .transpose()?;
         let shutter = shutter
-            .map(|(o, c)| glint_io::scene::check_shutter(o, c).map_err(|e| PyValueError::new_err(format!("shutter: {e}"))))
+            .map(|(o, c)| {
+                glint_io::scene::check_shutter(o, c).map_err(|e| PyValueError::new_err(format!("shutter: {e}")))
+            })
             .transpose()?;
         let Some(a) = &self.animated else { return Ok(None) };
         let loaded_at = a.animation().map_or(0.0, |anim| anim.time);

@@ -66,7 +66,10 @@ impl Xform {
         let back = Affine3A::from_scale_rotation_translation(s, r, t);
         let size = matrix.matrix3.abs().to_cols_array().into_iter().fold(1.0f32, f32::max);
         let close = back.matrix3.abs_diff_eq(matrix.matrix3, 1e-5 * size)
-            && back.translation.abs_diff_eq(matrix.translation, 1e-5 * (1.0 + matrix.translation.abs().max_element()));
+            && back.translation.abs_diff_eq(
+                matrix.translation,
+                1e-5 * (1.0 + matrix.translation.abs().max_element()),
+            );
         let finite = s.is_finite() && r.is_finite() && t.is_finite();
         Xform {
             matrix,
@@ -169,7 +172,13 @@ impl Moving {
         let keys: Vec<Xform> = transforms.iter().map(|&m| Xform::new(m)).collect();
         let scale = transforms
             .iter()
-            .map(|m| m.matrix3.x_axis.length().max(m.matrix3.y_axis.length()).max(m.matrix3.z_axis.length()))
+            .map(|m| {
+                m.matrix3
+                    .x_axis
+                    .length()
+                    .max(m.matrix3.y_axis.length())
+                    .max(m.matrix3.z_axis.length())
+            })
             .fold(0.0, f32::max);
         let rigid = Rigid { shape, keys, scale };
         let bounds = rigid.bounds();
@@ -210,7 +219,9 @@ impl Moving {
             .iter()
             .flatten()
             .flatten()
-            .fold(None, |b: Option<(Vec3, Vec3)>, &p| Some(b.map_or((p, p), |(lo, hi)| (lo.min(p), hi.max(p)))));
+            .fold(None, |b: Option<(Vec3, Vec3)>, &p| {
+                Some(b.map_or((p, p), |(lo, hi)| (lo.min(p), hi.max(p))))
+            });
         let deform = Deform {
             ids: first.iter().map(|d| d.id).collect(),
             positions,
@@ -394,7 +405,10 @@ fn segment_tree(a: &[[Vec3; 3]], b: &[[Vec3; 3]]) -> Bvh {
         .zip(b)
         .map(|(ta, tb)| {
             let lo = ta.iter().chain(tb).fold(Vec3::splat(f32::INFINITY), |l, &p| l.min(p));
-            let hi = ta.iter().chain(tb).fold(Vec3::splat(f32::NEG_INFINITY), |h, &p| h.max(p));
+            let hi = ta
+                .iter()
+                .chain(tb)
+                .fold(Vec3::splat(f32::NEG_INFINITY), |h, &p| h.max(p));
             (lo, hi)
         })
         .collect();
@@ -519,14 +533,23 @@ mod tests {
         let h = std::f32::consts::FRAC_1_SQRT_2;
         assert!((p - Vec3::new(h, h, 0.0)).length() < 1e-6, "{p}");
         // The bounds of a rotating bar hold it at every time.
-        let bar = Shape::Quad(crate::geometry::shape::Quad::new(Vec3::new(-0.1, 0.0, 0.0), Vec3::X * 0.2, Vec3::Y * 3.0).unwrap());
-        let keys = [Affine3A::IDENTITY, Affine3A::from_rotation_z(std::f32::consts::PI * 0.9)];
+        let bar = Shape::Quad(
+            crate::geometry::shape::Quad::new(Vec3::new(-0.1, 0.0, 0.0), Vec3::X * 0.2, Vec3::Y * 3.0).unwrap(),
+        );
+        let keys = [
+            Affine3A::IDENTITY,
+            Affine3A::from_rotation_z(std::f32::consts::PI * 0.9),
+        ];
         let m = Moving::rigid(k, bar, &keys).unwrap();
         let (lo, hi) = m.bounds().unwrap();
         for i in 0..=100 {
             let f = i as f32 / 100.0;
             let w = interpolate(&Xform::new(keys[0]), &Xform::new(keys[1]), f);
-            for c in [Vec3::new(-0.1, 0.0, 0.0), Vec3::new(0.1, 3.0, 0.0), Vec3::new(-0.1, 3.0, 0.0)] {
+            for c in [
+                Vec3::new(-0.1, 0.0, 0.0),
+                Vec3::new(0.1, 3.0, 0.0),
+                Vec3::new(-0.1, 3.0, 0.0),
+            ] {
                 let p = w.transform_point3(c);
                 assert!(p.cmpge(lo).all() && p.cmple(hi).all(), "{p} outside {lo} {hi} at {f}");
             }
@@ -576,8 +599,13 @@ mod tests {
     #[test]
     fn deforming_keys_must_keep_their_triangles() {
         let a = quad_mesh(0.0);
-        let one = Mesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]], None, None).unwrap().0;
-        let err = Moving::deform(times(&[0.0, 1.0]), &[(&a, Affine3A::IDENTITY), (&one, Affine3A::IDENTITY)]);
+        let one = Mesh::new(vec![Vec3::ZERO, Vec3::X, Vec3::Y], vec![[0, 1, 2]], None, None)
+            .unwrap()
+            .0;
+        let err = Moving::deform(
+            times(&[0.0, 1.0]),
+            &[(&a, Affine3A::IDENTITY), (&one, Affine3A::IDENTITY)],
+        );
         assert_eq!(err.unwrap_err(), MotionError::Topology { key: 1 });
     }
 }

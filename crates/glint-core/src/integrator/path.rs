@@ -154,7 +154,13 @@ pub fn radiance_mis<S: Sampler, O: Observer, const BUG: u8>(
             history.note::<O>(seg, beta, l);
             break;
         }
-        let v = Vertex::new(&s, material.shading_normal(&s, s.normal), &ray, object.shape.extent(), eps);
+        let v = Vertex::new(
+            &s,
+            material.shading_normal(&s, s.normal),
+            &ray,
+            object.shape.extent(),
+            eps,
+        );
         if bsdf.has_non_delta() {
             if let Some(c) = next_event::<S, O, BUG>(scene, lights, &bsdf, &v, sampler, obs, seg) {
                 l += beta * c;

@@ -1,0 +1,233 @@
+//! Motion blur through glint TOML: what moves during the shutter is blurred exactly as the
+//! average over its instants, a shutter of zero length is the instant itself, rotation keeps
+//! the energy, and renders stay deterministic.
+//!
+//! Tolerances: the scenes are an emissive shape (radiance 1) on a black sky, rendered by
+//! the Whitted integrator, so a pixel's value is the fraction of its samples (over the pixel
+//! and over time) that see the shape. A fraction of N samples has a standard deviation of at
+//! most 0.5 / sqrt(N) (Bernoulli): with N = 1024 per pixel for each of the two images
+//! compared, the RMS difference of two unbiased estimates of the same image is at most
+//! 0.022 for independent samples. The Sobol sampler stratifies them: measured, the moving
+//! ball's blur is 0.0019 RMS from the average of its 32 instants. The tests allow 0.01, five
+//! times that. A ray time ignored (the still image at the shutter's opening: 0.118) or
+//! drawn over half the shutter (0.065) differs by far more (checked, at 0.08 and 0.04).
+
+use glint_core::film::Film;
+use glint_core::render::{render, RenderSettings};
+use glint_core::scene::Accel;
+use glint_core::shape::Shape;
+use glint_io::scene_file::{parse_scene, SceneFile};
+
+const MOVING_BALL: &str = r#"
+[camera]
+eye = [0, 0, 10]
+look_at = [0, 0, 0]
+fov = 30
+
+[render]
+width = 32
+height = 16
+integrator = "whitted"
+
+[materials.glow]
+type = "emissive"
+radiance = 1
+
+[[shapes]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 0.6
+material = "glow"
+[shapes.animate]
+times = [0, 1]
+translate = [[-2, 0, 0], [2, 0, 0]]
+"#;
+
+const SPINNING_BAR: &str = r#"
+[camera]
+eye = [0, 0, 10]
+look_at = [0, 0, 0]
+fov = 30
+
+[render]
+width = 24
+height = 24
+integrator = "whitted"
+
+[materials.glow]
+type = "emissive"
+radiance = 1
+
+[[shapes]]
+type = "quad"
+corner = [-1.5, -0.25, 0]
+u = [3, 0, 0]
+v = [0, 0.5, 0]
+material = "glow"
+[shapes.animate]
+times = [0, 1]
+rotate = [{ axis = [0, 0, 1], angle = 0 }, { axis = [0, 0, 1], angle = 170 }]
+"#;
+
+fn load(src: &str) -> SceneFile {
+    parse_scene(src, "motion.toml").expect("valid scene")
+}
+
+fn render_at(sf: &SceneFile, time: f32, shutter: Option<(f32, f32)>, spp: u32, threads: usize) -> Film {
+    let mut sf = sf.for_render(time, shutter).expect("the scene at that time");
+    sf.scene.build_accel(Accel::Bvh);
+    let settings = RenderSettings {
+        spp,
+        threads,
+        ..sf.render
+    };
+    render(&sf.scene, &sf.camera, &settings, &|_| {}).expect("render").0
+}
+
+fn rms(a: &Film, b: &Film) -> f64 {
+    let sum: f64 = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .flat_map(|(p, q)| (0..3).map(move |c| (p[c] as f64 - q[c] as f64).powi(2)))
+        .sum();
+    (sum / (a.pixels.len() * 3) as f64).sqrt()
+}
+
+fn mean(f: &Film) -> f64 {
+    f.pixels.iter().map(|p| p[0] as f64).sum::<f64>() / f.pixels.len() as f64
+}
+
+/// The mean of static renders at `n` evenly spaced instants (midpoints) of [open, close].
+fn average_of_instants(sf: &SceneFile, open: f32, close: f32, n: u32, spp: u32) -> Film {
+    let mut sum: Option<Film> = None;
+    for i in 0..n {
+        let t = open + (close - open) * (i as f32 + 0.5) / n as f32;
+        let f = render_at(sf, t, None, spp, 0);
+        sum = Some(match sum {
+            None => f,
+            Some(mut s) => {
+                for (a, b) in s.pixels.iter_mut().zip(&f.pixels) {
+                    for c in 0..3 {
+                        a[c] += b[c];
+                    }
+                }
+                s
+            }
+        });
+    }
+    let mut s = sum.expect("n > 0");
+    for p in &mut s.pixels {
+        for c in p.iter_mut() {
+            *c /= n as f32;
+        }
+    }
+    s
+}
+
+#[test]
+fn a_moving_ball_is_the_average_of_its_instants() {
+    let sf = load(MOVING_BALL);
+    let blurred = render_at(&sf, 0.0, Some((0.25, 0.75)), 1024, 0);
+    let average = average_of_instants(&sf, 0.25, 0.75, 32, 32);
+    let d = rms(&blurred, &average);
+    assert!(d < 0.01, "blurred vs average of 32 instants: RMS {d}");
+    // The checks can fail: the still image at the opening, and a shutter half as long, are
+    // far from it.
+    let still = render_at(&sf, 0.25, None, 64, 0);
+    assert!(rms(&blurred, &still) > 0.08, "the blur is not the still image");
+    let half = render_at(&sf, 0.0, Some((0.25, 0.5)), 1024, 0);
+    assert!(rms(&blurred, &half) > 0.04, "half the shutter is another streak");
+    // Energy: the ball is in the frame all the time, so the mean is its still mean.
+    let (mb, ms) = (mean(&blurred), mean(&still));
+    assert!((mb - ms).abs() < 0.01 * ms.max(1e-3) + 0.002, "mean {mb} vs still {ms}");
+}
+
+#[test]
+fn a_shutter_of_zero_length_is_the_instant_exactly() {
+    let sf = load(MOVING_BALL);
+    let instant = render_at(&sf, 0.5, None, 16, 0);
+    assert_eq!(render_at(&sf, 0.0, Some((0.5, 0.5)), 16, 0), instant);
+    assert_eq!(render_at(&sf, 0.3, Some((0.2, 0.2)), 16, 0), instant);
+    // With an open shutter the scene holds a moving shape; at an instant it does not.
+    let moving = sf.for_render(0.0, Some((0.0, 0.5))).unwrap();
+    assert!(matches!(moving.scene.objects[0].shape, Shape::Moving(_)));
+    assert!(moving.scene.motion.is_some());
+    assert!(sf.for_render(0.0, Some((0.5, 0.5))).unwrap().scene.motion.is_none());
+}
+
+#[test]
+fn a_spinning_bar_keeps_its_energy() {
+    let sf = load(SPINNING_BAR);
+    let still = render_at(&sf, 0.0, None, 256, 0);
+    let blurred = render_at(&sf, 0.0, Some((0.0, 1.0)), 1024, 0);
+    let (mb, ms) = (mean(&blurred), mean(&still));
+    // The bar (3 x 0.5 at the centre) stays in the frame while it turns about the view axis:
+    // every instant has the same mean.
+    assert!((mb - ms).abs() < 0.02 * ms, "mean {mb} vs still {ms}");
+    // Spread into a fan: the pixel at the centre is nearly always covered (its far corner,
+    // 0.31 from the axis, not quite: the bar is 0.25 wide either side), the image's corners,
+    // beyond the bar's reach of 1.52, never; the still bar's ends are lit, the blurred
+    // bar's ends dimmer.
+    let centre = blurred.get(12, 12)[0];
+    assert!(centre > 0.95, "centre {centre}");
+    assert_eq!(blurred.get(0, 0)[0], 0.0);
+    assert!(
+        still.get(6, 12)[0] > 0.9 && blurred.get(6, 12)[0] < 0.5,
+        "{:?}",
+        blurred.get(6, 12)
+    );
+    let average = average_of_instants(&sf, 0.0, 1.0, 32, 32);
+    let d = rms(&blurred, &average);
+    assert!(d < 0.01, "blurred vs average of 32 instants: RMS {d}");
+}
+
+#[test]
+fn motion_blur_is_deterministic_whatever_the_thread_count() {
+    let sf = load(MOVING_BALL);
+    let a = render_at(&sf, 0.0, Some((0.0, 1.0)), 8, 1);
+    let b = render_at(&sf, 0.0, Some((0.0, 1.0)), 8, 2);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_still_scene_with_a_shutter_is_the_still_scene() {
+    let still = MOVING_BALL.replace(
+        "[shapes.animate]\ntimes = [0, 1]\ntranslate = [[-2, 0, 0], [2, 0, 0]]\n",
+        "",
+    );
+    let sf = load(&still);
+    assert!(sf.animation.is_none());
+    assert_eq!(
+        render_at(&sf, 0.0, Some((0.0, 1.0)), 8, 0),
+        render_at(&sf, 0.0, None, 8, 0)
+    );
+}
+
+#[test]
+fn the_file_gives_the_shutter() {
+    let src = MOVING_BALL.replace("fov = 30\n", "fov = 30\nshutter = [0.25, 0.75]\n");
+    let sf = load(&src);
+    assert_eq!(sf.animation.as_ref().unwrap().shutter, Some((0.25, 0.75)));
+    let from_file = render_at(&sf, 0.0, None, 8, 0);
+    assert_eq!(from_file, render_at(&load(MOVING_BALL), 0.0, Some((0.25, 0.75)), 8, 0));
+    // An explicit instant overrides it.
+    assert_eq!(
+        render_at(&sf, 0.0, Some((0.5, 0.5)), 8, 0),
+        render_at(&load(MOVING_BALL), 0.5, None, 8, 0)
+    );
+}
+
+#[test]
+fn bad_shutters_are_errors_naming_the_field() {
+    for (shutter, wanted) in [
+        ("[1, 0]", "after it closes"),
+        ("[0]", "camera.shutter"),
+        ("[0, \"a\"]", "camera.shutter[1]"),
+        ("0.5", "camera.shutter"),
+    ] {
+        let src = MOVING_BALL.replace("fov = 30\n", &format!("fov = 30\nshutter = {shutter}\n"));
+        let e = parse_scene(&src, "motion.toml").unwrap_err().to_string();
+        assert!(e.contains(wanted) && e.contains("motion.toml:6:"), "{shutter}: {e}");
+    }
+}
