@@ -161,3 +161,24 @@ def test_a_dict_scene_animates_too():
     images = [glint.render(scene, time=t, spp=1, progress=False) for t in (0.0, 1.0, 0.0)]
     assert not np.array_equal(images[0], images[1])
     np.testing.assert_array_equal(images[0], images[2])
+
+
+def test_motion_blur_is_the_clis_bit_for_bit(tmp_path, animated):
+    cli = cli_render(ANIMATED, tmp_path / "cli.exr", *CLI_SETTINGS, "--time", "1", "--shutter", "0,0.25")
+    py = glint.render(animated, time=1.0, shutter=(0, 0.25), progress=False, **SETTINGS) * exposure_of(animated)
+    np.testing.assert_array_equal(bits(py), bits(cli))
+    # And it is blurred: not the instant.
+    still = glint.render(animated, time=1.0, progress=False, **SETTINGS) * exposure_of(animated)
+    assert not np.array_equal(py, still)
+
+
+def test_a_zero_shutter_is_the_instant(animated):
+    a = glint.render(animated, time=1.0, shutter=(0.25, 0.25), progress=False, **SETTINGS)
+    b = glint.render(animated, time=1.25, progress=False, **SETTINGS)
+    np.testing.assert_array_equal(bits(a), bits(b))
+
+
+def test_bad_shutters_raise_value_errors(animated):
+    for bad in [(1, 0), (0, float("nan")), "ab", (0,), 3]:
+        with pytest.raises(ValueError, match="shutter"):
+            glint.render(animated, shutter=bad, progress=False, **SETTINGS)

@@ -117,6 +117,7 @@ fn print_json(sf: &SceneFile, f: &Facts) {
         "animation": sf.animation.as_ref().map(|a| json!({
             "start": a.start, "end": a.end, "fps": a.fps_or_default(), "fps_from_file": a.fps.is_some(),
             "animated": a.animated,
+            "shutter": a.shutter.map(|(o, c)| [o, c]),
         })),
         "warnings": sf.warnings,
     });
@@ -153,6 +154,9 @@ fn print_text(sf: &SceneFile, f: &Facts, name: &str) {
             (a.end * fps).ceil(),
             a.animated
         );
+        if let Some((open, close)) = a.shutter {
+            println!("shutter     {open} s to {close} s after each frame's time (motion blur: --shutter overrides it)");
+        }
     }
     match bounds {
         Some((lo, hi)) => println!("bounds      {} to {}", vec(*lo), vec(*hi)),

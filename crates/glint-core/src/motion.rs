@@ -185,6 +185,17 @@ pub struct Key<'a> {
 /// Everything but the moving objects, lights and camera (materials, sky, names) is the
 /// first key's.
 pub fn combine(keys: &[Key]) -> Result<Scene, MotionError> {
+    let shutter = match (keys.first(), keys.last()) {
+        (Some(a), Some(b)) => (a.time, b.time),
+        _ => (0.0, 0.0),
+    };
+    combine_over(keys, shutter)
+}
+
+/// [`combine`] with the shutter open over `shutter` = (open, close), which need not be the
+/// first and last key times (pbrt-v4's transform times and shutter are set apart): a ray
+/// time before the first key sees the first key, after the last key the last.
+pub fn combine_over(keys: &[Key], shutter: (f32, f32)) -> Result<Scene, MotionError> {
     let times = KeyTimes::new(keys.iter().map(|k| k.time).collect())
         .ok_or_else(|| MotionError("motion blur needs at least two key times, finite and ascending".into()))?;
     let first = keys[0].scene;
@@ -224,8 +235,8 @@ pub fn combine(keys: &[Key]) -> Result<Scene, MotionError> {
     let camera_moves = cameras.iter().any(|c| *c != cameras[0]);
     scene.invalidate_accel();
     scene.motion = Some(Arc::new(SceneMotion {
-        open: keys[0].time,
-        close: keys[keys.len() - 1].time,
+        open: shutter.0,
+        close: shutter.1,
         times,
         cameras: if camera_moves { cameras } else { Vec::new() },
         lights,

@@ -324,7 +324,7 @@ fn encode_png(
 }
 
 fn encode_exr(width: u32, height: u32, rgb: &[[f32; 3]], exposure_stops: f32) -> Result<Vec<u8>, String> {
-    use exr::prelude::{Image, SpecificChannels, Vec2, WritableImage};
+    use exr::prelude::{Encoding, Image, LineOrder, SpecificChannels, Vec2, WritableImage};
     let (w, h) = (width as usize, height as usize);
     let scale = exposure_scale(exposure_stops);
     let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
@@ -336,7 +336,13 @@ fn encode_exr(width: u32, height: u32, rgb: &[[f32; 3]], exposure_stops: f32) ->
         (r, g, b)
     });
     let mut out = Cursor::new(Vec::new());
-    Image::from_channels((w, h), channels)
+    // Blocks in increasing order: blocks compressed in parallel are otherwise written in the
+    // order they finish, so the same pixels could make different files from run to run.
+    let encoding = Encoding {
+        line_order: LineOrder::Increasing,
+        ..Encoding::FAST_LOSSLESS
+    };
+    Image::from_encoded_channels((w, h), encoding, channels)
         .write()
         .to_buffered(&mut out)
         .map_err(|e| format!("EXR encoding failed: {e}"))?;

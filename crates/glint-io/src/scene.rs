@@ -71,6 +71,14 @@ pub(crate) enum AnimSource {
         file: String,
         dir: std::path::PathBuf,
     },
+    /// pbrt-v4 source (with the canonical path of the main file when it was loaded from
+    /// one): its start-time and end-time transforms (`ActiveTransform`) are two keys.
+    Pbrt {
+        source: std::sync::Arc<str>,
+        file: String,
+        dir: std::path::PathBuf,
+        main: Option<std::path::PathBuf>,
+    },
     /// Not known yet (while a loader is still building the file).
     Still,
 }
@@ -134,8 +142,8 @@ pub fn time_fingerprint(
     }
 }
 
-/// How many segments motion blur splits the shutter into: the scene is built at this many
-/// + 1 key times, and moving things are interpolated between neighbouring keys (transforms
+/// How many segments motion blur splits the shutter into: the scene is built at one key time
+/// more than this, and moving things are interpolated between neighbouring keys (transforms
 /// decomposed, with slerp; vertices and light parameters linearly).
 pub const SHUTTER_SEGMENTS: u32 = 8;
 
@@ -173,6 +181,22 @@ impl SceneFile {
 
     /// The scene moving from `open` to `close` (see [`SceneFile::for_render`]).
     fn over_shutter(&self, open: f32, close: f32) -> Result<SceneFile, SceneError> {
+        if let Some(Animation {
+            source:
+                AnimSource::Pbrt {
+                    source,
+                    file,
+                    dir,
+                    main,
+                },
+            start,
+            end,
+            ..
+        }) = &self.animation
+        {
+            let end_pass = crate::pbrt::parse_pass(source, file, dir, main.clone(), crate::pbrt::Pass::End)?;
+            return self.combined(vec![(*start, self.clone()), (*end, end_pass)], (open, close));
+        }
         let n = SHUTTER_SEGMENTS;
         // Key times in f64, so that the last is `close` itself; equal neighbours (a shutter
         // too short for f32 to split) are dropped.
@@ -183,19 +207,26 @@ impl SceneFile {
         if times.len() < 2 {
             return self.at_time(open);
         }
-        let keys = times.iter().map(|&t| self.at_time(t)).collect::<Result<Vec<_>, _>>()?;
+        let keys = times
+            .iter()
+            .map(|&t| self.at_time(t).map(|sf| (t, sf)))
+            .collect::<Result<Vec<_>, _>>()?;
+        self.combined(keys, (open, close))
+    }
+
+    /// One scene moving through `keys` (time, scene), the shutter open over `shutter`.
+    fn combined(&self, keys: Vec<(f32, SceneFile)>, shutter: (f32, f32)) -> Result<SceneFile, SceneError> {
         let key_refs: Vec<glint_core::motion::Key> = keys
             .iter()
-            .zip(&times)
-            .map(|(k, &time)| glint_core::motion::Key {
-                time,
+            .map(|(time, k)| glint_core::motion::Key {
+                time: *time,
                 scene: &k.scene,
                 camera: k.camera,
             })
             .collect();
-        let scene = glint_core::motion::combine(&key_refs)
+        let scene = glint_core::motion::combine_over(&key_refs, shutter)
             .map_err(|e| SceneError::whole_file(self.file_label(), format!("motion blur: {e}")))?;
-        let mut first = keys.into_iter().next().unwrap_or_else(|| self.clone());
+        let mut first = keys.into_iter().next().map_or_else(|| self.clone(), |k| k.1);
         let moves = scene
             .motion
             .as_ref()
@@ -239,7 +270,9 @@ impl SceneFile {
                 }
                 Ok(sf)
             }
-            AnimSource::Still => Ok(self.clone()),
+            // pbrt-v4 has two transforms, not tracks: a still frame is the start time's
+            // (the shutter blurs between them: `over_shutter`).
+            AnimSource::Pbrt { .. } | AnimSource::Still => Ok(self.clone()),
         }
     }
 }
@@ -247,7 +280,7 @@ impl SceneFile {
 impl Animation {
     fn file_name(&self) -> &str {
         match &self.source {
-            AnimSource::Toml { file, .. } | AnimSource::Gltf { file, .. } => file,
+            AnimSource::Toml { file, .. } | AnimSource::Gltf { file, .. } | AnimSource::Pbrt { file, .. } => file,
             AnimSource::Still => "",
         }
     }

@@ -238,7 +238,7 @@ fn box_animated_moves_its_inner_box_as_its_accessors_say() {
 }
 
 #[test]
-fn pbrt_is_rendered_at_its_start_time_with_a_warning() {
+fn pbrt_start_and_end_transforms_are_read_as_pbrt_v4_reads_them() {
     let parse = |body: &str| {
         let src = format!(
             "Camera \"perspective\" \"float fov\" 45 \"float shutteropen\" 0 \"float shutterclose\" 0.5\nWorldBegin\n{body}"
@@ -255,14 +255,39 @@ fn pbrt_is_rendered_at_its_start_time_with_a_warning() {
         "{}",
         sphere_centre(&sf)
     );
-    let all = sf.warnings.join("\n");
-    assert!(all.contains("EndTime only are ignored"), "{all}");
-    assert!(all.contains("the shutter [0, 0.5] is not used yet"), "{all}");
+    // The file moves: its animation spans the transform times, with the camera's shutter.
+    let a = sf.animation.as_ref().expect("start and end differ");
+    assert_eq!((a.start, a.end, a.shutter), (0.0, 1.0, Some((0.0, 0.5))));
+    assert!(sf.warnings.is_empty(), "{:?}", sf.warnings);
+    // Over the shutter the sphere moves from x = 1 (time 0) towards x = 6 (time 1): at the
+    // shutter's close (0.5) it is at 3.5.
+    let blurred = sf.for_render(0.0, None).unwrap();
+    let m = blurred.scene.motion.as_ref().expect("moving");
+    assert_eq!((m.open, m.close, m.moving_objects), (0.0, 0.5, 1));
+    // The sphere's centre |x| at a time: a ray along the x axis from far away on each side.
+    let x = |time: f32| {
+        [Vec3::X, -Vec3::X].into_iter().find_map(|d| {
+            let ray = glint_core::ray::Ray::at_time(-50.0 * d, d, time);
+            let h = blurred.scene.intersect(&ray, 0.0, f32::INFINITY)?;
+            Some((ray.origin + (h.surface.t + 1.0) * d).x.abs())
+        })
+    };
+    let (x0, x1) = (x(0.0).unwrap(), x(0.5).unwrap());
+    assert!((x0 - 1.0).abs() < 1e-4 && (x1 - 3.5).abs() < 1e-4, "{x0} {x1}");
     // StartTime and All transforms do apply; AttributeEnd restores the active transform.
     let sf = parse(
         "AttributeBegin\nActiveTransform EndTime\nAttributeEnd\nActiveTransform StartTime\nTranslate 0 2 0\nShape \"sphere\" \"float radius\" 1\n",
     );
     assert!(sphere_centre(&sf).abs_diff_eq(Vec3::new(0.0, 2.0, 0.0), 1e-6));
+    // A file whose transforms are the same at both times is still.
     let sf = parse("TransformTimes 0 1\nShape \"sphere\" \"float radius\" 1\n");
-    assert!(sf.warnings.join("\n").contains("the start time 0"));
+    assert!(sf.animation.is_none() && sf.warnings.is_empty());
+    let bad = "Camera \"perspective\" \"float shutteropen\" 1 \"float shutterclose\" 0\nWorldBegin\n";
+    let e = glint_io::pbrt::parse_pbrt(bad, "m.pbrt", std::path::Path::new("."))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("m.pbrt:1:") && e.contains("shutteropen <= shutterclose"),
+        "{e}"
+    );
 }

@@ -1052,6 +1052,7 @@ impl PyScene {
         d.set_item("end", a.end)?;
         d.set_item("fps", a.fps_or_default())?;
         d.set_item("fps_from_file", a.fps.is_some())?;
+        d.set_item("shutter", a.shutter.map(|(o, c)| vec![o, c]))?;
         d.set_item("animated", a.animated)?;
         Ok(Some(d))
     }

@@ -60,20 +60,55 @@ pub fn load_pbrt(path: &Path) -> Result<SceneFile, SceneError> {
     let source = std::fs::read_to_string(path)
         .map_err(|e| SceneError::whole_file(&file, format!("cannot read the pbrt file: {e}")))?;
     let dir = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
-    let mut loader = Loader::new(dir.clone());
-    loader
-        .include_stack
-        .push(path.canonicalize().unwrap_or_else(|_| path.to_path_buf()));
-    loader.run(&file, &source, &dir)?;
-    loader.finish()
+    let main = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    parse_pass(&source, &file, &dir, Some(main), Pass::Start)
 }
 
 /// Parses pbrt-v4 source; `file_name` is used in messages and `base_dir` resolves relative
 /// paths.
 pub fn parse_pbrt(source: &str, file_name: &str, base_dir: &Path) -> Result<SceneFile, SceneError> {
+    parse_pass(source, file_name, base_dir, None, Pass::Start)
+}
+
+/// Which of pbrt-v4's two transformation matrices a pass builds the scene with: the
+/// start-time CTMs or the end-time ones (`ActiveTransform`). A file whose transforms differ
+/// between the two moves during the shutter: the start pass is the scene glint loads, and
+/// motion blur ([`crate::scene::SceneFile::for_render`]) builds the end pass beside it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Pass {
+    Start,
+    End,
+}
+
+pub(crate) fn parse_pass(
+    source: &str,
+    file_name: &str,
+    base_dir: &Path,
+    main: Option<PathBuf>,
+    pass: Pass,
+) -> Result<SceneFile, SceneError> {
     let mut loader = Loader::new(base_dir.to_path_buf());
+    loader.pass = pass;
+    loader.include_stack.extend(main.clone());
     loader.run(file_name, source, base_dir)?;
-    loader.finish()
+    let mut sf = loader.finish()?;
+    if let Some(a) = &mut sf.animation {
+        a.source = crate::scene::AnimSource::Pbrt {
+            source: source.into(),
+            file: file_name.to_string(),
+            dir: base_dir.to_path_buf(),
+            main,
+        };
+    }
+    Ok(sf)
+}
+
+/// Which CTMs a transform changes (`ActiveTransform`; pbrt-v4's default is both).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Active {
+    All,
+    Start,
+    End,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -94,9 +129,9 @@ struct AreaLight {
 #[derive(Clone, Debug, PartialEq)]
 struct GState {
     ctm: DMat4,
-    /// `ActiveTransform EndTime`: transforms change the end CTM only (part of the graphics
-    /// state in pbrt-v4, so AttributeEnd restores it).
-    end_only: bool,
+    /// `ActiveTransform`: which CTMs transforms change (part of the graphics state in
+    /// pbrt-v4, so AttributeEnd restores it). A loader keeps the CTM of its [`Pass`] only.
+    active: Active,
     reverse: bool,
     material: Mat,
     area: Option<AreaLight>,
@@ -174,6 +209,13 @@ struct Loader {
     sky: Option<Vec3>,
     coated_warned: bool,
     shape_count: usize,
+    /// The CTMs this loader keeps.
+    pass: Pass,
+    /// Whether a transform changed one CTM only: the start and end scenes differ.
+    moves: bool,
+    /// `TransformTimes` (default 0 1) and the camera's shutter (default 0 1), in seconds.
+    transform_times: (f64, f64),
+    shutter: (f64, f64),
 }
 
 /// A mesh's "integer indices", checked: a multiple of `per` (3 or 4), each naming one of the
@@ -279,7 +321,7 @@ impl Loader {
             world: None,
             gs: GState {
                 ctm: DMat4::IDENTITY,
-                end_only: false,
+                active: Active::All,
                 reverse: false,
                 material: Mat::Id(default),
                 area: None,
@@ -297,6 +339,10 @@ impl Loader {
             sky: None,
             coated_warned: false,
             shape_count: 0,
+            pass: Pass::Start,
+            moves: false,
+            transform_times: (0.0, 1.0),
+            shutter: (0.0, 1.0),
         }
     }
 
@@ -365,7 +411,16 @@ impl Loader {
             exposure: 0.0,
             denoise: false,
             warnings: self.warnings,
-            animation: None,
+            animation: self.moves.then_some(crate::scene::Animation {
+                start: self.transform_times.0 as f32,
+                end: self.transform_times.1 as f32,
+                fps: None,
+                animated: 1,
+                time: self.transform_times.0 as f32,
+                shutter: Some((self.shutter.0 as f32, self.shutter.1 as f32)),
+                // Filled in by `parse_pass`, which holds the source.
+                source: crate::scene::AnimSource::Still,
+            }),
         })
     }
 
@@ -474,12 +529,19 @@ impl Loader {
     /// Identity, Translate, Rotate, LookAt, CoordinateSystem, ...: the current transformation
     /// matrix (CTM) and orientation. Returns false for another directive.
     fn transform_directive(&mut self, name: &str, loc: &Loc, c: &mut Cursor) -> Result<bool, SceneError> {
-        // Under `ActiveTransform EndTime` a transform changes the end CTM only, which glint
-        // does not keep: it is read, and the start CTM restored.
-        let start_ctm = self.gs.ctm;
+        // Under `ActiveTransform StartTime` (or `EndTime`) a transform changes one CTM only:
+        // a pass that keeps the other reads it and restores its CTM.
+        let before = self.gs.ctm;
         let handled = self.transform_op(name, loc, c)?;
-        if self.gs.end_only {
-            self.gs.ctm = start_ctm;
+        let kept = matches!(
+            (self.gs.active, self.pass),
+            (Active::All, _) | (Active::Start, Pass::Start) | (Active::End, Pass::End)
+        );
+        if handled && self.gs.active != Active::All && self.gs.ctm != before {
+            self.moves = true;
+        }
+        if !kept {
+            self.gs.ctm = before;
         }
         Ok(handled)
     }
@@ -547,19 +609,25 @@ impl Loader {
             }
             "TransformTimes" => {
                 let v = c.nums(2, name, loc)?;
-                let message = format!(
-                    "motion blur is not supported yet: glint renders the transforms of the start time {} (those StartTime sets)",
-                    v[0]
-                );
-                self.warn(loc, name, &message);
+                if !(v[0].is_finite() && v[1].is_finite() && v[0] <= v[1]) {
+                    return Err(loc.error(
+                        &format!("Directive \"{name}\""),
+                        format!(
+                            "expected a start time and an end time, start <= end, found {} {}",
+                            v[0], v[1]
+                        ),
+                    ));
+                }
+                self.transform_times = (v[0], v[1]);
             }
             "ActiveTransform" => {
                 let w = c.word(name, loc)?;
                 // pbrt-v4 keeps a start and an end CTM and applies transforms to the active
-                // ones; glint renders the start time, so it keeps the start CTM only.
-                self.gs.end_only = match w.as_str() {
-                    "StartTime" | "All" => false,
-                    "EndTime" => true,
+                // ones; each pass of glint's loader keeps one of them.
+                self.gs.active = match w.as_str() {
+                    "All" => Active::All,
+                    "StartTime" => Active::Start,
+                    "EndTime" => Active::End,
                     _ => {
                         return Err(loc.error(
                             &format!("Directive \"{name}\""),
@@ -567,13 +635,6 @@ impl Loader {
                         ))
                     }
                 };
-                if self.gs.end_only {
-                    self.warn(
-                        loc,
-                        name,
-                        "motion blur is not supported yet: glint renders the start time, so transforms given for the EndTime only are ignored",
-                    );
-                }
             }
             "ReverseOrientation" => self.gs.reverse = !self.gs.reverse,
             _ => return Ok(false),
@@ -964,12 +1025,14 @@ impl Loader {
         }
         p.ignore("focaldistance");
         let (open, close) = (p.float("shutteropen", 0.0)?, p.float("shutterclose", 1.0)?);
-        if p.get("shutteropen").is_some() || p.get("shutterclose").is_some() {
-            let message = format!(
-                "the shutter [{open}, {close}] is not used yet (no motion blur): glint renders the start-time transforms"
-            );
-            self.warn(&loc, "Camera", &message);
+        if !(open.is_finite() && close.is_finite() && open <= close) {
+            let l = p.get("shutterclose").map_or(loc.clone(), |q| q.loc.clone());
+            return Err(l.error(
+                "Directive \"Camera\"",
+                format!("the shutter opens at {open} after it closes at {close}: expected shutteropen <= shutterclose"),
+            ));
         }
+        self.shutter = (open, close);
         let camera_from_world = self.gs.ctm;
         let camera_to_world = camera_from_world.inverse();
         if !camera_to_world.is_finite() || det3(&camera_from_world) == 0.0 {
