@@ -10,7 +10,7 @@
 //! more closely; the loader chooses how many.
 
 use crate::camera::Camera;
-use crate::geometry::motion::{KeyTimes, Moving};
+use crate::geometry::motion::{interpolate, KeyTimes, Moving, Xform};
 use crate::geometry::shape::{Shape, Sphere};
 use crate::light::Light;
 use crate::scene::{LightId, Scene};
@@ -26,8 +26,8 @@ pub struct SceneMotion {
     times: KeyTimes,
     /// The camera at each key; empty when it does not move.
     cameras: Vec<Camera>,
-    /// Each light's keys; `None` for a light that does not move.
-    lights: Vec<Option<Vec<Light>>>,
+    /// Each light's motion; `None` for a light that does not move.
+    lights: Vec<Option<LightMotion>>,
     /// How many objects move.
     pub moving_objects: usize,
 }
@@ -81,12 +81,124 @@ impl SceneMotion {
         .unwrap_or(*base)
     }
 
-    /// Light `id` at time `t` when it moves; `None` when it does not.
+    /// Light `id` (`light`, as the scene holds it) at time `t`.
     #[inline]
-    pub fn light_at(&self, id: LightId, t: f32) -> Option<Light> {
-        let keys = self.lights.get(id as usize)?.as_ref()?;
+    pub fn light_at<'a>(&self, id: LightId, light: &'a Light, t: f32) -> LightAt<'a> {
+        let Some(Some(motion)) = self.lights.get(id as usize) else {
+            return LightAt::Still(light);
+        };
         let (s, f) = self.times.locate(t);
-        Some(lerp_light(&keys[s], &keys[s + 1], f))
+        match motion {
+            LightMotion::Keys(keys) => LightAt::Moved(lerp_light(&keys[s], &keys[s + 1], f)),
+            LightMotion::Carried { keys, first_inverse } => {
+                let from_first = interpolate(&keys[s], &keys[s + 1], f) * *first_inverse;
+                let scale = from_first.matrix3.x_axis.length();
+                LightAt::Carried {
+                    light,
+                    from_world: from_first.inverse(),
+                    to_world: from_first,
+                    scale,
+                }
+            }
+        }
+    }
+}
+
+/// How a light moves.
+#[derive(Clone, Debug, PartialEq)]
+enum LightMotion {
+    /// Its parameters at each key, interpolated (lights of their own: point, spot,
+    /// directional, and sphere and quad lights animated by their fields).
+    Keys(Vec<Light>),
+    /// Carried by the rigid motion of its object (an emitting shape that moves): the light
+    /// as it is at the first key, moved by the object's transform at the time after the
+    /// first key's inverse. The object's motion is a similarity (rotation, translation,
+    /// uniform scale), which keeps solid angles: sampling the first key's light from the
+    /// point carried back is sampling the moved light.
+    Carried { keys: Vec<Xform>, first_inverse: Affine3A },
+}
+
+/// A light at one instant: what the integrators sample and evaluate.
+#[derive(Clone, Debug)]
+pub enum LightAt<'a> {
+    /// It does not move.
+    Still(&'a Light),
+    /// Its interpolated parameters.
+    Moved(Light),
+    /// The first key's light moved by a similarity transform (see [`LightMotion`]).
+    Carried {
+        light: &'a Light,
+        to_world: Affine3A,
+        from_world: Affine3A,
+        scale: f32,
+    },
+}
+
+impl LightAt<'_> {
+    /// The light itself where it is not carried.
+    fn plain(&self) -> Option<&Light> {
+        match self {
+            LightAt::Still(l) => Some(l),
+            LightAt::Moved(l) => Some(l),
+            LightAt::Carried { .. } => None,
+        }
+    }
+
+    /// As [`Light::sample`].
+    #[inline]
+    pub fn sample(&self, p: Vec3, u: [f32; 2]) -> Option<crate::light::LightSample> {
+        if let Some(l) = self.plain() {
+            return l.sample(p, u);
+        }
+        let LightAt::Carried {
+            light,
+            to_world,
+            from_world,
+            scale,
+        } = self
+        else {
+            return None;
+        };
+        let s = light.sample(from_world.transform_point3(p), u)?;
+        Some(crate::light::LightSample {
+            wi: to_world.transform_vector3(s.wi).normalize(),
+            distance: s.distance * scale,
+            ..s
+        })
+    }
+
+    /// As [`Light::pdf`].
+    #[inline]
+    pub fn pdf(&self, p: Vec3, q: Vec3, n: Vec3) -> f32 {
+        match self {
+            LightAt::Carried { light, from_world, .. } => light.pdf(
+                from_world.transform_point3(p),
+                from_world.transform_point3(q),
+                from_world.transform_vector3(n).normalize(),
+            ),
+            other => other.plain().map_or(0.0, |l| l.pdf(p, q, n)),
+        }
+    }
+
+    /// As [`Light::emitted`].
+    #[inline]
+    pub fn emitted(&self, n: Vec3, w: Vec3, uv: glam::Vec2) -> Vec3 {
+        match self {
+            LightAt::Carried { light, from_world, .. } => light.emitted(
+                from_world.transform_vector3(n).normalize(),
+                from_world.transform_vector3(w).normalize(),
+                uv,
+            ),
+            other => other.plain().map_or(Vec3::ZERO, |l| l.emitted(n, w, uv)),
+        }
+    }
+
+    /// As [`Light::is_area`].
+    pub fn is_area(&self) -> bool {
+        match self {
+            LightAt::Still(l) | LightAt::Carried { light: l, .. } => l.is_area(),
+            LightAt::Moved(l) => l.is_area(),
+        }
     }
 }
 
@@ -230,7 +342,7 @@ pub fn combine_over(keys: &[Key], shutter: (f32, f32)) -> Result<Scene, MotionEr
         object.shape = Shape::Moving(Arc::new(moving));
         moving_objects += 1;
     }
-    let lights = keyed_lights(keys)?;
+    let lights = keyed_lights(keys, &scene)?;
     let cameras: Vec<Camera> = keys.iter().map(|k| k.camera).collect();
     let camera_moves = cameras.iter().any(|c| *c != cameras[0]);
     scene.invalidate_accel();
@@ -245,8 +357,8 @@ pub fn combine_over(keys: &[Key], shutter: (f32, f32)) -> Result<Scene, MotionEr
     Ok(scene)
 }
 
-/// Each light's keys, `None` where it does not move.
-fn keyed_lights(keys: &[Key]) -> Result<Vec<Option<Vec<Light>>>, MotionError> {
+/// Each light's motion, `None` where it does not move. `scene` holds the combined objects.
+fn keyed_lights(keys: &[Key], scene: &Scene) -> Result<Vec<Option<LightMotion>>, MotionError> {
     let first = keys[0].scene;
     let mut out = Vec::with_capacity(first.lights.len());
     for (i, nl) in first.lights.iter().enumerate() {
@@ -255,19 +367,53 @@ fn keyed_lights(keys: &[Key]) -> Result<Vec<Option<Vec<Light>>>, MotionError> {
             out.push(None);
             continue;
         }
+        let object = nl.object.and_then(|o| scene.objects.get(o as usize));
+        let carried = object.and_then(|o| match &o.shape {
+            Shape::Moving(m) => m.rigid_transforms(),
+            _ => None,
+        });
+        if let Some(transforms) = carried {
+            out.push(Some(carried_light(nl, transforms)?));
+            continue;
+        }
         let kind = std::mem::discriminant(&ks[0]);
         if matches!(ks[0], Light::Mesh(_)) || ks.iter().any(|l| std::mem::discriminant(l) != kind) {
             return Err(MotionError(format!(
-                "light '{}' ({}) moves while the shutter is open: glint blurs moving point, spot, directional, \
-                 sphere and (one-sided) quad lights, not emitting meshes or transformed quads; render it without \
-                 a shutter, or make it a sphere light",
+                "light '{}' ({}) moves while the shutter is open in a way glint cannot blur: an emitting mesh must \
+                 move rigidly with its object (a deforming emitter, such as a skinned one, is not supported)",
                 nl.name,
                 ks[0].kind()
             )));
         }
-        out.push(Some(ks));
+        out.push(Some(LightMotion::Keys(ks)));
     }
     Ok(out)
+}
+
+/// The light of an object moving by `transforms` (one per key), carried with it.
+fn carried_light(nl: &crate::scene::NamedLight, transforms: Vec<Affine3A>) -> Result<LightMotion, MotionError> {
+    let similar = |m: &Affine3A| {
+        let (x, y, z) = (m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis);
+        let s = x.length();
+        let tol = 1e-4 * s;
+        (y.length() - s).abs() <= tol
+            && (z.length() - s).abs() <= tol
+            && x.dot(y).abs() <= tol * s
+            && x.dot(z).abs() <= tol * s
+            && y.dot(z).abs() <= tol * s
+    };
+    if !transforms.iter().all(similar) {
+        return Err(MotionError(format!(
+            "light '{}' ({}) moves with a transform that stretches it (a scale that differs by axis): glint blurs an \
+             emitting shape that moves by rotation, translation and uniform scale",
+            nl.name,
+            nl.light.kind()
+        )));
+    }
+    Ok(LightMotion::Carried {
+        first_inverse: transforms[0].inverse(),
+        keys: transforms.into_iter().map(Xform::new).collect(),
+    })
 }
 
 /// Whether two shapes are the same geometry in the same place.
@@ -374,8 +520,8 @@ mod tests {
         assert_eq!((m.open, m.close, m.moving_objects, m.moving_lights()), (0.0, 0.5, 1, 1));
         assert!(!m.camera_moves());
         assert_eq!(m.time(0.5), 0.25);
-        match s.light_at(0, 0.25).as_ref() {
-            Light::Point { position, .. } => assert!((position.x - 1.0).abs() < 1e-6),
+        match s.light_at(0, 0.25) {
+            LightAt::Moved(Light::Point { position, .. }) => assert!((position.x - 1.0).abs() < 1e-6),
             other => panic!("{other:?}"),
         }
         // The ball is at x = 1 halfway.

@@ -435,11 +435,12 @@ impl Scene {
 
     /// Light `id` as it is at `time`: itself unless it moves under motion blur.
     #[inline]
-    pub fn light_at(&self, id: LightId, time: f32) -> std::borrow::Cow<'_, Light> {
-        if let Some(light) = self.motion.as_ref().and_then(|m| m.light_at(id, time)) {
-            return std::borrow::Cow::Owned(light);
+    pub fn light_at(&self, id: LightId, time: f32) -> crate::motion::LightAt<'_> {
+        let light = &self.lights[id as usize].light;
+        match &self.motion {
+            None => crate::motion::LightAt::Still(light),
+            Some(m) => m.light_at(id, light, time),
         }
-        std::borrow::Cow::Borrowed(&self.lights[id as usize].light)
     }
 
     /// Convenience for code and tests: a sphere with a material.

@@ -231,3 +231,81 @@ fn bad_shutters_are_errors_naming_the_field() {
         assert!(e.contains(wanted) && e.contains("motion.toml:6:"), "{shutter}: {e}");
     }
 }
+
+/// A floor lit only by two moving lamps: an emitting quad turning about the vertical (a mesh
+/// emitter under a transform) and an emitting sphere flying across.
+const MOVING_LAMPS: &str = r#"
+[camera]
+eye = [0, 6, 0.01]
+look_at = [0, 0, 0]
+fov = 60
+
+[render]
+width = 16
+height = 16
+integrator = "path"
+
+[materials.white]
+type = "diffuse"
+albedo = 0.8
+
+[[shapes]]
+type = "plane"
+point = [0, 0, 0]
+normal = [0, 1, 0]
+material = "white"
+
+[[shapes]]
+type = "quad"
+corner = [-0.2, 1, -1]
+u = [0, 0, 2]
+v = [0.4, 0, 0]
+material = "white"
+emission = 4
+emission_two_sided = true
+[shapes.animate]
+times = [0, 1]
+rotate = [{ axis = [0, 1, 0], angle = 0 }, { axis = [0, 1, 0], angle = 120 }]
+translate = [[1, 0, 0], [1, 0.5, 0]]
+
+[[shapes]]
+type = "sphere"
+center = [0, 0.8, 0]
+radius = 0.2
+material = "white"
+emission = 6
+[shapes.animate]
+times = [0, 1]
+translate = [[-2, 0, -1], [0, 0, 1]]
+"#;
+
+/// `f` averaged over 4x4 pixel blocks (the noise of single pixels averages out).
+fn blocks(f: &Film) -> Vec<f64> {
+    let mut out = vec![0.0; 16];
+    for y in 0..16 {
+        for x in 0..16 {
+            out[(y / 4) * 4 + x / 4] += f.get(x as u32, y as u32).x as f64 / 16.0;
+        }
+    }
+    out
+}
+
+#[test]
+fn moving_lamps_light_as_the_average_of_their_instants() {
+    let sf = load(MOVING_LAMPS);
+    let blurred = render_at(&sf, 0.0, Some((0.0, 1.0)), 4096, 0);
+    let average = average_of_instants(&sf, 0.0, 1.0, 32, 256);
+    let (a, b) = (blocks(&blurred), blocks(&average));
+    let mean = b.iter().sum::<f64>() / 16.0;
+    let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    // Each block is a mean of 65536 path samples on either side: measured 3.1 % of the mean
+    // apart at worst (0.0142 at 512 spp and 16 instants, so noise); a lamp left where it was
+    // at the opening (a light not carried with its object) is 42 % off, the still image 180 %.
+    assert!(
+        worst < 0.06 * mean,
+        "worst block {worst} against the mean {mean}: {a:?} {b:?}"
+    );
+    let still = blocks(&render_at(&sf, 0.0, None, 128, 0));
+    let off = still.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    assert!(off > 0.3 * mean, "the still image is another light: {off}");
+}

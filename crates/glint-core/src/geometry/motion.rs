@@ -54,14 +54,14 @@ impl KeyTimes {
 
 /// One keyed transform, with its decomposition when it has one.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Xform {
+pub(crate) struct Xform {
     matrix: Affine3A,
     /// Scale, rotation, translation; `None` when they do not give the matrix back (shear).
     trs: Option<(Vec3, Quat, Vec3)>,
 }
 
 impl Xform {
-    fn new(matrix: Affine3A) -> Xform {
+    pub(crate) fn new(matrix: Affine3A) -> Xform {
         let (s, r, t) = matrix.to_scale_rotation_translation();
         let back = Affine3A::from_scale_rotation_translation(s, r, t);
         let size = matrix.matrix3.abs().to_cols_array().into_iter().fold(1.0f32, f32::max);
@@ -80,7 +80,7 @@ impl Xform {
 
 /// The transform a fraction `f` of the way from `a` to `b`; exactly `a` at 0 and `b` at 1.
 #[inline]
-fn interpolate(a: &Xform, b: &Xform, f: f32) -> Affine3A {
+pub(crate) fn interpolate(a: &Xform, b: &Xform, f: f32) -> Affine3A {
     if f <= 0.0 {
         return a.matrix;
     }
@@ -239,6 +239,14 @@ impl Moving {
 
     pub fn times(&self) -> &KeyTimes {
         &self.times
+    }
+
+    /// The keyed transforms of a rigid motion (`None` for a deforming mesh).
+    pub fn rigid_transforms(&self) -> Option<Vec<Affine3A>> {
+        match &self.kind {
+            Kind::Rigid(r) => Some(r.keys.iter().map(|k| k.matrix).collect()),
+            Kind::Deform(_) => None,
+        }
     }
 
     /// Bounds over the whole motion; `None` for unbounded shapes and empty meshes.

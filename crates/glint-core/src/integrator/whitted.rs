@@ -5,7 +5,6 @@
 use super::{Observer, SegmentKind, ShadowRay, TraceSettings};
 use crate::bsdf::fresnel::fresnel_dielectric_outside as fresnel_dielectric;
 use crate::geometry::ray::{secondary_t_min, spawn_origin, Ray};
-use crate::light::Light;
 use crate::material::SmoothMaterial;
 use crate::math::{reflect, refract};
 use crate::sampling::Sampler;
@@ -244,7 +243,7 @@ fn refract_below(dir: Vec3, ns: Vec3, n: Vec3, eta: f32, cos_t: f32) -> Vec3 {
 fn direct_light<S: Sampler, O: Observer>(
     scene: &Scene,
     id: LightId,
-    light: &Light,
+    light: &crate::motion::LightAt,
     ignore: Option<ObjectId>,
     origin: Vec3,
     ns: Vec3,
@@ -297,6 +296,7 @@ fn direct_light<S: Sampler, O: Observer>(
 mod tests {
     use super::super::tests::{lit_floor, shade};
     use super::*;
+    use crate::light::Light;
     use crate::geometry::shape::{Plane, Shape, Sphere};
     use crate::integrator::{radiance, Integrator, NoObserver, Recorder};
     use crate::material::Material;
