@@ -496,7 +496,7 @@ def _real(value: Any, expected: str) -> float:
 
 
 def frames(scene: Scene, numbers: Iterable[int], fps: Optional[float] = None,
-           **settings: Any) -> Iterator[Tuple[int, Any]]:
+           out: Optional[PathLike] = None, **settings: Any) -> Iterator[Tuple[int, Any]]:
     """Renders frames of an animated scene, one at a time: yields ``(n, image)`` for each
     frame number ``n`` of ``numbers`` (such as ``range(0, 48)``), as
     ``glint render --frames A-B --fps F`` numbers them.
@@ -509,9 +509,14 @@ def frames(scene: Scene, numbers: Iterable[int], fps: Optional[float] = None,
     for every frame. Frame numbers are whole numbers from 0; a negative one, or an ``fps``
     that is not a positive finite number, raises ``ValueError`` before any frame renders.
 
-    Files are not written here: ``glint.write_image(f"out/frame_{n:04d}.exr", image)`` in
-    the loop, or ``glint render --frames`` (which skips frames already written and resumes
-    interrupted ones), writes a sequence.
+    ``out`` writes the sequence instead, as ``glint render --frames A-B -o out`` does:
+    ``out`` names the files with a run of ``#`` for the zero-padded frame number
+    (``"frames/f_####.exr"``), each written whole once its frame is done (with the scene's
+    tone mapping and exposure, as the CLI writes them), and the generator yields
+    ``(n, path)``. A frame whose file exists is skipped (and yielded); an interrupted frame
+    (Ctrl-C) keeps its samples in ``PATH.ckpt`` and resumes from it on the next call, which
+    removes the checkpoint once the frame is written. A name without ``#`` for more than one
+    frame raises ``ValueError``.
     """
     if "time" in settings:
         raise TypeError("frames() takes frame numbers and fps, not time: frame n is at time n / fps")
@@ -520,8 +525,39 @@ def frames(scene: Scene, numbers: Iterable[int], fps: Optional[float] = None,
     numbers = [_frame_number(n) for n in numbers]
     # Times from the Rust side: the CLI's fps rule and n / fps arithmetic, checked now.
     times = scene._frame_times(numbers, fps)
-    # A generator of its own, so that the checks above raise at the call, not at the first frame.
-    return ((n, render(scene, time=t, **settings)) for n, t in zip(numbers, times))
+    if out is None:
+        # A generator of its own, so that the checks above raise at the call, not at the first frame.
+        return ((n, render(scene, time=t, **settings)) for n, t in zip(numbers, times))
+    pattern = os.fspath(out)
+    paths = [_glint._frame_path(pattern, n) or pattern for n in numbers]
+    if len(set(paths)) < len(set(numbers)):
+        raise ValueError(f"frames: out={pattern!r}: a sequence needs a run of # in the file name for the frame "
+                         "number, such as frame_####.exr")
+    for k in ("checkpoint", "resume"):
+        if k in settings:
+            raise TypeError(f"frames(out=...) keeps each frame's checkpoint beside it: do not pass {k}")
+    return _write_frames(scene, numbers, times, paths, settings)
+
+
+def _write_frames(scene: Scene, numbers: List[int], times: List[float], paths: List[str],
+                  settings: Dict[str, Any]) -> Iterator[Tuple[int, str]]:
+    """The files of ``glint.frames(out=...)``: skip, resume, write, as ``glint render --frames``."""
+    look = scene.render_settings
+    for n, t, path in zip(numbers, times, paths):
+        checkpoint = path + ".ckpt"
+        if os.path.exists(path) and not os.path.exists(checkpoint):
+            yield n, path
+            continue
+        resume = checkpoint if os.path.exists(checkpoint) else None
+        image = render(scene, time=t, checkpoint=checkpoint, resume=resume, **settings)
+        if isinstance(image, RenderResult):
+            image = image.image
+        folder = os.path.dirname(path)
+        if folder:
+            os.makedirs(folder, exist_ok=True)
+        write_image(path, image, tonemap=look["tonemap"], exposure=look["exposure"])
+        os.remove(checkpoint)
+        yield n, path
 
 
 def _frame_number(n: Any) -> int:

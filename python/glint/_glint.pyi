@@ -319,3 +319,7 @@ def _denoise(
     """Denoises an (H, W, 3) image with Open Image Denoise (use ``glint.denoise``): guided by
     albedo and normal images of the same size. Raises ValueError for bad arrays and
     RuntimeError when the OIDN library is missing (saying how to get it) or fails."""
+
+def _frame_path(pattern: Union[str, PathLike[str]], n: int) -> Optional[str]:
+    """Frame ``n``'s file from a ``#`` pattern, as ``glint render --frames -o`` names it
+    (use ``glint.frames(out=...)``); None when the name has no ``#``."""

@@ -3,6 +3,7 @@ what `glint render --time`, `glint render --frames` and `glint info` give, throu
 glint-io code (SceneFile::at_time, frame_rate, frame_time)."""
 
 import json
+import os
 import math
 import subprocess
 
@@ -182,3 +183,27 @@ def test_bad_shutters_raise_value_errors(animated):
     for bad in [(1, 0), (0, float("nan")), "ab", (0,), 3]:
         with pytest.raises(ValueError, match="shutter"):
             glint.render(animated, shutter=bad, progress=False, **SETTINGS)
+
+
+def test_frames_out_writes_the_clis_files_and_skips_finished_ones(tmp_path, animated):
+    r = subprocess.run([str(glint_bin()), "render", str(ANIMATED), "--frames", "1-2", "--fps", "7", "-o",
+                        str(tmp_path / "cli_##.exr"), "--quiet", *CLI_SETTINGS], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "py" / "f_##.exr"
+    written = list(glint.frames(animated, [1, 2], fps=7, out=out, progress=False, **SETTINGS))
+    assert [n for n, _ in written] == [1, 2]
+    for n, path in written:
+        assert path.endswith(f"f_0{n}.exr") and not (tmp_path / "py" / f"f_0{n}.exr.ckpt").exists()
+        np.testing.assert_array_equal(bits(glint.read_image(path)), bits(glint.read_image(tmp_path / f"cli_0{n}.exr")))
+    # A second run skips the finished frames: their files are left as they are.
+    before = [os.stat(p).st_mtime_ns for _, p in written]
+    again = list(glint.frames(animated, [1, 2], fps=7, out=out, progress=False, **SETTINGS))
+    assert again == written and [os.stat(p).st_mtime_ns for _, p in written] == before
+
+
+def test_frames_out_needs_a_frame_number_in_the_name(tmp_path, animated):
+    with pytest.raises(ValueError, match="run of #"):
+        glint.frames(animated, [0, 1], out=tmp_path / "f.exr", progress=False)
+    # One frame may go to a plain name.
+    [(n, path)] = glint.frames(animated, [0], out=tmp_path / "one.png", progress=False, spp=1, width=16)
+    assert n == 0 and os.path.exists(path)

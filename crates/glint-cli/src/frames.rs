@@ -5,6 +5,7 @@
 //! written).
 
 use crate::render_cmd::{default_output, render_scene, FrameJob, RenderArgs};
+pub use glint_io::scene::frame_path;
 use glint_io::scene::{check_shutter, check_time, frame_rate, frame_time, time_fingerprint};
 use glint_io::scene_file::SceneFile;
 use std::path::{Path, PathBuf};
@@ -26,17 +27,6 @@ pub fn parse_frames(s: &str) -> Result<(u32, u32), String> {
         ));
     }
     Ok((a, b))
-}
-
-/// `pattern` with its file name's last run of `#` replaced by `n`, zero-padded to the run's
-/// length (`frame_####.exr`, 7: `frame_0007.exr`); `None` when the name has no `#`.
-pub fn frame_path(pattern: &Path, n: u32) -> Option<PathBuf> {
-    let name = pattern.file_name()?.to_str()?;
-    let end = name.rfind('#')? + 1;
-    let start = name[..end].trim_end_matches('#').len();
-    let width = end - start;
-    let named = format!("{}{n:0width$}{}", &name[..start], &name[end..]);
-    Some(pattern.with_file_name(named))
 }
 
 /// `OPEN,CLOSE` seconds after the frame's time, OPEN <= CLOSE.

@@ -124,6 +124,17 @@ pub fn frame_time(n: u32, fps: f32) -> f32 {
     (n as f64 / fps as f64) as f32
 }
 
+/// `pattern` with its file name's last run of `#` replaced by `n`, zero-padded to the run's
+/// length (`frame_####.exr`, 7: `frame_0007.exr`); `None` when the name has no `#`.
+pub fn frame_path(pattern: &std::path::Path, n: u32) -> Option<std::path::PathBuf> {
+    let name = pattern.file_name()?.to_str()?;
+    let end = name.rfind('#')? + 1;
+    let start = name[..end].trim_end_matches('#').len();
+    let width = end - start;
+    let named = format!("{}{n:0width$}{}", &name[..start], &name[end..]);
+    Some(pattern.with_file_name(named))
+}
+
 /// A checkpoint must not resume into another instant of the same file: an animated
 /// scene's time joins the fingerprint (still scenes keep theirs, so old checkpoints resume).
 /// Under motion blur the shutter's times join it too.

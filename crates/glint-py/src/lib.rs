@@ -1336,6 +1336,13 @@ fn read_image(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Bound<'_, nu
 }
 
 /// The native part of the `glint` package.
+/// Frame `n`'s file from a `#` pattern (`frame_####.exr` -> `frame_0007.exr`), as
+/// `glint render --frames -o` names it; None when the name has no `#` (use `glint.frames`).
+#[pyfunction]
+fn _frame_path(pattern: std::path::PathBuf, n: u32) -> Option<std::path::PathBuf> {
+    glint_io::scene::frame_path(&pattern, n)
+}
+
 #[pymodule]
 fn _glint(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
@@ -1352,6 +1359,7 @@ fn _glint(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_material_json, m)?)?;
     m.add_function(wrap_pyfunction!(_convert, m)?)?;
     m.add_function(wrap_pyfunction!(read_image, m)?)?;
+    m.add_function(wrap_pyfunction!(_frame_path, m)?)?;
     m.add_function(wrap_pyfunction!(_write_image, m)?)?;
     m.add_function(wrap_pyfunction!(_encode_png, m)?)?;
     m.add_function(wrap_pyfunction!(denoise::_denoise, m)?)?;

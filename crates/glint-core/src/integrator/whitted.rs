@@ -296,9 +296,9 @@ fn direct_light<S: Sampler, O: Observer>(
 mod tests {
     use super::super::tests::{lit_floor, shade};
     use super::*;
-    use crate::light::Light;
     use crate::geometry::shape::{Plane, Shape, Sphere};
     use crate::integrator::{radiance, Integrator, NoObserver, Recorder};
+    use crate::light::Light;
     use crate::material::Material;
     use crate::sampling::Rng;
     use crate::texture::Texture;
