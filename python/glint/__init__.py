@@ -124,16 +124,7 @@ class Scene(_glint.Scene):
         (``ray_origins``/``ray_directions`` as in :meth:`intersect`)."""
         return super().occluded(*_ray_args(origins, directions, **aliases), t_max, t_min)
 
-    def _shutter(value: Any) -> Tuple[float, float]:
-    """``(open, close)`` as two floats, or a ValueError naming the setting."""
-    try:
-        open_, close = value
-    except (TypeError, ValueError):
-        raise ValueError(f"shutter: expected (open, close) in seconds, found {value!r}") from None
-    return (_real(open_, "shutter: expected (open, close) in seconds"), _real(close, "shutter: expected (open, close) in seconds"))
-
-
-def render(self, **kwargs: Any) -> Any:
+    def render(self, **kwargs: Any) -> Any:
         """Same as ``glint.render(self, **kwargs)``."""
         return render(self, **kwargs)
 
@@ -364,6 +355,15 @@ def _text_bar(desc: str) -> tuple:
 _SETTINGS = tuple(_glint._SETTINGS)
 
 
+def _shutter(value: Any) -> Tuple[float, float]:
+    """``(open, close)`` as two floats, or a ValueError naming the setting."""
+    try:
+        open_, close = value
+    except (TypeError, ValueError):
+        raise ValueError(f"shutter: expected (open, close) in seconds, found {value!r}") from None
+    return (_real(open_, "shutter: expected (open, close) in seconds"), _real(close, "shutter: expected (open, close) in seconds"))
+
+
 def render(
     scene: Scene,
     spp: Optional[int] = None,
@@ -548,15 +548,16 @@ def _write_frames(scene: Scene, numbers: List[int], times: List[float], paths: L
         if os.path.exists(path) and not os.path.exists(checkpoint):
             yield n, path
             continue
+        folder = os.path.dirname(path)
+        if folder:
+            os.makedirs(folder, exist_ok=True)
         resume = checkpoint if os.path.exists(checkpoint) else None
         image = render(scene, time=t, checkpoint=checkpoint, resume=resume, **settings)
         if isinstance(image, RenderResult):
             image = image.image
-        folder = os.path.dirname(path)
-        if folder:
-            os.makedirs(folder, exist_ok=True)
         write_image(path, image, tonemap=look["tonemap"], exposure=look["exposure"])
-        os.remove(checkpoint)
+        if os.path.exists(checkpoint):
+            os.remove(checkpoint)
         yield n, path
 
 

@@ -158,7 +158,8 @@ def test_a_dict_scene_animates_too():
                     "animate": {"times": [0, 1], "translate": [[-1, 0, 0], [1, 0, 0]]}}],
         "lights": [{"type": "point", "position": [0, 4, 2], "intensity": 30}],
     })
-    assert scene.animation == {"start": 0.0, "end": 1.0, "fps": 24.0, "fps_from_file": False, "animated": 1}
+    assert scene.animation == {"start": 0.0, "end": 1.0, "fps": 24.0, "fps_from_file": False, "animated": 1,
+                               "shutter": None}
     images = [glint.render(scene, time=t, spp=1, progress=False) for t in (0.0, 1.0, 0.0)]
     assert not np.array_equal(images[0], images[1])
     np.testing.assert_array_equal(images[0], images[2])
