@@ -133,6 +133,47 @@ impl Mesh {
         uvs: Option<Vec<Vec2>>,
         colors: Option<Vec<Vec3>>,
     ) -> Result<(Mesh, MeshReport), MeshError> {
+        Mesh::build(positions, triangles, normals, uvs, colors, None)
+    }
+
+    /// A deforming mesh (morphed or skinned) at one instant: which triangles are kept is
+    /// decided from the `rest` positions (its undeformed vertices, one per vertex), never
+    /// from `positions`, so that the mesh has the same triangles, in the same order and
+    /// with the same ids, at every time (motion blur interpolates them by index). A
+    /// triangle that collapses to zero area at this time is kept: the intersection test
+    /// never hits it. A vertex that is not finite at this time takes its rest position.
+    pub fn deformed(
+        rest: &[Vec3],
+        mut positions: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+        normals: Option<Vec<Vec3>>,
+        uvs: Option<Vec<Vec2>>,
+        colors: Option<Vec<Vec3>>,
+    ) -> Result<(Mesh, MeshReport), MeshError> {
+        if rest.len() != positions.len() {
+            return Err(MeshError::AttributeCount {
+                attribute: "rest positions",
+                expected: positions.len(),
+                got: rest.len(),
+            });
+        }
+        for (p, r) in positions.iter_mut().zip(rest) {
+            if !p.is_finite() {
+                *p = *r;
+            }
+        }
+        Mesh::build(positions, triangles, normals, uvs, colors, Some(rest))
+    }
+
+    /// [`Mesh::with_colors`], the kept triangles decided from `rest` where given.
+    fn build(
+        positions: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+        normals: Option<Vec<Vec3>>,
+        uvs: Option<Vec<Vec2>>,
+        colors: Option<Vec<Vec3>>,
+        rest: Option<&[Vec3]>,
+    ) -> Result<(Mesh, MeshReport), MeshError> {
         if positions.len() >= u32::MAX as usize || triangles.len() >= u32::MAX as usize {
             return Err(MeshError::TooLarge);
         }
@@ -158,8 +199,9 @@ impl Mesh {
         };
         let mut kept = Vec::with_capacity(triangles.len());
         let mut boxes = Vec::with_capacity(triangles.len());
+        let judged = rest.unwrap_or(&positions);
         for (i, tri) in triangles.iter().enumerate() {
-            let [Some(a), Some(b), Some(c)] = tri.map(|k| positions.get(k as usize).copied()) else {
+            let [Some(a), Some(b), Some(c)] = tri.map(|k| judged.get(k as usize).copied()) else {
                 report.bad_index += 1;
                 continue;
             };
@@ -173,6 +215,8 @@ impl Mesh {
                 report.degenerate += 1;
                 continue;
             }
+            // The box of the triangle where it is now (the same as `v` for a still mesh).
+            let v = tri.map(|k| positions[k as usize]);
             kept.push(i as u32);
             boxes.push((v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2])));
         }
@@ -582,6 +626,25 @@ mod tests {
         let s = m.surface(&h);
         assert!(s.shading_normal.x < -0.3);
         assert!((s.normal - Vec3::Z).length() < 1e-6);
+    }
+
+    #[test]
+    fn a_deformed_mesh_keeps_the_triangles_of_its_rest_pose() {
+        let rest = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::X * 2.0];
+        // Triangle 1 is degenerate at rest, triangle 0 collapses at this time.
+        let tris = vec![[0, 1, 2], [0, 1, 3], [1, 3, 2]];
+        let now = vec![Vec3::ZERO, Vec3::X, Vec3::X * 3.0, Vec3::NAN];
+        let (m, r) = Mesh::deformed(&rest, now, tris.clone(), None, None, None).unwrap();
+        assert_eq!((r.triangles_kept, r.degenerate), (2, 1));
+        assert_eq!(m.triangle_count(), 2);
+        // The NaN vertex took its rest place; the collapsed triangle is there but never hit.
+        let (corners, _, _) = m.corners();
+        assert_eq!(corners[..3], [Vec3::ZERO, Vec3::X, Vec3::X * 3.0]);
+        assert_eq!(corners[4], Vec3::X * 2.0);
+        let down = Ray::new(Vec3::new(0.5, 0.0, 1.0), -Vec3::Z);
+        assert!(m.intersect_t(&down, 0.0, f32::INFINITY).is_none());
+        let short = Mesh::deformed(&rest[..2], rest.clone(), tris, None, None, None);
+        assert!(short.is_err());
     }
 
     #[test]

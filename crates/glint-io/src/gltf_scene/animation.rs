@@ -1,7 +1,8 @@
-//! glTF 2.0 animations: the translation, rotation and scale channels of the nodes, with
-//! LINEAR, STEP and CUBICSPLINE samplers, turned into the core's keyframe tracks. Every
-//! animation of the file plays at once, from its own time 0. What glint cannot animate
-//! (morph target weights) gives one warning per channel, naming its JSON path.
+//! glTF 2.0 animations: the translation, rotation, scale and morph-target `weights`
+//! channels of the nodes, with LINEAR, STEP and CUBICSPLINE samplers, turned into the
+//! core's keyframe tracks (one scalar track per morph target). Every animation of the file
+//! plays at once, from its own time 0. A channel glint cannot use gives one warning,
+//! naming its JSON path; a `weights` output of the wrong length is an error.
 
 use super::data::read_accessor;
 use super::{Buffers, Fail};
@@ -17,7 +18,38 @@ use std::collections::HashMap;
 #[derive(Default)]
 pub(super) struct NodeAnimations {
     pub by_node: HashMap<usize, TrsAnimation>,
+    /// Per node, one track per morph target of its mesh.
+    pub weights: HashMap<usize, Vec<Track<f32>>>,
     pub range: Option<(f32, f32)>,
+}
+
+impl NodeAnimations {
+    /// How many nodes are animated (by TRS, weights or both).
+    pub fn animated(&self) -> usize {
+        let only_weights = self.weights.keys().filter(|n| !self.by_node.contains_key(n));
+        self.by_node.len() + only_weights.count()
+    }
+
+    /// The node's morph weights at `t`, where a channel animates them.
+    pub fn weights_at(&self, node: usize, t: f32) -> Option<Vec<f32>> {
+        self.weights.get(&node).map(|w| w.iter().map(|k| k.sample(t)).collect())
+    }
+}
+
+/// How many morph targets node `node`'s mesh has (0 without a mesh or targets).
+pub(super) fn target_count(root: &json::Root, node: usize) -> usize {
+    let mesh = root
+        .nodes
+        .get(node)
+        .and_then(|n| n.mesh)
+        .and_then(|m| root.meshes.get(m.value()));
+    mesh.and_then(|m| {
+        m.primitives
+            .iter()
+            .map(|p| p.targets.as_ref().map_or(0, Vec::len))
+            .max()
+    })
+    .unwrap_or(0)
 }
 
 /// Reads every channel of every animation; `warn(path, message)` for what is skipped.
@@ -61,10 +93,24 @@ pub(super) fn read(
                 Checked::Valid(Property::Translation) => keys.vec3().map(|k| set(&mut entry.translation, k)),
                 Checked::Valid(Property::Scale) => keys.vec3().map(|k| set(&mut entry.scale, k)),
                 Checked::Valid(Property::Rotation) => keys.quat().map(|k| set(&mut entry.rotation, k)),
-                _ => {
+                Checked::Valid(Property::MorphTargetWeights) => match keys.weights(node)? {
+                    Some(w) => w.map(|w| {
+                        let range = w[0].range();
+                        out.weights.insert(node, w);
+                        range
+                    }),
+                    None => {
+                        warn(
+                            format!("{field}.target"),
+                            format!("node {node} has no mesh with morph targets; glint skips the weights channel"),
+                        );
+                        continue;
+                    }
+                },
+                Checked::Invalid => {
                     warn(
                         format!("{field}.target.path"),
-                        "morph target weight animation is not supported; glint renders the base mesh".into(),
+                        "an unknown animation path; glint skips the channel".into(),
                     );
                     continue;
                 }
@@ -111,6 +157,64 @@ impl Keys<'_> {
         read_accessor(self.root, self.buffers, self.output, &f, &[ty], |x| x as f32)
             .map(|(v, _)| v)
             .map_err(|e| format!("{}: {}", e.field, e.message))
+    }
+
+    /// A `weights` output holds `n` values per key (three times that for CUBICSPLINE): any
+    /// other length is an error (the file is broken, not merely beyond glint).
+    fn check_weights_count(&self, n: usize) -> Result<(), Fail> {
+        let count = |i: usize| self.root.accessors.get(i).map_or(0, |a| a.count.0 as usize);
+        let per_key = if self.interp == Interpolation::CubicSpline {
+            3 * n
+        } else {
+            n
+        };
+        let (keys, values) = (count(self.input), count(self.output));
+        if keys.checked_mul(per_key) == Some(values) {
+            return Ok(());
+        }
+        let spline = if per_key > n {
+            " (in-tangent, value, out-tangent)"
+        } else {
+            ""
+        };
+        Err(Fail::at(
+            format!("{}.output", self.field),
+            format!(
+                "a weights channel for {n} morph targets needs {per_key} values per key{spline}: accessor {} has {values} for {keys} keys",
+                self.output
+            ),
+        ))
+    }
+
+    /// The weights channel of `node`: one scalar track per morph target of its mesh (`Err`
+    /// for unusable keys, to warn about), `None` for a node without targets; an output of
+    /// the wrong length is a [`Fail`].
+    #[allow(clippy::type_complexity)]
+    fn weights(&self, node: usize) -> Result<Option<Result<Vec<Track<f32>>, String>>, Fail> {
+        let n = target_count(self.root, node);
+        if n == 0 {
+            return Ok(None);
+        }
+        self.check_weights_count(n)?;
+        Ok(Some(self.target_tracks(n)))
+    }
+
+    /// One scalar track per morph target, from `n` weights per key (glTF interleaves the
+    /// targets within a key, and a CUBICSPLINE key's in-tangents, values and out-tangents).
+    fn target_tracks(&self, n: usize) -> Result<Vec<Track<f32>>, String> {
+        let v = self.values(Type::Scalar)?;
+        (0..n)
+            .map(|i| {
+                let per = match self.interp {
+                    Interpolation::CubicSpline => v
+                        .chunks_exact(3 * n)
+                        .flat_map(|k| [k[i], k[n + i], k[2 * n + i]])
+                        .collect(),
+                    _ => v.chunks_exact(n).map(|k| k[i]).collect(),
+                };
+                self.track(per)
+            })
+            .collect()
     }
 
     fn vec3(&self) -> Result<Track<Vec3>, String> {

@@ -11,6 +11,7 @@
 
 mod animation;
 mod data;
+mod deform;
 
 use crate::cameras::NamedCamera;
 use crate::image_in::{load_texture, load_texture_from_memory};
@@ -200,11 +201,39 @@ fn parse(bytes: &[u8], file: &str, dir: &Path, time: f32) -> Result<SceneFile, F
         textures: HashMap::new(),
         materials: HashMap::new(),
         meshes: HashMap::new(),
+        bases: HashMap::new(),
+        skins: HashMap::new(),
+        parents: parents(&root),
         cameras: Vec::new(),
         lights: 0,
     };
     loader.run()?;
     loader.finish()
+}
+
+/// Each node's parent (the first that lists it as a child), for joints' world transforms.
+fn parents(root: &json::Root) -> Vec<Option<usize>> {
+    let mut parents = vec![None; root.nodes.len()];
+    for (i, n) in root.nodes.iter().enumerate() {
+        for c in n.children.iter().flatten() {
+            if let Some(p @ None) = parents.get_mut(c.value()) {
+                *p = Some(i);
+            }
+        }
+    }
+    parents
+}
+
+/// A primitive as the file gives it (its rest pose): what its meshes are built from.
+struct Base {
+    positions: Vec<Vec3>,
+    normals: Option<Vec<Vec3>>,
+    uvs: Option<Vec<Vec2>>,
+    colors: Option<Vec<Vec3>>,
+    /// Every triangle of the primitive, in file order (the mesh drops the unusable ones).
+    triangles: Vec<[u32; 3]>,
+    targets: Vec<deform::Target>,
+    cull_back_faces: bool,
 }
 
 /// What a loaded material adds to the objects that use it.
@@ -231,6 +260,11 @@ struct Loader<'a> {
     textures: HashMap<(usize, bool, Wrap, Wrap), Arc<ImageTexture>>,
     materials: HashMap<Option<usize>, MatInfo>,
     meshes: HashMap<(usize, usize), Option<Arc<Mesh>>>,
+    /// The primitives as read, by (mesh, primitive).
+    bases: HashMap<(usize, usize), Option<Arc<Base>>>,
+    /// Joint matrices at `time`, by skin.
+    skins: HashMap<usize, Arc<[Mat4]>>,
+    parents: Vec<Option<usize>>,
     /// The camera nodes met, in traversal order (the first is the one rendered).
     cameras: Vec<NamedCamera>,
     lights: usize,
@@ -256,16 +290,20 @@ impl Loader<'_> {
     /// The node's transform at the loader's time: its animated parts sampled, the others
     /// as the node gives them. glTF forbids animating a node given by a matrix.
     fn local_transform(&mut self, n: usize, node: &json::Node) -> Mat4 {
-        let Some(anim) = self.anims.by_node.get(&n) else {
-            return local_transform(node);
-        };
-        if node.matrix.is_some() {
+        if node.matrix.is_some() && self.anims.by_node.contains_key(&n) {
             self.warn(
                 format!("nodes[{n}].matrix"),
                 "an animated node must not have a matrix (glTF 2.0, 5.25); glint ignores its animation",
             );
-            return local_transform(node);
         }
+        self.pose(n, node)
+    }
+
+    /// [`Loader::local_transform`] without the warning (for joints, met again and again).
+    fn pose(&self, n: usize, node: &json::Node) -> Mat4 {
+        let Some(anim) = self.anims.by_node.get(&n).filter(|_| node.matrix.is_none()) else {
+            return local_transform(node);
+        };
         let rest = glint_core::animation::Trs {
             translation: node.translation.map_or(Vec3::ZERO, Vec3::from),
             rotation: node
@@ -358,12 +396,6 @@ impl Loader<'_> {
         let field = format!("nodes[{n}]");
         let affine = Affine3A::from_mat4(world);
         let finite = finite_affine(&affine);
-        if node.skin.is_some() {
-            self.warn(
-                format!("{field}.skin"),
-                "skinning is not supported; glint renders the mesh in its bind pose",
-            );
-        }
         if let Some(c) = node.camera {
             if let Some(camera) = self.camera_node(c.value(), affine, finite) {
                 let name = node
@@ -382,22 +414,32 @@ impl Loader<'_> {
         let Some(mesh) = self.root.meshes.get(mi) else {
             return Ok(());
         };
-        if !finite {
+        let skin = match node.skin {
+            Some(s) => Some(self.joint_matrices(s.value())?),
+            None => None,
+        };
+        if !finite && skin.is_none() {
             self.warn(&field, "the node's transform is not finite; glint skips its mesh");
             return Ok(());
         }
+        let weights = self.node_weights(n, node, mi, mesh)?;
         let base = node
             .name
             .clone()
             .or_else(|| mesh.name.clone())
             .unwrap_or_else(|| field.clone());
         for (pi, prim) in mesh.primitives.iter().enumerate() {
-            let Some(arc) = self.primitive(mi, pi, prim)? else {
+            let Some((arc, skinned)) = self.placed_primitive(n, mi, pi, prim, weights.as_deref(), skin.as_deref())?
+            else {
                 continue;
             };
-            let mat = self.material(prim.material.map(|m| m.value()))?;
-            let shape = if affine == Affine3A::IDENTITY {
+            // A skinned mesh's vertices are in world space already: the joints place it, and
+            // glTF ignores the transform of its node (glTF 2.0, 3.7.3.3).
+            let shape = if skinned || affine == Affine3A::IDENTITY {
                 Shape::Mesh(arc)
+            } else if !finite {
+                self.warn(&field, "the node's transform is not finite; glint skips its mesh");
+                return Ok(());
             } else {
                 match Instance::new(Shape::Mesh(arc), affine) {
                     Some(inst) => Shape::Instance(Arc::new(inst)),
@@ -412,22 +454,28 @@ impl Loader<'_> {
             } else {
                 base.clone()
             };
-            let obj = self.scene.add_object(name, shape, mat.id);
-            self.scene.objects[obj as usize].two_sided = mat.double_sided;
-            if let Some(radiance) = mat.emission {
-                let light = match mat.emission_texture.clone() {
-                    Some(image) => self.scene.add_textured_emitter(obj, radiance, image, mat.double_sided),
-                    None => self.scene.add_emitter(obj, radiance, mat.double_sided),
-                };
-                if light.is_none() {
-                    self.warn(
-                        format!("{field} (meshes[{mi}].primitives[{pi}])"),
-                        "the emissive primitive has no area; glint cannot make it a light",
-                    );
-                }
-            }
+            let mat = self.material(prim.material.map(|m| m.value()))?;
+            self.add_object(name, shape, &mat, &format!("{field} (meshes[{mi}].primitives[{pi}])"));
         }
         Ok(())
+    }
+
+    /// Adds an object of material `mat`, and its area light where the material glows.
+    fn add_object(&mut self, name: String, shape: Shape, mat: &MatInfo, field: &str) {
+        let obj = self.scene.add_object(name, shape, mat.id);
+        self.scene.objects[obj as usize].two_sided = mat.double_sided;
+        if let Some(radiance) = mat.emission {
+            let light = match mat.emission_texture.clone() {
+                Some(image) => self.scene.add_textured_emitter(obj, radiance, image, mat.double_sided),
+                None => self.scene.add_emitter(obj, radiance, mat.double_sided),
+            };
+            if light.is_none() {
+                self.warn(
+                    field,
+                    "the emissive primitive has no area; glint cannot make it a light",
+                );
+            }
+        }
     }
 
     /// The camera `ci` placed by its node's `world` transform; `None` (warned) where it
@@ -559,12 +607,59 @@ impl Loader<'_> {
         if let Some(m) = self.meshes.get(&(mi, pi)) {
             return Ok(m.clone());
         }
-        let built = self.build_primitive(mi, pi, prim)?.map(Arc::new);
+        let built = match self.base(mi, pi, prim)? {
+            Some(b) => {
+                let (b, field) = (b.as_ref(), format!("meshes[{mi}].primitives[{pi}]"));
+                let made = Mesh::with_colors(
+                    b.positions.clone(),
+                    b.triangles.clone(),
+                    b.normals.clone(),
+                    b.uvs.clone(),
+                    b.colors.clone(),
+                );
+                self.checked_mesh(made, b, &field)?.map(Arc::new)
+            }
+            None => None,
+        };
         self.meshes.insert((mi, pi), built.clone());
         Ok(built)
     }
 
-    fn build_primitive(&mut self, mi: usize, pi: usize, prim: &json::mesh::Primitive) -> Result<Option<Mesh>, Fail> {
+    /// A built mesh with its back faces culled as glTF does, its skipped triangles warned
+    /// about; `None` (warned) when none is left.
+    fn checked_mesh(
+        &mut self,
+        made: Result<(Mesh, glint_core::mesh::MeshReport), glint_core::mesh::MeshError>,
+        base: &Base,
+        field: &str,
+    ) -> Result<Option<Mesh>, Fail> {
+        let (mut mesh, report) = made.map_err(|e| Fail::at(field, e.to_string()))?;
+        mesh.set_cull_back_faces(base.cull_back_faces);
+        if report.skipped() > 0 {
+            self.warn(field, report.to_string());
+        }
+        if report.triangles_kept == 0 {
+            self.warn(
+                field,
+                "the primitive has no triangles that can be rendered; glint skips it",
+            );
+            return Ok(None);
+        }
+        Ok(Some(mesh))
+    }
+
+    /// The primitive as the file gives it, shared by every node that uses the mesh; `None`
+    /// when it has nothing glint can render (warned once).
+    fn base(&mut self, mi: usize, pi: usize, prim: &json::mesh::Primitive) -> Result<Option<Arc<Base>>, Fail> {
+        if let Some(b) = self.bases.get(&(mi, pi)) {
+            return Ok(b.clone());
+        }
+        let built = self.read_base(mi, pi, prim)?.map(Arc::new);
+        self.bases.insert((mi, pi), built.clone());
+        Ok(built)
+    }
+
+    fn read_base(&mut self, mi: usize, pi: usize, prim: &json::mesh::Primitive) -> Result<Option<Base>, Fail> {
         let root = self.root;
         let field = format!("meshes[{mi}].primitives[{pi}]");
         let mode = match prim.mode {
@@ -577,12 +672,6 @@ impl Loader<'_> {
                 "points and lines are not supported; glint skips the primitive",
             );
             return Ok(None);
-        }
-        if prim.targets.as_ref().is_some_and(|t| !t.is_empty()) {
-            self.warn(
-                format!("{field}.targets"),
-                "morph targets are not supported; glint renders the base mesh",
-            );
         }
         let attr = |s: Semantic| prim.attributes.get(&Checked::Valid(s)).map(|a| a.value());
         let Some(pos) = attr(Semantic::Positions) else {
@@ -628,22 +717,158 @@ impl Loader<'_> {
                 triangles_lenient(&indices)
             }
         };
-        let (mut mesh, report) = Mesh::with_colors(positions, triangles, normals, uvs, colors)
-            .map_err(|e| Fail::at(&field, e.to_string()))?;
+        let targets = deform::read_targets(root, &self.buffers, prim, &field, n)?;
         // glTF culls the back faces of single-sided materials (the default one included).
         let material = prim.material.and_then(|m| root.materials.get(m.value()));
-        mesh.set_cull_back_faces(!material.is_some_and(|m| m.double_sided));
-        if report.skipped() > 0 {
-            self.warn(&field, report.to_string());
+        Ok(Some(Base {
+            positions,
+            normals,
+            uvs,
+            colors,
+            triangles,
+            targets,
+            cull_back_faces: !material.is_some_and(|m| m.double_sided),
+        }))
+    }
+
+    /// The mesh of primitive `pi` of mesh `mi` as node `n` shows it, and whether it is
+    /// skinned (its vertices in world space). A primitive with morph targets, or under a
+    /// skin, is built for its node at the loader's time (morphed with `weights`, skinned
+    /// with the skin's joint matrices), always with the rest pose's triangles; any other
+    /// is shared by every node that uses it.
+    #[allow(clippy::too_many_arguments)]
+    fn placed_primitive(
+        &mut self,
+        n: usize,
+        mi: usize,
+        pi: usize,
+        prim: &json::mesh::Primitive,
+        weights: Option<&[f32]>,
+        skin: Option<&[Mat4]>,
+    ) -> Result<Option<(Arc<Mesh>, bool)>, Fail> {
+        let field = format!("meshes[{mi}].primitives[{pi}]");
+        let has = |s: Semantic| prim.attributes.contains_key(&Checked::Valid(s));
+        let skin = match skin {
+            Some(_) if !(has(Semantic::Joints(0)) && has(Semantic::Weights(0))) => {
+                self.warn(
+                    format!("nodes[{n}].skin"),
+                    format!("{field} has no JOINTS_0 and WEIGHTS_0; glint places it by its node, unskinned"),
+                );
+                None
+            }
+            s => s,
+        };
+        let morphed = prim.targets.as_ref().is_some_and(|t| !t.is_empty());
+        if !morphed && skin.is_none() {
+            return Ok(self.primitive(mi, pi, prim)?.map(|m| (m, false)));
         }
-        if report.triangles_kept == 0 {
-            self.warn(
-                &field,
-                "the primitive has no triangles that can be rendered; glint skips it",
-            );
+        let Some(base) = self.base(mi, pi, prim)? else {
+            return Ok(None);
+        };
+        let (mut p, mut nrm) = match weights.filter(|_| morphed) {
+            Some(w) => deform::morph(&base.positions, base.normals.as_deref(), &base.targets, w),
+            None => (base.positions.clone(), base.normals.clone()),
+        };
+        if let Some(mats) = skin {
+            let count = base.positions.len();
+            let (sets, more) = deform::read_influences(self.root, &self.buffers, prim, &field, count, mats.len())?;
+            if let Some(message) = more {
+                self.warn(format!("{field}.attributes"), message);
+            }
+            (p, nrm) = deform::skin(&p, nrm.as_deref(), &sets, mats);
+        }
+        let b = base.as_ref();
+        let made = Mesh::deformed(
+            &b.positions,
+            p,
+            b.triangles.clone(),
+            nrm,
+            b.uvs.clone(),
+            b.colors.clone(),
+        );
+        Ok(self
+            .checked_mesh(made, b, &field)?
+            .map(|m| (Arc::new(m), skin.is_some())))
+    }
+
+    /// The morph weights of node `n` (showing mesh `mi`) at the loader's time: animated,
+    /// else the node's, else the mesh's, else zeros; `None` for a mesh without targets.
+    fn node_weights(
+        &self,
+        n: usize,
+        node: &json::Node,
+        mi: usize,
+        mesh: &json::Mesh,
+    ) -> Result<Option<Vec<f32>>, Fail> {
+        let count = animation::target_count(self.root, n);
+        if count == 0 {
             return Ok(None);
         }
-        Ok(Some(mesh))
+        for (pi, p) in mesh.primitives.iter().enumerate() {
+            let t = p.targets.as_ref().map_or(0, Vec::len);
+            if t != count {
+                return Err(Fail::at(
+                    format!("meshes[{mi}].primitives[{pi}].targets"),
+                    format!("{t} morph targets where another primitive of the mesh has {count}: glTF asks the same number of every primitive"),
+                ));
+            }
+        }
+        if let Some(w) = self.anims.weights_at(n, self.time) {
+            return Ok(Some(w));
+        }
+        let (w, field) = match (&node.weights, &mesh.weights) {
+            (Some(w), _) => (w, format!("nodes[{n}].weights")),
+            (None, Some(w)) => (w, format!("meshes[{mi}].weights")),
+            (None, None) => return Ok(Some(vec![0.0; count])),
+        };
+        if w.len() != count {
+            return Err(Fail::at(
+                field,
+                format!(
+                    "{} weights for {count} morph targets: give one weight per target",
+                    w.len()
+                ),
+            ));
+        }
+        Ok(Some(w.clone()))
+    }
+
+    /// Skin `si`'s joint matrices at the loader's time: world(joint) * inverseBind, per
+    /// joint (computed once per skin).
+    fn joint_matrices(&mut self, si: usize) -> Result<Arc<[Mat4]>, Fail> {
+        if let Some(m) = self.skins.get(&si) {
+            return Ok(m.clone());
+        }
+        let root = self.root;
+        let ibm = deform::inverse_binds(root, &self.buffers, si)?;
+        let joints = root.skins.get(si).map_or(&[][..], |s| &s.joints[..]);
+        let mats: Arc<[Mat4]> = joints
+            .iter()
+            .zip(&ibm)
+            .map(|(j, ibm)| Ok(self.world_at(j.value())? * *ibm))
+            .collect::<Result<_, Fail>>()?;
+        self.skins.insert(si, mats.clone());
+        Ok(mats)
+    }
+
+    /// Node `n`'s world transform at the loader's time, up its chain of parents.
+    fn world_at(&self, n: usize) -> Result<Mat4, Fail> {
+        let mut world = Mat4::IDENTITY;
+        let mut at = Some(n);
+        for _ in 0..=MAX_DEPTH {
+            let Some(k) = at else { return Ok(world) };
+            let node = self
+                .root
+                .nodes
+                .get(k)
+                .ok_or_else(|| Fail::at(format!("nodes[{n}]"), "no such node"))?;
+            world = self.pose(k, node) * world;
+            at = self.parents[k];
+        }
+        Err(Fail::at(
+            format!("nodes[{n}]"),
+            format!("the node's ancestors form a cycle or are more than {MAX_DEPTH} deep"),
+        ))
     }
 
     /// A per-vertex attribute (accessor `a`) of `width` floats per vertex (VEC2 or VEC3),
@@ -1003,7 +1228,7 @@ impl Loader<'_> {
                 start,
                 end,
                 fps: None,
-                animated: self.anims.by_node.len(),
+                animated: self.anims.animated(),
                 time: self.time,
                 // Filled in by `parse_gltf_at`, which holds the bytes.
                 source: crate::scene::AnimSource::Still,
