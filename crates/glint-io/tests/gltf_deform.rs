@@ -23,15 +23,21 @@ struct Builder {
 }
 
 impl Builder {
-    /// An accessor of `ty` over `bytes` (`count` elements of component type `comp`).
-    fn raw(&mut self, bytes: &[u8], count: usize, ty: &str, comp: u32, normalized: bool) -> usize {
+    /// A buffer view of `bytes`.
+    fn view(&mut self, bytes: &[u8]) -> usize {
         while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         self.views
             .push(json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()}));
         self.bin.extend_from_slice(bytes);
-        let mut a = json!({"bufferView": self.views.len() - 1, "count": count, "type": ty, "componentType": comp});
+        self.views.len() - 1
+    }
+
+    /// An accessor of `ty` over `bytes` (`count` elements of component type `comp`).
+    fn raw(&mut self, bytes: &[u8], count: usize, ty: &str, comp: u32, normalized: bool) -> usize {
+        let view = self.view(bytes);
+        let mut a = json!({"bufferView": view, "count": count, "type": ty, "componentType": comp});
         if normalized {
             a["normalized"] = json!(true);
         }
@@ -168,11 +174,18 @@ fn morph_weights_move_the_vertices_at_the_times_asked_for() {
 }
 
 /// A triangle that collapses at weight 1 (vertex 1 onto vertex 0), beside one degenerate
-/// at rest.
+/// at rest. The target is a sparse accessor without a buffer view: zeros but for vertex 1.
 fn collapsing_file(weight: f32) -> Vec<u8> {
     let mut b = Builder::default();
     let pos = b.vec3s(&[Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::X * 2.0]);
-    let target = b.vec3s(&[Vec3::ZERO, -Vec3::X, Vec3::ZERO, Vec3::ZERO]);
+    let (indices, values) = (b.view(&[1]), b.view(&[-1f32, 0.0, 0.0].map(f32::to_le_bytes).concat()));
+    b.accessors
+        .push(json!({"count": 4, "type": "VEC3", "componentType": 5126, "sparse": {
+            "count": 1,
+            "indices": {"bufferView": indices, "componentType": 5121},
+            "values": {"bufferView": values}
+        }}));
+    let target = b.accessors.len() - 1;
     let idx = b.raw(&[0, 1, 2, 0, 1, 3], 6, "SCALAR", 5121, false);
     b.finish(json!({
         "scenes": [{"nodes": [0]}],

@@ -607,17 +607,13 @@ impl Loader<'_> {
         if let Some(m) = self.meshes.get(&(mi, pi)) {
             return Ok(m.clone());
         }
-        let built = match self.base(mi, pi, prim)? {
+        // Read afresh rather than through `base`: a still mesh takes the vectors, uncopied.
+        let built = match self.read_base(mi, pi, prim)? {
             Some(b) => {
-                let (b, field) = (b.as_ref(), format!("meshes[{mi}].primitives[{pi}]"));
-                let made = Mesh::with_colors(
-                    b.positions.clone(),
-                    b.triangles.clone(),
-                    b.normals.clone(),
-                    b.uvs.clone(),
-                    b.colors.clone(),
-                );
-                self.checked_mesh(made, b, &field)?.map(Arc::new)
+                let field = format!("meshes[{mi}].primitives[{pi}]");
+                let cull = b.cull_back_faces;
+                let made = Mesh::with_colors(b.positions, b.triangles, b.normals, b.uvs, b.colors);
+                self.checked_mesh(made, cull, &field)?.map(Arc::new)
             }
             None => None,
         };
@@ -630,11 +626,11 @@ impl Loader<'_> {
     fn checked_mesh(
         &mut self,
         made: Result<(Mesh, glint_core::mesh::MeshReport), glint_core::mesh::MeshError>,
-        base: &Base,
+        cull_back_faces: bool,
         field: &str,
     ) -> Result<Option<Mesh>, Fail> {
         let (mut mesh, report) = made.map_err(|e| Fail::at(field, e.to_string()))?;
-        mesh.set_cull_back_faces(base.cull_back_faces);
+        mesh.set_cull_back_faces(cull_back_faces);
         if report.skipped() > 0 {
             self.warn(field, report.to_string());
         }
@@ -736,7 +732,6 @@ impl Loader<'_> {
     /// skin, is built for its node at the loader's time (morphed with `weights`, skinned
     /// with the skin's joint matrices), always with the rest pose's triangles; any other
     /// is shared by every node that uses it.
-    #[allow(clippy::too_many_arguments)]
     fn placed_primitive(
         &mut self,
         n: usize,
@@ -787,7 +782,7 @@ impl Loader<'_> {
             b.colors.clone(),
         );
         Ok(self
-            .checked_mesh(made, b, &field)?
+            .checked_mesh(made, b.cull_back_faces, &field)?
             .map(|m| (Arc::new(m), skin.is_some())))
     }
 
