@@ -34,6 +34,53 @@ impl NodeAnimations {
     pub fn weights_at(&self, node: usize, t: f32) -> Option<Vec<f32>> {
         self.weights.get(&node).map(|w| w.iter().map(|k| k.sample(t)).collect())
     }
+
+    /// Adds the channel `ch` (at JSON path `field`), whose sampler's keys are `keys`.
+    fn add_channel(
+        &mut self,
+        keys: &Keys,
+        ch: &json::animation::Channel,
+        field: &str,
+        warn: &mut dyn FnMut(String, String),
+    ) -> Result<(), Fail> {
+        let node = ch.target.node.value();
+        let entry = self.by_node.entry(node).or_insert(TrsAnimation {
+            translation: None,
+            rotation: None,
+            scale: None,
+        });
+        let range = match ch.target.path {
+            Checked::Valid(Property::Translation) => keys.vec3().map(|k| set(&mut entry.translation, k)),
+            Checked::Valid(Property::Scale) => keys.vec3().map(|k| set(&mut entry.scale, k)),
+            Checked::Valid(Property::Rotation) => keys.quat().map(|k| set(&mut entry.rotation, k)),
+            Checked::Valid(Property::MorphTargetWeights) => match keys.weights(node)? {
+                Some(w) => w.map(|w| {
+                    let range = w[0].range();
+                    self.weights.insert(node, w);
+                    range
+                }),
+                None => {
+                    warn(
+                        format!("{field}.target"),
+                        format!("node {node} has no mesh with morph targets; glint skips the weights channel"),
+                    );
+                    return Ok(());
+                }
+            },
+            Checked::Invalid => {
+                warn(
+                    format!("{field}.target.path"),
+                    "an unknown animation path; glint skips the channel".into(),
+                );
+                return Ok(());
+            }
+        };
+        match range {
+            Ok(r) => self.range = Some(self.range.map_or(r, |o| glint_core::animation::union(o, r))),
+            Err(message) => warn(field.to_string(), format!("{message}; glint skips the channel")),
+        }
+        Ok(())
+    }
 }
 
 /// How many morph targets node `node`'s mesh has (0 without a mesh or targets).
@@ -62,7 +109,6 @@ pub(super) fn read(
     for (ai, anim) in root.animations.iter().enumerate() {
         for (ci, ch) in anim.channels.iter().enumerate() {
             let field = format!("animations[{ai}].channels[{ci}]");
-            let node = ch.target.node.value();
             let Some(sampler) = anim.samplers.get(ch.sampler.value()) else {
                 warn(
                     field,
@@ -76,11 +122,6 @@ pub(super) fn read(
                 Checked::Valid(GltfInterp::CubicSpline) => Interpolation::CubicSpline,
                 _ => Interpolation::Linear,
             };
-            let entry = out.by_node.entry(node).or_insert(TrsAnimation {
-                translation: None,
-                rotation: None,
-                scale: None,
-            });
             let keys = Keys {
                 root,
                 buffers,
@@ -89,36 +130,7 @@ pub(super) fn read(
                 field: &sfield,
                 interp,
             };
-            let range = match ch.target.path {
-                Checked::Valid(Property::Translation) => keys.vec3().map(|k| set(&mut entry.translation, k)),
-                Checked::Valid(Property::Scale) => keys.vec3().map(|k| set(&mut entry.scale, k)),
-                Checked::Valid(Property::Rotation) => keys.quat().map(|k| set(&mut entry.rotation, k)),
-                Checked::Valid(Property::MorphTargetWeights) => match keys.weights(node)? {
-                    Some(w) => w.map(|w| {
-                        let range = w[0].range();
-                        out.weights.insert(node, w);
-                        range
-                    }),
-                    None => {
-                        warn(
-                            format!("{field}.target"),
-                            format!("node {node} has no mesh with morph targets; glint skips the weights channel"),
-                        );
-                        continue;
-                    }
-                },
-                Checked::Invalid => {
-                    warn(
-                        format!("{field}.target.path"),
-                        "an unknown animation path; glint skips the channel".into(),
-                    );
-                    continue;
-                }
-            };
-            match range {
-                Ok(r) => out.range = Some(out.range.map_or(r, |o| glint_core::animation::union(o, r))),
-                Err(message) => warn(field, format!("{message}; glint skips the channel")),
-            }
+            out.add_channel(&keys, ch, &field, warn)?;
         }
     }
     // Nodes whose every channel was skipped are not animated.

@@ -396,19 +396,7 @@ impl Loader<'_> {
         let field = format!("nodes[{n}]");
         let affine = Affine3A::from_mat4(world);
         let finite = finite_affine(&affine);
-        if let Some(c) = node.camera {
-            if let Some(camera) = self.camera_node(c.value(), affine, finite) {
-                let name = node
-                    .name
-                    .clone()
-                    .or_else(|| self.root.cameras.get(c.value()).and_then(|c| c.name.clone()))
-                    .unwrap_or(field.clone());
-                self.cameras.push(NamedCamera::new(name, camera));
-            }
-        }
-        if let Some(l) = node.extensions.as_ref().and_then(|e| e.khr_lights_punctual.as_ref()) {
-            self.light_node(&field, l.light.value(), affine, finite, node.name.as_deref());
-        }
+        self.camera_and_light(node, &field, affine, finite);
         let Some(m) = node.mesh else { return Ok(()) };
         let mi = m.value();
         let Some(mesh) = self.root.meshes.get(mi) else {
@@ -458,6 +446,23 @@ impl Loader<'_> {
             self.add_object(name, shape, &mat, &format!("{field} (meshes[{mi}].primitives[{pi}])"));
         }
         Ok(())
+    }
+
+    /// The node's camera and KHR_lights_punctual light, where it has them.
+    fn camera_and_light(&mut self, node: &json::Node, field: &str, affine: Affine3A, finite: bool) {
+        if let Some(c) = node.camera {
+            if let Some(camera) = self.camera_node(c.value(), affine, finite) {
+                let name = node
+                    .name
+                    .clone()
+                    .or_else(|| self.root.cameras.get(c.value()).and_then(|c| c.name.clone()))
+                    .unwrap_or(field.to_string());
+                self.cameras.push(NamedCamera::new(name, camera));
+            }
+        }
+        if let Some(l) = node.extensions.as_ref().and_then(|e| e.khr_lights_punctual.as_ref()) {
+            self.light_node(field, l.light.value(), affine, finite, node.name.as_deref());
+        }
     }
 
     /// Adds an object of material `mat`, and its area light where the material glows.
@@ -678,30 +683,7 @@ impl Loader<'_> {
         let (p, _) = read_accessor(root, &self.buffers, pos, &pfield, &[Type::Vec3], |x| x as f32)?;
         let positions: Vec<Vec3> = p.chunks_exact(3).map(Vec3::from_slice).collect();
         let n = positions.len();
-        let normals = match attr(Semantic::Normals) {
-            Some(a) => Some(self.per_vertex(
-                a,
-                &format!("{field}.attributes[\"NORMAL\"]"),
-                "normals",
-                n,
-                3,
-                Vec3::from_slice,
-            )?),
-            None => None,
-        };
-        // glTF's uv origin is the image's top-left; glint's is the bottom-left.
-        let uvs = match attr(Semantic::TexCoords(0)) {
-            Some(a) => Some(
-                self.per_vertex(a, &format!("{field}.attributes[\"TEXCOORD_0\"]"), "uvs", n, 2, |c| {
-                    Vec2::new(c[0], 1.0 - c[1])
-                })?,
-            ),
-            None => None,
-        };
-        let colors = match attr(Semantic::Colors(0)) {
-            Some(a) => Some(self.vertex_colors(a, &format!("{field}.attributes[\"COLOR_0\"]"), n)?),
-            None => None,
-        };
+        let (normals, uvs, colors) = self.vertex_attributes(prim, &field, n)?;
         let indices = self.indices(prim, &field, &pfield, n)?;
         let triangles = match triangles(mode, &indices) {
             Ok(t) => t,
@@ -725,6 +707,32 @@ impl Loader<'_> {
             targets,
             cull_back_faces: !material.is_some_and(|m| m.double_sided),
         }))
+    }
+
+    /// NORMAL, TEXCOORD_0 and COLOR_0, where the primitive has them, for `n` vertices.
+    #[allow(clippy::type_complexity)]
+    fn vertex_attributes(
+        &self,
+        prim: &json::mesh::Primitive,
+        field: &str,
+        n: usize,
+    ) -> Result<(Option<Vec<Vec3>>, Option<Vec<Vec2>>, Option<Vec<Vec3>>), Fail> {
+        let attr = |s: Semantic| prim.attributes.get(&Checked::Valid(s)).map(|a| a.value());
+        let afield = |name: &str| format!("{field}.attributes[\"{name}\"]");
+        let normals = match attr(Semantic::Normals) {
+            Some(a) => Some(self.per_vertex(a, &afield("NORMAL"), "normals", n, 3, Vec3::from_slice)?),
+            None => None,
+        };
+        // glTF's uv origin is the image's top-left; glint's is the bottom-left.
+        let uvs = match attr(Semantic::TexCoords(0)) {
+            Some(a) => Some(self.per_vertex(a, &afield("TEXCOORD_0"), "uvs", n, 2, |c| Vec2::new(c[0], 1.0 - c[1]))?),
+            None => None,
+        };
+        let colors = match attr(Semantic::Colors(0)) {
+            Some(a) => Some(self.vertex_colors(a, &afield("COLOR_0"), n)?),
+            None => None,
+        };
+        Ok((normals, uvs, colors))
     }
 
     /// The mesh of primitive `pi` of mesh `mi` as node `n` shows it, and whether it is
