@@ -217,6 +217,12 @@ fn a_deformed_mesh_keeps_its_triangles_at_every_weight() {
 /// joint 0, vertices 1 and 2 follow joint 1. The mesh's own node, moved by (5, 0, 0), must
 /// not move it. `joints`/`ibm_count` break the file for the error tests.
 fn skin_file(joints: [u8; 3], ibm_count: usize) -> Vec<u8> {
+    let (b, doc) = skin_doc(joints, ibm_count);
+    b.finish(doc)
+}
+
+/// [`skin_file`] before it is finished, to add to.
+fn skin_doc(joints: [u8; 3], ibm_count: usize) -> (Builder, Value) {
     let mut b = Builder::default();
     // Counter-clockwise seen from +z (its front, with the normals).
     let pos = b.vec3s(&[
@@ -238,7 +244,7 @@ fn skin_file(joints: [u8; 3], ibm_count: usize) -> Vec<u8> {
     let times = b.floats(&[0.0, 1.0], "SCALAR");
     let s = std::f32::consts::FRAC_1_SQRT_2;
     let rot = b.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, s, s], "VEC4");
-    b.finish(json!({
+    let doc = json!({
         "scenes": [{"nodes": [0, 3]}],
         "nodes": [
             {"name": "armature", "translation": [0, 0, 3], "children": [1]},
@@ -252,7 +258,8 @@ fn skin_file(joints: [u8; 3], ibm_count: usize) -> Vec<u8> {
             "samplers": [{"input": times, "output": rot}],
             "channels": [{"sampler": 0, "target": {"node": 2, "path": "rotation"}}]
         }]
-    }))
+    });
+    (b, doc)
 }
 
 #[test]
@@ -279,6 +286,32 @@ fn a_turning_joint_carries_its_vertices() {
         let n = hit.expect("the ray hits the triangle").shading_normal;
         assert!(n.abs_diff_eq(Vec3::Z, 1e-5), "t = {t}: {n}");
     }
+}
+
+#[test]
+fn a_second_set_of_influences_is_blended_and_a_third_warned_about() {
+    let (mut b, mut doc) = skin_doc([0, 1, 1], 2);
+    // Vertex 0: half on joint 0 (set 0, its weight halved) and half on joint 1 (set 1).
+    let j1 = b.raw(&[1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0], 3, "VEC4", 5121, false);
+    let w1 = b.floats(&[0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], "VEC4");
+    let w0 = b.floats(&[0.5, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "VEC4");
+    let attributes = &mut doc["meshes"][0]["primitives"][0]["attributes"];
+    attributes["JOINTS_1"] = json!(j1);
+    attributes["WEIGHTS_1"] = json!(w1);
+    attributes["WEIGHTS_0"] = json!(w0);
+    attributes["JOINTS_2"] = json!(j1);
+    attributes["WEIGHTS_2"] = json!(w1);
+    let sf = load(&b.finish(doc), 1.0).unwrap();
+    // At t = 1 joint 1 has turned (0.5, 0, 0) about (0, 1) by 90 degrees to (1, 1.5, 0);
+    // joint 0 leaves it at (0.5, 0, 0): the blend is halfway.
+    let v0 = corners(&sf, 0)[0];
+    assert!(v0.abs_diff_eq(Vec3::new(0.75, 0.75, 0.0), 1e-5), "{v0}");
+    assert_eq!(sf.warnings.len(), 1, "{:?}", sf.warnings);
+    assert!(
+        sf.warnings[0].contains("meshes[0].primitives[0].attributes: more than 8 joint influences"),
+        "{:?}",
+        sf.warnings
+    );
 }
 
 #[test]
