@@ -5,7 +5,8 @@
 //! `glint bench rays` traces the ray sets of the shared ray-casting benchmark
 //! (`shared/bench`, side by side with Embree; [`crate::bench_rays`]), and `glint bench
 //! scaling` measures how the time per ray grows with the sphere count, naive loop vs BVH
-//! ([`crate::bench_scaling`]).
+//! ([`crate::bench_scaling`]). `glint bench build` times mesh BVH builds
+//! ([`crate::bench_build`]).
 
 use crate::render_cmd::load;
 use clap::{Args, Subcommand};
@@ -36,6 +37,8 @@ pub enum BenchWhat {
     Rays(crate::bench_rays::RaysArgs),
     /// Time per primary ray against the sphere count, naive loop vs BVH (table, JSON, PNG plot).
     Scaling(crate::bench_scaling::ScalingArgs),
+    /// Mesh BVH build speed (`Mesh::new`): triangles per second and per CPU-second, SAH cost.
+    Build(crate::bench_build::BuildArgs),
 }
 
 #[derive(Args, Debug)]
@@ -65,6 +68,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         BenchWhat::Primary(a) => primary(a),
         BenchWhat::Rays(a) => crate::bench_rays::run(a),
         BenchWhat::Scaling(a) => crate::bench_scaling::run(a),
+        BenchWhat::Build(a) => crate::bench_build::run(a),
     }
 }
 

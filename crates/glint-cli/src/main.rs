@@ -2,6 +2,7 @@
 //! glint-io, calls glint-core, shows progress and writes images.
 
 mod bench;
+mod bench_build;
 mod bench_files;
 mod bench_mesh;
 mod bench_plot;

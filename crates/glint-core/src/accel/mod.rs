@@ -41,7 +41,7 @@
 //! false hits nor false misses. The interval is widened by 2 gamma(3) relative (pbrt's
 //! robust bounds test), so rounding in the test never culls a box the ray touches.
 
-mod build;
+pub(crate) mod build;
 pub mod bvh8;
 mod stats;
 
@@ -228,20 +228,19 @@ impl Bvh {
     /// slice: none) are split off into leaves of their own wherever their centroids differ
     /// from their neighbours'.
     pub fn build_with(boxes: &[(Vec3, Vec3)], parallel_threshold: usize, min_split: usize, alone: &[bool]) -> Bvh {
-        assert!(
-            boxes
-                .iter()
-                .all(|(lo, hi)| lo.is_finite() && hi.is_finite() && lo.cmple(*hi).all()),
-            "Bvh::build needs finite boxes with min <= max"
-        );
-        assert!(
-            boxes.len() < build::INDEX_TAG as usize,
-            "too many primitives for a Bvh (at most 2^30)"
-        );
-        if boxes.is_empty() {
+        Bvh::from_parts(build::build_boxes(boxes, parallel_threshold, min_split, alone))
+    }
+
+    /// [`Bvh::build`] over boxes collected in a [`build::BuildInput`].
+    pub(crate) fn build_input(input: build::BuildInput) -> Bvh {
+        Bvh::from_parts(build::build(input, PARALLEL_THRESHOLD, MIN_SPLIT_PRIMS))
+    }
+
+    /// The tree around a built binary tree: statistics and the 8-wide collapse.
+    fn from_parts((nodes, indices): (Vec<BvhNode>, Vec<u32>)) -> Bvh {
+        if nodes.is_empty() {
             return Bvh::default();
         }
-        let (nodes, indices) = build::build(boxes, parallel_threshold, min_split, alone);
         let stats = compute_stats(&nodes, indices.len());
         let wide = crate::accel::bvh8::Bvh8::from_binary(&nodes);
         let root = nodes.first().copied();

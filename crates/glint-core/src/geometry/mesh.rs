@@ -1,6 +1,7 @@
 //! Indexed triangle meshes with their own BVH (the bottom level of the two-level tree:
 //! a mesh placed many times by [`crate::geometry::shape::Instance`] shares one copy of this).
 
+use crate::accel::build::BuildInput;
 use crate::accel::{Bvh, NoCount, TraversalCounter};
 use crate::geometry::ray::Ray;
 use crate::geometry::shape::{PrimHit, SurfaceHit};
@@ -157,7 +158,10 @@ impl Mesh {
             ..MeshReport::default()
         };
         let mut kept = Vec::with_capacity(triangles.len());
-        let mut boxes = Vec::with_capacity(triangles.len());
+        // The boxes go straight to the builder (no array of their own), and their union is
+        // folded here in input order, as a reduction over them would.
+        let mut boxes = BuildInput::with_capacity(triangles.len());
+        let mut bounds: Option<(Vec3, Vec3)> = None;
         for (i, tri) in triangles.iter().enumerate() {
             let [Some(a), Some(b), Some(c)] = tri.map(|k| positions.get(k as usize).copied()) else {
                 report.bad_index += 1;
@@ -173,21 +177,31 @@ impl Mesh {
                 report.degenerate += 1;
                 continue;
             }
+            let (lo, hi) = (v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]));
             kept.push(i as u32);
-            boxes.push((v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2])));
+            boxes.push(lo, hi, false);
+            bounds = Some(match bounds {
+                None => (lo, hi),
+                Some((a, b)) => (a.min(lo), b.max(hi)),
+            });
         }
         report.triangles_kept = kept.len();
-        let mut bvh = Bvh::build(&boxes);
+        debug_assert_eq!(boxes.len(), kept.len());
+        let mut bvh = Bvh::build_input(boxes);
         bvh.drop_binary_nodes();
         let order = bvh.take_indices();
         // Pack each leaf's triangles into blocks of four, and point the leaf at its blocks.
         let mut blocks: Vec<Tri4> = Vec::with_capacity(kept.len() / 3 + 1);
+        // Where no triangle was skipped the kept ids are the positions themselves: one
+        // random read per triangle fewer.
+        let all_kept = kept.len() == triangles.len();
         bvh.wide_mut().remap_leaves(|first, count| {
             let start = blocks.len() as u32;
             for chunk in (first..first + count).step_by(4) {
                 let mut block = Tri4::EMPTY;
                 for (lane, pos) in (chunk..(chunk + 4).min(first + count)).enumerate() {
-                    let id = kept[order[pos as usize] as usize];
+                    let k = order[pos as usize];
+                    let id = if all_kept { k } else { kept[k as usize] };
                     block.set(lane, triangles[id as usize].map(|k| positions[k as usize]), id);
                 }
                 blocks.push(block);
@@ -195,7 +209,6 @@ impl Mesh {
             (start, blocks.len() as u32 - start)
         });
         blocks.shrink_to_fit();
-        let bounds = boxes.iter().copied().reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)));
         let per_vertex = !normals.is_empty() || !uvs.is_empty() || !colors.is_empty();
         let mesh = Mesh {
             blocks,
