@@ -20,10 +20,12 @@
 //! their own regardless. The SAH sweep works in f32 on areas relative to the node's own
 //! size (at most 3), so boxes of 1e30 and more neither overflow into infinite or NaN costs
 //! nor lose the comparison. Build primitives are 32 bytes (the caller's index rides in a
-//! spare SIMD lane) and two interleaved sets of bins break the dependency between
-//! consecutive updates of one bin. Above [`PARALLEL_THRESHOLD`]
-//! primitives the two halves are built in parallel (`rayon::join`), into preassigned node
-//! slots, so the tree does not depend on the number of threads.
+//! spare SIMD lane). One pass over a node's primitives partitions them and bins each
+//! child's share for the child's own split (large nodes into two interleaved sets of bins,
+//! which breaks the dependency between consecutive updates of one bin), and the sweep visits
+//! only occupied bins. Above [`PARALLEL_THRESHOLD`] primitives the two halves are built in
+//! parallel (`rayon::join`), the right one into a node vector of its own appended in order,
+//! so the tree does not depend on the number of threads.
 //!
 //! **Traversal.** Rays traverse the tree collapsed to 8-wide nodes ([`crate::bvh8`]):
 //! iterative, with a fixed-size stack of (node, entry distance) on the program stack, no
