@@ -20,10 +20,12 @@
 //! their own regardless. The SAH sweep works in f32 on areas relative to the node's own
 //! size (at most 3), so boxes of 1e30 and more neither overflow into infinite or NaN costs
 //! nor lose the comparison. Build primitives are 32 bytes (the caller's index rides in a
-//! spare SIMD lane) and two interleaved sets of bins break the dependency between
-//! consecutive updates of one bin. Above [`PARALLEL_THRESHOLD`]
-//! primitives the two halves are built in parallel (`rayon::join`), into preassigned node
-//! slots, so the tree does not depend on the number of threads.
+//! spare SIMD lane). One pass over a node's primitives partitions them and bins each
+//! child's share for the child's own split (large nodes into two interleaved sets of bins,
+//! which breaks the dependency between consecutive updates of one bin), and the sweep visits
+//! only occupied bins. Above [`PARALLEL_THRESHOLD`] primitives the two halves are built in
+//! parallel (`rayon::join`), the right one into a node vector of its own appended in order,
+//! so the tree does not depend on the number of threads.
 //!
 //! **Traversal.** Rays traverse the tree collapsed to 8-wide nodes ([`crate::bvh8`]):
 //! iterative, with a fixed-size stack of (node, entry distance) on the program stack, no
@@ -41,7 +43,7 @@
 //! false hits nor false misses. The interval is widened by 2 gamma(3) relative (pbrt's
 //! robust bounds test), so rounding in the test never culls a box the ray touches.
 
-mod build;
+pub(crate) mod build;
 pub mod bvh8;
 mod stats;
 
@@ -228,20 +230,19 @@ impl Bvh {
     /// slice: none) are split off into leaves of their own wherever their centroids differ
     /// from their neighbours'.
     pub fn build_with(boxes: &[(Vec3, Vec3)], parallel_threshold: usize, min_split: usize, alone: &[bool]) -> Bvh {
-        assert!(
-            boxes
-                .iter()
-                .all(|(lo, hi)| lo.is_finite() && hi.is_finite() && lo.cmple(*hi).all()),
-            "Bvh::build needs finite boxes with min <= max"
-        );
-        assert!(
-            boxes.len() < build::INDEX_TAG as usize,
-            "too many primitives for a Bvh (at most 2^30)"
-        );
-        if boxes.is_empty() {
+        Bvh::from_parts(build::build_boxes(boxes, parallel_threshold, min_split, alone))
+    }
+
+    /// [`Bvh::build`] over boxes collected in a [`build::BuildInput`].
+    pub(crate) fn build_input(input: build::BuildInput) -> Bvh {
+        Bvh::from_parts(build::build(input, PARALLEL_THRESHOLD, MIN_SPLIT_PRIMS))
+    }
+
+    /// The tree around a built binary tree: statistics and the 8-wide collapse.
+    fn from_parts((nodes, indices): (Vec<BvhNode>, Vec<u32>)) -> Bvh {
+        if nodes.is_empty() {
             return Bvh::default();
         }
-        let (nodes, indices) = build::build(boxes, parallel_threshold, min_split, alone);
         let stats = compute_stats(&nodes, indices.len());
         let wide = crate::accel::bvh8::Bvh8::from_binary(&nodes);
         let root = nodes.first().copied();
