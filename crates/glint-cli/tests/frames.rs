@@ -113,23 +113,79 @@ fn the_file_frame_rate_and_bad_sequences() {
 fn motion_blurred_frames_open_the_shutter_at_n_over_fps() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    render(d, &["--frames", "1-1", "--fps", "2", "--shutter", "0,0.1", "-o", "f_#.pfm", "--quiet"]);
+    render(
+        d,
+        &[
+            "--frames",
+            "1-1",
+            "--fps",
+            "2",
+            "--shutter",
+            "0,0.1",
+            "-o",
+            "f_#.pfm",
+            "--quiet",
+        ],
+    );
     render(d, &["--time", "0.5", "--shutter", "0,0.1", "-o", "t.pfm", "--quiet"]);
     render(d, &["--time", "0.5", "-o", "still.pfm", "--quiet"]);
-    render(d, &["--time", "0.4", "--shutter", "0.1,0.1", "-o", "zero.pfm", "--quiet"]);
+    render(
+        d,
+        &["--time", "0.4", "--shutter", "0.1,0.1", "-o", "zero.pfm", "--quiet"],
+    );
     assert!(read(d, "f_1.pfm") == read(d, "t.pfm"), "frame 1 at 2 fps opens at 0.5");
     assert!(read(d, "t.pfm") != read(d, "still.pfm"), "the shutter blurs");
-    assert!(read(d, "zero.pfm") == read(d, "still.pfm"), "a closed shutter is the instant");
+    assert!(
+        read(d, "zero.pfm") == read(d, "still.pfm"),
+        "a closed shutter is the instant"
+    );
     // Checkpoints know the shutter: a blurred render does not resume an instant's samples.
-    render(d, &["--time", "0.5", "--spp", "2", "--checkpoint", "c.ckpt", "-o", "c.pfm", "--quiet"]);
+    render(
+        d,
+        &[
+            "--time",
+            "0.5",
+            "--spp",
+            "2",
+            "--checkpoint",
+            "c.ckpt",
+            "-o",
+            "c.pfm",
+            "--quiet",
+        ],
+    );
     let s = scene();
     let out = glint(
-        &["render", s.as_str(), "--width", "24", "--height", "16", "--time", "0.5", "--shutter", "0,0.1", "--spp", "4", "--resume", "c.ckpt", "-o", "r.pfm", "--quiet"],
+        &[
+            "render",
+            s.as_str(),
+            "--width",
+            "24",
+            "--height",
+            "16",
+            "--time",
+            "0.5",
+            "--shutter",
+            "0,0.1",
+            "--spp",
+            "4",
+            "--resume",
+            "c.ckpt",
+            "-o",
+            "r.pfm",
+            "--quiet",
+        ],
         d,
     );
-    assert!(!out.status.success(), "a checkpoint of the instant resumed under a shutter");
+    assert!(
+        !out.status.success(),
+        "a checkpoint of the instant resumed under a shutter"
+    );
     // Bad shutters name the option.
     let out = glint(&["render", s.as_str(), "--shutter", "1,0", "-o", "x.pfm"], d);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("--shutter") && err.contains("after it closes"), "{err}");
+    assert!(
+        !out.status.success() && err.contains("--shutter") && err.contains("after it closes"),
+        "{err}"
+    );
 }

@@ -18,6 +18,8 @@ use glint_core::scene::Accel;
 use glint_core::shape::Shape;
 use glint_io::scene_file::{parse_scene, SceneFile};
 
+mod common;
+
 const MOVING_BALL: &str = r#"
 [camera]
 eye = [0, 0, 10]
@@ -308,4 +310,56 @@ fn moving_lamps_light_as_the_average_of_their_instants() {
     let still = blocks(&render_at(&sf, 0.0, None, 128, 0));
     let off = still.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
     assert!(off > 0.3 * mean, "the still image is another light: {off}");
+}
+
+/// A skinned glTF figure under motion blur: its meshes deform (vertices on lines between
+/// the keys), and at every key time a ray sees exactly what the still scene of that instant
+/// shows (the keys' vertices are the still meshes' own).
+#[test]
+fn a_walking_skin_deforms_and_is_exact_at_its_keys() {
+    let Some(path) = common::shared("scenes/gltf-CesiumMan/glTF-Binary/CesiumMan.glb") else {
+        return;
+    };
+    let sf = glint_io::formats::load(&path).expect("CesiumMan loads");
+    let (open, close) = (0.5, 0.75);
+    let mut blurred = sf.for_render(0.0, Some((open, close))).expect("blurred");
+    blurred.scene.build_accel(Accel::Bvh);
+    let deforming = blurred
+        .scene
+        .objects
+        .iter()
+        .filter(|o| matches!(&o.shape, Shape::Moving(m) if m.rigid_transforms().is_none()))
+        .count();
+    assert!(deforming > 0, "the skinned mesh deforms");
+    let motion = blurred.scene.motion.clone().expect("moving");
+    let (lo, hi) = blurred.scene.bounds().expect("bounded");
+    let centre = (lo + hi) * 0.5;
+    for &t in motion.key_times() {
+        let mut still = sf.for_render(t, None).expect("still");
+        still.scene.build_accel(Accel::Bvh);
+        let mut hits = 0;
+        for i in 0..400 {
+            // Rays from the camera's side through a grid over the figure's bounds.
+            let (u, v) = ((i % 20) as f32 / 19.0, (i / 20) as f32 / 19.0);
+            let target = glam::Vec3::new(lo.x + u * (hi.x - lo.x), lo.y + v * (hi.y - lo.y), centre.z);
+            let origin = centre + glam::Vec3::new(0.0, 0.0, 10.0 * (hi - lo).max_element());
+            let ray = glint_core::ray::Ray::at_time(origin, target - origin, t);
+            let a = blurred
+                .scene
+                .intersect(&ray, 0.0, f32::INFINITY)
+                .map(|h| (h.object, h.surface.prim));
+            let b = still
+                .scene
+                .intersect(&ray, 0.0, f32::INFINITY)
+                .map(|h| (h.object, h.surface.prim));
+            let ta = blurred.scene.intersect(&ray, 0.0, f32::INFINITY).map(|h| h.surface.t);
+            let tb = still.scene.intersect(&ray, 0.0, f32::INFINITY).map(|h| h.surface.t);
+            assert_eq!(a, b, "time {t}, ray {i}");
+            if let (Some(x), Some(y)) = (ta, tb) {
+                assert!((x - y).abs() <= 1e-4 * y, "time {t}, ray {i}: t {x} against {y}");
+                hits += 1;
+            }
+        }
+        assert!(hits > 40, "time {t}: {hits} rays hit the figure");
+    }
 }
