@@ -576,4 +576,51 @@ mod tests {
         assert!((c.eye - Vec3::new(1.0, 0.0, 10.0)).length() < 1e-6);
         assert_eq!((c.width, c.height), (32, 8));
     }
+
+    #[test]
+    fn a_fast_mover_is_split_in_time_and_the_tree_agrees_with_the_naive_loop() {
+        // A ball flying far (20 units in 1 s) beside a still one: its tree entries are
+        // one per segment; hits with the tree are those of the naive loop at every time.
+        let scenes: Vec<Scene> = (0..=8).map(|k| ball_at(k as f32 * 2.5)).collect();
+        let keys: Vec<Key> = scenes
+            .iter()
+            .enumerate()
+            .map(|(k, s)| Key {
+                time: k as f32 / 8.0,
+                scene: s,
+                camera: camera(),
+            })
+            .collect();
+        let mut tree = combine(&keys).unwrap();
+        let mut naive = tree.clone();
+        tree.build_accel(crate::scene::Accel::Bvh);
+        naive.build_accel(crate::scene::Accel::None);
+        let Shape::Moving(m) = &tree.objects[1].shape else {
+            panic!("the ball moves")
+        };
+        assert_eq!(m.segment_bounds().unwrap().len(), 8);
+        let stats = tree.accel_stats().unwrap();
+        assert!(stats.primitives >= 9, "one entry per segment: {stats:?}");
+        let mut rng = crate::sampling::rng::Rng::new(7, 0);
+        let mut hits = 0;
+        for _ in 0..2000 {
+            let time = rng.next_f32();
+            let o = Vec3::new(rng.next_f32() * 24.0 - 2.0, rng.next_f32() * 4.0 - 2.0, 6.0);
+            let d = Vec3::new(rng.next_f32() - 0.5, rng.next_f32() - 0.5, -1.0);
+            let ray = crate::geometry::ray::Ray::at_time(o, d, time);
+            let a = tree
+                .intersect(&ray, 0.0, f32::INFINITY)
+                .map(|h| (h.object, h.surface.t));
+            let b = naive
+                .intersect(&ray, 0.0, f32::INFINITY)
+                .map(|h| (h.object, h.surface.t));
+            assert_eq!(a, b, "time {time}");
+            assert_eq!(
+                tree.occluded(&ray, 0.0, f32::INFINITY, None).is_some(),
+                naive.occluded(&ray, 0.0, f32::INFINITY, None).is_some()
+            );
+            hits += usize::from(a.is_some_and(|(o, _)| o == 1));
+        }
+        assert!(hits > 20, "{hits} rays hit the flying ball");
+    }
 }

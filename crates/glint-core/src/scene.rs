@@ -125,6 +125,11 @@ struct SceneBvh {
     blocks: Vec<SphereBlock>,
     /// Objects other than spheres, leaf by leaf.
     others: Vec<ObjectId>,
+    /// Beside `others` when some object moves fast (motion blur): the time window in which
+    /// each entry holds its object (a fast mover has an entry per time segment, each with
+    /// the box of its motion in that segment); a ray tests the entries of its time only.
+    /// Empty for a scene without such objects.
+    windows: Vec<[f32; 2]>,
     /// Objects without (finite) bounds, planes: tested for every ray.
     unbounded: Vec<ObjectId>,
     /// `objects.len()` when built: a tree for fewer objects is never used.
@@ -140,22 +145,33 @@ impl SceneBvh {
     fn build(objects: &[Object]) -> SceneBvh {
         let mut boxes = Vec::with_capacity(objects.len());
         let mut ids = Vec::with_capacity(objects.len());
+        let mut entry_windows: Vec<Option<[f32; 2]>> = Vec::with_capacity(objects.len());
         let mut unbounded = Vec::new();
         for (i, o) in objects.iter().enumerate() {
-            let padded = o.shape.bounds().map(|(lo, hi)| {
+            let pad = |(lo, hi): (Vec3, Vec3)| {
                 let scale = lo.abs().max(hi.abs()).max_element() + (hi - lo).max_element();
                 let pad = Vec3::splat(scale * BOUNDS_PADDING);
                 (lo - pad, hi + pad)
-            });
-            match padded {
-                Some((lo, hi)) if lo.is_finite() && hi.is_finite() && lo.cmple(hi).all() => {
-                    boxes.push((lo, hi));
-                    ids.push(i as ObjectId);
+            };
+            let ok = |(lo, hi): (Vec3, Vec3)| lo.is_finite() && hi.is_finite() && lo.cmple(hi).all();
+            let entries = match &o.shape {
+                Shape::Moving(m) => time_split(m),
+                shape => shape.bounds().map(|b| vec![(None, b)]),
+            };
+            match entries.map(|e| e.into_iter().map(|(w, b)| (w, pad(b))).collect::<Vec<_>>()) {
+                Some(e) if !e.is_empty() && e.iter().all(|(_, b)| ok(*b)) => {
+                    for (w, b) in e {
+                        boxes.push(b);
+                        ids.push(i as ObjectId);
+                        entry_windows.push(w);
+                    }
                 }
                 // Unbounded, or bounds that overflow or are NaN: always tested.
                 _ => unbounded.push(i as ObjectId),
             }
         }
+        let timed = entry_windows.iter().any(Option::is_some);
+        let mut windows = Vec::new();
         // Spheres are tested four at once, so nodes of up to 4 become leaves (one block).
         // Any other object (a mesh, an instance, a quad) costs a call and often a tree of its
         // own: each gets a leaf of its own.
@@ -186,7 +202,8 @@ impl SceneBvh {
             };
             let mut lane = 0;
             for pos in first..first + count {
-                let id = ids[order[pos as usize] as usize];
+                let entry = order[pos as usize] as usize;
+                let id = ids[entry];
                 match objects[id as usize].shape {
                     Shape::Sphere(s) => {
                         block.spheres.set(lane, s);
@@ -199,7 +216,12 @@ impl SceneBvh {
                             lane = 0;
                         }
                     }
-                    _ => others.push(id),
+                    _ => {
+                        others.push(id);
+                        if timed {
+                            windows.push(entry_windows[entry].unwrap_or([f32::NEG_INFINITY, f32::INFINITY]));
+                        }
+                    }
                 }
             }
             if lane > 0 {
@@ -219,6 +241,7 @@ impl SceneBvh {
             leaves,
             blocks,
             others,
+            windows,
             unbounded,
             object_count: objects.len(),
             stats,
@@ -230,16 +253,49 @@ impl SceneBvh {
             + self.leaves.capacity() * std::mem::size_of::<SceneLeaf>()
             + self.blocks.capacity() * std::mem::size_of::<SphereBlock>()
             + (self.others.capacity() + self.unbounded.capacity()) * 4
+            + self.windows.capacity() * 8
     }
 
-    /// The leaf's blocks of spheres and its other objects.
+    /// The leaf's blocks of spheres, its other objects and their time windows (empty when
+    /// nothing in the scene is split in time).
     #[inline(always)]
-    fn leaf(&self, leaf: u32) -> (&[SphereBlock], &[ObjectId]) {
+    fn leaf(&self, leaf: u32) -> (&[SphereBlock], &[ObjectId], &[[f32; 2]]) {
         let l = self.leaves[leaf as usize];
         let blocks = &self.blocks[l.first_block as usize..(l.first_block + l.blocks) as usize];
-        let others = &self.others[l.first_other as usize..(l.first_other + l.others) as usize];
-        (blocks, others)
+        let range = l.first_other as usize..(l.first_other + l.others) as usize;
+        let windows = if self.windows.is_empty() {
+            &[][..]
+        } else {
+            &self.windows[range.clone()]
+        };
+        (blocks, &self.others[range], windows)
     }
+}
+
+/// Whether entry `k` of a leaf's others holds its object at `time` (see `SceneBvh::windows`).
+#[inline(always)]
+fn in_window(windows: &[[f32; 2]], k: usize, time: f32) -> bool {
+    windows.get(k).is_none_or(|w| time >= w[0] && time <= w[1])
+}
+
+/// A box in the scene tree, with the time window it holds its object in (`None`: always).
+type TreeEntry = (Option<[f32; 2]>, (Vec3, Vec3));
+
+/// The tree entries of a moving object: one box over its whole motion, or, where that box
+/// is much larger than its segments' (a fast mover: twice their mean area), one per time
+/// segment, each for its window of time. `None` when it is unbounded.
+fn time_split(m: &crate::geometry::shape::Moving) -> Option<Vec<TreeEntry>> {
+    let whole = m.bounds()?;
+    let area = |(lo, hi): (Vec3, Vec3)| {
+        let d = (hi - lo).max(Vec3::ZERO);
+        d.x * d.y + d.y * d.z + d.z * d.x
+    };
+    let segments = m.segment_bounds()?;
+    let mean = segments.iter().map(|s| area(s.2)).sum::<f32>() / segments.len().max(1) as f32;
+    if segments.len() < 2 || area(whole) <= 2.0 * mean {
+        return Some(vec![(None, whole)]);
+    }
+    Some(segments.into_iter().map(|(t0, t1, b)| (Some([t0, t1]), b)).collect())
 }
 
 /// Whether a hit at `t` on `object`, found with t_max = the best t so far, replaces `best`:
@@ -616,7 +672,7 @@ impl Scene {
         accel
             .bvh
             .traverse_leaves(ray, t_min, t_best, counter, |leaf, _, t_best, counter| {
-                let (blocks, others) = accel.leaf(leaf);
+                let (blocks, others, windows) = accel.leaf(leaf);
                 for b in blocks {
                     let (mut mask, t) = b.spheres.intersect_t(ray, t_min, *t_best);
                     for &id in &b.ids {
@@ -636,7 +692,10 @@ impl Scene {
                         }
                     }
                 }
-                for &object in others {
+                for (k, &object) in others.iter().enumerate() {
+                    if !in_window(windows, k, ray.time) {
+                        continue;
+                    }
                     counter.prim();
                     let shape = &self.objects[object as usize].shape;
                     if let Some(h) = shape.intersect_t(ray, t_min, *t_best) {
@@ -725,7 +784,7 @@ impl Scene {
         accel
             .bvh
             .traverse_leaves(ray, t_min, t_max, counter, |leaf, _, _, counter| {
-                let (blocks, others) = accel.leaf(leaf);
+                let (blocks, others, windows) = accel.leaf(leaf);
                 for b in blocks {
                     for &id in &b.ids {
                         if id != ObjectId::MAX {
@@ -742,7 +801,10 @@ impl Scene {
                         }
                     }
                 }
-                for &id in others {
+                for (k, &id) in others.iter().enumerate() {
+                    if !in_window(windows, k, ray.time) {
+                        continue;
+                    }
                     counter.prim();
                     if Some(id) != ignore && self.objects[id as usize].shape.occluded(ray, t_min, t_max) {
                         blocker = Some(id);

@@ -52,6 +52,9 @@ impl KeyTimes {
     }
 }
 
+/// A time segment's (start, end, box of the motion over it).
+pub type SegmentBounds = (f32, f32, (Vec3, Vec3));
+
 /// One keyed transform, with its decomposition when it has one.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Xform {
@@ -215,13 +218,7 @@ impl Moving {
             Vec::new()
         };
         let segments = positions.windows(2).map(|w| segment_tree(&w[0], &w[1])).collect();
-        let bounds = positions
-            .iter()
-            .flatten()
-            .flatten()
-            .fold(None, |b: Option<(Vec3, Vec3)>, &p| {
-                Some(b.map_or((p, p), |(lo, hi)| (lo.min(p), hi.max(p))))
-            });
+        let bounds = points_box(positions.iter().flatten().flatten());
         let deform = Deform {
             ids: first.iter().map(|d| d.id).collect(),
             positions,
@@ -252,6 +249,28 @@ impl Moving {
     /// Bounds over the whole motion; `None` for unbounded shapes and empty meshes.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         self.bounds
+    }
+
+    /// Each time segment as (start, end, bounds over the segment's motion), for a scene
+    /// tree that splits the shutter where the whole motion's box is much larger than its
+    /// parts (as Embree's motion-blur BVH splits time); `None` for unbounded shapes.
+    pub fn segment_bounds(&self) -> Option<Vec<SegmentBounds>> {
+        let boxes = match &self.kind {
+            Kind::Rigid(r) => r.segment_bounds()?,
+            Kind::Deform(d) => d
+                .positions
+                .windows(2)
+                .map(|w| points_box(w[0].iter().chain(&w[1]).flatten()))
+                .collect::<Option<Vec<_>>>()?,
+        };
+        let t = self.times.times();
+        Some(
+            boxes
+                .into_iter()
+                .enumerate()
+                .map(|(s, b)| (t[s], t[s + 1], b))
+                .collect(),
+        )
     }
 
     pub fn kind_name(&self) -> &'static str {
@@ -340,31 +359,47 @@ impl Rigid {
         (local.origin.is_finite() && local.dir.is_finite()).then_some(local)
     }
 
-    /// Bounds over the motion: each segment is walked in `STEPS` steps, the shape's box
-    /// taken at every step, and the union widened by how far a point can stray between
-    /// two steps (the arc a rotation sweeps, the change of scale and translation).
+    /// Bounds over the motion (the union of [`Rigid::segment_bounds`]).
     fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        self.segment_bounds()?
+            .into_iter()
+            .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
+    }
+
+    /// Bounds over each segment's motion: the segment is walked in `STEPS` steps, the
+    /// shape's box taken at every step, and the union widened by how far a point can stray
+    /// between two steps (the arc a rotation sweeps, the change of scale and translation).
+    fn segment_bounds(&self) -> Option<Vec<(Vec3, Vec3)>> {
         const STEPS: usize = 16;
         let (lo, hi) = self.shape.bounds()?;
         let reach = lo.abs().max(hi.abs()).length();
-        let mut out: Option<(Vec3, Vec3)> = None;
+        let mut out = Vec::with_capacity(self.keys.len() - 1);
         for w in self.keys.windows(2) {
             let mut prev: Option<Affine3A> = None;
+            let mut seg: Option<(Vec3, Vec3)> = None;
             for i in 0..=STEPS {
                 let m = interpolate(&w[0], &w[1], i as f32 / STEPS as f32);
                 let b = box_of(&m, lo, hi);
                 let pad = prev.map_or(0.0, |p| stray(&p, &m, reach));
                 let b = (b.0 - Vec3::splat(pad), b.1 + Vec3::splat(pad));
-                out = Some(out.map_or(b, |o| (o.0.min(b.0), o.1.max(b.1))));
+                seg = Some(seg.map_or(b, |o| (o.0.min(b.0), o.1.max(b.1))));
                 prev = Some(m);
             }
+            // The padding covers what the steps miss; a last relative margin covers rounding.
+            out.extend(seg.map(|(lo, hi)| {
+                let e = (hi - lo).max_element() * 1e-4 + 1e-6;
+                (lo - Vec3::splat(e), hi + Vec3::splat(e))
+            }));
         }
-        // The padding covers what the steps miss; a last relative margin covers rounding.
-        out.map(|(lo, hi)| {
-            let e = (hi - lo).max_element() * 1e-4 + 1e-6;
-            (lo - Vec3::splat(e), hi + Vec3::splat(e))
-        })
+        Some(out)
     }
+}
+
+/// The box of some points; `None` for none.
+fn points_box<'a>(points: impl Iterator<Item = &'a Vec3>) -> Option<(Vec3, Vec3)> {
+    points.fold(None, |b, &p| {
+        Some(b.map_or((p, p), |(lo, hi): (Vec3, Vec3)| (lo.min(p), hi.max(p))))
+    })
 }
 
 /// The world box of the local box (lo, hi) under `m`.
