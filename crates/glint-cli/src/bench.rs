@@ -36,6 +36,9 @@ pub enum BenchWhat {
     Rays(crate::bench_rays::RaysArgs),
     /// Time per primary ray against the sphere count, naive loop vs BVH (table, JSON, PNG plot).
     Scaling(crate::bench_scaling::ScalingArgs),
+    /// Samples and rays per second of the GPU path tracer and, in the same run, the CPU's
+    /// (on lavapipe, a CPU Vulkan driver, a correctness tool rather than a benchmark).
+    Gpu(crate::gpu_cmd::GpuBenchArgs),
 }
 
 #[derive(Args, Debug)]
@@ -65,6 +68,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         BenchWhat::Primary(a) => primary(a),
         BenchWhat::Rays(a) => crate::bench_rays::run(a),
         BenchWhat::Scaling(a) => crate::bench_scaling::run(a),
+        BenchWhat::Gpu(a) => crate::gpu_cmd::bench(a),
     }
 }
 

@@ -20,9 +20,15 @@ pub struct InfoArgs {
     /// Which of the file's cameras the image size is given for, by name or index.
     #[arg(long)]
     pub camera: Option<String>,
+    /// List the GPU adapters wgpu finds (name, backend, device type) instead of a scene.
+    #[arg(long)]
+    pub devices: bool,
 }
 
 pub fn run(args: InfoArgs) -> Result<(), String> {
+    if args.devices {
+        return crate::gpu_cmd::list_devices(args.json);
+    }
     let mut sf = load(args.scene.as_deref())?;
     if let Some(c) = &args.camera {
         sf.select_camera(c)?;

@@ -9,6 +9,7 @@ mod bench_rays;
 mod bench_scaling;
 mod bench_timing;
 mod frames;
+mod gpu_cmd;
 mod info_cmd;
 mod progress;
 mod render_cmd;

@@ -185,6 +185,10 @@ pub struct RenderArgs {
     /// Frames per second for --frames (default: the scene file's, else 24).
     #[arg(long, requires = "frames")]
     pub fps: Option<f32>,
+    /// Where the path tracer runs: cpu, or gpu (a WGSL kernel through wgpu: the path
+    /// integrator and the features docs/gpu.md lists; it refuses the others by name).
+    #[arg(long, value_enum, default_value_t = crate::gpu_cmd::Device::Cpu)]
+    pub device: crate::gpu_cmd::Device,
 }
 
 /// The help of a command's scene argument: what it is for, the formats glint reads (from
@@ -245,6 +249,9 @@ pub fn render_scene(args: &RenderArgs, mut sf: SceneFile, frame: Option<&FrameJo
     };
     // Fail on a bad output name, or a denoiser that is not there, before spending time on the render.
     let format = ImageFormat::from_path(&output).map_err(|e| e.to_string())?;
+    if args.device == crate::gpu_cmd::Device::Gpu {
+        return crate::gpu_cmd::render_scene(args, &sf, &output, tonemap, exposure);
+    }
     let denoise = denoise_wanted(args, &sf)?;
 
     let build_seconds = build_accel(&mut sf, args.overrides.accel);

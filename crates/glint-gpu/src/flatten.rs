@@ -1,0 +1,661 @@
+//! The scene laid out for the kernel: plain-old-data arrays that mirror the structs of
+//! path.wgsl, field for field. Two levels: a BVH over the objects (the top level) and one
+//! BVH per distinct mesh (the bottom level, shared by every instance of it), all in one node
+//! array. Every object carries its instance's transforms (identity for a plain object).
+//!
+//! Whatever the kernel cannot render faithfully is refused here, with the feature and the
+//! name of the object, material or light that uses it ([`Unsupported`]).
+
+use crate::bvh::{self, GpuNode};
+use bytemuck::{Pod, Zeroable};
+use glam::{Affine3A, Mat3, Vec3};
+use glint_core::bsdf::SMOOTH_ALPHA;
+use glint_core::geometry::mesh::Mesh;
+use glint_core::light::{Light, LightTable};
+use glint_core::material::Material;
+use glint_core::scene::{Object, Scene};
+use glint_core::shape::Shape;
+use glint_core::sky::Sky;
+use glint_core::texture::Texture;
+use std::collections::HashMap;
+use std::sync::Arc;
+
+pub const NONE: u32 = u32::MAX;
+
+/// A scene feature the GPU kernel does not implement, and who uses it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Unsupported {
+    pub feature: String,
+    /// "material 'gold'", "light 'sun'", "object 'teapot'", "the sky", "the settings".
+    pub user: String,
+}
+
+impl std::fmt::Display for Unsupported {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the GPU path tracer does not implement {} (used by {}); render this scene with --device cpu",
+            self.feature, self.user
+        )
+    }
+}
+
+fn refuse<T>(feature: impl Into<String>, user: impl Into<String>) -> Result<T, Unsupported> {
+    Err(Unsupported {
+        feature: feature.into(),
+        user: user.into(),
+    })
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GpuObject {
+    pub kind: u32,
+    pub material: u32,
+    pub light: u32,
+    pub flags: u32,
+    pub root: u32,
+    pub pad0: u32,
+    pub extent: f32,
+    pub pad1: u32,
+    pub p0: [f32; 4],
+    pub p1: [f32; 4],
+    pub p2: [f32; 4],
+    pub w2l: [[f32; 4]; 3],
+    pub l2w: [[f32; 4]; 3],
+    pub nrm: [[f32; 4]; 3],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GpuTri {
+    pub v: [[f32; 4]; 3],
+    pub n: [[f32; 4]; 3],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GpuMaterial {
+    pub kind: u32,
+    pub fresnel: u32,
+    pub pad: [u32; 2],
+    pub a: [f32; 4],
+    pub eta: [f32; 4],
+    pub k: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GpuLight {
+    pub kind: u32,
+    pub ignore: u32,
+    pub first: u32,
+    pub count: u32,
+    pub g: [f32; 4],
+    pub a: [f32; 4],
+    pub b: [f32; 4],
+    pub c: [f32; 4],
+    pub d: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GpuEmTri {
+    pub v: [[f32; 4]; 3],
+}
+
+const SPHERE: u32 = 0;
+const QUAD: u32 = 1;
+const PLANE: u32 = 2;
+const MESH: u32 = 3;
+const TWO_SIDED: u32 = 1;
+const HAS_NORMALS: u32 = 2;
+/// Objects a top-level leaf holds; triangles a bottom-level leaf holds.
+const OBJECT_LEAF: usize = 2;
+const TRIANGLE_LEAF: usize = 4;
+/// The traversal stack of path.wgsl (`STACK`): a deeper tree is refused.
+pub const MAX_DEPTH: usize = 40;
+
+/// The sky as the kernel reads it: kind (0 constant, 1 gradient) and three colours.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GpuSky {
+    pub kind: u32,
+    pub colours: [Vec3; 3],
+    /// Probability of picking the sky in next-event estimation.
+    pub pmf: f32,
+}
+
+/// The scene in the kernel's buffers. No array is empty (wgpu refuses empty bindings): a
+/// zeroed placeholder stands in, never read.
+pub struct FlatScene {
+    pub nodes: Vec<GpuNode>,
+    /// Top-level leaves' object ids, then the unbounded objects (planes).
+    pub indices: Vec<u32>,
+    pub objects: Vec<GpuObject>,
+    pub tris: Vec<GpuTri>,
+    pub materials: Vec<GpuMaterial>,
+    /// The scene's lights in order, then the sky when it can be picked.
+    pub lights: Vec<GpuLight>,
+    pub emtris: Vec<GpuEmTri>,
+    pub top_nodes: u32,
+    pub first_unbounded: u32,
+    pub unbounded: u32,
+    /// Light picks (`lights.len()` when anything can be picked, else 0).
+    pub picks: u32,
+    pub sky: GpuSky,
+}
+
+impl FlatScene {
+    pub fn new(scene: &Scene) -> Result<FlatScene, Unsupported> {
+        let sky = flatten_sky(&scene.sky)?;
+        let materials = flatten_materials(scene)?;
+        let mut geo = Geometry::default();
+        let mut boxes = Vec::new();
+        let mut bounded = Vec::new();
+        let mut unbounded = Vec::new();
+        for (i, o) in scene.objects.iter().enumerate() {
+            geo.add_object(o)?;
+            match o.shape.bounds() {
+                Some((lo, hi)) if lo.is_finite() && hi.is_finite() && lo.cmple(hi).all() => {
+                    let pad = Vec3::splat((lo.abs().max(hi.abs()).max_element() + (hi - lo).max_element()) * 1e-6);
+                    boxes.push((lo - pad, hi + pad));
+                    bounded.push(i as u32);
+                }
+                _ => unbounded.push(i as u32),
+            }
+        }
+        let (top, indices) = top_level(&boxes, &bounded, &unbounded)?;
+        let top_nodes = top.len() as u32;
+        let first_unbounded = (indices.len() - unbounded.len()) as u32;
+        let mut nodes = top;
+        let offset = nodes.len() as u32;
+        for o in &mut geo.objects {
+            o.root += offset;
+        }
+        for n in &mut geo.nodes {
+            n.a += if n.count == 0 { offset } else { 0 };
+        }
+        nodes.extend(geo.nodes);
+        let (lights, emtris, picks) = flatten_lights(scene)?;
+        // The sky's entry is always the last one.
+        let sky = GpuSky {
+            pmf: lights.last().map_or(0.0, |l| l.g[0]),
+            ..sky
+        };
+        let mut indices = indices;
+        placeholder(&mut indices, 0);
+        placeholder(&mut nodes, GpuNode::zeroed());
+        let mut objects = geo.objects;
+        placeholder(&mut objects, GpuObject::zeroed());
+        let mut tris = geo.tris;
+        placeholder(&mut tris, GpuTri::zeroed());
+        let mut materials = materials;
+        placeholder(&mut materials, GpuMaterial::zeroed());
+        let mut emtris = emtris;
+        placeholder(&mut emtris, GpuEmTri::zeroed());
+        Ok(FlatScene {
+            nodes,
+            indices,
+            objects,
+            tris,
+            materials,
+            lights,
+            emtris,
+            top_nodes,
+            first_unbounded,
+            unbounded: unbounded.len() as u32,
+            picks,
+            sky,
+        })
+    }
+}
+
+fn placeholder<T: Copy>(v: &mut Vec<T>, zero: T) {
+    if v.is_empty() {
+        v.push(zero);
+    }
+}
+
+/// The top-level tree over the bounded objects and the index list (leaf object ids, then
+/// the unbounded objects).
+fn top_level(
+    boxes: &[(Vec3, Vec3)],
+    bounded: &[u32],
+    unbounded: &[u32],
+) -> Result<(Vec<GpuNode>, Vec<u32>), Unsupported> {
+    if boxes.is_empty() {
+        return Ok((Vec::new(), unbounded.to_vec()));
+    }
+    let tree = bvh::build(boxes, OBJECT_LEAF);
+    if bvh::depth(&tree.nodes) > MAX_DEPTH {
+        return refuse("a top-level tree deeper than the kernel's stack", "the scene");
+    }
+    let mut indices: Vec<u32> = tree.order.iter().map(|&k| bounded[k as usize]).collect();
+    indices.extend_from_slice(unbounded);
+    Ok((tree.nodes, indices))
+}
+
+/// Objects, triangles and the bottom-level trees, each distinct mesh once.
+#[derive(Default)]
+struct Geometry {
+    objects: Vec<GpuObject>,
+    nodes: Vec<GpuNode>,
+    tris: Vec<GpuTri>,
+    /// A mesh's root node (in `nodes`), by the address of its shared data.
+    meshes: HashMap<*const Mesh, u32>,
+}
+
+impl Geometry {
+    fn add_object(&mut self, o: &Object) -> Result<(), Unsupported> {
+        let (shape, m) = unwrap_instance(&o.shape, Affine3A::IDENTITY);
+        let who = || format!("object '{}'", o.name);
+        let mut g = GpuObject::zeroed();
+        g.material = o.material;
+        g.light = o.light.unwrap_or(NONE);
+        g.flags = if o.two_sided { TWO_SIDED } else { 0 };
+        g.extent = o.shape.extent();
+        set_transforms(&mut g, m);
+        match shape {
+            Shape::Sphere(s) => {
+                g.kind = SPHERE;
+                g.p0 = [s.center.x, s.center.y, s.center.z, s.radius];
+            }
+            Shape::Quad(q) => {
+                g.kind = QUAD;
+                g.p0 = q.corner.extend(0.0).to_array();
+                g.p1 = q.u.extend(0.0).to_array();
+                g.p2 = q.v.extend(0.0).to_array();
+            }
+            Shape::Plane(p) => {
+                g.kind = PLANE;
+                g.p0 = p.point.extend(0.0).to_array();
+                g.p1 = p.normal.extend(0.0).to_array();
+            }
+            Shape::Mesh(mesh) => {
+                g.kind = MESH;
+                if mesh.has_colors() {
+                    return refuse("per-vertex colours", who());
+                }
+                if mesh.culls_back_faces() {
+                    return refuse("back-face culling (single-sided glTF materials)", who());
+                }
+                if mesh.has_normals() {
+                    g.flags |= HAS_NORMALS;
+                }
+                g.root = self.mesh_root(mesh).ok_or_else(|| Unsupported {
+                    feature: "a mesh tree deeper than the kernel's stack, or a mesh without triangles".into(),
+                    user: who(),
+                })?;
+            }
+            Shape::Instance(_) => unreachable!("unwrap_instance removes every instance"),
+        }
+        self.objects.push(g);
+        Ok(())
+    }
+
+    /// The root node of `mesh`'s tree, built on first use; `None` when it has no triangles
+    /// or its tree is too deep for the kernel.
+    fn mesh_root(&mut self, mesh: &Arc<Mesh>) -> Option<u32> {
+        if let Some(&root) = self.meshes.get(&Arc::as_ptr(mesh)) {
+            return Some(root);
+        }
+        let (positions, normals, _) = mesh.corners();
+        let n = positions.len() / 3;
+        if n == 0 {
+            return None;
+        }
+        let boxes: Vec<(Vec3, Vec3)> = positions
+            .chunks_exact(3)
+            .map(|t| (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2])))
+            .collect();
+        let tree = bvh::build(&boxes, TRIANGLE_LEAF);
+        if bvh::depth(&tree.nodes) > MAX_DEPTH {
+            return None;
+        }
+        let (node_base, tri_base) = (self.nodes.len() as u32, self.tris.len() as u32);
+        // Triangles in leaf order, so that a leaf's `a` indexes them directly.
+        for &k in &tree.order {
+            let k = k as usize;
+            let corner = |i: usize| positions[3 * k + i].extend(0.0).to_array();
+            let normal = |i: usize| {
+                normals
+                    .as_ref()
+                    .map_or([0.0; 4], |ns| ns[3 * k + i].extend(0.0).to_array())
+            };
+            self.tris.push(GpuTri {
+                v: [corner(0), corner(1), corner(2)],
+                n: [normal(0), normal(1), normal(2)],
+            });
+        }
+        for mut node in tree.nodes {
+            if node.count == 0 {
+                node.a += node_base;
+            } else {
+                node.a += tri_base;
+            }
+            self.nodes.push(node);
+        }
+        self.meshes.insert(Arc::as_ptr(mesh), node_base);
+        Some(node_base)
+    }
+}
+
+/// The innermost shape of nested instances and the composed transform.
+fn unwrap_instance(shape: &Shape, m: Affine3A) -> (&Shape, Affine3A) {
+    match shape {
+        Shape::Instance(i) => unwrap_instance(&i.shape, m * i.world_from_local()),
+        other => (other, m),
+    }
+}
+
+fn rows(m: Affine3A) -> [[f32; 4]; 3] {
+    let (l, t) = (Mat3::from(m.matrix3), Vec3::from(m.translation));
+    [0, 1, 2].map(|r| {
+        let row = l.row(r);
+        [row.x, row.y, row.z, t[r]]
+    })
+}
+
+fn set_transforms(g: &mut GpuObject, world_from_local: Affine3A) {
+    let local_from_world = world_from_local.inverse();
+    g.l2w = rows(world_from_local);
+    g.w2l = rows(local_from_world);
+    // Normals transform by the inverse transpose (as Instance's normal matrix).
+    let nm = Mat3::from(local_from_world.matrix3).transpose();
+    g.nrm = [0, 1, 2].map(|r| nm.row(r).extend(0.0).to_array());
+}
+
+fn flatten_sky(sky: &Sky) -> Result<GpuSky, Unsupported> {
+    let (kind, colours) = match *sky {
+        Sky::Constant(c) => (0, [c, Vec3::ZERO, Vec3::ZERO]),
+        Sky::Gradient {
+            horizon,
+            zenith,
+            ground,
+        } => (1, [horizon, zenith, ground]),
+        Sky::Map(_) => return refuse("environment maps", "the sky"),
+        Sky::Sun { .. } => return refuse("the sun-and-sky model", "the sky"),
+    };
+    Ok(GpuSky {
+        kind,
+        colours,
+        pmf: 0.0,
+    })
+}
+
+fn flatten_materials(scene: &Scene) -> Result<Vec<GpuMaterial>, Unsupported> {
+    let mut used = vec![false; scene.materials.len()];
+    for o in &scene.objects {
+        if let Some(u) = used.get_mut(o.material as usize) {
+            *u = true;
+        }
+    }
+    scene
+        .materials
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let name = scene.material_names.get(i).map_or("?", |s| s.as_str());
+            if used[i] {
+                flatten_material(m, name)
+            } else {
+                // Unused materials are never read: no reason to refuse the scene for them.
+                Ok(GpuMaterial::zeroed())
+            }
+        })
+        .collect()
+}
+
+fn constant(t: &Texture, what: &str, name: &str) -> Result<Vec3, Unsupported> {
+    match t {
+        Texture::Constant(c) => Ok(*c),
+        Texture::Checker { .. } => refuse(format!("checker textures ({what})"), format!("material '{name}'")),
+        Texture::Image { .. } => refuse(format!("image textures ({what})"), format!("material '{name}'")),
+    }
+}
+
+fn flatten_material(m: &Material, name: &str) -> Result<GpuMaterial, Unsupported> {
+    let mut g = GpuMaterial::zeroed();
+    let who = || format!("material '{name}'");
+    match m {
+        Material::Emissive { .. } => g.kind = 0,
+        Material::Diffuse { albedo } => {
+            g.kind = 1;
+            g.a = constant(albedo, "albedo", name)?
+                .clamp(Vec3::ZERO, Vec3::ONE)
+                .extend(0.0)
+                .to_array();
+        }
+        Material::Mirror { tint } => {
+            g.kind = 2;
+            g.fresnel = 0;
+            g.a = tint.extend(0.0).to_array();
+        }
+        Material::Conductor {
+            eta,
+            k,
+            tint,
+            roughness,
+        } => {
+            let alpha = constant(roughness, "roughness", name)?.x.max(0.0);
+            if alpha >= SMOOTH_ALPHA {
+                return refuse("rough conductors (GGX)", who());
+            }
+            // The core's ConductorFresnel::Complex, as Material::bsdf builds it.
+            g.kind = 2;
+            g.fresnel = 1;
+            g.a = tint.extend(0.0).to_array();
+            g.eta = eta.extend(0.0).to_array();
+            g.k = k.extend(0.0).to_array();
+        }
+        Material::Glass { ior, tint } => {
+            g.kind = 3;
+            g.a = tint.extend(*ior).to_array();
+        }
+        Material::RoughGlass { .. } => return refuse("rough dielectrics", who()),
+        Material::Plastic { .. } => return refuse("plastic", who()),
+        Material::MetalRough { .. } => return refuse("glTF metallic-roughness materials", who()),
+    }
+    Ok(g)
+}
+
+/// The lights in the scene's order (so that an object's light id indexes them), then the
+/// sky; each with its pick probability from the core's own [`LightTable`] (the same
+/// distribution as the CPU) and the running sum the kernel searches.
+fn flatten_lights(scene: &Scene) -> Result<(Vec<GpuLight>, Vec<GpuEmTri>, u32), Unsupported> {
+    let table = LightTable::new(scene);
+    let mut lights = Vec::with_capacity(scene.lights.len() + 1);
+    let mut emtris = Vec::new();
+    for (i, nl) in scene.lights.iter().enumerate() {
+        let mut g = flatten_light(scene, i, &mut emtris)?;
+        g.ignore = nl.shadow_ignore().unwrap_or(NONE);
+        g.g[0] = table.light_pmf(i as u32);
+        lights.push(g);
+    }
+    let mut sky = GpuLight::zeroed();
+    sky.kind = 6;
+    sky.ignore = NONE;
+    sky.g[0] = table.sky_pmf();
+    lights.push(sky);
+    // The running sum; the last light with a chance ends at exactly 1, so that every u in
+    // [0, 1) picks a light that can be picked.
+    let mut sum = 0.0f64;
+    let mut last = None;
+    for (i, l) in lights.iter_mut().enumerate() {
+        sum += l.g[0] as f64;
+        l.g[1] = sum as f32;
+        if l.g[0] > 0.0 {
+            last = Some(i);
+        }
+    }
+    let picks = match last {
+        Some(i) => {
+            lights[i].g[1] = 1.0;
+            lights.len() as u32
+        }
+        None => 0,
+    };
+    Ok((lights, emtris, picks))
+}
+
+fn flatten_light(scene: &Scene, i: usize, emtris: &mut Vec<GpuEmTri>) -> Result<GpuLight, Unsupported> {
+    let nl = &scene.lights[i];
+    let who = || format!("light '{}'", nl.name);
+    let mut g = GpuLight::zeroed();
+    let v = |v: Vec3, w: f32| v.extend(w).to_array();
+    match &nl.light {
+        Light::Point { position, intensity } => {
+            g.kind = 0;
+            (g.a, g.b) = (v(*position, 0.0), v(*intensity, 0.0));
+        }
+        Light::Spot {
+            position,
+            direction,
+            intensity,
+            cos_falloff_start,
+            cos_cutoff,
+        } => {
+            g.kind = 1;
+            (g.a, g.b, g.c) = (v(*position, 0.0), v(*intensity, 0.0), v(*direction, 0.0));
+            g.d = [*cos_falloff_start, *cos_cutoff, 0.0, 0.0];
+        }
+        Light::Directional { direction, irradiance } => {
+            g.kind = 2;
+            (g.a, g.b) = (v(*direction, 0.0), v(*irradiance, 0.0));
+        }
+        Light::Sphere { sphere, radiance } => {
+            g.kind = 3;
+            (g.a, g.b) = (v(sphere.center, sphere.radius), v(*radiance, 0.0));
+        }
+        Light::Quad { quad, radiance } => {
+            g.kind = 4;
+            (g.a, g.b, g.c, g.d) = (v(quad.corner, 0.0), v(quad.u, 0.0), v(quad.v, 0.0), v(*radiance, 0.0));
+        }
+        Light::Mesh(m) => {
+            if m.is_textured() {
+                return refuse("textured emission", who());
+            }
+            let Some(object) = nl.object.and_then(|o| scene.objects.get(o as usize)) else {
+                return refuse("a mesh light without its object", who());
+            };
+            let tris = emitter_triangles(&object.shape);
+            if tris.len() != m.triangle_count() {
+                return refuse("a mesh light whose triangles differ from its object's", who());
+            }
+            g.kind = 5;
+            g.first = emtris.len() as u32;
+            g.count = tris.len() as u32;
+            g.g[2] = m.area();
+            g.g[3] = if m.two_sided { 1.0 } else { 0.0 };
+            g.b = v(m.radiance, 0.0);
+            emtris.extend(area_cdf(&tris));
+        }
+    }
+    Ok(g)
+}
+
+/// An emitting shape's world-space triangles, in the order MeshEmitter::from_shape takes them.
+fn emitter_triangles(shape: &Shape) -> Vec<[Vec3; 3]> {
+    fn collect(shape: &Shape, m: Affine3A, out: &mut Vec<[Vec3; 3]>) {
+        match shape {
+            Shape::Mesh(mesh) => out.extend(mesh.triangles().map(|t| t.map(|p| m.transform_point3(p)))),
+            Shape::Instance(i) => collect(&i.shape, m * i.world_from_local(), out),
+            Shape::Quad(q) => {
+                let c = [q.corner, q.corner + q.u, q.corner + q.u + q.v, q.corner + q.v].map(|p| m.transform_point3(p));
+                out.push([c[0], c[1], c[2]]);
+                out.push([c[0], c[2], c[3]]);
+            }
+            Shape::Sphere(_) | Shape::Plane(_) => {}
+        }
+    }
+    let mut out = Vec::new();
+    collect(shape, Affine3A::IDENTITY, &mut out);
+    out
+}
+
+/// The triangles with the running area fraction in v0.w (MeshEmitter's cdf, in f64 as there).
+fn area_cdf(tris: &[[Vec3; 3]]) -> Vec<GpuEmTri> {
+    let areas: Vec<f64> = tris
+        .iter()
+        .map(|t| {
+            let a = 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length() as f64;
+            if a.is_finite() {
+                a
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let total: f64 = areas.iter().sum();
+    let mut sum = 0.0;
+    tris.iter()
+        .zip(&areas)
+        .map(|(t, a)| {
+            sum += a;
+            let cdf = if total > 0.0 { (sum / total) as f32 } else { 1.0 };
+            GpuEmTri {
+                v: [
+                    t[0].extend(cdf).to_array(),
+                    t[1].extend(0.0).to_array(),
+                    t[2].extend(0.0).to_array(),
+                ],
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glint_core::shape::Sphere;
+
+    #[test]
+    fn struct_sizes_match_the_kernel() {
+        assert_eq!(std::mem::size_of::<GpuNode>(), 32);
+        assert_eq!(std::mem::size_of::<GpuObject>(), 224);
+        assert_eq!(std::mem::size_of::<GpuTri>(), 96);
+        assert_eq!(std::mem::size_of::<GpuMaterial>(), 64);
+        assert_eq!(std::mem::size_of::<GpuLight>(), 96);
+        assert_eq!(std::mem::size_of::<GpuEmTri>(), 48);
+    }
+
+    #[test]
+    fn refusals_name_the_feature_and_its_user() {
+        let mut s = Scene::new();
+        let m = s.add_material(
+            "frosted",
+            Material::RoughGlass {
+                ior: 1.5,
+                tint: Vec3::ONE,
+                roughness: 0.2,
+            },
+        );
+        s.add_object("ball", Shape::Sphere(Sphere::new(Vec3::ZERO, 1.0)), m);
+        let e = FlatScene::new(&s).err().expect("refused");
+        assert_eq!(e.user, "material 'frosted'");
+        assert!(e.to_string().contains("rough dielectrics"), "{e}");
+    }
+
+    #[test]
+    fn unused_unsupported_materials_do_not_refuse_the_scene() {
+        let mut s = Scene::new();
+        s.add_material(
+            "plastic",
+            Material::Plastic {
+                diffuse: Texture::Constant(Vec3::ONE),
+                ior: 1.5,
+                roughness: 0.0,
+            },
+        );
+        let white = s.add_material(
+            "white",
+            Material::Diffuse {
+                albedo: Texture::Constant(Vec3::ONE),
+            },
+        );
+        s.add_object("ball", Shape::Sphere(Sphere::new(Vec3::ZERO, 1.0)), white);
+        let f = FlatScene::new(&s).expect("accepted");
+        assert_eq!(f.objects.len(), 1);
+        assert_eq!(f.top_nodes, 1);
+    }
+}

@@ -1,0 +1,93 @@
+//! glint's path tracer on the GPU: a WGSL compute kernel (`src/path.wgsl`) run through
+//! `wgpu`, on any adapter wgpu finds (Vulkan, Metal, DirectX 12; on machines without a GPU,
+//! Mesa's lavapipe, a CPU Vulkan driver). It takes the same [`Scene`], [`Camera`] and
+//! [`RenderSettings`] as [`glint_core::render::render`] and returns the same [`Film`] and
+//! [`RenderStats`].
+//!
+//! What it implements, and what it refuses (the scene is never rendered with a feature
+//! silently dropped: [`GpuError::Unsupported`] names the feature and who uses it): see
+//! docs/gpu.md. In short: the path integrator with next-event estimation and MIS, Russian
+//! roulette; spheres, quads, planes, triangle meshes (smooth normals too) and instances of
+//! them (two-level BVH); diffuse, mirror, smooth conductor and smooth dielectric materials;
+//! point, spot, directional, sphere, quad and mesh lights; constant and gradient skies; the
+//! box filter; pinhole and thin-lens cameras.
+//!
+//! The kernel is a megakernel (one invocation follows one sample's whole path), not a
+//! wavefront path tracer. One pass takes one sample of every pixel; passes accumulate into
+//! the film on the GPU (progressive).
+//!
+//! Random numbers: a PCG hash stream per sample, seeded by (seed, pixel, sample index), not
+//! the CPU's Sobol sampler: images agree with the CPU's statistically, not bit for bit. They
+//! are deterministic for a seed on one adapter (each pixel adds its samples in order).
+//!
+//! Dependencies, and why: `wgpu` (pinned to 30.0.2, the newest that resolves from the index
+//! on the development machines) is the one portable GPU compute API for Rust, native and in
+//! browsers (WebGPU), with WGSL as its shading language; `pollster` blocks on wgpu's futures
+//! (adapter and device requests, buffer mapping) without pulling an async runtime into a
+//! synchronous renderer; `bytemuck` turns the `#[repr(C)]` scene structs into the bytes of
+//! the storage buffers without `unsafe`.
+
+mod bvh;
+mod device;
+mod flatten;
+
+pub use device::{adapters, AdapterSummary, Gpu};
+pub use flatten::Unsupported;
+
+use glint_core::camera::Camera;
+use glint_core::film::Film;
+use glint_core::render::{RenderSettings, RenderStats};
+use glint_core::scene::Scene;
+
+/// Why the GPU could not render.
+#[derive(Debug)]
+pub enum GpuError {
+    /// No adapter: wgpu found no GPU driver.
+    NoAdapter(String),
+    /// The adapter would not give a device, or lacks a limit the kernel needs.
+    Device(String),
+    /// The scene or the settings use what the kernel does not implement.
+    Unsupported(Unsupported),
+    /// The settings are invalid (zero samples per pixel).
+    Settings(String),
+    /// The kernel failed to compile or run, or its results could not be read back.
+    Kernel(String),
+}
+
+/// What to tell a person on a machine without an adapter.
+pub const NO_ADAPTER_HINT: &str = "no GPU adapter found: install a Vulkan driver for your GPU, or Mesa's CPU \
+     Vulkan driver lavapipe (Debian/Ubuntu: apt-get install mesa-vulkan-drivers), or use --device cpu";
+
+impl std::fmt::Display for GpuError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GpuError::NoAdapter(e) => write!(f, "{NO_ADAPTER_HINT} ({e})"),
+            GpuError::Device(e) => write!(f, "GPU device: {e}"),
+            GpuError::Unsupported(u) => u.fmt(f),
+            GpuError::Settings(e) => f.write_str(e),
+            GpuError::Kernel(e) => write!(f, "GPU kernel: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for GpuError {}
+
+impl From<Unsupported> for GpuError {
+    fn from(u: Unsupported) -> GpuError {
+        GpuError::Unsupported(u)
+    }
+}
+
+/// Renders on the default adapter (a high-performance one where there is a choice): opens
+/// it, renders, closes it. To render several images, keep a [`Gpu`].
+pub fn render(scene: &Scene, camera: &Camera, settings: &RenderSettings) -> Result<(Film, RenderStats), GpuError> {
+    Gpu::new()?.render(scene, camera, settings, &|_| {})
+}
+
+/// Checks that the kernel can render `scene` with `settings`, without a GPU: the refusal it
+/// would give, if any.
+pub fn check(scene: &Scene, settings: &RenderSettings) -> Result<(), GpuError> {
+    device::check_settings(settings)?;
+    flatten::FlatScene::new(scene)?;
+    Ok(())
+}

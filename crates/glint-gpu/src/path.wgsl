@@ -1,0 +1,1271 @@
+// glint's path tracer on the GPU: one compute invocation traces one sample of one pixel
+// (a megakernel: camera ray, traversal, shading and next-event estimation in one loop; not
+// wavefront). It follows crates/glint-core/src/integrator/path.rs step by step: the same
+// estimator (NEE + BSDF sampling, power-heuristic MIS, Russian roulette after 5 segments,
+// max depth in segments), the same BSDFs, lights and sky formulas. The random numbers differ:
+// a per-sample PCG hash stream, not the CPU's Sobol sampler (see src/lib.rs).
+//
+// The host (src/flatten.rs) lays the scene out in the buffers below; the Rust structs there
+// mirror these, field for field.
+
+struct Params {
+    dims: vec4<u32>,   // width, height, sample index of this pass, max depth
+    seeds: vec4<u32>,  // seed low, seed high, light picks, unbounded objects
+    opts: vec4<u32>,   // centre only (spp 1, box), sky kind, clamp on, top-level node count
+    fopts: vec4<f32>,  // filter radius, clamp, ray epsilon, sky pick probability
+    eye: vec4<f32>,
+    forward: vec4<f32>,
+    right: vec4<f32>,  // w: half width of the image plane at distance 1
+    up: vec4<f32>,     // w: half height
+    lens: vec4<f32>,   // aperture radius, focus distance
+    sky_a: vec4<f32>,  // constant: the radiance; gradient: horizon
+    sky_b: vec4<f32>,  // gradient: zenith
+    sky_c: vec4<f32>,  // gradient: ground
+    misc: vec4<u32>,   // first unbounded object in `indices`
+}
+
+// A BVH node: an interior node (count 0) has its children at `a` and `a + 1`; a leaf holds
+// `count` primitives from `a` (object ids through `indices` at the top level, triangles
+// directly at the bottom level).
+struct Node {
+    lo: vec3<f32>,
+    a: u32,
+    hi: vec3<f32>,
+    count: u32,
+}
+
+// One object: its shape in local space, with the transforms of its instance (identity for a
+// plain object: multiplying by 1 and adding 0 is exact, so plain objects lose nothing).
+struct Object {
+    kind: u32,       // 0 sphere, 1 quad, 2 plane, 3 mesh
+    material: u32,
+    light: u32,      // NONE or the light it is the surface of
+    flags: u32,      // 1: two-sided, 2: mesh with vertex normals
+    root: u32,       // mesh: its BVH root node
+    pad0: u32,
+    extent: f32,     // as Shape::extent (ray offsets)
+    pad1: u32,
+    p0: vec4<f32>,   // sphere centre + radius; quad corner; plane point
+    p1: vec4<f32>,   // quad u; plane normal
+    p2: vec4<f32>,   // quad v
+    w2l: array<vec4<f32>, 3>,  // rows of local_from_world (3x4)
+    l2w: array<vec4<f32>, 3>,  // rows of world_from_local (3x4)
+    nrm: array<vec4<f32>, 3>,  // rows of the normal matrix
+}
+
+struct Tri {
+    v0: vec4<f32>,
+    v1: vec4<f32>,
+    v2: vec4<f32>,
+    n0: vec4<f32>,
+    n1: vec4<f32>,
+    n2: vec4<f32>,
+}
+
+struct Material {
+    kind: u32,       // 0 black (emitter), 1 diffuse, 2 conductor (smooth), 3 dielectric (smooth)
+    fresnel: u32,    // conductor: 0 reflectance 1 (mirror), 1 complex IOR
+    pad0: u32,
+    pad1: u32,
+    a: vec4<f32>,    // albedo / tint; w: dielectric eta
+    eta: vec4<f32>,  // conductor eta
+    k: vec4<f32>,    // conductor k
+}
+
+// A light, or the sky as one more pick. The picks are the lights with positive probability,
+// in order, then the sky.
+struct Light {
+    kind: u32,       // 0 point, 1 spot, 2 directional, 3 sphere, 4 quad, 5 mesh, 6 sky
+    ignore: u32,     // the object shadow rays skip, or NONE
+    first: u32,      // mesh: first emitter triangle
+    count: u32,      // mesh: emitter triangles
+    g: vec4<f32>,    // pick probability, cumulative probability up to this pick, area, two-sided
+    a: vec4<f32>,
+    b: vec4<f32>,
+    c: vec4<f32>,
+    d: vec4<f32>,
+}
+
+// A triangle of an emitting mesh in world space; v0.w is the cumulative area fraction.
+struct EmTri {
+    v0: vec4<f32>,
+    v1: vec4<f32>,
+    v2: vec4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> P: Params;
+@group(0) @binding(1) var<storage, read> nodes: array<Node>;
+@group(0) @binding(2) var<storage, read> indices: array<u32>;
+@group(0) @binding(3) var<storage, read> objects: array<Object>;
+@group(0) @binding(4) var<storage, read> tris: array<Tri>;
+@group(0) @binding(5) var<storage, read> materials: array<Material>;
+@group(0) @binding(6) var<storage, read> lights: array<Light>;
+@group(0) @binding(7) var<storage, read> emtris: array<EmTri>;
+@group(0) @binding(8) var<storage, read_write> accum: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> stats: array<vec2<u32>>;
+
+const NONE: u32 = 0xffffffffu;
+const PI: f32 = 3.14159265358979323846;
+const INV_PI: f32 = 0.31830988618379067154;
+const COS_EPS: f32 = 1e-6;
+const RR_DEPTH: u32 = 5u;
+const STACK: u32 = 40u;
+const MIN_POSITIVE: f32 = 1.17549435e-38;
+
+fn inf() -> f32 {
+    return bitcast<f32>(0x7f800000u);
+}
+
+fn is_finite_f(x: f32) -> bool {
+    return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;
+}
+
+fn is_finite3(v: vec3<f32>) -> bool {
+    return is_finite_f(v.x) && is_finite_f(v.y) && is_finite_f(v.z);
+}
+
+fn max3(v: vec3<f32>) -> f32 {
+    return max(v.x, max(v.y, v.z));
+}
+
+// ---------------------------------------------------------------------------------------
+// Random numbers: a PCG hash stream per sample, seeded by (seed, pixel, sample index).
+// ---------------------------------------------------------------------------------------
+
+var<private> rng_state: u32;
+
+fn pcg(v: u32) -> u32 {
+    let s = v * 747796405u + 2891336453u;
+    let w = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
+    return (w >> 22u) ^ w;
+}
+
+fn rng_seed(pixel: u32, index: u32) {
+    rng_state = pcg(pcg(pcg(P.seeds.x) ^ P.seeds.y) + pixel);
+    rng_state = pcg(rng_state ^ (index * 0x9e3779b9u));
+}
+
+fn next_1d() -> f32 {
+    rng_state = rng_state * 747796405u + 2891336453u;
+    let s = rng_state;
+    var w = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
+    w = (w >> 22u) ^ w;
+    // 24 bits: every value is exact in f32 and below 1.
+    return f32(w >> 8u) * (1.0 / 16777216.0);
+}
+
+fn next_2d() -> vec2<f32> {
+    let a = next_1d();
+    let b = next_1d();
+    return vec2<f32>(a, b);
+}
+
+// ---------------------------------------------------------------------------------------
+// Warps and frames (crates/glint-core/src/sampling/warps.rs, math.rs)
+// ---------------------------------------------------------------------------------------
+
+fn concentric_disk(u: vec2<f32>) -> vec2<f32> {
+    let a = 2.0 * u.x - 1.0;
+    let b = 2.0 * u.y - 1.0;
+    if a == 0.0 && b == 0.0 {
+        return vec2<f32>(0.0, 0.0);
+    }
+    var r: f32;
+    var phi: f32;
+    if abs(a) > abs(b) {
+        r = a;
+        phi = 0.25 * PI * (b / a);
+    } else {
+        r = b;
+        phi = 0.5 * PI - 0.25 * PI * (a / b);
+    }
+    return vec2<f32>(r * cos(phi), r * sin(phi));
+}
+
+fn cosine_hemisphere(u: vec2<f32>) -> vec3<f32> {
+    let d = concentric_disk(u);
+    return vec3<f32>(d.x, d.y, sqrt(max(1.0 - d.x * d.x - d.y * d.y, 0.0)));
+}
+
+fn sample_sphere(u: vec2<f32>) -> vec3<f32> {
+    let z = 1.0 - 2.0 * u.x;
+    let r = sqrt(max(1.0 - z * z, 0.0));
+    let phi = 2.0 * PI * u.y;
+    return vec3<f32>(r * cos(phi), r * sin(phi), z);
+}
+
+struct Basis {
+    s: vec3<f32>,
+    t: vec3<f32>,
+    n: vec3<f32>,
+}
+
+fn basis(n: vec3<f32>) -> Basis {
+    let sign = select(-1.0, 1.0, n.z >= 0.0);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    let s = vec3<f32>(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
+    let t = vec3<f32>(b, sign + n.y * n.y * a, -n.y);
+    return Basis(s, t, n);
+}
+
+fn to_local(f: Basis, v: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(dot(v, f.s), dot(v, f.t), dot(v, f.n));
+}
+
+fn to_world(f: Basis, v: vec3<f32>) -> vec3<f32> {
+    return f.s * v.x + f.t * v.y + f.n * v.z;
+}
+
+fn sample_cone(axis: vec3<f32>, one_minus_cos_max: f32, u: vec2<f32>) -> vec3<f32> {
+    let omc = u.x * one_minus_cos_max;
+    let cos_t = 1.0 - omc;
+    let sin_t = sqrt(max(omc * (2.0 - omc), 0.0));
+    let phi = 2.0 * PI * u.y;
+    let f = basis(axis);
+    return normalize(f.s * (sin_t * cos(phi)) + f.t * (sin_t * sin(phi)) + axis * cos_t);
+}
+
+fn power_heuristic(a: f32, b: f32) -> f32 {
+    if !is_finite_f(a) {
+        return 1.0;
+    }
+    let a2 = a * a;
+    let b2 = b * b;
+    if a2 + b2 > 0.0 && is_finite_f(a2 + b2) {
+        return a2 / (a2 + b2);
+    }
+    return select(0.0, 1.0, a > 0.0);
+}
+
+// ---------------------------------------------------------------------------------------
+// Intersection (crates/glint-core/src/geometry/shape.rs; triangles: Moeller-Trumbore)
+// ---------------------------------------------------------------------------------------
+
+struct PrimHit {
+    found: bool,
+    t: f32,
+    prim: u32,
+    b1: f32,
+    b2: f32,
+}
+
+fn no_hit() -> PrimHit {
+    return PrimHit(false, 0.0, 0u, 0.0, 0.0);
+}
+
+fn xform_point(m: array<vec4<f32>, 3>, p: vec3<f32>) -> vec3<f32> {
+    let q = vec4<f32>(p, 1.0);
+    return vec3<f32>(dot(m[0], q), dot(m[1], q), dot(m[2], q));
+}
+
+fn xform_vector(m: array<vec4<f32>, 3>, v: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(dot(m[0].xyz, v), dot(m[1].xyz, v), dot(m[2].xyz, v));
+}
+
+fn hit_sphere(c: vec3<f32>, r: f32, o: vec3<f32>, d: vec3<f32>, t_min: f32, t_max: f32) -> PrimHit {
+    // Haines et al. (Ray Tracing Gems ch. 7), as Sphere::quadratic.
+    let m = o - c;
+    let a = dot(d, d);
+    let half_b = dot(d, m);
+    let cc = dot(m, m) - r * r;
+    let l = m - (half_b / a) * d;
+    let quarter_disc = a * (r * r - dot(l, l));
+    if !(quarter_disc >= 0.0 && a > 0.0) {
+        return no_hit();
+    }
+    let sq = sqrt(quarter_disc);
+    let q = -(half_b + select(-sq, sq, half_b >= 0.0));
+    var t0 = 0.0;
+    var t1 = 0.0;
+    if q != 0.0 {
+        let x = cc / q;
+        let y = q / a;
+        t0 = min(x, y);
+        t1 = max(x, y);
+    }
+    if t0 >= t_min && t0 <= t_max {
+        return PrimHit(true, t0, 0u, 0.0, 0.0);
+    }
+    if t1 >= t_min && t1 <= t_max {
+        return PrimHit(true, t1, 0u, 0.0, 0.0);
+    }
+    return no_hit();
+}
+
+fn hit_quad(corner: vec3<f32>, u: vec3<f32>, v: vec3<f32>, o: vec3<f32>, d: vec3<f32>, t_min: f32, t_max: f32) -> PrimHit {
+    let nv = cross(u, v);
+    let nn = dot(nv, nv);
+    let n = nv / sqrt(nn);
+    let w = nv / nn;
+    let denom = dot(n, d);
+    if denom == 0.0 {
+        return no_hit();
+    }
+    let t = dot(n, corner - o) / denom;
+    if !(t >= t_min && t <= t_max) {
+        return no_hit();
+    }
+    let hp = o + t * d - corner;
+    let alpha = dot(w, cross(hp, v));
+    let beta = dot(w, cross(u, hp));
+    if !(alpha >= 0.0 && alpha <= 1.0 && beta >= 0.0 && beta <= 1.0) {
+        return no_hit();
+    }
+    return PrimHit(true, t, 0u, alpha, beta);
+}
+
+fn hit_plane(p: vec3<f32>, n: vec3<f32>, o: vec3<f32>, d: vec3<f32>, t_min: f32, t_max: f32) -> PrimHit {
+    let denom = dot(n, d);
+    if denom == 0.0 {
+        return no_hit();
+    }
+    let t = dot(n, p - o) / denom;
+    if !(t >= t_min && t <= t_max) {
+        return no_hit();
+    }
+    return PrimHit(true, t, 0u, 0.0, 0.0);
+}
+
+fn hit_triangle(i: u32, o: vec3<f32>, d: vec3<f32>, t_min: f32, t_max: f32) -> PrimHit {
+    let tri = tris[i];
+    let e1 = tri.v1.xyz - tri.v0.xyz;
+    let e2 = tri.v2.xyz - tri.v0.xyz;
+    let p = cross(d, e2);
+    let det = dot(e1, p);
+    if det == 0.0 {
+        return no_hit();
+    }
+    let inv = 1.0 / det;
+    let s = o - tri.v0.xyz;
+    let b1 = dot(s, p) * inv;
+    if !(b1 >= 0.0 && b1 <= 1.0) {
+        return no_hit();
+    }
+    let q = cross(s, e1);
+    let b2 = dot(d, q) * inv;
+    if !(b2 >= 0.0 && b1 + b2 <= 1.0) {
+        return no_hit();
+    }
+    let t = dot(e2, q) * inv;
+    if !(t >= t_min && t <= t_max) {
+        return no_hit();
+    }
+    return PrimHit(true, t, i, b1, b2);
+}
+
+// Slab test: the entry distance, or infinity on a miss.
+fn hit_box(lo: vec3<f32>, hi: vec3<f32>, o: vec3<f32>, inv_d: vec3<f32>, t_min: f32, t_max: f32) -> f32 {
+    let a = (lo - o) * inv_d;
+    let b = (hi - o) * inv_d;
+    let t0 = max(max3(min(a, b)), t_min);
+    let t1 = min(min(max(a.x, b.x), min(max(a.y, b.y), max(a.z, b.z))), t_max);
+    // Padded by a few ulps: a flat box (a quad, a triangle in an axis plane) has t0 == t1.
+    return select(inf(), t0, t0 <= t1 * 1.00000024 + 1e-30);
+}
+
+fn safe_inverse(d: vec3<f32>) -> vec3<f32> {
+    // 1/0 is not defined in WGSL: a tiny component stands in for zero (the slab then spans
+    // +-1e30, which no scene reaches).
+    let tiny = vec3<f32>(1e-30);
+    let s = select(-tiny, tiny, d >= vec3<f32>(0.0));
+    let dd = select(d, s, abs(d) < tiny);
+    return 1.0 / dd;
+}
+
+// The nearest triangle of a mesh's BVH (or any one, for shadow rays), in local space.
+fn hit_mesh(root: u32, o: vec3<f32>, d: vec3<f32>, t_min: f32, t_max_in: f32, any_hit: bool) -> PrimHit {
+    var best = no_hit();
+    var t_max = t_max_in;
+    let inv_d = safe_inverse(d);
+    var stack: array<u32, STACK>;
+    var sp = 0u;
+    if hit_box(nodes[root].lo, nodes[root].hi, o, inv_d, t_min, t_max) == inf() {
+        return best;
+    }
+    stack[0] = root;
+    sp = 1u;
+    while sp > 0u {
+        sp -= 1u;
+        let n = nodes[stack[sp]];
+        if n.count > 0u {
+            for (var k = n.a; k < n.a + n.count; k++) {
+                let h = hit_triangle(k, o, d, t_min, t_max);
+                if h.found {
+                    best = h;
+                    t_max = h.t;
+                    if any_hit {
+                        return best;
+                    }
+                }
+            }
+            continue;
+        }
+        let ta = hit_box(nodes[n.a].lo, nodes[n.a].hi, o, inv_d, t_min, t_max);
+        let tb = hit_box(nodes[n.a + 1u].lo, nodes[n.a + 1u].hi, o, inv_d, t_min, t_max);
+        // The nearer child on top of the stack, so that it is visited first.
+        let near_first = ta <= tb;
+        let far_t = select(ta, tb, near_first);
+        let near_t = select(tb, ta, near_first);
+        let far_i = select(n.a, n.a + 1u, near_first);
+        let near_i = select(n.a + 1u, n.a, near_first);
+        if far_t != inf() && sp < STACK {
+            stack[sp] = far_i;
+            sp += 1u;
+        }
+        if near_t != inf() && sp < STACK {
+            stack[sp] = near_i;
+            sp += 1u;
+        }
+    }
+    return best;
+}
+
+fn hit_object(i: u32, o_w: vec3<f32>, d_w: vec3<f32>, t_min: f32, t_max: f32, any_hit: bool) -> PrimHit {
+    let ob = objects[i];
+    // Local ray: the direction is not renormalised, so t is the same in both spaces.
+    let o = xform_point(ob.w2l, o_w);
+    let d = xform_vector(ob.w2l, d_w);
+    switch ob.kind {
+        case 0u: {
+            return hit_sphere(ob.p0.xyz, ob.p0.w, o, d, t_min, t_max);
+        }
+        case 1u: {
+            return hit_quad(ob.p0.xyz, ob.p1.xyz, ob.p2.xyz, o, d, t_min, t_max);
+        }
+        case 2u: {
+            return hit_plane(ob.p0.xyz, ob.p1.xyz, o, d, t_min, t_max);
+        }
+        default: {
+            return hit_mesh(ob.root, o, d, t_min, t_max, any_hit);
+        }
+    }
+}
+
+struct SceneHit {
+    found: bool,
+    object: u32,
+    h: PrimHit,
+}
+
+// Among hits at the same t the object with the higher id wins (as the CPU's tree does).
+fn better(h: PrimHit, object: u32, best: SceneHit) -> bool {
+    return !best.found || h.t < best.h.t || object > best.object;
+}
+
+// The closest hit (any_hit false) or any hit except on object `ignore` (shadow rays).
+fn trace(o: vec3<f32>, d: vec3<f32>, t_min: f32, t_max_in: f32, any_hit: bool, ignore: u32) -> SceneHit {
+    var best = SceneHit(false, NONE, no_hit());
+    var t_max = t_max_in;
+    let first_unbounded = P.misc.x;
+    for (var k = 0u; k < P.seeds.w; k++) {
+        let i = indices[first_unbounded + k];
+        if i == ignore {
+            continue;
+        }
+        let h = hit_object(i, o, d, t_min, t_max, any_hit);
+        if h.found && better(h, i, best) {
+            best = SceneHit(true, i, h);
+            t_max = h.t;
+            if any_hit {
+                return best;
+            }
+        }
+    }
+    if P.opts.w == 0u {
+        return best;
+    }
+    let inv_d = safe_inverse(d);
+    var stack: array<u32, STACK>;
+    var sp = 0u;
+    if hit_box(nodes[0].lo, nodes[0].hi, o, inv_d, t_min, t_max) == inf() {
+        return best;
+    }
+    stack[0] = 0u;
+    sp = 1u;
+    while sp > 0u {
+        sp -= 1u;
+        let n = nodes[stack[sp]];
+        if hit_box(n.lo, n.hi, o, inv_d, t_min, t_max) == inf() {
+            continue;
+        }
+        if n.count > 0u {
+            for (var k = n.a; k < n.a + n.count; k++) {
+                let i = indices[k];
+                if i == ignore {
+                    continue;
+                }
+                let h = hit_object(i, o, d, t_min, t_max, any_hit);
+                if h.found && better(h, i, best) {
+                    best = SceneHit(true, i, h);
+                    t_max = h.t;
+                    if any_hit {
+                        return best;
+                    }
+                }
+            }
+            continue;
+        }
+        let ta = hit_box(nodes[n.a].lo, nodes[n.a].hi, o, inv_d, t_min, t_max);
+        let tb = hit_box(nodes[n.a + 1u].lo, nodes[n.a + 1u].hi, o, inv_d, t_min, t_max);
+        let near_first = ta <= tb;
+        let far_t = select(ta, tb, near_first);
+        let near_t = select(tb, ta, near_first);
+        let far_i = select(n.a, n.a + 1u, near_first);
+        let near_i = select(n.a + 1u, n.a, near_first);
+        if far_t != inf() && sp < STACK {
+            stack[sp] = far_i;
+            sp += 1u;
+        }
+        if near_t != inf() && sp < STACK {
+            stack[sp] = near_i;
+            sp += 1u;
+        }
+    }
+    return best;
+}
+
+// ---------------------------------------------------------------------------------------
+// The surface at a hit (world space)
+// ---------------------------------------------------------------------------------------
+
+struct Surface {
+    point: vec3<f32>,
+    shading_point: vec3<f32>,
+    normal: vec3<f32>,
+    shading_normal: vec3<f32>,
+}
+
+fn local_surface(ob: Object, o: vec3<f32>, d: vec3<f32>, h: PrimHit) -> Surface {
+    switch ob.kind {
+        case 0u: {
+            let p = o + h.t * d;
+            let dir = p - ob.p0.xyz;
+            let len = length(dir);
+            let n = select(vec3<f32>(0.0, 1.0, 0.0), dir / len, len > 0.0);
+            // Re-projected onto the sphere, as Sphere::surface_at.
+            let q = ob.p0.xyz + n * ob.p0.w;
+            return Surface(q, q, n, n);
+        }
+        case 1u: {
+            let q = ob.p0.xyz + h.b1 * ob.p1.xyz + h.b2 * ob.p2.xyz;
+            let n = normalize(cross(ob.p1.xyz, ob.p2.xyz));
+            return Surface(q, q, n, n);
+        }
+        case 2u: {
+            let p = o + h.t * d;
+            let n = ob.p1.xyz;
+            let q = p - n * dot(p - ob.p0.xyz, n);
+            return Surface(q, q, n, n);
+        }
+        default: {
+            return triangle_surface(ob, h);
+        }
+    }
+}
+
+fn triangle_surface(ob: Object, h: PrimHit) -> Surface {
+    let tri = tris[h.prim];
+    let b0 = 1.0 - h.b1 - h.b2;
+    let v0 = tri.v0.xyz;
+    let v1 = tri.v1.xyz;
+    let v2 = tri.v2.xyz;
+    let point = b0 * v0 + h.b1 * v1 + h.b2 * v2;
+    let normal = normalize(cross(v1 - v0, v2 - v0));
+    if (ob.flags & 2u) == 0u {
+        return Surface(point, point, normal, normal);
+    }
+    let n = b0 * tri.n0.xyz + h.b1 * tri.n1.xyz + h.b2 * tri.n2.xyz;
+    // Hanika's lift of the shading point onto the vertices' tangent planes, as Mesh::surface.
+    let lifted = point + b0 * lift(point, v0, tri.n0.xyz, normal) + h.b1 * lift(point, v1, tri.n1.xyz, normal)
+        + h.b2 * lift(point, v2, tri.n2.xyz, normal);
+    let sp = select(point, lifted, is_finite3(lifted));
+    let nl = length(n);
+    let ns = select(normal, n / nl, nl > 0.0 && is_finite3(n / nl));
+    return Surface(point, sp, normal, ns);
+}
+
+fn lift(point: vec3<f32>, v: vec3<f32>, vn_in: vec3<f32>, normal: vec3<f32>) -> vec3<f32> {
+    let l = length(vn_in);
+    let vn = select(normal, vn_in / l, l > 0.0);
+    return -min(dot(point - v, vn), 0.0) * vn;
+}
+
+fn surface(object: u32, o_w: vec3<f32>, d_w: vec3<f32>, h: PrimHit) -> Surface {
+    let ob = objects[object];
+    let o = xform_point(ob.w2l, o_w);
+    let d = xform_vector(ob.w2l, d_w);
+    let s = local_surface(ob, o, d, h);
+    let n = normalize(xform_vector(ob.nrm, s.normal));
+    let ns = normalize(xform_vector(ob.nrm, s.shading_normal));
+    return Surface(xform_point(ob.l2w, s.point), xform_point(ob.l2w, s.shading_point), n, ns);
+}
+
+// ---------------------------------------------------------------------------------------
+// Sky (crates/glint-core/src/sky.rs): 0 constant, 1 gradient
+// ---------------------------------------------------------------------------------------
+
+fn sky_radiance(d: vec3<f32>) -> vec3<f32> {
+    if P.opts.y == 0u {
+        return P.sky_a.xyz;
+    }
+    let y = normalize(d).y;
+    if y >= 0.0 {
+        return mix(P.sky_a.xyz, P.sky_b.xyz, sqrt(y));
+    }
+    return P.sky_c.xyz;
+}
+
+fn sky_pdf() -> f32 {
+    // Uniform over the sphere; zero for a black sky (P.fopts.w is then 0 too).
+    return select(0.0, 1.0 / (4.0 * PI), P.fopts.w > 0.0);
+}
+
+// ---------------------------------------------------------------------------------------
+// BSDFs (crates/glint-core/src/bsdf): local frame, +Z the shading normal
+// ---------------------------------------------------------------------------------------
+
+struct BsdfSample {
+    ok: bool,
+    wi: vec3<f32>,
+    weight: vec3<f32>,
+    pdf: f32,
+    delta: bool,
+    eta: f32,
+}
+
+fn no_sample() -> BsdfSample {
+    return BsdfSample(false, vec3<f32>(0.0), vec3<f32>(0.0), 0.0, false, 1.0);
+}
+
+fn fresnel_dielectric(cos_in: f32, eta_in: f32) -> f32 {
+    var cos_i = cos_in;
+    var eta = eta_in;
+    if cos_i < 0.0 {
+        cos_i = -cos_i;
+        eta = 1.0 / eta;
+    }
+    cos_i = clamp(cos_i, 0.0, 1.0);
+    let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    if sin2_t >= 1.0 {
+        return 1.0;
+    }
+    let cos_t = sqrt(1.0 - sin2_t);
+    let r_parl = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    return 0.5 * (r_parl * r_parl + r_perp * r_perp);
+}
+
+fn c_mul(a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(a.x * b.x - a.y * b.y, a.x * b.y + a.y * b.x);
+}
+
+fn c_div(a: vec2<f32>, b: vec2<f32>) -> vec2<f32> {
+    let d = dot(b, b);
+    return vec2<f32>(a.x * b.x + a.y * b.y, a.y * b.x - a.x * b.y) / d;
+}
+
+fn c_sqrt(z: vec2<f32>) -> vec2<f32> {
+    let r = length(z);
+    let re = sqrt(max(0.5 * (r + z.x), 0.0));
+    let im = sqrt(max(0.5 * (r - z.x), 0.0));
+    return vec2<f32>(re, select(im, -im, z.y < 0.0));
+}
+
+// Fresnel reflectance of a conductor of complex IOR eta + i k (fresnel.rs, fr_complex, in f32).
+fn fr_complex(cos_in: f32, eta: f32, k: f32) -> f32 {
+    let c = clamp(cos_in, 0.0, 1.0);
+    let e = vec2<f32>(eta, k);
+    if dot(e, e) == 0.0 {
+        return 1.0;
+    }
+    let sin2_t = c_div(vec2<f32>(1.0 - c * c, 0.0), c_mul(e, e));
+    let cos_t = c_sqrt(vec2<f32>(1.0, 0.0) - sin2_t);
+    let ec = e * c;
+    let r_parl = c_div(ec - cos_t, ec + cos_t);
+    let ect = c_mul(e, cos_t);
+    let ci = vec2<f32>(c, 0.0);
+    let r_perp = c_div(ci - ect, ci + ect);
+    let r = 0.5 * (dot(r_parl, r_parl) + dot(r_perp, r_perp));
+    return select(1.0, clamp(r, 0.0, 1.0), is_finite_f(r));
+}
+
+fn conductor_fresnel(m: Material, cos_i: f32) -> vec3<f32> {
+    if m.fresnel == 0u {
+        return vec3<f32>(1.0);
+    }
+    return vec3<f32>(fr_complex(cos_i, m.eta.x, m.k.x), fr_complex(cos_i, m.eta.y, m.k.y), fr_complex(cos_i, m.eta.z, m.k.z));
+}
+
+fn is_delta(m: Material) -> bool {
+    return m.kind == 2u || m.kind == 3u;
+}
+
+fn transmits(m: Material) -> bool {
+    return m.kind == 3u;
+}
+
+// (f |cos_i|, pdf); zero for the delta lobes. Only the diffuse lobe is not delta here.
+struct EvalPdf {
+    f: vec3<f32>,
+    pdf: f32,
+}
+
+fn bsdf_eval(m: Material, wo_in: vec3<f32>, wi_in: vec3<f32>) -> EvalPdf {
+    if m.kind != 1u {
+        return EvalPdf(vec3<f32>(0.0), 0.0);
+    }
+    // Two-sided: mirrored into the upper hemisphere when wo is below.
+    var wo = wo_in;
+    var wi = wi_in;
+    if wo.z < 0.0 {
+        wo.z = -wo.z;
+        wi.z = -wi.z;
+    }
+    if wo.z <= COS_EPS || wi.z <= COS_EPS {
+        return EvalPdf(vec3<f32>(0.0), 0.0);
+    }
+    return EvalPdf(m.a.xyz * (wi.z * INV_PI), wi.z * INV_PI);
+}
+
+fn refract_dir(w: vec3<f32>, eta_in: f32) -> vec4<f32> {
+    // (direction, eta used); w = 0 vector on total internal reflection.
+    var cos_i = w.z;
+    var eta = eta_in;
+    var n = vec3<f32>(0.0, 0.0, 1.0);
+    if cos_i < 0.0 {
+        eta = 1.0 / eta;
+        cos_i = -cos_i;
+        n = -n;
+    }
+    let sin2_i = max(1.0 - cos_i * cos_i, 0.0);
+    let sin2_t = sin2_i / (eta * eta);
+    if sin2_t >= 1.0 {
+        return vec4<f32>(0.0);
+    }
+    let cos_t = sqrt(max(1.0 - sin2_t, 0.0));
+    let d = -w;
+    let ci = -dot(d, n);
+    return vec4<f32>(normalize(d / eta + n * (ci / eta - cos_t)), eta);
+}
+
+fn bsdf_sample(m: Material, wo: vec3<f32>, u1: f32, u2: vec2<f32>) -> BsdfSample {
+    if m.kind == 3u {
+        return dielectric_sample(m, wo, u1);
+    }
+    let flip = wo.z < 0.0;
+    var up = wo;
+    if flip {
+        up.z = -up.z;
+    }
+    if up.z <= COS_EPS {
+        return no_sample();
+    }
+    var s = no_sample();
+    if m.kind == 1u {
+        let wi = cosine_hemisphere(u2);
+        if wi.z <= COS_EPS {
+            return no_sample();
+        }
+        s = BsdfSample(true, wi, m.a.xyz, wi.z * INV_PI, false, 1.0);
+    } else if m.kind == 2u {
+        s = BsdfSample(true, vec3<f32>(-up.x, -up.y, up.z), conductor_fresnel(m, up.z) * m.a.xyz, 1.0, true, 1.0);
+    } else {
+        return no_sample();
+    }
+    if flip {
+        s.wi.z = -s.wi.z;
+    }
+    return s;
+}
+
+fn dielectric_sample(m: Material, wo: vec3<f32>, u1: f32) -> BsdfSample {
+    if abs(wo.z) < COS_EPS {
+        return no_sample();
+    }
+    let eta = m.a.w;
+    let r = fresnel_dielectric(wo.z, eta);
+    if u1 < r {
+        return BsdfSample(true, vec3<f32>(-wo.x, -wo.y, wo.z), m.a.xyz, r, true, 1.0);
+    }
+    let t = refract_dir(wo, eta);
+    if t.w == 0.0 || t.z * wo.z >= 0.0 {
+        return no_sample();
+    }
+    let etap = t.w;
+    return BsdfSample(true, t.xyz, m.a.xyz / (etap * etap), 1.0 - r, true, etap);
+}
+
+// ---------------------------------------------------------------------------------------
+// Lights (crates/glint-core/src/light)
+// ---------------------------------------------------------------------------------------
+
+struct LightDraw {
+    ok: bool,
+    wi: vec3<f32>,
+    distance: f32,
+    incident: vec3<f32>,
+    pdf: f32,
+    pmf: f32,
+    ignore: u32,
+}
+
+fn no_draw() -> LightDraw {
+    return LightDraw(false, vec3<f32>(0.0), 0.0, vec3<f32>(0.0), 0.0, 0.0, NONE);
+}
+
+fn spot_falloff(c: f32, start: f32, cutoff: f32) -> f32 {
+    if c >= start {
+        return 1.0;
+    }
+    if c <= cutoff || start <= cutoff {
+        return 0.0;
+    }
+    let t = (c - cutoff) / (start - cutoff);
+    return t * t * (3.0 - 2.0 * t);
+}
+
+fn sample_light(li: u32, p: vec3<f32>, u: vec2<f32>) -> LightDraw {
+    let l = lights[li];
+    var dr = no_draw();
+    dr.pmf = l.g.x;
+    dr.ignore = l.ignore;
+    switch l.kind {
+        case 0u, 1u: {
+            let to = l.a.xyz - p;
+            let d2 = dot(to, to);
+            if !(d2 > 0.0) {
+                return no_draw();
+            }
+            let dist = sqrt(d2);
+            dr.wi = to / dist;
+            dr.distance = dist;
+            var f = 1.0;
+            if l.kind == 1u {
+                f = spot_falloff(dot(l.c.xyz, -dr.wi), l.d.x, l.d.y);
+                if f <= 0.0 {
+                    return no_draw();
+                }
+            }
+            dr.incident = l.b.xyz * (f / d2);
+            dr.pdf = inf();
+        }
+        case 2u: {
+            dr.wi = -l.a.xyz;
+            dr.distance = inf();
+            dr.incident = l.b.xyz;
+            dr.pdf = inf();
+        }
+        case 3u: {
+            return sample_sphere_light(l, dr, p, u);
+        }
+        case 4u: {
+            return sample_quad_light(l, dr, p, u);
+        }
+        case 5u: {
+            return sample_mesh_light(l, dr, p, u);
+        }
+        default: {
+            let wi = sample_sphere(u);
+            let pdf = sky_pdf();
+            if !(pdf > 0.0) {
+                return no_draw();
+            }
+            dr.wi = wi;
+            dr.distance = inf();
+            dr.incident = sky_radiance(wi) / pdf;
+            dr.pdf = pdf;
+        }
+    }
+    dr.ok = true;
+    return dr;
+}
+
+fn sample_sphere_light(l: Light, dr_in: LightDraw, p: vec3<f32>, u: vec2<f32>) -> LightDraw {
+    var dr = dr_in;
+    let c = l.a.xyz;
+    let r = l.a.w;
+    let to_c = c - p;
+    let dc2 = dot(to_c, to_c);
+    let r2 = r * r;
+    if dc2 <= r2 {
+        return no_draw();
+    }
+    let axis = to_c / sqrt(dc2);
+    let sin2_max = r2 / dc2;
+    let cos_max = sqrt(max(1.0 - sin2_max, 0.0));
+    let omc = sin2_max / (1.0 + cos_max);
+    let wi = sample_cone(axis, omc, u);
+    let pdf = 1.0 / (2.0 * PI * omc);
+    let h = hit_sphere(c, r, p, wi, 0.0, inf());
+    dr.wi = wi;
+    dr.distance = select(sqrt(dc2 - r2), h.t, h.found);
+    dr.incident = l.b.xyz / pdf;
+    dr.pdf = pdf;
+    dr.ok = true;
+    return dr;
+}
+
+fn sample_quad_light(l: Light, dr_in: LightDraw, p: vec3<f32>, u: vec2<f32>) -> LightDraw {
+    var dr = dr_in;
+    let q = l.a.xyz + u.x * l.b.xyz + u.y * l.c.xyz;
+    let to = q - p;
+    let d2 = dot(to, to);
+    if !(d2 > 0.0) {
+        return no_draw();
+    }
+    let dist = sqrt(d2);
+    let wi = to / dist;
+    let nv = cross(l.b.xyz, l.c.xyz);
+    let area = length(nv);
+    let cos_light = -dot(nv / area, wi);
+    if cos_light <= 0.0 {
+        return no_draw();
+    }
+    dr.wi = wi;
+    dr.distance = dist;
+    dr.incident = l.d.xyz * (area * cos_light / d2);
+    dr.pdf = d2 / (area * cos_light);
+    dr.ok = true;
+    return dr;
+}
+
+fn sample_mesh_light(l: Light, dr_in: LightDraw, p: vec3<f32>, u: vec2<f32>) -> LightDraw {
+    var dr = dr_in;
+    // The first triangle whose cumulative area passes u.x (MeshEmitter::sample_point).
+    var lo = 0u;
+    var hi = l.count;
+    while lo < hi {
+        let mid = (lo + hi) / 2u;
+        if emtris[l.first + mid].v0.w <= u.x {
+            lo = mid + 1u;
+        } else {
+            hi = mid;
+        }
+    }
+    let i = min(lo, l.count - 1u);
+    let prev = select(0.0, emtris[l.first + i - 1u].v0.w, i > 0u);
+    let t = emtris[l.first + i];
+    let w = t.v0.w - prev;
+    let u0 = select(0.5, clamp((u.x - prev) / w, 0.0, 1.0), w > 0.0);
+    let s = sqrt(u0);
+    let b1 = 1.0 - s;
+    let b2 = u.y * s;
+    let q = t.v0.xyz * (1.0 - b1 - b2) + t.v1.xyz * b1 + t.v2.xyz * b2;
+    let nv = cross(t.v1.xyz - t.v0.xyz, t.v2.xyz - t.v0.xyz);
+    let nl = length(nv);
+    let n = select(vec3<f32>(0.0), nv / nl, nl > 0.0);
+    let to = q - p;
+    let d2 = dot(to, to);
+    if !(d2 > 0.0) {
+        return no_draw();
+    }
+    let dist = sqrt(d2);
+    let wi = to / dist;
+    let two_sided = l.g.w > 0.0;
+    let cos_light = abs(dot(n, wi));
+    if (!two_sided && dot(n, -wi) <= 0.0) || cos_light <= 0.0 {
+        return no_draw();
+    }
+    let pdf = d2 / (l.g.z * cos_light);
+    if !is_finite_f(pdf) {
+        return no_draw();
+    }
+    dr.wi = wi;
+    dr.distance = dist;
+    dr.incident = l.b.xyz / pdf;
+    dr.pdf = pdf;
+    dr.ok = true;
+    return dr;
+}
+
+// Light::pdf: the solid-angle density of sampling, from p, the point q (normal n) on light li.
+fn light_pdf(li: u32, p: vec3<f32>, q: vec3<f32>, n: vec3<f32>) -> f32 {
+    let l = lights[li];
+    let dv = q - p;
+    let d2 = dot(dv, dv);
+    if !(d2 > 0.0) {
+        return 0.0;
+    }
+    let wi = dv / sqrt(d2);
+    switch l.kind {
+        case 3u: {
+            let dc = l.a.xyz - p;
+            let dc2 = dot(dc, dc);
+            let r2 = l.a.w * l.a.w;
+            if dc2 <= r2 {
+                return 0.0;
+            }
+            let sin2_max = r2 / dc2;
+            let omc = sin2_max / (1.0 + sqrt(max(1.0 - sin2_max, 0.0)));
+            return 1.0 / (2.0 * PI * omc);
+        }
+        case 4u: {
+            let nv = cross(l.b.xyz, l.c.xyz);
+            let area = length(nv);
+            if dot(nv, wi) >= 0.0 {
+                return 0.0;
+            }
+            return area_pdf(d2, area, abs(dot(n, wi)));
+        }
+        case 5u: {
+            if l.g.w == 0.0 && dot(n, wi) >= 0.0 {
+                return 0.0;
+            }
+            return area_pdf(d2, l.g.z, abs(dot(n, wi)));
+        }
+        default: {
+            return 0.0;
+        }
+    }
+}
+
+fn area_pdf(d2: f32, area: f32, c: f32) -> f32 {
+    return select(0.0, d2 / (area * c), c > 0.0 && area > 0.0);
+}
+
+// Light::emitted: what the light's surface sends from normal n towards w.
+fn light_emitted(li: u32, n: vec3<f32>, w: vec3<f32>) -> vec3<f32> {
+    let l = lights[li];
+    switch l.kind {
+        case 3u: {
+            return select(vec3<f32>(0.0), l.b.xyz, dot(n, w) > 0.0);
+        }
+        case 4u: {
+            return select(vec3<f32>(0.0), l.d.xyz, dot(cross(l.b.xyz, l.c.xyz), w) > 0.0);
+        }
+        case 5u: {
+            return select(vec3<f32>(0.0), l.b.xyz, l.g.w > 0.0 || dot(n, w) > 0.0);
+        }
+        default: {
+            return vec3<f32>(0.0);
+        }
+    }
+}
+
+fn pick_light(u: f32) -> u32 {
+    let n = P.seeds.z;
+    for (var i = 0u; i < n; i++) {
+        if u < lights[i].g.y {
+            return i;
+        }
+    }
+    return select(NONE, n - 1u, n > 0u);
+}
+
+// ---------------------------------------------------------------------------------------
+// The path tracer (integrator/path.rs)
+// ---------------------------------------------------------------------------------------
+
+fn offset_origin(p: vec3<f32>, n: vec3<f32>, eps: f32, extent: f32) -> vec3<f32> {
+    let scale = max3(abs(p)) + extent;
+    return p + n * (eps * scale);
+}
+
+struct Vertex {
+    point: vec3<f32>,
+    shading_point: vec3<f32>,
+    raw: vec3<f32>,
+    ng: vec3<f32>,
+    extent: f32,
+    frame: Basis,
+    wo: vec3<f32>,
+}
+
+fn origin_towards(v: Vertex, w: vec3<f32>) -> vec3<f32> {
+    let eps = P.fopts.z;
+    if eps == 0.0 {
+        return v.raw;
+    }
+    if dot(w, v.ng) >= 0.0 {
+        return offset_origin(v.shading_point, v.ng, eps, v.extent);
+    }
+    return offset_origin(v.point, -v.ng, eps, v.extent);
+}
+
+fn consistent(v: Vertex, w_world: vec3<f32>, w_local: vec3<f32>) -> bool {
+    return (dot(w_world, v.ng) > 0.0) == (w_local.z > 0.0);
+}
+
+fn secondary_t_min() -> f32 {
+    return select(MIN_POSITIVE, 0.0, P.fopts.z == 0.0);
+}
+
+var<private> rays: u32;
+
+fn next_event(m: Material, v: Vertex) -> vec3<f32> {
+    let u_pick = next_1d();
+    let u_light = next_2d();
+    let li = pick_light(u_pick);
+    if li == NONE {
+        return vec3<f32>(0.0);
+    }
+    let d = sample_light(li, v.shading_point, u_light);
+    if !d.ok {
+        return vec3<f32>(0.0);
+    }
+    let wi_local = to_local(v.frame, d.wi);
+    let e = bsdf_eval(m, v.wo, wi_local);
+    if all(e.f == vec3<f32>(0.0)) || !consistent(v, d.wi, wi_local) || !is_finite3(d.incident) {
+        return vec3<f32>(0.0);
+    }
+    let origin = origin_towards(v, d.wi);
+    var dir = d.wi;
+    var t_max = d.distance;
+    if is_finite_f(d.distance) {
+        // From the offset origin to the sampled point itself (path.rs, shadow_ray).
+        let to = v.shading_point + d.wi * d.distance - origin;
+        let len = length(to);
+        t_max = select(len, len * (1.0 - 1e-4), d.ignore == NONE);
+        if len > 0.0 {
+            dir = normalize(to / len);
+        } else {
+            t_max = 0.0;
+        }
+    }
+    rays += 1u;
+    let blocked = trace(origin, dir, secondary_t_min(), t_max, true, d.ignore).found;
+    if blocked {
+        return vec3<f32>(0.0);
+    }
+    var w = 1.0;
+    if is_finite_f(d.pdf) {
+        w = power_heuristic(d.pmf * d.pdf, e.pdf);
+    }
+    return e.f * d.incident * (w / d.pmf);
+}
+
+fn radiance(o_in: vec3<f32>, d_in: vec3<f32>) -> vec3<f32> {
+    var o = o_in;
+    var d = normalize(d_in);
+    var beta = vec3<f32>(1.0);
+    var l = vec3<f32>(0.0);
+    // The previous vertex and its BSDF density; prev_ok false after the camera or a delta lobe.
+    var prev_ok = false;
+    var prev_p = vec3<f32>(0.0);
+    var prev_pdf = 0.0;
+    var eta_scale = 1.0;
+    var depth = 1u;
+    let max_depth = P.dims.w;
+    loop {
+        rays += 1u;
+        let t_min = select(secondary_t_min(), 0.0, depth == 1u);
+        let hit = trace(o, d, t_min, inf(), false, NONE);
+        if !hit.found {
+            let le = sky_radiance(d);
+            var w = 1.0;
+            if prev_ok && P.fopts.w > 0.0 {
+                w = power_heuristic(prev_pdf, P.fopts.w * sky_pdf());
+            }
+            l += beta * le * w;
+            break;
+        }
+        let ob = objects[hit.object];
+        let s = surface(hit.object, o, d, hit.h);
+        let wo_world = -d;
+        let m = materials[ob.material];
+        if ob.light != NONE {
+            let le = light_emitted(ob.light, s.normal, wo_world);
+            if any(le != vec3<f32>(0.0)) {
+                var w = 1.0;
+                if prev_ok {
+                    w = power_heuristic(prev_pdf, lights[ob.light].g.x * light_pdf(ob.light, prev_p, s.point, s.normal));
+                }
+                l += beta * le * w;
+            }
+        }
+        if depth >= max_depth {
+            break;
+        }
+        let front = dot(s.normal, wo_world) > 0.0;
+        if m.kind == 0u || (!front && (ob.flags & 1u) == 0u && !transmits(m)) {
+            break;
+        }
+        let ns = select(s.shading_normal, -s.shading_normal, dot(s.shading_normal, s.normal) < 0.0);
+        let frame = basis(ns);
+        let v = Vertex(s.point, s.shading_point, o + hit.h.t * d, s.normal, ob.extent, frame, to_local(frame, wo_world));
+        if !is_delta(m) {
+            l += beta * next_event(m, v);
+        }
+        // Continue the path by sampling the BSDF.
+        let u1 = next_1d();
+        let u2 = next_2d();
+        let bs = bsdf_sample(m, v.wo, u1, u2);
+        if !bs.ok || !(bs.pdf > 0.0) || !is_finite3(bs.weight) {
+            break;
+        }
+        let wi = to_world(frame, bs.wi);
+        if !consistent(v, wi, bs.wi) {
+            break;
+        }
+        let transmitted = (bs.wi.z > 0.0) != (v.wo.z > 0.0);
+        beta *= bs.weight;
+        if transmitted {
+            eta_scale *= bs.eta * bs.eta;
+        }
+        if all(beta == vec3<f32>(0.0)) {
+            break;
+        }
+        if depth >= RR_DEPTH {
+            let q = min(max3(beta) * eta_scale, 0.95);
+            if next_1d() >= q || q != q {
+                break;
+            }
+            beta /= q;
+        }
+        prev_ok = !bs.delta;
+        prev_p = s.point;
+        prev_pdf = bs.pdf;
+        o = origin_towards(v, wi);
+        d = wi;
+        depth += 1u;
+    }
+    return l;
+}
+
+fn camera_ray(x: f32, y: f32, u_lens: vec2<f32>) -> array<vec3<f32>, 2> {
+    let w = f32(P.dims.x);
+    let h = f32(P.dims.y);
+    let sx = (2.0 * x / w - 1.0) * P.right.w;
+    let sy = (1.0 - 2.0 * y / h) * P.up.w;
+    let dir = normalize(P.forward.xyz + sx * P.right.xyz + sy * P.up.xyz);
+    if P.lens.x == 0.0 {
+        return array<vec3<f32>, 2>(P.eye.xyz, dir);
+    }
+    // Thin lens: every lens ray aims at where the pinhole ray meets the plane of focus.
+    let t = P.lens.y / dot(dir, P.forward.xyz);
+    let focus = P.eye.xyz + dir * t;
+    let l = concentric_disk(u_lens);
+    let origin = P.eye.xyz + P.lens.x * (l.x * P.right.xyz + l.y * P.up.xyz);
+    return array<vec3<f32>, 2>(origin, normalize(focus - origin));
+}
+
+@compute @workgroup_size(8, 8, 1)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= P.dims.x || id.y >= P.dims.y {
+        return;
+    }
+    let pixel = id.y * P.dims.x + id.x;
+    rng_seed(pixel, P.dims.z);
+    rays = 0u;
+    let u_film = next_2d();
+    let u_lens = next_2d();
+    var off = vec2<f32>(0.0);
+    if P.opts.x == 0u {
+        let r = P.fopts.x;
+        off = clamp((2.0 * u_film - 1.0) * r, vec2<f32>(-r), vec2<f32>(r));
+    }
+    let ray = camera_ray(f32(id.x) + 0.5 + off.x, f32(id.y) + 0.5 + off.y, u_lens);
+    var c = radiance(ray[0], ray[1]);
+    if P.opts.z != 0u && max3(c) > P.fopts.y {
+        c = c * (P.fopts.y / max3(c));
+    }
+    var st = stats[pixel];
+    st.x += rays;
+    if is_finite3(c) {
+        accum[pixel] += vec4<f32>(c, 1.0);
+    } else {
+        st.y += 1u;
+    }
+    stats[pixel] = st;
+}
