@@ -438,13 +438,11 @@ fn flatten_material(m: &Material, name: &str) -> Result<GpuMaterial, Unsupported
             roughness,
         } => {
             let alpha = constant(roughness, "roughness", name)?.x.max(0.0);
-            if alpha >= SMOOTH_ALPHA {
-                return refuse("rough conductors (GGX)", who());
-            }
-            // The core's ConductorFresnel::Complex, as Material::bsdf builds it.
-            g.kind = 2;
+            // The core's ConductorFresnel::Complex, as Material::bsdf builds it; below
+            // SMOOTH_ALPHA the lobe is a delta (a tinted mirror), as in bsdf/conductor.rs.
+            g.kind = if alpha < SMOOTH_ALPHA { 2 } else { 4 };
             g.fresnel = 1;
-            g.a = tint.extend(0.0).to_array();
+            g.a = tint.extend(alpha).to_array();
             g.eta = eta.extend(0.0).to_array();
             g.k = k.extend(0.0).to_array();
         }

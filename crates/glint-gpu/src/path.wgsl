@@ -63,11 +63,12 @@ struct Tri {
 }
 
 struct Material {
-    kind: u32,       // 0 black (emitter), 1 diffuse, 2 conductor (smooth), 3 dielectric (smooth)
+    kind: u32,       // 0 black (emitter), 1 diffuse, 2 conductor (smooth), 3 dielectric (smooth),
+                     // 4 rough conductor (GGX)
     fresnel: u32,    // conductor: 0 reflectance 1 (mirror), 1 complex IOR
     pad0: u32,
     pad1: u32,
-    a: vec4<f32>,    // albedo / tint; w: dielectric eta
+    a: vec4<f32>,    // albedo / tint; w: dielectric eta, rough conductor GGX alpha
     eta: vec4<f32>,  // conductor eta
     k: vec4<f32>,    // conductor k
 }
@@ -712,7 +713,7 @@ struct EvalPdf {
 }
 
 fn bsdf_eval(m: Material, wo_in: vec3<f32>, wi_in: vec3<f32>) -> EvalPdf {
-    if m.kind != 1u {
+    if m.kind != 1u && m.kind != 4u {
         return EvalPdf(vec3<f32>(0.0), 0.0);
     }
     // Two-sided: mirrored into the upper hemisphere when wo is below.
@@ -725,7 +726,97 @@ fn bsdf_eval(m: Material, wo_in: vec3<f32>, wi_in: vec3<f32>) -> EvalPdf {
     if wo.z <= COS_EPS || wi.z <= COS_EPS {
         return EvalPdf(vec3<f32>(0.0), 0.0);
     }
+    if m.kind == 4u {
+        return rough_conductor_eval(m, wo, wi);
+    }
     return EvalPdf(m.a.xyz * (wi.z * INV_PI), wi.z * INV_PI);
+}
+
+// ---------------------------------------------------------------------------------------
+// GGX (bsdf/microfacet.rs): visible-normal sampling (Heitz 2018), separable masking
+// ---------------------------------------------------------------------------------------
+
+fn ggx_d(alpha: f32, wm: vec3<f32>) -> f32 {
+    if wm.z <= 0.0 {
+        return 0.0;
+    }
+    let a2 = alpha * alpha;
+    let t = wm.x * wm.x + wm.y * wm.y + a2 * wm.z * wm.z;
+    if t <= 0.0 {
+        return 0.0;
+    }
+    return a2 / (PI * t * t);
+}
+
+fn ggx_g1(alpha: f32, w: vec3<f32>) -> f32 {
+    let z2 = w.z * w.z;
+    let s2 = w.x * w.x + w.y * w.y;
+    if z2 <= 0.0 {
+        return 0.0;
+    }
+    let a = alpha * alpha * s2 / z2;
+    if !is_finite_f(a) {
+        return 0.0;
+    }
+    return 1.0 / (1.0 + a / (2.0 * (1.0 + sqrt(1.0 + a))));
+}
+
+fn ggx_pdf_visible(alpha: f32, w_in: vec3<f32>, wm: vec3<f32>) -> f32 {
+    let w = select(w_in, -w_in, w_in.z < 0.0);
+    if w.z <= 0.0 {
+        return 0.0;
+    }
+    let c = dot(w, wm);
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let p = ggx_g1(alpha, w) * c * ggx_d(alpha, wm) / w.z;
+    return select(0.0, p, is_finite_f(p));
+}
+
+fn normalize_or_z(v: vec3<f32>) -> vec3<f32> {
+    let l = length(v);
+    if l > 0.0 && is_finite_f(l) {
+        return v / l;
+    }
+    return vec3<f32>(0.0, 0.0, 1.0);
+}
+
+fn ggx_sample_visible(alpha: f32, w_in: vec3<f32>, u: vec2<f32>) -> vec3<f32> {
+    let w = select(w_in, -w_in, w_in.z < 0.0);
+    let wh = normalize_or_z(vec3<f32>(alpha * w.x, alpha * w.y, w.z));
+    let phi = 2.0 * PI * u.x;
+    let z = (1.0 - u.y) * (1.0 + wh.z) - wh.z;
+    let sin_t = sqrt(clamp(1.0 - z * z, 0.0, 1.0));
+    let h = vec3<f32>(sin_t * cos(phi), sin_t * sin(phi), z) + wh;
+    return normalize_or_z(vec3<f32>(alpha * h.x, alpha * h.y, max(h.z, 1e-7)));
+}
+
+fn rough_conductor_eval(m: Material, wo: vec3<f32>, wi: vec3<f32>) -> EvalPdf {
+    let alpha = max(m.a.w, 1e-4);
+    let h = wo + wi;
+    if all(h == vec3<f32>(0.0)) {
+        return EvalPdf(vec3<f32>(0.0), 0.0);
+    }
+    let wm = normalize(h);
+    let c = dot(wo, wm);
+    let f = conductor_fresnel(m, c) * m.a.xyz * (ggx_d(alpha, wm) * ggx_g1(alpha, wo) * ggx_g1(alpha, wi) / (4.0 * wo.z));
+    let pdf = ggx_pdf_visible(alpha, wo, wm) / (4.0 * c);
+    return EvalPdf(select(vec3<f32>(0.0), f, is_finite3(f)), select(0.0, max(pdf, 0.0), is_finite_f(pdf)));
+}
+
+fn rough_conductor_sample(m: Material, wo: vec3<f32>, u: vec2<f32>) -> BsdfSample {
+    let alpha = max(m.a.w, 1e-4);
+    let wm = ggx_sample_visible(alpha, wo, u);
+    let wi = 2.0 * dot(wo, wm) * wm - wo;
+    if wi.z <= COS_EPS {
+        return no_sample();
+    }
+    let c = dot(wo, wm);
+    let pdf = ggx_pdf_visible(alpha, wo, wm) / (4.0 * c);
+    // f cos / pdf = F G1(wi) (the visible-normal density cancels D and G1(wo)).
+    let weight = conductor_fresnel(m, c) * m.a.xyz * ggx_g1(alpha, wi);
+    return BsdfSample(true, wi, weight, pdf, false, 1.0);
 }
 
 fn refract_dir(w: vec3<f32>, eta_in: f32) -> vec4<f32> {
@@ -770,6 +861,11 @@ fn bsdf_sample(m: Material, wo: vec3<f32>, u1: f32, u2: vec2<f32>) -> BsdfSample
         s = BsdfSample(true, wi, m.a.xyz, wi.z * INV_PI, false, 1.0);
     } else if m.kind == 2u {
         s = BsdfSample(true, vec3<f32>(-up.x, -up.y, up.z), conductor_fresnel(m, up.z) * m.a.xyz, 1.0, true, 1.0);
+    } else if m.kind == 4u {
+        s = rough_conductor_sample(m, up, u2);
+        if !s.ok {
+            return s;
+        }
     } else {
         return no_sample();
     }

@@ -289,16 +289,182 @@ fn refuses_what_it_does_not_implement_by_name() {
     let e = glint_gpu::check(&cornell(), &whitted).expect_err("only the path integrator");
     assert!(e.to_string().contains("whitted"), "{e}");
     let mut scene = cornell();
-    let gold = scene.add_material(
-        "gold",
-        Material::Conductor {
-            eta: Vec3::ONE,
-            k: Vec3::ONE,
+    let frosted = scene.add_material(
+        "frosted",
+        Material::RoughGlass {
+            ior: 1.5,
             tint: Vec3::ONE,
-            roughness: Texture::Constant(Vec3::splat(0.3)),
+            roughness: 0.3,
         },
     );
-    scene.add_object("ring", Shape::Sphere(Sphere::new(Vec3::ZERO, 0.1)), gold);
-    let e = glint_gpu::check(&scene, &path(1, 0)).expect_err("rough conductors are not implemented");
-    assert!(e.to_string().contains("material 'gold'"), "{e}");
+    scene.add_object("ring", Shape::Sphere(Sphere::new(Vec3::ZERO, 0.1)), frosted);
+    let e = glint_gpu::check(&scene, &path(1, 0)).expect_err("rough glass is not implemented");
+    assert!(e.to_string().contains("material 'frosted'"), "{e}");
+}
+
+/// A unit cube mesh [-0.5, 0.5]^3 (flat faces, outward counter-clockwise winding).
+fn cube_mesh() -> std::sync::Arc<glint_core::mesh::Mesh> {
+    let p: Vec<Vec3> = (0..8)
+        .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) - Vec3::splat(0.5))
+        .collect();
+    let faces = [
+        [0, 2, 3, 1], // -z
+        [4, 5, 7, 6], // +z
+        [0, 1, 5, 4], // -y
+        [2, 6, 7, 3], // +y
+        [0, 4, 6, 2], // -x
+        [1, 3, 7, 5], // +x
+    ];
+    let tris = faces
+        .iter()
+        .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
+        .collect();
+    let (mesh, _) = glint_core::mesh::Mesh::new(p, tris, None, None).expect("a cube");
+    std::sync::Arc::new(mesh)
+}
+
+/// A UV sphere of radius 1 with smooth vertex normals (the terminator fix matters here).
+fn smooth_sphere_mesh(rings: u32, segments: u32) -> std::sync::Arc<glint_core::mesh::Mesh> {
+    let mut p = Vec::new();
+    for r in 0..=rings {
+        let theta = std::f32::consts::PI * r as f32 / rings as f32;
+        for s in 0..segments {
+            let phi = 2.0 * std::f32::consts::PI * s as f32 / segments as f32;
+            p.push(Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin()));
+        }
+    }
+    let idx = |r: u32, s: u32| r * segments + s % segments;
+    let mut tris = Vec::new();
+    for r in 0..rings {
+        for s in 0..segments {
+            let (a, b, c, d) = (idx(r, s), idx(r, s + 1), idx(r + 1, s + 1), idx(r + 1, s));
+            tris.push([a, b, c]);
+            tris.push([a, c, d]);
+        }
+    }
+    let normals = p.clone();
+    let (mesh, _) = glint_core::mesh::Mesh::new(p, tris, Some(normals), None).expect("a sphere mesh");
+    std::sync::Arc::new(mesh)
+}
+
+/// An open scene of everything else the kernel implements: a ground plane, instanced and
+/// rotated cube meshes (diffuse, rough copper), a smooth sphere mesh of gold (smooth
+/// complex-IOR conductor), an emitting
+/// mesh panel, point, spot and directional lights, a gradient sky, a thin-lens camera.
+fn gallery() -> (Scene, Camera) {
+    use glam::{Affine3A, Quat};
+    use glint_core::shape::{Instance, Plane};
+    let mut s = Scene::new();
+    let grey = diffuse(&mut s, "grey", Vec3::splat(0.5));
+    let orange = diffuse(&mut s, "orange", Vec3::new(0.8, 0.4, 0.1));
+    let (eta, k) = glint_core::bsdf::conductor_preset("gold").expect("gold");
+    let gold = s.add_material(
+        "gold",
+        Material::Conductor {
+            eta,
+            k,
+            tint: Vec3::ONE,
+            roughness: Texture::Constant(Vec3::ZERO),
+        },
+    );
+    let (eta, k) = glint_core::bsdf::conductor_preset("copper").expect("copper");
+    let copper = s.add_material(
+        "brushed copper",
+        Material::Conductor {
+            eta,
+            k,
+            tint: Vec3::ONE,
+            roughness: Texture::Constant(Vec3::splat(0.25)),
+        },
+    );
+    let plane = Plane::new(Vec3::ZERO, Vec3::Y).expect("a plane");
+    s.add_object("ground", Shape::Plane(plane), grey);
+    let cube = Shape::Mesh(cube_mesh());
+    for (i, (t, angle, scale)) in [
+        (Vec3::new(-0.8, 0.3, 0.0), 0.5f32, 0.6f32),
+        (Vec3::new(0.9, 0.4, -0.4), -0.3, 0.8),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let m = Affine3A::from_scale_rotation_translation(Vec3::splat(scale), Quat::from_rotation_y(angle), t);
+        let inst = Instance::new(cube.clone(), m).expect("an invertible transform");
+        let m = if i == 0 { orange } else { copper };
+        s.add_object(format!("cube {i}"), Shape::Instance(std::sync::Arc::new(inst)), m);
+    }
+    let ball = Instance::new(
+        Shape::Mesh(smooth_sphere_mesh(12, 24)),
+        Affine3A::from_scale_rotation_translation(Vec3::splat(0.45), Quat::IDENTITY, Vec3::new(0.1, 0.45, 0.5)),
+    )
+    .expect("an invertible transform");
+    s.add_object("gold ball", Shape::Instance(std::sync::Arc::new(ball)), gold);
+    let panel = Instance::new(
+        Shape::Mesh(cube_mesh()),
+        Affine3A::from_scale_rotation_translation(Vec3::new(0.8, 0.05, 0.8), Quat::IDENTITY, Vec3::new(0.0, 2.2, 0.0)),
+    )
+    .expect("an invertible transform");
+    let lamp = s.add_object("panel", Shape::Instance(std::sync::Arc::new(panel)), grey);
+    s.add_emitter(lamp, Vec3::splat(4.0), false).expect("the panel emits");
+    s.add_light(
+        "bulb",
+        Light::Point {
+            position: Vec3::new(-1.5, 1.5, 1.5),
+            intensity: Vec3::new(2.0, 1.5, 1.0),
+        },
+    );
+    s.add_light(
+        "spot",
+        Light::Spot {
+            position: Vec3::new(1.5, 2.0, 1.0),
+            direction: Vec3::new(-0.5, -1.0, -0.3).normalize(),
+            intensity: Vec3::new(1.0, 2.0, 4.0),
+            cos_falloff_start: 0.95,
+            cos_cutoff: 0.85,
+        },
+    );
+    s.add_light(
+        "sun",
+        Light::Directional {
+            direction: Vec3::new(0.3, -1.0, -0.4).normalize(),
+            irradiance: Vec3::splat(1.5),
+        },
+    );
+    s.sky = Sky::Gradient {
+        horizon: Vec3::new(0.6, 0.7, 0.8),
+        zenith: Vec3::new(0.1, 0.2, 0.5),
+        ground: Vec3::splat(0.1),
+    };
+    let cam = Camera::new(
+        Vec3::new(0.0, 1.4, 3.5),
+        Vec3::new(0.0, 0.4, 0.0),
+        Vec3::Y,
+        40.0,
+        64,
+        64,
+    )
+    .and_then(|c| c.with_lens(0.05, 3.4))
+    .expect("a valid camera");
+    (s, cam)
+}
+
+#[test]
+fn meshes_instances_and_every_light_agree_with_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    // The same test as for the Cornell box, on the gallery: meshes through the bottom-level
+    // trees, instance transforms, smooth normals, the complex Fresnel, every light kind and
+    // the gradient sky, the thin lens.
+    let (scene, cam) = gallery();
+    let gpu_film = render(&scene, &cam, &path(32, 21));
+    let mut cpu_scene = scene.clone();
+    cpu_scene.build_accel(glint_core::scene::Accel::default());
+    let (cpu_film, _) = glint_core::render::render(&cpu_scene, &cam, &path(32, 22), &|_| {}).expect("the CPU renders");
+    let (q, z) = block_statistic(&gpu_film, &cpu_film);
+    eprintln!(
+        "gallery, GPU vs CPU: q = {q:.3}, z = {z:.2?}; means {} vs {}",
+        gpu_film.mean(),
+        cpu_film.mean()
+    );
+    assert!(q <= 1.5 && z.iter().all(|z| z.abs() <= 4.5), "q = {q}, z = {z:?}");
 }

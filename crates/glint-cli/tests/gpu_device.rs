@@ -1,0 +1,104 @@
+//! `glint render --device gpu`, `glint info --devices` and `glint bench gpu` end to end. The
+//! refusals need no adapter (they come before the device is opened); the renders do, and
+//! are skipped (saying so) where wgpu finds none.
+
+#[path = "../../glint-io/tests/common/skip.rs"]
+mod skip;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn glint(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_glint"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("glint runs")
+}
+
+fn scene(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenes")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn the_gpu_refuses_what_it_does_not_implement_by_name() {
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    // The showcase asks for the Whitted integrator and has a checker texture.
+    let o = glint(&["render", &scene("showcase.toml"), "--device", "gpu"], dir.path());
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("whitted integrator"), "{}", stderr(&o));
+    let o = glint(
+        &[
+            "render",
+            &scene("showcase.toml"),
+            "--device",
+            "gpu",
+            "--integrator",
+            "path",
+        ],
+        dir.path(),
+    );
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("checker textures") && stderr(&o).contains("material '"),
+        "{}",
+        stderr(&o)
+    );
+    let o = glint(
+        &[
+            "render",
+            &scene("cornell.toml"),
+            "--device",
+            "gpu",
+            "--integrator",
+            "path",
+            "--aux",
+        ],
+        dir.path(),
+    );
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--aux"), "{}", stderr(&o));
+}
+
+#[test]
+fn renders_the_cornell_box_on_the_gpu_or_says_how_to_get_an_adapter() {
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let o = glint(
+        &[
+            "render",
+            &scene("cornell.toml"),
+            "--device",
+            "gpu",
+            "--integrator",
+            "path",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "--spp",
+            "2",
+            "-o",
+            "c.png",
+        ],
+        dir.path(),
+    );
+    if !o.status.success() && stderr(&o).contains("mesa-vulkan-drivers") {
+        skip::skip("no GPU adapter: glint render --device gpu said how to get one");
+        return;
+    }
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.path().join("c.png").is_file());
+    assert!(stderr(&o).contains("GPU:"), "{}", stderr(&o));
+    let o = glint(&["info", "--devices", "--json"], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert!(!v["adapters"].as_array().expect("a list").is_empty());
+}
