@@ -78,7 +78,8 @@ pub struct GpuTri {
 pub struct GpuMaterial {
     pub kind: u32,
     pub fresnel: u32,
-    pub pad: [u32; 2],
+    pub checker: u32,
+    pub pad: u32,
     pub a: [f32; 4],
     pub eta: [f32; 4],
     pub k: [f32; 4],
@@ -110,6 +111,7 @@ const PLANE: u32 = 2;
 const MESH: u32 = 3;
 const TWO_SIDED: u32 = 1;
 const HAS_NORMALS: u32 = 2;
+const HAS_UVS: u32 = 4;
 /// Objects a top-level leaf holds; triangles a bottom-level leaf holds.
 const OBJECT_LEAF: usize = 2;
 const TRIANGLE_LEAF: usize = 4;
@@ -241,8 +243,9 @@ struct Geometry {
     objects: Vec<GpuObject>,
     nodes: Vec<GpuNode>,
     tris: Vec<GpuTri>,
-    /// A mesh's root node (in `nodes`), by the address of its shared data.
-    meshes: HashMap<*const Mesh, u32>,
+    /// A mesh's root node (in `nodes`) and whether it has uvs, by the address of its
+    /// shared data.
+    meshes: HashMap<*const Mesh, (u32, bool)>,
 }
 
 impl Geometry {
@@ -282,10 +285,14 @@ impl Geometry {
                 if mesh.has_normals() {
                     g.flags |= HAS_NORMALS;
                 }
-                g.root = self.mesh_root(mesh).ok_or_else(|| Unsupported {
+                let (root, has_uvs) = self.mesh_root(mesh).ok_or_else(|| Unsupported {
                     feature: "a mesh tree deeper than the kernel's stack, or a mesh without triangles".into(),
                     user: who(),
                 })?;
+                g.root = root;
+                if has_uvs {
+                    g.flags |= HAS_UVS;
+                }
             }
             Shape::Instance(_) => unreachable!("unwrap_instance removes every instance"),
         }
@@ -293,13 +300,13 @@ impl Geometry {
         Ok(())
     }
 
-    /// The root node of `mesh`'s tree, built on first use; `None` when it has no triangles
-    /// or its tree is too deep for the kernel.
-    fn mesh_root(&mut self, mesh: &Arc<Mesh>) -> Option<u32> {
-        if let Some(&root) = self.meshes.get(&Arc::as_ptr(mesh)) {
-            return Some(root);
+    /// The root node of `mesh`'s tree, built on first use, and whether the mesh has uvs;
+    /// `None` when it has no triangles or its tree is too deep for the kernel.
+    fn mesh_root(&mut self, mesh: &Arc<Mesh>) -> Option<(u32, bool)> {
+        if let Some(&known) = self.meshes.get(&Arc::as_ptr(mesh)) {
+            return Some(known);
         }
-        let (positions, normals, _) = mesh.corners();
+        let (positions, normals, uvs) = mesh.corners();
         let n = positions.len() / 3;
         if n == 0 {
             return None;
@@ -316,11 +323,12 @@ impl Geometry {
         // Triangles in leaf order, so that a leaf's `a` indexes them directly.
         for &k in &tree.order {
             let k = k as usize;
-            let corner = |i: usize| positions[3 * k + i].extend(0.0).to_array();
+            // A corner's uv rides in the w components: (position.w, normal.w).
+            let uv = |i: usize| uvs.as_ref().map_or(glam::Vec2::ZERO, |uv| uv[3 * k + i]);
+            let corner = |i: usize| positions[3 * k + i].extend(uv(i).x).to_array();
             let normal = |i: usize| {
-                normals
-                    .as_ref()
-                    .map_or([0.0; 4], |ns| ns[3 * k + i].extend(0.0).to_array())
+                let n = normals.as_ref().map_or(Vec3::ZERO, |ns| ns[3 * k + i]);
+                n.extend(uv(i).y).to_array()
             };
             self.tris.push(GpuTri {
                 v: [corner(0), corner(1), corner(2)],
@@ -335,8 +343,9 @@ impl Geometry {
             }
             self.nodes.push(node);
         }
-        self.meshes.insert(Arc::as_ptr(mesh), node_base);
-        Some(node_base)
+        let known = (node_base, uvs.is_some());
+        self.meshes.insert(Arc::as_ptr(mesh), known);
+        Some(known)
     }
 }
 
@@ -419,6 +428,15 @@ fn flatten_material(m: &Material, name: &str) -> Result<GpuMaterial, Unsupported
     let who = || format!("material '{name}'");
     match m {
         Material::Emissive { .. } => g.kind = 0,
+        Material::Diffuse {
+            albedo: Texture::Checker { a, b, scale },
+        } => {
+            // The kernel looks the squares up at the hit's uv (and clamps, as Material::bsdf).
+            g.kind = 1;
+            g.checker = 1;
+            (g.a, g.eta) = (a.extend(0.0).to_array(), b.extend(0.0).to_array());
+            g.k = [*scale, 0.0, 0.0, 0.0];
+        }
         Material::Diffuse { albedo } => {
             g.kind = 1;
             g.a = constant(albedo, "albedo", name)?

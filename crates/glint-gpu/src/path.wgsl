@@ -40,7 +40,7 @@ struct Object {
     kind: u32,       // 0 sphere, 1 quad, 2 plane, 3 mesh
     material: u32,
     light: u32,      // NONE or the light it is the surface of
-    flags: u32,      // 1: two-sided, 2: mesh with vertex normals
+    flags: u32,      // 1: two-sided, 2: mesh with vertex normals, 4: mesh with uvs
     root: u32,       // mesh: its BVH root node
     pad0: u32,
     extent: f32,     // as Shape::extent (ray offsets)
@@ -53,6 +53,7 @@ struct Object {
     nrm: array<vec4<f32>, 3>,  // rows of the normal matrix
 }
 
+// A triangle; with flag 4 of its object, the corners' uvs are in (v.w, n.w).
 struct Tri {
     v0: vec4<f32>,
     v1: vec4<f32>,
@@ -66,7 +67,7 @@ struct Material {
     kind: u32,       // 0 black (emitter), 1 diffuse, 2 conductor (smooth), 3 dielectric (smooth),
                      // 4 rough conductor (GGX)
     fresnel: u32,    // conductor: 0 reflectance 1 (mirror), 1 complex IOR
-    pad0: u32,
+    checker: u32,    // diffuse: 1 when the albedo is a checker of a.xyz and eta.xyz, squares of k.x
     pad1: u32,
     a: vec4<f32>,    // albedo / tint; w: dielectric eta, rough conductor GGX alpha
     eta: vec4<f32>,  // conductor eta
@@ -535,6 +536,8 @@ struct Surface {
     shading_point: vec3<f32>,
     normal: vec3<f32>,
     shading_normal: vec3<f32>,
+    // The shape's surface coordinates, as the CPU's shapes report them (textures read them).
+    uv: vec2<f32>,
 }
 
 fn local_surface(ob: Object, o: vec3<f32>, d: vec3<f32>, h: PrimHit) -> Surface {
@@ -546,18 +549,22 @@ fn local_surface(ob: Object, o: vec3<f32>, d: vec3<f32>, h: PrimHit) -> Surface 
             let n = select(vec3<f32>(0.0, 1.0, 0.0), dir / len, len > 0.0);
             // Re-projected onto the sphere, as Sphere::surface_at.
             let q = ob.p0.xyz + n * ob.p0.w;
-            return Surface(q, q, n, n);
+            let phi = atan2(n.z, n.x) + PI;
+            let theta = acos(clamp(n.y, -1.0, 1.0));
+            return Surface(q, q, n, n, vec2<f32>(phi, theta) * ob.p0.w);
         }
         case 1u: {
             let q = ob.p0.xyz + h.b1 * ob.p1.xyz + h.b2 * ob.p2.xyz;
             let n = normalize(cross(ob.p1.xyz, ob.p2.xyz));
-            return Surface(q, q, n, n);
+            return Surface(q, q, n, n, vec2<f32>(h.b1 * length(ob.p1.xyz), h.b2 * length(ob.p2.xyz)));
         }
         case 2u: {
-            let p = o + h.t * d;
             let n = ob.p1.xyz;
-            let q = p - n * dot(p - ob.p0.xyz, n);
-            return Surface(q, q, n, n);
+            let rel = o + h.t * d - ob.p0.xyz;
+            let f = basis(n);
+            let uv = vec2<f32>(dot(rel, f.s), dot(rel, f.t));
+            let q = ob.p0.xyz + uv.x * f.s + uv.y * f.t;
+            return Surface(q, q, n, n, uv);
         }
         default: {
             return triangle_surface(ob, h);
@@ -573,8 +580,12 @@ fn triangle_surface(ob: Object, h: PrimHit) -> Surface {
     let v2 = tri.v2.xyz;
     let point = b0 * v0 + h.b1 * v1 + h.b2 * v2;
     let normal = normalize(cross(v1 - v0, v2 - v0));
+    var uv = vec2<f32>(h.b1, h.b2);
+    if (ob.flags & 4u) != 0u {
+        uv = b0 * vec2<f32>(tri.v0.w, tri.n0.w) + h.b1 * vec2<f32>(tri.v1.w, tri.n1.w) + h.b2 * vec2<f32>(tri.v2.w, tri.n2.w);
+    }
     if (ob.flags & 2u) == 0u {
-        return Surface(point, point, normal, normal);
+        return Surface(point, point, normal, normal, uv);
     }
     let n = b0 * tri.n0.xyz + h.b1 * tri.n1.xyz + h.b2 * tri.n2.xyz;
     // Hanika's lift of the shading point onto the vertices' tangent planes, as Mesh::surface.
@@ -583,7 +594,7 @@ fn triangle_surface(ob: Object, h: PrimHit) -> Surface {
     let sp = select(point, lifted, is_finite3(lifted));
     let nl = length(n);
     let ns = select(normal, n / nl, nl > 0.0 && is_finite3(n / nl));
-    return Surface(point, sp, normal, ns);
+    return Surface(point, sp, normal, ns, uv);
 }
 
 fn lift(point: vec3<f32>, v: vec3<f32>, vn_in: vec3<f32>, normal: vec3<f32>) -> vec3<f32> {
@@ -599,7 +610,18 @@ fn surface(object: u32, o_w: vec3<f32>, d_w: vec3<f32>, h: PrimHit) -> Surface {
     let s = local_surface(ob, o, d, h);
     let n = normalize(xform_vector(ob.nrm, s.normal));
     let ns = normalize(xform_vector(ob.nrm, s.shading_normal));
-    return Surface(xform_point(ob.l2w, s.point), xform_point(ob.l2w, s.shading_point), n, ns);
+    return Surface(xform_point(ob.l2w, s.point), xform_point(ob.l2w, s.shading_point), n, ns, s.uv);
+}
+
+// The material at a surface point: a checker albedo looked up (Texture::Checker).
+fn material_at(index: u32, uv: vec2<f32>) -> Material {
+    var m = materials[index];
+    if m.checker == 1u {
+        let i = i32(floor(uv.x / m.k.x)) + i32(floor(uv.y / m.k.x));
+        let c = select(m.eta.xyz, m.a.xyz, (i & 1) == 0);
+        m.a = vec4<f32>(clamp(c, vec3<f32>(0.0), vec3<f32>(1.0)), 0.0);
+    }
+    return m;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -1259,7 +1281,7 @@ fn radiance(o_in: vec3<f32>, d_in: vec3<f32>) -> vec3<f32> {
         let ob = objects[hit.object];
         let s = surface(hit.object, o, d, hit.h);
         let wo_world = -d;
-        let m = materials[ob.material];
+        let m = material_at(ob.material, s.uv);
         if ob.light != NONE {
             let le = light_emitted(ob.light, s.normal, wo_world);
             if any(le != vec3<f32>(0.0)) {

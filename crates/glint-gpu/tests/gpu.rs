@@ -52,6 +52,15 @@ fn diffuse(scene: &mut Scene, name: &str, albedo: Vec3) -> u32 {
     )
 }
 
+fn checker(scene: &mut Scene, name: &str, a: Vec3, b: Vec3, scale: f32) -> u32 {
+    scene.add_material(
+        name,
+        Material::Diffuse {
+            albedo: Texture::Checker { a, b, scale },
+        },
+    )
+}
+
 fn path(spp: u32, seed: u64) -> RenderSettings {
     RenderSettings {
         spp,
@@ -159,11 +168,12 @@ fn same_seed_same_image_bit_for_bit() {
     assert_ne!(bits(&a), bits(&c), "seeds 7 and 8 gave the same image");
 }
 
-/// A Cornell-like box: red, green and white diffuse walls, a quad lamp under the ceiling, a
-/// white diffuse sphere, a mirror sphere and a glass sphere.
+/// A Cornell-like box: red, green and white diffuse walls (the back one a checker), a quad
+/// lamp under the ceiling, a checkered diffuse sphere, a mirror sphere and a glass sphere.
 fn cornell() -> Scene {
     let mut s = Scene::new();
     let white = diffuse(&mut s, "white", Vec3::splat(0.73));
+    let squares = checker(&mut s, "squares", Vec3::splat(0.73), Vec3::new(0.2, 0.2, 0.6), 0.25);
     let red = diffuse(&mut s, "red", Vec3::new(0.65, 0.05, 0.05));
     let green = diffuse(&mut s, "green", Vec3::new(0.12, 0.45, 0.15));
     let mirror = s.add_material("mirror", Material::Mirror { tint: Vec3::splat(0.9) });
@@ -179,10 +189,10 @@ fn cornell() -> Scene {
     let o = Vec3::new(-1.0, 0.0, -1.0);
     s.add_object("floor", q(o, z, x), white);
     s.add_object("ceiling", q(o + y, x, z), white);
-    s.add_object("back", q(o, x, y), white);
+    s.add_object("back", q(o, x, y), squares);
     s.add_object("left", q(o, y, z), red);
     s.add_object("right", q(o + x, z, y), green);
-    s.add_sphere("ball", Vec3::new(-0.45, 0.35, -0.3), 0.35, white);
+    s.add_sphere("ball", Vec3::new(-0.45, 0.35, -0.3), 0.35, squares);
     s.add_sphere("mirror ball", Vec3::new(0.45, 0.3, -0.5), 0.3, mirror);
     s.add_sphere("glass ball", Vec3::new(0.2, 0.25, 0.35), 0.25, glass);
     let lamp = Quad::new(Vec3::new(-0.3, 1.98, -0.3), Vec3::X * 0.6, Vec3::Z * 0.6).expect("a quad");
@@ -302,7 +312,7 @@ fn refuses_what_it_does_not_implement_by_name() {
     assert!(e.to_string().contains("material 'frosted'"), "{e}");
 }
 
-/// A unit cube mesh [-0.5, 0.5]^3 (flat faces, outward counter-clockwise winding).
+/// A unit cube mesh [-0.5, 0.5]^3 (flat faces, outward counter-clockwise winding, uvs).
 fn cube_mesh() -> std::sync::Arc<glint_core::mesh::Mesh> {
     let p: Vec<Vec3> = (0..8)
         .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) - Vec3::splat(0.5))
@@ -319,7 +329,9 @@ fn cube_mesh() -> std::sync::Arc<glint_core::mesh::Mesh> {
         .iter()
         .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
         .collect();
-    let (mesh, _) = glint_core::mesh::Mesh::new(p, tris, None, None).expect("a cube");
+    // uvs (x, z) + 0.5: the checker on a cube reads the mesh's own uvs.
+    let uvs = p.iter().map(|v| glam::Vec2::new(v.x, v.z) + 0.5).collect();
+    let (mesh, _) = glint_core::mesh::Mesh::new(p, tris, None, Some(uvs)).expect("a cube");
     std::sync::Arc::new(mesh)
 }
 
@@ -347,7 +359,7 @@ fn smooth_sphere_mesh(rings: u32, segments: u32) -> std::sync::Arc<glint_core::m
     std::sync::Arc::new(mesh)
 }
 
-/// An open scene of everything else the kernel implements: a ground plane, instanced and
+/// An open scene of everything else the kernel implements: a checkered ground plane, instanced and
 /// rotated cube meshes (diffuse, rough copper), a smooth sphere mesh of gold (smooth
 /// complex-IOR conductor), an emitting
 /// mesh panel, point, spot and directional lights, a gradient sky, a thin-lens camera.
@@ -356,7 +368,14 @@ fn gallery() -> (Scene, Camera) {
     use glint_core::shape::{Instance, Plane};
     let mut s = Scene::new();
     let grey = diffuse(&mut s, "grey", Vec3::splat(0.5));
-    let orange = diffuse(&mut s, "orange", Vec3::new(0.8, 0.4, 0.1));
+    let orange = checker(
+        &mut s,
+        "orange checker",
+        Vec3::new(0.8, 0.4, 0.1),
+        Vec3::splat(0.9),
+        0.25,
+    );
+    let tiles = checker(&mut s, "tiles", Vec3::splat(0.7), Vec3::splat(0.2), 0.5);
     let (eta, k) = glint_core::bsdf::conductor_preset("gold").expect("gold");
     let gold = s.add_material(
         "gold",
@@ -378,7 +397,7 @@ fn gallery() -> (Scene, Camera) {
         },
     );
     let plane = Plane::new(Vec3::ZERO, Vec3::Y).expect("a plane");
-    s.add_object("ground", Shape::Plane(plane), grey);
+    s.add_object("ground", Shape::Plane(plane), tiles);
     let cube = Shape::Mesh(cube_mesh());
     for (i, (t, angle, scale)) in [
         (Vec3::new(-0.8, 0.3, 0.0), 0.5f32, 0.6f32),
