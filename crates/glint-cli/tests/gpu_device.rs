@@ -31,24 +31,18 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn the_gpu_refuses_what_it_does_not_implement_by_name() {
     let dir = tempfile::tempdir().expect("a temporary folder");
-    // The showcase asks for the Whitted integrator and has a checker texture.
+    // The showcase asks for the Whitted integrator; materials.toml has a sun-and-sky.
     let o = glint(&["render", &scene("showcase.toml"), "--device", "gpu"], dir.path());
     assert!(!o.status.success());
     assert!(stderr(&o).contains("whitted integrator"), "{}", stderr(&o));
+    let materials = scene("materials.toml");
     let o = glint(
-        &[
-            "render",
-            &scene("showcase.toml"),
-            "--device",
-            "gpu",
-            "--integrator",
-            "path",
-        ],
+        &["render", &materials, "--device", "gpu", "--integrator", "path"],
         dir.path(),
     );
     assert!(!o.status.success());
     assert!(
-        stderr(&o).contains("checker textures") && stderr(&o).contains("material '"),
+        stderr(&o).contains("sun-and-sky") && stderr(&o).contains("the sky"),
         "{}",
         stderr(&o)
     );
