@@ -593,6 +593,45 @@ fn many_spheres_agrees_with_mitsuba() {
     guard("many-spheres");
 }
 
+/// The guard for the GPU path tracer (glint-gpu, docs/gpu.md): the same scene, settings,
+/// statistic and thresholds; its sampler is a per-sample hash stream rather than Sobol, which
+/// the statistic does not assume (it estimates the noise from the difference image). Skipped,
+/// saying so, where wgpu finds no adapter (lavapipe, `mesa-vulkan-drivers`, is one).
+fn gpu_guard(name: &'static str) {
+    let Some(peers) = peers() else { return };
+    let gpu = match glint_gpu::Gpu::new() {
+        Ok(gpu) => gpu,
+        Err(glint_gpu::GpuError::NoAdapter(e)) => {
+            common::skip(&format!("{}: {e}", glint_gpu::NO_ADAPTER_HINT));
+            return;
+        }
+        Err(e) => panic!("an adapter exists but the GPU could not be set up: {e}"),
+    };
+    let peer = load(&peers, name);
+    let (w, h) = (peer.sf.camera.width as usize, peer.sf.camera.height as usize);
+    let t = std::time::Instant::now();
+    let s = settings(&peer, spp_of(name), 1);
+    let (film, stats) = gpu
+        .render(&peer.sf.scene, &peer.sf.camera, &s, &|_| {})
+        .unwrap_or_else(|e| panic!("{name} on the GPU: {e}"));
+    assert_eq!(stats.non_finite_samples, 0, "{name}");
+    let v = compare(w, h, &film.pixels, &peer.reference);
+    eprintln!(
+        "{name}: GPU ({}) {w}x{h} at {} spp ({:.1} s): {v}",
+        gpu.adapter().name,
+        spp_of(name),
+        t.elapsed().as_secs_f64()
+    );
+    assert!(v.passes(), "{name}: the GPU disagrees with the Mitsuba reference: {v}");
+    let dark = compare(w, h, &scaled(&film.pixels, 0.98), &peer.reference);
+    assert!(!dark.passes(), "{name}: the GPU image x 0.98 passes the guard: {dark}");
+}
+
+#[test]
+fn cornell_on_the_gpu_agrees_with_mitsuba() {
+    gpu_guard("cornell");
+}
+
 /// Renders `name` with `BUG` and asserts that the guard rejects it.
 fn missing_weight_fails<const BUG: u8>(name: &'static str, label: &str) {
     let Some(peers) = peers() else { return };
