@@ -632,6 +632,16 @@ fn cornell_on_the_gpu_agrees_with_mitsuba() {
     gpu_guard("cornell");
 }
 
+/// Ignored to keep the suite short on lavapipe (22 s on a quiet 2-core machine, more under
+/// load: run it with `--ignored`; it passed: q 0.675, z -0.11 +0.47 +0.44, mean ratio 1.0000):
+/// seed-spheres uses only what the kernel implements (glass, mirrors, a point light, a
+/// constant environment), so it is the next scene to guard by default once a real GPU runs CI.
+#[test]
+#[ignore]
+fn seed_spheres_on_the_gpu_agrees_with_mitsuba() {
+    gpu_guard("seed-spheres");
+}
+
 /// Renders `name` with `BUG` and asserts that the guard rejects it.
 fn missing_weight_fails<const BUG: u8>(name: &'static str, label: &str) {
     let Some(peers) = peers() else { return };
