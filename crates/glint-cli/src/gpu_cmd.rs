@@ -53,10 +53,13 @@ pub fn render_scene(
     refuse_cpu_only_flags(args, sf)?;
     glint_gpu::check(&sf.scene, &sf.render).map_err(|e| e.to_string())?;
     let gpu = glint_gpu::Gpu::new().map_err(|e| e.to_string())?;
+    let (w, h) = (sf.camera.width as u64, sf.camera.height as u64);
+    let progress = crate::progress::RenderProgress::with_label(sf.render.spp as u64 * w * h, args.quiet, "");
     let start = Instant::now();
     let (film, stats) = gpu
-        .render(&sf.scene, &sf.camera, &sf.render, &|_| {})
+        .render(&sf.scene, &sf.camera, &sf.render, &|p| progress.update(p))
         .map_err(|e| e.to_string())?;
+    progress.finish();
     let seconds = start.elapsed().as_secs_f64();
     write_image(output, film.width, film.height, &film.pixels, tonemap, exposure).map_err(|e| e.to_string())?;
     if !args.quiet {

@@ -399,3 +399,53 @@ fn read<T: Pod>(gpu: &Gpu, buffer: &wgpu::Buffer) -> Result<Vec<T>, GpuError> {
     staging.unmap();
     Ok(data)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The kernel's camera_ray (pinhole), in Rust, from the parameters it reads.
+    fn kernel_ray(p: &Params, x: f32, y: f32) -> Vec3 {
+        let v = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
+        let sx = (2.0 * x / p.dims[0] as f32 - 1.0) * p.right[3];
+        let sy = (1.0 - 2.0 * y / p.dims[1] as f32) * p.up[3];
+        (v(p.forward) + sx * v(p.right) + sy * v(p.up)).normalize()
+    }
+
+    #[test]
+    fn the_kernel_camera_frame_is_the_cpu_camera_frame() {
+        // The camera's frame is private to glint-core; Params derives it again: they must agree.
+        let cam = Camera::new(
+            Vec3::new(1.0, 2.0, 3.0),
+            Vec3::new(-0.5, 0.2, 0.1),
+            Vec3::Y,
+            50.0,
+            40,
+            30,
+        )
+        .unwrap();
+        let flat = FlatScene::new(&Scene::new()).unwrap();
+        let p = Params::new(&flat, &cam, &RenderSettings::default());
+        for (x, y) in [(0.0, 0.0), (20.0, 15.0), (39.5, 3.25), (7.0, 29.9)] {
+            let (a, b) = (kernel_ray(&p, x, y), cam.ray(x, y).dir);
+            assert!((a - b).abs().max_element() < 1e-6, "({x}, {y}): {a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn settings_the_kernel_lacks_are_refused_by_name() {
+        let path = RenderSettings {
+            integrator: Integrator::Path,
+            ..RenderSettings::default()
+        };
+        assert!(check_settings(&path).is_ok());
+        let adaptive = RenderSettings {
+            noise_threshold: Some(0.01),
+            ..path
+        };
+        let e = check_settings(&adaptive).unwrap_err().to_string();
+        assert!(e.contains("adaptive sampling"), "{e}");
+        let zero = RenderSettings { spp: 0, ..path };
+        assert!(matches!(check_settings(&zero), Err(GpuError::Settings(_))));
+    }
+}
