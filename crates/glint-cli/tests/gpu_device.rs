@@ -31,7 +31,7 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn the_gpu_refuses_what_it_does_not_implement_by_name() {
     let dir = tempfile::tempdir().expect("a temporary folder");
-    // The showcase asks for the Whitted integrator; materials.toml has a sun-and-sky.
+    // The showcase asks for the Whitted integrator; materials.toml has plastic and rough glass.
     let o = glint(&["render", &scene("showcase.toml"), "--device", "gpu"], dir.path());
     assert!(!o.status.success());
     assert!(stderr(&o).contains("whitted integrator"), "{}", stderr(&o));
@@ -42,7 +42,7 @@ fn the_gpu_refuses_what_it_does_not_implement_by_name() {
     );
     assert!(!o.status.success());
     assert!(
-        stderr(&o).contains("sun-and-sky") && stderr(&o).contains("the sky"),
+        stderr(&o).contains("does not implement") && stderr(&o).contains("(used by material '"),
         "{}",
         stderr(&o)
     );

@@ -213,6 +213,8 @@ struct Params {
     sky_b: [f32; 4],
     sky_c: [f32; 4],
     misc: [u32; 4],
+    sun_d: [f32; 4],
+    sun_l: [f32; 4],
 }
 
 impl Params {
@@ -258,6 +260,8 @@ impl Params {
             sky_b: v4(flat.sky.colours[1], 0.0),
             sky_c: v4(flat.sky.colours[2], 0.0),
             misc: [flat.first_unbounded, 0, 0, 0],
+            sun_d: flat.sky.sun_d,
+            sun_l: flat.sky.sun_l,
         }
     }
 }

@@ -118,11 +118,15 @@ const TRIANGLE_LEAF: usize = 4;
 /// The traversal stack of path.wgsl (`STACK`): a deeper tree is refused.
 pub const MAX_DEPTH: usize = 40;
 
-/// The sky as the kernel reads it: kind (0 constant, 1 gradient) and three colours.
+/// The sky as the kernel reads it: kind (0 constant, 1 gradient, 2 gradient and sun) and
+/// three colours; for a sun, its direction and 1 - cos(angular radius), its radiance and the
+/// probability of sampling its cone.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GpuSky {
     pub kind: u32,
     pub colours: [Vec3; 3],
+    pub sun_d: [f32; 4],
+    pub sun_l: [f32; 4],
     /// Probability of picking the sky in next-event estimation.
     pub pmf: f32,
 }
@@ -375,6 +379,7 @@ fn set_transforms(g: &mut GpuObject, world_from_local: Affine3A) {
 }
 
 fn flatten_sky(sky: &Sky) -> Result<GpuSky, Unsupported> {
+    let (mut sun_d, mut sun_l) = ([0.0; 4], [0.0; 4]);
     let (kind, colours) = match *sky {
         Sky::Constant(c) => (0, [c, Vec3::ZERO, Vec3::ZERO]),
         Sky::Gradient {
@@ -382,14 +387,42 @@ fn flatten_sky(sky: &Sky) -> Result<GpuSky, Unsupported> {
             zenith,
             ground,
         } => (1, [horizon, zenith, ground]),
+        Sky::Sun {
+            horizon,
+            zenith,
+            ground,
+            sun,
+        } => {
+            sun_d = sun.direction.extend(sun.one_minus_cos).to_array();
+            sun_l = sun
+                .radiance
+                .extend(sun_probability(horizon, zenith, ground, sun))
+                .to_array();
+            (2, [horizon, zenith, ground])
+        }
         Sky::Map(_) => return refuse("environment maps", "the sky"),
-        Sky::Sun { .. } => return refuse("the sun-and-sky model", "the sky"),
     };
     Ok(GpuSky {
         kind,
         colours,
+        sun_d,
+        sun_l,
         pmf: 0.0,
     })
+}
+
+/// How often the sky's sampling aims at the sun: Sky::sun_probability (private to the core),
+/// the sun's share of the sky's power within [0.05, 0.95].
+fn sun_probability(horizon: Vec3, zenith: Vec3, ground: Vec3, sun: glint_core::sky::SunDisc) -> f32 {
+    let lum = |c: Vec3| glint_core::math::luminance(c).max(0.0);
+    let sun_power = lum(sun.radiance) * 2.0 * std::f32::consts::PI * sun.one_minus_cos;
+    let sky_power = lum(0.5 * ground + 0.5 * horizon.lerp(zenith, 2.0 / 3.0)) * 4.0 * std::f32::consts::PI;
+    let p = sun_power / (sun_power + sky_power);
+    if p.is_finite() {
+        p.clamp(0.05, 0.95)
+    } else {
+        0.5
+    }
 }
 
 fn flatten_materials(scene: &Scene) -> Result<Vec<GpuMaterial>, Unsupported> {

@@ -9,7 +9,7 @@
 //! docs/gpu.md. In short: the path integrator with next-event estimation and MIS, Russian
 //! roulette; spheres, quads, planes, triangle meshes (smooth normals too) and instances of
 //! them (two-level BVH); diffuse, mirror, smooth conductor and smooth dielectric materials;
-//! point, spot, directional, sphere, quad and mesh lights; constant and gradient skies; the
+//! point, spot, directional, sphere, quad and mesh lights; constant, gradient and sun skies; the
 //! box filter; pinhole and thin-lens cameras.
 //!
 //! The kernel is a megakernel (one invocation follows one sample's whole path), not a

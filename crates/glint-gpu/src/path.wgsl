@@ -18,10 +18,12 @@ struct Params {
     right: vec4<f32>,  // w: half width of the image plane at distance 1
     up: vec4<f32>,     // w: half height
     lens: vec4<f32>,   // aperture radius, focus distance
-    sky_a: vec4<f32>,  // constant: the radiance; gradient: horizon
-    sky_b: vec4<f32>,  // gradient: zenith
-    sky_c: vec4<f32>,  // gradient: ground
+    sky_a: vec4<f32>,  // constant: the radiance; gradient and sun: horizon
+    sky_b: vec4<f32>,  // gradient and sun: zenith
+    sky_c: vec4<f32>,  // gradient and sun: ground
     misc: vec4<u32>,   // first unbounded object in `indices`
+    sun_d: vec4<f32>,  // sun sky: the sun's direction; w: 1 - cos of its angular radius
+    sun_l: vec4<f32>,  // sun sky: the sun's radiance; w: the probability of sampling its cone
 }
 
 // A BVH node: an interior node (count 0) has its children at `a` and `a + 1`; a leaf holds
@@ -625,23 +627,48 @@ fn material_at(index: u32, uv: vec2<f32>) -> Material {
 }
 
 // ---------------------------------------------------------------------------------------
-// Sky (crates/glint-core/src/sky.rs): 0 constant, 1 gradient
+// Sky (crates/glint-core/src/sky.rs): 0 constant, 1 gradient, 2 gradient with a sun disc
 // ---------------------------------------------------------------------------------------
 
-fn sky_radiance(d: vec3<f32>) -> vec3<f32> {
+fn in_sun(d: vec3<f32>) -> bool {
+    return 1.0 - dot(d, P.sun_d.xyz) <= P.sun_d.w;
+}
+
+fn sky_radiance(d_in: vec3<f32>) -> vec3<f32> {
     if P.opts.y == 0u {
         return P.sky_a.xyz;
     }
-    let y = normalize(d).y;
-    if y >= 0.0 {
-        return mix(P.sky_a.xyz, P.sky_b.xyz, sqrt(y));
+    let d = normalize(d_in);
+    if P.opts.y == 2u && in_sun(d) {
+        return P.sun_l.xyz;
+    }
+    if d.y >= 0.0 {
+        return mix(P.sky_a.xyz, P.sky_b.xyz, sqrt(d.y));
     }
     return P.sky_c.xyz;
 }
 
-fn sky_pdf() -> f32 {
-    // Uniform over the sphere; zero for a black sky (P.fopts.w is then 0 too).
+// Sky::pdf: uniform over the sphere (zero for a black sky, whose pick probability P.fopts.w
+// is zero too); with a sun, a mixture of its cone (probability P.sun_l.w) and the sphere.
+fn sky_pdf(d: vec3<f32>) -> f32 {
+    if P.opts.y == 2u {
+        let p = P.sun_l.w;
+        let cone = select(0.0, p / (2.0 * PI * P.sun_d.w), in_sun(d));
+        return cone + (1.0 - p) / (4.0 * PI);
+    }
     return select(0.0, 1.0 / (4.0 * PI), P.fopts.w > 0.0);
+}
+
+// Sky::sample's direction: u.x picks the sun's cone or the sphere and is reused inside.
+fn sky_sample(u: vec2<f32>) -> vec3<f32> {
+    if P.opts.y == 2u {
+        let p = P.sun_l.w;
+        if u.x < p {
+            return sample_cone(P.sun_d.xyz, P.sun_d.w, vec2<f32>(min(u.x / p, 1.0), u.y));
+        }
+        return sample_sphere(vec2<f32>(min((u.x - p) / (1.0 - p), 1.0), u.y));
+    }
+    return sample_sphere(u);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -984,8 +1011,8 @@ fn sample_light(li: u32, p: vec3<f32>, u: vec2<f32>) -> LightDraw {
             return sample_mesh_light(l, dr, p, u);
         }
         default: {
-            let wi = sample_sphere(u);
-            let pdf = sky_pdf();
+            let wi = sky_sample(u);
+            let pdf = sky_pdf(wi);
             if !(pdf > 0.0) {
                 return no_draw();
             }
@@ -1273,7 +1300,7 @@ fn radiance(o_in: vec3<f32>, d_in: vec3<f32>) -> vec3<f32> {
             let le = sky_radiance(d);
             var w = 1.0;
             if prev_ok && P.fopts.w > 0.0 {
-                w = power_heuristic(prev_pdf, P.fopts.w * sky_pdf());
+                w = power_heuristic(prev_pdf, P.fopts.w * sky_pdf(d));
             }
             l += beta * le * w;
             break;

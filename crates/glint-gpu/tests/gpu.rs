@@ -280,18 +280,6 @@ fn agrees_with_the_cpu_path_tracer_within_noise() {
 #[test]
 fn refuses_what_it_does_not_implement_by_name() {
     // No adapter needed: the refusal comes before the device.
-    let mut scene = cornell();
-    scene.sky = Sky::Sun {
-        horizon: Vec3::ONE,
-        zenith: Vec3::ONE,
-        ground: Vec3::ZERO,
-        sun: glint_core::sky::SunDisc::new(Vec3::Y, Vec3::ONE, 1.0).expect("a sun"),
-    };
-    let e = glint_gpu::check(&scene, &path(1, 0)).expect_err("the sun is not implemented");
-    assert!(
-        e.to_string().contains("sun") && e.to_string().contains("the sky"),
-        "{e}"
-    );
     let whitted = RenderSettings {
         integrator: Integrator::Whitted,
         ..path(1, 0)
@@ -464,6 +452,41 @@ fn gallery() -> (Scene, Camera) {
     .and_then(|c| c.with_lens(0.05, 3.4))
     .expect("a valid camera");
     (s, cam)
+}
+
+#[test]
+fn the_sun_and_sky_agrees_with_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    // Diffuse shapes on a ground plane under a sun and sky, no other light: the sky's
+    // radiance, its mixture sampling and density (no mirrors: their sun glints would make the
+    // noise too heavy-tailed for 32 spp).
+    let (_, cam) = gallery();
+    let mut scene = Scene::new();
+    let grey = diffuse(&mut scene, "grey", Vec3::splat(0.5));
+    let tiles = checker(&mut scene, "tiles", Vec3::splat(0.7), Vec3::new(0.6, 0.3, 0.2), 0.5);
+    let plane = glint_core::shape::Plane::new(Vec3::ZERO, Vec3::Y).expect("a plane");
+    scene.add_object("ground", Shape::Plane(plane), tiles);
+    scene.add_sphere("ball", Vec3::new(-0.3, 0.5, 0.0), 0.5, grey);
+    scene.add_sphere("small ball", Vec3::new(0.6, 0.25, 0.6), 0.25, grey);
+    scene.sky = Sky::Sun {
+        horizon: Vec3::new(0.6, 0.7, 0.8),
+        zenith: Vec3::new(0.1, 0.2, 0.5),
+        ground: Vec3::splat(0.1),
+        sun: glint_core::sky::SunDisc::new(Vec3::new(-0.4, 0.8, 0.5), Vec3::splat(3.0), 2.0).expect("a sun"),
+    };
+    let gpu_film = render(&scene, &cam, &path(32, 31));
+    let mut cpu_scene = scene.clone();
+    cpu_scene.build_accel(glint_core::scene::Accel::default());
+    let (cpu_film, _) = glint_core::render::render(&cpu_scene, &cam, &path(32, 32), &|_| {}).expect("the CPU renders");
+    let (q, z) = block_statistic(&gpu_film, &cpu_film);
+    eprintln!(
+        "sun, GPU vs CPU: q = {q:.3}, z = {z:.2?}; means {} vs {}",
+        gpu_film.mean(),
+        cpu_film.mean()
+    );
+    assert!(q <= 1.5 && z.iter().all(|z| z.abs() <= 4.5), "q = {q}, z = {z:?}");
 }
 
 #[test]
