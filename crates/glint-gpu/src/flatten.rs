@@ -456,26 +456,34 @@ fn constant(t: &Texture, what: &str, name: &str) -> Result<Vec3, Unsupported> {
     }
 }
 
+/// A material whose base colour is `t`: constant, or a checker the kernel looks up at the
+/// hit's uv (clamped to [0, 1], as Material::bsdf does).
+fn albedo_texture(t: &Texture, name: &str) -> Result<GpuMaterial, Unsupported> {
+    let mut g = GpuMaterial::zeroed();
+    match t {
+        Texture::Checker { a, b, scale } => {
+            g.checker = 1;
+            (g.a, g.eta) = (a.extend(0.0).to_array(), b.extend(0.0).to_array());
+            g.k = [*scale, 0.0, 0.0, 0.0];
+        }
+        other => {
+            g.a = constant(other, "albedo", name)?
+                .clamp(Vec3::ZERO, Vec3::ONE)
+                .extend(0.0)
+                .to_array();
+        }
+    }
+    Ok(g)
+}
+
 fn flatten_material(m: &Material, name: &str) -> Result<GpuMaterial, Unsupported> {
     let mut g = GpuMaterial::zeroed();
     let who = || format!("material '{name}'");
     match m {
         Material::Emissive { .. } => g.kind = 0,
-        Material::Diffuse {
-            albedo: Texture::Checker { a, b, scale },
-        } => {
-            // The kernel looks the squares up at the hit's uv (and clamps, as Material::bsdf).
-            g.kind = 1;
-            g.checker = 1;
-            (g.a, g.eta) = (a.extend(0.0).to_array(), b.extend(0.0).to_array());
-            g.k = [*scale, 0.0, 0.0, 0.0];
-        }
         Material::Diffuse { albedo } => {
+            g = albedo_texture(albedo, name)?;
             g.kind = 1;
-            g.a = constant(albedo, "albedo", name)?
-                .clamp(Vec3::ZERO, Vec3::ONE)
-                .extend(0.0)
-                .to_array();
         }
         Material::Mirror { tint } => {
             g.kind = 2;
@@ -502,7 +510,16 @@ fn flatten_material(m: &Material, name: &str) -> Result<GpuMaterial, Unsupported
             g.a = tint.extend(*ior).to_array();
         }
         Material::RoughGlass { .. } => return refuse("rough dielectrics", who()),
-        Material::Plastic { .. } => return refuse("plastic", who()),
+        Material::Plastic { roughness, .. } if *roughness >= SMOOTH_ALPHA => {
+            return refuse("rough plastic", who());
+        }
+        Material::Plastic { diffuse, ior, .. } => {
+            g = albedo_texture(diffuse, name)?;
+            g.kind = 5;
+            g.a[3] = *ior;
+            // The coat's internal diffuse reflectance, as plastic_eval_pdf computes it.
+            g.k[1] = glint_core::bsdf::fresnel_diffuse_reflectance(1.0 / ior);
+        }
         Material::MetalRough { .. } => return refuse("glTF metallic-roughness materials", who()),
     }
     Ok(g)

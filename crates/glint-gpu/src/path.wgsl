@@ -67,11 +67,12 @@ struct Tri {
 
 struct Material {
     kind: u32,       // 0 black (emitter), 1 diffuse, 2 conductor (smooth), 3 dielectric (smooth),
-                     // 4 rough conductor (GGX)
+                     // 4 rough conductor (GGX), 5 smooth plastic
     fresnel: u32,    // conductor: 0 reflectance 1 (mirror), 1 complex IOR
-    checker: u32,    // diffuse: 1 when the albedo is a checker of a.xyz and eta.xyz, squares of k.x
+    checker: u32,    // diffuse, plastic: 1 when the albedo is a checker of a.xyz and eta.xyz, squares of k.x
     pad1: u32,
-    a: vec4<f32>,    // albedo / tint; w: dielectric eta, rough conductor GGX alpha
+    a: vec4<f32>,    // albedo / tint; w: dielectric and plastic eta, rough conductor GGX alpha
+                     // (plastic: k.y is the coat's internal diffuse Fresnel reflectance)
     eta: vec4<f32>,  // conductor eta
     k: vec4<f32>,    // conductor k
 }
@@ -621,7 +622,7 @@ fn material_at(index: u32, uv: vec2<f32>) -> Material {
     if m.checker == 1u {
         let i = i32(floor(uv.x / m.k.x)) + i32(floor(uv.y / m.k.x));
         let c = select(m.eta.xyz, m.a.xyz, (i & 1) == 0);
-        m.a = vec4<f32>(clamp(c, vec3<f32>(0.0), vec3<f32>(1.0)), 0.0);
+        m.a = vec4<f32>(clamp(c, vec3<f32>(0.0), vec3<f32>(1.0)), m.a.w);
     }
     return m;
 }
@@ -762,7 +763,7 @@ struct EvalPdf {
 }
 
 fn bsdf_eval(m: Material, wo_in: vec3<f32>, wi_in: vec3<f32>) -> EvalPdf {
-    if m.kind != 1u && m.kind != 4u {
+    if m.kind != 1u && m.kind != 4u && m.kind != 5u {
         return EvalPdf(vec3<f32>(0.0), 0.0);
     }
     // Two-sided: mirrored into the upper hemisphere when wo is below.
@@ -777,6 +778,9 @@ fn bsdf_eval(m: Material, wo_in: vec3<f32>, wi_in: vec3<f32>) -> EvalPdf {
     }
     if m.kind == 4u {
         return rough_conductor_eval(m, wo, wi);
+    }
+    if m.kind == 5u {
+        return plastic_eval(m, wo, wi);
     }
     return EvalPdf(m.a.xyz * (wi.z * INV_PI), wi.z * INV_PI);
 }
@@ -854,6 +858,41 @@ fn rough_conductor_eval(m: Material, wo: vec3<f32>, wi: vec3<f32>) -> EvalPdf {
     return EvalPdf(select(vec3<f32>(0.0), f, is_finite3(f)), select(0.0, max(pdf, 0.0), is_finite_f(pdf)));
 }
 
+// Smooth plastic (bsdf/plastic.rs): a diffuse base under a smooth dielectric coat; the
+// specular lobe is picked with the CPU's probability (Fresnel against the base's albedo).
+fn plastic_spec_prob(m: Material, fi: f32) -> f32 {
+    let sw = 1.0 / ((m.a.x + m.a.y + m.a.z) / 3.0 + 1.0);
+    let ps = fi * sw;
+    let pd = (1.0 - fi) * (1.0 - sw);
+    return select(0.0, ps / (ps + pd), ps + pd > 0.0);
+}
+
+fn plastic_eval(m: Material, wo: vec3<f32>, wi: vec3<f32>) -> EvalPdf {
+    let eta = m.a.w;
+    let fi = fresnel_dielectric(wo.z, eta);
+    let fo = fresnel_dielectric(wi.z, eta);
+    let f = m.a.xyz / (1.0 - m.k.y) * (wi.z * INV_PI / (eta * eta) * (1.0 - fi) * (1.0 - fo));
+    let pdf = (1.0 - plastic_spec_prob(m, fi)) * wi.z * INV_PI;
+    return EvalPdf(select(vec3<f32>(0.0), f, is_finite3(f)), select(0.0, max(pdf, 0.0), is_finite_f(pdf)));
+}
+
+fn plastic_sample(m: Material, wo: vec3<f32>, u1: f32, u2: vec2<f32>) -> BsdfSample {
+    let fi = fresnel_dielectric(wo.z, m.a.w);
+    let p_spec = plastic_spec_prob(m, fi);
+    if u1 < p_spec {
+        return BsdfSample(true, vec3<f32>(-wo.x, -wo.y, wo.z), vec3<f32>(fi / p_spec), p_spec, true, 1.0);
+    }
+    let wi = cosine_hemisphere(u2);
+    if wi.z <= COS_EPS {
+        return no_sample();
+    }
+    let e = plastic_eval(m, wo, wi);
+    if e.pdf <= 0.0 {
+        return no_sample();
+    }
+    return BsdfSample(true, wi, e.f / e.pdf, e.pdf, false, 1.0);
+}
+
 fn rough_conductor_sample(m: Material, wo: vec3<f32>, u: vec2<f32>) -> BsdfSample {
     let alpha = max(m.a.w, 1e-4);
     let wm = ggx_sample_visible(alpha, wo, u);
@@ -912,6 +951,11 @@ fn bsdf_sample(m: Material, wo: vec3<f32>, u1: f32, u2: vec2<f32>) -> BsdfSample
         s = BsdfSample(true, vec3<f32>(-up.x, -up.y, up.z), conductor_fresnel(m, up.z) * m.a.xyz, 1.0, true, 1.0);
     } else if m.kind == 4u {
         s = rough_conductor_sample(m, up, u2);
+        if !s.ok {
+            return s;
+        }
+    } else if m.kind == 5u {
+        s = plastic_sample(m, up, u1, u2);
         if !s.ok {
             return s;
         }

@@ -169,7 +169,8 @@ fn same_seed_same_image_bit_for_bit() {
 }
 
 /// A Cornell-like box: red, green and white diffuse walls (the back one a checker), a quad
-/// lamp under the ceiling, a checkered diffuse sphere, a mirror sphere and a glass sphere.
+/// lamp under the ceiling, a checkered diffuse sphere, a mirror, a glass and a smooth plastic
+/// sphere.
 fn cornell() -> Scene {
     let mut s = Scene::new();
     let white = diffuse(&mut s, "white", Vec3::splat(0.73));
@@ -195,6 +196,15 @@ fn cornell() -> Scene {
     s.add_sphere("ball", Vec3::new(-0.45, 0.35, -0.3), 0.35, squares);
     s.add_sphere("mirror ball", Vec3::new(0.45, 0.3, -0.5), 0.3, mirror);
     s.add_sphere("glass ball", Vec3::new(0.2, 0.25, 0.35), 0.25, glass);
+    let plastic = s.add_material(
+        "red plastic",
+        Material::Plastic {
+            diffuse: Texture::Constant(Vec3::new(0.7, 0.1, 0.1)),
+            ior: 1.5,
+            roughness: 0.0,
+        },
+    );
+    s.add_sphere("plastic ball", Vec3::new(-0.55, 0.2, 0.45), 0.2, plastic);
     let lamp = Quad::new(Vec3::new(-0.3, 1.98, -0.3), Vec3::X * 0.6, Vec3::Z * 0.6).expect("a quad");
     s.add_light(
         "lamp",
@@ -455,20 +465,28 @@ fn gallery() -> (Scene, Camera) {
 }
 
 #[test]
-fn the_sun_and_sky_agrees_with_the_cpu() {
+fn the_sun_and_sky_and_plastic_agree_with_the_cpu() {
     if gpu().is_none() {
         return;
     }
-    // Diffuse shapes on a ground plane under a sun and sky, no other light: the sky's
-    // radiance, its mixture sampling and density (no mirrors: their sun glints would make the
-    // noise too heavy-tailed for 32 spp).
+    // A smooth plastic ball and a diffuse one on a checkered ground plane under a sun and sky,
+    // no other light: the sky's radiance, its mixture sampling and density, the plastic's
+    // lobes (no mirrors: their sun glints would make the noise too heavy-tailed for 32 spp).
     let (_, cam) = gallery();
     let mut scene = Scene::new();
     let grey = diffuse(&mut scene, "grey", Vec3::splat(0.5));
     let tiles = checker(&mut scene, "tiles", Vec3::splat(0.7), Vec3::new(0.6, 0.3, 0.2), 0.5);
     let plane = glint_core::shape::Plane::new(Vec3::ZERO, Vec3::Y).expect("a plane");
     scene.add_object("ground", Shape::Plane(plane), tiles);
-    scene.add_sphere("ball", Vec3::new(-0.3, 0.5, 0.0), 0.5, grey);
+    let plastic = scene.add_material(
+        "blue plastic",
+        Material::Plastic {
+            diffuse: Texture::Constant(Vec3::new(0.1, 0.2, 0.7)),
+            ior: 1.5,
+            roughness: 0.0,
+        },
+    );
+    scene.add_sphere("ball", Vec3::new(-0.3, 0.5, 0.0), 0.5, plastic);
     scene.add_sphere("small ball", Vec3::new(0.6, 0.25, 0.6), 0.25, grey);
     scene.sky = Sky::Sun {
         horizon: Vec3::new(0.6, 0.7, 0.8),
