@@ -509,7 +509,12 @@ fn flatten_material(m: &Material, name: &str) -> Result<GpuMaterial, Unsupported
             g.kind = 3;
             g.a = tint.extend(*ior).to_array();
         }
-        Material::RoughGlass { .. } => return refuse("rough dielectrics", who()),
+        Material::RoughGlass { ior, tint, roughness } => {
+            // Below SMOOTH_ALPHA the core's dielectric is the smooth (delta) one.
+            g.kind = if *roughness < SMOOTH_ALPHA { 3 } else { 6 };
+            g.a = tint.extend(*ior).to_array();
+            g.k = [0.0, 0.0, *roughness, 0.0];
+        }
         Material::Plastic { roughness, .. } if *roughness >= SMOOTH_ALPHA => {
             return refuse("rough plastic", who());
         }
@@ -689,17 +694,17 @@ mod tests {
     fn refusals_name_the_feature_and_its_user() {
         let mut s = Scene::new();
         let m = s.add_material(
-            "frosted",
-            Material::RoughGlass {
+            "waxed",
+            Material::Plastic {
+                diffuse: Texture::Constant(Vec3::ONE),
                 ior: 1.5,
-                tint: Vec3::ONE,
                 roughness: 0.2,
             },
         );
         s.add_object("ball", Shape::Sphere(Sphere::new(Vec3::ZERO, 1.0)), m);
         let e = FlatScene::new(&s).err().expect("refused");
-        assert_eq!(e.user, "material 'frosted'");
-        assert!(e.to_string().contains("rough dielectrics"), "{e}");
+        assert_eq!(e.user, "material 'waxed'");
+        assert!(e.to_string().contains("rough plastic"), "{e}");
     }
 
     #[test]

@@ -8,8 +8,8 @@
 //! silently dropped: [`GpuError::Unsupported`] names the feature and who uses it): see
 //! docs/gpu.md. In short: the path integrator with next-event estimation and MIS, Russian
 //! roulette; spheres, quads, planes, triangle meshes (smooth normals too) and instances of
-//! them (two-level BVH); diffuse (constant or checker), mirror, smooth and rough (GGX) conductor, smooth
-//! dielectric and smooth plastic materials;
+//! them (two-level BVH); diffuse (constant or checker), mirror, smooth and rough (GGX) conductor, smooth and
+//! rough dielectric and smooth plastic materials;
 //! point, spot, directional, sphere, quad and mesh lights; constant, gradient and sun skies; the
 //! box filter; pinhole and thin-lens cameras.
 //!

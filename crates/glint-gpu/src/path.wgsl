@@ -67,11 +67,12 @@ struct Tri {
 
 struct Material {
     kind: u32,       // 0 black (emitter), 1 diffuse, 2 conductor (smooth), 3 dielectric (smooth),
-                     // 4 rough conductor (GGX), 5 smooth plastic
+                     // 4 rough conductor (GGX), 5 smooth plastic, 6 rough dielectric (GGX)
     fresnel: u32,    // conductor: 0 reflectance 1 (mirror), 1 complex IOR
     checker: u32,    // diffuse, plastic: 1 when the albedo is a checker of a.xyz and eta.xyz, squares of k.x
     pad1: u32,
     a: vec4<f32>,    // albedo / tint; w: dielectric and plastic eta, rough conductor GGX alpha
+                     // (rough dielectric: k.z is its GGX alpha)
                      // (plastic: k.y is the coat's internal diffuse Fresnel reflectance)
     eta: vec4<f32>,  // conductor eta
     k: vec4<f32>,    // conductor k
@@ -753,7 +754,7 @@ fn is_delta(m: Material) -> bool {
 }
 
 fn transmits(m: Material) -> bool {
-    return m.kind == 3u;
+    return m.kind == 3u || m.kind == 6u;
 }
 
 // (f |cos_i|, pdf); zero for the delta lobes. Only the diffuse lobe is not delta here.
@@ -763,6 +764,10 @@ struct EvalPdf {
 }
 
 fn bsdf_eval(m: Material, wo_in: vec3<f32>, wi_in: vec3<f32>) -> EvalPdf {
+    if m.kind == 6u {
+        // True sides: no mirroring into the upper hemisphere.
+        return rough_dielectric_eval(m, wo_in, wi_in);
+    }
     if m.kind != 1u && m.kind != 4u && m.kind != 5u {
         return EvalPdf(vec3<f32>(0.0), 0.0);
     }
@@ -858,6 +863,107 @@ fn rough_conductor_eval(m: Material, wo: vec3<f32>, wi: vec3<f32>) -> EvalPdf {
     return EvalPdf(select(vec3<f32>(0.0), f, is_finite3(f)), select(0.0, max(pdf, 0.0), is_finite_f(pdf)));
 }
 
+// Refraction of w about the microfacet normal m (bsdf/mod.rs, refract): (direction, eta
+// used); a zero vector on total internal reflection.
+fn refract_m(w: vec3<f32>, m_in: vec3<f32>, eta_in: f32) -> vec4<f32> {
+    var cos_i = dot(w, m_in);
+    var eta = eta_in;
+    var n = m_in;
+    if cos_i < 0.0 {
+        eta = 1.0 / eta;
+        cos_i = -cos_i;
+        n = -m_in;
+    }
+    let sin2_t = max(1.0 - cos_i * cos_i, 0.0) / (eta * eta);
+    if sin2_t >= 1.0 {
+        return vec4<f32>(0.0);
+    }
+    let cos_t = sqrt(max(1.0 - sin2_t, 0.0));
+    let d = -w;
+    let ci = -dot(d, n);
+    return vec4<f32>(normalize(d / eta + n * (ci / eta - cos_t)), eta);
+}
+
+// The rough dielectric (bsdf/dielectric.rs: Walter et al. 2007, pbrt-v4's generalized half
+// vector), tint applied: (f |cos_i|, pdf).
+fn rough_dielectric_eval(m: Material, wo: vec3<f32>, wi: vec3<f32>) -> EvalPdf {
+    let zero = EvalPdf(vec3<f32>(0.0), 0.0);
+    let alpha = max(m.k.z, 1e-4);
+    let eta = m.a.w;
+    let co = wo.z;
+    let ci = wi.z;
+    if abs(co) < COS_EPS || abs(ci) < COS_EPS {
+        return zero;
+    }
+    let refl = co * ci > 0.0;
+    var etap = 1.0;
+    if !refl {
+        etap = select(1.0 / eta, eta, co > 0.0);
+    }
+    let h = wi * etap + wo;
+    if dot(h, h) == 0.0 {
+        return zero;
+    }
+    var wm = normalize(h);
+    if wm.z < 0.0 {
+        wm = -wm;
+    }
+    let dwi = dot(wm, wi);
+    let dwo = dot(wm, wo);
+    if dwi * ci <= 0.0 || dwo * co <= 0.0 {
+        return zero;
+    }
+    let r = fresnel_dielectric(dwo, eta);
+    let g = ggx_g1(alpha, wo) * ggx_g1(alpha, wi);
+    var f = 0.0;
+    var pdf = 0.0;
+    if refl {
+        f = ggx_d(alpha, wm) * g * r / (4.0 * abs(co));
+        pdf = ggx_pdf_visible(alpha, wo, wm) / (4.0 * abs(dwo)) * r;
+    } else {
+        let denom = (dwi + dwo / etap) * (dwi + dwo / etap);
+        if denom <= 0.0 {
+            return zero;
+        }
+        f = ggx_d(alpha, wm) * (1.0 - r) * g * abs(dwi * dwo) / (denom * abs(co)) / (etap * etap);
+        pdf = ggx_pdf_visible(alpha, wo, wm) * abs(dwi) / denom * (1.0 - r);
+    }
+    let fv = m.a.xyz * f;
+    return EvalPdf(select(vec3<f32>(0.0), fv, is_finite3(fv)), select(0.0, max(pdf, 0.0), is_finite_f(pdf)));
+}
+
+fn rough_dielectric_sample(m: Material, wo: vec3<f32>, u1: f32, u2: vec2<f32>) -> BsdfSample {
+    if abs(wo.z) < COS_EPS {
+        return no_sample();
+    }
+    let alpha = max(m.k.z, 1e-4);
+    let eta = m.a.w;
+    let wm = ggx_sample_visible(alpha, wo, u2);
+    let dwo = dot(wo, wm);
+    let r = fresnel_dielectric(dwo, eta);
+    let pvis = ggx_pdf_visible(alpha, wo, wm);
+    let g1o = ggx_g1(alpha, wo);
+    if u1 < r {
+        let wi = 2.0 * dot(wo, wm) * wm - wo;
+        if wi.z * wo.z <= 0.0 || abs(wi.z) < COS_EPS {
+            return no_sample();
+        }
+        let pdf = pvis / (4.0 * abs(dwo)) * r;
+        return BsdfSample(true, wi, m.a.xyz * (ggx_g1(alpha, wi) * g1o / g1o), pdf, false, 1.0);
+    }
+    let t = refract_m(wo, wm, eta);
+    if t.w == 0.0 || t.z * wo.z >= 0.0 || abs(t.z) < COS_EPS {
+        return no_sample();
+    }
+    let wi = t.xyz;
+    let etap = t.w;
+    let dwi = dot(wi, wm);
+    let denom = (dwi + dwo / etap) * (dwi + dwo / etap);
+    let pdf = pvis * abs(dwi) / denom * (1.0 - r);
+    let w = ggx_g1(alpha, wo) * ggx_g1(alpha, wi) / g1o / (etap * etap);
+    return BsdfSample(true, wi, m.a.xyz * w, pdf, false, etap);
+}
+
 // Smooth plastic (bsdf/plastic.rs): a diffuse base under a smooth dielectric coat; the
 // specular lobe is picked with the CPU's probability (Fresnel against the base's albedo).
 fn plastic_spec_prob(m: Material, fi: f32) -> f32 {
@@ -931,6 +1037,9 @@ fn refract_dir(w: vec3<f32>, eta_in: f32) -> vec4<f32> {
 fn bsdf_sample(m: Material, wo: vec3<f32>, u1: f32, u2: vec2<f32>) -> BsdfSample {
     if m.kind == 3u {
         return dielectric_sample(m, wo, u1);
+    }
+    if m.kind == 6u {
+        return rough_dielectric_sample(m, wo, u1, u2);
     }
     let flip = wo.z < 0.0;
     var up = wo;

@@ -297,17 +297,17 @@ fn refuses_what_it_does_not_implement_by_name() {
     let e = glint_gpu::check(&cornell(), &whitted).expect_err("only the path integrator");
     assert!(e.to_string().contains("whitted"), "{e}");
     let mut scene = cornell();
-    let frosted = scene.add_material(
-        "frosted",
-        Material::RoughGlass {
+    let waxed = scene.add_material(
+        "waxed",
+        Material::Plastic {
+            diffuse: Texture::Constant(Vec3::ONE),
             ior: 1.5,
-            tint: Vec3::ONE,
             roughness: 0.3,
         },
     );
-    scene.add_object("ring", Shape::Sphere(Sphere::new(Vec3::ZERO, 0.1)), frosted);
-    let e = glint_gpu::check(&scene, &path(1, 0)).expect_err("rough glass is not implemented");
-    assert!(e.to_string().contains("material 'frosted'"), "{e}");
+    scene.add_object("ring", Shape::Sphere(Sphere::new(Vec3::ZERO, 0.1)), waxed);
+    let e = glint_gpu::check(&scene, &path(1, 0)).expect_err("rough plastic is not implemented");
+    assert!(e.to_string().contains("material 'waxed'"), "{e}");
 }
 
 /// A unit cube mesh [-0.5, 0.5]^3 (flat faces, outward counter-clockwise winding, uvs).
@@ -465,7 +465,7 @@ fn gallery() -> (Scene, Camera) {
 }
 
 #[test]
-fn the_sun_and_sky_and_plastic_agree_with_the_cpu() {
+fn the_sun_and_sky_plastic_and_rough_glass_agree_with_the_cpu() {
     if gpu().is_none() {
         return;
     }
@@ -488,6 +488,15 @@ fn the_sun_and_sky_and_plastic_agree_with_the_cpu() {
     );
     scene.add_sphere("ball", Vec3::new(-0.3, 0.5, 0.0), 0.5, plastic);
     scene.add_sphere("small ball", Vec3::new(0.6, 0.25, 0.6), 0.25, grey);
+    let frosted = scene.add_material(
+        "frosted",
+        Material::RoughGlass {
+            ior: 1.5,
+            tint: Vec3::ONE,
+            roughness: 0.3,
+        },
+    );
+    scene.add_sphere("frosted ball", Vec3::new(0.7, 0.4, -0.5), 0.4, frosted);
     scene.sky = Sky::Sun {
         horizon: Vec3::new(0.6, 0.7, 0.8),
         zenith: Vec3::new(0.1, 0.2, 0.5),
@@ -501,6 +510,45 @@ fn the_sun_and_sky_and_plastic_agree_with_the_cpu() {
     let (q, z) = block_statistic(&gpu_film, &cpu_film);
     eprintln!(
         "sun, GPU vs CPU: q = {q:.3}, z = {z:.2?}; means {} vs {}",
+        gpu_film.mean(),
+        cpu_film.mean()
+    );
+    assert!(q <= 1.5 && z.iter().all(|z| z.abs() <= 4.5), "q = {q}, z = {z:?}");
+}
+
+#[test]
+fn rough_glass_agrees_with_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    // A frosted ball filling most of the image, on a checkered plane under a gradient sky:
+    // the rough dielectric's reflection and transmission through its generalized half vector.
+    let mut scene = Scene::new();
+    let tiles = checker(&mut scene, "tiles", Vec3::splat(0.8), Vec3::new(0.1, 0.3, 0.6), 0.3);
+    let plane = glint_core::shape::Plane::new(Vec3::ZERO, Vec3::Y).expect("a plane");
+    scene.add_object("ground", Shape::Plane(plane), tiles);
+    let frosted = scene.add_material(
+        "frosted",
+        Material::RoughGlass {
+            ior: 1.5,
+            tint: Vec3::ONE,
+            roughness: 0.2,
+        },
+    );
+    scene.add_sphere("frosted ball", Vec3::new(0.0, 0.7, 0.0), 0.7, frosted);
+    scene.sky = Sky::Gradient {
+        horizon: Vec3::new(1.0, 0.9, 0.8),
+        zenith: Vec3::new(0.2, 0.4, 1.0),
+        ground: Vec3::splat(0.1),
+    };
+    let cam = camera(Vec3::new(0.0, 1.2, 2.6), Vec3::new(0.0, 0.6, 0.0), 64);
+    let gpu_film = render(&scene, &cam, &path(32, 41));
+    let mut cpu_scene = scene.clone();
+    cpu_scene.build_accel(glint_core::scene::Accel::default());
+    let (cpu_film, _) = glint_core::render::render(&cpu_scene, &cam, &path(32, 42), &|_| {}).expect("the CPU renders");
+    let (q, z) = block_statistic(&gpu_film, &cpu_film);
+    eprintln!(
+        "rough glass, GPU vs CPU: q = {q:.3}, z = {z:.2?}; means {} vs {}",
         gpu_film.mean(),
         cpu_film.mean()
     );
