@@ -39,6 +39,9 @@ pub enum BenchWhat {
     Scaling(crate::bench_scaling::ScalingArgs),
     /// Mesh BVH build speed (`Mesh::new`): triangles per second and per CPU-second, SAH cost.
     Build(crate::bench_build::BuildArgs),
+    /// Samples and rays per second of the GPU path tracer and, in the same run, the CPU's
+    /// (on lavapipe, a CPU Vulkan driver, a correctness tool rather than a benchmark).
+    Gpu(crate::gpu_cmd::GpuBenchArgs),
 }
 
 #[derive(Args, Debug)]
@@ -69,6 +72,7 @@ pub fn run(args: BenchArgs) -> Result<(), String> {
         BenchWhat::Rays(a) => crate::bench_rays::run(a),
         BenchWhat::Scaling(a) => crate::bench_scaling::run(a),
         BenchWhat::Build(a) => crate::bench_build::run(a),
+        BenchWhat::Gpu(a) => crate::gpu_cmd::bench(a),
     }
 }
 
