@@ -167,6 +167,13 @@ pub struct RenderArgs {
     /// Seconds between checkpoints.
     #[arg(long, default_value_t = 60.0)]
     pub checkpoint_interval: f32,
+    /// While rendering, write the image so far to this file every --preview-interval seconds
+    /// (denoised with --denoise), to look at a long render as it converges.
+    #[arg(long, value_name = "IMAGE")]
+    pub preview: Option<PathBuf>,
+    /// Seconds between previews.
+    #[arg(long, default_value_t = 5.0, requires = "preview")]
+    pub preview_interval: f32,
     /// Continue the render saved in this checkpoint (same scene and settings; --spp may grow).
     #[arg(long)]
     pub resume: Option<PathBuf>,
@@ -278,10 +285,39 @@ pub fn render_scene(args: &RenderArgs, mut sf: SceneFile, frame: Option<&FrameJo
     let samples = sf.render.spp as u64 * w as u64 * h as u64;
     let label = frame.map_or("", |f| f.label.as_str());
     let progress = RenderProgress::with_label(samples, args.quiet, label);
+    let preview_format = match &args.preview {
+        Some(p) => Some(ImageFormat::from_path(p).map_err(|e| format!("--preview: {e}"))?),
+        None => None,
+    };
+    if !(args.preview_interval.is_finite() && args.preview_interval > 0.0) {
+        return Err("--preview-interval must be a positive number of seconds".into());
+    }
+    let show = |acc: &Accumulator| {
+        let (Some(path), Some(format)) = (&args.preview, preview_format) else {
+            return;
+        };
+        let target = Target {
+            path,
+            format,
+            tonemap,
+            exposure,
+            denoise,
+        };
+        // A preview that cannot be made is reported, and the render goes on.
+        if let Err(e) = preview_image(&sf, acc, &target).and_then(|film| target.write(path, &film)) {
+            eprintln!("warning: --preview: {e}");
+        }
+    };
     let hooks = Hooks {
         progress: &|p| progress.update(p),
         cancel: Some(signal_flag()),
         warn: &|w| eprintln!("warning: {w}"),
+        preview: args.preview.as_ref().map(|_| {
+            (
+                Duration::from_secs_f32(args.preview_interval),
+                &show as &(dyn Fn(&Accumulator) + Sync),
+            )
+        }),
     };
     let out = render_with(&sf.scene, &sf.camera, &sf.render, fingerprint, &checkpoints, &hooks)?;
     progress.finish();
@@ -388,6 +424,17 @@ fn final_image(args: &RenderArgs, sf: &SceneFile, acc: &Accumulator, target: &Ta
             ))
         }
     }
+}
+
+/// The preview of a render in progress: the image so far, denoised when the render will be.
+fn preview_image(sf: &SceneFile, acc: &Accumulator, target: &Target) -> Result<Film, String> {
+    let depth = sf.render.integrator == Integrator::Depth;
+    let film = if target.denoise {
+        glint_denoise::denoise_render(acc, sf.render.integrator).map_err(|e| e.to_string())?
+    } else {
+        acc.film()
+    };
+    Ok(for_format(film, depth, target.format))
 }
 
 /// Writes the image (denoised when asked; with --aux the auxiliary images too); returns the

@@ -156,3 +156,56 @@ fn keep_noisy_without_denoising_is_an_error() {
         .contains("--keep-noisy keeps the image before denoising: it needs --denoise"));
     assert!(!dir.path().join("x.png").exists());
 }
+
+/// `--preview`: the image so far is written while the render runs, and leaves the final
+/// image as it would be without it; denoised when the render is.
+#[test]
+fn a_preview_is_written_as_the_render_goes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scene = cornell();
+    // Enough samples to outlast a few 20 ms intervals on any machine.
+    ok(&glint(d, &scene, &["--spp", "64", "-o", "plain.pfm"]));
+    ok(&glint(
+        d,
+        &scene,
+        &[
+            "--spp",
+            "64",
+            "-o",
+            "final.pfm",
+            "--preview",
+            "p.pfm",
+            "--preview-interval",
+            "0.02",
+        ],
+    ));
+    assert!(d.join("p.pfm").exists(), "a preview was written");
+    assert_eq!(
+        pixels(&d.join("final.pfm")),
+        pixels(&d.join("plain.pfm")),
+        "the preview changes nothing"
+    );
+    assert_eq!(pixels(&d.join("p.pfm")).len(), 48 * 48);
+    let bad = glint(d, &scene, &["--spp", "1", "-o", "x.pfm", "--preview", "p.jpg"]);
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("--preview"));
+    if !oidn_common::oidn_loads() {
+        return;
+    }
+    ok(&glint(
+        d,
+        &scene,
+        &[
+            "--spp",
+            "64",
+            "-o",
+            "dn.pfm",
+            "--denoise",
+            "--preview",
+            "dp.pfm",
+            "--preview-interval",
+            "0.02",
+        ],
+    ));
+    assert!(d.join("dp.pfm").exists(), "a denoised preview was written");
+}

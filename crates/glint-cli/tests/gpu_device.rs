@@ -62,7 +62,16 @@ fn the_gpu_refuses_what_it_does_not_implement_by_name() {
     assert!(stderr(&o).contains("--aux"), "{}", stderr(&o));
     // Motion blur is the CPU's: a shutter over a moving scene is refused by name.
     let o = glint(
-        &["render", &scene("animated.toml"), "--device", "gpu", "--integrator", "path", "--shutter", "0,0.1"],
+        &[
+            "render",
+            &scene("animated.toml"),
+            "--device",
+            "gpu",
+            "--integrator",
+            "path",
+            "--shutter",
+            "0,0.1",
+        ],
         dir.path(),
     );
     assert!(!o.status.success());

@@ -377,7 +377,13 @@ pub struct Hooks<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// Problems that do not stop the render (a checkpoint that could not be written).
     pub warn: &'a (dyn Fn(String) + Sync),
+    /// Called with the image so far every so often while it renders (a preview written as
+    /// the render goes: `glint render --preview`); `None`: no preview.
+    pub preview: Option<(Duration, &'a ImageHook<'a>)>,
 }
+
+/// What sees the image so far (a preview writer).
+pub type ImageHook<'a> = dyn Fn(&Accumulator) + Sync + 'a;
 
 /// Renders `scene` (its acceleration structure built) through `camera` with `settings`:
 /// from the checkpoint `ckpt.resume` if given, else from nothing, saving checkpoints to
@@ -433,13 +439,38 @@ pub fn render_window_with(
             }
         }
     };
+    // One periodic call for both checkpoints and previews, at the shorter interval; each
+    // keeps its own clock.
+    let since = |m: &std::sync::Mutex<Instant>, every: Duration| {
+        let mut last = m.lock().unwrap_or_else(|e| e.into_inner());
+        let due = last.elapsed() >= every;
+        if due {
+            *last = Instant::now();
+        }
+        due
+    };
+    let (saved, previewed) = (
+        std::sync::Mutex::new(Instant::now()),
+        std::sync::Mutex::new(Instant::now()),
+    );
+    let tick = |acc: &Accumulator| {
+        if ckpt.save.is_some() && since(&saved, ckpt.interval) {
+            save(acc);
+        }
+        if let Some((every, show)) = hooks.preview {
+            if since(&previewed, every) {
+                show(acc);
+            }
+        }
+    };
+    let every = [ckpt.save.as_ref().map(|_| ckpt.interval), hooks.preview.map(|p| p.0)]
+        .into_iter()
+        .flatten()
+        .min();
     let control = RenderControl {
         progress: hooks.progress,
         cancel: hooks.cancel,
-        checkpoint: ckpt
-            .save
-            .as_ref()
-            .map(|_| (ckpt.interval, &save as &(dyn Fn(&Accumulator) + Sync))),
+        checkpoint: every.map(|every| (every, &tick as &(dyn Fn(&Accumulator) + Sync))),
     };
     let start = Instant::now();
     let (stats, reason) =
@@ -658,6 +689,7 @@ mod tests {
             progress: &|_| {},
             cancel: None,
             warn: &|w| panic!("{w}"),
+            preview: None,
         };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("ck.bin");
@@ -716,6 +748,7 @@ mod tests {
             progress: &|_| {},
             cancel: None,
             warn: &|w| panic!("{w}"),
+            preview: None,
         };
         let fp = fingerprint(SceneSource::Built(&s), &cam, &settings);
         let none = Checkpoints::default();

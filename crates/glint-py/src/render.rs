@@ -104,6 +104,7 @@ pub fn run(
         },
         cancel: Some(&cancel),
         warn: &|w| warnings.lock().map(|mut v| v.push(w)).unwrap_or(()),
+        preview: None,
     };
     let mut interrupt = None;
     let mut callback_error = None;
