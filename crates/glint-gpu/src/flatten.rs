@@ -616,7 +616,7 @@ fn flatten_light(scene: &Scene, i: usize, emtris: &mut Vec<GpuEmTri>) -> Result<
             let Some(object) = nl.object.and_then(|o| scene.objects.get(o as usize)) else {
                 return refuse("a mesh light without its object", who());
             };
-            let tris = emitter_triangles(&object.shape);
+            let tris = glint_core::light::shape_triangles(&object.shape);
             if tris.len() != m.triangle_count() {
                 return refuse("a mesh light whose triangles differ from its object's", who());
             }
@@ -630,25 +630,6 @@ fn flatten_light(scene: &Scene, i: usize, emtris: &mut Vec<GpuEmTri>) -> Result<
         }
     }
     Ok(g)
-}
-
-/// An emitting shape's world-space triangles, in the order MeshEmitter::from_shape takes them.
-fn emitter_triangles(shape: &Shape) -> Vec<[Vec3; 3]> {
-    fn collect(shape: &Shape, m: Affine3A, out: &mut Vec<[Vec3; 3]>) {
-        match shape {
-            Shape::Mesh(mesh) => out.extend(mesh.triangles().map(|t| t.map(|p| m.transform_point3(p)))),
-            Shape::Instance(i) => collect(&i.shape, m * i.world_from_local(), out),
-            Shape::Quad(q) => {
-                let c = [q.corner, q.corner + q.u, q.corner + q.u + q.v, q.corner + q.v].map(|p| m.transform_point3(p));
-                out.push([c[0], c[1], c[2]]);
-                out.push([c[0], c[2], c[3]]);
-            }
-            Shape::Sphere(_) | Shape::Plane(_) | Shape::Moving(_) => {}
-        }
-    }
-    let mut out = Vec::new();
-    collect(shape, Affine3A::IDENTITY, &mut out);
-    out
 }
 
 /// The triangles with the running area fraction in v0.w (MeshEmitter's cdf, in f64 as there).

@@ -21,7 +21,7 @@ use crate::accel::{Bvh, NoCount};
 use crate::geometry::hit::{PrimHit, SurfaceHit};
 use crate::geometry::mesh::{Mesh, TriangleData};
 use crate::geometry::ray::Ray;
-use crate::geometry::shape::{surface_to_world, Shape};
+use crate::geometry::shape::{surface_to_world, transformed_box, Shape};
 use crate::geometry::triangle::{intersect_triangle, ShearedRay};
 use glam::{Affine3A, Quat, Vec3};
 
@@ -379,7 +379,7 @@ impl Rigid {
             let mut seg: Option<(Vec3, Vec3)> = None;
             for i in 0..=STEPS {
                 let m = interpolate(&w[0], &w[1], i as f32 / STEPS as f32);
-                let b = box_of(&m, lo, hi);
+                let b = transformed_box(&m, lo, hi);
                 let pad = prev.map_or(0.0, |p| stray(&p, &m, reach));
                 let b = (b.0 - Vec3::splat(pad), b.1 + Vec3::splat(pad));
                 seg = Some(seg.map_or(b, |o| (o.0.min(b.0), o.1.max(b.1))));
@@ -400,21 +400,6 @@ fn points_box<'a>(points: impl Iterator<Item = &'a Vec3>) -> Option<(Vec3, Vec3)
     points.fold(None, |b, &p| {
         Some(b.map_or((p, p), |(lo, hi): (Vec3, Vec3)| (lo.min(p), hi.max(p))))
     })
-}
-
-/// The world box of the local box (lo, hi) under `m`.
-fn box_of(m: &Affine3A, lo: Vec3, hi: Vec3) -> (Vec3, Vec3) {
-    let mut b = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for i in 0..8 {
-        let c = Vec3::new(
-            if i & 1 == 0 { lo.x } else { hi.x },
-            if i & 2 == 0 { lo.y } else { hi.y },
-            if i & 4 == 0 { lo.z } else { hi.z },
-        );
-        let w = m.transform_point3(c);
-        b = (b.0.min(w), b.1.max(w));
-    }
-    b
 }
 
 /// How far a point within `reach` of the local origin can be, between two neighbouring

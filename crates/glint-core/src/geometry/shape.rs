@@ -355,19 +355,9 @@ impl Instance {
             return None;
         }
         let normal_matrix = local_from_world.matrix3.transpose();
-        let bounds = shape.bounds().map(|(lo, hi)| {
-            let mut b = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-            for i in 0..8 {
-                let c = Vec3::new(
-                    if i & 1 == 0 { lo.x } else { hi.x },
-                    if i & 2 == 0 { lo.y } else { hi.y },
-                    if i & 4 == 0 { lo.z } else { hi.z },
-                );
-                let w = world_from_local.transform_point3(c);
-                b = (b.0.min(w), b.1.max(w));
-            }
-            b
-        });
+        let bounds = shape
+            .bounds()
+            .map(|(lo, hi)| transformed_box(&world_from_local, lo, hi));
         let m = world_from_local.matrix3;
         let scale = m.x_axis.length().max(m.y_axis.length()).max(m.z_axis.length());
         Some(Instance {
@@ -397,6 +387,21 @@ impl Instance {
         let local = self.shape.surface(&self.local_ray(ray), h);
         surface_to_world(local, &self.world_from_local, &self.normal_matrix)
     }
+}
+
+/// The world box of the local box (lo, hi) under `m`: the box of its eight corners.
+pub(crate) fn transformed_box(m: &Affine3A, lo: Vec3, hi: Vec3) -> (Vec3, Vec3) {
+    let mut b = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for i in 0..8 {
+        let c = Vec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        );
+        let w = m.transform_point3(c);
+        b = (b.0.min(w), b.1.max(w));
+    }
+    b
 }
 
 /// A surface found in a shape's own space, carried into the world: points and tangents by

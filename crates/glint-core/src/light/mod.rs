@@ -242,6 +242,14 @@ impl MeshEmitter {
     }
 }
 
+/// An emitting shape's world-space triangles, in the order [`MeshEmitter::from_shape`]
+/// takes them (what the GPU's emitter tables follow too).
+pub fn shape_triangles(shape: &Shape) -> Vec<[Vec3; 3]> {
+    let mut out = Vec::new();
+    collect_triangles(shape, Affine3A::IDENTITY, &mut out);
+    out
+}
+
 fn collect_triangles(shape: &Shape, m: Affine3A, out: &mut Vec<[Vec3; 3]>) {
     match shape {
         Shape::Mesh(mesh) => out.extend(mesh.triangles().map(|t| t.map(|v| m.transform_point3(v)))),
