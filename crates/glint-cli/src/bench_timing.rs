@@ -71,7 +71,7 @@ pub fn trace_block(scene: &Scene, kernel: Kernel, rays: &[BenchRay], out: &mut [
         }
         Kernel::Occlusion => {
             for (r, o) in rays.iter().zip(out) {
-                *o = if scene.occluded(&r.ray, r.tmin, r.tmax, None).is_some() {
+                *o = if scene.is_occluded(&r.ray, r.tmin, r.tmax, None) {
                     HitRecord::OCCLUDED
                 } else {
                     HitRecord::MISS

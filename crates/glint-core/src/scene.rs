@@ -736,7 +736,18 @@ impl Scene {
     /// depends on the search order (object order, or the tree's front-to-back order).
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32, ignore: Option<ObjectId>) -> Option<ObjectId> {
-        self.occluded_with(ray, t_min, t_max, ignore, &mut NoCount)
+        self.occluded_with::<_, true>(ray, t_min, t_max, ignore, &mut NoCount)
+    }
+
+    /// Whether anything but `ignore` is hit with t in [t_min, t_max]: [`Scene::occluded`]
+    /// for callers that need only the answer (shadow rays of the path tracer, `glint bench
+    /// rays`, Python's `occluded`). The tree is searched in its own order, not front to
+    /// back, which skips sorting each node's children; the answer is the same either way,
+    /// only which blocker is found first differs.
+    #[inline]
+    pub fn is_occluded(&self, ray: &Ray, t_min: f32, t_max: f32, ignore: Option<ObjectId>) -> bool {
+        self.occluded_with::<_, false>(ray, t_min, t_max, ignore, &mut NoCount)
+            .is_some()
     }
 
     /// [`Scene::occluded`], counting the work into `stats`.
@@ -749,11 +760,11 @@ impl Scene {
         stats: &mut TraversalStats,
     ) -> Option<ObjectId> {
         stats.rays += 1;
-        self.occluded_with(ray, t_min, t_max, ignore, stats)
+        self.occluded_with::<_, true>(ray, t_min, t_max, ignore, stats)
     }
 
     #[inline]
-    fn occluded_with<C: TraversalCounter>(
+    fn occluded_with<C: TraversalCounter, const ORDERED: bool>(
         &self,
         ray: &Ray,
         t_min: f32,
@@ -781,38 +792,41 @@ impl Scene {
             return Some(id);
         }
         let mut blocker = None;
-        accel
-            .bvh
-            .traverse_leaves(ray, t_min, t_max, counter, |leaf, _, _, counter| {
-                let (blocks, others, windows) = accel.leaf(leaf);
-                for b in blocks {
-                    for &id in &b.ids {
-                        if id != ObjectId::MAX {
-                            counter.prim();
-                        }
-                    }
-                    let (mut mask, _) = b.spheres.intersect_t(ray, t_min, t_max);
-                    while mask != 0 {
-                        let lane = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        if Some(b.ids[lane]) != ignore {
-                            blocker = Some(b.ids[lane]);
-                            return true;
-                        }
+        let mut visit = |leaf: u32, _: u32, _: &mut f32, counter: &mut C| {
+            let (blocks, others, windows) = accel.leaf(leaf);
+            for b in blocks {
+                for &id in &b.ids {
+                    if id != ObjectId::MAX {
+                        counter.prim();
                     }
                 }
-                for (k, &id) in others.iter().enumerate() {
-                    if !in_window(windows, k, ray.time) {
-                        continue;
-                    }
-                    counter.prim();
-                    if Some(id) != ignore && self.objects[id as usize].shape.occluded(ray, t_min, t_max) {
-                        blocker = Some(id);
+                let (mut mask, _) = b.spheres.intersect_t(ray, t_min, t_max);
+                while mask != 0 {
+                    let lane = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if Some(b.ids[lane]) != ignore {
+                        blocker = Some(b.ids[lane]);
                         return true;
                     }
                 }
-                false
-            });
+            }
+            for (k, &id) in others.iter().enumerate() {
+                if !in_window(windows, k, ray.time) {
+                    continue;
+                }
+                counter.prim();
+                if Some(id) != ignore && self.objects[id as usize].shape.occluded(ray, t_min, t_max) {
+                    blocker = Some(id);
+                    return true;
+                }
+            }
+            false
+        };
+        if ORDERED {
+            accel.bvh.traverse_leaves(ray, t_min, t_max, counter, &mut visit);
+        } else {
+            accel.bvh.traverse_leaves_any(ray, t_min, t_max, counter, &mut visit);
+        }
         blocker
     }
 
@@ -900,6 +914,42 @@ mod tests {
         assert!(s.occluded(&ray, 0.0, 20.0, None).is_some());
         assert_eq!(s.occluded(&ray, 0.0, 20.0, Some(1)), Some(0));
         assert_eq!(s.occluded(&ray, 0.0, 1.0, None), None);
+    }
+
+    /// The any-order search answers as the front-to-back one and the naive loop do, for
+    /// random rays, intervals and ignored objects in a scene of many spheres.
+    #[test]
+    fn unordered_occlusion_gives_the_same_answer() {
+        let mut s = Scene::new();
+        let m = s.add_material(
+            "white",
+            Material::Diffuse {
+                albedo: Texture::Constant(Vec3::ONE),
+            },
+        );
+        let mut r = crate::sampling::Rng::new(3, 1);
+        for i in 0..400 {
+            let c = Vec3::new(r.next_f32(), r.next_f32(), r.next_f32()) * 20.0;
+            s.add_sphere(&format!("s{i}"), c, 0.2 + r.next_f32() * 0.6, m);
+        }
+        let mut naive = s.clone();
+        naive.build_accel(Accel::None);
+        s.build_accel(Accel::Bvh);
+        let mut blocked = 0;
+        for k in 0..3000 {
+            let o = Vec3::new(r.next_f32(), r.next_f32(), r.next_f32()) * 20.0;
+            let ray = Ray::new(o, crate::sampling::sample_sphere(r.next_2d()));
+            let t_max = [f32::INFINITY, 5.0, 1.0][k % 3];
+            let ignore = (k % 4 == 0).then_some((k % 400) as ObjectId);
+            let any = s.is_occluded(&ray, 1e-3, t_max, ignore);
+            assert_eq!(any, s.occluded(&ray, 1e-3, t_max, ignore).is_some(), "ray {k}");
+            assert_eq!(any, naive.occluded(&ray, 1e-3, t_max, ignore).is_some(), "ray {k}");
+            blocked += usize::from(any);
+        }
+        assert!(
+            blocked > 300 && blocked < 2700,
+            "a mix of blocked and free rays: {blocked}"
+        );
     }
 
     #[test]

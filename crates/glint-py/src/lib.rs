@@ -1150,7 +1150,7 @@ impl PyScene {
         t_min: f32,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
         let blocked = PyScene::cast(slf, py, (origins, directions, t_max), false, |scene, ray, t_max| {
-            scene.occluded(ray, t_min, t_max, None).is_some()
+            scene.is_occluded(ray, t_min, t_max, None)
         })?;
         Ok(PyArray1::from_vec_bound(py, blocked))
     }

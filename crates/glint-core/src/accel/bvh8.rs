@@ -348,21 +348,51 @@ impl Bvh8 {
         t_min: f32,
         t_max: f32,
         counter: &mut C,
-        mut leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+    ) -> bool {
+        self.dispatch::<C, true>(ray, t_min, t_max, counter, leaf)
+    }
+
+    /// [`Bvh8::traverse_leaves`] for any-hit queries: the leaves the ray's interval
+    /// [t_min, t_max] enters, in the tree's own order rather than front to back. The
+    /// children a node's test finds are pushed as they come, with no sorting, which is
+    /// all a shadow ray needs: whether anything at all blocks it does not depend on the
+    /// order it is searched in. The callback's t_best stays t_max.
+    #[inline]
+    pub fn traverse_leaves_any<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+    ) -> bool {
+        self.dispatch::<C, false>(ray, t_min, t_max, counter, leaf)
+    }
+
+    #[inline]
+    fn dispatch<C: TraversalCounter, const ORDERED: bool>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
     ) -> bool {
         let (root_child, root_count) = self.root;
         if root_count > 0 {
             // The whole tree is one leaf (the caller tested its box): no ray set-up.
             counter.node();
             let mut t_best = t_max;
+            let mut leaf = leaf;
             return leaf(root_child, root_count, &mut t_best, counter);
         }
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the processor has AVX2 (checked just above).
-            return unsafe { self.traverse_avx2(ray, t_min, t_max, counter, leaf) };
+            return unsafe { self.traverse_avx2::<C, ORDERED>(ray, t_min, t_max, counter, leaf) };
         }
-        self.traverse_portable(ray, t_min, t_max, counter, leaf)
+        self.traverse_portable_in::<C, ORDERED>(ray, t_min, t_max, counter, leaf)
     }
 
     /// The traversal with the two-half box test, whatever the processor (for tests, and the
@@ -376,13 +406,25 @@ impl Bvh8 {
         counter: &mut C,
         leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
     ) -> bool {
+        self.traverse_portable_in::<C, true>(ray, t_min, t_max, counter, leaf)
+    }
+
+    #[inline]
+    fn traverse_portable_in<C: TraversalCounter, const ORDERED: bool>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+    ) -> bool {
         let r = RayLanes::new(ray, t_min);
-        self.traverse_with(t_min, t_max, counter, leaf, |n, t, e| node_hits_portable(n, &r, t, e))
+        self.traverse_with::<C, ORDERED>(t_min, t_max, counter, leaf, |n, t, e| node_hits_portable(n, &r, t, e))
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn traverse_avx2<C: TraversalCounter>(
+    unsafe fn traverse_avx2<C: TraversalCounter, const ORDERED: bool>(
         &self,
         ray: &Ray,
         t_min: f32,
@@ -392,13 +434,13 @@ impl Bvh8 {
     ) -> bool {
         // SAFETY: this function only runs where AVX2 is present.
         let r = unsafe { Avx2Ray::new(&RayLanes::new(ray, t_min)) };
-        self.traverse_with(t_min, t_max, counter, leaf, |n, t, e| unsafe { r.node_hits(n, t, e) })
+        self.traverse_with::<C, ORDERED>(t_min, t_max, counter, leaf, |n, t, e| unsafe { r.node_hits(n, t, e) })
     }
 
     /// The traversal loop, generic over the node test (inlined into each caller so that
     /// the AVX2 caller compiles it, and the leaf callback, with AVX2 enabled).
     #[inline(always)]
-    fn traverse_with<C: TraversalCounter>(
+    fn traverse_with<C: TraversalCounter, const ORDERED: bool>(
         &self,
         t_min: f32,
         t_max: f32,
@@ -446,54 +488,76 @@ impl Bvh8 {
                     for _ in 0..WIDTH {
                         counter.box_test();
                     }
-                    let rest = mask & mask.wrapping_sub(1);
-                    if rest == 0 {
-                        // One child hit (or none): no order to choose.
+                    if !ORDERED {
+                        // Any hit will do: push the hit children in lane order and go on
+                        // with the last one (none hit: pop below).
                         if mask != 0 {
+                            while mask & mask.wrapping_sub(1) != 0 {
+                                let lane = lane_of(mask);
+                                mask &= mask - 1;
+                                debug_assert!(sp < STACK);
+                                // SAFETY: sp < STACK, as for the ordered pushes below.
+                                unsafe { stack.get_unchecked_mut(sp) }.write((
+                                    n.child[lane],
+                                    n.count[lane],
+                                    entry[lane],
+                                ));
+                                sp += 1;
+                            }
                             let lane = lane_of(mask);
                             cur = (n.child[lane], n.count[lane], entry[lane]);
                             continue;
                         }
-                    } else if rest & rest.wrapping_sub(1) == 0 {
-                        // Two: visit the nearer, push the other (the same order as the sort
-                        // below: on a tie the higher lane goes first).
-                        let (a, b) = (lane_of(mask), lane_of(rest));
-                        let (near, far) = if entry[a] < entry[b] { (a, b) } else { (b, a) };
-                        debug_assert!(sp < STACK);
-                        // SAFETY: sp < STACK: a node pushes at most WIDTH - 1 entries more
-                        // than it pops, and the tree is at most MAX_DEPTH deep (see STACK).
-                        unsafe { stack.get_unchecked_mut(sp) }.write((n.child[far], n.count[far], entry[far]));
-                        sp += 1;
-                        cur = (n.child[near], n.count[near], entry[near]);
-                        continue;
-                    }
-                    // Push the hit children, then sort what was pushed, farthest first, and
-                    // take the nearest off the top.
-                    let base = sp;
-                    while mask != 0 {
-                        let lane = lane_of(mask);
-                        mask &= mask - 1;
-                        // No check for unused slots: their empty box (min +inf, max -inf)
-                        // gives t0 = +inf - inf * slack = NaN, and NaN <= t1 is false.
-                        let e = (n.child[lane], n.count[lane], entry[lane]);
-                        let mut j = sp;
-                        debug_assert!(sp < STACK);
-                        // SAFETY: base <= j <= sp < STACK (as above), and entries below sp
-                        // were written.
-                        unsafe {
-                            while j > base && stack.get_unchecked(j - 1).assume_init().2 < e.2 {
-                                *stack.get_unchecked_mut(j) = *stack.get_unchecked(j - 1);
-                                j -= 1;
+                    } else {
+                        let rest = mask & mask.wrapping_sub(1);
+                        if rest == 0 {
+                            // One child hit (or none): no order to choose.
+                            if mask != 0 {
+                                let lane = lane_of(mask);
+                                cur = (n.child[lane], n.count[lane], entry[lane]);
+                                continue;
                             }
-                            stack.get_unchecked_mut(j).write(e);
+                        } else if rest & rest.wrapping_sub(1) == 0 {
+                            // Two: visit the nearer, push the other (the same order as the sort
+                            // below: on a tie the higher lane goes first).
+                            let (a, b) = (lane_of(mask), lane_of(rest));
+                            let (near, far) = if entry[a] < entry[b] { (a, b) } else { (b, a) };
+                            debug_assert!(sp < STACK);
+                            // SAFETY: sp < STACK: a node pushes at most WIDTH - 1 entries more
+                            // than it pops, and the tree is at most MAX_DEPTH deep (see STACK).
+                            unsafe { stack.get_unchecked_mut(sp) }.write((n.child[far], n.count[far], entry[far]));
+                            sp += 1;
+                            cur = (n.child[near], n.count[near], entry[near]);
+                            continue;
                         }
-                        sp += 1;
-                    }
-                    if sp > base {
-                        sp -= 1;
-                        // SAFETY: written just above.
-                        cur = unsafe { stack.get_unchecked(sp).assume_init() };
-                        continue;
+                        // Push the hit children, then sort what was pushed, farthest first, and
+                        // take the nearest off the top.
+                        let base = sp;
+                        while mask != 0 {
+                            let lane = lane_of(mask);
+                            mask &= mask - 1;
+                            // No check for unused slots: their empty box (min +inf, max -inf)
+                            // gives t0 = +inf - inf * slack = NaN, and NaN <= t1 is false.
+                            let e = (n.child[lane], n.count[lane], entry[lane]);
+                            let mut j = sp;
+                            debug_assert!(sp < STACK);
+                            // SAFETY: base <= j <= sp < STACK (as above), and entries below sp
+                            // were written.
+                            unsafe {
+                                while j > base && stack.get_unchecked(j - 1).assume_init().2 < e.2 {
+                                    *stack.get_unchecked_mut(j) = *stack.get_unchecked(j - 1);
+                                    j -= 1;
+                                }
+                                stack.get_unchecked_mut(j).write(e);
+                            }
+                            sp += 1;
+                        }
+                        if sp > base {
+                            sp -= 1;
+                            // SAFETY: written just above.
+                            cur = unsafe { stack.get_unchecked(sp).assume_init() };
+                            continue;
+                        }
                     }
                 }
             }
@@ -636,6 +700,51 @@ mod tests {
                 visits
             };
             assert_eq!(run(true), run(false), "ray {k}");
+        }
+    }
+
+    /// The any-hit traversal enters exactly the leaves the ordered one enters when the
+    /// interval does not shrink (only the order differs), on the AVX2 and the portable
+    /// path alike; and stopping at the first leaf stops it.
+    #[test]
+    fn any_hit_traversal_visits_the_same_leaves() {
+        let boxes = random_boxes(4000, 6);
+        let bvh = Bvh::build(&boxes);
+        let wide = Bvh8::from_binary(bvh.nodes());
+        let mut r = Rng::new(7, 7);
+        for k in 0..2000 {
+            let ray = random_ray(&mut r, k);
+            let t_max = [f32::INFINITY, 12.0, 3.0][k % 3];
+            let visits = |ordered: bool, portable: bool| {
+                let mut v = Vec::new();
+                let mut leaf = |first: u32, count: u32, t: &mut f32, _: &mut crate::accel::NoCount| {
+                    assert_eq!(*t, t_max, "the any-hit callback sees t_max");
+                    v.push((first, count));
+                    false
+                };
+                let mut c = crate::accel::NoCount;
+                let stopped = match (ordered, portable) {
+                    (true, _) => wide.traverse_leaves(&ray, 0.0, t_max, &mut c, &mut leaf),
+                    (false, true) => wide.traverse_portable_in::<_, false>(&ray, 0.0, t_max, &mut c, &mut leaf),
+                    (false, false) => wide.traverse_leaves_any(&ray, 0.0, t_max, &mut c, &mut leaf),
+                };
+                assert!(!stopped);
+                v.sort_unstable();
+                v
+            };
+            let ordered = visits(true, false);
+            assert_eq!(visits(false, false), ordered, "ray {k}");
+            assert_eq!(visits(false, true), ordered, "ray {k}");
+            let mut calls = 0;
+            let stopped = wide.traverse_leaves_any(&ray, 0.0, t_max, &mut crate::accel::NoCount, |_, _, _, _| {
+                calls += 1;
+                true
+            });
+            assert_eq!(
+                (stopped, calls),
+                (!ordered.is_empty(), usize::from(!ordered.is_empty())),
+                "ray {k}"
+            );
         }
     }
 

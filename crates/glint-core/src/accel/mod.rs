@@ -306,6 +306,20 @@ impl Bvh {
         self.may_hit(ray, t_min, t_max, counter) && self.wide.traverse_leaves(ray, t_min, t_max, counter, leaf)
     }
 
+    /// [`Bvh::traverse_leaves`] in the tree's order, for any-hit queries (see
+    /// [`crate::accel::bvh8::Bvh8::traverse_leaves_any`]).
+    #[inline]
+    pub fn traverse_leaves_any<C: TraversalCounter>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+    ) -> bool {
+        self.may_hit(ray, t_min, t_max, counter) && self.wide.traverse_leaves_any(ray, t_min, t_max, counter, leaf)
+    }
+
     /// Whether a ray with this interval can hit anything: not when the tree is empty or the
     /// interval is (NaN or reversed). The root box is tested only when the whole tree is one
     /// leaf: otherwise the 8-wide root node tests its children's boxes at once, and a ray that

@@ -397,7 +397,7 @@ impl Mesh {
     ) -> bool {
         let sheared = ShearedRay::new(ray);
         self.bvh
-            .traverse_leaves(ray, t_min, t_max, counter, |first, count, _, counter| {
+            .traverse_leaves_any(ray, t_min, t_max, counter, |first, count, _, counter| {
                 (first..first + count).any(|b| {
                     counter.prim();
                     intersect_tri4_sided::<CULL_BACK>(&sheared, &self.blocks[b as usize], t_min, t_max).is_some()

@@ -332,13 +332,21 @@ fn next_event<S: Sampler, O: Observer, const BUG: u8>(
     }
     let (shadow, t_max) = shadow_ray(v.origin_towards(d.wi), v.shading_point, &d, v.time);
     obs.count_rays(1);
-    let blocked = scene.occluded(&shadow, secondary_t_min(v.eps), t_max, d.ignore);
+    // A recording observer (glint trace) is told which object blocks the ray, found front
+    // to back; rendering asks only whether one does, which is cheaper to search.
+    let t_min = secondary_t_min(v.eps);
+    let (blocked, is_blocked) = if O::RECORDS {
+        let by = scene.occluded(&shadow, t_min, t_max, d.ignore);
+        (by, by.is_some())
+    } else {
+        (None, scene.is_occluded(&shadow, t_min, t_max, d.ignore))
+    };
     let w = if d.pdf.is_infinite() || BUG == mis_bug::NO_LIGHT_SAMPLE_WEIGHT {
         1.0
     } else {
         power_heuristic(d.pmf * d.pdf, bsdf_pdf)
     };
-    let contribution = if blocked.is_none() {
+    let contribution = if !is_blocked {
         f * d.incident * (w / d.pmf)
     } else {
         Vec3::ZERO
