@@ -930,7 +930,7 @@ mod tests {
         let mut r = crate::sampling::Rng::new(3, 1);
         for i in 0..400 {
             let c = Vec3::new(r.next_f32(), r.next_f32(), r.next_f32()) * 20.0;
-            s.add_sphere(&format!("s{i}"), c, 0.2 + r.next_f32() * 0.6, m);
+            s.add_sphere(format!("s{i}"), c, 0.2 + r.next_f32() * 0.6, m);
         }
         let mut naive = s.clone();
         naive.build_accel(Accel::None);
