@@ -134,6 +134,10 @@ struct SceneBvh {
     unbounded: Vec<ObjectId>,
     /// `objects.len()` when built: a tree for fewer objects is never used.
     object_count: usize,
+    /// The scene's one object when it has only one and that is not a sphere (a mesh, as in
+    /// the ray-casting benchmarks): rays go straight to its shape, which tests its own
+    /// bounds, instead of first testing the one-leaf tree's box around it.
+    only: Option<ObjectId>,
     stats: BvhStats,
 }
 
@@ -236,6 +240,8 @@ impl SceneBvh {
             unbounded: unbounded.len(),
             ..bvh.stats()
         };
+        let only = (unbounded.is_empty() && blocks.is_empty() && windows.is_empty() && others.len() == 1)
+            .then(|| others[0]);
         SceneBvh {
             bvh,
             leaves,
@@ -244,6 +250,7 @@ impl SceneBvh {
             windows,
             unbounded,
             object_count: objects.len(),
+            only,
             stats,
         }
     }
@@ -656,6 +663,13 @@ impl Scene {
         let Some(accel) = self.bvh() else {
             return self.nearest_naive(ray, t_min, t_max, counter);
         };
+        if let Some(id) = accel.only {
+            counter.prim();
+            let shape = &self.objects[id as usize].shape;
+            return shape
+                .intersect_t(ray, t_min, t_max)
+                .map(|h| (id, h, Winner::Shape(shape)));
+        }
         // Only distances are computed during the search; the surface of the winner once.
         let mut best: Option<(ObjectId, PrimHit, Winner)> = None;
         let mut t_best = t_max;
@@ -784,6 +798,9 @@ impl Scene {
                 .find(|(i, obj)| blocks(*i as ObjectId, &obj.shape, counter))
                 .map(|(i, _)| i as ObjectId);
         };
+        if let Some(id) = accel.only {
+            return blocks(id, &self.objects[id as usize].shape, counter).then_some(id);
+        }
         if let Some(&id) = accel
             .unbounded
             .iter()
