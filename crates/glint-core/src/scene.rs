@@ -240,8 +240,8 @@ impl SceneBvh {
             unbounded: unbounded.len(),
             ..bvh.stats()
         };
-        let only = (unbounded.is_empty() && blocks.is_empty() && windows.is_empty() && others.len() == 1)
-            .then(|| others[0]);
+        let only =
+            (unbounded.is_empty() && blocks.is_empty() && windows.is_empty() && others.len() == 1).then(|| others[0]);
         SceneBvh {
             bvh,
             leaves,

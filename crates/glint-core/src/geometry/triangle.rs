@@ -151,8 +151,10 @@ pub fn intersect_tri4(r: &ShearedRay, tris: &Tri4, t_min: f32, t_max: f32) -> Op
 /// [`intersect_tri4`], and with `CULL_BACK` the back faces are not hit: a triangle whose
 /// vertices run clockwise as the ray sees them (its normal `(v1 - v0) x (v2 - v0)` faces
 /// away from the ray) is transparent, as glTF's single-sided materials are. A compile-time
-/// flag so that double-sided meshes pay nothing for it.
-#[inline]
+/// flag so that double-sided meshes pay nothing for it. Always inlined: inside the AVX2
+/// traversal it is then compiled with that traversal's instruction set, instead of being
+/// a call per block to the baseline SSE2 copy.
+#[inline(always)]
 pub fn intersect_tri4_sided<const CULL_BACK: bool>(
     r: &ShearedRay,
     tris: &Tri4,
@@ -215,8 +217,7 @@ pub fn intersect_tri4_sided<const CULL_BACK: bool>(
     let t_scaled = u * (sz * az) + v * (sz * bz) + w * (sz * cz);
     let inv = Vec4::ONE / det;
     let t = t_scaled * inv;
-    let valid =
-        !outside & det.cmpne(zero) & t.cmpge(Vec4::splat(t_min)) & t.cmple(Vec4::splat(t_max)) & det.is_finite_mask();
+    let valid = !outside & det.cmpne(zero) & t.cmpge(Vec4::splat(t_min)) & t.cmple(Vec4::splat(t_max)) & finite(det);
     // The sheared frame keeps the winding, and a front face (counter-clockwise seen from
     // the ray's origin) gives det > 0 there.
     let valid = if CULL_BACK { valid & det.cmpgt(zero) } else { valid };
@@ -249,6 +250,13 @@ pub fn intersect_tri4_sided<const CULL_BACK: bool>(
             b2: w * inv,
         },
     ))
+}
+
+/// Lanes that are neither infinite nor NaN (NaN fails the comparison): glam's
+/// `is_finite_mask`, which the compiler left as a call.
+#[inline(always)]
+fn finite(x: glam::Vec4) -> glam::BVec4A {
+    x.abs().cmplt(glam::Vec4::splat(f32::INFINITY))
 }
 
 /// f64 Moller-Trumbore, the reference for tests.
