@@ -528,28 +528,40 @@ pub(crate) struct BuildInput {
     centroids: Aabb,
     /// Every box so far finite with min <= max (checked without a branch per box).
     valid: bool,
+    /// Some index given to [`BuildInput::push_indexed`] was 2^30 or more.
+    index_overflow: bool,
     any_alone: bool,
 }
 
 impl BuildInput {
     pub(crate) fn with_capacity(n: usize) -> BuildInput {
         BuildInput {
-            prims: Vec::with_capacity(n),
+            prims: super::huge::vec_with_capacity(n),
             bounds: Aabb::EMPTY,
             centroids: Aabb::EMPTY,
             valid: true,
+            index_overflow: false,
             any_alone: false,
         }
     }
 
-    /// Adds the next box; `alone` asks for a leaf of its own.
+    /// Adds the next box, which the tree's indices will call by its position among the
+    /// boxes pushed; `alone` asks for a leaf of its own.
     #[inline]
     pub(crate) fn push(&mut self, min: Vec3, max: Vec3, alone: bool) {
+        // A position past the limit is caught in `build`, before it could alias another.
+        self.push_indexed(min, max, self.prims.len() as u32, alone);
+    }
+
+    /// [`BuildInput::push`] with the index that the tree's indices report for this box
+    /// chosen by the caller (below 2^30): a mesh gives its input triangle's, so that it
+    /// needs no array mapping kept boxes back to triangles.
+    #[inline]
+    pub(crate) fn push_indexed(&mut self, min: Vec3, max: Vec3, index: u32, alone: bool) {
         self.valid &= min.is_finite() & max.is_finite() & min.cmple(max).all();
+        self.index_overflow |= index >= INDEX_TAG;
         self.any_alone |= alone;
-        // An index past the limit is caught in `build`, before it could alias another.
-        let index = (self.prims.len() as u32) & (INDEX_TAG - 1);
-        let p = BuildPrim::new(min, max, index, alone);
+        let p = BuildPrim::new(min, max, index & (INDEX_TAG - 1), alone);
         self.bounds.grow(&p.bounds());
         self.centroids.grow_point(p.centroid());
         self.prims.push(p);
@@ -567,7 +579,7 @@ impl BuildInput {
 pub(super) fn build(input: BuildInput, parallel_threshold: usize, min_split: usize) -> (Vec<BvhNode>, Vec<u32>) {
     assert!(input.valid, "Bvh::build needs finite boxes with min <= max");
     assert!(
-        input.prims.len() < INDEX_TAG as usize,
+        input.prims.len() < INDEX_TAG as usize && !input.index_overflow,
         "too many primitives for a Bvh (at most 2^30)"
     );
     let BuildInput {
@@ -587,7 +599,7 @@ pub(super) fn build(input: BuildInput, parallel_threshold: usize, min_split: usi
     };
     // A binary tree over n primitives has at most 2 n - 1 nodes; the capacity is only
     // reserved, so the pages a smaller tree never touches cost nothing.
-    let mut nodes = Vec::with_capacity(2 * prims.len() - 1);
+    let mut nodes = super::huge::vec_with_capacity(2 * prims.len() - 1);
     nodes.push(BvhNode::ZERO);
     let root_bins = params
         .plan_for(prims.len(), 0, &centroids)
@@ -601,8 +613,11 @@ pub(super) fn build(input: BuildInput, parallel_threshold: usize, min_split: usi
         bins: root_bins.as_ref(),
     };
     build_rec(&params, root, &mut nodes, 0);
-    nodes.shrink_to_fit();
-    let indices: Vec<u32> = prims.iter().map(BuildPrim::index).collect();
+    // Not shrunk to fit: that copies every node into a fresh allocation (the allocator
+    // seldom shrinks in place), and glint's own callers drop the binary nodes right after
+    // the collapse; the untouched capacity costs address space, not memory.
+    let mut indices = super::huge::vec_with_capacity(prims.len());
+    indices.extend(prims.iter().map(BuildPrim::index));
     (nodes, indices)
 }
 

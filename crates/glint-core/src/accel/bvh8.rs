@@ -232,7 +232,7 @@ impl Bvh8 {
             };
         }
         let mut out = Bvh8 {
-            nodes: Vec::with_capacity(binary.len() / 4 + 1),
+            nodes: crate::accel::huge::vec_with_capacity(binary.len() / 4 + 1),
             root: (0, 0),
         };
         out.collapse(binary, 0);
@@ -244,21 +244,34 @@ impl Bvh8 {
     fn collapse(&mut self, binary: &[BvhNode], b: usize) -> u32 {
         let first = binary[b].left_first as usize;
         let mut kids = [0usize; WIDTH];
+        // Each kid's area, computed once when it becomes a kid (not once per kid and step);
+        // a leaf's is -inf, below any interior node's (areas are >= +0 or NaN), so it is
+        // never opened.
+        let mut areas = [f32::NEG_INFINITY; WIDTH];
+        let openable = |c: usize| {
+            if binary[c].is_leaf() {
+                f32::NEG_INFINITY
+            } else {
+                area(&binary[c])
+            }
+        };
         kids[..2].copy_from_slice(&[first, first + 1]);
+        areas[..2].copy_from_slice(&[openable(first), openable(first + 1)]);
         let mut k = 2;
         while k < WIDTH {
-            // Open the interior child with the largest surface area.
-            let Some((i, _)) = kids[..k]
+            // Open the interior child with the largest surface area (the last of equals,
+            // as `max_by` picks).
+            let (i, &a) = areas[..k]
                 .iter()
                 .enumerate()
-                .filter(|(_, &c)| !binary[c].is_leaf())
-                .max_by(|a, b| area(&binary[*a.1]).total_cmp(&area(&binary[*b.1])))
-            else {
+                .max_by(|x, y| x.1.total_cmp(y.1))
+                .expect("k >= 2");
+            if a == f32::NEG_INFINITY {
                 break;
-            };
+            }
             let f = binary[kids[i]].left_first as usize;
-            kids[i] = f;
-            kids[k] = f + 1;
+            (kids[i], areas[i]) = (f, openable(f));
+            (kids[k], areas[k]) = (f + 1, openable(f + 1));
             k += 1;
         }
         let index = self.nodes.len();
@@ -320,6 +333,21 @@ impl Bvh8 {
             }
             false
         })
+    }
+
+    /// Calls `f(first, count)` for every leaf, in the order [`Bvh8::remap_leaves`] visits
+    /// them.
+    pub fn for_each_leaf(&self, mut f: impl FnMut(u32, u32)) {
+        if self.root.1 > 0 {
+            f(self.root.0, self.root.1);
+        }
+        for n in &self.nodes {
+            for s in 0..WIDTH {
+                if n.count[s] != 0 && n.count[s] != EMPTY {
+                    f(n.child[s], n.count[s]);
+                }
+            }
+        }
     }
 
     /// Rewrites every leaf's (first, count), e.g. to point at blocks of primitives packed
@@ -522,6 +550,85 @@ mod tests {
                 (c - h, c + h)
             })
             .collect()
+    }
+
+    /// The collapse as it was before the areas were cached (commit 16cf84c): the reference
+    /// the faster one must reproduce node for node.
+    fn reference_collapse(out: &mut Vec<Node8>, binary: &[BvhNode], b: usize) -> u32 {
+        let first = binary[b].left_first as usize;
+        let mut kids = [0usize; WIDTH];
+        kids[..2].copy_from_slice(&[first, first + 1]);
+        let mut k = 2;
+        while k < WIDTH {
+            let Some((i, _)) = kids[..k]
+                .iter()
+                .enumerate()
+                .filter(|(_, &c)| !binary[c].is_leaf())
+                .max_by(|a, b| area(&binary[*a.1]).total_cmp(&area(&binary[*b.1])))
+            else {
+                break;
+            };
+            let f = binary[kids[i]].left_first as usize;
+            kids[i] = f;
+            kids[k] = f + 1;
+            k += 1;
+        }
+        let index = out.len();
+        out.push(Node8 {
+            min_x: [f32::INFINITY; WIDTH],
+            min_y: [f32::INFINITY; WIDTH],
+            min_z: [f32::INFINITY; WIDTH],
+            max_x: [f32::NEG_INFINITY; WIDTH],
+            max_y: [f32::NEG_INFINITY; WIDTH],
+            max_z: [f32::NEG_INFINITY; WIDTH],
+            child: [0; WIDTH],
+            count: [EMPTY; WIDTH],
+        });
+        for (slot, &c) in kids[..k].iter().enumerate() {
+            let n = binary[c];
+            let (child, count) = if n.is_leaf() {
+                (n.left_first, n.count)
+            } else {
+                (reference_collapse(out, binary, c), 0)
+            };
+            let node = &mut out[index];
+            (node.min_x[slot], node.min_y[slot], node.min_z[slot]) = (n.min[0], n.min[1], n.min[2]);
+            (node.max_x[slot], node.max_y[slot], node.max_z[slot]) = (n.max[0], n.max[1], n.max[2]);
+            (node.child[slot], node.count[slot]) = (child, count);
+        }
+        index as u32
+    }
+
+    /// Trees of many shapes (random boxes, boxes of equal size on a grid, so that areas tie,
+    /// and a few leaves of several primitives) collapse to exactly the reference's nodes.
+    #[test]
+    fn collapse_equals_the_reference_collapse() {
+        for (n, seed, grid) in [
+            (2, 1, false),
+            (9, 2, false),
+            (3000, 3, false),
+            (2000, 4, true),
+            (700, 5, true),
+        ] {
+            let mut boxes = random_boxes(n, seed);
+            if grid {
+                for b in &mut boxes {
+                    let c = ((b.0 + b.1) * 0.5).round();
+                    *b = (c - Vec3::splat(0.5), c + Vec3::splat(0.5));
+                }
+            }
+            for min_split in [1, 4] {
+                let bvh = Bvh::build_with(&boxes, usize::MAX, min_split, &[]);
+                let mut expected = Vec::new();
+                if !bvh.nodes()[0].is_leaf() {
+                    reference_collapse(&mut expected, bvh.nodes(), 0);
+                }
+                assert!(
+                    Bvh8::from_binary(bvh.nodes()).nodes() == expected.as_slice(),
+                    "n {n}, seed {seed}"
+                );
+            }
+        }
     }
 
     /// Every primitive range of the binary tree's leaves appears exactly once in the 8-wide

@@ -23,7 +23,8 @@
 //! spare SIMD lane). One pass over a node's primitives partitions them and bins each
 //! child's share for the child's own split (large nodes into two interleaved sets of bins,
 //! which breaks the dependency between consecutive updates of one bin), and the sweep visits
-//! only occupied bins. Above [`PARALLEL_THRESHOLD`] primitives the two halves are built in
+//! only occupied bins. The large arrays of a build ask for transparent huge pages on Linux
+//! ([`huge`]). Above [`PARALLEL_THRESHOLD`] primitives the two halves are built in
 //! parallel (`rayon::join`), the right one into a node vector of its own appended in order,
 //! so the tree does not depend on the number of threads.
 //!
@@ -45,6 +46,7 @@
 
 pub(crate) mod build;
 pub mod bvh8;
+pub(crate) mod huge;
 mod stats;
 
 use stats::compute_stats;

@@ -198,9 +198,10 @@ impl Mesh {
             triangles_in: triangles.len(),
             ..MeshReport::default()
         };
-        let mut kept = Vec::with_capacity(triangles.len());
-        // The boxes go straight to the builder (no array of their own), and their union is
-        // folded here in input order, as a reduction over them would.
+        // The boxes go straight to the builder (no array of their own), each under its input
+        // triangle's index (so no array maps kept boxes back to triangles: at most 2^30
+        // triangles, as the builder has always allowed), and their union is folded here in
+        // input order, as a reduction over them would.
         let mut boxes = BuildInput::with_capacity(triangles.len());
         let mut bounds: Option<(Vec3, Vec3)> = None;
         let judged = rest.unwrap_or(&positions);
@@ -219,40 +220,45 @@ impl Mesh {
                 report.degenerate += 1;
                 continue;
             }
-            // The box of the triangle where it is now (the same as `v` for a still mesh).
-            let v = tri.map(|k| positions[k as usize]);
+            // The box of the triangle where it is now (`v` itself for a still mesh).
+            let v = if rest.is_some() {
+                tri.map(|k| positions[k as usize])
+            } else {
+                v
+            };
             let (lo, hi) = (v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]));
-            kept.push(i as u32);
-            boxes.push(lo, hi, false);
+            boxes.push_indexed(lo, hi, i as u32, false);
             bounds = Some(match bounds {
                 None => (lo, hi),
                 Some((a, b)) => (a.min(lo), b.max(hi)),
             });
         }
-        report.triangles_kept = kept.len();
-        debug_assert_eq!(boxes.len(), kept.len());
+        let kept = boxes.len();
+        report.triangles_kept = kept;
         let mut bvh = Bvh::build_input(boxes);
         bvh.drop_binary_nodes();
+        // For each position of the tree's order, its input triangle.
         let order = bvh.take_indices();
         // Pack each leaf's triangles into blocks of four, and point the leaf at its blocks.
-        let mut blocks: Vec<Tri4> = Vec::with_capacity(kept.len() / 3 + 1);
-        // Where no triangle was skipped the kept ids are the positions themselves: one
-        // random read per triangle fewer.
-        let all_kept = kept.len() == triangles.len();
+        // Exactly as many blocks as the leaves need, so that no shrinking copies them.
+        let mut block_count = 0;
+        bvh.wide()
+            .for_each_leaf(|_, count| block_count += count.div_ceil(4) as usize);
+        let mut blocks: Vec<Tri4> = crate::accel::huge::vec_with_capacity(block_count);
         bvh.wide_mut().remap_leaves(|first, count| {
             let start = blocks.len() as u32;
             for chunk in (first..first + count).step_by(4) {
-                let mut block = Tri4::EMPTY;
+                // Filled in place: no 160-byte block copied per push.
+                blocks.push(Tri4::EMPTY);
+                let block = blocks.last_mut().expect("just pushed");
                 for (lane, pos) in (chunk..(chunk + 4).min(first + count)).enumerate() {
-                    let k = order[pos as usize];
-                    let id = if all_kept { k } else { kept[k as usize] };
+                    let id = order[pos as usize];
                     block.set(lane, triangles[id as usize].map(|k| positions[k as usize]), id);
                 }
-                blocks.push(block);
             }
             (start, blocks.len() as u32 - start)
         });
-        blocks.shrink_to_fit();
+        debug_assert_eq!(blocks.len(), block_count);
         let per_vertex = !normals.is_empty() || !uvs.is_empty() || !colors.is_empty();
         let mesh = Mesh {
             blocks,
@@ -261,7 +267,7 @@ impl Mesh {
             colors,
             triangles: if per_vertex { triangles } else { Vec::new() },
             vertex_count: positions.len(),
-            triangle_count: kept.len(),
+            triangle_count: kept,
             bvh,
             bounds,
             report,
