@@ -199,9 +199,9 @@ impl Mesh {
             ..MeshReport::default()
         };
         // The boxes go straight to the builder (no array of their own), each under its input
-        // triangle's index (so no array maps kept boxes back to triangles: at most 2^30
-        // triangles, as the builder has always allowed), and their union is folded here in
-        // input order, as a reduction over them would.
+        // triangle's index, so that no array maps kept boxes back to triangles (the builder
+        // takes indices below 2^30, as it took at most 2^30 boxes before), and their union is
+        // folded here in input order, as a reduction over them would.
         let mut boxes = BuildInput::with_capacity(triangles.len());
         let mut bounds: Option<(Vec3, Vec3)> = None;
         let judged = rest.unwrap_or(&positions);
