@@ -1,14 +1,10 @@
 //! The wgpu side: adapters, the device, the kernel's pipeline, the buffers, the passes and
 //! reading the film back.
 
-use crate::flatten::FlatScene;
+use crate::kernel::{BufferKind, Kernel, ACCUM, ENTRY_POINT, KERNEL_WGSL, STATS};
 use crate::GpuError;
-use bytemuck::{Pod, Zeroable};
-use glam::Vec3;
 use glint_core::camera::Camera;
 use glint_core::film::Film;
-use glint_core::filter::Filter;
-use glint_core::integrator::Integrator;
 use glint_core::render::{Progress, RenderSettings, RenderStats};
 use glint_core::scene::Scene;
 use std::time::Instant;
@@ -64,9 +60,6 @@ pub struct Gpu {
     info: AdapterSummary,
 }
 
-/// The kernel's storage buffers: one per binding 1..=9 (see path.wgsl).
-const STORAGE_BUFFERS: u32 = 9;
-
 impl Gpu {
     /// Opens the default adapter (high performance where there is a choice) and compiles the
     /// kernel.
@@ -78,9 +71,13 @@ impl Gpu {
         }))
         .map_err(|e| GpuError::NoAdapter(e.to_string()))?;
         let limits = adapter.limits();
-        if limits.max_storage_buffers_per_shader_stage < STORAGE_BUFFERS {
+        let storage = crate::kernel::layout()
+            .iter()
+            .filter(|(_, kind)| *kind != BufferKind::Uniform)
+            .count() as u32;
+        if limits.max_storage_buffers_per_shader_stage < storage {
             return Err(GpuError::Device(format!(
-                "the adapter allows {} storage buffers per shader stage; the kernel needs {STORAGE_BUFFERS}",
+                "the adapter allows {} storage buffers per shader stage; the kernel needs {storage}",
                 limits.max_storage_buffers_per_shader_stage
             )));
         }
@@ -94,13 +91,13 @@ impl Gpu {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("path.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("path.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(KERNEL_WGSL.into()),
         });
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some("path tracer"),
             layout: None,
             module: &module,
-            entry_point: Some("main"),
+            entry_point: Some(ENTRY_POINT),
             compilation_options: Default::default(),
             cache: None,
         });
@@ -129,10 +126,9 @@ impl Gpu {
         settings: &RenderSettings,
         progress: &dyn Fn(Progress),
     ) -> Result<(Film, RenderStats), GpuError> {
-        check_settings(settings)?;
-        let flat = FlatScene::new(scene)?;
+        let kernel = Kernel::new(scene, camera, settings)?;
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let job = Job::new(self, &flat, camera, settings);
+        let job = Job::new(self, kernel);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Kernel(format!("could not set up the scene's buffers: {e}")));
         }
@@ -171,186 +167,73 @@ impl Gpu {
     }
 }
 
-/// Refuses the settings the kernel does not implement.
-pub(crate) fn check_settings(s: &RenderSettings) -> Result<(), GpuError> {
-    let refuse = |feature: &str| {
-        Err(GpuError::Unsupported(crate::Unsupported {
-            feature: feature.to_string(),
-            user: "the render settings".to_string(),
-        }))
-    };
-    if s.spp == 0 {
-        return Err(GpuError::Settings("samples per pixel must be at least 1".into()));
-    }
-    match s.integrator {
-        Integrator::Path => {}
-        other => return refuse(&format!("the {} integrator (only path)", other.name())),
-    }
-    match s.filter {
-        Filter::Box { .. } => {}
-        other => return refuse(&format!("the {} pixel filter (only box)", other.name())),
-    }
-    if s.noise_threshold.is_some() {
-        return refuse("adaptive sampling (--noise-threshold)");
-    }
-    Ok(())
-}
-
-/// The kernel's uniform block (`Params` in path.wgsl).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-struct Params {
-    dims: [u32; 4],
-    seeds: [u32; 4],
-    opts: [u32; 4],
-    fopts: [f32; 4],
-    eye: [f32; 4],
-    forward: [f32; 4],
-    right: [f32; 4],
-    up: [f32; 4],
-    lens: [f32; 4],
-    sky_a: [f32; 4],
-    sky_b: [f32; 4],
-    sky_c: [f32; 4],
-    misc: [u32; 4],
-    sun_d: [f32; 4],
-    sun_l: [f32; 4],
-}
-
-impl Params {
-    fn new(flat: &FlatScene, camera: &Camera, settings: &RenderSettings) -> Params {
-        // The camera's frame, derived as Camera::new derives it (those fields are private).
-        let forward = camera.forward();
-        let right = forward.cross(camera.up).normalize();
-        let true_up = right.cross(forward);
-        let half_height = (camera.vfov_degrees.to_radians() * 0.5).tan();
-        let half_width = half_height * camera.width as f32 / camera.height as f32;
-        let radius = match settings.filter {
-            Filter::Box { radius } => radius,
-            _ => 0.5,
-        };
-        let centre_only = settings.spp == 1;
-        let v4 = |v: Vec3, w: f32| v.extend(w).to_array();
-        Params {
-            dims: [camera.width, camera.height, 0, settings.trace.max_depth],
-            seeds: [
-                settings.seed as u32,
-                (settings.seed >> 32) as u32,
-                flat.picks,
-                flat.unbounded,
-            ],
-            opts: [
-                centre_only as u32,
-                flat.sky.kind,
-                settings.clamp.is_some() as u32,
-                flat.top_nodes,
-            ],
-            fopts: [
-                radius,
-                settings.clamp.unwrap_or(0.0),
-                settings.trace.ray_epsilon,
-                flat.sky.pmf,
-            ],
-            eye: v4(camera.eye, 0.0),
-            forward: v4(forward, 0.0),
-            right: v4(right, half_width),
-            up: v4(true_up, half_height),
-            lens: [camera.aperture_radius, camera.focus_distance, 0.0, 0.0],
-            sky_a: v4(flat.sky.colours[0], 0.0),
-            sky_b: v4(flat.sky.colours[1], 0.0),
-            sky_c: v4(flat.sky.colours[2], 0.0),
-            misc: [flat.first_unbounded, 0, 0, 0],
-            sun_d: flat.sky.sun_d,
-            sun_l: flat.sky.sun_l,
-        }
-    }
-}
-
-/// One render's buffers on the device.
+/// One render's buffers on the device, created and bound by walking the kernel's buffer
+/// list ([`Kernel::buffers`]): a buffer added there is bound here without a change.
 struct Job {
-    params: Params,
-    params_buf: wgpu::Buffer,
-    accum: wgpu::Buffer,
-    stats: wgpu::Buffer,
+    kernel: Kernel,
+    buffers: Vec<wgpu::Buffer>,
     bind: wgpu::BindGroup,
-    width: u32,
-    height: u32,
 }
 
 impl Job {
-    fn new(gpu: &Gpu, flat: &FlatScene, camera: &Camera, settings: &RenderSettings) -> Job {
+    fn new(gpu: &Gpu, kernel: Kernel) -> Job {
         let d = &gpu.device;
-        let params = Params::new(flat, camera, settings);
-        let storage = |label: &str, bytes: &[u8]| {
-            d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents: bytes,
-                usage: wgpu::BufferUsages::STORAGE,
+        let buffers: Vec<wgpu::Buffer> = kernel
+            .buffers
+            .iter()
+            .map(|b| {
+                let usage = match b.kind {
+                    BufferKind::Uniform => wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                    BufferKind::Storage => wgpu::BufferUsages::STORAGE,
+                    BufferKind::Output => wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+                };
+                d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(b.name),
+                    contents: &b.bytes,
+                    usage,
+                })
             })
-        };
-        let params_buf = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("params"),
-            contents: bytemuck::bytes_of(&params),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        });
-        let pixels = camera.width as u64 * camera.height as u64;
-        let out = |label: &str, bytes_per_pixel: u64| {
-            d.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size: pixels * bytes_per_pixel,
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-                // Created zeroed: wgpu clears new buffers.
-                mapped_at_creation: false,
+            .collect();
+        let entries: Vec<wgpu::BindGroupEntry> = kernel
+            .buffers
+            .iter()
+            .zip(&buffers)
+            .map(|(b, buf)| wgpu::BindGroupEntry {
+                binding: b.binding,
+                resource: buf.as_entire_binding(),
             })
-        };
-        let buffers = [
-            storage("nodes", bytemuck::cast_slice(&flat.nodes)),
-            storage("indices", bytemuck::cast_slice(&flat.indices)),
-            storage("objects", bytemuck::cast_slice(&flat.objects)),
-            storage("triangles", bytemuck::cast_slice(&flat.tris)),
-            storage("materials", bytemuck::cast_slice(&flat.materials)),
-            storage("lights", bytemuck::cast_slice(&flat.lights)),
-            storage("emitter triangles", bytemuck::cast_slice(&flat.emtris)),
-        ];
-        let accum = out("accumulated radiance", 16);
-        let stats = out("ray counts", 8);
-        let mut entries = vec![wgpu::BindGroupEntry {
-            binding: 0,
-            resource: params_buf.as_entire_binding(),
-        }];
-        for (i, b) in buffers.iter().chain([&accum, &stats]).enumerate() {
-            entries.push(wgpu::BindGroupEntry {
-                binding: i as u32 + 1,
-                resource: b.as_entire_binding(),
-            });
-        }
+            .collect();
         let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("scene"),
             layout: &gpu.pipeline.get_bind_group_layout(0),
             entries: &entries,
         });
-        Job {
-            params,
-            params_buf,
-            accum,
-            stats,
-            bind,
-            width: camera.width,
-            height: camera.height,
-        }
+        Job { kernel, buffers, bind }
+    }
+
+    fn named(&self, name: &str) -> Result<&wgpu::Buffer, GpuError> {
+        self.kernel
+            .buffers
+            .iter()
+            .position(|b| b.name == name)
+            .map(|i| &self.buffers[i])
+            .ok_or_else(|| GpuError::Kernel(format!("the kernel has no buffer '{name}'")))
     }
 
     /// Submits the pass that takes sample `index` of every pixel.
     fn pass(&self, gpu: &Gpu, index: u32) {
-        let mut p = self.params;
-        p.dims[2] = index;
-        gpu.queue.write_buffer(&self.params_buf, 0, bytemuck::bytes_of(&p));
+        for (b, buf) in self.kernel.buffers.iter().zip(&self.buffers) {
+            if b.kind == BufferKind::Uniform {
+                gpu.queue.write_buffer(buf, 0, &self.kernel.params(index));
+            }
+        }
         let mut enc = gpu.device.create_command_encoder(&Default::default());
         {
             let mut pass = enc.begin_compute_pass(&Default::default());
             pass.set_pipeline(&gpu.pipeline);
             pass.set_bind_group(0, &self.bind, &[]);
-            pass.dispatch_workgroups(self.width.div_ceil(8), self.height.div_ceil(8), 1);
+            let [x, y] = self.kernel.workgroups();
+            pass.dispatch_workgroups(x, y, 1);
         }
         gpu.queue.submit([enc.finish()]);
     }
@@ -358,22 +241,14 @@ impl Job {
     /// The film (the mean of each pixel's finite samples), the rays traced and the samples
     /// dropped as not finite.
     fn read_back(&self, gpu: &Gpu) -> Result<(Film, u64, u64), GpuError> {
-        let sums: Vec<[f32; 4]> = read(gpu, &self.accum)?;
-        let counts: Vec<[u32; 2]> = read(gpu, &self.stats)?;
-        let mut film = Film::new(self.width, self.height);
-        for (p, s) in film.pixels.iter_mut().zip(&sums) {
-            if s[3] > 0.0 {
-                *p = [s[0] / s[3], s[1] / s[3], s[2] / s[3]];
-            }
-        }
-        let rays = counts.iter().map(|c| c[0] as u64).sum();
-        let non_finite = counts.iter().map(|c| c[1] as u64).sum();
+        let film = self.kernel.film(&read(gpu, self.named(ACCUM)?)?)?;
+        let (rays, non_finite) = Kernel::counts(&read(gpu, self.named(STATS)?)?);
         Ok((film, rays, non_finite))
     }
 }
 
 /// Copies a storage buffer into a mappable one and reads it.
-fn read<T: Pod>(gpu: &Gpu, buffer: &wgpu::Buffer) -> Result<Vec<T>, GpuError> {
+fn read(gpu: &Gpu, buffer: &wgpu::Buffer) -> Result<Vec<u8>, GpuError> {
     let size = buffer.size();
     let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("read back"),
@@ -397,59 +272,9 @@ fn read<T: Pod>(gpu: &Gpu, buffer: &wgpu::Buffer) -> Result<Vec<T>, GpuError> {
         Err(_) => return Err(GpuError::Kernel("reading the film back: no answer from the GPU".into())),
     }
     let data = match staging.get_mapped_range(..) {
-        Ok(view) => bytemuck::cast_slice::<u8, T>(&view).to_vec(),
+        Ok(view) => view.to_vec(),
         Err(e) => return Err(GpuError::Kernel(format!("reading the film back: {e}"))),
     };
     staging.unmap();
     Ok(data)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The kernel's camera_ray (pinhole), in Rust, from the parameters it reads.
-    fn kernel_ray(p: &Params, x: f32, y: f32) -> Vec3 {
-        let v = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
-        let sx = (2.0 * x / p.dims[0] as f32 - 1.0) * p.right[3];
-        let sy = (1.0 - 2.0 * y / p.dims[1] as f32) * p.up[3];
-        (v(p.forward) + sx * v(p.right) + sy * v(p.up)).normalize()
-    }
-
-    #[test]
-    fn the_kernel_camera_frame_is_the_cpu_camera_frame() {
-        // The camera's frame is private to glint-core; Params derives it again: they must agree.
-        let cam = Camera::new(
-            Vec3::new(1.0, 2.0, 3.0),
-            Vec3::new(-0.5, 0.2, 0.1),
-            Vec3::Y,
-            50.0,
-            40,
-            30,
-        )
-        .unwrap();
-        let flat = FlatScene::new(&Scene::new()).unwrap();
-        let p = Params::new(&flat, &cam, &RenderSettings::default());
-        for (x, y) in [(0.0, 0.0), (20.0, 15.0), (39.5, 3.25), (7.0, 29.9)] {
-            let (a, b) = (kernel_ray(&p, x, y), cam.ray(x, y).dir);
-            assert!((a - b).abs().max_element() < 1e-6, "({x}, {y}): {a} vs {b}");
-        }
-    }
-
-    #[test]
-    fn settings_the_kernel_lacks_are_refused_by_name() {
-        let path = RenderSettings {
-            integrator: Integrator::Path,
-            ..RenderSettings::default()
-        };
-        assert!(check_settings(&path).is_ok());
-        let adaptive = RenderSettings {
-            noise_threshold: Some(0.01),
-            ..path
-        };
-        let e = check_settings(&adaptive).unwrap_err().to_string();
-        assert!(e.contains("adaptive sampling"), "{e}");
-        let zero = RenderSettings { spp: 0, ..path };
-        assert!(matches!(check_settings(&zero), Err(GpuError::Settings(_))));
-    }
 }

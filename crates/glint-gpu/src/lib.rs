@@ -27,17 +27,31 @@
 //! (adapter and device requests, buffer mapping) without pulling an async runtime into a
 //! synchronous renderer; `bytemuck` turns the `#[repr(C)]` scene structs into the bytes of
 //! the storage buffers without `unsafe`.
+//!
+//! Cargo feature `device` (on by default): the wgpu host (`Gpu`, `adapters`, `render`).
+//! Without it (`default-features = false`) the crate is the kernel's source and the scene's
+//! layout only ([`kernel`]: [`Kernel`], its buffer list and parameters), with no wgpu: that is
+//! what `crates/glint-wasm` builds for the browser, whose WebGPU runs the same kernel on the
+//! same buffers.
 
 mod bvh;
+#[cfg(feature = "device")]
 mod device;
 mod flatten;
+pub mod kernel;
 
+#[cfg(feature = "device")]
 pub use device::{adapters, AdapterSummary, Gpu};
 pub use flatten::Unsupported;
+pub use kernel::{BufferKind, Kernel, KernelBuffer};
 
+#[cfg(feature = "device")]
 use glint_core::camera::Camera;
+#[cfg(feature = "device")]
 use glint_core::film::Film;
-use glint_core::render::{RenderSettings, RenderStats};
+use glint_core::render::RenderSettings;
+#[cfg(feature = "device")]
+use glint_core::render::RenderStats;
 use glint_core::scene::Scene;
 
 /// Why the GPU could not render.
@@ -81,14 +95,55 @@ impl From<Unsupported> for GpuError {
 
 /// Renders on the default adapter (a high-performance one where there is a choice): opens
 /// it, renders, closes it. To render several images, keep a [`Gpu`].
+#[cfg(feature = "device")]
 pub fn render(scene: &Scene, camera: &Camera, settings: &RenderSettings) -> Result<(Film, RenderStats), GpuError> {
     Gpu::new()?.render(scene, camera, settings, &|_| {})
+}
+
+/// What every front end (`glint render --device gpu`, Python's `glint.render(device="gpu")`)
+/// does: refuses what the kernel lacks before looking for an adapter (so that a refusal reads
+/// the same on a machine without one), then renders on the process's shared device (opened,
+/// and the kernel compiled, on first use). Returns the film, the stats and the adapter.
+#[cfg(feature = "device")]
+pub fn render_checked(
+    scene: &Scene,
+    camera: &Camera,
+    settings: &RenderSettings,
+    progress: &dyn Fn(glint_core::render::Progress),
+) -> Result<(Film, RenderStats, AdapterSummary), GpuError> {
+    check(scene, settings)?;
+    let gpu = shared()?;
+    let (film, stats) = gpu.render(scene, camera, settings, progress)?;
+    Ok((film, stats, gpu.adapter().clone()))
+}
+
+/// The process's device, opened once: opening compiles the kernel, which takes seconds on
+/// lavapipe, and Python renders many images in one process. A failure is not kept, so that
+/// a driver installed meanwhile is found by the next call.
+#[cfg(feature = "device")]
+pub fn shared() -> Result<std::sync::Arc<Gpu>, GpuError> {
+    use std::sync::{Arc, Mutex};
+    static SHARED: Mutex<Option<Arc<Gpu>>> = Mutex::new(None);
+    let mut slot = SHARED.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some(g) = slot.as_ref() {
+        return Ok(g.clone());
+    }
+    let g = Arc::new(Gpu::new()?);
+    *slot = Some(g.clone());
+    Ok(g)
+}
+
+/// The error for an option of a front end that the GPU path does not take, in one wording:
+/// `device` is how that front end names the GPU (`--device gpu`, `device="gpu"`), `option`
+/// the option as it is written there, `cpu` how to choose the CPU.
+pub fn option_refusal(device: &str, option: &str, cpu: &str) -> String {
+    format!("{device} does not support {option} yet (docs/gpu.md); use {cpu}")
 }
 
 /// Checks that the kernel can render `scene` with `settings`, without a GPU: the refusal it
 /// would give, if any.
 pub fn check(scene: &Scene, settings: &RenderSettings) -> Result<(), GpuError> {
-    device::check_settings(settings)?;
+    kernel::check_settings(settings)?;
     flatten::FlatScene::new(scene)?;
     Ok(())
 }

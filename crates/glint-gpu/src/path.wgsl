@@ -119,7 +119,10 @@ const STACK: u32 = 40u;
 const MIN_POSITIVE: f32 = 1.17549435e-38;
 
 fn inf() -> f32 {
-    return bitcast<f32>(0x7f800000u);
+    // From a variable, not a literal: an infinite constant expression is a shader-creation
+    // error in WGSL, which the browser's compiler (Tint) enforces and naga does not.
+    var bits = 0x7f800000u;
+    return bitcast<f32>(bits);
 }
 
 fn is_finite_f(x: f32) -> bool {

@@ -4,6 +4,7 @@
 //! with a printed reason (and a line in `GLINT_SKIP_LOG`), never failed. On a machine
 //! without a GPU, Mesa's lavapipe (`apt-get install mesa-vulkan-drivers`) is one; it is
 //! slow, so the images are small and the sample counts low.
+#![cfg(feature = "device")]
 
 #[path = "../../glint-io/tests/common/skip.rs"]
 mod skip;

@@ -1,0 +1,395 @@
+//! The kernel's interface, for any host: the WGSL source, and every buffer it binds as one
+//! list of (binding, kind, bytes). The native host (`device.rs`, through wgpu) and the
+//! browser (`crates/glint-wasm` hands the same list to `web/js/gpu.js`, through WebGPU) both
+//! create and bind the buffers by walking that list, so a buffer added here (with its
+//! `@binding` in path.wgsl) reaches both without a change to either host. Nothing here needs
+//! wgpu: it builds for wasm32-unknown-unknown with `default-features = false`.
+//!
+//! A render is: create every buffer of [`Kernel::buffers`] with its bytes; then for each pass
+//! `k` (one sample of every pixel), write [`Kernel::params`]`(k)` into the uniform buffer
+//! and dispatch [`Kernel::workgroups`]; at the end (or after any pass) read the outputs back
+//! and turn them into a film with [`Kernel::film`] and [`Kernel::counts`].
+
+use crate::flatten::FlatScene;
+use crate::{GpuError, Unsupported};
+use bytemuck::{Pod, Zeroable};
+use glam::Vec3;
+use glint_core::camera::Camera;
+use glint_core::film::Film;
+use glint_core::filter::Filter;
+use glint_core::integrator::Integrator;
+use glint_core::render::RenderSettings;
+use glint_core::scene::Scene;
+
+/// The path tracer's WGSL source: the one kernel, run natively and in the browser.
+pub const KERNEL_WGSL: &str = include_str!("path.wgsl");
+/// The kernel's entry point.
+pub const ENTRY_POINT: &str = "main";
+/// `@workgroup_size` of the entry point (x, y): one invocation per pixel.
+pub const WORKGROUP_SIZE: [u32; 2] = [8, 8];
+/// The output the film is read from: per pixel, the sum of the finite samples' radiance
+/// (xyz) and their number (w), as four f32.
+pub const ACCUM: &str = "accum";
+/// The output of per-pixel counts: rays traced, samples dropped as not finite (two u32).
+pub const STATS: &str = "stats";
+
+/// How the kernel declares a buffer, and so how a host creates it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BufferKind {
+    /// `var<uniform>`: the parameters, rewritten before every pass ([`Kernel::params`]).
+    Uniform,
+    /// `var<storage, read>`: the scene, written once.
+    Storage,
+    /// `var<storage, read_write>`: starts zeroed (its bytes are zeros), the passes add to
+    /// it, the host reads it back (copy source).
+    Output,
+}
+
+impl BufferKind {
+    /// The name the browser side reads ("uniform", "storage", "output").
+    pub fn name(self) -> &'static str {
+        match self {
+            BufferKind::Uniform => "uniform",
+            BufferKind::Storage => "storage",
+            BufferKind::Output => "output",
+        }
+    }
+}
+
+/// One buffer of bind group 0.
+#[derive(Clone, Debug)]
+pub struct KernelBuffer {
+    /// `@binding(n)` in path.wgsl.
+    pub binding: u32,
+    pub kind: BufferKind,
+    /// A label for debuggers and errors; outputs are found by it ([`ACCUM`], [`STATS`]).
+    pub name: &'static str,
+    /// The initial contents (never empty: wgpu and WebGPU refuse empty bindings).
+    pub bytes: Vec<u8>,
+}
+
+/// A scene, camera and settings laid out for the kernel.
+pub struct Kernel {
+    pub buffers: Vec<KernelBuffer>,
+    pub width: u32,
+    pub height: u32,
+    params: Params,
+}
+
+impl Kernel {
+    /// Refuses, by name, what the kernel does not implement (settings, then the scene), and
+    /// lays out the rest. The sample index of a pass is the only thing that changes between
+    /// passes: the image after passes 0..n is the same whatever host runs them.
+    pub fn new(scene: &Scene, camera: &Camera, settings: &RenderSettings) -> Result<Kernel, GpuError> {
+        check_settings(settings)?;
+        let flat = FlatScene::new(scene)?;
+        let params = Params::new(&flat, camera, settings);
+        let pixels = camera.width as usize * camera.height as usize;
+        let storage = |binding, name, bytes: &[u8]| KernelBuffer {
+            binding,
+            kind: BufferKind::Storage,
+            name,
+            bytes: bytes.to_vec(),
+        };
+        let output = |binding, name, bytes_per_pixel: usize| KernelBuffer {
+            binding,
+            kind: BufferKind::Output,
+            name,
+            bytes: vec![0; pixels.max(1) * bytes_per_pixel],
+        };
+        use bytemuck::cast_slice;
+        // The one list of the kernel's bindings: each number is its `@binding` in path.wgsl.
+        let buffers = vec![
+            KernelBuffer {
+                binding: 0,
+                kind: BufferKind::Uniform,
+                name: "params",
+                bytes: bytemuck::bytes_of(&params).to_vec(),
+            },
+            storage(1, "nodes", cast_slice(&flat.nodes)),
+            storage(2, "indices", cast_slice(&flat.indices)),
+            storage(3, "objects", cast_slice(&flat.objects)),
+            storage(4, "triangles", cast_slice(&flat.tris)),
+            storage(5, "materials", cast_slice(&flat.materials)),
+            storage(6, "lights", cast_slice(&flat.lights)),
+            storage(7, "emitter triangles", cast_slice(&flat.emtris)),
+            output(8, ACCUM, 16),
+            output(9, STATS, 8),
+        ];
+        Ok(Kernel {
+            buffers,
+            width: camera.width,
+            height: camera.height,
+            params,
+        })
+    }
+
+    /// The uniform buffer's bytes for the pass that takes sample `index` of every pixel.
+    pub fn params(&self, index: u32) -> Vec<u8> {
+        let mut p = self.params;
+        p.dims[2] = index;
+        bytemuck::bytes_of(&p).to_vec()
+    }
+
+    /// The workgroups of one pass (x, y): the image covered by 8x8 tiles.
+    pub fn workgroups(&self) -> [u32; 2] {
+        [
+            self.width.div_ceil(WORKGROUP_SIZE[0]),
+            self.height.div_ceil(WORKGROUP_SIZE[1]),
+        ]
+    }
+
+    /// How many storage buffers (read-only and outputs) the kernel binds: an adapter must
+    /// allow that many per shader stage.
+    pub fn storage_buffers(&self) -> u32 {
+        self.buffers.iter().filter(|b| b.kind != BufferKind::Uniform).count() as u32
+    }
+
+    /// The buffer named `name`.
+    pub fn buffer(&self, name: &str) -> Option<&KernelBuffer> {
+        self.buffers.iter().find(|b| b.name == name)
+    }
+
+    /// The film from the [`ACCUM`] output's bytes: each pixel's mean of its finite samples
+    /// (black where it has none). Bytes are read little-endian whatever their alignment.
+    pub fn film(&self, accum: &[u8]) -> Result<Film, GpuError> {
+        let pixels = self.width as usize * self.height as usize;
+        if accum.len() < pixels * 16 {
+            return Err(GpuError::Kernel(format!(
+                "the accumulated film has {} bytes; {pixels} pixels need {}",
+                accum.len(),
+                pixels * 16
+            )));
+        }
+        let mut film = Film::new(self.width, self.height);
+        for (p, s) in film.pixels.iter_mut().zip(accum.chunks_exact(16)) {
+            let f = |i: usize| f32::from_le_bytes([s[4 * i], s[4 * i + 1], s[4 * i + 2], s[4 * i + 3]]);
+            let n = f(3);
+            if n > 0.0 {
+                *p = [f(0) / n, f(1) / n, f(2) / n];
+            }
+        }
+        Ok(film)
+    }
+
+    /// The rays traced and the samples dropped as not finite, from the [`STATS`] output.
+    pub fn counts(stats: &[u8]) -> (u64, u64) {
+        let u = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64;
+        stats
+            .chunks_exact(8)
+            .fold((0, 0), |(r, n), c| (r + u(&c[..4]), n + u(&c[4..])))
+    }
+}
+
+/// The bindings the kernel declares ((binding, kind), in the list's order), from an empty
+/// scene's list: what a device must offer before any scene is loaded.
+pub fn layout() -> Vec<(u32, BufferKind)> {
+    let camera = Camera::new(Vec3::Z, Vec3::ZERO, Vec3::Y, 45.0, 1, 1);
+    let settings = RenderSettings {
+        integrator: Integrator::Path,
+        ..RenderSettings::default()
+    };
+    match camera.map(|c| Kernel::new(&Scene::new(), &c, &settings)) {
+        Ok(Ok(k)) => k.buffers.iter().map(|b| (b.binding, b.kind)).collect(),
+        // An empty scene with the path integrator is always accepted (a unit test checks).
+        _ => Vec::new(),
+    }
+}
+
+/// Refuses the settings the kernel does not implement.
+pub(crate) fn check_settings(s: &RenderSettings) -> Result<(), GpuError> {
+    let refuse = |feature: &str| {
+        Err(GpuError::Unsupported(Unsupported {
+            feature: feature.to_string(),
+            user: "the render settings".to_string(),
+        }))
+    };
+    if s.spp == 0 {
+        return Err(GpuError::Settings("samples per pixel must be at least 1".into()));
+    }
+    match s.integrator {
+        Integrator::Path => {}
+        other => return refuse(&format!("the {} integrator (only path)", other.name())),
+    }
+    match s.filter {
+        Filter::Box { .. } => {}
+        other => return refuse(&format!("the {} pixel filter (only box)", other.name())),
+    }
+    if s.noise_threshold.is_some() {
+        return refuse("adaptive sampling (--noise-threshold)");
+    }
+    Ok(())
+}
+
+/// The kernel's uniform block (`Params` in path.wgsl).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct Params {
+    dims: [u32; 4],
+    seeds: [u32; 4],
+    opts: [u32; 4],
+    fopts: [f32; 4],
+    eye: [f32; 4],
+    forward: [f32; 4],
+    right: [f32; 4],
+    up: [f32; 4],
+    lens: [f32; 4],
+    sky_a: [f32; 4],
+    sky_b: [f32; 4],
+    sky_c: [f32; 4],
+    misc: [u32; 4],
+    sun_d: [f32; 4],
+    sun_l: [f32; 4],
+}
+
+impl Params {
+    fn new(flat: &FlatScene, camera: &Camera, settings: &RenderSettings) -> Params {
+        // The camera's frame, derived as Camera::new derives it (those fields are private).
+        let forward = camera.forward();
+        let right = forward.cross(camera.up).normalize();
+        let true_up = right.cross(forward);
+        let half_height = (camera.vfov_degrees.to_radians() * 0.5).tan();
+        let half_width = half_height * camera.width as f32 / camera.height as f32;
+        let radius = match settings.filter {
+            Filter::Box { radius } => radius,
+            _ => 0.5,
+        };
+        let centre_only = settings.spp == 1;
+        let v4 = |v: Vec3, w: f32| v.extend(w).to_array();
+        Params {
+            dims: [camera.width, camera.height, 0, settings.trace.max_depth],
+            seeds: [
+                settings.seed as u32,
+                (settings.seed >> 32) as u32,
+                flat.picks,
+                flat.unbounded,
+            ],
+            opts: [
+                centre_only as u32,
+                flat.sky.kind,
+                settings.clamp.is_some() as u32,
+                flat.top_nodes,
+            ],
+            fopts: [
+                radius,
+                settings.clamp.unwrap_or(0.0),
+                settings.trace.ray_epsilon,
+                flat.sky.pmf,
+            ],
+            eye: v4(camera.eye, 0.0),
+            forward: v4(forward, 0.0),
+            right: v4(right, half_width),
+            up: v4(true_up, half_height),
+            lens: [camera.aperture_radius, camera.focus_distance, 0.0, 0.0],
+            sky_a: v4(flat.sky.colours[0], 0.0),
+            sky_b: v4(flat.sky.colours[1], 0.0),
+            sky_c: v4(flat.sky.colours[2], 0.0),
+            misc: [flat.first_unbounded, 0, 0, 0],
+            sun_d: flat.sky.sun_d,
+            sun_l: flat.sky.sun_l,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The kernel's camera_ray (pinhole), in Rust, from the parameters it reads.
+    fn kernel_ray(p: &Params, x: f32, y: f32) -> Vec3 {
+        let v = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
+        let sx = (2.0 * x / p.dims[0] as f32 - 1.0) * p.right[3];
+        let sy = (1.0 - 2.0 * y / p.dims[1] as f32) * p.up[3];
+        (v(p.forward) + sx * v(p.right) + sy * v(p.up)).normalize()
+    }
+
+    fn path() -> RenderSettings {
+        RenderSettings {
+            integrator: Integrator::Path,
+            ..RenderSettings::default()
+        }
+    }
+
+    #[test]
+    fn the_kernel_camera_frame_is_the_cpu_camera_frame() {
+        // The camera's frame is private to glint-core; Params derives it again: they must agree.
+        let cam = Camera::new(
+            Vec3::new(1.0, 2.0, 3.0),
+            Vec3::new(-0.5, 0.2, 0.1),
+            Vec3::Y,
+            50.0,
+            40,
+            30,
+        )
+        .unwrap();
+        let flat = FlatScene::new(&Scene::new()).unwrap();
+        let p = Params::new(&flat, &cam, &RenderSettings::default());
+        for (x, y) in [(0.0, 0.0), (20.0, 15.0), (39.5, 3.25), (7.0, 29.9)] {
+            let (a, b) = (kernel_ray(&p, x, y), cam.ray(x, y).dir);
+            assert!((a - b).abs().max_element() < 1e-6, "({x}, {y}): {a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn settings_the_kernel_lacks_are_refused_by_name() {
+        assert!(check_settings(&path()).is_ok());
+        let adaptive = RenderSettings {
+            noise_threshold: Some(0.01),
+            ..path()
+        };
+        let e = check_settings(&adaptive).unwrap_err().to_string();
+        assert!(e.contains("adaptive sampling"), "{e}");
+        let zero = RenderSettings { spp: 0, ..path() };
+        assert!(matches!(check_settings(&zero), Err(GpuError::Settings(_))));
+    }
+
+    #[test]
+    fn the_buffer_list_matches_the_kernel_bindings() {
+        // Every `@binding(n) var<...>` of path.wgsl is in the list once, with its kind, and
+        // nothing else: a buffer added to one side only fails here, before any GPU runs.
+        let mut declared = Vec::new();
+        for line in KERNEL_WGSL.lines() {
+            let Some(rest) = line.trim().strip_prefix("@group(0) @binding(") else {
+                continue;
+            };
+            let (n, decl) = rest.split_once(')').expect("@binding(n)");
+            let kind = if decl.contains("var<uniform>") {
+                BufferKind::Uniform
+            } else if decl.contains("read_write") {
+                BufferKind::Output
+            } else {
+                BufferKind::Storage
+            };
+            declared.push((n.parse::<u32>().expect("a binding number"), kind));
+        }
+        let mut listed = layout();
+        assert!(!listed.is_empty(), "an empty scene is accepted");
+        listed.sort_by_key(|b| b.0);
+        declared.sort_by_key(|b| b.0);
+        assert_eq!(listed, declared);
+    }
+
+    #[test]
+    fn params_change_only_by_the_sample_index_and_films_read_back() {
+        let cam = Camera::new(Vec3::Z, Vec3::ZERO, Vec3::Y, 45.0, 3, 2).unwrap();
+        let k = Kernel::new(&Scene::new(), &cam, &path()).unwrap();
+        let (p0, p5) = (k.params(0), k.params(5));
+        assert_eq!(p0.len(), std::mem::size_of::<Params>());
+        let differ: Vec<usize> = (0..p0.len()).filter(|&i| p0[i] != p5[i]).collect();
+        assert_eq!(differ, vec![8], "dims[2], the sample index, little-endian 5");
+        assert_eq!(k.buffer(ACCUM).map(|b| b.bytes.len()), Some(6 * 16));
+        assert_eq!(k.workgroups(), [1, 1]);
+        assert_eq!(k.storage_buffers(), 9);
+        // Two samples summing to (2, 4, 6) in pixel 1; none elsewhere.
+        let mut accum = vec![0u8; 6 * 16];
+        for (i, v) in [2.0f32, 4.0, 6.0, 2.0].iter().enumerate() {
+            accum[16 + 4 * i..16 + 4 * i + 4].copy_from_slice(&v.to_le_bytes());
+        }
+        let film = k.film(&accum).unwrap();
+        assert_eq!(film.pixels[1], [1.0, 2.0, 3.0]);
+        assert_eq!(film.pixels[0], [0.0; 3]);
+        assert!(k.film(&accum[..20]).is_err());
+        let stats: Vec<u8> = [3u32, 1, 4, 0].iter().flat_map(|v| v.to_le_bytes()).collect();
+        assert_eq!(Kernel::counts(&stats), (7, 1));
+    }
+}
