@@ -4,7 +4,7 @@
 const SVG = 'http://www.w3.org/2000/svg';
 
 export class LiveRender {
-  constructor(root, { showcase, width, height, seed, maxPasses, hook }) {
+  constructor(root, { showcase, width, height, seed, maxPasses, integrator, webgpu, hook }) {
     this.root = root;
     this.$ = (id) => root.querySelector(`#${id}`);
     this.canvas = this.$('render-canvas');
@@ -16,6 +16,9 @@ export class LiveRender {
     this.$('width').value = width || '';
     this.$('height').value = height || '';
     this.$('seed').value = seed;
+    this.$('integrator').value = integrator || '';
+    // false: the WebAssembly renderer even where WebGPU is there (?webgpu=0).
+    this.webgpu = webgpu !== false;
     this.worker = new Worker(new URL('./render-worker.js', import.meta.url), { type: 'module' });
     this.worker.onmessage = (e) => this.onMessage(e.data);
     this.worker.onerror = (e) => this.showError(`render worker failed: ${e.message}`);
@@ -28,7 +31,13 @@ export class LiveRender {
       return Number.isFinite(v) && v > 0 ? v : 0;
     };
     const seed = parseInt(this.$('seed').value, 10);
-    return { width: int('width'), height: int('height'), seed: Number.isFinite(seed) && seed >= 0 ? seed : 0 };
+    return {
+      width: int('width'),
+      height: int('height'),
+      seed: Number.isFinite(seed) && seed >= 0 ? seed : 0,
+      integrator: this.$('integrator').value,
+      webgpu: this.webgpu,
+    };
   }
 
   /** Loads the current scene into the worker and starts rendering. */
@@ -40,6 +49,8 @@ export class LiveRender {
     this.hook.passes = 0;
     this.$('samples').value = '0';
     this.$('scene-name').textContent = this.scene.name;
+    this.$('renderer').textContent = 'renderer: choosing…';
+    this.hook.renderer = null;
     const s = this.settings();
     this.worker.postMessage({ type: 'load', source: this.scene.source, name: this.scene.name, ...s });
     this.start();
@@ -76,6 +87,10 @@ export class LiveRender {
         this.$('width').placeholder = m.info.width;
         this.$('height').placeholder = m.info.height;
         this.hook.info = m.info;
+        // Which renderer runs, and why not WebGPU when it is not.
+        this.$('renderer').textContent = m.renderer.label;
+        this.$('renderer').dataset.kind = m.renderer.kind;
+        this.hook.renderer = m.renderer;
         for (const w of m.info.warnings) console.warn(`scene warning: ${w}`);
         break;
       case 'progress':
@@ -104,6 +119,7 @@ export class LiveRender {
       case 'error':
         this.setState('error');
         this.showError(m.message);
+        if (!this.hook.renderer) this.$('renderer').textContent = 'renderer: none (nothing to render)';
         break;
     }
   }
@@ -112,6 +128,7 @@ export class LiveRender {
     this.$('start').addEventListener('click', () => this.start());
     this.$('stop').addEventListener('click', () => this.stop());
     this.$('restart').addEventListener('click', () => this.restart());
+    this.$('integrator').addEventListener('change', () => this.restart());
     this.$('scene-file').addEventListener('change', async (e) => {
       const f = e.target.files[0];
       if (f) this.openFile(f);

@@ -2,7 +2,9 @@
 // and exposes window.__glint for the browser tests.
 //
 // URL parameters (all optional): w, h (render size; default the scene's, keeping its aspect
-// when only one is given), seed (default 0), passes (stop after this many; default 1024).
+// when only one is given), seed (default 0), passes (stop after this many; default 1024),
+// integrator (path, whitted, ...; default the scene's), webgpu=0 (the WebAssembly renderer
+// even where the browser has WebGPU).
 
 import { loadGlint } from './wasm.js';
 import { Explainer } from './explainer.js';
@@ -25,6 +27,8 @@ async function main() {
       height: num('h', 0),
       seed: num('seed', 0),
       maxPasses: num('passes', 1024),
+      integrator: params.get('integrator') ?? '',
+      webgpu: params.get('webgpu') !== '0',
       hook,
     });
     hook.live = live;

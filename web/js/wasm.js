@@ -55,17 +55,55 @@ export class Glint {
     return this.outText(this.ex.glint_showcase());
   }
 
-  /** Loads a scene; width/height 0 keep the scene's, seed < 0 keeps the scene's. */
-  load(source, fileName, width = 0, height = 0, seed = -1) {
+  /** Loads a scene; width/height 0 keep the scene's, seed < 0 keeps the scene's, integrator
+   * '' keeps the scene's ('path': the one the GPU kernel implements). */
+  load(source, fileName, width = 0, height = 0, seed = -1, integrator = '') {
     return this.withString(source, (sp, sl) =>
-      this.withString(fileName, (np, nl) => {
-        const info = this.outJson(this.ex.glint_load(sp, sl, np, nl, width, height, seed));
-        if (info.error) {
-          throw new Error(info.error);
-        }
-        return info;
-      }),
+      this.withString(fileName, (np, nl) =>
+        this.withString(integrator, (ip, il) => {
+          const info = this.outJson(this.ex.glint_load(sp, sl, np, nl, width, height, seed, ip, il));
+          if (info.error) {
+            throw new Error(info.error);
+          }
+          return info;
+        }),
+      ),
     );
+  }
+
+  /** The GPU kernel's WGSL source (glint-gpu's path.wgsl, compiled into the module). */
+  gpuKernel() {
+    return this.outText(this.ex.glint_gpu_kernel());
+  }
+
+  /** Lays the loaded scene out for the GPU kernel: {buffers: [{binding, kind, name, size}],
+   * workgroups, storage_buffers, entry_point, accum}, or {error} naming what it lacks. */
+  gpuPrepare() {
+    return this.outJson(this.ex.glint_gpu_prepare());
+  }
+
+  /** Buffer i's initial bytes (a view into the module's memory: use it at once). */
+  gpuBuffer(i, size) {
+    return new Uint8Array(this.ex.memory.buffer, this.ex.glint_gpu_buffer_ptr(i), size);
+  }
+
+  /** The uniform bytes of the pass that takes sample `index` (a copy). */
+  gpuParams(index) {
+    const n = this.ex.glint_gpu_params(index);
+    return new Uint8Array(this.ex.memory.buffer, this.ex.glint_out_ptr(), n).slice();
+  }
+
+  /** Shows the GPU's accumulation (the accum output's bytes) after `passes` passes. */
+  gpuShow(bytes, passes) {
+    const ptr = this.ex.glint_alloc(bytes.length);
+    try {
+      new Uint8Array(this.ex.memory.buffer, ptr, bytes.length).set(bytes);
+      if (this.ex.glint_gpu_show(ptr, bytes.length, passes) !== passes) {
+        throw new Error(`the GPU's accumulation (${bytes.length} bytes) does not fit the image`);
+      }
+    } finally {
+      this.ex.glint_free(ptr, bytes.length);
+    }
   }
 
   width() {

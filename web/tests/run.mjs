@@ -27,7 +27,49 @@ const SEED = 7;
 // Tolerance on linear values (max abs diff over all channels), see web/README.md.
 const TOLERANCE = 1e-5;
 
+// The WebGPU comparison: the showcase with the path integrator, this size, this many passes.
+const GW = 48;
+const GH = 27;
+const GPASSES = 4;
+// See web/README.md: the same kernel, random numbers and film arithmetic on two CPU drivers
+// (lavapipe natively, SwiftShader in Chromium); they differ only where floating-point
+// rounding differs (fused multiply-adds, transcendental functions), which can send a sample
+// down another path. So: most values equal to rounding, the rest few, and the means equal.
+const GPU_CLOSE = 1e-3; // |diff| <= GPU_CLOSE * max(1, |native|): equal up to rounding
+const GPU_MAX_FAR = 0.05; // at most this fraction of values differ by more
+const GPU_MEAN = 0.02; // image means (per channel) within 2% of each other
+
 mkdirSync(ARTIFACTS, { recursive: true });
+
+/** native GPU ({width, height, data}) vs WebGPU: the summary, ok with the tolerances above. */
+function compareGpu(native, web) {
+  const out = { width: native.width, height: native.height, far_fraction: 0, max_abs_diff: 0, mean_ratio: [], ok: false, problem: null };
+  if (web.width !== native.width || web.height !== native.height || web.data.length !== native.data.length) {
+    out.problem = `size ${web.width}x${web.height} (${web.data.length} values), native ${native.width}x${native.height} (${native.data.length})`;
+    return out;
+  }
+  let far = 0;
+  const sums = [[0, 0, 0], [0, 0, 0]];
+  for (let i = 0; i < native.data.length; i++) {
+    const a = native.data[i];
+    const b = web.data[i];
+    if (!Number.isFinite(a) || !Number.isFinite(b)) {
+      out.problem = `non-finite value ${i}: native ${a}, web ${b}`;
+      return out;
+    }
+    const d = Math.abs(a - b);
+    out.max_abs_diff = Math.max(out.max_abs_diff, d);
+    if (d > GPU_CLOSE * Math.max(1, Math.abs(a))) far++;
+    sums[0][i % 3] += a;
+    sums[1][i % 3] += b;
+  }
+  out.far_fraction = far / native.data.length;
+  out.mean_ratio = [0, 1, 2].map((c) => sums[1][c] / Math.max(sums[0][c], 1e-12));
+  const meansOk = out.mean_ratio.every((r) => Math.abs(r - 1) <= GPU_MEAN);
+  out.ok = out.far_fraction <= GPU_MAX_FAR && meansOk;
+  if (!out.ok) out.problem = `${(100 * out.far_fraction).toFixed(2)}% of values differ beyond rounding (at most ${100 * GPU_MAX_FAR}%), mean ratios ${out.mean_ratio}`;
+  return out;
+}
 
 /** Reads a PFM (little- or big-endian, colour), returning rows top first. */
 export function readPfm(path) {
@@ -77,10 +119,17 @@ const browser = await chromium.launch({
   headless: true,
   args: ['--no-sandbox', '--disable-dev-shm-usage'],
 });
+// A second browser with WebGPU: on a machine without a GPU, Chromium's SwiftShader adapter
+// (WebGPU needs a secure context: http://127.0.0.1 is one).
+const webgpuBrowser = await chromium.launch({
+  executablePath: CHROMIUM,
+  headless: true,
+  args: ['--no-sandbox', '--disable-dev-shm-usage', '--enable-unsafe-webgpu'],
+});
 
 /** Opens the page, collecting console errors, page errors and failed requests. */
-async function open(query = '', viewport = { width: 1280, height: 900 }) {
-  const context = await browser.newContext({ viewport });
+async function open(query = '', viewport = { width: 1280, height: 900 }, using = browser) {
+  const context = await using.newContext({ viewport });
   const page = await context.newPage();
   const problems = [];
   page.on('console', (m) => {
@@ -252,7 +301,82 @@ try {
     assert.deepEqual(problems, []);
     await context.close();
   });
+
+  await test('without WebGPU the page renders in WebAssembly and says so', async () => {
+    // This browser has no --enable-unsafe-webgpu: no adapter (or no navigator.gpu at all).
+    const { page, context, problems } = await open(`?w=32&h=18&seed=${SEED}&passes=1&integrator=path`);
+    await page.waitForFunction(() => window.__glint.renderer && window.__glint.passes >= 1, null, { timeout: 60000 });
+    const r = await page.evaluate(() => window.__glint.renderer);
+    assert.equal(r.kind, 'wasm', JSON.stringify(r));
+    assert.match(await text(page, '#renderer'), /^renderer: WebAssembly \(no WebGPU/);
+    assert.deepEqual(problems, []);
+    await context.close();
+  });
+
+  // WebGPU: the same kernel and buffers as `glint render --device gpu`, on another adapter.
+  const gpuPfm = join(ARTIFACTS, 'native-gpu.pfm');
+  const native = (() => {
+    try {
+      execFileSync(
+        GLINT,
+        ['render', '--integrator', 'path', '--device', 'gpu', '--width', GW, '--height', GH, '--spp', GPASSES, '--seed', SEED, '-o', gpuPfm, '--quiet'].map(String),
+        { stdio: ['ignore', 'inherit', 'pipe'] },
+      );
+      return readPfm(gpuPfm);
+    } catch (e) {
+      return { error: String(e.stderr ?? e.message).trim() };
+    }
+  })();
+
+  await test(`with WebGPU the page runs the GPU kernel, says so, and matches glint render --device gpu (${GW}x${GH}, ${GPASSES} passes)`, async () => {
+    const { page, context, problems } = await open(`?w=${GW}&h=${GH}&seed=${SEED}&passes=${GPASSES}&integrator=path`, undefined, webgpuBrowser);
+    await page.waitForFunction(() => window.__glint.renderer, null, { timeout: 60000 });
+    const r = await page.evaluate(() => window.__glint.renderer);
+    if (r.kind !== 'webgpu' && /no WebGPU adapter/.test(r.reason ?? '')) {
+      console.log(`     SKIP: this Chromium offers no WebGPU adapter even with --enable-unsafe-webgpu (${r.label})`);
+      await context.close();
+      return;
+    }
+    assert.equal(r.kind, 'webgpu', JSON.stringify(r));
+    assert.match(await text(page, '#renderer'), /^renderer: WebGPU \(.+\)$/);
+    await page.waitForFunction((n) => window.__glint.state === 'done' && window.__glint.passes === n, GPASSES, { timeout: 120000 });
+    const web = await page.evaluate(() => {
+      const f = window.__glint.latest;
+      return { width: f.width, height: f.height, passes: f.passes, data: Array.from(f.linear) };
+    });
+    await page.locator('#live').screenshot({ path: join(ARTIFACTS, 'webgpu.png') });
+    // Deterministic for a seed: Restart renders the same floats again.
+    await page.locator('#restart').click();
+    await page.waitForFunction((n) => window.__glint.state === 'done' && window.__glint.passes === n, GPASSES, { timeout: 120000 });
+    const again = await page.evaluate(() => Array.from(window.__glint.latest.linear));
+    assert.ok(again.every((v, i) => Object.is(v, web.data[i])), 'a restart with the same seed gives other floats');
+    assert.deepEqual(problems, []);
+    await context.close();
+    if (native.error) {
+      console.log(`     SKIP the native comparison: glint render --device gpu failed here: ${native.error}`);
+      return;
+    }
+    const summary = { seed: SEED, passes: web.passes, ...compareGpu(native, web) };
+    writeFileSync(join(ARTIFACTS, 'native-gpu-vs-webgpu.json'), JSON.stringify(summary, null, 2) + '\n');
+    console.log(`     native GPU vs WebGPU: ${JSON.stringify(summary)}`);
+    assert.ok(summary.ok, summary.problem);
+  });
+
+  await test('with WebGPU, a scene the kernel refuses falls back to WebAssembly and says why', async () => {
+    // The showcase's own integrator is Whitted's, which the kernel does not implement.
+    const { page, context, problems } = await open(`?w=32&h=18&passes=1`, undefined, webgpuBrowser);
+    await page.waitForFunction(() => window.__glint.renderer && window.__glint.passes >= 1, null, { timeout: 60000 });
+    assert.equal(await page.evaluate(() => window.__glint.renderer.kind), 'wasm');
+    assert.match(await text(page, '#renderer'), /^renderer: WebAssembly \(the GPU path tracer does not implement the whitted integrator/);
+    // And ?webgpu=0 turns it off for a scene it would run.
+    await page.goto(base + `?w=32&h=18&passes=1&integrator=path&webgpu=0`);
+    await page.waitForFunction(() => window.__glint.renderer && window.__glint.passes >= 1, null, { timeout: 60000 });
+    assert.match(await text(page, '#renderer'), /^renderer: WebAssembly \(WebGPU turned off by the page\)$/);
+    assert.deepEqual(problems, []);
+    await context.close();
+  });
 } finally {
+  await webgpuBrowser.close();
   await browser.close();
   server.close();
 }

@@ -102,13 +102,15 @@ pub extern "C" fn glint_explain(
 }
 
 /// Loads a scene: TOML source and file name (UTF-8, in memory from [`glint_alloc`]),
-/// width and height (0: the scene's, or keep its aspect ratio when only one is given) and
-/// the seed (negative: the scene's; an integer below 2^53). Leaves the scene's info as
-/// JSON in the output buffer, or `{"error": ...}`, and returns its length.
+/// width and height (0: the scene's, or keep its aspect ratio when only one is given), the
+/// seed (negative: the scene's; an integer below 2^53) and the integrator's name (empty:
+/// the scene's). Leaves the scene's info as JSON in the output buffer, or `{"error": ...}`,
+/// and returns its length.
 ///
 /// # Safety
 /// The pointers must point at the given number of readable bytes.
 #[no_mangle]
+#[allow(clippy::too_many_arguments)]
 pub unsafe extern "C" fn glint_load(
     src: *const u8,
     src_len: usize,
@@ -117,12 +119,16 @@ pub unsafe extern "C" fn glint_load(
     width: u32,
     height: u32,
     seed: f64,
+    integrator: *const u8,
+    integrator_len: usize,
 ) -> usize {
     let source = unsafe { read_str(src, src_len) };
     let name = unsafe { read_str(name, name_len) };
+    let integrator = unsafe { read_str(integrator, integrator_len) };
     let opt = |v: u32| (v > 0).then_some(v);
     let seed = (seed >= 0.0 && seed.is_finite()).then_some(seed as u64);
-    match Renderer::new(&source, &name, opt(width), opt(height), seed) {
+    let integrator = (!integrator.is_empty()).then_some(integrator.as_str());
+    match Renderer::with_integrator(&source, &name, opt(width), opt(height), seed, integrator) {
         Ok(r) => {
             let n = put(&r.info());
             RENDERER.with(|s| *s.borrow_mut() = Some(r));
@@ -185,4 +191,84 @@ pub extern "C" fn glint_rgba_ptr() -> *const u8 {
 pub extern "C" fn glint_trace(x: u32, y: u32) -> usize {
     let v = with_renderer(Err("no scene is loaded".to_string()), |r| r.trace_pixel(x, y));
     put(&v.unwrap_or_else(|e| json!({ "error": e })))
+}
+
+// ---------------------------------------------------------------------------------------
+// The GPU renderer's side (web/js/gpu.js runs glint-gpu's kernel through WebGPU): the
+// kernel's WGSL, the loaded scene's buffer list and each pass's parameters, all from
+// glint-gpu's `Kernel`, the code `glint render --device gpu` binds. The JavaScript creates
+// and binds whatever buffers the list holds, by binding number and kind.
+
+fn put_bytes(bytes: Vec<u8>) -> usize {
+    let n = bytes.len();
+    OUT.with(|o| *o.borrow_mut() = bytes);
+    n
+}
+
+/// The kernel's WGSL source (glint-gpu's path.wgsl, compiled in); returns its length.
+#[no_mangle]
+pub extern "C" fn glint_gpu_kernel() -> usize {
+    put_bytes(glint_gpu::kernel::KERNEL_WGSL.as_bytes().to_vec())
+}
+
+/// Lays the loaded scene out for the kernel. Leaves JSON in the output buffer:
+/// `{"entry_point", "workgroups": [x, y], "storage_buffers": n, "buffers": [{"binding",
+/// "kind": "uniform" | "storage" | "output", "name", "size"}]}` (buffer `i`'s bytes at
+/// [`glint_gpu_buffer_ptr`]`(i)`), or `{"error": what the kernel does not implement}`.
+#[no_mangle]
+pub extern "C" fn glint_gpu_prepare() -> usize {
+    let v = with_renderer(Err("no scene is loaded".to_string()), |r| {
+        r.gpu_kernel().map(|k| {
+            let buffers: Vec<Value> = k
+                .buffers
+                .iter()
+                .map(|b| json!({"binding": b.binding, "kind": b.kind.name(), "name": b.name, "size": b.bytes.len()}))
+                .collect();
+            json!({
+                "entry_point": glint_gpu::kernel::ENTRY_POINT,
+                "workgroups": k.workgroups(),
+                "storage_buffers": k.storage_buffers(),
+                "accum": glint_gpu::kernel::ACCUM,
+                "buffers": buffers,
+            })
+        })
+    });
+    put(&v.unwrap_or_else(|e| json!({ "error": e })))
+}
+
+/// The initial bytes of buffer `index` of [`glint_gpu_prepare`]'s list (null if none),
+/// valid until the next load or prepare.
+#[no_mangle]
+pub extern "C" fn glint_gpu_buffer_ptr(index: u32) -> *const u8 {
+    with_renderer(std::ptr::null(), |r| {
+        r.gpu
+            .as_ref()
+            .and_then(|k| k.buffers.get(index as usize))
+            .map_or(std::ptr::null(), |b| b.bytes.as_ptr())
+    })
+}
+
+/// The uniform buffer's bytes for the pass that takes sample `index` of every pixel, in the
+/// output buffer; returns their length (0 before [`glint_gpu_prepare`]).
+#[no_mangle]
+pub extern "C" fn glint_gpu_params(index: u32) -> usize {
+    let bytes = with_renderer(None, |r| r.gpu.as_ref().map(|k| k.params(index)));
+    put_bytes(bytes.unwrap_or_default())
+}
+
+/// Shows the GPU's accumulation after `passes` passes: `len` bytes at `ptr` (from
+/// [`glint_alloc`]) are the kernel's accum output as read back. Updates the images of
+/// [`glint_mean_ptr`] and [`glint_rgba_ptr`]; returns `passes`, or 0 if the bytes do not fit
+/// the image (or nothing is laid out).
+///
+/// # Safety
+/// `ptr` must point at `len` readable bytes of this module's memory.
+#[no_mangle]
+pub unsafe extern "C" fn glint_gpu_show(ptr: *const u8, len: usize, passes: u32) -> u32 {
+    let bytes = if ptr.is_null() || len == 0 {
+        &[][..]
+    } else {
+        unsafe { std::slice::from_raw_parts(ptr, len) }
+    };
+    with_renderer(0, |r| r.show_accumulated(bytes, passes).unwrap_or(0))
 }

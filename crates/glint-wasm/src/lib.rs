@@ -185,6 +185,8 @@ pub struct Renderer {
     /// `mean` tone-mapped with the scene's tone curve and exposure, sRGB, 4 bytes a pixel.
     pub rgba: Vec<u8>,
     pub non_finite: u64,
+    /// The scene laid out for the GPU kernel, once [`Renderer::gpu_kernel`] accepted it.
+    pub gpu: Option<glint_gpu::Kernel>,
 }
 
 impl Renderer {
@@ -199,7 +201,24 @@ impl Renderer {
         height: Option<u32>,
         seed: Option<u64>,
     ) -> Result<Renderer, String> {
+        Renderer::with_integrator(source, file_name, width, height, seed, None)
+    }
+
+    /// [`Renderer::new`] with the integrator overridden by name (`--integrator`; None: the
+    /// scene's), e.g. "path", which the GPU kernel implements.
+    pub fn with_integrator(
+        source: &str,
+        file_name: &str,
+        width: Option<u32>,
+        height: Option<u32>,
+        seed: Option<u64>,
+        integrator: Option<&str>,
+    ) -> Result<Renderer, String> {
         let mut sf = glint_io::formats::load_str(source, file_name).map_err(|e| e.to_string())?;
+        if let Some(name) = integrator {
+            sf.render.integrator =
+                glint_io::render_settings::parse_integrator(name).map_err(|e| format!("integrator: {e}"))?;
+        }
         let (w, h) = resolve_size(sf.camera.width, sf.camera.height, width, height);
         if w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE {
             return Err(format!(
@@ -221,6 +240,7 @@ impl Renderer {
             mean: vec![0.0; n * 3],
             rgba: vec![0; n * 4],
             non_finite: 0,
+            gpu: None,
         })
     }
 
@@ -276,6 +296,12 @@ impl Renderer {
             // For pass 1 this is the sample itself, bit for bit (x * 1.0 == x).
             *m = s * inv;
         }
+        self.update_rgba();
+        self.passes
+    }
+
+    /// `rgba` from `mean`: the scene's tone curve and exposure, sRGB (both renderers).
+    fn update_rgba(&mut self) {
         for (px, rgb) in self.rgba.chunks_exact_mut(4).zip(self.mean.chunks_exact(3)) {
             let t = tonemap([rgb[0], rgb[1], rgb[2]], self.sf.tonemap, self.sf.exposure);
             for c in 0..3 {
@@ -283,7 +309,47 @@ impl Renderer {
             }
             px[3] = 255;
         }
-        self.passes
+    }
+
+    /// The render settings of the GPU renderer: the scene's, with a sample count that never
+    /// runs out (the page stops when asked), so that every pass jitters within the pixel as
+    /// passes 1.. of `glint render --device gpu --spp N` do. After N >= 2 passes the image is
+    /// that render's, on the same adapter.
+    pub fn gpu_settings(&self) -> RenderSettings {
+        pass_settings(&self.sf, self.seed, 1)
+    }
+
+    /// Lays the scene out for the GPU kernel (kept in `self.gpu`), or says what the kernel
+    /// does not implement: "the GPU path tracer does not implement F (used by U)".
+    pub fn gpu_kernel(&mut self) -> Result<&glint_gpu::Kernel, String> {
+        self.gpu = None;
+        let kernel =
+            glint_gpu::Kernel::new(&self.sf.scene, &self.sf.camera, &self.gpu_settings()).map_err(|e| match e {
+                // The library's own wording ends with a command-line hint; the page says instead
+                // which renderer it falls back to.
+                glint_gpu::GpuError::Unsupported(u) => {
+                    format!(
+                        "the GPU path tracer does not implement {} (used by {})",
+                        u.feature, u.user
+                    )
+                }
+                other => other.to_string(),
+            })?;
+        Ok(self.gpu.insert(kernel))
+    }
+
+    /// Shows the GPU's accumulation after `passes` passes: `accum` is the kernel's output
+    /// `glint_gpu::kernel::ACCUM` as read back (sums and counts per pixel); `mean` becomes its
+    /// film (the same arithmetic as natively: glint_gpu::Kernel::film) and `rgba` its picture.
+    pub fn show_accumulated(&mut self, accum: &[u8], passes: u32) -> Result<u32, String> {
+        let kernel = self.gpu.as_ref().ok_or("the scene is not laid out for the GPU")?;
+        let film = kernel.film(accum).map_err(|e| e.to_string())?;
+        for (m, p) in self.mean.chunks_exact_mut(3).zip(&film.pixels) {
+            m.copy_from_slice(p);
+        }
+        self.passes = passes;
+        self.update_rgba();
+        Ok(passes)
     }
 
     /// Renders one whole pass (for tests and simple callers).
@@ -475,6 +541,47 @@ mod tests {
         let pbrt = "Film \"rgb\" \"integer xresolution\" 8 \"integer yresolution\" 4\nWorldBegin\nShape \"sphere\"\n";
         let r = Renderer::new(pbrt, "ball.pbrt", None, None, None).unwrap();
         assert_eq!((r.width(), r.height(), r.sf.scene.objects.len()), (8, 4, 1));
+    }
+
+    #[test]
+    fn the_gpu_layout_is_glint_gpus_and_refusals_say_what_is_missing() {
+        // The showcase's Whitted integrator is refused by name: the page falls back to the
+        // WebAssembly renderer and says why.
+        let mut whitted = Renderer::new(SHOWCASE_TOML, "showcase.toml", Some(16), Some(9), Some(7)).unwrap();
+        let e = whitted.gpu_kernel().err().expect("refused");
+        assert!(
+            e.contains("whitted integrator") && e.contains("used by the render settings"),
+            "{e}"
+        );
+        assert!(!e.contains("--device"), "no command-line hint on the page: {e}");
+        // With the path integrator: the buffers and parameters of glint-gpu's own Kernel for
+        // these settings (what `glint render --device gpu` binds), in the list's order.
+        let mut r = Renderer::with_integrator(SHOWCASE_TOML, "showcase.toml", Some(16), Some(9), Some(7), Some("path"))
+            .unwrap();
+        let settings = r.gpu_settings();
+        assert!(
+            settings.spp > 1,
+            "every pass jitters, as passes of a multi-sample render"
+        );
+        let native = glint_gpu::Kernel::new(&r.sf.scene, &r.sf.camera, &settings).unwrap();
+        let k = r.gpu_kernel().unwrap();
+        assert_eq!(k.buffers.len(), native.buffers.len());
+        for (a, b) in k.buffers.iter().zip(&native.buffers) {
+            assert_eq!(
+                (a.binding, a.kind, a.name, &a.bytes),
+                (b.binding, b.kind, b.name, &b.bytes)
+            );
+        }
+        assert_eq!(k.params(3), native.params(3));
+        // An accumulation of 2 samples of (1, 2, 3) in every pixel shows as (0.5, 1, 1.5).
+        let px: Vec<u8> = [1.0f32, 2.0, 3.0, 2.0].iter().flat_map(|v| v.to_le_bytes()).collect();
+        let accum: Vec<u8> = px.iter().copied().cycle().take(16 * 9 * 16).collect();
+        assert_eq!(r.show_accumulated(&accum, 2), Ok(2));
+        assert_eq!(&r.mean[..3], &[0.5, 1.0, 1.5]);
+        assert_eq!(r.passes, 2);
+        assert!(r.show_accumulated(&accum[..16], 3).is_err(), "too few bytes");
+        let bad = Renderer::with_integrator(SHOWCASE_TOML, "s.toml", None, None, None, Some("photon")).err();
+        assert!(bad.is_some_and(|e| e.starts_with("integrator:")));
     }
 
     #[test]
