@@ -34,9 +34,7 @@ fn refuse_cpu_only_flags(args: &RenderArgs, sf: &SceneFile) -> Result<(), String
         ("--frames", args.frames.is_some()),
     ];
     match flags.iter().find(|(_, on)| *on) {
-        Some((flag, _)) => Err(format!(
-            "--device gpu does not support {flag} yet (docs/gpu.md); use --device cpu"
-        )),
+        Some((flag, _)) => Err(glint_gpu::option_refusal("--device gpu", flag, "--device cpu")),
         None => Ok(()),
     }
 }
@@ -51,13 +49,12 @@ pub fn render_scene(
     exposure: f32,
 ) -> Result<(), String> {
     refuse_cpu_only_flags(args, sf)?;
+    // The refusals come before the adapter and the progress bar (glint_gpu::render_checked).
     glint_gpu::check(&sf.scene, &sf.render).map_err(|e| e.to_string())?;
-    let gpu = glint_gpu::Gpu::new().map_err(|e| e.to_string())?;
     let (w, h) = (sf.camera.width as u64, sf.camera.height as u64);
     let progress = crate::progress::RenderProgress::with_label(sf.render.spp as u64 * w * h, args.quiet, "");
     let start = Instant::now();
-    let (film, stats) = gpu
-        .render(&sf.scene, &sf.camera, &sf.render, &|p| progress.update(p))
+    let (film, stats, adapter) = glint_gpu::render_checked(&sf.scene, &sf.camera, &sf.render, &|p| progress.update(p))
         .map_err(|e| e.to_string())?;
     progress.finish();
     let seconds = start.elapsed().as_secs_f64();
@@ -69,8 +66,8 @@ pub fn render_scene(
             film.width,
             film.height,
             stats.passes,
-            gpu.adapter().name,
-            gpu.adapter().backend,
+            adapter.name,
+            adapter.backend,
             stats.rays,
             stats.rays as f64 / seconds.max(1e-9) / 1e6
         );
