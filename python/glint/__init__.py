@@ -27,7 +27,8 @@ from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Tupl
 import numpy as np
 
 from . import _glint
-from ._glint import Hits, Material, SceneError, __version__, diffuse, emissive, glass, mirror, read_image
+from ._glint import (GpuUnavailableError, GpuUnsupportedError, Hits, Material, SceneError, __version__, diffuse,
+                     emissive, glass, mirror, read_image)
 
 __all__ = [
     "Scene",
@@ -36,6 +37,8 @@ __all__ = [
     "Image",
     "SceneError",
     "SceneWarning",
+    "GpuUnsupportedError",
+    "GpuUnavailableError",
     "RenderResult",
     "RenderInterrupted",
     "load",
@@ -394,8 +397,22 @@ def render(
     denoise: Optional[bool] = None,
     time: Optional[float] = None,
     shutter: Optional[tuple] = None,
+    device: str = "cpu",
 ) -> Any:
     """Renders ``scene`` through its camera into an (H, W, 3) float32 array of linear RGB.
+
+    ``device="gpu"`` renders with glint's GPU path tracer (a WGSL kernel through wgpu, on any
+    adapter wgpu finds; Mesa's lavapipe on a machine without a GPU), the very function
+    ``glint render --device gpu`` calls, with the same settings: the path integrator, a box
+    filter, and the scene features docs/gpu.md lists. Its image equals the CPU's
+    statistically (other random numbers), and is the same for a seed, bit for bit, on one
+    adapter. What it does not implement raises :class:`GpuUnsupportedError` naming the
+    feature and what uses it (as the command line says it), before any GPU is looked for:
+    the Whitted integrator, other filters, ``noise_threshold``, rough plastic, image
+    textures, environment maps, motion blur, ...; and so do the options it does not take
+    (``aux``, ``denoise``, ``checkpoint``, ``resume``, ``window``). Without an adapter it
+    raises :class:`GpuUnavailableError` saying how to get one. ``progress`` is not reported
+    and Ctrl-C takes effect when the GPU render ends. Any other device is a ``ValueError``.
 
     ``time`` (seconds) renders an animated scene file (``scene.animation`` is not None) at
     that time, as ``glint render --time`` does, bit for bit: the file is evaluated at that
@@ -454,7 +471,7 @@ def render(
             settings, aux, values["checkpoint"], float(checkpoint_interval), values["resume"], callback,
             window=None if window is None else tuple(int(v) for v in window), camera=camera, denoise=denoise,
             time=None if time is None else _real(time, "time: expected a number of seconds"),
-            shutter=None if shutter is None else _shutter(shutter),
+            shutter=None if shutter is None else _shutter(shutter), device=_device(device),
         )
     finally:
         close()
@@ -466,6 +483,15 @@ def render(
             raise RenderInterrupted(result) from interrupt
         raise interrupt
     return result
+
+
+def _device(value: Any) -> str:
+    """``"cpu"`` or ``"gpu"`` (None: ``"cpu"``); anything else is a ValueError naming both."""
+    if value is None:
+        return "cpu"
+    if isinstance(value, str) and value in ("cpu", "gpu"):
+        return value
+    raise ValueError(f'device: expected "cpu" or "gpu", found {value!r}')
 
 
 def denoise(color: Any, albedo: Any = None, normal: Any = None) -> np.ndarray:
@@ -504,7 +530,7 @@ def frames(scene: Scene, numbers: Iterable[int], fps: Optional[float] = None,
     Frame ``n`` is ``glint.render(scene, time=n / fps, **settings)``, bit for bit, and the
     CLI's frame ``n``: ``fps`` is the argument, else the file's ``[animation] fps`` (or glTF
     rate), else 24, taken as a 32-bit float as the CLI parses ``--fps``. ``settings`` are
-    ``glint.render``'s (spp, width, integrator, aux, progress, ...; not ``time``). Every
+    ``glint.render``'s (spp, width, integrator, aux, progress, device, ...; not ``time``). Every
     frame has the same seed, as on the command line. A still scene gives the same image
     for every frame. Frame numbers are whole numbers from 0; a negative one, or an ``fps``
     that is not a positive finite number, raises ``ValueError`` before any frame renders.

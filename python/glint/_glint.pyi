@@ -25,6 +25,16 @@ Vec3Like = Union[Sequence[float], npt.NDArray[Any]]
 ColorLike = Union[float, Sequence[float], npt.NDArray[Any]]
 Triple = Tuple[float, float, float]
 
+class GpuUnsupportedError(ValueError):
+    """The GPU path tracer does not implement something the render needs (a scene feature, a
+    setting, or an option of ``glint.render`` such as ``aux=True``): the message names it and
+    what uses it, worded as ``glint render --device gpu`` words it. Render with
+    ``device="cpu"`` instead."""
+
+class GpuUnavailableError(RuntimeError):
+    """No GPU to render on: wgpu found no adapter (the message says how to get one, e.g.
+    Mesa's lavapipe), or the adapter could not run the kernel."""
+
 class SceneError(ValueError):
     """A scene file could not be loaded (or read).
 
@@ -285,6 +295,7 @@ class Scene:
         denoise: Optional[bool] = None,
         time: Optional[float] = None,
         shutter: Optional[Tuple[float, float]] = None,
+        device: str = "cpu",
     ) -> Tuple[Dict[str, Any], List[str], Optional[BaseException]]:
         """The native render (use ``glint.render``): (image, aux images and stats; checkpoint
         warnings; the exception a signal handler raised, which stopped the render).
@@ -293,7 +304,8 @@ class Scene:
         is denoised and "noisy" is the render; ``time`` renders an animated file at that time
         (``glint render --time``; a still scene is the same at every time); ``shutter``
         (open, close) renders motion blur over that interval after ``time``
-        (``glint render --shutter``; None: the file's shutter)."""
+        (``glint render --shutter``; None: the file's shutter); ``device`` "gpu" renders with
+        glint-gpu's kernel, as ``glint render --device gpu``."""
 
 def _material_json(json: str) -> Material:
     """A material from its scene-format table as JSON (use ``glint.material``)."""

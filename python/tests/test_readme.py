@@ -6,6 +6,8 @@ import re
 
 import pytest
 
+import glint
+
 REPO = pathlib.Path(__file__).resolve().parents[2]
 BLOCKS = re.findall(r"```python\n(.*?)```", (REPO / "python" / "README.md").read_text(), re.S)
 
@@ -19,7 +21,11 @@ def test_readme_block_runs(index, tmp_path, monkeypatch):
     (tmp_path / "scenes").symlink_to(REPO / "scenes")
     monkeypatch.chdir(tmp_path)
     code = BLOCKS[index].replace("spp=64", "spp=4")
-    exec(compile(code, f"README.md block {index + 1}", "exec"), {"__name__": "readme"})
+    try:
+        exec(compile(code, f"README.md block {index + 1}", "exec"), {"__name__": "readme"})
+    except glint.GpuUnavailableError as e:
+        # The GPU example, on a machine where wgpu finds no adapter (lavapipe is one).
+        pytest.skip(f"README block {index + 1} renders on the GPU and there is no adapter: {e}")
 
 
 def test_quickstart_example_runs(tmp_path):

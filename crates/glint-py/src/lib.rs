@@ -15,6 +15,7 @@
 mod convert;
 mod denoise;
 mod dict_scene;
+mod gpu;
 mod render;
 
 use convert::{color, float_rows, index_rows, per_ray, ray_rows, vec3, PerRay, Rows};
@@ -1162,7 +1163,7 @@ impl PyScene {
     /// without changing the scene's.
     #[pyo3(signature = (settings, aux = false, checkpoint = None, checkpoint_interval = 60.0,
                         resume = None, progress = None, window = None, camera = None, denoise = None,
-                        time = None, shutter = None))]
+                        time = None, shutter = None, device = "cpu"))]
     #[allow(clippy::too_many_arguments)]
     fn _render<'py>(
         slf: &Bound<'_, Self>,
@@ -1178,7 +1179,9 @@ impl PyScene {
         denoise: Option<bool>,
         time: Option<f32>,
         shutter: Option<(f32, f32)>,
+        device: &str,
     ) -> PyResult<(Bound<'py, PyDict>, Vec<String>, Option<PyObject>)> {
+        let device = gpu::Device::parse(device)?;
         let (camera, base, file, at, loaded_animation, scene_denoise) = {
             let s = slf.try_borrow()?;
             let chosen = camera.map(|which| s.file_camera(py, which)).transpose()?;
@@ -1194,12 +1197,29 @@ impl PyScene {
             (camera, s.settings, s.file.clone(), at, loaded_animation, s.denoise)
         };
         let denoise = denoise::choice(denoise, scene_denoise, window.is_some())?;
+        if device == gpu::Device::Gpu {
+            // By name, before anything else is looked for (the denoiser, an adapter).
+            gpu::refuse_options(&[
+                ("aux=True", aux),
+                ("denoise (denoise=True, or denoise = true in the scene)", denoise),
+                ("checkpoint", checkpoint.is_some()),
+                ("resume", resume.is_some()),
+                ("window", window.is_some()),
+            ])?;
+        }
         if denoise {
             denoise::check_available()?;
         }
         let camera =
             camera.ok_or_else(|| PyValueError::new_err("the scene has no camera: call scene.set_camera(...) first"))?;
         let (camera, settings) = render::apply(&render::overrides(settings)?, camera, base)?;
+        if device == gpu::Device::Gpu {
+            let scene = match at {
+                Some(sf) => Arc::new(sf.scene),
+                None => PyScene::shared(slf)?,
+            };
+            return Ok((gpu::render(py, &scene, &camera, &settings)?, Vec::new(), None));
+        }
         if !(checkpoint_interval.is_finite() && checkpoint_interval >= 0.0) {
             return Err(PyValueError::new_err(
                 "checkpoint_interval must be a number of seconds >= 0",
@@ -1347,6 +1367,7 @@ fn _frame_path(pattern: std::path::PathBuf, n: u32) -> Option<std::path::PathBuf
 fn _glint(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("SceneError", m.py().get_type_bound::<SceneError>())?;
+    gpu::register(m)?;
     // The names `glint.render` passes on to the shared settings layer.
     m.add("_SETTINGS", glint_io::render_settings::Overrides::NAMES.to_vec())?;
     m.add_class::<PyScene>()?;
