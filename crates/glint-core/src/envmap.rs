@@ -256,10 +256,33 @@ impl EnvMap {
         if self.dist.all_zero() || !dir.is_finite() {
             return 0.0;
         }
-        let (w, cells_v) = (self.width as usize, self.height as usize - 1);
         let (cx, cy) = self.cell_of(dir);
-        let centre = [(cx as f32 + 0.5) / w as f32, (cy as f32 + 0.5) / cells_v as f32];
-        self.dist.pdf(centre) * self.inv_row_solid_angle[cy]
+        self.cell_pdf(cx, cy)
+    }
+
+    /// The solid-angle density of [`EnvMap::sample`] anywhere in cell `(column, row)` of the
+    /// `width x (height - 1)` cells between texel centres (`column < width`,
+    /// `row < height - 1`); 0 for a black map. [`EnvMap::pdf`] is this at the direction's cell.
+    pub fn cell_pdf(&self, column: usize, row: usize) -> f32 {
+        if self.dist.all_zero() {
+            return 0.0;
+        }
+        let (w, cells_v) = (self.width as usize, self.height as usize - 1);
+        let centre = [(column as f32 + 0.5) / w as f32, (row as f32 + 0.5) / cells_v as f32];
+        self.dist.pdf(centre) * self.inv_row_solid_angle[row]
+    }
+
+    /// The sampling distribution over the cells (row-major, rows from the zenith): what
+    /// [`EnvMap::sample`] inverts. Exposed so that another renderer (the GPU kernel) samples
+    /// the very same tables.
+    pub fn distribution(&self) -> &Distribution2D {
+        &self.dist
+    }
+
+    /// `cos(pi j / (height - 1))` for `j` in `0..height` (the last exactly -1): a sample's
+    /// `cos(theta)` is interpolated linearly between its cell row's two entries.
+    pub fn row_cos(&self) -> &[f64] {
+        &self.row_cos
     }
 
     /// Mean radiance (for power estimates / light selection): the integral of the bilinear,

@@ -41,6 +41,7 @@ pub use fresnel::{
     fresnel_schlick_f32, ConductorFresnel, CONDUCTOR_PRESETS,
 };
 use glam::Vec3;
+pub use plastic::rough_plastic_table;
 
 /// alpha below this is treated as perfectly smooth (a delta lobe). GGX with smaller alpha is too
 /// peaked for f32 (D ~ 1 / (pi alpha^2)).

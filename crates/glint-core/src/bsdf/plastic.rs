@@ -173,6 +173,15 @@ pub(super) fn plastic_table(eta: f32, alpha: f32) -> Arc<PlasticTable> {
     table
 }
 
+/// The rough coat's table for (eta, alpha), as [`plastic_eval_pdf`] reads it: the
+/// transmittance from outside at cos θ = i / 63 (64 entries, interpolated linearly) and the
+/// internal diffuse reflectance. Public so that the GPU kernel reads the very same table
+/// (computed once here, not re-derived there).
+pub fn rough_plastic_table(eta: f32, alpha: f32) -> ([f32; 64], f32) {
+    let t = plastic_table(eta, alpha);
+    (t.ext_t, t.int_r)
+}
+
 /// Mitsuba's lobe-selection probability for the specular part, given the coat reflectance estimate
 /// `spec` (F for smooth, 1 - T for rough) and the sampling weight s_mean / (d_mean + s_mean).
 #[inline]

@@ -166,6 +166,12 @@ impl MeshEmitter {
         self.texture.as_ref().map(|t| &t.image)
     }
 
+    /// A textured emitter's corner uvs, one triple per triangle in the order of its
+    /// triangles (the GPU kernel interpolates them at the points it samples).
+    pub fn triangle_uvs(&self) -> Option<&[[Vec2; 3]]> {
+        self.texture.as_ref().map(|t| t.uvs.as_slice())
+    }
+
     /// The radiance at surface coordinates `uv` (before the one-sided test).
     #[inline]
     pub fn radiance_at(&self, uv: Vec2) -> Vec3 {

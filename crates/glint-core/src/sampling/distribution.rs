@@ -102,6 +102,12 @@ impl Distribution1D {
         &self.func
     }
 
+    /// The normalized CDF: `len + 1` entries from 0 to exactly 1; bin `i` covers
+    /// `[cdf[i], cdf[i + 1])` of `u` (what sampling inverts).
+    pub fn cdf(&self) -> &[f64] {
+        &self.cdf
+    }
+
     /// Integral of the step function over `[0, 1)`, i.e. the mean weight (0 when all-zero
     /// or empty).
     pub fn integral(&self) -> f32 {
@@ -266,6 +272,16 @@ impl Distribution2D {
     /// True when no weight was positive (sampling is then uniform over the square).
     pub fn all_zero(&self) -> bool {
         self.marginal.all_zero()
+    }
+
+    /// The distribution of rows (sampled with `u[1]`).
+    pub fn marginal(&self) -> &Distribution1D {
+        &self.marginal
+    }
+
+    /// Row `row`'s distribution of columns (sampled with `u[0]`); `None` past the last row.
+    pub fn conditional(&self, row: usize) -> Option<&Distribution1D> {
+        self.conditional.get(row)
     }
 
     /// Integral of the step function over the unit square: the mean weight.
