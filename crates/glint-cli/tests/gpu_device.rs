@@ -31,21 +31,10 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn the_gpu_refuses_what_it_does_not_implement_by_name() {
     let dir = tempfile::tempdir().expect("a temporary folder");
-    // The showcase asks for the Whitted integrator; materials.toml has plastic and rough glass.
+    // The showcase asks for the Whitted integrator.
     let o = glint(&["render", &scene("showcase.toml"), "--device", "gpu"], dir.path());
     assert!(!o.status.success());
     assert!(stderr(&o).contains("whitted integrator"), "{}", stderr(&o));
-    let materials = scene("materials.toml");
-    let o = glint(
-        &["render", &materials, "--device", "gpu", "--integrator", "path"],
-        dir.path(),
-    );
-    assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("does not implement") && stderr(&o).contains("(used by material '"),
-        "{}",
-        stderr(&o)
-    );
     let o = glint(
         &[
             "render",
@@ -107,6 +96,32 @@ fn renders_the_cornell_box_on_the_gpu_or_says_how_to_get_an_adapter() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(dir.path().join("c.png").is_file());
     assert!(stderr(&o).contains("GPU:"), "{}", stderr(&o));
+    // The scenes the GPU once refused (rough plastic, glTF materials, an environment map)
+    // render on it, with either sampler.
+    for (name, sampler) in [("materials.toml", "sobol"), ("envmap-mesh.toml", "independent")] {
+        let o = glint(
+            &[
+                "render",
+                &scene(name),
+                "--device",
+                "gpu",
+                "--filter",
+                "box",
+                "--sampler",
+                sampler,
+                "--width",
+                "32",
+                "--height",
+                "16",
+                "--spp",
+                "2",
+                "-o",
+                "m.png",
+            ],
+            dir.path(),
+        );
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+    }
     let o = glint(&["info", "--devices", "--json"], dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");

@@ -10,6 +10,7 @@ use glint_core::film::Film;
 use glint_core::filter::Filter;
 use glint_core::integrator::Integrator;
 use glint_core::render::{Progress, RenderSettings, RenderStats};
+use glint_core::sampling::sampler::SamplerKind;
 use glint_core::scene::Scene;
 use std::time::Instant;
 use wgpu::util::DeviceExt;
@@ -61,11 +62,13 @@ pub struct Gpu {
     device: wgpu::Device,
     queue: wgpu::Queue,
     pipeline: wgpu::ComputePipeline,
+    /// The kernel's module, for the sampler test's entry point (compiled when first asked).
+    module: wgpu::ShaderModule,
     info: AdapterSummary,
 }
 
-/// The kernel's storage buffers: one per binding 1..=9 (see path.wgsl).
-const STORAGE_BUFFERS: u32 = 9;
+/// The kernel's storage buffers: one per binding 1..=10 (see path.wgsl).
+const STORAGE_BUFFERS: u32 = 10;
 
 impl Gpu {
     /// Opens the default adapter (high performance where there is a choice) and compiles the
@@ -111,6 +114,7 @@ impl Gpu {
             device,
             queue,
             pipeline,
+            module,
             info: summary(&adapter.get_info()),
         })
     }
@@ -129,10 +133,40 @@ impl Gpu {
         settings: &RenderSettings,
         progress: &dyn Fn(Progress),
     ) -> Result<(Film, RenderStats), GpuError> {
+        self.render_with_bug(scene, camera, settings, progress, 0)
+    }
+
+    /// [`Gpu::render`] with a deliberate bug in the kernel (`bug` > 0, see [`bug`]): the
+    /// wrong renders that the agreement tests must reject (their negative controls). 0 is
+    /// [`Gpu::render`] itself.
+    #[doc(hidden)]
+    pub fn render_with_bug(
+        &self,
+        scene: &Scene,
+        camera: &Camera,
+        settings: &RenderSettings,
+        progress: &dyn Fn(Progress),
+        bug: u32,
+    ) -> Result<(Film, RenderStats), GpuError> {
         check_settings(settings)?;
         let flat = FlatScene::new(scene)?;
+        // Textures are stored as f32 RGBA (the CPU's own texels): large ones can pass what
+        // one binding may hold; say so rather than fail in wgpu's validation.
+        let limits = self.device.limits();
+        let bytes = flat.data.len() as u64 * 4;
+        if bytes > limits.max_storage_buffer_binding_size.min(limits.max_buffer_size) {
+            return Err(GpuError::Unsupported(crate::Unsupported {
+                feature: format!(
+                    "textures and tables of {} MiB in one buffer (this adapter binds at most {} MiB)",
+                    bytes >> 20,
+                    limits.max_storage_buffer_binding_size.min(limits.max_buffer_size) >> 20
+                ),
+                user: "the scene".to_string(),
+            }));
+        }
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let job = Job::new(self, &flat, camera, settings);
+        let mut job = Job::new(self, &flat, camera, settings);
+        job.params.misc[1] = bug;
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Kernel(format!("could not set up the scene's buffers: {e}")));
         }
@@ -169,6 +203,18 @@ impl Gpu {
             .map(|_| ())
             .map_err(|e| GpuError::Kernel(format!("waiting for the GPU: {e}")))
     }
+}
+
+/// Deliberate bugs of [`Gpu::render_with_bug`] (`P.misc.y` in path.wgsl): only negative
+/// controls of tests use them.
+#[doc(hidden)]
+pub mod bug {
+    /// The environment map's light samples report 1.3 times their true density.
+    pub const ENV_PDF: u32 = 1;
+    /// Rough plastic's coat lets everything through (its table read as transmittance 1).
+    pub const PLASTIC_TABLE: u32 = 2;
+    /// Image textures looked up with v flipped (1 - v).
+    pub const TEXTURE_FLIP: u32 = 3;
 }
 
 /// Refuses the settings the kernel does not implement.
@@ -259,10 +305,86 @@ impl Params {
             sky_a: v4(flat.sky.colours[0], 0.0),
             sky_b: v4(flat.sky.colours[1], 0.0),
             sky_c: v4(flat.sky.colours[2], 0.0),
-            misc: [flat.first_unbounded, 0, 0, 0],
+            misc: [flat.first_unbounded, 0, sampler_code(settings.sampler), 0],
             sun_d: flat.sky.sun_d,
             sun_l: flat.sky.sun_l,
         }
+    }
+}
+
+/// The kernel's sampler (`P.misc.z`): the CPU's two, value for value.
+fn sampler_code(kind: SamplerKind) -> u32 {
+    match kind {
+        SamplerKind::Sobol => 0,
+        SamplerKind::Independent => 1,
+    }
+}
+
+impl Gpu {
+    /// The kernel's random numbers: for pixels `0..pixels` (pixel index as the render
+    /// counts it, y * width + x), sample `sample`, the first `draws` 2D draws (each
+    /// `PixelSampler::next_2d`), pixel-major. For the test that they are the CPU's.
+    #[doc(hidden)]
+    pub fn sampler_values(
+        &self,
+        kind: SamplerKind,
+        seed: u64,
+        pixels: u32,
+        sample: u32,
+        draws: u32,
+    ) -> Result<Vec<[f32; 2]>, GpuError> {
+        let d = &self.device;
+        let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
+        let pipeline = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("sampler values"),
+            layout: None,
+            module: &self.module,
+            entry_point: Some("sampler_values"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let mut params = Params::zeroed();
+        params.dims = [pixels, 1, sample, draws];
+        params.seeds = [seed as u32, (seed >> 32) as u32, 0, 0];
+        params.misc = [0, 0, sampler_code(kind), 0];
+        let params_buf = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("params"),
+            contents: bytemuck::bytes_of(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let out = d.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("sampler values"),
+            size: pixels.max(1) as u64 * draws.max(1) as u64 * 16,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sampler values"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params_buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 8,
+                    resource: out.as_entire_binding(),
+                },
+            ],
+        });
+        let mut enc = d.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups(pixels.div_ceil(64), 1, 1);
+        }
+        self.queue.submit([enc.finish()]);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Kernel(format!("the sampler test: {e}")));
+        }
+        let values: Vec<[f32; 4]> = read(self, &out)?;
+        Ok(values.iter().map(|v| [v[0], v[1]]).collect())
     }
 }
 
@@ -314,11 +436,14 @@ impl Job {
         ];
         let accum = out("accumulated radiance", 16);
         let stats = out("ray counts", 8);
+        // Binding 10, after the film's two: the variable-size tables (environment map, coat
+        // tables), `data` in path.wgsl.
+        let data = storage("data", bytemuck::cast_slice(&flat.data));
         let mut entries = vec![wgpu::BindGroupEntry {
             binding: 0,
             resource: params_buf.as_entire_binding(),
         }];
-        for (i, b) in buffers.iter().chain([&accum, &stats]).enumerate() {
+        for (i, b) in buffers.iter().chain([&accum, &stats, &data]).enumerate() {
             entries.push(wgpu::BindGroupEntry {
                 binding: i as u32 + 1,
                 resource: b.as_entire_binding(),

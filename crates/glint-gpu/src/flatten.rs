@@ -9,13 +9,14 @@
 use crate::bvh::{self, GpuNode};
 use bytemuck::{Pod, Zeroable};
 use glam::{Affine3A, Mat3, Vec3};
-use glint_core::bsdf::SMOOTH_ALPHA;
+use glint_core::bsdf::{rough_plastic_table, SMOOTH_ALPHA};
 use glint_core::geometry::mesh::Mesh;
+use glint_core::image_texture::{ImageTexture, Wrap};
 use glint_core::light::{Light, LightTable};
 use glint_core::material::Material;
 use glint_core::scene::{Object, Scene};
 use glint_core::shape::Shape;
-use glint_core::sky::Sky;
+use glint_core::sky::{Environment, Sky};
 use glint_core::texture::Texture;
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -55,9 +56,11 @@ pub struct GpuObject {
     pub light: u32,
     pub flags: u32,
     pub root: u32,
-    pub pad0: u32,
+    /// A mesh with vertex colours: where its corners' colours start in [`FlatScene::data`].
+    pub colors: u32,
     pub extent: f32,
-    pub pad1: u32,
+    /// A mesh with vertex colours: its first triangle in `tris` (its colours' origin).
+    pub first_tri: u32,
     pub p0: [f32; 4],
     pub p1: [f32; 4],
     pub p2: [f32; 4],
@@ -79,10 +82,14 @@ pub struct GpuMaterial {
     pub kind: u32,
     pub fresnel: u32,
     pub checker: u32,
-    pub pad: u32,
+    /// Rough plastic: where its coat table starts in [`FlatScene::data`].
+    pub table: u32,
     pub a: [f32; 4],
     pub eta: [f32; 4],
     pub k: [f32; 4],
+    /// Texture slots (path.wgsl's `tex`): NONE or a texture descriptor in
+    /// [`FlatScene::data`]: base colour, roughness, metallic; a normal map's image.
+    pub tex: [u32; 4],
 }
 
 #[repr(C)]
@@ -97,6 +104,9 @@ pub struct GpuLight {
     pub b: [f32; 4],
     pub c: [f32; 4],
     pub d: [f32; 4],
+    /// A textured mesh emitter: its image in [`FlatScene::data`] (NONE when untextured) and
+    /// its triangles' corner uvs there (6 floats per triangle).
+    pub tex: [u32; 4],
 }
 
 #[repr(C)]
@@ -112,15 +122,18 @@ const MESH: u32 = 3;
 const TWO_SIDED: u32 = 1;
 const HAS_NORMALS: u32 = 2;
 const HAS_UVS: u32 = 4;
+const HAS_COLORS: u32 = 8;
+const CULL_BACK: u32 = 16;
 /// Objects a top-level leaf holds; triangles a bottom-level leaf holds.
 const OBJECT_LEAF: usize = 2;
 const TRIANGLE_LEAF: usize = 4;
 /// The traversal stack of path.wgsl (`STACK`): a deeper tree is refused.
 pub const MAX_DEPTH: usize = 40;
 
-/// The sky as the kernel reads it: kind (0 constant, 1 gradient, 2 gradient and sun) and
-/// three colours; for a sun, its direction and 1 - cos(angular radius), its radiance and the
-/// probability of sampling its cone.
+/// The sky as the kernel reads it: kind (0 constant, 1 gradient, 2 gradient and sun, 3
+/// environment map: its tables in [`FlatScene::data`]) and three colours; for a sun, its
+/// direction and 1 - cos(angular radius), its radiance and the probability of sampling its
+/// cone.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GpuSky {
     pub kind: u32,
@@ -149,6 +162,11 @@ pub struct FlatScene {
     /// Light picks (`lights.len()` when anything can be picked, else 0).
     pub picks: u32,
     pub sky: GpuSky,
+    /// `data` of path.wgsl (binding 10): 32-bit words, floats as their bits, of what has no
+    /// fixed size: the environment map's header (at word 0, [`ENV_HEADER`] words), texels and
+    /// sampling tables; rough plastics' coat tables; images (each once) and texture
+    /// descriptors; meshes' vertex colours; textured emitters' corner uvs.
+    pub data: Vec<u32>,
 }
 
 impl FlatScene {
@@ -159,14 +177,19 @@ impl FlatScene {
                 "the scene",
             );
         }
-        let sky = flatten_sky(&scene.sky)?;
-        let materials = flatten_materials(scene)?;
+        let mut data = Data::default();
+        let sky = flatten_sky(&scene.sky, &mut data.words)?;
+        let materials = flatten_materials(scene, &mut data);
         let mut geo = Geometry::default();
         let mut boxes = Vec::new();
         let mut bounded = Vec::new();
         let mut unbounded = Vec::new();
         for (i, o) in scene.objects.iter().enumerate() {
-            geo.add_object(o)?;
+            let normal_mapped = scene
+                .materials
+                .get(o.material as usize)
+                .is_some_and(|m| m.normal_map().is_some());
+            geo.add_object(o, normal_mapped, &mut data)?;
             match o.shape.bounds() {
                 Some((lo, hi)) if lo.is_finite() && hi.is_finite() && lo.cmple(hi).all() => {
                     let pad = Vec3::splat((lo.abs().max(hi.abs()).max_element() + (hi - lo).max_element()) * 1e-6);
@@ -188,7 +211,7 @@ impl FlatScene {
             n.a += if n.count == 0 { offset } else { 0 };
         }
         nodes.extend(geo.nodes);
-        let (lights, emtris, picks) = flatten_lights(scene)?;
+        let (lights, emtris, picks) = flatten_lights(scene, &mut data)?;
         // The sky's entry is always the last one.
         let sky = GpuSky {
             pmf: lights.last().map_or(0.0, |l| l.g[0]),
@@ -205,6 +228,8 @@ impl FlatScene {
         placeholder(&mut materials, GpuMaterial::zeroed());
         let mut emtris = emtris;
         placeholder(&mut emtris, GpuEmTri::zeroed());
+        let mut data = data.words;
+        placeholder(&mut data, 0);
         Ok(FlatScene {
             nodes,
             indices,
@@ -218,7 +243,69 @@ impl FlatScene {
             unbounded: unbounded.len() as u32,
             picks,
             sky,
+            data,
         })
+    }
+}
+
+/// [`FlatScene::data`] as it is built: the words, and where each image already went (an
+/// image shared by several textures or materials is stored once).
+#[derive(Default)]
+struct Data {
+    words: Vec<u32>,
+    images: HashMap<*const ImageTexture, u32>,
+}
+
+impl Data {
+    fn at(&self) -> u32 {
+        self.words.len() as u32
+    }
+
+    fn push_vec3(&mut self, v: Vec3) {
+        self.words.extend([v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]);
+    }
+
+    /// Where `image` is: width, height, the wraps along u and v (0 repeat, 1 clamp,
+    /// 2 mirror), then its texels' RGBA floats, row 0 the top (path.wgsl, image_texel).
+    fn image(&mut self, image: &Arc<ImageTexture>) -> u32 {
+        if let Some(&at) = self.images.get(&Arc::as_ptr(image)) {
+            return at;
+        }
+        let wrap = |w: Wrap| match w {
+            Wrap::Repeat => 0,
+            Wrap::Clamp => 1,
+            Wrap::Mirror => 2,
+        };
+        let at = self.at();
+        self.words
+            .extend([image.width, image.height, wrap(image.wrap), wrap(image.wrap_v)]);
+        self.words.extend(image.texels.iter().flat_map(|t| t.map(f32::to_bits)));
+        self.images.insert(Arc::as_ptr(image), at);
+        at
+    }
+
+    /// A texture the kernel looks up at every hit (path.wgsl, tex_eval): its descriptor's
+    /// offset, or NONE for a constant (which the material carries itself). An image: kind 0,
+    /// the image, the channel (4: RGB), the factor; a checker: kind 1, a, b, the scale.
+    fn texture(&mut self, t: &Texture) -> u32 {
+        match t {
+            Texture::Constant(_) => NONE,
+            Texture::Checker { a, b, scale } => {
+                let at = self.at();
+                self.words.push(1);
+                self.push_vec3(*a);
+                self.push_vec3(*b);
+                self.words.push(scale.to_bits());
+                at
+            }
+            Texture::Image { image, factor, channel } => {
+                let img = self.image(image);
+                let at = self.at();
+                self.words.extend([0, img, channel.map_or(4, |c| u32::from(c.min(3)))]);
+                self.push_vec3(*factor);
+                at
+            }
+        }
     }
 }
 
@@ -253,13 +340,23 @@ struct Geometry {
     objects: Vec<GpuObject>,
     nodes: Vec<GpuNode>,
     tris: Vec<GpuTri>,
-    /// A mesh's root node (in `nodes`) and whether it has uvs, by the address of its
-    /// shared data.
-    meshes: HashMap<*const Mesh, (u32, bool)>,
+    /// A mesh's root node (in `nodes`), whether it has uvs, its first triangle and where its
+    /// vertex colours are in the data (NONE without), by the address of its shared data.
+    meshes: HashMap<*const Mesh, MeshEntry>,
+}
+
+#[derive(Clone, Copy)]
+struct MeshEntry {
+    root: u32,
+    has_uvs: bool,
+    first_tri: u32,
+    colors: u32,
 }
 
 impl Geometry {
-    fn add_object(&mut self, o: &Object) -> Result<(), Unsupported> {
+    /// `normal_mapped`: the object's material has a normal map, which needs a uv gradient
+    /// the kernel computes only on meshes.
+    fn add_object(&mut self, o: &Object, normal_mapped: bool, data: &mut Data) -> Result<(), Unsupported> {
         let (shape, m) = unwrap_instance(&o.shape, Affine3A::IDENTITY);
         let who = || format!("object '{}'", o.name);
         let mut g = GpuObject::zeroed();
@@ -268,6 +365,9 @@ impl Geometry {
         g.flags = if o.two_sided { TWO_SIDED } else { 0 };
         g.extent = o.shape.extent();
         set_transforms(&mut g, m);
+        if normal_mapped && !matches!(shape, Shape::Mesh(_)) {
+            return refuse("normal maps on shapes other than triangle meshes", who());
+        }
         match shape {
             Shape::Sphere(s) => {
                 g.kind = SPHERE;
@@ -286,22 +386,24 @@ impl Geometry {
             }
             Shape::Mesh(mesh) => {
                 g.kind = MESH;
-                if mesh.has_colors() {
-                    return refuse("per-vertex colours", who());
-                }
                 if mesh.culls_back_faces() {
-                    return refuse("back-face culling (single-sided glTF materials)", who());
+                    g.flags |= CULL_BACK;
                 }
                 if mesh.has_normals() {
                     g.flags |= HAS_NORMALS;
                 }
-                let (root, has_uvs) = self.mesh_root(mesh).ok_or_else(|| Unsupported {
+                let e = self.mesh_root(mesh, data).ok_or_else(|| Unsupported {
                     feature: "a mesh tree deeper than the kernel's stack, or a mesh without triangles".into(),
                     user: who(),
                 })?;
-                g.root = root;
-                if has_uvs {
+                g.root = e.root;
+                if e.has_uvs {
                     g.flags |= HAS_UVS;
+                }
+                if e.colors != NONE {
+                    g.flags |= HAS_COLORS;
+                    g.colors = e.colors;
+                    g.first_tri = e.first_tri;
                 }
             }
             Shape::Instance(_) => unreachable!("unwrap_instance removes every instance"),
@@ -311,9 +413,10 @@ impl Geometry {
         Ok(())
     }
 
-    /// The root node of `mesh`'s tree, built on first use, and whether the mesh has uvs;
+    /// The root node of `mesh`'s tree, built on first use, whether the mesh has uvs, and its
+    /// vertex colours (in `data`, 9 floats per triangle in the order of its triangles);
     /// `None` when it has no triangles or its tree is too deep for the kernel.
-    fn mesh_root(&mut self, mesh: &Arc<Mesh>) -> Option<(u32, bool)> {
+    fn mesh_root(&mut self, mesh: &Arc<Mesh>, data: &mut Data) -> Option<MeshEntry> {
         if let Some(&known) = self.meshes.get(&Arc::as_ptr(mesh)) {
             return Some(known);
         }
@@ -346,6 +449,16 @@ impl Geometry {
                 n: [normal(0), normal(1), normal(2)],
             });
         }
+        let mut colors = NONE;
+        if mesh.has_colors() {
+            // triangle_data is in input order, as corners() is.
+            let tri_data = mesh.triangle_data();
+            colors = data.at();
+            for &k in &tree.order {
+                let c = tri_data.get(k as usize).and_then(|t| t.color).unwrap_or([Vec3::ONE; 3]);
+                c.iter().for_each(|&v| data.push_vec3(v));
+            }
+        }
         for mut node in tree.nodes {
             if node.count == 0 {
                 node.a += node_base;
@@ -354,7 +467,12 @@ impl Geometry {
             }
             self.nodes.push(node);
         }
-        let known = (node_base, uvs.is_some());
+        let known = MeshEntry {
+            root: node_base,
+            has_uvs: uvs.is_some(),
+            first_tri: tri_base,
+            colors,
+        };
         self.meshes.insert(Arc::as_ptr(mesh), known);
         Some(known)
     }
@@ -385,7 +503,7 @@ fn set_transforms(g: &mut GpuObject, world_from_local: Affine3A) {
     g.nrm = [0, 1, 2].map(|r| nm.row(r).extend(0.0).to_array());
 }
 
-fn flatten_sky(sky: &Sky) -> Result<GpuSky, Unsupported> {
+fn flatten_sky(sky: &Sky, data: &mut Vec<u32>) -> Result<GpuSky, Unsupported> {
     let (mut sun_d, mut sun_l) = ([0.0; 4], [0.0; 4]);
     let (kind, colours) = match *sky {
         Sky::Constant(c) => (0, [c, Vec3::ZERO, Vec3::ZERO]),
@@ -407,7 +525,10 @@ fn flatten_sky(sky: &Sky) -> Result<GpuSky, Unsupported> {
                 .to_array();
             (2, [horizon, zenith, ground])
         }
-        Sky::Map(_) => return refuse("environment maps", "the sky"),
+        Sky::Map(ref e) => {
+            flatten_envmap(e, data);
+            (3, [Vec3::ZERO; 3])
+        }
     };
     Ok(GpuSky {
         kind,
@@ -416,6 +537,60 @@ fn flatten_sky(sky: &Sky) -> Result<GpuSky, Unsupported> {
         sun_l,
         pmf: 0.0,
     })
+}
+
+/// Words of the environment map's header at `data[0]` (path.wgsl's `ENV_*` constants): width,
+/// height, scale, 1 for a black map; where the texels (RGB, unscaled, row 0 the zenith), the
+/// marginal cdf (`height - 1` rows + 1 entries), the conditional cdfs (`width + 1` entries per
+/// row), the cells' solid-angle densities and the rows' cosines start; map_from_world (rows,
+/// 9 floats from word 9) and world_from_map (from word 18).
+pub const ENV_HEADER: usize = 32;
+
+/// The environment map and the core's own sampling tables ([`glint_core::envmap::EnvMap`]'s
+/// Distribution2D, densities and row cosines), so that the kernel samples the CPU's
+/// distribution with the CPU's densities. The cdfs are rounded from f64 to f32: a cell whose
+/// probability is below f32's resolution near 1 (about 6e-8) may become unreachable, a
+/// negligible change for any map (the densities themselves are the CPU's f32 values).
+fn flatten_envmap(e: &Environment, data: &mut Vec<u32>) {
+    let map = &e.map;
+    let (w, h) = (map.width as usize, map.height as usize);
+    let cells_v = h - 1;
+    let dist = map.distribution();
+    let base = data.len();
+    let mut header = [0u32; ENV_HEADER];
+    data.resize(base + ENV_HEADER, 0);
+    header[0] = w as u32;
+    header[1] = h as u32;
+    header[2] = map.scale().to_bits();
+    header[3] = dist.all_zero() as u32;
+    let f = |v: f32| v.to_bits();
+    header[4] = data.len() as u32;
+    data.extend(map.texels().iter().flat_map(|t| [f(t.x), f(t.y), f(t.z)]));
+    header[5] = data.len() as u32;
+    data.extend(dist.marginal().cdf().iter().map(|&c| f(c as f32)));
+    header[6] = data.len() as u32;
+    for row in 0..cells_v {
+        match dist.conditional(row) {
+            Some(d) => data.extend(d.cdf().iter().map(|&c| f(c as f32))),
+            // Never: the distribution has a row per cell row. Uniform keeps the layout.
+            None => data.extend((0..=w).map(|i| f(i as f32 / w as f32))),
+        }
+    }
+    header[7] = data.len() as u32;
+    for row in 0..cells_v {
+        data.extend((0..w).map(|column| f(map.cell_pdf(column, row))));
+    }
+    header[8] = data.len() as u32;
+    data.extend(map.row_cos().iter().map(|&c| f(c as f32)));
+    // Environment keeps map_from_world private; it is world_from_map's transpose (a rotation).
+    let world_from_map = e.world_from_map();
+    let map_from_world = world_from_map.transpose();
+    for r in 0..3 {
+        let (a, b) = (map_from_world.row(r), world_from_map.row(r));
+        header[9 + 3 * r..12 + 3 * r].copy_from_slice(&[f(a.x), f(a.y), f(a.z)]);
+        header[18 + 3 * r..21 + 3 * r].copy_from_slice(&[f(b.x), f(b.y), f(b.z)]);
+    }
+    data[base..base + ENV_HEADER].copy_from_slice(&header);
 }
 
 /// How often the sky's sampling aims at the sun: Sky::sun_probability (private to the core),
@@ -432,7 +607,7 @@ fn sun_probability(horizon: Vec3, zenith: Vec3, ground: Vec3, sun: glint_core::s
     }
 }
 
-fn flatten_materials(scene: &Scene) -> Result<Vec<GpuMaterial>, Unsupported> {
+fn flatten_materials(scene: &Scene, data: &mut Data) -> Vec<GpuMaterial> {
     let mut used = vec![false; scene.materials.len()];
     for o in &scene.objects {
         if let Some(u) = used.get_mut(o.material as usize) {
@@ -444,52 +619,49 @@ fn flatten_materials(scene: &Scene) -> Result<Vec<GpuMaterial>, Unsupported> {
         .iter()
         .enumerate()
         .map(|(i, m)| {
-            let name = scene.material_names.get(i).map_or("?", |s| s.as_str());
             if used[i] {
-                flatten_material(m, name)
+                flatten_material(m, data)
             } else {
-                // Unused materials are never read: no reason to refuse the scene for them.
-                Ok(GpuMaterial::zeroed())
+                // Unused materials are never read: no reason to store their textures.
+                GpuMaterial::zeroed()
             }
         })
         .collect()
 }
 
-fn constant(t: &Texture, what: &str, name: &str) -> Result<Vec3, Unsupported> {
+/// A constant texture's value (what the material carries when its slot is NONE).
+fn constant_or_zero(t: &Texture) -> Vec3 {
     match t {
-        Texture::Constant(c) => Ok(*c),
-        Texture::Checker { .. } => refuse(format!("checker textures ({what})"), format!("material '{name}'")),
-        Texture::Image { .. } => refuse(format!("image textures ({what})"), format!("material '{name}'")),
+        Texture::Constant(c) => *c,
+        _ => Vec3::ZERO,
     }
 }
 
-/// A material whose base colour is `t`: constant, or a checker the kernel looks up at the
-/// hit's uv (clamped to [0, 1], as Material::bsdf does).
-fn albedo_texture(t: &Texture, name: &str) -> Result<GpuMaterial, Unsupported> {
+/// A material whose base colour is `t`: constant, a checker the kernel looks up at the
+/// hit's uv, or an image (slot `tex[0]`); the kernel clamps it to [0, 1] (after the vertex
+/// colour, for diffuse), as Material::bsdf does.
+fn albedo_texture(t: &Texture, data: &mut Data) -> GpuMaterial {
     let mut g = GpuMaterial::zeroed();
+    g.tex = [NONE; 4];
     match t {
         Texture::Checker { a, b, scale } => {
             g.checker = 1;
             (g.a, g.eta) = (a.extend(0.0).to_array(), b.extend(0.0).to_array());
             g.k = [*scale, 0.0, 0.0, 0.0];
         }
-        other => {
-            g.a = constant(other, "albedo", name)?
-                .clamp(Vec3::ZERO, Vec3::ONE)
-                .extend(0.0)
-                .to_array();
-        }
+        Texture::Constant(c) => g.a = c.extend(0.0).to_array(),
+        image => g.tex[0] = data.texture(image),
     }
-    Ok(g)
+    g
 }
 
-fn flatten_material(m: &Material, name: &str) -> Result<GpuMaterial, Unsupported> {
+fn flatten_material(m: &Material, data: &mut Data) -> GpuMaterial {
     let mut g = GpuMaterial::zeroed();
-    let who = || format!("material '{name}'");
+    g.tex = [NONE; 4];
     match m {
         Material::Emissive { .. } => g.kind = 0,
         Material::Diffuse { albedo } => {
-            g = albedo_texture(albedo, name)?;
+            g = albedo_texture(albedo, data);
             g.kind = 1;
         }
         Material::Mirror { tint } => {
@@ -503,7 +675,13 @@ fn flatten_material(m: &Material, name: &str) -> Result<GpuMaterial, Unsupported
             tint,
             roughness,
         } => {
-            let alpha = constant(roughness, "roughness", name)?.x.max(0.0);
+            // A textured roughness is looked up per hit (slot 1), where the kernel also decides
+            // between the delta and the GGX lobe.
+            g.tex[1] = data.texture(roughness);
+            let alpha = match roughness {
+                Texture::Constant(c) => c.x.max(0.0),
+                _ => SMOOTH_ALPHA,
+            };
             // The core's ConductorFresnel::Complex, as Material::bsdf builds it; below
             // SMOOTH_ALPHA the lobe is a delta (a tinted mirror), as in bsdf/conductor.rs.
             g.kind = if alpha < SMOOTH_ALPHA { 2 } else { 4 };
@@ -522,35 +700,72 @@ fn flatten_material(m: &Material, name: &str) -> Result<GpuMaterial, Unsupported
             g.a = tint.extend(*ior).to_array();
             g.k = [0.0, 0.0, *roughness, 0.0];
         }
-        Material::Plastic { roughness, .. } if *roughness >= SMOOTH_ALPHA => {
-            return refuse("rough plastic", who());
+        Material::Plastic {
+            diffuse,
+            ior,
+            roughness,
+        } if *roughness >= SMOOTH_ALPHA => {
+            g = albedo_texture(diffuse, data);
+            g.kind = 7;
+            g.a[3] = *ior;
+            // The core's own coat table (Mitsuba's precomputation), read by the kernel.
+            let (ext_t, int_r) = rough_plastic_table(*ior, *roughness);
+            g.k[1] = int_r;
+            g.k[2] = *roughness;
+            g.table = data.at();
+            data.words.extend(ext_t.map(f32::to_bits));
         }
         Material::Plastic { diffuse, ior, .. } => {
-            g = albedo_texture(diffuse, name)?;
+            g = albedo_texture(diffuse, data);
             g.kind = 5;
             g.a[3] = *ior;
             // The coat's internal diffuse reflectance, as plastic_eval_pdf computes it.
             g.k[1] = glint_core::bsdf::fresnel_diffuse_reflectance(1.0 / ior);
         }
-        Material::MetalRough { .. } => return refuse("glTF metallic-roughness materials", who()),
+        Material::MetalRough {
+            base_color,
+            metallic,
+            roughness,
+            transmission,
+            ior,
+            normal_map,
+        } => {
+            // Constants in the material, textures in its slots; the kernel turns the
+            // perceptual roughness into alpha and clamps, as Material::bsdf.
+            g.kind = 8;
+            g.a = constant_or_zero(base_color).extend(*ior).to_array();
+            g.k = [
+                constant_or_zero(metallic).x,
+                constant_or_zero(roughness).x,
+                *transmission,
+                normal_map.as_ref().map_or(0.0, |n| n.scale),
+            ];
+            g.tex = [
+                data.texture(base_color),
+                data.texture(roughness),
+                data.texture(metallic),
+                normal_map.as_ref().map_or(NONE, |n| data.image(&n.image)),
+            ];
+        }
     }
-    Ok(g)
+    g
 }
 
 /// The lights in the scene's order (so that an object's light id indexes them), then the
 /// sky; each with its pick probability from the core's own [`LightTable`] (the same
 /// distribution as the CPU) and the running sum the kernel searches.
-fn flatten_lights(scene: &Scene) -> Result<(Vec<GpuLight>, Vec<GpuEmTri>, u32), Unsupported> {
+fn flatten_lights(scene: &Scene, data: &mut Data) -> Result<(Vec<GpuLight>, Vec<GpuEmTri>, u32), Unsupported> {
     let table = LightTable::new(scene);
     let mut lights = Vec::with_capacity(scene.lights.len() + 1);
     let mut emtris = Vec::new();
     for (i, nl) in scene.lights.iter().enumerate() {
-        let mut g = flatten_light(scene, i, &mut emtris)?;
+        let mut g = flatten_light(scene, i, &mut emtris, data)?;
         g.ignore = nl.shadow_ignore().unwrap_or(NONE);
         g.g[0] = table.light_pmf(i as u32);
         lights.push(g);
     }
     let mut sky = GpuLight::zeroed();
+    sky.tex = [NONE; 4];
     sky.kind = 6;
     sky.ignore = NONE;
     sky.g[0] = table.sky_pmf();
@@ -576,10 +791,16 @@ fn flatten_lights(scene: &Scene) -> Result<(Vec<GpuLight>, Vec<GpuEmTri>, u32), 
     Ok((lights, emtris, picks))
 }
 
-fn flatten_light(scene: &Scene, i: usize, emtris: &mut Vec<GpuEmTri>) -> Result<GpuLight, Unsupported> {
+fn flatten_light(
+    scene: &Scene,
+    i: usize,
+    emtris: &mut Vec<GpuEmTri>,
+    data: &mut Data,
+) -> Result<GpuLight, Unsupported> {
     let nl = &scene.lights[i];
     let who = || format!("light '{}'", nl.name);
     let mut g = GpuLight::zeroed();
+    g.tex = [NONE; 4];
     let v = |v: Vec3, w: f32| v.extend(w).to_array();
     match &nl.light {
         Light::Point { position, intensity } => {
@@ -610,9 +831,6 @@ fn flatten_light(scene: &Scene, i: usize, emtris: &mut Vec<GpuEmTri>) -> Result<
             (g.a, g.b, g.c, g.d) = (v(quad.corner, 0.0), v(quad.u, 0.0), v(quad.v, 0.0), v(*radiance, 0.0));
         }
         Light::Mesh(m) => {
-            if m.is_textured() {
-                return refuse("textured emission", who());
-            }
             let Some(object) = nl.object.and_then(|o| scene.objects.get(o as usize)) else {
                 return refuse("a mesh light without its object", who());
             };
@@ -627,6 +845,17 @@ fn flatten_light(scene: &Scene, i: usize, emtris: &mut Vec<GpuEmTri>) -> Result<
             g.g[3] = if m.two_sided { 1.0 } else { 0.0 };
             g.b = v(m.radiance, 0.0);
             emtris.extend(area_cdf(&tris));
+            if let (Some(image), Some(uvs)) = (m.texture_image(), m.triangle_uvs()) {
+                // radiance x the image at the uv of the point (MeshEmitter::radiance_at).
+                g.tex[0] = data.image(image);
+                g.tex[1] = data.at();
+                for uv in uvs {
+                    data.words
+                        .extend(uv.iter().flat_map(|c| [c.x.to_bits(), c.y.to_bits()]));
+                }
+            } else if m.is_textured() {
+                return refuse("a textured emitter without its uvs", who());
+            }
         }
     }
     Ok(g)
@@ -673,26 +902,102 @@ mod tests {
         assert_eq!(std::mem::size_of::<GpuNode>(), 32);
         assert_eq!(std::mem::size_of::<GpuObject>(), 224);
         assert_eq!(std::mem::size_of::<GpuTri>(), 96);
-        assert_eq!(std::mem::size_of::<GpuMaterial>(), 64);
-        assert_eq!(std::mem::size_of::<GpuLight>(), 96);
+        assert_eq!(std::mem::size_of::<GpuMaterial>(), 80);
+        assert_eq!(std::mem::size_of::<GpuLight>(), 112);
         assert_eq!(std::mem::size_of::<GpuEmTri>(), 48);
     }
 
     #[test]
     fn refusals_name_the_feature_and_its_user() {
+        // A normal map needs the uv gradient the kernel has on meshes only.
         let mut s = Scene::new();
+        let image = ImageTexture::new(1, 1, vec![[0.5, 0.5, 1.0, 1.0]], Wrap::Repeat).expect("an image");
         let m = s.add_material(
-            "waxed",
-            Material::Plastic {
-                diffuse: Texture::Constant(Vec3::ONE),
+            "bumpy",
+            Material::MetalRough {
+                base_color: Texture::Constant(Vec3::ONE),
+                metallic: Texture::Constant(Vec3::ZERO),
+                roughness: Texture::Constant(Vec3::splat(0.5)),
+                transmission: 0.0,
                 ior: 1.5,
-                roughness: 0.2,
+                normal_map: Some(glint_core::material::NormalMap {
+                    image: Arc::new(image),
+                    scale: 1.0,
+                }),
             },
         );
         s.add_object("ball", Shape::Sphere(Sphere::new(Vec3::ZERO, 1.0)), m);
         let e = FlatScene::new(&s).err().expect("refused");
-        assert_eq!(e.user, "material 'waxed'");
-        assert!(e.to_string().contains("rough plastic"), "{e}");
+        assert_eq!(e.user, "object 'ball'");
+        assert!(e.to_string().contains("normal maps"), "{e}");
+    }
+
+    #[test]
+    fn images_are_stored_once_and_textures_point_at_them() {
+        let mut s = Scene::new();
+        let image = Arc::new(
+            ImageTexture::new(2, 1, vec![[0.1, 0.2, 0.3, 1.0], [0.4, 0.5, 0.6, 0.5]], Wrap::Clamp)
+                .expect("an image")
+                .with_wrap_v(Wrap::Mirror),
+        );
+        let tex = |channel| Texture::Image {
+            image: image.clone(),
+            factor: Vec3::new(1.0, 2.0, 3.0),
+            channel,
+        };
+        let a = s.add_material("a", Material::Diffuse { albedo: tex(None) });
+        let b = s.add_material(
+            "b",
+            Material::Plastic {
+                diffuse: tex(Some(3)),
+                ior: 1.5,
+                roughness: 0.2,
+            },
+        );
+        s.add_object("one", Shape::Sphere(Sphere::new(Vec3::ZERO, 1.0)), a);
+        s.add_object("two", Shape::Sphere(Sphere::new(Vec3::X * 3.0, 1.0)), b);
+        let f = FlatScene::new(&s).expect("accepted");
+        let (da, db) = (f.materials[0].tex[0] as usize, f.materials[1].tex[0] as usize);
+        assert_eq!(f.data[da], 0, "an image descriptor");
+        assert_eq!(f.data[da + 1], f.data[db + 1], "one copy of the image");
+        assert_eq!((f.data[da + 2], f.data[db + 2]), (4, 3), "RGB, then the alpha channel");
+        assert_eq!(f32::from_bits(f.data[da + 4]), 2.0, "the factor");
+        let img = f.data[da + 1] as usize;
+        assert_eq!(
+            &f.data[img..img + 4],
+            &[2, 1, 1, 2],
+            "size, clamp along u, mirror along v"
+        );
+        assert_eq!(f32::from_bits(f.data[img + 4 + 5]), 0.5, "texel 1's green");
+        // The rough plastic's coat table is the core's.
+        let (table, int_r) = rough_plastic_table(1.5, 0.2);
+        let t = f.materials[1].table as usize;
+        assert_eq!(f32::from_bits(f.data[t + 10]), table[10]);
+        assert_eq!(f.materials[1].k[1], int_r);
+    }
+
+    #[test]
+    fn the_environment_tables_are_the_cores() {
+        use glint_core::envmap::EnvMap;
+        let texels = (0..8 * 4).map(|i| Vec3::splat((i % 5) as f32)).collect();
+        let map = Arc::new(EnvMap::new(8, 4, texels, 2.0).expect("a map"));
+        let mut s = Scene::new();
+        s.sky = Sky::Map(Environment::new(map.clone(), Mat3::from_rotation_y(0.5)));
+        let f = FlatScene::new(&s).expect("accepted");
+        let word = |i: usize| f.data[i];
+        let float = |i: usize| f32::from_bits(f.data[i]);
+        assert_eq!((word(0), word(1), float(2), word(3)), (8, 4, 2.0, 0));
+        assert_eq!(f.sky.kind, 3);
+        let cdf = map.distribution().conditional(1).expect("row 1").cdf();
+        assert_eq!(float(word(6) as usize + 9 + 4), cdf[4] as f32);
+        assert_eq!(float(word(7) as usize + 8 + 3), map.cell_pdf(3, 1));
+        assert_eq!(float(word(8) as usize + 3), -1.0);
+        // world_from_map is the transpose of map_from_world.
+        for r in 0..3 {
+            for c in 0..3 {
+                assert_eq!(float(9 + 3 * r + c), float(18 + 3 * c + r));
+            }
+        }
     }
 
     #[test]

@@ -8,18 +8,21 @@
 //! silently dropped: [`GpuError::Unsupported`] names the feature and who uses it): see
 //! docs/gpu.md. In short: the path integrator with next-event estimation and MIS, Russian
 //! roulette; spheres, quads, planes, triangle meshes (smooth normals too) and instances of
-//! them (two-level BVH); diffuse (constant or checker), mirror, smooth and rough (GGX) conductor, smooth and
-//! rough dielectric and smooth plastic materials;
-//! point, spot, directional, sphere, quad and mesh lights; constant, gradient and sun skies; the
-//! box filter; pinhole and thin-lens cameras.
+//! them (two-level BVH), vertex colours, back-face culling; diffuse, mirror, smooth and rough
+//! (GGX) conductor, smooth and rough dielectric, smooth and rough plastic and glTF
+//! metallic-roughness materials (normal maps too), with constant, checker and image textures;
+//! point, spot, directional, sphere, quad and mesh lights (textured emission too); constant,
+//! gradient and sun skies and importance-sampled environment maps; the box filter; pinhole
+//! and thin-lens cameras.
 //!
 //! The kernel is a megakernel (one invocation follows one sample's whole path), not a
 //! wavefront path tracer. One pass takes one sample of every pixel; passes accumulate into
 //! the film on the GPU (progressive).
 //!
-//! Random numbers: a PCG hash stream per sample, seeded by (seed, pixel, sample index), not
-//! the CPU's Sobol sampler: images agree with the CPU's statistically, not bit for bit. They
-//! are deterministic for a seed on one adapter (each pixel adds its samples in order).
+//! Random numbers: the CPU's samplers (Owen-scrambled Sobol, independent PCG32), value for
+//! value; images still agree with the CPU's statistically, not bit for bit (f32 arithmetic
+//! in another order). They are deterministic for a seed on one adapter (each pixel adds its
+//! samples in order).
 //!
 //! Dependencies, and why: `wgpu` (pinned to 30.0.2, the newest that resolves from the index
 //! on the development machines) is the one portable GPU compute API for Rust, native and in
@@ -32,7 +35,7 @@ mod bvh;
 mod device;
 mod flatten;
 
-pub use device::{adapters, AdapterSummary, Gpu};
+pub use device::{adapters, bug, AdapterSummary, Gpu};
 pub use flatten::Unsupported;
 
 use glint_core::camera::Camera;

@@ -2,8 +2,9 @@
 // (a megakernel: camera ray, traversal, shading and next-event estimation in one loop; not
 // wavefront). It follows crates/glint-core/src/integrator/path.rs step by step: the same
 // estimator (NEE + BSDF sampling, power-heuristic MIS, Russian roulette after 5 segments,
-// max depth in segments), the same BSDFs, lights and sky formulas. The random numbers differ:
-// a per-sample PCG hash stream, not the CPU's Sobol sampler (see src/lib.rs).
+// max depth in segments), the same BSDFs, lights and sky formulas, and the same random numbers
+// (the CPU's samplers, value for value; the images still differ in the last bits, f32
+// arithmetic being ordered differently).
 //
 // The host (src/flatten.rs) lays the scene out in the buffers below; the Rust structs there
 // mirror these, field for field.
@@ -21,7 +22,8 @@ struct Params {
     sky_a: vec4<f32>,  // constant: the radiance; gradient and sun: horizon
     sky_b: vec4<f32>,  // gradient and sun: zenith
     sky_c: vec4<f32>,  // gradient and sun: ground
-    misc: vec4<u32>,   // first unbounded object in `indices`
+    misc: vec4<u32>,   // first unbounded object in `indices`; y: a deliberate bug (device.rs,
+                       // mod bug), 0 none; z: the sampler (0 Sobol, 1 independent)
     sun_d: vec4<f32>,  // sun sky: the sun's direction; w: 1 - cos of its angular radius
     sun_l: vec4<f32>,  // sun sky: the sun's radiance; w: the probability of sampling its cone
 }
@@ -42,11 +44,12 @@ struct Object {
     kind: u32,       // 0 sphere, 1 quad, 2 plane, 3 mesh
     material: u32,
     light: u32,      // NONE or the light it is the surface of
-    flags: u32,      // 1: two-sided, 2: mesh with vertex normals, 4: mesh with uvs
+    flags: u32,      // 1: two-sided, 2: mesh with vertex normals, 4: mesh with uvs,
+                     // 8: mesh with vertex colours, 16: mesh culling back faces
     root: u32,       // mesh: its BVH root node
-    pad0: u32,
+    colors: u32,     // flag 8: the corners' colours in `data`, 9 floats per triangle
     extent: f32,     // as Shape::extent (ray offsets)
-    pad1: u32,
+    first_tri: u32,  // flag 8: the mesh's first triangle in `tris` (its colours' origin)
     p0: vec4<f32>,   // sphere centre + radius; quad corner; plane point
     p1: vec4<f32>,   // quad u; plane normal
     p2: vec4<f32>,   // quad v
@@ -67,15 +70,23 @@ struct Tri {
 
 struct Material {
     kind: u32,       // 0 black (emitter), 1 diffuse, 2 conductor (smooth), 3 dielectric (smooth),
-                     // 4 rough conductor (GGX), 5 smooth plastic, 6 rough dielectric (GGX)
+                     // 4 rough conductor (GGX), 5 smooth plastic, 6 rough dielectric (GGX),
+                     // 7 rough plastic (GGX coat; k.z its alpha, k.y the internal reflectance),
+                     // 8 glTF metallic-roughness (bsdf/principled.rs)
     fresnel: u32,    // conductor: 0 reflectance 1 (mirror), 1 complex IOR
     checker: u32,    // diffuse, plastic: 1 when the albedo is a checker of a.xyz and eta.xyz, squares of k.x
-    pad1: u32,
+    table: u32,      // rough plastic: the coat's 64-entry transmittance table in `data`
     a: vec4<f32>,    // albedo / tint; w: dielectric and plastic eta, rough conductor GGX alpha
                      // (rough dielectric: k.z is its GGX alpha)
                      // (plastic: k.y is the coat's internal diffuse Fresnel reflectance)
     eta: vec4<f32>,  // conductor eta
     k: vec4<f32>,    // conductor k
+                     // (glTF metal-rough, kind 8: a.xyz base colour, a.w eta; k = metallic,
+                     // perceptual roughness, transmission, normal-map scale)
+    // Texture slots, NONE or a texture's descriptor in `data` (tex_eval): x the base colour
+    // (diffuse albedo, plastic base, glTF base colour), y the roughness (conductor alpha,
+    // glTF perceptual roughness), z glTF metallic; w a normal map's image.
+    tex: vec4<u32>,
 }
 
 // A light, or the sky as one more pick. The picks are the lights with positive probability,
@@ -90,6 +101,7 @@ struct Light {
     b: vec4<f32>,
     c: vec4<f32>,
     d: vec4<f32>,
+    tex: vec4<u32>,  // textured mesh: its image in `data` (NONE untextured), its corner uvs there
 }
 
 // A triangle of an emitting mesh in world space; v0.w is the cumulative area fraction.
@@ -109,6 +121,11 @@ struct EmTri {
 @group(0) @binding(7) var<storage, read> emtris: array<EmTri>;
 @group(0) @binding(8) var<storage, read_write> accum: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read_write> stats: array<vec2<u32>>;
+// 32-bit words (floats as their bits) of what has no fixed size: the environment map and its
+// sampling tables (a header at word 0, flatten.rs' ENV_HEADER), rough plastics' coat tables,
+// image textures and their descriptors, meshes' vertex colours, textured emitters' uvs. One
+// buffer for all of them keeps the kernel within 10 storage buffers.
+@group(0) @binding(10) var<storage, read> data: array<u32>;
 
 const NONE: u32 = 0xffffffffu;
 const PI: f32 = 3.14159265358979323846;
@@ -134,36 +151,146 @@ fn max3(v: vec3<f32>) -> f32 {
     return max(v.x, max(v.y, v.z));
 }
 
-// ---------------------------------------------------------------------------------------
-// Random numbers: a PCG hash stream per sample, seeded by (seed, pixel, sample index).
-// ---------------------------------------------------------------------------------------
-
-var<private> rng_state: u32;
-
-fn pcg(v: u32) -> u32 {
-    let s = v * 747796405u + 2891336453u;
-    let w = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
-    return (w >> 22u) ^ w;
+fn df(i: u32) -> f32 {
+    return bitcast<f32>(data[i]);
 }
 
-fn rng_seed(pixel: u32, index: u32) {
-    rng_state = pcg(pcg(pcg(P.seeds.x) ^ P.seeds.y) + pixel);
-    rng_state = pcg(rng_state ^ (index * 0x9e3779b9u));
+fn dv3(i: u32) -> vec3<f32> {
+    return vec3<f32>(df(i), df(i + 1u), df(i + 2u));
+}
+
+// ---------------------------------------------------------------------------------------
+// Random numbers: the CPU's samplers (crates/glint-core/src/sampling/sampler.rs, rng.rs),
+// value for value: the padded Owen-scrambled Sobol sampler (P.misc.z 0) or the independent
+// PCG32 one (1), seeded by (seed, pixel, sample index), one dimension per draw. Their 64-bit
+// hashes run on (lo, hi) pairs of u32 (integer arithmetic is exact, so the values are the
+// CPU's bit for bit).
+// ---------------------------------------------------------------------------------------
+
+fn mul32_wide(x: u32, y: u32) -> vec2<u32> {
+    let x0 = x & 0xffffu;
+    let x1 = x >> 16u;
+    let y0 = y & 0xffffu;
+    let y1 = y >> 16u;
+    let p00 = x0 * y0;
+    let p01 = x0 * y1;
+    let p10 = x1 * y0;
+    let p11 = x1 * y1;
+    let mid = (p00 >> 16u) + (p01 & 0xffffu) + (p10 & 0xffffu);
+    return vec2<u32>((p00 & 0xffffu) | (mid << 16u), p11 + (p01 >> 16u) + (p10 >> 16u) + (mid >> 16u));
+}
+
+// a * b mod 2^64.
+fn mul64(a: vec2<u32>, b: vec2<u32>) -> vec2<u32> {
+    let p = mul32_wide(a.x, b.x);
+    return vec2<u32>(p.x, p.y + a.x * b.y + a.y * b.x);
+}
+
+fn add64(a: vec2<u32>, b: vec2<u32>) -> vec2<u32> {
+    let lo = a.x + b.x;
+    return vec2<u32>(lo, a.y + b.y + select(0u, 1u, lo < a.x));
+}
+
+// a >> k for 0 < k < 32.
+fn shr64(a: vec2<u32>, k: u32) -> vec2<u32> {
+    return vec2<u32>((a.x >> k) | (a.y << (32u - k)), a.y >> k);
+}
+
+// SplitMix64's finaliser (sampling/rng.rs, mix64).
+fn mix64(z_in: vec2<u32>) -> vec2<u32> {
+    var z = add64(z_in, vec2<u32>(0x7f4a7c15u, 0x9e3779b9u));
+    z = mul64(z ^ shr64(z, 30u), vec2<u32>(0x1ce4e5b9u, 0xbf58476du));
+    z = mul64(z ^ shr64(z, 27u), vec2<u32>(0x133111ebu, 0x94d049bbu));
+    return z ^ shr64(z, 31u);
+}
+
+var<private> pixel_hash: vec2<u32>;
+var<private> reversed_index: u32;
+var<private> dimension: u32;
+var<private> pcg_state: vec2<u32>;
+var<private> pcg_inc: vec2<u32>;
+
+// PCG32's step (Rng::next_u32): the state advances by the 64-bit LCG, the output is the
+// xorshifted high bits rotated.
+fn pcg_next() -> u32 {
+    let old = pcg_state;
+    pcg_state = add64(mul64(old, vec2<u32>(0x4c957f2du, 0x5851f42du)), pcg_inc);
+    let xs = shr64(shr64(old, 18u) ^ old, 27u).x;
+    let rot = old.y >> 27u;
+    return (xs >> rot) | (xs << ((32u - rot) & 31u));
+}
+
+// PixelSampler::new(kind, seed, pixel, index).
+fn sampler_start(pixel: u32, index: u32) {
+    let seed = vec2<u32>(P.seeds.x, P.seeds.y);
+    pixel_hash = mix64(seed ^ mix64(vec2<u32>(pixel, 0u) ^ vec2<u32>(0x4c957f2du, 0x5851f42du)));
+    reversed_index = reverseBits(index);
+    dimension = 0u;
+    if P.misc.z == 1u {
+        // Rng::new(pixel_hash, index).
+        let m = mix64(vec2<u32>(index, 0u));
+        pcg_inc = vec2<u32>((m.x << 1u) | 1u, (m.y << 1u) | (m.x >> 31u));
+        pcg_state = vec2<u32>(0u);
+        _ = pcg_next();
+        pcg_state = add64(pcg_state, mix64(pixel_hash));
+        _ = pcg_next();
+    }
+}
+
+// The nested (Owen) scramble in bit-reversed order (sampler.rs, nested).
+fn nested(x_in: u32, seed: u32) -> u32 {
+    var x = x_in;
+    x ^= x * 0x3d20adeau;
+    x += seed;
+    x *= (seed >> 16u) | 1u;
+    x ^= x * 0x05526c56u;
+    x ^= x * 0x53a22864u;
+    return x;
+}
+
+// Sobol dimension 1 of the index, bit-reversed (sampler.rs, sobol_dim1_reversed).
+fn sobol_dim1_reversed(index: u32) -> u32 {
+    var x = index;
+    x ^= (x >> 1u) & 0x55555555u;
+    x ^= (x >> 2u) & 0x33333333u;
+    x ^= (x >> 4u) & 0x0f0f0f0fu;
+    x ^= (x >> 8u) & 0x00ff00ffu;
+    x ^= x >> 16u;
+    return x;
+}
+
+fn to_unit(x: u32) -> f32 {
+    // 24 bits: every value is exact in f32 and below 1.
+    return f32(x >> 8u) * (1.0 / 16777216.0);
+}
+
+// The next dimension's scrambled Sobol point (PixelSampler::next_sobol): the dimension's
+// seeds from (pixel hash, dimension), the shuffled index, its two scrambled coordinates.
+fn sobol_next() -> vec2<f32> {
+    let d = dimension;
+    dimension += 1u;
+    let h1 = mix64(pixel_hash ^ mul64(vec2<u32>(d + 1u, 0u), vec2<u32>(0x7f4a7c15u, 0x9e3779b9u)));
+    let h2 = mix64(h1 ^ vec2<u32>(0xd192ed03u, 0xd1b54a32u));
+    let i = reverseBits(nested(reversed_index, h1.x));
+    let x = reverseBits(nested(i, h1.y));
+    let y = reverseBits(nested(sobol_dim1_reversed(i), h2.x));
+    return vec2<f32>(to_unit(x), to_unit(y));
 }
 
 fn next_1d() -> f32 {
-    rng_state = rng_state * 747796405u + 2891336453u;
-    let s = rng_state;
-    var w = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
-    w = (w >> 22u) ^ w;
-    // 24 bits: every value is exact in f32 and below 1.
-    return f32(w >> 8u) * (1.0 / 16777216.0);
+    if P.misc.z == 1u {
+        return to_unit(pcg_next());
+    }
+    return sobol_next().x;
 }
 
 fn next_2d() -> vec2<f32> {
-    let a = next_1d();
-    let b = next_1d();
-    return vec2<f32>(a, b);
+    if P.misc.z == 1u {
+        let a = to_unit(pcg_next());
+        let b = to_unit(pcg_next());
+        return vec2<f32>(a, b);
+    }
+    return sobol_next();
 }
 
 // ---------------------------------------------------------------------------------------
@@ -333,13 +460,15 @@ fn hit_plane(p: vec3<f32>, n: vec3<f32>, o: vec3<f32>, d: vec3<f32>, t_min: f32,
     return PrimHit(true, t, 0u, 0.0, 0.0);
 }
 
-fn hit_triangle(i: u32, o: vec3<f32>, d: vec3<f32>, t_min: f32, t_max: f32) -> PrimHit {
+fn hit_triangle(i: u32, o: vec3<f32>, d: vec3<f32>, t_min: f32, t_max: f32, cull: bool) -> PrimHit {
     let tri = tris[i];
     let e1 = tri.v1.xyz - tri.v0.xyz;
     let e2 = tri.v2.xyz - tri.v0.xyz;
     let p = cross(d, e2);
     let det = dot(e1, p);
-    if det == 0.0 {
+    // det = -d . (e1 x e2): positive when the ray meets the front (counter-clockwise) face.
+    // Culling meshes (glTF single-sided) let rays through the back, as intersect_tri4_sided.
+    if det == 0.0 || (cull && det < 0.0) {
         return no_hit();
     }
     let inv = 1.0 / det;
@@ -380,7 +509,7 @@ fn safe_inverse(d: vec3<f32>) -> vec3<f32> {
 }
 
 // The nearest triangle of a mesh's BVH (or any one, for shadow rays), in local space.
-fn hit_mesh(root: u32, o: vec3<f32>, d: vec3<f32>, t_min: f32, t_max_in: f32, any_hit: bool) -> PrimHit {
+fn hit_mesh(root: u32, o: vec3<f32>, d: vec3<f32>, t_min: f32, t_max_in: f32, any_hit: bool, cull: bool) -> PrimHit {
     var best = no_hit();
     var t_max = t_max_in;
     let inv_d = safe_inverse(d);
@@ -396,7 +525,7 @@ fn hit_mesh(root: u32, o: vec3<f32>, d: vec3<f32>, t_min: f32, t_max_in: f32, an
         let n = nodes[stack[sp]];
         if n.count > 0u {
             for (var k = n.a; k < n.a + n.count; k++) {
-                let h = hit_triangle(k, o, d, t_min, t_max);
+                let h = hit_triangle(k, o, d, t_min, t_max, cull);
                 if h.found {
                     best = h;
                     t_max = h.t;
@@ -443,7 +572,7 @@ fn hit_object(i: u32, o_w: vec3<f32>, d_w: vec3<f32>, t_min: f32, t_max: f32, an
             return hit_plane(ob.p0.xyz, ob.p1.xyz, o, d, t_min, t_max);
         }
         default: {
-            return hit_mesh(ob.root, o, d, t_min, t_max, any_hit);
+            return hit_mesh(ob.root, o, d, t_min, t_max, any_hit, (ob.flags & 16u) != 0u);
         }
     }
 }
@@ -542,6 +671,15 @@ struct Surface {
     shading_normal: vec3<f32>,
     // The shape's surface coordinates, as the CPU's shapes report them (textures read them).
     uv: vec2<f32>,
+    // Meshes with uvs: the uv gradient (normal maps); zero elsewhere.
+    dpdu: vec3<f32>,
+    dpdv: vec3<f32>,
+    // A mesh's interpolated vertex colour (SurfaceHit::color); white elsewhere.
+    color: vec3<f32>,
+}
+
+fn plain_surface(q: vec3<f32>, n: vec3<f32>, uv: vec2<f32>) -> Surface {
+    return Surface(q, q, n, n, uv, vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(1.0));
 }
 
 fn local_surface(ob: Object, o: vec3<f32>, d: vec3<f32>, h: PrimHit) -> Surface {
@@ -555,12 +693,12 @@ fn local_surface(ob: Object, o: vec3<f32>, d: vec3<f32>, h: PrimHit) -> Surface 
             let q = ob.p0.xyz + n * ob.p0.w;
             let phi = atan2(n.z, n.x) + PI;
             let theta = acos(clamp(n.y, -1.0, 1.0));
-            return Surface(q, q, n, n, vec2<f32>(phi, theta) * ob.p0.w);
+            return plain_surface(q, n, vec2<f32>(phi, theta) * ob.p0.w);
         }
         case 1u: {
             let q = ob.p0.xyz + h.b1 * ob.p1.xyz + h.b2 * ob.p2.xyz;
             let n = normalize(cross(ob.p1.xyz, ob.p2.xyz));
-            return Surface(q, q, n, n, vec2<f32>(h.b1 * length(ob.p1.xyz), h.b2 * length(ob.p2.xyz)));
+            return plain_surface(q, n, vec2<f32>(h.b1 * length(ob.p1.xyz), h.b2 * length(ob.p2.xyz)));
         }
         case 2u: {
             let n = ob.p1.xyz;
@@ -568,7 +706,7 @@ fn local_surface(ob: Object, o: vec3<f32>, d: vec3<f32>, h: PrimHit) -> Surface 
             let f = basis(n);
             let uv = vec2<f32>(dot(rel, f.s), dot(rel, f.t));
             let q = ob.p0.xyz + uv.x * f.s + uv.y * f.t;
-            return Surface(q, q, n, n, uv);
+            return plain_surface(q, n, uv);
         }
         default: {
             return triangle_surface(ob, h);
@@ -585,11 +723,31 @@ fn triangle_surface(ob: Object, h: PrimHit) -> Surface {
     let point = b0 * v0 + h.b1 * v1 + h.b2 * v2;
     let normal = normalize(cross(v1 - v0, v2 - v0));
     var uv = vec2<f32>(h.b1, h.b2);
+    var dpdu = vec3<f32>(0.0);
+    var dpdv = vec3<f32>(0.0);
     if (ob.flags & 4u) != 0u {
-        uv = b0 * vec2<f32>(tri.v0.w, tri.n0.w) + h.b1 * vec2<f32>(tri.v1.w, tri.n1.w) + h.b2 * vec2<f32>(tri.v2.w, tri.n2.w);
+        let ta = vec2<f32>(tri.v0.w, tri.n0.w);
+        let tb = vec2<f32>(tri.v1.w, tri.n1.w);
+        let tc = vec2<f32>(tri.v2.w, tri.n2.w);
+        uv = b0 * ta + h.b1 * tb + h.b2 * tc;
+        // TriangleData::surface: solve [e1 e2] = [dpdu dpdv] [duv1 duv2].
+        let e1 = v1 - v0;
+        let e2 = v2 - v0;
+        let d1 = tb - ta;
+        let d2 = tc - ta;
+        let det = d1.x * d2.y - d1.y * d2.x;
+        if abs(det) > 1e-20 && is_finite_f(det) {
+            dpdu = (e1 * d2.y - e2 * d1.y) / det;
+            dpdv = (e2 * d1.x - e1 * d2.x) / det;
+        }
+    }
+    var color = vec3<f32>(1.0);
+    if (ob.flags & 8u) != 0u {
+        let c = ob.colors + 9u * (h.prim - ob.first_tri);
+        color = b0 * dv3(c) + h.b1 * dv3(c + 3u) + h.b2 * dv3(c + 6u);
     }
     if (ob.flags & 2u) == 0u {
-        return Surface(point, point, normal, normal, uv);
+        return Surface(point, point, normal, normal, uv, dpdu, dpdv, color);
     }
     let n = b0 * tri.n0.xyz + h.b1 * tri.n1.xyz + h.b2 * tri.n2.xyz;
     // Hanika's lift of the shading point onto the vertices' tangent planes, as Mesh::surface.
@@ -598,7 +756,7 @@ fn triangle_surface(ob: Object, h: PrimHit) -> Surface {
     let sp = select(point, lifted, is_finite3(lifted));
     let nl = length(n);
     let ns = select(normal, n / nl, nl > 0.0 && is_finite3(n / nl));
-    return Surface(point, sp, normal, ns, uv);
+    return Surface(point, sp, normal, ns, uv, dpdu, dpdv, color);
 }
 
 fn lift(point: vec3<f32>, v: vec3<f32>, vn_in: vec3<f32>, normal: vec3<f32>) -> vec3<f32> {
@@ -614,18 +772,145 @@ fn surface(object: u32, o_w: vec3<f32>, d_w: vec3<f32>, h: PrimHit) -> Surface {
     let s = local_surface(ob, o, d, h);
     let n = normalize(xform_vector(ob.nrm, s.normal));
     let ns = normalize(xform_vector(ob.nrm, s.shading_normal));
-    return Surface(xform_point(ob.l2w, s.point), xform_point(ob.l2w, s.shading_point), n, ns, s.uv);
+    return Surface(
+        xform_point(ob.l2w, s.point),
+        xform_point(ob.l2w, s.shading_point),
+        n,
+        ns,
+        s.uv,
+        xform_vector(ob.l2w, s.dpdu),
+        xform_vector(ob.l2w, s.dpdv),
+        s.color,
+    );
 }
 
-// The material at a surface point: a checker albedo looked up (Texture::Checker).
-fn material_at(index: u32, uv: vec2<f32>) -> Material {
+// The material at a surface point, as Material::bsdf: a checker albedo looked up
+// (Texture::Checker), the texture slots looked up, the vertex colour applied.
+fn material_at(index: u32, uv: vec2<f32>, color: vec3<f32>) -> Material {
     var m = materials[index];
     if m.checker == 1u {
         let i = i32(floor(uv.x / m.k.x)) + i32(floor(uv.y / m.k.x));
         let c = select(m.eta.xyz, m.a.xyz, (i & 1) == 0);
         m.a = vec4<f32>(clamp(c, vec3<f32>(0.0), vec3<f32>(1.0)), m.a.w);
     }
+    if m.tex.x != NONE {
+        m.a = vec4<f32>(tex_eval(m.tex.x, uv), m.a.w);
+    }
+    if m.kind == 1u || m.kind == 8u {
+        // Diffuse albedo and glTF base colour: times the vertex colour, then clamped.
+        m.a = vec4<f32>(clamp(m.a.xyz * color, vec3<f32>(0.0), vec3<f32>(1.0)), m.a.w);
+    } else if m.kind == 5u || m.kind == 7u {
+        m.a = vec4<f32>(clamp(m.a.xyz, vec3<f32>(0.0), vec3<f32>(1.0)), m.a.w);
+    }
+    if m.kind == 2u || m.kind == 4u {
+        if m.tex.y != NONE {
+            // A textured conductor roughness: the lobe is a delta where alpha is below
+            // SMOOTH_ALPHA, GGX elsewhere (bsdf/conductor.rs decides per point too).
+            let alpha = max(tex_eval(m.tex.y, uv).x, 0.0);
+            m.a.w = alpha;
+            m.kind = select(4u, 2u, alpha < 1e-4);
+        }
+    } else if m.kind == 8u {
+        if m.tex.y != NONE {
+            m.k.y = tex_eval(m.tex.y, uv).x;
+        }
+        if m.tex.z != NONE {
+            m.k.x = tex_eval(m.tex.z, uv).x;
+        }
+        // Perceptual roughness to GGX alpha, metallic clamped (Material::bsdf).
+        let r = clamp(m.k.y, 0.0, 1.0);
+        m.k.y = r * r;
+        m.k.x = clamp(m.k.x, 0.0, 1.0);
+    }
     return m;
+}
+
+// ---------------------------------------------------------------------------------------
+// Textures (crates/glint-core/src/texture.rs, image_texture.rs), read from `data`
+// ---------------------------------------------------------------------------------------
+
+// Wrap::index: 0 repeat, 1 clamp, 2 mirror.
+fn wrap_index(i: i32, n: i32, mode: u32) -> i32 {
+    if mode == 1u {
+        return clamp(i, 0, n - 1);
+    }
+    if mode == 2u {
+        let m = ((i % (2 * n)) + 2 * n) % (2 * n);
+        return select(m, 2 * n - 1 - m, m >= n);
+    }
+    return ((i % n) + n) % n;
+}
+
+// An image at data[img]: width, height, wrap along u, wrap along v, then RGBA floats, row 0
+// the top of the image.
+fn image_texel(img: u32, x: i32, y: i32) -> vec4<f32> {
+    let w = i32(data[img]);
+    let h = i32(data[img + 1u]);
+    let c = wrap_index(x, w, data[img + 2u]);
+    let r = wrap_index(y, h, data[img + 3u]);
+    let o = img + 4u + 4u * u32(r * w + c);
+    return vec4<f32>(df(o), df(o + 1u), df(o + 2u), df(o + 3u));
+}
+
+// ImageTexture::eval: bilinear, texel (c, r)'s centre at uv ((c + 0.5) / w, 1 - (r + 0.5) / h).
+// In f32 (the CPU's f64 keeps sub-texel positions at huge tiling coordinates; for uvs within
+// a few tiles f32 is within 1e-4 texel of it).
+fn image_eval(img: u32, uv_in: vec2<f32>) -> vec4<f32> {
+    var uv = select(vec2<f32>(0.0), uv_in, vec2<bool>(is_finite_f(uv_in.x), is_finite_f(uv_in.y)));
+    if P.misc.y == 3u {
+        uv.y = 1.0 - uv.y;
+    }
+    let x = uv.x * f32(data[img]) - 0.5;
+    let y = (1.0 - uv.y) * f32(data[img + 1u]) - 0.5;
+    let x0 = floor(x);
+    let y0 = floor(y);
+    let fx = x - x0;
+    let fy = y - y0;
+    let xi = i32(clamp(x0, -1e9, 1e9));
+    let yi = i32(clamp(y0, -1e9, 1e9));
+    let top = image_texel(img, xi, yi) * (1.0 - fx) + image_texel(img, xi + 1, yi) * fx;
+    let bottom = image_texel(img, xi, yi + 1) * (1.0 - fx) + image_texel(img, xi + 1, yi + 1) * fx;
+    return top * (1.0 - fy) + bottom * fy;
+}
+
+// Texture::eval for a descriptor at data[t]: kind 0 an image (its offset, the channel or 4
+// for RGB, the factor), kind 1 a checker (a, b, scale).
+fn tex_eval(t: u32, uv: vec2<f32>) -> vec3<f32> {
+    if data[t] == 1u {
+        let scale = df(t + 7u);
+        let i = i32(floor(uv.x / scale)) + i32(floor(uv.y / scale));
+        return select(dv3(t + 4u), dv3(t + 1u), (i & 1) == 0);
+    }
+    let v = image_eval(data[t + 1u], uv);
+    let ch = data[t + 2u];
+    let f = dv3(t + 3u);
+    if ch < 4u {
+        return f * v[ch];
+    }
+    return f * v.xyz;
+}
+
+// NormalMap::perturb: the map's vector in the frame (T, B, N) of the uv gradient; n itself
+// where there is no usable frame.
+fn normal_mapped(m: Material, uv: vec2<f32>, n: vec3<f32>, dpdu: vec3<f32>, dpdv: vec3<f32>) -> vec3<f32> {
+    let tv = dpdu - n * dot(n, dpdu);
+    let tl = length(tv);
+    if !(tl > 0.0 && is_finite_f(tl)) {
+        return n;
+    }
+    let t = tv / tl;
+    var b = cross(n, t);
+    if dot(b, dpdv) < 0.0 {
+        b = -b;
+    }
+    let c = image_eval(m.tex.w, uv).xyz * 2.0 - vec3<f32>(1.0);
+    let scale = m.k.w;
+    let v = t * (c.x * scale) + b * (c.y * scale) + n * c.z;
+    let vl = length(v);
+    if !(vl > 0.0 && is_finite_f(vl)) || !is_finite3(v / vl) {
+        return n;
+    }
+    return v / vl;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -640,6 +925,12 @@ fn sky_radiance(d_in: vec3<f32>) -> vec3<f32> {
     if P.opts.y == 0u {
         return P.sky_a.xyz;
     }
+    if P.opts.y == 3u {
+        // Sky::radiance: the map's eval of (map_from_world * dir).normalize_or_zero().
+        let v = env_rotate(ENV_MAP_FROM_WORLD, d_in);
+        let l = length(v);
+        return env_eval(select(vec3<f32>(0.0), v / l, l > 0.0 && is_finite_f(l)));
+    }
     let d = normalize(d_in);
     if P.opts.y == 2u && in_sun(d) {
         return P.sun_l.xyz;
@@ -653,6 +944,9 @@ fn sky_radiance(d_in: vec3<f32>) -> vec3<f32> {
 // Sky::pdf: uniform over the sphere (zero for a black sky, whose pick probability P.fopts.w
 // is zero too); with a sun, a mixture of its cone (probability P.sun_l.w) and the sphere.
 fn sky_pdf(d: vec3<f32>) -> f32 {
+    if P.opts.y == 3u {
+        return env_pdf(env_rotate(ENV_MAP_FROM_WORLD, d));
+    }
     if P.opts.y == 2u {
         let p = P.sun_l.w;
         let cone = select(0.0, p / (2.0 * PI * P.sun_d.w), in_sun(d));
@@ -671,6 +965,136 @@ fn sky_sample(u: vec2<f32>) -> vec3<f32> {
         return sample_sphere(vec2<f32>(min((u.x - p) / (1.0 - p), 1.0), u.y));
     }
     return sample_sphere(u);
+}
+
+
+// ---------------------------------------------------------------------------------------
+// Environment map (crates/glint-core/src/envmap.rs, sky kind 3): Mitsuba's equirectangular
+// convention, bilinear, sampled by the core's own tables (its Distribution2D's cdfs rounded
+// to f32, its per-cell solid-angle densities), read from `data`.
+// ---------------------------------------------------------------------------------------
+
+// Words of the header at data[0] (flatten.rs, flatten_envmap).
+const ENV_W: u32 = 0u;
+const ENV_H: u32 = 1u;
+const ENV_SCALE: u32 = 2u;
+const ENV_BLACK: u32 = 3u;
+const ENV_TEXELS: u32 = 4u;
+const ENV_MARGINAL: u32 = 5u;
+const ENV_CONDITIONAL: u32 = 6u;
+const ENV_CELL_PDF: u32 = 7u;
+const ENV_ROW_COS: u32 = 8u;
+const ENV_MAP_FROM_WORLD: u32 = 9u;
+const ENV_WORLD_FROM_MAP: u32 = 18u;
+
+fn env_rotate(rows: u32, v: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(dot(dv3(rows), v), dot(dv3(rows + 3u), v), dot(dv3(rows + 6u), v));
+}
+
+// EnvMap::direction_to_uv: u in (-0.5, 0.5], v in [0, 1].
+fn env_uv(d: vec3<f32>) -> vec2<f32> {
+    let u = atan2(d.x, -d.z) * (0.5 * INV_PI);
+    let theta = atan2(sqrt(d.x * d.x + d.z * d.z), d.y);
+    return vec2<f32>(u, theta * INV_PI);
+}
+
+// EnvMap::shifted_u: Mitsuba's half-texel shift, wrapped into [0, 1).
+fn env_shifted_u(u: f32, w: u32) -> f32 {
+    var x = u - 0.5 / f32(w);
+    x -= floor(x);
+    return select(x, 0.0, x >= 1.0);
+}
+
+fn env_texel(r: u32, c: u32) -> vec3<f32> {
+    return dv3(data[ENV_TEXELS] + 3u * (r * data[ENV_W] + c));
+}
+
+// EnvMap::eval (the map's frame).
+fn env_eval(d: vec3<f32>) -> vec3<f32> {
+    if !is_finite3(d) {
+        return vec3<f32>(0.0);
+    }
+    let w = data[ENV_W];
+    let h = data[ENV_H];
+    let uv = env_uv(d);
+    let x = env_shifted_u(uv.x, w) * f32(w);
+    let y = clamp(uv.y, 0.0, 1.0) * f32(h - 1u);
+    let px = min(u32(x), w - 1u);
+    let py = min(u32(y), h - 2u);
+    let fx = x - f32(px);
+    let fy = y - f32(py);
+    let px1 = (px + 1u) % w;
+    let top = env_texel(py, px) * (1.0 - fx) + env_texel(py, px1) * fx;
+    let bottom = env_texel(py + 1u, px) * (1.0 - fx) + env_texel(py + 1u, px1) * fx;
+    return (top * (1.0 - fy) + bottom * fy) * df(ENV_SCALE);
+}
+
+// EnvMap::pdf (the map's frame): the density of the cell holding d.
+fn env_pdf(d: vec3<f32>) -> f32 {
+    if data[ENV_BLACK] != 0u || !is_finite3(d) {
+        return 0.0;
+    }
+    let w = data[ENV_W];
+    let cells_v = data[ENV_H] - 1u;
+    let uv = env_uv(d);
+    let cx = min(u32(env_shifted_u(uv.x, w) * f32(w)), w - 1u);
+    let cy = min(u32(clamp(uv.y, 0.0, 1.0) * f32(cells_v)), cells_v - 1u);
+    return df(data[ENV_CELL_PDF] + cy * w + cx);
+}
+
+struct Bin {
+    i: u32,
+    t: f32,
+}
+
+// Distribution1D::sample_continuous over the n + 1 cdf entries at data[off]: the bin (the
+// last entry <= u, never a zero-width bin) and the position t in [0, 1] within it.
+fn sample_cdf(off: u32, n: u32, u: f32) -> Bin {
+    var lo = 0u;
+    var hi = n + 1u;
+    while lo < hi {
+        let mid = (lo + hi) / 2u;
+        if df(off + mid) <= u {
+            lo = mid + 1u;
+        } else {
+            hi = mid;
+        }
+    }
+    let i = min(max(lo, 1u) - 1u, n - 1u);
+    let c0 = df(off + i);
+    let width = df(off + i + 1u) - c0;
+    let t = select(0.0, clamp((u - c0) / width, 0.0, 1.0), width > 0.0);
+    return Bin(i, t);
+}
+
+struct EnvDraw {
+    dir: vec3<f32>,
+    radiance: vec3<f32>,
+    pdf: f32,
+}
+
+// EnvMap::sample, turned into the world (Sky::sample): the row from u.y, the column from
+// u.x; cos(theta) and phi uniform within the cell; the cell's density.
+fn env_sample(u: vec2<f32>) -> EnvDraw {
+    let w = data[ENV_W];
+    let cells_v = data[ENV_H] - 1u;
+    let row = sample_cdf(data[ENV_MARGINAL], cells_v, u.y);
+    let col = sample_cdf(data[ENV_CONDITIONAL] + row.i * (w + 1u), w, u.x);
+    let c0 = df(data[ENV_ROW_COS] + row.i);
+    let c1 = df(data[ENV_ROW_COS] + row.i + 1u);
+    let cos_t = c0 + row.t * (c1 - c0);
+    let sin_t = sqrt(max((1.0 - cos_t) * (1.0 + cos_t), 0.0));
+    let x = (f32(col.i) + col.t) / f32(w);
+    let phi = 2.0 * PI * (x + 0.5 / f32(w));
+    let d = vec3<f32>(sin(phi) * sin_t, cos_t, -cos(phi) * sin_t);
+    var pdf = df(data[ENV_CELL_PDF] + row.i * w + col.i);
+    if data[ENV_BLACK] != 0u {
+        pdf = 0.0;
+    }
+    if P.misc.y == 1u {
+        pdf *= 1.3;
+    }
+    return EnvDraw(env_rotate(ENV_WORLD_FROM_MAP, d), env_eval(d), pdf);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -754,7 +1178,7 @@ fn is_delta(m: Material) -> bool {
 }
 
 fn transmits(m: Material) -> bool {
-    return m.kind == 3u || m.kind == 6u;
+    return m.kind == 3u || m.kind == 6u || (m.kind == 8u && m.k.z > 0.0);
 }
 
 // (f |cos_i|, pdf); zero for the delta lobes. Only the diffuse lobe is not delta here.
@@ -768,7 +1192,11 @@ fn bsdf_eval(m: Material, wo_in: vec3<f32>, wi_in: vec3<f32>) -> EvalPdf {
         // True sides: no mirroring into the upper hemisphere.
         return rough_dielectric_eval(m, wo_in, wi_in);
     }
-    if m.kind != 1u && m.kind != 4u && m.kind != 5u {
+    if m.kind == 8u {
+        // Mirrors its opaque lobes itself; the transmission lobe uses the true sides.
+        return principled_eval(m, wo_in, wi_in);
+    }
+    if m.kind != 1u && m.kind != 4u && m.kind != 5u && m.kind != 7u {
         return EvalPdf(vec3<f32>(0.0), 0.0);
     }
     // Two-sided: mirrored into the upper hemisphere when wo is below.
@@ -786,6 +1214,9 @@ fn bsdf_eval(m: Material, wo_in: vec3<f32>, wi_in: vec3<f32>) -> EvalPdf {
     }
     if m.kind == 5u {
         return plastic_eval(m, wo, wi);
+    }
+    if m.kind == 7u {
+        return rough_plastic_eval(m, wo, wi);
     }
     return EvalPdf(m.a.xyz * (wi.z * INV_PI), wi.z * INV_PI);
 }
@@ -999,6 +1430,232 @@ fn plastic_sample(m: Material, wo: vec3<f32>, u1: f32, u2: vec2<f32>) -> BsdfSam
     return BsdfSample(true, wi, e.f / e.pdf, e.pdf, false, 1.0);
 }
 
+// Rough plastic (bsdf/plastic.rs, Mitsuba's roughplastic): a diffuse base under a GGX coat,
+// with the core's own precomputed coat table (rough_plastic_table: transmittance against
+// cos theta, 64 entries in `data` at m.table; internal reflectance in m.k.y).
+fn plastic_transmittance(m: Material, c: f32) -> f32 {
+    let x = clamp(c, 0.0, 1.0) * 63.0;
+    let i = min(u32(x), 62u);
+    let w = x - f32(i);
+    if P.misc.y == 2u {
+        return 1.0;
+    }
+    return df(m.table + i) * (1.0 - w) + df(m.table + i + 1u) * w;
+}
+
+// Mitsuba's smith_g1 with its orientation test (plastic.rs, g1_oriented).
+fn g1_oriented(alpha: f32, v: vec3<f32>, wm: vec3<f32>) -> f32 {
+    return select(ggx_g1(alpha, v), 0.0, dot(v, wm) * v.z <= 0.0);
+}
+
+fn rough_plastic_eval(m: Material, wo: vec3<f32>, wi: vec3<f32>) -> EvalPdf {
+    let zero = EvalPdf(vec3<f32>(0.0), 0.0);
+    if wo.z <= COS_EPS || wi.z <= COS_EPS {
+        return zero;
+    }
+    let alpha = max(m.k.z, 1e-4);
+    let eta = m.a.w;
+    let t_i = plastic_transmittance(m, wo.z);
+    let t_o = plastic_transmittance(m, wi.z);
+    let p_spec = plastic_spec_prob(m, 1.0 - t_i);
+    let hv = wo + wi;
+    let hl = length(hv);
+    if !(hl > 0.0 && is_finite_f(hl)) {
+        return zero;
+    }
+    let h = hv / hl;
+    let d = ggx_d(alpha, h);
+    let fr = fresnel_dielectric(dot(wo, h), eta);
+    let g1o = g1_oriented(alpha, wo, h);
+    let spec = fr * d * g1o * g1_oriented(alpha, wi, h) / (4.0 * wo.z);
+    let diff = m.a.xyz / (1.0 - m.k.y) * (INV_PI * (1.0 / (eta * eta)) * wi.z * t_i * t_o);
+    let pdf = p_spec * d * g1o / (4.0 * wo.z) + (1.0 - p_spec) * wi.z * INV_PI;
+    let f = diff + vec3<f32>(spec);
+    return EvalPdf(select(vec3<f32>(0.0), f, is_finite3(f)), select(0.0, max(pdf, 0.0), is_finite_f(pdf)));
+}
+
+fn rough_plastic_sample(m: Material, wo: vec3<f32>, u1: f32, u2: vec2<f32>) -> BsdfSample {
+    if wo.z <= COS_EPS {
+        return no_sample();
+    }
+    let t_i = plastic_transmittance(m, wo.z);
+    var wi = vec3<f32>(0.0);
+    if u1 < plastic_spec_prob(m, 1.0 - t_i) {
+        let wm = ggx_sample_visible(max(m.k.z, 1e-4), wo, u2);
+        wi = 2.0 * dot(wo, wm) * wm - wo;
+    } else {
+        wi = cosine_hemisphere(u2);
+    }
+    let e = rough_plastic_eval(m, wo, wi);
+    if e.pdf <= 0.0 {
+        return no_sample();
+    }
+    return BsdfSample(true, wi, e.f / e.pdf, e.pdf, false, 1.0);
+}
+
+// glTF metallic-roughness (bsdf/principled.rs): a mixture of the GGX metal (Schlick, f0 the
+// base colour), the glTF dielectric (Schlick-weighted GGX specular over Lambert) and the
+// rough dielectric (transmission tinted by the base colour), weighted by metallic and
+// transmission. m.k.y holds the GGX alpha once material_at has looked it up.
+fn principled_weights(m: Material) -> vec3<f32> {
+    let mt = clamp(m.k.x, 0.0, 1.0);
+    let tr = clamp(m.k.z, 0.0, 1.0);
+    return vec3<f32>(mt, (1.0 - mt) * (1.0 - tr), (1.0 - mt) * tr);
+}
+
+fn schlick1(f0: f32, c: f32) -> f32 {
+    let x = 1.0 - clamp(c, 0.0, 1.0);
+    let x2 = x * x;
+    return f0 + (1.0 - f0) * (x2 * x2 * x);
+}
+
+// Smith's Lambda for GGX; negative stands for infinite (grazing).
+fn ggx_lambda(alpha: f32, w: vec3<f32>) -> f32 {
+    let z2 = w.z * w.z;
+    let s2 = w.x * w.x + w.y * w.y;
+    if z2 <= 0.0 {
+        return -1.0;
+    }
+    let a = alpha * alpha * s2 / z2;
+    if !is_finite_f(a) {
+        return -1.0;
+    }
+    return a / (2.0 * (1.0 + sqrt(1.0 + a)));
+}
+
+// Height-correlated masking-shadowing (Ggx::g).
+fn ggx_g_correlated(alpha: f32, wo: vec3<f32>, wi: vec3<f32>) -> f32 {
+    let lo = ggx_lambda(alpha, wo);
+    let li = ggx_lambda(alpha, wi);
+    if lo < 0.0 || li < 0.0 {
+        return 0.0;
+    }
+    return 1.0 / (1.0 + lo + li);
+}
+
+fn gltf_spec_prob(base: vec3<f32>, f0: f32, wo: vec3<f32>) -> f32 {
+    let fs = schlick1(f0, wo.z);
+    let d = (1.0 - fs) * max((base.x + base.y + base.z) / 3.0, 0.0);
+    return clamp(fs / max(fs + d, 1e-6), 0.1, 0.9);
+}
+
+fn principled_eval(m: Material, wo: vec3<f32>, wi: vec3<f32>) -> EvalPdf {
+    let w = principled_weights(m);
+    let alpha = max(m.k.y, 1e-3);
+    let base = m.a.xyz;
+    let eta = m.a.w;
+    var f = vec3<f32>(0.0);
+    var pdf = 0.0;
+    var o = wo;
+    var i = wi;
+    if wo.z < 0.0 {
+        o.z = -o.z;
+        i.z = -i.z;
+    }
+    let opaque_ok = o.z > COS_EPS && i.z > COS_EPS;
+    let hv = o + i;
+    let hl = length(hv);
+    if opaque_ok && hl > 0.0 && is_finite_f(hl) {
+        let h = hv / hl;
+        let c = dot(o, h);
+        if w.x > 0.0 {
+            // conductor_eval_pdf with ConductorFresnel::Schlick { f0: base }.
+            let x = 1.0 - clamp(c, 0.0, 1.0);
+            let x5 = x * x * x * x * x;
+            let fr = base + (vec3<f32>(1.0) - base) * x5;
+            let fm = fr * (ggx_d(alpha, h) * ggx_g1(alpha, o) * ggx_g1(alpha, i) / (4.0 * o.z));
+            let pm = ggx_pdf_visible(alpha, o, h) / (4.0 * c);
+            f += fm * w.x;
+            pdf += pm * w.x;
+        }
+        if w.y > 0.0 {
+            let f0 = ((eta - 1.0) / (eta + 1.0)) * ((eta - 1.0) / (eta + 1.0));
+            let fr = schlick1(f0, c);
+            let spec = fr * ggx_d(alpha, h) * ggx_g_correlated(alpha, o, i) / (4.0 * o.z);
+            let diff = base * ((1.0 - fr) * i.z * INV_PI);
+            let p_spec = gltf_spec_prob(base, f0, o);
+            let pd = p_spec * ggx_pdf_visible(alpha, o, h) / (4.0 * c) + (1.0 - p_spec) * i.z * INV_PI;
+            f += (diff + vec3<f32>(spec)) * w.y;
+            pdf += pd * w.y;
+        }
+    }
+    if w.z > 0.0 {
+        var d = m;
+        d.a = vec4<f32>(1.0, 1.0, 1.0, eta);
+        d.k.z = alpha;
+        let t = rough_dielectric_eval(d, wo, wi);
+        let tint = select(vec3<f32>(1.0), base, wo.z * wi.z < 0.0);
+        f += tint * (t.f * w.z);
+        pdf += t.pdf * w.z;
+    }
+    return EvalPdf(select(vec3<f32>(0.0), f, is_finite3(f)), select(0.0, max(pdf, 0.0), is_finite_f(pdf)));
+}
+
+fn principled_sample(m: Material, wo: vec3<f32>, u1: f32, u2: vec2<f32>) -> BsdfSample {
+    let w = principled_weights(m);
+    let alpha = max(m.k.y, 1e-3);
+    let base = m.a.xyz;
+    let eta = m.a.w;
+    let flip = wo.z < 0.0;
+    var up = wo;
+    if flip {
+        up.z = -up.z;
+    }
+    if up.z <= COS_EPS {
+        return no_sample();
+    }
+    let one_minus_eps = 1.0 - 1.1920929e-7;
+    var wi = vec3<f32>(0.0);
+    var reflect_upper = false;
+    if u1 < w.x {
+        reflect_upper = true;
+    } else if u1 < w.x + w.y {
+        let u = min((u1 - w.x) / w.y, one_minus_eps);
+        let f0 = ((eta - 1.0) / (eta + 1.0)) * ((eta - 1.0) / (eta + 1.0));
+        if u < gltf_spec_prob(base, f0, up) {
+            reflect_upper = true;
+        } else {
+            wi = cosine_hemisphere(u2);
+            if flip {
+                wi.z = -wi.z;
+            }
+        }
+    } else {
+        if w.z <= 0.0 {
+            return no_sample();
+        }
+        let u = clamp((u1 - w.x - w.y) / w.z, 0.0, one_minus_eps);
+        var d = m;
+        d.a = vec4<f32>(1.0, 1.0, 1.0, eta);
+        d.k.z = alpha;
+        let t = rough_dielectric_sample(d, wo, u, u2);
+        if !t.ok {
+            return no_sample();
+        }
+        wi = t.wi;
+    }
+    if reflect_upper {
+        let wm = ggx_sample_visible(alpha, up, u2);
+        wi = 2.0 * dot(up, wm) * wm - up;
+        if wi.z <= COS_EPS {
+            return no_sample();
+        }
+        if flip {
+            wi.z = -wi.z;
+        }
+    }
+    let e = principled_eval(m, wo, wi);
+    if e.pdf <= 0.0 {
+        return no_sample();
+    }
+    let transmitted = wo.z * wi.z < 0.0;
+    var etap = 1.0;
+    if transmitted {
+        etap = select(1.0 / eta, eta, wo.z > 0.0);
+    }
+    return BsdfSample(true, wi, e.f / e.pdf, e.pdf, false, etap);
+}
+
 fn rough_conductor_sample(m: Material, wo: vec3<f32>, u: vec2<f32>) -> BsdfSample {
     let alpha = max(m.a.w, 1e-4);
     let wm = ggx_sample_visible(alpha, wo, u);
@@ -1041,6 +1698,9 @@ fn bsdf_sample(m: Material, wo: vec3<f32>, u1: f32, u2: vec2<f32>) -> BsdfSample
     if m.kind == 6u {
         return rough_dielectric_sample(m, wo, u1, u2);
     }
+    if m.kind == 8u {
+        return principled_sample(m, wo, u1, u2);
+    }
     let flip = wo.z < 0.0;
     var up = wo;
     if flip {
@@ -1065,6 +1725,11 @@ fn bsdf_sample(m: Material, wo: vec3<f32>, u1: f32, u2: vec2<f32>) -> BsdfSample
         }
     } else if m.kind == 5u {
         s = plastic_sample(m, up, u1, u2);
+        if !s.ok {
+            return s;
+        }
+    } else if m.kind == 7u {
+        s = rough_plastic_sample(m, up, u1, u2);
         if !s.ok {
             return s;
         }
@@ -1164,14 +1829,27 @@ fn sample_light(li: u32, p: vec3<f32>, u: vec2<f32>) -> LightDraw {
             return sample_mesh_light(l, dr, p, u);
         }
         default: {
-            let wi = sky_sample(u);
-            let pdf = sky_pdf(wi);
+            var wi = vec3<f32>(0.0);
+            var le = vec3<f32>(0.0);
+            var pdf = 0.0;
+            if P.opts.y == 3u {
+                // The sampled cell's density and the map's value at the sampled direction,
+                // as EnvMap::sample returns them.
+                let e = env_sample(u);
+                wi = e.dir;
+                le = e.radiance;
+                pdf = e.pdf;
+            } else {
+                wi = sky_sample(u);
+                pdf = sky_pdf(wi);
+                le = sky_radiance(wi);
+            }
             if !(pdf > 0.0) {
                 return no_draw();
             }
             dr.wi = wi;
             dr.distance = inf();
-            dr.incident = sky_radiance(wi) / pdf;
+            dr.incident = le / pdf;
             dr.pdf = pdf;
         }
     }
@@ -1250,6 +1928,13 @@ fn sample_mesh_light(l: Light, dr_in: LightDraw, p: vec3<f32>, u: vec2<f32>) -> 
     let b1 = 1.0 - s;
     let b2 = u.y * s;
     let q = t.v0.xyz * (1.0 - b1 - b2) + t.v1.xyz * b1 + t.v2.xyz * b2;
+    var le = l.b.xyz;
+    if l.tex.x != NONE {
+        let c = l.tex.y + 6u * i;
+        let uv = vec2<f32>(df(c), df(c + 1u)) * (1.0 - b1 - b2) + vec2<f32>(df(c + 2u), df(c + 3u)) * b1
+            + vec2<f32>(df(c + 4u), df(c + 5u)) * b2;
+        le = emitter_radiance_at(l, uv);
+    }
     let nv = cross(t.v1.xyz - t.v0.xyz, t.v2.xyz - t.v0.xyz);
     let nl = length(nv);
     let n = select(vec3<f32>(0.0), nv / nl, nl > 0.0);
@@ -1271,10 +1956,15 @@ fn sample_mesh_light(l: Light, dr_in: LightDraw, p: vec3<f32>, u: vec2<f32>) -> 
     }
     dr.wi = wi;
     dr.distance = dist;
-    dr.incident = l.b.xyz / pdf;
+    dr.incident = le / pdf;
     dr.pdf = pdf;
     dr.ok = true;
     return dr;
+}
+
+// MeshEmitter::radiance_at: the radiance times the image at uv, never negative.
+fn emitter_radiance_at(l: Light, uv: vec2<f32>) -> vec3<f32> {
+    return max(l.b.xyz * image_eval(l.tex.x, uv).xyz, vec3<f32>(0.0));
 }
 
 // Light::pdf: the solid-angle density of sampling, from p, the point q (normal n) on light li.
@@ -1323,7 +2013,7 @@ fn area_pdf(d2: f32, area: f32, c: f32) -> f32 {
 }
 
 // Light::emitted: what the light's surface sends from normal n towards w.
-fn light_emitted(li: u32, n: vec3<f32>, w: vec3<f32>) -> vec3<f32> {
+fn light_emitted(li: u32, n: vec3<f32>, w: vec3<f32>, uv: vec2<f32>) -> vec3<f32> {
     let l = lights[li];
     switch l.kind {
         case 3u: {
@@ -1333,7 +2023,11 @@ fn light_emitted(li: u32, n: vec3<f32>, w: vec3<f32>) -> vec3<f32> {
             return select(vec3<f32>(0.0), l.d.xyz, dot(cross(l.b.xyz, l.c.xyz), w) > 0.0);
         }
         case 5u: {
-            return select(vec3<f32>(0.0), l.b.xyz, l.g.w > 0.0 || dot(n, w) > 0.0);
+            var le = l.b.xyz;
+            if l.tex.x != NONE {
+                le = emitter_radiance_at(l, uv);
+            }
+            return select(vec3<f32>(0.0), le, l.g.w > 0.0 || dot(n, w) > 0.0);
         }
         default: {
             return vec3<f32>(0.0);
@@ -1461,9 +2155,9 @@ fn radiance(o_in: vec3<f32>, d_in: vec3<f32>) -> vec3<f32> {
         let ob = objects[hit.object];
         let s = surface(hit.object, o, d, hit.h);
         let wo_world = -d;
-        let m = material_at(ob.material, s.uv);
+        let m = material_at(ob.material, s.uv, s.color);
         if ob.light != NONE {
-            let le = light_emitted(ob.light, s.normal, wo_world);
+            let le = light_emitted(ob.light, s.normal, wo_world, s.uv);
             if any(le != vec3<f32>(0.0)) {
                 var w = 1.0;
                 if prev_ok {
@@ -1479,7 +2173,13 @@ fn radiance(o_in: vec3<f32>, d_in: vec3<f32>) -> vec3<f32> {
         if m.kind == 0u || (!front && (ob.flags & 1u) == 0u && !transmits(m)) {
             break;
         }
-        let ns = select(s.shading_normal, -s.shading_normal, dot(s.shading_normal, s.normal) < 0.0);
+        var ns = select(s.shading_normal, -s.shading_normal, dot(s.shading_normal, s.normal) < 0.0);
+        if m.tex.w != NONE {
+            // Material::shading_normal: a mapped normal within 1e-3 of the true surface's
+            // plane (or below it) is ignored.
+            let mapped = normal_mapped(m, s.uv, ns, s.dpdu, s.dpdv);
+            ns = select(ns, mapped, dot(mapped, s.normal) > 1e-3);
+        }
         let frame = basis(ns);
         let v = Vertex(s.point, s.shading_point, o + hit.h.t * d, s.normal, ob.extent, frame, to_local(frame, wo_world));
         if !is_delta(m) {
@@ -1544,7 +2244,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let pixel = id.y * P.dims.x + id.x;
-    rng_seed(pixel, P.dims.z);
+    sampler_start(pixel, P.dims.z);
     rays = 0u;
     let u_film = next_2d();
     let u_lens = next_2d();
@@ -1566,4 +2266,17 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         st.y += 1u;
     }
     stats[pixel] = st;
+}
+
+// The sampler's values, for the test that they are the CPU's: pixel id.x's sample P.dims.z,
+// its first P.dims.w 2D draws, into accum[pixel * P.dims.w + k].xy.
+@compute @workgroup_size(64, 1, 1)
+fn sampler_values(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= P.dims.x {
+        return;
+    }
+    sampler_start(id.x, P.dims.z);
+    for (var k = 0u; k < P.dims.w; k++) {
+        accum[id.x * P.dims.w + k] = vec4<f32>(next_2d(), 0.0, 0.0);
+    }
 }

@@ -296,18 +296,35 @@ fn refuses_what_it_does_not_implement_by_name() {
     };
     let e = glint_gpu::check(&cornell(), &whitted).expect_err("only the path integrator");
     assert!(e.to_string().contains("whitted"), "{e}");
+    // A normal map on a sphere: the kernel has the uv gradient of triangles only.
     let mut scene = cornell();
-    let waxed = scene.add_material(
-        "waxed",
-        Material::Plastic {
-            diffuse: Texture::Constant(Vec3::ONE),
+    let flat = glint_core::image_texture::ImageTexture::new(
+        1,
+        1,
+        vec![[0.5, 0.5, 1.0, 1.0]],
+        glint_core::image_texture::Wrap::Repeat,
+    )
+    .expect("an image");
+    let gltf = scene.add_material(
+        "gltf",
+        Material::MetalRough {
+            base_color: Texture::Constant(Vec3::ONE),
+            metallic: Texture::Constant(Vec3::ONE),
+            roughness: Texture::Constant(Vec3::splat(0.5)),
+            transmission: 0.0,
             ior: 1.5,
-            roughness: 0.3,
+            normal_map: Some(glint_core::material::NormalMap {
+                image: std::sync::Arc::new(flat),
+                scale: 1.0,
+            }),
         },
     );
-    scene.add_object("ring", Shape::Sphere(Sphere::new(Vec3::ZERO, 0.1)), waxed);
-    let e = glint_gpu::check(&scene, &path(1, 0)).expect_err("rough plastic is not implemented");
-    assert!(e.to_string().contains("material 'waxed'"), "{e}");
+    scene.add_object("ring", Shape::Sphere(Sphere::new(Vec3::ZERO, 0.1)), gltf);
+    let e = glint_gpu::check(&scene, &path(1, 0)).expect_err("normal maps on spheres are not implemented");
+    assert!(
+        e.to_string().contains("normal maps") && e.to_string().contains("object 'ring'"),
+        "{e}"
+    );
 }
 
 /// A unit cube mesh [-0.5, 0.5]^3 (flat faces, outward counter-clockwise winding, uvs).
@@ -575,4 +592,475 @@ fn meshes_instances_and_every_light_agree_with_the_cpu() {
         cpu_film.mean()
     );
     assert!(q <= 1.5 && z.iter().all(|z| z.abs() <= 4.5), "q = {q}, z = {z:?}");
+}
+
+/// The GPU and the CPU render `scene` at `spp` (different seeds), the GPU with deliberate bug
+/// `bug` (0: none); the block statistic of the two, printed with `label` and the time each
+/// took.
+fn gpu_vs_cpu(label: &str, scene: &Scene, cam: &Camera, spp: u32, bug: u32) -> (f64, [f64; 3]) {
+    gpu_vs_cpu_with(label, scene, cam, &path(spp, 0), bug)
+}
+
+/// [`gpu_vs_cpu`] with the settings `s` (its seed replaced: 51 on the GPU, 52 on the CPU).
+fn gpu_vs_cpu_with(label: &str, scene: &Scene, cam: &Camera, s: &RenderSettings, bug: u32) -> (f64, [f64; 3]) {
+    let (gpu_film, cpu_film) = gpu_and_cpu(label, scene, cam, s, bug);
+    block_statistic(&gpu_film, &cpu_film)
+}
+
+/// The GPU's and the CPU's images of [`gpu_vs_cpu_with`], the statistic and times printed.
+fn gpu_and_cpu(label: &str, scene: &Scene, cam: &Camera, s: &RenderSettings, bug: u32) -> (Film, Film) {
+    let gpu = gpu().expect("checked by the caller");
+    let start = std::time::Instant::now();
+    let (gpu_film, stats) = gpu
+        .render_with_bug(scene, cam, &RenderSettings { seed: 51, ..*s }, &|_| {}, bug)
+        .expect("the GPU renders the scene");
+    let gpu_s = start.elapsed().as_secs_f64();
+    assert_eq!(stats.non_finite_samples, 0, "non-finite samples");
+    let mut cpu_scene = scene.clone();
+    cpu_scene.build_accel(glint_core::scene::Accel::default());
+    let start = std::time::Instant::now();
+    let (cpu_film, _) = glint_core::render::render(&cpu_scene, cam, &RenderSettings { seed: 52, ..*s }, &|_| {})
+        .expect("the CPU renders");
+    let cpu_s = start.elapsed().as_secs_f64();
+    let (q, z) = block_statistic(&gpu_film, &cpu_film);
+    eprintln!(
+        "{label} (bug {bug}), GPU vs CPU: q = {q:.3}, z = {z:.2?}; means {} vs {}; GPU {gpu_s:.2} s, CPU {cpu_s:.2} s",
+        gpu_film.mean(),
+        cpu_film.mean()
+    );
+    (gpu_film, cpu_film)
+}
+
+fn agrees(q: f64, z: [f64; 3]) -> bool {
+    q <= 1.5 && z.iter().all(|z| z.abs() <= 4.5)
+}
+
+/// A 32x16 environment map: a sky gradient over a dark ground, a black band (cells the
+/// sampler must never pick) and a small bright patch that dominates the lighting, so that
+/// importance sampling and its density decide the noise and, if wrong, the mean.
+fn patchy_map() -> std::sync::Arc<glint_core::envmap::EnvMap> {
+    let (w, h) = (32u32, 16u32);
+    let texels = (0..w * h)
+        .map(|i| {
+            let (c, r) = (i % w, i / w);
+            if (3..=4).contains(&r) && (20..=21).contains(&c) {
+                Vec3::new(60.0, 50.0, 35.0)
+            } else if r == 7 {
+                Vec3::ZERO
+            } else if r < 8 {
+                Vec3::new(0.3, 0.5, 0.9) * (1.0 - r as f32 / 10.0) + Vec3::splat(0.02 * c as f32)
+            } else {
+                Vec3::new(0.15, 0.1, 0.05)
+            }
+        })
+        .collect();
+    std::sync::Arc::new(glint_core::envmap::EnvMap::new(w, h, texels, 0.8).expect("a valid map"))
+}
+
+#[test]
+fn an_environment_map_agrees_with_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    // A diffuse ball, a rough copper one and a checkered ground lit only by the patchy map,
+    // turned about +Y (world_from_map): the map's lookup, its importance sampling (the core's
+    // own tables), its density in MIS with BSDF sampling, and the rotation.
+    let mut scene = Scene::new();
+    let grey = diffuse(&mut scene, "grey", Vec3::splat(0.6));
+    let tiles = checker(&mut scene, "tiles", Vec3::splat(0.7), Vec3::new(0.5, 0.3, 0.2), 0.5);
+    let (eta, k) = glint_core::bsdf::conductor_preset("copper").expect("copper");
+    let copper = scene.add_material(
+        "copper",
+        Material::Conductor {
+            eta,
+            k,
+            tint: Vec3::ONE,
+            roughness: Texture::Constant(Vec3::splat(0.3)),
+        },
+    );
+    let plane = glint_core::shape::Plane::new(Vec3::ZERO, Vec3::Y).expect("a plane");
+    scene.add_object("ground", Shape::Plane(plane), tiles);
+    scene.add_sphere("ball", Vec3::new(-0.45, 0.45, 0.0), 0.45, grey);
+    scene.add_sphere("copper ball", Vec3::new(0.5, 0.4, 0.2), 0.4, copper);
+    let turn = glam::Mat3::from_rotation_y(0.9);
+    scene.sky = Sky::Map(glint_core::sky::Environment::new(patchy_map(), turn));
+    let cam = camera(Vec3::new(0.0, 1.1, 2.8), Vec3::new(0.0, 0.5, 0.0), 64);
+    let (q, z) = gpu_vs_cpu("environment map", &scene, &cam, 32, 0);
+    assert!(agrees(q, z), "q = {q}, z = {z:?}");
+    // Negative control: light samples that claim 1.3 times their density fail it.
+    let (q, z) = gpu_vs_cpu("environment map", &scene, &cam, 32, glint_gpu::bug::ENV_PDF);
+    assert!(!agrees(q, z), "a wrong density passed: q = {q}, z = {z:?}");
+}
+
+#[test]
+fn rough_plastic_agrees_with_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    // materials.toml's kind of rough plastic (alpha 0.1 and 0.35, a checkered base) under a
+    // gradient sky and a quad lamp: the coat's GGX lobe, the core's transmittance table and
+    // the lobe-picking probability.
+    let mut scene = Scene::new();
+    let tiles = checker(&mut scene, "tiles", Vec3::splat(0.7), Vec3::splat(0.25), 0.4);
+    let plane = glint_core::shape::Plane::new(Vec3::ZERO, Vec3::Y).expect("a plane");
+    scene.add_object("ground", Shape::Plane(plane), tiles);
+    let red = scene.add_material(
+        "red plastic",
+        Material::Plastic {
+            diffuse: Texture::Constant(Vec3::new(0.75, 0.1, 0.08)),
+            ior: 1.5,
+            roughness: 0.1,
+        },
+    );
+    let waxed = scene.add_material(
+        "waxed checker",
+        Material::Plastic {
+            diffuse: Texture::Checker {
+                a: Vec3::new(0.1, 0.5, 0.2),
+                b: Vec3::splat(0.8),
+                scale: 0.3,
+            },
+            ior: 1.4,
+            roughness: 0.35,
+        },
+    );
+    scene.add_sphere("red ball", Vec3::new(-0.45, 0.45, 0.0), 0.45, red);
+    scene.add_sphere("waxed ball", Vec3::new(0.5, 0.4, 0.2), 0.4, waxed);
+    let white = diffuse(&mut scene, "lamp", Vec3::ZERO);
+    let lamp = scene.add_object(
+        "lamp",
+        Shape::Quad(Quad::new(Vec3::new(-0.5, 2.0, -0.5), Vec3::X, Vec3::Z).expect("a quad")),
+        white,
+    );
+    scene
+        .add_emitter(lamp, Vec3::splat(3.0), false)
+        .expect("the lamp emits");
+    scene.sky = Sky::Gradient {
+        horizon: Vec3::new(0.6, 0.7, 0.8),
+        zenith: Vec3::new(0.1, 0.2, 0.5),
+        ground: Vec3::splat(0.1),
+    };
+    let cam = camera(Vec3::new(0.0, 1.1, 2.6), Vec3::new(0.0, 0.45, 0.0), 64);
+    let (q, z) = gpu_vs_cpu("rough plastic", &scene, &cam, 32, 0);
+    assert!(agrees(q, z), "q = {q}, z = {z:?}");
+    // Negative control: a coat that transmits everything (no table) fails it.
+    let (q, z) = gpu_vs_cpu("rough plastic", &scene, &cam, 32, glint_gpu::bug::PLASTIC_TABLE);
+    assert!(!agrees(q, z), "a coat without its table passed: q = {q}, z = {z:?}");
+}
+
+/// An 8x8 image of distinct colours (no symmetry: a flipped or shifted lookup shows).
+fn patterned_image(wrap: glint_core::image_texture::Wrap) -> std::sync::Arc<glint_core::image_texture::ImageTexture> {
+    let texels = (0..64)
+        .map(|i| {
+            let (c, r) = ((i % 8) as f32, (i / 8) as f32);
+            [
+                0.1 + 0.1 * c,
+                0.9 - 0.1 * r,
+                if (i * 7) % 3 == 0 { 0.8 } else { 0.15 },
+                0.5,
+            ]
+        })
+        .collect();
+    let image = glint_core::image_texture::ImageTexture::new(8, 8, texels, wrap).expect("an image");
+    std::sync::Arc::new(image)
+}
+
+/// A quad mesh of two triangles: corner `c`, edges `u` and `v`, uvs from (0, 0) to `uv_max`,
+/// optional vertex colours (one per corner: c, c + u, c + u + v, c + v).
+fn quad_mesh(c: Vec3, u: Vec3, v: Vec3, uv_max: glam::Vec2, colors: Option<Vec<Vec3>>) -> glint_core::mesh::Mesh {
+    let p = vec![c, c + u, c + u + v, c + v];
+    let uvs = vec![
+        glam::Vec2::ZERO,
+        glam::Vec2::new(uv_max.x, 0.0),
+        uv_max,
+        glam::Vec2::new(0.0, uv_max.y),
+    ];
+    let (mesh, _) = glint_core::mesh::Mesh::with_colors(p, vec![[0, 1, 2], [0, 2, 3]], None, Some(uvs), colors)
+        .expect("a quad mesh");
+    mesh
+}
+
+#[test]
+fn image_textures_gltf_materials_colours_and_culling_agree_with_the_cpu() {
+    use glint_core::image_texture::Wrap;
+    use std::sync::Arc;
+    if gpu().is_none() {
+        return;
+    }
+    // A ground mesh with a repeating, v-mirrored image albedo tiled 3 x 2; a glTF metal-rough
+    // panel with vertex colours, its roughness and metallic from image channels and a normal
+    // map; a rough-plastic ball with an image base; a textured emitting panel; a back-face
+    // culled triangle in front of the camera (seen from its back, so it must not be there),
+    // under a gradient sky.
+    let mut scene = Scene::new();
+    let image = patterned_image(Wrap::Repeat);
+    let mirrored = Arc::new((*patterned_image(Wrap::Repeat)).clone().with_wrap_v(Wrap::Mirror));
+    let tex = |image: &Arc<glint_core::image_texture::ImageTexture>, channel| Texture::Image {
+        image: image.clone(),
+        factor: Vec3::ONE,
+        channel,
+    };
+    let ground = scene.add_material(
+        "ground",
+        Material::Diffuse {
+            albedo: tex(&mirrored, None),
+        },
+    );
+    let floor = quad_mesh(
+        Vec3::new(-2.0, 0.0, 2.0),
+        Vec3::new(4.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, -4.0),
+        glam::Vec2::new(3.0, 2.0),
+        None,
+    );
+    scene.add_object("floor", Shape::Mesh(Arc::new(floor)), ground);
+    let normal_map = {
+        // Tilted normals, alternating by column: a map the panel's shading must follow.
+        let texels = (0..16)
+            .map(|i| {
+                if i % 2 == 0 {
+                    [0.8, 0.5, 0.9, 1.0]
+                } else {
+                    [0.5, 0.25, 0.9, 1.0]
+                }
+            })
+            .collect();
+        glint_core::image_texture::ImageTexture::new(4, 4, texels, Wrap::Repeat).expect("an image")
+    };
+    let gltf = scene.add_material(
+        "gltf panel",
+        Material::MetalRough {
+            base_color: tex(&image, None),
+            metallic: tex(&image, Some(2)),
+            roughness: tex(&image, Some(1)),
+            transmission: 0.0,
+            ior: 1.5,
+            normal_map: Some(glint_core::material::NormalMap {
+                image: Arc::new(normal_map),
+                scale: 0.8,
+            }),
+        },
+    );
+    let colours = vec![
+        Vec3::new(1.0, 0.6, 0.6),
+        Vec3::ONE,
+        Vec3::new(0.6, 1.0, 0.6),
+        Vec3::new(0.6, 0.6, 1.0),
+    ];
+    let panel = quad_mesh(
+        Vec3::new(-1.4, 0.0, -0.6),
+        Vec3::new(1.3, 0.0, 0.3),
+        Vec3::new(0.0, 1.2, 0.0),
+        glam::Vec2::ONE,
+        Some(colours),
+    );
+    scene.add_object("panel", Shape::Mesh(Arc::new(panel)), gltf);
+    let waxed = scene.add_material(
+        "waxed",
+        Material::Plastic {
+            diffuse: tex(&image, None),
+            ior: 1.5,
+            roughness: 0.2,
+        },
+    );
+    scene.add_sphere("waxed ball", Vec3::new(0.6, 0.4, 0.1), 0.4, waxed);
+    let black = diffuse(&mut scene, "black", Vec3::ZERO);
+    let lamp = quad_mesh(
+        Vec3::new(-0.8, 2.2, -1.0),
+        Vec3::new(1.6, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 1.2),
+        glam::Vec2::ONE,
+        None,
+    );
+    let lamp = scene.add_object("lamp", Shape::Mesh(Arc::new(lamp)), black);
+    scene
+        .add_textured_emitter(lamp, Vec3::splat(6.0), image.clone(), true)
+        .expect("the lamp emits");
+    let grey = diffuse(&mut scene, "grey", Vec3::splat(0.5));
+    // Its front faces away from the camera (+z): culled, the camera sees through it.
+    let (mut veil, _) = glint_core::mesh::Mesh::new(
+        vec![
+            Vec3::new(-0.3, 0.3, 1.2),
+            Vec3::new(0.0, 0.9, 1.2),
+            Vec3::new(0.3, 0.3, 1.2),
+        ],
+        vec![[0, 1, 2]],
+        None,
+        None,
+    )
+    .expect("a triangle");
+    veil.set_cull_back_faces(true);
+    scene.add_object("veil", Shape::Mesh(Arc::new(veil)), grey);
+    scene.sky = Sky::Gradient {
+        horizon: Vec3::new(0.6, 0.7, 0.8),
+        zenith: Vec3::new(0.1, 0.2, 0.5),
+        ground: Vec3::splat(0.1),
+    };
+    let cam = camera(Vec3::new(0.0, 1.2, 2.8), Vec3::new(0.0, 0.4, 0.0), 64);
+    let (q, z) = gpu_vs_cpu("textures", &scene, &cam, 32, 0);
+    assert!(agrees(q, z), "q = {q}, z = {z:?}");
+    // Negative control: images looked up upside down (v flipped) fail it.
+    let (q, z) = gpu_vs_cpu("textures", &scene, &cam, 32, glint_gpu::bug::TEXTURE_FLIP);
+    assert!(!agrees(q, z), "flipped textures passed: q = {q}, z = {z:?}");
+}
+
+/// A scene file loaded through glint-io, its camera at `width` x `height`, and its path
+/// settings at `spp` (max depth and ray offsets from the file).
+fn scene_file(file: &std::path::Path, width: u32, height: u32, spp: u32) -> (Scene, Camera, RenderSettings) {
+    let sf = glint_io::formats::load(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    let cam = sf.camera.with_size(width, height).expect("a valid camera");
+    let s = RenderSettings {
+        trace: sf.render.trace,
+        ..path(spp, 0)
+    };
+    (sf.scene, cam, s)
+}
+
+fn repository_scene(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenes")
+        .join(name)
+}
+
+/// A file under ../shared (beside the repository; `GLINT_SHARED` names another folder), or
+/// `None`, the skip recorded, when ../shared is absent (as glint-io's tests/common `shared`).
+fn shared(rel: &str) -> Option<std::path::PathBuf> {
+    let root = match std::env::var_os("GLINT_SHARED") {
+        Some(dir) => std::path::PathBuf::from(dir),
+        None => std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared"),
+    };
+    if !root.is_dir() {
+        skip::skip(&format!("../shared is absent (needs ../shared/{rel})"));
+        return None;
+    }
+    let p = root.join(rel);
+    assert!(
+        p.exists(),
+        "../shared/{rel} is missing: ../shared is here, so the test needs it"
+    );
+    Some(p)
+}
+
+#[test]
+fn envmap_mesh_toml_agrees_with_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    // The repository's environment-lit scene (a 64x32 HDR map, rough copper, rough plastic
+    // and diffuse gems on a plane), at 64x48.
+    let (scene, cam, s) = scene_file(&repository_scene("envmap-mesh.toml"), 64, 48, 32);
+    let (q, z) = gpu_vs_cpu_with("envmap-mesh.toml", &scene, &cam, &s, 0);
+    assert!(agrees(q, z), "q = {q}, z = {z:?}");
+    let (q, z) = gpu_vs_cpu_with("envmap-mesh.toml", &scene, &cam, &s, glint_gpu::bug::ENV_PDF);
+    assert!(!agrees(q, z), "a wrong density passed: q = {q}, z = {z:?}");
+}
+
+#[test]
+fn materials_toml_agrees_with_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    // The repository's materials scene (gold, rough copper, frosted and clear glass, rough
+    // plastic, a glTF metal-rough ball under a sun and sky), at 64x32. The sun's glints on
+    // the smooth metal and glass are so heavy-tailed at 32 spp that a few pixels decide the
+    // means (unclamped, q passes but a biased plastic does too): both renders clamp samples
+    // at 4 (--clamp, the same estimator on both sides), which gives the test its power.
+    let (scene, cam, s) = scene_file(&repository_scene("materials.toml"), 64, 32, 32);
+    let s = RenderSettings { clamp: Some(4.0), ..s };
+    let (gpu_film, cpu_film) = gpu_and_cpu("materials.toml", &scene, &cam, &s, 0);
+    let (q, z) = block_statistic(&gpu_film, &cpu_film);
+    assert!(agrees(q, z), "q = {q}, z = {z:?}");
+    // Negative control: 5% less light on the GPU's side fails it. (The rough plastic ball is
+    // about 70 of these 2048 pixels: a coat without its table, bug::PLASTIC_TABLE, passes
+    // here at q 1.40; rough_plastic_agrees_with_the_cpu is its test.)
+    let mut darker = gpu_film.clone();
+    darker
+        .pixels
+        .iter_mut()
+        .for_each(|p| p.iter_mut().for_each(|v| *v *= 0.95));
+    let (q, z) = block_statistic(&darker, &cpu_film);
+    eprintln!("materials.toml: the GPU image x 0.95: q = {q:.3}, z = {z:.2?}");
+    assert!(!agrees(q, z), "a 5% bias passed: q = {q}, z = {z:?}");
+}
+
+#[test]
+fn a_textured_gltf_model_agrees_with_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    // ../shared's BoxTextured (Khronos sample: a cube whose base colour is a 256x256 image,
+    // glTF metal-rough) under the patchy environment map, at 64x64.
+    let Some(file) = shared("scenes/gltf-BoxTextured/glTF/BoxTextured.gltf") else {
+        return;
+    };
+    let (mut scene, cam, s) = scene_file(&file, 64, 64, 32);
+    scene.sky = Sky::Map(glint_core::sky::Environment::new(patchy_map(), glam::Mat3::IDENTITY));
+    let (q, z) = gpu_vs_cpu_with("BoxTextured.gltf", &scene, &cam, &s, 0);
+    assert!(agrees(q, z), "q = {q}, z = {z:?}");
+    let (q, z) = gpu_vs_cpu_with("BoxTextured.gltf", &scene, &cam, &s, glint_gpu::bug::TEXTURE_FLIP);
+    assert!(!agrees(q, z), "flipped textures passed: q = {q}, z = {z:?}");
+}
+
+#[test]
+fn the_kernels_sampler_values_are_the_cpus() {
+    use glint_core::sampling::sampler::{PixelSampler, SamplerKind};
+    let Some(gpu) = gpu() else {
+        return;
+    };
+    // Integer arithmetic is exact: every 2D draw of the Sobol and the independent sampler,
+    // for 70 pixels, several sample indices and seeds (one with high bits), bit for bit.
+    let (pixels, draws) = (70u32, 12u32);
+    for kind in [SamplerKind::Sobol, SamplerKind::Independent] {
+        for seed in [0u64, 7, 0x1234_5678_9abc_def0] {
+            for sample in [0u32, 1, 5, 1000, u32::MAX - 3] {
+                let got = gpu
+                    .sampler_values(kind, seed, pixels, sample, draws)
+                    .expect("the sampler runs");
+                for p in 0..pixels {
+                    let mut cpu = PixelSampler::new(kind, seed, p as u64, sample);
+                    for k in 0..draws {
+                        let want = cpu.next_2d();
+                        let g = got[(p * draws + k) as usize];
+                        assert_eq!(
+                            (g[0].to_bits(), g[1].to_bits()),
+                            (want[0].to_bits(), want[1].to_bits()),
+                            "{kind:?} seed {seed} pixel {p} sample {sample} draw {k}: GPU {g:?}, CPU {want:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_shared_mitsuba_cornell_boxes_agree_with_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    // ../shared's Mitsuba 3 XML scenes: cbox-spheres (a mirror and a glass sphere in the
+    // Cornell box) and the measured Cornell box (RGB variant: Cornell's coordinates in mm,
+    // blocks with per-face normals, the light in a coplanar opening), at 64x64 and 32 spp.
+    for rel in [
+        "scenes/mitsuba3-cbox-spheres/cbox.xml",
+        "scenes/cornell-box-mitsuba3-measured/cbox-rgb.xml",
+    ] {
+        let Some(file) = shared(rel) else {
+            return;
+        };
+        let (scene, cam, s) = scene_file(&file, 64, 64, 32);
+        let (gpu_film, cpu_film) = gpu_and_cpu(rel, &scene, &cam, &s, 0);
+        let (q, z) = block_statistic(&gpu_film, &cpu_film);
+        assert!(agrees(q, z), "{rel}: q = {q}, z = {z:?}");
+        // Negative control: 5% less light on the GPU's side fails it (3% does not, at this
+        // size: the glass sphere's caustic is noisy at 32 spp).
+        let mut darker = gpu_film.clone();
+        darker
+            .pixels
+            .iter_mut()
+            .for_each(|p| p.iter_mut().for_each(|v| *v *= 0.95));
+        let (q, z) = block_statistic(&darker, &cpu_film);
+        eprintln!("{rel}: the GPU image x 0.95: q = {q:.3}, z = {z:.2?}");
+        assert!(!agrees(q, z), "{rel}: a 5% bias passed: q = {q}, z = {z:?}");
+    }
 }

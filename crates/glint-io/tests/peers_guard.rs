@@ -594,8 +594,9 @@ fn many_spheres_agrees_with_mitsuba() {
 }
 
 /// The guard for the GPU path tracer (glint-gpu, docs/gpu.md): the same scene, settings,
-/// statistic and thresholds; its sampler is a per-sample hash stream rather than Sobol, which
-/// the statistic does not assume (it estimates the noise from the difference image). Skipped,
+/// statistic and thresholds (its sampler is the CPU's own, value for value, but its f32
+/// arithmetic differs in the last bits, so its image is another sample of the same estimate;
+/// the statistic estimates the noise from the difference image). Skipped,
 /// saying so, where wgpu finds no adapter (lavapipe, `mesa-vulkan-drivers`, is one).
 fn gpu_guard(name: &'static str) {
     let Some(peers) = peers() else { return };
