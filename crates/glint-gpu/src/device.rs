@@ -6,6 +6,7 @@ use crate::GpuError;
 use glint_core::camera::Camera;
 use glint_core::film::Film;
 use glint_core::render::{Progress, RenderSettings, RenderStats};
+use glint_core::sampling::sampler::SamplerKind;
 use glint_core::scene::Scene;
 use std::time::Instant;
 use wgpu::util::DeviceExt;
@@ -57,6 +58,8 @@ pub struct Gpu {
     device: wgpu::Device,
     queue: wgpu::Queue,
     pipeline: wgpu::ComputePipeline,
+    /// The kernel's module, for the sampler test's entry point (compiled when first asked).
+    module: wgpu::ShaderModule,
     info: AdapterSummary,
 }
 
@@ -108,6 +111,7 @@ impl Gpu {
             device,
             queue,
             pipeline,
+            module,
             info: summary(&adapter.get_info()),
         })
     }
@@ -126,7 +130,24 @@ impl Gpu {
         settings: &RenderSettings,
         progress: &dyn Fn(Progress),
     ) -> Result<(Film, RenderStats), GpuError> {
-        let kernel = Kernel::new(scene, camera, settings)?;
+        self.render_with_bug(scene, camera, settings, progress, 0)
+    }
+
+    /// [`Gpu::render`] with a deliberate bug in the kernel (`bug` > 0, see [`crate::bug`]):
+    /// the wrong renders that the agreement tests must reject (their negative controls). 0
+    /// is [`Gpu::render`] itself.
+    #[doc(hidden)]
+    pub fn render_with_bug(
+        &self,
+        scene: &Scene,
+        camera: &Camera,
+        settings: &RenderSettings,
+        progress: &dyn Fn(Progress),
+        bug: u32,
+    ) -> Result<(Film, RenderStats), GpuError> {
+        let mut kernel = Kernel::new(scene, camera, settings)?;
+        kernel.set_bug(bug);
+        self.check_sizes(&kernel)?;
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let job = Job::new(self, kernel);
         if let Some(e) = pollster::block_on(scope.pop()) {
@@ -157,6 +178,89 @@ impl Gpu {
             passes,
         };
         Ok((film, stats))
+    }
+
+    /// Textures are stored as f32 RGBA (the CPU's own texels): large ones can pass what one
+    /// binding may hold; say so rather than fail in wgpu's validation.
+    fn check_sizes(&self, kernel: &Kernel) -> Result<(), GpuError> {
+        let limits = self.device.limits();
+        let most = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+        match kernel.buffers.iter().find(|b| b.bytes.len() as u64 > most) {
+            Some(b) => Err(GpuError::Unsupported(crate::Unsupported {
+                feature: format!(
+                    "a {} buffer of {} MiB (this adapter binds at most {} MiB)",
+                    b.name,
+                    b.bytes.len() >> 20,
+                    most >> 20
+                ),
+                user: "the scene".to_string(),
+            })),
+            None => Ok(()),
+        }
+    }
+
+    /// The kernel's random numbers: for pixels `0..pixels` (pixel index as the render
+    /// counts it, y * width + x), sample `sample`, the first `draws` 2D draws (each
+    /// `PixelSampler::next_2d`), pixel-major. For the test that they are the CPU's.
+    #[doc(hidden)]
+    pub fn sampler_values(
+        &self,
+        kind: SamplerKind,
+        seed: u64,
+        pixels: u32,
+        sample: u32,
+        draws: u32,
+    ) -> Result<Vec<[f32; 2]>, GpuError> {
+        let d = &self.device;
+        let scope = d.push_error_scope(wgpu::ErrorFilter::Validation);
+        let pipeline = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("sampler values"),
+            layout: None,
+            module: &self.module,
+            entry_point: Some("sampler_values"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let params = crate::kernel::sampler_params(kind, seed, pixels, sample, draws);
+        let params_buf = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("params"),
+            contents: &params,
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let out = d.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("sampler values"),
+            size: pixels.max(1) as u64 * draws.max(1) as u64 * 16,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sampler values"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params_buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 8,
+                    resource: out.as_entire_binding(),
+                },
+            ],
+        });
+        let mut enc = d.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&pipeline);
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups(pixels.div_ceil(64), 1, 1);
+        }
+        self.queue.submit([enc.finish()]);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Kernel(format!("the sampler test: {e}")));
+        }
+        let bytes = read(self, &out)?;
+        let f = |c: &[u8]| f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+        Ok(bytes.chunks_exact(16).map(|v| [f(&v[..4]), f(&v[4..8])]).collect())
     }
 
     fn wait(&self) -> Result<(), GpuError> {

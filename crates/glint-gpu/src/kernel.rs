@@ -19,6 +19,7 @@ use glint_core::film::Film;
 use glint_core::filter::Filter;
 use glint_core::integrator::Integrator;
 use glint_core::render::RenderSettings;
+use glint_core::sampling::sampler::SamplerKind;
 use glint_core::scene::Scene;
 
 /// The path tracer's WGSL source: the one kernel, run natively and in the browser.
@@ -30,6 +31,8 @@ pub const WORKGROUP_SIZE: [u32; 2] = [8, 8];
 /// The output the film is read from: per pixel, the sum of the finite samples' radiance
 /// (xyz) and their number (w), as four f32.
 pub const ACCUM: &str = "accum";
+/// The storage buffer of the variable-size tables and textures.
+pub const DATA: &str = "data";
 /// The output of per-pixel counts: rays traced, samples dropped as not finite (two u32).
 pub const STATS: &str = "stats";
 
@@ -115,6 +118,9 @@ impl Kernel {
             storage(7, "emitter triangles", cast_slice(&flat.emtris)),
             output(8, ACCUM, 16),
             output(9, STATS, 8),
+            // The variable-size tables (environment map, coat tables, textures), `data` in
+            // path.wgsl: one buffer, so the kernel stays within WebGPU's storage-buffer limit.
+            storage(10, DATA, cast_slice(&flat.data)),
         ];
         Ok(Kernel {
             buffers,
@@ -122,6 +128,13 @@ impl Kernel {
             height: camera.height,
             params,
         })
+    }
+
+    /// Turns on a deliberate bug of the kernel (see [`bug`]; 0 is none): the wrong renders
+    /// the agreement tests must reject, as their negative controls. Nothing else sets it.
+    #[doc(hidden)]
+    pub fn set_bug(&mut self, bug: u32) {
+        self.params.misc[1] = bug;
     }
 
     /// The uniform buffer's bytes for the pass that takes sample `index` of every pixel.
@@ -193,6 +206,37 @@ pub fn layout() -> Vec<(u32, BufferKind)> {
         Ok(Ok(k)) => k.buffers.iter().map(|b| (b.binding, b.kind)).collect(),
         // An empty scene with the path integrator is always accepted (a unit test checks).
         _ => Vec::new(),
+    }
+}
+
+/// Deliberate bugs of [`Kernel::set_bug`] (`P.misc.y` in path.wgsl): only negative
+/// controls of tests use them.
+#[doc(hidden)]
+pub mod bug {
+    /// The environment map's light samples report 1.3 times their true density.
+    pub const ENV_PDF: u32 = 1;
+    /// Rough plastic's coat lets everything through (its table read as transmittance 1).
+    pub const PLASTIC_TABLE: u32 = 2;
+    /// Image textures looked up with v flipped (1 - v).
+    pub const TEXTURE_FLIP: u32 = 3;
+}
+
+/// The uniform bytes of the `sampler_values` entry point (the test that the kernel's random
+/// numbers are the CPU's): `draws` 2D draws of sample `sample` for pixels `0..pixels`.
+#[cfg(feature = "device")]
+pub(crate) fn sampler_params(kind: SamplerKind, seed: u64, pixels: u32, sample: u32, draws: u32) -> Vec<u8> {
+    let mut p = Params::zeroed();
+    p.dims = [pixels, 1, sample, draws];
+    p.seeds = [seed as u32, (seed >> 32) as u32, 0, 0];
+    p.misc = [0, 0, sampler_code(kind), 0];
+    bytemuck::bytes_of(&p).to_vec()
+}
+
+/// The kernel's sampler (`P.misc.z`): the CPU's two, value for value.
+pub(crate) fn sampler_code(kind: SamplerKind) -> u32 {
+    match kind {
+        SamplerKind::Sobol => 0,
+        SamplerKind::Independent => 1,
     }
 }
 
@@ -284,7 +328,7 @@ impl Params {
             sky_a: v4(flat.sky.colours[0], 0.0),
             sky_b: v4(flat.sky.colours[1], 0.0),
             sky_c: v4(flat.sky.colours[2], 0.0),
-            misc: [flat.first_unbounded, 0, 0, 0],
+            misc: [flat.first_unbounded, 0, sampler_code(settings.sampler), 0],
             sun_d: flat.sky.sun_d,
             sun_l: flat.sky.sun_l,
         }
@@ -379,7 +423,7 @@ mod tests {
         assert_eq!(differ, vec![8], "dims[2], the sample index, little-endian 5");
         assert_eq!(k.buffer(ACCUM).map(|b| b.bytes.len()), Some(6 * 16));
         assert_eq!(k.workgroups(), [1, 1]);
-        assert_eq!(k.storage_buffers(), 9);
+        assert_eq!(k.storage_buffers(), 10);
         // Two samples summing to (2, 4, 6) in pixel 1; none elsewhere.
         let mut accum = vec![0u8; 6 * 16];
         for (i, v) in [2.0f32, 4.0, 6.0, 2.0].iter().enumerate() {

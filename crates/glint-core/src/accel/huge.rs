@@ -7,6 +7,7 @@
 
 /// Arrays smaller than this stay on ordinary pages: a huge page would round them up for
 /// little gain.
+#[cfg(target_os = "linux")]
 const MIN_BYTES: usize = 4 << 20;
 
 /// `Vec::with_capacity(n)`, on huge pages where the OS offers them (see the module docs).
