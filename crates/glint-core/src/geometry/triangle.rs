@@ -151,8 +151,10 @@ pub fn intersect_tri4(r: &ShearedRay, tris: &Tri4, t_min: f32, t_max: f32) -> Op
 /// [`intersect_tri4`], and with `CULL_BACK` the back faces are not hit: a triangle whose
 /// vertices run clockwise as the ray sees them (its normal `(v1 - v0) x (v2 - v0)` faces
 /// away from the ray) is transparent, as glTF's single-sided materials are. A compile-time
-/// flag so that double-sided meshes pay nothing for it.
-#[inline]
+/// flag so that double-sided meshes pay nothing for it. Always inlined: whether LLVM
+/// inlined it into `Mesh::closest`'s leaf callback changed with unrelated edits to the crate
+/// (docs/perf.md, issue 11, session 7), and a call per block costs the traversal.
+#[inline(always)]
 pub fn intersect_tri4_sided<const CULL_BACK: bool>(
     r: &ShearedRay,
     tris: &Tri4,
