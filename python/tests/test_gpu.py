@@ -111,17 +111,22 @@ def cli_error(*args):
     return r.stderr
 
 
-def test_scene_features_are_refused_by_name_as_the_cli_says_it():
+def test_scene_features_are_refused_by_name_as_the_cli_says_it(tmp_path):
     # No adapter needed: glint-gpu refuses before it looks for one.
     showcase = SCENES / "showcase.toml"
     with pytest.raises(glint.GpuUnsupportedError) as e:
         glint.render(glint.load(showcase), device="gpu", progress=False)
     assert "whitted integrator" in str(e.value) and "used by the render settings" in str(e.value)
     assert str(e.value) in cli_error(showcase, "--device", "gpu")
-    materials = SCENES / "materials.toml"
-    with pytest.raises(glint.GpuUnsupportedError, match=r"used by material '") as e:
-        glint.render(glint.load(materials), device="gpu", width=16, progress=False)
-    assert str(e.value) in cli_error(materials, "--device", "gpu", "--width", "16")
+    # materials.toml with a normal map on its metal-rough sphere: the kernel maps normals on
+    # triangle meshes only.
+    normal_map = (SCENES / "assets" / "esplanade-64x32.pfm").resolve().as_posix()
+    text = (SCENES / "materials.toml").read_text()
+    mapped = tmp_path / "normal-mapped-sphere.toml"
+    mapped.write_text(text.replace("[materials.pbr]\n", f'[materials.pbr]\nnormal_map = "{normal_map}"\n', 1))
+    with pytest.raises(glint.GpuUnsupportedError, match=r"normal maps .* \(used by object 'metal-rough'\)") as e:
+        glint.render(glint.load(mapped), device="gpu", width=16, progress=False)
+    assert str(e.value) in cli_error(mapped, "--device", "gpu", "--width", "16")
     # A ValueError too, as setting errors are.
     assert isinstance(e.value, ValueError)
 
