@@ -50,6 +50,21 @@ pub fn is_finite(v: Vec3) -> bool {
     v.is_finite()
 }
 
+/// sin(x) and cos(x) for |x| <= pi/4 by their Taylor polynomials (through x^9 and x^8),
+/// within 3e-8 of the true values there: a few multiplies and adds, inlined, where libm's
+/// `sinf`/`cosf` are calls with a range reduction that the concentric disc map never needs
+/// (and whose last bit differs between C libraries: these are the same IEEE operations on
+/// every target, wasm32 included).
+#[inline(always)]
+pub fn sin_cos_quarter_pi(x: f32) -> (f32, f32) {
+    debug_assert!(x.abs() <= std::f32::consts::FRAC_PI_4 * 1.0001, "{x}");
+    let x2 = x * x;
+    // Horner, highest degree first; coefficients are 1/n! with alternating signs.
+    let s = x * (1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362_880.0)))));
+    let c = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0))));
+    (s, c)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -84,5 +99,21 @@ mod tests {
     #[test]
     fn max_abs_picks_largest_magnitude() {
         assert_eq!(max_abs(Vec3::new(1.0, -7.0, 3.0)), 7.0);
+    }
+    #[test]
+    fn sin_cos_quarter_pi_matches_f64() {
+        let q = std::f64::consts::FRAC_PI_4;
+        let mut worst = 0.0f64;
+        for i in -20_000..=20_000 {
+            let x = (i as f64 / 20_000.0 * q) as f32;
+            let (s, c) = sin_cos_quarter_pi(x);
+            worst = worst.max((s as f64 - (x as f64).sin()).abs());
+            worst = worst.max((c as f64 - (x as f64).cos()).abs());
+            assert!(s * s + c * c <= 1.0 + 3.0 * f32::EPSILON, "{x}");
+        }
+        assert!(worst < 1.5e-7, "worst error {worst}");
+        assert_eq!(sin_cos_quarter_pi(0.0), (0.0, 1.0));
+        let (s, c) = sin_cos_quarter_pi(std::f32::consts::FRAC_PI_4);
+        assert!((s - c).abs() < 2.0 * f32::EPSILON, "{s} {c}");
     }
 }

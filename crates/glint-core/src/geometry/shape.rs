@@ -209,8 +209,11 @@ pub struct Quad {
     pub u: Vec3,
     pub v: Vec3,
     normal: Vec3,
-    /// u x v / |u x v|^2, turns a point in the plane into (alpha, beta) edge coordinates.
-    w: Vec3,
+    /// With w = u x v / |u x v|^2: v x w and w x u, whose dot products with a point of the
+    /// plane (relative to the corner) are its edge coordinates (alpha, beta); kept so that a
+    /// hit test costs two dot products instead of two cross products and two dots.
+    alpha_dir: Vec3,
+    beta_dir: Vec3,
     /// |u x v|, kept: light sampling asks for it twice per sample.
     area: f32,
 }
@@ -228,7 +231,8 @@ impl Quad {
             u,
             v,
             normal: n / nn.sqrt(),
-            w: n / nn,
+            alpha_dir: v.cross(n / nn),
+            beta_dir: (n / nn).cross(u),
             area: n.length(),
         })
     }
@@ -253,8 +257,8 @@ impl Quad {
             return None;
         }
         let hp = ray.at(t) - self.corner;
-        let alpha = self.w.dot(hp.cross(self.v));
-        let beta = self.w.dot(self.u.cross(hp));
+        let alpha = hp.dot(self.alpha_dir);
+        let beta = hp.dot(self.beta_dir);
         if !(0.0..=1.0).contains(&alpha) || !(0.0..=1.0).contains(&beta) {
             return None;
         }

@@ -27,12 +27,16 @@ pub fn concentric_disk(u: [f32; 2]) -> (f32, f32) {
     if a == 0.0 && b == 0.0 {
         return (0.0, 0.0);
     }
-    let (r, phi) = if a.abs() > b.abs() {
-        (a, std::f32::consts::FRAC_PI_4 * (b / a))
+    // The angle is pi/4 (b/a) in the first case and pi/2 - pi/4 (a/b) in the second; with
+    // theta = pi/4 times the smaller over the larger, cos and sin of the second are sin and
+    // cos of theta, so only |theta| <= pi/4 is ever evaluated.
+    if a.abs() > b.abs() {
+        let (s, c) = crate::math::sin_cos_quarter_pi(std::f32::consts::FRAC_PI_4 * (b / a));
+        (a * c, a * s)
     } else {
-        (b, std::f32::consts::FRAC_PI_2 - std::f32::consts::FRAC_PI_4 * (a / b))
-    };
-    (r * phi.cos(), r * phi.sin())
+        let (s, c) = crate::math::sin_cos_quarter_pi(std::f32::consts::FRAC_PI_4 * (a / b));
+        (b * s, b * c)
+    }
 }
 
 /// Cosine-weighted direction on the hemisphere around +Z (Malley's method: the concentric
