@@ -640,13 +640,34 @@ impl Scene {
         t_max: f32,
         counter: &mut C,
     ) -> Option<Hit> {
-        self.nearest(ray, t_min, t_max, counter).map(|(object, h, winner)| Hit {
-            object,
-            surface: match winner {
+        self.intersect_params_with::<C, ALL_UV>(ray, t_min, t_max, counter)
+            .map(|(hit, _)| hit)
+    }
+
+    /// [`Scene::intersect`] with the winning primitive's two surface parameters as the
+    /// search found them: barycentrics (b1, b2) of the triangle hit, the edge coordinates of
+    /// a quad, zeros for spheres and planes (Python's `Hits.bary`). They belong to the very
+    /// primitive the hit reports, and cost no second search.
+    #[inline]
+    pub fn intersect_params(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<(Hit, [f32; 2])> {
+        self.intersect_params_with::<_, true>(ray, t_min, t_max, &mut NoCount)
+    }
+
+    #[inline]
+    fn intersect_params_with<C: TraversalCounter, const ALL_UV: bool>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counter: &mut C,
+    ) -> Option<(Hit, [f32; 2])> {
+        self.nearest(ray, t_min, t_max, counter).map(|(object, h, winner)| {
+            let surface = match winner {
                 Winner::Sphere(s) if ALL_UV || self.reads_uv(object) => s.intersect_surface(ray, h.t),
                 Winner::Sphere(s) => s.intersect_surface_without_uv(ray, h.t),
                 Winner::Shape(shape) => shape.surface(ray, &h),
-            },
+            };
+            (Hit { object, surface }, [h.b1, h.b2])
         })
     }
 
@@ -909,6 +930,68 @@ mod tests {
                 full.surface
             );
         }
+    }
+
+    /// The parameters `intersect_params` reports are those of the primitive it reports: on a
+    /// mesh the barycentrics rebuild the hit point from that triangle's corners, on a quad the
+    /// edge coordinates rebuild it from the corner and edges; the hit itself is `intersect`'s.
+    #[test]
+    fn intersect_params_belong_to_the_reported_primitive() {
+        let mut s = Scene::new();
+        let m = s.add_material(
+            "white",
+            Material::Diffuse {
+                albedo: Texture::Constant(Vec3::ONE),
+            },
+        );
+        // A bumpy 20 x 20 grid of triangles in z = 0..1, and a quad beside it.
+        let n = 20u32;
+        let mut r = crate::sampling::Rng::new(5, 2);
+        let positions: Vec<Vec3> = (0..(n + 1) * (n + 1))
+            .map(|i| Vec3::new((i % (n + 1)) as f32, (i / (n + 1)) as f32, r.next_f32()))
+            .collect();
+        let mut tris = Vec::new();
+        for y in 0..n {
+            for x in 0..n {
+                let a = y * (n + 1) + x;
+                tris.push([a, a + 1, a + n + 2]);
+                tris.push([a, a + n + 2, a + n + 1]);
+            }
+        }
+        let (mesh, _) = crate::geometry::mesh::Mesh::new(positions.clone(), tris.clone(), None, None).unwrap();
+        s.add_object("grid", Shape::Mesh(Arc::new(mesh)), m);
+        let (corner, u, v) = (
+            Vec3::new(25.0, 0.0, 0.0),
+            Vec3::new(5.0, 0.0, 0.0),
+            Vec3::new(0.0, 20.0, 0.0),
+        );
+        s.add_object(
+            "quad",
+            Shape::Quad(crate::geometry::shape::Quad::new(corner, u, v).unwrap()),
+            m,
+        );
+        s.build_accel(Accel::Bvh);
+        let (mut on_mesh, mut on_quad) = (0, 0);
+        for _ in 0..2000 {
+            let o = Vec3::new(r.next_f32() * 30.0, r.next_f32() * 20.0, 5.0);
+            let target = Vec3::new(r.next_f32() * 30.0, r.next_f32() * 20.0, 0.0);
+            let ray = Ray::new(o, (target - o).normalize());
+            let plain = s.intersect(&ray, 0.0, f32::INFINITY);
+            let with = s.intersect_params(&ray, 0.0, f32::INFINITY);
+            assert_eq!(plain, with.map(|(h, _)| h));
+            let Some((h, [b1, b2])) = with else { continue };
+            let p = h.surface.point;
+            if h.object == 0 {
+                let [a, b, c] = tris[h.surface.prim as usize].map(|i| positions[i as usize]);
+                let rebuilt = (1.0 - b1 - b2) * a + b1 * b + b2 * c;
+                assert!((rebuilt - p).length() < 1e-4, "{rebuilt} vs {p}");
+                on_mesh += 1;
+            } else {
+                assert!((corner + b1 * u + b2 * v - p).length() < 1e-4);
+                on_quad += 1;
+            }
+        }
+        assert!(on_mesh > 500 && on_quad > 100, "{on_mesh} {on_quad}");
     }
 
     #[test]

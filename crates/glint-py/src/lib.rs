@@ -187,24 +187,132 @@ struct Hits {
     v: Py<PyArray1<f32>>,
 }
 
-impl Hits {
-    fn new(py: Python<'_>, results: &[RayResult]) -> PyResult<Hits> {
-        let n = results.len();
-        let col = |cols: usize, f: &dyn Fn(&RayResult) -> &[f32]| -> PyResult<Py<PyArray2<f32>>> {
-            let flat: Vec<f32> = results.iter().flat_map(|r| f(r).iter().copied()).collect();
-            Ok(PyArray1::from_vec_bound(py, flat).reshape([n, cols])?.unbind())
+/// The columns of a [`Hits`] being filled: plain vectors, handed to numpy without a copy
+/// once full. Rays write straight into them (no per-ray records collected first: at a
+/// million rays those were another 72 MB of fresh pages for the kernel to zero per call).
+struct HitColumns {
+    t: Vec<f32>,
+    prim: Vec<i64>,
+    object: Vec<i64>,
+    point: Vec<f32>,
+    normal: Vec<f32>,
+    shading_normal: Vec<f32>,
+    uv: Vec<f32>,
+    u: Vec<f32>,
+    v: Vec<f32>,
+}
+
+/// Rays `[first, first + len)` of a [`HitColumns`]: the part one worker fills.
+struct HitRows<'a> {
+    t: &'a mut [f32],
+    prim: &'a mut [i64],
+    object: &'a mut [i64],
+    point: &'a mut [f32],
+    normal: &'a mut [f32],
+    shading_normal: &'a mut [f32],
+    uv: &'a mut [f32],
+    u: &'a mut [f32],
+    v: &'a mut [f32],
+}
+
+impl HitColumns {
+    fn new(n: usize) -> HitColumns {
+        HitColumns {
+            t: vec![0.0; n],
+            prim: vec![0; n],
+            object: vec![0; n],
+            point: vec![0.0; 3 * n],
+            normal: vec![0.0; 3 * n],
+            shading_normal: vec![0.0; 3 * n],
+            uv: vec![0.0; 2 * n],
+            u: vec![0.0; n],
+            v: vec![0.0; n],
+        }
+    }
+
+    /// The columns cut into runs of `rays` rays (the last may be shorter), in ray order.
+    fn rows(&mut self, rays: usize) -> Vec<HitRows<'_>> {
+        let mut out = Vec::new();
+        let mut t = self.t.chunks_mut(rays);
+        let mut prim = self.prim.chunks_mut(rays);
+        let mut object = self.object.chunks_mut(rays);
+        let mut point = self.point.chunks_mut(3 * rays);
+        let mut normal = self.normal.chunks_mut(3 * rays);
+        let mut shading_normal = self.shading_normal.chunks_mut(3 * rays);
+        let mut uv = self.uv.chunks_mut(2 * rays);
+        let mut u = self.u.chunks_mut(rays);
+        let mut v = self.v.chunks_mut(rays);
+        // Every column has the same number of runs: the same ray count, cut alike.
+        while let (
+            Some(t),
+            Some(prim),
+            Some(object),
+            Some(point),
+            Some(normal),
+            Some(shading_normal),
+            Some(uv),
+            Some(u),
+            Some(v),
+        ) = (
+            t.next(),
+            prim.next(),
+            object.next(),
+            point.next(),
+            normal.next(),
+            shading_normal.next(),
+            uv.next(),
+            u.next(),
+            v.next(),
+        ) {
+            out.push(HitRows {
+                t,
+                prim,
+                object,
+                point,
+                normal,
+                shading_normal,
+                uv,
+                u,
+                v,
+            });
+        }
+        out
+    }
+
+    fn into_hits(self, py: Python<'_>) -> PyResult<Hits> {
+        let n = self.t.len();
+        let col = |data: Vec<f32>, cols: usize| -> PyResult<Py<PyArray2<f32>>> {
+            Ok(PyArray1::from_vec_bound(py, data).reshape([n, cols])?.unbind())
         };
         Ok(Hits {
-            t: PyArray1::from_vec_bound(py, results.iter().map(|r| r.t).collect()).unbind(),
-            prim_id: PyArray1::from_vec_bound(py, results.iter().map(|r| r.prim).collect()).unbind(),
-            instance_id: PyArray1::from_vec_bound(py, results.iter().map(|r| r.object).collect()).unbind(),
-            point: col(3, &|r| &r.point)?,
-            normal: col(3, &|r| &r.normal)?,
-            shading_normal: col(3, &|r| &r.shading_normal)?,
-            uv: col(2, &|r| &r.uv)?,
-            u: PyArray1::from_vec_bound(py, results.iter().map(|r| r.bary[0]).collect()).unbind(),
-            v: PyArray1::from_vec_bound(py, results.iter().map(|r| r.bary[1]).collect()).unbind(),
+            t: PyArray1::from_vec_bound(py, self.t).unbind(),
+            prim_id: PyArray1::from_vec_bound(py, self.prim).unbind(),
+            instance_id: PyArray1::from_vec_bound(py, self.object).unbind(),
+            point: col(self.point, 3)?,
+            normal: col(self.normal, 3)?,
+            shading_normal: col(self.shading_normal, 3)?,
+            uv: col(self.uv, 2)?,
+            u: PyArray1::from_vec_bound(py, self.u).unbind(),
+            v: PyArray1::from_vec_bound(py, self.v).unbind(),
         })
+    }
+}
+
+impl HitRows<'_> {
+    fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    fn set(&mut self, k: usize, r: &RayResult) {
+        self.t[k] = r.t;
+        self.prim[k] = r.prim;
+        self.object[k] = r.object;
+        self.point[3 * k..3 * k + 3].copy_from_slice(&r.point);
+        self.normal[3 * k..3 * k + 3].copy_from_slice(&r.normal);
+        self.shading_normal[3 * k..3 * k + 3].copy_from_slice(&r.shading_normal);
+        self.uv[2 * k..2 * k + 2].copy_from_slice(&r.uv);
+        self.u[k] = r.bary[0];
+        self.v[k] = r.bary[1];
     }
 }
 
@@ -251,14 +359,10 @@ struct RayResult {
 }
 
 impl RayResult {
-    /// The hit's record; the barycentrics come from intersecting the hit object alone
-    /// again (the scene's hit record keeps texture coordinates in their place).
-    fn of(scene: &Scene, ray: &Ray, t_min: f32, h: &glint_core::scene::Hit) -> RayResult {
+    /// The hit's record, with the primitive's parameters as the scene's search found them
+    /// (`Scene::intersect_params`: one search per ray, and they belong to `prim`).
+    fn of(h: &glint_core::scene::Hit, bary: [f32; 2]) -> RayResult {
         let s = &h.surface;
-        let shape = &scene.objects[h.object as usize].shape;
-        let bary = shape
-            .intersect_t(ray, t_min, s.t * (1.0 + 1e-6) + f32::MIN_POSITIVE)
-            .map_or([f32::NAN; 2], |p| [p.b1, p.b2]);
         RayResult {
             t: s.t,
             prim: s.prim as i64,
@@ -1132,12 +1236,28 @@ impl PyScene {
         t_max: Option<&Bound<'_, PyAny>>,
         t_min: f32,
     ) -> PyResult<Hits> {
-        let results = PyScene::cast(slf, py, (origins, directions, t_max), MISS, |scene, ray, t_max| {
-            scene
-                .intersect(ray, t_min, t_max)
-                .map_or(MISS, |h| RayResult::of(scene, ray, t_min, &h))
-        })?;
-        Hits::new(py, &results)
+        let none = py.None().into_bound(py);
+        let (o, d, t) = PyScene::rays(py, origins, directions, t_max.unwrap_or(&none))?;
+        let scene = PyScene::shared(slf)?;
+        let (os, ds) = (o.slice()?, d.slice()?);
+        let tmax = &t;
+        let mut cols = HitColumns::new(os.len());
+        py.allow_threads(|| {
+            cols.rows(RAY_CHUNK)
+                .into_par_iter()
+                .enumerate()
+                .for_each(|(c, mut rows)| {
+                    for k in 0..rows.len() {
+                        let i = c * RAY_CHUNK + k;
+                        let ray = Ray::new(os.row(i), ds.row(i));
+                        let r = scene
+                            .intersect_params(&ray, t_min, tmax.get(i))
+                            .map_or(MISS, |(h, bary)| RayResult::of(&h, bary));
+                        rows.set(k, &r);
+                    }
+                });
+        });
+        cols.into_hits(py)
     }
 
     /// Whether each of N rays is blocked in [t_min, t_max]: an (N,) bool array.
