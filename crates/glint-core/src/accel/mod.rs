@@ -15,7 +15,8 @@
 //! than a leaf, with the costs [`COST_TRAVERSAL`] and [`COST_INTERSECT`]. A node becomes a
 //! leaf when it has at most `min_split` primitives ([`MIN_SPLIT_PRIMS`] by default), when
 //! the SAH says splitting does not pay, when all its centroids coincide (nothing to bin),
-//! or at depth [`MAX_DEPTH`] (which bounds the traversal stack); primitives the caller
+//! or at depth [`MAX_DEPTH`] (which bounds the traversal stack); a mesh of at most
+//! [`SMALL_TREE_PRIMS`] triangles is a single leaf; primitives the caller
 //! marks `alone` (the scene's meshes, quads and instances) are split off into leaves of
 //! their own regardless. The SAH sweep works in f32 on areas relative to the node's own
 //! size (at most 3), so boxes of 1e30 and more neither overflow into infinite or NaN costs
@@ -63,6 +64,11 @@ pub const MAX_LEAF_PRIMS: usize = 4;
 /// triangles, tested four at once); [`Bvh::build_with`] lets expensive, one-at-a-time
 /// primitives (spheres) split further when the SAH says it pays.
 pub const MIN_SPLIT_PRIMS: usize = 4;
+/// A mesh of at most this many triangles is one leaf (at most four blocks of four, tested
+/// one after the other), not a tree: its 8-wide root node and the ray set-up for it cost more
+/// than the blocks it would skip. The scene's tree has tested the mesh's box already, and
+/// many scenes are built of such meshes (the boxes of a Cornell box, a glTF file's parts).
+pub const SMALL_TREE_PRIMS: usize = 16;
 /// Maximum depth of a leaf (the root has depth 0); also the traversal stack size.
 pub const MAX_DEPTH: usize = 64;
 /// SAH cost of visiting an interior node (two box tests), relative to [`COST_INTERSECT`].
@@ -237,7 +243,12 @@ impl Bvh {
 
     /// [`Bvh::build`] over boxes collected in a [`build::BuildInput`].
     pub(crate) fn build_input(input: build::BuildInput) -> Bvh {
-        Bvh::from_parts(build::build(input, PARALLEL_THRESHOLD, MIN_SPLIT_PRIMS))
+        let min_split = if input.len() <= SMALL_TREE_PRIMS {
+            input.len()
+        } else {
+            MIN_SPLIT_PRIMS
+        };
+        Bvh::from_parts(build::build(input, PARALLEL_THRESHOLD, min_split))
     }
 
     /// The tree around a built binary tree: statistics and the 8-wide collapse.

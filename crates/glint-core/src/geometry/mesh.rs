@@ -779,4 +779,51 @@ mod tests {
             );
         }
     }
+
+    /// A mesh of at most `SMALL_TREE_PRIMS` triangles is one leaf, a larger one a tree; both
+    /// find the nearest triangle a brute-force loop over the triangles finds.
+    #[test]
+    fn small_meshes_are_one_leaf_and_find_the_nearest_triangle() {
+        let mut rng = crate::sampling::Rng::new(9, 4);
+        for n in [
+            1,
+            5,
+            12,
+            crate::accel::SMALL_TREE_PRIMS,
+            crate::accel::SMALL_TREE_PRIMS + 1,
+            40,
+        ] {
+            let mut p = Vec::new();
+            let mut tris = Vec::new();
+            for k in 0..n as u32 {
+                let c = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 4.0;
+                for _ in 0..3 {
+                    p.push(c + Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) - 0.5);
+                }
+                tris.push([3 * k, 3 * k + 1, 3 * k + 2]);
+            }
+            let (m, _) = Mesh::new(p.clone(), tris.clone(), None, None).unwrap();
+            let stats = m.bvh().stats();
+            if n <= crate::accel::SMALL_TREE_PRIMS {
+                assert_eq!((stats.nodes, stats.leaves), (1, 1), "{n} triangles");
+            } else {
+                assert!(stats.leaves > 1, "{n} triangles: {stats:?}");
+            }
+            for _ in 0..2000 {
+                let o = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 8.0 - 2.0;
+                let ray = Ray::new(o, crate::sampling::sample_sphere(rng.next_2d()));
+                let sheared = crate::geometry::triangle::ShearedRay::new(&ray);
+                let brute = tris
+                    .iter()
+                    .filter_map(|t| {
+                        let [a, b, c] = t.map(|i| p[i as usize]);
+                        crate::geometry::triangle::intersect_triangle(&sheared, a, b, c, 0.0, f32::INFINITY)
+                            .map(|h| h.t)
+                    })
+                    .fold(f32::INFINITY, f32::min);
+                let found = m.intersect_t(&ray, 0.0, f32::INFINITY).map_or(f32::INFINITY, |h| h.t);
+                assert_eq!(found, brute, "{n} triangles");
+            }
+        }
+    }
 }
