@@ -359,28 +359,42 @@ impl Mesh {
     ) -> Option<PrimHit> {
         let sheared = ShearedRay::new(ray);
         let mut best: Option<PrimHit> = None;
-        self.bvh
-            .traverse_leaves(ray, t_min, t_max, counter, |first, count, t_best, counter| {
-                for b in first..first + count {
-                    let block = &self.blocks[b as usize];
-                    for &id in &block.id {
-                        if id != u32::MAX {
-                            counter.prim();
-                        }
-                    }
-                    if let Some((lane, h)) = intersect_tri4_sided::<CULL_BACK>(&sheared, block, t_min, *t_best) {
-                        *t_best = h.t;
-                        best = Some(PrimHit {
-                            t: h.t,
-                            prim: b * 4 + lane as u32,
-                            b1: h.b1,
-                            b2: h.b2,
-                        });
+        let visit = |first: u32, count: u32, t_best: &mut f32, counter: &mut C| {
+            for b in first..first + count {
+                let block = &self.blocks[b as usize];
+                for &id in &block.id {
+                    if id != u32::MAX {
+                        counter.prim();
                     }
                 }
-                false
-            });
+                if let Some((lane, h)) = intersect_tri4_sided::<CULL_BACK>(&sheared, block, t_min, *t_best) {
+                    *t_best = h.t;
+                    best = Some(PrimHit {
+                        t: h.t,
+                        prim: b * 4 + lane as u32,
+                        b1: h.b1,
+                        b2: h.b2,
+                    });
+                }
+            }
+            false
+        };
+        if self.is_one_leaf() {
+            self.bvh.wide().traverse_leaves(ray, t_min, t_max, counter, visit);
+        } else {
+            self.bvh.traverse_leaves(ray, t_min, t_max, counter, visit);
+        }
         best
+    }
+
+    /// Whether the mesh's tree is a single leaf (small meshes, see
+    /// [`crate::accel::SMALL_TREE_PRIMS`]). Such a mesh skips the test of its own box: rays
+    /// reach a mesh through the scene's tree, which has tested that box already (or through
+    /// the naive loop, where at most a few blocks cost about what the box test would save).
+    /// Skipping a box test never changes a hit; only the blocks decide.
+    #[inline]
+    fn is_one_leaf(&self) -> bool {
+        self.bvh.wide().nodes().is_empty()
     }
 
     /// Whether any triangle is hit in [t_min, t_max].
@@ -402,13 +416,17 @@ impl Mesh {
         counter: &mut C,
     ) -> bool {
         let sheared = ShearedRay::new(ray);
-        self.bvh
-            .traverse_leaves_any(ray, t_min, t_max, counter, |first, count, _, counter| {
-                (first..first + count).any(|b| {
-                    counter.prim();
-                    intersect_tri4_sided::<CULL_BACK>(&sheared, &self.blocks[b as usize], t_min, t_max).is_some()
-                })
+        let visit = |first: u32, count: u32, _: &mut f32, counter: &mut C| {
+            (first..first + count).any(|b| {
+                counter.prim();
+                intersect_tri4_sided::<CULL_BACK>(&sheared, &self.blocks[b as usize], t_min, t_max).is_some()
             })
+        };
+        if self.is_one_leaf() {
+            self.bvh.wide().traverse_leaves_any(ray, t_min, t_max, counter, visit)
+        } else {
+            self.bvh.traverse_leaves_any(ray, t_min, t_max, counter, visit)
+        }
     }
 
     /// The full surface description of a hit found by [`Mesh::intersect_t`].
