@@ -124,11 +124,10 @@ const HAS_NORMALS: u32 = 2;
 const HAS_UVS: u32 = 4;
 const HAS_COLORS: u32 = 8;
 const CULL_BACK: u32 = 16;
-/// Objects a top-level leaf holds; triangles a bottom-level leaf holds.
-const OBJECT_LEAF: usize = 2;
-const TRIANGLE_LEAF: usize = 4;
-/// The traversal stack of path.wgsl (`STACK`): a deeper tree is refused.
-pub const MAX_DEPTH: usize = 40;
+/// The core builder's `min_split` for the top level (objects) and the bottom level
+/// (triangles): the kernel tests one primitive at a time, so the SAH decides every split.
+const OBJECT_MIN_SPLIT: usize = 1;
+const TRIANGLE_MIN_SPLIT: usize = 1;
 
 /// The sky as the kernel reads it: kind (0 constant, 1 gradient, 2 gradient and sun, 3
 /// environment map: its tables in [`FlatScene::data`]) and three colours; for a sun, its
@@ -182,6 +181,7 @@ impl FlatScene {
         let materials = flatten_materials(scene, &mut data);
         let mut geo = Geometry::default();
         let mut boxes = Vec::new();
+        let mut alone = Vec::new();
         let mut bounded = Vec::new();
         let mut unbounded = Vec::new();
         for (i, o) in scene.objects.iter().enumerate() {
@@ -190,16 +190,25 @@ impl FlatScene {
                 .get(o.material as usize)
                 .is_some_and(|m| m.normal_map().is_some());
             geo.add_object(o, normal_mapped, &mut data)?;
-            match o.shape.bounds() {
+            // Padded for rounding; a box that is not finite after padding (or before) is
+            // tested by every ray, as the CPU's scene tree does.
+            let padded = o.shape.bounds().map(|(lo, hi)| {
+                let pad = Vec3::splat((lo.abs().max(hi.abs()).max_element() + (hi - lo).max_element()) * 1e-6);
+                (lo - pad, hi + pad)
+            });
+            match padded {
                 Some((lo, hi)) if lo.is_finite() && hi.is_finite() && lo.cmple(hi).all() => {
-                    let pad = Vec3::splat((lo.abs().max(hi.abs()).max_element() + (hi - lo).max_element()) * 1e-6);
-                    boxes.push((lo - pad, hi + pad));
+                    boxes.push((lo, hi));
+                    alone.push(matches!(
+                        unwrap_instance(&o.shape, Affine3A::IDENTITY).0,
+                        Shape::Mesh(_)
+                    ));
                     bounded.push(i as u32);
                 }
                 _ => unbounded.push(i as u32),
             }
         }
-        let (top, indices) = top_level(&boxes, &bounded, &unbounded)?;
+        let (top, indices) = top_level(&boxes, &alone, &bounded, &unbounded)?;
         let top_nodes = top.len() as u32;
         let first_unbounded = (indices.len() - unbounded.len()) as u32;
         let mut nodes = top;
@@ -316,19 +325,19 @@ fn placeholder<T: Copy>(v: &mut Vec<T>, zero: T) {
 }
 
 /// The top-level tree over the bounded objects and the index list (leaf object ids, then
-/// the unbounded objects).
+/// the unbounded objects). `alone[k]`: bounded object k gets a leaf of its own (a mesh, whose
+/// test is a tree walk of its own).
 fn top_level(
     boxes: &[(Vec3, Vec3)],
+    alone: &[bool],
     bounded: &[u32],
     unbounded: &[u32],
 ) -> Result<(Vec<GpuNode>, Vec<u32>), Unsupported> {
     if boxes.is_empty() {
         return Ok((Vec::new(), unbounded.to_vec()));
     }
-    let tree = bvh::build(boxes, OBJECT_LEAF);
-    if bvh::depth(&tree.nodes) > MAX_DEPTH {
-        return refuse("a top-level tree deeper than the kernel's stack", "the scene");
-    }
+    let tree = bvh::build(boxes, OBJECT_MIN_SPLIT, alone)
+        .or_else(|e| refuse(format!("{e} (the top-level tree over the objects)"), "the scene"))?;
     let mut indices: Vec<u32> = tree.order.iter().map(|&k| bounded[k as usize]).collect();
     indices.extend_from_slice(unbounded);
     Ok((tree.nodes, indices))
@@ -392,10 +401,9 @@ impl Geometry {
                 if mesh.has_normals() {
                     g.flags |= HAS_NORMALS;
                 }
-                let e = self.mesh_root(mesh, data).ok_or_else(|| Unsupported {
-                    feature: "a mesh tree deeper than the kernel's stack, or a mesh without triangles".into(),
-                    user: who(),
-                })?;
+                let e = self
+                    .mesh_root(mesh, data)
+                    .map_err(|feature| Unsupported { feature, user: who() })?;
                 g.root = e.root;
                 if e.has_uvs {
                     g.flags |= HAS_UVS;
@@ -414,25 +422,22 @@ impl Geometry {
     }
 
     /// The root node of `mesh`'s tree, built on first use, whether the mesh has uvs, and its
-    /// vertex colours (in `data`, 9 floats per triangle in the order of its triangles);
-    /// `None` when it has no triangles or its tree is too deep for the kernel.
-    fn mesh_root(&mut self, mesh: &Arc<Mesh>, data: &mut Data) -> Option<MeshEntry> {
+    /// vertex colours (in `data`, 9 floats per triangle in the order of its triangles); the
+    /// feature the kernel lacks when it has no triangles or its tree is too deep.
+    fn mesh_root(&mut self, mesh: &Arc<Mesh>, data: &mut Data) -> Result<MeshEntry, String> {
         if let Some(&known) = self.meshes.get(&Arc::as_ptr(mesh)) {
-            return Some(known);
+            return Ok(known);
         }
         let (positions, normals, uvs) = mesh.corners();
         let n = positions.len() / 3;
         if n == 0 {
-            return None;
+            return Err("a mesh without triangles".into());
         }
         let boxes: Vec<(Vec3, Vec3)> = positions
             .chunks_exact(3)
             .map(|t| (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2])))
             .collect();
-        let tree = bvh::build(&boxes, TRIANGLE_LEAF);
-        if bvh::depth(&tree.nodes) > MAX_DEPTH {
-            return None;
-        }
+        let tree = bvh::build(&boxes, TRIANGLE_MIN_SPLIT, &[]).map_err(|e| format!("{e} (a mesh's tree)"))?;
         let (node_base, tri_base) = (self.nodes.len() as u32, self.tris.len() as u32);
         // Triangles in leaf order, so that a leaf's `a` indexes them directly.
         for &k in &tree.order {
@@ -474,7 +479,7 @@ impl Geometry {
             colors,
         };
         self.meshes.insert(Arc::as_ptr(mesh), known);
-        Some(known)
+        Ok(known)
     }
 }
 
@@ -895,6 +900,7 @@ fn area_cdf(tris: &[[Vec3; 3]]) -> Vec<GpuEmTri> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bvh::emulate::check_tree;
     use glint_core::shape::Sphere;
 
     #[test]
@@ -997,6 +1003,247 @@ mod tests {
             for c in 0..3 {
                 assert_eq!(float(9 + 3 * r + c), float(18 + 3 * c + r));
             }
+        }
+    }
+
+    /// A grid of `n` x `n` cells over [-1, 1]^2 in z = 0, its height a ripple: a mesh of
+    /// `2 n^2` triangles.
+    fn ripple(n: u32) -> Arc<Mesh> {
+        let mut positions = Vec::new();
+        for j in 0..=n {
+            for i in 0..=n {
+                let (x, y) = (2.0 * i as f32 / n as f32 - 1.0, 2.0 * j as f32 / n as f32 - 1.0);
+                positions.push(Vec3::new(x, y, 0.2 * (4.0 * x).sin() * (3.0 * y).cos()));
+            }
+        }
+        let mut triangles = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                let k = j * (n + 1) + i;
+                triangles.push([k, k + 1, k + n + 2]);
+                triangles.push([k, k + n + 2, k + n + 1]);
+            }
+        }
+        Arc::new(Mesh::new(positions, triangles, None, None).expect("a mesh").0)
+    }
+
+    #[test]
+    fn the_flattened_trees_are_valid() {
+        use glint_core::shape::{Instance, Plane, Quad};
+        let mut s = Scene::new();
+        let white = s.add_material(
+            "white",
+            Material::Diffuse {
+                albedo: Texture::Constant(Vec3::ONE),
+            },
+        );
+        for i in 0..40 {
+            let c = Vec3::new((i % 7) as f32, (i / 7) as f32, (i % 3) as f32 * 0.5);
+            s.add_object(format!("ball {i}"), Shape::Sphere(Sphere::new(c, 0.3)), white);
+        }
+        let quad = Quad::new(Vec3::new(-5.0, 0.0, -5.0), Vec3::X * 10.0, Vec3::Z * 10.0).expect("a quad");
+        s.add_object("floor", Shape::Quad(quad), white);
+        s.add_object(
+            "ground",
+            Shape::Plane(Plane::new(Vec3::Y * -1.0, Vec3::Y).expect("a plane")),
+            white,
+        );
+        let (shared, own) = (Shape::Mesh(ripple(24)), ripple(9));
+        for k in 0..3 {
+            let m =
+                Affine3A::from_rotation_y(k as f32) * Affine3A::from_translation(Vec3::new(2.0 * k as f32, 1.0, -3.0));
+            let inst = Instance::new(shared.clone(), m).expect("an invertible transform");
+            s.add_object(format!("ripple {k}"), Shape::Instance(Arc::new(inst)), white);
+        }
+        s.add_object("small ripple", Shape::Mesh(own), white);
+        let f = FlatScene::new(&s).expect("accepted");
+        // The top level: every bounded object in exactly one leaf, inside its box (the
+        // object's world bounds, which the leaf holds padded).
+        let bounded = f.first_unbounded;
+        assert_eq!(bounded as usize, s.objects.len() - 1, "all but the plane");
+        assert_eq!(f.indices[bounded as usize], 41, "the plane is tested by every ray");
+        let levels = check_tree(&f.nodes, 0, 0, bounded, |p| {
+            s.objects[f.indices[p as usize] as usize]
+                .shape
+                .bounds()
+                .expect("bounded")
+        });
+        assert!(levels > 3, "a real tree: {levels} levels");
+        assert!(
+            (0..f.top_nodes as usize).all(|i| f.nodes[i].count == 0 || f.nodes[i].a < bounded),
+            "top-level leaves index the object list"
+        );
+        let meshes = |i: usize| f.objects[f.indices[i] as usize];
+        let leaves: Vec<u32> = (0..f.top_nodes as usize)
+            .filter(|&i| f.nodes[i].count > 0)
+            .map(|i| f.nodes[i].count)
+            .collect();
+        assert!(leaves.iter().sum::<u32>() == bounded);
+        // Each mesh's tree, once per distinct mesh: its triangles follow one another in
+        // `tris`, each in exactly one leaf of its tree.
+        let mut roots: Vec<u32> = (0..bounded as usize)
+            .map(meshes)
+            .filter(|o| o.kind == MESH)
+            .map(|o| o.root)
+            .collect();
+        roots.sort();
+        roots.dedup();
+        assert_eq!(roots.len(), 2, "the shared mesh once");
+        let mut first = 0;
+        for (root, n) in roots.iter().zip([2 * 24 * 24, 2 * 9 * 9]) {
+            assert!(*root >= f.top_nodes);
+            let tri_box = |p: u32| {
+                let v = f.tris[p as usize].v.map(|c| Vec3::new(c[0], c[1], c[2]));
+                (v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]))
+            };
+            check_tree(&f.nodes, *root as usize, first, n, tri_box);
+            first += n;
+        }
+        assert_eq!(first as usize, f.tris.len());
+        // A mesh object is a leaf of its own at the top level (its test is a tree walk).
+        for i in (0..f.top_nodes as usize).filter(|&i| f.nodes[i].count > 0) {
+            let n = f.nodes[i];
+            let kinds: Vec<u32> = (n.a..n.a + n.count).map(|p| meshes(p as usize).kind).collect();
+            assert!(!kinds.contains(&MESH) || kinds.len() == 1, "leaf {i}: {kinds:?}");
+        }
+    }
+
+    /// What the kernel's traversal visits in a scene, emulated on the CPU (bvh::emulate):
+    /// the top-level tree over the objects as `trace` walks it (objects tested by the core's
+    /// shapes), and each mesh object's own tree as `hit_mesh` walks it (the scene's meshes
+    /// must not be instanced). Camera rays (64x64) and as many rays from random points of
+    /// the scene's box in random directions. Prints, per ray: (nodes, box tests, objects)
+    /// at the top level, (nodes, box tests, triangles) in the meshes.
+    fn report_visits(name: &str, sf: &glint_io::scene::SceneFile) {
+        use crate::bvh::emulate::{closest, hit_triangle, Counts};
+        use glint_core::accel::{BvhNode, BvhStats};
+        use glint_core::geometry::ray::Ray;
+        let scene = &sf.scene;
+        let f = FlatScene::new(scene).expect("accepted");
+        let as_core = |nodes: &[GpuNode]| -> Vec<BvhNode> {
+            nodes
+                .iter()
+                .map(|n| BvhNode {
+                    min: n.lo,
+                    left_first: n.a,
+                    max: n.hi,
+                    count: n.count,
+                })
+                .collect()
+        };
+        let top = BvhStats::of_nodes(&as_core(&f.nodes[..f.top_nodes as usize]), f.first_unbounded as usize);
+        eprintln!(
+            "{name}: top level over {} objects: SAH cost {:.3}, {} nodes, {} levels",
+            f.first_unbounded,
+            top.sah_cost,
+            top.nodes,
+            top.max_depth + 1
+        );
+        let mut roots: Vec<u32> = f.objects.iter().filter(|o| o.kind == MESH).map(|o| o.root).collect();
+        roots.sort();
+        roots.dedup();
+        let mut tris = 0;
+        for &root in &roots {
+            // The mesh's subtree with its node indices made relative to its root.
+            let mut sub = Vec::new();
+            let mut work = vec![root as usize];
+            let mut count = 0;
+            while let Some(i) = work.pop() {
+                sub.push(i);
+                if f.nodes[i].count == 0 {
+                    work.extend([f.nodes[i].a as usize, f.nodes[i].a as usize + 1]);
+                } else {
+                    count += f.nodes[i].count as usize;
+                }
+            }
+            let last = sub.iter().max().copied().unwrap_or(0);
+            let rel: Vec<GpuNode> = f.nodes[root as usize..=last]
+                .iter()
+                .map(|n| GpuNode {
+                    a: if n.count == 0 { n.a - root } else { n.a },
+                    ..*n
+                })
+                .collect();
+            let st = BvhStats::of_nodes(&as_core(&rel), count);
+            eprintln!(
+                "{name}: mesh of {count} triangles: SAH cost {:.3}, {} nodes, {} levels",
+                st.sah_cost,
+                st.nodes,
+                st.max_depth + 1
+            );
+            tris += count;
+        }
+        assert!(roots.is_empty() || tris == f.tris.len());
+        let cam = sf.camera.with_size(64, 64).expect("a camera");
+        let (lo, hi) = (Vec3::from(f.nodes[0].lo), Vec3::from(f.nodes[0].hi));
+        let mut rng = glint_core::sampling::Rng::new(7, 3);
+        for kind in ["camera", "random"] {
+            let (mut top, mut bottom) = (Counts::default(), Counts::default());
+            for y in 0..64 {
+                for x in 0..64 {
+                    let ray = if kind == "camera" {
+                        cam.ray(x as f32 + 0.5, y as f32 + 0.5)
+                    } else {
+                        let o = lo + (hi - lo) * Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+                        Ray::new(o, glint_core::sampling::sample_sphere([rng.next_f32(), rng.next_f32()]))
+                    };
+                    closest(&f.nodes, 0, ray.origin, ray.dir, true, &mut top, |p, t_max| {
+                        let i = f.indices[p as usize] as usize;
+                        let o = &f.objects[i];
+                        if o.kind != MESH {
+                            return scene.objects[i].shape.intersect_t(&ray, 1e-4, t_max).map(|h| h.t);
+                        }
+                        assert!(matches!(scene.objects[i].shape, Shape::Mesh(_)), "not instanced");
+                        closest(
+                            &f.nodes,
+                            o.root as usize,
+                            ray.origin,
+                            ray.dir,
+                            false,
+                            &mut bottom,
+                            |k, t_max| {
+                                let v = f.tris[k as usize].v.map(|c| Vec3::new(c[0], c[1], c[2]));
+                                hit_triangle(v, ray.origin, ray.dir, t_max).filter(|&t| t >= 1e-4)
+                            },
+                        )
+                    });
+                }
+            }
+            // The meshes' counts per ray of the scene, not per walk of a mesh's tree.
+            let n = top.rays as f64;
+            let (bn, bb, bt) = (
+                bottom.nodes as f64 / n,
+                bottom.box_tests as f64 / n,
+                bottom.prims as f64 / n,
+            );
+            eprintln!(
+                "{name}: per {kind} ray: top level {:.2?}; meshes ({bn:.2}, {bb:.2}, {bt:.2})",
+                top.per_ray()
+            );
+        }
+    }
+
+    /// `cargo test -p glint-gpu --lib tree_costs -- --ignored --nocapture`: the numbers of
+    /// docs/gpu.md ("The trees") for scenes/cornell.toml and ../shared's Stanford bunny.
+    /// Measured with the SAH tree: cornell 8.000 (one leaf of the 8 objects), per camera ray
+    /// (1.00, 2.00, 8.00); bun_zipper.ply's mesh 32.619, 76057 nodes, 20 levels, per camera
+    /// ray (6.08, 11.86, 0.65), per random ray (16.68, 32.53, 1.70). The former median
+    /// split (2 objects, 4 triangles a leaf; commit 52a0065), with this same test: cornell
+    /// 9.567, 7 nodes, (5.97, 12.97, 5.93); the bunny 42.549, 40597 nodes, 16 levels,
+    /// (6.70, 12.77, 1.81) and (18.49, 35.38, 4.70).
+    #[test]
+    #[ignore]
+    fn tree_costs_of_the_cornell_box_and_the_bunny() {
+        let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let load = |p: &std::path::Path| glint_io::formats::load(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        report_visits("cornell.toml", &load(&repo.join("scenes/cornell.toml")));
+        let shared = repo.join("../shared/scenes/stanford-bunny");
+        if !shared.is_dir() {
+            crate::skip::skip("../shared is absent (needs ../shared/scenes/stanford-bunny)");
+            return;
+        }
+        for f in ["bun_zipper_res4.ply", "bun_zipper.ply"] {
+            report_visits(f, &load(&shared.join(f)));
         }
     }
 

@@ -42,6 +42,9 @@ mod bvh;
 mod device;
 mod flatten;
 pub mod kernel;
+#[cfg(test)]
+#[path = "../../glint-io/tests/common/skip.rs"]
+mod skip;
 
 #[cfg(feature = "device")]
 pub use device::{adapters, AdapterSummary, Gpu};

@@ -28,9 +28,9 @@ struct Params {
     sun_l: vec4<f32>,  // sun sky: the sun's radiance; w: the probability of sampling its cone
 }
 
-// A BVH node: an interior node (count 0) has its children at `a` and `a + 1`; a leaf holds
-// `count` primitives from `a` (object ids through `indices` at the top level, triangles
-// directly at the bottom level).
+// A BVH node, glint-core's binned-SAH tree node for node (bvh.rs): an interior node (count
+// 0) has its children at `a` and `a + 1`; a leaf holds `count` primitives from `a` (object
+// ids through `indices` at the top level, triangles directly at the bottom level).
 struct Node {
     lo: vec3<f32>,
     a: u32,
@@ -132,7 +132,10 @@ const PI: f32 = 3.14159265358979323846;
 const INV_PI: f32 = 0.31830988618379067154;
 const COS_EPS: f32 = 1e-6;
 const RR_DEPTH: u32 = 5u;
-const STACK: u32 = 40u;
+// The traversal stack: one pending sibling per level and the two children of the current
+// node, so a tree of L levels needs L entries; the core's builder makes at most
+// MAX_DEPTH + 1 = 65 levels (bvh.rs STACK, which a test checks this equals).
+const STACK: u32 = 65u;
 const MIN_POSITIVE: f32 = 1.17549435e-38;
 
 fn inf() -> f32 {

@@ -558,6 +558,11 @@ mod tests {
         assert!(reached.iter().all(|&r| r), "no unreachable nodes");
         assert!(max_depth <= MAX_DEPTH);
         let s = bvh.stats();
+        assert_eq!(
+            BvhStats::of_nodes(nodes, boxes.len()),
+            s,
+            "the public statistics of the same nodes"
+        );
         assert_eq!(s.nodes, nodes.len());
         assert_eq!(s.leaves, nodes.len().div_ceil(2), "binary tree: leaves = interior + 1");
         assert_eq!(s.max_depth, max_depth);

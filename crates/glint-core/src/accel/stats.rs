@@ -24,6 +24,17 @@ pub struct BvhStats {
     pub sah_cost: f64,
 }
 
+impl BvhStats {
+    /// The statistics of a binary tree in [`BvhNode`] layout (the root at index 0, children
+    /// of an interior node at `left_first` and `left_first + 1`) over `primitives`
+    /// primitives: what [`super::Bvh::stats`] reports for the tree it built, here for any
+    /// such tree, such as a copy of a built one laid out for another traversal or a tree
+    /// from another builder (to compare SAH costs). Panics on a child index out of range.
+    pub fn of_nodes(nodes: &[BvhNode], primitives: usize) -> BvhStats {
+        compute_stats(nodes, primitives)
+    }
+}
+
 /// Counts what a traversal does. The no-op [`NoCount`] compiles away.
 pub trait TraversalCounter {
     /// A node was entered (its box had been hit).
