@@ -219,6 +219,9 @@ pub mod bug {
     pub const PLASTIC_TABLE: u32 = 2;
     /// Image textures looked up with v flipped (1 - v).
     pub const TEXTURE_FLIP: u32 = 3;
+    /// Emission that a BSDF sample finds on a light (an emitting shape or mesh) counts with
+    /// weight 1 instead of its MIS weight (the CPU's `mis_bug::NO_BSDF_SAMPLE_WEIGHT`).
+    pub const NO_BSDF_SAMPLE_WEIGHT: u32 = 4;
 }
 
 /// The uniform bytes of the `sampler_values` entry point (the test that the kernel's random

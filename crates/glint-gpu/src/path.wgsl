@@ -2166,7 +2166,8 @@ fn radiance(o_in: vec3<f32>, d_in: vec3<f32>) -> vec3<f32> {
             let le = light_emitted(ob.light, s.normal, wo_world, s.uv);
             if any(le != vec3<f32>(0.0)) {
                 var w = 1.0;
-                if prev_ok {
+                // bug::NO_BSDF_SAMPLE_WEIGHT (a negative control): weight 1.
+                if prev_ok && P.misc.y != 4u {
                     w = power_heuristic(prev_pdf, lights[ob.light].g.x * light_pdf(ob.light, prev_p, s.point, s.normal));
                 }
                 l += beta * le * w;

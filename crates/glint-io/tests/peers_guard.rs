@@ -348,6 +348,9 @@ struct Peer {
     name: &'static str,
     sf: SceneFile,
     reference: Vec<[f32; 3]>,
+    /// The bound on q for this scene: [`Q_MAX`], but for a heavy-tailed scene's own
+    /// (measured) one, see [`XML_SCENES`].
+    q_max: f64,
 }
 
 fn load(peers: &Path, name: &'static str) -> Peer {
@@ -371,7 +374,12 @@ fn load(peers: &Path, name: &'static str) -> Peer {
         sf.render.trace.max_depth as u64,
         sc["integrator"]["max_depth"].as_u64().unwrap()
     );
-    Peer { name, sf, reference }
+    Peer {
+        name,
+        sf,
+        reference,
+        q_max: Q_MAX,
+    }
 }
 
 fn settings(peer: &Peer, spp: u32, seed: u64) -> RenderSettings {
@@ -462,11 +470,17 @@ struct Verdict {
     z: [f64; 3],
     /// Per channel: mean of glint / mean of the reference.
     ratio: [f64; 3],
+    /// The bound on q ([`Q_MAX`] unless [`Verdict::with_q_max`] says otherwise).
+    q_max: f64,
 }
 
 impl Verdict {
     fn passes(&self) -> bool {
-        self.q <= Q_MAX && self.z.iter().all(|z| z.abs() <= Z_MAX)
+        self.q <= self.q_max && self.z.iter().all(|z| z.abs() <= Z_MAX)
+    }
+
+    fn with_q_max(self, q_max: f64) -> Verdict {
+        Verdict { q_max, ..self }
     }
 }
 
@@ -474,8 +488,8 @@ impl std::fmt::Display for Verdict {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
         write!(
             f,
-            "q {:.3} (max {Q_MAX}), z {:+.2} {:+.2} {:+.2} (max {Z_MAX}), mean ratio {:.5} {:.5} {:.5}",
-            self.q, self.z[0], self.z[1], self.z[2], self.ratio[0], self.ratio[1], self.ratio[2]
+            "q {:.3} (max {}), z {:+.2} {:+.2} {:+.2} (max {Z_MAX}), mean ratio {:.5} {:.5} {:.5}",
+            self.q, self.q_max, self.z[0], self.z[1], self.z[2], self.ratio[0], self.ratio[1], self.ratio[2]
         )
     }
 }
@@ -528,6 +542,7 @@ fn compare(w: usize, h: usize, glint: &[[f32; 3]], reference: &[[f32; 3]]) -> Ve
         q: q_sum / q_terms.max(1) as f64,
         z: [0, 1, 2].map(|c| mean_d[c] / var_mean[c].sqrt().max(1e-30)),
         ratio: [0, 1, 2].map(|c| sum_g[c] / sum_r[c]),
+        q_max: Q_MAX,
     }
 }
 
@@ -553,13 +568,18 @@ fn spp_of(name: &str) -> u32 {
 /// B swapped, fails.
 fn guard(name: &'static str) {
     let Some(peers) = peers() else { return };
-    let peer = load(&peers, name);
+    guard_peer(&load(&peers, name), spp_of(name));
+}
+
+/// [`guard`] of a loaded scene at `spp`.
+fn guard_peer(peer: &Peer, spp: u32) {
+    let name = peer.name;
     let (w, h) = (peer.sf.camera.width as usize, peer.sf.camera.height as usize);
     let t = std::time::Instant::now();
-    let img = render_glint(&peer, spp_of(name), 1);
+    let img = render_glint(peer, spp, 1);
     let secs = t.elapsed().as_secs_f64();
-    let v = compare(w, h, &img, &peer.reference);
-    eprintln!("{name}: glint {w}x{h} at {} spp ({secs:.1} s): {v}", spp_of(name));
+    let v = compare(w, h, &img, &peer.reference).with_q_max(peer.q_max);
+    eprintln!("{name}: glint {w}x{h} at {spp} spp ({secs:.1} s): {v}");
     let mut failures = Vec::new();
     if !v.passes() {
         failures.push(format!("{name}: glint disagrees with the Mitsuba reference: {v}"));
@@ -569,7 +589,7 @@ fn guard(name: &'static str) {
         ("R<->G", swapped(&img, 0, 1)),
         ("R<->B", swapped(&img, 0, 2)),
     ] {
-        let vb = compare(w, h, &bad, &peer.reference);
+        let vb = compare(w, h, &bad, &peer.reference).with_q_max(peer.q_max);
         eprintln!("{name}: negative control {label}: {vb}");
         if vb.passes() {
             failures.push(format!("{name}: negative control {label} passes the guard: {vb}"));
@@ -600,32 +620,53 @@ fn many_spheres_agrees_with_mitsuba() {
 /// saying so, where wgpu finds no adapter (lavapipe, `mesa-vulkan-drivers`, is one).
 fn gpu_guard(name: &'static str) {
     let Some(peers) = peers() else { return };
-    let gpu = match glint_gpu::Gpu::new() {
-        Ok(gpu) => gpu,
+    let peer = load(&peers, name);
+    let Some(film) = render_gpu(&peer, spp_of(name), 1, 0) else {
+        return;
+    };
+    let (w, h) = (peer.sf.camera.width as usize, peer.sf.camera.height as usize);
+    let v = compare(w, h, &film, &peer.reference);
+    assert!(v.passes(), "{name}: the GPU disagrees with the Mitsuba reference: {v}");
+    let dark = compare(w, h, &scaled(&film, 0.98), &peer.reference);
+    assert!(!dark.passes(), "{name}: the GPU image x 0.98 passes the guard: {dark}");
+}
+
+/// The GPU's render of `peer` with [`settings`], as `glint render --device gpu` makes it
+/// (`glint_gpu::render_checked`: the refusals, then the process's shared device), or with
+/// `bug` (a `glint_gpu::bug`, not 0) the same render with that deliberate bug. `None`, the
+/// skip recorded, where wgpu finds no adapter. Prints the statistic against the reference.
+fn render_gpu(peer: &Peer, spp: u32, seed: u64, bug: u32) -> Option<Vec<[f32; 3]>> {
+    let name = peer.name;
+    let (scene, camera) = (&peer.sf.scene, &peer.sf.camera);
+    let s = settings(peer, spp, seed);
+    let t = std::time::Instant::now();
+    let rendered = if bug == 0 {
+        glint_gpu::render_checked(scene, camera, &s, &|_| {}).map(|(film, stats, _)| (film, stats))
+    } else {
+        glint_gpu::shared().and_then(|gpu| gpu.render_with_bug(scene, camera, &s, &|_| {}, bug))
+    };
+    let (film, stats) = match rendered {
+        Ok(r) => r,
         Err(glint_gpu::GpuError::NoAdapter(e)) => {
             common::skip(&format!("{}: {e}", glint_gpu::NO_ADAPTER_HINT));
-            return;
+            return None;
         }
-        Err(e) => panic!("an adapter exists but the GPU could not be set up: {e}"),
+        Err(e) => panic!("{name} on the GPU: {e}"),
     };
-    let peer = load(&peers, name);
-    let (w, h) = (peer.sf.camera.width as usize, peer.sf.camera.height as usize);
-    let t = std::time::Instant::now();
-    let s = settings(&peer, spp_of(name), 1);
-    let (film, stats) = gpu
-        .render(&peer.sf.scene, &peer.sf.camera, &s, &|_| {})
-        .unwrap_or_else(|e| panic!("{name} on the GPU: {e}"));
     assert_eq!(stats.non_finite_samples, 0, "{name}");
-    let v = compare(w, h, &film.pixels, &peer.reference);
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let adapter = glint_gpu::shared().map_or_else(|_| "?".to_string(), |g| g.adapter().name.clone());
     eprintln!(
-        "{name}: GPU ({}) {w}x{h} at {} spp ({:.1} s): {v}",
-        gpu.adapter().name,
-        spp_of(name),
-        t.elapsed().as_secs_f64()
+        "{name}: GPU ({adapter}{}) {w}x{h} at {spp} spp, seed {seed} ({:.1} s): {}",
+        if bug == 0 {
+            String::new()
+        } else {
+            format!(", bug {bug}")
+        },
+        t.elapsed().as_secs_f64(),
+        compare(w, h, &film.pixels, &peer.reference).with_q_max(peer.q_max)
     );
-    assert!(v.passes(), "{name}: the GPU disagrees with the Mitsuba reference: {v}");
-    let dark = compare(w, h, &scaled(&film.pixels, 0.98), &peer.reference);
-    assert!(!dark.passes(), "{name}: the GPU image x 0.98 passes the guard: {dark}");
+    Some(film.pixels)
 }
 
 #[test]
@@ -641,6 +682,190 @@ fn cornell_on_the_gpu_agrees_with_mitsuba() {
 #[ignore]
 fn seed_spheres_on_the_gpu_agrees_with_mitsuba() {
     gpu_guard("seed-spheres");
+}
+
+// ---------------------------------------------------------------------------------------
+// ../shared's Mitsuba XML Cornell boxes, against Mitsuba references stored in this
+// repository.
+
+/// ../shared's two Mitsuba 3 XML Cornell boxes, read by glint's Mitsuba loader and compared
+/// with `tests/reference/mitsuba/<name>.pfm`: 128x128 renders by Mitsuba 3.9.1
+/// (`llvm_ad_rgb`, 8192 spp, the scene's max_depth 6, a box filter: `tools/mitsuba_refs.py`
+/// says how), whose noise adds 0.4 % or less to the difference's variance (the statistic
+/// includes it). glint renders at `size` square (the reference binned to it: with a box
+/// filter, a 2x2 bin of pixels is the pixel of the half-size image), `spp`, Sobol, seed 1,
+/// box filter, and passes with q <= `q_max`, |z| <= [`Z_MAX`].
+///
+/// Measured (`calibrate_xml`, seeds 1-10, the CPU; the GPU's images are the CPU's to the
+/// last digits of q and z, see docs/gpu.md):
+///
+/// | scene | size, spp | q: range (mean) | max abs z | x 0.98: q; the smallest over seeds of the largest abs z | no BSDF-sample MIS weight: q; smallest z |
+/// |---|---|---|---|---|---|
+/// | cbox-rgb | 128, 32 | 0.940-1.197 (1.06) | 2.29 | 6.70-7.41; 17.8 | 22.3-23.2; +58 |
+/// | cbox-spheres | 64, 128 | 0.987-1.994 (1.53) | 2.25 | 2.33-3.95; 7.0 | 95.7-102.6; +59 |
+///
+/// * cbox-rgb, the measured Cornell box (RGB variant: Cornell's coordinates in mm, blocks
+///   with per-face normals, the lamp in a coplanar opening), is like the peers' cornell:
+///   the guard's own bounds (q 1.3 is 0.10 above the largest q measured).
+/// * cbox-spheres (a mirror and a glass sphere) is heavy-tailed: light that the glass
+///   sphere focuses from the lamp onto the walls is found only by BSDF sampling, rarely and
+///   with a large weight, so an 8x8 block's own pixel spread underestimates the spread of
+///   its mean, and q grows above 1 without any bias. At 128x128 and 32 spp q was 3.9-8.8
+///   over the ten seeds (|z| up to 3.5); at 64x64 and 128 spp (the same samples, 4x per
+///   block) 1.0-2.0, so it runs there with q <= 2.5 (0.5 above the largest measured, 3 of
+///   its standard deviations, 0.32, above the mean). There q does not catch the image x 0.98
+///   (2.3-4.0), but z does (7.0 or more in some channel for every seed), and q catches a
+///   missing MIS weight 40-fold.
+const XML_SCENES: [XmlScene; 2] = [
+    XmlScene {
+        name: "cbox-rgb",
+        file: "cornell-box-mitsuba3-measured/cbox-rgb.xml",
+        size: 128,
+        spp: 32,
+        q_max: Q_MAX,
+    },
+    XmlScene {
+        name: "cbox-spheres",
+        file: "mitsuba3-cbox-spheres/cbox.xml",
+        size: 64,
+        spp: 128,
+        q_max: 2.5,
+    },
+];
+
+/// One of [`XML_SCENES`]: its reference name, its file under ../shared/scenes, the size and
+/// spp glint renders it at and its bound on q.
+struct XmlScene {
+    name: &'static str,
+    file: &'static str,
+    size: u32,
+    spp: u32,
+    q_max: f64,
+}
+
+/// The side of the stored references.
+const XML_REFERENCE_SIZE: u32 = 128;
+
+/// One of [`XML_SCENES`] at its size, with its stored reference binned to it; `None`, the
+/// skip recorded, without ../shared.
+fn load_xml(x: &XmlScene) -> Option<Peer> {
+    let path = common::shared_scene(x.file)?;
+    let mut sf = glint_io::formats::load(&path).unwrap_or_else(|e| panic!("{}: {e}", x.file));
+    sf.camera = sf.camera.with_size(x.size, x.size).unwrap();
+    sf.scene.build_accel(Accel::Bvh);
+    assert_eq!(
+        sf.render.trace.max_depth, 6,
+        "{}: the max_depth of the reference",
+        x.file
+    );
+    let ref_path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/reference/mitsuba/{}.pfm", x.name));
+    let (w, h, full) = read_image(&ref_path).unwrap_or_else(|e| panic!("{}: {e}", ref_path.display()));
+    let n0 = XML_REFERENCE_SIZE as usize;
+    assert_eq!((w as usize, h as usize), (n0, n0), "{}", ref_path.display());
+    let (n, k) = (x.size as usize, n0 / x.size as usize);
+    assert_eq!(n * k, n0, "a size that divides the reference's");
+    let mut reference = vec![[0.0f32; 3]; n * n];
+    for (i, p) in full.iter().enumerate() {
+        let r = &mut reference[(i / n0 / k) * n + (i % n0) / k];
+        for c in 0..3 {
+            r[c] += p[c] / (k * k) as f32;
+        }
+    }
+    Some(Peer {
+        name: x.name,
+        sf,
+        reference,
+        q_max: x.q_max,
+    })
+}
+
+/// The CPU path tracer on the XML Cornell boxes: passes; x 0.98 and swapped channels fail.
+#[test]
+fn the_shared_xml_cornell_boxes_agree_with_mitsuba() {
+    for x in &XML_SCENES {
+        let Some(peer) = load_xml(x) else { return };
+        guard_peer(&peer, x.spp);
+    }
+}
+
+/// The GPU path tracer (`--device gpu`) on one XML Cornell box: passes; the image x 0.98
+/// fails, and so does the render with `glint_gpu::bug::NO_BSDF_SAMPLE_WEIGHT` when `bug`
+/// (lamp hits found by BSDF sampling with weight 1: 35-50 % too bright).
+fn xml_gpu_guard(x: &XmlScene, bug: bool) {
+    let Some(peer) = load_xml(x) else { return };
+    let Some(img) = render_gpu(&peer, x.spp, 1, 0) else {
+        return;
+    };
+    let n = x.size as usize;
+    let v = compare(n, n, &img, &peer.reference).with_q_max(x.q_max);
+    assert!(
+        v.passes(),
+        "{}: the GPU disagrees with the Mitsuba reference: {v}",
+        x.name
+    );
+    let dark = compare(n, n, &scaled(&img, 0.98), &peer.reference).with_q_max(x.q_max);
+    eprintln!("{}: the GPU image x 0.98: {dark}", x.name);
+    assert!(
+        !dark.passes(),
+        "{}: the GPU image x 0.98 passes the guard: {dark}",
+        x.name
+    );
+    if bug {
+        let bad = render_gpu(&peer, x.spp, 1, glint_gpu::bug::NO_BSDF_SAMPLE_WEIGHT).expect("an adapter");
+        let v = compare(n, n, &bad, &peer.reference).with_q_max(x.q_max);
+        assert!(
+            !v.passes(),
+            "{}: the GPU without the BSDF sample's MIS weight passes: {v}",
+            x.name
+        );
+    }
+}
+
+#[test]
+fn cbox_rgb_on_the_gpu_agrees_with_mitsuba() {
+    xml_gpu_guard(&XML_SCENES[0], true);
+}
+
+#[test]
+fn cbox_spheres_on_the_gpu_agrees_with_mitsuba() {
+    xml_gpu_guard(&XML_SCENES[1], false);
+}
+
+/// Calibration of the XML Cornell boxes' tests (not part of the suite): seeds 1..=N
+/// (GLINT_GUARD_SEEDS, default 10) on the CPU, and on the GPU too with GLINT_GUARD_GPU=1,
+/// with the negative controls; GLINT_GUARD_SIZE and GLINT_GUARD_SPP override each scene's.
+///     cargo test -p glint-io --test peers_guard -- --ignored --nocapture calibrate_xml
+#[test]
+#[ignore]
+fn calibrate_xml() {
+    let var = |name: &str| std::env::var(name).ok().and_then(|s| s.parse::<u64>().ok());
+    let seeds = var("GLINT_GUARD_SEEDS").unwrap_or(10);
+    let on_gpu = var("GLINT_GUARD_GPU") == Some(1);
+    for x in &XML_SCENES {
+        let x = XmlScene {
+            size: var("GLINT_GUARD_SIZE").map_or(x.size, |v| v as u32),
+            spp: var("GLINT_GUARD_SPP").map_or(x.spp, |v| v as u32),
+            ..*x
+        };
+        let Some(peer) = load_xml(&x) else { return };
+        let (n, name, spp) = (x.size as usize, x.name, x.spp);
+        let v = |img: &[[f32; 3]]| compare(n, n, img, &peer.reference).with_q_max(x.q_max);
+        for seed in 1..=seeds {
+            let img = render_glint(&peer, spp, seed);
+            println!("CAL {name} {n} {spp} cpu seed {seed}: {}", v(&img));
+            println!("CAL {name} {n} {spp} cpu seed {seed} x0.98: {}", v(&scaled(&img, 0.98)));
+            let bad = render_mis::<{ mis_bug::NO_BSDF_SAMPLE_WEIGHT }>(&peer, spp, seed);
+            println!("CAL {name} {n} {spp} cpu seed {seed} no-bsdf-w: {}", v(&bad));
+            if !on_gpu {
+                continue;
+            }
+            if let Some(img) = render_gpu(&peer, spp, seed, 0) {
+                println!("CAL {name} {n} {spp} gpu seed {seed}: {}", v(&img));
+                let bad = render_gpu(&peer, spp, seed, glint_gpu::bug::NO_BSDF_SAMPLE_WEIGHT).unwrap();
+                println!("CAL {name} {n} {spp} gpu seed {seed} no-bsdf-w: {}", v(&bad));
+            }
+        }
+    }
 }
 
 /// Renders `name` with `BUG` and asserts that the guard rejects it.
