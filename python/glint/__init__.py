@@ -411,8 +411,9 @@ def render(
     the Whitted integrator, other filters, ``noise_threshold``, rough plastic, image
     textures, environment maps, motion blur, ...; and so do the options it does not take
     (``aux``, ``denoise``, ``checkpoint``, ``resume``, ``window``). Without an adapter it
-    raises :class:`GpuUnavailableError` saying how to get one. ``progress`` is not reported
-    and Ctrl-C takes effect when the GPU render ends. Any other device is a ``ValueError``.
+    raises :class:`GpuUnavailableError` saying how to get one. ``progress`` is reported after
+    each pass (one sample of every pixel), and Ctrl-C stops the GPU render after the pass it
+    comes in (:class:`RenderInterrupted`, as below). Any other device is a ``ValueError``.
 
     ``time`` (seconds) renders an animated scene file (``scene.animation`` is not None) at
     that time, as ``glint render --time`` does, bit for bit: the file is evaluated at that

@@ -8,14 +8,18 @@ The renders need a GPU adapter (on a machine without a GPU, Mesa's lavapipe:
 need none: they come before any adapter is looked for.
 """
 
+import _thread
 import pathlib
 import subprocess
+import threading
+import time
 
 import numpy as np
 import pytest
 
 import glint
 from test_cli_parity import cli_render, exposure_of, glint_bin
+from test_interrupt import default_sigint  # noqa: F401 (a fixture)
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 SCENES = REPO / "scenes"
@@ -150,3 +154,30 @@ def test_bad_devices_name_the_allowed_ones(device):
     scene = glint.load(SCENES / "cornell.toml")
     with pytest.raises(ValueError, match=r'device: expected "cpu" or "gpu"'):
         glint.render(scene, device=device, progress=False)
+
+
+def test_ctrl_c_stops_a_gpu_render_between_passes_and_progress_is_reported(gpu, default_sigint):  # noqa: F811
+    # As on the CPU (test_interrupt.py): Ctrl-C raises RenderInterrupted with the passes
+    # rendered so far; here the render stops after the pass it came in (a pass of 32x32
+    # pixels takes milliseconds on lavapipe). Progress is reported after every pass.
+    scene = glint.load(SCENES / "cornell.toml")
+    sent, seen = [], []
+
+    def interrupt():
+        sent.append(time.monotonic())
+        _thread.interrupt_main()
+
+    spp, width = 1_000_000, 32
+    threading.Timer(1.0, interrupt).start()
+    with pytest.raises(KeyboardInterrupt) as e:
+        glint.render(scene, integrator="path", spp=spp, width=width, device="gpu",
+                     progress=lambda done, total: seen.append((done, total)))
+    took = time.monotonic() - sent[0]
+    assert took < 1.0, f"took {took:.2f} s to stop after Ctrl-C"
+    assert isinstance(e.value, glint.RenderInterrupted)
+    image = e.value.result
+    assert image.shape == (width, width, 3) and np.isfinite(image).all() and image.max() > 0
+    total = spp * width * width
+    assert seen and all(t == total for _, t in seen)
+    done = [d for d, _ in seen]
+    assert done == sorted(done) and 0 < done[-1] < total and done[-1] % (width * width) == 0

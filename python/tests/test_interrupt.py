@@ -38,6 +38,24 @@ def test_keyboard_interrupt_returns_the_partial_render(repo, default_sigint):
     assert r.image.shape[1] == 64 and r.image.max() > 0
 
 
+def test_ctrl_c_inside_the_progress_callback_is_an_interrupt_too(repo):
+    # Ctrl-C while a progress bar draws raises KeyboardInterrupt inside the callback: that
+    # stops the render with the partial image (RenderInterrupted), as a signal does, and the
+    # callback is not called again.
+    scene = glint.load(repo / "scenes" / "cornell.toml")
+    calls = []
+
+    def progress(done, total):
+        calls.append(done)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(glint.RenderInterrupted) as e:
+        glint.render(scene, integrator="path", spp=1_000_000, width=64, time_limit=60, aux=True, progress=progress)
+    assert e.value.result.stats["reason"] == "cancelled"
+    assert len(calls) == 3
+
+
 def test_text_progress_bar_only_on_a_terminal(small_scene, capsys):
     callback, close = glint._text_bar("x")
     assert callback is None  # pytest's stderr is not a terminal

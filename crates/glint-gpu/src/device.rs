@@ -8,6 +8,7 @@ use glint_core::film::Film;
 use glint_core::render::{Progress, RenderSettings, RenderStats};
 use glint_core::sampling::sampler::SamplerKind;
 use glint_core::scene::Scene;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 use wgpu::util::DeviceExt;
 
@@ -130,7 +131,20 @@ impl Gpu {
         settings: &RenderSettings,
         progress: &dyn Fn(Progress),
     ) -> Result<(Film, RenderStats), GpuError> {
-        self.render_with_bug(scene, camera, settings, progress, 0)
+        self.render_inner(scene, camera, settings, progress, None, 0)
+    }
+
+    /// [`Gpu::render`] that also stops after the pass during which `cancel` becomes true
+    /// (Ctrl-C in Python): the film of the passes done, their count in the stats' `passes`.
+    pub fn render_cancellable(
+        &self,
+        scene: &Scene,
+        camera: &Camera,
+        settings: &RenderSettings,
+        progress: &dyn Fn(Progress),
+        cancel: &AtomicBool,
+    ) -> Result<(Film, RenderStats), GpuError> {
+        self.render_inner(scene, camera, settings, progress, Some(cancel), 0)
     }
 
     /// [`Gpu::render`] with a deliberate bug in the kernel (`bug` > 0, see [`crate::bug`]):
@@ -143,6 +157,18 @@ impl Gpu {
         camera: &Camera,
         settings: &RenderSettings,
         progress: &dyn Fn(Progress),
+        bug: u32,
+    ) -> Result<(Film, RenderStats), GpuError> {
+        self.render_inner(scene, camera, settings, progress, None, bug)
+    }
+
+    fn render_inner(
+        &self,
+        scene: &Scene,
+        camera: &Camera,
+        settings: &RenderSettings,
+        progress: &dyn Fn(Progress),
+        cancel: Option<&AtomicBool>,
         bug: u32,
     ) -> Result<(Film, RenderStats), GpuError> {
         let mut kernel = Kernel::new(scene, camera, settings)?;
@@ -166,7 +192,9 @@ impl Gpu {
                 rays: 0,
                 pass: passes - 1,
             });
-            if settings.time_limit.is_some_and(|t| start.elapsed().as_secs_f32() >= t) {
+            if settings.time_limit.is_some_and(|t| start.elapsed().as_secs_f32() >= t)
+                || cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+            {
                 break;
             }
         }

@@ -118,9 +118,29 @@ pub fn render_checked(
     settings: &RenderSettings,
     progress: &dyn Fn(glint_core::render::Progress),
 ) -> Result<(Film, RenderStats, AdapterSummary), GpuError> {
+    render_checked_cancellable(
+        scene,
+        camera,
+        settings,
+        progress,
+        &std::sync::atomic::AtomicBool::new(false),
+    )
+}
+
+/// [`render_checked`] that stops after the pass during which `cancel` becomes true (see
+/// [`Gpu::render_cancellable`]): what Python's `glint.render(device="gpu")` calls, on a
+/// worker thread while its own thread watches for Ctrl-C.
+#[cfg(feature = "device")]
+pub fn render_checked_cancellable(
+    scene: &Scene,
+    camera: &Camera,
+    settings: &RenderSettings,
+    progress: &dyn Fn(glint_core::render::Progress),
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Result<(Film, RenderStats, AdapterSummary), GpuError> {
     check(scene, settings)?;
     let gpu = shared()?;
-    let (film, stats) = gpu.render(scene, camera, settings, progress)?;
+    let (film, stats) = gpu.render_cancellable(scene, camera, settings, progress, cancel)?;
     Ok((film, stats, gpu.adapter().clone()))
 }
 

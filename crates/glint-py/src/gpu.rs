@@ -1,16 +1,18 @@
-//! `glint.render(..., device="gpu")`: the render goes through glint-gpu's `render_checked`,
+//! `glint.render(..., device="gpu")`: the render goes through glint-gpu's `render_checked`
+//! (its cancellable form, so that Ctrl-C stops it between passes),
 //! the function `glint render --device gpu` calls, with the camera and settings from the same
 //! shared settings layer as on the CPU. What the GPU path does not take is refused by name,
 //! with the wording the command line uses (`glint_gpu::option_refusal`, and glint-gpu's own
 //! refusals of scene features).
 
 use glint_core::camera::Camera;
-use glint_core::render::RenderSettings;
+use glint_core::render::{Progress, RenderSettings};
 use glint_core::scene::Scene;
 use glint_gpu::GpuError;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
 pyo3::create_exception!(
@@ -72,24 +74,44 @@ fn error(e: GpuError) -> PyErr {
     }
 }
 
-/// Renders on the GPU, the GIL released meanwhile. The result has the keys of the CPU's
-/// (image, reason, spp, spp_mean, rays, non_finite_samples, seconds) and the adapter's name.
+/// Renders on the GPU on a worker thread, the GIL released, while this thread reports
+/// progress after each pass and checks for Ctrl-C (`render::supervise`, as on the CPU): a
+/// signal stops the render after the pass it came in, and is returned with the partial render
+/// (reason "cancelled"), which `glint.render` raises as `RenderInterrupted`. The result has
+/// the keys of the CPU's (image, reason, spp, spp_mean, rays, non_finite_samples, seconds) and
+/// the adapter's name.
 pub fn render<'py>(
     py: Python<'py>,
     scene: &Scene,
     camera: &Camera,
     settings: &RenderSettings,
-) -> PyResult<Bound<'py, PyDict>> {
+    progress: Option<PyObject>,
+) -> PyResult<(Bound<'py, PyDict>, Option<PyErr>)> {
     let start = Instant::now();
-    let (film, stats, adapter) = py
-        .allow_threads(|| glint_gpu::render_checked(scene, camera, settings, &|_| {}))
+    let done = AtomicU64::new(0);
+    let cancel = AtomicBool::new(false);
+    let total = settings.spp as u64 * camera.width as u64 * camera.height as u64;
+    let (result, callback_error, interrupt) =
+        crate::render::supervise(py, progress.as_ref(), total, &done, &cancel, || {
+            let progress = |p: Progress| {
+                done.fetch_max(p.samples_done, Ordering::Relaxed);
+            };
+            glint_gpu::render_checked_cancellable(scene, camera, settings, &progress, &cancel)
+        });
+    let (film, stats, adapter) = result
+        .map_err(|_| PyRuntimeError::new_err("the GPU render thread panicked"))?
         .map_err(error)?;
+    if let Some(e) = callback_error {
+        return Err(e);
+    }
     let seconds = start.elapsed().as_secs_f64();
     let d = PyDict::new_bound(py);
-    let reason = if stats.passes < settings.spp {
-        "time_limit"
-    } else {
+    let reason = if stats.passes >= settings.spp {
         "finished"
+    } else if cancel.load(Ordering::Relaxed) {
+        "cancelled"
+    } else {
+        "time_limit"
     };
     d.set_item("reason", reason)?;
     d.set_item("spp", settings.spp)?;
@@ -100,7 +122,7 @@ pub fn render<'py>(
     d.set_item("device", "gpu")?;
     d.set_item("adapter", format!("{} ({})", adapter.name, adapter.backend))?;
     d.set_item("image", crate::render::image(py, film)?)?;
-    Ok(d)
+    Ok((d, interrupt))
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -1218,7 +1218,8 @@ impl PyScene {
                 Some(sf) => Arc::new(sf.scene),
                 None => PyScene::shared(slf)?,
             };
-            return Ok((gpu::render(py, &scene, &camera, &settings)?, Vec::new(), None));
+            let (out, interrupt) = gpu::render(py, &scene, &camera, &settings, progress)?;
+            return Ok((out, Vec::new(), interrupt.map(|e| e.into_value(py).into_any())));
         }
         if !(checkpoint_interval.is_finite() && checkpoint_interval >= 0.0) {
             return Err(PyValueError::new_err(

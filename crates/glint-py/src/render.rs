@@ -12,7 +12,7 @@ use glint_io::render_settings::{
     render_window_with, Checkpoints, Hooks, Outcome, Overrides, SceneSource, SettingError, SettingValue,
 };
 use numpy::{PyArray1, PyArray3, PyArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat, PyString};
 use std::path::PathBuf;
@@ -95,7 +95,6 @@ pub fn run(
     let (tw, th) = window.map_or((camera.width, camera.height), |w| (w.width(), w.height()));
     let done = AtomicU64::new(0);
     let cancel = AtomicBool::new(false);
-    let finished = AtomicBool::new(false);
     let warnings = Mutex::new(Vec::new());
     let total = settings.spp as u64 * tw as u64 * th as u64;
     let hooks = Hooks {
@@ -106,20 +105,57 @@ pub fn run(
         warn: &|w| warnings.lock().map(|mut v| v.push(w)).unwrap_or(()),
         preview: None,
     };
+    let (result, callback_error, interrupt) = supervise(py, progress.as_ref(), total, &done, &cancel, || {
+        render_window_with(scene, camera, settings, window, fp, ckpt, &hooks)
+    });
+    let outcome = result
+        .map_err(|_| PyRuntimeError::new_err("the render thread panicked"))?
+        .map_err(PyRuntimeError::new_err)?;
+    if let Some(e) = callback_error {
+        return Err(e);
+    }
+    let warnings = warnings.into_inner().unwrap_or_default();
+    Ok((outcome, warnings, interrupt))
+}
+
+/// Runs `work` on a worker thread while this thread wakes every 50 ms to report progress
+/// (`done` of `total` samples) to the `progress` callback and to check for signals (Ctrl-C);
+/// a signal's exception (also when it is raised inside the callback) or a failing callback
+/// sets `cancel`, which `work` must heed (the
+/// CPU's render at the next row, the GPU's after the pass). Returns what `work` returned
+/// (an error if it panicked), the callback's error and the signal's exception. Both
+/// devices' renders from Python go through it.
+pub fn supervise<T: Send>(
+    py: Python<'_>,
+    progress: Option<&PyObject>,
+    total: u64,
+    done: &AtomicU64,
+    cancel: &AtomicBool,
+    work: impl FnOnce() -> T + Send,
+) -> (std::thread::Result<T>, Option<PyErr>, Option<PyErr>) {
+    let finished = AtomicBool::new(false);
     let mut interrupt = None;
     let mut callback_error = None;
+    let mut callback_stopped = false;
     let result = std::thread::scope(|s| {
         let handle = s.spawn(|| {
-            let r = render_window_with(scene, camera, settings, window, fp, ckpt, &hooks);
+            let r = work();
             finished.store(true, Ordering::Release);
             r
         });
         loop {
             py.allow_threads(|| wait(&finished, Duration::from_millis(50)));
             let over = finished.load(Ordering::Acquire);
-            if let (Some(cb), None) = (&progress, &callback_error) {
+            if let (Some(cb), None, false) = (progress, &callback_error, callback_stopped) {
                 if let Err(e) = cb.call1(py, (done.load(Ordering::Relaxed).min(total), total)) {
-                    callback_error = Some(e);
+                    // Ctrl-C while the callback runs (a progress bar) raises in it: that is
+                    // the signal, not the callback's failure.
+                    if e.is_instance_of::<PyKeyboardInterrupt>(py) && interrupt.is_none() {
+                        interrupt = Some(e);
+                        callback_stopped = true;
+                    } else {
+                        callback_error = Some(e);
+                    }
                     cancel.store(true, Ordering::Relaxed);
                 }
             }
@@ -135,14 +171,7 @@ pub fn run(
         }
         py.allow_threads(|| handle.join())
     });
-    let outcome = result
-        .map_err(|_| PyRuntimeError::new_err("the render thread panicked"))?
-        .map_err(PyRuntimeError::new_err)?;
-    if let Some(e) = callback_error {
-        return Err(e);
-    }
-    let warnings = warnings.into_inner().unwrap_or_default();
-    Ok((outcome, warnings, interrupt))
+    (result, callback_error, interrupt)
 }
 
 /// Sleeps until `flag` is set or `most` has passed.
