@@ -696,8 +696,8 @@ fn seed_spheres_on_the_gpu_agrees_with_mitsuba() {
 /// filter, a 2x2 bin of pixels is the pixel of the half-size image), `spp`, Sobol, seed 1,
 /// box filter, and passes with q <= `q_max`, |z| <= [`Z_MAX`].
 ///
-/// Measured (`calibrate_xml`, seeds 1-10, the CPU; the GPU's images are the CPU's to the
-/// last digits of q and z, see docs/gpu.md):
+/// Measured (`calibrate_xml`, seeds 1-10, the CPU; the GPU's q and z equal the CPU's to
+/// 0.001 and 0.01 for seeds 1-3, correct and with the bug, on lavapipe: docs/gpu.md):
 ///
 /// | scene | size, spp | q: range (mean) | max abs z | x 0.98: q; the smallest over seeds of the largest abs z | no BSDF-sample MIS weight: q; smallest z |
 /// |---|---|---|---|---|---|
