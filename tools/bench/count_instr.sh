@@ -14,17 +14,16 @@ set -euo pipefail
 [ $# -ge 1 ] || { echo "usage: PEERS=DIR $0 GLINT [GLINT ...]" >&2; exit 2; }
 : "${PEERS:?set PEERS to a copy of ../shared/peers}"
 command -v valgrind >/dev/null || { echo "valgrind is not installed (apt-get install valgrind)" >&2; exit 1; }
-HERE=$(cd "$(dirname "$0")/.." && pwd)
+# shellcheck source=peers_scene.sh
+. "$(dirname "$0")/peers_scene.sh"
 SCENES=${SCENES:-"cornell seed-spheres many-spheres"}
 W=$(mktemp -d)
 trap 'rm -rf "$W"' EXIT
 for s in $SCENES; do
-  python3 "$HERE/peers/glint_adapter.py" "$PEERS/scenes/$s.json" --spp 1 --threads 1 --seed 1 \
-      --out "$W/$s-conv" --timing "$W/$s-conv.json" --glint "$1" >/dev/null 2>&1
-  depth=$(python3 -c "import json,sys; print(int(json.load(open(sys.argv[1]))['integrator']['max_depth']))" "$PEERS/scenes/$s.json")
+  peers_scene "$s" "$1" "$W"
   for b in "$@"; do
-    n=$(valgrind --tool=cachegrind --cache-sim=no --cachegrind-out-file=/dev/null "$b" render "$W/$s-conv.xml" \
-          --integrator path --spp 64 --threads 1 --seed 3 --max-depth "$depth" --width 32 --height 32 \
+    n=$(valgrind --tool=cachegrind --cache-sim=no --cachegrind-out-file=/dev/null "$b" render "$XML" \
+          --integrator path --spp 64 --threads 1 --seed 3 --max-depth "$DEPTH" --width 32 --height 32 \
           --filter box -o "$W/$s-$(basename "$b").pfm" 2>&1 | sed -nE 's/.*I +refs: +([0-9,]+).*/\1/p' | tr -d ,)
     echo "$s $(basename "$b"): $n instructions, $((n / 65536)) per path"
   done

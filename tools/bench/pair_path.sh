@@ -14,23 +14,19 @@ while getopts "r:s:t:" o; do case $o in r) R=$OPTARG ;; s) SPP=$OPTARG ;; t) TH=
 shift $((OPTIND - 1))
 [ $# -ge 2 ] || { echo "usage: PEERS=DIR $0 [-r ROUNDS] [-s SPP] [-t THREADS] GLINT GLINT [...]" >&2; exit 2; }
 : "${PEERS:?set PEERS to a copy of ../shared/peers}"
-HERE=$(cd "$(dirname "$0")/.." && pwd)
+# shellcheck source=peers_scene.sh
+. "$(dirname "$0")/peers_scene.sh"
 SCENES=${SCENES:-"cornell seed-spheres many-spheres"}
 W=$(mktemp -d)
 trap 'rm -rf "$W"' EXIT
 for s in $SCENES; do
-  # The adapter writes the glint scene file and prints the command line it runs.
-  python3 "$HERE/peers/glint_adapter.py" "$PEERS/scenes/$s.json" --spp 1 --threads 1 --seed 1 \
-      --out "$W/$s-conv" --timing "$W/$s-conv.json" --glint "$1" >/dev/null 2>&1
-  xml=$W/$s-conv.xml
-  [ -f "$xml" ] || { echo "the adapter wrote no $xml" >&2; exit 1; }
-  depth=$(python3 -c "import json,sys; print(int(json.load(open(sys.argv[1]))['integrator']['max_depth']))" "$PEERS/scenes/$s.json")
+  peers_scene "$s" "$1" "$W"
   declare -A res=()
   for _ in $(seq "$R"); do
     for b in "$@"; do
       n=$(basename "$b")
-      /usr/bin/time -f %U -o "$W/t" "$b" render "$xml" --integrator path --spp "$SPP" --threads "$TH" \
-          --seed 1 --max-depth "$depth" --filter box -o "$W/$s-$n.pfm" >/dev/null 2>&1
+      /usr/bin/time -f %U -o "$W/t" "$b" render "$XML" --integrator path --spp "$SPP" --threads "$TH" \
+          --seed 1 --max-depth "$DEPTH" --filter box -o "$W/$s-$n.pfm" >/dev/null 2>&1
       res[$b]="${res[$b]:-} $(cat "$W/t")"
     done
   done
