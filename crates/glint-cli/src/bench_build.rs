@@ -179,6 +179,7 @@ fn report(a: &BuildArgs, input: &Input, mesh: &Mesh, t: &Timing) {
                 "triangles_per_cpu_second": per_cpu,
                 "nodes": s.nodes, "leaves": s.leaves, "max_depth": s.max_depth,
                 "max_leaf_size": s.max_leaf_size, "sah_cost": s.sah_cost,
+                "block_sah_cost": s.block_sah_cost, "leaf_block": s.leaf_block,
                 "wide_nodes": mesh.bvh().wide().nodes().len(),
             })
         );
@@ -200,13 +201,13 @@ fn report(a: &BuildArgs, input: &Input, mesh: &Mesh, t: &Timing) {
         rate / 1e6 / t.threads as f64,
     );
     println!(
-        "  tree: {} binary nodes, {} leaves, {} 8-wide nodes, max depth {}, max leaf {}, SAH cost {:.4}",
+        "  tree: {} binary nodes, {} leaves, {} 8-wide nodes, max depth {}, max leaf {}, {}",
         s.nodes,
         s.leaves,
         mesh.bvh().wide().nodes().len(),
         s.max_depth,
         s.max_leaf_size,
-        s.sah_cost
+        s.sah_summary(4)
     );
 }
 

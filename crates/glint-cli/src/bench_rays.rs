@@ -266,13 +266,13 @@ fn build_scene(a: &RaysArgs, data: &SceneData, threads: &[usize]) -> Result<Buil
 fn report_build(b: &BuildPhase, build_reps: usize, say: &dyn Fn(String)) {
     if let Built::Mesh(info) = &b.built {
         say(format!(
-            "mesh: {}; its BVH: {} nodes, {} leaves, max depth {}, max leaf {}, SAH cost {:.2}; {:.2} MB with the mesh",
+            "mesh: {}; its BVH: {} nodes, {} leaves, max depth {}, max leaf {}, {}; {:.2} MB with the mesh",
             info.report,
             info.bvh.nodes,
             info.bvh.leaves,
             info.bvh.max_depth,
             info.bvh.max_leaf_size,
-            info.bvh.sah_cost,
+            info.bvh.sah_summary(2),
             info.bytes as f64 / 1e6
         ));
     }
@@ -291,13 +291,13 @@ fn report_build(b: &BuildPhase, build_reps: usize, say: &dyn Fn(String)) {
         // plus the meshes with their own BVHs.
         let memory = b.scene.memory();
         say(format!(
-            "scene bvh: {} nodes, {} leaves, max depth {}, max leaf {}, SAH cost {:.2}; acceleration memory {:.2} MB \
+            "scene bvh: {} nodes, {} leaves, max depth {}, max leaf {}, {}; acceleration memory {:.2} MB \
              (scene BVH {:.2} MB + meshes {:.2} MB)",
             s.nodes,
             s.leaves,
             s.max_depth,
             s.max_leaf_size,
-            s.sah_cost,
+            s.sah_summary(2),
             (memory.accel + memory.meshes) as f64 / 1e6,
             memory.accel as f64 / 1e6,
             memory.meshes as f64 / 1e6
@@ -434,7 +434,8 @@ fn json_report(
     });
     if let Some(s) = &b.scene.accel_stats() {
         v["bvh"] = json!({"nodes": s.nodes, "leaves": s.leaves, "max_depth": s.max_depth,
-            "max_leaf_size": s.max_leaf_size, "sah_cost": s.sah_cost, "unbounded": s.unbounded});
+            "max_leaf_size": s.max_leaf_size, "sah_cost": s.sah_cost, "block_sah_cost": s.block_sah_cost,
+            "leaf_block": s.leaf_block, "unbounded": s.unbounded});
     }
     if let Built::Mesh(info) = &b.built {
         let r = &info.report;
@@ -443,7 +444,8 @@ fn json_report(
             "triangles_kept": r.triangles_kept, "degenerate": r.degenerate,
             "non_finite": r.non_finite, "bad_index": r.bad_index,
             "bvh": {"nodes": bv.nodes, "leaves": bv.leaves, "max_depth": bv.max_depth,
-                "max_leaf_size": bv.max_leaf_size, "sah_cost": bv.sah_cost}});
+                "max_leaf_size": bv.max_leaf_size, "sah_cost": bv.sah_cost,
+                "block_sah_cost": bv.block_sah_cost, "leaf_block": bv.leaf_block}});
     }
     if let Some((stride, w, mesh)) = work {
         v["work_per_ray"] = w.json(*stride);

@@ -112,6 +112,7 @@ fn print_json(sf: &SceneFile, f: &Facts) {
         "bvh": f.stats.map(|s| json!({
             "primitives": s.primitives, "unbounded": s.unbounded, "nodes": s.nodes, "leaves": s.leaves,
             "max_depth": s.max_depth, "max_leaf_size": s.max_leaf_size, "sah_cost": s.sah_cost,
+            "block_sah_cost": s.block_sah_cost, "leaf_block": s.leaf_block,
         })),
         "image": [sf.camera.width, sf.camera.height],
         "cameras": sf.cameras.iter().map(|c| json!({
@@ -180,8 +181,14 @@ fn print_text(sf: &SceneFile, f: &Facts, name: &str) {
     }
     if let Some(s) = stats {
         println!(
-            "top BVH     {} primitives (+{} unbounded), {} nodes, {} leaves, depth {}, largest leaf {}, SAH cost {:.2}",
-            s.primitives, s.unbounded, s.nodes, s.leaves, s.max_depth, s.max_leaf_size, s.sah_cost
+            "top BVH     {} primitives (+{} unbounded), {} nodes, {} leaves, depth {}, largest leaf {}, {}",
+            s.primitives,
+            s.unbounded,
+            s.nodes,
+            s.leaves,
+            s.max_depth,
+            s.max_leaf_size,
+            s.sah_summary(2)
         );
     }
     println!("build       {build_seconds:.4} s (top-level BVH, median of 3)");

@@ -176,17 +176,19 @@ impl SceneBvh {
         }
         let timed = entry_windows.iter().any(Option::is_some);
         let mut windows = Vec::new();
-        // Spheres are tested four at once, so nodes of up to 4 become leaves (one block).
+        // Spheres are tested four at once, so nodes of up to 4 become leaves (one block), and
+        // the SAH costs a leaf in blocks (`build_blocks`).
         // Any other object (a mesh, an instance, a quad) costs a call and often a tree of its
         // own: each gets a leaf of its own.
         let alone: Vec<bool> = ids
             .iter()
             .map(|&i| !matches!(objects[i as usize].shape, Shape::Sphere(_)))
             .collect();
-        let mut bvh = Bvh::build_with(
+        let mut bvh = Bvh::build_blocks(
             &boxes,
             crate::accel::PARALLEL_THRESHOLD,
             crate::accel::MIN_SPLIT_PRIMS,
+            crate::accel::LEAF_BLOCK,
             &alone,
         );
         bvh.drop_binary_nodes();

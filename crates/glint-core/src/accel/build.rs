@@ -220,7 +220,15 @@ fn scaled_half_area(b: &Aabb, s: f32) -> f32 {
 /// is the one a sweep over all bins would keep (it keeps a cost only when strictly lower),
 /// so the split is the same as a full sweep's, at a fraction of the work for the many small
 /// nodes, where most bins are empty.
-fn sweep(bins: &Bins, plan: Plan, n: usize, bounds: &Aabb) -> Option<Split> {
+/// The SAH's intersection cost of `n` primitives tested `block` at a time, in units of
+/// [`COST_INTERSECT`]: one test per block, as the traversal runs them (a leaf of 5
+/// triangles costs two 4-wide tests, one of 4 a single test).
+#[inline(always)]
+fn block_tests(n: u32, block: u32) -> f32 {
+    n.div_ceil(block) as f32
+}
+
+fn sweep(bins: &Bins, plan: Plan, n: usize, block: u32, bounds: &Aabb) -> Option<Split> {
     let mut occupied = [0u8; BINS];
     let mut m = 0;
     for (i, b) in bins.iter().enumerate() {
@@ -240,7 +248,7 @@ fn sweep(bins: &Bins, plan: Plan, n: usize, bounds: &Aabb) -> Option<Split> {
     let mut acc = Bin::EMPTY;
     for k in (1..m).rev() {
         acc.merge(&bins[occupied[k] as usize]);
-        right_cost[k] = scaled_half_area(&acc.bounds, s) * acc.count as f32;
+        right_cost[k] = scaled_half_area(&acc.bounds, s) * block_tests(acc.count, block);
     }
     // From the left; candidate k puts occupied bins ..=k on the left.
     let (mut best_cost, mut best_k) = (f32::INFINITY, usize::MAX);
@@ -248,7 +256,7 @@ fn sweep(bins: &Bins, plan: Plan, n: usize, bounds: &Aabb) -> Option<Split> {
     let mut left = Bin::EMPTY;
     for k in 0..m - 1 {
         acc.merge(&bins[occupied[k] as usize]);
-        let cost = scaled_half_area(&acc.bounds, s) * acc.count as f32 + right_cost[k + 1];
+        let cost = scaled_half_area(&acc.bounds, s) * block_tests(acc.count, block) + right_cost[k + 1];
         if cost < best_cost {
             (best_cost, best_k, left) = (cost, k, acc);
         }
@@ -261,7 +269,7 @@ fn sweep(bins: &Bins, plan: Plan, n: usize, bounds: &Aabb) -> Option<Split> {
         right.merge(&bins[i as usize]);
     }
     let area = scaled_half_area(bounds, s) as f64;
-    let leaf_cost = COST_INTERSECT * n as f64 * area;
+    let leaf_cost = COST_INTERSECT * block_tests(n as u32, block) as f64 * area;
     let split_cost = COST_TRAVERSAL * area + COST_INTERSECT * best_cost as f64;
     Some(Split {
         plan,
@@ -349,6 +357,9 @@ struct Params {
     parallel_threshold: usize,
     /// Nodes of at most this many primitives are leaves without asking the SAH.
     min_split: usize,
+    /// The SAH costs a leaf by its tests of this many primitives at once (see
+    /// [`block_tests`]): 4 for triangles and spheres, 1 for one-at-a-time tests.
+    block: u32,
     /// Whether some primitives are marked to be leaves of their own: nodes that hold one
     /// split even where the SAH or `min_split` would make them leaves.
     any_alone: bool,
@@ -395,8 +406,8 @@ fn choose_split(params: &Params, t: &Task) -> Option<Split> {
     // one point can shrink them much; a leaf is the safe answer.
     let plan = Plan::of(&t.centroids)?;
     let split = match t.bins {
-        Some(bins) => sweep(bins, plan, n, &t.bounds),
-        None => sweep(&bin_all(t.prims, &plan), plan, n, &t.bounds),
+        Some(bins) => sweep(bins, plan, n, params.block, &t.bounds),
+        None => sweep(&bin_all(t.prims, &plan), plan, n, params.block, &t.bounds),
     }?;
     if split.relative_cost >= 1.0 && !must_split {
         return None;
@@ -576,7 +587,12 @@ impl BuildInput {
 /// position of the reordered primitive array, the index of its box. See
 /// [`super::Bvh::build_with`] for the parameters. Panics on a box that is not finite with
 /// min <= max, or on more than 2^30 boxes.
-pub(super) fn build(input: BuildInput, parallel_threshold: usize, min_split: usize) -> (Vec<BvhNode>, Vec<u32>) {
+pub(super) fn build(
+    input: BuildInput,
+    parallel_threshold: usize,
+    min_split: usize,
+    block: usize,
+) -> (Vec<BvhNode>, Vec<u32>) {
     assert!(input.valid, "Bvh::build needs finite boxes with min <= max");
     assert!(
         input.prims.len() < INDEX_TAG as usize && !input.index_overflow,
@@ -595,6 +611,7 @@ pub(super) fn build(input: BuildInput, parallel_threshold: usize, min_split: usi
     let params = Params {
         parallel_threshold: parallel_threshold.max(2),
         min_split: min_split.max(1),
+        block: block.clamp(1, 64) as u32,
         any_alone,
     };
     // A binary tree over n primitives has at most 2 n - 1 nodes; the capacity is only
@@ -626,13 +643,14 @@ pub(super) fn build_boxes(
     boxes: &[(Vec3, Vec3)],
     parallel_threshold: usize,
     min_split: usize,
+    block: usize,
     alone: &[bool],
 ) -> (Vec<BvhNode>, Vec<u32>) {
     let mut input = BuildInput::with_capacity(boxes.len());
     for (i, &(min, max)) in boxes.iter().enumerate() {
         input.push(min, max, alone.get(i).copied().unwrap_or(false));
     }
-    build(input, parallel_threshold, min_split)
+    build(input, parallel_threshold, min_split, block)
 }
 
 #[cfg(test)]
@@ -648,7 +666,7 @@ mod tests {
     mod reference {
         use super::super::*;
 
-        fn find_split(prims: &[BuildPrim], bounds: &Aabb, centroids: &Aabb) -> Option<Split> {
+        fn find_split(prims: &[BuildPrim], block: u32, bounds: &Aabb, centroids: &Aabb) -> Option<Split> {
             let n = prims.len();
             let plan = Plan::of(centroids)?;
             let bins = bin_all(prims, &plan);
@@ -658,7 +676,7 @@ mod tests {
             let mut acc = Bin::EMPTY;
             for i in (1..BINS).rev() {
                 acc.merge(&bins[i]);
-                right_cost[i] = scaled_half_area(&acc.bounds, s) * acc.count as f32;
+                right_cost[i] = scaled_half_area(&acc.bounds, s) * block_tests(acc.count, block);
             }
             let mut best = (f32::INFINITY, 0usize);
             let mut acc = Bin::EMPTY;
@@ -668,7 +686,7 @@ mod tests {
                 if n_left == 0 || n_left == n {
                     continue;
                 }
-                let cost = scaled_half_area(&acc.bounds, s) * n_left as f32 + right_cost[i];
+                let cost = scaled_half_area(&acc.bounds, s) * block_tests(n_left as u32, block) + right_cost[i];
                 if cost < best.0 {
                     best = (cost, i);
                 }
@@ -681,7 +699,7 @@ mod tests {
             bins[..bin].iter().for_each(|b| left.merge(b));
             bins[bin..].iter().for_each(|b| right.merge(b));
             let area = scaled_half_area(bounds, s) as f64;
-            let leaf_cost = COST_INTERSECT * n as f64 * area;
+            let leaf_cost = COST_INTERSECT * block_tests(n as u32, block) as f64 * area;
             let split_cost = COST_TRAVERSAL * area + COST_INTERSECT * best.0 as f64;
             Some(Split {
                 plan,
@@ -730,7 +748,7 @@ mod tests {
             if n <= params.min_split && !must_split {
                 return;
             }
-            let Some(split) = find_split(prims, &bounds, &centroids) else {
+            let Some(split) = find_split(prims, params.block, &bounds, &centroids) else {
                 return;
             };
             if split.relative_cost >= 1.0 && !must_split {
@@ -786,7 +804,12 @@ mod tests {
             out
         }
 
-        pub fn build(boxes: &[(Vec3, Vec3)], min_split: usize, alone: &[bool]) -> (Vec<BvhNode>, Vec<u32>) {
+        pub fn build(
+            boxes: &[(Vec3, Vec3)],
+            min_split: usize,
+            block: usize,
+            alone: &[bool],
+        ) -> (Vec<BvhNode>, Vec<u32>) {
             let mut prims: Vec<BuildPrim> = Vec::new();
             let (mut bounds, mut centroids) = (Aabb::EMPTY, Aabb::EMPTY);
             for (i, &(min, max)) in boxes.iter().enumerate() {
@@ -798,6 +821,7 @@ mod tests {
             let params = Params {
                 parallel_threshold: usize::MAX,
                 min_split: min_split.max(1),
+                block: block as u32,
                 any_alone: alone.contains(&true),
             };
             let mut slots = vec![BvhNode::ZERO; 2 * prims.len() - 1];
@@ -861,7 +885,7 @@ mod tests {
     }
 
     /// The SAH cost by its definition, recursively: independent of the statistics' loop.
-    fn sah(nodes: &[BvhNode], i: usize, root_area: f64) -> f64 {
+    fn sah(nodes: &[BvhNode], i: usize, root_area: f64, block: u32) -> f64 {
         let n = &nodes[i];
         let b = Aabb {
             min: Vec3A::from(n.min),
@@ -869,10 +893,10 @@ mod tests {
         };
         let rel = b.half_area() / root_area;
         if n.is_leaf() {
-            COST_INTERSECT * n.count as f64 * rel
+            COST_INTERSECT * n.count.div_ceil(block) as f64 * rel
         } else {
             let l = n.left_first as usize;
-            COST_TRAVERSAL * rel + sah(nodes, l, root_area) + sah(nodes, l + 1, root_area)
+            COST_TRAVERSAL * rel + sah(nodes, l, root_area, block) + sah(nodes, l + 1, root_area, block)
         }
     }
 
@@ -880,11 +904,12 @@ mod tests {
         threads: usize,
         boxes: &[(Vec3, Vec3)],
         min_split: usize,
+        block: usize,
         alone: &[bool],
     ) -> (Vec<BvhNode>, Vec<u32>) {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         // A low threshold, so that small inputs take the parallel path too.
-        pool.install(|| build_boxes(boxes, 64, min_split, alone))
+        pool.install(|| build_boxes(boxes, 64, min_split, block, alone))
     }
 
     proptest! {
@@ -894,21 +919,24 @@ mod tests {
         fn same_tree_as_the_reference_builder_valid_and_thread_independent(
             raw in prop::collection::vec((-50.0f32..50.0, -50.0f32..50.0, -5.0f32..5.0, 0.0f32..3.0), 1..3000),
             min_split in 1usize..6,
+            block in prop::sample::select(vec![1usize, 2, 4]),
             alone_every in 0usize..40,
         ) {
             let boxes = boxes_from(&raw);
             let alone: Vec<bool> = (0..boxes.len()).map(|i| alone_every > 0 && i % alone_every == 0).collect();
-            let expected = reference::build(&boxes, min_split, &alone);
-            let one = build_in_pool(1, &boxes, min_split, &alone);
-            let two = build_in_pool(2, &boxes, min_split, &alone);
+            let expected = reference::build(&boxes, min_split, block, &alone);
+            let one = build_in_pool(1, &boxes, min_split, block, &alone);
+            let two = build_in_pool(2, &boxes, min_split, block, &alone);
             prop_assert!(one == expected, "the tree differs from the reference builder's");
             prop_assert!(two == expected, "the tree depends on the thread count");
             check_tree(&one.0, &one.1, &boxes);
-            let stats = compute_stats(&one.0, boxes.len());
+            let stats = compute_stats(&one.0, boxes.len(), block);
             let root_area = Aabb { min: Vec3A::from(one.0[0].min), max: Vec3A::from(one.0[0].max) }.half_area();
             if root_area > 0.0 {
-                let direct = sah(&one.0, 0, root_area);
+                let direct = sah(&one.0, 0, root_area, 1);
                 prop_assert!((stats.sah_cost - direct).abs() <= 1e-9 * direct.max(1.0), "{} vs {direct}", stats.sah_cost);
+                let direct = sah(&one.0, 0, root_area, block as u32);
+                prop_assert!((stats.block_sah_cost - direct).abs() <= 1e-9 * direct.max(1.0), "{} vs {direct}", stats.block_sah_cost);
             }
         }
     }
@@ -925,7 +953,7 @@ mod tests {
                 .collect();
             let boxes = boxes_from(&raw);
             assert!(
-                build_in_pool(1, &boxes, 4, &[]) == reference::build(&boxes, 4, &[]),
+                build_in_pool(1, &boxes, 4, 4, &[]) == reference::build(&boxes, 4, 4, &[]),
                 "n {n}"
             );
         }

@@ -12,7 +12,10 @@
 //! **Builder.** Top-down binned SAH (Wald 2007): the centroids of a node's primitives are
 //! binned into [`BINS`] equal bins along the longest axis of their bounds, and the split
 //! between two bins with the lowest surface area heuristic cost is taken when it is cheaper
-//! than a leaf, with the costs [`COST_TRAVERSAL`] and [`COST_INTERSECT`]. A node becomes a
+//! than a leaf, with the costs [`COST_TRAVERSAL`] and [`COST_INTERSECT`]; where the
+//! traversal tests primitives in blocks (a mesh's triangles and the scene's spheres, four
+//! at once: [`LEAF_BLOCK`]) the cost of a leaf is one test per block, not per primitive
+//! (Embree's builders do the same), which makes leaves that fill their blocks. A node becomes a
 //! leaf when it has at most `min_split` primitives ([`MIN_SPLIT_PRIMS`] by default), when
 //! the SAH says splitting does not pay, when all its centroids coincide (nothing to bin),
 //! or at depth [`MAX_DEPTH`] (which bounds the traversal stack); a mesh of at most
@@ -69,6 +72,11 @@ pub const MIN_SPLIT_PRIMS: usize = 4;
 /// than the blocks it would skip. The scene's tree has tested the mesh's box already, and
 /// many scenes are built of such meshes (the boxes of a Cornell box, a glTF file's parts).
 pub const SMALL_TREE_PRIMS: usize = 16;
+/// Triangles (a mesh's `Tri4`) and spheres (the scene's `Sphere4`) are tested in blocks of
+/// this many, one SIMD lane each: the SAH of their trees counts a leaf's cost in blocks
+/// ([`Bvh::build_blocks`]), as Embree's builders do, so that a leaf of 5 costs what two full
+/// blocks cost and a leaf of 4 what one does.
+pub const LEAF_BLOCK: usize = 4;
 /// Maximum depth of a leaf (the root has depth 0); also the traversal stack size.
 pub const MAX_DEPTH: usize = 64;
 /// SAH cost of visiting an interior node (two box tests), relative to [`COST_INTERSECT`].
@@ -237,8 +245,27 @@ impl Bvh {
     /// leaves without asking the SAH (at least 1); primitives `i` with `alone[i]` (an empty
     /// slice: none) are split off into leaves of their own wherever their centroids differ
     /// from their neighbours'.
+    /// The SAH costs a leaf by its primitive count (one test each); for primitives tested
+    /// in blocks, see [`Bvh::build_blocks`].
     pub fn build_with(boxes: &[(Vec3, Vec3)], parallel_threshold: usize, min_split: usize, alone: &[bool]) -> Bvh {
-        Bvh::from_parts(build::build_boxes(boxes, parallel_threshold, min_split, alone))
+        Bvh::build_blocks(boxes, parallel_threshold, min_split, 1, alone)
+    }
+
+    /// [`Bvh::build_with`] for primitives tested `block` at a time (the traversal's blocks
+    /// of [`LEAF_BLOCK`] spheres or triangles): the SAH costs a leaf of n primitives
+    /// ceil(n / block) tests, so it prefers leaves that fill their blocks.
+    pub fn build_blocks(
+        boxes: &[(Vec3, Vec3)],
+        parallel_threshold: usize,
+        min_split: usize,
+        block: usize,
+        alone: &[bool],
+    ) -> Bvh {
+        let block = block.clamp(1, 64);
+        Bvh::from_parts(
+            build::build_boxes(boxes, parallel_threshold, min_split, block, alone),
+            block,
+        )
     }
 
     /// [`Bvh::build`] over boxes collected in a [`build::BuildInput`].
@@ -248,15 +275,18 @@ impl Bvh {
         } else {
             MIN_SPLIT_PRIMS
         };
-        Bvh::from_parts(build::build(input, PARALLEL_THRESHOLD, min_split))
+        Bvh::from_parts(
+            build::build(input, PARALLEL_THRESHOLD, min_split, LEAF_BLOCK),
+            LEAF_BLOCK,
+        )
     }
 
     /// The tree around a built binary tree: statistics and the 8-wide collapse.
-    fn from_parts((nodes, indices): (Vec<BvhNode>, Vec<u32>)) -> Bvh {
+    fn from_parts((nodes, indices): (Vec<BvhNode>, Vec<u32>), block: usize) -> Bvh {
         if nodes.is_empty() {
             return Bvh::default();
         }
-        let stats = compute_stats(&nodes, indices.len());
+        let stats = compute_stats(&nodes, indices.len(), block);
         let wide = crate::accel::bvh8::Bvh8::from_binary(&nodes);
         let root = nodes.first().copied();
         Bvh {

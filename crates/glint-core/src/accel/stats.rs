@@ -8,7 +8,10 @@ use glam::Vec3A;
 /// Shape of a built tree. `sah_cost` is the expected cost of a ray that hits the root box,
 /// in units of [`COST_INTERSECT`]: the sum over interior nodes of [`COST_TRAVERSAL`] and
 /// over leaves of [`COST_INTERSECT`] times their primitive count, each weighted by the
-/// node's surface area relative to the root's.
+/// node's surface area relative to the root's. `block_sah_cost` is the same sum with each
+/// leaf costed by its tests of `leaf_block` primitives at once (a leaf of n costs
+/// ceil(n / leaf_block)): the cost the builder minimised, equal to `sah_cost` for a tree
+/// built for one-at-a-time tests.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct BvhStats {
     /// Primitives in the tree.
@@ -22,6 +25,9 @@ pub struct BvhStats {
     pub max_depth: usize,
     pub max_leaf_size: usize,
     pub sah_cost: f64,
+    /// Primitives tested at once in a leaf, as the builder costed them (1 or 4).
+    pub leaf_block: usize,
+    pub block_sah_cost: f64,
 }
 
 impl BvhStats {
@@ -31,7 +37,20 @@ impl BvhStats {
     /// such tree, such as a copy of a built one laid out for another traversal or a tree
     /// from another builder (to compare SAH costs). Panics on a child index out of range.
     pub fn of_nodes(nodes: &[BvhNode], primitives: usize) -> BvhStats {
-        compute_stats(nodes, primitives)
+        compute_stats(nodes, primitives, 1)
+    }
+
+    /// "SAH cost C" for a print-out, with "(B in blocks of K)" where leaves were costed in
+    /// blocks; `digits` after the point.
+    pub fn sah_summary(&self, digits: usize) -> String {
+        if self.leaf_block > 1 {
+            format!(
+                "SAH cost {:.digits$} ({:.digits$} in blocks of {})",
+                self.sah_cost, self.block_sah_cost, self.leaf_block
+            )
+        } else {
+            format!("SAH cost {:.digits$}", self.sah_cost)
+        }
     }
 }
 
@@ -89,10 +108,12 @@ impl TraversalCounter for TraversalStats {
     }
 }
 
-pub(super) fn compute_stats(nodes: &[BvhNode], primitives: usize) -> BvhStats {
+pub(super) fn compute_stats(nodes: &[BvhNode], primitives: usize, leaf_block: usize) -> BvhStats {
+    let leaf_block = leaf_block.max(1);
     let mut s = BvhStats {
         primitives,
         nodes: nodes.len(),
+        leaf_block,
         ..BvhStats::default()
     };
     let Some(root) = nodes.first() else {
@@ -115,8 +136,10 @@ pub(super) fn compute_stats(nodes: &[BvhNode], primitives: usize) -> BvhStats {
             s.max_depth = s.max_depth.max(depth);
             s.max_leaf_size = s.max_leaf_size.max(n.count as usize);
             s.sah_cost += COST_INTERSECT * n.count as f64 * rel;
+            s.block_sah_cost += COST_INTERSECT * (n.count as usize).div_ceil(leaf_block) as f64 * rel;
         } else {
             s.sah_cost += COST_TRAVERSAL * rel;
+            s.block_sah_cost += COST_TRAVERSAL * rel;
             stack.push((n.left_first as usize, depth + 1));
             stack.push((n.left_first as usize + 1, depth + 1));
         }
