@@ -600,8 +600,13 @@ mod tests {
         assert!(max_depth <= MAX_DEPTH);
         let s = bvh.stats();
         assert_eq!(
-            BvhStats::of_nodes(nodes, boxes.len()),
+            compute_stats(nodes, boxes.len(), s.leaf_block),
             s,
+            "the statistics of the same nodes"
+        );
+        assert_eq!(
+            BvhStats::of_nodes(nodes, boxes.len()).sah_cost,
+            s.sah_cost,
             "the public statistics of the same nodes"
         );
         assert_eq!(s.nodes, nodes.len());
@@ -609,6 +614,59 @@ mod tests {
         assert_eq!(s.max_depth, max_depth);
         assert_eq!(s.primitives, boxes.len());
         assert!(s.sah_cost.is_finite() && s.sah_cost > 0.0);
+    }
+
+    /// The boxes of the triangles of a wavy grid of `n` x `n` quads (a displaced-mesh-like
+    /// surface: coherent, like the meshes the block cost is for).
+    fn wavy_grid_boxes(n: usize) -> Vec<(Vec3, Vec3)> {
+        let p = |i: usize, j: usize| {
+            let (x, z) = (i as f32 / n as f32, j as f32 / n as f32);
+            Vec3::new(x, 0.1 * (9.0 * x).sin() * (7.0 * z).cos(), z)
+        };
+        let mut boxes = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                for t in [
+                    [p(i, j), p(i + 1, j), p(i, j + 1)],
+                    [p(i + 1, j), p(i + 1, j + 1), p(i, j + 1)],
+                ] {
+                    boxes.push((t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2])));
+                }
+            }
+        }
+        boxes
+    }
+
+    #[test]
+    fn block_costs_make_fuller_leaves_and_a_cheaper_tree_by_blocks() {
+        let boxes = wavy_grid_boxes(60);
+        let per_prim = Bvh::build_blocks(&boxes, usize::MAX, MIN_SPLIT_PRIMS, 1, &[]);
+        let blocks = Bvh::build_blocks(&boxes, usize::MAX, MIN_SPLIT_PRIMS, LEAF_BLOCK, &[]);
+        check_structure(&blocks, &boxes);
+        let (a, b) = (per_prim.stats(), blocks.stats());
+        assert_eq!((a.leaf_block, b.leaf_block), (1, LEAF_BLOCK));
+        assert_eq!(a.sah_cost, a.block_sah_cost, "one at a time: both costs agree");
+        // The per-primitive tree costed the way the traversal runs it (blocks of four).
+        let a_in_blocks = compute_stats(per_prim.nodes(), boxes.len(), LEAF_BLOCK).block_sah_cost;
+        assert!(
+            b.block_sah_cost < a_in_blocks,
+            "block SAH {} against the per-primitive tree's {a_in_blocks}",
+            b.block_sah_cost
+        );
+        // Fewer, fuller leaves.
+        assert!(b.leaves * 4 < a.leaves * 3, "{} leaves against {}", b.leaves, a.leaves);
+        let lanes_used = |bvh: &Bvh| {
+            let (mut used, mut lanes) = (0, 0);
+            bvh.wide().for_each_leaf(|_, count| {
+                used += count as usize;
+                lanes += (count as usize).div_ceil(LEAF_BLOCK) * LEAF_BLOCK;
+            });
+            used as f64 / lanes as f64
+        };
+        let (ua, ub) = (lanes_used(&per_prim), lanes_used(&blocks));
+        assert!(ub > ua, "lanes used {ub} against {ua}");
+        // Block size 1 is the per-primitive builder, node for node.
+        assert!(Bvh::build_with(&boxes, usize::MAX, MIN_SPLIT_PRIMS, &[]).nodes() == per_prim.nodes());
     }
 
     #[test]
