@@ -166,6 +166,10 @@ pub struct FlatScene {
     /// sampling tables; rough plastics' coat tables; images (each once) and texture
     /// descriptors; meshes' vertex colours; textured emitters' corner uvs.
     pub data: Vec<u32>,
+    /// The images in `data`, in the order stored (each once): their layouts and sizes, for
+    /// the tests.
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub images: Vec<StoredImage>,
 }
 
 impl FlatScene {
@@ -237,6 +241,7 @@ impl FlatScene {
         placeholder(&mut materials, GpuMaterial::zeroed());
         let mut emtris = emtris;
         placeholder(&mut emtris, GpuEmTri::zeroed());
+        let images = data.stored;
         let mut data = data.words;
         placeholder(&mut data, 0);
         Ok(FlatScene {
@@ -253,6 +258,7 @@ impl FlatScene {
             picks,
             sky,
             data,
+            images,
         })
     }
 }
@@ -263,6 +269,75 @@ impl FlatScene {
 struct Data {
     words: Vec<u32>,
     images: HashMap<*const ImageTexture, u32>,
+    stored: Vec<StoredImage>,
+}
+
+/// An image's header in [`FlatScene::data`]: width, height, wrap along u, wrap along v,
+/// layout.
+pub const IMAGE_HEADER: u32 = 5;
+/// Image layout: RGBA f32 texels, 4 words each (images with more than 256 distinct values
+/// in a channel: HDR, 16-bit).
+pub const IMAGE_F32: u32 = 0;
+/// Image layout: a palette of 4 x 256 f32 words, then one word per texel of four 8-bit
+/// indices (channel c's in byte c).
+pub const IMAGE_PALETTE: u32 = 1;
+/// A palettised image's palette: 256 words per channel.
+pub const PALETTE_WORDS: usize = 4 * 256;
+
+/// An image as stored in [`FlatScene::data`] (for tests and sizes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StoredImage {
+    /// Its header's offset in `data`.
+    pub at: u32,
+    pub width: u32,
+    pub height: u32,
+    /// [`IMAGE_PALETTE`] (else [`IMAGE_F32`]).
+    pub palettised: bool,
+    /// Words in `data`, header included.
+    pub words: u32,
+}
+
+/// `texels` as a palette ([`PALETTE_WORDS`] words: channel c's distinct values, by bit
+/// pattern, ascending, at 256 c; unused entries 0) and one word of indices per texel (channel
+/// c's in byte c), or `None` when a channel has more than 256 distinct values. Distinct by
+/// bit pattern, so -0.0 and 0.0 are two entries and every texel decodes to its own bits.
+fn palettise(texels: &[[f32; 4]]) -> Option<(Vec<u32>, Vec<u32>)> {
+    let mut palette = vec![0u32; PALETTE_WORDS];
+    let mut index: Vec<HashMap<u32, u32>> = Vec::with_capacity(4);
+    for c in 0..4 {
+        let mut seen = std::collections::HashSet::new();
+        let mut last = None;
+        for t in texels {
+            let bits = t[c].to_bits();
+            // Neighbouring texels often repeat a value: skip the hash then.
+            if last != Some(bits) {
+                last = Some(bits);
+                if seen.insert(bits) && seen.len() > 256 {
+                    return None;
+                }
+            }
+        }
+        let mut values: Vec<u32> = seen.into_iter().collect();
+        values.sort_unstable();
+        palette[256 * c..256 * c + values.len()].copy_from_slice(&values);
+        index.push(values.iter().enumerate().map(|(i, &b)| (b, i as u32)).collect());
+    }
+    let mut last = [None; 4];
+    let mut byte = [0u32; 4];
+    let indices = texels
+        .iter()
+        .map(|t| {
+            (0..4).fold(0, |word, c| {
+                let bits = t[c].to_bits();
+                if last[c] != Some(bits) {
+                    last[c] = Some(bits);
+                    byte[c] = index[c][&bits];
+                }
+                word | byte[c] << (8 * c)
+            })
+        })
+        .collect();
+    Some((palette, indices))
 }
 
 impl Data {
@@ -274,8 +349,13 @@ impl Data {
         self.words.extend([v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]);
     }
 
-    /// Where `image` is: width, height, the wraps along u and v (0 repeat, 1 clamp,
-    /// 2 mirror), then its texels' RGBA floats, row 0 the top (path.wgsl, image_texel).
+    /// Where `image` is: [`IMAGE_HEADER`] words (width, height, the wraps along u and v: 0
+    /// repeat, 1 clamp, 2 mirror; the layout, [`IMAGE_F32`] or [`IMAGE_PALETTE`]), then its
+    /// texels, row 0 the top (path.wgsl, image_texel). Palettised when every channel has at
+    /// most 256 distinct values (any 8-bit source image): [`PALETTE_WORDS`] words of palette
+    /// (channel c's entry k at word 256 c + k, the CPU's floats as their bits), then one word
+    /// per texel, channel c's index in its byte c; else the RGBA floats themselves, 4 words a
+    /// texel. Either way the kernel reads the CPU's texels bit for bit.
     fn image(&mut self, image: &Arc<ImageTexture>) -> u32 {
         if let Some(&at) = self.images.get(&Arc::as_ptr(image)) {
             return at;
@@ -286,10 +366,26 @@ impl Data {
             Wrap::Mirror => 2,
         };
         let at = self.at();
+        let packed = palettise(&image.texels);
+        let layout = if packed.is_some() { IMAGE_PALETTE } else { IMAGE_F32 };
         self.words
-            .extend([image.width, image.height, wrap(image.wrap), wrap(image.wrap_v)]);
-        self.words.extend(image.texels.iter().flat_map(|t| t.map(f32::to_bits)));
+            .extend([image.width, image.height, wrap(image.wrap), wrap(image.wrap_v), layout]);
+        debug_assert_eq!(self.at() - at, IMAGE_HEADER);
+        match packed {
+            Some((palette, indices)) => {
+                self.words.extend_from_slice(&palette);
+                self.words.extend(indices);
+            }
+            None => self.words.extend(image.texels.iter().flat_map(|t| t.map(f32::to_bits))),
+        }
         self.images.insert(Arc::as_ptr(image), at);
+        self.stored.push(StoredImage {
+            at,
+            width: image.width,
+            height: image.height,
+            palettised: layout == IMAGE_PALETTE,
+            words: self.at() - at,
+        });
         at
     }
 
@@ -970,16 +1066,105 @@ mod tests {
         assert_eq!(f32::from_bits(f.data[da + 4]), 2.0, "the factor");
         let img = f.data[da + 1] as usize;
         assert_eq!(
-            &f.data[img..img + 4],
-            &[2, 1, 1, 2],
-            "size, clamp along u, mirror along v"
+            &f.data[img..img + 5],
+            &[2, 1, 1, 2, IMAGE_PALETTE],
+            "size, clamp along u, mirror along v, palettised"
         );
-        assert_eq!(f32::from_bits(f.data[img + 4 + 5]), 0.5, "texel 1's green");
+        assert_eq!(f32::from_bits(texel(&f.data, img, 1)[1]), 0.5, "texel 1's green");
+        assert_eq!(f.images.len(), 1, "one image");
         // The rough plastic's coat table is the core's.
         let (table, int_r) = rough_plastic_table(1.5, 0.2);
         let t = f.materials[1].table as usize;
         assert_eq!(f32::from_bits(f.data[t + 10]), table[10]);
         assert_eq!(f.materials[1].k[1], int_r);
+    }
+
+    /// Texel `t` of the image at `data[img]` as path.wgsl's `image_texel` reads it: its four
+    /// words (floats as bits).
+    fn texel(data: &[u32], img: usize, t: usize) -> [u32; 4] {
+        let h = IMAGE_HEADER as usize;
+        match data[img + 4] {
+            IMAGE_PALETTE => {
+                let q = data[img + h + PALETTE_WORDS + t];
+                std::array::from_fn(|c| data[img + h + 256 * c + ((q >> (8 * c)) & 255) as usize])
+            }
+            IMAGE_F32 => std::array::from_fn(|c| data[img + h + 4 * t + c]),
+            other => panic!("layout {other}"),
+        }
+    }
+
+    #[test]
+    fn palettised_images_decode_to_the_cpus_texels_bit_for_bit() {
+        // 32 x 16 texels: red takes exactly 256 distinct values (the most a palette holds),
+        // among them -0.0 beside 0.0, the smallest subnormal, a negative and a huge value;
+        // green 8-bit sRGB decoded; blue few; alpha constant. A second image differs from it
+        // in one texel's red only, a 257th distinct value: it keeps the f32 layout.
+        let odd = [
+            -0.0,
+            0.0,
+            f32::from_bits(1),
+            -3.25,
+            1.0e30,
+            0.1 + 0.2,
+            f32::MIN_POSITIVE,
+        ];
+        let texels: Vec<[f32; 4]> = (0..512)
+            .map(|i| {
+                let red = match odd.get(i % 256) {
+                    Some(&v) => v,
+                    None => (i % 256) as f32 / 255.0 + 1.0e-3,
+                };
+                let s = ((i * 37) % 256) as f32 / 255.0;
+                let green = if s <= 0.04045 {
+                    s / 12.92
+                } else {
+                    ((s + 0.055) / 1.055).powf(2.4)
+                };
+                [red, green, (i % 3) as f32 * 0.3, 0.75]
+            })
+            .collect();
+        let mut more = texels.clone();
+        more[300][0] = 7.5;
+        let mut s = Scene::new();
+        for (name, t) in [("eight-bit", texels.clone()), ("more", more.clone())] {
+            let image = ImageTexture::new(32, 16, t, Wrap::Repeat).expect("an image");
+            let m = s.add_material(
+                name,
+                Material::Diffuse {
+                    albedo: Texture::Image {
+                        image: Arc::new(image),
+                        factor: Vec3::ONE,
+                        channel: None,
+                    },
+                },
+            );
+            s.add_object(name, Shape::Sphere(Sphere::new(Vec3::X * m as f32 * 3.0, 1.0)), m);
+        }
+        let f = FlatScene::new(&s).expect("accepted");
+        assert_eq!(f.images.len(), 2);
+        let (p, g) = (f.images[0], f.images[1]);
+        assert!(p.palettised && !g.palettised, "{p:?} {g:?}");
+        assert_eq!(
+            f.data[p.at as usize + 4],
+            IMAGE_PALETTE,
+            "the descriptor says palettised"
+        );
+        assert_eq!(f.data[g.at as usize + 4], IMAGE_F32, "the descriptor says f32");
+        assert_eq!(p.words, IMAGE_HEADER + PALETTE_WORDS as u32 + 512, "one word a texel");
+        assert_eq!(g.words, IMAGE_HEADER + 4 * 512, "four words a texel");
+        for (stored, t) in [(p, &texels), (g, &more)] {
+            for (i, want) in t.iter().enumerate() {
+                assert_eq!(
+                    texel(&f.data, stored.at as usize, i),
+                    want.map(f32::to_bits),
+                    "texel {i} of {stored:?}"
+                );
+            }
+        }
+        // -0.0 and 0.0 are two palette entries, ascending by bit pattern.
+        let red = &f.data[p.at as usize + 5..p.at as usize + 5 + 256];
+        assert!(red.contains(&(-0.0f32).to_bits()) && red.contains(&0));
+        assert!(red.windows(2).all(|w| w[0] < w[1]), "256 distinct entries, sorted");
     }
 
     #[test]
@@ -1245,6 +1430,47 @@ mod tests {
         for f in ["bun_zipper_res4.ply", "bun_zipper.ply"] {
             report_visits(f, &load(&shared.join(f)));
         }
+    }
+
+    /// WebGPU's default (and least) `maxStorageBufferBindingSize`, 128 MiB: a buffer within
+    /// it binds on every adapter (wgpu's default limit too).
+    const PORTABLE_BINDING: usize = 128 << 20;
+
+    /// ../shared's DamagedHelmet (Khronos sample: five 2048x2048 8-bit images, of which the
+    /// scene reads four: base colour, metal-roughness, normal, emissive; occlusion is not
+    /// read) fits one binding of any adapter now that 8-bit images are palettised: measured,
+    /// `data` 67496248 bytes (64.4 MiB), where the f32 texels made it 268806440 (256.4 MiB).
+    #[test]
+    fn the_damaged_helmets_textures_fit_one_binding() {
+        let rel = "scenes/gltf-DamagedHelmet/glTF-Binary/DamagedHelmet.glb";
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared");
+        let file = root.join(rel);
+        if !root.is_dir() {
+            crate::skip::skip(&format!("../shared is absent (needs ../shared/{rel})"));
+            return;
+        }
+        assert!(
+            file.exists(),
+            "../shared/{rel} is missing: ../shared is here, so the test needs it"
+        );
+        let sf = glint_io::formats::load(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        let f = FlatScene::new(&sf.scene).expect("accepted");
+        let bytes = f.data.len() * 4;
+        let f32_bytes: usize = f.images.iter().map(|i| 4 * (i.width * i.height) as usize * 4).sum();
+        eprintln!(
+            "DamagedHelmet: {} images ({:?}), data {bytes} bytes ({:.1} MiB; the images as f32 texels: {:.1} MiB)",
+            f.images.len(),
+            f.images
+                .iter()
+                .map(|i| (i.width, i.height, i.palettised))
+                .collect::<Vec<_>>(),
+            bytes as f64 / (1 << 20) as f64,
+            f32_bytes as f64 / (1 << 20) as f64,
+        );
+        assert!(!f.images.is_empty());
+        assert!(f.images.iter().all(|i| i.palettised), "{:?}", f.images);
+        assert!(bytes <= PORTABLE_BINDING, "data is {bytes} bytes");
+        assert!(f32_bytes > PORTABLE_BINDING, "as f32 the images would not fit");
     }
 
     #[test]

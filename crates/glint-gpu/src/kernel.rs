@@ -222,6 +222,9 @@ pub mod bug {
     /// Emission that a BSDF sample finds on a light (an emitting shape or mesh) counts with
     /// weight 1 instead of its MIS weight (the CPU's `mis_bug::NO_BSDF_SAMPLE_WEIGHT`).
     pub const NO_BSDF_SAMPLE_WEIGHT: u32 = 4;
+    /// Palettised images decoded with their indices' bytes in reverse order (channel c
+    /// indexed by byte 3 - c).
+    pub const PALETTE: u32 = 5;
 }
 
 /// The uniform bytes of the `sampler_values` entry point (the test that the kernel's random

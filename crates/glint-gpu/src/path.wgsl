@@ -847,14 +847,31 @@ fn wrap_index(i: i32, n: i32, mode: u32) -> i32 {
     return ((i % n) + n) % n;
 }
 
-// An image at data[img]: width, height, wrap along u, wrap along v, then RGBA floats, row 0
-// the top of the image.
+// An image at data[img]: width, height, wrap along u, wrap along v, layout (flatten.rs,
+// Data::image), then its texels, row 0 the top of the image. Layout 1 (palettised): 4 x 256
+// palette words (channel c's at 256 c), then one word per texel holding channel c's index
+// in byte c; layout 0: RGBA floats, 4 words a texel. Both give the CPU's texel bit for bit.
 fn image_texel(img: u32, x: i32, y: i32) -> vec4<f32> {
     let w = i32(data[img]);
     let h = i32(data[img + 1u]);
     let c = wrap_index(x, w, data[img + 2u]);
     let r = wrap_index(y, h, data[img + 3u]);
-    let o = img + 4u + 4u * u32(r * w + c);
+    let t = u32(r * w + c);
+    if data[img + 4u] == 1u {
+        let p = img + 5u;
+        var q = data[p + 1024u + t];
+        if P.misc.y == 5u {
+            // bug::PALETTE: the indices' bytes read in reverse order.
+            q = (q >> 24u) | ((q >> 8u) & 0xff00u) | ((q << 8u) & 0xff0000u) | (q << 24u);
+        }
+        return vec4<f32>(
+            df(p + (q & 255u)),
+            df(p + 256u + ((q >> 8u) & 255u)),
+            df(p + 512u + ((q >> 16u) & 255u)),
+            df(p + 768u + (q >> 24u)),
+        );
+    }
+    let o = img + 5u + 4u * t;
     return vec4<f32>(df(o), df(o + 1u), df(o + 2u), df(o + 3u));
 }
 

@@ -905,6 +905,126 @@ fn image_textures_gltf_materials_colours_and_culling_agree_with_the_cpu() {
     assert!(!agrees(q, z), "flipped textures passed: q = {q}, z = {z:?}");
 }
 
+#[test]
+fn palettised_and_f32_images_agree_with_the_cpu() {
+    use glint_core::image_texture::{ImageTexture, Wrap};
+    use std::sync::Arc;
+    if gpu().is_none() {
+        return;
+    }
+    // Two image layouts in one scene (docs/gpu.md, "Buffers"): a 64x32 image of 8-bit sRGB
+    // values (at most 256 distinct per channel: stored palettised, one word a texel) as a
+    // floor's albedo tiled 2x2 and a glTF panel's roughness and metallic channels, and a
+    // 24x24 HDR image (a smooth gradient, 576 distinct reds: RGBA f32) as the panel's base
+    // colour, under a quad lamp and a gradient sky.
+    let srgb = |b: u32| {
+        let s = (b % 256) as f32 / 255.0;
+        if s <= 0.04045 {
+            s / 12.92
+        } else {
+            ((s + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let eight_bit: Vec<[f32; 4]> = (0..64 * 32)
+        .map(|i| {
+            let (c, r) = (i % 64, i / 64);
+            [
+                srgb(40 + 3 * c),
+                srgb(230 - 6 * r),
+                srgb(if (c / 8 + r / 8) % 2 == 0 { 200 } else { 30 }),
+                1.0,
+            ]
+        })
+        .collect();
+    let hdr: Vec<[f32; 4]> = (0..24 * 24)
+        .map(|i| {
+            let (c, r) = ((i % 24) as f32, (i / 24) as f32);
+            [0.05 + i as f32 / 600.0, 0.2 + 0.03 * r, 0.9 - 0.035 * c, 1.0]
+        })
+        .collect();
+    let eight_bit = Arc::new(ImageTexture::new(64, 32, eight_bit, Wrap::Repeat).expect("an image"));
+    let hdr = Arc::new(ImageTexture::new(24, 24, hdr, Wrap::Clamp).expect("an image"));
+    let tex = |image: &Arc<ImageTexture>, channel| Texture::Image {
+        image: image.clone(),
+        factor: Vec3::ONE,
+        channel,
+    };
+    let mut scene = Scene::new();
+    let ground = scene.add_material(
+        "ground",
+        Material::Diffuse {
+            albedo: tex(&eight_bit, None),
+        },
+    );
+    let floor = quad_mesh(
+        Vec3::new(-2.0, 0.0, 2.0),
+        Vec3::new(4.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, -4.0),
+        glam::Vec2::new(2.0, 2.0),
+        None,
+    );
+    scene.add_object("floor", Shape::Mesh(Arc::new(floor)), ground);
+    let gltf = scene.add_material(
+        "gltf panel",
+        Material::MetalRough {
+            base_color: tex(&hdr, None),
+            metallic: tex(&eight_bit, Some(2)),
+            roughness: tex(&eight_bit, Some(0)),
+            transmission: 0.0,
+            ior: 1.5,
+            normal_map: None,
+        },
+    );
+    let panel = quad_mesh(
+        Vec3::new(-1.0, 0.0, -0.5),
+        Vec3::new(2.0, 0.0, 0.2),
+        Vec3::new(0.0, 1.5, 0.0),
+        glam::Vec2::ONE,
+        None,
+    );
+    scene.add_object("panel", Shape::Mesh(Arc::new(panel)), gltf);
+    let lamp = Quad::new(Vec3::new(-0.6, 2.4, -0.3), Vec3::X * 1.2, Vec3::Z * 1.0).expect("a quad");
+    scene.add_light(
+        "lamp",
+        Light::Quad {
+            quad: lamp,
+            radiance: Vec3::splat(5.0),
+        },
+    );
+    scene.sky = Sky::Gradient {
+        horizon: Vec3::new(0.6, 0.7, 0.8),
+        zenith: Vec3::new(0.1, 0.2, 0.5),
+        ground: Vec3::splat(0.1),
+    };
+    let cam = camera(Vec3::new(0.0, 1.3, 2.8), Vec3::new(0.0, 0.5, 0.0), 48);
+    // Both layouts are exercised: the kernel's buffers hold one image of each.
+    let kernel = glint_gpu::Kernel::new(&scene, &cam, &path(1, 0)).expect("accepted");
+    let data = kernel
+        .buffers
+        .iter()
+        .find(|b| b.name == "data")
+        .expect("the data buffer");
+    let words: Vec<u32> = bytemuck_words(&data.bytes);
+    let layouts: Vec<u32> = words
+        .windows(5)
+        .filter(|w| (w[0], w[1]) == (64, 32) || (w[0], w[1]) == (24, 24))
+        .map(|w| w[4])
+        .collect();
+    assert!(layouts.contains(&1) && layouts.contains(&0), "layouts {layouts:?}");
+    let (q, z) = gpu_vs_cpu("palettised and f32 images", &scene, &cam, 32, 0);
+    assert!(agrees(q, z), "q = {q}, z = {z:?}");
+    // Negative control: the palette's indices read from the wrong bytes fail it.
+    let (q, z) = gpu_vs_cpu("palettised and f32 images", &scene, &cam, 32, glint_gpu::bug::PALETTE);
+    assert!(!agrees(q, z), "misread palette indices passed: q = {q}, z = {z:?}");
+}
+
+fn bytemuck_words(bytes: &[u8]) -> Vec<u32> {
+    bytes
+        .chunks_exact(4)
+        .map(|w| u32::from_le_bytes([w[0], w[1], w[2], w[3]]))
+        .collect()
+}
+
 /// A scene file loaded through glint-io, its camera at `width` x `height`, and its path
 /// settings at `spp` (max depth and ray offsets from the file).
 fn scene_file(file: &std::path::Path, width: u32, height: u32, spp: u32) -> (Scene, Camera, RenderSettings) {
