@@ -1123,6 +1123,33 @@ fn a_textured_gltf_model_agrees_with_the_cpu() {
 }
 
 #[test]
+fn the_damaged_helmet_renders_and_agrees_with_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    // ../shared's DamagedHelmet: four 2048x2048 8-bit images read (base colour,
+    // metal-roughness, normal, emissive), 256 MiB as f32 texels, 64 MiB palettised: it binds
+    // now. A small render (32x32, 16 spp) under a gradient sky, against the CPU.
+    let Some(file) = shared("scenes/gltf-DamagedHelmet/glTF-Binary/DamagedHelmet.glb") else {
+        return;
+    };
+    let (mut scene, cam, s) = scene_file(&file, 32, 32, 16);
+    // The file's camera, narrowed so that the helmet fills the frame; samples clamped at 4
+    // on both sides (its emissive panels and glints are heavy-tailed at 16 spp).
+    let cam = Camera::new(cam.eye, cam.look_at, Vec3::Y, 14.0, 32, 32).expect("a valid camera");
+    let s = RenderSettings { clamp: Some(4.0), ..s };
+    scene.sky = Sky::Gradient {
+        horizon: Vec3::new(0.6, 0.7, 0.8),
+        zenith: Vec3::new(0.1, 0.2, 0.5),
+        ground: Vec3::splat(0.1),
+    };
+    let (q, z) = gpu_vs_cpu_with("DamagedHelmet.glb", &scene, &cam, &s, 0);
+    assert!(agrees(q, z), "q = {q}, z = {z:?}");
+    let (q, z) = gpu_vs_cpu_with("DamagedHelmet.glb", &scene, &cam, &s, glint_gpu::bug::PALETTE);
+    assert!(!agrees(q, z), "misread palette indices passed: q = {q}, z = {z:?}");
+}
+
+#[test]
 fn the_kernels_sampler_values_are_the_cpus() {
     use glint_core::sampling::sampler::{PixelSampler, SamplerKind};
     let Some(gpu) = gpu() else {
