@@ -1018,6 +1018,44 @@ fn palettised_and_f32_images_agree_with_the_cpu() {
     assert!(!agrees(q, z), "misread palette indices passed: q = {q}, z = {z:?}");
 }
 
+#[test]
+fn textures_beyond_one_binding_are_still_refused_with_their_size() {
+    use glint_core::image_texture::{ImageTexture, Wrap};
+    let Some(gpu) = gpu() else {
+        return;
+    };
+    // A 3000x3000 HDR image (9 million distinct reds: it keeps the f32 layout, 144 MB), more
+    // than the 128 MiB lavapipe (and WebGPU by default) binds: refused by name with its size
+    // before anything is uploaded. An adapter that binds more renders it.
+    let texels = (0..3000 * 3000).map(|i| [i as f32, 0.5, 0.5, 1.0]).collect();
+    let image = ImageTexture::new(3000, 3000, texels, Wrap::Repeat).expect("an image");
+    let mut scene = Scene::new();
+    let m = scene.add_material(
+        "huge",
+        Material::Diffuse {
+            albedo: Texture::Image {
+                image: std::sync::Arc::new(image),
+                factor: Vec3::splat(1e-7),
+                channel: None,
+            },
+        },
+    );
+    scene.add_sphere("ball", Vec3::ZERO, 1.0, m);
+    let cam = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 8);
+    match gpu.render(&scene, &cam, &path(1, 0), &|_| {}) {
+        Err(GpuError::Unsupported(u)) => {
+            let e = u.to_string();
+            assert!(
+                e.contains("a data buffer of 137 MiB (this adapter binds at most "),
+                "{e}"
+            );
+            assert!(e.contains("(used by the scene)"), "{e}");
+        }
+        Ok(_) => eprintln!("this adapter binds a 137 MiB buffer: rendered"),
+        Err(e) => panic!("{e:?}"),
+    }
+}
+
 fn bytemuck_words(bytes: &[u8]) -> Vec<u32> {
     bytes
         .chunks_exact(4)
