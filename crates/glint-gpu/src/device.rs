@@ -208,8 +208,9 @@ impl Gpu {
         Ok((film, stats))
     }
 
-    /// Textures are stored as f32 RGBA (the CPU's own texels): large ones can pass what one
-    /// binding may hold; say so rather than fail in wgpu's validation.
+    /// Textures are the CPU's own texels (palettised from 8-bit sources, 4 bytes a texel; else
+    /// f32 RGBA, 16): large ones can pass what one binding may hold; say so rather than fail
+    /// in wgpu's validation.
     fn check_sizes(&self, kernel: &Kernel) -> Result<(), GpuError> {
         let limits = self.device.limits();
         let most = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
