@@ -13,9 +13,9 @@
 //! binned into [`BINS`] equal bins along the longest axis of their bounds, and the split
 //! between two bins with the lowest surface area heuristic cost is taken when it is cheaper
 //! than a leaf, with the costs [`COST_TRAVERSAL`] and [`COST_INTERSECT`]; where the
-//! traversal tests primitives in blocks (a mesh's triangles and the scene's spheres, four
-//! at once: [`LEAF_BLOCK`]) the cost of a leaf is one test per block, not per primitive
-//! (Embree's builders do the same), which makes leaves that fill their blocks. A node becomes a
+//! traversal tests primitives in blocks (a mesh's triangles, four at once: [`LEAF_BLOCK`])
+//! the cost of a leaf is one test per block, not per primitive (Embree's builders do the
+//! same), which makes leaves that fill their blocks. A node becomes a
 //! leaf when it has at most `min_split` primitives ([`MIN_SPLIT_PRIMS`] by default), when
 //! the SAH says splitting does not pay, when all its centroids coincide (nothing to bin),
 //! or at depth [`MAX_DEPTH`] (which bounds the traversal stack); a mesh of at most
@@ -72,10 +72,11 @@ pub const MIN_SPLIT_PRIMS: usize = 4;
 /// than the blocks it would skip. The scene's tree has tested the mesh's box already, and
 /// many scenes are built of such meshes (the boxes of a Cornell box, a glTF file's parts).
 pub const SMALL_TREE_PRIMS: usize = 16;
-/// Triangles (a mesh's `Tri4`) and spheres (the scene's `Sphere4`) are tested in blocks of
-/// this many, one SIMD lane each: the SAH of their trees counts a leaf's cost in blocks
-/// ([`Bvh::build_blocks`]), as Embree's builders do, so that a leaf of 5 costs what two full
-/// blocks cost and a leaf of 4 what one does.
+/// A mesh's triangles are tested in blocks of this many (`Tri4`), one SIMD lane each: the SAH
+/// of its tree counts a leaf's cost in blocks ([`Bvh::build_blocks`]), as Embree's builders
+/// do, so that a leaf of 5 costs what two full blocks cost and a leaf of 4 what one does.
+/// (The scene's spheres are tested in blocks of four too, but their tree keeps per-sphere
+/// costs, which measured faster; see `SceneBvh::build`.)
 pub const LEAF_BLOCK: usize = 4;
 /// Maximum depth of a leaf (the root has depth 0); also the traversal stack size.
 pub const MAX_DEPTH: usize = 64;
