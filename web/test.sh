@@ -49,6 +49,8 @@ export PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1
 
 echo "== the pixel comparison's negative controls (NaN, short buffers)"
 node web/tests/compare.test.mjs
+echo "== the WebGPU size checks (a scene beyond the adapter falls back by name)"
+node web/tests/gpu_limits.test.mjs
 
 echo "== browser tests"
 node web/tests/run.mjs

@@ -63,15 +63,35 @@ const USAGE = {
   output: () => GPUBufferUsage.STORAGE | GPUBufferUsage.COPY_SRC,
 };
 
+const MIB = 1024 * 1024;
+
+/**
+ * Throws, naming the buffer and both sizes, where the scene needs more than the adapter's
+ * `limits` allow (its storage buffers per stage, the largest storage binding or buffer):
+ * the same check and wording as natively (glint-gpu's device.rs), so that a scene whose
+ * textures are too large falls back to WebAssembly with a reason instead of failing in
+ * WebGPU's validation.
+ */
+export function checkLimits(layout, limits) {
+  if (layout.storage_buffers > limits.maxStorageBuffersPerShaderStage) {
+    throw new Error(
+      `the adapter allows ${limits.maxStorageBuffersPerShaderStage} storage buffers per shader stage; the kernel needs ${layout.storage_buffers}`,
+    );
+  }
+  const most = Math.min(limits.maxStorageBufferBindingSize, limits.maxBufferSize);
+  const big = layout.buffers.find((b) => b.kind !== 'uniform' && b.size > most);
+  if (big) {
+    throw new Error(
+      `a ${big.name} buffer of ${Math.floor(big.size / MIB)} MiB (this adapter binds at most ${Math.floor(most / MIB)} MiB)`,
+    );
+  }
+}
+
 /** One loaded scene on the GPU: its buffers and bind group, and the passes. */
 export class GpuJob {
   /** `layout` is the module's answer to gpuPrepare(); `bytes(i)` buffer i's initial bytes. */
   constructor(device, pipeline, layout, bytes, limits) {
-    if (layout.storage_buffers > limits.maxStorageBuffersPerShaderStage) {
-      throw new Error(
-        `the adapter allows ${limits.maxStorageBuffersPerShaderStage} storage buffers per shader stage; the kernel needs ${layout.storage_buffers}`,
-      );
-    }
+    checkLimits(layout, limits);
     this.device = device;
     this.pipeline = pipeline;
     this.workgroups = layout.workgroups;
