@@ -176,21 +176,19 @@ impl SceneBvh {
         }
         let timed = entry_windows.iter().any(Option::is_some);
         let mut windows = Vec::new();
-        // Spheres are tested four at once, so nodes of up to 4 become leaves (one block). The
-        // SAH still costs a leaf per sphere, not per block as a mesh's tree does: measured
-        // (docs/perf.md, session 9), block costs made the fuller, fewer leaves 10-16 % slower
-        // on 1000 spheres (a tree in cache, where node steps are cheap) for 3-11 % on a
-        // million.
+        // Spheres are tested four at once, so nodes of up to 4 become leaves (one block), and
+        // a large tree costs its leaves in blocks (`accel::leaf_block_for`).
         // Any other object (a mesh, an instance, a quad) costs a call and often a tree of its
         // own: each gets a leaf of its own.
         let alone: Vec<bool> = ids
             .iter()
             .map(|&i| !matches!(objects[i as usize].shape, Shape::Sphere(_)))
             .collect();
-        let mut bvh = Bvh::build_with(
+        let mut bvh = Bvh::build_blocks(
             &boxes,
             crate::accel::PARALLEL_THRESHOLD,
             crate::accel::MIN_SPLIT_PRIMS,
+            crate::accel::leaf_block_for(boxes.len()),
             &alone,
         );
         bvh.drop_binary_nodes();

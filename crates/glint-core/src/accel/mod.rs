@@ -13,9 +13,10 @@
 //! binned into [`BINS`] equal bins along the longest axis of their bounds, and the split
 //! between two bins with the lowest surface area heuristic cost is taken when it is cheaper
 //! than a leaf, with the costs [`COST_TRAVERSAL`] and [`COST_INTERSECT`]; where the
-//! traversal tests primitives in blocks (a mesh's triangles, four at once: [`LEAF_BLOCK`])
-//! the cost of a leaf is one test per block, not per primitive (Embree's builders do the
-//! same), which makes leaves that fill their blocks. A node becomes a
+//! traversal tests primitives in blocks (a mesh's triangles and the scene's spheres, four at
+//! once: [`LEAF_BLOCK`]), a tree of more than [`BLOCK_COST_PRIMS`] of them costs a leaf by
+//! its tests, one per block (Embree's builders do the same), which makes leaves that fill
+//! their blocks and a smaller tree. A node becomes a
 //! leaf when it has at most `min_split` primitives ([`MIN_SPLIT_PRIMS`] by default), when
 //! the SAH says splitting does not pay, when all its centroids coincide (nothing to bin),
 //! or at depth [`MAX_DEPTH`] (which bounds the traversal stack); a mesh of at most
@@ -72,12 +73,28 @@ pub const MIN_SPLIT_PRIMS: usize = 4;
 /// than the blocks it would skip. The scene's tree has tested the mesh's box already, and
 /// many scenes are built of such meshes (the boxes of a Cornell box, a glTF file's parts).
 pub const SMALL_TREE_PRIMS: usize = 16;
-/// A mesh's triangles are tested in blocks of this many (`Tri4`), one SIMD lane each: the SAH
-/// of its tree counts a leaf's cost in blocks ([`Bvh::build_blocks`]), as Embree's builders
-/// do, so that a leaf of 5 costs what two full blocks cost and a leaf of 4 what one does.
-/// (The scene's spheres are tested in blocks of four too, but their tree keeps per-sphere
-/// costs, which measured faster; see `SceneBvh::build`.)
+/// Triangles (a mesh's `Tri4`) and spheres (the scene's `Sphere4`) are tested in blocks of
+/// this many, one SIMD lane each. In a large tree the SAH counts a leaf's cost in blocks
+/// ([`Bvh::build_blocks`], see [`leaf_block_for`]), as Embree's builders do, so that a leaf
+/// of 5 costs what two full blocks cost and a leaf of 4 what one does.
 pub const LEAF_BLOCK: usize = 4;
+/// Trees over more primitives than this cost their leaves in blocks of [`LEAF_BLOCK`];
+/// smaller ones per primitive. Measured (docs/perf.md, session 9): block costs make fewer,
+/// fuller leaves and a tree about 30 % smaller, which pays where the tree does not fit the
+/// caches (a million triangles or spheres: 3-11 % faster rays, 1.15x faster builds) and costs
+/// where it does (the bunny's 69,451 triangles: 3 % slower; 1,000 and 10,000 spheres: 5-16 %),
+/// with no difference at 100,000 spheres. 2^18 primitives is about 16 MB of tree.
+pub const BLOCK_COST_PRIMS: usize = 1 << 18;
+
+/// The block size a tree over `primitives` primitives tested [`LEAF_BLOCK`] at a time is
+/// built with: [`LEAF_BLOCK`] above [`BLOCK_COST_PRIMS`], else 1 (per-primitive costs).
+pub fn leaf_block_for(primitives: usize) -> usize {
+    if primitives > BLOCK_COST_PRIMS {
+        LEAF_BLOCK
+    } else {
+        1
+    }
+}
 /// Maximum depth of a leaf (the root has depth 0); also the traversal stack size.
 pub const MAX_DEPTH: usize = 64;
 /// SAH cost of visiting an interior node (two box tests), relative to [`COST_INTERSECT`].
@@ -276,10 +293,8 @@ impl Bvh {
         } else {
             MIN_SPLIT_PRIMS
         };
-        Bvh::from_parts(
-            build::build(input, PARALLEL_THRESHOLD, min_split, LEAF_BLOCK),
-            LEAF_BLOCK,
-        )
+        let block = leaf_block_for(input.len());
+        Bvh::from_parts(build::build(input, PARALLEL_THRESHOLD, min_split, block), block)
     }
 
     /// The tree around a built binary tree: statistics and the 8-wide collapse.
@@ -668,6 +683,13 @@ mod tests {
         assert!(ub > ua, "lanes used {ub} against {ua}");
         // Block size 1 is the per-primitive builder, node for node.
         assert!(Bvh::build_with(&boxes, usize::MAX, MIN_SPLIT_PRIMS, &[]).nodes() == per_prim.nodes());
+    }
+
+    #[test]
+    fn only_trees_beyond_the_caches_cost_leaves_in_blocks() {
+        assert_eq!(leaf_block_for(0), 1);
+        assert_eq!(leaf_block_for(BLOCK_COST_PRIMS), 1);
+        assert_eq!(leaf_block_for(BLOCK_COST_PRIMS + 1), LEAF_BLOCK);
     }
 
     #[test]
