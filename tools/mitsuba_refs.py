@@ -1,5 +1,7 @@
 #!/usr/bin/env python3
-"""Renders the Mitsuba 3 references of ../shared's Mitsuba XML Cornell boxes that
+"""Renders the Mitsuba 3 references of ../shared's Mitsuba XML Cornell boxes and of the
+repository's environment-lit scene (crates/glint-io/tests/reference/mitsuba/envlit.xml, with
+its map envlit-sky.pfm, which `envlit_sky` below made) that
 crates/glint-io/tests/peers_guard.rs compares glint's CPU and GPU renders with
 (crates/glint-io/tests/reference/mitsuba/*.pfm; see docs/validation.md and docs/gpu.md).
 
@@ -31,10 +33,11 @@ REPO = Path(__file__).resolve().parent.parent
 SHARED = REPO.parent / "shared" / "scenes"
 OUT = REPO / "crates" / "glint-io" / "tests" / "reference" / "mitsuba"
 
-# (reference name, scene file under ../shared/scenes)
+# (reference name, scene file)
 SCENES = [
-    ("cbox-rgb", "cornell-box-mitsuba3-measured/cbox-rgb.xml"),
-    ("cbox-spheres", "mitsuba3-cbox-spheres/cbox.xml"),
+    ("cbox-rgb", SHARED / "cornell-box-mitsuba3-measured/cbox-rgb.xml"),
+    ("cbox-spheres", SHARED / "mitsuba3-cbox-spheres/cbox.xml"),
+    ("envlit", OUT / "envlit.xml"),
 ]
 RES = 128
 PASS_SPP = 256
@@ -46,6 +49,21 @@ def load(path: Path):
     # The scene's folder first: both scenes have a meshes/cbox_floor.obj, say.
     mi.file_resolver().prepend(str(path.parent))
     return mi.load_string(text, res=RES)
+
+
+def envlit_sky(path: Path):
+    """envlit.xml's environment map, 64x32 in Mitsuba's envmap layout (row 0 the zenith,
+    u = phi / 2 pi, v = theta / pi, +y up): a blue sky gradient over a brown ground and a
+    soft sun (a Gaussian lobe in the cosine to (0.5, 0.7, 0.5), peak 6, warm)."""
+    w, h = 64, 32
+    th = ((np.arange(h) + 0.5) / h * np.pi)[:, None] * np.ones((1, w))
+    ph = ((np.arange(w) + 0.5) / w * 2 * np.pi)[None, :] * np.ones((h, 1))
+    d = np.stack([np.sin(th) * np.cos(ph), np.cos(th), np.sin(th) * np.sin(ph)], -1)
+    up = d[..., 1:2]
+    sky = np.where(up > 0, np.array([0.35, 0.55, 0.9]) * (0.6 + 0.4 * up), np.array([0.25, 0.22, 0.2]) * (1 + 0.5 * up))
+    sun = np.array([0.5, 0.7, 0.5]) / np.linalg.norm([0.5, 0.7, 0.5])
+    lobe = 6.0 * np.exp(((d * sun).sum(-1) - 1) / 0.02)[..., None] * np.array([1.0, 0.85, 0.6])
+    write_pfm(path, (sky + lobe).astype(np.float32))
 
 
 def write_pfm(path: Path, img):
@@ -66,7 +84,9 @@ def main():
     for name, rel in SCENES:
         if args.only and name != args.only:
             continue
-        scene = load(SHARED / rel)
+        if name == "envlit" and not (OUT / "envlit-sky.pfm").exists():
+            envlit_sky(OUT / "envlit-sky.pfm")
+        scene = load(rel)
         passes = max(1, args.spp // PASS_SPP)
         t = time.time()
         acc = None

@@ -219,8 +219,9 @@ pub mod bug {
     pub const PLASTIC_TABLE: u32 = 2;
     /// Image textures looked up with v flipped (1 - v).
     pub const TEXTURE_FLIP: u32 = 3;
-    /// Emission that a BSDF sample finds on a light (an emitting shape or mesh) counts with
-    /// weight 1 instead of its MIS weight (the CPU's `mis_bug::NO_BSDF_SAMPLE_WEIGHT`).
+    /// Emission that a BSDF sample finds on a light (an emitting shape or mesh, or the
+    /// environment) counts with weight 1 instead of its MIS weight (the CPU's
+    /// `mis_bug::NO_BSDF_SAMPLE_WEIGHT`).
     pub const NO_BSDF_SAMPLE_WEIGHT: u32 = 4;
     /// Palettised images decoded with their indices' bytes in reverse order (channel c
     /// indexed by byte 3 - c).

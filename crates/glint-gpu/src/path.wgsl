@@ -2169,7 +2169,8 @@ fn radiance(o_in: vec3<f32>, d_in: vec3<f32>) -> vec3<f32> {
         if !hit.found {
             let le = sky_radiance(d);
             var w = 1.0;
-            if prev_ok && P.fopts.w > 0.0 {
+            // bug::NO_BSDF_SAMPLE_WEIGHT (a negative control): weight 1, as for lamps below.
+            if prev_ok && P.fopts.w > 0.0 && P.misc.y != 4u {
                 w = power_heuristic(prev_pdf, P.fopts.w * sky_pdf(d));
             }
             l += beta * le * w;

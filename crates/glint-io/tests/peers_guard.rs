@@ -703,6 +703,7 @@ fn seed_spheres_on_the_gpu_agrees_with_mitsuba() {
 /// |---|---|---|---|---|---|
 /// | cbox-rgb | 128, 32 | 0.940-1.197 (1.06) | 2.29 | 6.70-7.41; 17.8 | 22.3-23.2; +58 |
 /// | cbox-spheres | 64, 128 | 0.987-1.994 (1.53) | 2.25 | 2.33-3.95; 7.0 | 95.7-102.6; +59 |
+/// | envlit | 128, 32 | 0.621-0.828 (0.74) | 1.88 | 8643-8678; 49.9 | 450-480; +194 |
 ///
 /// * cbox-rgb, the measured Cornell box (RGB variant: Cornell's coordinates in mm, blocks
 ///   with per-face normals, the lamp in a coplanar opening), is like the peers' cornell:
@@ -716,10 +717,18 @@ fn seed_spheres_on_the_gpu_agrees_with_mitsuba() {
 ///   its standard deviations, 0.32, above the mean). There q does not catch the image x 0.98
 ///   (2.3-4.0), but z does (7.0 or more in some channel for every seed), and q catches a
 ///   missing MIS weight 40-fold.
-const XML_SCENES: [XmlScene; 2] = [
+/// * envlit, the repository's environment-lit scene (`tests/reference/mitsuba/envlit.xml`: a
+///   64x32 sky with a soft sun, importance-sampled, over a diffuse, a rough conductor and a
+///   plastic sphere; no ../shared needed, so it never skips), has the guard's own bounds.
+///   Its q sits below 1: with a smooth sky the Sobol samples' errors are smaller than the
+///   spread of an 8x8 block's pixels says (stratification), which only makes q stricter
+///   about a bias; the image x 0.98 gives q above 8000, a missing MIS weight (the sky found
+///   by BSDF sampling counted with weight 1, 18-24 % too bright) above 450.
+const XML_SCENES: [XmlScene; 3] = [
     XmlScene {
         name: "cbox-rgb",
         file: "cornell-box-mitsuba3-measured/cbox-rgb.xml",
+        in_repo: false,
         size: 128,
         spp: 32,
         q_max: Q_MAX,
@@ -727,17 +736,27 @@ const XML_SCENES: [XmlScene; 2] = [
     XmlScene {
         name: "cbox-spheres",
         file: "mitsuba3-cbox-spheres/cbox.xml",
+        in_repo: false,
         size: 64,
         spp: 128,
         q_max: 2.5,
     },
+    XmlScene {
+        name: "envlit",
+        file: "tests/reference/mitsuba/envlit.xml",
+        in_repo: true,
+        size: 128,
+        spp: 32,
+        q_max: Q_MAX,
+    },
 ];
 
-/// One of [`XML_SCENES`]: its reference name, its file under ../shared/scenes, the size and
-/// spp glint renders it at and its bound on q.
+/// One of [`XML_SCENES`]: its reference name, its file (under ../shared/scenes, or under
+/// this crate when `in_repo`), the size and spp glint renders it at and its bound on q.
 struct XmlScene {
     name: &'static str,
     file: &'static str,
+    in_repo: bool,
     size: u32,
     spp: u32,
     q_max: f64,
@@ -749,7 +768,11 @@ const XML_REFERENCE_SIZE: u32 = 128;
 /// One of [`XML_SCENES`] at its size, with its stored reference binned to it; `None`, the
 /// skip recorded, without ../shared.
 fn load_xml(x: &XmlScene) -> Option<Peer> {
-    let path = common::shared_scene(x.file)?;
+    let path = if x.in_repo {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(x.file)
+    } else {
+        common::shared_scene(x.file)?
+    };
     let mut sf = glint_io::formats::load(&path).unwrap_or_else(|e| panic!("{}: {e}", x.file));
     sf.camera = sf.camera.with_size(x.size, x.size).unwrap();
     sf.scene.build_accel(Accel::Bvh);
@@ -782,10 +805,17 @@ fn load_xml(x: &XmlScene) -> Option<Peer> {
 /// The CPU path tracer on the XML Cornell boxes: passes; x 0.98 and swapped channels fail.
 #[test]
 fn the_shared_xml_cornell_boxes_agree_with_mitsuba() {
-    for x in &XML_SCENES {
+    for x in XML_SCENES.iter().filter(|x| !x.in_repo) {
         let Some(peer) = load_xml(x) else { return };
         guard_peer(&peer, x.spp);
     }
+}
+
+/// The CPU path tracer on the environment-lit scene: passes; x 0.98 and swapped channels fail.
+#[test]
+fn the_environment_lit_scene_agrees_with_mitsuba() {
+    let peer = load_xml(&XML_SCENES[2]).expect("a scene of the repository");
+    guard_peer(&peer, XML_SCENES[2].spp);
 }
 
 /// The GPU path tracer (`--device gpu`) on one XML Cornell box: passes; the image x 0.98
@@ -831,9 +861,16 @@ fn cbox_spheres_on_the_gpu_agrees_with_mitsuba() {
     xml_gpu_guard(&XML_SCENES[1], false);
 }
 
+/// The environment map's importance sampling and MIS on the GPU, against Mitsuba.
+#[test]
+fn the_environment_lit_scene_on_the_gpu_agrees_with_mitsuba() {
+    xml_gpu_guard(&XML_SCENES[2], true);
+}
+
 /// Calibration of the XML Cornell boxes' tests (not part of the suite): seeds 1..=N
 /// (GLINT_GUARD_SEEDS, default 10) on the CPU, and on the GPU too with GLINT_GUARD_GPU=1,
-/// with the negative controls; GLINT_GUARD_SIZE and GLINT_GUARD_SPP override each scene's.
+/// with the negative controls; GLINT_GUARD_SIZE and GLINT_GUARD_SPP override each scene's,
+/// GLINT_GUARD_ONLY=name runs one scene.
 ///     cargo test -p glint-io --test peers_guard -- --ignored --nocapture calibrate_xml
 #[test]
 #[ignore]
@@ -841,7 +878,11 @@ fn calibrate_xml() {
     let var = |name: &str| std::env::var(name).ok().and_then(|s| s.parse::<u64>().ok());
     let seeds = var("GLINT_GUARD_SEEDS").unwrap_or(10);
     let on_gpu = var("GLINT_GUARD_GPU") == Some(1);
-    for x in &XML_SCENES {
+    let only = std::env::var("GLINT_GUARD_ONLY").ok();
+    for x in XML_SCENES
+        .iter()
+        .filter(|x| only.as_deref().is_none_or(|o| o == x.name))
+    {
         let x = XmlScene {
             size: var("GLINT_GUARD_SIZE").map_or(x.size, |v| v as u32),
             spp: var("GLINT_GUARD_SPP").map_or(x.spp, |v| v as u32),
