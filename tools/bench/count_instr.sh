@@ -16,9 +16,6 @@ set -euo pipefail
 command -v valgrind >/dev/null || { echo "valgrind is not installed (apt-get install valgrind)" >&2; exit 1; }
 # shellcheck source=peers_scene.sh
 . "$(dirname "$0")/peers_scene.sh"
-SCENES=${SCENES:-"cornell seed-spheres many-spheres"}
-W=$(mktemp -d)
-trap 'rm -rf "$W"' EXIT
 for s in $SCENES; do
   peers_scene "$s" "$1" "$W"
   for b in "$@"; do

@@ -16,9 +16,6 @@ shift $((OPTIND - 1))
 : "${PEERS:?set PEERS to a copy of ../shared/peers}"
 # shellcheck source=peers_scene.sh
 . "$(dirname "$0")/peers_scene.sh"
-SCENES=${SCENES:-"cornell seed-spheres many-spheres"}
-W=$(mktemp -d)
-trap 'rm -rf "$W"' EXIT
 for s in $SCENES; do
   peers_scene "$s" "$1" "$W"
   declare -A res=()

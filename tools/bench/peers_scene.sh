@@ -2,6 +2,12 @@
 # a glint scene file with tools/peers/glint_adapter.py.
 #
 #   peers_scene SCENE GLINT DIR   sets XML (the scene file written in DIR) and DEPTH (its max_depth)
+#
+# Sourcing it also sets SCENES (default: the peers' three) and W, a scratch directory removed
+# on exit.
+SCENES=${SCENES:-"cornell seed-spheres many-spheres"}
+W=$(mktemp -d)
+trap 'rm -rf "$W"' EXIT
 peers_scene() {
   local s=$1 glint=$2 dir=$3 tools
   tools=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)

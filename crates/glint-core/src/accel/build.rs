@@ -214,20 +214,20 @@ fn scaled_half_area(b: &Aabb, s: f32) -> f32 {
     d.x * d.y + d.y * d.z + d.z * d.x
 }
 
+/// The SAH's intersection cost of `n` primitives tested `block` at a time, in units of
+/// [`COST_INTERSECT`]: one test per block, as the traversal runs them (a leaf of 5
+/// triangles costs two 4-wide tests, one of 4 a single test).
+#[inline(always)]
+pub(super) fn block_tests(n: u32, block: u32) -> f32 {
+    n.div_ceil(block) as f32
+}
+
 /// Sweeps the bins for the split of least SAH cost; `None` when the primitives occupy a
 /// single bin. Only occupied bins are visited: between two of them the cost of every split
 /// plane is the same (empty bins change neither side), and the first plane of such a run
 /// is the one a sweep over all bins would keep (it keeps a cost only when strictly lower),
 /// so the split is the same as a full sweep's, at a fraction of the work for the many small
 /// nodes, where most bins are empty.
-/// The SAH's intersection cost of `n` primitives tested `block` at a time, in units of
-/// [`COST_INTERSECT`]: one test per block, as the traversal runs them (a leaf of 5
-/// triangles costs two 4-wide tests, one of 4 a single test).
-#[inline(always)]
-fn block_tests(n: u32, block: u32) -> f32 {
-    n.div_ceil(block) as f32
-}
-
 fn sweep(bins: &Bins, plan: Plan, n: usize, block: u32, bounds: &Aabb) -> Option<Split> {
     let mut occupied = [0u8; BINS];
     let mut m = 0;
@@ -358,7 +358,8 @@ struct Params {
     /// Nodes of at most this many primitives are leaves without asking the SAH.
     min_split: usize,
     /// The SAH costs a leaf by its tests of this many primitives at once (see
-    /// [`block_tests`]): 4 for triangles and spheres, 1 for one-at-a-time tests.
+    /// [`block_tests`]): 4 for large trees of triangles or spheres
+    /// ([`super::leaf_block_for`]), else 1 (per primitive).
     block: u32,
     /// Whether some primitives are marked to be leaves of their own: nodes that hold one
     /// split even where the SAH or `min_split` would make them leaves.
@@ -893,7 +894,7 @@ mod tests {
         };
         let rel = b.half_area() / root_area;
         if n.is_leaf() {
-            COST_INTERSECT * n.count.div_ceil(block) as f64 * rel
+            COST_INTERSECT * block_tests(n.count, block) as f64 * rel
         } else {
             let l = n.left_first as usize;
             COST_TRAVERSAL * rel + sah(nodes, l, root_area, block) + sah(nodes, l + 1, root_area, block)

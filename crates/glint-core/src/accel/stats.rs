@@ -1,7 +1,7 @@
 //! What a tree looks like (node and leaf counts, depth, SAH cost) and what a traversal does
 //! (counters that compile away when unused).
 
-use super::build::Aabb;
+use super::build::{block_tests, Aabb};
 use super::{BvhNode, COST_INTERSECT, COST_TRAVERSAL};
 use glam::Vec3A;
 
@@ -136,7 +136,7 @@ pub(super) fn compute_stats(nodes: &[BvhNode], primitives: usize, leaf_block: us
             s.max_depth = s.max_depth.max(depth);
             s.max_leaf_size = s.max_leaf_size.max(n.count as usize);
             s.sah_cost += COST_INTERSECT * n.count as f64 * rel;
-            s.block_sah_cost += COST_INTERSECT * (n.count as usize).div_ceil(leaf_block) as f64 * rel;
+            s.block_sah_cost += COST_INTERSECT * block_tests(n.count, leaf_block as u32) as f64 * rel;
         } else {
             s.sah_cost += COST_TRAVERSAL * rel;
             s.block_sah_cost += COST_TRAVERSAL * rel;
