@@ -10,6 +10,7 @@
 //! with the highest id wins, as in the naive loop. `occluded` reports *a* blocker, which
 //! may be a different one with and without the tree.
 
+use crate::accel::bvh8::LeafVisitor;
 pub use crate::accel::{Accel, BvhStats, TraversalStats};
 use crate::accel::{Bvh, NoCount, TraversalCounter};
 use crate::geometry::hit::PrimHit;
@@ -325,6 +326,106 @@ fn replaces(t: f32, object: ObjectId, best: &Option<(ObjectId, PrimHit, Winner)>
 enum Winner<'a> {
     Sphere(Sphere),
     Shape(&'a Shape),
+}
+
+/// The closest-hit search of [`Scene::nearest`] at a leaf of the scene's tree: its sphere
+/// blocks four at a time, then its other objects (a struct rather than a closure so that
+/// it is inlined into the AVX2 traversal: see [`LeafVisitor`]).
+struct NearestInLeaf<'a, 'b> {
+    scene: &'a Scene,
+    accel: &'a SceneBvh,
+    ray: &'b Ray,
+    t_min: f32,
+    best: &'b mut Option<(ObjectId, PrimHit, Winner<'a>)>,
+}
+
+impl<C: TraversalCounter> LeafVisitor<C> for NearestInLeaf<'_, '_> {
+    #[inline(always)]
+    fn visit(&mut self, leaf: u32, _: u32, t_best: &mut f32, counter: &mut C) -> bool {
+        let (ray, t_min) = (self.ray, self.t_min);
+        let best = &mut *self.best;
+        let (blocks, others, windows) = self.accel.leaf(leaf);
+        for b in blocks {
+            let (mut mask, t) = b.spheres.intersect_t(ray, t_min, *t_best);
+            for &id in &b.ids {
+                if id != ObjectId::MAX {
+                    counter.prim();
+                }
+            }
+            while mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                // Tested lane by lane against the closest hit so far, as one sphere at a
+                // time would be.
+                if t[lane] <= *t_best && replaces(t[lane], b.ids[lane], best) {
+                    *t_best = t[lane];
+                    let sphere = b.spheres.sphere(lane);
+                    *best = Some((b.ids[lane], PrimHit::at(t[lane]), Winner::Sphere(sphere)));
+                }
+            }
+        }
+        for (k, &object) in others.iter().enumerate() {
+            if !in_window(windows, k, ray.time) {
+                continue;
+            }
+            counter.prim();
+            let shape = &self.scene.objects[object as usize].shape;
+            if let Some(h) = shape.intersect_t(ray, t_min, *t_best) {
+                if replaces(h.t, object, best) {
+                    *t_best = h.t;
+                    *best = Some((object, h, Winner::Shape(shape)));
+                }
+            }
+        }
+        false
+    }
+}
+
+/// The any-hit search of [`Scene::occluded`] at a leaf: stops at the first blocker other
+/// than `ignore` (a struct for the reason [`NearestInLeaf`] is one).
+struct BlockerInLeaf<'a> {
+    scene: &'a Scene,
+    accel: &'a SceneBvh,
+    ray: &'a Ray,
+    t_min: f32,
+    t_max: f32,
+    ignore: Option<ObjectId>,
+    blocker: &'a mut Option<ObjectId>,
+}
+
+impl<C: TraversalCounter> LeafVisitor<C> for BlockerInLeaf<'_> {
+    #[inline(always)]
+    fn visit(&mut self, leaf: u32, _: u32, _: &mut f32, counter: &mut C) -> bool {
+        let (ray, t_min, t_max, ignore) = (self.ray, self.t_min, self.t_max, self.ignore);
+        let (blocks, others, windows) = self.accel.leaf(leaf);
+        for b in blocks {
+            for &id in &b.ids {
+                if id != ObjectId::MAX {
+                    counter.prim();
+                }
+            }
+            let (mut mask, _) = b.spheres.intersect_t(ray, t_min, t_max);
+            while mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if Some(b.ids[lane]) != ignore {
+                    *self.blocker = Some(b.ids[lane]);
+                    return true;
+                }
+            }
+        }
+        for (k, &id) in others.iter().enumerate() {
+            if !in_window(windows, k, ray.time) {
+                continue;
+            }
+            counter.prim();
+            if Some(id) != ignore && self.scene.objects[id as usize].shape.occluded(ray, t_min, t_max) {
+                *self.blocker = Some(id);
+                return true;
+            }
+        }
+        false
+    }
 }
 
 /// What [`Scene::memory`] counts.
@@ -706,44 +807,19 @@ impl Scene {
                 }
             }
         }
-        accel
-            .bvh
-            .traverse_leaves(ray, t_min, t_best, counter, |leaf, _, t_best, counter| {
-                let (blocks, others, windows) = accel.leaf(leaf);
-                for b in blocks {
-                    let (mut mask, t) = b.spheres.intersect_t(ray, t_min, *t_best);
-                    for &id in &b.ids {
-                        if id != ObjectId::MAX {
-                            counter.prim();
-                        }
-                    }
-                    while mask != 0 {
-                        let lane = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        // Tested lane by lane against the closest hit so far, as one
-                        // sphere at a time would be.
-                        if t[lane] <= *t_best && replaces(t[lane], b.ids[lane], &best) {
-                            *t_best = t[lane];
-                            let sphere = b.spheres.sphere(lane);
-                            best = Some((b.ids[lane], PrimHit::at(t[lane]), Winner::Sphere(sphere)));
-                        }
-                    }
-                }
-                for (k, &object) in others.iter().enumerate() {
-                    if !in_window(windows, k, ray.time) {
-                        continue;
-                    }
-                    counter.prim();
-                    let shape = &self.objects[object as usize].shape;
-                    if let Some(h) = shape.intersect_t(ray, t_min, *t_best) {
-                        if replaces(h.t, object, &best) {
-                            *t_best = h.t;
-                            best = Some((object, h, Winner::Shape(shape)));
-                        }
-                    }
-                }
-                false
-            });
+        accel.bvh.traverse_leaves(
+            ray,
+            t_min,
+            t_best,
+            counter,
+            NearestInLeaf {
+                scene: self,
+                accel,
+                ray,
+                t_min,
+                best: &mut best,
+            },
+        );
         best
     }
 
@@ -832,40 +908,19 @@ impl Scene {
             return Some(id);
         }
         let mut blocker = None;
-        let mut visit = |leaf: u32, _: u32, _: &mut f32, counter: &mut C| {
-            let (blocks, others, windows) = accel.leaf(leaf);
-            for b in blocks {
-                for &id in &b.ids {
-                    if id != ObjectId::MAX {
-                        counter.prim();
-                    }
-                }
-                let (mut mask, _) = b.spheres.intersect_t(ray, t_min, t_max);
-                while mask != 0 {
-                    let lane = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    if Some(b.ids[lane]) != ignore {
-                        blocker = Some(b.ids[lane]);
-                        return true;
-                    }
-                }
-            }
-            for (k, &id) in others.iter().enumerate() {
-                if !in_window(windows, k, ray.time) {
-                    continue;
-                }
-                counter.prim();
-                if Some(id) != ignore && self.objects[id as usize].shape.occluded(ray, t_min, t_max) {
-                    blocker = Some(id);
-                    return true;
-                }
-            }
-            false
+        let visit = BlockerInLeaf {
+            scene: self,
+            accel,
+            ray,
+            t_min,
+            t_max,
+            ignore,
+            blocker: &mut blocker,
         };
         if ORDERED {
-            accel.bvh.traverse_leaves(ray, t_min, t_max, counter, &mut visit);
+            accel.bvh.traverse_leaves(ray, t_min, t_max, counter, visit);
         } else {
-            accel.bvh.traverse_leaves_any(ray, t_min, t_max, counter, &mut visit);
+            accel.bvh.traverse_leaves_any(ray, t_min, t_max, counter, visit);
         }
         blocker
     }

@@ -71,6 +71,26 @@ pub struct Bvh8 {
     root: (u32, u32),
 }
 
+/// What a traversal does at each leaf it enters: `visit(first, count, &mut t_best, counter)`
+/// tests the leaf's primitives, may lower t_best, and returns true to stop the traversal.
+/// Any closure of that shape is one. A closure with a large body is left out of line,
+/// compiled for the baseline processor (SSE2) and called per leaf; a struct whose `visit` is
+/// `#[inline(always)]` is compiled into the AVX2 traversal itself. The scene's sphere and
+/// object leaves are such structs (`scene.rs`: 4-11 % fewer instructions per ray on
+/// spheres-1000, 15-24 % more rays per second on spheres-1000000 diffuse). A mesh's
+/// triangle blocks stay closures: inlined, or out of line but compiled for AVX2, they cost
+/// meshes as many instructions or more (docs/perf.md, issue 11, session 10).
+pub trait LeafVisitor<C> {
+    fn visit(&mut self, first: u32, count: u32, t_best: &mut f32, counter: &mut C) -> bool;
+}
+
+impl<C, F: FnMut(u32, u32, &mut f32, &mut C) -> bool> LeafVisitor<C> for F {
+    #[inline(always)]
+    fn visit(&mut self, first: u32, count: u32, t_best: &mut f32, counter: &mut C) -> bool {
+        self(first, count, t_best, counter)
+    }
+}
+
 fn area(n: &BvhNode) -> f32 {
     let d = Vec3::from(n.max) - Vec3::from(n.min);
     d.x * d.y + d.y * d.z + d.z * d.x
@@ -324,15 +344,21 @@ impl Bvh8 {
         counter: &mut C,
         mut leaf: impl FnMut(usize, &mut f32) -> bool,
     ) -> bool {
-        self.traverse_leaves(ray, t_min, t_max, counter, |first, count, t_best, counter| {
-            for i in first as usize..(first + count) as usize {
-                counter.prim();
-                if leaf(i, t_best) {
-                    return true;
+        self.traverse_leaves(
+            ray,
+            t_min,
+            t_max,
+            counter,
+            |first: u32, count: u32, t_best: &mut f32, counter: &mut C| {
+                for i in first as usize..(first + count) as usize {
+                    counter.prim();
+                    if leaf(i, t_best) {
+                        return true;
+                    }
                 }
-            }
-            false
-        })
+                false
+            },
+        )
     }
 
     /// Calls `f(first, count)` for every leaf, in the order [`Bvh8::remap_leaves`] visits
@@ -376,7 +402,7 @@ impl Bvh8 {
         t_min: f32,
         t_max: f32,
         counter: &mut C,
-        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+        leaf: impl LeafVisitor<C>,
     ) -> bool {
         self.dispatch::<C, true>(ray, t_min, t_max, counter, leaf)
     }
@@ -393,7 +419,7 @@ impl Bvh8 {
         t_min: f32,
         t_max: f32,
         counter: &mut C,
-        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+        leaf: impl LeafVisitor<C>,
     ) -> bool {
         self.dispatch::<C, false>(ray, t_min, t_max, counter, leaf)
     }
@@ -405,7 +431,7 @@ impl Bvh8 {
         t_min: f32,
         t_max: f32,
         counter: &mut C,
-        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+        leaf: impl LeafVisitor<C>,
     ) -> bool {
         let (root_child, root_count) = self.root;
         if root_count > 0 {
@@ -413,7 +439,7 @@ impl Bvh8 {
             counter.node();
             let mut t_best = t_max;
             let mut leaf = leaf;
-            return leaf(root_child, root_count, &mut t_best, counter);
+            return leaf.visit(root_child, root_count, &mut t_best, counter);
         }
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
@@ -432,7 +458,7 @@ impl Bvh8 {
         t_min: f32,
         t_max: f32,
         counter: &mut C,
-        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+        leaf: impl LeafVisitor<C>,
     ) -> bool {
         self.traverse_portable_in::<C, true>(ray, t_min, t_max, counter, leaf)
     }
@@ -444,7 +470,7 @@ impl Bvh8 {
         t_min: f32,
         t_max: f32,
         counter: &mut C,
-        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+        leaf: impl LeafVisitor<C>,
     ) -> bool {
         let r = RayLanes::new(ray, t_min);
         self.traverse_with::<C, ORDERED>(t_min, t_max, counter, leaf, |n, t, e| node_hits_portable(n, &r, t, e))
@@ -458,7 +484,7 @@ impl Bvh8 {
         t_min: f32,
         t_max: f32,
         counter: &mut C,
-        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+        leaf: impl LeafVisitor<C>,
     ) -> bool {
         // SAFETY: this function only runs where AVX2 is present.
         let r = unsafe { Avx2Ray::new(&RayLanes::new(ray, t_min)) };
@@ -473,7 +499,7 @@ impl Bvh8 {
         t_min: f32,
         t_max: f32,
         counter: &mut C,
-        mut leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+        mut leaf: impl LeafVisitor<C>,
         node_hits: impl Fn(&Node8, f32, &mut [f32; WIDTH]) -> u32,
     ) -> bool {
         let mut t_best = t_max;
@@ -483,7 +509,7 @@ impl Bvh8 {
         if root_count > 0 {
             // The whole tree is one leaf (the caller tested its box).
             counter.node();
-            return leaf(root_child, root_count, &mut t_best, counter);
+            return leaf.visit(root_child, root_count, &mut t_best, counter);
         }
         if self.nodes.is_empty() {
             return false;
@@ -499,7 +525,7 @@ impl Bvh8 {
             if t_entry <= t_cut {
                 counter.node();
                 if count > 0 {
-                    if leaf(child, count, &mut t_best, counter) {
+                    if leaf.visit(child, count, &mut t_best, counter) {
                         return true;
                     }
                     t_cut = t_best + t_best.abs() * SLAB_SLACK;
@@ -843,10 +869,16 @@ mod tests {
             assert_eq!(visits(false, false), ordered, "ray {k}");
             assert_eq!(visits(false, true), ordered, "ray {k}");
             let mut calls = 0;
-            let stopped = wide.traverse_leaves_any(&ray, 0.0, t_max, &mut crate::accel::NoCount, |_, _, _, _| {
-                calls += 1;
-                true
-            });
+            let stopped = wide.traverse_leaves_any(
+                &ray,
+                0.0,
+                t_max,
+                &mut crate::accel::NoCount,
+                |_: u32, _: u32, _: &mut f32, _: &mut crate::accel::NoCount| {
+                    calls += 1;
+                    true
+                },
+            );
             assert_eq!(
                 (stopped, calls),
                 (!ordered.is_empty(), usize::from(!ordered.is_empty())),

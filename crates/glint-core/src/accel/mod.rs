@@ -360,7 +360,7 @@ impl Bvh {
         t_min: f32,
         t_max: f32,
         counter: &mut C,
-        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+        leaf: impl crate::accel::bvh8::LeafVisitor<C>,
     ) -> bool {
         self.may_hit(ray, t_min, t_max, counter) && self.wide.traverse_leaves(ray, t_min, t_max, counter, leaf)
     }
@@ -374,7 +374,7 @@ impl Bvh {
         t_min: f32,
         t_max: f32,
         counter: &mut C,
-        leaf: impl FnMut(u32, u32, &mut f32, &mut C) -> bool,
+        leaf: impl crate::accel::bvh8::LeafVisitor<C>,
     ) -> bool {
         self.may_hit(ray, t_min, t_max, counter) && self.wide.traverse_leaves_any(ray, t_min, t_max, counter, leaf)
     }

@@ -151,9 +151,9 @@ pub fn intersect_tri4(r: &ShearedRay, tris: &Tri4, t_min: f32, t_max: f32) -> Op
 /// [`intersect_tri4`], and with `CULL_BACK` the back faces are not hit: a triangle whose
 /// vertices run clockwise as the ray sees them (its normal `(v1 - v0) x (v2 - v0)` faces
 /// away from the ray) is transparent, as glTF's single-sided materials are. A compile-time
-/// flag so that double-sided meshes pay nothing for it. Always inlined: inside the AVX2
-/// traversal it is then compiled with that traversal's instruction set, instead of being
-/// a call per block to the baseline SSE2 copy.
+/// flag so that double-sided meshes pay nothing for it. Always inlined into the mesh's leaf
+/// test, so that a block costs no call (that leaf test is compiled for the baseline
+/// processor: see `accel::bvh8::LeafVisitor`).
 #[inline(always)]
 pub fn intersect_tri4_sided<const CULL_BACK: bool>(
     r: &ShearedRay,
