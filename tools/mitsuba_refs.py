@@ -38,9 +38,14 @@ SCENES = [
     ("cbox-rgb", SHARED / "cornell-box-mitsuba3-measured/cbox-rgb.xml"),
     ("cbox-spheres", SHARED / "mitsuba3-cbox-spheres/cbox.xml"),
     ("envlit", OUT / "envlit.xml"),
+    ("envmap-mesh", REPO / "scenes" / "envmap-mesh.toml"),
+    ("gltf-waterbottle", SHARED / "gltf-WaterBottle/glTF/WaterBottle.gltf"),
 ]
 RES = 128
 PASS_SPP = 256
+# envmap-mesh.toml is 480x360: its reference is 160x120 (a third: the same pixel count as
+# 128x128, nearly), glint renders it at that size or binned down from it.
+ENVMAP_MESH_RES = (160, 120)
 
 
 def load(path: Path):
@@ -49,6 +54,108 @@ def load(path: Path):
     # The scene's folder first: both scenes have a meshes/cbox_floor.obj, say.
     mi.file_resolver().prepend(str(path.parent))
     return mi.load_string(text, res=RES)
+
+
+def load_gltf_model(gltf: Path, scratch: Path):
+    """A glTF model on gltf-stage.xml: the model exported as PLY into `scratch`, with the
+    glTF metallic-roughness BSDF of tools/mitsuba_gltf.py (from the spec)."""
+    import mitsuba_gltf
+
+    mitsuba_gltf.register()
+    ply = scratch / (gltf.stem + ".ply")
+    lo, hi, n = mitsuba_gltf.export_ply(gltf, ply)
+    print(f"{gltf.name}: {n} triangles, bounds {lo} {hi}")
+    stage = (OUT / "gltf-stage.xml").read_text()
+    xml = stage.replace("</scene>", mitsuba_gltf.model_xml(gltf, ply) + "\n</scene>")
+    (scratch / (gltf.stem + ".xml")).write_text(xml)
+    return mi.load_string(xml, res=RES)
+
+
+def load_envmap_mesh(toml_path: Path, scratch: Path):
+    """scenes/envmap-mesh.toml as Mitsuba XML, written from the TOML (glint reads the TOML
+    itself): the camera (vertical fov), the map (Mitsuba's envmap frame is glint's, so
+    rotate_y is a rotation about +y, scale its scale), the floor plane as a 2e5-wide
+    rectangle, each gem's mesh (its transform applied, flat facets) as a PLY; copper as a
+    roughconductor with glint's own RGB eta and k of its "copper" preset
+    (glint_core::bsdf::conductor_preset) and GGX alpha = glint's roughness, the plastic as
+    roughplastic, GGX alpha = roughness, int_ior 1.5 against ext_ior 1 (glint's default ior
+    is relative to vacuum)."""
+    import tomllib
+
+    doc = tomllib.loads(toml_path.read_text())
+    cam, ren, sky = doc["camera"], doc["render"], doc["sky"]
+    assert ren["width"] * ENVMAP_MESH_RES[1] == ren["height"] * ENVMAP_MESH_RES[0]
+    mats = {
+        "floor": '<bsdf type="diffuse"><rgb name="reflectance" value="0.5, 0.5, 0.5"/></bsdf>',
+        "copper": '<bsdf type="roughconductor"><string name="distribution" value="ggx"/>'
+        '<float name="alpha" value="0.2"/><rgb name="eta" value="0.2004377, 0.9240334, 1.102212"/>'
+        '<rgb name="k" value="3.9129485, 2.4528477, 2.142188"/></bsdf>',
+        "plastic": '<bsdf type="roughplastic"><string name="distribution" value="ggx"/>'
+        '<float name="alpha" value="0.1"/><float name="int_ior" value="1.5"/><float name="ext_ior" value="1"/>'
+        '<rgb name="diffuse_reflectance" value="0.75, 0.1, 0.08"/></bsdf>',
+        "white": '<bsdf type="diffuse"><rgb name="reflectance" value="0.8, 0.8, 0.78"/></bsdf>',
+    }
+    # The materials as the TOML has them, so that an edit of the scene shows here.
+    m = doc["materials"]
+    assert m["floor"] == {"type": "diffuse", "albedo": 0.5}
+    assert m["copper"] == {"type": "conductor", "metal": "copper", "roughness": 0.2}
+    assert m["plastic"] == {"type": "plastic", "albedo": [0.75, 0.1, 0.08], "roughness": 0.1}
+    assert m["white"] == {"type": "diffuse", "albedo": [0.8, 0.8, 0.78]}
+    assert sky["type"] == "envmap" and set(sky) == {"type", "file", "rotate_y", "scale"}
+    w, h = ENVMAP_MESH_RES
+    out = [
+        '<scene version="3.0.0">',
+        f'<integrator type="path"><integer name="max_depth" value="{ren["max_depth"]}"/></integrator>',
+        '<sensor type="perspective">'
+        f'<float name="fov" value="{cam["fov"]}"/><string name="fov_axis" value="y"/>'
+        '<transform name="to_world"><lookat origin="{}" target="{}" up="0, 1, 0"/></transform>'.format(
+            ", ".join(map(str, cam["eye"])), ", ".join(map(str, cam["look_at"]))
+        )
+        + f'<film type="hdrfilm"><integer name="width" value="{w}"/><integer name="height" value="{h}"/>'
+        '<rfilter type="box"/></film></sensor>',
+        f'<emitter type="envmap"><string name="filename" value="{toml_path.parent / sky["file"]}"/>'
+        f'<float name="scale" value="{sky["scale"]}"/>'
+        f'<transform name="to_world"><rotate y="1" angle="{sky["rotate_y"]}"/></transform></emitter>',
+    ]
+    gem = doc["meshes"]["gem"]
+    pos = np.array(gem["positions"], dtype=np.float64)
+    tri = np.array(gem["triangles"], dtype=np.int32)
+    for i, s in enumerate(doc["shapes"]):
+        if s["type"] == "plane":
+            assert s["point"] == [0, 0, 0] and s["normal"] == [0, 1, 0]
+            out.append(
+                '<shape type="rectangle"><transform name="to_world"><scale value="100000"/>'
+                f'<rotate x="1" angle="-90"/></transform>{mats[s["material"]]}</shape>'
+            )
+            continue
+        assert s["type"] == "mesh" and s["mesh"] == "gem"
+        t = s["transform"]
+        assert set(t) == {"translate", "rotate"} and t["rotate"]["axis"] == [0, 1, 0]
+        a = np.radians(t["rotate"]["angle"])
+        rot = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+        p = pos @ rot.T + np.array(t["translate"])
+        ply = scratch / f"gem{i}.ply"
+        write_ply(ply, p, tri)
+        out.append(
+            f'<shape type="ply"><string name="filename" value="{ply}"/>'
+            f'<boolean name="face_normals" value="true"/>{mats[s["material"]]}</shape>'
+        )
+    out.append("</scene>")
+    xml = "\n".join(out)
+    (scratch / "envmap-mesh.xml").write_text(xml)
+    return mi.load_string(xml)
+
+
+def write_ply(path: Path, p, tri):
+    head = (
+        "ply\nformat binary_little_endian 1.0\n"
+        f"element vertex {len(p)}\nproperty float x\nproperty float y\nproperty float z\n"
+        f"element face {len(tri)}\nproperty list uchar int vertex_indices\nend_header\n"
+    )
+    faces = np.zeros(len(tri), dtype=[("n", "u1"), ("i", "<i4", 3)])
+    faces["n"] = 3
+    faces["i"] = tri
+    path.write_bytes(head.encode() + p.astype("<f4").tobytes() + faces.tobytes())
 
 
 def envlit_sky(path: Path):
@@ -77,7 +184,10 @@ def main():
     ap.add_argument("--spp", type=int, default=4096)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--only", help="one reference name")
+    ap.add_argument("--scratch", default="/tmp/glint-mitsuba-refs", help="for the exported meshes")
     args = ap.parse_args()
+    scratch = Path(args.scratch)
+    scratch.mkdir(parents=True, exist_ok=True)
     mi.set_variant("llvm_ad_rgb")
     dr.set_thread_count(args.threads)
     OUT.mkdir(parents=True, exist_ok=True)
@@ -86,7 +196,12 @@ def main():
             continue
         if name == "envlit" and not (OUT / "envlit-sky.pfm").exists():
             envlit_sky(OUT / "envlit-sky.pfm")
-        scene = load(rel)
+        if name == "envmap-mesh":
+            scene, res = load_envmap_mesh(rel, scratch), ENVMAP_MESH_RES
+        elif name.startswith("gltf-"):
+            scene, res = load_gltf_model(rel, scratch), (RES, RES)
+        else:
+            scene, res = load(rel), (RES, RES)
         passes = max(1, args.spp // PASS_SPP)
         t = time.time()
         acc = None
@@ -94,10 +209,10 @@ def main():
             img = np.array(mi.render(scene, spp=PASS_SPP, seed=p + 1), dtype=np.float64)
             acc = img if acc is None else acc + img
         img = (acc / passes).astype(np.float32)
-        assert img.shape == (RES, RES, 3), img.shape
+        assert img.shape == (res[1], res[0], 3), img.shape
         write_pfm(OUT / f"{name}.pfm", img)
         print(
-            f"{name}: {RES}x{RES}, {passes * PASS_SPP} spp, {time.time() - t:.0f} s, "
+            f"{name}: {res[0]}x{res[1]}, {passes * PASS_SPP} spp, {time.time() - t:.0f} s, "
             f"mean {img.reshape(-1, 3).mean(axis=0)}"
         )
 
