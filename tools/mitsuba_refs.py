@@ -56,7 +56,7 @@ def load(path: Path):
     return mi.load_string(text, res=RES)
 
 
-def load_gltf_model(gltf: Path, scratch: Path):
+def load_gltf_model(gltf: Path, scratch: Path, smith="separable"):
     """A glTF model on gltf-stage.xml: the model exported as PLY into `scratch`, with the
     glTF metallic-roughness BSDF of tools/mitsuba_gltf.py (from the spec)."""
     import mitsuba_gltf
@@ -66,7 +66,7 @@ def load_gltf_model(gltf: Path, scratch: Path):
     lo, hi, n = mitsuba_gltf.export_ply(gltf, ply)
     print(f"{gltf.name}: {n} triangles, bounds {lo} {hi}")
     stage = (OUT / "gltf-stage.xml").read_text()
-    xml = stage.replace("</scene>", mitsuba_gltf.model_xml(gltf, ply) + "\n</scene>")
+    xml = stage.replace("</scene>", mitsuba_gltf.model_xml(gltf, ply, smith=smith) + "\n</scene>")
     (scratch / (gltf.stem + ".xml")).write_text(xml)
     return mi.load_string(xml, res=RES)
 
@@ -185,7 +185,14 @@ def main():
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--only", help="one reference name")
     ap.add_argument("--scratch", default="/tmp/glint-mitsuba-refs", help="for the exported meshes")
+    ap.add_argument("--out", default=str(OUT), help="where the PFMs go (a scratch folder for diagnoses)")
+    ap.add_argument(
+        "--smith",
+        default="separable",
+        help="the glTF BSDF's masking-shadowing: separable (the spec's) or correlated (a diagnosis)",
+    )
     args = ap.parse_args()
+    out = Path(args.out)
     scratch = Path(args.scratch)
     scratch.mkdir(parents=True, exist_ok=True)
     mi.set_variant("llvm_ad_rgb")
@@ -199,7 +206,7 @@ def main():
         if name == "envmap-mesh":
             scene, res = load_envmap_mesh(rel, scratch), ENVMAP_MESH_RES
         elif name.startswith("gltf-"):
-            scene, res = load_gltf_model(rel, scratch), (RES, RES)
+            scene, res = load_gltf_model(rel, scratch, args.smith), (RES, RES)
         else:
             scene, res = load(rel), (RES, RES)
         passes = max(1, args.spp // PASS_SPP)
@@ -210,7 +217,7 @@ def main():
             acc = img if acc is None else acc + img
         img = (acc / passes).astype(np.float32)
         assert img.shape == (res[1], res[0], 3), img.shape
-        write_pfm(OUT / f"{name}.pfm", img)
+        write_pfm(out / f"{name}.pfm", img)
         print(
             f"{name}: {res[0]}x{res[1]}, {passes * PASS_SPP} spp, {time.time() - t:.0f} s, "
             f"mean {img.reshape(-1, 3).mean(axis=0)}"
