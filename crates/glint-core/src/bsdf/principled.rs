@@ -13,7 +13,9 @@ use glam::Vec3;
 use std::f32::consts::FRAC_1_PI;
 
 /// The glTF dielectric: fresnel_mix(ior, base = Lambert(base_color), layer = GGX specular), Schlick
-/// Fresnel at |V.H| with f0 = ((eta - 1) / (eta + 1))^2.
+/// Fresnel at |V.H| with f0 = ((eta - 1) / (eta + 1))^2. The layer is the spec's specular_brdf,
+/// the same as the metal's (`conductor_eval_pdf`): GGX with the separable Smith
+/// masking-shadowing G1(V) G1(L) (glTF 2.0 Appendix B.3.2).
 fn gltf_dielectric_eval_pdf(base: Vec3, eta: f32, g: Ggx, wo: Vec3, wi: Vec3) -> (Vec3, f32) {
     if wo.z <= COS_EPS || wi.z <= COS_EPS {
         return (Vec3::ZERO, 0.0);
@@ -25,7 +27,7 @@ fn gltf_dielectric_eval_pdf(base: Vec3, eta: f32, g: Ggx, wo: Vec3, wi: Vec3) ->
     let voh = wo.dot(h);
     let f0 = ((eta - 1.0) / (eta + 1.0)).powi(2);
     let fr = fresnel_schlick_f32(f0, voh);
-    let spec = fr * g.d(h) * g.g(wo, wi) / (4.0 * wo.z);
+    let spec = fr * g.d(h) * g.g_separable(wo, wi) / (4.0 * wo.z);
     let diff = base * ((1.0 - fr) * wi.z * FRAC_1_PI);
     let p_spec = gltf_spec_prob(base, f0, wo);
     let pdf = p_spec * g.pdf_visible(wo, h) / (4.0 * voh) + (1.0 - p_spec) * wi.z * FRAC_1_PI;

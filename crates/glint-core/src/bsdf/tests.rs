@@ -829,3 +829,49 @@ fn albedo_estimates() {
     };
     assert_eq!(c.albedo(), Vec3::splat(0.5));
 }
+
+/// The glTF metallic-roughness BRDF's values against the glTF 2.0 spec's formulas (Appendix
+/// B), written out here in f64: material = mix(dielectric, metal, metallic), both layers'
+/// specular_brdf = D * V with the separable Smith G (B.3.2), Schlick's Fresnel at V.H.
+/// (The dielectric layer once used the height-correlated G: 0.5 % too bright at roughness 1,
+/// found by the Mitsuba validation, crates/glint-io/tests/peers_guard.rs.)
+#[test]
+fn principled_matches_the_gltf_spec_formulas() {
+    let base = [0.8f64, 0.4, 0.1];
+    for (metallic, alpha) in [(0.0f32, 1.0f32), (0.0, 0.3), (1.0, 0.6), (0.4, 0.5)] {
+        let b = Bsdf::Principled {
+            base_color: Vec3::new(base[0] as f32, base[1] as f32, base[2] as f32),
+            metallic,
+            alpha,
+            transmission: 0.0,
+            eta: 1.5,
+        };
+        for (to, po, ti, pi) in [
+            (0.3f32, 0.0f32, 0.9f32, 2.5f32),
+            (1.2, 0.4, 0.5, 3.0),
+            (0.7, 1.0, 1.3, 1.5),
+        ] {
+            let (wo, wi) = (dir(to, po), dir(ti, pi));
+            let got = b.eval(wo, wi);
+            let (v, l) = (wo.as_dvec3(), wi.as_dvec3());
+            let h = (v + l).normalize();
+            let (a2, nv, nl, nh, vh) = ((alpha as f64).powi(2), v.z, l.z, h.z, v.dot(h));
+            let d = a2 / (std::f64::consts::PI * (nh * nh * (a2 - 1.0) + 1.0).powi(2));
+            let g1 = |n: f64| 2.0 * n / (n + (a2 + (1.0 - a2) * n * n).sqrt());
+            let spec = d * g1(nv) * g1(nl) / (4.0 * nv * nl);
+            let w5 = (1.0 - vh).powi(5);
+            let fd = 0.04 + 0.96 * w5;
+            for c in 0..3 {
+                let dielectric = (1.0 - fd) * base[c] / std::f64::consts::PI + fd * spec;
+                let metal = (base[c] + (1.0 - base[c]) * w5) * spec;
+                let m = metallic as f64;
+                let expect = ((1.0 - m) * dielectric + m * metal) * nl;
+                assert!(
+                    (got[c] as f64 - expect).abs() <= 1e-4 * expect.abs() + 1e-6,
+                    "metallic {metallic} alpha {alpha} wo {wo} wi {wi} channel {c}: {} vs the spec's {expect}",
+                    got[c]
+                );
+            }
+        }
+    }
+}
