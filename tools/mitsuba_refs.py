@@ -40,7 +40,10 @@ SCENES = [
     ("envlit", OUT / "envlit.xml"),
     ("envmap-mesh", REPO / "scenes" / "envmap-mesh.toml"),
     ("gltf-waterbottle", SHARED / "gltf-WaterBottle/glTF/WaterBottle.gltf"),
+    ("gltf-boxtextured", SHARED / "gltf-BoxTextured/glTF/BoxTextured.gltf"),
 ]
+# The stage (camera, floor, sky, lamp) each glTF model is rendered on, beside the references.
+GLTF_STAGES = {"gltf-waterbottle": "gltf-stage.xml", "gltf-boxtextured": "gltf-stage-box.xml"}
 RES = 128
 PASS_SPP = 256
 # envmap-mesh.toml is 480x360: its reference is 160x120 (a third: the same pixel count as
@@ -56,8 +59,8 @@ def load(path: Path):
     return mi.load_string(text, res=RES)
 
 
-def load_gltf_model(gltf: Path, scratch: Path, smith="separable"):
-    """A glTF model on gltf-stage.xml: the model exported as PLY into `scratch`, with the
+def load_gltf_model(gltf: Path, stage: str, scratch: Path, smith="separable"):
+    """A glTF model on its stage (gltf-stage.xml, say): the model exported as PLY into `scratch`, with the
     glTF metallic-roughness BSDF of tools/mitsuba_gltf.py (from the spec)."""
     import mitsuba_gltf
 
@@ -65,7 +68,7 @@ def load_gltf_model(gltf: Path, scratch: Path, smith="separable"):
     ply = scratch / (gltf.stem + ".ply")
     lo, hi, n = mitsuba_gltf.export_ply(gltf, ply)
     print(f"{gltf.name}: {n} triangles, bounds {lo} {hi}")
-    stage = (OUT / "gltf-stage.xml").read_text()
+    stage = (OUT / stage).read_text()
     xml = stage.replace("</scene>", mitsuba_gltf.model_xml(gltf, ply, smith=smith) + "\n</scene>")
     (scratch / (gltf.stem + ".xml")).write_text(xml)
     return mi.load_string(xml, res=RES)
@@ -206,7 +209,7 @@ def main():
         if name == "envmap-mesh":
             scene, res = load_envmap_mesh(rel, scratch), ENVMAP_MESH_RES
         elif name.startswith("gltf-"):
-            scene, res = load_gltf_model(rel, scratch, args.smith), (RES, RES)
+            scene, res = load_gltf_model(rel, GLTF_STAGES[name], scratch, args.smith), (RES, RES)
         else:
             scene, res = load(rel), (RES, RES)
         passes = max(1, args.spp // PASS_SPP)

@@ -1088,12 +1088,14 @@ fn gpu_guard_peer(peer: &Peer, spp: u32, bug: bool) {
     }
 }
 
-/// A glTF model of ../shared on `tests/reference/mitsuba/gltf-stage.xml` (camera, floor,
-/// constant sky, rectangle lamp), against the reference `name`.
+/// A glTF model of ../shared on a stage (`tests/reference/mitsuba/gltf-stage.xml`: camera,
+/// floor, constant sky, rectangle lamp), against the reference `name`.
 struct GltfModel {
     name: &'static str,
     /// Under ../shared/scenes.
     file: &'static str,
+    /// Under tests/reference/mitsuba.
+    stage: &'static str,
     /// The base colour texture's image, beside `file` (for the wrong-decode control).
     base_color_image: &'static str,
     size: u32,
@@ -1102,14 +1104,27 @@ struct GltfModel {
 
 /// The models guarded. WaterBottle: one material with a base colour texture (sRGB) and a
 /// packed occlusion-roughness-metallic texture (linear, G roughness, B metallic: metal cap
-/// and label, dielectric plastic), 4510 triangles.
-const GLTF_MODELS: [GltfModel; 1] = [GltfModel {
-    name: "gltf-waterbottle",
-    file: "gltf-WaterBottle/glTF/WaterBottle.gltf",
-    base_color_image: "WaterBottle_baseColor.png",
-    size: 128,
-    spp: 32,
-}];
+/// and label, dielectric plastic), 4510 triangles. BoxTextured: a base colour texture
+/// (with an explicit sampler: linear, repeat) on a fully rough dielectric (metallic 0,
+/// roughness 1), under a node with a matrix.
+const GLTF_MODELS: [GltfModel; 2] = [
+    GltfModel {
+        name: "gltf-waterbottle",
+        file: "gltf-WaterBottle/glTF/WaterBottle.gltf",
+        stage: "gltf-stage.xml",
+        base_color_image: "WaterBottle_baseColor.png",
+        size: 128,
+        spp: 32,
+    },
+    GltfModel {
+        name: "gltf-boxtextured",
+        file: "gltf-BoxTextured/glTF/BoxTextured.gltf",
+        stage: "gltf-stage-box.xml",
+        base_color_image: "CesiumLogoFlat.png",
+        size: 128,
+        spp: 32,
+    },
+];
 
 /// A deliberate error in how glint's side reads the model (a negative control).
 #[derive(Clone, Copy, PartialEq, Debug)]
@@ -1129,7 +1144,9 @@ enum GltfControl {
 /// so does the reference. `None`, the skip recorded, without ../shared.
 fn load_gltf_model(m: &GltfModel, control: GltfControl) -> Option<Peer> {
     let gltf = common::shared_scene(m.file)?;
-    let stage = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/reference/mitsuba/gltf-stage.xml");
+    let stage = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/reference/mitsuba")
+        .join(m.stage);
     let mut sf = glint_io::formats::load(&stage).unwrap_or_else(|e| panic!("{e}"));
     assert!(sf.warnings.is_empty(), "{:?}", sf.warnings);
     assert_eq!(sf.render.trace.max_depth, 6);
@@ -1196,31 +1213,44 @@ fn the_textured_gltf_models_agree_with_mitsuba() {
     }
 }
 
-/// The GPU on the glTF models: passes; x 0.98 and the metallic/roughness swap fail.
+/// The GPU on a glTF model: passes; x 0.98 and the metallic/roughness swap fail.
+fn gltf_gpu_guard(m: &GltfModel) {
+    let Some(peer) = load_gltf_model(m, GltfControl::None) else {
+        return;
+    };
+    gpu_guard_peer(&peer, m.spp, false);
+    let bad = load_gltf_model(m, GltfControl::SwapMetallicRoughness).unwrap();
+    let Some(img) = render_gpu(&bad, m.spp, 1, 0) else {
+        return;
+    };
+    let n = m.size as usize;
+    let v = compare(n, n, &img, &bad.reference);
+    assert!(
+        !v.passes(),
+        "{}: the GPU with metallic and roughness swapped passes: {v}",
+        m.name
+    );
+}
+
+/// The GPU on WaterBottle (metallic-roughness textures; mostly metal).
 #[test]
-fn the_textured_gltf_models_on_the_gpu_agree_with_mitsuba() {
-    for m in &GLTF_MODELS {
-        let Some(peer) = load_gltf_model(m, GltfControl::None) else {
-            return;
-        };
-        gpu_guard_peer(&peer, m.spp, false);
-        let bad = load_gltf_model(m, GltfControl::SwapMetallicRoughness).unwrap();
-        let Some(img) = render_gpu(&bad, m.spp, 1, 0) else {
-            return;
-        };
-        let n = m.size as usize;
-        let v = compare(n, n, &img, &bad.reference);
-        assert!(
-            !v.passes(),
-            "{}: the GPU with metallic and roughness swapped passes: {v}",
-            m.name
-        );
-    }
+fn the_textured_gltf_water_bottle_on_the_gpu_agrees_with_mitsuba() {
+    gltf_gpu_guard(&GLTF_MODELS[0]);
+}
+
+/// The GPU on BoxTextured (a fully rough glTF dielectric). Ignored: it fails until the
+/// kernel's glTF dielectric layer uses the spec's separable masking-shadowing as the CPU's
+/// now does (`crates/glint-gpu/src/path.wgsl`: the `w.y` lobe of the metal-rough eval calls
+/// `ggx_g_correlated`, 0.5 % too bright at roughness 1; see docs/validation.md).
+#[test]
+#[ignore]
+fn the_textured_gltf_box_on_the_gpu_agrees_with_mitsuba() {
+    gltf_gpu_guard(&GLTF_MODELS[1]);
 }
 
 /// Calibration of the envmap-mesh and glTF tests (not part of the suite): seeds 1..=N
 /// (GLINT_GUARD_SEEDS, default 10), the CPU, and the GPU too with GLINT_GUARD_GPU=1;
-/// GLINT_GUARD_ONLY=name runs one scene; GLINT_GUARD_DUMP=dir writes seed 1's image and the
+/// GLINT_GUARD_ONLY=name runs one scene, GLINT_GUARD_SPP overrides the spp; GLINT_GUARD_DUMP=dir writes seed 1's image and the
 /// reference there as PNGs (`<name>-glint.png`, `<name>-mitsuba.png`, clamped sRGB), to look at.
 ///     cargo test -p glint-io --test peers_guard -- --ignored --nocapture calibrate_models
 #[test]
@@ -1254,7 +1284,9 @@ fn calibrate_models() {
         ];
         runs.push((peer, m.spp, controls));
     }
+    let spp_env = var("GLINT_GUARD_SPP").map(|s| s as u32);
     for (peer, spp, controls) in &runs {
+        let spp = &spp_env.unwrap_or(*spp);
         let (w, h) = (peer.sf.camera.width as usize, peer.sf.camera.height as usize);
         let name = peer.name;
         let v = |img: &[[f32; 3]]| compare(w, h, img, &peer.reference).with_q_max(peer.q_max);
