@@ -1043,9 +1043,17 @@ fn load_envmap_mesh(size: (u32, u32)) -> Peer {
         name: "envmap-mesh",
         sf,
         reference: binned_reference("envmap-mesh", ENVMAP_MESH_REFERENCE, size),
-        q_max: Q_MAX,
+        q_max: ENVMAP_MESH_Q_MAX,
     }
 }
+
+/// envmap-mesh's bound on q. Its pixel noise is heavy-tailed (the rough copper reflects the
+/// map's small, bright sun): 10 seeds at 160x120 and 32 spp gave q 0.87-1.18 (mean 1.02,
+/// standard deviation 0.10, against 0.03 on the peers' scenes), so the guard's 1.3 would sit
+/// only 1.2 of those above the largest; 1.5 is 0.32 above it and 4.7 standard deviations above
+/// the mean. The controls are far beyond it (x 0.98: q 679-683; the sky found by BSDF
+/// sampling without its MIS weight: q 9.0-10.0, z +41 on average).
+const ENVMAP_MESH_Q_MAX: f64 = 1.5;
 
 /// The size and spp of envmap-mesh's tests.
 const ENVMAP_MESH_TEST: ((u32, u32), u32) = ((160, 120), 32);

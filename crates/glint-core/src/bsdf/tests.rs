@@ -259,12 +259,12 @@ fn white_furnace_lossless_within_one_percent() {
 /// Columns: theta_o = 0, 0.5, 1.0, 1.3, 1.5 rad.
 ///
 /// alpha 0.05: mirror .998 .997 .993 .977 .888 | glass 1.5 .9997 .9995 .998 .990 .916 | glass 1/1.5 .998 .997 .992 .975 .880
-///             plastic .957 .957 .957 .956 .895 | glTF dielectric .999 .999 1.017 1.173 1.421
+///             plastic .957 .957 .957 .956 .895 | glTF dielectric .999 .999 1.017 1.173 1.417
 /// alpha 0.3:  mirror .877 .867 .822 .807 .855 | glass 1.5 .989 .983 .952 .900 .838 | glass 1/1.5 .900 .875 .785 .746 .740
-///             plastic .692 .689 .673 .650 .621 | glTF dielectric .996 .994 1.003 1.040 1.098
+///             plastic .692 .689 .673 .650 .621 | glTF dielectric .996 .994 1.003 1.037 1.079
 /// alpha 0.8:  mirror .427 .445 .501 .573 .658 | glass 1.5 .926 .899 .776 .625 .475 | glass 1/1.5 .534 .541 .520 .448 .435
-///             plastic .400 .389 .342 .285 .231 | glTF dielectric .977 .978 .981 .988 1.008
-/// (Conductor and glass use Mitsuba's separable G1 G1; the glTF dielectric the height-correlated G.)
+///             plastic .400 .389 .342 .285 .231 | glTF dielectric .977 .978 .979 .981 .987
+/// (All use the separable G1 G1: Mitsuba's for conductor and glass, the glTF spec's for its dielectric.)
 ///
 /// Plastic's loss is Mitsuba's roughplastic model itself (its rough transmittance and internal reflectance tables
 /// include the Smith masking losses, and its internal reflectance is Mitsuba's 64-point mean); the glTF dielectric's
@@ -276,13 +276,13 @@ fn rough_furnace_loss_measured() {
     let pinned: [(f32, [[f32; 5]; 5]); 3] = [
         (0.05, [[0.9976, 0.9971, 0.9931, 0.9768, 0.8881], [0.9997, 0.9995, 0.9984, 0.9904, 0.9158],
                 [0.9976, 0.9968, 0.9917, 0.9751, 0.8803], [0.9570, 0.9571, 0.9570, 0.9564, 0.8951],
-                [0.9993, 0.9993, 1.0166, 1.1725, 1.4213]]),
+                [0.9993, 0.9993, 1.0166, 1.1725, 1.4174]]),
         (0.3, [[0.8774, 0.8667, 0.8219, 0.8065, 0.8549], [0.9894, 0.9830, 0.9523, 0.8999, 0.8378],
                [0.8996, 0.8745, 0.7845, 0.7458, 0.7398], [0.6916, 0.6885, 0.6731, 0.6497, 0.6213],
-               [0.9955, 0.9944, 1.0030, 1.0398, 1.0983]]),
+               [0.9955, 0.9943, 1.0027, 1.0368, 1.0790]]),
         (0.8, [[0.4270, 0.4452, 0.5014, 0.5733, 0.6576], [0.9264, 0.8993, 0.7762, 0.6250, 0.4751],
                [0.5338, 0.5414, 0.5198, 0.4477, 0.4349], [0.4000, 0.3894, 0.3418, 0.2854, 0.2307],
-               [0.9771, 0.9781, 0.9808, 0.9875, 1.0078]]),
+               [0.9771, 0.9779, 0.9793, 0.9813, 0.9865]]),
     ];
     let mut report = String::new();
     for (alpha, expect) in pinned {
