@@ -15,6 +15,20 @@ cbox.xml`'s tent filter is replaced by a box in the text read (as docs/validatio
 because glint's GPU path tracer has only the box filter. The spp are rendered as passes of
 256 with seeds 1, 2, ... and averaged in f64. Written as PFM (raw little-endian f32, rows
 bottom to top), which glint_io::image_out::read_image reads.
+
+Also, with their meshes exported into --scratch (default /tmp/glint-mitsuba-refs):
+`envmap-mesh` (scenes/envmap-mesh.toml written as Mitsuba XML from the TOML,
+`load_envmap_mesh`; 160x120, its max_depth 8) and the glTF models `gltf-waterbottle`,
+`gltf-boxtextured` (../shared's .gltf exported as PLY on gltf-stage.xml /
+gltf-stage-box.xml, with the glTF metallic-roughness BSDF of tools/mitsuba_gltf.py, written
+from the spec; 128x128, max_depth 6). The stored references were made by
+
+    nice -n 19 /tmp/mi/bin/python tools/mitsuba_refs.py --spp 8192 --threads 2 --only NAME
+
+for NAME = envmap-mesh (168 s), gltf-waterbottle (99 s), gltf-boxtextured (57 s).
+`--smith correlated --out DIR` renders the glTF models with the height-correlated
+masking-shadowing instead of the spec's separable one, into DIR (a diagnosis:
+docs/validation.md).
 """
 
 import argparse
