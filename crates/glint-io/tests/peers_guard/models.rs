@@ -257,6 +257,9 @@ fn the_textured_gltf_box_on_the_gpu_agrees_with_mitsuba() {
     gltf_gpu_guard(&GLTF_MODELS[1]);
 }
 
+/// A scene, its spp and its negative-control scenes, by label.
+type CalibrationRun = (Peer, u32, Vec<(&'static str, Peer)>);
+
 /// Calibration of the envmap-mesh and glTF tests (not part of the suite): seeds 1..=N
 /// (GLINT_GUARD_SEEDS, default 10), the CPU, and the GPU too with GLINT_GUARD_GPU=1;
 /// GLINT_GUARD_ONLY=name runs one scene, GLINT_GUARD_SPP overrides the spp; GLINT_GUARD_DUMP=dir writes seed 1's image and the
@@ -269,7 +272,8 @@ fn calibrate_models() {
     let seeds = var("GLINT_GUARD_SEEDS").unwrap_or(10);
     let on_gpu = var("GLINT_GUARD_GPU") == Some(1);
     let only = std::env::var("GLINT_GUARD_ONLY").ok();
-    let mut runs: Vec<(Peer, u32, Vec<(&str, Peer)>)> = Vec::new();
+    // (the scene, its spp, its negative-control scenes by label)
+    let mut runs: Vec<CalibrationRun> = Vec::new();
     if only.as_deref().is_none_or(|o| o == "envmap-mesh") {
         let (size, spp) = ENVMAP_MESH_TEST;
         runs.push((load_envmap_mesh(size), spp, Vec::new()));
