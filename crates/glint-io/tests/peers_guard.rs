@@ -998,3 +998,8 @@ fn calibrate() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// scenes/envmap-mesh.toml and ../shared's textured glTF models: in peers_guard/models.rs.
+#[path = "peers_guard/models.rs"]
+mod models;
