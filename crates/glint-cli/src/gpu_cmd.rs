@@ -21,6 +21,46 @@ pub enum Device {
     Gpu,
 }
 
+/// `--gpu-kernel`: which driver of the GPU path tracer (glint_gpu::GpuKernel).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum KernelArg {
+    /// One invocation per pixel follows its whole path (the default).
+    #[default]
+    Megakernel,
+    /// Stages (generate, extend, shade, connect) over queues of live paths.
+    Wavefront,
+}
+
+impl KernelArg {
+    fn kernel(self) -> glint_gpu::GpuKernel {
+        match self {
+            KernelArg::Megakernel => glint_gpu::GpuKernel::Megakernel,
+            KernelArg::Wavefront => glint_gpu::GpuKernel::Wavefront,
+        }
+    }
+}
+
+/// `glint bench gpu --gpu-kernel`: one driver, or both timed in the same run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum BenchKernels {
+    #[default]
+    Megakernel,
+    Wavefront,
+    /// The megakernel, then the wavefront, on the same device, scene and settings.
+    Both,
+}
+
+impl BenchKernels {
+    fn kernels(self) -> Vec<glint_gpu::GpuKernel> {
+        use glint_gpu::GpuKernel;
+        match self {
+            BenchKernels::Megakernel => vec![GpuKernel::Megakernel],
+            BenchKernels::Wavefront => vec![GpuKernel::Wavefront],
+            BenchKernels::Both => GpuKernel::ALL.to_vec(),
+        }
+    }
+}
+
 /// The flags of `glint render` the GPU path does not take, refused by name rather than ignored.
 fn refuse_cpu_only_flags(args: &RenderArgs, sf: &SceneFile) -> Result<(), String> {
     let flags = [
@@ -54,20 +94,33 @@ pub fn render_scene(
     let (w, h) = (sf.camera.width as u64, sf.camera.height as u64);
     let progress = crate::progress::RenderProgress::with_label(sf.render.spp as u64 * w * h, args.quiet, "");
     let start = Instant::now();
-    let (film, stats, adapter) = glint_gpu::render_checked(&sf.scene, &sf.camera, &sf.render, &|p| progress.update(p))
-        .map_err(|e| e.to_string())?;
+    let kernel = args.gpu_kernel.unwrap_or_default().kernel();
+    let options = glint_gpu::GpuOptions {
+        kernel,
+        wave_paths: None,
+    };
+    let (film, stats, adapter) = glint_gpu::render_checked_with(
+        &sf.scene,
+        &sf.camera,
+        &sf.render,
+        &options,
+        &|p| progress.update(p),
+        &std::sync::atomic::AtomicBool::new(false),
+    )
+    .map_err(|e| e.to_string())?;
     progress.finish();
     let seconds = start.elapsed().as_secs_f64();
     write_image(output, film.width, film.height, &film.pixels, tonemap, exposure).map_err(|e| e.to_string())?;
     if !args.quiet {
         eprintln!(
-            "wrote {} ({}x{}, {} spp, path, GPU: {} [{}]) in {seconds:.2} s: {} rays, {:.2} Mrays/s",
+            "wrote {} ({}x{}, {} spp, path, GPU: {} [{}], {}) in {seconds:.2} s: {} rays, {:.2} Mrays/s",
             output.display(),
             film.width,
             film.height,
             stats.passes,
             adapter.name,
             adapter.backend,
+            kernel.name(),
             stats.rays,
             stats.rays as f64 / seconds.max(1e-9) / 1e6
         );
@@ -120,6 +173,9 @@ pub struct GpuBenchArgs {
     /// One JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Which GPU kernel to time: megakernel, wavefront, or both (side by side, same run).
+    #[arg(long, value_enum, default_value_t = BenchKernels::Megakernel, value_name = "KERNEL")]
+    pub gpu_kernel: BenchKernels,
 }
 
 /// One timed render: samples and rays per second.
@@ -154,17 +210,26 @@ pub fn bench(a: GpuBenchArgs) -> Result<(), String> {
     };
     glint_gpu::check(&sf.scene, &settings).map_err(|e| e.to_string())?;
     let gpu = glint_gpu::Gpu::new().map_err(|e| e.to_string())?;
-    let warm = RenderSettings { spp: 1, ..settings };
-    gpu.render(&sf.scene, &camera, &warm, &|_| {})
-        .map_err(|e| e.to_string())?;
-    let start = Instant::now();
-    let (gpu_film, stats) = gpu
-        .render(&sf.scene, &camera, &settings, &|_| {})
-        .map_err(|e| e.to_string())?;
-    let g = Rate {
-        seconds: start.elapsed().as_secs_f64(),
-        stats,
-    };
+    let mut gpu_runs = Vec::new();
+    for kernel in a.gpu_kernel.kernels() {
+        let options = glint_gpu::GpuOptions {
+            kernel,
+            wave_paths: None,
+        };
+        // The first render of a kernel also compiles its pipelines for the driver: untimed.
+        let warm = RenderSettings { spp: 1, ..settings };
+        gpu.render_with(&sf.scene, &camera, &warm, &options, &|_| {}, None)
+            .map_err(|e| format!("{}: {e}", kernel.name()))?;
+        let start = Instant::now();
+        let (film, stats) = gpu
+            .render_with(&sf.scene, &camera, &settings, &options, &|_| {}, None)
+            .map_err(|e| format!("{}: {e}", kernel.name()))?;
+        let rate = Rate {
+            seconds: start.elapsed().as_secs_f64(),
+            stats,
+        };
+        gpu_runs.push((kernel, rate, film));
+    }
     sf.scene.build_accel(glint_core::scene::Accel::Bvh);
     let start = Instant::now();
     let (cpu_film, stats) = render(&sf.scene, &camera, &settings, &|_| {}).map_err(|e| e.to_string())?;
@@ -181,7 +246,7 @@ pub fn bench(a: GpuBenchArgs) -> Result<(), String> {
         .scene
         .as_ref()
         .map_or("showcase".to_string(), |p| p.display().to_string());
-    report(&a, &label, gpu.adapter(), threads, (&g, &gpu_film), (&c, &cpu_film));
+    report(&a, &label, gpu.adapter(), threads, &gpu_runs, (&c, &cpu_film));
     Ok(())
 }
 
@@ -190,18 +255,35 @@ fn report(
     label: &str,
     adapter: &glint_gpu::AdapterSummary,
     threads: usize,
-    (g, gf): (&Rate, &Film),
+    gpu_runs: &[(glint_gpu::GpuKernel, Rate, Film)],
     (c, cf): (&Rate, &Film),
 ) {
     let cpu_adapter = adapter.device_type == "CPU";
+    // The first kernel timed (the megakernel unless only the wavefront was asked for) is the
+    // one compared with the CPU; with both, the wavefront is compared with the megakernel.
+    let (_, g, _) = &gpu_runs[0];
+    let wave_over_mega = match gpu_runs {
+        [(_, m, _), (_, w, _)] => Some(w.samples_per_second() / m.samples_per_second().max(1e-9)),
+        _ => None,
+    };
     if a.json {
+        let kernels: Vec<_> = gpu_runs
+            .iter()
+            .map(|(k, r, f)| {
+                json!({"kernel": k.name(), "seconds": r.seconds, "samples_per_second": r.samples_per_second(),
+                       "rays_per_second": r.rays_per_second(), "rays": r.stats.rays, "image_mean": f.mean().to_array()})
+            })
+            .collect();
+        let (k0, _, gf) = &gpu_runs[0];
         println!(
             "{}",
             json!({
                 "scene": label, "width": a.width, "height": a.height, "spp": a.spp,
                 "gpu": {"adapter": adapter.name, "backend": adapter.backend, "device_type": adapter.device_type,
-                        "seconds": g.seconds, "samples_per_second": g.samples_per_second(),
+                        "kernel": k0.name(), "seconds": g.seconds, "samples_per_second": g.samples_per_second(),
                         "rays_per_second": g.rays_per_second(), "rays": g.stats.rays, "image_mean": gf.mean().to_array()},
+                "gpu_kernels": kernels,
+                "wavefront_over_megakernel": wave_over_mega,
                 "cpu": {"threads": threads, "seconds": c.seconds, "samples_per_second": c.samples_per_second(),
                         "rays_per_second": c.rays_per_second(), "rays": c.stats.rays, "image_mean": cf.mean().to_array()},
                 "gpu_over_cpu": g.rays_per_second() / c.rays_per_second().max(1e-9),
@@ -216,19 +298,29 @@ fn report(
     );
     let line = |who: &str, r: &Rate, f: &Film| {
         println!(
-            "{who:<40} {:>8.3} s  {:>10.3} Msamples/s  {:>9.3} Mrays/s  (image mean {:.4})",
+            "{who:<52} {:>8.3} s  {:>10.3} Msamples/s  {:>9.3} Mrays/s  (image mean {:.4})",
             r.seconds,
             r.samples_per_second() / 1e6,
             r.rays_per_second() / 1e6,
             f.mean().dot(glam::Vec3::splat(1.0 / 3.0))
         );
     };
-    line(&format!("GPU {} ({})", adapter.name, adapter.backend), g, gf);
+    for (k, r, f) in gpu_runs {
+        line(
+            &format!("GPU {} ({}), {}", adapter.name, adapter.backend, k.name()),
+            r,
+            f,
+        );
+    }
     line(&format!("CPU path tracer, {threads} thread(s)"), c, cf);
     println!(
-        "GPU / CPU rays per second: {:.2}x",
+        "GPU ({}) / CPU rays per second: {:.2}x",
+        gpu_runs[0].0.name(),
         g.rays_per_second() / c.rays_per_second().max(1e-9)
     );
+    if let Some(r) = wave_over_mega {
+        println!("wavefront / megakernel samples per second: {r:.2}x");
+    }
     if cpu_adapter {
         println!("note: the adapter is a CPU driver (lavapipe?): a correctness tool, not a benchmark");
     }

@@ -201,6 +201,10 @@ pub struct RenderArgs {
     /// integrator and the features docs/gpu.md lists; it refuses the others by name).
     #[arg(long, value_enum, default_value_t = crate::gpu_cmd::Device::Cpu)]
     pub device: crate::gpu_cmd::Device,
+    /// With --device gpu: which driver of the GPU path tracer runs, megakernel (the default)
+    /// or wavefront (stages over queues of live paths, docs/gpu.md); the same image either way.
+    #[arg(long, value_enum, value_name = "KERNEL")]
+    pub gpu_kernel: Option<crate::gpu_cmd::KernelArg>,
 }
 
 /// The help of a command's scene argument: what it is for, the formats glint reads (from
@@ -261,6 +265,9 @@ pub fn render_scene(args: &RenderArgs, mut sf: SceneFile, frame: Option<&FrameJo
     };
     // Fail on a bad output name, or a denoiser that is not there, before spending time on the render.
     let format = ImageFormat::from_path(&output).map_err(|e| e.to_string())?;
+    if args.gpu_kernel.is_some() && args.device != crate::gpu_cmd::Device::Gpu {
+        return Err("--gpu-kernel chooses the GPU's kernel: add --device gpu (or drop --gpu-kernel)".into());
+    }
     if args.device == crate::gpu_cmd::Device::Gpu {
         return crate::gpu_cmd::render_scene(args, &sf, &output, tonemap, exposure);
     }

@@ -127,3 +127,105 @@ fn renders_the_cornell_box_on_the_gpu_or_says_how_to_get_an_adapter() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
     assert!(!v["adapters"].as_array().expect("a list").is_empty());
 }
+
+#[test]
+fn the_wavefront_kernel_renders_and_bench_times_both_kernels() {
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    // --gpu-kernel without --device gpu is a mistake, said before any adapter is looked for.
+    let o = glint(
+        &[
+            "render",
+            &scene("cornell.toml"),
+            "--gpu-kernel",
+            "wavefront",
+            "-o",
+            "x.png",
+        ],
+        dir.path(),
+    );
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--device gpu"), "{}", stderr(&o));
+    let o = glint(
+        &[
+            "render",
+            &scene("cornell.toml"),
+            "--device",
+            "gpu",
+            "--gpu-kernel",
+            "wavefront",
+            "--integrator",
+            "path",
+            "--filter",
+            "box",
+            "--width",
+            "24",
+            "--height",
+            "24",
+            "--spp",
+            "2",
+            "-o",
+            "w.exr",
+        ],
+        dir.path(),
+    );
+    if !o.status.success() && stderr(&o).contains("mesa-vulkan-drivers") {
+        skip::skip("no GPU adapter: glint render --device gpu --gpu-kernel wavefront said how to get one");
+        return;
+    }
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("wavefront"), "{}", stderr(&o));
+    // The megakernel's EXR is the same file: the two kernels give the same floats.
+    let o = glint(
+        &[
+            "render",
+            &scene("cornell.toml"),
+            "--device",
+            "gpu",
+            "--gpu-kernel",
+            "megakernel",
+            "--integrator",
+            "path",
+            "--filter",
+            "box",
+            "--width",
+            "24",
+            "--height",
+            "24",
+            "--spp",
+            "2",
+            "-o",
+            "m.exr",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |name: &str| std::fs::read(dir.path().join(name)).expect("the EXR");
+    assert!(read("w.exr") == read("m.exr"), "the two kernels' EXRs differ");
+    // bench gpu with both kernels: one JSON object with a rate for each.
+    let o = glint(
+        &[
+            "bench",
+            "gpu",
+            &scene("cornell.toml"),
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--spp",
+            "1",
+            "--gpu-kernel",
+            "both",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let kernels = v["gpu_kernels"].as_array().expect("a list of kernels");
+    let names: Vec<&str> = kernels.iter().filter_map(|k| k["kernel"].as_str()).collect();
+    assert_eq!(names, ["megakernel", "wavefront"]);
+    assert!(kernels
+        .iter()
+        .all(|k| k["samples_per_second"].as_f64().is_some_and(|r| r > 0.0)));
+    assert!(v["wavefront_over_megakernel"].as_f64().is_some());
+}

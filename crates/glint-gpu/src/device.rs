@@ -2,7 +2,7 @@
 //! reading the film back.
 
 use crate::kernel::{BufferKind, Kernel, ACCUM, ENTRY_POINT, KERNEL_WGSL, STATS};
-use crate::GpuError;
+use crate::{GpuError, GpuKernel, GpuOptions};
 use glint_core::camera::Camera;
 use glint_core::film::Film;
 use glint_core::render::{Progress, RenderSettings, RenderStats};
@@ -62,6 +62,9 @@ pub struct Gpu {
     /// The kernel's module, for the sampler test's entry point (compiled when first asked).
     module: wgpu::ShaderModule,
     info: AdapterSummary,
+    /// The wavefront's pipelines, compiled on its first render (seconds on lavapipe, so
+    /// megakernel-only users never pay for them).
+    wavefront: std::sync::OnceLock<Result<crate::wavefront::Pipelines, String>>,
 }
 
 impl Gpu {
@@ -114,6 +117,7 @@ impl Gpu {
             pipeline,
             module,
             info: summary(&adapter.get_info()),
+            wavefront: std::sync::OnceLock::new(),
         })
     }
 
@@ -131,7 +135,21 @@ impl Gpu {
         settings: &RenderSettings,
         progress: &dyn Fn(Progress),
     ) -> Result<(Film, RenderStats), GpuError> {
-        self.render_inner(scene, camera, settings, progress, None, 0)
+        self.render_inner(scene, camera, settings, &GpuOptions::default(), progress, None, 0)
+    }
+
+    /// [`Gpu::render`] with a choice of kernel and wave size ([`GpuOptions`]), stopping after
+    /// the pass during which `cancel` (if any) becomes true.
+    pub fn render_with(
+        &self,
+        scene: &Scene,
+        camera: &Camera,
+        settings: &RenderSettings,
+        options: &GpuOptions,
+        progress: &dyn Fn(Progress),
+        cancel: Option<&AtomicBool>,
+    ) -> Result<(Film, RenderStats), GpuError> {
+        self.render_inner(scene, camera, settings, options, progress, cancel, 0)
     }
 
     /// [`Gpu::render`] that also stops after the pass during which `cancel` becomes true
@@ -144,7 +162,15 @@ impl Gpu {
         progress: &dyn Fn(Progress),
         cancel: &AtomicBool,
     ) -> Result<(Film, RenderStats), GpuError> {
-        self.render_inner(scene, camera, settings, progress, Some(cancel), 0)
+        self.render_inner(
+            scene,
+            camera,
+            settings,
+            &GpuOptions::default(),
+            progress,
+            Some(cancel),
+            0,
+        )
     }
 
     /// [`Gpu::render`] with a deliberate bug in the kernel (`bug` > 0, see [`crate::bug`]):
@@ -159,14 +185,29 @@ impl Gpu {
         progress: &dyn Fn(Progress),
         bug: u32,
     ) -> Result<(Film, RenderStats), GpuError> {
-        self.render_inner(scene, camera, settings, progress, None, bug)
+        self.render_inner(scene, camera, settings, &GpuOptions::default(), progress, None, bug)
     }
 
+    /// [`Gpu::render_with_bug`] with a choice of kernel: the negative controls on the wavefront.
+    #[doc(hidden)]
+    pub fn render_with_options_and_bug(
+        &self,
+        scene: &Scene,
+        camera: &Camera,
+        settings: &RenderSettings,
+        options: &GpuOptions,
+        bug: u32,
+    ) -> Result<(Film, RenderStats), GpuError> {
+        self.render_inner(scene, camera, settings, options, &|_| {}, None, bug)
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn render_inner(
         &self,
         scene: &Scene,
         camera: &Camera,
         settings: &RenderSettings,
+        options: &GpuOptions,
         progress: &dyn Fn(Progress),
         cancel: Option<&AtomicBool>,
         bug: u32,
@@ -174,8 +215,17 @@ impl Gpu {
         let mut kernel = Kernel::new(scene, camera, settings)?;
         kernel.set_bug(bug);
         self.check_sizes(&kernel)?;
+        let wave = match options.kernel {
+            GpuKernel::Megakernel => None,
+            GpuKernel::Wavefront => Some(self.wavefront_pipelines()?),
+        };
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let job = Job::new(self, kernel);
+        let layout = match wave {
+            None => self.pipeline.get_bind_group_layout(0),
+            Some(w) => w.scene_layout.clone(),
+        };
+        let job = Job::new(self, kernel, &layout);
+        let wave_job = wave.map(|w| crate::wavefront::WaveJob::new(self, w, &job, options.wave_paths));
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Kernel(format!("could not set up the scene's buffers: {e}")));
         }
@@ -183,7 +233,10 @@ impl Gpu {
         let pixels = camera.width as u64 * camera.height as u64;
         let mut passes = 0;
         while passes < settings.spp {
-            job.pass(self, passes);
+            match &wave_job {
+                None => job.pass(self, passes),
+                Some(w) => w.pass(self, &job, passes)?,
+            }
             passes += 1;
             self.wait()?;
             progress(Progress {
@@ -292,7 +345,27 @@ impl Gpu {
         Ok(bytes.chunks_exact(16).map(|v| [f(&v[..4]), f(&v[4..8])]).collect())
     }
 
-    fn wait(&self) -> Result<(), GpuError> {
+    /// The wavefront's pipelines (compiled on first use, then kept).
+    fn wavefront_pipelines(&self) -> Result<&crate::wavefront::Pipelines, GpuError> {
+        self.wavefront
+            .get_or_init(|| crate::wavefront::Pipelines::new(self).map_err(|e| e.to_string()))
+            .as_ref()
+            .map_err(|e| GpuError::Kernel(format!("the wavefront kernel: {e}")))
+    }
+
+    pub(crate) fn device(&self) -> &wgpu::Device {
+        &self.device
+    }
+
+    pub(crate) fn queue(&self) -> &wgpu::Queue {
+        &self.queue
+    }
+
+    pub(crate) fn module(&self) -> &wgpu::ShaderModule {
+        &self.module
+    }
+
+    pub(crate) fn wait(&self) -> Result<(), GpuError> {
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
             .map(|_| ())
@@ -302,14 +375,16 @@ impl Gpu {
 
 /// One render's buffers on the device, created and bound by walking the kernel's buffer
 /// list ([`Kernel::buffers`]): a buffer added there is bound here without a change.
-struct Job {
-    kernel: Kernel,
+pub(crate) struct Job {
+    pub(crate) kernel: Kernel,
     buffers: Vec<wgpu::Buffer>,
-    bind: wgpu::BindGroup,
+    pub(crate) bind: wgpu::BindGroup,
 }
 
 impl Job {
-    fn new(gpu: &Gpu, kernel: Kernel) -> Job {
+    /// `layout`: the megakernel pipeline's own (auto) layout of group 0, or the wavefront's
+    /// explicit one (the same bindings; its stages share one layout).
+    fn new(gpu: &Gpu, kernel: Kernel, layout: &wgpu::BindGroupLayout) -> Job {
         let d = &gpu.device;
         let buffers: Vec<wgpu::Buffer> = kernel
             .buffers
@@ -338,10 +413,19 @@ impl Job {
             .collect();
         let bind = d.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("scene"),
-            layout: &gpu.pipeline.get_bind_group_layout(0),
+            layout,
             entries: &entries,
         });
         Job { kernel, buffers, bind }
+    }
+
+    /// Writes the parameters of the pass that takes sample `index` of every pixel.
+    pub(crate) fn write_params(&self, gpu: &Gpu, index: u32) {
+        for (b, buf) in self.kernel.buffers.iter().zip(&self.buffers) {
+            if b.kind == BufferKind::Uniform {
+                gpu.queue.write_buffer(buf, 0, &self.kernel.params(index));
+            }
+        }
     }
 
     fn named(&self, name: &str) -> Result<&wgpu::Buffer, GpuError> {
@@ -355,11 +439,7 @@ impl Job {
 
     /// Submits the pass that takes sample `index` of every pixel.
     fn pass(&self, gpu: &Gpu, index: u32) {
-        for (b, buf) in self.kernel.buffers.iter().zip(&self.buffers) {
-            if b.kind == BufferKind::Uniform {
-                gpu.queue.write_buffer(buf, 0, &self.kernel.params(index));
-            }
-        }
+        self.write_params(gpu, index);
         let mut enc = gpu.device.create_command_encoder(&Default::default());
         {
             let mut pass = enc.begin_compute_pass(&Default::default());
@@ -382,7 +462,11 @@ impl Job {
 
 /// Copies a storage buffer into a mappable one and reads it.
 fn read(gpu: &Gpu, buffer: &wgpu::Buffer) -> Result<Vec<u8>, GpuError> {
-    let size = buffer.size();
+    read_start(gpu, buffer, buffer.size())
+}
+
+/// Reads the first `size` bytes of a buffer (a multiple of 4).
+pub(crate) fn read_start(gpu: &Gpu, buffer: &wgpu::Buffer, size: u64) -> Result<Vec<u8>, GpuError> {
     let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("read back"),
         size,

@@ -144,6 +144,11 @@ impl Kernel {
         bytemuck::bytes_of(&p).to_vec()
     }
 
+    /// The path's largest number of segments (`max_depth`): the wavefront's bounces.
+    pub fn max_depth(&self) -> u32 {
+        self.params.dims[3]
+    }
+
     /// The workgroups of one pass (x, y): the image covered by 8x8 tiles.
     pub fn workgroups(&self) -> [u32; 2] {
         [

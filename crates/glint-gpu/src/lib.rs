@@ -15,9 +15,12 @@
 //! gradient and sun skies and importance-sampled environment maps; the box filter; pinhole
 //! and thin-lens cameras.
 //!
-//! The kernel is a megakernel (one invocation follows one sample's whole path), not a
-//! wavefront path tracer. One pass takes one sample of every pixel; passes accumulate into
-//! the film on the GPU (progressive).
+//! Two drivers of one path tracer ([`GpuKernel`]): the megakernel (one invocation follows one
+//! sample's whole path; the default, and what the browser runs) and, natively, a wavefront
+//! (generate / extend / shade / connect stages over queues of live paths, in waves of at most
+//! a few million paths). Both call the same WGSL functions and give the same image bit for
+//! bit. One pass takes one sample of every pixel; passes accumulate into the film on the GPU
+//! (progressive).
 //!
 //! Random numbers: the CPU's samplers (Owen-scrambled Sobol, independent PCG32), value for
 //! value; images still agree with the CPU's statistically, not bit for bit (f32 arithmetic
@@ -45,6 +48,8 @@ pub mod kernel;
 #[cfg(test)]
 #[path = "../../glint-io/tests/common/skip.rs"]
 mod skip;
+#[cfg(feature = "device")]
+mod wavefront;
 
 #[cfg(feature = "device")]
 pub use device::{adapters, AdapterSummary, Gpu};
@@ -60,6 +65,56 @@ use glint_core::render::RenderSettings;
 #[cfg(feature = "device")]
 use glint_core::render::RenderStats;
 use glint_core::scene::Scene;
+
+/// Which driver of the path tracer runs on the device (`--gpu-kernel`). Both run the same
+/// WGSL functions and give the same image bit for bit; they differ in speed only.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum GpuKernel {
+    /// One invocation per pixel follows its sample's whole path (`main` in path.wgsl). The
+    /// default until the wavefront has been timed on a real GPU (docs/perf-gpu.md).
+    #[default]
+    Megakernel,
+    /// The wavefront: one dispatch per stage over queues of live paths (docs/gpu.md). Native
+    /// only (the browser runs the megakernel).
+    Wavefront,
+}
+
+impl GpuKernel {
+    /// Both, in the order `glint bench gpu --gpu-kernel both` times them.
+    pub const ALL: [GpuKernel; 2] = [GpuKernel::Megakernel, GpuKernel::Wavefront];
+
+    /// The name on the command line and in Python ("megakernel", "wavefront").
+    pub fn name(self) -> &'static str {
+        match self {
+            GpuKernel::Megakernel => "megakernel",
+            GpuKernel::Wavefront => "wavefront",
+        }
+    }
+}
+
+impl std::str::FromStr for GpuKernel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<GpuKernel, String> {
+        GpuKernel::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown GPU kernel '{s}' (choose megakernel or wavefront)"))
+    }
+}
+
+/// How the device renders, beyond the scene's [`RenderSettings`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GpuOptions {
+    pub kernel: GpuKernel,
+    /// The wavefront's wave: at most this many paths (pixels) in flight per dispatch. `None`:
+    /// the largest the adapter's limits allow, up to [`WAVE_PATHS`]. Smaller is for tests.
+    pub wave_paths: Option<u32>,
+}
+
+/// The wavefront's default largest wave, in paths: 2^20 (a 1024x1024 film in one wave),
+/// about 220 MiB of path state; the adapter's binding limit may make it smaller (lavapipe's
+/// 128 MiB: ~1.2 M paths, so 2^20 still).
+pub const WAVE_PATHS: u32 = 1 << 20;
 
 /// Why the GPU could not render.
 #[derive(Debug)]
@@ -138,9 +193,23 @@ pub fn render_checked_cancellable(
     progress: &dyn Fn(glint_core::render::Progress),
     cancel: &std::sync::atomic::AtomicBool,
 ) -> Result<(Film, RenderStats, AdapterSummary), GpuError> {
+    render_checked_with(scene, camera, settings, &GpuOptions::default(), progress, cancel)
+}
+
+/// [`render_checked_cancellable`] with a choice of kernel ([`GpuOptions`]): what
+/// `glint render --device gpu --gpu-kernel ...` calls.
+#[cfg(feature = "device")]
+pub fn render_checked_with(
+    scene: &Scene,
+    camera: &Camera,
+    settings: &RenderSettings,
+    options: &GpuOptions,
+    progress: &dyn Fn(glint_core::render::Progress),
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Result<(Film, RenderStats, AdapterSummary), GpuError> {
     check(scene, settings)?;
     let gpu = shared()?;
-    let (film, stats) = gpu.render_cancellable(scene, camera, settings, progress, cancel)?;
+    let (film, stats) = gpu.render_with(scene, camera, settings, options, progress, Some(cancel))?;
     Ok((film, stats, gpu.adapter().clone()))
 }
 

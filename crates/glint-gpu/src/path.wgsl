@@ -2106,23 +2106,91 @@ fn secondary_t_min() -> f32 {
     return select(MIN_POSITIVE, 0.0, P.fopts.z == 0.0);
 }
 
-var<private> rays: u32;
+// ---------------------------------------------------------------------------------------
+// One path, as stages (shared by both drivers)
+// ---------------------------------------------------------------------------------------
+//
+// The per-bounce body of the path tracer is four functions over a `Path` (everything a path
+// carries from one bounce to the next): `path_start` (the camera ray: generate), `extend` (the
+// closest hit), `shade` (emission with MIS, next-event estimation up to its shadow ray, BSDF
+// sampling, Russian roulette) and `connect` (the shadow ray's test and the light's
+// contribution), then `path_finish` (clamp and accumulate). The megakernel (`main`) calls them
+// in a loop in one invocation; the wavefront stages (`wf_*`, at the end) call the same
+// functions, one stage per dispatch, with the Path kept in a storage buffer between them. So
+// the two are one path tracer with two drivers: the same random numbers drawn in the same
+// order and the same arithmetic, hence the same image bit for bit (tests/wavefront.rs).
+//
+// Everything that crosses from one stage to the next is stored whole (never a product that
+// the next stage adds to something): a compiler that fuses a multiply and an add into an fma
+// inside one function does so in both drivers alike, but could not across a buffer.
 
-fn next_event(m: Material, v: Vertex) -> vec3<f32> {
+struct Path {
+    o: vec3<f32>,
+    depth: u32,        // segments so far + 1 (1: the camera ray)
+    d: vec3<f32>,
+    prev_ok: u32,      // 1: the previous vertex's BSDF density is in prev_pdf (not camera, not delta)
+    beta: vec3<f32>,   // throughput
+    prev_pdf: f32,
+    l: vec3<f32>,      // radiance so far
+    eta_scale: f32,
+    prev_p: vec3<f32>, // the previous vertex (for the lights' density in MIS)
+    rays: u32,         // rays traced by this path (the stats)
+    pixel: u32,
+    dimension: u32,    // the sampler's next dimension (the wavefront resumes it)
+    pcg: vec2<u32>,    // the independent sampler's state (idem)
+    alive: u32,        // 0 once the path has ended (its radiance is final after its connect)
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
+}
+
+// A shadow ray of next-event estimation, and what it adds if unblocked: beta * f.
+struct Shadow {
+    o: vec3<f32>,
+    t_max: f32,
+    d: vec3<f32>,
+    ignore: u32,
+    beta: vec3<f32>,   // the path's throughput at the vertex
+    pending: u32,      // 1: a shadow ray to trace
+    f: vec3<f32>,      // bsdf x incident radiance x MIS weight / pick probability
+    pad: u32,
+}
+
+fn no_shadow() -> Shadow {
+    return Shadow(vec3<f32>(0.0), 0.0, vec3<f32>(0.0), NONE, vec3<f32>(0.0), 0u, vec3<f32>(0.0), 0u);
+}
+
+// The sampler's private state is all (pixel, sample index, dimension, PCG state): a stage
+// of the wavefront resumes it from the Path and saves it back.
+fn sampler_resume(p: Path) {
+    sampler_start(p.pixel, P.dims.z);
+    dimension = p.dimension;
+    pcg_state = p.pcg;
+}
+
+fn sampler_save(p: ptr<function, Path>) {
+    (*p).dimension = dimension;
+    (*p).pcg = pcg_state;
+}
+
+// Next-event estimation at vertex v, up to its shadow ray (path.rs, sample_direct): the
+// light pick and the light sample draw their numbers here; `connect` traces the ray.
+fn next_event(m: Material, v: Vertex, beta: vec3<f32>) -> Shadow {
+    var s = no_shadow();
     let u_pick = next_1d();
     let u_light = next_2d();
     let li = pick_light(u_pick);
     if li == NONE {
-        return vec3<f32>(0.0);
+        return s;
     }
     let d = sample_light(li, v.shading_point, u_light);
     if !d.ok {
-        return vec3<f32>(0.0);
+        return s;
     }
     let wi_local = to_local(v.frame, d.wi);
     let e = bsdf_eval(m, v.wo, wi_local);
     if all(e.f == vec3<f32>(0.0)) || !consistent(v, d.wi, wi_local) || !is_finite3(d.incident) {
-        return vec3<f32>(0.0);
+        return s;
     }
     let origin = origin_towards(v, d.wi);
     var dir = d.wi;
@@ -2138,112 +2206,182 @@ fn next_event(m: Material, v: Vertex) -> vec3<f32> {
             t_max = 0.0;
         }
     }
-    rays += 1u;
-    let blocked = trace(origin, dir, secondary_t_min(), t_max, true, d.ignore).found;
-    if blocked {
-        return vec3<f32>(0.0);
-    }
     var w = 1.0;
     if is_finite_f(d.pdf) {
         w = power_heuristic(d.pmf * d.pdf, e.pdf);
     }
-    return e.f * d.incident * (w / d.pmf);
+    s.o = origin;
+    s.d = dir;
+    s.t_max = t_max;
+    s.ignore = d.ignore;
+    s.beta = beta;
+    s.f = e.f * d.incident * (w / d.pmf);
+    s.pending = 1u;
+    return s;
 }
 
-fn radiance(o_in: vec3<f32>, d_in: vec3<f32>) -> vec3<f32> {
-    var o = o_in;
-    var d = normalize(d_in);
-    var beta = vec3<f32>(1.0);
-    var l = vec3<f32>(0.0);
-    // The previous vertex and its BSDF density; prev_ok false after the camera or a delta lobe.
-    var prev_ok = false;
-    var prev_p = vec3<f32>(0.0);
-    var prev_pdf = 0.0;
-    var eta_scale = 1.0;
-    var depth = 1u;
-    let max_depth = P.dims.w;
-    loop {
-        rays += 1u;
-        let t_min = select(secondary_t_min(), 0.0, depth == 1u);
-        let hit = trace(o, d, t_min, inf(), false, NONE);
-        if !hit.found {
-            let le = sky_radiance(d);
+// Generate: sample `index` (P.dims.z) of `pixel`: the sampler, the film and lens draws, the
+// camera ray.
+fn path_start(pixel: u32) -> Path {
+    sampler_start(pixel, P.dims.z);
+    let x = pixel % P.dims.x;
+    let y = pixel / P.dims.x;
+    let u_film = next_2d();
+    let u_lens = next_2d();
+    var off = vec2<f32>(0.0);
+    if P.opts.x == 0u {
+        let r = P.fopts.x;
+        off = clamp((2.0 * u_film - 1.0) * r, vec2<f32>(-r), vec2<f32>(r));
+    }
+    let ray = camera_ray(f32(x) + 0.5 + off.x, f32(y) + 0.5 + off.y, u_lens);
+    var p: Path;
+    p.o = ray[0];
+    p.d = normalize(ray[1]);
+    p.depth = 1u;
+    p.prev_ok = 0u;
+    p.beta = vec3<f32>(1.0);
+    p.prev_pdf = 0.0;
+    p.l = vec3<f32>(0.0);
+    p.eta_scale = 1.0;
+    p.prev_p = vec3<f32>(0.0);
+    p.rays = 0u;
+    p.pixel = pixel;
+    p.alive = 1u;
+    p.pad0 = 0u;
+    p.pad1 = 0u;
+    p.pad2 = 0u;
+    sampler_save(&p);
+    return p;
+}
+
+// Extend: the path's next segment, to its closest hit.
+fn extend(p: ptr<function, Path>) -> SceneHit {
+    (*p).rays += 1u;
+    let t_min = select(secondary_t_min(), 0.0, (*p).depth == 1u);
+    return trace((*p).o, (*p).d, t_min, inf(), false, NONE);
+}
+
+// Shade the hit of the path's segment (or the sky it escaped to): adds the emission found
+// (MIS-weighted against the previous vertex's BSDF sample), returns the vertex's shadow ray
+// (pending 0: none), and either continues the path (its next ray, throughput, MIS state,
+// roulette) or ends it (alive 0).
+fn shade(p: ptr<function, Path>, hit: SceneHit) -> Shadow {
+    var sh = no_shadow();
+    let o = (*p).o;
+    let d = (*p).d;
+    let depth = (*p).depth;
+    let prev_ok = (*p).prev_ok != 0u;
+    let prev_pdf = (*p).prev_pdf;
+    var beta = (*p).beta;
+    var l = (*p).l;
+    (*p).alive = 0u;
+    if !hit.found {
+        let le = sky_radiance(d);
+        var w = 1.0;
+        // bug::NO_BSDF_SAMPLE_WEIGHT (a negative control): weight 1, as for lamps below.
+        if prev_ok && P.fopts.w > 0.0 && P.misc.y != 4u {
+            w = power_heuristic(prev_pdf, P.fopts.w * sky_pdf(d));
+        }
+        (*p).l = l + beta * le * w;
+        return sh;
+    }
+    let ob = objects[hit.object];
+    let s = surface(hit.object, o, d, hit.h);
+    let wo_world = -d;
+    let m = material_at(ob.material, s.uv, s.color);
+    if ob.light != NONE {
+        let le = light_emitted(ob.light, s.normal, wo_world, s.uv);
+        if any(le != vec3<f32>(0.0)) {
             var w = 1.0;
-            // bug::NO_BSDF_SAMPLE_WEIGHT (a negative control): weight 1, as for lamps below.
-            if prev_ok && P.fopts.w > 0.0 && P.misc.y != 4u {
-                w = power_heuristic(prev_pdf, P.fopts.w * sky_pdf(d));
+            // bug::NO_BSDF_SAMPLE_WEIGHT (a negative control): weight 1.
+            if prev_ok && P.misc.y != 4u {
+                w = power_heuristic(prev_pdf, lights[ob.light].g.x * light_pdf(ob.light, (*p).prev_p, s.point, s.normal));
             }
             l += beta * le * w;
-            break;
+            (*p).l = l;
         }
-        let ob = objects[hit.object];
-        let s = surface(hit.object, o, d, hit.h);
-        let wo_world = -d;
-        let m = material_at(ob.material, s.uv, s.color);
-        if ob.light != NONE {
-            let le = light_emitted(ob.light, s.normal, wo_world, s.uv);
-            if any(le != vec3<f32>(0.0)) {
-                var w = 1.0;
-                // bug::NO_BSDF_SAMPLE_WEIGHT (a negative control): weight 1.
-                if prev_ok && P.misc.y != 4u {
-                    w = power_heuristic(prev_pdf, lights[ob.light].g.x * light_pdf(ob.light, prev_p, s.point, s.normal));
-                }
-                l += beta * le * w;
-            }
-        }
-        if depth >= max_depth {
-            break;
-        }
-        let front = dot(s.normal, wo_world) > 0.0;
-        if m.kind == 0u || (!front && (ob.flags & 1u) == 0u && !transmits(m)) {
-            break;
-        }
-        var ns = select(s.shading_normal, -s.shading_normal, dot(s.shading_normal, s.normal) < 0.0);
-        if m.tex.w != NONE {
-            // Material::shading_normal: a mapped normal within 1e-3 of the true surface's
-            // plane (or below it) is ignored.
-            let mapped = normal_mapped(m, s.uv, ns, s.dpdu, s.dpdv);
-            ns = select(ns, mapped, dot(mapped, s.normal) > 1e-3);
-        }
-        let frame = basis(ns);
-        let v = Vertex(s.point, s.shading_point, o + hit.h.t * d, s.normal, ob.extent, frame, to_local(frame, wo_world));
-        if !is_delta(m) {
-            l += beta * next_event(m, v);
-        }
-        // Continue the path by sampling the BSDF.
-        let u1 = next_1d();
-        let u2 = next_2d();
-        let bs = bsdf_sample(m, v.wo, u1, u2);
-        if !bs.ok || !(bs.pdf > 0.0) || !is_finite3(bs.weight) {
-            break;
-        }
-        let wi = to_world(frame, bs.wi);
-        if !consistent(v, wi, bs.wi) {
-            break;
-        }
-        let transmitted = (bs.wi.z > 0.0) != (v.wo.z > 0.0);
-        beta *= bs.weight;
-        if transmitted {
-            eta_scale *= bs.eta * bs.eta;
-        }
-        if all(beta == vec3<f32>(0.0)) {
-            break;
-        }
-        if depth >= RR_DEPTH {
-            let q = min(max3(beta) * eta_scale, 0.95);
-            if next_1d() >= q || q != q {
-                break;
-            }
-            beta /= q;
-        }
-        prev_ok = !bs.delta;
-        prev_p = s.point;
-        prev_pdf = bs.pdf;
-        o = origin_towards(v, wi);
-        d = wi;
-        depth += 1u;
     }
-    return l;
+    if depth >= P.dims.w {
+        return sh;
+    }
+    let front = dot(s.normal, wo_world) > 0.0;
+    if m.kind == 0u || (!front && (ob.flags & 1u) == 0u && !transmits(m)) {
+        return sh;
+    }
+    var ns = select(s.shading_normal, -s.shading_normal, dot(s.shading_normal, s.normal) < 0.0);
+    if m.tex.w != NONE {
+        // Material::shading_normal: a mapped normal within 1e-3 of the true surface's
+        // plane (or below it) is ignored.
+        let mapped = normal_mapped(m, s.uv, ns, s.dpdu, s.dpdv);
+        ns = select(ns, mapped, dot(mapped, s.normal) > 1e-3);
+    }
+    let frame = basis(ns);
+    let v = Vertex(s.point, s.shading_point, o + hit.h.t * d, s.normal, ob.extent, frame, to_local(frame, wo_world));
+    if !is_delta(m) {
+        sh = next_event(m, v, beta);
+    }
+    // Continue the path by sampling the BSDF.
+    let u1 = next_1d();
+    let u2 = next_2d();
+    let bs = bsdf_sample(m, v.wo, u1, u2);
+    if !bs.ok || !(bs.pdf > 0.0) || !is_finite3(bs.weight) {
+        return sh;
+    }
+    let wi = to_world(frame, bs.wi);
+    if !consistent(v, wi, bs.wi) {
+        return sh;
+    }
+    let transmitted = (bs.wi.z > 0.0) != (v.wo.z > 0.0);
+    beta *= bs.weight;
+    var eta_scale = (*p).eta_scale;
+    if transmitted {
+        eta_scale *= bs.eta * bs.eta;
+    }
+    if all(beta == vec3<f32>(0.0)) {
+        return sh;
+    }
+    if depth >= RR_DEPTH {
+        let q = min(max3(beta) * eta_scale, 0.95);
+        if next_1d() >= q || q != q {
+            return sh;
+        }
+        beta /= q;
+    }
+    (*p).beta = beta;
+    (*p).eta_scale = eta_scale;
+    (*p).prev_ok = select(1u, 0u, bs.delta);
+    (*p).prev_p = s.point;
+    (*p).prev_pdf = bs.pdf;
+    (*p).o = origin_towards(v, wi);
+    (*p).d = wi;
+    (*p).depth = depth + 1u;
+    (*p).alive = 1u;
+    return sh;
+}
+
+// Connect: trace the shadow ray; unblocked, the light's contribution joins the radiance.
+fn connect(p: ptr<function, Path>, s: Shadow) {
+    (*p).rays += 1u;
+    let blocked = trace(s.o, s.d, secondary_t_min(), s.t_max, true, s.ignore).found;
+    if !blocked {
+        (*p).l = (*p).l + s.beta * s.f;
+    }
+}
+
+// Accumulate: the sample's radiance (clamped if asked) into its pixel, and the stats.
+fn path_finish(p: Path) {
+    var c = p.l;
+    if P.opts.z != 0u && max3(c) > P.fopts.y {
+        c = c * (P.fopts.y / max3(c));
+    }
+    var st = stats[p.pixel];
+    st.x += p.rays;
+    if is_finite3(c) {
+        accum[p.pixel] += vec4<f32>(c, 1.0);
+    } else {
+        st.y += 1u;
+    }
+    stats[p.pixel] = st;
 }
 
 fn camera_ray(x: f32, y: f32, u_lens: vec2<f32>) -> array<vec3<f32>, 2> {
@@ -2263,34 +2401,24 @@ fn camera_ray(x: f32, y: f32, u_lens: vec2<f32>) -> array<vec3<f32>, 2> {
     return array<vec3<f32>, 2>(origin, normalize(focus - origin));
 }
 
+// The megakernel: one invocation follows sample P.dims.z of one pixel through every bounce.
 @compute @workgroup_size(8, 8, 1)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if id.x >= P.dims.x || id.y >= P.dims.y {
         return;
     }
-    let pixel = id.y * P.dims.x + id.x;
-    sampler_start(pixel, P.dims.z);
-    rays = 0u;
-    let u_film = next_2d();
-    let u_lens = next_2d();
-    var off = vec2<f32>(0.0);
-    if P.opts.x == 0u {
-        let r = P.fopts.x;
-        off = clamp((2.0 * u_film - 1.0) * r, vec2<f32>(-r), vec2<f32>(r));
+    var p = path_start(id.y * P.dims.x + id.x);
+    loop {
+        let hit = extend(&p);
+        let s = shade(&p, hit);
+        if s.pending != 0u {
+            connect(&p, s);
+        }
+        if p.alive == 0u {
+            break;
+        }
     }
-    let ray = camera_ray(f32(id.x) + 0.5 + off.x, f32(id.y) + 0.5 + off.y, u_lens);
-    var c = radiance(ray[0], ray[1]);
-    if P.opts.z != 0u && max3(c) > P.fopts.y {
-        c = c * (P.fopts.y / max3(c));
-    }
-    var st = stats[pixel];
-    st.x += rays;
-    if is_finite3(c) {
-        accum[pixel] += vec4<f32>(c, 1.0);
-    } else {
-        st.y += 1u;
-    }
-    stats[pixel] = st;
+    path_finish(p);
 }
 
 // The sampler's values, for the test that they are the CPU's: pixel id.x's sample P.dims.z,
@@ -2304,4 +2432,161 @@ fn sampler_values(@builtin(global_invocation_id) id: vec3<u32>) {
     for (var k = 0u; k < P.dims.w; k++) {
         accum[id.x * P.dims.w + k] = vec4<f32>(next_2d(), 0.0, 0.0);
     }
+}
+
+// ---------------------------------------------------------------------------------------
+// The wavefront driver (native only: device.rs, `wavefront`; docs/gpu.md)
+// ---------------------------------------------------------------------------------------
+//
+// The same path tracer as `main`, one stage per dispatch over a wave of W.count paths
+// (pixels W.first .. W.first + W.count, path i is pixel W.first + i, one sample each):
+//   wf_generate (every path)  ->  per bounce: wf_rays_args, wf_extend, wf_shade,
+//   wf_shadow_args, wf_connect  ->  wf_accumulate (every path).
+// Extend and shade run over the ray queue of live paths, connect over the shadow queue;
+// the queues are index lists filled with atomic counters, and the two one-invocation
+// `_args` kernels turn a counter into the next dispatch's `dispatch_workgroups_indirect`
+// arguments, so no count comes back to the host per bounce. Every stage writes only its own
+// path's slots (and accumulate its own pixel): the image does not depend on queue order.
+//
+// Group 1 is the wavefront's own state and group 2 the indirect arguments (a buffer cannot be
+// bound as storage in the dispatch that reads it as indirect arguments). `main` uses neither,
+// so the megakernel's pipeline, natively and in the browser (auto layout), binds group 0 alone.
+
+struct Wave {
+    first: u32,     // the wave's first pixel
+    count: u32,     // paths in this wave
+    capacity: u32,  // the queues' length (the largest wave)
+    pad: u32,
+}
+
+// counts[0], counts[1]: the two ray queues (current and next, swapped each bounce);
+// counts[2]: the shadow queue; counts[3]: which ray queue is current (0 or 1).
+// Queue q's items are items[q * capacity ..].
+struct Queues {
+    counts: array<atomic<u32>, 4>,
+    items: array<u32>,
+}
+
+// A hit as it is stored between extend and shade (no bools in storage).
+struct HitRec {
+    found: u32,
+    object: u32,
+    t: f32,
+    prim: u32,
+    b1: f32,
+    b2: f32,
+    pad0: u32,
+    pad1: u32,
+}
+
+@group(1) @binding(0) var<uniform> W: Wave;
+@group(1) @binding(1) var<storage, read_write> wf_paths: array<Path>;
+@group(1) @binding(2) var<storage, read_write> wf_hits: array<HitRec>;
+@group(1) @binding(3) var<storage, read_write> wf_shadows: array<Shadow>;
+@group(1) @binding(4) var<storage, read_write> wf_queues: Queues;
+@group(2) @binding(0) var<storage, read_write> wf_args: array<u32>;
+
+const WF_GROUP: u32 = 64u;
+
+fn wf_push(q: u32, i: u32) {
+    let slot = atomicAdd(&wf_queues.counts[q], 1u);
+    wf_queues.items[q * W.capacity + slot] = i;
+}
+
+fn wf_groups(n: u32) -> u32 {
+    return (n + WF_GROUP - 1u) / WF_GROUP;
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn wf_generate(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x == 0u {
+        atomicStore(&wf_queues.counts[0], W.count);
+        atomicStore(&wf_queues.counts[1], 0u);
+        atomicStore(&wf_queues.counts[2], 0u);
+        atomicStore(&wf_queues.counts[3], 0u);
+    }
+    if id.x >= W.count {
+        return;
+    }
+    wf_paths[id.x] = path_start(W.first + id.x);
+    // Every path starts alive, in order: no atomics needed for the first queue.
+    wf_queues.items[id.x] = id.x;
+}
+
+// Before extend: the current ray queue's dispatch; the shadow queue emptied for shade.
+@compute @workgroup_size(1, 1, 1)
+fn wf_rays_args() {
+    let q = atomicLoad(&wf_queues.counts[3]);
+    wf_args[0] = wf_groups(atomicLoad(&wf_queues.counts[q]));
+    wf_args[1] = 1u;
+    wf_args[2] = 1u;
+    atomicStore(&wf_queues.counts[2], 0u);
+}
+
+// After shade: the shadow queue's dispatch; the queue shade filled becomes the current one,
+// and the one it consumed is emptied for the next shade.
+@compute @workgroup_size(1, 1, 1)
+fn wf_shadow_args() {
+    wf_args[3] = wf_groups(atomicLoad(&wf_queues.counts[2]));
+    wf_args[4] = 1u;
+    wf_args[5] = 1u;
+    let q = atomicLoad(&wf_queues.counts[3]);
+    atomicStore(&wf_queues.counts[q], 0u);
+    atomicStore(&wf_queues.counts[3], 1u - q);
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn wf_extend(@builtin(global_invocation_id) id: vec3<u32>) {
+    let q = atomicLoad(&wf_queues.counts[3]);
+    if id.x >= atomicLoad(&wf_queues.counts[q]) {
+        return;
+    }
+    let i = wf_queues.items[q * W.capacity + id.x];
+    var p = wf_paths[i];
+    let h = extend(&p);
+    wf_paths[i].rays = p.rays;
+    wf_hits[i] = HitRec(select(0u, 1u, h.found), h.object, h.h.t, h.h.prim, h.h.b1, h.h.b2, 0u, 0u);
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn wf_shade(@builtin(global_invocation_id) id: vec3<u32>) {
+    let q = atomicLoad(&wf_queues.counts[3]);
+    if id.x >= atomicLoad(&wf_queues.counts[q]) {
+        return;
+    }
+    let i = wf_queues.items[q * W.capacity + id.x];
+    var p = wf_paths[i];
+    let r = wf_hits[i];
+    let hit = SceneHit(r.found != 0u, r.object, PrimHit(r.found != 0u, r.t, r.prim, r.b1, r.b2));
+    sampler_resume(p);
+    let s = shade(&p, hit);
+    sampler_save(&p);
+    wf_paths[i] = p;
+    if s.pending != 0u {
+        wf_shadows[i] = s;
+        wf_push(2u, i);
+    }
+    if p.alive != 0u {
+        wf_push(1u - q, i);
+    }
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn wf_connect(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= atomicLoad(&wf_queues.counts[2]) {
+        return;
+    }
+    let i = wf_queues.items[2u * W.capacity + id.x];
+    var p = wf_paths[i];
+    connect(&p, wf_shadows[i]);
+    wf_paths[i].rays = p.rays;
+    wf_paths[i].l = p.l;
+}
+
+@compute @workgroup_size(64, 1, 1)
+fn wf_accumulate(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= W.count {
+        return;
+    }
+    path_finish(wf_paths[id.x]);
 }

@@ -23,6 +23,10 @@ use glint_core::texture::Texture;
 use glint_gpu::{Gpu, GpuError};
 use std::sync::OnceLock;
 
+// The wavefront driver against the megakernel (bit for bit) and the analytic scenes.
+#[path = "gpu/wavefront.rs"]
+mod wavefront;
+
 /// The device, opened once for the whole test binary (opening compiles the kernel); `None`
 /// when there is no adapter (the test calling it then returns, recorded as skipped).
 fn gpu() -> Option<&'static Gpu> {
@@ -781,18 +785,15 @@ fn quad_mesh(c: Vec3, u: Vec3, v: Vec3, uv_max: glam::Vec2, colors: Option<Vec<V
     mesh
 }
 
-#[test]
-fn image_textures_gltf_materials_colours_and_culling_agree_with_the_cpu() {
+/// Image textures, glTF materials, vertex colours and culling: a ground mesh with a
+/// repeating, v-mirrored image albedo tiled 3 x 2; a glTF metal-rough panel with vertex
+/// colours, its roughness and metallic from image channels and a normal map; a rough-plastic
+/// ball with an image base; a textured emitting panel; a back-face culled triangle in front
+/// of the camera (seen from its back, so it must not be there), under a gradient sky. The
+/// camera at `size` x `size`.
+fn textures_scene(size: u32) -> (Scene, Camera) {
     use glint_core::image_texture::Wrap;
     use std::sync::Arc;
-    if gpu().is_none() {
-        return;
-    }
-    // A ground mesh with a repeating, v-mirrored image albedo tiled 3 x 2; a glTF metal-rough
-    // panel with vertex colours, its roughness and metallic from image channels and a normal
-    // map; a rough-plastic ball with an image base; a textured emitting panel; a back-face
-    // culled triangle in front of the camera (seen from its back, so it must not be there),
-    // under a gradient sky.
     let mut scene = Scene::new();
     let image = patterned_image(Wrap::Repeat);
     let mirrored = Arc::new((*patterned_image(Wrap::Repeat)).clone().with_wrap_v(Wrap::Mirror));
@@ -897,7 +898,16 @@ fn image_textures_gltf_materials_colours_and_culling_agree_with_the_cpu() {
         zenith: Vec3::new(0.1, 0.2, 0.5),
         ground: Vec3::splat(0.1),
     };
-    let cam = camera(Vec3::new(0.0, 1.2, 2.8), Vec3::new(0.0, 0.4, 0.0), 64);
+    let cam = camera(Vec3::new(0.0, 1.2, 2.8), Vec3::new(0.0, 0.4, 0.0), size);
+    (scene, cam)
+}
+
+#[test]
+fn image_textures_gltf_materials_colours_and_culling_agree_with_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    let (scene, cam) = textures_scene(64);
     let (q, z) = gpu_vs_cpu("textures", &scene, &cam, 32, 0);
     assert!(agrees(q, z), "q = {q}, z = {z:?}");
     // Negative control: images looked up upside down (v flipped) fail it.
