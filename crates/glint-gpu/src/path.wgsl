@@ -2488,11 +2488,6 @@ struct HitRec {
 
 const WF_GROUP: u32 = 64u;
 
-fn wf_push(q: u32, i: u32) {
-    let slot = atomicAdd(&wf_queues.counts[q], 1u);
-    wf_queues.items[q * W.capacity + slot] = i;
-}
-
 fn wf_groups(n: u32) -> u32 {
     return (n + WF_GROUP - 1u) / WF_GROUP;
 }
@@ -2548,26 +2543,47 @@ fn wf_extend(@builtin(global_invocation_id) id: vec3<u32>) {
     wf_hits[i] = HitRec(select(0u, 1u, h.found), h.object, h.h.t, h.h.prim, h.h.b1, h.h.b2, 0u, 0u);
 }
 
+// The paths this workgroup pushes to the next ray queue [0] and the shadow queue [1], and
+// where its runs start in them: one global atomic per workgroup and queue instead of one per
+// path (on a GPU, a million atomics on one counter per bounce would serialise).
+var<workgroup> wg_pushed: array<atomic<u32>, 2>;
+var<workgroup> wg_base: array<u32, 2>;
+
 @compute @workgroup_size(64, 1, 1)
-fn wf_shade(@builtin(global_invocation_id) id: vec3<u32>) {
+fn wf_shade(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) li: u32) {
     let q = atomicLoad(&wf_queues.counts[3]);
-    if id.x >= atomicLoad(&wf_queues.counts[q]) {
-        return;
+    var i = 0u;
+    var ray_slot = NONE;
+    var shadow_slot = NONE;
+    // No early return: the barriers below must be reached by the whole workgroup.
+    if id.x < atomicLoad(&wf_queues.counts[q]) {
+        i = wf_queues.items[q * W.capacity + id.x];
+        var p = wf_paths[i];
+        let r = wf_hits[i];
+        let hit = SceneHit(r.found != 0u, r.object, PrimHit(r.found != 0u, r.t, r.prim, r.b1, r.b2));
+        sampler_resume(p);
+        let s = shade(&p, hit);
+        sampler_save(&p);
+        wf_paths[i] = p;
+        if s.pending != 0u {
+            wf_shadows[i] = s;
+            shadow_slot = atomicAdd(&wg_pushed[1], 1u);
+        }
+        if p.alive != 0u {
+            ray_slot = atomicAdd(&wg_pushed[0], 1u);
+        }
     }
-    let i = wf_queues.items[q * W.capacity + id.x];
-    var p = wf_paths[i];
-    let r = wf_hits[i];
-    let hit = SceneHit(r.found != 0u, r.object, PrimHit(r.found != 0u, r.t, r.prim, r.b1, r.b2));
-    sampler_resume(p);
-    let s = shade(&p, hit);
-    sampler_save(&p);
-    wf_paths[i] = p;
-    if s.pending != 0u {
-        wf_shadows[i] = s;
-        wf_push(2u, i);
+    workgroupBarrier();
+    if li == 0u {
+        wg_base[0] = atomicAdd(&wf_queues.counts[1u - q], atomicLoad(&wg_pushed[0]));
+        wg_base[1] = atomicAdd(&wf_queues.counts[2], atomicLoad(&wg_pushed[1]));
     }
-    if p.alive != 0u {
-        wf_push(1u - q, i);
+    workgroupBarrier();
+    if ray_slot != NONE {
+        wf_queues.items[(1u - q) * W.capacity + wg_base[0] + ray_slot] = i;
+    }
+    if shadow_slot != NONE {
+        wf_queues.items[2u * W.capacity + wg_base[1] + shadow_slot] = i;
     }
 }
 

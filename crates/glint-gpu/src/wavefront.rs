@@ -359,3 +359,27 @@ impl<'a> WaveJob<'a> {
         Ok(w(current))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_wave_is_sized_from_the_adapters_limits() {
+        // WebGPU's (and lavapipe's) 128 MiB bindings hold 1.2 M paths: the 2^20 cap decides.
+        let lavapipe = wgpu::Limits::default();
+        assert_eq!(wave_limit(&lavapipe), crate::WAVE_PATHS);
+        // A 1 MiB binding: the 112-byte paths decide (9362 paths).
+        let small = wgpu::Limits {
+            max_storage_buffer_binding_size: 1 << 20,
+            ..wgpu::Limits::default()
+        };
+        assert_eq!(wave_limit(&small), (1 << 20) / PATH_BYTES as u32);
+        // Few workgroups per dispatch: 100 x 64 paths.
+        let narrow = wgpu::Limits {
+            max_compute_workgroups_per_dimension: 100,
+            ..wgpu::Limits::default()
+        };
+        assert_eq!(wave_limit(&narrow), 6400);
+    }
+}
