@@ -56,7 +56,23 @@ fn the_wavefront_equals_the_megakernel_bit_for_bit() {
         return;
     }
     // Spheres (diffuse with a checker, mirror, glass, smooth plastic), quads, a quad lamp.
-    same_image("cornell", &cornell(), &cornell_camera(24), &path(4, 11));
+    let cornell_image = same_image("cornell", &cornell(), &cornell_camera(24), &path(4, 11));
+    // The comparison has teeth, and the deliberate bugs reach the wavefront (so the negative
+    // controls could run on it): lamp hits found by BSDF sampling at weight 1 change it.
+    let gpu = gpu().expect("checked above");
+    let (buggy, _) = gpu
+        .render_with_options_and_bug(
+            &cornell(),
+            &cornell_camera(24),
+            &path(4, 11),
+            &options(GpuKernel::Wavefront, None),
+            glint_gpu::bug::NO_BSDF_SAMPLE_WEIGHT,
+        )
+        .expect("the GPU renders the scene");
+    assert!(
+        buggy.mean().max_element() > cornell_image.mean().max_element(),
+        "weight 1 for BSDF-sampled lamp hits must brighten the image"
+    );
     // Meshes flat and smooth, instances, a rough conductor, point, spot, directional and mesh
     // lights, a gradient sky, a thin lens; with the independent sampler.
     let (scene, cam) = gallery();
