@@ -1,10 +1,12 @@
-// glint's path tracer on the GPU: one compute invocation traces one sample of one pixel
-// (a megakernel: camera ray, traversal, shading and next-event estimation in one loop; not
-// wavefront). It follows crates/glint-core/src/integrator/path.rs step by step: the same
-// estimator (NEE + BSDF sampling, power-heuristic MIS, Russian roulette after 5 segments,
-// max depth in segments), the same BSDFs, lights and sky formulas, and the same random numbers
-// (the CPU's samplers, value for value; the images still differ in the last bits, f32
-// arithmetic being ordered differently).
+// glint's path tracer on the GPU, with two drivers of the same per-bounce functions: the
+// megakernel `main` (one compute invocation traces one sample of one pixel: camera ray,
+// traversal, shading and next-event estimation in one loop) and, natively, the wavefront
+// stages `wf_*` (one dispatch per stage over queues of live paths; see "One path, as
+// stages" and the end of this file). It follows crates/glint-core/src/integrator/path.rs
+// step by step: the same estimator (NEE + BSDF sampling, power-heuristic MIS, Russian
+// roulette after 5 segments, max depth in segments), the same BSDFs, lights and sky
+// formulas, and the same random numbers (the CPU's samplers, value for value; the images
+// still differ in the last bits, f32 arithmetic being ordered differently).
 //
 // The host (src/flatten.rs) lays the scene out in the buffers below; the Rust structs there
 // mirror these, field for field.
@@ -2118,7 +2120,7 @@ fn secondary_t_min() -> f32 {
 // in a loop in one invocation; the wavefront stages (`wf_*`, at the end) call the same
 // functions, one stage per dispatch, with the Path kept in a storage buffer between them. So
 // the two are one path tracer with two drivers: the same random numbers drawn in the same
-// order and the same arithmetic, hence the same image bit for bit (tests/wavefront.rs).
+// order and the same arithmetic, hence the same image bit for bit (tests/gpu/wavefront.rs).
 //
 // Everything that crosses from one stage to the next is stored whole (never a product that
 // the next stage adds to something): a compiler that fuses a multiply and an add into an fma
