@@ -16,8 +16,8 @@ use wgpu::util::DeviceExt;
 
 /// Bytes per path of each per-path buffer: the WGSL sizes of `Path` (five vec3 + u32 rows,
 /// then pixel, dimension, the PCG state and four u32: 112), `HitRec` (8 words) and `Shadow`
-/// (four vec3 + u32 rows) in path.wgsl. A buffer sized too small would fail wgpu's binding
-/// validation, a wrong stride the bit-for-bit tests.
+/// (four vec3 + u32 rows) in path.wgsl; a unit test computes them from path.wgsl's structs
+/// (a buffer sized too small would not fail validation: the last paths' writes would be lost).
 pub(crate) const PATH_BYTES: u64 = 112;
 pub(crate) const HIT_BYTES: u64 = 32;
 pub(crate) const SHADOW_BYTES: u64 = 64;
@@ -381,5 +381,43 @@ mod tests {
             ..wgpu::Limits::default()
         };
         assert_eq!(wave_limit(&narrow), 6400);
+    }
+
+    /// The size of `struct name` in path.wgsl by WGSL's layout rules (each member at a
+    /// multiple of its alignment, the size a multiple of the largest), for the member types
+    /// the per-path structs use.
+    fn wgsl_struct_size(name: &str) -> u64 {
+        let src = crate::kernel::KERNEL_WGSL;
+        let start = src
+            .find(&format!("struct {name} {{"))
+            .unwrap_or_else(|| panic!("path.wgsl has no struct {name}"));
+        let body = &src[start..];
+        let body = &body[body.find('{').expect("a brace") + 1..body.find('}').expect("a brace")];
+        let (mut offset, mut align_max) = (0u64, 1u64);
+        for line in body.lines() {
+            let code = line.split("//").next().unwrap_or("").trim();
+            let Some((_, ty)) = code.split_once(':') else {
+                continue;
+            };
+            let (size, align) = match ty.trim().trim_end_matches(',') {
+                "u32" | "f32" => (4, 4),
+                "vec2<u32>" | "vec2<f32>" => (8, 8),
+                "vec3<f32>" | "vec3<u32>" => (12, 16),
+                "vec4<f32>" | "vec4<u32>" => (16, 16),
+                other => panic!("struct {name}: a member of type {other}, unknown to this test"),
+            };
+            offset = offset.div_ceil(align) * align + size;
+            align_max = align_max.max(align);
+        }
+        offset.div_ceil(align_max) * align_max
+    }
+
+    #[test]
+    fn the_per_path_strides_are_the_wgsl_structs_sizes() {
+        assert_eq!(wgsl_struct_size("Path"), PATH_BYTES);
+        assert_eq!(wgsl_struct_size("HitRec"), HIT_BYTES);
+        assert_eq!(wgsl_struct_size("Shadow"), SHADOW_BYTES);
+        // The rule itself, on a struct of the kernel with a known size: Wave, 4 u32.
+        assert_eq!(wgsl_struct_size("Wave"), 16);
     }
 }
