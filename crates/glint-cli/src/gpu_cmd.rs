@@ -43,8 +43,10 @@ impl KernelArg {
 /// `glint bench gpu --gpu-kernel`: one driver, or both timed in the same run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
 pub enum BenchKernels {
+    /// The megakernel alone (the default kernel of glint render --device gpu).
     #[default]
     Megakernel,
+    /// The wavefront alone.
     Wavefront,
     /// The megakernel, then the wavefront, on the same device, scene and settings.
     Both,
