@@ -1534,30 +1534,6 @@ fn schlick1(f0: f32, c: f32) -> f32 {
     return f0 + (1.0 - f0) * (x2 * x2 * x);
 }
 
-// Smith's Lambda for GGX; negative stands for infinite (grazing).
-fn ggx_lambda(alpha: f32, w: vec3<f32>) -> f32 {
-    let z2 = w.z * w.z;
-    let s2 = w.x * w.x + w.y * w.y;
-    if z2 <= 0.0 {
-        return -1.0;
-    }
-    let a = alpha * alpha * s2 / z2;
-    if !is_finite_f(a) {
-        return -1.0;
-    }
-    return a / (2.0 * (1.0 + sqrt(1.0 + a)));
-}
-
-// Height-correlated masking-shadowing (Ggx::g).
-fn ggx_g_correlated(alpha: f32, wo: vec3<f32>, wi: vec3<f32>) -> f32 {
-    let lo = ggx_lambda(alpha, wo);
-    let li = ggx_lambda(alpha, wi);
-    if lo < 0.0 || li < 0.0 {
-        return 0.0;
-    }
-    return 1.0 / (1.0 + lo + li);
-}
-
 fn gltf_spec_prob(base: vec3<f32>, f0: f32, wo: vec3<f32>) -> f32 {
     let fs = schlick1(f0, wo.z);
     let d = (1.0 - fs) * max((base.x + base.y + base.z) / 3.0, 0.0);
@@ -1596,7 +1572,7 @@ fn principled_eval(m: Material, wo: vec3<f32>, wi: vec3<f32>) -> EvalPdf {
         if w.y > 0.0 {
             let f0 = ((eta - 1.0) / (eta + 1.0)) * ((eta - 1.0) / (eta + 1.0));
             let fr = schlick1(f0, c);
-            let spec = fr * ggx_d(alpha, h) * ggx_g_correlated(alpha, o, i) / (4.0 * o.z);
+            let spec = fr * ggx_d(alpha, h) * (ggx_g1(alpha, o) * ggx_g1(alpha, i)) / (4.0 * o.z);
             let diff = base * ((1.0 - fr) * i.z * INV_PI);
             let p_spec = gltf_spec_prob(base, f0, o);
             let pd = p_spec * ggx_pdf_visible(alpha, o, h) / (4.0 * c) + (1.0 - p_spec) * i.z * INV_PI;

@@ -247,12 +247,11 @@ fn the_textured_gltf_water_bottle_on_the_gpu_agrees_with_mitsuba() {
     gltf_gpu_guard(&GLTF_MODELS[0]);
 }
 
-/// The GPU on BoxTextured (a fully rough glTF dielectric). Ignored: it fails until the
-/// kernel's glTF dielectric layer uses the spec's separable masking-shadowing as the CPU's
-/// now does (`crates/glint-gpu/src/path.wgsl`: the `w.y` lobe of the metal-rough eval calls
-/// `ggx_g_correlated`, 0.5 % too bright at roughness 1; see docs/validation.md).
+/// The GPU on BoxTextured (a fully rough glTF dielectric): the kernel's glTF dielectric
+/// layer with the spec's separable masking-shadowing, as the CPU's (with the
+/// height-correlated G it used before it was 0.5 % too bright here and failed; see
+/// docs/validation.md).
 #[test]
-#[ignore]
 fn the_textured_gltf_box_on_the_gpu_agrees_with_mitsuba() {
     gltf_gpu_guard(&GLTF_MODELS[1]);
 }
