@@ -398,6 +398,7 @@ def render(
     time: Optional[float] = None,
     shutter: Optional[tuple] = None,
     device: str = "cpu",
+    gpu_kernel: Optional[str] = None,
 ) -> Any:
     """Renders ``scene`` through its camera into an (H, W, 3) float32 array of linear RGB.
 
@@ -408,12 +409,17 @@ def render(
     statistically (other random numbers), and is the same for a seed, bit for bit, on one
     adapter. What it does not implement raises :class:`GpuUnsupportedError` naming the
     feature and what uses it (as the command line says it), before any GPU is looked for:
-    the Whitted integrator, other filters, ``noise_threshold``, rough plastic, image
-    textures, environment maps, motion blur, ...; and so do the options it does not take
+    the Whitted integrator, other filters, ``noise_threshold``, motion blur, normal maps on
+    shapes other than meshes, textures beyond one storage binding (docs/gpu.md, "What it
+    refuses"); and so do the options it does not take
     (``aux``, ``denoise``, ``checkpoint``, ``resume``, ``window``). Without an adapter it
     raises :class:`GpuUnavailableError` saying how to get one. ``progress`` is reported after
     each pass (one sample of every pixel), and Ctrl-C stops the GPU render after the pass it
     comes in (:class:`RenderInterrupted`, as below). Any other device is a ``ValueError``.
+    ``gpu_kernel`` picks the GPU's driver, as ``glint render --gpu-kernel`` does:
+    ``"megakernel"`` (None: the default, one invocation per pixel follows a whole path) or
+    ``"wavefront"`` (a dispatch per stage over queues of live paths); the two give the same
+    image bit for bit (docs/gpu.md). With ``device="cpu"`` it is a ``ValueError``.
 
     ``time`` (seconds) renders an animated scene file (``scene.animation`` is not None) at
     that time, as ``glint render --time`` does, bit for bit: the file is evaluated at that
@@ -473,6 +479,7 @@ def render(
             window=None if window is None else tuple(int(v) for v in window), camera=camera, denoise=denoise,
             time=None if time is None else _real(time, "time: expected a number of seconds"),
             shutter=None if shutter is None else _shutter(shutter), device=_device(device),
+            gpu_kernel=gpu_kernel,
         )
     finally:
         close()

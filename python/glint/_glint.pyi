@@ -296,6 +296,7 @@ class Scene:
         time: Optional[float] = None,
         shutter: Optional[Tuple[float, float]] = None,
         device: str = "cpu",
+        gpu_kernel: Optional[str] = None,
     ) -> Tuple[Dict[str, Any], List[str], Optional[BaseException]]:
         """The native render (use ``glint.render``): (image, aux images and stats; checkpoint
         warnings; the exception a signal handler raised, which stopped the render).

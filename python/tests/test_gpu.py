@@ -181,3 +181,24 @@ def test_ctrl_c_stops_a_gpu_render_between_passes_and_progress_is_reported(gpu, 
     assert seen and all(t == total for _, t in seen)
     done = [d for d, _ in seen]
     assert done == sorted(done) and 0 < done[-1] < total and done[-1] % (width * width) == 0
+
+
+def test_the_wavefront_kernel_renders_the_megakernels_floats(gpu):
+    # gpu_kernel picks the driver, as `glint render --gpu-kernel` does; the two drivers run the
+    # same stage functions, so the floats are the same bit for bit (docs/gpu.md).
+    scene = glint.load(SCENES / "cornell.toml")
+    args = dict(CORNELL, width=20, height=16, spp=2, seed=3)
+    mega = glint.render(scene, device="gpu", **args)
+    wave = glint.render(scene, device="gpu", gpu_kernel="wavefront", **args)
+    np.testing.assert_array_equal(mega.view(np.uint32), wave.view(np.uint32))
+    np.testing.assert_array_equal(mega, glint.render(scene, device="gpu", gpu_kernel="megakernel", **args))
+
+
+def test_a_gpu_kernel_needs_the_gpu_and_a_known_name():
+    # Checked before any adapter is looked for, so these run on every machine.
+    scene = glint.load(SCENES / "cornell.toml")
+    with pytest.raises(ValueError, match='add device="gpu"'):
+        glint.render(scene, integrator="path", spp=1, width=8, height=8, progress=False, gpu_kernel="wavefront")
+    with pytest.raises(ValueError, match="unknown GPU kernel 'warp'"):
+        glint.render(scene, integrator="path", spp=1, width=8, height=8, progress=False, device="gpu",
+                     gpu_kernel="warp")

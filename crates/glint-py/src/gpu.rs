@@ -51,6 +51,27 @@ impl Device {
     }
 }
 
+/// The GPU kernel of `glint.render`'s `gpu_kernel` argument (None: the default, the
+/// megakernel), for `device`: only the GPU has kernels, so naming one for the CPU is refused,
+/// as `glint render --gpu-kernel` without `--device gpu` is.
+pub fn options(device: Device, kernel: Option<&str>) -> PyResult<glint_gpu::GpuOptions> {
+    let Some(name) = kernel else {
+        return Ok(glint_gpu::GpuOptions::default());
+    };
+    if device != Device::Gpu {
+        return Err(PyValueError::new_err(
+            "gpu_kernel chooses the GPU's kernel: add device=\"gpu\" (or drop gpu_kernel)",
+        ));
+    }
+    let kernel = name
+        .parse::<glint_gpu::GpuKernel>()
+        .map_err(|e| PyValueError::new_err(format!("gpu_kernel: {e}")))?;
+    Ok(glint_gpu::GpuOptions {
+        kernel,
+        ..Default::default()
+    })
+}
+
 /// The options of `glint.render` the GPU path does not take, on: the first is refused by
 /// name (a `GpuUnsupportedError`).
 pub fn refuse_options(options: &[(&str, bool)]) -> PyResult<()> {
@@ -85,6 +106,7 @@ pub fn render<'py>(
     scene: &Scene,
     camera: &Camera,
     settings: &RenderSettings,
+    options: &glint_gpu::GpuOptions,
     progress: Option<PyObject>,
 ) -> PyResult<(Bound<'py, PyDict>, Option<PyErr>)> {
     let start = Instant::now();
@@ -96,7 +118,7 @@ pub fn render<'py>(
             let progress = |p: Progress| {
                 done.fetch_max(p.samples_done, Ordering::Relaxed);
             };
-            glint_gpu::render_checked_cancellable(scene, camera, settings, &progress, &cancel)
+            glint_gpu::render_checked_with(scene, camera, settings, options, &progress, &cancel)
         });
     let (film, stats, adapter) = result
         .map_err(|_| PyRuntimeError::new_err("the GPU render thread panicked"))?
@@ -120,6 +142,7 @@ pub fn render<'py>(
     d.set_item("non_finite_samples", stats.non_finite_samples)?;
     d.set_item("seconds", seconds)?;
     d.set_item("device", "gpu")?;
+    d.set_item("gpu_kernel", options.kernel.name())?;
     d.set_item("adapter", format!("{} ({})", adapter.name, adapter.backend))?;
     d.set_item("image", crate::render::image(py, film)?)?;
     Ok((d, interrupt))

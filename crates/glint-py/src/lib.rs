@@ -1283,7 +1283,7 @@ impl PyScene {
     /// without changing the scene's.
     #[pyo3(signature = (settings, aux = false, checkpoint = None, checkpoint_interval = 60.0,
                         resume = None, progress = None, window = None, camera = None, denoise = None,
-                        time = None, shutter = None, device = "cpu"))]
+                        time = None, shutter = None, device = "cpu", gpu_kernel = None))]
     #[allow(clippy::too_many_arguments)]
     fn _render<'py>(
         slf: &Bound<'_, Self>,
@@ -1300,8 +1300,10 @@ impl PyScene {
         time: Option<f32>,
         shutter: Option<(f32, f32)>,
         device: &str,
+        gpu_kernel: Option<&str>,
     ) -> PyResult<(Bound<'py, PyDict>, Vec<String>, Option<PyObject>)> {
         let device = gpu::Device::parse(device)?;
+        let gpu_options = gpu::options(device, gpu_kernel)?;
         let (camera, base, file, at, loaded_animation, scene_denoise) = {
             let s = slf.try_borrow()?;
             let chosen = camera.map(|which| s.file_camera(py, which)).transpose()?;
@@ -1338,7 +1340,7 @@ impl PyScene {
                 Some(sf) => Arc::new(sf.scene),
                 None => PyScene::shared(slf)?,
             };
-            let (out, interrupt) = gpu::render(py, &scene, &camera, &settings, progress)?;
+            let (out, interrupt) = gpu::render(py, &scene, &camera, &settings, &gpu_options, progress)?;
             return Ok((out, Vec::new(), interrupt.map(|e| e.into_value(py).into_any())));
         }
         if !(checkpoint_interval.is_finite() && checkpoint_interval >= 0.0) {
