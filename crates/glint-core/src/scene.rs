@@ -381,53 +381,6 @@ impl<C: TraversalCounter> LeafVisitor<C> for NearestInLeaf<'_, '_> {
     }
 }
 
-/// The any-hit search of [`Scene::occluded`] at a leaf: stops at the first blocker other
-/// than `ignore` (a struct for the reason [`NearestInLeaf`] is one).
-struct BlockerInLeaf<'a> {
-    scene: &'a Scene,
-    accel: &'a SceneBvh,
-    ray: &'a Ray,
-    t_min: f32,
-    t_max: f32,
-    ignore: Option<ObjectId>,
-    blocker: &'a mut Option<ObjectId>,
-}
-
-impl<C: TraversalCounter> LeafVisitor<C> for BlockerInLeaf<'_> {
-    #[inline(always)]
-    fn visit(&mut self, leaf: u32, _: u32, _: &mut f32, counter: &mut C) -> bool {
-        let (ray, t_min, t_max, ignore) = (self.ray, self.t_min, self.t_max, self.ignore);
-        let (blocks, others, windows) = self.accel.leaf(leaf);
-        for b in blocks {
-            for &id in &b.ids {
-                if id != ObjectId::MAX {
-                    counter.prim();
-                }
-            }
-            let (mut mask, _) = b.spheres.intersect_t(ray, t_min, t_max);
-            while mask != 0 {
-                let lane = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                if Some(b.ids[lane]) != ignore {
-                    *self.blocker = Some(b.ids[lane]);
-                    return true;
-                }
-            }
-        }
-        for (k, &id) in others.iter().enumerate() {
-            if !in_window(windows, k, ray.time) {
-                continue;
-            }
-            counter.prim();
-            if Some(id) != ignore && self.scene.objects[id as usize].shape.occluded(ray, t_min, t_max) {
-                *self.blocker = Some(id);
-                return true;
-            }
-        }
-        false
-    }
-}
-
 /// What [`Scene::memory`] counts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct SceneMemory {
@@ -908,19 +861,40 @@ impl Scene {
             return Some(id);
         }
         let mut blocker = None;
-        let visit = BlockerInLeaf {
-            scene: self,
-            accel,
-            ray,
-            t_min,
-            t_max,
-            ignore,
-            blocker: &mut blocker,
+        let mut visit = |leaf: u32, _: u32, _: &mut f32, counter: &mut C| {
+            let (blocks, others, windows) = accel.leaf(leaf);
+            for b in blocks {
+                for &id in &b.ids {
+                    if id != ObjectId::MAX {
+                        counter.prim();
+                    }
+                }
+                let (mut mask, _) = b.spheres.intersect_t(ray, t_min, t_max);
+                while mask != 0 {
+                    let lane = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if Some(b.ids[lane]) != ignore {
+                        blocker = Some(b.ids[lane]);
+                        return true;
+                    }
+                }
+            }
+            for (k, &id) in others.iter().enumerate() {
+                if !in_window(windows, k, ray.time) {
+                    continue;
+                }
+                counter.prim();
+                if Some(id) != ignore && self.objects[id as usize].shape.occluded(ray, t_min, t_max) {
+                    blocker = Some(id);
+                    return true;
+                }
+            }
+            false
         };
         if ORDERED {
-            accel.bvh.traverse_leaves(ray, t_min, t_max, counter, visit);
+            accel.bvh.traverse_leaves(ray, t_min, t_max, counter, &mut visit);
         } else {
-            accel.bvh.traverse_leaves_any(ray, t_min, t_max, counter, visit);
+            accel.bvh.traverse_leaves_any(ray, t_min, t_max, counter, &mut visit);
         }
         blocker
     }

@@ -75,11 +75,12 @@ pub struct Bvh8 {
 /// tests the leaf's primitives, may lower t_best, and returns true to stop the traversal.
 /// Any closure of that shape is one. A closure with a large body is left out of line,
 /// compiled for the baseline processor (SSE2) and called per leaf; a struct whose `visit` is
-/// `#[inline(always)]` is compiled into the AVX2 traversal itself. The scene's sphere and
-/// object leaves are such structs (`scene.rs`: 4-11 % fewer instructions per ray on
-/// spheres-1000, 15-24 % more rays per second on spheres-1000000 diffuse). A mesh's
-/// triangle blocks stay closures: inlined, or out of line but compiled for AVX2, they cost
-/// meshes as many instructions or more (docs/perf.md, issue 11, session 10).
+/// `#[inline(always)]` is compiled into the AVX2 traversal itself. Which is faster was
+/// measured, case by case (docs/perf.md, issue 11, session 10): the scene's closest-hit leaf
+/// test (spheres four at a time, then other objects) is such a struct (`scene.rs`,
+/// `NearestInLeaf`: 3-5 % more rays per second on the sphere scenes); the scene's any-hit
+/// test and a mesh's triangle blocks stay closures (inlined, they were slower or ran more
+/// instructions).
 pub trait LeafVisitor<C> {
     fn visit(&mut self, first: u32, count: u32, t_best: &mut f32, counter: &mut C) -> bool;
 }
