@@ -152,27 +152,6 @@ impl Gpu {
         self.render_inner(scene, camera, settings, options, progress, cancel, 0)
     }
 
-    /// [`Gpu::render`] that also stops after the pass during which `cancel` becomes true
-    /// (Ctrl-C in Python): the film of the passes done, their count in the stats' `passes`.
-    pub fn render_cancellable(
-        &self,
-        scene: &Scene,
-        camera: &Camera,
-        settings: &RenderSettings,
-        progress: &dyn Fn(Progress),
-        cancel: &AtomicBool,
-    ) -> Result<(Film, RenderStats), GpuError> {
-        self.render_inner(
-            scene,
-            camera,
-            settings,
-            &GpuOptions::default(),
-            progress,
-            Some(cancel),
-            0,
-        )
-    }
-
     /// [`Gpu::render`] with a deliberate bug in the kernel (`bug` > 0, see [`crate::bug`]):
     /// the wrong renders that the agreement tests must reject (their negative controls). 0
     /// is [`Gpu::render`] itself.

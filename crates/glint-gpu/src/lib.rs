@@ -173,31 +173,20 @@ pub fn render_checked(
     settings: &RenderSettings,
     progress: &dyn Fn(glint_core::render::Progress),
 ) -> Result<(Film, RenderStats, AdapterSummary), GpuError> {
-    render_checked_cancellable(
+    render_checked_with(
         scene,
         camera,
         settings,
+        &GpuOptions::default(),
         progress,
         &std::sync::atomic::AtomicBool::new(false),
     )
 }
 
-/// [`render_checked`] that stops after the pass during which `cancel` becomes true (see
-/// [`Gpu::render_cancellable`]): what Python's `glint.render(device="gpu")` calls, on a
-/// worker thread while its own thread watches for Ctrl-C.
-#[cfg(feature = "device")]
-pub fn render_checked_cancellable(
-    scene: &Scene,
-    camera: &Camera,
-    settings: &RenderSettings,
-    progress: &dyn Fn(glint_core::render::Progress),
-    cancel: &std::sync::atomic::AtomicBool,
-) -> Result<(Film, RenderStats, AdapterSummary), GpuError> {
-    render_checked_with(scene, camera, settings, &GpuOptions::default(), progress, cancel)
-}
-
-/// [`render_checked_cancellable`] with a choice of kernel ([`GpuOptions`]): what
-/// `glint render --device gpu --gpu-kernel ...` calls.
+/// [`render_checked`] with a choice of kernel ([`GpuOptions`]) that stops after the pass
+/// during which `cancel` becomes true: what `glint render --device gpu [--gpu-kernel ...]`
+/// calls, and Python's `glint.render(device="gpu")`, on a worker thread while its own thread
+/// watches for Ctrl-C.
 #[cfg(feature = "device")]
 pub fn render_checked_with(
     scene: &Scene,
