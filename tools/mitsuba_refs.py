@@ -12,7 +12,7 @@ Each scene at 128x128 (its `res` parameter; the scenes' own 256x256 binned 2x2 h
 same expectation with the box filter), its own max_depth (6), Mitsuba's `llvm_ad_rgb`
 variant, the box pixel filter: `cbox-rgb.xml` has one already, `mitsuba3-cbox-spheres/
 cbox.xml`'s tent filter is replaced by a box in the text read (as docs/validation.md did),
-because glint's GPU path tracer has only the box filter. The spp are rendered as passes of
+so that one reference serves every image size the tests bin it to. The spp are rendered as passes of
 256 with seeds 1, 2, ... and averaged in f64. Written as PFM (raw little-endian f32, rows
 bottom to top), which glint_io::image_out::read_image reads.
 

@@ -98,9 +98,11 @@ def test_the_same_seed_gives_the_same_image_and_frames_take_the_device(gpu):
     np.testing.assert_array_equal(frame, a)
 
 
-def test_python_and_the_cli_render_the_same_floats_on_the_gpu(gpu, tmp_path):
+@pytest.mark.parametrize("filt", ["box", "mitchell"])
+def test_python_and_the_cli_render_the_same_floats_on_the_gpu(gpu, tmp_path, filt):
+    # Mitchell: signed filter weights, from the table the kernel reads, in both front ends.
     path = SCENES / "cornell.toml"
-    settings = {"integrator": "path", "spp": 3, "seed": 4, "width": 32, "height": 24}
+    settings = {"integrator": "path", "spp": 3, "seed": 4, "width": 32, "height": 24, "filter": filt}
     args = [a for k, v in settings.items() for a in ("--" + k, str(v))]
     cli = cli_render(path, tmp_path / "cli.exr", *args, "--device", "gpu")
     scene = glint.load(path)

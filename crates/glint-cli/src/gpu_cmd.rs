@@ -195,7 +195,7 @@ impl Rate {
     }
 }
 
-/// `glint bench gpu`: the same scene, camera and settings (the path integrator, box filter)
+/// `glint bench gpu`: the same scene, camera and settings (the path integrator, the file's filter)
 /// on the GPU and on the CPU path tracer, in one run. The GPU is timed after a warm-up
 /// render (the first one also compiles the pipeline's shader for the driver).
 pub fn bench(a: GpuBenchArgs) -> Result<(), String> {
@@ -205,7 +205,6 @@ pub fn bench(a: GpuBenchArgs) -> Result<(), String> {
         spp: a.spp,
         threads: a.threads,
         integrator: glint_core::integrator::Integrator::Path,
-        filter: glint_core::filter::Filter::Box { radius: 0.5 },
         noise_threshold: None,
         time_limit: None,
         ..sf.render

@@ -16,7 +16,7 @@ use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 use glint_core::camera::Camera;
 use glint_core::film::Film;
-use glint_core::filter::Filter;
+use glint_core::filter::{AxisTable, Filter, FilterSampler};
 use glint_core::integrator::Integrator;
 use glint_core::render::RenderSettings;
 use glint_core::sampling::sampler::SamplerKind;
@@ -85,8 +85,9 @@ impl Kernel {
     /// passes: the image after passes 0..n is the same whatever host runs them.
     pub fn new(scene: &Scene, camera: &Camera, settings: &RenderSettings) -> Result<Kernel, GpuError> {
         check_settings(settings)?;
-        let flat = FlatScene::new(scene)?;
-        let params = Params::new(&flat, camera, settings);
+        let mut flat = FlatScene::new(scene)?;
+        let filter = flatten_filter(settings, &mut flat.data);
+        let params = Params::new(&flat, camera, settings, filter);
         let pixels = camera.width as usize * camera.height as usize;
         let storage = |binding, name, bytes: &[u8]| KernelBuffer {
             binding,
@@ -168,8 +169,8 @@ impl Kernel {
         self.buffers.iter().find(|b| b.name == name)
     }
 
-    /// The film from the [`ACCUM`] output's bytes: each pixel's mean of its finite samples
-    /// (black where it has none). Bytes are read little-endian whatever their alignment.
+    /// The film from the [`ACCUM`] output's bytes: each pixel's weighted mean of its finite
+    /// samples (black where their weights sum to zero). Bytes are read little-endian whatever their alignment.
     pub fn film(&self, accum: &[u8]) -> Result<Film, GpuError> {
         let pixels = self.width as usize * self.height as usize;
         if accum.len() < pixels * 16 {
@@ -182,8 +183,10 @@ impl Kernel {
         let mut film = Film::new(self.width, self.height);
         for (p, s) in film.pixels.iter_mut().zip(accum.chunks_exact(16)) {
             let f = |i: usize| f32::from_le_bytes([s[4 * i], s[4 * i + 1], s[4 * i + 2], s[4 * i + 3]]);
+            // The sum of the samples' filter weights: 1 each for box, triangle and Gaussian;
+            // Mitchell's are signed, and the CPU's film divides by any sum but zero.
             let n = f(3);
-            if n > 0.0 {
+            if n != 0.0 {
                 *p = [f(0) / n, f(1) / n, f(2) / n];
             }
         }
@@ -267,14 +270,64 @@ pub(crate) fn check_settings(s: &RenderSettings) -> Result<(), GpuError> {
         Integrator::Path => {}
         other => return refuse(&format!("the {} integrator (only path)", other.name())),
     }
-    match s.filter {
-        Filter::Box { .. } => {}
-        other => return refuse(&format!("the {} pixel filter (only box)", other.name())),
-    }
+    s.filter
+        .validate()
+        .map_err(|e| GpuError::Settings(format!("the {} pixel filter: {e}", s.filter.name())))?;
     if s.noise_threshold.is_some() {
         return refuse("adaptive sampling (--noise-threshold)");
     }
     Ok(())
+}
+
+/// How the kernel draws a camera sample's offset in its pixel (`Params.opts.x`, and the
+/// table's offset in `data`, `Params.misc.w`): as [`FilterSampler::sample`] does, box and
+/// triangle by their closed forms, Gaussian and Mitchell by the [`AxisTable`] of their exact
+/// inverse; at 1 spp with a box, the pixel centre, as the CPU.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct GpuFilter {
+    mode: u32,
+    table: u32,
+}
+
+/// `Params.opts.x`: box, the pixel centre, triangle, a table in `data`.
+const FILTER_BOX: u32 = 0;
+const FILTER_CENTRE: u32 = 1;
+const FILTER_TRIANGLE: u32 = 2;
+const FILTER_TABLE: u32 = 3;
+
+/// The filter's mode, and for a tabulated filter its table appended to `data` (path.wgsl's
+/// `filter_axis` reads it): cells, sign segments, weight and radius (as bits), then the
+/// segments' starting CDF fractions, their signs, and the cells + 1 offsets.
+fn flatten_filter(settings: &RenderSettings, data: &mut Vec<u32>) -> GpuFilter {
+    let at = |mode| GpuFilter { mode, table: 0 };
+    match settings.filter {
+        Filter::Box { .. } if settings.spp == 1 => at(FILTER_CENTRE),
+        Filter::Box { .. } => at(FILTER_BOX),
+        Filter::Triangle { .. } => at(FILTER_TRIANGLE),
+        f => {
+            let t = FilterSampler::new(f)
+                .axis_table(AxisTable::CELLS)
+                .expect("Gaussian and Mitchell filters are tabulated");
+            let table = data.len() as u32;
+            data.extend([
+                (t.offsets.len() - 1) as u32,
+                t.signs.len() as u32,
+                t.weight.to_bits(),
+                t.radius.to_bits(),
+            ]);
+            data.extend(
+                t.sign_starts
+                    .iter()
+                    .chain(&t.signs)
+                    .chain(&t.offsets)
+                    .map(|v| v.to_bits()),
+            );
+            GpuFilter {
+                mode: FILTER_TABLE,
+                table,
+            }
+        }
+    }
 }
 
 /// The kernel's uniform block (`Params` in path.wgsl).
@@ -299,18 +352,13 @@ struct Params {
 }
 
 impl Params {
-    fn new(flat: &FlatScene, camera: &Camera, settings: &RenderSettings) -> Params {
+    fn new(flat: &FlatScene, camera: &Camera, settings: &RenderSettings, filter: GpuFilter) -> Params {
         // The camera's frame, derived as Camera::new derives it (those fields are private).
         let forward = camera.forward();
         let right = forward.cross(camera.up).normalize();
         let true_up = right.cross(forward);
         let half_height = (camera.vfov_degrees.to_radians() * 0.5).tan();
         let half_width = half_height * camera.width as f32 / camera.height as f32;
-        let radius = match settings.filter {
-            Filter::Box { radius } => radius,
-            _ => 0.5,
-        };
-        let centre_only = settings.spp == 1;
         let v4 = |v: Vec3, w: f32| v.extend(w).to_array();
         Params {
             dims: [camera.width, camera.height, 0, settings.trace.max_depth],
@@ -321,13 +369,13 @@ impl Params {
                 flat.unbounded,
             ],
             opts: [
-                centre_only as u32,
+                filter.mode,
                 flat.sky.kind,
                 settings.clamp.is_some() as u32,
                 flat.top_nodes,
             ],
             fopts: [
-                radius,
+                settings.filter.radius(),
                 settings.clamp.unwrap_or(0.0),
                 settings.trace.ray_epsilon,
                 flat.sky.pmf,
@@ -340,7 +388,7 @@ impl Params {
             sky_a: v4(flat.sky.colours[0], 0.0),
             sky_b: v4(flat.sky.colours[1], 0.0),
             sky_c: v4(flat.sky.colours[2], 0.0),
-            misc: [flat.first_unbounded, 0, sampler_code(settings.sampler), 0],
+            misc: [flat.first_unbounded, 0, sampler_code(settings.sampler), filter.table],
             sun_d: flat.sky.sun_d,
             sun_l: flat.sky.sun_l,
         }
@@ -379,11 +427,64 @@ mod tests {
         )
         .unwrap();
         let flat = FlatScene::new(&Scene::new()).unwrap();
-        let p = Params::new(&flat, &cam, &RenderSettings::default());
+        let filter = GpuFilter {
+            mode: FILTER_BOX,
+            table: 0,
+        };
+        let p = Params::new(&flat, &cam, &RenderSettings::default(), filter);
         for (x, y) in [(0.0, 0.0), (20.0, 15.0), (39.5, 3.25), (7.0, 29.9)] {
             let (a, b) = (kernel_ray(&p, x, y), cam.ray(x, y).dir);
             assert!((a - b).abs().max_element() < 1e-6, "({x}, {y}): {a} vs {b}");
         }
+    }
+
+    #[test]
+    fn filters_are_laid_out_as_path_wgsl_reads_them() {
+        let with = |filter: Filter, spp: u32| {
+            let mut data = vec![7u32; 5];
+            let g = flatten_filter(&RenderSettings { filter, spp, ..path() }, &mut data);
+            (g, data)
+        };
+        // Box: the pixel centre at 1 spp (as the CPU), jittered otherwise; triangle: closed
+        // form. None of them adds to `data`.
+        assert_eq!(with(Filter::Box { radius: 0.5 }, 1).0.mode, FILTER_CENTRE);
+        assert_eq!(with(Filter::Box { radius: 0.5 }, 4).0.mode, FILTER_BOX);
+        assert_eq!(with(Filter::Triangle { radius: 1.0 }, 1).0.mode, FILTER_TRIANGLE);
+        assert_eq!(with(Filter::Triangle { radius: 1.0 }, 1).1.len(), 5);
+        // Mitchell: its table after what `data` held, word for word the core's AxisTable.
+        let mitchell = Filter::from_name("mitchell").unwrap();
+        let (g, data) = with(mitchell, 1);
+        assert_eq!(
+            g,
+            GpuFilter {
+                mode: FILTER_TABLE,
+                table: 5
+            }
+        );
+        let t = FilterSampler::new(mitchell).axis_table(AxisTable::CELLS).unwrap();
+        let w = &data[5..];
+        let f = |i: usize| f32::from_bits(w[i]);
+        assert_eq!(w[0] as usize, AxisTable::CELLS);
+        let segments = w[1] as usize;
+        assert_eq!(segments, t.signs.len());
+        assert!(segments >= 2, "Mitchell's negative lobe");
+        assert_eq!((f(2), f(3)), (t.weight, t.radius));
+        assert!(t.weight > 1.0);
+        let starts: Vec<f32> = (0..segments).map(|j| f(4 + j)).collect();
+        let signs: Vec<f32> = (0..segments).map(|j| f(4 + segments + j)).collect();
+        assert_eq!((starts, signs), (t.sign_starts.clone(), t.signs.clone()));
+        let offsets: Vec<f32> = (0..=AxisTable::CELLS).map(|i| f(4 + 2 * segments + i)).collect();
+        assert_eq!(offsets, t.offsets);
+        assert_eq!(w.len(), 4 + 2 * segments + AxisTable::CELLS + 1);
+        // An invalid filter is a settings error, not a panic.
+        let bad = RenderSettings {
+            filter: Filter::Gaussian {
+                radius: 1.0,
+                sigma: 0.0,
+            },
+            ..path()
+        };
+        assert!(matches!(check_settings(&bad), Err(GpuError::Settings(_))));
     }
 
     #[test]

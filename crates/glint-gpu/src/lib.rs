@@ -12,7 +12,7 @@
 //! (GGX) conductor, smooth and rough dielectric, smooth and rough plastic and glTF
 //! metallic-roughness materials (normal maps too), with constant, checker and image textures;
 //! point, spot, directional, sphere, quad and mesh lights (textured emission too); constant,
-//! gradient and sun skies and importance-sampled environment maps; the box filter; pinhole
+//! gradient and sun skies and importance-sampled environment maps; every pixel filter; pinhole
 //! and thin-lens cameras.
 //!
 //! Two drivers of one path tracer ([`GpuKernel`]): the megakernel (one invocation follows one

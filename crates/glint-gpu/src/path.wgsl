@@ -14,7 +14,8 @@
 struct Params {
     dims: vec4<u32>,   // width, height, sample index of this pass, max depth
     seeds: vec4<u32>,  // seed low, seed high, light picks, unbounded objects
-    opts: vec4<u32>,   // centre only (spp 1, box), sky kind, clamp on, top-level node count
+    opts: vec4<u32>,   // pixel filter (0 box, 1 centre only: spp 1 and box, 2 triangle, 3 a
+                       // table in `data` at misc.w), sky kind, clamp on, top-level node count
     fopts: vec4<f32>,  // filter radius, clamp, ray epsilon, sky pick probability
     eye: vec4<f32>,
     forward: vec4<f32>,
@@ -25,7 +26,8 @@ struct Params {
     sky_b: vec4<f32>,  // gradient and sun: zenith
     sky_c: vec4<f32>,  // gradient and sun: ground
     misc: vec4<u32>,   // first unbounded object in `indices`; y: a deliberate bug (device.rs,
-                       // mod bug), 0 none; z: the sampler (0 Sobol, 1 independent)
+                       // mod bug), 0 none; z: the sampler (0 Sobol, 1 independent); w: the
+                       // filter's table in `data` (opts.x 3)
     sun_d: vec4<f32>,  // sun sky: the sun's direction; w: 1 - cos of its angular radius
     sun_l: vec4<f32>,  // sun sky: the sun's radiance; w: the probability of sampling its cone
 }
@@ -2117,7 +2119,7 @@ struct Path {
     dimension: u32,    // the sampler's next dimension (the wavefront resumes it)
     pcg: vec2<u32>,    // the independent sampler's state (idem)
     alive: u32,        // 0 once the path has ended (its radiance is final after its connect)
-    pad0: u32,
+    weight: f32,       // the camera sample's filter weight (1 but for Mitchell's lobes)
     pad1: u32,
     pad2: u32,
 }
@@ -2198,6 +2200,58 @@ fn next_event(m: Material, v: Vertex, beta: vec3<f32>) -> Shadow {
     return s;
 }
 
+// The pixel filter, by importance sampling (glint-core filter.rs, FilterSampler::sample):
+// the offset from the pixel centre (xy) and the sample's weight (z) for the uniform `u`.
+fn filter_sample(u: vec2<f32>) -> vec3<f32> {
+    let r = P.fopts.x;
+    switch P.opts.x {
+        case 1u: {
+            return vec3<f32>(0.0, 0.0, 1.0);
+        }
+        case 2u: {
+            // The exact inverse of the tent's CDF, per axis.
+            let lo = sqrt(2.0 * u) - 1.0;
+            let hi = 1.0 - sqrt(max(2.0 - 2.0 * u, vec2<f32>(0.0)));
+            let t = select(hi, lo, u < vec2<f32>(0.5));
+            return vec3<f32>(clamp(t * r, vec2<f32>(-r), vec2<f32>(r)), 1.0);
+        }
+        case 3u: {
+            let x = filter_axis(u.x);
+            let y = filter_axis(u.y);
+            return vec3<f32>(x.x, y.x, x.y * y.y * bitcast<f32>(data[P.misc.w + 2u]));
+        }
+        default: {
+            return vec3<f32>(clamp((2.0 * u - 1.0) * r, vec2<f32>(-r), vec2<f32>(r)), 1.0);
+        }
+    }
+}
+
+// One axis of a tabulated filter (glint-core AxisTable::sample, step for step): the offset,
+// and the filter's sign there. The table at P.misc.w in `data`: cells, sign segments, weight,
+// radius; the segments' first CDF fractions and their signs; the cells + 1 offsets.
+fn filter_axis(u: f32) -> vec2<f32> {
+    let base = P.misc.w;
+    let cells = data[base];
+    let segments = data[base + 1u];
+    let radius = bitcast<f32>(data[base + 3u]);
+    let v = 2.0 * u - 1.0;
+    let p = min(abs(v), 1.0);
+    let x = p * f32(cells);
+    let i = min(u32(x), cells - 1u);
+    let f = x - f32(i);
+    let offsets = base + 4u + 2u * segments;
+    let a = bitcast<f32>(data[offsets + i]);
+    let b = bitcast<f32>(data[offsets + i + 1u]);
+    let t = clamp(a + (b - a) * f, 0.0, radius);
+    var sign = 1.0;
+    for (var j = 0u; j < segments; j++) {
+        if p >= bitcast<f32>(data[base + 4u + j]) {
+            sign = bitcast<f32>(data[base + 4u + segments + j]);
+        }
+    }
+    return vec2<f32>(select(t, -t, v < 0.0), sign);
+}
+
 // Generate: sample `index` (P.dims.z) of `pixel`: the sampler, the film and lens draws, the
 // camera ray.
 fn path_start(pixel: u32) -> Path {
@@ -2206,11 +2260,8 @@ fn path_start(pixel: u32) -> Path {
     let y = pixel / P.dims.x;
     let u_film = next_2d();
     let u_lens = next_2d();
-    var off = vec2<f32>(0.0);
-    if P.opts.x == 0u {
-        let r = P.fopts.x;
-        off = clamp((2.0 * u_film - 1.0) * r, vec2<f32>(-r), vec2<f32>(r));
-    }
+    let film = filter_sample(u_film);
+    let off = film.xy;
     let ray = camera_ray(f32(x) + 0.5 + off.x, f32(y) + 0.5 + off.y, u_lens);
     var p: Path;
     p.o = ray[0];
@@ -2225,7 +2276,7 @@ fn path_start(pixel: u32) -> Path {
     p.rays = 0u;
     p.pixel = pixel;
     p.alive = 1u;
-    p.pad0 = 0u;
+    p.weight = film.z;
     p.pad1 = 0u;
     p.pad2 = 0u;
     sampler_save(&p);
@@ -2355,7 +2406,7 @@ fn path_finish(p: Path) {
     var st = stats[p.pixel];
     st.x += p.rays;
     if is_finite3(c) {
-        accum[p.pixel] += vec4<f32>(c, 1.0);
+        accum[p.pixel] += vec4<f32>(c * p.weight, p.weight);
     } else {
         st.y += 1u;
     }

@@ -15,8 +15,8 @@ use crate::GpuError;
 use wgpu::util::DeviceExt;
 
 /// Bytes per path of each per-path buffer: the WGSL sizes of `Path` (five vec3 + u32 rows,
-/// then pixel, dimension, the PCG state and four u32: 112), `HitRec` (8 words) and `Shadow`
-/// (four vec3 + u32 rows) in path.wgsl; a unit test computes them from path.wgsl's structs
+/// then pixel, dimension, the PCG state, alive, the filter weight and two u32: 112),
+/// `HitRec` (8 words) and `Shadow` (four vec3 + u32 rows) in path.wgsl; a unit test computes them from path.wgsl's structs
 /// (a buffer sized too small would not fail validation: the last paths' writes would be lost).
 pub(crate) const PATH_BYTES: u64 = 112;
 pub(crate) const HIT_BYTES: u64 = 32;

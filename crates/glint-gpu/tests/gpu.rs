@@ -1074,12 +1074,13 @@ fn bytemuck_words(bytes: &[u8]) -> Vec<u32> {
 }
 
 /// A scene file loaded through glint-io, its camera at `width` x `height`, and its path
-/// settings at `spp` (max depth and ray offsets from the file).
+/// settings at `spp` (max depth, ray offsets and pixel filter from the file).
 fn scene_file(file: &std::path::Path, width: u32, height: u32, spp: u32) -> (Scene, Camera, RenderSettings) {
     let sf = glint_io::formats::load(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
     let cam = sf.camera.with_size(width, height).expect("a valid camera");
     let s = RenderSettings {
         trace: sf.render.trace,
+        filter: sf.render.filter,
         ..path(spp, 0)
     };
     (sf.scene, cam, s)
@@ -1230,16 +1231,18 @@ fn the_kernels_sampler_values_are_the_cpus() {
 }
 
 #[test]
-fn the_shared_mitsuba_cornell_boxes_agree_with_the_cpu() {
+fn the_shared_cornell_boxes_agree_with_the_cpu() {
     if gpu().is_none() {
         return;
     }
     // ../shared's Mitsuba 3 XML scenes: cbox-spheres (a mirror and a glass sphere in the
-    // Cornell box) and the measured Cornell box (RGB variant: Cornell's coordinates in mm,
-    // blocks with per-face normals, the light in a coplanar opening), at 64x64 and 32 spp.
+    // Cornell box, with its tent filter) and the measured Cornell box (RGB variant: Cornell's
+    // coordinates in mm, blocks with per-face normals, the light in a coplanar opening); and
+    // pbrt-v4's Cornell box (its filter too); at 64x64 and 32 spp.
     for rel in [
         "scenes/mitsuba3-cbox-spheres/cbox.xml",
         "scenes/cornell-box-mitsuba3-measured/cbox-rgb.xml",
+        "scenes/pbrt-v4-cornell-box/scene-v4.pbrt",
     ] {
         let Some(file) = shared(rel) else {
             return;
@@ -1259,4 +1262,84 @@ fn the_shared_mitsuba_cornell_boxes_agree_with_the_cpu() {
         eprintln!("{rel}: the GPU image x 0.95: q = {q:.3}, z = {z:.2?}");
         assert!(!agrees(q, z), "{rel}: a 5% bias passed: q = {q}, z = {z:?}");
     }
+}
+
+#[test]
+fn every_pixel_filter_samples_as_the_cpu() {
+    if gpu().is_none() {
+        return;
+    }
+    use glint_core::filter::Filter;
+    // Black silhouettes against a white sky, emitters seen directly only (max depth 1): a
+    // pixel is its filter's weighted coverage, and the one randomness is where the filter
+    // puts the samples. With the same seed the GPU draws the CPU's numbers, so the two images
+    // must be the same up to f32 rounding (a rare sample on the other side of an edge, and
+    // Gaussian and Mitchell offsets from a table within 1e-3 pixels of the CPU's exact
+    // inverse); another filter gives a visibly other image.
+    let mut scene = Scene::new();
+    let black = diffuse(&mut scene, "black", Vec3::ZERO);
+    scene.add_sphere("ball", Vec3::new(-0.4, 0.1, 0.0), 0.55, black);
+    let bar = Quad::new(
+        Vec3::new(0.3, -0.9, 0.2),
+        Vec3::new(0.06, 0.0, 0.0),
+        Vec3::new(0.25, 1.8, 0.0),
+    )
+    .expect("a quad");
+    scene.add_object("bar", Shape::Quad(bar), black);
+    scene.sky = Sky::Constant(Vec3::ONE);
+    let cam = camera(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 40);
+    let mut cpu_scene = scene.clone();
+    cpu_scene.build_accel(glint_core::scene::Accel::default());
+    let settings = |filter: Filter, spp: u32| {
+        let mut s = RenderSettings { filter, ..path(spp, 7) };
+        s.trace.max_depth = 1;
+        s
+    };
+    let cpu = |s: &RenderSettings| {
+        glint_core::render::render(&cpu_scene, &cam, s, &|_| {})
+            .expect("renders")
+            .0
+    };
+    let mean_abs = |a: &Film, b: &Film| {
+        a.pixels
+            .iter()
+            .zip(&b.pixels)
+            .map(|(p, q)| (p[0] - q[0]).abs() as f64)
+            .sum::<f64>()
+            / a.pixels.len() as f64
+    };
+    let filters = [
+        Filter::Box { radius: 0.5 },
+        Filter::Box { radius: 1.25 },
+        Filter::Triangle { radius: 1.0 },
+        Filter::from_name("gaussian").expect("a filter"),
+        Filter::from_name("mitchell").expect("a filter"),
+        // Catmull-Rom: deep negative lobes, so signed weights and sums far from the count.
+        Filter::Mitchell {
+            radius: 1.3,
+            b: 0.0,
+            c: 0.5,
+        },
+    ];
+    for filter in filters {
+        for spp in [1, 8] {
+            let s = settings(filter, spp);
+            let (g, c) = (render(&scene, &cam, &s), cpu(&s));
+            let d = mean_abs(&g, &c);
+            eprintln!("{filter:?}, {spp} spp: GPU vs CPU mean |difference| {d:.2e}");
+            assert!(
+                d <= 5e-4,
+                "{filter:?} at {spp} spp: the GPU's image is {d} off the CPU's"
+            );
+        }
+    }
+    // Negative control: the GPU's Gaussian against the CPU's box (and the CPU's own Mitchell
+    // against its Gaussian) are far apart.
+    let g = render(&scene, &cam, &settings(filters[3], 8));
+    let d = mean_abs(&g, &cpu(&settings(filters[0], 8)));
+    eprintln!("GPU Gaussian vs CPU box: {d:.2e}");
+    assert!(d > 5e-3, "Gaussian and box within {d}");
+    let d = mean_abs(&cpu(&settings(filters[4], 8)), &cpu(&settings(filters[3], 8)));
+    eprintln!("CPU Mitchell vs CPU Gaussian: {d:.2e}");
+    assert!(d > 5e-3, "Mitchell and Gaussian within {d}");
 }
