@@ -404,12 +404,14 @@ def render(
 
     ``device="gpu"`` renders with glint's GPU path tracer (a WGSL kernel through wgpu, on any
     adapter wgpu finds; Mesa's lavapipe on a machine without a GPU), the very function
-    ``glint render --device gpu`` calls, with the same settings: the path integrator, any
-    pixel filter, and the scene features docs/gpu.md lists. Its image equals the CPU's
-    statistically (other random numbers), and is the same for a seed, bit for bit, on one
+    ``glint render --device gpu`` calls, with the same settings: any integrator (the path
+    tracer; Whitted's and the normals and depth views in the megakernel), any pixel filter,
+    and the scene features docs/gpu.md lists. It draws the CPU's random numbers: the path
+    tracer's image equals the CPU's statistically (f32 arithmetic in another order changes
+    the paths), the others' equal it up to rounding; the same for a seed, bit for bit, on one
     adapter. What it does not implement raises :class:`GpuUnsupportedError` naming the
     feature and what uses it (as the command line says it), before any GPU is looked for:
-    the Whitted integrator, ``noise_threshold``, motion blur, normal maps on
+    ``noise_threshold``, motion blur, normal maps on
     shapes other than meshes, textures beyond one storage binding (docs/gpu.md, "What it
     refuses"); and so do the options it does not take
     (``aux``, ``denoise``, ``checkpoint``, ``resume``, ``window``). Without an adapter it

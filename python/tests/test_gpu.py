@@ -121,9 +121,9 @@ def test_scene_features_are_refused_by_name_as_the_cli_says_it(tmp_path):
     # No adapter needed: glint-gpu refuses before it looks for one.
     showcase = SCENES / "showcase.toml"
     with pytest.raises(glint.GpuUnsupportedError) as e:
-        glint.render(glint.load(showcase), device="gpu", progress=False)
-    assert "whitted integrator" in str(e.value) and "used by the render settings" in str(e.value)
-    assert str(e.value) in cli_error(showcase, "--device", "gpu")
+        glint.render(glint.load(showcase), device="gpu", noise_threshold=0.01, progress=False)
+    assert "adaptive sampling" in str(e.value) and "used by the render settings" in str(e.value)
+    assert str(e.value) in cli_error(showcase, "--device", "gpu", "--noise-threshold", "0.01")
     # materials.toml with a normal map on its metal-rough sphere: the kernel maps normals on
     # triangle meshes only.
     normal_map = (SCENES / "assets" / "esplanade-64x32.pfm").resolve().as_posix()
@@ -183,6 +183,21 @@ def test_ctrl_c_stops_a_gpu_render_between_passes_and_progress_is_reported(gpu, 
     assert seen and all(t == total for _, t in seen)
     done = [d for d, _ in seen]
     assert done == sorted(done) and 0 < done[-1] < total and done[-1] % (width * width) == 0
+
+
+@pytest.mark.parametrize("integrator", ["whitted", "normals", "depth"])
+def test_the_classic_integrators_render_on_the_gpu_as_on_the_cpu(gpu, integrator):
+    # The same camera samples and area-light samples as the CPU's (same seed): the same image
+    # up to f32 rounding (crates/glint-gpu/tests/gpu.rs has the scenes and the controls).
+    scene = glint.load(SCENES / "showcase.toml")
+    args = dict(integrator=integrator, spp=2, seed=3, width=48, height=27, progress=False)
+    g = glint.render(scene, device="gpu", **args)
+    c = glint.render(scene, device="cpu", **args)
+    same = np.abs(g - c).mean()
+    assert same <= 1e-5 * max(1.0, float(np.abs(c).mean())), same
+    # Another seed moves the camera samples: far more apart than that.
+    other = np.abs(g - glint.render(scene, device="cpu", **dict(args, seed=4))).mean()
+    assert other > 100 * same, (same, other)
 
 
 def test_the_wavefront_kernel_renders_the_megakernels_floats(gpu):

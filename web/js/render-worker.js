@@ -27,7 +27,9 @@ let nextRow = 0;
 let passes = 0;
 // Whether the last 'load' succeeded (a failed load leaves nothing to render).
 let loaded = false;
-// WebGPU, opened once per worker: {device, adapter, limits, pipeline} or {error}.
+// WebGPU, opened once per worker: {device, adapter, limits, pipelines} or {error}; pipelines
+// maps an entry point of the kernel to its compiled pipeline (a promise), 'main' (the path
+// tracer) compiled at once, 'classic' (the other integrators) when a scene first asks.
 let webgpu = null;
 // The loaded scene on the GPU, when the WebGPU renderer runs it.
 let job = null;
@@ -39,7 +41,8 @@ async function gpu() {
     webgpu = await openWebGpu();
     if (webgpu.device) {
       try {
-        webgpu.pipeline = await compileKernel(webgpu.device, glint.gpuKernel(), 'main');
+        webgpu.pipelines = { main: compileKernel(webgpu.device, glint.gpuKernel(), 'main') };
+        await webgpu.pipelines.main;
       } catch (e) {
         webgpu = { error: `WebGPU on ${webgpu.adapter} could not compile the kernel: ${e.message}` };
       }
@@ -64,8 +67,15 @@ async function chooseRenderer(allowed) {
   if (layout.error) return wasm(layout.error);
   const g = await gpu();
   if (!g.device) return wasm(g.error);
+  let pipeline;
   try {
-    job = new GpuJob(g.device, g.pipeline, layout, (i) => glint.gpuBuffer(i, layout.buffers[i].size), g.limits);
+    g.pipelines[layout.entry_point] ??= compileKernel(g.device, glint.gpuKernel(), layout.entry_point);
+    pipeline = await g.pipelines[layout.entry_point];
+  } catch (e) {
+    return wasm(`WebGPU on ${g.adapter} could not compile the kernel's ${layout.entry_point}: ${e.message}`);
+  }
+  try {
+    job = new GpuJob(g.device, pipeline, layout, (i) => glint.gpuBuffer(i, layout.buffers[i].size), g.limits);
   } catch (e) {
     return wasm(`WebGPU on ${g.adapter}, but ${e.message}`);
   }

@@ -362,12 +362,46 @@ try {
     assert.ok(summary.ok, summary.problem);
   });
 
-  await test('with WebGPU, a scene the kernel refuses falls back to WebAssembly and says why', async () => {
-    // The showcase's own integrator is Whitted's, which the kernel does not implement.
-    const { page, context, problems } = await open(`?w=32&h=18&passes=1`, undefined, webgpuBrowser);
-    await page.waitForFunction(() => window.__glint.renderer && window.__glint.passes >= 1, null, { timeout: 60000 });
-    assert.equal(await page.evaluate(() => window.__glint.renderer.kind), 'wasm');
-    assert.match(await text(page, '#renderer'), /^renderer: WebAssembly \(the GPU path tracer does not implement the whitted integrator/);
+  await test('with WebGPU the showcase (Whitted) runs on the GPU as on the CPU; a scene the kernel refuses falls back to WebAssembly and says why', async () => {
+    // The showcase's own integrator is Whitted's: the kernel's `classic` entry point, which
+    // draws the CPU's random numbers, so the image is the CPU's up to rounding.
+    const { page, context, problems } = await open(`?w=32&h=18&seed=${SEED}&passes=2`, undefined, webgpuBrowser);
+    await page.waitForFunction(() => window.__glint.renderer, null, { timeout: 60000 });
+    const r = await page.evaluate(() => window.__glint.renderer);
+    if (r.kind !== 'webgpu' && /no WebGPU adapter/.test(r.reason ?? '')) {
+      console.log(`     SKIP: this Chromium offers no WebGPU adapter even with --enable-unsafe-webgpu (${r.label})`);
+      await context.close();
+      return;
+    }
+    assert.equal(r.kind, 'webgpu', JSON.stringify(r));
+    await page.waitForFunction(() => window.__glint.state === 'done' && window.__glint.passes === 2, null, { timeout: 120000 });
+    const web = await page.evaluate(() => Array.from(window.__glint.latest.linear));
+    const pfm = join(ARTIFACTS, 'showcase-cpu.pfm');
+    execFileSync(GLINT, ['render', '--width', 32, '--height', 18, '--spp', 2, '--seed', SEED, '-o', pfm, '--quiet'].map(String), {
+      stdio: 'inherit',
+    });
+    const cpu = readPfm(pfm);
+    const far = cpu.data.filter((v, i) => Math.abs(v - web[i]) > GPU_CLOSE * Math.max(1, Math.abs(v))).length;
+    console.log(`     showcase, WebGPU vs the CPU: ${far} of ${cpu.data.length} values beyond ${GPU_CLOSE}`);
+    assert.equal(web.length, cpu.data.length);
+    assert.ok(far <= 0.01 * cpu.data.length, `${far} values differ`);
+    // A Whitted tree deeper than the kernel's stack of pending rays (32 segments) is the
+    // CPU's: the showcase at max_depth 40 falls back, and says why.
+    const source = readFileSync(join(REPO, 'scenes', 'showcase.toml'), 'utf8');
+    const text_ = source.replace(/^max_depth = 10/m, 'max_depth = 40');
+    assert.notEqual(text_, source);
+    const dt = await page.evaluateHandle(
+      ([n, c]) => {
+        const d = new DataTransfer();
+        d.items.add(new File([c], n, { type: 'text/plain' }));
+        return d;
+      },
+      ['deep.toml', text_],
+    );
+    await page.dispatchEvent('#drop-zone', 'drop', { dataTransfer: dt });
+    await page.waitForFunction(() => document.querySelector('#scene-name').textContent === 'deep.toml');
+    await page.waitForFunction(() => /WebAssembly/.test(document.querySelector('#renderer').textContent), null, { timeout: 60000 });
+    assert.match(await text(page, '#renderer'), /^renderer: WebAssembly \(the GPU path tracer does not implement the whitted integrator deeper than 32 segments \(max depth 40\)/);
     // And ?webgpu=0 turns it off for a scene it would run.
     await page.goto(base + `?w=32&h=18&passes=1&integrator=path&webgpu=0`);
     await page.waitForFunction(() => window.__glint.renderer && window.__glint.passes >= 1, null, { timeout: 60000 });

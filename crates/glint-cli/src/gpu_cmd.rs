@@ -115,11 +115,12 @@ pub fn render_scene(
     write_image(output, film.width, film.height, &film.pixels, tonemap, exposure).map_err(|e| e.to_string())?;
     if !args.quiet {
         eprintln!(
-            "wrote {} ({}x{}, {} spp, path, GPU: {} [{}], {}) in {seconds:.2} s: {} rays, {:.2} Mrays/s",
+            "wrote {} ({}x{}, {} spp, {}, GPU: {} [{}], {}) in {seconds:.2} s: {} rays, {:.2} Mrays/s",
             output.display(),
             film.width,
             film.height,
             stats.passes,
+            sf.render.integrator.name(),
             adapter.name,
             adapter.backend,
             kernel.name(),

@@ -31,10 +31,39 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn the_gpu_refuses_what_it_does_not_implement_by_name() {
     let dir = tempfile::tempdir().expect("a temporary folder");
-    // The showcase asks for the Whitted integrator.
-    let o = glint(&["render", &scene("showcase.toml"), "--device", "gpu"], dir.path());
+    // Adaptive sampling is the CPU's.
+    let o = glint(
+        &[
+            "render",
+            &scene("showcase.toml"),
+            "--device",
+            "gpu",
+            "--noise-threshold",
+            "0.01",
+        ],
+        dir.path(),
+    );
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("whitted integrator"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("adaptive sampling"), "{}", stderr(&o));
+    // The wavefront's stages are the path tracer's: the showcase's Whitted integrator runs in
+    // the megakernel only.
+    let o = glint(
+        &[
+            "render",
+            &scene("showcase.toml"),
+            "--device",
+            "gpu",
+            "--gpu-kernel",
+            "wavefront",
+        ],
+        dir.path(),
+    );
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("whitted integrator in the wavefront kernel"),
+        "{}",
+        stderr(&o)
+    );
     let o = glint(
         &[
             "render",

@@ -65,6 +65,9 @@ pub struct Gpu {
     /// The wavefront's pipelines, compiled on its first render (seconds on lavapipe, so
     /// megakernel-only users never pay for them).
     wavefront: std::sync::OnceLock<Result<crate::wavefront::Pipelines, String>>,
+    /// The other integrators' pipeline (`classic` in path.wgsl), compiled on their first
+    /// render.
+    classic: std::sync::OnceLock<Result<wgpu::ComputePipeline, String>>,
 }
 
 impl Gpu {
@@ -118,6 +121,7 @@ impl Gpu {
             module,
             info: summary(&adapter.get_info()),
             wavefront: std::sync::OnceLock::new(),
+            classic: std::sync::OnceLock::new(),
         })
     }
 
@@ -191,6 +195,7 @@ impl Gpu {
         cancel: Option<&AtomicBool>,
         bug: u32,
     ) -> Result<(Film, RenderStats), GpuError> {
+        crate::check_options(settings, options)?;
         let mut kernel = Kernel::new(scene, camera, settings)?;
         kernel.set_bug(bug);
         self.check_sizes(&kernel)?;
@@ -198,9 +203,10 @@ impl Gpu {
             GpuKernel::Megakernel => None,
             GpuKernel::Wavefront => Some(self.wavefront_pipelines()?),
         };
+        let mega = self.megakernel(&kernel)?;
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let layout = match wave {
-            None => self.pipeline.get_bind_group_layout(0),
+            None => mega.get_bind_group_layout(0),
             Some(w) => w.scene_layout.clone(),
         };
         let job = Job::new(self, kernel, &layout);
@@ -213,7 +219,7 @@ impl Gpu {
         let mut passes = 0;
         while passes < settings.spp {
             match &wave_job {
-                None => job.pass(self, passes),
+                None => job.pass(self, mega, passes),
                 Some(w) => w.pass(self, &job, passes)?,
             }
             passes += 1;
@@ -324,6 +330,32 @@ impl Gpu {
         Ok(bytes.chunks_exact(16).map(|v| [f(&v[..4]), f(&v[4..8])]).collect())
     }
 
+    /// The megakernel pipeline of `kernel`'s entry point: the path tracer's, compiled with
+    /// the device, or the other integrators' (compiled on first use, then kept).
+    fn megakernel(&self, kernel: &Kernel) -> Result<&wgpu::ComputePipeline, GpuError> {
+        if kernel.entry_point() == ENTRY_POINT {
+            return Ok(&self.pipeline);
+        }
+        self.classic
+            .get_or_init(|| {
+                let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+                let pipeline = self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("classic integrators"),
+                    layout: None,
+                    module: &self.module,
+                    entry_point: Some(crate::kernel::CLASSIC_ENTRY_POINT),
+                    compilation_options: Default::default(),
+                    cache: None,
+                });
+                match pollster::block_on(scope.pop()) {
+                    Some(e) => Err(e.to_string()),
+                    None => Ok(pipeline),
+                }
+            })
+            .as_ref()
+            .map_err(|e| GpuError::Kernel(format!("the kernel's {} entry point: {e}", kernel.entry_point())))
+    }
+
     /// The wavefront's pipelines (compiled on first use, then kept).
     fn wavefront_pipelines(&self) -> Result<&crate::wavefront::Pipelines, GpuError> {
         self.wavefront
@@ -417,12 +449,12 @@ impl Job {
     }
 
     /// Submits the pass that takes sample `index` of every pixel.
-    fn pass(&self, gpu: &Gpu, index: u32) {
+    fn pass(&self, gpu: &Gpu, pipeline: &wgpu::ComputePipeline, index: u32) {
         self.write_params(gpu, index);
         let mut enc = gpu.device.create_command_encoder(&Default::default());
         {
             let mut pass = enc.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&gpu.pipeline);
+            pass.set_pipeline(pipeline);
             pass.set_bind_group(0, &self.bind, &[]);
             let [x, y] = self.kernel.workgroups();
             pass.dispatch_workgroups(x, y, 1);

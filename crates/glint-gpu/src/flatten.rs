@@ -161,6 +161,8 @@ pub struct FlatScene {
     /// Light picks (`lights.len()` when anything can be picked, else 0).
     pub picks: u32,
     pub sky: GpuSky,
+    /// The Whitted integrator's ambient light ([`Scene::ambient`]).
+    pub ambient: glam::Vec3,
     /// `data` of path.wgsl (binding 10): 32-bit words, floats as their bits, of what has no
     /// fixed size: the environment map's header (at word 0, [`ENV_HEADER`] words), texels and
     /// sampling tables; rough plastics' coat tables; images (each once) and texture
@@ -257,6 +259,7 @@ impl FlatScene {
             unbounded: unbounded.len() as u32,
             picks,
             sky,
+            ambient: scene.ambient,
             data,
             images,
         })
@@ -760,7 +763,11 @@ fn flatten_material(m: &Material, data: &mut Data) -> GpuMaterial {
     let mut g = GpuMaterial::zeroed();
     g.tex = [NONE; 4];
     match m {
-        Material::Emissive { .. } => g.kind = 0,
+        Material::Emissive { radiance } => {
+            // Black to the path tracer (its light is the object's); Whitted's radiance.
+            g.kind = 0;
+            g.a = radiance.extend(0.0).to_array();
+        }
         Material::Diffuse { albedo } => {
             g = albedo_texture(albedo, data);
             g.kind = 1;

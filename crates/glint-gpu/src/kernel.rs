@@ -24,9 +24,12 @@ use glint_core::scene::Scene;
 
 /// The path tracer's WGSL source: the one kernel, run natively and in the browser.
 pub const KERNEL_WGSL: &str = include_str!("path.wgsl");
-/// The kernel's entry point.
+/// The path tracer's entry point (the megakernel).
 pub const ENTRY_POINT: &str = "main";
-/// `@workgroup_size` of the entry point (x, y): one invocation per pixel.
+/// The entry point of the other integrators (Whitted's, the normals and depth views): the
+/// same buffers and passes, its own pipeline ([`Kernel::entry_point`]).
+pub const CLASSIC_ENTRY_POINT: &str = "classic";
+/// `@workgroup_size` of the entry points (x, y): one invocation per pixel.
 pub const WORKGROUP_SIZE: [u32; 2] = [8, 8];
 /// The output the film is read from: per pixel, the sum of the finite samples' radiance
 /// (xyz) and their number (w), as four f32.
@@ -77,6 +80,7 @@ pub struct Kernel {
     pub width: u32,
     pub height: u32,
     params: Params,
+    integrator: Integrator,
 }
 
 impl Kernel {
@@ -128,7 +132,17 @@ impl Kernel {
             width: camera.width,
             height: camera.height,
             params,
+            integrator: settings.integrator,
         })
+    }
+
+    /// The entry point that runs the settings' integrator: [`ENTRY_POINT`] for the path
+    /// tracer, [`CLASSIC_ENTRY_POINT`] for the others.
+    pub fn entry_point(&self) -> &'static str {
+        match self.integrator {
+            Integrator::Path => ENTRY_POINT,
+            _ => CLASSIC_ENTRY_POINT,
+        }
     }
 
     /// Turns on a deliberate bug of the kernel (see [`bug`]; 0 is none): the wrong renders
@@ -255,6 +269,20 @@ pub(crate) fn sampler_code(kind: SamplerKind) -> u32 {
     }
 }
 
+/// The deepest Whitted tree the kernel walks: its stack of pending rays (path.wgsl,
+/// `WHITTED_STACK`) holds one ray per level.
+pub const WHITTED_MAX_DEPTH: u32 = 32;
+
+/// `Params.mode.x`: the integrator.
+fn integrator_code(i: Integrator) -> u32 {
+    match i {
+        Integrator::Path => 0,
+        Integrator::Whitted => 1,
+        Integrator::Normals => 2,
+        Integrator::Depth => 3,
+    }
+}
+
 /// Refuses the settings the kernel does not implement.
 pub(crate) fn check_settings(s: &RenderSettings) -> Result<(), GpuError> {
     let refuse = |feature: &str| {
@@ -266,9 +294,11 @@ pub(crate) fn check_settings(s: &RenderSettings) -> Result<(), GpuError> {
     if s.spp == 0 {
         return Err(GpuError::Settings("samples per pixel must be at least 1".into()));
     }
-    match s.integrator {
-        Integrator::Path => {}
-        other => return refuse(&format!("the {} integrator (only path)", other.name())),
+    if s.integrator == Integrator::Whitted && s.trace.max_depth > WHITTED_MAX_DEPTH {
+        return refuse(&format!(
+            "the whitted integrator deeper than {WHITTED_MAX_DEPTH} segments (max depth {})",
+            s.trace.max_depth
+        ));
     }
     s.filter
         .validate()
@@ -349,6 +379,8 @@ struct Params {
     misc: [u32; 4],
     sun_d: [f32; 4],
     sun_l: [f32; 4],
+    mode: [u32; 4],
+    ambient: [f32; 4],
 }
 
 impl Params {
@@ -391,6 +423,8 @@ impl Params {
             misc: [flat.first_unbounded, 0, sampler_code(settings.sampler), filter.table],
             sun_d: flat.sky.sun_d,
             sun_l: flat.sky.sun_l,
+            mode: [integrator_code(settings.integrator), settings.trace.light_samples, 0, 0],
+            ambient: v4(flat.ambient, 0.0),
         }
     }
 }

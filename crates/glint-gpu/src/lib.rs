@@ -162,6 +162,24 @@ pub fn render(scene: &Scene, camera: &Camera, settings: &RenderSettings) -> Resu
     Gpu::new()?.render(scene, camera, settings, &|_| {})
 }
 
+/// Refuses a choice of kernel the settings cannot use: the wavefront's stages are the path
+/// tracer's; the other integrators run in the megakernel.
+#[cfg(feature = "device")]
+pub(crate) fn check_options(settings: &RenderSettings, options: &GpuOptions) -> Result<(), GpuError> {
+    match (options.kernel, settings.integrator) {
+        (GpuKernel::Wavefront, i) if i != glint_core::integrator::Integrator::Path => {
+            Err(GpuError::Unsupported(Unsupported {
+                feature: format!(
+                    "the {} integrator in the wavefront kernel (its stages are the path tracer's; the megakernel runs it)",
+                    i.name()
+                ),
+                user: "the render settings".into(),
+            }))
+        }
+        _ => Ok(()),
+    }
+}
+
 /// What every front end (`glint render --device gpu`, Python's `glint.render(device="gpu")`)
 /// does: refuses what the kernel lacks before looking for an adapter (so that a refusal reads
 /// the same on a machine without one), then renders on the process's shared device (opened,
@@ -197,6 +215,7 @@ pub fn render_checked_with(
     cancel: &std::sync::atomic::AtomicBool,
 ) -> Result<(Film, RenderStats, AdapterSummary), GpuError> {
     check(scene, settings)?;
+    check_options(settings, options)?;
     let gpu = shared()?;
     let (film, stats) = gpu.render_with(scene, camera, settings, options, progress, Some(cancel))?;
     Ok((film, stats, gpu.adapter().clone()))

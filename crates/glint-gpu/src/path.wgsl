@@ -30,6 +30,9 @@ struct Params {
                        // filter's table in `data` (opts.x 3)
     sun_d: vec4<f32>,  // sun sky: the sun's direction; w: 1 - cos of its angular radius
     sun_l: vec4<f32>,  // sun sky: the sun's radiance; w: the probability of sampling its cone
+    mode: vec4<u32>,   // the integrator (0 path, 1 whitted, 2 normals, 3 depth); Whitted's
+                       // samples per area light
+    ambient: vec4<f32>, // Whitted's ambient light (Scene::ambient)
 }
 
 // A BVH node, glint-core's binned-SAH tree node for node (bvh.rs): an interior node (count
@@ -2447,6 +2450,314 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             break;
         }
     }
+    path_finish(p);
+}
+
+// ---------------------------------------------------------------------------------------
+// The other integrators (integrator/whitted.rs, integrator/debug.rs), megakernel only
+// ---------------------------------------------------------------------------------------
+
+// Branches whose weight falls below this are not traced (whitted.rs' MIN_WEIGHT).
+const MIN_WEIGHT: f32 = 1e-4;
+// Pending rays of one Whitted tree: each glass surface on the way down leaves at most one
+// (its refraction) while its reflection is followed, so max_depth entries suffice (the host
+// refuses deeper trees: kernel.rs, WHITTED_MAX_DEPTH).
+const WHITTED_STACK: u32 = 32u;
+
+// A ray of the tree: where it starts, its direction, its depth in segments, and how much of
+// its radiance reaches the pixel (the CPU's `weight`).
+struct WRay {
+    o: vec3<f32>,
+    depth: u32,
+    d: vec3<f32>,
+    w: vec3<f32>,
+}
+
+// SmoothMaterial: what the classic tracer makes of a material (Material::smooth).
+struct Smooth {
+    kind: u32,       // 0 emissive, 1 diffuse, 2 mirror, 3 glass
+    c: vec3<f32>,    // radiance, albedo or tint
+    ior: f32,
+}
+
+fn smooth_material(index: u32, uv: vec2<f32>, color: vec3<f32>) -> Smooth {
+    let m = materials[index];
+    // The base colour as Texture::eval gives it (no clamp): the constant, the checker or
+    // the image in slot x.
+    var base = m.a.xyz;
+    if m.checker == 1u {
+        let i = i32(floor(uv.x / m.k.x)) + i32(floor(uv.y / m.k.x));
+        base = select(m.eta.xyz, m.a.xyz, (i & 1) == 0);
+    }
+    if m.tex.x != NONE {
+        base = tex_eval(m.tex.x, uv);
+    }
+    switch m.kind {
+        case 0u: {
+            return Smooth(0u, m.a.xyz, 0.0);
+        }
+        case 1u: {
+            return Smooth(1u, base * color, 0.0);
+        }
+        case 2u, 4u: {
+            if m.fresnel == 0u {
+                return Smooth(2u, m.a.xyz, 0.0);
+            }
+            // A metal as a mirror tinted by its normal-incidence reflectance.
+            let e = m.eta.xyz;
+            let k = m.k.xyz;
+            let r0 = ((e - 1.0) * (e - 1.0) + k * k) / ((e + 1.0) * (e + 1.0) + k * k);
+            return Smooth(2u, m.a.xyz * r0, 0.0);
+        }
+        case 3u, 6u: {
+            return Smooth(3u, m.a.xyz, m.a.w);
+        }
+        case 5u, 7u: {
+            return Smooth(1u, base, 0.0);
+        }
+        default: {
+            // glTF metal-rough by its dominant lobe.
+            let b = base * color;
+            if m.k.z > 0.5 {
+                return Smooth(3u, b, m.a.w);
+            }
+            var metallic = m.k.x;
+            if m.tex.z != NONE {
+                metallic = tex_eval(m.tex.z, uv).x;
+            }
+            return Smooth(select(1u, 2u, metallic > 0.5), b, 0.0);
+        }
+    }
+}
+
+// Where a ray leaving towards `side` starts (spawn_origin: the re-projected point pushed off
+// along `side`; without the cure, the raw hit point).
+fn whitted_origin(raw: vec3<f32>, shading_point: vec3<f32>, side: vec3<f32>, extent: f32) -> vec3<f32> {
+    let eps = P.fopts.z;
+    if eps == 0.0 {
+        return raw;
+    }
+    return offset_origin(shading_point, side, eps, extent);
+}
+
+fn reflect_about(d: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+    return d - 2.0 * dot(d, n) * n;
+}
+
+// Mirror reflection about the shading normal, or about the geometric one when that would
+// leave through the surface.
+fn reflect_above(dir: vec3<f32>, ns: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+    let r = reflect_about(dir, ns);
+    if dot(r, n) > 0.0 {
+        return r;
+    }
+    return reflect_about(dir, n);
+}
+
+// fresnel_dielectric_outside: the reflectance and the refracted cosine (0 on total
+// internal reflection).
+fn fresnel_outside(cos_in: f32, eta: f32) -> vec2<f32> {
+    let cos_i = clamp(cos_in, 0.0, 1.0);
+    let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    if sin2_t >= 1.0 {
+        return vec2<f32>(1.0, 0.0);
+    }
+    let cos_t = sqrt(1.0 - sin2_t);
+    let r_parl = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    return vec2<f32>(0.5 * (r_parl * r_parl + r_perp * r_perp), cos_t);
+}
+
+fn refract_about(d: vec3<f32>, n: vec3<f32>, eta: f32, cos_t: f32) -> vec3<f32> {
+    let cos_i = -dot(d, n);
+    return normalize(d / eta + n * (cos_i / eta - cos_t));
+}
+
+// Refraction about the shading normal, or the geometric one when that would not enter.
+fn refract_below(dir: vec3<f32>, ns: vec3<f32>, n: vec3<f32>, eta: f32, cos_t: f32) -> vec3<f32> {
+    let t = refract_about(dir, ns, eta, cos_t);
+    if dot(t, n) < 0.0 {
+        return t;
+    }
+    return refract_about(dir, n, eta, fresnel_outside(-dot(dir, n), eta).y);
+}
+
+// The classic recursive ray tracer (Whitted 1980; integrator/whitted.rs) and the debug views
+// (integrator/debug.rs: the shading normal at the first hit as a colour, (n + 1) / 2, or the
+// distance to it; black on a miss). The CPU recurses; here Whitted's tree is walked depth
+// first with a stack of pending rays, the reflection before the refraction, so that the
+// random numbers (area lights' samples) are drawn in the CPU's order; the radiance is the sum
+// over the tree's rays of weight x what each finds. At a diffuse point (Tracer::diffuse)
+// shadow rays go to every light in the scene's order (the sky, last in `lights`, is seen by
+// misses only), light_samples of them to each area light, each drawing its numbers as
+// direct_light does; plus albedo x the ambient term. Every ray, tree or shadow, goes through
+// the one `trace` call below: each call site of it is a whole traversal inlined by the
+// shader compiler, and lavapipe's compile time grows with them.
+fn whitted(p: ptr<function, Path>) {
+    var stack: array<WRay, WHITTED_STACK>;
+    stack[0] = WRay((*p).o, 1u, (*p).d, vec3<f32>(1.0));
+    var sp = 1u;
+    var l = vec3<f32>(0.0);
+    // The diffuse point whose shadow rays are being traced: its light and sample, where the
+    // rays start, its shading normal, and weight x albedo / pi.
+    var direct = false;
+    var li = 0u;
+    var k = 0u;
+    var origin = vec3<f32>(0.0);
+    var ns_d = vec3<f32>(0.0);
+    var shade = vec3<f32>(0.0);
+    let lights_n = arrayLength(&lights) - 1u;
+    loop {
+        var o = vec3<f32>(0.0);
+        var d = vec3<f32>(0.0);
+        var t_min = secondary_t_min();
+        var t_max = inf();
+        var ignore = NONE;
+        var add = vec3<f32>(0.0);
+        var r = WRay(vec3<f32>(0.0), 0u, vec3<f32>(0.0), vec3<f32>(0.0));
+        if direct {
+            // The next shadow ray of the diffuse point, or none left.
+            var ready = false;
+            while li < lights_n && !ready {
+                let kind = lights[li].kind;
+                let area = kind == 3u || kind == 4u || kind == 5u;
+                let samples = select(1u, max(P.mode.y, 1u), area);
+                if k >= samples {
+                    li += 1u;
+                    k = 0u;
+                    continue;
+                }
+                k += 1u;
+                let dr = sample_light(li, origin, next_2d());
+                if !dr.ok {
+                    continue;
+                }
+                let cos_theta = dot(dr.wi, ns_d);
+                if cos_theta <= 0.0 {
+                    continue;
+                }
+                o = origin;
+                d = dr.wi;
+                t_max = select(dr.distance, dr.distance * (1.0 - 1e-4), dr.ignore == NONE && area);
+                ignore = dr.ignore;
+                add = shade * dr.incident * (cos_theta / f32(samples));
+                ready = true;
+            }
+            if !ready {
+                direct = false;
+                continue;
+            }
+        } else {
+            if sp == 0u {
+                break;
+            }
+            sp -= 1u;
+            r = stack[sp];
+            o = r.o;
+            d = r.d;
+            if r.depth == 1u {
+                t_min = 0.0;
+            }
+        }
+        (*p).rays += 1u;
+        let hit = trace(o, d, t_min, t_max, direct, ignore);
+        if direct {
+            if !hit.found {
+                l += add;
+            }
+            continue;
+        }
+        if P.mode.x != 1u {
+            // A debug view: the first hit only.
+            if hit.found && P.mode.x == 2u {
+                l = (surface(hit.object, o, d, hit.h).shading_normal + vec3<f32>(1.0)) * 0.5;
+            } else if hit.found {
+                l = vec3<f32>(hit.h.t * length(d));
+            }
+            break;
+        }
+        if !hit.found {
+            l += r.w * sky_radiance(d);
+            continue;
+        }
+        let ob = objects[hit.object];
+        let s = surface(hit.object, o, d, hit.h);
+        let dir = normalize(d);
+        let front = dot(s.normal, dir) < 0.0;
+        let n = select(-s.normal, s.normal, front);
+        let sm = smooth_material(ob.material, s.uv, s.color);
+        // Material::shading_normal, on the side the ray arrived from.
+        var ns = select(s.shading_normal, -s.shading_normal, dot(s.shading_normal, n) < 0.0);
+        if materials[ob.material].tex.w != NONE {
+            let mapped = normal_mapped(material_at(ob.material, s.uv, s.color), s.uv, ns, s.dpdu, s.dpdv);
+            ns = select(ns, mapped, dot(mapped, n) > 1e-3);
+        }
+        // A lamp whose surface also reflects shows its light on top of its material.
+        if sm.kind != 0u && ob.light != NONE {
+            l += r.w * light_emitted(ob.light, s.normal, -dir, s.uv);
+        }
+        if !front && (ob.flags & 1u) == 0u && sm.kind != 3u {
+            continue;
+        }
+        let raw = o + hit.h.t * d;
+        let out_side = whitted_origin(raw, s.shading_point, n, ob.extent);
+        switch sm.kind {
+            case 0u: {
+                if front {
+                    l += r.w * sm.c;
+                }
+            }
+            case 1u: {
+                l += r.w * sm.c * P.ambient.xyz;
+                direct = true;
+                li = 0u;
+                k = 0u;
+                origin = out_side;
+                ns_d = ns;
+                shade = r.w * sm.c * INV_PI;
+            }
+            case 2u: {
+                let w = r.w * sm.c;
+                if r.depth < P.dims.w && max3(w) > MIN_WEIGHT && sp < WHITTED_STACK {
+                    stack[sp] = WRay(out_side, r.depth + 1u, reflect_above(dir, ns, n), w);
+                    sp += 1u;
+                }
+            }
+            default: {
+                if r.depth < P.dims.w {
+                    let eta = select(1.0 / sm.ior, sm.ior, front);
+                    let fr = fresnel_outside(-dot(dir, ns), eta);
+                    let f = fr.x;
+                    // Pushed first, so traced after the reflection's whole subtree.
+                    let wt = r.w * sm.c * (1.0 - f);
+                    if f < 1.0 && max3(wt) > MIN_WEIGHT && sp < WHITTED_STACK {
+                        let o_in = whitted_origin(raw, s.shading_point, -n, ob.extent);
+                        stack[sp] = WRay(o_in, r.depth + 1u, refract_below(dir, ns, n, eta, fr.y), wt);
+                        sp += 1u;
+                    }
+                    let wr = r.w * sm.c * f;
+                    if max3(wr) > MIN_WEIGHT && sp < WHITTED_STACK {
+                        stack[sp] = WRay(out_side, r.depth + 1u, reflect_above(dir, ns, n), wr);
+                        sp += 1u;
+                    }
+                }
+            }
+        }
+    }
+    (*p).l = l;
+}
+
+// The other integrators (Whitted's, the debug views): the same camera sample as `main`'s,
+// another estimate of its radiance. An entry point of its own, so that the path tracer's
+// pipeline carries none of their code (nor their stack), and theirs is compiled only when a
+// scene asks for them (kernel.rs, Kernel::entry_point).
+@compute @workgroup_size(8, 8, 1)
+fn classic(@builtin(global_invocation_id) id: vec3<u32>) {
+    if id.x >= P.dims.x || id.y >= P.dims.y {
+        return;
+    }
+    var p = path_start(id.y * P.dims.x + id.x);
+    whitted(&p);
     path_finish(p);
 }
 

@@ -295,12 +295,12 @@ fn agrees_with_the_cpu_path_tracer_within_noise() {
 #[test]
 fn refuses_what_it_does_not_implement_by_name() {
     // No adapter needed: the refusal comes before the device.
-    let whitted = RenderSettings {
-        integrator: Integrator::Whitted,
+    let adaptive = RenderSettings {
+        noise_threshold: Some(0.01),
         ..path(1, 0)
     };
-    let e = glint_gpu::check(&cornell(), &whitted).expect_err("only the path integrator");
-    assert!(e.to_string().contains("whitted"), "{e}");
+    let e = glint_gpu::check(&cornell(), &adaptive).expect_err("adaptive sampling is the CPU's");
+    assert!(e.to_string().contains("adaptive sampling"), "{e}");
     // A normal map on a sphere: the kernel has the uv gradient of triangles only.
     let mut scene = cornell();
     let flat = glint_core::image_texture::ImageTexture::new(
@@ -1342,4 +1342,139 @@ fn every_pixel_filter_samples_as_the_cpu() {
     let d = mean_abs(&cpu(&settings(filters[4], 8)), &cpu(&settings(filters[3], 8)));
     eprintln!("CPU Mitchell vs CPU Gaussian: {d:.2e}");
     assert!(d > 5e-3, "Mitchell and Gaussian within {d}");
+}
+
+/// The GPU's and the CPU's images with the same settings and seed: the mean and the largest
+/// absolute difference over all pixels and channels, the share of pixels that differ by
+/// more than 1e-3, and both ray counts.
+fn same_seed_difference(scene: &Scene, cam: &Camera, s: &RenderSettings) -> (f64, f32, f64, u64, u64) {
+    let gpu = gpu().expect("checked by the caller");
+    let (g, gs) = gpu.render(scene, cam, s, &|_| {}).expect("the GPU renders the scene");
+    let mut cpu_scene = scene.clone();
+    cpu_scene.build_accel(glint_core::scene::Accel::default());
+    let (c, cs) = glint_core::render::render(&cpu_scene, cam, s, &|_| {}).expect("the CPU renders");
+    let d: Vec<f32> = g
+        .pixels
+        .iter()
+        .zip(&c.pixels)
+        .flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs()))
+        .collect();
+    let mean = d.iter().map(|&v| v as f64).sum::<f64>() / d.len() as f64;
+    let max = d.iter().copied().fold(0.0f32, f32::max);
+    let far = d.chunks(3).filter(|p| p.iter().any(|&v| v > 1e-3)).count() as f64 / (d.len() / 3) as f64;
+    (mean, max, far, gs.rays, cs.rays)
+}
+
+#[test]
+fn the_classic_integrators_equal_the_cpus_with_the_same_seed() {
+    if gpu().is_none() {
+        return;
+    }
+    use glint_core::integrator::Integrator;
+    // Whitted's ray tracer and the normals and depth views trace the CPU's rays from the
+    // CPU's random numbers (camera samples, area lights' samples in the tree's depth-first
+    // order), so with the same seed the images are the same up to f32 rounding: the same ray
+    // count, a mean difference at rounding level, a few pixels apart where a ray grazes an
+    // edge. The repository's scenes (their own integrators are Whitted's: mirrors, glass,
+    // checkers, area and point lights, instances, metals and glTF materials as the classic
+    // tracer sees them), and a scene for what they lack: ambient light, several samples per
+    // area light, an emissive material without a light, the back of a one-sided quad.
+    let mut cases: Vec<(String, Scene, Camera, RenderSettings)> = Vec::new();
+    for name in ["showcase.toml", "cornell.toml", "materials.toml", "instancing.toml"] {
+        let (scene, cam, s) = scene_file(&repository_scene(name), 48, 32, 2);
+        for integrator in [Integrator::Whitted, Integrator::Normals, Integrator::Depth] {
+            let s = RenderSettings {
+                integrator,
+                seed: 9,
+                ..s
+            };
+            cases.push((format!("{name} {}", integrator.name()), scene.clone(), cam, s));
+        }
+    }
+    let mut scene = cornell();
+    scene.ambient = Vec3::new(0.05, 0.04, 0.03);
+    let glow = scene.add_material(
+        "glow",
+        Material::Emissive {
+            radiance: Vec3::new(2.0, 1.0, 0.5),
+        },
+    );
+    scene.add_sphere("glow ball", Vec3::new(0.6, 1.5, -0.6), 0.15, glow);
+    let white = diffuse(&mut scene, "one-sided", Vec3::splat(0.8));
+    let panel = Quad::new(
+        Vec3::new(-0.9, 0.2, 0.8),
+        Vec3::new(0.0, 0.6, 0.0),
+        Vec3::new(0.0, 0.0, -0.5),
+    )
+    .expect("a quad");
+    let id = scene.add_object("panel", Shape::Quad(panel), white);
+    scene.objects[id as usize].two_sided = false;
+    let mut s = RenderSettings {
+        integrator: Integrator::Whitted,
+        ..path(3, 4)
+    };
+    s.trace.light_samples = 3;
+    cases.push((
+        "cornell with ambient, emissive, one-sided".into(),
+        scene,
+        cornell_camera(40),
+        s,
+    ));
+    for (label, scene, cam, s) in &cases {
+        let (mean, max, far, gpu_rays, cpu_rays) = same_seed_difference(scene, cam, s);
+        eprintln!("{label}: mean |difference| {mean:.2e}, max {max:.2e}, {far:.4} of pixels beyond 1e-3; rays {gpu_rays} / {cpu_rays}");
+        assert_eq!(gpu_rays, cpu_rays, "{label}: the GPU traced other rays");
+        assert!(
+            mean <= 1e-5 && far <= 0.01,
+            "{label}: mean {mean}, {far} of pixels beyond 1e-3"
+        );
+    }
+    // Negative control: ambient light of 0.01 more on the CPU's side is far beyond that.
+    let (_, mut scene, cam, s) = cases.pop().expect("a case");
+    let gpu_film = render(&scene, &cam, &s);
+    scene.ambient += Vec3::splat(0.01);
+    scene.build_accel(glint_core::scene::Accel::default());
+    let cpu_film = glint_core::render::render(&scene, &cam, &s, &|_| {})
+        .expect("renders")
+        .0;
+    let mean = gpu_film
+        .pixels
+        .iter()
+        .zip(&cpu_film.pixels)
+        .map(|(a, b)| (a[0] - b[0]).abs() as f64)
+        .sum::<f64>()
+        / gpu_film.pixels.len() as f64;
+    eprintln!("ambient + 0.01 on the CPU's side: mean |difference| {mean:.2e}");
+    assert!(mean > 1e-3, "an ambient bias passed: {mean}");
+}
+
+#[test]
+fn the_classic_integrators_are_refused_where_the_kernel_lacks_them() {
+    use glint_core::integrator::Integrator;
+    use glint_gpu::{GpuKernel, GpuOptions};
+    let deep = RenderSettings {
+        integrator: Integrator::Whitted,
+        ..path(1, 0)
+    };
+    let mut too_deep = deep;
+    too_deep.trace.max_depth = glint_gpu::kernel::WHITTED_MAX_DEPTH + 1;
+    let e = glint_gpu::check(&cornell(), &too_deep).expect_err("a tree deeper than the stack");
+    assert!(e.to_string().contains("deeper than 32 segments"), "{e}");
+    let mut deepest = deep;
+    deepest.trace.max_depth = glint_gpu::kernel::WHITTED_MAX_DEPTH;
+    assert!(glint_gpu::check(&cornell(), &deepest).is_ok());
+    let Some(gpu) = gpu() else {
+        return;
+    };
+    let wave = GpuOptions {
+        kernel: GpuKernel::Wavefront,
+        ..GpuOptions::default()
+    };
+    let e = gpu
+        .render_with(&cornell(), &cornell_camera(8), &deep, &wave, &|_| {}, None)
+        .expect_err("the wavefront runs the path tracer only");
+    assert!(
+        e.to_string().contains("whitted integrator in the wavefront kernel"),
+        "{e}"
+    );
 }

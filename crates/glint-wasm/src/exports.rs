@@ -225,7 +225,7 @@ pub extern "C" fn glint_gpu_prepare() -> usize {
                 .map(|b| json!({"binding": b.binding, "kind": b.kind.name(), "name": b.name, "size": b.bytes.len()}))
                 .collect();
             json!({
-                "entry_point": glint_gpu::kernel::ENTRY_POINT,
+                "entry_point": k.entry_point(),
                 "workgroups": k.workgroups(),
                 "storage_buffers": k.storage_buffers(),
                 "accum": glint_gpu::kernel::ACCUM,
