@@ -7,7 +7,8 @@
 //! What it implements, and what it refuses (the scene is never rendered with a feature
 //! silently dropped: [`GpuError::Unsupported`] names the feature and who uses it): see
 //! docs/gpu.md. In short: the path integrator with next-event estimation and MIS, Russian
-//! roulette; spheres, quads, planes, triangle meshes (smooth normals too) and instances of
+//! roulette (and, in the megakernel, Whitted's ray tracer and the normals and depth views:
+//! the entry point `classic`, the CPU's rays from the CPU's random numbers); spheres, quads, planes, triangle meshes (smooth normals too) and instances of
 //! them (two-level BVH), vertex colours, back-face culling; diffuse, mirror, smooth and rough
 //! (GGX) conductor, smooth and rough dielectric, smooth and rough plastic and glTF
 //! metallic-roughness materials (normal maps too), with constant, checker and image textures;
