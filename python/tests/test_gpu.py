@@ -138,8 +138,6 @@ def test_scene_features_are_refused_by_name_as_the_cli_says_it(tmp_path):
 
 
 @pytest.mark.parametrize("option, text", [
-    ({"aux": True}, "aux=True"),
-    ({"denoise": True}, "denoise"),
     ({"window": (0, 0, 4, 4)}, "window"),
     ({"checkpoint": "c.ckpt"}, "checkpoint"),
     ({"resume": "c.ckpt"}, "resume"),
@@ -198,6 +196,22 @@ def test_the_classic_integrators_render_on_the_gpu_as_on_the_cpu(gpu, integrator
     # Another seed moves the camera samples: far more apart than that.
     other = np.abs(g - glint.render(scene, device="cpu", **dict(args, seed=4))).mean()
     assert other > 100 * same, (same, other)
+
+
+def test_aux_images_of_a_gpu_render_are_the_cpus(gpu):
+    # The first non-specular surface's albedo and normal, the first hit's distance: from the
+    # CPU's random numbers, so with the same seed the CPU's images up to rounding.
+    scene = glint.load(SCENES / "cornell.toml")
+    args = dict(integrator="path", spp=3, seed=5, width=40, height=32, progress=False, aux=True)
+    g = glint.render(scene, device="gpu", **args)
+    c = glint.render(scene, device="cpu", **args)
+    for name in ("albedo", "normal", "depth"):
+        a, b = getattr(g, name), getattr(c, name)
+        assert a.shape == b.shape and a.dtype == np.float32, name
+        assert np.abs(b).mean() > 0.05, name
+        assert np.abs(a - b).mean() <= 1e-4 * max(1.0, np.abs(b).mean()), name
+    assert np.abs(g.albedo - g.image).mean() > 0.01
+    assert g.stats["device"] == "gpu" and g.stats["spp"] == 3
 
 
 def test_the_wavefront_kernel_renders_the_megakernels_floats(gpu):

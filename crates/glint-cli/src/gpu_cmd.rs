@@ -1,14 +1,13 @@
 //! The GPU front ends: `glint render --device gpu`, `glint info --devices` and `glint bench
 //! gpu`. The renderer is glint-gpu's (docs/gpu.md); this module parses, reports and writes.
 
-use crate::render_cmd::{load, RenderArgs};
+use crate::render_cmd::{load, write_outputs, RenderArgs, Target};
 use clap::{Args, ValueEnum};
 use glint_core::film::Film;
 use glint_core::render::{render, RenderSettings, RenderStats};
-use glint_io::image_out::{write_image, ToneMap};
 use glint_io::scene_file::SceneFile;
 use serde_json::json;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 /// Where `glint render` runs the path tracer.
@@ -64,13 +63,8 @@ impl BenchKernels {
 }
 
 /// The flags of `glint render` the GPU path does not take, refused by name rather than ignored.
-fn refuse_cpu_only_flags(args: &RenderArgs, sf: &SceneFile) -> Result<(), String> {
+pub(crate) fn refuse_cpu_only_flags(args: &RenderArgs) -> Result<(), String> {
     let flags = [
-        ("--aux", args.aux),
-        (
-            "--denoise (or denoise = true in the scene)",
-            (args.denoise || sf.denoise) && !args.no_denoise,
-        ),
         ("--checkpoint", args.checkpoint.is_some()),
         ("--resume", args.resume.is_some()),
         ("--frames", args.frames.is_some()),
@@ -82,15 +76,9 @@ fn refuse_cpu_only_flags(args: &RenderArgs, sf: &SceneFile) -> Result<(), String
 }
 
 /// `glint render --device gpu`: renders `sf` (overrides applied) on the default adapter and
-/// writes the image to `output`.
-pub fn render_scene(
-    args: &RenderArgs,
-    sf: &SceneFile,
-    output: &Path,
-    tonemap: ToneMap,
-    exposure: f32,
-) -> Result<(), String> {
-    refuse_cpu_only_flags(args, sf)?;
+/// writes the image to `target` as the CPU's render does (denoised when asked; with --aux the
+/// auxiliary images too).
+pub(crate) fn render_scene(args: &RenderArgs, sf: &SceneFile, target: &Target) -> Result<(), String> {
     // The refusals come before the adapter and the progress bar (glint_gpu::render_checked).
     glint_gpu::check(&sf.scene, &sf.render).map_err(|e| e.to_string())?;
     let (w, h) = (sf.camera.width as u64, sf.camera.height as u64);
@@ -101,7 +89,7 @@ pub fn render_scene(
         kernel,
         wave_paths: None,
     };
-    let (film, stats, adapter) = glint_gpu::render_checked_with(
+    let (acc, stats, adapter) = glint_gpu::render_checked_with(
         &sf.scene,
         &sf.camera,
         &sf.render,
@@ -112,7 +100,8 @@ pub fn render_scene(
     .map_err(|e| e.to_string())?;
     progress.finish();
     let seconds = start.elapsed().as_secs_f64();
-    write_image(output, film.width, film.height, &film.pixels, tonemap, exposure).map_err(|e| e.to_string())?;
+    let film = write_outputs(args, sf, &acc, target)?;
+    let output = target.path;
     if !args.quiet {
         eprintln!(
             "wrote {} ({}x{}, {} spp, {}, GPU: {} [{}], {}) in {seconds:.2} s: {} rays, {:.2} Mrays/s",
@@ -223,14 +212,14 @@ pub fn bench(a: GpuBenchArgs) -> Result<(), String> {
         gpu.render_with(&sf.scene, &camera, &warm, &options, &|_| {}, None)
             .map_err(|e| format!("{}: {e}", kernel.name()))?;
         let start = Instant::now();
-        let (film, stats) = gpu
+        let (acc, stats) = gpu
             .render_with(&sf.scene, &camera, &settings, &options, &|_| {}, None)
             .map_err(|e| format!("{}: {e}", kernel.name()))?;
         let rate = Rate {
             seconds: start.elapsed().as_secs_f64(),
             stats,
         };
-        gpu_runs.push((kernel, rate, film));
+        gpu_runs.push((kernel, rate, acc.film()));
     }
     sf.scene.build_accel(glint_core::scene::Accel::Bvh);
     let start = Instant::now();

@@ -269,9 +269,19 @@ pub fn render_scene(args: &RenderArgs, mut sf: SceneFile, frame: Option<&FrameJo
         return Err("--gpu-kernel chooses the GPU's kernel: add --device gpu (or drop --gpu-kernel)".into());
     }
     if args.device == crate::gpu_cmd::Device::Gpu {
-        return crate::gpu_cmd::render_scene(args, &sf, &output, tonemap, exposure);
+        crate::gpu_cmd::refuse_cpu_only_flags(args)?;
     }
     let denoise = denoise_wanted(args, &sf)?;
+    if args.device == crate::gpu_cmd::Device::Gpu {
+        let target = Target {
+            path: &output,
+            format,
+            tonemap,
+            exposure,
+            denoise,
+        };
+        return crate::gpu_cmd::render_scene(args, &sf, &target);
+    }
 
     let build_seconds = build_accel(&mut sf, args.overrides.accel);
     let source = match args.scene.as_deref() {
@@ -370,12 +380,12 @@ fn for_format(film: Film, depth: bool, format: ImageFormat) -> Film {
 
 /// Where and how the image goes: the output, its format, for PNG the tone mapping, and
 /// whether it is denoised first.
-struct Target<'a> {
-    path: &'a Path,
-    format: ImageFormat,
-    tonemap: ToneMap,
-    exposure: f32,
-    denoise: bool,
+pub(crate) struct Target<'a> {
+    pub(crate) path: &'a Path,
+    pub(crate) format: ImageFormat,
+    pub(crate) tonemap: ToneMap,
+    pub(crate) exposure: f32,
+    pub(crate) denoise: bool,
 }
 
 impl Target<'_> {
@@ -446,7 +456,12 @@ fn preview_image(sf: &SceneFile, acc: &Accumulator, target: &Target) -> Result<F
 
 /// Writes the image (denoised when asked; with --aux the auxiliary images too); returns the
 /// image's film.
-fn write_outputs(args: &RenderArgs, sf: &SceneFile, acc: &Accumulator, target: &Target) -> Result<Film, String> {
+pub(crate) fn write_outputs(
+    args: &RenderArgs,
+    sf: &SceneFile,
+    acc: &Accumulator,
+    target: &Target,
+) -> Result<Film, String> {
     let film = final_image(args, sf, acc, target)?;
     target.write(target.path, &film)?;
     let output = target.path;

@@ -72,12 +72,13 @@ fn the_gpu_refuses_what_it_does_not_implement_by_name() {
             "gpu",
             "--integrator",
             "path",
-            "--aux",
+            "--checkpoint",
+            "c.ckpt",
         ],
         dir.path(),
     );
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("--aux"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--checkpoint"), "{}", stderr(&o));
     // Motion blur is the CPU's: a shutter over a moving scene is refused by name.
     let o = glint(
         &[
@@ -257,4 +258,91 @@ fn the_wavefront_kernel_renders_and_bench_times_both_kernels() {
         .iter()
         .all(|k| k["samples_per_second"].as_f64().is_some_and(|r| r > 0.0)));
     assert!(v["wavefront_over_megakernel"].as_f64().is_some());
+}
+
+/// The floats of an image `glint render` wrote in `dir`.
+fn floats(dir: &Path, name: &str) -> Vec<f32> {
+    let (_, _, px) = glint_io::image_out::read_image(&dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+    px.into_iter().flatten().collect()
+}
+
+fn mean_abs_difference(a: &[f32], b: &[f32]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| (x - y).abs() as f64).sum::<f64>() / a.len() as f64
+}
+
+#[test]
+fn aux_images_and_denoising_of_a_gpu_render_are_the_cpus() {
+    // The kernel follows the CPU's first non-specular surface (its albedo through mirrors
+    // and glass, its shading normal, the first hit's distance) from the CPU's random
+    // numbers: with the same seed, the same auxiliary images up to rounding; and the same
+    // denoised image, where OIDN is installed (./test.sh installs it).
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let d = dir.path();
+    let args = |device: &str, out: &str| {
+        [
+            "render",
+            &scene("cornell.toml"),
+            "--integrator",
+            "path",
+            "--width",
+            "40",
+            "--height",
+            "32",
+            "--spp",
+            "3",
+            "--seed",
+            "5",
+            "--aux",
+            "--quiet",
+            "--device",
+            device,
+            "-o",
+            out,
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let run = |a: Vec<String>| glint(&a.iter().map(String::as_str).collect::<Vec<_>>(), d);
+    let o = run(args("gpu", "g.pfm"));
+    if !o.status.success() && stderr(&o).contains("mesa-vulkan-drivers") {
+        skip::skip("no GPU adapter: glint render --device gpu said how to get one");
+        return;
+    }
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(args("cpu", "c.pfm"));
+    assert!(o.status.success(), "{}", stderr(&o));
+    for name in ["albedo", "normal", "depth"] {
+        let (g, c) = (floats(d, &format!("g.{name}.pfm")), floats(d, &format!("c.{name}.pfm")));
+        let diff = mean_abs_difference(&g, &c);
+        let size = c.iter().map(|v| v.abs() as f64).sum::<f64>() / c.len() as f64;
+        eprintln!("{name}: GPU vs CPU mean |difference| {diff:.2e} (mean |value| {size:.3})");
+        assert!(size > 0.05, "{name}: an empty image");
+        assert!(
+            diff <= 1e-4 * size.max(1.0),
+            "{name}: the GPU's is {diff} off the CPU's"
+        );
+    }
+    // The GPU's aux images are not the image itself (a mix-up of the outputs would pass).
+    let diff = mean_abs_difference(&floats(d, "g.albedo.pfm"), &floats(d, "g.pfm"));
+    assert!(diff > 0.01, "albedo and image within {diff}");
+    let denoise = |device: &str, out: &str| {
+        let mut a = args(device, out);
+        a.retain(|s| s != "--aux");
+        a.push("--denoise".into());
+        run(a)
+    };
+    let o = denoise("gpu", "gd.pfm");
+    if !o.status.success() && stderr(&o).contains("Open Image Denoise") {
+        skip::skip("OIDN is not installed: the GPU's denoised image is not checked");
+        return;
+    }
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = denoise("cpu", "cd.pfm");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (g, c) = (floats(d, "gd.pfm"), floats(d, "cd.pfm"));
+    let diff = mean_abs_difference(&g, &c);
+    let noisy = mean_abs_difference(&floats(d, "g.pfm"), &c);
+    eprintln!("denoised: GPU vs CPU mean |difference| {diff:.2e}; noisy GPU vs denoised CPU {noisy:.2e}");
+    assert!(diff <= 1e-3 && diff < 0.1 * noisy, "denoised: {diff} (noisy {noisy})");
 }

@@ -4,7 +4,7 @@
 use crate::kernel::{BufferKind, Kernel, ACCUM, ENTRY_POINT, KERNEL_WGSL, STATS};
 use crate::{GpuError, GpuKernel, GpuOptions};
 use glint_core::camera::Camera;
-use glint_core::film::Film;
+use glint_core::film::{Accumulator, Film};
 use glint_core::render::{Progress, RenderSettings, RenderStats};
 use glint_core::sampling::sampler::SamplerKind;
 use glint_core::scene::Scene;
@@ -139,11 +139,14 @@ impl Gpu {
         settings: &RenderSettings,
         progress: &dyn Fn(Progress),
     ) -> Result<(Film, RenderStats), GpuError> {
-        self.render_inner(scene, camera, settings, &GpuOptions::default(), progress, None, 0)
+        let (acc, stats) = self.render_inner(scene, camera, settings, &GpuOptions::default(), progress, None, 0)?;
+        Ok((acc.film(), stats))
     }
 
     /// [`Gpu::render`] with a choice of kernel and wave size ([`GpuOptions`]), stopping after
-    /// the pass during which `cancel` (if any) becomes true.
+    /// the pass during which `cancel` (if any) becomes true; the whole result, as the CPU's
+    /// renderer gathers it: the pixels' sums and the auxiliary images' ([`Accumulator`]:
+    /// `film()` is the image; the front ends write the auxiliary images and denoise from it).
     pub fn render_with(
         &self,
         scene: &Scene,
@@ -152,7 +155,7 @@ impl Gpu {
         options: &GpuOptions,
         progress: &dyn Fn(Progress),
         cancel: Option<&AtomicBool>,
-    ) -> Result<(Film, RenderStats), GpuError> {
+    ) -> Result<(Accumulator, RenderStats), GpuError> {
         self.render_inner(scene, camera, settings, options, progress, cancel, 0)
     }
 
@@ -168,7 +171,8 @@ impl Gpu {
         progress: &dyn Fn(Progress),
         bug: u32,
     ) -> Result<(Film, RenderStats), GpuError> {
-        self.render_inner(scene, camera, settings, &GpuOptions::default(), progress, None, bug)
+        let (acc, stats) = self.render_inner(scene, camera, settings, &GpuOptions::default(), progress, None, bug)?;
+        Ok((acc.film(), stats))
     }
 
     /// [`Gpu::render_with_bug`] with a choice of kernel: the negative controls on the wavefront.
@@ -181,7 +185,8 @@ impl Gpu {
         options: &GpuOptions,
         bug: u32,
     ) -> Result<(Film, RenderStats), GpuError> {
-        self.render_inner(scene, camera, settings, options, &|_| {}, None, bug)
+        let (acc, stats) = self.render_inner(scene, camera, settings, options, &|_| {}, None, bug)?;
+        Ok((acc.film(), stats))
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -194,7 +199,7 @@ impl Gpu {
         progress: &dyn Fn(Progress),
         cancel: Option<&AtomicBool>,
         bug: u32,
-    ) -> Result<(Film, RenderStats), GpuError> {
+    ) -> Result<(Accumulator, RenderStats), GpuError> {
         crate::check_options(settings, options)?;
         let mut kernel = Kernel::new(scene, camera, settings)?;
         kernel.set_bug(bug);
@@ -236,14 +241,14 @@ impl Gpu {
                 break;
             }
         }
-        let (film, rays, non_finite) = job.read_back(self)?;
+        let (acc, rays, non_finite) = job.read_back(self, passes)?;
         let stats = RenderStats {
             rays,
             non_finite_samples: non_finite,
             samples: passes as u64 * pixels,
             passes,
         };
-        Ok((film, stats))
+        Ok((acc, stats))
     }
 
     /// Textures are the CPU's own texels (palettised from 8-bit sources, 4 bytes a texel; else
@@ -464,10 +469,13 @@ impl Job {
 
     /// The film (the mean of each pixel's finite samples), the rays traced and the samples
     /// dropped as not finite.
-    fn read_back(&self, gpu: &Gpu) -> Result<(Film, u64, u64), GpuError> {
-        let film = self.kernel.film(&read(gpu, self.named(ACCUM)?)?)?;
-        let (rays, non_finite) = Kernel::counts(&read(gpu, self.named(STATS)?)?);
-        Ok((film, rays, non_finite))
+    fn read_back(&self, gpu: &Gpu, passes: u32) -> Result<(Accumulator, u64, u64), GpuError> {
+        let stats = read(gpu, self.named(STATS)?)?;
+        let acc = self
+            .kernel
+            .accumulator(&read(gpu, self.named(ACCUM)?)?, &stats, passes)?;
+        let (rays, non_finite) = Kernel::counts(&stats);
+        Ok((acc, rays, non_finite))
     }
 }
 

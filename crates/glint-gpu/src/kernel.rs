@@ -15,7 +15,7 @@ use crate::{GpuError, Unsupported};
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 use glint_core::camera::Camera;
-use glint_core::film::Film;
+use glint_core::film::{Accumulator, Film};
 use glint_core::filter::{AxisTable, Filter, FilterSampler};
 use glint_core::integrator::Integrator;
 use glint_core::render::RenderSettings;
@@ -36,8 +36,12 @@ pub const WORKGROUP_SIZE: [u32; 2] = [8, 8];
 pub const ACCUM: &str = "accum";
 /// The storage buffer of the variable-size tables and textures.
 pub const DATA: &str = "data";
-/// The output of per-pixel counts: rays traced, samples dropped as not finite (two u32).
+/// The output of per-pixel counts and auxiliary sums (`PixelStats` in path.wgsl): rays
+/// traced and samples dropped as not finite (two u32), then the sums over the finite samples
+/// of the auxiliary depth, albedo and normal (f32; see [`Kernel::accumulator`]).
 pub const STATS: &str = "stats";
+/// Bytes per pixel of [`STATS`].
+pub const STATS_BYTES: usize = 48;
 
 /// How the kernel declares a buffer, and so how a host creates it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -122,7 +126,7 @@ impl Kernel {
             storage(6, "lights", cast_slice(&flat.lights)),
             storage(7, "emitter triangles", cast_slice(&flat.emtris)),
             output(8, ACCUM, 16),
-            output(9, STATS, 8),
+            output(9, STATS, STATS_BYTES),
             // The variable-size tables (environment map, coat tables, textures), `data` in
             // path.wgsl: one buffer, so the kernel stays within WebGPU's storage-buffer limit.
             storage(10, DATA, cast_slice(&flat.data)),
@@ -186,6 +190,11 @@ impl Kernel {
     /// The film from the [`ACCUM`] output's bytes: each pixel's weighted mean of its finite
     /// samples (black where their weights sum to zero). Bytes are read little-endian whatever their alignment.
     pub fn film(&self, accum: &[u8]) -> Result<Film, GpuError> {
+        Ok(self.sums(accum)?.film())
+    }
+
+    /// The pixels' sums of weighted radiance and of the weights from the [`ACCUM`] output.
+    fn sums(&self, accum: &[u8]) -> Result<Accumulator, GpuError> {
         let pixels = self.width as usize * self.height as usize;
         if accum.len() < pixels * 16 {
             return Err(GpuError::Kernel(format!(
@@ -194,25 +203,47 @@ impl Kernel {
                 pixels * 16
             )));
         }
-        let mut film = Film::new(self.width, self.height);
-        for (p, s) in film.pixels.iter_mut().zip(accum.chunks_exact(16)) {
-            let f = |i: usize| f32::from_le_bytes([s[4 * i], s[4 * i + 1], s[4 * i + 2], s[4 * i + 3]]);
-            // The sum of the samples' filter weights: 1 each for box, triangle and Gaussian;
-            // Mitchell's are signed, and the CPU's film divides by any sum but zero.
-            let n = f(3);
-            if n != 0.0 {
-                *p = [f(0) / n, f(1) / n, f(2) / n];
-            }
+        // The sum of the samples' filter weights: 1 each for box, triangle and Gaussian;
+        // Mitchell's are signed, and the CPU's film divides by any sum but zero.
+        let mut acc = Accumulator::new(self.width, self.height);
+        for (p, a) in acc.pixels.iter_mut().zip(accum.chunks_exact(16)) {
+            p.sum = [0, 1, 2].map(|c| word(a, c) as f64);
+            p.weight = word(a, 3) as f64;
         }
-        Ok(film)
+        Ok(acc)
     }
 
     /// The rays traced and the samples dropped as not finite, from the [`STATS`] output.
     pub fn counts(stats: &[u8]) -> (u64, u64) {
         let u = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64;
         stats
-            .chunks_exact(8)
-            .fold((0, 0), |(r, n), c| (r + u(&c[..4]), n + u(&c[4..])))
+            .chunks_exact(STATS_BYTES)
+            .fold((0, 0), |(r, n), c| (r + u(&c[..4]), n + u(&c[4..8])))
+    }
+
+    /// What the CPU's renderer gathers, from the [`ACCUM`] and [`STATS`] outputs after
+    /// `passes` passes (one sample of every pixel each): per pixel the sums of weighted
+    /// radiance and of the weights, the samples taken (the dropped non-finite ones too, as
+    /// the CPU counts them) and the auxiliary images' sums, so that the front ends write the
+    /// auxiliary images and denoise a GPU render as they do a CPU one. The luminance sums
+    /// of adaptive sampling are not gathered (the kernel does not sample adaptively).
+    pub fn accumulator(&self, accum: &[u8], stats: &[u8], passes: u32) -> Result<Accumulator, GpuError> {
+        let mut acc = self.sums(accum)?;
+        if stats.len() < acc.pixels.len() * STATS_BYTES {
+            return Err(GpuError::Kernel(format!(
+                "the stats output has {} bytes; {} pixels need {}",
+                stats.len(),
+                acc.pixels.len(),
+                acc.pixels.len() * STATS_BYTES
+            )));
+        }
+        for (p, s) in acc.pixels.iter_mut().zip(stats.chunks_exact(STATS_BYTES)) {
+            p.samples = passes;
+            p.depth = word(s, 2);
+            p.albedo = [word(s, 4), word(s, 5), word(s, 6)];
+            p.normal = [word(s, 8), word(s, 9), word(s, 10)];
+        }
+        Ok(acc)
     }
 }
 
@@ -317,6 +348,11 @@ pub(crate) fn check_settings(s: &RenderSettings) -> Result<(), GpuError> {
 struct GpuFilter {
     mode: u32,
     table: u32,
+}
+
+/// Little-endian f32 number `i` of `bytes` (read back from the GPU, any alignment).
+fn word(bytes: &[u8], i: usize) -> f32 {
+    f32::from_le_bytes([bytes[4 * i], bytes[4 * i + 1], bytes[4 * i + 2], bytes[4 * i + 3]])
 }
 
 /// `Params.opts.x`: box, the pixel centre, triangle, a table in `data`.
@@ -580,7 +616,38 @@ mod tests {
         assert_eq!(film.pixels[1], [1.0, 2.0, 3.0]);
         assert_eq!(film.pixels[0], [0.0; 3]);
         assert!(k.film(&accum[..20]).is_err());
-        let stats: Vec<u8> = [3u32, 1, 4, 0].iter().flat_map(|v| v.to_le_bytes()).collect();
+        // PixelStats: rays, non-finite, depth sum, pad, albedo sums (vec4), normal sums (vec4).
+        let pixel = |rays: u32, bad: u32, depth: f32, albedo: [f32; 3], normal: [f32; 3]| {
+            let mut w = vec![rays, bad, depth.to_bits(), 0];
+            w.extend(
+                albedo
+                    .iter()
+                    .chain(&[0.0])
+                    .chain(&normal)
+                    .chain(&[0.0])
+                    .map(|v| v.to_bits()),
+            );
+            w
+        };
+        let mut words = pixel(3, 1, 0.0, [0.0; 3], [0.0; 3]);
+        words.extend(pixel(4, 0, 5.0, [0.5, 0.25, 1.0], [0.0, -2.0, 0.5]));
+        words.extend((2..6).flat_map(|_| pixel(0, 0, 0.0, [0.0; 3], [0.0; 3])));
+        let stats: Vec<u8> = words.iter().flat_map(|v| v.to_le_bytes()).collect();
+        assert_eq!(stats.len(), 6 * STATS_BYTES);
+        assert_eq!(k.buffer(STATS).map(|b| b.bytes.len()), Some(6 * STATS_BYTES));
         assert_eq!(Kernel::counts(&stats), (7, 1));
+        // The accumulator: the film's sums, the passes as every pixel's samples, the aux sums
+        // (whose means the aux images are).
+        let acc = k.accumulator(&accum, &stats, 2).unwrap();
+        assert_eq!(acc.film(), film);
+        let p = acc.pixels[1];
+        assert_eq!((p.sum, p.weight, p.samples), ([2.0, 4.0, 6.0], 2.0, 2));
+        assert_eq!((p.depth, p.albedo, p.normal), (5.0, [0.5, 0.25, 1.0], [0.0, -2.0, 0.5]));
+        let (albedo, normal, depth) = acc.aux_films();
+        assert_eq!(
+            (albedo.pixels[1], normal.pixels[1], depth.pixels[1]),
+            ([0.25, 0.125, 0.5], [0.0, -1.0, 0.25], [2.5; 3])
+        );
+        assert!(k.accumulator(&accum, &stats[..STATS_BYTES], 2).is_err());
     }
 }

@@ -113,8 +113,8 @@ pub struct GpuOptions {
 }
 
 /// The wavefront's default largest wave, in paths: 2^20 (a 1024x1024 film in one wave),
-/// about 220 MiB of path state; the adapter's binding limit may make it smaller (lavapipe's
-/// 128 MiB: ~1.2 M paths, so 2^20 still).
+/// about 250 MiB of path state; the adapter's binding limit may make it smaller (lavapipe's
+/// and WebGPU's default 128 MiB hold 932,067 of the 144-byte paths).
 pub const WAVE_PATHS: u32 = 1 << 20;
 
 /// Why the GPU could not render.
@@ -192,14 +192,15 @@ pub fn render_checked(
     settings: &RenderSettings,
     progress: &dyn Fn(glint_core::render::Progress),
 ) -> Result<(Film, RenderStats, AdapterSummary), GpuError> {
-    render_checked_with(
+    let (acc, stats, adapter) = render_checked_with(
         scene,
         camera,
         settings,
         &GpuOptions::default(),
         progress,
         &std::sync::atomic::AtomicBool::new(false),
-    )
+    )?;
+    Ok((acc.film(), stats, adapter))
 }
 
 /// [`render_checked`] with a choice of kernel ([`GpuOptions`]) that stops after the pass
@@ -214,12 +215,12 @@ pub fn render_checked_with(
     options: &GpuOptions,
     progress: &dyn Fn(glint_core::render::Progress),
     cancel: &std::sync::atomic::AtomicBool,
-) -> Result<(Film, RenderStats, AdapterSummary), GpuError> {
+) -> Result<(glint_core::film::Accumulator, RenderStats, AdapterSummary), GpuError> {
     check(scene, settings)?;
     check_options(settings, options)?;
     let gpu = shared()?;
-    let (film, stats) = gpu.render_with(scene, camera, settings, options, progress, Some(cancel))?;
-    Ok((film, stats, gpu.adapter().clone()))
+    let (acc, stats) = gpu.render_with(scene, camera, settings, options, progress, Some(cancel))?;
+    Ok((acc, stats, gpu.adapter().clone()))
 }
 
 /// The process's device, opened once: opening compiles the kernel, which takes seconds on

@@ -127,7 +127,18 @@ struct EmTri {
 @group(0) @binding(6) var<storage, read> lights: array<Light>;
 @group(0) @binding(7) var<storage, read> emtris: array<EmTri>;
 @group(0) @binding(8) var<storage, read_write> accum: array<vec4<f32>>;
-@group(0) @binding(9) var<storage, read_write> stats: array<vec2<u32>>;
+// Per pixel: the counts, and the sums of the auxiliary images (FirstHit: the first
+// non-specular surface's albedo and shading normal, the first hit's distance) over its
+// finite samples, for denoisers (kernel.rs, Kernel::accumulator).
+struct PixelStats {
+    rays: u32,
+    non_finite: u32,
+    depth: f32,
+    pad: u32,
+    albedo: vec4<f32>,
+    normal: vec4<f32>,
+}
+@group(0) @binding(9) var<storage, read_write> stats: array<PixelStats>;
 // 32-bit words (floats as their bits) of what has no fixed size: the environment map and its
 // sampling tables (a header at word 0, flatten.rs' ENV_HEADER), rough plastics' coat tables,
 // image textures and their descriptors, meshes' vertex colours, textured emitters' uvs. One
@@ -1203,6 +1214,21 @@ fn conductor_fresnel(m: Material, cos_i: f32) -> vec3<f32> {
     return vec3<f32>(fr_complex(cos_i, m.eta.x, m.k.x), fr_complex(cos_i, m.eta.y, m.k.y), fr_complex(cos_i, m.eta.z, m.k.z));
 }
 
+// Bsdf::albedo: the colour at normal incidence, for the auxiliary albedo image.
+fn bsdf_albedo(m: Material) -> vec3<f32> {
+    switch m.kind {
+        case 0u: {
+            return vec3<f32>(0.0);
+        }
+        case 2u, 4u: {
+            return conductor_fresnel(m, 1.0) * m.a.xyz;
+        }
+        default: {
+            return m.a.xyz;
+        }
+    }
+}
+
 fn is_delta(m: Material) -> bool {
     return m.kind == 2u || m.kind == 3u;
 }
@@ -2123,7 +2149,11 @@ struct Path {
     pcg: vec2<u32>,    // the independent sampler's state (idem)
     alive: u32,        // 0 once the path has ended (its radiance is final after its connect)
     weight: f32,       // the camera sample's filter weight (1 but for Mitchell's lobes)
+    aux_pending: u32,  // 1 until the first non-specular surface (path.rs, AuxGuide)
+    aux_depth: f32,    // the auxiliary images (FirstHit): the first hit's distance,
+    aux_albedo: vec3<f32>, // the first non-specular surface's albedo x throughput,
     pad1: u32,
+    aux_normal: vec3<f32>, // and its shading normal
     pad2: u32,
 }
 
@@ -2280,6 +2310,10 @@ fn path_start(pixel: u32) -> Path {
     p.pixel = pixel;
     p.alive = 1u;
     p.weight = film.z;
+    p.aux_pending = 1u;
+    p.aux_depth = 0.0;
+    p.aux_albedo = vec3<f32>(0.0);
+    p.aux_normal = vec3<f32>(0.0);
     p.pad1 = 0u;
     p.pad2 = 0u;
     sampler_save(&p);
@@ -2308,6 +2342,10 @@ fn shade(p: ptr<function, Path>, hit: SceneHit) -> Shadow {
     var l = (*p).l;
     (*p).alive = 0u;
     if !hit.found {
+        if (*p).aux_pending != 0u && depth > 1u {
+            // The sky behind a mirror or glass counts as white (AuxGuide::miss).
+            (*p).aux_albedo = clamp(beta, vec3<f32>(0.0), vec3<f32>(1.0));
+        }
         let le = sky_radiance(d);
         var w = 1.0;
         // bug::NO_BSDF_SAMPLE_WEIGHT (a negative control): weight 1, as for lamps below.
@@ -2321,6 +2359,11 @@ fn shade(p: ptr<function, Path>, hit: SceneHit) -> Shadow {
     let s = surface(hit.object, o, d, hit.h);
     let wo_world = -d;
     let m = material_at(ob.material, s.uv, s.color);
+    if depth == 1u {
+        // Kept if the path ends before a non-specular surface (AuxGuide::hit).
+        (*p).aux_normal = s.shading_normal;
+        (*p).aux_depth = hit.h.t;
+    }
     if ob.light != NONE {
         let le = light_emitted(ob.light, s.normal, wo_world, s.uv);
         if any(le != vec3<f32>(0.0)) {
@@ -2337,7 +2380,15 @@ fn shade(p: ptr<function, Path>, hit: SceneHit) -> Shadow {
         return sh;
     }
     let front = dot(s.normal, wo_world) > 0.0;
-    if m.kind == 0u || (!front && (ob.flags & 1u) == 0u && !transmits(m)) {
+    let black = m.kind == 0u || (!front && (ob.flags & 1u) == 0u && !transmits(m));
+    if (*p).aux_pending != 0u && (black || !is_delta(m)) {
+        // AuxGuide::surface: a black surface (the back of a one-sided one) is not a delta.
+        let albedo = select(bsdf_albedo(m), vec3<f32>(0.0), black);
+        (*p).aux_albedo = clamp(beta * albedo, vec3<f32>(0.0), vec3<f32>(1.0));
+        (*p).aux_normal = s.shading_normal;
+        (*p).aux_pending = 0u;
+    }
+    if black {
         return sh;
     }
     var ns = select(s.shading_normal, -s.shading_normal, dot(s.shading_normal, s.normal) < 0.0);
@@ -2407,11 +2458,14 @@ fn path_finish(p: Path) {
         c = c * (P.fopts.y / max3(c));
     }
     var st = stats[p.pixel];
-    st.x += p.rays;
-    if is_finite3(c) {
+    st.rays += p.rays;
+    if is_finite3(c) && is_finite3(p.aux_normal) && is_finite_f(p.aux_depth) {
         accum[p.pixel] += vec4<f32>(c * p.weight, p.weight);
+        st.albedo += vec4<f32>(p.aux_albedo, 0.0);
+        st.normal += vec4<f32>(p.aux_normal, 0.0);
+        st.depth += p.aux_depth;
     } else {
-        st.y += 1u;
+        st.non_finite += 1u;
     }
     stats[p.pixel] = st;
 }

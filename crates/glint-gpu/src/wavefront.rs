@@ -15,10 +15,11 @@ use crate::GpuError;
 use wgpu::util::DeviceExt;
 
 /// Bytes per path of each per-path buffer: the WGSL sizes of `Path` (five vec3 + u32 rows,
-/// then pixel, dimension, the PCG state, alive, the filter weight and two u32: 112),
+/// then pixel, dimension, the PCG state, alive, the filter weight, the auxiliary images'
+/// state: 144),
 /// `HitRec` (8 words) and `Shadow` (four vec3 + u32 rows) in path.wgsl; a unit test computes them from path.wgsl's structs
 /// (a buffer sized too small would not fail validation: the last paths' writes would be lost).
-pub(crate) const PATH_BYTES: u64 = 112;
+pub(crate) const PATH_BYTES: u64 = 144;
 pub(crate) const HIT_BYTES: u64 = 32;
 pub(crate) const SHADOW_BYTES: u64 = 64;
 /// The stages' `@workgroup_size`.
@@ -366,10 +367,17 @@ mod tests {
 
     #[test]
     fn the_wave_is_sized_from_the_adapters_limits() {
-        // WebGPU's (and lavapipe's) 128 MiB bindings hold 1.2 M paths: the 2^20 cap decides.
+        // WebGPU's (and lavapipe's) 128 MiB bindings hold 932,067 of the 144-byte paths,
+        // under the 2^20 cap; a 256 MiB binding holds 1.86 M: the cap decides.
         let lavapipe = wgpu::Limits::default();
-        assert_eq!(wave_limit(&lavapipe), crate::WAVE_PATHS);
-        // A 1 MiB binding: the 112-byte paths decide (9362 paths).
+        assert_eq!(wave_limit(&lavapipe), (128 << 20) / PATH_BYTES as u32);
+        let large = wgpu::Limits {
+            max_storage_buffer_binding_size: 256 << 20,
+            max_buffer_size: 256 << 20,
+            ..wgpu::Limits::default()
+        };
+        assert_eq!(wave_limit(&large), crate::WAVE_PATHS);
+        // A 1 MiB binding: the 144-byte paths decide (7281 paths).
         let small = wgpu::Limits {
             max_storage_buffer_binding_size: 1 << 20,
             ..wgpu::Limits::default()

@@ -6,9 +6,10 @@
 //! refusals of scene features).
 
 use glint_core::camera::Camera;
-use glint_core::render::{Progress, RenderSettings};
+use glint_core::render::{Progress, RenderSettings, StopReason};
 use glint_core::scene::Scene;
 use glint_gpu::GpuError;
+use glint_io::render_settings::Outcome;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -98,9 +99,11 @@ fn error(e: GpuError) -> PyErr {
 /// Renders on the GPU on a worker thread, the GIL released, while this thread reports
 /// progress after each pass and checks for Ctrl-C (`render::supervise`, as on the CPU): a
 /// signal stops the render after the pass it came in, and is returned with the partial render
-/// (reason "cancelled"), which `glint.render` raises as `RenderInterrupted`. The result has
-/// the keys of the CPU's (image, reason, spp, spp_mean, rays, non_finite_samples, seconds) and
-/// the adapter's name.
+/// (reason "cancelled"), which `glint.render` raises as `RenderInterrupted`. The result is
+/// the CPU's (`render::result`: the image, denoised when `denoise`, the auxiliary images with
+/// `aux`, reason, spp, spp_mean, rays, non_finite_samples, seconds), plus the device, the
+/// kernel and the adapter's name.
+#[allow(clippy::too_many_arguments)]
 pub fn render<'py>(
     py: Python<'py>,
     scene: &Scene,
@@ -108,6 +111,8 @@ pub fn render<'py>(
     settings: &RenderSettings,
     options: &glint_gpu::GpuOptions,
     progress: Option<PyObject>,
+    aux: bool,
+    denoise: bool,
 ) -> PyResult<(Bound<'py, PyDict>, Option<PyErr>)> {
     let start = Instant::now();
     let done = AtomicU64::new(0);
@@ -120,31 +125,34 @@ pub fn render<'py>(
             };
             glint_gpu::render_checked_with(scene, camera, settings, options, &progress, &cancel)
         });
-    let (film, stats, adapter) = result
+    let (acc, stats, adapter) = result
         .map_err(|_| PyRuntimeError::new_err("the GPU render thread panicked"))?
         .map_err(error)?;
     if let Some(e) = callback_error {
         return Err(e);
     }
-    let seconds = start.elapsed().as_secs_f64();
-    let d = PyDict::new_bound(py);
     let reason = if stats.passes >= settings.spp {
-        "finished"
+        StopReason::Finished
     } else if cancel.load(Ordering::Relaxed) {
-        "cancelled"
+        StopReason::Cancelled
     } else {
-        "time_limit"
+        StopReason::TimeLimit
     };
-    d.set_item("reason", reason)?;
-    d.set_item("spp", settings.spp)?;
-    d.set_item("spp_mean", stats.passes as f64)?;
-    d.set_item("rays", stats.rays)?;
-    d.set_item("non_finite_samples", stats.non_finite_samples)?;
-    d.set_item("seconds", seconds)?;
+    let out = Outcome {
+        acc,
+        stats,
+        reason,
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    let denoised = if denoise {
+        Some(crate::denoise::render(py, &out.acc, settings.integrator)?)
+    } else {
+        None
+    };
+    let d = crate::render::result(py, out, aux, settings.spp, denoised)?;
     d.set_item("device", "gpu")?;
     d.set_item("gpu_kernel", options.kernel.name())?;
     d.set_item("adapter", format!("{} ({})", adapter.name, adapter.backend))?;
-    d.set_item("image", crate::render::image(py, film)?)?;
     Ok((d, interrupt))
 }
 

@@ -1322,8 +1322,6 @@ impl PyScene {
         if device == gpu::Device::Gpu {
             // By name, before anything else is looked for (the denoiser, an adapter).
             gpu::refuse_options(&[
-                ("aux=True", aux),
-                ("denoise (denoise=True, or denoise = true in the scene)", denoise),
                 ("checkpoint", checkpoint.is_some()),
                 ("resume", resume.is_some()),
                 ("window", window.is_some()),
@@ -1340,7 +1338,7 @@ impl PyScene {
                 Some(sf) => Arc::new(sf.scene),
                 None => PyScene::shared(slf)?,
             };
-            let (out, interrupt) = gpu::render(py, &scene, &camera, &settings, &gpu_options, progress)?;
+            let (out, interrupt) = gpu::render(py, &scene, &camera, &settings, &gpu_options, progress, aux, denoise)?;
             return Ok((out, Vec::new(), interrupt.map(|e| e.into_value(py).into_any())));
         }
         if !(checkpoint_interval.is_finite() && checkpoint_interval >= 0.0) {

@@ -18,8 +18,10 @@ fn render_with(
     o: GpuOptions,
 ) -> (Film, glint_core::render::RenderStats) {
     let gpu = gpu().expect("checked by the caller");
-    gpu.render_with(scene, cam, s, &o, &|_| {}, None)
-        .unwrap_or_else(|e| panic!("the GPU ({}) renders the scene: {e}", o.kernel.name()))
+    let (acc, stats) = gpu
+        .render_with(scene, cam, s, &o, &|_| {}, None)
+        .unwrap_or_else(|e| panic!("the GPU ({}) renders the scene: {e}", o.kernel.name()));
+    (acc.film(), stats)
 }
 
 fn bits(f: &Film) -> Vec<u32> {
