@@ -413,9 +413,9 @@ def render(
     feature and what uses it (as the command line says it), before any GPU is looked for:
     ``noise_threshold``, motion blur, normal maps on
     shapes other than meshes, textures beyond one storage binding (docs/gpu.md, "What it
-    refuses"); and so do the options it does not take (``checkpoint``, ``resume``,
-    ``window``). ``aux`` and ``denoise`` work as on the CPU (the kernel follows the CPU's
-    first non-specular surface for the auxiliary images). Without an adapter it
+    refuses"); and so does the option it does not take (``window``). ``aux``, ``denoise``,
+    ``checkpoint`` and ``resume`` work as on the CPU (a GPU checkpoint resumes on the GPU,
+    bit for bit). Without an adapter it
     raises :class:`GpuUnavailableError` saying how to get one. ``progress`` is reported after
     each pass (one sample of every pixel), and Ctrl-C stops the GPU render after the pass it
     comes in (:class:`RenderInterrupted`, as below). Any other device is a ``ValueError``.

@@ -139,8 +139,6 @@ def test_scene_features_are_refused_by_name_as_the_cli_says_it(tmp_path):
 
 @pytest.mark.parametrize("option, text", [
     ({"window": (0, 0, 4, 4)}, "window"),
-    ({"checkpoint": "c.ckpt"}, "checkpoint"),
-    ({"resume": "c.ckpt"}, "resume"),
 ])
 def test_options_the_gpu_lacks_are_refused_by_name(option, text):
     scene = glint.load(SCENES / "cornell.toml")
@@ -212,6 +210,21 @@ def test_aux_images_of_a_gpu_render_are_the_cpus(gpu):
         assert np.abs(a - b).mean() <= 1e-4 * max(1.0, np.abs(b).mean()), name
     assert np.abs(g.albedo - g.image).mean() > 0.01
     assert g.stats["device"] == "gpu" and g.stats["spp"] == 3
+
+
+def test_a_gpu_render_resumes_from_its_checkpoint_bit_for_bit(gpu, tmp_path):
+    # As glint render --device gpu --checkpoint / --resume: 2 passes saved, resumed to 5, the
+    # floats of 5 passes at once; the CPU refuses the GPU's checkpoint.
+    scene = glint.load(SCENES / "cornell.toml")
+    args = dict(integrator="path", seed=3, width=40, height=24, progress=False, device="gpu")
+    ckpt = tmp_path / "c.ckpt"
+    glint.render(scene, spp=2, checkpoint=ckpt, **args)
+    assert ckpt.is_file()
+    resumed = glint.render(scene, spp=5, resume=ckpt, **args)
+    straight = glint.render(scene, spp=5, **args)
+    np.testing.assert_array_equal(resumed.view(np.uint32), straight.view(np.uint32))
+    with pytest.raises(Exception, match="device differ"):
+        glint.render(scene, spp=5, resume=ckpt, **dict(args, device="cpu"))
 
 
 def test_the_wavefront_kernel_renders_the_megakernels_floats(gpu):

@@ -1,10 +1,11 @@
 //! The GPU front ends: `glint render --device gpu`, `glint info --devices` and `glint bench
 //! gpu`. The renderer is glint-gpu's (docs/gpu.md); this module parses, reports and writes.
 
-use crate::render_cmd::{load, write_outputs, RenderArgs, Target};
+use crate::render_cmd::{load, RenderArgs};
 use clap::{Args, ValueEnum};
 use glint_core::film::Film;
 use glint_core::render::{render, RenderSettings, RenderStats};
+use glint_io::render_settings::{render_checkpointed, Checkpoints, Hooks, Outcome};
 use glint_io::scene_file::SceneFile;
 use serde_json::json;
 use std::path::PathBuf;
@@ -62,68 +63,35 @@ impl BenchKernels {
     }
 }
 
-/// The flags of `glint render` the GPU path does not take, refused by name rather than ignored.
-pub(crate) fn refuse_cpu_only_flags(args: &RenderArgs) -> Result<(), String> {
-    let flags = [
-        ("--checkpoint", args.checkpoint.is_some()),
-        ("--resume", args.resume.is_some()),
-        ("--frames", args.frames.is_some()),
-    ];
-    match flags.iter().find(|(_, on)| *on) {
-        Some((flag, _)) => Err(glint_gpu::option_refusal("--device gpu", flag, "--device cpu")),
-        None => Ok(()),
-    }
-}
-
-/// `glint render --device gpu`: renders `sf` (overrides applied) on the default adapter and
-/// writes the image to `target` as the CPU's render does (denoised when asked; with --aux the
-/// auxiliary images too).
-pub(crate) fn render_scene(args: &RenderArgs, sf: &SceneFile, target: &Target) -> Result<(), String> {
-    // The refusals come before the adapter and the progress bar (glint_gpu::render_checked).
-    glint_gpu::check(&sf.scene, &sf.render).map_err(|e| e.to_string())?;
-    let (w, h) = (sf.camera.width as u64, sf.camera.height as u64);
-    let progress = crate::progress::RenderProgress::with_label(sf.render.spp as u64 * w * h, args.quiet, "");
-    let start = Instant::now();
-    let kernel = args.gpu_kernel.unwrap_or_default().kernel();
+/// `glint render --device gpu`'s render: [`glint_gpu::render_checked_with`] on the default
+/// adapter, under the same checkpoints, previews, progress and Ctrl-C as a CPU render
+/// ([`render_checkpointed`]: `fingerprint` is the GPU's, glint_gpu::checkpoint_fingerprint).
+/// Returns the outcome and where it ran, for the summary line.
+pub(crate) fn render_on_gpu(
+    args: &RenderArgs,
+    sf: &SceneFile,
+    fingerprint: u64,
+    ckpt: &Checkpoints,
+    hooks: &Hooks,
+) -> Result<(Outcome, String), String> {
     let options = glint_gpu::GpuOptions {
-        kernel,
+        kernel: args.gpu_kernel.unwrap_or_default().kernel(),
         wave_paths: None,
     };
-    let (acc, stats, adapter) = glint_gpu::render_checked_with(
-        &sf.scene,
-        &sf.camera,
-        &sf.render,
-        &options,
-        &|p| progress.update(p),
-        &std::sync::atomic::AtomicBool::new(false),
-    )
-    .map_err(|e| e.to_string())?;
-    progress.finish();
-    let seconds = start.elapsed().as_secs_f64();
-    let film = write_outputs(args, sf, &acc, target)?;
-    let output = target.path;
-    if !args.quiet {
-        eprintln!(
-            "wrote {} ({}x{}, {} spp, {}, GPU: {} [{}], {}) in {seconds:.2} s: {} rays, {:.2} Mrays/s",
-            output.display(),
-            film.width,
-            film.height,
-            stats.passes,
-            sf.render.integrator.name(),
-            adapter.name,
-            adapter.backend,
-            kernel.name(),
-            stats.rays,
-            stats.rays as f64 / seconds.max(1e-9) / 1e6
-        );
-        if stats.non_finite_samples > 0 {
-            eprintln!(
-                "warning: {} samples were NaN or infinite and were dropped",
-                stats.non_finite_samples
-            );
-        }
-    }
-    Ok(())
+    let adapter = std::cell::RefCell::new(None);
+    let (w, h) = (sf.camera.width, sf.camera.height);
+    let out = render_checkpointed(w, h, fingerprint, ckpt, hooks, |acc, control| {
+        let (stats, reason, a) =
+            glint_gpu::render_checked_with(&sf.scene, &sf.camera, &sf.render, &options, acc, control)
+                .map_err(|e| e.to_string())?;
+        *adapter.borrow_mut() = Some(a);
+        Ok((stats, reason))
+    })?;
+    let device = match adapter.into_inner() {
+        Some(a) => format!("GPU: {} [{}], {}", a.name, a.backend, options.kernel.name()),
+        None => "GPU".to_string(),
+    };
+    Ok((out, device))
 }
 
 /// `glint info --devices`: the adapters wgpu finds.

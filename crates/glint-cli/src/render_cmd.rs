@@ -268,27 +268,28 @@ pub fn render_scene(args: &RenderArgs, mut sf: SceneFile, frame: Option<&FrameJo
     if args.gpu_kernel.is_some() && args.device != crate::gpu_cmd::Device::Gpu {
         return Err("--gpu-kernel chooses the GPU's kernel: add --device gpu (or drop --gpu-kernel)".into());
     }
-    if args.device == crate::gpu_cmd::Device::Gpu {
-        crate::gpu_cmd::refuse_cpu_only_flags(args)?;
+    let gpu = args.device == crate::gpu_cmd::Device::Gpu;
+    if gpu {
+        // What the kernel lacks is refused by name before anything else (an adapter too).
+        glint_gpu::check(&sf.scene, &sf.render).map_err(|e| e.to_string())?;
     }
     let denoise = denoise_wanted(args, &sf)?;
-    if args.device == crate::gpu_cmd::Device::Gpu {
-        let target = Target {
-            path: &output,
-            format,
-            tonemap,
-            exposure,
-            denoise,
-        };
-        return crate::gpu_cmd::render_scene(args, &sf, &target);
-    }
-
-    let build_seconds = build_accel(&mut sf, args.overrides.accel);
+    // The GPU builds its own trees (glint-gpu flattens the scene).
+    let build_seconds = if gpu {
+        0.0
+    } else {
+        build_accel(&mut sf, args.overrides.accel)
+    };
     let source = match args.scene.as_deref() {
         Some(p) => SceneSource::File(p),
         None => SceneSource::Showcase,
     };
     let fingerprint = crate::frames::fingerprint_at(fingerprint(source, &sf.camera, &sf.render), &sf);
+    let fingerprint = if gpu {
+        glint_gpu::checkpoint_fingerprint(fingerprint)
+    } else {
+        fingerprint
+    };
     let mut checkpoints = Checkpoints {
         save: args.checkpoint.clone(),
         interval: Duration::from_secs_f32(args.checkpoint_interval.max(0.0)),
@@ -336,7 +337,13 @@ pub fn render_scene(args: &RenderArgs, mut sf: SceneFile, frame: Option<&FrameJo
             )
         }),
     };
-    let out = render_with(&sf.scene, &sf.camera, &sf.render, fingerprint, &checkpoints, &hooks)?;
+    let (out, device) = if gpu {
+        crate::gpu_cmd::render_on_gpu(args, &sf, fingerprint, &checkpoints, &hooks)?
+    } else {
+        let out = render_with(&sf.scene, &sf.camera, &sf.render, fingerprint, &checkpoints, &hooks)?;
+        let built = format!("{} built in {build_seconds:.3} s", sf.scene.accel().name());
+        (out, built)
+    };
     progress.finish();
     if out.reason == StopReason::Cancelled && frame.is_some() {
         return Err(format!(
@@ -353,7 +360,7 @@ pub fn render_scene(args: &RenderArgs, mut sf: SceneFile, frame: Option<&FrameJo
     };
     let film = write_outputs(args, &sf, &out.acc, &target)?;
     if !args.quiet {
-        summary(&sf, &out, &output, &film, build_seconds);
+        summary(&sf, &out, &output, &film, &device);
     }
     if out.reason == StopReason::Cancelled {
         return Err("interrupted: the image holds the samples rendered so far".into());
@@ -380,12 +387,12 @@ fn for_format(film: Film, depth: bool, format: ImageFormat) -> Film {
 
 /// Where and how the image goes: the output, its format, for PNG the tone mapping, and
 /// whether it is denoised first.
-pub(crate) struct Target<'a> {
-    pub(crate) path: &'a Path,
-    pub(crate) format: ImageFormat,
-    pub(crate) tonemap: ToneMap,
-    pub(crate) exposure: f32,
-    pub(crate) denoise: bool,
+struct Target<'a> {
+    path: &'a Path,
+    format: ImageFormat,
+    tonemap: ToneMap,
+    exposure: f32,
+    denoise: bool,
 }
 
 impl Target<'_> {
@@ -456,12 +463,7 @@ fn preview_image(sf: &SceneFile, acc: &Accumulator, target: &Target) -> Result<F
 
 /// Writes the image (denoised when asked; with --aux the auxiliary images too); returns the
 /// image's film.
-pub(crate) fn write_outputs(
-    args: &RenderArgs,
-    sf: &SceneFile,
-    acc: &Accumulator,
-    target: &Target,
-) -> Result<Film, String> {
+fn write_outputs(args: &RenderArgs, sf: &SceneFile, acc: &Accumulator, target: &Target) -> Result<Film, String> {
     let film = final_image(args, sf, acc, target)?;
     target.write(target.path, &film)?;
     let output = target.path;
@@ -493,7 +495,8 @@ pub(crate) fn write_outputs(
 }
 
 /// What was written, how long it took, and what went wrong along the way.
-fn summary(sf: &SceneFile, out: &Outcome, output: &Path, film: &Film, build_seconds: f64) {
+/// `device`: where it rendered, e.g. "bvh built in 0.012 s" or "GPU: NAME [vulkan], megakernel".
+fn summary(sf: &SceneFile, out: &Outcome, output: &Path, film: &Film, device: &str) {
     let how = match out.reason {
         StopReason::Finished => "",
         StopReason::TimeLimit => " (time limit reached)",
@@ -502,15 +505,13 @@ fn summary(sf: &SceneFile, out: &Outcome, output: &Path, film: &Film, build_seco
     let pixels = film.width as u64 * film.height as u64;
     let (stats, seconds) = (&out.stats, out.seconds);
     eprintln!(
-        "wrote {}{how} ({}x{}, {:.1} spp mean of {}, {}, {} built in {:.3} s) in {:.2} s: {} rays, {:.2} Mrays/s",
+        "wrote {}{how} ({}x{}, {:.1} spp mean of {}, {}, {device}) in {:.2} s: {} rays, {:.2} Mrays/s",
         output.display(),
         film.width,
         film.height,
         out.acc.total_samples() as f64 / pixels as f64,
         sf.render.spp,
         sf.render.integrator.name(),
-        sf.scene.accel().name(),
-        build_seconds,
         seconds,
         stats.rays,
         stats.rays as f64 / seconds.max(1e-9) / 1e6

@@ -64,21 +64,6 @@ fn the_gpu_refuses_what_it_does_not_implement_by_name() {
         "{}",
         stderr(&o)
     );
-    let o = glint(
-        &[
-            "render",
-            &scene("cornell.toml"),
-            "--device",
-            "gpu",
-            "--integrator",
-            "path",
-            "--checkpoint",
-            "c.ckpt",
-        ],
-        dir.path(),
-    );
-    assert!(!o.status.success());
-    assert!(stderr(&o).contains("--checkpoint"), "{}", stderr(&o));
     // Motion blur is the CPU's: a shutter over a moving scene is refused by name.
     let o = glint(
         &[
@@ -345,4 +330,82 @@ fn aux_images_and_denoising_of_a_gpu_render_are_the_cpus() {
     let noisy = mean_abs_difference(&floats(d, "g.pfm"), &c);
     eprintln!("denoised: GPU vs CPU mean |difference| {diff:.2e}; noisy GPU vs denoised CPU {noisy:.2e}");
     assert!(diff <= 1e-3 && diff < 0.1 * noisy, "denoised: {diff} (noisy {noisy})");
+}
+
+#[test]
+fn a_gpu_render_resumes_from_its_checkpoint_bit_for_bit_and_renders_frames() {
+    // 2 passes with a checkpoint, then resumed to 5: the same EXR, byte for byte, as 5 passes
+    // at once (the sums go back to the GPU as the f32 they were). The CPU refuses the GPU's
+    // checkpoint (another device's sums), saying so.
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let d = dir.path();
+    let run = |spp: &str, extra: &[&str], out: &str| {
+        let mut a = vec![
+            "render",
+            "--integrator",
+            "path",
+            "--width",
+            "40",
+            "--height",
+            "24",
+            "--seed",
+            "3",
+            "--quiet",
+            "--spp",
+            spp,
+            "-o",
+            out,
+        ];
+        let s = scene("cornell.toml");
+        a.insert(1, &s);
+        a.extend_from_slice(extra);
+        glint(&a, d)
+    };
+    let o = run("2", &["--device", "gpu", "--checkpoint", "c.ckpt"], "two.exr");
+    if !o.status.success() && stderr(&o).contains("mesa-vulkan-drivers") {
+        skip::skip("no GPU adapter: glint render --device gpu said how to get one");
+        return;
+    }
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(d.join("c.ckpt").is_file());
+    let o = run("5", &["--device", "gpu", "--resume", "c.ckpt"], "resumed.exr");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run("5", &["--device", "gpu"], "straight.exr");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |n: &str| std::fs::read(d.join(n)).expect("written");
+    assert_eq!(
+        read("resumed.exr"),
+        read("straight.exr"),
+        "a resumed GPU render differs"
+    );
+    assert_ne!(read("two.exr"), read("straight.exr"));
+    let o = run("5", &["--resume", "c.ckpt"], "cpu.exr");
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("device differ"), "{}", stderr(&o));
+    // Frames of an animation, each on the GPU (a frame's checkpoint is how an interrupted
+    // sequence resumes): all written.
+    let o = glint(
+        &[
+            "render",
+            &scene("animated.toml"),
+            "--device",
+            "gpu",
+            "--frames",
+            "0-2",
+            "--spp",
+            "1",
+            "--width",
+            "24",
+            "--height",
+            "16",
+            "--quiet",
+            "-o",
+            "f_##.png",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["f_00.png", "f_01.png", "f_02.png"] {
+        assert!(d.join(f).is_file(), "{f}");
+    }
 }

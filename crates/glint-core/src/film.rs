@@ -193,7 +193,7 @@ impl Accumulator {
         if u64_at(8) != fingerprint {
             return err(
                 "the checkpoint was made for a different render (scene, seed, sampler, filter, integrator, \
-                 depth or size differ): resume with the same settings, or start afresh"
+                 depth, size or device differ): resume with the same settings on the same device, or start afresh"
                     .into(),
             );
         }

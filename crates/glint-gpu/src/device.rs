@@ -5,7 +5,7 @@ use crate::kernel::{BufferKind, Kernel, ACCUM, ENTRY_POINT, KERNEL_WGSL, STATS};
 use crate::{GpuError, GpuKernel, GpuOptions};
 use glint_core::camera::Camera;
 use glint_core::film::{Accumulator, Film};
-use glint_core::render::{Progress, RenderSettings, RenderStats};
+use glint_core::render::{Progress, RenderControl, RenderSettings, RenderStats, StopReason};
 use glint_core::sampling::sampler::SamplerKind;
 use glint_core::scene::Scene;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -137,9 +137,9 @@ impl Gpu {
         scene: &Scene,
         camera: &Camera,
         settings: &RenderSettings,
-        progress: &dyn Fn(Progress),
+        progress: &(dyn Fn(Progress) + Sync),
     ) -> Result<(Film, RenderStats), GpuError> {
-        let (acc, stats) = self.render_inner(scene, camera, settings, &GpuOptions::default(), progress, None, 0)?;
+        let (acc, stats) = self.render_fresh(scene, camera, settings, &GpuOptions::default(), progress, None, 0)?;
         Ok((acc.film(), stats))
     }
 
@@ -153,10 +153,10 @@ impl Gpu {
         camera: &Camera,
         settings: &RenderSettings,
         options: &GpuOptions,
-        progress: &dyn Fn(Progress),
+        progress: &(dyn Fn(Progress) + Sync),
         cancel: Option<&AtomicBool>,
     ) -> Result<(Accumulator, RenderStats), GpuError> {
-        self.render_inner(scene, camera, settings, options, progress, cancel, 0)
+        self.render_fresh(scene, camera, settings, options, progress, cancel, 0)
     }
 
     /// [`Gpu::render`] with a deliberate bug in the kernel (`bug` > 0, see [`crate::bug`]):
@@ -168,10 +168,10 @@ impl Gpu {
         scene: &Scene,
         camera: &Camera,
         settings: &RenderSettings,
-        progress: &dyn Fn(Progress),
+        progress: &(dyn Fn(Progress) + Sync),
         bug: u32,
     ) -> Result<(Film, RenderStats), GpuError> {
-        let (acc, stats) = self.render_inner(scene, camera, settings, &GpuOptions::default(), progress, None, bug)?;
+        let (acc, stats) = self.render_fresh(scene, camera, settings, &GpuOptions::default(), progress, None, bug)?;
         Ok((acc.film(), stats))
     }
 
@@ -185,8 +185,49 @@ impl Gpu {
         options: &GpuOptions,
         bug: u32,
     ) -> Result<(Film, RenderStats), GpuError> {
-        let (acc, stats) = self.render_inner(scene, camera, settings, options, &|_| {}, None, bug)?;
+        let (acc, stats) = self.render_fresh(scene, camera, settings, options, &|_| {}, None, bug)?;
         Ok((acc.film(), stats))
+    }
+
+    /// Continues the render in `acc` as the CPU's `glint_core::render::render_progressive`
+    /// does: from nothing (a fresh accumulator) or from the state of an earlier GPU render of
+    /// the same scene and settings (a checkpoint: every pixel has the same number of samples,
+    /// the passes done), until `settings.spp` passes, the time limit or `control.cancel`;
+    /// `control.checkpoint` sees the state between passes at most that often (each look reads
+    /// the outputs back). A resumed render's image is the uninterrupted one's bit for bit:
+    /// the sums go back to the GPU as the f32 they were.
+    pub fn render_progressive(
+        &self,
+        scene: &Scene,
+        camera: &Camera,
+        settings: &RenderSettings,
+        options: &GpuOptions,
+        acc: &mut Accumulator,
+        control: &RenderControl,
+    ) -> Result<(RenderStats, StopReason), GpuError> {
+        self.render_inner(scene, camera, settings, options, acc, control, 0)
+    }
+
+    /// A fresh render: [`Gpu::render_progressive`] from nothing, the state returned.
+    #[allow(clippy::too_many_arguments)]
+    fn render_fresh(
+        &self,
+        scene: &Scene,
+        camera: &Camera,
+        settings: &RenderSettings,
+        options: &GpuOptions,
+        progress: &(dyn Fn(Progress) + Sync),
+        cancel: Option<&AtomicBool>,
+        bug: u32,
+    ) -> Result<(Accumulator, RenderStats), GpuError> {
+        let mut acc = Accumulator::new(camera.width, camera.height);
+        let control = RenderControl {
+            progress,
+            cancel,
+            checkpoint: None,
+        };
+        let (stats, _) = self.render_inner(scene, camera, settings, options, &mut acc, &control, bug)?;
+        Ok((acc, stats))
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -196,13 +237,17 @@ impl Gpu {
         camera: &Camera,
         settings: &RenderSettings,
         options: &GpuOptions,
-        progress: &dyn Fn(Progress),
-        cancel: Option<&AtomicBool>,
+        acc: &mut Accumulator,
+        control: &RenderControl,
         bug: u32,
-    ) -> Result<(Accumulator, RenderStats), GpuError> {
+    ) -> Result<(RenderStats, StopReason), GpuError> {
         crate::check_options(settings, options)?;
+        let first = resumed_passes(acc, camera)?;
         let mut kernel = Kernel::new(scene, camera, settings)?;
         kernel.set_bug(bug);
+        if first > 0 {
+            kernel.restore(acc)?;
+        }
         self.check_sizes(&kernel)?;
         let wave = match options.kernel {
             GpuKernel::Megakernel => None,
@@ -220,8 +265,10 @@ impl Gpu {
             return Err(GpuError::Kernel(format!("could not set up the scene's buffers: {e}")));
         }
         let start = Instant::now();
+        let mut last_look = Instant::now();
         let pixels = camera.width as u64 * camera.height as u64;
-        let mut passes = 0;
+        let mut passes = first;
+        let cancelled = || control.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
         while passes < settings.spp {
             match &wave_job {
                 None => job.pass(self, mega, passes),
@@ -229,26 +276,39 @@ impl Gpu {
             }
             passes += 1;
             self.wait()?;
-            progress(Progress {
+            (control.progress)(Progress {
                 samples_done: passes as u64 * pixels,
                 samples_total: settings.spp as u64 * pixels,
                 rays: 0,
                 pass: passes - 1,
             });
-            if settings.time_limit.is_some_and(|t| start.elapsed().as_secs_f32() >= t)
-                || cancel.is_some_and(|c| c.load(Ordering::Relaxed))
-            {
+            if settings.time_limit.is_some_and(|t| start.elapsed().as_secs_f32() >= t) || cancelled() {
                 break;
             }
+            if let Some((every, look)) = control.checkpoint {
+                if passes < settings.spp && last_look.elapsed() >= every {
+                    *acc = job.read_back(self, passes)?.0;
+                    look(acc);
+                    last_look = Instant::now();
+                }
+            }
         }
-        let (acc, rays, non_finite) = job.read_back(self, passes)?;
+        let (state, rays, non_finite) = job.read_back(self, passes)?;
+        *acc = state;
         let stats = RenderStats {
             rays,
             non_finite_samples: non_finite,
-            samples: passes as u64 * pixels,
-            passes,
+            samples: (passes - first) as u64 * pixels,
+            passes: passes - first,
         };
-        Ok((acc, stats))
+        let reason = if passes >= settings.spp {
+            StopReason::Finished
+        } else if cancelled() {
+            StopReason::Cancelled
+        } else {
+            StopReason::TimeLimit
+        };
+        Ok((stats, reason))
     }
 
     /// Textures are the CPU's own texels (palettised from 8-bit sources, 4 bytes a texel; else
@@ -513,4 +573,24 @@ pub(crate) fn read_start(gpu: &Gpu, buffer: &wgpu::Buffer, size: u64) -> Result<
     };
     staging.unmap();
     Ok(data)
+}
+
+/// The passes an accumulator to continue from has done: 0 for a fresh one; for a checkpoint
+/// of a GPU render, the samples of every pixel, which must be the same (one per pass) and
+/// the image's size. A CPU render's checkpoint cannot reach here: its fingerprint differs
+/// (`glint_gpu::checkpoint_fingerprint`), but an accumulator from elsewhere is refused too.
+fn resumed_passes(acc: &Accumulator, camera: &Camera) -> Result<u32, GpuError> {
+    if (acc.width, acc.height) != (camera.width, camera.height) {
+        return Err(GpuError::Settings(format!(
+            "the state to continue from is {}x{}, the image {}x{}",
+            acc.width, acc.height, camera.width, camera.height
+        )));
+    }
+    let first = acc.pixels.first().map_or(0, |p| p.samples);
+    if acc.pixels.iter().any(|p| p.samples != first || p.converged) {
+        return Err(GpuError::Settings(
+            "the state to continue from was not made on the GPU (its pixels have different sample counts)".into(),
+        ));
+    }
+    Ok(first)
 }

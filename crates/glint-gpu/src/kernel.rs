@@ -213,6 +213,35 @@ impl Kernel {
         Ok(acc)
     }
 
+    /// Starts the outputs from `acc` (a GPU render's state, [`Kernel::accumulator`]'s
+    /// inverse): its sums back into [`ACCUM`] and [`STATS`] as the f32 they were, the counts
+    /// of rays and dropped samples from zero.
+    pub fn restore(&mut self, acc: &Accumulator) -> Result<(), GpuError> {
+        if acc.pixels.len() != self.width as usize * self.height as usize {
+            return Err(GpuError::Settings(format!(
+                "the state to continue from has {} pixels, the image {}",
+                acc.pixels.len(),
+                self.width as usize * self.height as usize
+            )));
+        }
+        let words = |f: &dyn Fn(&glint_core::film::PixelState) -> Vec<f32>| -> Vec<u8> {
+            acc.pixels.iter().flat_map(f).flat_map(f32::to_le_bytes).collect()
+        };
+        let accum = words(&|p| vec![p.sum[0] as f32, p.sum[1] as f32, p.sum[2] as f32, p.weight as f32]);
+        let stats = words(&|p| {
+            let [a, n] = [p.albedo, p.normal];
+            vec![0.0, 0.0, p.depth, 0.0, a[0], a[1], a[2], 0.0, n[0], n[1], n[2], 0.0]
+        });
+        for b in &mut self.buffers {
+            match b.name {
+                ACCUM => b.bytes = accum.clone(),
+                STATS => b.bytes = stats.clone(),
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
     /// The rays traced and the samples dropped as not finite, from the [`STATS`] output.
     pub fn counts(stats: &[u8]) -> (u64, u64) {
         let u = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64;

@@ -166,7 +166,7 @@ pub fn render(scene: &Scene, camera: &Camera, settings: &RenderSettings) -> Resu
 /// Refuses a choice of kernel the settings cannot use: the wavefront's stages are the path
 /// tracer's; the other integrators run in the megakernel.
 #[cfg(feature = "device")]
-pub(crate) fn check_options(settings: &RenderSettings, options: &GpuOptions) -> Result<(), GpuError> {
+pub fn check_options(settings: &RenderSettings, options: &GpuOptions) -> Result<(), GpuError> {
     match (options.kernel, settings.integrator) {
         (GpuKernel::Wavefront, i) if i != glint_core::integrator::Integrator::Path => {
             Err(GpuError::Unsupported(Unsupported {
@@ -181,8 +181,7 @@ pub(crate) fn check_options(settings: &RenderSettings, options: &GpuOptions) -> 
     }
 }
 
-/// What every front end (`glint render --device gpu`, Python's `glint.render(device="gpu")`)
-/// does: refuses what the kernel lacks before looking for an adapter (so that a refusal reads
+/// Refuses what the kernel lacks before looking for an adapter (so that a refusal reads
 /// the same on a machine without one), then renders on the process's shared device (opened,
 /// and the kernel compiled, on first use). Returns the film, the stats and the adapter.
 #[cfg(feature = "device")]
@@ -190,37 +189,42 @@ pub fn render_checked(
     scene: &Scene,
     camera: &Camera,
     settings: &RenderSettings,
-    progress: &dyn Fn(glint_core::render::Progress),
+    progress: &(dyn Fn(glint_core::render::Progress) + Sync),
 ) -> Result<(Film, RenderStats, AdapterSummary), GpuError> {
-    let (acc, stats, adapter) = render_checked_with(
-        scene,
-        camera,
-        settings,
-        &GpuOptions::default(),
-        progress,
-        &std::sync::atomic::AtomicBool::new(false),
-    )?;
+    let mut acc = glint_core::film::Accumulator::new(camera.width, camera.height);
+    let control = glint_core::render::RenderControl::new(progress);
+    let (stats, _, adapter) = render_checked_with(scene, camera, settings, &GpuOptions::default(), &mut acc, &control)?;
     Ok((acc.film(), stats, adapter))
 }
 
-/// [`render_checked`] with a choice of kernel ([`GpuOptions`]) that stops after the pass
-/// during which `cancel` becomes true: what `glint render --device gpu [--gpu-kernel ...]`
-/// calls, and Python's `glint.render(device="gpu")`, on a worker thread while its own thread
-/// watches for Ctrl-C.
+/// What every front end (`glint render --device gpu [--gpu-kernel ...]`, Python's
+/// `glint.render(device="gpu")`) calls: [`render_checked`] with a choice of kernel
+/// ([`GpuOptions`]), continuing the render in `acc` (fresh, or a GPU checkpoint's state)
+/// under `control` (progress, cancel, checkpoints between passes) as
+/// [`Gpu::render_progressive`] does.
 #[cfg(feature = "device")]
 pub fn render_checked_with(
     scene: &Scene,
     camera: &Camera,
     settings: &RenderSettings,
     options: &GpuOptions,
-    progress: &dyn Fn(glint_core::render::Progress),
-    cancel: &std::sync::atomic::AtomicBool,
-) -> Result<(glint_core::film::Accumulator, RenderStats, AdapterSummary), GpuError> {
+    acc: &mut glint_core::film::Accumulator,
+    control: &glint_core::render::RenderControl,
+) -> Result<(RenderStats, glint_core::render::StopReason, AdapterSummary), GpuError> {
     check(scene, settings)?;
     check_options(settings, options)?;
     let gpu = shared()?;
-    let (acc, stats) = gpu.render_with(scene, camera, settings, options, progress, Some(cancel))?;
-    Ok((acc, stats, gpu.adapter().clone()))
+    let (stats, reason) = gpu.render_progressive(scene, camera, settings, options, acc, control)?;
+    Ok((stats, reason, gpu.adapter().clone()))
+}
+
+/// The fingerprint a GPU render's checkpoints carry, from the CPU's for the same scene and
+/// settings (`glint_io::render_settings::fingerprint`): a different one, so that a CPU render
+/// never resumes a GPU checkpoint nor the other way round (their sums are each device's
+/// own; a resumed render is the uninterrupted one bit for bit only on the device that began
+/// it). Both kernels give the same bits, so they share it.
+pub fn checkpoint_fingerprint(cpu: u64) -> u64 {
+    glint_core::sampling::mix64(cpu ^ 0x6770_755f_636b_7074)
 }
 
 /// The process's device, opened once: opening compiles the kernel, which takes seconds on

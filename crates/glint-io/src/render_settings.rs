@@ -428,6 +428,25 @@ pub fn render_window_with(
             .fold(fingerprint, |h, &c| glint_core::sampling::mix64(h ^ c as u64))
     };
     let (w, h) = (window.width(), window.height());
+    render_checkpointed(w, h, fingerprint, ckpt, hooks, |acc, control| {
+        render_window_progressive(scene, camera, settings, window, acc, control).map_err(|e| e.to_string())
+    })
+}
+
+/// The checkpoints and previews of a render of `w` x `h` pixels, whatever renders it: starts
+/// from `ckpt.resume` (which must carry `fingerprint` and the size) or from nothing, lets
+/// `run` continue the render in the state under a control that saves checkpoints to
+/// `ckpt.save` and shows previews between passes, and saves the state when it stops. `run`
+/// is the CPU's renderer ([`render_window_with`]) or the GPU's (`glint_gpu`, whose
+/// checkpoints carry `glint_gpu::checkpoint_fingerprint`).
+pub fn render_checkpointed(
+    w: u32,
+    h: u32,
+    fingerprint: u64,
+    ckpt: &Checkpoints,
+    hooks: &Hooks,
+    run: impl FnOnce(&mut Accumulator, &RenderControl) -> Result<(RenderStats, StopReason), String>,
+) -> Result<Outcome, String> {
     let mut acc = match &ckpt.resume {
         Some(path) => read_checkpoint(path, fingerprint, w, h)?,
         None => Accumulator::new(w, h),
@@ -473,8 +492,7 @@ pub fn render_window_with(
         checkpoint: every.map(|every| (every, &tick as &(dyn Fn(&Accumulator) + Sync))),
     };
     let start = Instant::now();
-    let (stats, reason) =
-        render_window_progressive(scene, camera, settings, window, &mut acc, &control).map_err(|e| e.to_string())?;
+    let (stats, reason) = run(&mut acc, &control)?;
     let seconds = start.elapsed().as_secs_f64();
     save(&acc);
     Ok(Outcome {

@@ -1,20 +1,20 @@
-//! `glint.render(..., device="gpu")`: the render goes through glint-gpu's `render_checked`
-//! (its cancellable form, so that Ctrl-C stops it between passes),
-//! the function `glint render --device gpu` calls, with the camera and settings from the same
+//! `glint.render(..., device="gpu")`: the render goes through glint-gpu's
+//! `render_checked_with` (cancellable, so that Ctrl-C stops it between passes, and
+//! checkpointed as on the CPU), the function `glint render --device gpu` calls, with the camera and settings from the same
 //! shared settings layer as on the CPU. What the GPU path does not take is refused by name,
 //! with the wording the command line uses (`glint_gpu::option_refusal`, and glint-gpu's own
 //! refusals of scene features).
 
 use glint_core::camera::Camera;
-use glint_core::render::{Progress, RenderSettings, StopReason};
+use glint_core::render::{Progress, RenderSettings};
 use glint_core::scene::Scene;
 use glint_gpu::GpuError;
-use glint_io::render_settings::Outcome;
+use glint_io::render_settings::{render_checkpointed, Checkpoints, Hooks};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::time::Instant;
+use std::sync::Mutex;
 
 pyo3::create_exception!(
     glint,
@@ -99,10 +99,12 @@ fn error(e: GpuError) -> PyErr {
 /// Renders on the GPU on a worker thread, the GIL released, while this thread reports
 /// progress after each pass and checks for Ctrl-C (`render::supervise`, as on the CPU): a
 /// signal stops the render after the pass it came in, and is returned with the partial render
-/// (reason "cancelled"), which `glint.render` raises as `RenderInterrupted`. The result is
-/// the CPU's (`render::result`: the image, denoised when `denoise`, the auxiliary images with
-/// `aux`, reason, spp, spp_mean, rays, non_finite_samples, seconds), plus the device, the
-/// kernel and the adapter's name.
+/// (reason "cancelled"), which `glint.render` raises as `RenderInterrupted`. Checkpoints as
+/// on the CPU (glint-io's `render_checkpointed`; `fp` is the GPU's fingerprint,
+/// `glint_gpu::checkpoint_fingerprint`). The result is the CPU's (`render::result`: the image,
+/// denoised when `denoise`, the auxiliary images with `aux`, reason, spp, spp_mean, rays,
+/// non_finite_samples, seconds), plus the device, the kernel and the adapter's name; and the
+/// checkpoint warnings.
 #[allow(clippy::too_many_arguments)]
 pub fn render<'py>(
     py: Python<'py>,
@@ -113,37 +115,39 @@ pub fn render<'py>(
     progress: Option<PyObject>,
     aux: bool,
     denoise: bool,
-) -> PyResult<(Bound<'py, PyDict>, Option<PyErr>)> {
-    let start = Instant::now();
+    fp: u64,
+    ckpt: &Checkpoints,
+) -> PyResult<(Bound<'py, PyDict>, Vec<String>, Option<PyErr>)> {
+    // The refusals and the adapter first, each with its own exception.
+    glint_gpu::check(scene, settings).map_err(error)?;
+    glint_gpu::check_options(settings, options).map_err(error)?;
+    let adapter = glint_gpu::shared().map_err(error)?.adapter().clone();
     let done = AtomicU64::new(0);
     let cancel = AtomicBool::new(false);
+    let warnings = Mutex::new(Vec::new());
     let total = settings.spp as u64 * camera.width as u64 * camera.height as u64;
+    let hooks = Hooks {
+        progress: &|p: Progress| {
+            done.fetch_max(p.samples_done, Ordering::Relaxed);
+        },
+        cancel: Some(&cancel),
+        warn: &|w| warnings.lock().map(|mut v| v.push(w)).unwrap_or(()),
+        preview: None,
+    };
     let (result, callback_error, interrupt) =
         crate::render::supervise(py, progress.as_ref(), total, &done, &cancel, || {
-            let progress = |p: Progress| {
-                done.fetch_max(p.samples_done, Ordering::Relaxed);
-            };
-            glint_gpu::render_checked_with(scene, camera, settings, options, &progress, &cancel)
+            render_checkpointed(camera.width, camera.height, fp, ckpt, &hooks, |acc, control| {
+                glint_gpu::render_checked_with(scene, camera, settings, options, acc, control)
+                    .map(|(stats, reason, _)| (stats, reason))
+                    .map_err(|e| e.to_string())
+            })
         });
-    let (acc, stats, adapter) = result
+    let out = result
         .map_err(|_| PyRuntimeError::new_err("the GPU render thread panicked"))?
-        .map_err(error)?;
+        .map_err(PyRuntimeError::new_err)?;
     if let Some(e) = callback_error {
         return Err(e);
     }
-    let reason = if stats.passes >= settings.spp {
-        StopReason::Finished
-    } else if cancel.load(Ordering::Relaxed) {
-        StopReason::Cancelled
-    } else {
-        StopReason::TimeLimit
-    };
-    let out = Outcome {
-        acc,
-        stats,
-        reason,
-        seconds: start.elapsed().as_secs_f64(),
-    };
     let denoised = if denoise {
         Some(crate::denoise::render(py, &out.acc, settings.integrator)?)
     } else {
@@ -153,7 +157,8 @@ pub fn render<'py>(
     d.set_item("device", "gpu")?;
     d.set_item("gpu_kernel", options.kernel.name())?;
     d.set_item("adapter", format!("{} ({})", adapter.name, adapter.backend))?;
-    Ok((d, interrupt))
+    let warnings = warnings.into_inner().unwrap_or_default();
+    Ok((d, warnings, interrupt))
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

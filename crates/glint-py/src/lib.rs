@@ -1321,11 +1321,7 @@ impl PyScene {
         let denoise = denoise::choice(denoise, scene_denoise, window.is_some())?;
         if device == gpu::Device::Gpu {
             // By name, before anything else is looked for (the denoiser, an adapter).
-            gpu::refuse_options(&[
-                ("checkpoint", checkpoint.is_some()),
-                ("resume", resume.is_some()),
-                ("window", window.is_some()),
-            ])?;
+            gpu::refuse_options(&[("window", window.is_some())])?;
         }
         if denoise {
             denoise::check_available()?;
@@ -1333,14 +1329,6 @@ impl PyScene {
         let camera =
             camera.ok_or_else(|| PyValueError::new_err("the scene has no camera: call scene.set_camera(...) first"))?;
         let (camera, settings) = render::apply(&render::overrides(settings)?, camera, base)?;
-        if device == gpu::Device::Gpu {
-            let scene = match at {
-                Some(sf) => Arc::new(sf.scene),
-                None => PyScene::shared(slf)?,
-            };
-            let (out, interrupt) = gpu::render(py, &scene, &camera, &settings, &gpu_options, progress, aux, denoise)?;
-            return Ok((out, Vec::new(), interrupt.map(|e| e.into_value(py).into_any())));
-        }
         if !(checkpoint_interval.is_finite() && checkpoint_interval >= 0.0) {
             return Err(PyValueError::new_err(
                 "checkpoint_interval must be a number of seconds >= 0",
@@ -1367,6 +1355,22 @@ impl PyScene {
             animation.as_ref(),
             scene.motion.as_deref(),
         );
+        if device == gpu::Device::Gpu {
+            let fp = glint_gpu::checkpoint_fingerprint(fp);
+            let (out, warnings, interrupt) = gpu::render(
+                py,
+                &scene,
+                &camera,
+                &settings,
+                &gpu_options,
+                progress,
+                aux,
+                denoise,
+                fp,
+                &ckpt,
+            )?;
+            return Ok((out, warnings, interrupt.map(|e| e.into_value(py).into_any())));
+        }
         let (out, warnings, interrupt) = render::run(py, &scene, &camera, &settings, fp, &ckpt, progress, window)?;
         let denoised = if denoise {
             Some(denoise::render(py, &out.acc, settings.integrator)?)
