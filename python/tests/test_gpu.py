@@ -119,11 +119,11 @@ def cli_error(*args):
 
 def test_scene_features_are_refused_by_name_as_the_cli_says_it(tmp_path):
     # No adapter needed: glint-gpu refuses before it looks for one.
-    showcase = SCENES / "showcase.toml"
+    animated = SCENES / "animated.toml"
     with pytest.raises(glint.GpuUnsupportedError) as e:
-        glint.render(glint.load(showcase), device="gpu", noise_threshold=0.01, progress=False)
-    assert "adaptive sampling" in str(e.value) and "used by the render settings" in str(e.value)
-    assert str(e.value) in cli_error(showcase, "--device", "gpu", "--noise-threshold", "0.01")
+        glint.render(glint.load(animated), device="gpu", shutter=(0, 0.1), progress=False)
+    assert "motion blur" in str(e.value)
+    assert str(e.value) in cli_error(animated, "--device", "gpu", "--shutter", "0,0.1")
     # materials.toml with a normal map on its metal-rough sphere: the kernel maps normals on
     # triangle meshes only.
     normal_map = (SCENES / "assets" / "esplanade-64x32.pfm").resolve().as_posix()

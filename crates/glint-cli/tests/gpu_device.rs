@@ -31,20 +31,6 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn the_gpu_refuses_what_it_does_not_implement_by_name() {
     let dir = tempfile::tempdir().expect("a temporary folder");
-    // Adaptive sampling is the CPU's.
-    let o = glint(
-        &[
-            "render",
-            &scene("showcase.toml"),
-            "--device",
-            "gpu",
-            "--noise-threshold",
-            "0.01",
-        ],
-        dir.path(),
-    );
-    assert!(!o.status.success());
-    assert!(stderr(&o).contains("adaptive sampling"), "{}", stderr(&o));
     // The wavefront's stages are the path tracer's: the showcase's Whitted integrator runs in
     // the megakernel only.
     let o = glint(
@@ -382,6 +368,23 @@ fn a_gpu_render_resumes_from_its_checkpoint_bit_for_bit_and_renders_frames() {
     let o = run("5", &["--resume", "c.ckpt"], "cpu.exr");
     assert!(!o.status.success());
     assert!(stderr(&o).contains("device differ"), "{}", stderr(&o));
+    // With adaptive sampling: pixels stopped before the checkpoint stay stopped.
+    let adaptive = ["--device", "gpu", "--noise-threshold", "0.05", "--min-spp", "4"];
+    let o = run("16", &[&adaptive[..], &["--checkpoint", "a.ckpt"]].concat(), "a16.exr");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(
+        "48",
+        &[&adaptive[..], &["--resume", "a.ckpt"]].concat(),
+        "a-resumed.exr",
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run("48", &adaptive, "a-straight.exr");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        read("a-resumed.exr"),
+        read("a-straight.exr"),
+        "a resumed adaptive GPU render differs"
+    );
     // Frames of an animation, each on the GPU (a frame's checkpoint is how an interrupted
     // sequence resumes): all written.
     let o = glint(

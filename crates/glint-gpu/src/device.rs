@@ -285,23 +285,32 @@ impl Gpu {
             if settings.time_limit.is_some_and(|t| start.elapsed().as_secs_f32() >= t) || cancelled() {
                 break;
             }
+            // Adaptive sampling: every pixel may have converged at the end of a round.
+            if settings.noise_threshold.is_some()
+                && passes < settings.spp
+                && glint_core::render::round_end(passes - 1, settings.spp) == passes
+                && job.read_back(self)?.0.pixels.iter().all(|p| p.converged)
+            {
+                break;
+            }
             if let Some((every, look)) = control.checkpoint {
                 if passes < settings.spp && last_look.elapsed() >= every {
-                    *acc = job.read_back(self, passes)?.0;
+                    *acc = job.read_back(self)?.0;
                     look(acc);
                     last_look = Instant::now();
                 }
             }
         }
-        let (state, rays, non_finite) = job.read_back(self, passes)?;
+        let (state, rays, non_finite) = job.read_back(self)?;
+        let taken = state.total_samples() - acc.total_samples();
         *acc = state;
         let stats = RenderStats {
             rays,
             non_finite_samples: non_finite,
-            samples: (passes - first) as u64 * pixels,
+            samples: taken,
             passes: passes - first,
         };
-        let reason = if passes >= settings.spp {
+        let reason = if passes >= settings.spp || acc.pixels.iter().all(|p| p.converged) {
             StopReason::Finished
         } else if cancelled() {
             StopReason::Cancelled
@@ -527,13 +536,11 @@ impl Job {
         gpu.queue.submit([enc.finish()]);
     }
 
-    /// The film (the mean of each pixel's finite samples), the rays traced and the samples
-    /// dropped as not finite.
-    fn read_back(&self, gpu: &Gpu, passes: u32) -> Result<(Accumulator, u64, u64), GpuError> {
+    /// The state so far ([`Kernel::accumulator`]), the rays traced and the samples dropped
+    /// as not finite.
+    fn read_back(&self, gpu: &Gpu) -> Result<(Accumulator, u64, u64), GpuError> {
         let stats = read(gpu, self.named(STATS)?)?;
-        let acc = self
-            .kernel
-            .accumulator(&read(gpu, self.named(ACCUM)?)?, &stats, passes)?;
+        let acc = self.kernel.accumulator(&read(gpu, self.named(ACCUM)?)?, &stats)?;
         let (rays, non_finite) = Kernel::counts(&stats);
         Ok((acc, rays, non_finite))
     }
@@ -576,9 +583,10 @@ pub(crate) fn read_start(gpu: &Gpu, buffer: &wgpu::Buffer, size: u64) -> Result<
 }
 
 /// The passes an accumulator to continue from has done: 0 for a fresh one; for a checkpoint
-/// of a GPU render, the samples of every pixel, which must be the same (one per pass) and
-/// the image's size. A CPU render's checkpoint cannot reach here: its fingerprint differs
-/// (`glint_gpu::checkpoint_fingerprint`), but an accumulator from elsewhere is refused too.
+/// of a GPU render, the samples of every pixel still sampling, which must be the same (one
+/// per pass; pixels adaptive sampling stopped have at most as many), and the image's size.
+/// A CPU render's checkpoint cannot reach here (its fingerprint differs:
+/// `glint_gpu::checkpoint_fingerprint`), but an accumulator from elsewhere is refused too.
 fn resumed_passes(acc: &Accumulator, camera: &Camera) -> Result<u32, GpuError> {
     if (acc.width, acc.height) != (camera.width, camera.height) {
         return Err(GpuError::Settings(format!(
@@ -586,8 +594,14 @@ fn resumed_passes(acc: &Accumulator, camera: &Camera) -> Result<u32, GpuError> {
             acc.width, acc.height, camera.width, camera.height
         )));
     }
-    let first = acc.pixels.first().map_or(0, |p| p.samples);
-    if acc.pixels.iter().any(|p| p.samples != first || p.converged) {
+    let first = acc.pixels.iter().map(|p| p.samples).max().unwrap_or(0);
+    if acc.pixels.iter().any(|p| {
+        if p.converged {
+            p.samples > first
+        } else {
+            p.samples != first
+        }
+    }) {
         return Err(GpuError::Settings(
             "the state to continue from was not made on the GPU (its pixels have different sample counts)".into(),
         ));

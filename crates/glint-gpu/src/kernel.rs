@@ -36,12 +36,13 @@ pub const WORKGROUP_SIZE: [u32; 2] = [8, 8];
 pub const ACCUM: &str = "accum";
 /// The storage buffer of the variable-size tables and textures.
 pub const DATA: &str = "data";
-/// The output of per-pixel counts and auxiliary sums (`PixelStats` in path.wgsl): rays
-/// traced and samples dropped as not finite (two u32), then the sums over the finite samples
-/// of the auxiliary depth, albedo and normal (f32; see [`Kernel::accumulator`]).
+/// The output of per-pixel counts and sums (`PixelStats` in path.wgsl): rays traced, samples
+/// dropped as not finite, the sums over the finite samples of the auxiliary depth, albedo
+/// and normal and of the luminance and its square, the samples taken, and whether adaptive
+/// sampling stopped the pixel (see [`Kernel::accumulator`]).
 pub const STATS: &str = "stats";
 /// Bytes per pixel of [`STATS`].
-pub const STATS_BYTES: usize = 48;
+pub const STATS_BYTES: usize = 64;
 
 /// How the kernel declares a buffer, and so how a host creates it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -214,8 +215,8 @@ impl Kernel {
     }
 
     /// Starts the outputs from `acc` (a GPU render's state, [`Kernel::accumulator`]'s
-    /// inverse): its sums back into [`ACCUM`] and [`STATS`] as the f32 they were, the counts
-    /// of rays and dropped samples from zero.
+    /// inverse): its sums back into [`ACCUM`] and [`STATS`] as the f32 they were, its sample
+    /// counts and converged pixels, the counts of rays and dropped samples from zero.
     pub fn restore(&mut self, acc: &Accumulator) -> Result<(), GpuError> {
         if acc.pixels.len() != self.width as usize * self.height as usize {
             return Err(GpuError::Settings(format!(
@@ -224,13 +225,24 @@ impl Kernel {
                 self.width as usize * self.height as usize
             )));
         }
-        let words = |f: &dyn Fn(&glint_core::film::PixelState) -> Vec<f32>| -> Vec<u8> {
-            acc.pixels.iter().flat_map(f).flat_map(f32::to_le_bytes).collect()
+        let words = |f: &dyn Fn(&glint_core::film::PixelState) -> Vec<u32>| -> Vec<u8> {
+            acc.pixels.iter().flat_map(f).flat_map(u32::to_le_bytes).collect()
         };
-        let accum = words(&|p| vec![p.sum[0] as f32, p.sum[1] as f32, p.sum[2] as f32, p.weight as f32]);
+        let b = |v: f32| v.to_bits();
+        let accum = words(&|p| {
+            vec![
+                b(p.sum[0] as f32),
+                b(p.sum[1] as f32),
+                b(p.sum[2] as f32),
+                b(p.weight as f32),
+            ]
+        });
         let stats = words(&|p| {
             let [a, n] = [p.albedo, p.normal];
-            vec![0.0, 0.0, p.depth, 0.0, a[0], a[1], a[2], 0.0, n[0], n[1], n[2], 0.0]
+            let (ls, lq) = (b(p.lum_sum as f32), b(p.lum_sq as f32));
+            let head = [0, 0, b(p.depth), p.samples, b(a[0]), b(a[1]), b(a[2]), ls];
+            let tail = [b(n[0]), b(n[1]), b(n[2]), lq, p.converged as u32, 0, 0, 0];
+            head.into_iter().chain(tail).collect()
         });
         for b in &mut self.buffers {
             match b.name {
@@ -250,13 +262,13 @@ impl Kernel {
             .fold((0, 0), |(r, n), c| (r + u(&c[..4]), n + u(&c[4..8])))
     }
 
-    /// What the CPU's renderer gathers, from the [`ACCUM`] and [`STATS`] outputs after
-    /// `passes` passes (one sample of every pixel each): per pixel the sums of weighted
-    /// radiance and of the weights, the samples taken (the dropped non-finite ones too, as
-    /// the CPU counts them) and the auxiliary images' sums, so that the front ends write the
-    /// auxiliary images and denoise a GPU render as they do a CPU one. The luminance sums
-    /// of adaptive sampling are not gathered (the kernel does not sample adaptively).
-    pub fn accumulator(&self, accum: &[u8], stats: &[u8], passes: u32) -> Result<Accumulator, GpuError> {
+    /// What the CPU's renderer gathers ([`Accumulator`]), from the [`ACCUM`] and [`STATS`]
+    /// outputs: per pixel the sums of weighted radiance and of the weights, of the luminance
+    /// and its square, the samples taken (the dropped non-finite ones too, as the CPU counts
+    /// them), whether adaptive sampling stopped it, and the auxiliary images' sums; so that
+    /// the front ends write the auxiliary images, denoise and checkpoint a GPU render as
+    /// they do a CPU one.
+    pub fn accumulator(&self, accum: &[u8], stats: &[u8]) -> Result<Accumulator, GpuError> {
         let mut acc = self.sums(accum)?;
         if stats.len() < acc.pixels.len() * STATS_BYTES {
             return Err(GpuError::Kernel(format!(
@@ -266,11 +278,15 @@ impl Kernel {
                 acc.pixels.len() * STATS_BYTES
             )));
         }
+        let int = |b: &[u8], i: usize| u32::from_le_bytes([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]]);
         for (p, s) in acc.pixels.iter_mut().zip(stats.chunks_exact(STATS_BYTES)) {
-            p.samples = passes;
             p.depth = word(s, 2);
+            p.samples = int(s, 3);
             p.albedo = [word(s, 4), word(s, 5), word(s, 6)];
+            p.lum_sum = word(s, 7) as f64;
             p.normal = [word(s, 8), word(s, 9), word(s, 10)];
+            p.lum_sq = word(s, 11) as f64;
+            p.converged = int(s, 12) != 0;
         }
         Ok(acc)
     }
@@ -363,8 +379,12 @@ pub(crate) fn check_settings(s: &RenderSettings) -> Result<(), GpuError> {
     s.filter
         .validate()
         .map_err(|e| GpuError::Settings(format!("the {} pixel filter: {e}", s.filter.name())))?;
-    if s.noise_threshold.is_some() {
-        return refuse("adaptive sampling (--noise-threshold)");
+    if let Some(t) = s.noise_threshold {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(GpuError::Settings(format!(
+                "the noise threshold must be a number > 0, not {t}"
+            )));
+        }
     }
     Ok(())
 }
@@ -446,6 +466,7 @@ struct Params {
     sun_l: [f32; 4],
     mode: [u32; 4],
     ambient: [f32; 4],
+    adaptive: [f32; 4],
 }
 
 impl Params {
@@ -490,6 +511,12 @@ impl Params {
             sun_l: flat.sky.sun_l,
             mode: [integrator_code(settings.integrator), settings.trace.light_samples, 0, 0],
             ambient: v4(flat.ambient, 0.0),
+            adaptive: [
+                settings.noise_threshold.unwrap_or(0.0).max(0.0),
+                settings.min_spp as f32,
+                settings.spp as f32,
+                0.0,
+            ],
         }
     }
 }
@@ -593,8 +620,21 @@ mod tests {
             noise_threshold: Some(0.01),
             ..path()
         };
-        let e = check_settings(&adaptive).unwrap_err().to_string();
-        assert!(e.contains("adaptive sampling"), "{e}");
+        assert!(check_settings(&adaptive).is_ok());
+        for bad in [0.0, -1.0, f32::NAN] {
+            let s = RenderSettings {
+                noise_threshold: Some(bad),
+                ..path()
+            };
+            assert!(matches!(check_settings(&s), Err(GpuError::Settings(_))), "{bad}");
+        }
+        let deep = RenderSettings {
+            integrator: Integrator::Whitted,
+            ..path()
+        };
+        let mut deep = deep;
+        deep.trace.max_depth = WHITTED_MAX_DEPTH + 1;
+        assert!(check_settings(&deep).unwrap_err().to_string().contains("deeper than"));
         let zero = RenderSettings { spp: 0, ..path() };
         assert!(matches!(check_settings(&zero), Err(GpuError::Settings(_))));
     }
@@ -645,38 +685,46 @@ mod tests {
         assert_eq!(film.pixels[1], [1.0, 2.0, 3.0]);
         assert_eq!(film.pixels[0], [0.0; 3]);
         assert!(k.film(&accum[..20]).is_err());
-        // PixelStats: rays, non-finite, depth sum, pad, albedo sums (vec4), normal sums (vec4).
-        let pixel = |rays: u32, bad: u32, depth: f32, albedo: [f32; 3], normal: [f32; 3]| {
-            let mut w = vec![rays, bad, depth.to_bits(), 0];
-            w.extend(
-                albedo
-                    .iter()
-                    .chain(&[0.0])
-                    .chain(&normal)
-                    .chain(&[0.0])
-                    .map(|v| v.to_bits()),
-            );
+        // PixelStats: rays, non-finite, depth sum, samples; albedo sums and the luminance sum;
+        // normal sums and the squares' sum; converged, three pads.
+        let pixel = |rays: u32, samples: u32, depth: f32, albedo: [f32; 4], normal: [f32; 4], converged: u32| {
+            let mut w = vec![rays, samples / 3, depth.to_bits(), samples];
+            w.extend(albedo.iter().chain(&normal).map(|v| v.to_bits()));
+            w.extend([converged, 0, 0, 0]);
             w
         };
-        let mut words = pixel(3, 1, 0.0, [0.0; 3], [0.0; 3]);
-        words.extend(pixel(4, 0, 5.0, [0.5, 0.25, 1.0], [0.0, -2.0, 0.5]));
-        words.extend((2..6).flat_map(|_| pixel(0, 0, 0.0, [0.0; 3], [0.0; 3])));
+        let mut words = pixel(3, 3, 0.0, [0.0; 4], [0.0; 4], 0);
+        words.extend(pixel(4, 2, 5.0, [0.5, 0.25, 1.0, 3.0], [0.0, -2.0, 0.5, 5.0], 1));
+        words.extend((2..6).flat_map(|_| pixel(0, 0, 0.0, [0.0; 4], [0.0; 4], 0)));
         let stats: Vec<u8> = words.iter().flat_map(|v| v.to_le_bytes()).collect();
         assert_eq!(stats.len(), 6 * STATS_BYTES);
         assert_eq!(k.buffer(STATS).map(|b| b.bytes.len()), Some(6 * STATS_BYTES));
         assert_eq!(Kernel::counts(&stats), (7, 1));
-        // The accumulator: the film's sums, the passes as every pixel's samples, the aux sums
-        // (whose means the aux images are).
-        let acc = k.accumulator(&accum, &stats, 2).unwrap();
+        // The accumulator: the film's sums, each pixel's samples and convergence, the
+        // luminance sums, the aux sums (whose means the aux images are).
+        let acc = k.accumulator(&accum, &stats).unwrap();
         assert_eq!(acc.film(), film);
         let p = acc.pixels[1];
-        assert_eq!((p.sum, p.weight, p.samples), ([2.0, 4.0, 6.0], 2.0, 2));
+        assert_eq!(
+            (p.sum, p.weight, p.samples, p.converged),
+            ([2.0, 4.0, 6.0], 2.0, 2, true)
+        );
+        assert_eq!((p.lum_sum, p.lum_sq), (3.0, 5.0));
         assert_eq!((p.depth, p.albedo, p.normal), (5.0, [0.5, 0.25, 1.0], [0.0, -2.0, 0.5]));
+        assert_eq!((acc.pixels[0].samples, acc.pixels[0].converged), (3, false));
         let (albedo, normal, depth) = acc.aux_films();
         assert_eq!(
             (albedo.pixels[1], normal.pixels[1], depth.pixels[1]),
             ([0.25, 0.125, 0.5], [0.0, -1.0, 0.25], [2.5; 3])
         );
-        assert!(k.accumulator(&accum, &stats[..STATS_BYTES], 2).is_err());
+        assert!(k.accumulator(&accum, &stats[..STATS_BYTES]).is_err());
+        // restore is accumulator's inverse (but for the counts of rays and dropped samples).
+        let mut k2 = Kernel::new(&Scene::new(), &cam, &path()).unwrap();
+        k2.restore(&acc).unwrap();
+        let back = k2
+            .accumulator(&k2.buffer(ACCUM).unwrap().bytes, &k2.buffer(STATS).unwrap().bytes)
+            .unwrap();
+        assert_eq!(back, acc);
+        assert_eq!(Kernel::counts(&k2.buffer(STATS).unwrap().bytes), (0, 0));
     }
 }

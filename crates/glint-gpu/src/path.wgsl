@@ -33,6 +33,7 @@ struct Params {
     mode: vec4<u32>,   // the integrator (0 path, 1 whitted, 2 normals, 3 depth); Whitted's
                        // samples per area light
     ambient: vec4<f32>, // Whitted's ambient light (Scene::ambient)
+    adaptive: vec4<f32>, // adaptive sampling: noise threshold (0: off), min spp, spp
 }
 
 // A BVH node, glint-core's binned-SAH tree node for node (bvh.rs): an interior node (count
@@ -127,16 +128,21 @@ struct EmTri {
 @group(0) @binding(6) var<storage, read> lights: array<Light>;
 @group(0) @binding(7) var<storage, read> emtris: array<EmTri>;
 @group(0) @binding(8) var<storage, read_write> accum: array<vec4<f32>>;
-// Per pixel: the counts, and the sums of the auxiliary images (FirstHit: the first
+// Per pixel: the counts, the sums of the auxiliary images (FirstHit: the first
 // non-specular surface's albedo and shading normal, the first hit's distance) over its
-// finite samples, for denoisers (kernel.rs, Kernel::accumulator).
+// finite samples, for denoisers, and adaptive sampling's state (kernel.rs,
+// Kernel::accumulator; film.rs, PixelState).
 struct PixelStats {
     rays: u32,
     non_finite: u32,
     depth: f32,
-    pad: u32,
-    albedo: vec4<f32>,
-    normal: vec4<f32>,
+    samples: u32,      // samples taken (the dropped non-finite ones too)
+    albedo: vec4<f32>, // w: the sum of the samples' luminance
+    normal: vec4<f32>, // w: the sum of its squares
+    converged: u32,    // 1: adaptive sampling stopped the pixel
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
 }
 @group(0) @binding(9) var<storage, read_write> stats: array<PixelStats>;
 // 32-bit words (floats as their bits) of what has no fixed size: the environment map and its
@@ -2154,7 +2160,7 @@ struct Path {
     aux_albedo: vec3<f32>, // the first non-specular surface's albedo x throughput,
     pad1: u32,
     aux_normal: vec3<f32>, // and its shading normal
-    pad2: u32,
+    sampled: u32,      // 0: the pixel had converged (adaptive sampling): no sample to add
 }
 
 // A shadow ray of next-event estimation, and what it adds if unblocked: beta * f.
@@ -2315,7 +2321,7 @@ fn path_start(pixel: u32) -> Path {
     p.aux_albedo = vec3<f32>(0.0);
     p.aux_normal = vec3<f32>(0.0);
     p.pad1 = 0u;
-    p.pad2 = 0u;
+    p.sampled = select(1u, 0u, stats[pixel].converged != 0u);
     sampler_save(&p);
     return p;
 }
@@ -2451,23 +2457,54 @@ fn connect(p: ptr<function, Path>, s: Shadow) {
     }
 }
 
-// Accumulate: the sample's radiance (clamped if asked) into its pixel, and the stats.
+// Accumulate: the sample's radiance (clamped if asked) into its pixel, and the stats; with
+// adaptive sampling, the pixel's noise test at the end of each of the CPU's rounds.
 fn path_finish(p: Path) {
+    if p.sampled == 0u {
+        return;
+    }
     var c = p.l;
     if P.opts.z != 0u && max3(c) > P.fopts.y {
         c = c * (P.fopts.y / max3(c));
     }
     var st = stats[p.pixel];
     st.rays += p.rays;
+    st.samples += 1u;
     if is_finite3(c) && is_finite3(p.aux_normal) && is_finite_f(p.aux_depth) {
         accum[p.pixel] += vec4<f32>(c * p.weight, p.weight);
-        st.albedo += vec4<f32>(p.aux_albedo, 0.0);
-        st.normal += vec4<f32>(p.aux_normal, 0.0);
+        let lum = dot(c, vec3<f32>(0.2126, 0.7152, 0.0722));
+        st.albedo += vec4<f32>(p.aux_albedo, lum);
+        st.normal += vec4<f32>(p.aux_normal, lum * lum);
         st.depth += p.aux_depth;
     } else {
         st.non_finite += 1u;
     }
+    if P.adaptive.x > 0.0 && round_ends(st.samples) && f32(st.samples) >= max(P.adaptive.y, 2.0)
+        && relative_error(st) < P.adaptive.x {
+        st.converged = 1u;
+    }
     stats[p.pixel] = st;
+}
+
+// Whether a pixel with n samples has just ended one of the CPU's rounds (render.rs,
+// round_end: 1, 2, 4, 8, 16, 32, 48, ... and spp), where adaptive sampling tests it.
+fn round_ends(n: u32) -> bool {
+    if f32(n) >= P.adaptive.z {
+        return true;
+    }
+    if n < 16u {
+        return (n & (n - 1u)) == 0u;
+    }
+    return n % 16u == 0u;
+}
+
+// PixelState::relative_error with the floor 1e-3: the standard error of the mean luminance
+// over its magnitude.
+fn relative_error(st: PixelStats) -> f32 {
+    let n = f32(st.samples);
+    let mean = st.albedo.w / n;
+    let v = max((st.normal.w - st.albedo.w * mean) / (n - 1.0), 0.0);
+    return sqrt(v / n) / max(abs(mean), 1e-3);
 }
 
 fn camera_ray(x: f32, y: f32, u_lens: vec2<f32>) -> array<vec3<f32>, 2> {
@@ -2490,7 +2527,7 @@ fn camera_ray(x: f32, y: f32, u_lens: vec2<f32>) -> array<vec3<f32>, 2> {
 // The megakernel: one invocation follows sample P.dims.z of one pixel through every bounce.
 @compute @workgroup_size(8, 8, 1)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if id.x >= P.dims.x || id.y >= P.dims.y {
+    if id.x >= P.dims.x || id.y >= P.dims.y || stats[id.y * P.dims.x + id.x].converged != 0u {
         return;
     }
     var p = path_start(id.y * P.dims.x + id.x);
@@ -2807,7 +2844,7 @@ fn whitted(p: ptr<function, Path>) {
 // scene asks for them (kernel.rs, Kernel::entry_point).
 @compute @workgroup_size(8, 8, 1)
 fn classic(@builtin(global_invocation_id) id: vec3<u32>) {
-    if id.x >= P.dims.x || id.y >= P.dims.y {
+    if id.x >= P.dims.x || id.y >= P.dims.y || stats[id.y * P.dims.x + id.x].converged != 0u {
         return;
     }
     var p = path_start(id.y * P.dims.x + id.x);

@@ -295,12 +295,6 @@ fn agrees_with_the_cpu_path_tracer_within_noise() {
 #[test]
 fn refuses_what_it_does_not_implement_by_name() {
     // No adapter needed: the refusal comes before the device.
-    let adaptive = RenderSettings {
-        noise_threshold: Some(0.01),
-        ..path(1, 0)
-    };
-    let e = glint_gpu::check(&cornell(), &adaptive).expect_err("adaptive sampling is the CPU's");
-    assert!(e.to_string().contains("adaptive sampling"), "{e}");
     // A normal map on a sphere: the kernel has the uv gradient of triangles only.
     let mut scene = cornell();
     let flat = glint_core::image_texture::ImageTexture::new(
@@ -1477,4 +1471,84 @@ fn the_classic_integrators_are_refused_where_the_kernel_lacks_them() {
         e.to_string().contains("whitted integrator in the wavefront kernel"),
         "{e}"
     );
+}
+
+#[test]
+fn adaptive_sampling_stops_the_pixels_the_cpu_stops() {
+    if gpu().is_none() {
+        return;
+    }
+    use glint_gpu::{GpuKernel, GpuOptions};
+    // The kernel tests each pixel's noise where the CPU does (the end of each of its rounds:
+    // 1, 2, 4, 8, 16, 32, 48 samples, ...) by the same relative error, from the CPU's random
+    // numbers: with the same seed the same pixels stop after the same samples (but where f32
+    // sums put a pixel's error on the other side of the threshold), and the image is the
+    // CPU's up to rounding. The wavefront stops the same pixels, bit for bit.
+    let scene = cornell();
+    let cam = cornell_camera(32);
+    let mut s = path(64, 3);
+    s.noise_threshold = Some(0.05);
+    let gpu = gpu().expect("checked");
+    let mut acc = glint_core::film::Accumulator::new(cam.width, cam.height);
+    let progress = |_| {};
+    let control = glint_core::render::RenderControl::new(&progress);
+    let (stats, reason) = gpu
+        .render_progressive(&scene, &cam, &s, &GpuOptions::default(), &mut acc, &control)
+        .expect("renders");
+    assert_eq!(reason, glint_core::render::StopReason::Finished);
+    let mut cpu_scene = scene.clone();
+    cpu_scene.build_accel(glint_core::scene::Accel::default());
+    let mut cpu = glint_core::film::Accumulator::new(cam.width, cam.height);
+    let (cpu_stats, _) =
+        glint_core::render::render_progressive(&cpu_scene, &cam, &s, &mut cpu, &control).expect("renders");
+    let converged = acc.converged_pixels();
+    let differ = acc
+        .pixels
+        .iter()
+        .zip(&cpu.pixels)
+        .filter(|(g, c)| (g.samples, g.converged) != (c.samples, c.converged))
+        .count();
+    eprintln!(
+        "adaptive: {converged} of {} pixels stopped on the GPU, {} on the CPU; {differ} differ; samples {} / {}, rays {} / {}",
+        acc.pixels.len(),
+        cpu.converged_pixels(),
+        acc.total_samples(),
+        cpu.total_samples(),
+        stats.rays,
+        cpu_stats.rays
+    );
+    assert!(
+        converged > acc.pixels.len() / 10 && converged < acc.pixels.len(),
+        "{converged}"
+    );
+    assert!(differ <= acc.pixels.len() / 100, "{differ} pixels stopped elsewhere");
+    let (g, c) = (acc.film(), cpu.film());
+    let mean = g
+        .pixels
+        .iter()
+        .zip(&c.pixels)
+        .map(|(a, b)| (a[0] - b[0]).abs() as f64)
+        .sum::<f64>()
+        / g.pixels.len() as f64;
+    assert!(mean <= 1e-3, "mean |difference| {mean}");
+    let wave = GpuOptions {
+        kernel: GpuKernel::Wavefront,
+        ..GpuOptions::default()
+    };
+    let mut w = glint_core::film::Accumulator::new(cam.width, cam.height);
+    gpu.render_progressive(&scene, &cam, &s, &wave, &mut w, &control)
+        .expect("renders");
+    assert_eq!(w, acc, "the wavefront stopped other pixels or summed otherwise");
+    // A threshold every pixel passes at once: with min_spp 4 every pixel stops at the end of
+    // the round of 4 samples, and so does the render, not after 64 passes.
+    s.noise_threshold = Some(1e6);
+    s.min_spp = 4;
+    let mut all = glint_core::film::Accumulator::new(cam.width, cam.height);
+    let (stats, reason) = gpu
+        .render_progressive(&scene, &cam, &s, &GpuOptions::default(), &mut all, &control)
+        .expect("renders");
+    assert_eq!(reason, glint_core::render::StopReason::Finished);
+    assert_eq!(all.converged_pixels(), all.pixels.len());
+    assert_eq!(stats.passes, 4);
+    assert!(all.pixels.iter().all(|p| p.samples == 4));
 }
