@@ -180,6 +180,17 @@ def test_a_zero_shutter_is_the_instant(animated):
     np.testing.assert_array_equal(bits(a), bits(b))
 
 
+def test_a_shutter_opening_at_the_loaded_time_blurs_the_loaded_scene(animated):
+    # The shutter opens at the time the scene was loaded (0): the scene moving from there,
+    # as glint render --shutter renders it (the loaded scene stays whole for that).
+    a = glint.render(animated, shutter=(0, 0.25), progress=False, **SETTINGS)
+    b = glint.render(animated, shutter=(0, 0.25), progress=False, **SETTINGS)
+    np.testing.assert_array_equal(bits(a), bits(b))
+    still = glint.render(animated, progress=False, **SETTINGS)
+    assert np.isfinite(a).all() and a.mean() > 0.01
+    assert not np.array_equal(bits(a), bits(still))
+
+
 def test_bad_shutters_raise_value_errors(animated):
     for bad in [(1, 0), (0, float("nan")), "ab", (0,), 3]:
         with pytest.raises(ValueError, match="shutter"):

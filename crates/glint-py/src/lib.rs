@@ -529,7 +529,14 @@ impl PyScene {
 
     /// Takes a loaded scene's contents; returns its warnings.
     fn replace(&mut self, mut file: glint_io::scene_file::SceneFile) -> Vec<String> {
-        let scene = std::mem::replace(&mut file.scene, Scene::new());
+        // An animated file is kept whole: glint-io builds it again at other times, and at the
+        // loaded time (a shutter opening then) it is its own scene. Meshes and images are
+        // shared (Arc), so the copy is of the object and material lists only.
+        let scene = if file.animation.is_some() {
+            file.scene.clone()
+        } else {
+            std::mem::replace(&mut file.scene, Scene::new())
+        };
         self.scene = Arc::new(scene);
         self.camera = Some(file.camera);
         // The loaded camera is the first of the file's (glint-io's SceneFile::cameras).
