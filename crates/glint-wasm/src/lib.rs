@@ -215,6 +215,10 @@ impl Renderer {
         integrator: Option<&str>,
     ) -> Result<Renderer, String> {
         let mut sf = glint_io::formats::load_str(source, file_name).map_err(|e| e.to_string())?;
+        if sf.animation.is_some() {
+            // As `glint render` does: the file at its time, blurred over its own shutter.
+            sf = sf.for_render(0.0, None).map_err(|e| e.to_string())?;
+        }
         if let Some(name) = integrator {
             sf.render.integrator =
                 glint_io::render_settings::parse_integrator(name).map_err(|e| format!("integrator: {e}"))?;
@@ -545,15 +549,30 @@ mod tests {
 
     #[test]
     fn the_gpu_layout_is_glint_gpus_and_refusals_say_what_is_missing() {
-        // The showcase's Whitted integrator is refused by name: the page falls back to the
+        // The showcase's Whitted integrator runs in the kernel's `classic` entry point; a
+        // Whitted tree deeper than its stack is refused by name: the page falls back to the
         // WebAssembly renderer and says why.
         let mut whitted = Renderer::new(SHOWCASE_TOML, "showcase.toml", Some(16), Some(9), Some(7)).unwrap();
-        let e = whitted.gpu_kernel().err().expect("refused");
+        assert_eq!(whitted.gpu_kernel().map(|k| k.entry_point()), Ok("classic"));
+        let deep_toml = SHOWCASE_TOML.replace("max_depth = 10", "max_depth = 40");
+        let mut deep = Renderer::new(&deep_toml, "deep.toml", Some(16), Some(9), Some(7)).unwrap();
+        let e = deep.gpu_kernel().err().expect("refused");
         assert!(
-            e.contains("whitted integrator") && e.contains("used by the render settings"),
+            e.contains("whitted integrator deeper than 32 segments") && e.contains("used by the render settings"),
             "{e}"
         );
         assert!(!e.contains("--device"), "no command-line hint on the page: {e}");
+        // An animated file with a shutter is blurred, as `glint render` renders it: on the
+        // CPU (WebAssembly); the kernel refuses motion blur by name.
+        let animated = "[animation]\nfps = 24\n[camera]\neye = [0, 1, 5]\nlook_at = [0, 0.5, 0]\nshutter = [0, 0.25]\n\
+                        [materials.red]\ntype = \"diffuse\"\nalbedo = [0.7, 0.1, 0.1]\n\
+                        [[shapes]]\ntype = \"sphere\"\ncenter = [0, 0.5, 0]\nradius = 0.5\nmaterial = \"red\"\n\
+                        [shapes.animate]\ntimes = [0, 1]\ntranslate = [[-1, 0, 0], [1, 0, 0]]\n\
+                        [[lights]]\ntype = \"point\"\nposition = [2, 4, 3]\nintensity = 30\n";
+        let mut blurred = Renderer::new(&animated, "animated.toml", Some(16), Some(9), Some(7)).unwrap();
+        assert!(blurred.sf.scene.motion.is_some(), "the shutter was ignored");
+        let e = blurred.gpu_kernel().err().expect("refused");
+        assert!(e.contains("motion blur"), "{e}");
         // With the path integrator: the buffers and parameters of glint-gpu's own Kernel for
         // these settings (what `glint render --device gpu` binds), in the list's order.
         let mut r = Renderer::with_integrator(SHOWCASE_TOML, "showcase.toml", Some(16), Some(9), Some(7), Some("path"))
