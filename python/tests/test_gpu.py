@@ -98,6 +98,15 @@ def test_the_same_seed_gives_the_same_image_and_frames_take_the_device(gpu):
     np.testing.assert_array_equal(frame, a)
 
 
+def test_frames_written_to_files_render_on_the_gpu(gpu, tmp_path):
+    # glint.frames(out=...) keeps each frame's checkpoint beside it, which the GPU resumes.
+    scene = glint.load(SCENES / "animated.toml")
+    out = tmp_path / "f_##.exr"
+    written = list(glint.frames(scene, [0, 1], out=out, device="gpu", spp=2, width=24, progress=False))
+    assert [n for n, _ in written] == [0, 1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f_00.exr", "f_01.exr"]
+
+
 @pytest.mark.parametrize("filt", ["box", "mitchell"])
 def test_python_and_the_cli_render_the_same_floats_on_the_gpu(gpu, tmp_path, filt):
     # Mitchell: signed filter weights, from the table the kernel reads, in both front ends.
