@@ -569,7 +569,7 @@ mod tests {
                         [[shapes]]\ntype = \"sphere\"\ncenter = [0, 0.5, 0]\nradius = 0.5\nmaterial = \"red\"\n\
                         [shapes.animate]\ntimes = [0, 1]\ntranslate = [[-1, 0, 0], [1, 0, 0]]\n\
                         [[lights]]\ntype = \"point\"\nposition = [2, 4, 3]\nintensity = 30\n";
-        let mut blurred = Renderer::new(&animated, "animated.toml", Some(16), Some(9), Some(7)).unwrap();
+        let mut blurred = Renderer::new(animated, "animated.toml", Some(16), Some(9), Some(7)).unwrap();
         assert!(blurred.sf.scene.motion.is_some(), "the shutter was ignored");
         let e = blurred.gpu_kernel().err().expect("refused");
         assert!(e.contains("motion blur"), "{e}");
