@@ -411,8 +411,7 @@ def render(
     the paths), the others' equal it up to rounding; the same for a seed, bit for bit, on one
     adapter. What it does not implement raises :class:`GpuUnsupportedError` naming the
     feature and what uses it (as the command line says it), before any GPU is looked for:
-    motion blur, normal maps on
-    shapes other than meshes, textures beyond one storage binding (docs/gpu.md, "What it
+    motion blur, textures beyond one storage binding (docs/gpu.md, "What it
     refuses"); and so does the option it does not take (``window``). ``aux``, ``denoise``,
     ``checkpoint`` and ``resume`` work as on the CPU (a GPU checkpoint resumes on the GPU,
     bit for bit). Without an adapter it

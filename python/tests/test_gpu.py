@@ -133,15 +133,6 @@ def test_scene_features_are_refused_by_name_as_the_cli_says_it(tmp_path):
         glint.render(glint.load(animated), device="gpu", shutter=(0, 0.1), progress=False)
     assert "motion blur" in str(e.value)
     assert str(e.value) in cli_error(animated, "--device", "gpu", "--shutter", "0,0.1")
-    # materials.toml with a normal map on its metal-rough sphere: the kernel maps normals on
-    # triangle meshes only.
-    normal_map = (SCENES / "assets" / "esplanade-64x32.pfm").resolve().as_posix()
-    text = (SCENES / "materials.toml").read_text()
-    mapped = tmp_path / "normal-mapped-sphere.toml"
-    mapped.write_text(text.replace("[materials.pbr]\n", f'[materials.pbr]\nnormal_map = "{normal_map}"\n', 1))
-    with pytest.raises(glint.GpuUnsupportedError, match=r"normal maps .* \(used by object 'metal-rough'\)") as e:
-        glint.render(glint.load(mapped), device="gpu", width=16, progress=False)
-    assert str(e.value) in cli_error(mapped, "--device", "gpu", "--width", "16")
     # A ValueError too, as setting errors are.
     assert isinstance(e.value, ValueError)
 

@@ -953,9 +953,13 @@ mod tests {
             assert_ne!(full.surface.uv, Vec2::ZERO);
             let expected_uv = if textured { full.surface.uv } else { Vec2::ZERO };
             assert_eq!(lean.surface.uv, expected_uv);
+            // The uv gradient (normal maps' frame) comes with the uv.
+            assert_eq!(lean.surface.dpdu == Vec3::ZERO, !textured);
             assert_eq!(
                 SurfaceHit {
                     uv: full.surface.uv,
+                    dpdu: full.surface.dpdu,
+                    dpdv: full.surface.dpdv,
                     ..lean.surface
                 },
                 full.surface

@@ -191,11 +191,7 @@ impl FlatScene {
         let mut bounded = Vec::new();
         let mut unbounded = Vec::new();
         for (i, o) in scene.objects.iter().enumerate() {
-            let normal_mapped = scene
-                .materials
-                .get(o.material as usize)
-                .is_some_and(|m| m.normal_map().is_some());
-            geo.add_object(o, normal_mapped, &mut data)?;
+            geo.add_object(o, &mut data)?;
             // Padded for rounding; a box that is not finite after padding (or before) is
             // tested by every ray, as the CPU's scene tree does.
             let padded = o.shape.bounds().map(|(lo, hi)| {
@@ -462,9 +458,7 @@ struct MeshEntry {
 }
 
 impl Geometry {
-    /// `normal_mapped`: the object's material has a normal map, which needs a uv gradient
-    /// the kernel computes only on meshes.
-    fn add_object(&mut self, o: &Object, normal_mapped: bool, data: &mut Data) -> Result<(), Unsupported> {
+    fn add_object(&mut self, o: &Object, data: &mut Data) -> Result<(), Unsupported> {
         let (shape, m) = unwrap_instance(&o.shape, Affine3A::IDENTITY);
         let who = || format!("object '{}'", o.name);
         let mut g = GpuObject::zeroed();
@@ -473,9 +467,6 @@ impl Geometry {
         g.flags = if o.two_sided { TWO_SIDED } else { 0 };
         g.extent = o.shape.extent();
         set_transforms(&mut g, m);
-        if normal_mapped && !matches!(shape, Shape::Mesh(_)) {
-            return refuse("normal maps on shapes other than triangle meshes", who());
-        }
         match shape {
             Shape::Sphere(s) => {
                 g.kind = SPHERE;
@@ -1035,10 +1026,9 @@ mod tests {
                 }),
             },
         );
+        // Spheres have their uv gradient (Sphere::surface_at), as meshes do: accepted.
         s.add_object("ball", Shape::Sphere(Sphere::new(Vec3::ZERO, 1.0)), m);
-        let e = FlatScene::new(&s).err().expect("refused");
-        assert_eq!(e.user, "object 'ball'");
-        assert!(e.to_string().contains("normal maps"), "{e}");
+        assert!(FlatScene::new(&s).is_ok());
     }
 
     #[test]

@@ -723,12 +723,24 @@ fn local_surface(ob: Object, o: vec3<f32>, d: vec3<f32>, h: PrimHit) -> Surface 
             let q = ob.p0.xyz + n * ob.p0.w;
             let phi = atan2(n.z, n.x) + PI;
             let theta = acos(clamp(n.y, -1.0, 1.0));
-            return plain_surface(q, n, vec2<f32>(phi, theta) * ob.p0.w);
+            var s = plain_surface(q, n, vec2<f32>(phi, theta) * ob.p0.w);
+            // The uv gradient of Sphere::surface_at (zero at the poles).
+            let sin_theta = sqrt(n.x * n.x + n.z * n.z);
+            if sin_theta > 0.0 {
+                s.dpdu = vec3<f32>(-n.z, 0.0, n.x);
+                s.dpdv = vec3<f32>(n.y * n.x / sin_theta, -sin_theta, n.y * n.z / sin_theta);
+            }
+            return s;
         }
         case 1u: {
             let q = ob.p0.xyz + h.b1 * ob.p1.xyz + h.b2 * ob.p2.xyz;
             let n = normalize(cross(ob.p1.xyz, ob.p2.xyz));
-            return plain_surface(q, n, vec2<f32>(h.b1 * length(ob.p1.xyz), h.b2 * length(ob.p2.xyz)));
+            let lu = length(ob.p1.xyz);
+            let lv = length(ob.p2.xyz);
+            var s = plain_surface(q, n, vec2<f32>(h.b1 * lu, h.b2 * lv));
+            s.dpdu = ob.p1.xyz / lu;
+            s.dpdv = ob.p2.xyz / lv;
+            return s;
         }
         case 2u: {
             let n = ob.p1.xyz;
@@ -736,7 +748,10 @@ fn local_surface(ob: Object, o: vec3<f32>, d: vec3<f32>, h: PrimHit) -> Surface 
             let f = basis(n);
             let uv = vec2<f32>(dot(rel, f.s), dot(rel, f.t));
             let q = ob.p0.xyz + uv.x * f.s + uv.y * f.t;
-            return plain_surface(q, n, uv);
+            var s = plain_surface(q, n, uv);
+            s.dpdu = f.s;
+            s.dpdv = f.t;
+            return s;
         }
         default: {
             return triangle_surface(ob, h);

@@ -17,7 +17,7 @@ use glint_core::light::Light;
 use glint_core::material::Material;
 use glint_core::render::RenderSettings;
 use glint_core::scene::Scene;
-use glint_core::shape::{Quad, Shape, Sphere};
+use glint_core::shape::{Quad, Shape};
 use glint_core::sky::Sky;
 use glint_core::texture::Texture;
 use glint_gpu::{Gpu, GpuError};
@@ -293,37 +293,83 @@ fn agrees_with_the_cpu_path_tracer_within_noise() {
 }
 
 #[test]
-fn refuses_what_it_does_not_implement_by_name() {
-    // No adapter needed: the refusal comes before the device.
-    // A normal map on a sphere: the kernel has the uv gradient of triangles only.
-    let mut scene = cornell();
-    let flat = glint_core::image_texture::ImageTexture::new(
-        1,
-        1,
-        vec![[0.5, 0.5, 1.0, 1.0]],
-        glint_core::image_texture::Wrap::Repeat,
-    )
-    .expect("an image");
-    let gltf = scene.add_material(
-        "gltf",
-        Material::MetalRough {
-            base_color: Texture::Constant(Vec3::ONE),
-            metallic: Texture::Constant(Vec3::ONE),
-            roughness: Texture::Constant(Vec3::splat(0.5)),
-            transmission: 0.0,
-            ior: 1.5,
-            normal_map: Some(glint_core::material::NormalMap {
-                image: std::sync::Arc::new(flat),
-                scale: 1.0,
-            }),
-        },
-    );
-    scene.add_object("ring", Shape::Sphere(Sphere::new(Vec3::ZERO, 0.1)), gltf);
-    let e = glint_gpu::check(&scene, &path(1, 0)).expect_err("normal maps on spheres are not implemented");
-    assert!(
-        e.to_string().contains("normal maps") && e.to_string().contains("object 'ring'"),
-        "{e}"
-    );
+fn normal_maps_on_spheres_quads_and_planes_equal_the_cpus() {
+    if gpu().is_none() {
+        return;
+    }
+    // The analytic shapes' uv gradient (Sphere::surface_at, Quad, Plane) frames a normal map
+    // as on the CPU: a map of bumps (its normals tilted towards +u and -v in turn) on a
+    // sphere, a quad and a plane, Whitted's integrator (deterministic but for the camera
+    // samples), the same seed on both devices. Without the map the image is far apart.
+    let bumps: Vec<[f32; 4]> = (0..64)
+        .map(|i| {
+            let (x, y) = (i % 8, i / 8);
+            if (x + y) % 2 == 0 {
+                [0.85, 0.5, 0.8, 1.0]
+            } else {
+                [0.5, 0.15, 0.8, 1.0]
+            }
+        })
+        .collect();
+    let image = glint_core::image_texture::ImageTexture::new(8, 8, bumps, glint_core::image_texture::Wrap::Repeat)
+        .expect("an image");
+    let scene_with = |mapped: bool| {
+        let mut scene = Scene::new();
+        let m = scene.add_material(
+            "bumpy",
+            Material::MetalRough {
+                base_color: Texture::Constant(Vec3::new(0.8, 0.7, 0.6)),
+                metallic: Texture::Constant(Vec3::ZERO),
+                roughness: Texture::Constant(Vec3::splat(0.5)),
+                transmission: 0.0,
+                ior: 1.5,
+                normal_map: mapped.then(|| glint_core::material::NormalMap {
+                    image: std::sync::Arc::new(image.clone()),
+                    scale: 1.0,
+                }),
+            },
+        );
+        scene.add_sphere("ball", Vec3::new(-0.6, 0.5, 0.0), 0.5, m);
+        let quad = Quad::new(
+            Vec3::new(0.2, 0.1, -0.3),
+            Vec3::new(0.8, 0.0, 0.2),
+            Vec3::new(0.0, 0.8, 0.0),
+        )
+        .expect("a quad");
+        scene.add_object("panel", Shape::Quad(quad), m);
+        let floor = glint_core::shape::Plane::new(Vec3::ZERO, Vec3::Y).expect("a plane");
+        scene.add_object("floor", Shape::Plane(floor), m);
+        scene.add_light(
+            "sun",
+            Light::Point {
+                position: Vec3::new(1.5, 3.0, 2.0),
+                intensity: Vec3::splat(20.0),
+            },
+        );
+        scene.sky = Sky::Constant(Vec3::splat(0.1));
+        scene
+    };
+    let cam = camera(Vec3::new(0.0, 1.2, 3.0), Vec3::new(0.0, 0.4, 0.0), 40);
+    let s = RenderSettings {
+        integrator: glint_core::integrator::Integrator::Whitted,
+        ..path(2, 6)
+    };
+    let mapped = scene_with(true);
+    let (mean, _, far, gpu_rays, cpu_rays) = same_seed_difference(&mapped, &cam, &s);
+    eprintln!("normal maps: GPU vs CPU mean |difference| {mean:.2e}, {far:.4} of pixels beyond 1e-3");
+    assert_eq!(gpu_rays, cpu_rays);
+    assert!(mean <= 1e-5 && far <= 0.01, "mean {mean}, {far} beyond 1e-3");
+    let flat = render(&scene_with(false), &cam, &s);
+    let bumped = render(&mapped, &cam, &s);
+    let apart = flat
+        .pixels
+        .iter()
+        .zip(&bumped.pixels)
+        .map(|(a, b)| (a[0] - b[0]).abs() as f64)
+        .sum::<f64>()
+        / flat.pixels.len() as f64;
+    eprintln!("normal maps: with against without, mean |difference| {apart:.2e}");
+    assert!(apart > 1e-2, "the map changed nothing: {apart}");
 }
 
 /// A unit cube mesh [-0.5, 0.5]^3 (flat faces, outward counter-clockwise winding, uvs).

@@ -26,8 +26,9 @@ pub struct SurfaceHit {
     /// themselves where the shading says the surface faces the light.
     pub shading_point: Vec3,
     /// How the point moves with the uv coordinates (dP/du, dP/dv; not normalised): the
-    /// tangent frame of normal maps. Zero where the shape has no such parameterisation
-    /// (analytic shapes, meshes without uvs).
+    /// tangent frame of normal maps. Spheres, quads and planes have theirs (their uv are in
+    /// world units, so these are unit vectors); zero where the shape has no such
+    /// parameterisation (meshes without uvs, a sphere's poles, a hit found without uv).
     pub dpdu: Vec3,
     pub dpdv: Vec3,
     /// The mesh's per-vertex colour interpolated (glTF's `COLOR_0`), which multiplies the

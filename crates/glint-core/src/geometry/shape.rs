@@ -106,9 +106,18 @@ impl Sphere {
 
     fn surface_at(&self, p: Vec3, t: f32) -> SurfaceHit {
         let mut s = self.surface_at_without_uv(p, t);
-        let phi = s.normal.z.atan2(s.normal.x) + std::f32::consts::PI;
-        let theta = s.normal.y.clamp(-1.0, 1.0).acos();
+        let n = s.normal;
+        let phi = n.z.atan2(n.x) + std::f32::consts::PI;
+        let theta = n.y.clamp(-1.0, 1.0).acos();
         s.uv = Vec2::new(phi * self.radius, theta * self.radius);
+        // u = r phi and v = r theta, with n = (-sin theta cos phi, cos theta, -sin theta sin phi):
+        // dP/du = dn/dphi and dP/dv = dn/dtheta (the radius cancels). Zero at the poles, where
+        // the parameterisation has no frame (a normal map is then not applied).
+        let sin_theta = (n.x * n.x + n.z * n.z).sqrt();
+        if sin_theta > 0.0 {
+            s.dpdu = Vec3::new(-n.z, 0.0, n.x);
+            s.dpdv = Vec3::new(n.y * n.x / sin_theta, -sin_theta, n.y * n.z / sin_theta);
+        }
         s
     }
 
@@ -274,8 +283,13 @@ impl Quad {
         // Rebuild the point from its edge coordinates: it then lies in the plane up to
         // rounding of |corner| + |u| + |v|.
         let point = self.corner + h.b1 * self.u + h.b2 * self.v;
-        let uv = Vec2::new(h.b1 * self.u.length(), h.b2 * self.v.length());
-        SurfaceHit::flat(h.t, point, self.normal, uv)
+        let (lu, lv) = (self.u.length(), self.v.length());
+        let uv = Vec2::new(h.b1 * lu, h.b2 * lv);
+        SurfaceHit {
+            dpdu: self.u / lu,
+            dpdv: self.v / lv,
+            ..SurfaceHit::flat(h.t, point, self.normal, uv)
+        }
     }
 
     #[inline]
@@ -324,7 +338,11 @@ impl Plane {
         let (s, r) = (rel.dot(self.tangent), rel.dot(self.bitangent));
         // Re-project into the plane to drop the error along the normal.
         let point = self.point + s * self.tangent + r * self.bitangent;
-        SurfaceHit::flat(t, point, self.normal, Vec2::new(s, r))
+        SurfaceHit {
+            dpdu: self.tangent,
+            dpdv: self.bitangent,
+            ..SurfaceHit::flat(t, point, self.normal, Vec2::new(s, r))
+        }
     }
 
     #[inline]
@@ -554,6 +572,71 @@ mod tests {
 
     fn unit_sphere_at_3() -> Sphere {
         Sphere::new(Vec3::new(3.0, 0.0, 0.0), 1.0)
+    }
+
+    /// dP/du and dP/dv of a shape's surface, by central differences in f64 of the point at
+    /// the surface coordinates `uv` (`point_at` maps uv back to the surface).
+    fn uv_gradient(point_at: impl Fn(f64, f64) -> glam::DVec3, uv: Vec2) -> (Vec3, Vec3) {
+        let (u, v, h) = (uv.x as f64, uv.y as f64, 1e-4);
+        let du = (point_at(u + h, v) - point_at(u - h, v)) / (2.0 * h);
+        let dv = (point_at(u, v + h) - point_at(u, v - h)) / (2.0 * h);
+        (du.as_vec3(), dv.as_vec3())
+    }
+
+    #[test]
+    fn analytic_shapes_report_their_uv_gradient() {
+        // The tangent frame of normal maps: a sphere's (u = r phi, v = r theta), a quad's
+        // and a plane's, against differences of the points their uv parameterise.
+        let sphere = Sphere::new(Vec3::new(1.0, -2.0, 0.5), 2.0);
+        let r = sphere.radius as f64;
+        let c = sphere.center.as_dvec3();
+        let on_sphere = |u: f64, v: f64| {
+            let (phi, theta) = (u / r, v / r);
+            c + r * glam::DVec3::new(-theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin())
+        };
+        let mut rng = crate::sampling::Rng::new(5, 0);
+        for _ in 0..200 {
+            let d = crate::sampling::sample_sphere(rng.next_2d());
+            if d.y.abs() > 0.999 {
+                continue;
+            }
+            let ray = Ray::new(sphere.center + d * 10.0, -d);
+            let s = sphere.intersect(&ray, 0.0, f32::INFINITY).expect("a hit");
+            let (du, dv) = uv_gradient(on_sphere, s.uv);
+            assert!(
+                (s.dpdu - du).length() < 1e-3 && (s.dpdv - dv).length() < 1e-3,
+                "{s:?}: {du} {dv}"
+            );
+            assert!(s.dpdu.dot(s.normal).abs() < 1e-5 && s.dpdv.dot(s.normal).abs() < 1e-5);
+        }
+        // The poles have no frame: zero, so a normal map leaves the normal as it is.
+        let top = sphere
+            .intersect(&Ray::new(sphere.center + Vec3::Y * 5.0, -Vec3::Y), 0.0, f32::INFINITY)
+            .unwrap();
+        assert_eq!((top.dpdu, top.dpdv), (Vec3::ZERO, Vec3::ZERO));
+        let quad = Quad::new(
+            Vec3::new(0.0, 0.0, 1.0),
+            Vec3::new(2.0, 0.0, 0.5),
+            Vec3::new(0.0, 3.0, 0.0),
+        )
+        .unwrap();
+        let s = quad
+            .intersect(&Ray::new(Vec3::new(1.0, 1.0, 5.0), -Vec3::Z), 0.0, f32::INFINITY)
+            .unwrap();
+        let on_quad = |u: f64, v: f64| {
+            let (qu, qv) = (quad.u.as_dvec3(), quad.v.as_dvec3());
+            quad.corner.as_dvec3() + qu * (u / qu.length()) + qv * (v / qv.length())
+        };
+        let (du, dv) = uv_gradient(on_quad, s.uv);
+        assert!((s.dpdu - du).length() < 1e-4 && (s.dpdv - dv).length() < 1e-4, "{s:?}");
+        let plane = Plane::new(Vec3::new(0.0, -1.0, 0.0), Vec3::new(0.2, 1.0, 0.1)).unwrap();
+        let s = plane
+            .intersect(&Ray::new(Vec3::new(0.3, 4.0, 0.2), -Vec3::Y), 0.0, f32::INFINITY)
+            .unwrap();
+        let on_plane =
+            |u: f64, v: f64| plane.point.as_dvec3() + plane.tangent.as_dvec3() * u + plane.bitangent.as_dvec3() * v;
+        let (du, dv) = uv_gradient(on_plane, s.uv);
+        assert!((s.dpdu - du).length() < 1e-4 && (s.dpdv - dv).length() < 1e-4, "{s:?}");
     }
 
     #[test]
