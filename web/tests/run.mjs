@@ -328,16 +328,25 @@ try {
     }
   })();
 
-  await test(`with WebGPU the page runs the GPU kernel, says so, and matches glint render --device gpu (${GW}x${GH}, ${GPASSES} passes)`, async () => {
-    const { page, context, problems } = await open(`?w=${GW}&h=${GH}&seed=${SEED}&passes=${GPASSES}&integrator=path`, undefined, webgpuBrowser);
-    await page.waitForFunction(() => window.__glint.renderer, null, { timeout: 60000 });
-    const r = await page.evaluate(() => window.__glint.renderer);
+  /** The page at `query` in the WebGPU browser, its renderer checked to be WebGPU; null
+   *  (the test skipped, saying so) where this Chromium offers no WebGPU adapter. */
+  const openWebGpu = async (query) => {
+    const opened = await open(query, undefined, webgpuBrowser);
+    await opened.page.waitForFunction(() => window.__glint.renderer, null, { timeout: 60000 });
+    const r = await opened.page.evaluate(() => window.__glint.renderer);
     if (r.kind !== 'webgpu' && /no WebGPU adapter/.test(r.reason ?? '')) {
       console.log(`     SKIP: this Chromium offers no WebGPU adapter even with --enable-unsafe-webgpu (${r.label})`);
-      await context.close();
-      return;
+      await opened.context.close();
+      return null;
     }
     assert.equal(r.kind, 'webgpu', JSON.stringify(r));
+    return opened;
+  };
+
+  await test(`with WebGPU the page runs the GPU kernel, says so, and matches glint render --device gpu (${GW}x${GH}, ${GPASSES} passes)`, async () => {
+    const opened = await openWebGpu(`?w=${GW}&h=${GH}&seed=${SEED}&passes=${GPASSES}&integrator=path`);
+    if (!opened) return;
+    const { page, context, problems } = opened;
     assert.match(await text(page, '#renderer'), /^renderer: WebGPU \(.+\)$/);
     await page.waitForFunction((n) => window.__glint.state === 'done' && window.__glint.passes === n, GPASSES, { timeout: 120000 });
     const web = await page.evaluate(() => {
@@ -365,15 +374,9 @@ try {
   await test('with WebGPU the showcase (Whitted) runs on the GPU as on the CPU; a scene the kernel refuses falls back to WebAssembly and says why', async () => {
     // The showcase's own integrator is Whitted's: the kernel's `classic` entry point, which
     // draws the CPU's random numbers, so the image is the CPU's up to rounding.
-    const { page, context, problems } = await open(`?w=32&h=18&seed=${SEED}&passes=2`, undefined, webgpuBrowser);
-    await page.waitForFunction(() => window.__glint.renderer, null, { timeout: 60000 });
-    const r = await page.evaluate(() => window.__glint.renderer);
-    if (r.kind !== 'webgpu' && /no WebGPU adapter/.test(r.reason ?? '')) {
-      console.log(`     SKIP: this Chromium offers no WebGPU adapter even with --enable-unsafe-webgpu (${r.label})`);
-      await context.close();
-      return;
-    }
-    assert.equal(r.kind, 'webgpu', JSON.stringify(r));
+    const opened = await openWebGpu(`?w=32&h=18&seed=${SEED}&passes=2`);
+    if (!opened) return;
+    const { page, context, problems } = opened;
     await page.waitForFunction(() => window.__glint.state === 'done' && window.__glint.passes === 2, null, { timeout: 120000 });
     const web = await page.evaluate(() => Array.from(window.__glint.latest.linear));
     const pfm = join(ARTIFACTS, 'showcase-cpu.pfm');

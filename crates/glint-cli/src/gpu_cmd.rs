@@ -78,16 +78,16 @@ pub(crate) fn render_on_gpu(
         kernel: args.gpu_kernel.unwrap_or_default().kernel(),
         wave_paths: None,
     };
-    let adapter = std::cell::RefCell::new(None);
+    let mut adapter = None;
     let (w, h) = (sf.camera.width, sf.camera.height);
     let out = render_checkpointed(w, h, fingerprint, ckpt, hooks, |acc, control| {
         let (stats, reason, a) =
             glint_gpu::render_checked_with(&sf.scene, &sf.camera, &sf.render, &options, acc, control)
                 .map_err(|e| e.to_string())?;
-        *adapter.borrow_mut() = Some(a);
+        adapter = Some(a);
         Ok((stats, reason))
     })?;
-    let device = match adapter.into_inner() {
+    let device = match adapter {
         Some(a) => format!("GPU: {} [{}], {}", a.name, a.backend, options.kernel.name()),
         None => "GPU".to_string(),
     };

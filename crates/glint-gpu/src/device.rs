@@ -205,7 +205,7 @@ impl Gpu {
         acc: &mut Accumulator,
         control: &RenderControl,
     ) -> Result<(RenderStats, StopReason), GpuError> {
-        self.render_inner(scene, camera, settings, options, acc, control, 0)
+        self.render_kernel(Kernel::new(scene, camera, settings)?, settings, options, acc, control)
     }
 
     /// A fresh render: [`Gpu::render_progressive`] from nothing, the state returned.
@@ -226,25 +226,25 @@ impl Gpu {
             cancel,
             checkpoint: None,
         };
-        let (stats, _) = self.render_inner(scene, camera, settings, options, &mut acc, &control, bug)?;
+        let mut kernel = Kernel::new(scene, camera, settings)?;
+        kernel.set_bug(bug);
+        let (stats, _) = self.render_kernel(kernel, settings, options, &mut acc, &control)?;
         Ok((acc, stats))
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn render_inner(
+    /// [`Gpu::render_progressive`] of a scene already laid out for the kernel (`kernel`, made
+    /// by [`Kernel::new`] with the same `settings`): what a front end calls when it has made
+    /// the kernel itself, to refuse what it lacks before opening a device.
+    pub fn render_kernel(
         &self,
-        scene: &Scene,
-        camera: &Camera,
+        mut kernel: Kernel,
         settings: &RenderSettings,
         options: &GpuOptions,
         acc: &mut Accumulator,
         control: &RenderControl,
-        bug: u32,
     ) -> Result<(RenderStats, StopReason), GpuError> {
         crate::check_options(settings, options)?;
-        let first = resumed_passes(acc, camera)?;
-        let mut kernel = Kernel::new(scene, camera, settings)?;
-        kernel.set_bug(bug);
+        let first = resumed_passes(acc, kernel.width, kernel.height)?;
         if first > 0 {
             kernel.restore(acc)?;
         }
@@ -266,7 +266,7 @@ impl Gpu {
         }
         let start = Instant::now();
         let mut last_look = Instant::now();
-        let pixels = camera.width as u64 * camera.height as u64;
+        let pixels = job.kernel.width as u64 * job.kernel.height as u64;
         let mut passes = first;
         let cancelled = || control.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
         while passes < settings.spp {
@@ -587,11 +587,11 @@ pub(crate) fn read_start(gpu: &Gpu, buffer: &wgpu::Buffer, size: u64) -> Result<
 /// per pass; pixels adaptive sampling stopped have at most as many), and the image's size.
 /// A CPU render's checkpoint cannot reach here (its fingerprint differs:
 /// `glint_gpu::checkpoint_fingerprint`), but an accumulator from elsewhere is refused too.
-fn resumed_passes(acc: &Accumulator, camera: &Camera) -> Result<u32, GpuError> {
-    if (acc.width, acc.height) != (camera.width, camera.height) {
+fn resumed_passes(acc: &Accumulator, width: u32, height: u32) -> Result<u32, GpuError> {
+    if (acc.width, acc.height) != (width, height) {
         return Err(GpuError::Settings(format!(
-            "the state to continue from is {}x{}, the image {}x{}",
-            acc.width, acc.height, camera.width, camera.height
+            "the state to continue from is {}x{}, the image {width}x{height}",
+            acc.width, acc.height
         )));
     }
     let first = acc.pixels.iter().map(|p| p.samples).max().unwrap_or(0);

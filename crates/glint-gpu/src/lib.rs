@@ -166,7 +166,7 @@ pub fn render(scene: &Scene, camera: &Camera, settings: &RenderSettings) -> Resu
 /// Refuses a choice of kernel the settings cannot use: the wavefront's stages are the path
 /// tracer's; the other integrators run in the megakernel.
 #[cfg(feature = "device")]
-pub fn check_options(settings: &RenderSettings, options: &GpuOptions) -> Result<(), GpuError> {
+pub(crate) fn check_options(settings: &RenderSettings, options: &GpuOptions) -> Result<(), GpuError> {
     match (options.kernel, settings.integrator) {
         (GpuKernel::Wavefront, i) if i != glint_core::integrator::Integrator::Path => {
             Err(GpuError::Unsupported(Unsupported {
@@ -211,10 +211,11 @@ pub fn render_checked_with(
     acc: &mut glint_core::film::Accumulator,
     control: &glint_core::render::RenderControl,
 ) -> Result<(RenderStats, glint_core::render::StopReason, AdapterSummary), GpuError> {
-    check(scene, settings)?;
+    // Laid out (and so refused, by name) before an adapter is looked for; once.
+    let kernel = Kernel::new(scene, camera, settings)?;
     check_options(settings, options)?;
     let gpu = shared()?;
-    let (stats, reason) = gpu.render_progressive(scene, camera, settings, options, acc, control)?;
+    let (stats, reason) = gpu.render_kernel(kernel, settings, options, acc, control)?;
     Ok((stats, reason, gpu.adapter().clone()))
 }
 

@@ -361,13 +361,7 @@ fn normal_maps_on_spheres_quads_and_planes_equal_the_cpus() {
     assert!(mean <= 1e-5 && far <= 0.01, "mean {mean}, {far} beyond 1e-3");
     let flat = render(&scene_with(false), &cam, &s);
     let bumped = render(&mapped, &cam, &s);
-    let apart = flat
-        .pixels
-        .iter()
-        .zip(&bumped.pixels)
-        .map(|(a, b)| (a[0] - b[0]).abs() as f64)
-        .sum::<f64>()
-        / flat.pixels.len() as f64;
+    let apart = mean_abs_red(&flat, &bumped);
     eprintln!("normal maps: with against without, mean |difference| {apart:.2e}");
     assert!(apart > 1e-2, "the map changed nothing: {apart}");
 }
@@ -1340,14 +1334,7 @@ fn every_pixel_filter_samples_as_the_cpu() {
             .expect("renders")
             .0
     };
-    let mean_abs = |a: &Film, b: &Film| {
-        a.pixels
-            .iter()
-            .zip(&b.pixels)
-            .map(|(p, q)| (p[0] - q[0]).abs() as f64)
-            .sum::<f64>()
-            / a.pixels.len() as f64
-    };
+    let mean_abs = mean_abs_red;
     let filters = [
         Filter::Box { radius: 0.5 },
         Filter::Box { radius: 1.25 },
@@ -1382,6 +1369,17 @@ fn every_pixel_filter_samples_as_the_cpu() {
     let d = mean_abs(&cpu(&settings(filters[4], 8)), &cpu(&settings(filters[3], 8)));
     eprintln!("CPU Mitchell vs CPU Gaussian: {d:.2e}");
     assert!(d > 5e-3, "Mitchell and Gaussian within {d}");
+}
+
+/// The mean absolute difference of two images' red channels.
+fn mean_abs_red(a: &Film, b: &Film) -> f64 {
+    let sum: f64 = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .map(|(p, q)| (p[0] - q[0]).abs() as f64)
+        .sum();
+    sum / a.pixels.len() as f64
 }
 
 /// The GPU's and the CPU's images with the same settings and seed: the mean and the largest
@@ -1477,13 +1475,7 @@ fn the_classic_integrators_equal_the_cpus_with_the_same_seed() {
     let cpu_film = glint_core::render::render(&scene, &cam, &s, &|_| {})
         .expect("renders")
         .0;
-    let mean = gpu_film
-        .pixels
-        .iter()
-        .zip(&cpu_film.pixels)
-        .map(|(a, b)| (a[0] - b[0]).abs() as f64)
-        .sum::<f64>()
-        / gpu_film.pixels.len() as f64;
+    let mean = mean_abs_red(&gpu_film, &cpu_film);
     eprintln!("ambient + 0.01 on the CPU's side: mean |difference| {mean:.2e}");
     assert!(mean > 1e-3, "an ambient bias passed: {mean}");
 }
@@ -1569,13 +1561,7 @@ fn adaptive_sampling_stops_the_pixels_the_cpu_stops() {
     );
     assert!(differ <= acc.pixels.len() / 100, "{differ} pixels stopped elsewhere");
     let (g, c) = (acc.film(), cpu.film());
-    let mean = g
-        .pixels
-        .iter()
-        .zip(&c.pixels)
-        .map(|(a, b)| (a[0] - b[0]).abs() as f64)
-        .sum::<f64>()
-        / g.pixels.len() as f64;
+    let mean = mean_abs_red(&g, &c);
     assert!(mean <= 1e-3, "mean |difference| {mean}");
     let wave = GpuOptions {
         kernel: GpuKernel::Wavefront,

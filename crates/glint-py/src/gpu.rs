@@ -6,14 +6,13 @@
 //! refusals of scene features).
 
 use glint_core::camera::Camera;
-use glint_core::render::{Progress, RenderSettings};
+use glint_core::render::RenderSettings;
 use glint_core::scene::Scene;
 use glint_gpu::GpuError;
-use glint_io::render_settings::{render_checkpointed, Checkpoints, Hooks};
+use glint_io::render_settings::{render_checkpointed, Checkpoints};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Mutex;
 
 pyo3::create_exception!(
@@ -118,36 +117,30 @@ pub fn render<'py>(
     fp: u64,
     ckpt: &Checkpoints,
 ) -> PyResult<(Bound<'py, PyDict>, Vec<String>, Option<PyErr>)> {
-    // The refusals and the adapter first, each with its own exception.
-    glint_gpu::check(scene, settings).map_err(error)?;
-    glint_gpu::check_options(settings, options).map_err(error)?;
-    let adapter = glint_gpu::shared().map_err(error)?.adapter().clone();
-    let done = AtomicU64::new(0);
-    let cancel = AtomicBool::new(false);
-    let warnings = Mutex::new(Vec::new());
     let total = settings.spp as u64 * camera.width as u64 * camera.height as u64;
-    let hooks = Hooks {
-        progress: &|p: Progress| {
-            done.fetch_max(p.samples_done, Ordering::Relaxed);
-        },
-        cancel: Some(&cancel),
-        warn: &|w| warnings.lock().map(|mut v| v.push(w)).unwrap_or(()),
-        preview: None,
-    };
-    let (result, callback_error, interrupt) =
-        crate::render::supervise(py, progress.as_ref(), total, &done, &cancel, || {
-            render_checkpointed(camera.width, camera.height, fp, ckpt, &hooks, |acc, control| {
-                glint_gpu::render_checked_with(scene, camera, settings, options, acc, control)
-                    .map(|(stats, reason, _)| (stats, reason))
-                    .map_err(|e| e.to_string())
-            })
+    let adapter = Mutex::new(None);
+    let (out, warnings, interrupt) = crate::render::run_with(py, total, progress, |hooks| {
+        // glint-gpu's errors keep their own exceptions (a refusal, no adapter).
+        let failed = Mutex::new(None);
+        let out = render_checkpointed(camera.width, camera.height, fp, ckpt, hooks, |acc, control| {
+            match glint_gpu::render_checked_with(scene, camera, settings, options, acc, control) {
+                Ok((stats, reason, a)) => {
+                    *adapter.lock().unwrap_or_else(|e| e.into_inner()) = Some(a);
+                    Ok((stats, reason))
+                }
+                Err(e) => {
+                    let message = e.to_string();
+                    *failed.lock().unwrap_or_else(|e| e.into_inner()) = Some(e);
+                    Err(message)
+                }
+            }
         });
-    let out = result
-        .map_err(|_| PyRuntimeError::new_err("the GPU render thread panicked"))?
-        .map_err(PyRuntimeError::new_err)?;
-    if let Some(e) = callback_error {
-        return Err(e);
-    }
+        match (out, failed.into_inner().unwrap_or_else(|e| e.into_inner())) {
+            (Ok(out), _) => Ok(out),
+            (Err(_), Some(e)) => Err(error(e)),
+            (Err(message), None) => Err(PyRuntimeError::new_err(message)),
+        }
+    })?;
     let denoised = if denoise {
         Some(crate::denoise::render(py, &out.acc, settings.integrator)?)
     } else {
@@ -156,8 +149,9 @@ pub fn render<'py>(
     let d = crate::render::result(py, out, aux, settings.spp, denoised)?;
     d.set_item("device", "gpu")?;
     d.set_item("gpu_kernel", options.kernel.name())?;
-    d.set_item("adapter", format!("{} ({})", adapter.name, adapter.backend))?;
-    let warnings = warnings.into_inner().unwrap_or_default();
+    if let Some(a) = adapter.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        d.set_item("adapter", format!("{} ({})", a.name, a.backend))?;
+    }
     Ok((d, warnings, interrupt))
 }
 

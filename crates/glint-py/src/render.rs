@@ -93,10 +93,25 @@ pub fn run(
     window: Option<Window>,
 ) -> PyResult<(Outcome, Vec<String>, Option<PyErr>)> {
     let (tw, th) = window.map_or((camera.width, camera.height), |w| (w.width(), w.height()));
+    let total = settings.spp as u64 * tw as u64 * th as u64;
+    run_with(py, total, progress, |hooks| {
+        render_window_with(scene, camera, settings, window, fp, ckpt, hooks).map_err(PyRuntimeError::new_err)
+    })
+}
+
+/// Runs `work` (a render of `total` samples under the hooks it is given: progress, Ctrl-C,
+/// checkpoint warnings) on a worker thread while this thread reports progress and checks
+/// for signals ([`supervise`]): the CPU's renders ([`run`]) and the GPU's (`gpu::render`).
+/// Returns the outcome, the warnings and the exception a signal handler raised.
+pub fn run_with(
+    py: Python<'_>,
+    total: u64,
+    progress: Option<PyObject>,
+    work: impl FnOnce(&Hooks) -> PyResult<Outcome> + Send,
+) -> PyResult<(Outcome, Vec<String>, Option<PyErr>)> {
     let done = AtomicU64::new(0);
     let cancel = AtomicBool::new(false);
     let warnings = Mutex::new(Vec::new());
-    let total = settings.spp as u64 * tw as u64 * th as u64;
     let hooks = Hooks {
         progress: &|p| {
             done.fetch_max(p.samples_done, Ordering::Relaxed);
@@ -105,12 +120,8 @@ pub fn run(
         warn: &|w| warnings.lock().map(|mut v| v.push(w)).unwrap_or(()),
         preview: None,
     };
-    let (result, callback_error, interrupt) = supervise(py, progress.as_ref(), total, &done, &cancel, || {
-        render_window_with(scene, camera, settings, window, fp, ckpt, &hooks)
-    });
-    let outcome = result
-        .map_err(|_| PyRuntimeError::new_err("the render thread panicked"))?
-        .map_err(PyRuntimeError::new_err)?;
+    let (result, callback_error, interrupt) = supervise(py, progress.as_ref(), total, &done, &cancel, || work(&hooks));
+    let outcome = result.map_err(|_| PyRuntimeError::new_err("the render thread panicked"))??;
     if let Some(e) = callback_error {
         return Err(e);
     }
